@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from dplusplus import DPlusPlus, Grid, WindowSensor, load_map, navigate, plan
 from dplusplus.demo import CASES, demo_map
-from dplusplus.planners.dpp import NEW, OLD
+from dplusplus.planners.dpp import OLD
 from dplusplus.planners.kernel import Workspace
 
 
@@ -34,8 +34,8 @@ def test_first_cycle_follows_fig6_with_range_one():
     assert d.move == d.waypoint == (2, 2)
     assert d.range_used == 1 and d.closed == 9
     # Step 11: the nine closed cells are OLD, everything else still NEW.
-    assert p.status[2:5, 0:3].tolist() == [[OLD] * 3] * 3
-    assert int((p.status == NEW).sum()) == 25 - 9
+    assert p.old_mask[2:5, 0:3].all()
+    assert int(p.old_mask.sum()) == 9 and p.old_mask.shape == (5, 5)
 
 
 def test_waypoint_tie_breaks_lower_cost_then_lower_yx():
@@ -159,7 +159,7 @@ def test_mark_old_observed_keeps_unseen_cells_new():
     res = navigate(grid, (0, 59), (59, 0), planner, WindowSensor(2))
     assert res.status == "reached"
     # Closed but never observed cells stay NEW under this option.
-    assert np.any(planner.status[res.knowledge == 2] == NEW)
+    assert np.any(~planner.old_mask[res.knowledge == 2])
 
 
 def test_bad_options():
@@ -192,3 +192,21 @@ def test_property_reaches_iff_astar_finds_a_path(case):
                    max_steps=4 * w * h)
     assert res.status == ("reached" if solvable else "unreachable")
     assert all(state[y, x] == 0 for x, y in res.trajectory)
+
+
+def test_old_mask_across_status_tiles():
+    # The NEW/OLD status is stored in 64x64 tiles; a map that is not a multiple
+    # of the tile size and a run that crosses tiles must read back cell-exact.
+    grid = Grid.empty(130, 70)
+    planner = DPlusPlus(3)
+    res = navigate(grid, (0, 69), (129, 0), planner)
+    assert res.status == "reached"
+    old = planner.old_mask
+    assert old.shape == (70, 130)
+    traj = np.asarray(res.trajectory[:-1])
+    assert old[traj[:, 1], traj[:, 0]].all()  # Step 2: every visited cell is OLD
+    # Every OLD cell lies within the DETECTIVE RANGE of some visited cell.
+    ys, xs = np.nonzero(old)
+    near = (np.abs(xs[:, None] - traj[None, :, 0]) <= 3) & (np.abs(ys[:, None] - traj[None, :, 1]) <= 3)
+    assert near.any(axis=1).all()
+    assert not old[0:60, 0:60].all()  # far from the diagonal run, cells stay NEW

@@ -135,16 +135,17 @@ def test_planner_reuses_its_workspace_across_queries():
     assert planner._ws is ws  # no per-query allocation of map-sized arrays
 
 
-@pytest.mark.parametrize("algo, cap", [("astar", 200), ("dijkstra", 100)])
-def test_heap_compaction_keeps_results_exact(algo, cap, movingai):
-    # A tiny OPEN-list buffer (the live OPEN set here peaks at 161-192 entries
-    # for A* and 53-92 for Dijkstra) forces the stale-entry compaction often.
+def test_heap_compaction_keeps_results_exact(movingai):
+    # A tiny OPEN-list buffer (A*'s live OPEN set here peaks at 200-220
+    # entries) forces the stale-entry compaction often.  Dijkstra has no heap.
+    cap = 230
     problems = read_scen(movingai / "dao" / "arena.map.scen")
     grid = load_map(scen_map_path(movingai / "dao" / "arena.map.scen", problems))
-    planner = GridSearch(algo)
+    planner = GridSearch("astar")
     planner.load(grid.state)
     ws = planner._ws
-    ws.hk, ws.ht, ws.hn = np.empty(cap), np.empty(cap), np.empty(cap, dtype=np.int32)
+    ws.hk, ws.hn = np.empty(cap), np.empty(cap, dtype=np.int32)
     for p in problems[-20:]:
         path, _ = planner.search_loaded(p.start, p.goal)
         assert abs(path_length(path) - p.optimal) <= 0.01
+

@@ -16,15 +16,12 @@ import json
 import os
 import platform
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
 from ..planners.dpp import DPlusPlus
-from ..planners.kernel import path_length
-from ..planners.optimal import GridSearch
 from ..planners.warmup import warm_up
 from ..simulation.navigate import navigate
 from ..world.grid import Grid
@@ -33,6 +30,9 @@ RANGES = (5, 15, 50)
 TARGET_R15_MEDIAN_S = 0.2e-3
 TARGET_SIZE_RATIO = 1.5
 TARGET_PYASTAR_RATIO = 3.0
+# The benchmark issue's stricter targets, printed next to the core issue's.
+TARGET_R15_STRICT_S = 50e-6
+TARGET_PYASTAR_STRICT = 1.0
 
 # (label, map file, scenario file) relative to the Moving AI folder.
 KNOWN_MAPS = (
@@ -64,10 +64,16 @@ def random_grid(size: int, density: float = 0.2, seed: int = 0) -> Grid:
 
 def dpp_cycles(grid: Grid, r: int, cycles: int) -> np.ndarray:
     """Per-cycle compute times of D++ driving from the lower-left corner towards
-    the upper-right one for at most ``cycles`` moves."""
+    the upper-right one for at most ``cycles`` moves.
+
+    Only cycles that searched count: once a cycle has traced a path to the
+    goal, the robot follows it without searching (``range_used == 0``), and
+    those near-free cycles would pull the median down.
+    """
     res = navigate(grid, (1, grid.height - 2), (grid.width - 2, 1), DPlusPlus(r),
                    max_steps=cycles)
-    return np.asarray(res.cycles.compute_s)
+    searched = np.asarray(res.cycles.range_used) > 0
+    return np.asarray(res.cycles.compute_s)[searched]
 
 
 def _corner_cuts(state: np.ndarray, path_xy: np.ndarray) -> int:
@@ -78,14 +84,13 @@ def _corner_cuts(state: np.ndarray, path_xy: np.ndarray) -> int:
 
 
 def known_map_suite(root: Path, n_problems: int, maps=KNOWN_MAPS) -> list[dict]:
-    """Our A*, our Dijkstra and pyastar2d on the same Moving AI problems."""
+    """Our A*, our Dijkstra and pyastar2d on the same Moving AI problems, timed
+    as the ``known`` suite times them (A* and pyastar2d side by side)."""
     from ..world.movingai import read_scen
     from ..world.io import load_map
+    from . import known
 
-    try:
-        import pyastar2d
-    except ImportError:
-        pyastar2d = None
+    has_pyastar = known._available("pyastar2d")
     rows = []
     for label, map_file, scen_file in maps:
         if not (root / map_file).is_file():
@@ -95,28 +100,24 @@ def known_map_suite(root: Path, n_problems: int, maps=KNOWN_MAPS) -> list[dict]:
         idx = np.linspace(0, len(probs) - 1, min(n_problems, len(probs))).round().astype(int)
         probs = [probs[i] for i in sorted(set(idx.tolist()))]
         row = {"map": label, "problems": len(probs)}
+        runs = known.run_astar_side_by_side(grid, probs) if has_pyastar else \
+            {"dpp-astar": known.run_ours("astar", grid, probs)}
+        runs["dpp-dijkstra"] = known.run_ours("dijkstra", grid, probs)
         for algo in ("astar", "dijkstra"):
-            planner = GridSearch(algo)
-            res = list(planner.plan_many(grid, ((p.start, p.goal) for p in probs)))
-            t = np.array([r.plan_time_s for r in res])
-            exp = np.array([r.expanded for r in res])
-            ok = sum(abs(r.length - p.optimal) <= 0.01 for r, p in zip(res, probs) if r.found)
+            recs = [rec for _, rec in runs[f"dpp-{algo}"][1]]
+            t = np.array([rec["query_s"] for rec in recs])
+            exp = np.array([rec["expanded"] for rec in recs])
+            ok = sum(rec["length"] is not None and abs(rec["length"] - p.optimal) <= 0.01
+                     for rec, p in zip(recs, probs))
             row[algo] = {"median_s": float(np.median(t)), "cells_per_s": float(exp.sum() / t.sum()),
                          "optimal": int(ok)}
-        if pyastar2d is not None:
-            weights = np.where(grid.state == 0, 1.0, np.inf).astype(np.float32)
-            ts, longer, cuts = [], 0, 0
-            for p in probs:
-                t0 = time.perf_counter()
-                path = pyastar2d.astar_path(weights, (p.start[1], p.start[0]), (p.goal[1], p.goal[0]),
-                                            allow_diagonal=True)
-                ts.append(time.perf_counter() - t0)
-                xy = np.ascontiguousarray(np.asarray(path)[:, ::-1], dtype=np.int64)
-                length = path_length(xy)
-                longer += length > p.optimal + 0.01
-                cuts += _corner_cuts(grid.state, xy) > 0
-            row["pyastar2d"] = {"median_s": float(np.median(ts)), "longer_than_optimal": int(longer),
-                                "paths_cutting_corners": int(cuts)}
+        if has_pyastar:
+            recs = [rec for _, rec in runs["pyastar2d"][1]]
+            row["pyastar2d"] = {
+                "median_s": float(np.median([rec["query_s"] for rec in recs])),
+                "longer_than_optimal": int(sum(rec["length"] > p.optimal + 0.01
+                                               for rec, p in zip(recs, probs))),
+                "paths_cutting_corners": int(sum(rec["corner_cuts"] > 0 for rec in recs))}
         rows.append(row)
     return rows
 
@@ -181,12 +182,16 @@ def run_bench(quick: bool = False, json_path: str | None = None, out=None) -> in
     checks = [(f"D++ R=15 median cycle < {TARGET_R15_MEDIAN_S * 1e3:g} ms on {sizes[0]}x{sizes[0]}",
                med15 is not None and med15 < TARGET_R15_MEDIAN_S, f"{med15 * 1e6:.1f} us"),
               (f"D++ R=15 {sizes[1]}x{sizes[1]} within {TARGET_SIZE_RATIO}x of {sizes[0]}x{sizes[0]}",
-               ratio15 is not None and ratio15 <= TARGET_SIZE_RATIO, f"{ratio15:.2f}x")]
+               ratio15 is not None and ratio15 <= TARGET_SIZE_RATIO, f"{ratio15:.2f}x"),
+              (f"D++ R=15 median cycle < {TARGET_R15_STRICT_S * 1e6:g} us on {sizes[0]}x{sizes[0]}",
+               med15 is not None and med15 < TARGET_R15_STRICT_S, f"{med15 * 1e6:.1f} us")]
     for row in known:
         if "pyastar2d" in row:
             q = row["astar"]["median_s"] / row["pyastar2d"]["median_s"]
             checks.append((f"A* within {TARGET_PYASTAR_RATIO:g}x of pyastar2d on {row['map']}",
                            q <= TARGET_PYASTAR_RATIO, f"{q:.2f}x"))
+            checks.append((f"A* at least as fast as pyastar2d on {row['map']}",
+                           q <= TARGET_PYASTAR_STRICT, f"{q:.2f}x"))
     for name, ok, value in checks:
         print(f"  [{'PASS' if ok else 'FAIL'}] {name}: {value}", file=out)
     report["targets"] = [{"target": n, "pass": bool(ok), "value": v} for n, ok, v in checks]

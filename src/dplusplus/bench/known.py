@@ -243,30 +243,30 @@ def _min_time(fn, repeats: int = FAST_REPEATS):
     return best, res
 
 
-def run_ours(algo: str, grid, probs: list) -> tuple[float, list[tuple[int, dict]]]:
+def run_ours(algo: str, grid, probs: list, repeats: int = FAST_REPEATS) -> tuple[float, list[tuple[int, dict]]]:
     planner = GridSearch(algo)
     load_s = _min_time(lambda: planner.load(grid.state))[0]  # what plan_many does once per map
-    pairs = [(p.start, p.goal) for p in probs for _ in range(FAST_REPEATS)]
+    pairs = [(p.start, p.goal) for p in probs for _ in range(repeats)]
     res = list(planner.plan_many(grid, pairs))
     out = []
     for i, p in enumerate(probs):
-        rs = res[i * FAST_REPEATS:(i + 1) * FAST_REPEATS]
+        rs = res[i * repeats:(i + 1) * repeats]
         r = rs[0]
         length, cuts = _check_path(grid.state, r.path) if r.found else (None, None)
         out.append((i, {"query_s": min(x.plan_time_s for x in rs), "expanded": int(r.expanded),
                         "length": r.length if r.found else None, "corner_cuts": cuts,
-                        "repeats": FAST_REPEATS}))
+                        "repeats": repeats}))
     return load_s, out
 
 
-def run_pyastar(grid, probs: list) -> tuple[float, list[tuple[int, dict]]]:
+def run_pyastar(grid, probs: list, repeats: int = FAST_REPEATS) -> tuple[float, list[tuple[int, dict]]]:
     import pyastar2d
 
     build_s, weights = _min_time(lambda: np.where(grid.state == 0, 1.0, np.inf).astype(np.float32))
     out = []
     for i, p in enumerate(probs):
         ts = []
-        for _ in range(FAST_REPEATS):
+        for _ in range(repeats):
             t0 = time.perf_counter()
             path = pyastar2d.astar_path(weights, (p.start[1], p.start[0]), (p.goal[1], p.goal[0]),
                                         allow_diagonal=True)
@@ -274,9 +274,28 @@ def run_pyastar(grid, probs: list) -> tuple[float, list[tuple[int, dict]]]:
         xy = None if path is None else np.asarray(path)[:, ::-1]
         length, cuts = _check_path(grid.state, xy)
         out.append((i, {"query_s": min(ts), "expanded": None, "length": length,
-                        "corner_cuts": cuts, "repeats": FAST_REPEATS,
+                        "corner_cuts": cuts, "repeats": repeats,
                         "own_cost": None if xy is None else float(len(xy) - 1)}))
     return build_s, out
+
+
+def run_astar_side_by_side(grid, probs: list) -> dict[str, tuple[float, list[tuple[int, dict]]]]:
+    """Our A* and pyastar2d in alternating rounds: each round runs every
+    problem once with ours, then once with pyastar2d; per problem the fastest
+    of the ``FAST_REPEATS`` rounds is kept.  A drift of this shared machine's
+    speed then reaches both sides alike instead of skewing their ratio."""
+    runs: dict[str, list] = {"dpp-astar": [], "pyastar2d": []}
+    for _ in range(FAST_REPEATS):
+        runs["dpp-astar"].append(run_ours("astar", grid, probs, repeats=1))
+        runs["pyastar2d"].append(run_pyastar(grid, probs, repeats=1))
+    out = {}
+    for peer, rounds in runs.items():
+        recs = []
+        for i in range(len(probs)):
+            best = min((r[1][i][1] for r in rounds), key=lambda rec: rec["query_s"])
+            recs.append((i, {**best, "repeats": FAST_REPEATS}))
+        out[peer] = (min(r[0] for r in rounds), recs)
+    return out
 
 
 def run_pathfinding(grid, probs: list, budget: float | None) -> tuple[float, list[tuple[int, dict]]]:
@@ -401,10 +420,14 @@ def run(ctx: BenchContext) -> SuiteResult:
                 "free_cells": int(np.count_nonzero(grid.state == 0)), "problems_sampled": len(probs),
                 "quick": bool(ctx.quick)}
         nx_graph = nx_build = None
+        pair = (run_astar_side_by_side(grid, probs)
+                if {"dpp-astar", "pyastar2d"} <= set(peers) else {})
         for peer in peers:
             budget = None if ctx.quick else BUDGETS_S.get(peer)
             build_in_time = peer == "scipy-dijkstra"
-            if peer in ("dpp-astar", "dpp-dijkstra"):
+            if peer in pair:
+                build_s, recs = pair[peer]
+            elif peer in ("dpp-astar", "dpp-dijkstra"):
                 build_s, recs = run_ours(ALGO[peer], grid, probs)
             elif peer == "pyastar2d":
                 build_s, recs = run_pyastar(grid, probs)
@@ -551,16 +574,22 @@ def make_targets(summary: dict, ratios: dict) -> list[Target]:
                                   q <= PYASTAR_TARGET_RATIO, f"ratio {q:.2f}",
                                   f"slowest problem: {ratios[name]['astar_over_pyastar_slowest_problem']:.2f}; "
                                   f"pyastar2d optimal on {m['peers']['pyastar2d']['optimal']}/{m['n']}"))
+    # python-pathfinding: on the same 512x512 and 1024x1024 problems as pyastar2d
+    # (the issue's sentence); every map's figure is given beside it, since on
+    # tiny maps a query is a few microseconds, mostly the Python call itself.
     pf = {k: v["pathfinding_over_astar"] for k, v in ratios.items()
           if v.get("pathfinding_over_astar") is not None}
-    if pf:
-        worst = min(pf, key=pf.get)
+    big = {k: q for k, q in pf.items() if summary[k]["size"] in ("512x512", "1024x1024")}
+    if big:
+        worst = min(big, key=big.get)
+        every = min(pf, key=pf.get)
         targets.append(Target(f"our A* >= {PATHFINDING_TARGET_SPEEDUP:g}x faster than python-pathfinding "
-                              f"(median over the problems both ran, every map)",
-                              pf[worst] >= PATHFINDING_TARGET_SPEEDUP,
-                              f"worst {pf[worst]:.0f}x on {worst}",
-                              f"median over {len(pf)} maps {np.median(list(pf.values())):.0f}x, "
-                              f"best {max(pf.values()):.0f}x"))
+                              f"on the 512x512 and 1024x1024 maps (median over the problems both ran)",
+                              big[worst] >= PATHFINDING_TARGET_SPEEDUP,
+                              f"worst {big[worst]:.0f}x on {worst}",
+                              f"median over those {len(big)} maps {np.median(list(big.values())):.0f}x; "
+                              f"all {len(pf)} maps: median {np.median(list(pf.values())):.0f}x, "
+                              f"worst {pf[every]:.0f}x on {every}, best {max(pf.values()):.0f}x"))
     sc = {k: v["dijkstra_over_scipy"] for k, v in ratios.items()
           if v.get("dijkstra_over_scipy") is not None}
     if sc:
@@ -627,7 +656,8 @@ def make_table(summary: dict, ratios: dict, quick: bool, missing: list[str]) -> 
         "Median time per problem, ms ([ran/n]: a per-map time budget stopped the peer early).",
         "A*/pyastar2d, Dijkstra/scipy: our median over theirs (< 1: ours faster); pathfinding/A*: "
         "speed-up of our A* over python-pathfinding on the problems both ran.",
-        f"Ours and pyastar2d: each problem timed {FAST_REPEATS} times, minimum kept; the others once "
+        f"Ours and pyastar2d: each problem timed {FAST_REPEATS} times, minimum kept (our A* and "
+        f"pyastar2d in alternating rounds over the map's problems, side by side); the others once "
         f"(cheap per-map builds - our map copy, pyastar2d's weights, scipy's CSR graph - also the "
         f"fastest of {FAST_REPEATS}). "
         "Ours: search only, the map copied once per map (Dijkstra/scipy adds that copy to ours). "

@@ -39,6 +39,8 @@ monotone in R' and this finds exactly the R' of the simple R' = R+1 loop
 
 from __future__ import annotations
 
+import mmap
+
 import numpy as np
 from numba import njit
 
@@ -49,6 +51,42 @@ from ..world.grid import BLOCKED, UNKNOWN
 
 NEW = 0
 OLD = 1
+
+# The NEW/OLD status of cell (x, y) is ``status[y >> TILE_BITS, x >> TILE_BITS,
+# y & TILE_MASK, x & TILE_MASK]``: 64 x 64 tiles of one 4 KiB page each, so a
+# DETECTIVE RANGE touches a few pages whatever the map's width (row-major, a
+# 4096-wide map would touch a page per window row).
+TILE_BITS = 6
+TILE = 1 << TILE_BITS
+TILE_MASK = TILE - 1
+
+
+def new_status(width: int, height: int) -> np.ndarray:
+    """Step 1: every cell NEW, as tiles in an anonymous memory map.
+
+    The OS hands out its zero (NEW) pages on first touch, so making the array
+    costs the same for any map size, and the pages the robot never comes near
+    are never made.  (``np.zeros`` may instead clear all of it up front, when
+    the allocator reuses freed memory.)
+    """
+    th = (height + TILE_MASK) >> TILE_BITS
+    tw = (width + TILE_MASK) >> TILE_BITS
+    buf = mmap.mmap(-1, th * tw * TILE * TILE)
+    return np.frombuffer(buf, dtype=np.uint8).reshape(th, tw, TILE, TILE)
+
+
+def status_mask(status: np.ndarray, width: int, height: int, value: int) -> np.ndarray:
+    """Boolean ``(height, width)`` map of the cells whose tiled status is ``value``.
+
+    Converted one row of tiles at a time, so no second map-sized copy of the
+    status is made.
+    """
+    th, tw = status.shape[:2]
+    out = np.empty((th * TILE, tw * TILE), dtype=bool)
+    for ty in range(th):
+        row = status[ty].transpose(1, 0, 2).reshape(TILE, tw * TILE)
+        np.equal(row, value, out=out[ty * TILE:(ty + 1) * TILE])
+    return out[:height, :width]
 
 MOVE = 0
 UNREACHABLE = 1
@@ -66,17 +104,18 @@ def detective_window(rx, ry, r, w, h):
 
 @njit(cache=True)
 def search_detective_range(knowledge, status, rx, ry, gx, gy, r, diagonal,
-                           codes, g, parent, stamp, hk, ht, hn, closed, bins, genbox):
-    """Steps 2-7: one Dijkstra search from the robot inside range ``r``.
+                           codes, g, parent, stamp, hk, hn, closed, bins, genbox):
+    """Steps 2-7 and 9: one Dijkstra search from the robot inside range ``r``.
 
-    Returns ``(n_closed, found, hit_border, needed)``: ``found`` when the
-    SELECT list is non-empty or the goal was closed; ``needed`` > 0 (and
-    nothing searched) when the workspace is smaller than the window.
+    Returns ``(waypoint, n_closed, hit_border, needed)``: ``waypoint`` is the
+    window node Step 9 picks, -1 when the SELECT list is empty and the goal
+    was not closed; ``needed`` > 0 (and nothing searched) when the workspace
+    is smaller than the window.
     """
     h, w = knowledge.shape
     x0, y0, x1, y1 = detective_window(rx, ry, r, w, h)
     if (x1 - x0 + 3) * (y1 - y0 + 3) > g.shape[0]:
-        return 0, False, False, (x1 - x0 + 3) * (y1 - y0 + 3)
+        return -1, 0, False, (x1 - x0 + 3) * (y1 - y0 + 3)
     # Freespace assumption: unknown cells are searched as free.
     ww = build_codes(knowledge, True, x0, y0, x1, y1, codes)
     s = (ry - y0 + 1) * ww + (rx - x0 + 1)
@@ -85,48 +124,50 @@ def search_detective_range(knowledge, status, rx, ry, gx, gy, r, diagonal,
     t = ty * ww + tx if (x0 <= gx <= x1 and y0 <= gy <= y1) else -1
     gen = next_gen(stamp, genbox)
     n_closed, goal_closed, hit_border = grid_search(
-        codes, ww, s, t, tx, ty, diagonal, MODE_DIJKSTRA, False, g, parent, stamp, hk, ht, hn, closed, bins, gen)
-    found = goal_closed
-    # Step 6: a closed NEW cell goes to the SELECT list.
-    for i in range(n_closed):
-        if found:
-            break
-        u = closed[i]
-        if status[y0 - 1 + u // ww, x0 - 1 + u % ww] == NEW:
-            found = True
-    return n_closed, found, hit_border, 0
+        codes, ww, s, t, tx, ty, diagonal, MODE_DIJKSTRA, False, g, parent, stamp, hk, hn, closed, bins, gen)
+    if goal_closed:
+        return t, n_closed, hit_border, 0
+    return select_waypoint(status, stamp, gen, g, x0, y0, x1, y1, ww, gx, gy), n_closed, hit_border, 0
 
 
 @njit(cache=True)
-def select_waypoint(status, closed, n_closed, g, x0, y0, ww, gx, gy):
-    """Step 9: the SELECT cell nearest the GOAL by Eq. (2).
+def select_waypoint(status, stamp, gen, g, x0, y0, x1, y1, ww, gx, gy):
+    """Steps 6 and 9: the closed NEW cell (the SELECT list) nearest the GOAL
+    by Eq. (2); -1 when there is none.
 
-    Ties go to the lower path cost, then the lower (y, x).  If the goal was
-    closed it is the WAYPOINT, OLD or not.  Returns a window node, or -1 when
-    the SELECT list is empty.
+    Ties go to the lower path cost, then the lower (y, x): the window is
+    scanned in (y, x) order and only a strictly better cell replaces the best,
+    so no division by the row length is needed per cell.
     """
     best = -1
     best_d2 = 0
-    for i in range(n_closed):
-        u = closed[i]
-        x = x0 - 1 + u % ww
-        y = y0 - 1 + u // ww
-        if x == gx and y == gy:
-            return u
-        if status[y, x] != NEW:
-            continue
-        d2 = (gx - x) * (gx - x) + (gy - y) * (gy - y)  # Eq. (2), squared: exact
-        if best < 0 or d2 < best_d2:
-            best, best_d2 = u, d2
-        elif d2 == best_d2:
-            if g[u] < g[best] or (g[u] == g[best] and u < best):  # u < best <=> lower (y, x)
-                best = u
+    best_g = 0.0
+    for y in range(y0, y1 + 1):
+        row = (y - y0 + 1) * ww + 1 - x0
+        for x in range(x0, x1 + 1):
+            u = row + x
+            if stamp[u] != -gen or status[y >> TILE_BITS, x >> TILE_BITS, y & TILE_MASK, x & TILE_MASK] != NEW:
+                continue
+            d2 = (gx - x) * (gx - x) + (gy - y) * (gy - y)  # Eq. (2), squared: exact
+            if best < 0 or d2 < best_d2 or (d2 == best_d2 and g[u] < best_g):
+                best, best_d2, best_g = u, d2, g[u]
     return best
 
 
 @njit(cache=True)
+def mark_old(knowledge, status, stamp, gen, x0, y0, x1, y1, ww, observed_only):
+    """Step 11: every cell closed by search ``gen`` becomes OLD (with
+    ``observed_only``, only those the robot has observed)."""
+    for y in range(y0, y1 + 1):
+        row = (y - y0 + 1) * ww + 1 - x0
+        for x in range(x0, x1 + 1):
+            if stamp[row + x] == -gen and (not observed_only or knowledge[y, x] != UNKNOWN):
+                status[y >> TILE_BITS, x >> TILE_BITS, y & TILE_MASK, x & TILE_MASK] = OLD
+
+
+@njit(cache=True)
 def dpp_cycle(knowledge, status, rx, ry, gx, gy, r_set, diagonal, linear, observed_only,
-              codes, g, parent, stamp, hk, ht, hn, closed, bins, genbox, out):
+              codes, g, parent, stamp, hk, hn, closed, bins, genbox, out):
     """One D++ cycle (Fig. 4, steps 2-11) for a robot at (rx, ry).
 
     Writes ``out = [move_x, move_y, waypoint_x, waypoint_y, range_used,
@@ -136,19 +177,19 @@ def dpp_cycle(knowledge, status, rx, ry, gx, gy, r_set, diagonal, linear, observ
     """
     h, w = knowledge.shape
     # Step 2: the robot's cell is visited, hence OLD.
-    status[ry, rx] = OLD
+    status[ry >> TILE_BITS, rx >> TILE_BITS, ry & TILE_MASK, rx & TILE_MASK] = OLD
 
     # Steps 3-7 within the set DETECTIVE RANGE.
     r = r_set
-    n_closed, found, hit_border, needed = search_detective_range(
-        knowledge, status, rx, ry, gx, gy, r, diagonal, codes, g, parent, stamp, hk, ht, hn, closed, bins, genbox)
+    wp, n_closed, hit_border, needed = search_detective_range(
+        knowledge, status, rx, ry, gx, gy, r, diagonal, codes, g, parent, stamp, hk, hn, closed, bins, genbox)
     work = n_closed
     if needed > 0:
         out[6] = needed
         return NEED_CAPACITY
 
     # Step 8: SELECT is empty -> widen to the smallest R' > R that finds a NEW cell or the goal.
-    if not found:
+    if wp < 0:
         if not hit_border:
             out[5] = work
             return UNREACHABLE
@@ -158,13 +199,13 @@ def dpp_cycle(knowledge, status, rx, ry, gx, gy, r_set, diagonal, linear, observ
         step = 1
         while True:  # linear: R+1, R+2, ...; gallop: R+1, R+2, R+4, ...
             hi = min(hi + 1, r_max) if linear else min(r + step, r_max)
-            n_closed, found, hit_border, needed = search_detective_range(
-                knowledge, status, rx, ry, gx, gy, hi, diagonal, codes, g, parent, stamp, hk, ht, hn, closed, bins, genbox)
+            wp, n_closed, hit_border, needed = search_detective_range(
+                knowledge, status, rx, ry, gx, gy, hi, diagonal, codes, g, parent, stamp, hk, hn, closed, bins, genbox)
             work += n_closed
             if needed > 0:
                 out[6] = needed
                 return NEED_CAPACITY
-            if found:
+            if wp >= 0:
                 break
             if not hit_border:
                 out[5] = work
@@ -174,24 +215,23 @@ def dpp_cycle(knowledge, status, rx, ry, gx, gy, r_set, diagonal, linear, observ
         last = hi
         while hi - lo > 1:  # bisection: lo fails, hi succeeds
             mid = (lo + hi) // 2
-            n_closed, found, hit_border, needed = search_detective_range(
-                knowledge, status, rx, ry, gx, gy, mid, diagonal, codes, g, parent, stamp, hk, ht, hn, closed, bins, genbox)
+            wp, n_closed, hit_border, needed = search_detective_range(
+                knowledge, status, rx, ry, gx, gy, mid, diagonal, codes, g, parent, stamp, hk, hn, closed, bins, genbox)
             work += n_closed
             last = mid
-            if found:
+            if wp >= 0:
                 hi = mid
             else:
                 lo = mid
         if last != hi:  # Steps 9-11 need the search at R' itself
-            n_closed, found, hit_border, needed = search_detective_range(
-                knowledge, status, rx, ry, gx, gy, hi, diagonal, codes, g, parent, stamp, hk, ht, hn, closed, bins, genbox)
+            wp, n_closed, hit_border, needed = search_detective_range(
+                knowledge, status, rx, ry, gx, gy, hi, diagonal, codes, g, parent, stamp, hk, hn, closed, bins, genbox)
             work += n_closed
         r = hi
 
-    # Step 9: choose the WAYPOINT.
+    # Step 9: the WAYPOINT ``wp`` is that of the last search, the one at range r.
     x0, y0, x1, y1 = detective_window(rx, ry, r, w, h)
     ww = x1 - x0 + 3
-    wp = select_waypoint(status, closed, n_closed, g, x0, y0, ww, gx, gy)
 
     # Step 10: trace the parents from the WAYPOINT back to the robot.
     step_node = wp
@@ -199,12 +239,7 @@ def dpp_cycle(knowledge, status, rx, ry, gx, gy, r_set, diagonal, linear, observ
         step_node = parent[step_node]
 
     # Step 11: every cell closed in this cycle becomes OLD.
-    for i in range(n_closed):
-        u = closed[i]
-        x = x0 - 1 + u % ww
-        y = y0 - 1 + u // ww
-        if not observed_only or knowledge[y, x] != UNKNOWN:
-            status[y, x] = OLD
+    mark_old(knowledge, status, stamp, genbox[0], x0, y0, x1, y1, ww, observed_only)
 
     out[0] = x0 - 1 + step_node % ww
     out[1] = y0 - 1 + step_node // ww
@@ -248,13 +283,15 @@ class DPlusPlus:
         self.connectivity = connectivity
         self.mark_old = mark_old
         self.widening = widening
-        self.status = np.zeros((1, 1), dtype=np.uint8)
+        self.status = new_status(1, 1)
+        self._shape = (1, 1)
         self.goal: Cell = (0, 0)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
-        # Step 1: every cell is NEW (NEW = 0, so the zeroed pages come lazily
-        # from the OS and a large map costs nothing until the robot gets there).
-        self.status = np.zeros((height, width), dtype=np.uint8)
+        # Step 1: every cell is NEW (see new_status: a large map costs
+        # nothing until the robot gets there).
+        self.status = new_status(width, height)
+        self._shape = (height, width)
         self.goal = goal
         side = 2 * self.detective_range + 1
         self._ws = Workspace(Workspace.nodes_for(min(side, width), min(side, height)))
@@ -321,5 +358,6 @@ class DPlusPlus:
 
     @property
     def old_mask(self) -> np.ndarray:
-        """Boolean map of the OLD cells."""
-        return self.status == OLD
+        """Boolean ``(height, width)`` map of the OLD cells."""
+        h, w = self._shape
+        return status_mask(self.status, w, h, OLD)

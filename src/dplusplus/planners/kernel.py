@@ -109,110 +109,100 @@ def octile(x, y, gx, gy, diagonal):
 
 
 # --------------------------------------------------------------------------
-# OPEN list: a binary heap of (key, tie, node) with lazy deletion: an improved
-# node is pushed again and its stale entries are skipped when popped.  Keys sit
-# in the heap itself (no indirection into node arrays).  The tie is -g, so
-# equal keys go to the deeper node (the usual A* tie-break).
+# OPEN list: a binary heap of (key, node) with lazy deletion: an improved node
+# is pushed again and its stale entries are skipped when popped.  Keys sit in
+# the heap itself (no indirection into node arrays) and are compared alone:
+# order among equal keys is left to the callers (A*'s plateau stack below).
+# One float key per entry keeps the sift loops short and free of branches
+# that the CPU cannot predict, which is most of a grid A*'s time.
 # --------------------------------------------------------------------------
 @njit(cache=True)
-def _heap_push(hk, ht, hn, n, key, tie, node):
+def heap_push(hk, hn, n, key, node):
+    """Add ``(key, node)`` to the heap of size ``n``; returns the new size."""
     i = n
     while i > 0:
         p = (i - 1) >> 1
-        kp = hk[p]
-        if kp < key or (kp == key and ht[p] <= tie):
+        if key >= hk[p]:
             break
-        hk[i] = kp
-        ht[i] = ht[p]
+        hk[i] = hk[p]
         hn[i] = hn[p]
         i = p
     hk[i] = key
-    ht[i] = tie
     hn[i] = node
     return n + 1
 
 
 @njit(cache=True)
-def _heap_pop(hk, ht, hn, n):
-    """Remove the top entry (read it first from hn[0]); returns the new size."""
+def heap_pop(hk, hn, n):
+    """Remove the top entry (read it first from ``hn[0]``); returns the new size.
+
+    Floyd's variant: the hole at the root walks down to a leaf along the
+    smaller child (one comparison per level, computed without a branch), and
+    the last entry then sifts up from there, which is rarely more than a level.
+    """
     n -= 1
     key = hk[n]
-    tie = ht[n]
     node = hn[n]
     i = 0
-    while True:
-        c = 2 * i + 1
-        if c >= n:
-            break
-        if c + 1 < n and (hk[c + 1] < hk[c] or (hk[c + 1] == hk[c] and ht[c + 1] < ht[c])):
-            c += 1
-        kc = hk[c]
-        if kc > key or (kc == key and ht[c] >= tie):
-            break
-        hk[i] = kc
-        ht[i] = ht[c]
+    c = 1
+    while c + 1 < n:
+        c += hk[c + 1] < hk[c]
+        hk[i] = hk[c]
         hn[i] = hn[c]
         i = c
+        c = 2 * c + 1
+    if c < n:
+        hk[i] = hk[c]
+        hn[i] = hn[c]
+        i = c
+    while i > 0:
+        p = (i - 1) >> 1
+        if key >= hk[p]:
+            break
+        hk[i] = hk[p]
+        hn[i] = hn[p]
+        i = p
     hk[i] = key
-    ht[i] = tie
     hn[i] = node
     return n
 
 
 @njit(cache=True)
-def _heap_compact(hk, ht, hn, n, stamp, g, gen):
-    """Drop stale entries (closed nodes, superseded keys) and re-heapify."""
+def heap_open_nodes(hn, n, stamp, gen):
+    """Move the distinct OPEN nodes (``stamp == gen``) of the heap's ``n``
+    entries to ``hn[:m]`` and return ``m``; stale entries and duplicates go.
+
+    The caller re-pushes them with their current keys (``heap_push`` at size
+    ``i`` only writes ``hn[:i + 1]``, so it can refill the heap in place).
+    """
     m = 0
     for i in range(n):
         v = hn[i]
-        # An entry is live when its node is open and it carries the node's g.
-        if stamp[v] != gen or ht[i] != -g[v]:
+        if stamp[v] != gen:
             continue
-        stamp[v] = gen + 1  # first live entry of v: keep it, skip later duplicates
-        hk[m] = hk[i]
-        ht[m] = ht[i]
+        stamp[v] = gen + 1  # first entry of v: keep it, skip later duplicates
         hn[m] = v
         m += 1
     for i in range(m):
         stamp[hn[i]] = gen
-    n = 0
-    for i in range(m):
-        n = _heap_push(hk, ht, hn, n, hk[i], ht[i], hn[i])
-    return n
+    return m
 
 
 # --------------------------------------------------------------------------
 # The search
 # --------------------------------------------------------------------------
 @njit(cache=True)
-def legal_children(codes, u, ww, n_dirs, kids, costs):
-    """The children of node ``u`` with the step cost of Eq. (1).
-
-    Writes them to ``kids``/``costs`` and returns ``(count, hit_border)``;
-    ``hit_border`` tells whether a legal move was refused only because it left
-    the window.  No corner cutting: a diagonal needs both orthogonal cells.
-    """
-    n = 0
-    hit_border = False
-    for k in range(n_dirs):
-        v = u + DY[k] * ww + DX[k]
-        c = codes[v]
-        if c == C_BLOCKED:
-            continue
-        if k >= 4 and (codes[u + DX[k]] == C_BLOCKED or codes[u + DY[k] * ww] == C_BLOCKED):
-            continue
-        if c == C_OUTSIDE:
-            hit_border = True
-            continue
-        kids[n] = v
-        costs[n] = 1.0 if k < 4 else SQRT2
-        n += 1
-    return n, hit_border
+def move_offsets(ww):
+    """Node offsets ``DY[k] * ww + DX[k]`` of the eight moves in a padded window."""
+    off = np.empty(8, dtype=np.int64)
+    for k in range(8):
+        off[k] = DY[k] * ww + DX[k]
+    return off
 
 
 @njit(cache=True)
 def grid_search(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
-                g, parent, stamp, hk, ht, hn, closed, bins, gen):
+                g, parent, stamp, hk, hn, closed, bins, gen):
     """Dijkstra, A* or greedy best-first search on a padded window.
 
     ``mode`` is ``MODE_DIJKSTRA`` (key g), ``MODE_ASTAR`` (key g + h, h the
@@ -240,7 +230,7 @@ def grid_search(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
         return _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                                  closed, bins, gen)
     return _best_first(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
-                       g, parent, stamp, hk, ht, hn, closed, bins, gen)
+                       g, parent, stamp, hk, hn, closed, bins, gen)
 
 
 @njit(cache=True)
@@ -257,8 +247,7 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
     """
     cap = bins.shape[0] // 3
     n_dirs = 8 if diagonal else 4
-    kids = np.empty(8, dtype=np.int64)
-    costs = np.empty(8, dtype=np.float64)
+    off = move_offsets(ww)
     size = np.zeros(3, dtype=np.int64)
     bins[0] = s
     size[0] = 1
@@ -283,15 +272,30 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                 goal_closed = True
                 if stop_at_goal:
                     return n_closed, goal_closed, hit_border
-            n, hb = legal_children(codes, u, ww, n_dirs, kids, costs)
-            hit_border |= hb
             gu = g[u]
-            for j in range(n):
-                v = kids[j]
+            # The move rule of Eq. (1) and can_step, written out: as a helper
+            # taking the array it cost 6x (numba counts references to array
+            # arguments on every call).  A table of moves indexed by the
+            # blocked neighbours was 20% faster on uniformly random obstacles
+            # but 1.4-1.6x slower on the Moving AI maps, whose tests the CPU
+            # predicts well, so the tests stay.
+            for d in range(n_dirs):  # (k is the bucket)
+                v = u + off[d]
+                c = codes[v]
+                if c == C_BLOCKED:
+                    continue
+                if d >= 4:
+                    if codes[u + DX[d]] == C_BLOCKED or codes[u + DY[d] * ww] == C_BLOCKED:
+                        continue
+                    ng = gu + SQRT2
+                else:
+                    ng = gu + 1.0
+                if c == C_OUTSIDE:
+                    hit_border = True
+                    continue
                 sv = stamp[v]
                 if sv == -gen:
                     continue
-                ng = gu + costs[j]
                 if sv != gen or ng < g[v]:
                     b = int(ng)
                     # one entry per node and bucket: an improvement within the
@@ -313,23 +317,21 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
 
 @njit(cache=True)
 def _best_first(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
-                g, parent, stamp, hk, ht, hn, closed, stack, gen):
+                g, parent, stamp, hk, hn, closed, stack, gen):
     """A* or greedy best-first search with a binary heap as the OPEN list.
 
     Children whose key equals the key being expanded skip the heap: they go on
-    a LIFO ``stack`` that is emptied before the heap is popped again.  For A*
-    their key is the least in OPEN and their g exceeds that of every other
-    OPEN node with the same f, so this is exactly the heap's order (f, then
-    larger g), without heap operations along the plateaus of an octile
-    heuristic.  (Greedy search has no optimality to keep; the stack only
-    changes its order among equal h.)
+    a LIFO ``stack`` that is emptied before the heap is popped again.  Their
+    key is the least in OPEN, so the order of keys is kept; among equal f the
+    stack expands the deepest node first (the usual A* tie-break), along the
+    plateaus of an octile heuristic, without heap operations.  Any order among
+    equal keys keeps A* optimal: the heap itself does not compare ties.
     """
     wg = 0.0 if mode == MODE_GREEDY else 1.0
     n_dirs = 8 if diagonal else 4
-    kids = np.empty(8, dtype=np.int64)
-    costs = np.empty(8, dtype=np.float64)
+    off = move_offsets(ww)
     cap = hk.shape[0]
-    n_open = _heap_push(hk, ht, hn, 0, octile(s % ww, s // ww, tx, ty, diagonal), 0.0, s)
+    n_open = heap_push(hk, hn, 0, octile(s % ww, s // ww, tx, ty, diagonal), s)
     n_stack = 0
     f_cur = 0.0
     n_closed = 0
@@ -344,7 +346,7 @@ def _best_first(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
         else:
             u = hn[0]
             f_cur = hk[0]
-            n_open = _heap_pop(hk, ht, hn, n_open)
+            n_open = heap_pop(hk, hn, n_open)
         if stamp[u] != gen:
             continue  # a stale entry of a node closed already
         stamp[u] = -gen
@@ -355,34 +357,47 @@ def _best_first(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
             if stop_at_goal:
                 break
         if n_open + 8 > cap:
-            n_open = _heap_compact(hk, ht, hn, n_open, stamp, g, gen)
+            # Rebuild the heap from the distinct OPEN nodes (<= n of them).
+            m = heap_open_nodes(hn, n_open, stamp, gen)
+            n_open = 0
+            for i in range(m):
+                v = hn[i]
+                n_open = heap_push(hk, hn, n_open, wg * g[v] + octile(v % ww, v // ww, tx, ty, diagonal), v)
             if n_open + 8 > cap:  # cannot happen with the Workspace's 2n + 8
                 raise MemoryError("OPEN list buffer too small")
 
-        # Expand its children with the cost of Eq. (1).
-        n, hb = legal_children(codes, u, ww, n_dirs, kids, costs)
-        hit_border |= hb
+        # Expand its children with the cost of Eq. (1) (the move rule is
+        # written out as in _dijkstra_buckets).
         gu = g[u]
         ux = u % ww
         uy = u // ww
-        for j in range(n):
-            v = kids[j]
+        for k in range(n_dirs):
+            v = u + off[k]
+            c = codes[v]
+            if c == C_BLOCKED:
+                continue
+            if k >= 4:
+                if codes[u + DX[k]] == C_BLOCKED or codes[u + DY[k] * ww] == C_BLOCKED:
+                    continue
+                ng = gu + SQRT2
+            else:
+                ng = gu + 1.0
+            if c == C_OUTSIDE:
+                hit_border = True
+                continue
             sv = stamp[v]
             if sv == -gen:
-                continue
-            ng = gu + costs[j]
+                continue  # closed (greedy search may find a shorter way to it: not reopened)
             if sv != gen or ng < g[v]:
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
-                d = v - u
-                key = wg * ng + octile(ux + (d + ww + 1) % ww - 1, uy + (d + ww + 1) // ww - 1,
-                                       tx, ty, diagonal)
+                key = wg * ng + octile(ux + DX[k], uy + DY[k], tx, ty, diagonal)
                 if key == f_cur:
                     stack[n_stack] = v
                     n_stack += 1
                 else:
-                    n_open = _heap_push(hk, ht, hn, n_open, key, -ng, v)
+                    n_open = heap_push(hk, hn, n_open, key, v)
     return n_closed, goal_closed, hit_border
 
 
@@ -466,14 +481,13 @@ class Workspace:
         # Lazy deletion keeps stale entries; 2n + 8 bounds the heap because it
         # is compacted (to <= n live entries) whenever it is nearly full.
         self.hk = np.empty(2 * n + 8, dtype=np.float64)
-        self.ht = np.empty(2 * n + 8, dtype=np.float64)
         self.hn = np.empty(2 * n + 8, dtype=np.int32)
         self.genbox = np.zeros(1, dtype=np.int64)
 
     @property
     def arrays(self) -> tuple:
         """The arrays in the order ``grid_search`` takes them after its scalars."""
-        return (self.g, self.parent, self.stamp, self.hk, self.ht, self.hn, self.closed, self.bins)
+        return (self.g, self.parent, self.stamp, self.hk, self.hn, self.closed, self.bins)
 
     @property
     def nbytes(self) -> int:

@@ -49,7 +49,7 @@ from numba import njit
 
 from ._local_search import PathFollower
 from .base import Cell, Decision
-from .kernel import (DX, DY, SQRT2, Workspace, _heap_compact, _heap_pop, _heap_push, can_step,
+from .kernel import (DX, DY, SQRT2, Workspace, heap_open_nodes, heap_pop, heap_push, can_step,
                      next_gen, octile, trace_path)
 
 MOVE = 0
@@ -208,14 +208,14 @@ def lrta_decide(knowledge, h, rx, ry, gx, gy, diagonal, depth, sx, sy, sg, sf, s
 # --------------------------------------------------------------------------
 @njit(cache=True)
 def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
-                    g, parent, stamp, hk, ht, hn, closed, gen):
+                    g, parent, stamp, hk, hn, closed, gen):
     """A* from the robot on the knowledge, ordered by g + (learned) h.
 
     As in both papers, the search stops when the state it would expand next
     is the goal or when it has expanded ``lookahead`` states; that next state
     (s_bar) stays in OPEN.  Nodes are map indices ``y * width + x``; a node is
-    open when ``stamp == gen`` and closed when ``stamp == -gen``; equal f goes
-    to the larger g (the kernel's tie-break).
+    open when ``stamp == gen`` and closed when ``stamp == -gen``; the kernel's
+    heap leaves the order among equal f unspecified (neither paper fixes it).
 
     Returns
     -------
@@ -236,21 +236,25 @@ def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
     stamp[s] = gen
     g[s] = 0.0
     parent[s] = -1
-    n_open = _heap_push(hk, ht, hn, 0, hf[s], 0.0, s)
+    n_open = heap_push(hk, hn, 0, hf[s], s)
     n_closed = 0
     while n_open > 0:
         u = hn[0]
         if stamp[u] != gen:  # a stale entry of a node closed already
-            n_open = _heap_pop(hk, ht, hn, n_open)
+            n_open = heap_pop(hk, hn, n_open)
             continue
         if u == t or n_closed >= lookahead:
             return n_closed, u, n_open
-        n_open = _heap_pop(hk, ht, hn, n_open)
+        n_open = heap_pop(hk, hn, n_open)
         stamp[u] = -gen
         closed[n_closed] = u
         n_closed += 1
         if n_open + 8 > cap:
-            n_open = _heap_compact(hk, ht, hn, n_open, stamp, g, gen)
+            m = heap_open_nodes(hn, n_open, stamp, gen)
+            n_open = 0
+            for i in range(m):
+                v = hn[i]
+                n_open = heap_push(hk, hn, n_open, g[v] + hf[v], v)
         ux = u % w
         uy = u // w
         gu = g[u]
@@ -266,13 +270,13 @@ def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
-                n_open = _heap_push(hk, ht, hn, n_open, ng + hf[v], -ng, v)
+                n_open = heap_push(hk, hn, n_open, ng + hf[v], v)
     return n_closed, -1, 0
 
 
 @njit(cache=True)
 def lss_dijkstra_update(knowledge, h, diagonal, closed, n_closed, n_open, hsave,
-                        g, stamp, hk, ht, hn, gen, dk, dt, dn):
+                        g, stamp, hk, hn, gen, dk, dn):
     """LSS-LRTA*'s Dijkstra() over the local search space (Koenig & Sun 2009).
 
     Every closed state gets h := inf; then, from the OPEN states of the A*
@@ -283,7 +287,7 @@ def lss_dijkstra_update(knowledge, h, diagonal, closed, n_closed, n_open, hsave,
     predecessors of a state are its successors.  Finally
     h(s) := max(old h(s), new h(s)) (see the module docstring).
 
-    ``dk``/``dt``/``dn`` is this search's own heap: it holds the <= 8 *
+    ``dk``/``dn`` is this search's own heap: it holds the <= 8 *
     ``n_closed`` OPEN states plus at most one entry per (closed state,
     neighbour) improvement, so ``16 * lookahead + 16`` entries always suffice
     (the A*'s heap is bounded by the map, not the lookahead).
@@ -293,11 +297,11 @@ def lss_dijkstra_update(knowledge, h, diagonal, closed, n_closed, n_open, hsave,
     hf = h.reshape(-1)
     # OPEN := the A*'s OPEN states, one entry each (compaction drops the
     # stale duplicates), keyed by h.
-    m = _heap_compact(hk, ht, hn, n_open, stamp, g, gen)
+    m = heap_open_nodes(hn, n_open, stamp, gen)
     n = 0
     for i in range(m):
         v = hn[i]
-        n = _heap_push(dk, dt, dn, n, hf[v], 0.0, v)
+        n = heap_push(dk, dn, n, hf[v], v)
     for i in range(n_closed):
         u = closed[i]
         hsave[i] = hf[u]
@@ -306,7 +310,7 @@ def lss_dijkstra_update(knowledge, h, diagonal, closed, n_closed, n_open, hsave,
     while left > 0 and n > 0:
         u = dn[0]
         key = dk[0]
-        n = _heap_pop(dk, dt, dn, n)
+        n = heap_pop(dk, dn, n)
         if key != hf[u]:
             continue  # stale: h(u) was lowered after this entry was pushed
         if stamp[u] == -gen:  # u in CLOSED: delete it from CLOSED
@@ -324,7 +328,7 @@ def lss_dijkstra_update(knowledge, h, diagonal, closed, n_closed, n_open, hsave,
             nh = hu + (1.0 if k < 4 else SQRT2)
             if nh < hf[v]:
                 hf[v] = nh
-                n = _heap_push(dk, dt, dn, n, nh, 0.0, v)
+                n = heap_push(dk, dn, n, nh, v)
     for i in range(n_closed):
         u = closed[i]
         if hsave[i] > hf[u]:
@@ -444,7 +448,6 @@ class _LocalSearchSpaceAgent:
         kk = min(self.lookahead, width * height)
         self._hsave = np.empty(kk, dtype=np.float64)
         self._dk = np.empty(16 * kk + 16, dtype=np.float64)
-        self._dt = np.empty(16 * kk + 16, dtype=np.float64)
         self._dn = np.empty(16 * kk + 16, dtype=np.int32)
         self._follow.clear()
         self._target = None
@@ -466,7 +469,7 @@ class _LocalSearchSpaceAgent:
         n_closed, best, n_open = lookahead_astar(
             knowledge, self.h, robot[0], robot[1], self.goal[0], self.goal[1],
             self.connectivity == 8, self.lookahead,
-            ws.g, ws.parent, ws.stamp, ws.hk, ws.ht, ws.hn, ws.closed, gen)
+            ws.g, ws.parent, ws.stamp, ws.hk, ws.hn, ws.closed, gen)
         if best < 0:
             self._follow.clear()
             return Decision(None, "unreachable", int(n_closed))
@@ -503,8 +506,8 @@ class LSSLRTAStar(_LocalSearchSpaceAgent):
                gen: int) -> None:
         ws = self._ws
         lss_dijkstra_update(knowledge, self.h, self.connectivity == 8, ws.closed, n_closed,
-                            n_open, self._hsave, ws.g, ws.stamp, ws.hk, ws.ht, ws.hn, gen,
-                            self._dk, self._dt, self._dn)
+                            n_open, self._hsave, ws.g, ws.stamp, ws.hk, ws.hn, gen,
+                            self._dk, self._dn)
 
 
 class RTAAStar(_LocalSearchSpaceAgent):
