@@ -210,3 +210,18 @@ def test_old_mask_across_status_tiles():
     near = (np.abs(xs[:, None] - traj[None, :, 0]) <= 3) & (np.abs(ys[:, None] - traj[None, :, 1]) <= 3)
     assert near.any(axis=1).all()
     assert not old[0:60, 0:60].all()  # far from the diagonal run, cells stay NEW
+
+
+def test_status_map_is_private_to_the_process():
+    # The tiled status lives in an anonymous memory map: it must be private, so
+    # that a forked copy of a planner (a worker process) cannot write into ours.
+    import os
+
+    p = DPlusPlus(2)
+    p.reset(70, 70, (0, 0), (69, 69))
+    pid = os.fork()
+    if pid == 0:  # the child marks everything OLD and leaves
+        p.status[:] = OLD
+        os._exit(0)
+    os.waitpid(pid, 0)
+    assert not p.old_mask.any()

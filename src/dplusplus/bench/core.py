@@ -67,12 +67,12 @@ def dpp_cycles(grid: Grid, r: int, cycles: int) -> np.ndarray:
     the upper-right one for at most ``cycles`` moves.
 
     Only cycles that searched count: once a cycle has traced a path to the
-    goal, the robot follows it without searching (``range_used == 0``), and
+    goal, the robot follows it without searching (``closed == 0``), and
     those near-free cycles would pull the median down.
     """
     res = navigate(grid, (1, grid.height - 2), (grid.width - 2, 1), DPlusPlus(r),
                    max_steps=cycles)
-    searched = np.asarray(res.cycles.range_used) > 0
+    searched = np.asarray(res.cycles.closed) > 0
     return np.asarray(res.cycles.compute_s)[searched]
 
 
@@ -115,9 +115,10 @@ def known_map_suite(root: Path, n_problems: int, maps=KNOWN_MAPS) -> list[dict]:
             recs = [rec for _, rec in runs["pyastar2d"][1]]
             row["pyastar2d"] = {
                 "median_s": float(np.median([rec["query_s"] for rec in recs])),
-                "longer_than_optimal": int(sum(rec["length"] > p.optimal + 0.01
+                # no path (length None) counts as longer than the optimum
+                "longer_than_optimal": int(sum(rec["length"] is None or rec["length"] > p.optimal + 0.01
                                                for rec, p in zip(recs, probs))),
-                "paths_cutting_corners": int(sum(rec["corner_cuts"] > 0 for rec in recs))}
+                "paths_cutting_corners": int(sum((rec["corner_cuts"] or 0) > 0 for rec in recs))}
         rows.append(row)
     return rows
 

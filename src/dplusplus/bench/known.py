@@ -281,13 +281,15 @@ def run_pyastar(grid, probs: list, repeats: int = FAST_REPEATS) -> tuple[float, 
 
 def run_astar_side_by_side(grid, probs: list) -> dict[str, tuple[float, list[tuple[int, dict]]]]:
     """Our A* and pyastar2d in alternating rounds: each round runs every
-    problem once with ours, then once with pyastar2d; per problem the fastest
-    of the ``FAST_REPEATS`` rounds is kept.  A drift of this shared machine's
+    problem once with one side, then once with the other (ours first in even
+    rounds); per problem the fastest of the ``FAST_REPEATS`` rounds is kept.  A drift of this shared machine's
     speed then reaches both sides alike instead of skewing their ratio."""
     runs: dict[str, list] = {"dpp-astar": [], "pyastar2d": []}
-    for _ in range(FAST_REPEATS):
-        runs["dpp-astar"].append(run_ours("astar", grid, probs, repeats=1))
-        runs["pyastar2d"].append(run_pyastar(grid, probs, repeats=1))
+    for k in range(FAST_REPEATS):
+        # who goes first alternates too, so neither side always runs on the other's caches
+        for peer in (("dpp-astar", "pyastar2d") if k % 2 == 0 else ("pyastar2d", "dpp-astar")):
+            runs[peer].append(run_ours("astar", grid, probs, repeats=1) if peer == "dpp-astar"
+                              else run_pyastar(grid, probs, repeats=1))
     out = {}
     for peer, rounds in runs.items():
         recs = []

@@ -71,7 +71,9 @@ def new_status(width: int, height: int) -> np.ndarray:
     """
     th = (height + TILE_MASK) >> TILE_BITS
     tw = (width + TILE_MASK) >> TILE_BITS
-    buf = mmap.mmap(-1, th * tw * TILE * TILE)
+    # Private: a forked copy of the planner must not share its NEW/OLD map.
+    buf = mmap.mmap(-1, th * tw * TILE * TILE, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS,
+                    prot=mmap.PROT_READ | mmap.PROT_WRITE)
     return np.frombuffer(buf, dtype=np.uint8).reshape(th, tw, TILE, TILE)
 
 

@@ -322,10 +322,11 @@ def _best_first(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
 
     Children whose key equals the key being expanded skip the heap: they go on
     a LIFO ``stack`` that is emptied before the heap is popped again.  Their
-    key is the least in OPEN, so the order of keys is kept; among equal f the
-    stack expands the deepest node first (the usual A* tie-break), along the
-    plateaus of an octile heuristic, without heap operations.  Any order among
-    equal keys keeps A* optimal: the heap itself does not compare ties.
+    key is the least in OPEN, so the order of keys is kept, and the nodes
+    generated along a plateau of the octile heuristic are expanded LIFO
+    (deepest first) without heap operations.  Entries of equal key in the heap
+    come out in no particular order: any order among equal keys keeps A*
+    optimal, and the heap does not compare ties.
     """
     wg = 0.0 if mode == MODE_GREEDY else 1.0
     n_dirs = 8 if diagonal else 4

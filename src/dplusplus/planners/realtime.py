@@ -37,7 +37,10 @@ distance, (b) stop after ``lookahead`` expansions or when the goal is about to
 be expanded, leaving OPEN intact so the best OPEN state can be read, and
 (c) touch only what it expands, not build a padded window of the map first.
 :func:`lookahead_astar` is that search; it reuses the kernel's move rule,
-heap, heap compaction, generation stamps and :class:`Workspace`.
+generation stamps and :class:`Workspace`.  Its OPEN list is a heap of
+(f, -g) pairs, so that equal f goes to the larger g as in A* with the usual
+tie-break: the kernel's heap compares f alone, and that left LSS-LRTA* and
+RTAA* about 5% more moves on random maps (measured, lookahead 7).
 """
 
 from __future__ import annotations
@@ -204,18 +207,65 @@ def lrta_decide(knowledge, h, rx, ry, gx, gy, diagonal, depth, sx, sy, sg, sf, s
 
 
 # --------------------------------------------------------------------------
+# The lookahead A*'s OPEN list: a binary heap of (f, tie, node), ordered by f
+# and then by tie = -g (the deeper node first), with lazy deletion.
+# --------------------------------------------------------------------------
+@njit(cache=True)
+def _tied_push(hk, ht, hn, n, key, tie, node):
+    i = n
+    while i > 0:
+        p = (i - 1) >> 1
+        if hk[p] < key or (hk[p] == key and ht[p] <= tie):
+            break
+        hk[i] = hk[p]
+        ht[i] = ht[p]
+        hn[i] = hn[p]
+        i = p
+    hk[i] = key
+    ht[i] = tie
+    hn[i] = node
+    return n + 1
+
+
+@njit(cache=True)
+def _tied_pop(hk, ht, hn, n):
+    """Remove the top entry (read it first from ``hn[0]``); returns the new size."""
+    n -= 1
+    key = hk[n]
+    tie = ht[n]
+    node = hn[n]
+    i = 0
+    while True:
+        c = 2 * i + 1
+        if c >= n:
+            break
+        if c + 1 < n and (hk[c + 1] < hk[c] or (hk[c + 1] == hk[c] and ht[c + 1] < ht[c])):
+            c += 1
+        if hk[c] > key or (hk[c] == key and ht[c] >= tie):
+            break
+        hk[i] = hk[c]
+        ht[i] = ht[c]
+        hn[i] = hn[c]
+        i = c
+    hk[i] = key
+    ht[i] = tie
+    hn[i] = node
+    return n
+
+
+# --------------------------------------------------------------------------
 # LSS-LRTA* and RTAA*: bounded A*, then learning over the local search space
 # --------------------------------------------------------------------------
 @njit(cache=True)
 def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
-                    g, parent, stamp, hk, hn, closed, gen):
+                    g, parent, stamp, hk, ht, hn, closed, gen):
     """A* from the robot on the knowledge, ordered by g + (learned) h.
 
     As in both papers, the search stops when the state it would expand next
     is the goal or when it has expanded ``lookahead`` states; that next state
     (s_bar) stays in OPEN.  Nodes are map indices ``y * width + x``; a node is
-    open when ``stamp == gen`` and closed when ``stamp == -gen``; the kernel's
-    heap leaves the order among equal f unspecified (neither paper fixes it).
+    open when ``stamp == gen`` and closed when ``stamp == -gen``; equal f goes
+    to the larger g.
 
     Returns
     -------
@@ -236,16 +286,16 @@ def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
     stamp[s] = gen
     g[s] = 0.0
     parent[s] = -1
-    n_open = heap_push(hk, hn, 0, hf[s], s)
+    n_open = _tied_push(hk, ht, hn, 0, hf[s], 0.0, s)
     n_closed = 0
     while n_open > 0:
         u = hn[0]
         if stamp[u] != gen:  # a stale entry of a node closed already
-            n_open = heap_pop(hk, hn, n_open)
+            n_open = _tied_pop(hk, ht, hn, n_open)
             continue
         if u == t or n_closed >= lookahead:
             return n_closed, u, n_open
-        n_open = heap_pop(hk, hn, n_open)
+        n_open = _tied_pop(hk, ht, hn, n_open)
         stamp[u] = -gen
         closed[n_closed] = u
         n_closed += 1
@@ -254,7 +304,7 @@ def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
             n_open = 0
             for i in range(m):
                 v = hn[i]
-                n_open = heap_push(hk, hn, n_open, g[v] + hf[v], v)
+                n_open = _tied_push(hk, ht, hn, n_open, g[v] + hf[v], -g[v], v)
         ux = u % w
         uy = u // w
         gu = g[u]
@@ -270,7 +320,7 @@ def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
-                n_open = heap_push(hk, hn, n_open, ng + hf[v], v)
+                n_open = _tied_push(hk, ht, hn, n_open, ng + hf[v], -ng, v)
     return n_closed, -1, 0
 
 
@@ -448,6 +498,7 @@ class _LocalSearchSpaceAgent:
         kk = min(self.lookahead, width * height)
         self._hsave = np.empty(kk, dtype=np.float64)
         self._dk = np.empty(16 * kk + 16, dtype=np.float64)
+        self._ht = np.empty(self._ws.hk.shape[0], dtype=np.float64)  # the A*'s ties
         self._dn = np.empty(16 * kk + 16, dtype=np.int32)
         self._follow.clear()
         self._target = None
@@ -469,7 +520,7 @@ class _LocalSearchSpaceAgent:
         n_closed, best, n_open = lookahead_astar(
             knowledge, self.h, robot[0], robot[1], self.goal[0], self.goal[1],
             self.connectivity == 8, self.lookahead,
-            ws.g, ws.parent, ws.stamp, ws.hk, ws.hn, ws.closed, gen)
+            ws.g, ws.parent, ws.stamp, ws.hk, self._ht, ws.hn, ws.closed, gen)
         if best < 0:
             self._follow.clear()
             return Decision(None, "unreachable", int(n_closed))
