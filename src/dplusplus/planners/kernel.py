@@ -137,7 +137,7 @@ def heap_pop(hk, hn, n):
     """Remove the top entry (read it first from ``hn[0]``); returns the new size.
 
     Floyd's variant: the hole at the root walks down to a leaf along the
-    smaller child (one comparison per level, computed without a branch), and
+    smaller child (one comparison per level, added to the index: no branch), and
     the last entry then sifts up from there, which is rarely more than a level.
     """
     n -= 1
