@@ -90,7 +90,7 @@ def known_map_suite(root: Path, n_problems: int, maps=KNOWN_MAPS) -> list[dict]:
     from ..world.io import load_map
     from . import known
 
-    has_pyastar = known._available("pyastar2d")
+    has_pyastar = known.available("pyastar2d")
     rows = []
     for label, map_file, scen_file in maps:
         if not (root / map_file).is_file():

@@ -282,8 +282,9 @@ def run_pyastar(grid, probs: list, repeats: int = FAST_REPEATS) -> tuple[float, 
 def run_astar_side_by_side(grid, probs: list) -> dict[str, tuple[float, list[tuple[int, dict]]]]:
     """Our A* and pyastar2d in alternating rounds: each round runs every
     problem once with one side, then once with the other (ours first in even
-    rounds); per problem the fastest of the ``FAST_REPEATS`` rounds is kept.  A drift of this shared machine's
-    speed then reaches both sides alike instead of skewing their ratio."""
+    rounds); per problem the fastest of the ``FAST_REPEATS`` rounds is kept.
+    A drift of this shared machine's speed then reaches both sides alike
+    instead of skewing their ratio."""
     runs: dict[str, list] = {"dpp-astar": [], "pyastar2d": []}
     for k in range(FAST_REPEATS):
         # who goes first alternates too, so neither side always runs on the other's caches
@@ -375,7 +376,8 @@ def run_networkx(algo: str, graph, grid, probs: list, budget: float | None) -> l
     return _budgeted(probs, budget, solve)
 
 
-def _available(module: str) -> bool:
+def available(module: str) -> bool:
+    """Whether ``module`` (a peer library) can be imported."""
     try:
         __import__(module)
         return True
@@ -404,7 +406,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     wanted = FAST_PEERS if ctx.quick else PEERS
     libs = {"pyastar2d": "pyastar2d", "pathfinding-astar": "pathfinding",
             "scipy-dijkstra": "scipy", "networkx-astar": "networkx", "networkx-dijkstra": "networkx"}
-    missing = sorted({libs[p] for p in wanted if p in libs and not _available(libs[p])})
+    missing = sorted({libs[p] for p in wanted if p in libs and not available(libs[p])})
     peers = [p for p in wanted if p not in libs or libs[p] not in missing]
 
     warm_up()
