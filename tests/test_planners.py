@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dplusplus import Grid, GridSearch, Problem, plan
-from dplusplus.planners.kernel import path_length
+from dplusplus.planners.kernel import _compact_heap, heap_pop, heap_push, octile, path_length
 from dplusplus.simulation.navigate import check_move
 from dplusplus.world.io import load_map
 from dplusplus.world.movingai import read_scen, scen_map_path
@@ -135,17 +135,41 @@ def test_planner_reuses_its_workspace_across_queries():
     assert planner._ws is ws  # no per-query allocation of map-sized arrays
 
 
-def test_heap_compaction_keeps_results_exact(movingai):
-    # A tiny OPEN-list buffer (A*'s live OPEN set here peaks at 200-220
-    # entries) forces the stale-entry compaction often.  Dijkstra has no heap.
-    cap = 230
-    problems = read_scen(movingai / "dao" / "arena.map.scen")
+def test_heap_compaction_keeps_each_open_node_once_with_its_key():
+    # 30 nodes pushed with stale keys and duplicates; 10 of them then closed.
+    rng = np.random.default_rng(3)
+    ww, gen, n = 40, 7, 30
+    stamp = np.full(ww * ww, gen, dtype=np.int32)
+    g = rng.random(ww * ww) * 50
+    nodes = rng.choice(np.arange(ww + 1, ww * ww - ww - 1), n, replace=False).astype(np.int32)
+    hk, hn = np.empty(200), np.empty(200, dtype=np.int32)
+    size = 0
+    for v in np.concatenate([nodes, nodes[:20], nodes[:5]]):
+        size = heap_push(hk, hn, size, float(rng.random() * 100), v)  # keys to be replaced
+    stamp[nodes[20:]] = -gen
+    size = _compact_heap(hk, hn, size, stamp, gen, g, 1.0, ww, 3, 4, True)
+    popped = []
+    while size:
+        popped.append((hk[0], int(hn[0])))
+        size = heap_pop(hk, hn, size)
+    assert sorted(v for _, v in popped) == sorted(nodes[:20].tolist())  # open ones, once each
+    assert [k for k, _ in popped] == sorted(k for k, _ in popped)
+    for k, v in popped:
+        assert k == pytest.approx(g[v] + octile(v % ww, v // ww, 3, 4, True))
+    assert (stamp[nodes[:20]] == gen).all()  # the dedup marks are undone
+
+
+def test_small_heap_buffer_keeps_astar_exact(movingai):
+    # A tiny OPEN-list buffer forces the stale-entry compaction inside the
+    # search: on these 20 problems A*'s lowest-bucket heap compacts once at
+    # 54 entries (counted with NUMBA_DISABLE_JIT); at 48 its live entries
+    # alone overflow.  (Greedy search shares _compact_heap, tested above.)
+    problems = read_scen(movingai / "dao" / "arena.map.scen")[-20:]
     grid = load_map(scen_map_path(movingai / "dao" / "arena.map.scen", problems))
     planner = GridSearch("astar")
     planner.load(grid.state)
-    ws = planner._ws
-    ws.hk, ws.hn = np.empty(cap), np.empty(cap, dtype=np.int32)
-    for p in problems[-20:]:
+    planner._ws.hk, planner._ws.hn = np.empty(54), np.empty(54, dtype=np.int32)
+    for p in problems:
         path, _ = planner.search_loaded(p.start, p.goal)
         assert abs(path_length(path) - p.optimal) <= 0.01
 

@@ -229,8 +229,11 @@ def grid_search(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
     if mode == MODE_DIJKSTRA:
         return _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                                  closed, bins, gen)
-    return _best_first(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
-                       g, parent, stamp, hk, hn, closed, bins, gen)
+    if mode == MODE_ASTAR:
+        return _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
+                              g, parent, stamp, hk, hn, closed, bins, gen)
+    return _greedy_best_first(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
+                              g, parent, stamp, hk, hn, closed, bins, gen)
 
 
 @njit(cache=True)
@@ -245,7 +248,7 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
     the set of closed cells are exactly a heap Dijkstra's; only the order of
     closing within a bucket, and the parent among equal-cost paths, may differ.
     """
-    cap = bins.shape[0] // 3
+    cap = g.shape[0]
     n_dirs = 8 if diagonal else 4
     off = move_offsets(ww)
     size = np.zeros(3, dtype=np.int64)
@@ -316,38 +319,128 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
 
 
 @njit(cache=True)
-def _best_first(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
-                g, parent, stamp, hk, hn, closed, stack, gen):
-    """A* or greedy best-first search with a binary heap as the OPEN list.
+def _compact_heap(hk, hn, n_open, stamp, gen, g, wg, ww, tx, ty, diagonal):
+    """Rebuild the heap from its distinct OPEN nodes (<= n of them) with their
+    current keys ``wg * g + h``; returns the new size."""
+    m = heap_open_nodes(hn, n_open, stamp, gen)
+    n_open = 0
+    for i in range(m):
+        v = hn[i]
+        n_open = heap_push(hk, hn, n_open, wg * g[v] + octile(v % ww, v // ww, tx, ty, diagonal), v)
+    if n_open + 8 > hk.shape[0]:  # cannot happen with the Workspace's 2n + 8
+        raise MemoryError("OPEN list buffer too small")
+    return n_open
 
-    Children whose key equals the key being expanded skip the heap: they go on
-    a LIFO ``stack`` that is emptied before the heap is popped again.  Their
-    key is the least in OPEN, so the order of keys is kept, and the nodes
-    generated along a plateau of the octile heuristic are expanded LIFO
-    (deepest first) without heap operations.  Entries of equal key in the heap
-    come out in no particular order: any order among equal keys keeps A*
-    optimal, and the heap does not compare ties.
+
+# A*'s OPEN list: buckets of f-width 1 / BUCKETS_PER_UNIT in a circular array.
+# The heuristics here are consistent, so a child's key lies in
+# [f_cur, f_cur + 2 * step]: every OPEN key is within 2 sqrt(2) < 4 of the key
+# being expanded, and 4 units of buckets hold all of OPEN with no collision.
+# Only the lowest bucket is ordered, by a heap; the others are linked lists.
+BUCKETS_PER_UNIT = 4096
+N_BUCKETS = 4 * BUCKETS_PER_UNIT
+BUCKET_MASK = N_BUCKETS - 1
+N_BUCKET_WORDS = N_BUCKETS // 32  # the bitmap of non-empty buckets, 32 bits a word
+IN_HEAP = -(N_BUCKETS + 1)  # link mark of a node in the lowest bucket (heap or plateau stack)
+
+
+def bins_size(n: int) -> int:
+    """Length of the Workspace's ``bins``: Dijkstra's three cost buckets of
+    ``n`` each, or A*'s plateau stack and the two links of each node, then
+    A*'s bucket heads and their bitmap."""
+    return 3 * n + N_BUCKETS + N_BUCKET_WORDS
+
+
+@njit(cache=True)
+def _next_bucket(bitmap, slot):
+    """The first non-empty bucket at or after ``slot``, circularly; -1 if none."""
+    wi = slot >> 5
+    word = bitmap[wi] & (np.uint32(0xFFFFFFFF) << np.uint32(slot & 31))
+    for _ in range(N_BUCKET_WORDS + 1):
+        if word != 0:
+            w = np.int64(word)
+            low = w & -w  # the lowest set bit, a power of two: log2 is exact
+            return ((wi << 5) + int(math.log2(low))) & BUCKET_MASK
+        wi = (wi + 1) % N_BUCKET_WORDS
+        word = bitmap[wi]
+    return -1
+
+
+@njit(cache=True)
+def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
+                   g, parent, stamp, hk, hn, closed, bins, gen):
+    """A* whose OPEN list is a bucket queue with a heap for the lowest bucket.
+
+    A child goes to the bucket of its key f = g + h (octile h), a doubly
+    linked list through the nodes, unless it falls in the bucket being
+    expanded: then onto the heap, or onto a LIFO plateau stack when its key
+    equals the key being expanded (deepest first along a plateau of the
+    octile heuristic, without heap operations).  When stack and heap are
+    empty, the next non-empty bucket (found in a bitmap) is moved onto them.
+    Nodes therefore close in exactly the order of their keys, as with one
+    heap over all of OPEN; only the heap's order among equal keys differs.
+    An improved node leaves its bucket's list (the links make that O(1)) or,
+    in the lowest bucket, is pushed again and its stale entry skipped.
     """
-    wg = 0.0 if mode == MODE_GREEDY else 1.0
+    n = g.shape[0]
+    stack = bins[:n]
+    nxt = bins[n:2 * n]
+    prv = bins[2 * n:3 * n]  # previous node, or -(bucket + 1) for a list's first node
+    heads = bins[3 * n:3 * n + N_BUCKETS]
+    bitmap = bins[3 * n + N_BUCKETS:].view(np.uint32)
+    bitmap[:] = 0
     n_dirs = 8 if diagonal else 4
     off = move_offsets(ww)
     cap = hk.shape[0]
-    n_open = heap_push(hk, hn, 0, octile(s % ww, s // ww, tx, ty, diagonal), s)
-    n_stack = 0
-    f_cur = 0.0
+
+    f_cur = octile(s % ww, s // ww, tx, ty, diagonal)
+    cur = int(f_cur * BUCKETS_PER_UNIT)  # the lowest bucket, counted without wrapping
+    prv[s] = IN_HEAP
+    stack[0] = s
+    n_stack = 1
+    n_open = 0
     n_closed = 0
     goal_closed = False
     hit_border = False
 
-    while n_stack > 0 or n_open > 0:
+    while True:
         # Take the OPEN node of least key and move it to CLOSE.
         if n_stack > 0:
             n_stack -= 1
             u = stack[n_stack]
-        else:
+        elif n_open > 0:
             u = hn[0]
             f_cur = hk[0]
             n_open = heap_pop(hk, hn, n_open)
+        else:
+            slot = _next_bucket(bitmap, (cur + 1) & BUCKET_MASK)
+            if slot < 0:
+                break  # OPEN is empty
+            cur += (slot - cur) & BUCKET_MASK
+            bitmap[slot >> 5] &= ~(np.uint32(1) << np.uint32(slot & 31))
+            # Its nodes go onto the stack while their keys equal the least
+            # seen (usually all of them do), the others onto the heap.
+            v = heads[slot]
+            f_cur = math.inf
+            while v >= 0:
+                prv[v] = IN_HEAP
+                key = g[v] + octile(v % ww, v // ww, tx, ty, diagonal)
+                if key < f_cur:  # a new least key: the stack's nodes go to the heap
+                    for i in range(n_stack):
+                        if n_open + 8 > cap:
+                            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, 1.0, ww, tx, ty, diagonal)
+                        n_open = heap_push(hk, hn, n_open, f_cur, stack[i])
+                    n_stack = 0
+                    f_cur = key
+                if key == f_cur:
+                    stack[n_stack] = v
+                    n_stack += 1
+                else:
+                    if n_open + 8 > cap:
+                        n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, 1.0, ww, tx, ty, diagonal)
+                    n_open = heap_push(hk, hn, n_open, key, v)
+                v = nxt[v]
+            continue
         if stamp[u] != gen:
             continue  # a stale entry of a node closed already
         stamp[u] = -gen
@@ -358,14 +451,7 @@ def _best_first(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
             if stop_at_goal:
                 break
         if n_open + 8 > cap:
-            # Rebuild the heap from the distinct OPEN nodes (<= n of them).
-            m = heap_open_nodes(hn, n_open, stamp, gen)
-            n_open = 0
-            for i in range(m):
-                v = hn[i]
-                n_open = heap_push(hk, hn, n_open, wg * g[v] + octile(v % ww, v // ww, tx, ty, diagonal), v)
-            if n_open + 8 > cap:  # cannot happen with the Workspace's 2n + 8
-                raise MemoryError("OPEN list buffer too small")
+            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, 1.0, ww, tx, ty, diagonal)
 
         # Expand its children with the cost of Eq. (1) (the move rule is
         # written out as in _dijkstra_buckets).
@@ -388,12 +474,109 @@ def _best_first(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
                 continue
             sv = stamp[v]
             if sv == -gen:
-                continue  # closed (greedy search may find a shorter way to it: not reopened)
+                continue  # closed: with a consistent h its g is final
+            if sv != gen or ng < g[v]:
+                if sv == gen and prv[v] != IN_HEAP:  # leave its bucket's list
+                    p = prv[v]
+                    q = nxt[v]
+                    if p >= 0:
+                        nxt[p] = q
+                    else:
+                        heads[-p - 1] = q
+                        if q < 0:
+                            bitmap[(-p - 1) >> 5] &= ~(np.uint32(1) << np.uint32((-p - 1) & 31))
+                    if q >= 0:
+                        prv[q] = p
+                stamp[v] = gen
+                g[v] = ng
+                parent[v] = u
+                key = ng + octile(ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                b = int(key * BUCKETS_PER_UNIT)
+                if b <= cur:  # the lowest bucket
+                    prv[v] = IN_HEAP
+                    if key == f_cur and n_stack < n:
+                        stack[n_stack] = v
+                        n_stack += 1
+                    else:
+                        n_open = heap_push(hk, hn, n_open, key, v)
+                else:
+                    slot = b & BUCKET_MASK
+                    bit = np.uint32(1) << np.uint32(slot & 31)
+                    if bitmap[slot >> 5] & bit:
+                        nxt[v] = heads[slot]
+                        prv[heads[slot]] = v
+                    else:
+                        bitmap[slot >> 5] |= bit
+                        nxt[v] = -1
+                    heads[slot] = v
+                    prv[v] = -(slot + 1)
+    return n_closed, goal_closed, hit_border
+
+
+@njit(cache=True)
+def _greedy_best_first(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
+                       g, parent, stamp, hk, hn, closed, stack, gen):
+    """Greedy best-first search (key h alone) with a binary heap as the OPEN list.
+
+    Its keys can fall as well as rise, so A*'s bucket window does not apply.
+    Children whose key equals the key being expanded skip the heap: they go
+    on a LIFO ``stack`` that is emptied before the heap is popped again.
+    """
+    n_dirs = 8 if diagonal else 4
+    off = move_offsets(ww)
+    cap = hk.shape[0]
+    n_open = heap_push(hk, hn, 0, octile(s % ww, s // ww, tx, ty, diagonal), s)
+    n_stack = 0
+    f_cur = 0.0
+    n_closed = 0
+    goal_closed = False
+    hit_border = False
+
+    while n_stack > 0 or n_open > 0:
+        if n_stack > 0:
+            n_stack -= 1
+            u = stack[n_stack]
+        else:
+            u = hn[0]
+            f_cur = hk[0]
+            n_open = heap_pop(hk, hn, n_open)
+        if stamp[u] != gen:
+            continue  # a stale entry of a node closed already
+        stamp[u] = -gen
+        closed[n_closed] = u
+        n_closed += 1
+        if u == t:
+            goal_closed = True
+            if stop_at_goal:
+                break
+        if n_open + 8 > cap:
+            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, 0.0, ww, tx, ty, diagonal)
+
+        gu = g[u]
+        ux = u % ww
+        uy = u // ww
+        for k in range(n_dirs):
+            v = u + off[k]
+            c = codes[v]
+            if c == C_BLOCKED:
+                continue
+            if k >= 4:
+                if codes[u + DX[k]] == C_BLOCKED or codes[u + DY[k] * ww] == C_BLOCKED:
+                    continue
+                ng = gu + SQRT2
+            else:
+                ng = gu + 1.0
+            if c == C_OUTSIDE:
+                hit_border = True
+                continue
+            sv = stamp[v]
+            if sv == -gen:
+                continue  # closed (a shorter way to it may exist: not reopened)
             if sv != gen or ng < g[v]:
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
-                key = wg * ng + octile(ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                key = octile(ux + DX[k], uy + DY[k], tx, ty, diagonal)
                 if key == f_cur:
                     stack[n_stack] = v
                     n_stack += 1
@@ -477,8 +660,8 @@ class Workspace:
         self.parent = np.empty(n, dtype=np.int32)
         self.stamp = np.zeros(n, dtype=np.int32)
         self.closed = np.empty(n, dtype=np.int32)
-        # A*'s plateau stack, or Dijkstra's three cost buckets (n each).
-        self.bins = np.empty(3 * n, dtype=np.int32)
+        # Dijkstra's three cost buckets, or A*'s stack, links and buckets: see bins_size.
+        self.bins = np.empty(bins_size(n), dtype=np.int32)
         # Lazy deletion keeps stale entries; 2n + 8 bounds the heap because it
         # is compacted (to <= n live entries) whenever it is nearly full.
         self.hk = np.empty(2 * n + 8, dtype=np.float64)
