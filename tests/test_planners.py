@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dplusplus import Grid, GridSearch, Problem, plan
-from dplusplus.planners.kernel import _compact_heap, heap_pop, heap_push, octile, path_length
+from dplusplus.planners.kernel import (_compact_heap, exact_cost, exact_key, heap_pop, heap_push,
+                                       octile, path_length)
 from dplusplus.simulation.navigate import check_move
 from dplusplus.world.io import load_map
 from dplusplus.world.movingai import read_scen, scen_map_path
@@ -135,19 +136,22 @@ def test_planner_reuses_its_workspace_across_queries():
     assert planner._ws is ws  # no per-query allocation of map-sized arrays
 
 
-def test_heap_compaction_keeps_each_open_node_once_with_its_key():
+@pytest.mark.parametrize("astar", [True, False])
+def test_heap_compaction_keeps_each_open_node_once_with_its_key(astar):
     # 30 nodes pushed with stale keys and duplicates; 10 of them then closed.
     rng = np.random.default_rng(3)
     ww, gen, n = 40, 7, 30
     stamp = np.full(ww * ww, gen, dtype=np.int32)
-    g = rng.random(ww * ww) * 50
+    n_orth = rng.integers(0, 40, ww * ww)
+    n_diag = rng.integers(0, 40, ww * ww).astype(np.int32)
+    g = np.array([exact_cost(a, d) for a, d in zip(n_orth, n_diag)])
     nodes = rng.choice(np.arange(ww + 1, ww * ww - ww - 1), n, replace=False).astype(np.int32)
     hk, hn = np.empty(200), np.empty(200, dtype=np.int32)
     size = 0
     for v in np.concatenate([nodes, nodes[:20], nodes[:5]]):
         size = heap_push(hk, hn, size, float(rng.random() * 100), v)  # keys to be replaced
     stamp[nodes[20:]] = -gen
-    size = _compact_heap(hk, hn, size, stamp, gen, g, 1.0, ww, 3, 4, True)
+    size = _compact_heap(hk, hn, size, stamp, gen, g, n_diag, astar, ww, 3, 4, True)
     popped = []
     while size:
         popped.append((hk[0], int(hn[0])))
@@ -155,7 +159,9 @@ def test_heap_compaction_keeps_each_open_node_once_with_its_key():
     assert sorted(v for _, v in popped) == sorted(nodes[:20].tolist())  # open ones, once each
     assert [k for k, _ in popped] == sorted(k for k, _ in popped)
     for k, v in popped:
-        assert k == pytest.approx(g[v] + octile(v % ww, v // ww, 3, 4, True))
+        h = octile(v % ww, v // ww, 3, 4, True)
+        assert k == (exact_key(n_orth[v], n_diag[v], v % ww, v // ww, 3, 4, True) if astar else h)
+        assert k == pytest.approx(g[v] + h if astar else h)
     assert (stamp[nodes[:20]] == gen).all()  # the dedup marks are undone
 
 
@@ -163,7 +169,7 @@ def test_small_heap_buffer_keeps_astar_exact(movingai):
     # A tiny OPEN-list buffer forces the stale-entry compaction inside the
     # search: on these 20 problems A*'s lowest-bucket heap compacts once at
     # 54 entries (counted with NUMBA_DISABLE_JIT); at 48 its live entries
-    # alone overflow.  (Greedy search shares _compact_heap, tested above.)
+    # alone overflow.
     problems = read_scen(movingai / "dao" / "arena.map.scen")[-20:]
     grid = load_map(scen_map_path(movingai / "dao" / "arena.map.scen", problems))
     planner = GridSearch("astar")

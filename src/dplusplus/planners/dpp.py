@@ -298,6 +298,10 @@ class DPlusPlus:
         side = 2 * self.detective_range + 1
         self._ws = Workspace(Workspace.nodes_for(min(side, width), min(side, height)))
         self._out = np.zeros(7, dtype=np.int64)
+        # dpp_cycle's arguments after the robot and goal, made once per run
+        self._flags = (self.detective_range, self.connectivity == 8,
+                       self.widening == "linear", self.mark_old == "observed")
+        self._kernel_arrays = (self._ws.codes, *self._ws.arrays, self._ws.genbox, self._out)
         self._goal_path: np.ndarray | None = None  # see _follow_goal_path
         self._goal_i = 0
 
@@ -334,29 +338,29 @@ class DPlusPlus:
         following = self._follow_goal_path(knowledge, robot)
         if following is not None:
             return following
-        ws, out = self._ws, self._out
+        ws = self._ws
         h, w = knowledge.shape
         while True:
             code = dpp_cycle(knowledge, self.status, robot[0], robot[1], self.goal[0], self.goal[1],
-                             self.detective_range, self.connectivity == 8,
-                             self.widening == "linear", self.mark_old == "observed",
-                             ws.codes, *ws.arrays, ws.genbox, out)
+                             *self._flags, *self._kernel_arrays)
             if code != NEED_CAPACITY:
                 break
             # A wide Step 8: grow geometrically so this happens O(log) times a run.
-            ws.ensure(min(max(int(out[6]), 2 * ws.capacity), Workspace.nodes_for(w, h)))
+            ws.ensure(min(max(int(self._out[6]), 2 * ws.capacity), Workspace.nodes_for(w, h)))
+            self._kernel_arrays = (ws.codes, *ws.arrays, ws.genbox, self._out)
+        # one conversion of the outputs (a numpy scalar each costs 0.1 us)
+        move_x, move_y, wp_x, wp_y, r, work, _ = self._out.tolist()
         if code == UNREACHABLE:
-            return Decision(None, "unreachable", int(out[5]), 0, None)
-        waypoint = (int(out[2]), int(out[3]))
+            return Decision(None, "unreachable", work, 0, None)
+        waypoint = (wp_x, wp_y)
         if waypoint == self.goal:
             # Step 10's traced path, kept: see _follow_goal_path.
-            r = int(out[4])
             x0, y0, x1, _ = detective_window(robot[0], robot[1], r, w, h)
             ww = x1 - x0 + 3
             node = (self.goal[1] - y0 + 1) * ww + (self.goal[0] - x0 + 1)
             self._goal_path = trace_path(ws.parent, node, x0, y0, ww)
             self._goal_i = 1
-        return Decision((int(out[0]), int(out[1])), "move", int(out[5]), int(out[4]), waypoint)
+        return Decision((move_x, move_y), "move", work, r, waypoint)
 
     @property
     def old_mask(self) -> np.ndarray:

@@ -243,13 +243,12 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
     Every step costs at least 1, so no node of bucket k can improve another
     node of bucket k: when bucket k is the lowest non-empty one, all its nodes
     are final, in any order.  Steps cost at most sqrt(2) < 2, so only buckets
-    k, k+1 and k+2 are ever in use: three rotating slots of ``bins`` (a third
-    each) hold them, and the whole search needs no heap.  The distances and
+    k, k+1 and k+2 are ever in use: three rotating slots of ``bins`` (``n``
+    nodes each) hold them, and the whole search needs no heap.  The distances and
     the set of closed cells are exactly a heap Dijkstra's; only the order of
     closing within a bucket, and the parent among equal-cost paths, may differ.
     """
     cap = g.shape[0]
-    n_dirs = 8 if diagonal else 4
     off = move_offsets(ww)
     size = np.zeros(3, dtype=np.int64)
     bins[0] = s
@@ -276,23 +275,49 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                 if stop_at_goal:
                     return n_closed, goal_closed, hit_border
             gu = g[u]
-            # The move rule of Eq. (1) and can_step, written out: as a helper
-            # taking the array it cost 6x (numba counts references to array
-            # arguments on every call).  A table of moves indexed by the
+            # The move rule of Eq. (1) and can_step, written out, in two loops:
+            # the orthogonal moves, then the diagonal ones.  The relaxation is
+            # therefore written twice: as a call to a helper taking the arrays
+            # it cost 3x to 6x (numba passes every array argument as a struct
+            # and counts its references, per call), and one loop over all 8
+            # moves, testing for a diagonal inside, cost 5% to 20% more here
+            # and 15% to 40% more in A*.  A table of moves indexed by the
             # blocked neighbours was 20% faster on uniformly random obstacles
             # but 1.4-1.6x slower on the Moving AI maps, whose tests the CPU
             # predicts well, so the tests stay.
-            for d in range(n_dirs):  # (k is the bucket)
+            ng = gu + 1.0
+            for d in range(4):  # (k is the bucket)
                 v = u + off[d]
                 c = codes[v]
                 if c == C_BLOCKED:
                     continue
-                if d >= 4:
-                    if codes[u + DX[d]] == C_BLOCKED or codes[u + DY[d] * ww] == C_BLOCKED:
-                        continue
-                    ng = gu + SQRT2
-                else:
-                    ng = gu + 1.0
+                if c == C_OUTSIDE:
+                    hit_border = True
+                    continue
+                sv = stamp[v]
+                if sv == -gen:
+                    continue
+                if sv != gen or ng < g[v]:
+                    b = int(ng)
+                    # one entry per node and bucket: an improvement within the
+                    # same bucket just updates g
+                    fresh = sv != gen or int(g[v]) != b
+                    stamp[v] = gen
+                    g[v] = ng
+                    parent[v] = u
+                    if fresh:
+                        bs = b % 3
+                        bins[bs * cap + size[bs]] = v
+                        size[bs] += 1
+                        live += 1
+            if not diagonal:
+                continue
+            ng = gu + SQRT2
+            for d in range(4, 8):  # no corner cutting: both orthogonal neighbours passable
+                v = u + off[d]
+                c = codes[v]
+                if c == C_BLOCKED or codes[u + DX[d]] == C_BLOCKED or codes[u + DY[d] * ww] == C_BLOCKED:
+                    continue
                 if c == C_OUTSIDE:
                     hit_border = True
                     continue
@@ -319,14 +344,41 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
 
 
 @njit(cache=True)
-def _compact_heap(hk, hn, n_open, stamp, gen, g, wg, ww, tx, ty, diagonal):
+def exact_cost(n_orth, n_diag):
+    """The cost ``n_orth + n_diag * sqrt(2)`` of a path with these steps.
+
+    Computed from the two counts, not summed step by step: summing gives
+    paths of equal cost values a few ulps apart, depending on the order of
+    their steps, and equal keys would then not compare equal.
+    """
+    return float(n_orth) + float(n_diag) * SQRT2
+
+
+@njit(cache=True)
+def exact_key(n_orth, n_diag, x, y, tx, ty, diagonal):
+    """A*'s key g + h for a node reached with these steps, h the octile (or
+    Manhattan) distance to (tx, ty): both are A + B sqrt(2) with integers A, B,
+    so keys of equal value are equal floats (``octile`` is the same h)."""
+    dx = abs(x - tx)
+    dy = abs(y - ty)
+    m = min(dx, dy) if diagonal else 0
+    return exact_cost(n_orth + dx + dy - 2 * m, n_diag + m)
+
+
+@njit(cache=True)
+def _compact_heap(hk, hn, n_open, stamp, gen, g, n_diag, astar, ww, tx, ty, diagonal):
     """Rebuild the heap from its distinct OPEN nodes (<= n of them) with their
-    current keys ``wg * g + h``; returns the new size."""
+    current keys (A*'s ``exact_key`` or greedy's h); returns the new size."""
     m = heap_open_nodes(hn, n_open, stamp, gen)
     n_open = 0
     for i in range(m):
         v = hn[i]
-        n_open = heap_push(hk, hn, n_open, wg * g[v] + octile(v % ww, v // ww, tx, ty, diagonal), v)
+        if astar:
+            nd = n_diag[v]
+            key = exact_key(int(g[v] - nd * SQRT2 + 0.5), nd, v % ww, v // ww, tx, ty, diagonal)
+        else:
+            key = octile(v % ww, v // ww, tx, ty, diagonal)
+        n_open = heap_push(hk, hn, n_open, key, v)
     if n_open + 8 > hk.shape[0]:  # cannot happen with the Workspace's 2n + 8
         raise MemoryError("OPEN list buffer too small")
     return n_open
@@ -345,10 +397,11 @@ IN_HEAP = -(N_BUCKETS + 1)  # link mark of a node in the lowest bucket (heap or 
 
 
 def bins_size(n: int) -> int:
-    """Length of the Workspace's ``bins``: Dijkstra's three cost buckets of
-    ``n`` each, or A*'s plateau stack and the two links of each node, then
-    A*'s bucket heads and their bitmap."""
-    return 3 * n + N_BUCKETS + N_BUCKET_WORDS
+    """Length of the Workspace's ``bins`` for ``n`` nodes: Dijkstra's three
+    cost buckets of ``n`` each; or A*'s plateau stack, the two links and the
+    diagonal-step count of each node (``n`` each), its bucket heads and
+    their bitmap."""
+    return 4 * n + N_BUCKETS + N_BUCKET_WORDS
 
 
 @njit(cache=True)
@@ -374,26 +427,31 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     A child goes to the bucket of its key f = g + h (octile h), a doubly
     linked list through the nodes, unless it falls in the bucket being
     expanded: then onto the heap, or onto a LIFO plateau stack when its key
-    equals the key being expanded (deepest first along a plateau of the
-    octile heuristic, without heap operations).  When stack and heap are
-    empty, the next non-empty bucket (found in a bitmap) is moved onto them.
-    Nodes therefore close in exactly the order of their keys, as with one
-    heap over all of OPEN; only the heap's order among equal keys differs.
+    equals the key being expanded (the latest generated first along a
+    plateau of the octile heuristic, without heap operations).  When stack
+    and heap are empty, the next non-empty bucket (found in a bitmap) is
+    moved onto them.  Nodes therefore close in the order of their keys, as
+    with one heap over all of OPEN; only the order among equal keys differs.
     An improved node leaves its bucket's list (the links make that O(1)) or,
     in the lowest bucket, is pushed again and its stale entry skipped.
+
+    Costs and keys are computed from each node's counts of orthogonal and
+    diagonal steps (:func:`exact_cost`), so equal keys are equal floats and
+    the plateau stack sees every tie.
     """
     n = g.shape[0]
     stack = bins[:n]
     nxt = bins[n:2 * n]
     prv = bins[2 * n:3 * n]  # previous node, or -(bucket + 1) for a list's first node
-    heads = bins[3 * n:3 * n + N_BUCKETS]
-    bitmap = bins[3 * n + N_BUCKETS:].view(np.uint32)
+    n_diag = bins[3 * n:4 * n]  # diagonal steps of the node's path; g gives the rest
+    heads = bins[4 * n:4 * n + N_BUCKETS]
+    bitmap = bins[4 * n + N_BUCKETS:4 * n + N_BUCKETS + N_BUCKET_WORDS].view(np.uint32)
     bitmap[:] = 0
-    n_dirs = 8 if diagonal else 4
     off = move_offsets(ww)
     cap = hk.shape[0]
 
-    f_cur = octile(s % ww, s // ww, tx, ty, diagonal)
+    n_diag[s] = 0
+    f_cur = exact_key(0, 0, s % ww, s // ww, tx, ty, diagonal)
     cur = int(f_cur * BUCKETS_PER_UNIT)  # the lowest bucket, counted without wrapping
     prv[s] = IN_HEAP
     stack[0] = s
@@ -424,11 +482,13 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             f_cur = math.inf
             while v >= 0:
                 prv[v] = IN_HEAP
-                key = g[v] + octile(v % ww, v // ww, tx, ty, diagonal)
+                nd = n_diag[v]
+                key = exact_key(int(g[v] - nd * SQRT2 + 0.5), nd, v % ww, v // ww, tx, ty, diagonal)
                 if key < f_cur:  # a new least key: the stack's nodes go to the heap
                     for i in range(n_stack):
                         if n_open + 8 > cap:
-                            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, 1.0, ww, tx, ty, diagonal)
+                            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, n_diag, True,
+                                                   ww, tx, ty, diagonal)
                         n_open = heap_push(hk, hn, n_open, f_cur, stack[i])
                     n_stack = 0
                     f_cur = key
@@ -437,9 +497,12 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                     n_stack += 1
                 else:
                     if n_open + 8 > cap:
-                        n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, 1.0, ww, tx, ty, diagonal)
+                        n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, n_diag, True,
+                                               ww, tx, ty, diagonal)
                     n_open = heap_push(hk, hn, n_open, key, v)
                 v = nxt[v]
+            for i in range(n_stack // 2):  # the list is newest first: let that pop first
+                stack[i], stack[n_stack - 1 - i] = stack[n_stack - 1 - i], stack[i]
             continue
         if stamp[u] != gen:
             continue  # a stale entry of a node closed already
@@ -451,30 +514,28 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             if stop_at_goal:
                 break
         if n_open + 8 > cap:
-            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, 1.0, ww, tx, ty, diagonal)
+            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, n_diag, True, ww, tx, ty, diagonal)
 
-        # Expand its children with the cost of Eq. (1) (the move rule is
-        # written out as in _dijkstra_buckets).
-        gu = g[u]
+        # Expand its children with the cost of Eq. (1): the orthogonal moves,
+        # then the diagonal ones, in two loops (as in _dijkstra_buckets).
+        du = n_diag[u]
+        au = int(g[u] - du * SQRT2 + 0.5)  # orthogonal steps
         ux = u % ww
         uy = u // ww
-        for k in range(n_dirs):
+        na = au + 1
+        nd = du
+        for k in range(4):
             v = u + off[k]
             c = codes[v]
             if c == C_BLOCKED:
                 continue
-            if k >= 4:
-                if codes[u + DX[k]] == C_BLOCKED or codes[u + DY[k] * ww] == C_BLOCKED:
-                    continue
-                ng = gu + SQRT2
-            else:
-                ng = gu + 1.0
             if c == C_OUTSIDE:
                 hit_border = True
                 continue
             sv = stamp[v]
             if sv == -gen:
                 continue  # closed: with a consistent h its g is final
+            ng = exact_cost(na, nd)
             if sv != gen or ng < g[v]:
                 if sv == gen and prv[v] != IN_HEAP:  # leave its bucket's list
                     p = prv[v]
@@ -489,8 +550,61 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                         prv[q] = p
                 stamp[v] = gen
                 g[v] = ng
+                n_diag[v] = nd
                 parent[v] = u
-                key = ng + octile(ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                key = exact_key(na, nd, ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                b = int(key * BUCKETS_PER_UNIT)
+                if b <= cur:  # the lowest bucket
+                    prv[v] = IN_HEAP
+                    if key == f_cur and n_stack < n:
+                        stack[n_stack] = v
+                        n_stack += 1
+                    else:
+                        n_open = heap_push(hk, hn, n_open, key, v)
+                else:
+                    slot = b & BUCKET_MASK
+                    bit = np.uint32(1) << np.uint32(slot & 31)
+                    if bitmap[slot >> 5] & bit:
+                        nxt[v] = heads[slot]
+                        prv[heads[slot]] = v
+                    else:
+                        bitmap[slot >> 5] |= bit
+                        nxt[v] = -1
+                    heads[slot] = v
+                    prv[v] = -(slot + 1)
+        if not diagonal:
+            continue
+        na = au
+        nd = du + 1
+        for k in range(4, 8):
+            v = u + off[k]
+            c = codes[v]
+            if c == C_BLOCKED or codes[u + DX[k]] == C_BLOCKED or codes[u + DY[k] * ww] == C_BLOCKED:
+                continue
+            if c == C_OUTSIDE:
+                hit_border = True
+                continue
+            sv = stamp[v]
+            if sv == -gen:
+                continue  # closed: with a consistent h its g is final
+            ng = exact_cost(na, nd)
+            if sv != gen or ng < g[v]:
+                if sv == gen and prv[v] != IN_HEAP:  # leave its bucket's list
+                    p = prv[v]
+                    q = nxt[v]
+                    if p >= 0:
+                        nxt[p] = q
+                    else:
+                        heads[-p - 1] = q
+                        if q < 0:
+                            bitmap[(-p - 1) >> 5] &= ~(np.uint32(1) << np.uint32((-p - 1) & 31))
+                    if q >= 0:
+                        prv[q] = p
+                stamp[v] = gen
+                g[v] = ng
+                n_diag[v] = nd
+                parent[v] = u
+                key = exact_key(na, nd, ux + DX[k], uy + DY[k], tx, ty, diagonal)
                 b = int(key * BUCKETS_PER_UNIT)
                 if b <= cur:  # the lowest bucket
                     prv[v] = IN_HEAP
@@ -550,7 +664,7 @@ def _greedy_best_first(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             if stop_at_goal:
                 break
         if n_open + 8 > cap:
-            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, 0.0, ww, tx, ty, diagonal)
+            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, stack, False, ww, tx, ty, diagonal)
 
         gu = g[u]
         ux = u % ww
