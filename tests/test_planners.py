@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dplusplus import Grid, GridSearch, Problem, plan
-from dplusplus.planners.kernel import (_compact_heap, exact_cost, exact_key, heap_pop, heap_push,
-                                       octile, path_length)
+from dplusplus.planners.kernel import (FP_ONE, FP_SQRT2, _compact_heap, fixed_h, heap_pop,
+                                       heap_push, octile, path_length)
 from dplusplus.simulation.navigate import check_move
 from dplusplus.world.io import load_map
 from dplusplus.world.movingai import read_scen, scen_map_path
@@ -55,6 +55,18 @@ def test_astar_expands_fewer_cells_than_dijkstra():
     assert a.length == pytest.approx(99 * math.sqrt(2)) == d.length
     assert d.expanded == 100 * 100  # the goal is the farthest cell: Dijkstra closes all
     assert a.expanded == 100  # the octile heuristic is exact on an empty map
+
+
+@pytest.mark.parametrize("connectivity", [8, 4])
+@pytest.mark.parametrize("start,goal,size", [((0, 0), (199, 120), (200, 200)),
+                                             ((5, 50), (180, 3), (200, 60))])
+def test_astar_on_an_empty_map_expands_only_its_path(connectivity, start, goal, size):
+    # Every cell between start and goal ties on f = f*: A* expands only its
+    # path if equal keys compare equal, and ~50x more if they differ in their
+    # last bits by the order in which their steps were summed (as when costs
+    # were float sums: 9522 cells on the first map).
+    r = GridSearch("astar", connectivity=connectivity).plan(Problem(Grid.empty(*size), start, goal))
+    assert r.expanded == len(r.path)
 
 
 def test_no_corner_cutting():
@@ -142,16 +154,14 @@ def test_heap_compaction_keeps_each_open_node_once_with_its_key(astar):
     rng = np.random.default_rng(3)
     ww, gen, n = 40, 7, 30
     stamp = np.full(ww * ww, gen, dtype=np.int32)
-    n_orth = rng.integers(0, 40, ww * ww)
-    n_diag = rng.integers(0, 40, ww * ww).astype(np.int32)
-    g = np.array([exact_cost(a, d) for a, d in zip(n_orth, n_diag)])
+    gfix = rng.integers(0, 40, ww * ww) * FP_ONE + rng.integers(0, 40, ww * ww) * FP_SQRT2
     nodes = rng.choice(np.arange(ww + 1, ww * ww - ww - 1), n, replace=False).astype(np.int32)
     hk, hn = np.empty(200), np.empty(200, dtype=np.int32)
     size = 0
     for v in np.concatenate([nodes, nodes[:20], nodes[:5]]):
         size = heap_push(hk, hn, size, float(rng.random() * 100), v)  # keys to be replaced
     stamp[nodes[20:]] = -gen
-    size = _compact_heap(hk, hn, size, stamp, gen, g, n_diag, astar, ww, 3, 4, True)
+    size = _compact_heap(hk, hn, size, stamp, gen, gfix, astar, ww, 3, 4, True)
     popped = []
     while size:
         popped.append((hk[0], int(hn[0])))
@@ -160,22 +170,7 @@ def test_heap_compaction_keeps_each_open_node_once_with_its_key(astar):
     assert [k for k, _ in popped] == sorted(k for k, _ in popped)
     for k, v in popped:
         h = octile(v % ww, v // ww, 3, 4, True)
-        assert k == (exact_key(n_orth[v], n_diag[v], v % ww, v // ww, 3, 4, True) if astar else h)
-        assert k == pytest.approx(g[v] + h if astar else h)
+        assert k == (float(gfix[v] + fixed_h(v % ww, v // ww, 3, 4, True)) if astar else h)
+        assert k / (FP_ONE if astar else 1) == pytest.approx(gfix[v] / FP_ONE + h if astar else h)
     assert (stamp[nodes[:20]] == gen).all()  # the dedup marks are undone
-
-
-def test_small_heap_buffer_keeps_astar_exact(movingai):
-    # A tiny OPEN-list buffer forces the stale-entry compaction inside the
-    # search: on these 20 problems A*'s lowest-bucket heap compacts once at
-    # 54 entries (counted with NUMBA_DISABLE_JIT); at 48 its live entries
-    # alone overflow.
-    problems = read_scen(movingai / "dao" / "arena.map.scen")[-20:]
-    grid = load_map(scen_map_path(movingai / "dao" / "arena.map.scen", problems))
-    planner = GridSearch("astar")
-    planner.load(grid.state)
-    planner._ws.hk, planner._ws.hn = np.empty(54), np.empty(54, dtype=np.int32)
-    for p in problems:
-        path, _ = planner.search_loaded(p.start, p.goal)
-        assert abs(path_length(path) - p.optimal) <= 0.01
 

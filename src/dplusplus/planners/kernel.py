@@ -276,15 +276,16 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                     return n_closed, goal_closed, hit_border
             gu = g[u]
             # The move rule of Eq. (1) and can_step, written out, in two loops:
-            # the orthogonal moves, then the diagonal ones.  The relaxation is
-            # therefore written twice: as a call to a helper taking the arrays
-            # it cost 3x to 6x (numba passes every array argument as a struct
-            # and counts its references, per call), and one loop over all 8
-            # moves, testing for a diagonal inside, cost 5% to 20% more here
-            # and 15% to 40% more in A*.  A table of moves indexed by the
-            # blocked neighbours was 20% faster on uniformly random obstacles
-            # but 1.4-1.6x slower on the Moving AI maps, whose tests the CPU
-            # predicts well, so the tests stay.
+            # the orthogonal moves, then the diagonal ones, so the step cost and
+            # the corner test are not decided per move.  The relaxation is
+            # therefore written twice (also in _astar_buckets): one loop over
+            # the 8 moves cost 10% to 35% more on whole Moving AI maps (5% in
+            # D++ windows), and so did two halves of one nested loop; a call
+            # to a helper taking the arrays cost 3x to 6x (numba passes each
+            # array as a struct and counts its references, per call).  A table
+            # of moves indexed by the blocked neighbours was 20% faster on
+            # uniformly random obstacles but 1.4-1.6x slower on the Moving AI
+            # maps, whose tests the CPU predicts well, so the tests stay.
             ng = gu + 1.0
             for d in range(4):  # (k is the bucket)
                 v = u + off[d]
@@ -299,8 +300,8 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                     continue
                 if sv != gen or ng < g[v]:
                     b = int(ng)
-                    # one entry per node and bucket: an improvement within the
-                    # same bucket just updates g
+                    # one entry per node and bucket: an improvement within
+                    # the same bucket just updates g
                     fresh = sv != gen or int(g[v]) != b
                     stamp[v] = gen
                     g[v] = ng
@@ -326,8 +327,8 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                     continue
                 if sv != gen or ng < g[v]:
                     b = int(ng)
-                    # one entry per node and bucket: an improvement within the
-                    # same bucket just updates g
+                    # one entry per node and bucket: an improvement within
+                    # the same bucket just updates g
                     fresh = sv != gen or int(g[v]) != b
                     stamp[v] = gen
                     g[v] = ng
@@ -343,39 +344,39 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
     return n_closed, goal_closed, hit_border
 
 
-@njit(cache=True)
-def exact_cost(n_orth, n_diag):
-    """The cost ``n_orth + n_diag * sqrt(2)`` of a path with these steps.
-
-    Computed from the two counts, not summed step by step: summing gives
-    paths of equal cost values a few ulps apart, depending on the order of
-    their steps, and equal keys would then not compare equal.
-    """
-    return float(n_orth) + float(n_diag) * SQRT2
-
-
-@njit(cache=True)
-def exact_key(n_orth, n_diag, x, y, tx, ty, diagonal):
-    """A*'s key g + h for a node reached with these steps, h the octile (or
-    Manhattan) distance to (tx, ty): both are A + B sqrt(2) with integers A, B,
-    so keys of equal value are equal floats (``octile`` is the same h)."""
-    dx = abs(x - tx)
-    dy = abs(y - ty)
-    m = min(dx, dy) if diagonal else 0
-    return exact_cost(n_orth + dx + dy - 2 * m, n_diag + m)
+# A*'s costs are fixed-point integers: a path of n orthogonal and m diagonal
+# steps costs n * FP_ONE + m * FP_SQRT2 whatever the order of its steps (float
+# sums differ in their last bits with the order, and equal keys would then not
+# compare equal, so the plateau stack would miss ties).  FP_SQRT2 is sqrt(2)
+# rounded to 2**-32, so two different real keys are still ordered correctly
+# unless the paths' diagonal counts differ by more than about 55,000.
+FP_BITS = 32
+FP_ONE = 1 << FP_BITS
+FP_SQRT2 = 6074001000  # round(sqrt(2) * 2**32)
+FP_SCALE = 1.0 / FP_ONE
 
 
 @njit(cache=True)
-def _compact_heap(hk, hn, n_open, stamp, gen, g, n_diag, astar, ww, tx, ty, diagonal):
+def fixed_h(x, y, tx, ty, diagonal):
+    """The octile (or Manhattan) distance to (tx, ty) in A*'s fixed point."""
+    dx = np.int64(abs(x - tx))  # int64 also without the JIT, where x may be int32
+    dy = np.int64(abs(y - ty))
+    if diagonal:
+        m = min(dx, dy)
+        return (dx + dy - 2 * m) * FP_ONE + m * FP_SQRT2
+    return (dx + dy) * FP_ONE
+
+
+@njit(cache=True)
+def _compact_heap(hk, hn, n_open, stamp, gen, gfix, astar, ww, tx, ty, diagonal):
     """Rebuild the heap from its distinct OPEN nodes (<= n of them) with their
-    current keys (A*'s ``exact_key`` or greedy's h); returns the new size."""
+    current keys (A*'s ``gfix + fixed_h``, or greedy's h); returns the new size."""
     m = heap_open_nodes(hn, n_open, stamp, gen)
     n_open = 0
     for i in range(m):
         v = hn[i]
         if astar:
-            nd = n_diag[v]
-            key = exact_key(int(g[v] - nd * SQRT2 + 0.5), nd, v % ww, v // ww, tx, ty, diagonal)
+            key = float(gfix[v] + fixed_h(v % ww, v // ww, tx, ty, diagonal))
         else:
             key = octile(v % ww, v // ww, tx, ty, diagonal)
         n_open = heap_push(hk, hn, n_open, key, v)
@@ -389,7 +390,9 @@ def _compact_heap(hk, hn, n_open, stamp, gen, g, n_diag, astar, ww, tx, ty, diag
 # [f_cur, f_cur + 2 * step]: every OPEN key is within 2 sqrt(2) < 4 of the key
 # being expanded, and 4 units of buckets hold all of OPEN with no collision.
 # Only the lowest bucket is ordered, by a heap; the others are linked lists.
-BUCKETS_PER_UNIT = 4096
+# (1/1024 measured faster than 1/4096 and 1/256: the heads fit the L1 cache.)
+BUCKETS_PER_UNIT = 1024
+BUCKET_SHIFT = FP_BITS - 10  # a fixed-point key's bucket: key >> BUCKET_SHIFT
 N_BUCKETS = 4 * BUCKETS_PER_UNIT
 BUCKET_MASK = N_BUCKETS - 1
 N_BUCKET_WORDS = N_BUCKETS // 32  # the bitmap of non-empty buckets, 32 bits a word
@@ -398,10 +401,9 @@ IN_HEAP = -(N_BUCKETS + 1)  # link mark of a node in the lowest bucket (heap or 
 
 def bins_size(n: int) -> int:
     """Length of the Workspace's ``bins`` for ``n`` nodes: Dijkstra's three
-    cost buckets of ``n`` each; or A*'s plateau stack, the two links and the
-    diagonal-step count of each node (``n`` each), its bucket heads and
-    their bitmap."""
-    return 4 * n + N_BUCKETS + N_BUCKET_WORDS
+    cost buckets of ``n`` each; or A*'s plateau stack (``n``), two links and
+    a fixed-point cost per node (``4 n``), its bucket heads and their bitmap."""
+    return 5 * n + N_BUCKETS + N_BUCKET_WORDS
 
 
 @njit(cache=True)
@@ -434,26 +436,24 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     with one heap over all of OPEN; only the order among equal keys differs.
     An improved node leaves its bucket's list (the links make that O(1)) or,
     in the lowest bucket, is pushed again and its stale entry skipped.
-
-    Costs and keys are computed from each node's counts of orthogonal and
-    diagonal steps (:func:`exact_cost`), so equal keys are equal floats and
-    the plateau stack sees every tie.
+    Costs are fixed point (``FP_ONE``); at the end ``g`` gets those of the
+    closed nodes as floats.
     """
     n = g.shape[0]
     stack = bins[:n]
-    nxt = bins[n:2 * n]
-    prv = bins[2 * n:3 * n]  # previous node, or -(bucket + 1) for a list's first node
-    n_diag = bins[3 * n:4 * n]  # diagonal steps of the node's path; g gives the rest
-    heads = bins[4 * n:4 * n + N_BUCKETS]
-    bitmap = bins[4 * n + N_BUCKETS:4 * n + N_BUCKETS + N_BUCKET_WORDS].view(np.uint32)
+    links = bins[n:3 * n].reshape((n, 2))  # next, previous (or -(bucket + 1) for a list's first)
+    gfix = bins[3 * n:5 * n].view(np.int64)
+    heads = bins[5 * n:5 * n + N_BUCKETS]
+    bitmap = bins[5 * n + N_BUCKETS:5 * n + N_BUCKETS + N_BUCKET_WORDS].view(np.uint32)
     bitmap[:] = 0
     off = move_offsets(ww)
     cap = hk.shape[0]
 
-    n_diag[s] = 0
-    f_cur = exact_key(0, 0, s % ww, s // ww, tx, ty, diagonal)
-    cur = int(f_cur * BUCKETS_PER_UNIT)  # the lowest bucket, counted without wrapping
-    prv[s] = IN_HEAP
+    gfix[s] = 0
+    f0 = fixed_h(s % ww, s // ww, tx, ty, diagonal)
+    f_cur = float(f0)  # keys are exact in a float up to costs of 2**21
+    cur = f0 >> BUCKET_SHIFT  # the lowest bucket, counted without wrapping
+    links[s, 1] = IN_HEAP
     stack[0] = s
     n_stack = 1
     n_open = 0
@@ -481,13 +481,12 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             v = heads[slot]
             f_cur = math.inf
             while v >= 0:
-                prv[v] = IN_HEAP
-                nd = n_diag[v]
-                key = exact_key(int(g[v] - nd * SQRT2 + 0.5), nd, v % ww, v // ww, tx, ty, diagonal)
+                links[v, 1] = IN_HEAP
+                key = float(gfix[v] + fixed_h(v % ww, v // ww, tx, ty, diagonal))
                 if key < f_cur:  # a new least key: the stack's nodes go to the heap
                     for i in range(n_stack):
                         if n_open + 8 > cap:
-                            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, n_diag, True,
+                            n_open = _compact_heap(hk, hn, n_open, stamp, gen, gfix, True,
                                                    ww, tx, ty, diagonal)
                         n_open = heap_push(hk, hn, n_open, f_cur, stack[i])
                     n_stack = 0
@@ -497,10 +496,10 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                     n_stack += 1
                 else:
                     if n_open + 8 > cap:
-                        n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, n_diag, True,
+                        n_open = _compact_heap(hk, hn, n_open, stamp, gen, gfix, True,
                                                ww, tx, ty, diagonal)
                     n_open = heap_push(hk, hn, n_open, key, v)
-                v = nxt[v]
+                v = links[v, 0]
             for i in range(n_stack // 2):  # the list is newest first: let that pop first
                 stack[i], stack[n_stack - 1 - i] = stack[n_stack - 1 - i], stack[i]
             continue
@@ -514,16 +513,15 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             if stop_at_goal:
                 break
         if n_open + 8 > cap:
-            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, n_diag, True, ww, tx, ty, diagonal)
+            n_open = _compact_heap(hk, hn, n_open, stamp, gen, gfix, True, ww, tx, ty, diagonal)
 
         # Expand its children with the cost of Eq. (1): the orthogonal moves,
-        # then the diagonal ones, in two loops (as in _dijkstra_buckets).
-        du = n_diag[u]
-        au = int(g[u] - du * SQRT2 + 0.5)  # orthogonal steps
+        # then the diagonal ones, in two loops with the relaxation written
+        # twice, as in _dijkstra_buckets (says why).
+        gu = gfix[u]
         ux = u % ww
         uy = u // ww
-        na = au + 1
-        nd = du
+        ng = gu + FP_ONE
         for k in range(4):
             v = u + off[k]
             c = codes[v]
@@ -535,27 +533,26 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             sv = stamp[v]
             if sv == -gen:
                 continue  # closed: with a consistent h its g is final
-            ng = exact_cost(na, nd)
-            if sv != gen or ng < g[v]:
-                if sv == gen and prv[v] != IN_HEAP:  # leave its bucket's list
-                    p = prv[v]
-                    q = nxt[v]
+            if sv != gen or ng < gfix[v]:
+                if sv == gen and links[v, 1] != IN_HEAP:  # leave its bucket's list
+                    p = links[v, 1]
+                    q = links[v, 0]
                     if p >= 0:
-                        nxt[p] = q
+                        links[p, 0] = q
                     else:
                         heads[-p - 1] = q
                         if q < 0:
                             bitmap[(-p - 1) >> 5] &= ~(np.uint32(1) << np.uint32((-p - 1) & 31))
                     if q >= 0:
-                        prv[q] = p
+                        links[q, 1] = p
                 stamp[v] = gen
-                g[v] = ng
-                n_diag[v] = nd
+                gfix[v] = ng
                 parent[v] = u
-                key = exact_key(na, nd, ux + DX[k], uy + DY[k], tx, ty, diagonal)
-                b = int(key * BUCKETS_PER_UNIT)
+                f = ng + fixed_h(ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                key = float(f)
+                b = f >> BUCKET_SHIFT
                 if b <= cur:  # the lowest bucket
-                    prv[v] = IN_HEAP
+                    links[v, 1] = IN_HEAP
                     if key == f_cur and n_stack < n:
                         stack[n_stack] = v
                         n_stack += 1
@@ -565,18 +562,17 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                     slot = b & BUCKET_MASK
                     bit = np.uint32(1) << np.uint32(slot & 31)
                     if bitmap[slot >> 5] & bit:
-                        nxt[v] = heads[slot]
-                        prv[heads[slot]] = v
+                        links[v, 0] = heads[slot]
+                        links[heads[slot], 1] = v
                     else:
                         bitmap[slot >> 5] |= bit
-                        nxt[v] = -1
+                        links[v, 0] = -1
                     heads[slot] = v
-                    prv[v] = -(slot + 1)
+                    links[v, 1] = -(slot + 1)
         if not diagonal:
             continue
-        na = au
-        nd = du + 1
-        for k in range(4, 8):
+        ng = gu + FP_SQRT2
+        for k in range(4, 8):  # no corner cutting: both orthogonal neighbours passable
             v = u + off[k]
             c = codes[v]
             if c == C_BLOCKED or codes[u + DX[k]] == C_BLOCKED or codes[u + DY[k] * ww] == C_BLOCKED:
@@ -587,27 +583,26 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             sv = stamp[v]
             if sv == -gen:
                 continue  # closed: with a consistent h its g is final
-            ng = exact_cost(na, nd)
-            if sv != gen or ng < g[v]:
-                if sv == gen and prv[v] != IN_HEAP:  # leave its bucket's list
-                    p = prv[v]
-                    q = nxt[v]
+            if sv != gen or ng < gfix[v]:
+                if sv == gen and links[v, 1] != IN_HEAP:  # leave its bucket's list
+                    p = links[v, 1]
+                    q = links[v, 0]
                     if p >= 0:
-                        nxt[p] = q
+                        links[p, 0] = q
                     else:
                         heads[-p - 1] = q
                         if q < 0:
                             bitmap[(-p - 1) >> 5] &= ~(np.uint32(1) << np.uint32((-p - 1) & 31))
                     if q >= 0:
-                        prv[q] = p
+                        links[q, 1] = p
                 stamp[v] = gen
-                g[v] = ng
-                n_diag[v] = nd
+                gfix[v] = ng
                 parent[v] = u
-                key = exact_key(na, nd, ux + DX[k], uy + DY[k], tx, ty, diagonal)
-                b = int(key * BUCKETS_PER_UNIT)
+                f = ng + fixed_h(ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                key = float(f)
+                b = f >> BUCKET_SHIFT
                 if b <= cur:  # the lowest bucket
-                    prv[v] = IN_HEAP
+                    links[v, 1] = IN_HEAP
                     if key == f_cur and n_stack < n:
                         stack[n_stack] = v
                         n_stack += 1
@@ -617,13 +612,16 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                     slot = b & BUCKET_MASK
                     bit = np.uint32(1) << np.uint32(slot & 31)
                     if bitmap[slot >> 5] & bit:
-                        nxt[v] = heads[slot]
-                        prv[heads[slot]] = v
+                        links[v, 0] = heads[slot]
+                        links[heads[slot], 1] = v
                     else:
                         bitmap[slot >> 5] |= bit
-                        nxt[v] = -1
+                        links[v, 0] = -1
                     heads[slot] = v
-                    prv[v] = -(slot + 1)
+                    links[v, 1] = -(slot + 1)
+    for i in range(n_closed):  # the costs as floats, for the closed nodes only
+        v = closed[i]
+        g[v] = gfix[v] * FP_SCALE
     return n_closed, goal_closed, hit_border
 
 
@@ -639,6 +637,7 @@ def _greedy_best_first(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     n_dirs = 8 if diagonal else 4
     off = move_offsets(ww)
     cap = hk.shape[0]
+    no_costs = np.empty(0, dtype=np.int64)  # for _compact_heap: greedy keys need no g
     n_open = heap_push(hk, hn, 0, octile(s % ww, s // ww, tx, ty, diagonal), s)
     n_stack = 0
     f_cur = 0.0
@@ -664,7 +663,7 @@ def _greedy_best_first(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             if stop_at_goal:
                 break
         if n_open + 8 > cap:
-            n_open = _compact_heap(hk, hn, n_open, stamp, gen, g, stack, False, ww, tx, ty, diagonal)
+            n_open = _compact_heap(hk, hn, n_open, stamp, gen, no_costs, False, ww, tx, ty, diagonal)
 
         gu = g[u]
         ux = u % ww
