@@ -211,7 +211,8 @@ def grid_search(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
     the goal lies outside the window) and (tx, ty) the goal in padded-window
     coordinates, for the heuristic.  The CLOSE list is ``closed``, in closing
     order.  A node is open when ``stamp == gen`` and closed when
-    ``stamp == -gen``.
+    ``stamp == -gen``; ``g`` holds the cost of every closed node, except that
+    A* stopped at the goal fills in the goal's alone.
 
     Returns
     -------
@@ -436,8 +437,8 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     with one heap over all of OPEN; only the order among equal keys differs.
     An improved node leaves its bucket's list (the links make that O(1)) or,
     in the lowest bucket, is pushed again and its stale entry skipped.
-    Costs are fixed point (``FP_ONE``); at the end ``g`` gets those of the
-    closed nodes as floats.
+    Costs are fixed point (``FP_ONE``).  At the end ``g`` gets them as
+    floats: the goal's when the search stopped there, else every closed node's.
     """
     n = g.shape[0]
     stack = bins[:n]
@@ -619,9 +620,14 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                         links[v, 0] = -1
                     heads[slot] = v
                     links[v, 1] = -(slot + 1)
-    for i in range(n_closed):  # the costs as floats, for the closed nodes only
-        v = closed[i]
-        g[v] = gfix[v] * FP_SCALE
+    # The costs as floats: the goal's, or every closed node's for a search
+    # that ran on (a pass over all of CLOSE costs ~7% of a maze search).
+    if stop_at_goal and goal_closed:
+        g[t] = gfix[t] * FP_SCALE
+    else:
+        for i in range(n_closed):
+            v = closed[i]
+            g[v] = gfix[v] * FP_SCALE
     return n_closed, goal_closed, hit_border
 
 
