@@ -267,6 +267,9 @@ class DPlusPlus:
         the robot has observed (unknown cells then stay NEW).
     widening : {"gallop", "linear"}
         How Step 8 finds the smallest sufficient range (same result).
+
+    The settings are read by :meth:`reset`: changing one takes effect with
+    the next run.
     """
 
     name = "dpp"

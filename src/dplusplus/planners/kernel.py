@@ -114,7 +114,8 @@ def octile(x, y, gx, gy, diagonal):
 # the heap itself (no indirection into node arrays) and are compared alone:
 # order among equal keys is left to the callers (A*'s plateau stack below).
 # One float key per entry keeps the sift loops short and free of branches
-# that the CPU cannot predict, which is most of a grid A*'s time.
+# that the CPU cannot predict.  (A* keeps only its lowest bucket here; greedy
+# search keeps all of OPEN.)
 # --------------------------------------------------------------------------
 @njit(cache=True)
 def heap_push(hk, hn, n, key, node):
@@ -219,7 +220,7 @@ def grid_search(codes, ww, s, t, tx, ty, diagonal, mode, stop_at_goal,
     n_closed : int
         Number of closed nodes (the first ``n_closed`` entries of ``closed``).
     goal_closed : bool
-        Whether the goal was closed (its ``g`` is then its exact cost).
+        Whether the goal was closed (its ``g`` is then its cost).
     hit_border : bool
         Whether some legal move was refused only because it left the window,
         i.e. a wider window could reach more cells.
@@ -348,9 +349,12 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
 # A*'s costs are fixed-point integers: a path of n orthogonal and m diagonal
 # steps costs n * FP_ONE + m * FP_SQRT2 whatever the order of its steps (float
 # sums differ in their last bits with the order, and equal keys would then not
-# compare equal, so the plateau stack would miss ties).  FP_SQRT2 is sqrt(2)
-# rounded to 2**-32, so two different real keys are still ordered correctly
-# unless the paths' diagonal counts differ by more than about 55,000.
+# compare equal, so the plateau stack would miss ties).  Limits: FP_SQRT2 is
+# sqrt(2) rounded to 2**-32, so two different real keys are ordered correctly
+# unless the paths' diagonal counts differ by more than 55,000 (the first
+# misordered pair of this rounding needs 275,807, and differs by 2.6e-6);
+# keys are exact as floats up to costs of 2**21 (beyond, distinct keys may
+# merge, which keeps their order); int64 holds costs up to 2**31.
 FP_BITS = 32
 FP_ONE = 1 << FP_BITS
 FP_SQRT2 = 6074001000  # round(sqrt(2) * 2**32)
@@ -402,8 +406,9 @@ IN_HEAP = -(N_BUCKETS + 1)  # link mark of a node in the lowest bucket (heap or 
 
 def bins_size(n: int) -> int:
     """Length of the Workspace's ``bins`` for ``n`` nodes: Dijkstra's three
-    cost buckets of ``n`` each; or A*'s plateau stack (``n``), two links and
-    a fixed-point cost per node (``4 n``), its bucket heads and their bitmap."""
+    cost buckets of ``n`` each; greedy search's plateau stack; or A*'s
+    fixed-point cost per node (``2 n``), plateau stack (``n``), two links
+    per node (``2 n``), bucket heads and their bitmap."""
     return 5 * n + N_BUCKETS + N_BUCKET_WORDS
 
 
@@ -438,12 +443,15 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     An improved node leaves its bucket's list (the links make that O(1)) or,
     in the lowest bucket, is pushed again and its stale entry skipped.
     Costs are fixed point (``FP_ONE``).  At the end ``g`` gets them as
-    floats: the goal's when the search stopped there, else every closed node's.
+    floats (1e-11 high per diagonal step, from FP_SQRT2's rounding): the
+    goal's when the search stopped there, else every closed node's.
     """
     n = g.shape[0]
-    stack = bins[:n]
-    links = bins[n:3 * n].reshape((n, 2))  # next, previous (or -(bucket + 1) for a list's first)
-    gfix = bins[3 * n:5 * n].view(np.int64)
+    if bins.shape[0] < 5 * n + N_BUCKETS + N_BUCKET_WORDS:
+        raise ValueError("bins is shorter than bins_size(n)")
+    gfix = bins[:2 * n].view(np.int64)  # first, so its 8-byte words are aligned
+    stack = bins[2 * n:3 * n]
+    links = bins[3 * n:5 * n].reshape((n, 2))  # next, previous (or -(bucket + 1) for a list's first)
     heads = bins[5 * n:5 * n + N_BUCKETS]
     bitmap = bins[5 * n + N_BUCKETS:5 * n + N_BUCKETS + N_BUCKET_WORDS].view(np.uint32)
     bitmap[:] = 0
