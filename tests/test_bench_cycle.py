@@ -17,6 +17,8 @@ def test_cycle_suite_quick(tmp_path):
     assert [r["range"] for r in by["range"]] == list(cycle.R_QUICK)
     assert [r["size"] for r in by["size"]] == list(cycle.SIZES_QUICK)
     assert all(0 < r["median_s"] <= r["p99_s"] for r in by["range"] + by["size"])
+    assert all(r["rounds"] == cycle.ROUNDS_QUICK and min(r["round_medians_s"]) == r["median_s"]
+               for r in by["range"] + by["size"])
     assert all(100 < r["peak_rss_mb"] < 4096 for r in by["memory"])
     assert {t.name.split(" ")[0] for t in res.targets} == {"D++", "largest", "cycle", "512x512"}
     paths = write(res, ctx)

@@ -10,6 +10,12 @@
 The robot drives from the lower-left corner towards the upper-right one in
 unknown terrain with a window sensor of its own range; cycles are the real
 ones of that run (widening included).
+
+Each sweep runs in ``ROUNDS`` interleaved rounds (every R, or every size, once
+per round), and a row reports the round with the lowest median, with every
+round's median beside it: this shared machine's speed drifts by up to 2x over
+minutes, and a slow spell then reaches all R and sizes alike instead of
+whichever ran in it.
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ R_FULL = (1, 2, 3, 5, 8, 10, 15, 20, 30, 50, 75, 100, 150, 200, 250, 300)
 R_QUICK = (1, 5, 15, 50)
 SIZES_FULL = (128, 256, 512, 1024, 2048, 4096, 8192)
 SIZES_QUICK = (128, 512)
+ROUNDS = 3
+ROUNDS_QUICK = 1
 
 
 def _cycles_for(r: int, quick: bool) -> int:
@@ -57,30 +65,58 @@ def peak_rss_mb(size: int, cycles: int) -> float:
     return float(json.loads(p.stdout.strip().splitlines()[-1])["peak_rss_mb"])
 
 
+def _rounds(keys, rounds: int, desc: str, ctx: BenchContext, measure) -> dict:
+    """``measure(key)`` (an array of cycle times) for every key, in ``rounds``
+    interleaved rounds; returns ``{key: [times of each round]}``."""
+    out: dict = {k: [] for k in keys}
+    with tqdm(total=rounds * len(keys), desc=desc, file=sys.stderr, disable=ctx.tqdm_disable) as bar:
+        for _ in range(rounds):
+            for k in keys:
+                out[k].append(measure(k))
+                bar.update()
+    return out
+
+
+def _best(runs: list) -> tuple[float, float]:
+    """(median, p99) of the round with the lowest median."""
+    c = min(runs, key=np.median)
+    return float(np.median(c)), float(np.percentile(c, 99))
+
+
+def _row(runs: list) -> dict:
+    median, p99 = _best(runs)
+    return {"cycles": int(min(runs, key=np.median).size), "median_s": median, "p99_s": p99,
+            "rounds": len(runs), "round_medians_s": [float(np.median(c)) for c in runs]}
+
+
 def run(ctx: BenchContext) -> SuiteResult:
     ranges = R_QUICK if ctx.quick else R_FULL
     sizes = SIZES_QUICK if ctx.quick else SIZES_FULL
     rows: list[dict] = []
 
+    rounds = ROUNDS_QUICK if ctx.quick else ROUNDS
+
     # 1. Against R, on one map.
     map_size = 256 if ctx.quick else 1024
     grid = random_grid(map_size)
-    by_r = {}
-    for r in tqdm(ranges, desc="cycle vs R", file=sys.stderr, disable=ctx.tqdm_disable):
-        c = dpp_cycles(grid, r, _cycles_for(r, ctx.quick))
-        by_r[r] = (float(np.median(c)), float(np.percentile(c, 99)))
+    runs = _rounds(ranges, rounds, "cycle vs R", ctx,
+                   lambda r: dpp_cycles(grid, r, _cycles_for(r, ctx.quick)))
+    by_r = {r: _best(runs[r]) for r in ranges}
+    for r in ranges:
         rows.append({"sweep": "range", "range": r, "size": map_size, "density": 0.2, "seed": 0,
-                     "cycles": int(c.size), "median_s": by_r[r][0], "p99_s": by_r[r][1]})
+                     **_row(runs[r])})
     fits = [r for r in ranges if by_r[r][0] <= CYCLE_BUDGET_S]
     largest = max(fits) if fits else None
 
     # 2. Against map size, at R = 15.
-    by_size = {}
-    for s in tqdm(sizes, desc="cycle vs size", file=sys.stderr, disable=ctx.tqdm_disable):
-        c = dpp_cycles(random_grid(s), 15, 60 if ctx.quick else 300)
-        by_size[s] = (float(np.median(c)), float(np.percentile(c, 99)))
+    grids = {s: random_grid(s) for s in sizes}
+    runs = _rounds(sizes, rounds, "cycle vs size", ctx,
+                   lambda s: dpp_cycles(grids[s], 15, 60 if ctx.quick else 300))
+    del grids
+    by_size = {s: _best(runs[s]) for s in sizes}
+    for s in sizes:
         rows.append({"sweep": "size", "range": 15, "size": s, "density": 0.2, "seed": 0,
-                     "cycles": int(c.size), "median_s": by_size[s][0], "p99_s": by_size[s][1]})
+                     **_row(runs[s])})
 
     # 3. Peak memory against map size, one fresh process per size (after one
     # throw-away run, so no child pays for compiling the kernels).
@@ -91,13 +127,19 @@ def run(ctx: BenchContext) -> SuiteResult:
         rows.append({"sweep": "memory", "range": 15, "size": s, "density": 0.2, "seed": 0,
                      "peak_rss_mb": rss[s]})
 
+    def medians(row):
+        return ", ".join(f"{m * 1e6:.1f}" for m in row["round_medians_s"])
+
+    by_row = {(r["sweep"], r.get("range") if r["sweep"] == "range" else r.get("size")): r for r in rows}
     table = "\n\n".join([
-        markdown_table(["R", "median cycle", "p99 cycle", "fits 20 ms"],
-                       [[r, f"{m * 1e6:.1f} us", f"{p * 1e6:.1f} us", "yes" if m <= CYCLE_BUDGET_S else "no"]
-                        for r, (m, p) in by_r.items()]),
-        markdown_table(["map", "median cycle (R=15)", "p99", "peak RSS of the run"],
+        markdown_table(["R", "median cycle", "p99 cycle", "fits 20 ms", "each round's median (us)"],
+                       [[r, f"{m * 1e6:.1f} us", f"{p * 1e6:.1f} us", "yes" if m <= CYCLE_BUDGET_S else "no",
+                         medians(by_row["range", r])] for r, (m, p) in by_r.items()]),
+        markdown_table(["map", "median cycle (R=15)", "p99", "each round's median (us)", "peak RSS of the run"],
                        [[f"{s}x{s}", f"{by_size[s][0] * 1e6:.1f} us", f"{by_size[s][1] * 1e6:.1f} us",
-                         f"{rss[s]:.0f} MiB"] for s in sizes]),
+                         medians(by_row["size", s]), f"{rss[s]:.0f} MiB"] for s in sizes]),
+        f"Median and p99 are those of the round with the lowest median, of {rounds} "
+        f"interleaved round{'s' if rounds > 1 else ''}.",
     ])
     small, big = sizes[0], sizes[-1]
     ratio = by_size[big][0] / by_size[small][0]
