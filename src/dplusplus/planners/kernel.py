@@ -401,7 +401,6 @@ BUCKET_SHIFT = FP_BITS - 10  # a fixed-point key's bucket: key >> BUCKET_SHIFT
 N_BUCKETS = 4 * BUCKETS_PER_UNIT
 BUCKET_MASK = N_BUCKETS - 1
 N_BUCKET_WORDS = N_BUCKETS // 32  # the bitmap of non-empty buckets, 32 bits a word
-IN_HEAP = -(N_BUCKETS + 1)  # link mark of a node in the lowest bucket (heap or plateau stack)
 
 
 def bins_size(n: int) -> int:
@@ -441,7 +440,10 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     moved onto them.  Nodes therefore close in the order of their keys, as
     with one heap over all of OPEN; only the order among equal keys differs.
     An improved node leaves its bucket's list (the links make that O(1)) or,
-    in the lowest bucket, is pushed again and its stale entry skipped.
+    in the lowest bucket, is pushed again and its stale entry skipped.  An OPEN
+    node is in a list exactly when the bucket of its key is above the lowest
+    one: the lowest bucket only moves up, to the next non-empty list, which it
+    then empties onto the stack and heap.
     Costs are fixed point (``FP_ONE``).  At the end ``g`` gets them as
     floats (1e-11 high per diagonal step, from FP_SQRT2's rounding): the
     goal's when the search stopped there, else every closed node's.
@@ -462,7 +464,6 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     f0 = fixed_h(s % ww, s // ww, tx, ty, diagonal)
     f_cur = float(f0)  # keys are exact in a float up to costs of 2**21
     cur = f0 >> BUCKET_SHIFT  # the lowest bucket, counted without wrapping
-    links[s, 1] = IN_HEAP
     stack[0] = s
     n_stack = 1
     n_open = 0
@@ -490,7 +491,6 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             v = heads[slot]
             f_cur = math.inf
             while v >= 0:
-                links[v, 1] = IN_HEAP
                 key = float(gfix[v] + fixed_h(v % ww, v // ww, tx, ty, diagonal))
                 if key < f_cur:  # a new least key: the stack's nodes go to the heap
                     for i in range(n_stack):
@@ -543,7 +543,8 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             if sv == -gen:
                 continue  # closed: with a consistent h its g is final
             if sv != gen or ng < gfix[v]:
-                if sv == gen and links[v, 1] != IN_HEAP:  # leave its bucket's list
+                hv = fixed_h(ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                if sv == gen and (gfix[v] + hv) >> BUCKET_SHIFT > cur:  # in a list: leave it
                     p = links[v, 1]
                     q = links[v, 0]
                     if p >= 0:
@@ -557,11 +558,10 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                 stamp[v] = gen
                 gfix[v] = ng
                 parent[v] = u
-                f = ng + fixed_h(ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                f = ng + hv
                 key = float(f)
                 b = f >> BUCKET_SHIFT
                 if b <= cur:  # the lowest bucket
-                    links[v, 1] = IN_HEAP
                     if key == f_cur and n_stack < n:
                         stack[n_stack] = v
                         n_stack += 1
@@ -593,7 +593,8 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             if sv == -gen:
                 continue  # closed: with a consistent h its g is final
             if sv != gen or ng < gfix[v]:
-                if sv == gen and links[v, 1] != IN_HEAP:  # leave its bucket's list
+                hv = fixed_h(ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                if sv == gen and (gfix[v] + hv) >> BUCKET_SHIFT > cur:  # in a list: leave it
                     p = links[v, 1]
                     q = links[v, 0]
                     if p >= 0:
@@ -607,11 +608,10 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                 stamp[v] = gen
                 gfix[v] = ng
                 parent[v] = u
-                f = ng + fixed_h(ux + DX[k], uy + DY[k], tx, ty, diagonal)
+                f = ng + hv
                 key = float(f)
                 b = f >> BUCKET_SHIFT
                 if b <= cur:  # the lowest bucket
-                    links[v, 1] = IN_HEAP
                     if key == f_cur and n_stack < n:
                         stack[n_stack] = v
                         n_stack += 1
