@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+import pytest
+
 from dplusplus.bench import cycle
 from dplusplus.bench.report import BenchContext, write
 
@@ -25,3 +28,11 @@ def test_cycle_suite_quick(tmp_path):
     data = json.loads((tmp_path / "cycle.json").read_text())
     assert data["suite"] == "cycle" and len(data["rows"]) == len(res.rows)
     assert all(p.exists() for p in paths + res.plots)
+
+
+def test_rows_report_the_round_with_the_lowest_median():
+    slow, fast, mid = np.full(9, 3.0), np.array([1.0] * 8 + [5.0]), np.full(7, 2.0)
+    row = cycle._row([slow, fast, mid])
+    assert row["median_s"] == 1.0 and row["cycles"] == 9
+    assert row["p99_s"] == pytest.approx(np.percentile(fast, 99))
+    assert row["rounds"] == 3 and row["round_medians_s"] == [3.0, 1.0, 2.0]

@@ -12,8 +12,8 @@ unknown terrain with a window sensor of its own range; cycles are the real
 ones of that run (widening included).
 
 Each sweep runs in ``ROUNDS`` interleaved rounds (every R, or every size, once
-per round), and a row reports the round with the lowest median, with every
-round's median beside it: this shared machine's speed drifts by up to 2x over
+per round; ``--quick``: ``ROUNDS_QUICK``), and a row reports the round with
+the lowest median, with every round's median beside it: this shared machine's speed drifts by up to 2x over
 minutes, and a slow spell then reaches all R and sizes alike instead of
 whichever ran in it.
 """
@@ -138,8 +138,8 @@ def run(ctx: BenchContext) -> SuiteResult:
         markdown_table(["map", "median cycle (R=15)", "p99", "each round's median (us)", "peak RSS of the run"],
                        [[f"{s}x{s}", f"{by_size[s][0] * 1e6:.1f} us", f"{by_size[s][1] * 1e6:.1f} us",
                          medians(by_row["size", s]), f"{rss[s]:.0f} MiB"] for s in sizes]),
-        f"Median and p99 are those of the round with the lowest median, of {rounds} "
-        f"interleaved round{'s' if rounds > 1 else ''}.",
+        (f"Median and p99 are those of the round with the lowest median, of {rounds} "
+         "interleaved rounds." if rounds > 1 else "Median and p99 of one round."),
     ])
     small, big = sizes[0], sizes[-1]
     ratio = by_size[big][0] / by_size[small][0]
