@@ -397,12 +397,14 @@ def _compact_heap(hk, hn, n_open, stamp, gen, gfix, astar, ww, tx, ty, diagonal)
 # Only the lowest bucket is ordered, by a heap; the others are linked lists.
 # (1/1024 measured faster than 1/4096 and 1/256: the heads fit the L1 cache.)
 BUCKETS_PER_UNIT = 1024
-BUCKET_SHIFT = FP_BITS - 10  # a fixed-point key's bucket: key >> BUCKET_SHIFT
+# a fixed-point key's bucket is key >> BUCKET_SHIFT
+BUCKET_SHIFT = FP_BITS - (BUCKETS_PER_UNIT.bit_length() - 1)
 N_BUCKETS = 4 * BUCKETS_PER_UNIT
 BUCKET_MASK = N_BUCKETS - 1
 N_BUCKET_WORDS = N_BUCKETS // 32  # the bitmap of non-empty buckets, 32 bits a word
 
 
+@njit(cache=True)
 def bins_size(n: int) -> int:
     """Length of the Workspace's ``bins`` for ``n`` nodes: Dijkstra's three
     cost buckets of ``n`` each; greedy search's plateau stack; or A*'s
@@ -449,7 +451,7 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     goal's when the search stopped there, else every closed node's.
     """
     n = g.shape[0]
-    if bins.shape[0] < 5 * n + N_BUCKETS + N_BUCKET_WORDS:
+    if bins.shape[0] < bins_size(n):
         raise ValueError("bins is shorter than bins_size(n)")
     gfix = bins[:2 * n].view(np.int64)  # first, so its 8-byte words are aligned
     stack = bins[2 * n:3 * n]
