@@ -290,7 +290,10 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
             # maps, whose tests the CPU predicts well, so the tests stay.
             ng = gu + 1.0
             for d in range(4):  # (k is the bucket)
-                v = u + off[d]
+                # Unsigned: numba then skips the negative-index wraparound on
+                # every access (the padded window keeps neighbours >= 0); that
+                # was 12-16% of a whole-map search.
+                v = np.uint64(u + off[d])
                 c = codes[v]
                 if c == C_BLOCKED:
                     continue
@@ -317,9 +320,10 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                 continue
             ng = gu + SQRT2
             for d in range(4, 8):  # no corner cutting: both orthogonal neighbours passable
-                v = u + off[d]
+                v = np.uint64(u + off[d])
                 c = codes[v]
-                if c == C_BLOCKED or codes[u + DX[d]] == C_BLOCKED or codes[u + DY[d] * ww] == C_BLOCKED:
+                if (c == C_BLOCKED or codes[np.uint64(u + DX[d])] == C_BLOCKED
+                        or codes[np.uint64(u + DY[d] * ww)] == C_BLOCKED):
                     continue
                 if c == C_OUTSIDE:
                     hit_border = True
@@ -402,6 +406,12 @@ BUCKET_SHIFT = FP_BITS - (BUCKETS_PER_UNIT.bit_length() - 1)
 N_BUCKETS = 4 * BUCKETS_PER_UNIT
 BUCKET_MASK = N_BUCKETS - 1
 N_BUCKET_WORDS = N_BUCKETS // 32  # the bitmap of non-empty buckets, 32 bits a word
+# The index of a word's lowest set bit by de Bruijn multiplication (Leiserson,
+# Prokop and Randall 1998): math.log2 there cost 7-12% of a maze search.
+DE_BRUIJN = np.uint32(0x077CB531)
+DE_BRUIJN_BIT = np.array([0, 1, 28, 2, 29, 14, 24, 3, 30, 22, 20, 15, 25, 17, 4, 8,
+                          31, 27, 13, 23, 21, 19, 16, 7, 26, 12, 18, 6, 11, 5, 10, 9],
+                         dtype=np.int64)
 
 
 @njit(cache=True)
@@ -420,9 +430,9 @@ def _next_bucket(bitmap, slot):
     word = bitmap[wi] & (np.uint32(0xFFFFFFFF) << np.uint32(slot & 31))
     for _ in range(N_BUCKET_WORDS + 1):
         if word != 0:
-            w = np.int64(word)
-            low = w & -w  # the lowest set bit, a power of two: log2 is exact
-            return ((wi << 5) + int(math.log2(low))) & BUCKET_MASK
+            low = word & (~word + np.uint32(1))  # the lowest set bit
+            bit = DE_BRUIJN_BIT[np.uint32(low * DE_BRUIJN) >> np.uint32(27)]
+            return ((wi << 5) + bit) & BUCKET_MASK
         wi = (wi + 1) % N_BUCKET_WORDS
         word = bitmap[wi]
     return -1
@@ -513,7 +523,10 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                 v = links[v, 0]
             for i in range(n_stack // 2):  # the list is newest first: let that pop first
                 stack[i], stack[n_stack - 1 - i] = stack[n_stack - 1 - i], stack[i]
-            continue
+            # Expand the first of them now (the stack holds at least the first
+            # node drained): a second trip round the loop cost ~3% on mazes.
+            n_stack -= 1
+            u = stack[n_stack]
         if stamp[u] != gen:
             continue  # a stale entry of a node closed already
         stamp[u] = -gen
@@ -534,7 +547,7 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
         uy = u // ww
         ng = gu + FP_ONE
         for k in range(4):
-            v = u + off[k]
+            v = np.uint64(u + off[k])  # unsigned, as in _dijkstra_buckets (says why)
             c = codes[v]
             if c == C_BLOCKED:
                 continue
@@ -584,9 +597,10 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             continue
         ng = gu + FP_SQRT2
         for k in range(4, 8):  # no corner cutting: both orthogonal neighbours passable
-            v = u + off[k]
+            v = np.uint64(u + off[k])
             c = codes[v]
-            if c == C_BLOCKED or codes[u + DX[k]] == C_BLOCKED or codes[u + DY[k] * ww] == C_BLOCKED:
+            if (c == C_BLOCKED or codes[np.uint64(u + DX[k])] == C_BLOCKED
+                    or codes[np.uint64(u + DY[k] * ww)] == C_BLOCKED):
                 continue
             if c == C_OUTSIDE:
                 hit_border = True
@@ -685,12 +699,12 @@ def _greedy_best_first(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
         ux = u % ww
         uy = u // ww
         for k in range(n_dirs):
-            v = u + off[k]
+            v = np.uint64(u + off[k])  # unsigned, as in _dijkstra_buckets (says why)
             c = codes[v]
             if c == C_BLOCKED:
                 continue
             if k >= 4:
-                if codes[u + DX[k]] == C_BLOCKED or codes[u + DY[k] * ww] == C_BLOCKED:
+                if codes[np.uint64(u + DX[k])] == C_BLOCKED or codes[np.uint64(u + DY[k] * ww)] == C_BLOCKED:
                     continue
                 ng = gu + SQRT2
             else:
