@@ -61,6 +61,16 @@ TILE = 1 << TILE_BITS
 TILE_MASK = TILE - 1
 
 
+@njit(cache=True)
+def tile_index(x, y):
+    """The index of cell (x, y) (on the map, so >= 0) in the tiled status array.
+
+    Unsigned, so numba skips the negative-index wraparound on each access
+    (a third of the time of a window scan).
+    """
+    return np.uint64(y >> TILE_BITS), np.uint64(x >> TILE_BITS), y & TILE_MASK, x & TILE_MASK
+
+
 def new_status(width: int, height: int) -> np.ndarray:
     """Step 1: every cell NEW, as tiles in an anonymous memory map.
 
@@ -147,12 +157,12 @@ def select_waypoint(status, stamp, gen, g, x0, y0, x1, y1, ww, gx, gy):
     for y in range(y0, y1 + 1):
         row = (y - y0 + 1) * ww + 1 - x0
         for x in range(x0, x1 + 1):
-            u = row + x
-            if stamp[u] != -gen or status[y >> TILE_BITS, x >> TILE_BITS, y & TILE_MASK, x & TILE_MASK] != NEW:
+            u = np.uint64(row + x)  # unsigned, as in tile_index
+            if stamp[u] != -gen or status[tile_index(x, y)] != NEW:
                 continue
             d2 = (gx - x) * (gx - x) + (gy - y) * (gy - y)  # Eq. (2), squared: exact
             if best < 0 or d2 < best_d2 or (d2 == best_d2 and g[u] < best_g):
-                best, best_d2, best_g = u, d2, g[u]
+                best, best_d2, best_g = np.int64(u), d2, g[u]
     return best
 
 
@@ -163,8 +173,9 @@ def mark_old(knowledge, status, stamp, gen, x0, y0, x1, y1, ww, observed_only):
     for y in range(y0, y1 + 1):
         row = (y - y0 + 1) * ww + 1 - x0
         for x in range(x0, x1 + 1):
-            if stamp[row + x] == -gen and (not observed_only or knowledge[y, x] != UNKNOWN):
-                status[y >> TILE_BITS, x >> TILE_BITS, y & TILE_MASK, x & TILE_MASK] = OLD
+            if stamp[np.uint64(row + x)] == -gen and (
+                    not observed_only or knowledge[np.uint64(y), np.uint64(x)] != UNKNOWN):
+                status[tile_index(x, y)] = OLD
 
 
 @njit(cache=True)
@@ -179,7 +190,7 @@ def dpp_cycle(knowledge, status, rx, ry, gx, gy, r_set, diagonal, linear, observ
     """
     h, w = knowledge.shape
     # Step 2: the robot's cell is visited, hence OLD.
-    status[ry >> TILE_BITS, rx >> TILE_BITS, ry & TILE_MASK, rx & TILE_MASK] = OLD
+    status[tile_index(rx, ry)] = OLD
 
     # Steps 3-7 within the set DETECTIVE RANGE.
     r = r_set

@@ -38,7 +38,7 @@ DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
 @njit(cache=True)
 def passable(state, x, y, allow_unknown):
     """True where a search may enter cell (x, y) (the cell is in bounds)."""
-    s = state[y, x]
+    s = state[np.uint64(y), np.uint64(x)]  # in bounds, so >= 0: unsigned skips numba's wraparound
     return s == FREE or (allow_unknown and s == UNKNOWN)
 
 
