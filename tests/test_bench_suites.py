@@ -124,7 +124,16 @@ def test_growth_quick(tmp_path):
     med = growth.medians(res.rows)
     assert med[(0.0, 256, "dijkstra")]["expanded_total"] == 256 * 256
     assert med[(0.0, 100, "dijkstra")]["expanded_total"] == 100 * 100
-    assert len(res.targets) == 8
+    assert len(res.targets) == 10
+    # the equal-cache control: smallest and largest size, with and without the sweep
+    control = res.extra["cache_control"]
+    small, big = growth.SIZES_QUICK[0], growth.SIZES_QUICK[-1]
+    assert sorted((c["density"], c["size"], c["sweep_bytes"]) for c in control) == sorted(
+        (d, s, b) for d in growth.DENSITIES for s in (small, big) for b in (0, big * big * 5))
+    for c in control:
+        assert len(c["runs_s"]) == growth.CONTROL_REPEATS and min(c["runs_s"]) > 0
+        assert c["first_decision_s"] == pytest.approx(float(np.median(c["runs_s"])))
+    assert "Table 3" in res.table and "after sweep" in res.table
     _files(tmp_path, "growth", res)
     assert {p.name for p in res.plots} == {"growth-first-move.png", "growth-total-planning.png"}
 
@@ -137,3 +146,18 @@ def test_cli_bench_known_quick(tmp_path, data_dir):
     assert "| target | result | value |" in (tmp_path / "known.md").read_text()
     rows = json.loads((tmp_path / "known.json").read_text())["rows"]
     assert rows and all(r["is_optimal"] for r in rows if r["peer"] == "dpp-astar")
+
+
+def test_growth_control_targets_judge_the_swept_pair():
+    def row(d, size, swept, t):
+        return {"density": d, "size": size, "sweep_bytes": 500 if swept else 0,
+                "first_decision_s": t, "runs_s": [t]}
+    control = [row(0.0, 100, False, 1e-5), row(0.0, 100, True, 4e-5),
+               row(0.0, 4096, False, 9e-5), row(0.0, 4096, True, 9e-5),  # 2.25x: FAIL
+               row(0.2, 100, False, 1e-5), row(0.2, 100, True, 5e-5),
+               row(0.2, 4096, False, 9e-5), row(0.2, 4096, True, 9e-5)]  # 1.8x: PASS
+    t = growth.control_targets(control, (100, 4096))
+    assert [x.passed for x in t] == [False, True]
+    assert t[0].value == "2.25x" and t[1].value == "1.80x"
+    table = growth.control_table(control, (100, 4096))
+    assert "| empty | 0.01 | 0.04 | 0.09 | 0.09 |" in table

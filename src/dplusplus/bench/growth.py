@@ -21,6 +21,16 @@ compute for that first decision alone), ``setup_s`` (their difference) and
 ``max_steps = MAX_STEPS_FACTOR * size`` moves; a stopped run reports its
 first move and the planning time up to that move (status ``step_limit``).
 Every (planner, map) is run 3 times (``REPEATS``) and the median is reported.
+
+Cache control (Table 3): navigate allocates the map-sized knowledge (5 bytes a
+cell, 80 MB on 4096x4096) just before the planner's ``reset``, and that write
+leaves the caches cold for the first decision on a big map only.  So D++'s
+first decision is also measured on the smallest and the largest map with
+equal caches: the same sequence as navigate's (knowledge, ``reset``, one
+``WindowSensor`` reading, ``decide``; the decision alone is timed), with the
+largest map's knowledge size of other memory written between the knowledge
+and the ``reset`` (``cold_first_decision``), ``CONTROL_REPEATS`` times each.
+The flatness target is judged on that pair as well as on navigate's own runs.
 """
 
 from __future__ import annotations
@@ -35,6 +45,8 @@ from tqdm import tqdm
 
 from ..planners.registry import make_planner, needs_known_map
 from ..planners.warmup import warm_up
+from ..planners.dpp import DPlusPlus
+from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import WindowSensor
 from ..simulation.navigate import navigate
 from ..world.grid import Grid
@@ -55,6 +67,7 @@ REPEATS: dict[int, int] = {}
 #: a planner whose run on one size took longer than this (wall) skips the larger sizes
 RUN_BUDGET_S = 120.0
 FLAT_RATIO = 2.0
+CONTROL_REPEATS = 7
 GROW_RATIO = 10.0
 
 #: (planner name, make_planner keyword arguments)
@@ -102,6 +115,47 @@ def one_run(grid: Grid, name: str, kwargs: dict, max_steps: int) -> dict:
            "max_cycle_s": float(c.max()) if c.size else None,
            "expanded_total": int(r.expanded_total), "wall_s": wall}
     del r
+    return out
+
+
+def cold_first_decision(grid: Grid, scratch: np.ndarray | None) -> float:
+    """D++'s first decision (s, compute alone) made as navigate makes it, with
+    ``scratch`` (if given) written between the knowledge and the planner's reset.
+
+    Writing as much memory as the largest map's knowledge leaves the caches
+    in the same state whatever ``grid``'s size (see the module docstring).
+    """
+    start, goal = corners(grid)
+    knowledge = Knowledge(grid.width, grid.height)
+    if scratch is not None:
+        scratch.fill(1)
+    planner = DPlusPlus(DETECTIVE_RANGE)
+    planner.reset(grid.width, grid.height, start, goal)
+    changed = WindowSensor(SENSOR_RANGE).observe(grid, knowledge, start[0], start[1])
+    t0 = time.perf_counter()
+    planner.decide(knowledge.state, start, changed)
+    return time.perf_counter() - t0
+
+
+def cache_control(sizes, bar) -> list[dict]:
+    """Table 3's medians: D++'s first decision on the smallest and largest maps,
+    as navigate leaves the caches and after the same sweep."""
+    small, big = sizes[0], sizes[-1]
+    sweep_bytes = big * big * (np.dtype(np.uint8).itemsize + np.dtype(np.float32).itemsize)
+    scratch = np.ones(sweep_bytes, dtype=np.uint8)
+    out = []
+    for d in DENSITIES:
+        for size in (small, big):
+            grid = make_map(size, d)
+            for swept in (False, True):
+                times = []
+                for _ in range(CONTROL_REPEATS):
+                    times.append(cold_first_decision(grid, scratch if swept else None))
+                    bar.update()
+                out.append({"density": d, "size": size, "sweep_bytes": sweep_bytes if swept else 0,
+                            "first_decision_s": float(np.median(times)),
+                            "runs_s": [float(t) for t in times]})
+            del grid
     return out
 
 
@@ -158,15 +212,21 @@ def run(ctx: BenchContext) -> SuiteResult:
                 break
     bar.close()
     grids.clear()
+    gc.collect()
+    bar = tqdm(total=len(DENSITIES) * 4 * CONTROL_REPEATS, desc="growth cache control",
+               unit="run", file=sys.stderr, disable=disable, leave=False)
+    control = cache_control(sizes, bar)
+    bar.close()
 
     med = medians(rows)
-    targets = make_targets(med, sizes)
-    table = make_table(med, sizes, skipped, ctx.quick)
+    targets = make_targets(med, sizes) + control_targets(control, sizes)
+    table = make_table(med, sizes, skipped, ctx.quick) + "\n\n" + control_table(control, sizes)
     plots = _plots(ctx, med, sizes)
     extra = {"medians": [dict(zip(("density", "size", "planner"), k), **v) for k, v in med.items()],
              "skipped": skipped, "sizes": list(sizes), "lss_lookahead": LSS_LOOKAHEAD,
              "detective_range": DETECTIVE_RANGE, "sensor_range": SENSOR_RANGE,
-             "max_steps_factor": MAX_STEPS_FACTOR, "repeats": {s: REPEATS.get(s, 3) for s in sizes}}
+             "max_steps_factor": MAX_STEPS_FACTOR, "repeats": {s: REPEATS.get(s, 3) for s in sizes},
+             "cache_control": control, "control_repeats": CONTROL_REPEATS}
     return SuiteResult(SUITE, rows, table, targets, plots, extra)
 
 
@@ -214,6 +274,49 @@ def make_targets(med: dict, sizes) -> list[Target]:
                                       f"{small}x{small}, {label}", q > GROW_RATIO, f"{q:.0f}x",
                                       f"{a['first_move_s'] * 1e3:.3f} -> {b['first_move_s'] * 1e3:.1f} ms"))
     return targets
+
+
+def _control(control: list[dict], d: float, size: int, swept: bool) -> dict | None:
+    return next((c for c in control if c["density"] == d and c["size"] == size
+                 and (c["sweep_bytes"] > 0) == swept), None)
+
+
+def control_targets(control: list[dict], sizes) -> list[Target]:
+    small, big = sizes[0], sizes[-1]
+    targets = []
+    for d in DENSITIES:
+        a, b = _control(control, d, small, True), _control(control, d, big, True)
+        if a is None or b is None:
+            continue
+        q = b["first_decision_s"] / a["first_decision_s"]
+        label = "empty" if d == 0 else f"{int(d * 100)}% random"
+        targets.append(Target(
+            f"D++ first decision {big}x{big} within {FLAT_RATIO:g}x of {small}x{small} with equal "
+            f"caches (both after sweeping {a['sweep_bytes'] / 2**20:.3g} MiB), {label}",
+            q <= FLAT_RATIO, f"{q:.2f}x",
+            f"{a['first_decision_s'] * 1e3:.3f} -> {b['first_decision_s'] * 1e3:.3f} ms"))
+    return targets
+
+
+def control_table(control: list[dict], sizes) -> str:
+    small, big = sizes[0], sizes[-1]
+    sweep = max((c["sweep_bytes"] for c in control), default=0)
+    head = ["map", f"{small}, as navigate", f"{small}, after sweep", f"{big}, as navigate",
+            f"{big}, after sweep"]
+    body = []
+    for d in DENSITIES:
+        cells = []
+        for size in (small, big):
+            for swept in (False, True):
+                c = _control(control, d, size, swept)
+                cells.append(fmt_ms(c["first_decision_s"]) if c else "-")
+        body.append(["empty" if d == 0 else f"{int(d * 100)}%"] + cells)
+    note = (f"Table 3: D++ (R = {DETECTIVE_RANGE}) first decision, ms (compute alone, median of "
+            f"{CONTROL_REPEATS}), made as navigate makes it; 'after sweep': "
+            f"{sweep / 2**20:.3g} MiB (the {big}x{big} knowledge's size) of other memory written "
+            "between the knowledge and the planner's reset, so both sizes start with the same "
+            "caches. 'as navigate': the map's own knowledge is the only such write.")
+    return markdown_table(head, body) + "\n\n* " + note
 
 
 def make_table(med: dict, sizes, skipped: list, quick: bool) -> str:
