@@ -124,6 +124,14 @@ def test_bench_quick_prints_the_side_by_side_table(capsys, tmp_path):
     assert all(r["median_s"] > 0 for r in report["dpp"])
 
 
+def test_bench_core_out_makes_the_directory(capsys, tmp_path):
+    out_dir = tmp_path / "not" / "yet"
+    code, out, _ = run(capsys, "bench", "--quick", "--out", str(out_dir))
+    assert code == 0
+    report = json.loads((out_dir / "core.json").read_text())
+    assert {r["range"] for r in report["dpp"]} == {5, 15, 50}
+
+
 def test_entry_point_runs_as_a_program():
     p = subprocess.run([sys.executable, "-m", "dplusplus.cli", "plan", str(ARENA),
                         "--start", "3,3", "--goal", "4,4"], capture_output=True, text=True)

@@ -197,6 +197,7 @@ def run_bench(quick: bool = False, json_path: str | None = None, out=None) -> in
         print(f"  [{'PASS' if ok else 'FAIL'}] {name}: {value}", file=out)
     report["targets"] = [{"target": n, "pass": bool(ok), "value": v} for n, ok, v in checks]
     if json_path:
+        Path(json_path).parent.mkdir(parents=True, exist_ok=True)  # as the other suites do
         Path(json_path).write_text(json.dumps(report, indent=2))
         print(f"\nfigures written to {json_path}", file=out)
     return 0
