@@ -13,9 +13,10 @@ lower-left corner ``(0, size - 1)``, goal in the upper-right one
   expansions per search) and ``dpp`` (detective range 10): unknown terrain,
   ``WindowSensor(10)``.
 
-Per run: ``first_move_s`` (navigate's: from the start of the run to the first
-decision, so it includes allocating the map-sized knowledge, the planner's
-``reset`` and the first sensor reading), ``first_decision_s`` (the planner's
+Per run: ``first_move_s`` (navigate's: from the planner's ``reset`` to the end of
+the first decision, so it includes the reset and the first sensor reading, but
+not making the map-sized knowledge, which comes just before the clock
+starts), ``first_decision_s`` (the planner's
 compute for that first decision alone), ``setup_s`` (their difference) and
 ``total_planning_s`` (the sum of every cycle's compute).  Runs stop at
 ``max_steps = MAX_STEPS_FACTOR * size`` moves; a stopped run reports its
@@ -340,8 +341,8 @@ def make_table(med: dict, sizes, skipped: list, quick: bool) -> str:
             t2.append([name, label] + c2)
     notes = [
         "Table 1: first-move latency, ms: navigate's first_move_s (in brackets: the planner's "
-        "compute for the first decision alone; the rest is setup: the map-sized knowledge, the "
-        "planner's reset, the first sensor reading). Median over the repeats "
+        "compute for the first decision alone; the rest is setup: the planner's reset and the "
+        "first sensor reading, after the map-sized knowledge is made). Median over the repeats "
         f"({', '.join(f'{s}: {REPEATS.get(s, 3)}' for s in sizes)}).",
         "Table 2: total planning time (sum of cycle compute) / moves; 'stopped': the run hit "
         f"max_steps = {MAX_STEPS_FACTOR} x size and the time is the time to that move.",
