@@ -124,7 +124,7 @@ def test_growth_quick(tmp_path):
     med = growth.medians(res.rows)
     assert med[(0.0, 256, "dijkstra")]["expanded_total"] == 256 * 256
     assert med[(0.0, 100, "dijkstra")]["expanded_total"] == 100 * 100
-    assert len(res.targets) == 10
+    assert len(res.targets) == 12
     # the equal-cache control: smallest and largest size, with and without the sweep
     control = res.extra["cache_control"]
     small, big = growth.SIZES_QUICK[0], growth.SIZES_QUICK[-1]
@@ -133,6 +133,8 @@ def test_growth_quick(tmp_path):
     for c in control:
         assert len(c["runs_s"]) == growth.CONTROL_REPEATS and min(c["runs_s"]) > 0
         assert c["first_decision_s"] == pytest.approx(float(np.median(c["runs_s"])))
+        assert len(c["first_move_runs_s"]) == growth.CONTROL_REPEATS
+        assert all(m >= t > 0 for m, t in zip(c["first_move_runs_s"], c["runs_s"]))
     assert "Table 3" in res.table and "after sweep" in res.table
     _files(tmp_path, "growth", res)
     assert {p.name for p in res.plots} == {"growth-first-move.png", "growth-total-planning.png"}
@@ -151,13 +153,14 @@ def test_cli_bench_known_quick(tmp_path, data_dir):
 def test_growth_control_targets_judge_the_swept_pair():
     def row(d, size, swept, t):
         return {"density": d, "size": size, "sweep_bytes": 500 if swept else 0,
-                "first_decision_s": t, "runs_s": [t]}
+                "first_decision_s": t, "first_move_s": 10 * t, "runs_s": [t]}
     control = [row(0.0, 100, False, 1e-5), row(0.0, 100, True, 4e-5),
                row(0.0, 4096, False, 9e-5), row(0.0, 4096, True, 9e-5),  # 2.25x: FAIL
                row(0.2, 100, False, 1e-5), row(0.2, 100, True, 5e-5),
                row(0.2, 4096, False, 9e-5), row(0.2, 4096, True, 9e-5)]  # 1.8x: PASS
     t = growth.control_targets(control, (100, 4096))
-    assert [x.passed for x in t] == [False, True]
-    assert t[0].value == "2.25x" and t[1].value == "1.80x"
+    # decision and first move, per density
+    assert [x.passed for x in t] == [False, False, True, True]
+    assert [x.value for x in t] == ["2.25x", "2.25x", "1.80x", "1.80x"]
     table = growth.control_table(control, (100, 4096))
-    assert "| empty | 0.01 | 0.04 | 0.09 | 0.09 |" in table
+    assert "| empty | 0.1 (0.01) | 0.4 (0.04) | 0.9 (0.09) | 0.9 (0.09) |" in table

@@ -28,10 +28,11 @@ cell, 80 MB on 4096x4096) just before the planner's ``reset``, and that write
 leaves the caches cold for the first decision on a big map only.  So D++'s
 first decision is also measured on the smallest and the largest map with
 equal caches: the same sequence as navigate's (knowledge, ``reset``, one
-``WindowSensor`` reading, ``decide``; the decision alone is timed), with the
+``WindowSensor`` reading, ``decide``), with the
 largest map's knowledge size of other memory written between the knowledge
 and the ``reset`` (``cold_first_decision``), ``CONTROL_REPEATS`` times each.
-The flatness target is judged on that pair as well as on navigate's own runs.
+The first move and the first decision are timed as navigate times them, and
+the flatness targets are judged on that pair as well as on navigate's own runs.
 """
 
 from __future__ import annotations
@@ -119,28 +120,33 @@ def one_run(grid: Grid, name: str, kwargs: dict, max_steps: int) -> dict:
     return out
 
 
-def cold_first_decision(grid: Grid, scratch: np.ndarray | None) -> float:
-    """D++'s first decision (s, compute alone) made as navigate makes it, with
-    ``scratch`` (if given) written between the knowledge and the planner's reset.
+def cold_first_decision(grid: Grid, scratch: np.ndarray | None) -> tuple[float, float]:
+    """D++'s first move made as navigate makes it, with ``scratch`` (if given)
+    written between the knowledge and the planner's reset.
 
-    Writing as much memory as the largest map's knowledge leaves the caches
-    in the same state whatever ``grid``'s size (see the module docstring).
+    Returns ``(first_move_s, first_decision_s)`` as navigate counts them: from
+    the reset to the end of the first decision, and that decision's compute
+    alone.  Writing as much memory as the largest map's knowledge leaves the
+    caches in the same state whatever ``grid``'s size (see the module docstring).
     """
     start, goal = corners(grid)
     knowledge = Knowledge(grid.width, grid.height)
     if scratch is not None:
         scratch.fill(1)
     planner = DPlusPlus(DETECTIVE_RANGE)
+    sensor = WindowSensor(SENSOR_RANGE)
+    t_start = time.perf_counter()
     planner.reset(grid.width, grid.height, start, goal)
-    changed = WindowSensor(SENSOR_RANGE).observe(grid, knowledge, start[0], start[1])
+    changed = sensor.observe(grid, knowledge, start[0], start[1])
     t0 = time.perf_counter()
     planner.decide(knowledge.state, start, changed)
-    return time.perf_counter() - t0
+    t1 = time.perf_counter()
+    return t1 - t_start, t1 - t0
 
 
 def cache_control(sizes, bar) -> list[dict]:
-    """Table 3's medians: D++'s first decision on the smallest and largest maps,
-    as navigate leaves the caches and after the same sweep."""
+    """Table 3's medians: D++'s first move and first decision on the smallest
+    and largest maps, as navigate leaves the caches and after the same sweep."""
     small, big = sizes[0], sizes[-1]
     sweep_bytes = big * big * (np.dtype(np.uint8).itemsize + np.dtype(np.float32).itemsize)
     scratch = np.ones(sweep_bytes, dtype=np.uint8)
@@ -149,13 +155,17 @@ def cache_control(sizes, bar) -> list[dict]:
         for size in (small, big):
             grid = make_map(size, d)
             for swept in (False, True):
-                times = []
+                moves, times = [], []
                 for _ in range(CONTROL_REPEATS):
-                    times.append(cold_first_decision(grid, scratch if swept else None))
+                    move, decision = cold_first_decision(grid, scratch if swept else None)
+                    moves.append(move)
+                    times.append(decision)
                     bar.update()
                 out.append({"density": d, "size": size, "sweep_bytes": sweep_bytes if swept else 0,
                             "first_decision_s": float(np.median(times)),
-                            "runs_s": [float(t) for t in times]})
+                            "first_move_s": float(np.median(moves)),
+                            "runs_s": [float(t) for t in times],
+                            "first_move_runs_s": [float(t) for t in moves]})
             del grid
     return out
 
@@ -289,13 +299,13 @@ def control_targets(control: list[dict], sizes) -> list[Target]:
         a, b = _control(control, d, small, True), _control(control, d, big, True)
         if a is None or b is None:
             continue
-        q = b["first_decision_s"] / a["first_decision_s"]
         label = "empty" if d == 0 else f"{int(d * 100)}% random"
-        targets.append(Target(
-            f"D++ first decision {big}x{big} within {FLAT_RATIO:g}x of {small}x{small} with equal "
-            f"caches (both after sweeping {a['sweep_bytes'] / 2**20:.3g} MiB), {label}",
-            q <= FLAT_RATIO, f"{q:.2f}x",
-            f"{a['first_decision_s'] * 1e3:.3f} -> {b['first_decision_s'] * 1e3:.3f} ms"))
+        for field, what in (("first_decision_s", "first decision"), ("first_move_s", "first_move_s")):
+            q = b[field] / a[field]
+            targets.append(Target(
+                f"D++ {what} {big}x{big} within {FLAT_RATIO:g}x of {small}x{small} with equal "
+                f"caches (both after sweeping {a['sweep_bytes'] / 2**20:.3g} MiB), {label}",
+                q <= FLAT_RATIO, f"{q:.2f}x", f"{a[field] * 1e3:.3f} -> {b[field] * 1e3:.3f} ms"))
     return targets
 
 
@@ -310,10 +320,12 @@ def control_table(control: list[dict], sizes) -> str:
         for size in (small, big):
             for swept in (False, True):
                 c = _control(control, d, size, swept)
-                cells.append(fmt_ms(c["first_decision_s"]) if c else "-")
+                cells.append(f"{fmt_ms(c['first_move_s'])} ({fmt_ms(c['first_decision_s'])})"
+                             if c else "-")
         body.append(["empty" if d == 0 else f"{int(d * 100)}%"] + cells)
-    note = (f"Table 3: D++ (R = {DETECTIVE_RANGE}) first decision, ms (compute alone, median of "
-            f"{CONTROL_REPEATS}), made as navigate makes it; 'after sweep': "
+    note = (f"Table 3: D++ (R = {DETECTIVE_RANGE}) first move, ms, as navigate counts first_move_s "
+            f"(in brackets: the first decision's compute alone), median of {CONTROL_REPEATS}; "
+            "'after sweep': "
             f"{sweep / 2**20:.3g} MiB (the {big}x{big} knowledge's size) of other memory written "
             "between the knowledge and the planner's reset, so both sizes start with the same "
             "caches. 'as navigate': the map's own knowledge is the only such write.")
