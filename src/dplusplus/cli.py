@@ -10,6 +10,7 @@ the traceback).
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import sys
@@ -305,6 +306,9 @@ def cmd_bench(a) -> int:
             run_bench(quick=a.quick, json_path=str(Path(a.out) / "core.json"))
             continue
         module = importlib.import_module(f".bench.{name}", __package__)
+        # A suite's garbage is not the next one's: after `known`, the timings of the
+        # suite that followed ran 25-30% slow without this.
+        gc.collect()
         write(module.run(ctx), ctx)
     return EXIT_OK
 
