@@ -151,16 +151,17 @@ def test_cli_bench_known_quick(tmp_path, data_dir):
 
 
 def test_growth_control_targets_judge_the_swept_pair():
-    def row(d, size, swept, t):
+    def row(d, size, swept, t, move):
         return {"density": d, "size": size, "sweep_bytes": 500 if swept else 0,
-                "first_decision_s": t, "first_move_s": 10 * t, "runs_s": [t]}
-    control = [row(0.0, 100, False, 1e-5), row(0.0, 100, True, 4e-5),
-               row(0.0, 4096, False, 9e-5), row(0.0, 4096, True, 9e-5),  # 2.25x: FAIL
-               row(0.2, 100, False, 1e-5), row(0.2, 100, True, 5e-5),
-               row(0.2, 4096, False, 9e-5), row(0.2, 4096, True, 9e-5)]  # 1.8x: PASS
+                "first_decision_s": t, "first_move_s": move, "runs_s": [t]}
+    # only the swept rows count; decision and first move have ratios of their own
+    control = [row(0.0, 100, False, 1e-5, 2e-4), row(0.0, 100, True, 4e-5, 4e-4),
+               row(0.0, 4096, False, 1e-3, 1e-2), row(0.0, 4096, True, 9e-5, 6e-4),
+               row(0.2, 100, False, 1e-5, 2e-4), row(0.2, 100, True, 5e-5, 2e-4),
+               row(0.2, 4096, False, 1e-3, 1e-2), row(0.2, 4096, True, 9e-5, 5e-4)]
     t = growth.control_targets(control, (100, 4096))
-    # decision and first move, per density
-    assert [x.passed for x in t] == [False, False, True, True]
-    assert [x.value for x in t] == ["2.25x", "2.25x", "1.80x", "1.80x"]
+    # per density: the first decision, then the first move
+    assert [x.value for x in t] == ["2.25x", "1.50x", "1.80x", "2.50x"]
+    assert [x.passed for x in t] == [False, True, True, False]
     table = growth.control_table(control, (100, 4096))
-    assert "| empty | 0.1 (0.01) | 0.4 (0.04) | 0.9 (0.09) | 0.9 (0.09) |" in table
+    assert "| empty | 0.2 (0.01) | 0.4 (0.04) | 10 (1) | 0.6 (0.09) |" in table

@@ -171,6 +171,21 @@ def test_bad_options():
         WindowSensor(0)
 
 
+def test_decide_refuses_a_robot_off_the_map_or_another_map_size():
+    # the kernels index without bounds checks: these must stop before them
+    planner = DPlusPlus(3)
+    planner.reset(20, 10, (0, 0), (19, 9))
+    knowledge = np.full((10, 20), 2, dtype=np.uint8)
+    status = planner.status.copy()
+    for robot in ((-1, 0), (0, -1), (20, 0), (0, 10)):
+        with pytest.raises(ValueError, match="outside the 20x10 map"):
+            planner.decide(knowledge, robot)
+    with pytest.raises(ValueError, match="reset for 20x10"):
+        planner.decide(np.full((20, 20), 2, dtype=np.uint8), (0, 0))
+    assert (planner.status == status).all()  # nothing was written
+    assert planner.decide(knowledge, (0, 0)).move is not None
+
+
 maps = st.integers(3, 12).flatmap(lambda w: st.integers(3, 12).flatmap(
     lambda h: st.tuples(st.just((w, h)),
                         st.lists(st.integers(0, 99), min_size=w * h, max_size=w * h),

@@ -272,7 +272,7 @@ def make_targets(med: dict, sizes) -> list[Target]:
     for d in DENSITIES:
         label = "empty" if d == 0 else f"{int(d * 100)}% random"
         for field, what in (("first_decision_s", "first decision (planner compute)"),
-                            ("first_move_s", "first_move_s (incl. knowledge + reset setup)")):
+                            ("first_move_s", "first_move_s (incl. reset + first sensor reading)")):
             q, a, b = ratio(d, "dpp", field)
             if q is not None:
                 targets.append(Target(f"D++ {what} {big}x{big} within {FLAT_RATIO:g}x of {small}x{small}, "

@@ -63,10 +63,11 @@ TILE_MASK = TILE - 1
 
 @njit(cache=True)
 def tile_index(x, y):
-    """The index of cell (x, y) (on the map, so >= 0) in the tiled status array.
+    """The index of cell (x, y) in the tiled status array; the cell must be on
+    the map (>= 0: a negative one would index far outside, unchecked).
 
-    Unsigned, so numba skips the negative-index wraparound on each access
-    (a third of the time of a window scan).
+    The two tile indices are unsigned, so numba skips the negative-index
+    wraparound for them (a third of the time of a window scan).
     """
     return np.uint64(y >> TILE_BITS), np.uint64(x >> TILE_BITS), y & TILE_MASK, x & TILE_MASK
 
@@ -349,11 +350,18 @@ class DPlusPlus:
 
     def decide(self, knowledge: np.ndarray, robot: Cell,
                changed: np.ndarray | None = None) -> Decision:
+        h, w = knowledge.shape
+        # The kernels index without bounds checks (and tile_index unsigned), so
+        # a bad call must stop here, not write outside the status map.
+        if (h, w) != self._shape:
+            raise ValueError(f"knowledge is {w}x{h}, but the planner was reset for "
+                             f"{self._shape[1]}x{self._shape[0]}")
+        if not (0 <= robot[0] < w and 0 <= robot[1] < h):
+            raise ValueError(f"robot cell ({robot[0]}, {robot[1]}) is outside the {w}x{h} map")
         following = self._follow_goal_path(knowledge, robot)
         if following is not None:
             return following
         ws = self._ws
-        h, w = knowledge.shape
         while True:
             code = dpp_cycle(knowledge, self.status, robot[0], robot[1], self.goal[0], self.goal[1],
                              *self._flags, *self._kernel_arrays)

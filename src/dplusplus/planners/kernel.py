@@ -37,7 +37,11 @@ DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
 # --------------------------------------------------------------------------
 @njit(cache=True)
 def passable(state, x, y, allow_unknown):
-    """True where a search may enter cell (x, y) (the cell is in bounds)."""
+    """True where a search may enter cell (x, y).
+
+    The cell must be on the map: the index is unsigned and unchecked, so a
+    negative coordinate would read far outside ``state``.
+    """
     s = state[np.uint64(y), np.uint64(x)]  # in bounds, so >= 0: unsigned skips numba's wraparound
     return s == FREE or (allow_unknown and s == UNKNOWN)
 
@@ -45,7 +49,8 @@ def passable(state, x, y, allow_unknown):
 @njit(cache=True)
 def can_step(state, x, y, dx, dy, allow_unknown):
     """True if the move (x, y) -> (x+dx, y+dy) is legal: in bounds, onto a
-    passable cell, and, for a diagonal, without cutting a corner."""
+    passable cell, and, for a diagonal, without cutting a corner.  The origin
+    (x, y) must be on the map (see :func:`passable`)."""
     h, w = state.shape
     nx = x + dx
     ny = y + dy
@@ -523,8 +528,8 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                 v = links[v, 0]
             for i in range(n_stack // 2):  # the list is newest first: let that pop first
                 stack[i], stack[n_stack - 1 - i] = stack[n_stack - 1 - i], stack[i]
-            # Expand the first of them now (the stack holds at least the first
-            # node drained): a second trip round the loop cost ~3% on mazes.
+            # Expand the first of them now (the stack is not empty: each new
+            # least key goes onto it): a second trip round the loop cost ~3% on mazes.
             n_stack -= 1
             u = stack[n_stack]
         if stamp[u] != gen:
