@@ -26,8 +26,8 @@ Every (planner, map) is run 3 times (``REPEATS``) and the median is reported.
 Cache control (Table 3): navigate allocates the map-sized knowledge (5 bytes a
 cell, 80 MB on 4096x4096) just before the planner's ``reset``, and that write
 leaves the caches cold for the first decision on a big map only.  So D++'s
-first decision is also measured on the smallest and the largest map with
-equal caches: the same sequence as navigate's (knowledge, ``reset``, one
+first move is also made on the smallest and the largest map with equal
+caches: the same sequence as navigate's (knowledge, ``reset``, one
 ``WindowSensor`` reading, ``decide``), with the
 largest map's knowledge size of other memory written between the knowledge
 and the ``reset`` (``cold_first_decision``), ``CONTROL_REPEATS`` times each.
@@ -45,9 +45,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from ..planners.dpp import DPlusPlus
 from ..planners.registry import make_planner, needs_known_map
 from ..planners.warmup import warm_up
-from ..planners.dpp import DPlusPlus
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import WindowSensor
 from ..simulation.navigate import navigate
@@ -148,7 +148,8 @@ def cache_control(sizes, bar) -> list[dict]:
     """Table 3's medians: D++'s first move and first decision on the smallest
     and largest maps, as navigate leaves the caches and after the same sweep."""
     small, big = sizes[0], sizes[-1]
-    sweep_bytes = big * big * (np.dtype(np.uint8).itemsize + np.dtype(np.float32).itemsize)
+    one = Knowledge(1, 1)
+    sweep_bytes = big * big * (one.state.itemsize + one.last_seen.itemsize)  # its knowledge's size
     scratch = np.ones(sweep_bytes, dtype=np.uint8)
     out = []
     for d in DENSITIES:
