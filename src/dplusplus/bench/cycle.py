@@ -13,9 +13,9 @@ ones of that run (widening included).
 
 Each sweep runs in ``ROUNDS`` interleaved rounds (every R, or every size, once
 per round; ``--quick``: ``ROUNDS_QUICK``), and a row reports the round with
-the lowest median, with every round's median beside it: this shared machine's speed drifts by up to 2x over
-minutes, and a slow spell then reaches all R and sizes alike instead of
-whichever ran in it.
+the lowest median, with every round's median beside it: this shared
+machine's speed drifts by up to 2x over minutes, and a slow spell then
+reaches all R and sizes alike instead of whichever ran in it.
 """
 
 from __future__ import annotations
@@ -77,16 +77,13 @@ def _rounds(keys, rounds: int, desc: str, ctx: BenchContext, measure) -> dict:
     return out
 
 
-def _best(runs: list) -> tuple[float, float]:
-    """(median, p99) of the round with the lowest median."""
-    c = min(runs, key=np.median)
-    return float(np.median(c)), float(np.percentile(c, 99))
-
-
 def _row(runs: list) -> dict:
-    median, p99 = _best(runs)
-    return {"cycles": int(min(runs, key=np.median).size), "median_s": median, "p99_s": p99,
-            "rounds": len(runs), "round_medians_s": [float(np.median(c)) for c in runs]}
+    """A row's figures: median and p99 of the round with the lowest median."""
+    medians = [float(np.median(c)) for c in runs]
+    best = runs[int(np.argmin(medians))]
+    return {"cycles": int(best.size), "median_s": min(medians),
+            "p99_s": float(np.percentile(best, 99)), "rounds": len(runs),
+            "round_medians_s": medians}
 
 
 def run(ctx: BenchContext) -> SuiteResult:
@@ -101,11 +98,11 @@ def run(ctx: BenchContext) -> SuiteResult:
     grid = random_grid(map_size)
     runs = _rounds(ranges, rounds, "cycle vs R", ctx,
                    lambda r: dpp_cycles(grid, r, _cycles_for(r, ctx.quick)))
-    by_r = {r: _best(runs[r]) for r in ranges}
+    by_r = {r: _row(runs[r]) for r in ranges}
     for r in ranges:
         rows.append({"sweep": "range", "range": r, "size": map_size, "density": 0.2, "seed": 0,
-                     **_row(runs[r])})
-    fits = [r for r in ranges if by_r[r][0] <= CYCLE_BUDGET_S]
+                     **by_r[r]})
+    fits = [r for r in ranges if by_r[r]["median_s"] <= CYCLE_BUDGET_S]
     largest = max(fits) if fits else None
 
     # 2. Against map size, at R = 15.
@@ -113,10 +110,10 @@ def run(ctx: BenchContext) -> SuiteResult:
     runs = _rounds(sizes, rounds, "cycle vs size", ctx,
                    lambda s: dpp_cycles(grids[s], 15, 60 if ctx.quick else 300))
     del grids
-    by_size = {s: _best(runs[s]) for s in sizes}
+    by_size = {s: _row(runs[s]) for s in sizes}
     for s in sizes:
         rows.append({"sweep": "size", "range": 15, "size": s, "density": 0.2, "seed": 0,
-                     **_row(runs[s])})
+                     **by_size[s]})
 
     # 3. Peak memory against map size, one fresh process per size (after one
     # throw-away run, so no child pays for compiling the kernels).
@@ -127,25 +124,27 @@ def run(ctx: BenchContext) -> SuiteResult:
         rows.append({"sweep": "memory", "range": 15, "size": s, "density": 0.2, "seed": 0,
                      "peak_rss_mb": rss[s]})
 
+    def us(row, field):
+        return f"{row[field] * 1e6:.1f} us"
+
     def medians(row):
         return ", ".join(f"{m * 1e6:.1f}" for m in row["round_medians_s"])
 
-    by_row = {(r["sweep"], r.get("range") if r["sweep"] == "range" else r.get("size")): r for r in rows}
     table = "\n\n".join([
         markdown_table(["R", "median cycle", "p99 cycle", "fits 20 ms", "each round's median (us)"],
-                       [[r, f"{m * 1e6:.1f} us", f"{p * 1e6:.1f} us", "yes" if m <= CYCLE_BUDGET_S else "no",
-                         medians(by_row["range", r])] for r, (m, p) in by_r.items()]),
+                       [[r, us(v, "median_s"), us(v, "p99_s"), "yes" if v["median_s"] <= CYCLE_BUDGET_S else "no",
+                         medians(v)] for r, v in by_r.items()]),
         markdown_table(["map", "median cycle (R=15)", "p99", "each round's median (us)", "peak RSS of the run"],
-                       [[f"{s}x{s}", f"{by_size[s][0] * 1e6:.1f} us", f"{by_size[s][1] * 1e6:.1f} us",
-                         medians(by_row["size", s]), f"{rss[s]:.0f} MiB"] for s in sizes]),
+                       [[f"{s}x{s}", us(v, "median_s"), us(v, "p99_s"), medians(v), f"{rss[s]:.0f} MiB"]
+                        for s, v in by_size.items()]),
         (f"Median and p99 are those of the round with the lowest median, of {rounds} "
          "interleaved rounds." if rounds > 1 else "Median and p99 of one round."),
     ])
     small, big = sizes[0], sizes[-1]
-    ratio = by_size[big][0] / by_size[small][0]
+    ratio = by_size[big]["median_s"] / by_size[small]["median_s"]
+    r15 = by_r.get(15, by_size[small])["median_s"]
     targets = [
-        Target("D++ R=15 median cycle < 50 us", by_r.get(15, by_size[small])[0] < 50e-6,
-               f"{by_r.get(15, by_size[small])[0] * 1e6:.1f} us"),
+        Target("D++ R=15 median cycle < 50 us", r15 < 50e-6, f"{r15 * 1e6:.1f} us"),
         Target("largest R with median cycle <= 20 ms is >= 250", largest is not None and largest >= 250,
                f"R = {largest}" + ("" if ctx.quick else f" (of {', '.join(map(str, ranges))})")),
         Target(f"cycle on {big}x{big} within 1.2x of {small}x{small}", ratio <= 1.2, f"{ratio:.2f}x"),
@@ -167,8 +166,8 @@ def _plots(ctx: BenchContext, by_r: dict, by_size: dict, rss: dict) -> list:
     paths = []
     fig, ax = plt.subplots(figsize=(6, 4))
     rs = list(by_r)
-    ax.plot(rs, [by_r[r][0] * 1e3 for r in rs], "o-", label="median")
-    ax.plot(rs, [by_r[r][1] * 1e3 for r in rs], "s--", label="p99", alpha=0.7)
+    ax.plot(rs, [by_r[r]["median_s"] * 1e3 for r in rs], "o-", label="median")
+    ax.plot(rs, [by_r[r]["p99_s"] * 1e3 for r in rs], "s--", label="p99", alpha=0.7)
     ax.axhline(CYCLE_BUDGET_S * 1e3, color="red", lw=1, label="20 ms cycle")
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -183,7 +182,7 @@ def _plots(ctx: BenchContext, by_r: dict, by_size: dict, rss: dict) -> list:
 
     fig, ax1 = plt.subplots(figsize=(6, 4))
     ss = list(by_size)
-    ax1.plot(ss, [by_size[s][0] * 1e6 for s in ss], "o-", label="median cycle, R = 15")
+    ax1.plot(ss, [by_size[s]["median_s"] * 1e6 for s in ss], "o-", label="median cycle, R = 15")
     ax1.set_xscale("log", base=2)
     ax1.set_xlabel("map side (cells)")
     ax1.set_ylabel("cycle time (us)")
