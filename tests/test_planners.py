@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dplusplus import Grid, GridSearch, Problem, plan
-from dplusplus.planners.kernel import (FP_ONE, FP_SQRT2, _compact_heap, fixed_h, heap_pop,
-                                       heap_push, octile, path_length)
+from dplusplus.planners.kernel import (FP_ONE, FP_SQRT2, N_BUCKET_WORDS, N_BUCKETS, _compact_heap,
+                                       _next_bucket, fixed_h, heap_pop, heap_push, node_xy,
+                                       octile, path_length)
 from dplusplus.simulation.navigate import check_move
 from dplusplus.world.io import load_map
 from dplusplus.world.movingai import read_scen, scen_map_path
@@ -146,6 +147,49 @@ def test_planner_reuses_its_workspace_across_queries():
     for _ in range(3):
         planner.plan(Problem(grid, (5, 0), (0, 60)))
     assert planner._ws is ws  # no per-query allocation of map-sized arrays
+
+
+def _bucket_bits(buckets):
+    bitmap = np.zeros(N_BUCKET_WORDS, dtype=np.uint64)
+    summary = 0
+    for b in buckets:
+        bitmap[b >> 6] |= np.uint64(1) << np.uint64(b & 63)
+        summary |= 1 << (b >> 6)
+    return bitmap, np.uint64(summary)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_next_bucket_is_the_first_set_bucket_circularly(seed):
+    # Sparse and dense bitmaps, with the starts and the set buckets on word edges
+    # (0, 63, 64, 4095...) as well as inside words; the answer is checked
+    # against a scan of the set round the circle from the start.
+    rng = np.random.default_rng(seed)
+    edges = [0, 1, 62, 63, 64, 65, N_BUCKETS - 65, N_BUCKETS - 64, N_BUCKETS - 1]
+    for trial in range(200):
+        k = int(rng.choice([1, 2, 5, 50, 2000]))
+        buckets = set(rng.choice(N_BUCKETS, k, replace=False).tolist())
+        if trial % 3 == 0:
+            buckets |= set(rng.choice(edges, 2).tolist())
+        bitmap, summary = _bucket_bits(buckets)
+        for slot in edges + rng.integers(0, N_BUCKETS, 10).tolist():
+            want = next((slot + d) % N_BUCKETS for d in range(N_BUCKETS)
+                        if (slot + d) % N_BUCKETS in buckets)
+            assert _next_bucket(bitmap, summary, slot) == want
+    empty, none = _bucket_bits([])
+    assert _next_bucket(empty, none, 0) == -1 and _next_bucket(empty, none, N_BUCKETS - 1) == -1
+
+
+def test_node_xy_matches_division_up_to_2_31():
+    # The row comes from a multiplication by 1 / ww: check it against divmod at
+    # the row ends, where a rounding error would show, for narrow and wide windows.
+    # (v * (1 / ww) alone is 0.9999999999999999 for v = ww = 49, for instance.)
+    for ww in [*range(3, 1100), 4098, 65537, 1 << 20, 46341, (1 << 31) // 3]:
+        rows = np.unique(np.concatenate([np.arange(0, 4), (2 ** 31 - 1) // ww - np.arange(4)]))
+        rows = rows[(rows >= 0) & (rows * ww < 2 ** 31)]
+        for r in rows.tolist():
+            for v in (r * ww, r * ww + ww - 1, r * ww + ww // 2):
+                if v < 2 ** 31:
+                    assert node_xy(v, ww, 1.0 / ww) == (v % ww, v // ww)
 
 
 @pytest.mark.parametrize("astar", [True, False])

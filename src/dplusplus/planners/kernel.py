@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import trailing_zeros  # LLVM's cttz: one instruction
 
 from ..world.grid import FREE, UNKNOWN
 
@@ -410,37 +411,53 @@ BUCKETS_PER_UNIT = 1024
 BUCKET_SHIFT = FP_BITS - (BUCKETS_PER_UNIT.bit_length() - 1)
 N_BUCKETS = 4 * BUCKETS_PER_UNIT
 BUCKET_MASK = N_BUCKETS - 1
-N_BUCKET_WORDS = N_BUCKETS // 32  # the bitmap of non-empty buckets, 32 bits a word
-# The index of a word's lowest set bit by de Bruijn multiplication (Leiserson,
-# Prokop and Randall 1998): math.log2 there cost 7-12% of a maze search.
-DE_BRUIJN = np.uint32(0x077CB531)
-DE_BRUIJN_BIT = np.array([0, 1, 28, 2, 29, 14, 24, 3, 30, 22, 20, 15, 25, 17, 4, 8,
-                          31, 27, 13, 23, 21, 19, 16, 7, 26, 12, 18, 6, 11, 5, 10, 9],
-                         dtype=np.int64)
+# The bitmap of non-empty buckets, in 64-bit words, and a summary word with a
+# bit per non-zero word: the next non-empty bucket is then two bit scans away,
+# however far (on maze512-1-0, where most buckets hold one node, walking the
+# words instead cost 3.5% of a search).
+N_BUCKET_WORDS = N_BUCKETS // 64
+assert N_BUCKET_WORDS <= 64, "the summary word has a bit per bitmap word"
 
 
 @njit(cache=True)
 def bins_size(n: int) -> int:
     """Length of the Workspace's ``bins`` for ``n`` nodes: Dijkstra's three
     cost buckets of ``n`` each; greedy search's plateau stack; or A*'s
-    fixed-point cost per node (``2 n``), plateau stack (``n``), two links
-    per node (``2 n``), bucket heads and their bitmap."""
-    return 5 * n + N_BUCKETS + N_BUCKET_WORDS
+    record per node (fixed-point cost and two links, ``4 n``), bucket
+    bitmap, plateau stack (``n``) and bucket heads."""
+    return 5 * n + 2 * N_BUCKET_WORDS + N_BUCKETS
 
 
 @njit(cache=True)
-def _next_bucket(bitmap, slot):
-    """The first non-empty bucket at or after ``slot``, circularly; -1 if none."""
-    wi = slot >> 5
-    word = bitmap[wi] & (np.uint32(0xFFFFFFFF) << np.uint32(slot & 31))
-    for _ in range(N_BUCKET_WORDS + 1):
-        if word != 0:
-            low = word & (~word + np.uint32(1))  # the lowest set bit
-            bit = DE_BRUIJN_BIT[np.uint32(low * DE_BRUIJN) >> np.uint32(27)]
-            return ((wi << 5) + bit) & BUCKET_MASK
-        wi = (wi + 1) % N_BUCKET_WORDS
-        word = bitmap[wi]
-    return -1
+def _next_bucket(bitmap, summary, slot):
+    """The first non-empty bucket at or after ``slot``, circularly; -1 if none.
+
+    ``bitmap`` has a bit per bucket, ``summary`` a bit per non-zero word of it.
+    """
+    wi = slot >> 6
+    word = bitmap[np.uint64(wi)] & (np.uint64(0xFFFFFFFFFFFFFFFF) << np.uint64(slot & 63))
+    if word != 0:
+        return (wi << 6) + np.int64(trailing_zeros(word))
+    later = summary & ~((np.uint64(2) << np.uint64(wi)) - np.uint64(1))  # the words after wi
+    if later == 0:
+        later = summary  # round the circle (to the buckets below slot)
+        if later == 0:
+            return -1
+    wi = np.int64(trailing_zeros(later))
+    return (wi << 6) + np.int64(trailing_zeros(bitmap[np.uint64(wi)]))
+
+
+@njit(cache=True)
+def node_xy(v, ww, inv_ww):
+    """Padded-window coordinates (x, y) of node ``v``, for ``inv_ww = 1 / ww``.
+
+    The row is found by a multiplication, not a division (7% of a search on
+    maze512-1-0, where most expansions also drain a bucket).  It is exact for
+    nodes below 2**31: ``(v + 0.5) / ww`` is at least ``0.5 / ww`` from an
+    integer, far more than the rounding error.
+    """
+    y = int((v + 0.5) * inv_ww)
+    return v - y * ww, y
 
 
 @njit(cache=True)
@@ -460,7 +477,10 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     in the lowest bucket, is pushed again and its stale entry skipped.  An OPEN
     node is in a list exactly when the bucket of its key is above the lowest
     one: the lowest bucket only moves up, to the next non-empty list, which it
-    then empties onto the stack and heap.
+    then empties onto the stack and heap (or, when it holds one node, as
+    most do on mazes, expands that node at once).  An empty bucket's head is
+    -1, so a node joins a list without a branch: the back link of the old
+    head goes to node 0, a ring cell that is never in OPEN.
     Costs are fixed point (``FP_ONE``).  At the end ``g`` gets them as
     floats (1e-11 high per diagonal step, from FP_SQRT2's rounding): the
     goal's when the search stopped there, else every closed node's.
@@ -468,14 +488,22 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     n = g.shape[0]
     if bins.shape[0] < bins_size(n):
         raise ValueError("bins is shorter than bins_size(n)")
-    gfix = bins[:2 * n].view(np.int64)  # first, so its 8-byte words are aligned
-    stack = bins[2 * n:3 * n]
-    links = bins[3 * n:5 * n].reshape((n, 2))  # next, previous (or -(bucket + 1) for a list's first)
-    heads = bins[5 * n:5 * n + N_BUCKETS]
-    bitmap = bins[5 * n + N_BUCKETS:5 * n + N_BUCKETS + N_BUCKET_WORDS].view(np.uint32)
+    # A node's cost and links share one 16-byte record: one cache line, not
+    # two (up to 6% on the 1024x1024 maps).  The 8-byte words come first, so
+    # they are aligned.
+    record = bins[:4 * n]
+    gfix = record.view(np.int64).reshape((n, 2))[:, 0]
+    links = record.reshape((n, 4))[:, 2:]  # next, previous (or -(bucket + 1) for a list's first)
+    o = 4 * n + 2 * N_BUCKET_WORDS
+    bitmap = bins[4 * n:o].view(np.uint64)
     bitmap[:] = 0
+    summary = np.uint64(0)  # a bit per non-zero word of bitmap
+    stack = bins[o:o + n]
+    heads = bins[o + n:o + n + N_BUCKETS]
+    heads[:] = -1  # an empty bucket's head is -1: an insertion then needs no branch
     off = move_offsets(ww)
     cap = hk.shape[0]
+    inv_ww = 1.0 / ww
 
     gfix[s] = 0
     f0 = fixed_h(s % ww, s // ww, tx, ty, diagonal)
@@ -498,40 +526,51 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
             f_cur = hk[0]
             n_open = heap_pop(hk, hn, n_open)
         else:
-            slot = _next_bucket(bitmap, (cur + 1) & BUCKET_MASK)
+            slot = _next_bucket(bitmap, summary, (cur + 1) & BUCKET_MASK)
             if slot < 0:
                 break  # OPEN is empty
             cur += (slot - cur) & BUCKET_MASK
-            bitmap[slot >> 5] &= ~(np.uint32(1) << np.uint32(slot & 31))
-            # Its nodes go onto the stack while their keys equal the least
-            # seen (usually all of them do), the others onto the heap.
+            wi = np.uint64(slot >> 6)
+            bitmap[wi] &= ~(np.uint64(1) << np.uint64(slot & 63))
+            if bitmap[wi] == 0:
+                summary &= ~(np.uint64(1) << wi)
             v = heads[slot]
-            f_cur = math.inf
-            while v >= 0:
-                key = float(gfix[v] + fixed_h(v % ww, v // ww, tx, ty, diagonal))
-                if key < f_cur:  # a new least key: the stack's nodes go to the heap
-                    for i in range(n_stack):
+            heads[slot] = -1
+            if links[v, 0] < 0:
+                # One node (most drains on a maze): expand it at once.
+                vx, vy = node_xy(v, ww, inv_ww)
+                f_cur = float(gfix[v] + fixed_h(vx, vy, tx, ty, diagonal))
+                u = v
+            else:
+                # Its nodes go onto the stack while their keys equal the least
+                # seen (usually all of them do), the others onto the heap.
+                f_cur = math.inf
+                while v >= 0:
+                    vx, vy = node_xy(v, ww, inv_ww)
+                    key = float(gfix[v] + fixed_h(vx, vy, tx, ty, diagonal))
+                    if key < f_cur:  # a new least key: the stack's nodes go to the heap
+                        for i in range(n_stack):
+                            if n_open + 8 > cap:
+                                n_open = _compact_heap(hk, hn, n_open, stamp, gen, gfix, True,
+                                                       ww, tx, ty, diagonal)
+                            n_open = heap_push(hk, hn, n_open, f_cur, stack[i])
+                        n_stack = 0
+                        f_cur = key
+                    if key == f_cur:
+                        stack[n_stack] = v
+                        n_stack += 1
+                    else:
                         if n_open + 8 > cap:
                             n_open = _compact_heap(hk, hn, n_open, stamp, gen, gfix, True,
                                                    ww, tx, ty, diagonal)
-                        n_open = heap_push(hk, hn, n_open, f_cur, stack[i])
-                    n_stack = 0
-                    f_cur = key
-                if key == f_cur:
-                    stack[n_stack] = v
-                    n_stack += 1
-                else:
-                    if n_open + 8 > cap:
-                        n_open = _compact_heap(hk, hn, n_open, stamp, gen, gfix, True,
-                                               ww, tx, ty, diagonal)
-                    n_open = heap_push(hk, hn, n_open, key, v)
-                v = links[v, 0]
-            for i in range(n_stack // 2):  # the list is newest first: let that pop first
-                stack[i], stack[n_stack - 1 - i] = stack[n_stack - 1 - i], stack[i]
-            # Expand the first of them now (the stack is not empty: each new
-            # least key goes onto it): a second trip round the loop cost ~3% on mazes.
-            n_stack -= 1
-            u = stack[n_stack]
+                        n_open = heap_push(hk, hn, n_open, key, v)
+                    v = links[v, 0]
+                for i in range(n_stack // 2):  # the list is newest first: let that pop first
+                    stack[i], stack[n_stack - 1 - i] = stack[n_stack - 1 - i], stack[i]
+                # Expand the first of them now (the stack is not empty: each new
+                # least key goes onto it): a second trip round the loop cost ~3% on mazes.
+                n_stack -= 1
+                u = stack[n_stack]
         if stamp[u] != gen:
             continue  # a stale entry of a node closed already
         stamp[u] = -gen
@@ -548,8 +587,7 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
         # then the diagonal ones, in two loops with the relaxation written
         # twice, as in _dijkstra_buckets (says why).
         gu = gfix[u]
-        ux = u % ww
-        uy = u // ww
+        ux, uy = node_xy(u, ww, inv_ww)
         ng = gu + FP_ONE
         for k in range(4):
             v = np.uint64(u + off[k])  # unsigned, as in _dijkstra_buckets (says why)
@@ -571,8 +609,11 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                         links[p, 0] = q
                     else:
                         heads[-p - 1] = q
-                        if q < 0:
-                            bitmap[(-p - 1) >> 5] &= ~(np.uint32(1) << np.uint32((-p - 1) & 31))
+                        if q < 0:  # the list is empty now
+                            wi = np.uint64((-p - 1) >> 6)
+                            bitmap[wi] &= ~(np.uint64(1) << np.uint64((-p - 1) & 63))
+                            if bitmap[wi] == 0:
+                                summary &= ~(np.uint64(1) << wi)
                     if q >= 0:
                         links[q, 1] = p
                 stamp[v] = gen
@@ -589,13 +630,12 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                         n_open = heap_push(hk, hn, n_open, key, v)
                 else:
                     slot = b & BUCKET_MASK
-                    bit = np.uint32(1) << np.uint32(slot & 31)
-                    if bitmap[slot >> 5] & bit:
-                        links[v, 0] = heads[slot]
-                        links[heads[slot], 1] = v
-                    else:
-                        bitmap[slot >> 5] |= bit
-                        links[v, 0] = -1
+                    wi = np.uint64(slot >> 6)
+                    bitmap[wi] |= np.uint64(1) << np.uint64(slot & 63)
+                    summary |= np.uint64(1) << wi
+                    head = heads[slot]  # -1 if empty: then node 0 (a ring cell) takes the write
+                    links[v, 0] = head
+                    links[np.uint64(max(head, 0)), 1] = v
                     heads[slot] = v
                     links[v, 1] = -(slot + 1)
         if not diagonal:
@@ -622,8 +662,11 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                         links[p, 0] = q
                     else:
                         heads[-p - 1] = q
-                        if q < 0:
-                            bitmap[(-p - 1) >> 5] &= ~(np.uint32(1) << np.uint32((-p - 1) & 31))
+                        if q < 0:  # the list is empty now
+                            wi = np.uint64((-p - 1) >> 6)
+                            bitmap[wi] &= ~(np.uint64(1) << np.uint64((-p - 1) & 63))
+                            if bitmap[wi] == 0:
+                                summary &= ~(np.uint64(1) << wi)
                     if q >= 0:
                         links[q, 1] = p
                 stamp[v] = gen
@@ -640,13 +683,12 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                         n_open = heap_push(hk, hn, n_open, key, v)
                 else:
                     slot = b & BUCKET_MASK
-                    bit = np.uint32(1) << np.uint32(slot & 31)
-                    if bitmap[slot >> 5] & bit:
-                        links[v, 0] = heads[slot]
-                        links[heads[slot], 1] = v
-                    else:
-                        bitmap[slot >> 5] |= bit
-                        links[v, 0] = -1
+                    wi = np.uint64(slot >> 6)
+                    bitmap[wi] |= np.uint64(1) << np.uint64(slot & 63)
+                    summary |= np.uint64(1) << wi
+                    head = heads[slot]  # -1 if empty: then node 0 (a ring cell) takes the write
+                    links[v, 0] = head
+                    links[np.uint64(max(head, 0)), 1] = v
                     heads[slot] = v
                     links[v, 1] = -(slot + 1)
     # The costs as floats: the goal's, or every closed node's for a search
