@@ -489,7 +489,7 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
     if bins.shape[0] < bins_size(n):
         raise ValueError("bins is shorter than bins_size(n)")
     # A node's cost and links share one 16-byte record: one cache line, not
-    # two (up to 6% on the 1024x1024 maps).  The 8-byte words come first, so
+    # two (6% on Berlin_0_1024).  The 8-byte words come first, so
     # they are aligned.
     record = bins[:4 * n]
     gfix = record.view(np.int64).reshape((n, 2))[:, 0]
