@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numba import njit
 
 from dplusplus import Grid, GridSearch, Problem, plan
 from dplusplus.planners.kernel import (FP_ONE, FP_SQRT2, N_BUCKET_WORDS, N_BUCKETS, _compact_heap,
@@ -179,17 +180,31 @@ def test_next_bucket_is_the_first_set_bucket_circularly(seed):
     assert _next_bucket(empty, none, 0) == -1 and _next_bucket(empty, none, N_BUCKETS - 1) == -1
 
 
+@njit
+def _node_xy_errors(ww, rows):
+    """How many of the first, middle and last nodes of ``rows`` node_xy gets wrong."""
+    inv = 1.0 / ww
+    errors = 0
+    for r in rows:
+        for v in (r * ww, r * ww + ww // 2, r * ww + ww - 1):
+            if v < 2 ** 31 and node_xy(v, ww, inv) != (v - r * ww, r):
+                errors += 1
+    return errors
+
+
 def test_node_xy_matches_division_up_to_2_31():
-    # The row comes from a multiplication by 1 / ww: check it against divmod at
-    # the row ends, where a rounding error would show, for narrow and wide windows.
-    # (v * (1 / ww) alone is 0.9999999999999999 for v = ww = 49, for instance.)
-    for ww in [*range(3, 1100), 4098, 65537, 1 << 20, 46341, (1 << 31) // 3]:
-        rows = np.unique(np.concatenate([np.arange(0, 4), (2 ** 31 - 1) // ww - np.arange(4)]))
-        rows = rows[(rows >= 0) & (rows * ww < 2 ** 31)]
-        for r in rows.tolist():
-            for v in (r * ww, r * ww + ww - 1, r * ww + ww // 2):
-                if v < 2 ** 31:
-                    assert node_xy(v, ww, 1.0 / ww) == (v % ww, v // ww)
+    # The row comes from a multiplication by 1 / ww.  A rounding error shows at
+    # the ends of rows, and grows with the row: check every row of some widths,
+    # and random rows (the first and last ones included) of many others.
+    # (v * (1 / ww) alone gives 0.9999999999999999 for v = ww = 49, and a
+    # too small offset, such as (v + 1e-10), fails at row 24102 of ww = 49.)
+    rng = np.random.default_rng(0)
+    for ww in (49, 1027, 4098, 46341, 65537, 1 << 20, (1 << 31) // 3):
+        assert _node_xy_errors(ww, np.arange((2 ** 31 - 1) // ww + 1)) == 0
+    for ww in range(3, 2000):
+        last = (2 ** 31 - 1) // ww
+        rows = np.concatenate([[0, 1, last - 1, last], rng.integers(0, last, 3000)])
+        assert _node_xy_errors(ww, rows) == 0, ww
 
 
 @pytest.mark.parametrize("astar", [True, False])

@@ -21,7 +21,9 @@ import math
 
 import numpy as np
 from numba import njit
-from numba.cpython.unsafe.numbers import trailing_zeros  # LLVM's cttz: one instruction
+# LLVM's cttz, one instruction: numba's own intrinsic (in numba since before 0.59, our
+# lowest version), though not in its documented API
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from ..world.grid import FREE, UNKNOWN
 
