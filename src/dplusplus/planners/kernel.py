@@ -33,6 +33,11 @@ SQRT2 = math.sqrt(2.0)
 # 4-connected search simply stops after k = 3.
 DX = np.array([1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
 DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
+# The orthogonal moves (bits k = 0..3) that each diagonal k = 4..7 needs free:
+# the orthogonal loop notes which are blocked, so the diagonal one reads no
+# corner cell again, and is skipped when both x or both y neighbours are
+# blocked (a corridor: 0.80x the time of a Dijkstra search on maze512-1-0).
+DIAG_CORNERS = np.array([0b0011, 0b0110, 0b1100, 0b1001], dtype=np.int64)
 
 
 # --------------------------------------------------------------------------
@@ -297,6 +302,7 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
             # uniformly random obstacles but 1.4-1.6x slower on the Moving AI
             # maps, whose tests the CPU predicts well, so the tests stay.
             ng = gu + 1.0
+            blocked = 0  # a bit per blocked orthogonal neighbour (see DIAG_CORNERS)
             for d in range(4):  # (k is the bucket)
                 # Unsigned: numba then skips the negative-index wraparound on
                 # every access (the padded window keeps neighbours >= 0); that
@@ -304,6 +310,7 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                 v = np.uint64(u + off[d])
                 c = codes[v]
                 if c == C_BLOCKED:
+                    blocked |= 1 << d
                     continue
                 if c == C_OUTSIDE:
                     hit_border = True
@@ -324,14 +331,15 @@ def _dijkstra_buckets(codes, ww, s, t, diagonal, stop_at_goal, g, parent, stamp,
                         bins[bs * cap + size[bs]] = v
                         size[bs] += 1
                         live += 1
-            if not diagonal:
-                continue
+            if not diagonal or (blocked & 0b0101) == 0b0101 or (blocked & 0b1010) == 0b1010:
+                continue  # both x or both y neighbours blocked: no diagonal move
             ng = gu + SQRT2
             for d in range(4, 8):  # no corner cutting: both orthogonal neighbours passable
+                if blocked & DIAG_CORNERS[d - 4]:
+                    continue
                 v = np.uint64(u + off[d])
                 c = codes[v]
-                if (c == C_BLOCKED or codes[np.uint64(u + DX[d])] == C_BLOCKED
-                        or codes[np.uint64(u + DY[d] * ww)] == C_BLOCKED):
+                if c == C_BLOCKED:
                     continue
                 if c == C_OUTSIDE:
                     hit_border = True
@@ -591,10 +599,12 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
         gu = gfix[u]
         ux, uy = node_xy(u, ww, inv_ww)
         ng = gu + FP_ONE
+        blocked = 0  # a bit per blocked orthogonal neighbour (see DIAG_CORNERS)
         for k in range(4):
             v = np.uint64(u + off[k])  # unsigned, as in _dijkstra_buckets (says why)
             c = codes[v]
             if c == C_BLOCKED:
+                blocked |= 1 << k
                 continue
             if c == C_OUTSIDE:
                 hit_border = True
@@ -640,14 +650,15 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
                     links[np.uint64(max(head, 0)), 1] = v
                     heads[slot] = v
                     links[v, 1] = -(slot + 1)
-        if not diagonal:
-            continue
+        if not diagonal or (blocked & 0b0101) == 0b0101 or (blocked & 0b1010) == 0b1010:
+            continue  # both x or both y neighbours blocked: no diagonal move
         ng = gu + FP_SQRT2
         for k in range(4, 8):  # no corner cutting: both orthogonal neighbours passable
+            if blocked & DIAG_CORNERS[k - 4]:
+                continue
             v = np.uint64(u + off[k])
             c = codes[v]
-            if (c == C_BLOCKED or codes[np.uint64(u + DX[k])] == C_BLOCKED
-                    or codes[np.uint64(u + DY[k] * ww)] == C_BLOCKED):
+            if c == C_BLOCKED:
                 continue
             if c == C_OUTSIDE:
                 hit_border = True
