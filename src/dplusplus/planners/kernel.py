@@ -36,7 +36,8 @@ DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
 # The orthogonal moves (bits k = 0..3) that each diagonal k = 4..7 needs free:
 # the orthogonal loop notes which are blocked, so the diagonal one reads no
 # corner cell again, and is skipped when both x or both y neighbours are
-# blocked (a corridor: 0.80x the time of a Dijkstra search on maze512-1-0).
+# blocked, as in a corridor (the two: 0.80x to 0.88x the time of a Dijkstra
+# search on maze512-1-0 in three runs).
 DIAG_CORNERS = np.array([0b0011, 0b0110, 0b1100, 0b1001], dtype=np.int64)
 
 
