@@ -596,7 +596,10 @@ def _astar_buckets(codes, ww, s, t, tx, ty, diagonal, stop_at_goal,
 
         # Expand its children with the cost of Eq. (1): the orthogonal moves,
         # then the diagonal ones, in two loops with the relaxation written
-        # twice, as in _dijkstra_buckets (says why).
+        # twice, as in _dijkstra_buckets (says why).  The bucket bit updates
+        # are written out too (here and at the drain): as helper functions
+        # taking the bitmap they cost 1-8% (numba counts the references of
+        # each array argument on every call).
         gu = gfix[u]
         ux, uy = node_xy(u, ww, inv_ww)
         ng = gu + FP_ONE
