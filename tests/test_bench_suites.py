@@ -103,6 +103,51 @@ def test_known_helpers():
     assert g[0, 3] == pytest.approx(2 ** 0.5) and (g > 0).sum() == 12
 
 
+def test_pathfinding_runs_within_our_astar_rounds(monkeypatch):
+    from dplusplus.world.io import load_map
+    from dplusplus.world.movingai import read_scen
+
+    maze = movingai_root() / "mapf" / "maze-32-32-2.map"  # shipped with the tests
+    grid = load_map(maze)
+    probs = known.sample_problems(read_scen(maze.with_name("maze-32-32-2-even-1.scen")), 6)
+    # record which side runs when: python-pathfinding's queries come after each round
+    calls = []
+    real_ours, real_py, real_pf = known.run_ours, known.run_pyastar, known._pathfinding_solver
+    monkeypatch.setattr(known, "run_ours", lambda *a, **k: (calls.append("ours"), real_ours(*a, **k))[1])
+    monkeypatch.setattr(known, "run_pyastar", lambda *a, **k: (calls.append("py"), real_py(*a, **k))[1])
+
+    def solver(grid):
+        build_s, solve = real_pf(grid)
+        return build_s, lambda p: (calls.append("pf"), solve(p))[1]
+
+    monkeypatch.setattr(known, "_pathfinding_solver", solver)
+    out = known.run_astar_side_by_side(grid, probs, pathfinding_budget=1e9)
+    assert calls[:2] == ["ours", "py"] and calls.count("ours") == known.FAST_REPEATS
+    # with an unlimited budget the first round's share already runs every problem once
+    assert calls[2:2 + len(probs)] == ["pf"] * len(probs) and calls.count("pf") == len(probs)
+    build_s, recs = out["pathfinding-astar"]
+    assert [i for i, _ in recs] == list(range(len(probs))) and build_s > 0
+    for i, rec in recs:
+        assert rec["repeats"] == 1 and rec["query_s"] > 0
+        assert rec["length"] == pytest.approx(probs[i].optimal, abs=known.TOLERANCE)
+    # a budget that one query spends: that query only (at least one always runs), the longest
+    calls.clear()
+    out = known.run_astar_side_by_side(grid, probs, pathfinding_budget=1e-9)
+    assert calls.count("pf") == 1 and calls.index("pf") == 2
+    assert [i for i, _ in out["pathfinding-astar"][1]] == [known.spread_order(len(probs))[0]]
+    # the budget is shared out over the rounds: with queries counted as 1 s each, a 3 s
+    # budget runs one query after each round, in spread order
+    monkeypatch.setattr(known, "_pathfinding_solver", lambda grid: (
+        0.0, lambda p: (calls.append("pf"), {"query_s": 1.0, "problem": p})[1]))
+    calls.clear()
+    out = known.run_astar_side_by_side(grid, probs, pathfinding_budget=3.0)
+    assert calls == ["ours", "py", "pf", "py", "ours", "pf", "ours", "py", "pf"]
+    order = known.spread_order(len(probs))
+    assert [rec["problem"] for _, rec in out["pathfinding-astar"][1]] == [
+        probs[i] for i in sorted(order[:3])]
+    assert "pathfinding-astar" not in known.run_astar_side_by_side(grid, probs)
+
+
 def test_growth_quick(tmp_path):
     res = growth.run(BenchContext(quick=True, out_dir=tmp_path, progress=False))
     planners = [name for name, _ in growth.PLANNERS]
@@ -110,7 +155,7 @@ def test_growth_quick(tmp_path):
         for s in growth.SIZES_QUICK:
             for p in planners:
                 rs = [r for r in res.rows if (r["density"], r["size"], r["planner"]) == (d, s, p)]
-                assert len(rs) == growth.REPEATS.get(s, 3), (d, s, p)
+                assert len(rs) == growth.REPEATS.get(s, growth.DEFAULT_REPEATS), (d, s, p)
                 for r in rs:
                     assert r["status"] == "reached", r
                     assert 0 < r["first_decision_s"] <= r["first_move_s"]
@@ -125,17 +170,19 @@ def test_growth_quick(tmp_path):
     assert med[(0.0, 256, "dijkstra")]["expanded_total"] == 256 * 256
     assert med[(0.0, 100, "dijkstra")]["expanded_total"] == 100 * 100
     assert len(res.targets) == 12
-    # the equal-cache control: smallest and largest size, with and without the sweep
+    # the cache control: smallest and largest size, as navigate (warm-up again), without the
+    # warm-up, and cold (the largest knowledge's size swept, no warm-up)
     control = res.extra["cache_control"]
     small, big = growth.SIZES_QUICK[0], growth.SIZES_QUICK[-1]
-    assert sorted((c["density"], c["size"], c["sweep_bytes"]) for c in control) == sorted(
-        (d, s, b) for d in growth.DENSITIES for s in (small, big) for b in (0, big * big * 5))
+    ways = {"as navigate": (0, True), "no warm-up": (0, False), "cold": (big * big * 5, False)}
+    assert sorted((c["density"], c["size"], c["way"], c["sweep_bytes"], c["rewarm"]) for c in control) == sorted(
+        (d, s, w, *ways[w]) for d in growth.DENSITIES for s in (small, big) for w in ways)
     for c in control:
         assert len(c["runs_s"]) == growth.CONTROL_REPEATS and min(c["runs_s"]) > 0
         assert c["first_decision_s"] == pytest.approx(float(np.median(c["runs_s"])))
         assert len(c["first_move_runs_s"]) == growth.CONTROL_REPEATS
         assert all(m >= t > 0 for m, t in zip(c["first_move_runs_s"], c["runs_s"]))
-    assert "Table 3" in res.table and "after sweep" in res.table
+    assert "Table 3" in res.table and f"{big}, cold" in res.table and f"{small}, no warm-up" in res.table
     _files(tmp_path, "growth", res)
     assert {p.name for p in res.plots} == {"growth-first-move.png", "growth-total-planning.png"}
 
@@ -150,18 +197,22 @@ def test_cli_bench_known_quick(tmp_path, data_dir):
     assert rows and all(r["is_optimal"] for r in rows if r["peer"] == "dpp-astar")
 
 
-def test_growth_control_targets_judge_the_swept_pair():
-    def row(d, size, swept, t, move):
-        return {"density": d, "size": size, "sweep_bytes": 500 if swept else 0,
+def test_growth_control_targets_judge_the_cold_pair():
+    def row(d, size, way, t, move):
+        return {"density": d, "size": size, "way": way,
+                "sweep_bytes": 500 if way == "cold" else 0, "rewarm": way == "as navigate",
                 "first_decision_s": t, "first_move_s": move, "runs_s": [t]}
-    # only the swept rows count; decision and first move have ratios of their own
-    control = [row(0.0, 100, False, 1e-5, 2e-4), row(0.0, 100, True, 4e-5, 4e-4),
-               row(0.0, 4096, False, 1e-3, 1e-2), row(0.0, 4096, True, 9e-5, 6e-4),
-               row(0.2, 100, False, 1e-5, 2e-4), row(0.2, 100, True, 5e-5, 2e-4),
-               row(0.2, 4096, False, 1e-3, 1e-2), row(0.2, 4096, True, 9e-5, 5e-4)]
+    # only the cold rows count; decision and first move have ratios of their own
+    control = [row(0.0, 100, "as navigate", 3e-5, 3e-4), row(0.0, 100, "no warm-up", 1e-5, 2e-4),
+               row(0.0, 100, "cold", 4e-5, 4e-4), row(0.0, 4096, "as navigate", 1e-2, 1e-1),
+               row(0.0, 4096, "no warm-up", 1e-3, 1e-2), row(0.0, 4096, "cold", 9e-5, 6e-4),
+               row(0.2, 100, "as navigate", 1e-5, 2e-4), row(0.2, 100, "no warm-up", 1e-5, 2e-4),
+               row(0.2, 100, "cold", 5e-5, 2e-4), row(0.2, 4096, "as navigate", 1e-3, 1e-2),
+               row(0.2, 4096, "no warm-up", 1e-3, 1e-2), row(0.2, 4096, "cold", 9e-5, 5e-4)]
     t = growth.control_targets(control, (100, 4096))
     # per density: the first decision, then the first move
     assert [x.value for x in t] == ["2.25x", "1.50x", "1.80x", "2.50x"]
     assert [x.passed for x in t] == [False, True, True, False]
     table = growth.control_table(control, (100, 4096))
-    assert "| empty | 0.2 (0.01) | 0.4 (0.04) | 10 (1) | 0.6 (0.09) |" in table
+    assert ("| empty | 0.3 (0.03) | 0.2 (0.01) | 0.4 (0.04) | 100 (10) | 10 (1) | 0.6 (0.09) |"
+            in table)

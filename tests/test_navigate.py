@@ -148,3 +148,43 @@ def test_changed_cells_are_reported_to_planners():
     assert len(rec.seen[0]) == 15  # the first 3x5 window: every cell is news
     assert rec.seen[1].tolist() == [[3, 0], [3, 1], [3, 2], [3, 3], [3, 4]]  # a new column
     assert [4, 0] in rec.seen[2].tolist()  # the obstacle, when it comes into view
+
+
+def test_the_warm_up_runs_again_after_the_knowledge_is_made(monkeypatch):
+    # navigate's set-up writes a map-sized knowledge; the warm-up must then run again
+    # (not just be skipped as already done), before the planner's clock starts at reset
+    import sys
+
+    from dplusplus.planners import warmup
+
+    nav = sys.modules["dplusplus.simulation.navigate"]
+    events = []
+
+    class Recording(Knowledge):
+        def __init__(self, w, h):
+            events.append("knowledge")
+            super().__init__(w, h)
+
+    class Planner(_Rammer):
+        def reset(self, width, height, start, goal):
+            events.append("reset")
+
+    real = warmup.warm_up
+    monkeypatch.setattr(nav, "Knowledge", Recording)
+    monkeypatch.setattr(nav, "warm_up", lambda again=False: (events.append(("warm_up", again)),
+                                                             real(again))[1])
+    navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner())
+    assert events == ["knowledge", ("warm_up", True), "reset"]
+
+
+def test_warm_up_again_reruns_the_tiny_problems(monkeypatch):
+    from dplusplus.planners import warmup
+
+    warmup.warm_up()
+    calls = []
+    real = DPlusPlus.decide
+    monkeypatch.setattr(DPlusPlus, "decide", lambda self, *a, **k: (calls.append(1), real(self, *a, **k))[1])
+    warmup.warm_up()
+    assert calls == []  # done already: skipped
+    warmup.warm_up(again=True)
+    assert calls == [1]

@@ -21,18 +21,22 @@ compute for that first decision alone), ``setup_s`` (their difference) and
 ``total_planning_s`` (the sum of every cycle's compute).  Runs stop at
 ``max_steps = MAX_STEPS_FACTOR * size`` moves; a stopped run reports its
 first move and the planning time up to that move (status ``step_limit``).
-Every (planner, map) is run 3 times (``REPEATS``) and the median is reported.
+Every (planner, map) is run 7 times (``DEFAULT_REPEATS``) and the median is reported.
 
-Cache control (Table 3): navigate allocates the map-sized knowledge (5 bytes a
-cell, 80 MB on 4096x4096) just before the planner's ``reset``, and that write
-leaves the caches cold for the first decision on a big map only.  So D++'s
-first move is also made on the smallest and the largest map with equal
-caches: the same sequence as navigate's (knowledge, ``reset``, one
-``WindowSensor`` reading, ``decide``), with the
-largest map's knowledge size of other memory written between the knowledge
-and the ``reset`` (``cold_first_decision``), ``CONTROL_REPEATS`` times each.
-The first move and the first decision are timed as navigate times them, and
-the flatness targets are judged on that pair as well as on navigate's own runs.
+Cache control (Table 3): navigate makes the map-sized knowledge (5 bytes a
+cell, 80 MB on 4096x4096) just before the planner's ``reset``.  That write
+evicts the planners' code from the CPU caches on a big map only, so navigate
+runs its tiny warm-up problems again after it (``warm_up(again=True)``,
+untimed) and times the first move with warm code whatever the map size.  To
+show what the warm-up does, D++'s first move is also made by hand on the
+smallest and the largest map (``cold_first_decision``: knowledge, ``reset``,
+one ``WindowSensor`` reading, ``decide``, timed as navigate times them),
+``CONTROL_REPEATS`` times each, three ways: as navigate makes it (with the
+warm-up); without the warm-up (as navigate made it before: a cold start on
+a big map only); and cold on both sizes (the largest map's knowledge size of
+other memory written between the knowledge and the ``reset``, no warm-up).
+The flatness targets are judged on navigate's own runs, and on the cold pair:
+equal caches, both cold.
 """
 
 from __future__ import annotations
@@ -64,8 +68,11 @@ SENSOR_RANGE = 10
 DETECTIVE_RANGE = 10
 LSS_LOOKAHEAD = 100
 MAX_STEPS_FACTOR = 4
-#: runs per (planner, map) by size; sizes not listed: 3 (the median is reported)
+#: runs per (planner, map) by size; sizes not listed: DEFAULT_REPEATS (the median is reported)
 REPEATS: dict[int, int] = {}
+#: 7, not 3: D++'s first move on 4096x4096 (0.1 ms) swung from 1.2x to 2.9x its 100x100
+#: one over three runs of the suite with medians of 3
+DEFAULT_REPEATS = 7
 #: a planner whose run on one size took longer than this (wall) skips the larger sizes
 RUN_BUDGET_S = 120.0
 FLAT_RATIO = 2.0
@@ -120,9 +127,11 @@ def one_run(grid: Grid, name: str, kwargs: dict, max_steps: int) -> dict:
     return out
 
 
-def cold_first_decision(grid: Grid, scratch: np.ndarray | None) -> tuple[float, float]:
+def cold_first_decision(grid: Grid, scratch: np.ndarray | None,
+                        rewarm: bool = False) -> tuple[float, float]:
     """D++'s first move made as navigate makes it, with ``scratch`` (if given)
-    written between the knowledge and the planner's reset.
+    written between the knowledge and the planner's reset, then (if
+    ``rewarm``) the warm-up run again as navigate runs it.
 
     Returns ``(first_move_s, first_decision_s)`` as navigate counts them: from
     the reset to the end of the first decision, and that decision's compute
@@ -133,6 +142,8 @@ def cold_first_decision(grid: Grid, scratch: np.ndarray | None) -> tuple[float, 
     knowledge = Knowledge(grid.width, grid.height)
     if scratch is not None:
         scratch.fill(1)
+    if rewarm:
+        warm_up(again=True)
     planner = DPlusPlus(DETECTIVE_RANGE)
     sensor = WindowSensor(SENSOR_RANGE)
     t_start = time.perf_counter()
@@ -144,9 +155,14 @@ def cold_first_decision(grid: Grid, scratch: np.ndarray | None) -> tuple[float, 
     return t1 - t_start, t1 - t0
 
 
+#: Table 3's ways of making the first move: (name, sweep the memory, run the warm-up again)
+CONTROL_WAYS = (("as navigate", False, True), ("no warm-up", False, False),
+                ("cold", True, False))
+
+
 def cache_control(sizes, bar) -> list[dict]:
     """Table 3's medians: D++'s first move and first decision on the smallest
-    and largest maps, as navigate leaves the caches and after the same sweep."""
+    and largest maps, in each of the ``CONTROL_WAYS``."""
     small, big = sizes[0], sizes[-1]
     one = Knowledge(1, 1)
     sweep_bytes = big * big * (one.state.itemsize + one.last_seen.itemsize)  # its knowledge's size
@@ -155,14 +171,15 @@ def cache_control(sizes, bar) -> list[dict]:
     for d in DENSITIES:
         for size in (small, big):
             grid = make_map(size, d)
-            for swept in (False, True):
+            for way, swept, rewarm in CONTROL_WAYS:
                 moves, times = [], []
                 for _ in range(CONTROL_REPEATS):
-                    move, decision = cold_first_decision(grid, scratch if swept else None)
+                    move, decision = cold_first_decision(grid, scratch if swept else None, rewarm)
                     moves.append(move)
                     times.append(decision)
                     bar.update()
-                out.append({"density": d, "size": size, "sweep_bytes": sweep_bytes if swept else 0,
+                out.append({"density": d, "size": size, "way": way,
+                            "sweep_bytes": sweep_bytes if swept else 0, "rewarm": rewarm,
                             "first_decision_s": float(np.median(times)),
                             "first_move_s": float(np.median(moves)),
                             "runs_s": [float(t) for t in times],
@@ -186,8 +203,8 @@ def run(ctx: BenchContext) -> SuiteResult:
     skipped: list[dict] = []
     jobs = [(d, s, name, kw) for d in DENSITIES for s in sizes for name, kw in PLANNERS]
     disable = ctx.tqdm_disable
-    bar = tqdm(total=sum(REPEATS.get(s, 3) for _, s, _, _ in jobs), desc="growth runs", unit="run",
-               file=sys.stderr, disable=disable, leave=False)
+    bar = tqdm(total=sum(REPEATS.get(s, DEFAULT_REPEATS) for _, s, _, _ in jobs), desc="growth runs",
+               unit="run", file=sys.stderr, disable=disable, leave=False)
     over_budget: set = set()
     grids: dict = {}
     for density, size, name, kw in jobs:
@@ -198,7 +215,7 @@ def run(ctx: BenchContext) -> SuiteResult:
                 gc.collect()  # free the last big map and run before the next
             grids[key] = make_map(size, density)
         grid = grids[key]
-        reps = REPEATS.get(size, 3)
+        reps = REPEATS.get(size, DEFAULT_REPEATS)
         if (density, name) in over_budget:
             skipped.append({"planner": name, "size": size, "density": density,
                             "reason": f"a smaller size took > {RUN_BUDGET_S:g} s"})
@@ -225,7 +242,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     bar.close()
     grids.clear()
     gc.collect()
-    bar = tqdm(total=len(DENSITIES) * 4 * CONTROL_REPEATS, desc="growth cache control",
+    bar = tqdm(total=len(DENSITIES) * 2 * len(CONTROL_WAYS) * CONTROL_REPEATS, desc="growth cache control",
                unit="run", file=sys.stderr, disable=disable, leave=False)
     control = cache_control(sizes, bar)
     bar.close()
@@ -237,7 +254,8 @@ def run(ctx: BenchContext) -> SuiteResult:
     extra = {"medians": [dict(zip(("density", "size", "planner"), k), **v) for k, v in med.items()],
              "skipped": skipped, "sizes": list(sizes), "lss_lookahead": LSS_LOOKAHEAD,
              "detective_range": DETECTIVE_RANGE, "sensor_range": SENSOR_RANGE,
-             "max_steps_factor": MAX_STEPS_FACTOR, "repeats": {s: REPEATS.get(s, 3) for s in sizes},
+             "max_steps_factor": MAX_STEPS_FACTOR,
+             "repeats": {s: REPEATS.get(s, DEFAULT_REPEATS) for s in sizes},
              "cache_control": control, "control_repeats": CONTROL_REPEATS}
     return SuiteResult(SUITE, rows, table, targets, plots, extra)
 
@@ -288,16 +306,16 @@ def make_targets(med: dict, sizes) -> list[Target]:
     return targets
 
 
-def _control(control: list[dict], d: float, size: int, swept: bool) -> dict | None:
+def _control(control: list[dict], d: float, size: int, way: str) -> dict | None:
     return next((c for c in control if c["density"] == d and c["size"] == size
-                 and (c["sweep_bytes"] > 0) == swept), None)
+                 and c["way"] == way), None)
 
 
 def control_targets(control: list[dict], sizes) -> list[Target]:
     small, big = sizes[0], sizes[-1]
     targets = []
     for d in DENSITIES:
-        a, b = _control(control, d, small, True), _control(control, d, big, True)
+        a, b = _control(control, d, small, "cold"), _control(control, d, big, "cold")
         if a is None or b is None:
             continue
         label = "empty" if d == 0 else f"{int(d * 100)}% random"
@@ -313,23 +331,24 @@ def control_targets(control: list[dict], sizes) -> list[Target]:
 def control_table(control: list[dict], sizes) -> str:
     small, big = sizes[0], sizes[-1]
     sweep = max((c["sweep_bytes"] for c in control), default=0)
-    head = ["map", f"{small}, as navigate", f"{small}, after sweep", f"{big}, as navigate",
-            f"{big}, after sweep"]
+    head = ["map"] + [f"{size}, {way}" for size in (small, big) for way, _, _ in CONTROL_WAYS]
     body = []
     for d in DENSITIES:
         cells = []
         for size in (small, big):
-            for swept in (False, True):
-                c = _control(control, d, size, swept)
+            for way, _, _ in CONTROL_WAYS:
+                c = _control(control, d, size, way)
                 cells.append(f"{fmt_ms(c['first_move_s'])} ({fmt_ms(c['first_decision_s'])})"
                              if c else "-")
         body.append(["empty" if d == 0 else f"{int(d * 100)}%"] + cells)
     note = (f"Table 3: D++ (R = {DETECTIVE_RANGE}) first move, ms, as navigate counts first_move_s "
-            f"(in brackets: the first decision's compute alone), median of {CONTROL_REPEATS}; "
-            "'after sweep': "
+            f"(in brackets: the first decision's compute alone), median of {CONTROL_REPEATS}. "
+            "'as navigate': the knowledge is made, then the warm-up runs again, as navigate "
+            "does; 'no warm-up': the knowledge only (the map's own knowledge is the only big "
+            "write: a cold start on the big map alone); 'cold': "
             f"{sweep / 2**20:.3g} MiB (the {big}x{big} knowledge's size) of other memory written "
-            "between the knowledge and the planner's reset, so both sizes start with the same "
-            "caches. 'as navigate': the map's own knowledge is the only such write.")
+            "between the knowledge and the planner's reset, no warm-up, so both sizes start "
+            "with the same cold caches.")
     return markdown_table(head, body) + "\n\n* " + note
 
 
@@ -356,7 +375,7 @@ def make_table(med: dict, sizes, skipped: list, quick: bool) -> str:
         "Table 1: first-move latency, ms: navigate's first_move_s (in brackets: the planner's "
         "compute for the first decision alone; the rest is setup: the planner's reset and the "
         "first sensor reading, after the map-sized knowledge is made). Median over the repeats "
-        f"({', '.join(f'{s}: {REPEATS.get(s, 3)}' for s in sizes)}).",
+        f"({', '.join(f'{s}: {REPEATS.get(s, DEFAULT_REPEATS)}' for s in sizes)}).",
         "Table 2: total planning time (sum of cycle compute) / moves; 'stopped': the run hit "
         f"max_steps = {MAX_STEPS_FACTOR} x size and the time is the time to that move.",
         f"dijkstra, astar: known map (first move = whole search); dstar-lite, lss-lrta "

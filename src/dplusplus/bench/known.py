@@ -279,18 +279,42 @@ def run_pyastar(grid, probs: list, repeats: int = FAST_REPEATS) -> tuple[float, 
     return build_s, out
 
 
-def run_astar_side_by_side(grid, probs: list) -> dict[str, tuple[float, list[tuple[int, dict]]]]:
+def run_astar_side_by_side(grid, probs: list, pathfinding_budget: float | None = None,
+                           ) -> dict[str, tuple[float, list[tuple[int, dict]]]]:
     """Our A* and pyastar2d in alternating rounds: each round runs every
     problem once with one side, then once with the other (ours first in even
     rounds); per problem the fastest of the ``FAST_REPEATS`` rounds is kept.
     A drift of this shared machine's speed then reaches both sides alike
-    instead of skewing their ratio."""
+    instead of skewing their ratio.
+
+    With ``pathfinding_budget`` (seconds), each round then runs
+    python-pathfinding on its next problems in spread order, until that
+    round's share of the budget is spent (one query each, as
+    :func:`run_pathfinding`): its queries are then spread over the same
+    stretch of time as our rounds, not timed in a phase of their own after
+    them (in which a slow spell of the machine during our rounds alone put
+    the ratio at 80x in one run, and 130x in the next).
+    """
     runs: dict[str, list] = {"dpp-astar": [], "pyastar2d": []}
+    if pathfinding_budget is not None:
+        pf_build, pf_solve = _pathfinding_solver(grid)
+        pf_order = iter(spread_order(len(probs)))
+        pf_recs: list[tuple[int, dict]] = []
+        spent = 0.0
     for k in range(FAST_REPEATS):
         # who goes first alternates too, so neither side always runs on the other's caches
         for peer in (("dpp-astar", "pyastar2d") if k % 2 == 0 else ("pyastar2d", "dpp-astar")):
             runs[peer].append(run_ours("astar", grid, probs, repeats=1) if peer == "dpp-astar"
                               else run_pyastar(grid, probs, repeats=1))
+        if pathfinding_budget is not None:
+            share = pathfinding_budget * (k + 1) / FAST_REPEATS
+            while spent < share or not pf_recs:
+                i = next(pf_order, None)
+                if i is None:
+                    break
+                rec = pf_solve(probs[i])
+                spent += rec["query_s"]
+                pf_recs.append((i, rec))
     out = {}
     for peer, rounds in runs.items():
         recs = []
@@ -298,10 +322,14 @@ def run_astar_side_by_side(grid, probs: list) -> dict[str, tuple[float, list[tup
             best = min((r[1][i][1] for r in rounds), key=lambda rec: rec["query_s"])
             recs.append((i, {**best, "repeats": FAST_REPEATS}))
         out[peer] = (min(r[0] for r in rounds), recs)
+    if pathfinding_budget is not None:
+        out["pathfinding-astar"] = (pf_build, sorted(pf_recs, key=lambda t: t[0]))
     return out
 
 
-def run_pathfinding(grid, probs: list, budget: float | None) -> tuple[float, list[tuple[int, dict]]]:
+def _pathfinding_solver(grid):
+    """(build_s, solve): python-pathfinding's grid of ``grid`` and a function
+    that times one query on it and returns its record."""
     from pathfinding.core.diagonal_movement import DiagonalMovement
     from pathfinding.core.grid import Grid as PFGrid
     from pathfinding.finder.a_star import AStarFinder
@@ -320,6 +348,11 @@ def run_pathfinding(grid, probs: list, budget: float | None) -> tuple[float, lis
         return {"query_s": dt, "expanded": int(runs), "length": length, "corner_cuts": cuts,
                 "repeats": 1}
 
+    return build_s, solve
+
+
+def run_pathfinding(grid, probs: list, budget: float | None) -> tuple[float, list[tuple[int, dict]]]:
+    build_s, solve = _pathfinding_solver(grid)
     return build_s, _budgeted(probs, budget, solve)
 
 
@@ -424,7 +457,11 @@ def run(ctx: BenchContext) -> SuiteResult:
                 "free_cells": int(np.count_nonzero(grid.state == 0)), "problems_sampled": len(probs),
                 "quick": bool(ctx.quick)}
         nx_graph = nx_build = None
-        pair = (run_astar_side_by_side(grid, probs)
+        # python-pathfinding's queries run within our A*'s rounds (see
+        # run_astar_side_by_side); without a budget (--quick) in a phase of their own
+        pf_budget = (None if ctx.quick or "pathfinding-astar" not in peers
+                     else BUDGETS_S["pathfinding-astar"])
+        pair = (run_astar_side_by_side(grid, probs, pf_budget)
                 if {"dpp-astar", "pyastar2d"} <= set(peers) else {})
         for peer in peers:
             budget = None if ctx.quick else BUDGETS_S.get(peer)

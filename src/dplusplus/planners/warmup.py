@@ -12,10 +12,19 @@ import numpy as np
 _done = False
 
 
-def warm_up() -> None:
-    """Run each kernel once on a tiny map (idempotent, cheap after the first call)."""
+def warm_up(again: bool = False) -> None:
+    """Run each kernel once on a tiny map (idempotent, cheap after the first call).
+
+    Parameters
+    ----------
+    again : bool
+        Run the tiny problems even if done before (about 0.6 ms): after a
+        large memory write, this brings the planners' code and interpreter
+        state back into the CPU caches, so that the next timing does not pay
+        for the write (see :func:`~dplusplus.simulation.navigate.navigate`).
+    """
     global _done
-    if _done:
+    if _done and not again:
         return
     from .dpp import DPlusPlus
     from .optimal import AStarReplan, GridSearch
