@@ -150,7 +150,7 @@ def test_changed_cells_are_reported_to_planners():
     assert [4, 0] in rec.seen[2].tolist()  # the obstacle, when it comes into view
 
 
-def test_the_warm_up_runs_again_after_the_knowledge_is_made(monkeypatch):
+def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
     # navigate's set-up writes a map-sized knowledge; the warm-up must then run again
     # (not just be skipped as already done), before the planner's clock starts at reset
     import sys
@@ -169,12 +169,15 @@ def test_the_warm_up_runs_again_after_the_knowledge_is_made(monkeypatch):
         def reset(self, width, height, start, goal):
             events.append("reset")
 
-    real = warmup.warm_up
+    real, real_clearance = warmup.warm_up, nav.true_clearance
     monkeypatch.setattr(nav, "Knowledge", Recording)
     monkeypatch.setattr(nav, "warm_up", lambda again=False: (events.append(("warm_up", again)),
                                                              real(again))[1])
+    monkeypatch.setattr(nav, "true_clearance", lambda *a: (events.append("clearance"),
+                                                           real_clearance(*a))[1])
     navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner())
-    assert events == ["knowledge", ("warm_up", True), "reset"]
+    # the simulator's clearance measure of the start is set-up too: off the clock
+    assert events == ["knowledge", "clearance", ("warm_up", True), "reset"] + ["clearance"] * 3
 
 
 def test_warm_up_again_reruns_the_tiny_problems(monkeypatch):

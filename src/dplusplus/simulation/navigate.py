@@ -199,9 +199,23 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
         raise ValueError(f"max_steps must be >= 0, got {max_steps!r}")
     layer = Clearance(clearance, grid.width, grid.height) if clearance > 0 else None
 
-    # The simulator's own set-up (world, knowledge map) is not the planner's
-    # latency: the clock starts when the planner is told the problem.
+    # The simulator's own set-up (world, knowledge map, its bookkeeping) is
+    # not the planner's latency: the clock starts when the planner is told
+    # the problem.
     knowledge = Knowledge.full(Grid(world.static)) if known_map else Knowledge(grid.width, grid.height)
+    log = CycleLog()
+    traj = [start]
+    actions: list[str] = []
+    here = start
+    t = 0.0
+    first_move_s = None
+    expanded = collisions = object_collisions = waits = waited = 0
+    # (this one was on the clock: 13-25 us on 100x100, 26-47 us on
+    # 4096x4096, up to a third of D++'s first move)
+    min_clear = true_clearance(world.state, here)
+    status = "reached"
+    decisions = 0
+    pending: list[np.ndarray] = []  # changed cells not yet reported to the planner
     # Nor is JIT loading, nor the caches that the set-up just flushed: making
     # the knowledge writes 5 bytes a cell (80 MiB on 4096x4096), which evicts
     # the planners' code from the CPU caches on big maps only, and made D++'s
@@ -212,17 +226,6 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     warm_up(again=True)
     t_start = time.perf_counter()
     planner.reset(grid.width, grid.height, start, goal)
-    log = CycleLog()
-    traj = [start]
-    actions: list[str] = []
-    here = start
-    t = 0.0
-    first_move_s = None
-    expanded = collisions = object_collisions = waits = waited = 0
-    min_clear = true_clearance(world.state, here)
-    status = "reached"
-    decisions = 0
-    pending: list[np.ndarray] = []  # changed cells not yet reported to the planner
 
     def act(action: str, there: Cell) -> Cell:
         """Carry out one timed action; count the collisions it brings."""
