@@ -130,11 +130,13 @@ def test_pathfinding_runs_within_our_astar_rounds(monkeypatch):
     for i, rec in recs:
         assert rec["repeats"] == 1 and rec["query_s"] > 0
         assert rec["length"] == pytest.approx(probs[i].optimal, abs=known.TOLERANCE)
-    # a budget that one query spends: that query only (at least one always runs), the longest
-    calls.clear()
-    out = known.run_astar_side_by_side(grid, probs, pathfinding_budget=1e-9)
-    assert calls.count("pf") == 1 and calls.index("pf") == 2
-    assert [i for i, _ in out["pathfinding-astar"][1]] == [known.spread_order(len(probs))[0]]
+    # a budget that one query spends, or none: that query only (at least one always runs),
+    # the longest
+    for budget in (1e-9, 0.0):
+        calls.clear()
+        out = known.run_astar_side_by_side(grid, probs, pathfinding_budget=budget)
+        assert calls.count("pf") == 1 and calls.index("pf") == 2
+        assert [i for i, _ in out["pathfinding-astar"][1]] == [known.spread_order(len(probs))[0]]
     # the budget is shared out over the rounds: with queries counted as 1 s each, a 3 s
     # budget runs one query after each round, in spread order
     monkeypatch.setattr(known, "_pathfinding_solver", lambda grid: (
@@ -155,7 +157,7 @@ def test_growth_quick(tmp_path):
         for s in growth.SIZES_QUICK:
             for p in planners:
                 rs = [r for r in res.rows if (r["density"], r["size"], r["planner"]) == (d, s, p)]
-                assert len(rs) == growth.REPEATS.get(s, growth.DEFAULT_REPEATS), (d, s, p)
+                assert len(rs) == growth.repeats_for(s, True) == growth.QUICK_REPEATS, (d, s, p)
                 for r in rs:
                     assert r["status"] == "reached", r
                     assert 0 < r["first_decision_s"] <= r["first_move_s"]

@@ -154,6 +154,7 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
     # navigate's set-up writes a map-sized knowledge; the warm-up must then run again
     # (not just be skipped as already done), before the planner's clock starts at reset
     import sys
+    import time
 
     from dplusplus.planners import warmup
 
@@ -169,15 +170,29 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
         def reset(self, width, height, start, goal):
             events.append("reset")
 
-    real, real_clearance = warmup.warm_up, nav.true_clearance
+    class Clock:  # navigate's time module, recording each reading
+        @staticmethod
+        def perf_counter():
+            events.append("clock")
+            return time.perf_counter()
+
+    real, real_clearance, real_argwhere = warmup.warm_up, nav.true_clearance, nav.np.argwhere
     monkeypatch.setattr(nav, "Knowledge", Recording)
+    monkeypatch.setattr(nav, "time", Clock)
     monkeypatch.setattr(nav, "warm_up", lambda again=False: (events.append(("warm_up", again)),
                                                              real(again))[1])
     monkeypatch.setattr(nav, "true_clearance", lambda *a: (events.append("clearance"),
                                                            real_clearance(*a))[1])
     navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner())
-    # the simulator's clearance measure of the start is set-up too: off the clock
-    assert events == ["knowledge", "clearance", ("warm_up", True), "reset"] + ["clearance"] * 3
+    # the simulator's clearance measure of the start is set-up too: off the clock, which
+    # starts just before reset; then each decision is timed by two readings
+    assert events[:6] == ["knowledge", "clearance", ("warm_up", True), "clock", "reset", "clock"]
+    # a robot given the map: the list of all the cells its planner is told of is set-up too
+    events.clear()
+    monkeypatch.setattr(nav.np, "argwhere", lambda a: (events.append("argwhere"), real_argwhere(a))[1])
+    navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner(), known_map=True)
+    assert events[:5] == ["knowledge", "argwhere", "clearance", ("warm_up", True), "clock"]
+    assert events.count("argwhere") == 1
 
 
 def test_warm_up_again_reruns_the_tiny_problems(monkeypatch):

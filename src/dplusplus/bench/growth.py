@@ -15,13 +15,14 @@ lower-left corner ``(0, size - 1)``, goal in the upper-right one
 
 Per run: ``first_move_s`` (navigate's: from the planner's ``reset`` to the end of
 the first decision, so it includes the reset and the first sensor reading, but
-not making the map-sized knowledge, which comes just before the clock
-starts), ``first_decision_s`` (the planner's
+not making the map-sized knowledge, nor the warm-up that navigate runs again
+after it, just before the clock starts), ``first_decision_s`` (the planner's
 compute for that first decision alone), ``setup_s`` (their difference) and
 ``total_planning_s`` (the sum of every cycle's compute).  Runs stop at
 ``max_steps = MAX_STEPS_FACTOR * size`` moves; a stopped run reports its
 first move and the planning time up to that move (status ``step_limit``).
-Every (planner, map) is run 7 times (``DEFAULT_REPEATS``) and the median is reported.
+Every (planner, map) is run 7 times (``DEFAULT_REPEATS``; 3 with ``--quick``) and the
+median is reported.
 
 Cache control (Table 3): navigate makes the map-sized knowledge (5 bytes a
 cell, 80 MB on 4096x4096) just before the planner's ``reset``.  That write
@@ -68,11 +69,13 @@ SENSOR_RANGE = 10
 DETECTIVE_RANGE = 10
 LSS_LOOKAHEAD = 100
 MAX_STEPS_FACTOR = 4
-#: runs per (planner, map) by size; sizes not listed: DEFAULT_REPEATS (the median is reported)
+#: runs per (planner, map) by size; sizes not listed: DEFAULT_REPEATS, or QUICK_REPEATS with
+#: --quick (the median is reported)
 REPEATS: dict[int, int] = {}
 #: 7, not 3: D++'s first move on 4096x4096 (0.1 ms) swung from 1.2x to 2.9x its 100x100
 #: one over three runs of the suite with medians of 3
 DEFAULT_REPEATS = 7
+QUICK_REPEATS = 3
 #: a planner whose run on one size took longer than this (wall) skips the larger sizes
 RUN_BUDGET_S = 120.0
 FLAT_RATIO = 2.0
@@ -87,6 +90,11 @@ PLANNERS = (
     ("lss-lrta", {"lookahead": LSS_LOOKAHEAD}),
     ("dpp", {"detective_range": DETECTIVE_RANGE}),
 )
+
+
+def repeats_for(size: int, quick: bool) -> int:
+    """Runs per (planner, map) of side ``size``."""
+    return REPEATS.get(size, QUICK_REPEATS if quick else DEFAULT_REPEATS)
 
 
 def make_map(size: int, density: float) -> Grid:
@@ -139,13 +147,13 @@ def cold_first_decision(grid: Grid, scratch: np.ndarray | None,
     caches in the same state whatever ``grid``'s size (see the module docstring).
     """
     start, goal = corners(grid)
+    planner = DPlusPlus(DETECTIVE_RANGE)  # made before the knowledge, as navigate's are
+    sensor = WindowSensor(SENSOR_RANGE)
     knowledge = Knowledge(grid.width, grid.height)
     if scratch is not None:
         scratch.fill(1)
     if rewarm:
         warm_up(again=True)
-    planner = DPlusPlus(DETECTIVE_RANGE)
-    sensor = WindowSensor(SENSOR_RANGE)
     t_start = time.perf_counter()
     planner.reset(grid.width, grid.height, start, goal)
     changed = sensor.observe(grid, knowledge, start[0], start[1])
@@ -203,7 +211,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     skipped: list[dict] = []
     jobs = [(d, s, name, kw) for d in DENSITIES for s in sizes for name, kw in PLANNERS]
     disable = ctx.tqdm_disable
-    bar = tqdm(total=sum(REPEATS.get(s, DEFAULT_REPEATS) for _, s, _, _ in jobs), desc="growth runs",
+    bar = tqdm(total=sum(repeats_for(s, ctx.quick) for _, s, _, _ in jobs), desc="growth runs",
                unit="run", file=sys.stderr, disable=disable, leave=False)
     over_budget: set = set()
     grids: dict = {}
@@ -215,7 +223,7 @@ def run(ctx: BenchContext) -> SuiteResult:
                 gc.collect()  # free the last big map and run before the next
             grids[key] = make_map(size, density)
         grid = grids[key]
-        reps = REPEATS.get(size, DEFAULT_REPEATS)
+        reps = repeats_for(size, ctx.quick)
         if (density, name) in over_budget:
             skipped.append({"planner": name, "size": size, "density": density,
                             "reason": f"a smaller size took > {RUN_BUDGET_S:g} s"})
@@ -255,7 +263,7 @@ def run(ctx: BenchContext) -> SuiteResult:
              "skipped": skipped, "sizes": list(sizes), "lss_lookahead": LSS_LOOKAHEAD,
              "detective_range": DETECTIVE_RANGE, "sensor_range": SENSOR_RANGE,
              "max_steps_factor": MAX_STEPS_FACTOR,
-             "repeats": {s: REPEATS.get(s, DEFAULT_REPEATS) for s in sizes},
+             "repeats": {s: repeats_for(s, ctx.quick) for s in sizes},
              "cache_control": control, "control_repeats": CONTROL_REPEATS}
     return SuiteResult(SUITE, rows, table, targets, plots, extra)
 
@@ -375,7 +383,7 @@ def make_table(med: dict, sizes, skipped: list, quick: bool) -> str:
         "Table 1: first-move latency, ms: navigate's first_move_s (in brackets: the planner's "
         "compute for the first decision alone; the rest is setup: the planner's reset and the "
         "first sensor reading, after the map-sized knowledge is made). Median over the repeats "
-        f"({', '.join(f'{s}: {REPEATS.get(s, DEFAULT_REPEATS)}' for s in sizes)}).",
+        f"({', '.join(f'{s}: {repeats_for(s, quick)}' for s in sizes)}).",
         "Table 2: total planning time (sum of cycle compute) / moves; 'stopped': the run hit "
         f"max_steps = {MAX_STEPS_FACTOR} x size and the time is the time to that move.",
         f"dijkstra, astar: known map (first move = whole search); dstar-lite, lss-lrta "

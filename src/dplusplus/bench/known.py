@@ -14,7 +14,10 @@ problem always included) is solved by
   octile metric: we report how many are, and how many cut a corner;
 * ``pathfinding-astar``: python-pathfinding's ``AStarFinder`` with
   ``DiagonalMovement.only_when_no_obstacle`` (no corner cutting, octile
-  heuristic; pure Python; its per-query grid cleanup is part of its time);
+  heuristic; pure Python; its per-query grid cleanup is part of its time).
+  Its queries run within the rounds of ours and pyastar2d's, a share of its
+  budget after each round (``run_astar_side_by_side``), so that the machine's
+  drift reaches both sides of the ratio alike;
 * ``scipy-dijkstra``: ``scipy.sparse.csgraph.dijkstra`` from the start on the
   8-connected, no-corner-cutting CSR graph of the map, built with vectorised
   numpy once per map (``build_s``).  scipy has no early exit at a target: it
@@ -36,6 +39,7 @@ and only the fast peers (ours, pyastar2d, scipy).
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import time
@@ -337,6 +341,10 @@ def _pathfinding_solver(grid):
     t0 = time.perf_counter()
     pf = PFGrid(matrix=(grid.state == 0).astype(np.int8))  # > 0: walkable, weight 1
     build_s = time.perf_counter() - t0
+    # Its grid is a Python object per cell (a million on 1024x1024), which the
+    # collector would soon traverse in full: let it happen now, not inside a timed
+    # query (ours or python-pathfinding's).
+    gc.collect()
     finder = AStarFinder(diagonal_movement=DiagonalMovement.only_when_no_obstacle)
 
     def solve(p):
@@ -458,7 +466,7 @@ def run(ctx: BenchContext) -> SuiteResult:
                 "quick": bool(ctx.quick)}
         nx_graph = nx_build = None
         # python-pathfinding's queries run within our A*'s rounds (see
-        # run_astar_side_by_side); without a budget (--quick) in a phase of their own
+        # run_astar_side_by_side); on their own only if pyastar2d is missing
         pf_budget = (None if ctx.quick or "pathfinding-astar" not in peers
                      else BUDGETS_S["pathfinding-astar"])
         pair = (run_astar_side_by_side(grid, probs, pf_budget)
@@ -700,7 +708,9 @@ def make_table(summary: dict, ratios: dict, quick: bool, missing: list[str]) -> 
         f"Ours and pyastar2d: each problem timed {FAST_REPEATS} times, minimum kept (our A* and "
         f"pyastar2d in alternating rounds over the map's problems, side by side); the others once "
         f"(cheap per-map builds - our map copy, pyastar2d's weights, scipy's CSR graph - also the "
-        f"fastest of {FAST_REPEATS}). "
+        f"fastest of {FAST_REPEATS}). python-pathfinding runs after each of those rounds with "
+        f"1/{FAST_REPEATS} of its budget, so that its queries and our rounds share the same "
+        "stretch of time. "
         "Ours: search only, the map copied once per map (Dijkstra/scipy adds that copy to ours). "
         "pyastar2d: one astar_path call (its wrapper copies and scans the weight array each call). "
         "scipy: settles every reachable cell (no target exit); query+build charges the CSR "

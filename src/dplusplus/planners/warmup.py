@@ -3,6 +3,9 @@
 numba caches compiled kernels on disk (``cache=True``); the first call in a
 process still pays for loading them.  Timed code calls :func:`warm_up` first so
 that first-move latencies and cycle times measure the search, not the loader.
+``warm_up(again=True)`` runs the tiny problems even when that is done: after a
+large memory write (navigate's set-up), it brings the planners' code back into
+the CPU caches before a timing starts.
 """
 
 from __future__ import annotations
@@ -13,7 +16,8 @@ _done = False
 
 
 def warm_up(again: bool = False) -> None:
-    """Run each kernel once on a tiny map (idempotent, cheap after the first call).
+    """Run each kernel once on a tiny map (without ``again``: only the first call
+    does anything).
 
     Parameters
     ----------
