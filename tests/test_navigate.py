@@ -193,6 +193,21 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
     navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner(), known_map=True)
     assert events[:5] == ["knowledge", "argwhere", "clearance", ("warm_up", True), "clock"]
     assert events.count("argwhere") == 1
+    # ... and so is its clearance layer over the whole map: built before the clock, then
+    # brought up to date once per decision, on the clock
+    from dplusplus.sensing.clearance import Clearance
+
+    real_update = Clearance.update
+    monkeypatch.setattr(Clearance, "update", lambda self, *a, **k: (events.append(("layer", len(a[1]))),
+                                                                    real_update(self, *a, **k))[1])
+    monkeypatch.setattr(nav, "warm_up", lambda again=False: events.append(("warm_up", again)))
+    events.clear()  # (the warm-up's own tiny layer is left out of this record)
+    r = navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner(), known_map=True, clearance=0.5)
+    assert r.status == "reached"
+    assert events[:6] == ["knowledge", "argwhere", ("layer", 4), "clearance", ("warm_up", True),
+                          "clock"]
+    first = events.index("clock")
+    assert events[first + 1] == "reset" and events[first + 2][0] == "layer"
 
 
 def test_warm_up_again_reruns_the_tiny_problems(monkeypatch):

@@ -9,7 +9,7 @@ import pytest
 
 from dplusplus import DPlusPlus, Grid, WindowSensor, navigate
 from dplusplus.robot.motion import DiffDrive
-from dplusplus.sensing.clearance import Clearance
+from dplusplus.sensing.clearance import Clearance, unique_cells
 from dplusplus.simulation.navigate import true_clearance
 from dplusplus.simulation.scenarios import SCENARIOS, get_scenario, random_objects
 from dplusplus.simulation.world import DynamicWorld, MovingObject
@@ -234,3 +234,14 @@ def test_scenarios_are_listed():
     assert set(SCENARIOS) == {"paper-dynamic", "paper-robot-dynamic"}
     with pytest.raises(ValueError, match="unknown scenario"):
         get_scenario("nope")
+
+
+def test_unique_cells_matches_numpy_row_unique():
+    rng = np.random.default_rng(5)
+    for h, w, n in ((1, 1, 3), (7, 3, 40), (64, 200, 5000)):
+        xs, ys = rng.integers(0, w, n), rng.integers(0, h, n)
+        expect = np.unique(np.stack([xs, ys], axis=1), axis=0)
+        got = unique_cells(xs, ys, h)
+        assert got.dtype == np.int64 and np.array_equal(got, expect)
+    assert unique_cells(np.array([], dtype=np.int64), np.array([], dtype=np.int64), 4).shape == (0, 2)
+

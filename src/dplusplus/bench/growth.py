@@ -30,12 +30,15 @@ evicts the planners' code from the CPU caches on a big map only, so navigate
 runs its tiny warm-up problems again after it (``warm_up(again=True)``,
 untimed) and times the first move with warm code whatever the map size.  To
 show what the warm-up does, D++'s first move is also made by hand on the
-smallest and the largest map (``cold_first_decision``: knowledge, ``reset``,
-one ``WindowSensor`` reading, ``decide``, timed as navigate times them),
-``CONTROL_REPEATS`` times each, three ways: as navigate makes it (with the
-warm-up); without the warm-up (as navigate made it before: a cold start on
-a big map only); and cold on both sizes (the largest map's knowledge size of
+smallest and the largest map (``cold_first_decision``: navigate's set-up
+writes - the world's copies, the knowledge - then ``reset``, one
+``WindowSensor`` reading, ``decide``, timed as navigate times them),
+``CONTROL_REPEATS`` times each, three ways: with the warm-up, as navigate
+makes it; without the warm-up (as navigate made it before: a cold start on a
+big map only); and cold on both sizes (the largest map's knowledge size of
 other memory written between the knowledge and the ``reset``, no warm-up).
+The hand-made move leaves out the rest of navigate's bookkeeping, so its
+times are close to navigate's own, not equal to them.
 The flatness targets are judged on navigate's own runs, and on the cold pair:
 equal caches, both cold.
 """
@@ -56,6 +59,7 @@ from ..planners.warmup import warm_up
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import WindowSensor
 from ..simulation.navigate import navigate
+from ..simulation.world import DynamicWorld
 from ..world.grid import Grid
 from .core import random_grid
 from .report import BenchContext, SuiteResult, Target, fmt_ms, markdown_table
@@ -149,6 +153,7 @@ def cold_first_decision(grid: Grid, scratch: np.ndarray | None,
     start, goal = corners(grid)
     planner = DPlusPlus(DETECTIVE_RANGE)  # made before the knowledge, as navigate's are
     sensor = WindowSensor(SENSOR_RANGE)
+    world = DynamicWorld(grid)  # navigate's set-up writes: the world's copies, then the knowledge
     knowledge = Knowledge(grid.width, grid.height)
     if scratch is not None:
         scratch.fill(1)
@@ -156,7 +161,7 @@ def cold_first_decision(grid: Grid, scratch: np.ndarray | None,
         warm_up(again=True)
     t_start = time.perf_counter()
     planner.reset(grid.width, grid.height, start, goal)
-    changed = sensor.observe(grid, knowledge, start[0], start[1])
+    changed = sensor.observe(world.grid, knowledge, start[0], start[1])
     t0 = time.perf_counter()
     planner.decide(knowledge.state, start, changed)
     t1 = time.perf_counter()

@@ -214,8 +214,14 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     # the problem.
     knowledge = Knowledge.full(Grid(world.static)) if known_map else Knowledge(grid.width, grid.height)
     # A robot given the map tells its planner, at the first decision, that every
-    # cell is known (16.7 million cells, 268 MB, on 4096x4096: ~200 ms).
-    known_cells = np.argwhere(knowledge.state != UNKNOWN)[:, ::-1] if known_map else None
+    # cell is known (16.7 million cells, 268 MB, on 4096x4096: ~200 ms), and
+    # builds its clearance layer over the whole map (32 s on 1024x1024): both
+    # belong to loading the map, not to planning.
+    known_cells = None
+    if known_map and start != goal and max_steps > 0:
+        known_cells = np.argwhere(knowledge.state != UNKNOWN)[:, ::-1]
+        if layer is not None:
+            known_cells = layer.update(knowledge.state, known_cells, start, goal, conn)
     log = CycleLog()
     traj = [start]
     actions: list[str] = []
@@ -263,13 +269,13 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
         if pending:  # cells learnt between decisions (felt, or seen after a turn)
             changed = np.unique(np.concatenate(pending + [changed]), axis=0)
             pending = []
-        if known_cells is not None:
-            changed, known_cells = known_cells, None
         if layer is not None:
             changed = layer.update(knowledge.state, changed, here, goal, conn)
             plan_map = layer.state
         else:
             plan_map = knowledge.state
+        if known_cells is not None:  # the first decision of a robot given the map:
+            changed, known_cells = known_cells, None  # every cell, so all that changed
         t0 = time.perf_counter()
         decision = planner.decide(plan_map, here, changed)
         t1 = time.perf_counter()
