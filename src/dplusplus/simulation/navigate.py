@@ -215,7 +215,7 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     knowledge = Knowledge.full(Grid(world.static)) if known_map else Knowledge(grid.width, grid.height)
     # A robot given the map tells its planner, at the first decision, that every
     # cell is known (16.7 million cells, 268 MB, on 4096x4096: ~200 ms), and
-    # builds its clearance layer over the whole map (32 s on 1024x1024): both
+    # builds its clearance layer over the whole map (5-7 s on 1024x1024): both
     # belong to loading the map, not to planning.
     known_cells = None
     if known_map and start != goal and max_steps > 0:
