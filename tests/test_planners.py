@@ -233,3 +233,35 @@ def test_heap_compaction_keeps_each_open_node_once_with_its_key(astar):
         assert k / (FP_ONE if astar else 1) == pytest.approx(gfix[v] / FP_ONE + h if astar else h)
     assert (stamp[nodes[:20]] == gen).all()  # the dedup marks are undone
 
+
+
+def test_known_map_planner_replans_when_a_corner_of_its_next_diagonal_is_blocked():
+    from dplusplus.bench.core import random_grid
+    from dplusplus.planners.kernel import can_step
+    from dplusplus.planners.optimal import KnownMapPlanner
+    from dplusplus.simulation.navigate import navigate
+
+    # plan on an open 6x6 map, then block a corner of the first diagonal step it takes
+    state = np.zeros((6, 6), dtype=np.uint8)
+    for algo in ("astar", "dijkstra"):
+        planner = KnownMapPlanner(algo)
+        planner.reset(6, 6, (0, 5), (5, 0))
+        d = planner.decide(state, (0, 5))
+        path, robot = planner._path, (0, 5)
+        k = next(j for j in range(len(path) - 1)
+                 if path[j + 1, 0] != path[j, 0] and path[j + 1, 1] != path[j, 1])
+        robot = (int(path[k, 0]), int(path[k, 1]))
+        for j in range(1, k + 1):  # drive along the plan up to that step
+            d = planner.decide(state, (int(path[j - 1, 0]), int(path[j - 1, 1])))
+        blocked = state.copy()
+        blocked[int(path[k, 1]), int(path[k + 1, 0])] = 1  # a corner of the diagonal
+        d = planner.decide(blocked, robot)
+        assert d.move is not None and d.move != (int(path[k + 1, 0]), int(path[k + 1, 1]))
+        assert can_step(blocked, robot[0], robot[1], d.move[0] - robot[0], d.move[1] - robot[1], True)
+    # on an unknown map, where such corners are felt on the way, runs end without an illegal
+    # move (before, these raised IllegalMoveError)
+    for seed in (1, 2, 3):
+        g = random_grid(48, 0.15, seed)
+        for algo in ("astar", "dijkstra"):
+            r = navigate(g, (0, 47), (47, 0), KnownMapPlanner(algo), max_steps=2000)
+            assert r.status == "reached", (seed, algo, r.status)

@@ -11,10 +11,10 @@ import time
 
 import numpy as np
 
-from ..world.grid import BLOCKED, Grid
+from ..world.grid import Grid
 from .base import Cell, Decision, PlanResult, Problem
-from .kernel import (MODE_ASTAR, MODE_DIJKSTRA, MODE_GREEDY, Workspace, build_codes, grid_search,
-                     next_gen, path_length, trace_path)
+from .kernel import (MODE_ASTAR, MODE_DIJKSTRA, MODE_GREEDY, Workspace, build_codes, can_step,
+                     grid_search, next_gen, path_length, trace_path)
 
 ALGOS = ("astar", "dijkstra", "greedy")
 _MODES = {"astar": MODE_ASTAR, "dijkstra": MODE_DIJKSTRA, "greedy": MODE_GREEDY}
@@ -154,7 +154,8 @@ class KnownMapPlanner:
 
     The first :meth:`decide` plans the whole path (so the first-move latency
     includes the whole search); later cycles follow it.  If a cell of the
-    path turns BLOCKED (a moving object), it plans again from where it is.
+    path turns BLOCKED (a moving object), so that the next step is no longer
+    legal, it plans again from where it is.
     Run it with ``navigate(..., known_map=True)``.
     """
 
@@ -174,7 +175,11 @@ class KnownMapPlanner:
         expanded = 0
         p, i = self._path, self._i
         on_path = i + 1 < len(p) and tuple(p[i]) == tuple(robot)
-        if not on_path or knowledge[p[i + 1, 1], p[i + 1, 0]] == BLOCKED:
+        # The next step must still be legal: its cell, and for a diagonal both
+        # corner cells, not BLOCKED (a moving object, or a cell felt on an
+        # unknown map; checking the cell alone let a diagonal cut a corner).
+        if not on_path or not can_step(knowledge, robot[0], robot[1], int(p[i + 1, 0]) - robot[0],
+                                       int(p[i + 1, 1]) - robot[1], True):
             path, expanded = self._search.search(knowledge, robot, self.goal)
             if path is None or len(path) < 2:
                 return Decision(None, "unreachable", expanded)
