@@ -9,7 +9,8 @@ import pytest
 
 from dplusplus import DPlusPlus, Grid, WindowSensor, navigate
 from dplusplus.robot.motion import DiffDrive
-from dplusplus.sensing.clearance import Clearance, unique_cells
+from dplusplus.sensing.clearance import Clearance
+from dplusplus.world.grid import unique_cells
 from dplusplus.simulation.navigate import true_clearance
 from dplusplus.simulation.scenarios import SCENARIOS, get_scenario, random_objects
 from dplusplus.simulation.world import DynamicWorld, MovingObject

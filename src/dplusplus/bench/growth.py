@@ -255,8 +255,9 @@ def run(ctx: BenchContext) -> SuiteResult:
     bar.close()
     grids.clear()
     gc.collect()
-    bar = tqdm(total=len(DENSITIES) * 2 * len(CONTROL_WAYS) * CONTROL_REPEATS, desc="growth cache control",
-               unit="run", file=sys.stderr, disable=disable, leave=False)
+    bar = tqdm(total=len(DENSITIES) * 2 * len(CONTROL_WAYS) * CONTROL_REPEATS,
+               desc="growth cache control", unit="run", file=sys.stderr, disable=disable,
+               leave=False)
     control = cache_control(sizes, bar)
     bar.close()
 

@@ -37,7 +37,7 @@ from ..robot.motion import DiffDrive, MotionModel, PointRobot
 from ..sensing.clearance import Clearance
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import Sensor, WindowSensor
-from ..world.grid import BLOCKED, UNKNOWN, Grid
+from ..world.grid import BLOCKED, UNKNOWN, Grid, unique_cells
 from .world import DynamicWorld, MovingObject
 
 DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
@@ -181,8 +181,8 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     -----
     ``first_move_s`` runs from the planner's ``reset`` to the end of its first
     decision, the first sensor reading included.  The simulator's set-up (the
-    world, the knowledge map, the list of every cell for a robot given the
-    map) is off the clock, and is followed by
+    world, the knowledge map; for a robot given the map, the list of every
+    cell and the clearance layer over it) is off the clock, and is followed by
     :func:`~dplusplus.planners.warmup.warm_up` run again (about 0.6 ms per
     call, which a sweep of many tiny runs will notice), so that the library's
     planners start with warm code whatever the map size.
@@ -267,7 +267,8 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
             break
         changed = sensor.observe(world.grid, knowledge, here[0], here[1], motion.heading_deg, t)
         if pending:  # cells learnt between decisions (felt, or seen after a turn)
-            changed = np.unique(np.concatenate(pending + [changed]), axis=0)
+            changed = np.concatenate(pending + [changed])
+            changed = unique_cells(changed[:, 0], changed[:, 1], grid.height)
             pending = []
         if layer is not None:
             changed = layer.update(knowledge.state, changed, here, goal, conn)
