@@ -30,7 +30,7 @@ evicts the planners' code from the CPU caches on a big map only, so navigate
 runs its tiny warm-up problems again after it (``warm_up(again=True)``,
 untimed) and times the first move with warm code whatever the map size.  To
 show what the warm-up does, D++'s first move is also made by hand on the
-smallest and the largest map (``cold_first_decision``: navigate's set-up
+smallest and the largest map (``first_move_by_hand``: navigate's set-up
 writes - the world's copies, the knowledge - then ``reset``, one
 ``WindowSensor`` reading, ``decide``, timed as navigate times them),
 ``CONTROL_REPEATS`` times each, three ways: with the warm-up, as navigate
@@ -139,7 +139,7 @@ def one_run(grid: Grid, name: str, kwargs: dict, max_steps: int) -> dict:
     return out
 
 
-def cold_first_decision(grid: Grid, scratch: np.ndarray | None,
+def first_move_by_hand(grid: Grid, scratch: np.ndarray | None,
                         rewarm: bool = False) -> tuple[float, float]:
     """D++'s first move made as navigate makes it, with ``scratch`` (if given)
     written between the knowledge and the planner's reset, then (if
@@ -187,7 +187,7 @@ def cache_control(sizes, bar) -> list[dict]:
             for way, swept, rewarm in CONTROL_WAYS:
                 moves, times = [], []
                 for _ in range(CONTROL_REPEATS):
-                    move, decision = cold_first_decision(grid, scratch if swept else None, rewarm)
+                    move, decision = first_move_by_hand(grid, scratch if swept else None, rewarm)
                     moves.append(move)
                     times.append(decision)
                     bar.update()

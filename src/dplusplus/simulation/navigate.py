@@ -217,8 +217,9 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     # cell is known (16.7 million cells, 268 MB, on 4096x4096: ~200 ms), and
     # builds its clearance layer over the whole map (5-7 s on 1024x1024): both
     # belong to loading the map, not to planning.
+    will_decide = start != goal and max_steps > 0
     known_cells = None
-    if known_map and start != goal and max_steps > 0:
+    if known_map and will_decide:
         known_cells = np.argwhere(knowledge.state != UNKNOWN)[:, ::-1]
         if layer is not None:
             known_cells = layer.update(knowledge.state, known_cells, start, goal, conn)
@@ -240,7 +241,8 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     # warm-up problems run again (~0.6 ms, untimed): the first move is timed
     # with the library planners' code warm whatever the map size.  (``dpp
     # bench growth`` also times the cold case.)
-    warm_up(again=True)
+    if will_decide:
+        warm_up(again=True)
     t_start = time.perf_counter()
     planner.reset(grid.width, grid.height, start, goal)
 
