@@ -156,7 +156,7 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
     import sys
     import time
 
-    from dplusplus.planners import warmup
+    from dplusplus.simulation import warmup
 
     nav = sys.modules["dplusplus.simulation.navigate"]
     events = []
@@ -211,7 +211,7 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
 
 
 def test_warm_up_again_reruns_the_tiny_problems(monkeypatch):
-    from dplusplus.planners import warmup
+    from dplusplus.simulation import warmup
 
     warmup.warm_up()
     calls = []

@@ -103,7 +103,7 @@ def _load(path: str, threshold: int = 128):
 def cmd_plan(a) -> int:
     from .planners.base import Problem
     from .planners.optimal import GridSearch
-    from .planners.warmup import warm_up
+    from .simulation.warmup import warm_up
 
     grid = _load(a.map, a.threshold)
     problem = Problem(grid, a.start, a.goal)
@@ -120,21 +120,12 @@ def cmd_plan(a) -> int:
     return EXIT_OK if r.found else EXIT_UNREACHABLE
 
 
-def _spread(n_total: int, limit: int | None) -> list[int]:
-    """``limit`` indices spread evenly over ``n_total``, first and last included."""
-    if limit is None or limit >= n_total:
-        return list(range(n_total))
-    if limit == 1:
-        return [n_total - 1]
-    return sorted(set(np.linspace(0, n_total - 1, limit).round().astype(int).tolist()))
-
-
 def cmd_scen(a) -> int:
     from tqdm import tqdm
 
     from .planners.optimal import GridSearch
-    from .planners.warmup import warm_up
-    from .world.movingai import check_scen_against_map, read_scen, scen_map_path
+    from .simulation.warmup import warm_up
+    from .world.movingai import check_scen_against_map, read_scen, scen_map_path, spread_evenly
 
     problems = read_scen(a.scen)
     if not problems:
@@ -142,7 +133,7 @@ def cmd_scen(a) -> int:
     map_path = Path(a.map) if a.map else scen_map_path(a.scen, problems)
     grid = _load(str(map_path))
     check_scen_against_map(a.scen, problems, grid)
-    chosen = [problems[i] for i in _spread(len(problems), a.limit)]
+    chosen = [problems[i] for i in spread_evenly(len(problems), a.limit)]
     planner = GridSearch(a.algo)
     warm_up()
     n_bad = n_unreach = 0

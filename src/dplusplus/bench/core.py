@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import __version__
 from ..planners.dpp import DPlusPlus
-from ..planners.warmup import warm_up
+from ..simulation.warmup import warm_up
 from ..simulation.navigate import navigate
 from ..world.grid import Grid
 

@@ -55,7 +55,7 @@ from tqdm import tqdm
 
 from ..planners.dpp import DPlusPlus
 from ..planners.registry import make_planner, needs_known_map
-from ..planners.warmup import warm_up
+from ..simulation.warmup import warm_up
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import WindowSensor
 from ..simulation.navigate import navigate

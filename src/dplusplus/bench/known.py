@@ -49,9 +49,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from ..planners.kernel import SQRT2, path_length
+from ..world.moves import SQRT2, path_length
 from ..planners.optimal import GridSearch
-from ..planners.warmup import warm_up
+from ..simulation.warmup import warm_up
 from .core import _corner_cuts, movingai_dir
 from .report import BenchContext, SuiteResult, Target, fmt_ms, markdown_table
 

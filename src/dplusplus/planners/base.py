@@ -13,7 +13,8 @@ Two kinds of use share these types:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from enum import StrEnum
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -21,6 +22,29 @@ import numpy as np
 from ..world.grid import Grid
 
 Cell = tuple[int, int]
+
+
+class Status(StrEnum):
+    """Every status a search, a decision or a navigation run can end in.
+
+    A :class:`~enum.StrEnum`: each member equals its string (``Status.FOUND ==
+    "found"``) and is written as that string in JSON.
+
+    * known-map search (:class:`PlanResult`): ``FOUND`` or ``UNREACHABLE``;
+    * one cycle's decision (:class:`Decision`): ``MOVE``, ``WAIT`` (the planner
+      asks to stand still for a cycle), ``UNREACHABLE`` (proved on the
+      planner's knowledge) or ``STUCK`` (a local method gave up);
+    * a navigation run (``NavResult``): ``REACHED``, ``UNREACHABLE``, ``STUCK``
+      or ``STEP_LIMIT``.
+    """
+
+    FOUND = "found"
+    MOVE = "move"
+    WAIT = "wait"
+    REACHED = "reached"
+    UNREACHABLE = "unreachable"
+    STUCK = "stuck"
+    STEP_LIMIT = "step_limit"
 
 
 @dataclass(frozen=True)
@@ -127,19 +151,3 @@ class Planner(Protocol):
     def decide(self, knowledge: np.ndarray, robot: Cell,
                changed: np.ndarray | None = None) -> Decision:
         """Choose the next move from ``robot`` (never called at the goal)."""
-
-
-@dataclass
-class CycleLog:
-    """Per-cycle records of a navigation run (one entry per decision)."""
-
-    compute_s: list[float] = field(default_factory=list)
-    closed: list[int] = field(default_factory=list)
-    range_used: list[int] = field(default_factory=list)
-    waypoint: list[Cell | None] = field(default_factory=list)
-
-    def add(self, dt: float, d: Decision) -> None:
-        self.compute_s.append(dt)
-        self.closed.append(d.closed)
-        self.range_used.append(d.range_used)
-        self.waypoint.append(d.waypoint)

@@ -25,53 +25,14 @@ from numba import njit
 # lowest version), though not in its documented API
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from ..world.grid import FREE, UNKNOWN
+from ..world.moves import DX, DY, SQRT2, can_step, octile, passable, path_length  # noqa: F401
 
-SQRT2 = math.sqrt(2.0)
-
-# Neighbour offsets: the four orthogonal moves first, then the diagonals, so a
-# 4-connected search simply stops after k = 3.
-DX = np.array([1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
-DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
 # The orthogonal moves (bits k = 0..3) that each diagonal k = 4..7 needs free:
 # the orthogonal loop notes which are blocked, so the diagonal one reads no
 # corner cell again, and is skipped when both x or both y neighbours are
 # blocked, as in a corridor (the two: 0.80x to 0.88x the time of a Dijkstra
 # search on maze512-1-0 in three runs).
 DIAG_CORNERS = np.array([0b0011, 0b0110, 0b1100, 0b1001], dtype=np.int64)
-
-
-# --------------------------------------------------------------------------
-# Moves
-# --------------------------------------------------------------------------
-@njit(cache=True)
-def passable(state, x, y, allow_unknown):
-    """True where a search may enter cell (x, y).
-
-    The cell must be on the map: the index is unsigned and unchecked, so a
-    negative coordinate would read far outside ``state``.
-    """
-    s = state[np.uint64(y), np.uint64(x)]  # in bounds, so >= 0: unsigned skips numba's wraparound
-    return s == FREE or (allow_unknown and s == UNKNOWN)
-
-
-@njit(cache=True)
-def can_step(state, x, y, dx, dy, allow_unknown):
-    """True if the move (x, y) -> (x+dx, y+dy) is legal: in bounds, onto a
-    passable cell, and, for a diagonal, without cutting a corner.  The origin
-    (x, y) must be on the map (see :func:`passable`)."""
-    h, w = state.shape
-    nx = x + dx
-    ny = y + dy
-    if nx < 0 or ny < 0 or nx >= w or ny >= h:
-        return False
-    if not passable(state, nx, ny, allow_unknown):
-        return False
-    if dx != 0 and dy != 0:
-        # Moving AI rule: both orthogonal neighbours must be free.
-        if not passable(state, nx, y, allow_unknown) or not passable(state, x, ny, allow_unknown):
-            return False
-    return True
 
 
 # Cell codes of the padded window a search runs on.  The window is copied with
@@ -110,16 +71,6 @@ def build_codes(state, allow_unknown, x0, y0, x1, y1, codes):
                 c = C_OPEN
             codes[ly * ww + lx] = c
     return ww
-
-
-@njit(cache=True)
-def octile(x, y, gx, gy, diagonal):
-    """Octile distance (8-connected) or Manhattan distance (4-connected)."""
-    dx = abs(x - gx)
-    dy = abs(y - gy)
-    if diagonal:
-        return (dx + dy) + (SQRT2 - 2.0) * min(dx, dy)
-    return float(dx + dy)
 
 
 # --------------------------------------------------------------------------
@@ -811,18 +762,6 @@ def trace_path(parent, node, x0, y0, ww):
         out[i, 1] = y0 - 1 + v // ww
         v = parent[v]
     return out
-
-
-@njit(cache=True)
-def path_length(path):
-    """Length of a cell path with steps of 1 and sqrt(2)."""
-    total = 0.0
-    for i in range(1, path.shape[0]):
-        if path[i, 0] != path[i - 1, 0] and path[i, 1] != path[i - 1, 1]:
-            total += SQRT2
-        else:
-            total += 1.0
-    return total
 
 
 # --------------------------------------------------------------------------

@@ -30,14 +30,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..planners.base import Cell, CycleLog, Planner, Problem
-from ..planners.kernel import can_step, path_length
-from ..planners.warmup import warm_up
+from ..planners.base import Cell, Planner, Problem
 from ..robot.motion import DiffDrive, MotionModel, PointRobot
 from ..sensing.clearance import Clearance
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import Sensor, WindowSensor
 from ..world.grid import BLOCKED, UNKNOWN, Grid, unique_cells
+from ..world.moves import can_step, path_length
+from .log import CycleLog
+from .warmup import warm_up
 from .world import DynamicWorld, MovingObject
 
 DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
@@ -183,7 +184,7 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     decision, the first sensor reading included.  The simulator's set-up (the
     world, the knowledge map; for a robot given the map, the list of every
     cell and the clearance layer over it) is off the clock, and is followed by
-    :func:`~dplusplus.planners.warmup.warm_up` run again (about 0.6 ms per
+    :func:`~dplusplus.simulation.warmup.warm_up` run again (about 0.6 ms per
     call, which a sweep of many tiny runs will notice), so that the library's
     planners start with warm code whatever the map size.
     """

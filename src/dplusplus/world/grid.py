@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
+
 FREE: int = 0
 BLOCKED: int = 1
 UNKNOWN: int = 2
@@ -40,7 +42,7 @@ def unique_cells(xs: np.ndarray, ys: np.ndarray, height: int) -> np.ndarray:
     return np.stack([keys // height, keys % height], axis=1)
 
 
-class MapError(ValueError):
+class MapError(InputError):
     """A map or scenario file that cannot be read.
 
     The message names the file and, where there is one, the line number, so the

@@ -21,6 +21,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
+import numpy as np
+
 from .grid import BLOCKED, FREE, Grid, MapError
 from .io import char_table, format_char_rows, parse_char_rows, read_bytes, read_text
 
@@ -240,6 +242,22 @@ def read_scen(path: str | Path) -> list[ScenProblem]:
         if text.strip():
             problems.append(_parse_scen_line(path, text, number, len(problems)))
     return problems
+
+
+def spread_evenly(n_total: int, limit: int | None) -> list[int]:
+    """``limit`` indices spread evenly over ``range(n_total)``, first and last included.
+
+    A ``.scen`` file lists its problems by increasing bucket (length), so this
+    samples every difficulty; ``limit == 1`` gives the last (longest) problem,
+    and ``None`` or a ``limit >= n_total`` gives every index.
+    """
+    if limit is None or limit >= n_total:
+        return list(range(n_total))
+    if limit <= 0:
+        return []
+    if limit == 1:
+        return [n_total - 1]
+    return sorted(set(np.linspace(0, n_total - 1, limit).round().astype(int).tolist()))
 
 
 def _basename(map_name: str) -> str:

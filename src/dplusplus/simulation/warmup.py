@@ -30,19 +30,19 @@ def warm_up(again: bool = False) -> None:
     global _done
     if _done and not again:
         return
-    from .dpp import DPlusPlus
-    from .optimal import AStarReplan, GridSearch
+    from ..planners.dpp import DPlusPlus
+    from ..planners.optimal import AStarReplan, GridSearch
     from ..world.grid import Grid
 
     grid = Grid(np.zeros((4, 5), dtype=np.uint8))
     for algo in ("astar", "dijkstra"):
         GridSearch(algo).search(grid.state, (0, 0), (4, 3))
     knowledge = np.full((4, 5), 2, dtype=np.uint8)
-    from .dstar import DStar
-    from .dstar_lite import DStarLite
-    from .local import GreedyBestFirst, PotentialField
-    from .optimal import KnownMapPlanner
-    from .realtime import LRTAStar, LSSLRTAStar, RTAAStar
+    from ..planners.dstar import DStar
+    from ..planners.dstar_lite import DStarLite
+    from ..planners.local import GreedyBestFirst, PotentialField
+    from ..planners.optimal import KnownMapPlanner
+    from ..planners.realtime import LRTAStar, LSSLRTAStar, RTAAStar
 
     for planner in (DPlusPlus(1), AStarReplan(), KnownMapPlanner("astar"), DStarLite(), DStar(),
                     DStar(focused=True), LRTAStar(), LRTAStar(2), LSSLRTAStar(4), RTAAStar(4),
