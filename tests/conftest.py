@@ -10,7 +10,7 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED_MOVINGAI = REPO.parent / "shared" / "data" / "movingai"
 BUNDLED_MOVINGAI = REPO / "tests" / "data" / "movingai"
 
-# `dpp navigate --json` fields: the core issue's, then the worlds issue's.
+# `dpp navigate --json` fields: the run's, then those of the worlds with moving objects.
 NAV_FIELDS = {"status", "algo", "start", "goal", "trajectory", "steps", "length", "expanded_total",
               "first_move_s", "cycle_s", "sim_time_s",
               "collisions", "object_collisions", "waits", "min_clearance", "actions"}

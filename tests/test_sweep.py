@@ -10,9 +10,15 @@ import pytest
 
 from dplusplus import __version__
 from dplusplus.bench import unknown
-from dplusplus.bench.core import movingai_dir
+from dplusplus.bench.common import movingai_dir
 from dplusplus.bench.report import BenchContext, write
-from dplusplus.bench.sweep import count_errors, merge_rows, read_rows, run_sweep, write_rows
+from dplusplus.bench.sweep import (
+    count_errors,
+    merge_rows,
+    read_rows,
+    run_sweep,
+    write_rows,
+)
 
 # Fields of a navigation that do not depend on timing (the run is repeatable).
 DETERMINISTIC = ("status", "steps", "length", "expanded_total")

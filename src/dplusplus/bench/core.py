@@ -13,24 +13,25 @@ Targets are checked and printed here, never asserted in unit tests.
 from __future__ import annotations
 
 import json
-import os
-import platform
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from ..planners.dpp import DPlusPlus
 from ..simulation.warmup import warm_up
-from ..simulation.navigate import navigate
-from ..world.grid import Grid
+from ..world.io import load_map
+from ..world.movingai import read_scen, spread_evenly
+from . import known
+from .common import available, dpp_cycles, machine, movingai_dir, random_grid
+
+__all__ = ["KNOWN_MAPS", "known_map_suite", "movingai_dir", "random_grid", "run_bench"]
 
 RANGES = (5, 15, 50)
 TARGET_R15_MEDIAN_S = 0.2e-3
 TARGET_SIZE_RATIO = 1.5
 TARGET_PYASTAR_RATIO = 3.0
-# The benchmark issue's stricter targets, printed next to the core issue's.
+# Stricter targets, printed next to the ones above.
 TARGET_R15_STRICT_S = 50e-6
 TARGET_PYASTAR_STRICT = 1.0
 
@@ -42,63 +43,17 @@ KNOWN_MAPS = (
 )
 
 
-def movingai_dir() -> Path | None:
-    """The Moving AI data: ``$DPP_MOVINGAI``, else ``<repo>/../shared/data/movingai``."""
-    env = os.environ.get("DPP_MOVINGAI")
-    candidates = [Path(env)] if env else []
-    candidates.append(Path(__file__).resolve().parents[3].parent / "shared" / "data" / "movingai")
-    for c in candidates:
-        if c.is_dir():
-            return c
-    return None
-
-
-def random_grid(size: int, density: float = 0.2, seed: int = 0) -> Grid:
-    """A ``size`` x ``size`` map with ``density`` random obstacles, corners cleared."""
-    rng = np.random.default_rng(seed)
-    state = (rng.random((size, size), dtype=np.float32) < density).astype(np.uint8)
-    state[:3, -3:] = 0
-    state[-3:, :3] = 0
-    return Grid(state, name=f"random{size}-{int(density * 100)}")
-
-
-def dpp_cycles(grid: Grid, r: int, cycles: int) -> np.ndarray:
-    """Per-cycle compute times of D++ driving from the lower-left corner towards
-    the upper-right one for at most ``cycles`` moves.
-
-    Only cycles that searched count: once a cycle has traced a path to the
-    goal, the robot follows it without searching (``closed == 0``), and
-    those near-free cycles would pull the median down.
-    """
-    res = navigate(grid, (1, grid.height - 2), (grid.width - 2, 1), DPlusPlus(r),
-                   max_steps=cycles)
-    searched = np.asarray(res.cycles.closed) > 0
-    return np.asarray(res.cycles.compute_s)[searched]
-
-
-def _corner_cuts(state: np.ndarray, path_xy: np.ndarray) -> int:
-    a, b = path_xy[:-1], path_xy[1:]
-    diag = (a[:, 0] != b[:, 0]) & (a[:, 1] != b[:, 1])
-    a, b = a[diag], b[diag]
-    return int(np.count_nonzero((state[a[:, 1], b[:, 0]] != 0) | (state[b[:, 1], a[:, 0]] != 0)))
-
-
 def known_map_suite(root: Path, n_problems: int, maps=KNOWN_MAPS) -> list[dict]:
     """Our A*, our Dijkstra and pyastar2d on the same Moving AI problems, timed
     as the ``known`` suite times them (A* and pyastar2d side by side)."""
-    from ..world.movingai import read_scen
-    from ..world.io import load_map
-    from . import known
-
-    has_pyastar = known.available("pyastar2d")
+    has_pyastar = available("pyastar2d")
     rows = []
     for label, map_file, scen_file in maps:
         if not (root / map_file).is_file():
             continue
         grid = load_map(root / map_file)
         probs = read_scen(root / scen_file)
-        idx = np.linspace(0, len(probs) - 1, min(n_problems, len(probs))).round().astype(int)
-        probs = [probs[i] for i in sorted(set(idx.tolist()))]
+        probs = [probs[i] for i in spread_evenly(len(probs), n_problems)]
         row = {"map": label, "problems": len(probs)}
         runs = known.run_astar_side_by_side(grid, probs) if has_pyastar else \
             {"dpp-astar": known.run_ours("astar", grid, probs)}
@@ -132,8 +87,9 @@ def run_bench(quick: bool = False, json_path: str | None = None, out=None) -> in
     sizes = (128, 1024) if quick else (128, 4096)
     cycles = 40 if quick else 400
     n_problems = 5 if quick else 100
-    print(f"dplusplus {__version__} bench{' --quick' if quick else ''} on {platform.machine()}, "
-          f"Python {platform.python_version()}, {os.cpu_count()} cores", file=out)
+    info = machine()
+    print(f"dplusplus {__version__} bench{' --quick' if quick else ''} on {info['machine']}, "
+          f"Python {info['python']}, {info['cpus']} cores", file=out)
     report: dict = {"version": __version__, "quick": quick, "dpp": [], "known": []}
 
     print(f"\nD++ cycle time, 20% random obstacles, {cycles} cycles per run", file=out)

@@ -13,9 +13,9 @@ ones of that run (widening included).
 
 Each sweep runs in ``ROUNDS`` interleaved rounds (every R, or every size, once
 per round; ``--quick``: ``ROUNDS_QUICK``), and a row reports the round with
-the lowest median, with every round's median beside it: this shared
-machine's speed drifts by up to 2x over minutes, and a slow spell then
-reaches all R and sizes alike instead of whichever ran in it.
+the lowest median, with every round's median beside it: a shared machine's
+speed drifts over minutes, and a slow spell then reaches all R and sizes
+alike instead of whichever ran in it.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
-from .core import dpp_cycles, random_grid
+from .common import dpp_cycles, random_grid
 from .report import BenchContext, SuiteResult, Target, markdown_table
 
 CYCLE_BUDGET_S = 20e-3
@@ -50,7 +50,7 @@ def _cycles_for(r: int, quick: bool) -> int:
 _RSS_CHILD = """
 import json, sys
 import numpy as np
-from dplusplus.bench.core import dpp_cycles, random_grid
+from dplusplus.bench.common import dpp_cycles, random_grid
 size, cycles = int(sys.argv[1]), int(sys.argv[2])
 c = dpp_cycles(random_grid(size), 15, cycles)
 hwm = next(l for l in open("/proc/self/status") if l.startswith("VmHWM:"))
@@ -75,6 +75,17 @@ def _rounds(keys, rounds: int, desc: str, ctx: BenchContext, measure) -> dict:
                 out[k].append(measure(k))
                 bar.update()
     return out
+
+
+def size_rounds(sizes, rounds: int, cycles: int, ctx: BenchContext) -> dict:
+    """D++'s cycle times at R = 15 on a random map of each size, in ``rounds``
+    interleaved rounds (see :func:`_rounds`).
+
+    The maps live only while this runs, so none is held during the memory sweep.
+    """
+    grids = {s: random_grid(s) for s in sizes}
+    return _rounds(sizes, rounds, "cycle vs size", ctx,
+                   lambda s: dpp_cycles(grids[s], 15, cycles))
 
 
 def _row(runs: list) -> dict:
@@ -106,10 +117,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     largest = max(fits) if fits else None
 
     # 2. Against map size, at R = 15.
-    grids = {s: random_grid(s) for s in sizes}
-    runs = _rounds(sizes, rounds, "cycle vs size", ctx,
-                   lambda s: dpp_cycles(grids[s], 15, 60 if ctx.quick else 300))
-    del grids
+    runs = size_rounds(sizes, rounds, 60 if ctx.quick else 300, ctx)
     by_size = {s: _row(runs[s]) for s in sizes}
     for s in sizes:
         rows.append({"sweep": "size", "range": 15, "size": s, "density": 0.2, "seed": 0,

@@ -3,7 +3,7 @@
 The paper's Fig. 11 question: how long before the robot makes its first move,
 and how does that grow with the environment?  Square maps of side 100, 256,
 512, 1024, 2048 and 4096 (``--quick``: 100 and 256), empty and with 20%
-random obstacles (``core.random_grid(size, 0.2, seed=0)``), start in the
+random obstacles (``common.random_grid(size, 0.2, seed=0)``), start in the
 lower-left corner ``(0, size - 1)``, goal in the upper-right one
 ``(size - 1, 0)`` (both free: ``random_grid`` clears the corners).
 
@@ -55,13 +55,13 @@ from tqdm import tqdm
 
 from ..planners.dpp import DPlusPlus
 from ..planners.registry import make_planner, needs_known_map
-from ..simulation.warmup import warm_up
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import WindowSensor
 from ..simulation.navigate import navigate
+from ..simulation.warmup import warm_up
 from ..simulation.world import DynamicWorld
 from ..world.grid import Grid
-from .core import random_grid
+from .common import random_grid
 from .report import BenchContext, SuiteResult, Target, fmt_ms, markdown_table
 
 SUITE = "growth"
@@ -76,8 +76,8 @@ MAX_STEPS_FACTOR = 4
 #: runs per (planner, map) by size; sizes not listed: DEFAULT_REPEATS, or QUICK_REPEATS with
 #: --quick (the median is reported)
 REPEATS: dict[int, int] = {}
-#: 7, not 3: D++'s first move on 4096x4096 (0.1 ms) swung from 1.2x to 2.9x its 100x100
-#: one over three runs of the suite with medians of 3
+#: 7, not 3: with medians of 3, the ratio of D++'s first move on the largest map to
+#: its first move on the smallest swung widely from one run of the suite to the next
 DEFAULT_REPEATS = 7
 QUICK_REPEATS = 3
 #: a planner whose run on one size took longer than this (wall) skips the larger sizes
@@ -274,6 +274,12 @@ def run(ctx: BenchContext) -> SuiteResult:
     return SuiteResult(SUITE, rows, table, targets, plots, extra)
 
 
+def _median_of(rs: list[dict], field: str) -> float | None:
+    """Median of ``field`` over the runs ``rs`` that have it; None if none has."""
+    v = [r[field] for r in rs if r[field] is not None]
+    return float(np.median(v)) if v else None
+
+
 def medians(rows: list[dict]) -> dict:
     """{(density, size, planner): medians over the repeats, plus the first run's status}."""
     groups: dict = {}
@@ -281,14 +287,12 @@ def medians(rows: list[dict]) -> dict:
         groups.setdefault((r["density"], r["size"], r["planner"]), []).append(r)
     out = {}
     for k, rs in groups.items():
-        def m(field):
-            v = [r[field] for r in rs if r[field] is not None]
-            return float(np.median(v)) if v else None
-        out[k] = {"runs": len(rs), "first_move_s": m("first_move_s"),
-                  "first_decision_s": m("first_decision_s"), "setup_s": m("setup_s"),
-                  "total_planning_s": m("total_planning_s"), "moves": rs[0]["moves"],
+        out[k] = {"runs": len(rs), "first_move_s": _median_of(rs, "first_move_s"),
+                  "first_decision_s": _median_of(rs, "first_decision_s"),
+                  "setup_s": _median_of(rs, "setup_s"),
+                  "total_planning_s": _median_of(rs, "total_planning_s"), "moves": rs[0]["moves"],
                   "status": rs[0]["status"], "expanded_total": rs[0]["expanded_total"],
-                  "wall_s": m("wall_s")}
+                  "wall_s": _median_of(rs, "wall_s")}
     return out
 
 
@@ -386,16 +390,16 @@ def make_table(med: dict, sizes, skipped: list, quick: bool) -> str:
             t1.append([name, label] + c1)
             t2.append([name, label] + c2)
     notes = [
-        "Table 1: first-move latency, ms: navigate's first_move_s (in brackets: the planner's "
-        "compute for the first decision alone; the rest is setup: the planner's reset and the "
-        "first sensor reading, after the map-sized knowledge is made). Median over the repeats "
-        f"({', '.join(f'{s}: {repeats_for(s, quick)}' for s in sizes)}).",
-        "Table 2: total planning time (sum of cycle compute) / moves; 'stopped': the run hit "
-        f"max_steps = {MAX_STEPS_FACTOR} x size and the time is the time to that move.",
-        f"dijkstra, astar: known map (first move = whole search); dstar-lite, lss-lrta "
-        f"(lookahead {LSS_LOOKAHEAD}), dpp (R = {DETECTIVE_RANGE}): unknown terrain, "
-        f"WindowSensor({SENSOR_RANGE}). Start (0, size-1), goal (size-1, 0); 20% maps: "
-        f"core.random_grid(size, 0.2, seed={SEED}).",
+        ("Table 1: first-move latency, ms: navigate's first_move_s (in brackets: the planner's "
+         "compute for the first decision alone; the rest is setup: the planner's reset and the "
+         "first sensor reading, after the map-sized knowledge is made). Median over the repeats "
+         f"({', '.join(f'{s}: {repeats_for(s, quick)}' for s in sizes)})."),
+        ("Table 2: total planning time (sum of cycle compute) / moves; 'stopped': the run hit "
+         f"max_steps = {MAX_STEPS_FACTOR} x size and the time is the time to that move."),
+        (f"dijkstra, astar: known map (first move = whole search); dstar-lite, lss-lrta "
+         f"(lookahead {LSS_LOOKAHEAD}), dpp (R = {DETECTIVE_RANGE}): unknown terrain, "
+         f"WindowSensor({SENSOR_RANGE}). Start (0, size-1), goal (size-1, 0); 20% maps: "
+         f"bench.common.random_grid(size, 0.2, seed={SEED})."),
     ]
     if skipped:
         notes.append("Skipped: " + "; ".join(f"{s['planner']} {s['size']} d={s['density']:g} "

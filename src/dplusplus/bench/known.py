@@ -49,10 +49,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from ..world.moves import SQRT2, path_length
 from ..planners.optimal import GridSearch
 from ..simulation.warmup import warm_up
-from .core import _corner_cuts, movingai_dir
+from ..world.grid import MapError
+from ..world.moves import SQRT2, path_length
+from ..world.movingai import read_movingai_map, spread_evenly
+from .common import available, corner_cuts, movingai_dir
 from .report import BenchContext, SuiteResult, Target, fmt_ms, markdown_table
 
 SUITE = "known"
@@ -99,25 +101,6 @@ class MapCase:
 
 
 # -- which maps and problems ----------------------------------------------------
-def _header_size(path: Path) -> tuple[int, int] | None:
-    """(width, height) from a Moving AI map header, without reading the rows."""
-    w = h = None
-    with path.open("rb") as fh:
-        for _ in range(8):
-            words = fh.readline().decode("ascii", "replace").split()
-            if not words:
-                continue
-            key = words[0].lower()
-            if key == "map":
-                break
-            if key in ("width", "height") and len(words) == 2 and words[1].isdigit():
-                if key == "width":
-                    w = int(words[1])
-                else:
-                    h = int(words[1])
-    return (w, h) if w and h else None
-
-
 def _scen_for(map_path: Path) -> Path | None:
     stem = map_path.name[:-4]
     for cand in (map_path.with_name(map_path.name + ".scen"),
@@ -130,14 +113,21 @@ def _scen_for(map_path: Path) -> Path | None:
 
 def discover_maps(root: Path) -> list[MapCase]:
     """One map per (family folder, distinct size), the first by name; every map
-    needs a scenario file beside it (``X.map.scen``, else ``X-even-1.scen``)."""
+    needs a scenario file beside it (``X.map.scen``, else ``X-even-1.scen``).
+    A map that does not read is left out."""
     cases = []
     for fam in sorted(p for p in root.iterdir() if p.is_dir()):
         seen = set()
         for mp in sorted(fam.glob("*.map")):
             scen = _scen_for(mp)
-            size = _header_size(mp)
-            if scen is None or size is None or size in seen:
+            if scen is None:
+                continue
+            try:
+                grid = read_movingai_map(mp)
+            except MapError:
+                continue
+            size = (grid.width, grid.height)
+            if size in seen:
                 continue
             seen.add(size)
             cases.append(MapCase(fam.name, f"{fam.name}/{mp.stem}", mp, scen, *size))
@@ -162,8 +152,7 @@ def sample_problems(problems: list, n: int) -> list:
     if not problems:
         return []
     order = sorted(problems, key=lambda p: (p.bucket, p.optimal, p.index))
-    idx = set(np.linspace(0, len(order) - 1, min(n, len(order))).round().astype(int).tolist())
-    chosen = [order[i] for i in sorted(idx)]
+    chosen = [order[i] for i in spread_evenly(len(order), n)]
     longest = max(problems, key=lambda p: (p.optimal, p.index))
     if longest not in chosen:
         chosen[-1] = longest
@@ -179,8 +168,8 @@ def spread_order(n: int) -> list[int]:
     out, seen = [n - 1], {n - 1}
     k = 1
     while len(out) < n:
-        for j in range(k):
-            i = int(round((j / k) * (n - 1)))
+        # k + 1 points evenly spread: the k points of the previous level and one between each pair
+        for i in spread_evenly(n, k + 1):
             if i not in seen:
                 seen.add(i)
                 out.append(i)
@@ -221,7 +210,7 @@ def _check_path(state: np.ndarray, xy: np.ndarray | None) -> tuple[float | None,
     if xy is None or len(xy) == 0:
         return None, None
     length = path_length(np.ascontiguousarray(xy, dtype=np.int64))
-    return length, _corner_cuts(state, xy) if len(xy) > 1 else 0
+    return length, corner_cuts(state, xy) if len(xy) > 1 else 0
 
 
 def _budgeted(probs: list, budget: float | None, solve) -> list[tuple[int, dict]]:
@@ -256,7 +245,7 @@ def run_ours(algo: str, grid, probs: list, repeats: int = FAST_REPEATS) -> tuple
     for i, p in enumerate(probs):
         rs = res[i * repeats:(i + 1) * repeats]
         r = rs[0]
-        length, cuts = _check_path(grid.state, r.path) if r.found else (None, None)
+        _, cuts = _check_path(grid.state, r.path) if r.found else (None, None)
         out.append((i, {"query_s": min(x.plan_time_s for x in rs), "expanded": int(r.expanded),
                         "length": r.length if r.found else None, "corner_cuts": cuts,
                         "repeats": repeats}))
@@ -296,8 +285,8 @@ def run_astar_side_by_side(grid, probs: list, pathfinding_budget: float | None =
     round's share of the budget is spent (one query each, as
     :func:`run_pathfinding`): its queries are then spread over the same
     stretch of time as our rounds, not timed in a phase of their own after
-    them (in which a slow spell of the machine during our rounds alone put
-    the ratio at 80x in one run, and 130x in the next).
+    them (where a slow spell of the machine during our rounds alone would
+    skew the ratio).
     """
     runs: dict[str, list] = {"dpp-astar": [], "pyastar2d": []}
     if pathfinding_budget is not None:
@@ -415,15 +404,6 @@ def run_networkx(algo: str, graph, grid, probs: list, budget: float | None) -> l
                 "repeats": 1}
 
     return _budgeted(probs, budget, solve)
-
-
-def available(module: str) -> bool:
-    """Whether ``module`` (a peer library) can be imported."""
-    try:
-        __import__(module)
-        return True
-    except ImportError:
-        return False
 
 
 # -- the suite --------------------------------------------------------------------------
@@ -623,9 +603,9 @@ def make_targets(summary: dict, ratios: dict) -> list[Target]:
                                   q <= PYASTAR_TARGET_RATIO, f"ratio {q:.2f}",
                                   f"slowest problem: {ratios[name]['astar_over_pyastar_slowest_problem']:.2f}; "
                                   f"pyastar2d optimal on {m['peers']['pyastar2d']['optimal']}/{m['n']}"))
-    # python-pathfinding: on the same 512x512 and 1024x1024 problems as pyastar2d
-    # (the issue's sentence); every map's figure is given beside it, since on
-    # tiny maps a query is a few microseconds, mostly the Python call itself.
+    # python-pathfinding: judged on the same 512x512 and 1024x1024 problems as
+    # pyastar2d; every map's figure is given beside it, since on tiny maps a
+    # query is a few microseconds, mostly the Python call itself.
     pf = {k: v["pathfinding_over_astar"] for k, v in ratios.items()
           if v.get("pathfinding_over_astar") is not None}
     big = {k: q for k, q in pf.items() if summary[k]["size"] in ("512x512", "1024x1024")}
@@ -703,21 +683,21 @@ def make_table(summary: dict, ratios: dict, quick: bool, missing: list[str]) -> 
     t2 = markdown_table(head2, body2)
     notes = [
         "Median time per problem, ms ([ran/n]: a per-map time budget stopped the peer early).",
-        "A*/pyastar2d, Dijkstra/scipy: our median over theirs (< 1: ours faster); pathfinding/A*: "
-        "speed-up of our A* over python-pathfinding on the problems both ran.",
-        f"Ours and pyastar2d: each problem timed {FAST_REPEATS} times, minimum kept (our A* and "
-        f"pyastar2d in alternating rounds over the map's problems, side by side); the others once "
-        f"(cheap per-map builds - our map copy, pyastar2d's weights, scipy's CSR graph - also the "
-        f"fastest of {FAST_REPEATS}). python-pathfinding runs after each of those rounds with "
-        f"1/{FAST_REPEATS} of its budget, so that its queries and our rounds share the same "
-        "stretch of time. "
-        "Ours: search only, the map copied once per map (Dijkstra/scipy adds that copy to ours). "
-        "pyastar2d: one astar_path call (its wrapper copies and scans the weight array each call). "
-        "scipy: settles every reachable cell (no target exit); query+build charges the CSR "
-        "build to each problem.",
-        "pyastar2d charges diagonal steps 1 and cuts corners: its octile path lengths are "
-        "compared with the optimum as they are. cells/s: expansions (scipy: settled cells) per "
-        "second of query time; n/a where the library gives no count.",
+        ("A*/pyastar2d, Dijkstra/scipy: our median over theirs (< 1: ours faster); pathfinding/A*: "
+         "speed-up of our A* over python-pathfinding on the problems both ran."),
+        (f"Ours and pyastar2d: each problem timed {FAST_REPEATS} times, minimum kept (our A* and "
+         f"pyastar2d in alternating rounds over the map's problems, side by side); the others once "
+         f"(cheap per-map builds - our map copy, pyastar2d's weights, scipy's CSR graph - also the "
+         f"fastest of {FAST_REPEATS}). python-pathfinding runs after each of those rounds with "
+         f"1/{FAST_REPEATS} of its budget, so that its queries and our rounds share the same "
+         "stretch of time. "
+         "Ours: search only, the map copied once per map (Dijkstra/scipy adds that copy to ours). "
+         "pyastar2d: one astar_path call (its wrapper copies and scans the weight array each call). "
+         "scipy: settles every reachable cell (no target exit); query+build charges the CSR "
+         "build to each problem."),
+        ("pyastar2d charges diagonal steps 1 and cuts corners: its octile path lengths are "
+         "compared with the optimum as they are. cells/s: expansions (scipy: settled cells) per "
+         "second of query time; n/a where the library gives no count."),
     ]
     if quick:
         notes.append("--quick: 2 maps, 3 problems, fast peers only (no python-pathfinding, no networkx).")

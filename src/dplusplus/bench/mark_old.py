@@ -21,8 +21,8 @@ from ..planners.dpp import DPlusPlus
 from ..sensing.sensors import WindowSensor
 from ..simulation.navigate import navigate
 from ..world.io import load_map
-from ..world.movingai import read_scen
-from .core import movingai_dir
+from ..world.movingai import read_scen, spread_evenly
+from .common import movingai_dir
 
 MAPS = ("mapf/maze-32-32-2", "mapf/room-64-64-16", "mapf/random-64-64-10", "mapf/den312d",
         "mapf/warehouse-10-20-10-2-1", "mapf/Berlin_1_256")
@@ -37,13 +37,12 @@ def study(n_problems: int, r: int, s: int, out=sys.stdout) -> dict:
     for name in MAPS:
         grid = load_map(root / f"{name}.map")
         probs = read_scen(root / f"{name}-random-1.scen")
-        idx = np.linspace(0, len(probs) - 1, n_problems).round().astype(int)
-        jobs += [(name, grid, probs[i]) for i in sorted(set(idx.tolist()))]
+        jobs += [(name, grid, probs[i]) for i in spread_evenly(len(probs), n_problems)]
     for name, grid, p in tqdm(jobs, desc="mark_old", file=sys.stderr, disable=None):
-        for mode in rows:
+        for mode, runs in rows.items():
             res = navigate(grid, p.start, p.goal, DPlusPlus(r, mark_old=mode), WindowSensor(s),
                            max_steps=20 * (grid.width + grid.height) + 1000)
-            rows[mode].append((name, res.status == "reached", res.length / p.optimal if p.optimal else 1.0,
+            runs.append((name, res.status == "reached", res.length / p.optimal if p.optimal else 1.0,
                                res.expanded_total, res.steps))
     print(f"D++ R={r}, window sensor S={s}, {len(jobs)} Moving AI problems "
           f"({n_problems} per map over {len(MAPS)} maps)", file=out)

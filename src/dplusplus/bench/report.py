@@ -12,13 +12,11 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import platform
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import __version__
+from .common import machine
 
 
 @dataclass
@@ -58,11 +56,6 @@ class SuiteResult:
     targets: list[Target] = field(default_factory=list)
     plots: list[Path] = field(default_factory=list)
     extra: dict = field(default_factory=dict)
-
-
-def machine() -> dict:
-    return {"version": __version__, "python": platform.python_version(),
-            "machine": platform.machine(), "cpus": os.cpu_count(), "platform": platform.platform()}
 
 
 def fmt_ms(seconds: float | None) -> str:

@@ -54,7 +54,7 @@ from typing import Any
 from .. import __version__
 from .report import tqdm_disable
 
-__all__ = ["run_sweep", "write_rows", "read_rows", "merge_rows", "count_errors"]
+__all__ = ["count_errors", "merge_rows", "read_rows", "run_sweep", "write_rows"]
 
 TaskFn = Callable[..., dict]
 

@@ -53,7 +53,7 @@ from ..simulation.navigate import navigate
 from ..world.grid import Grid
 from ..world.io import load_map
 from ..world.movingai import ScenProblem, read_scen
-from .core import movingai_dir
+from .common import movingai_dir
 from .report import BenchContext, SuiteResult, markdown_table
 from .sweep import count_errors, run_sweep, write_rows
 
@@ -148,7 +148,7 @@ def _grid(root: str, map_file: str) -> Grid:
     return load_map(Path(root) / map_file)
 
 
-def navigate_task(map: str, start: list[int], goal: list[int], planner: str,  # noqa: A002
+def navigate_task(map: str, start: list[int], goal: list[int], planner: str,
                   sensor: int, max_steps: int, detective_range: int | None = None,
                   lookahead: int | None = None, optimal: float | None = None,
                   scen: str | None = None, index: int | None = None,
@@ -159,7 +159,7 @@ def navigate_task(map: str, start: list[int], goal: list[int], planner: str,  # 
     ----------
     map : str
         Map file relative to the Moving AI folder of the host that runs the
-        task (:func:`~dplusplus.bench.core.movingai_dir`), so tasks are
+        task (:func:`~dplusplus.bench.common.movingai_dir`), so tasks are
         machine-independent.
     start, goal : [x, y]
     planner : str
@@ -289,8 +289,8 @@ def _notes(summary: dict[str, dict], rows: list[dict]) -> list[str]:
     if ref not in summary:
         return []
     ranges = [n.split("R=")[1] for n in summary if n.startswith("dpp R=")]
-    notes = [f"Like-for-like comparison: {ref} and every baseline see a window of "
-             f"half-width {BASELINE_SENSOR}; D++ at R = {', '.join(ranges)} uses S = R."]
+    notes = [(f"Like-for-like comparison: {ref} and every baseline see a window of "
+              f"half-width {BASELINE_SENSOR}; D++ at R = {', '.join(ranges)} uses S = R.")]
     d = summary[ref]
     for other in [n for n in summary if not n.startswith("dpp")]:
         o = summary[other]
@@ -370,10 +370,10 @@ def run(ctx: BenchContext) -> SuiteResult:
     n_problems = len({(r["map"], r["index"]) for r in rows})
     n_maps = len({r["map"] for r in rows})
     table = "\n".join([
-        f"{n_problems} Moving AI problems on {n_maps} maps (upper half of the buckets, seed {SEED}), "
-        f"unknown terrain, window sensor; max steps {STEP_FACTOR} x optimal + {STEP_EXTRA}. "
-        f"Lengths, compute and cells closed over reached runs; cycle figures are medians over "
-        f"runs of each run's median / p99.",
+        (f"{n_problems} Moving AI problems on {n_maps} maps (upper half of the buckets, seed {SEED}), "
+         f"unknown terrain, window sensor; max steps {STEP_FACTOR} x optimal + {STEP_EXTRA}. "
+         f"Lengths, compute and cells closed over reached runs; cycle figures are medians over "
+         f"runs of each run's median / p99."),
         "",
         _table(summary),
         "",

@@ -1,0 +1,121 @@
+"""Pieces the benchmark suites share: where the data is, the test maps, D++'s
+cycle times, path checks and the machine's description.
+
+Every suite imports from here and this module imports no suite, so no suite
+imports one that imports it back.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import InputError
+from ..world.grid import Grid
+
+__all__ = [
+    "DATA_ENV",
+    "DEFAULT_MOVINGAI",
+    "available",
+    "corner_cuts",
+    "dpp_cycles",
+    "machine",
+    "movingai_dir",
+    "random_grid",
+]
+
+#: The environment variable naming the Moving AI data folder.
+DATA_ENV = "DPP_MOVINGAI"
+#: ``<repository>/../shared/data/movingai``: where a checkout beside the shared data finds it.
+DEFAULT_MOVINGAI = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "movingai"
+
+
+def movingai_dir(override: str | os.PathLike[str] | None = None) -> Path | None:
+    """The Moving AI data folder.
+
+    Parameters
+    ----------
+    override : str or path-like, optional
+        A folder given by the user (``dpp bench --data DIR``); it must exist.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``override`` if given, else ``$DPP_MOVINGAI`` if that is a folder, else
+        :data:`DEFAULT_MOVINGAI` if that is one; ``None`` when neither is.
+
+    Raises
+    ------
+    InputError
+        If ``override`` is given and is not a folder.
+    """
+    if override is not None:
+        path = Path(override).expanduser()
+        if not path.is_dir():
+            raise InputError(f"Moving AI data folder not found: {str(override)[:200]!r}")
+        return path
+    env = os.environ.get(DATA_ENV)
+    candidates = [Path(env)] if env else []
+    candidates.append(DEFAULT_MOVINGAI)
+    for c in candidates:
+        if c.is_dir():
+            return c
+    return None
+
+
+def random_grid(size: int, density: float = 0.2, seed: int = 0) -> Grid:
+    """A ``size`` x ``size`` map with ``density`` random obstacles, corners cleared."""
+    rng = np.random.default_rng(seed)
+    state = (rng.random((size, size), dtype=np.float32) < density).astype(np.uint8)
+    state[:3, -3:] = 0
+    state[-3:, :3] = 0
+    return Grid(state, name=f"random{size}-{int(density * 100)}")
+
+
+def dpp_cycles(grid: Grid, r: int, cycles: int) -> np.ndarray:
+    """Per-cycle compute times of D++ driving from the lower-left corner towards
+    the upper-right one for at most ``cycles`` moves.
+
+    Only cycles that searched count: once a cycle has traced a path to the
+    goal, the robot follows it without searching (``closed == 0``), and
+    those near-free cycles would pull the median down.
+    """
+    # Imported here so that finding the data or making a map loads no kernel.
+    from ..planners.dpp import DPlusPlus
+    from ..simulation.navigate import navigate
+
+    res = navigate(grid, (1, grid.height - 2), (grid.width - 2, 1), DPlusPlus(r),
+                   max_steps=cycles)
+    searched = np.asarray(res.cycles.closed) > 0
+    return np.asarray(res.cycles.compute_s)[searched]
+
+
+def corner_cuts(state: np.ndarray, path_xy: np.ndarray) -> int:
+    """How many diagonal steps of ``path_xy`` (``(x, y)`` rows) pass a blocked corner.
+
+    A diagonal step cuts a corner when either orthogonal neighbour it passes
+    is not free in ``state`` (indexed ``[y, x]``).
+    """
+    a, b = path_xy[:-1], path_xy[1:]
+    diag = (a[:, 0] != b[:, 0]) & (a[:, 1] != b[:, 1])
+    a, b = a[diag], b[diag]
+    return int(np.count_nonzero((state[a[:, 1], b[:, 0]] != 0) | (state[b[:, 1], a[:, 0]] != 0)))
+
+
+def available(module: str) -> bool:
+    """Whether ``module`` (a peer library) can be imported."""
+    try:
+        __import__(module)
+        return True
+    except ImportError:
+        return False
+
+
+def machine() -> dict:
+    """The package version and the machine the figures come from."""
+    return {"version": __version__, "python": platform.python_version(),
+            "machine": platform.machine(), "cpus": os.cpu_count(), "platform": platform.platform()}
