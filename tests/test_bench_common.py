@@ -153,7 +153,7 @@ def test_core_and_mark_old_spread_their_problems_evenly(tmp_path, monkeypatch):
     monkeypatch.setattr(mark_old, "MAPS", ("mapf/maze-32-32-2",))
     shutil.copy(maze, root / "maze-32-32-2.map")
     shutil.copy(scen, root / "maze-32-32-2-random-1.scen")
-    monkeypatch.setattr(mark_old, "movingai_dir", lambda: tmp_path / "data")
+    monkeypatch.setattr(mark_old, "movingai_dir", lambda override=None: tmp_path / "data")
     goals = []
 
     class Result:
@@ -168,3 +168,10 @@ def test_core_and_mark_old_spread_their_problems_evenly(tmp_path, monkeypatch):
     picked = [probs[i] for i in spread_evenly(len(probs), 4)]
     assert goals == [(p.start, p.goal) for p in picked for _ in ("closed", "observed")]
     assert summary["closed"]["runs"] == summary["observed"]["runs"] == 4
+
+
+def test_mark_old_takes_a_data_folder(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        mark_old.main(["--data", str(tmp_path / "missing"), "--problems", "1"])
+    assert exc.value.code == 2
+    assert "Moving AI data folder not found" in capsys.readouterr().err

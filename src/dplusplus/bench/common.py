@@ -19,6 +19,7 @@ from ..world.grid import Grid
 
 __all__ = [
     "DATA_ENV",
+    "DATA_HINT",
     "DEFAULT_MOVINGAI",
     "available",
     "corner_cuts",
@@ -30,6 +31,8 @@ __all__ = [
 
 #: The environment variable naming the Moving AI data folder.
 DATA_ENV = "DPP_MOVINGAI"
+#: How to point the suites at the data, for their "not found" messages.
+DATA_HINT = "give --data DIR or set DPP_MOVINGAI"
 #: ``<repository>/../shared/data/movingai``: where a checkout beside the shared data finds it.
 DEFAULT_MOVINGAI = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "movingai"
 

@@ -23,7 +23,7 @@ from ..simulation.warmup import warm_up
 from ..world.io import load_map
 from ..world.movingai import read_scen, spread_evenly
 from . import known
-from .common import available, dpp_cycles, machine, movingai_dir, random_grid
+from .common import DATA_HINT, available, dpp_cycles, machine, movingai_dir, random_grid
 
 __all__ = ["KNOWN_MAPS", "known_map_suite", "movingai_dir", "random_grid", "run_bench"]
 
@@ -115,7 +115,7 @@ def run_bench(quick: bool = False, json_path: str | None = None, out=None) -> in
     root = movingai_dir()
     known = []
     if root is None:
-        print("\nknown-map A*/Dijkstra: skipped, Moving AI data not found (set DPP_MOVINGAI)", file=out)
+        print(f"\nknown-map A*/Dijkstra: skipped, Moving AI data not found ({DATA_HINT})", file=out)
     else:
         maps = KNOWN_MAPS[:1] if quick else KNOWN_MAPS
         known = known_map_suite(root, n_problems, maps)

@@ -54,7 +54,7 @@ from ..simulation.warmup import warm_up
 from ..world.grid import MapError
 from ..world.moves import SQRT2, path_length
 from ..world.movingai import read_movingai_map, spread_evenly
-from .common import available, corner_cuts, movingai_dir
+from .common import DATA_HINT, available, corner_cuts, movingai_dir
 from .report import BenchContext, SuiteResult, Target, fmt_ms, markdown_table
 
 SUITE = "known"
@@ -411,8 +411,9 @@ def run(ctx: BenchContext) -> SuiteResult:
     out = ctx.out
     root = movingai_dir()
     if root is None:
-        print("known: skipped: data not found (Moving AI folder; set DPP_MOVINGAI)", file=out)
-        return SuiteResult(SUITE, [], "skipped: data not found (Moving AI folder; set DPP_MOVINGAI)",
+        why = f"skipped: data not found (Moving AI folder; {DATA_HINT})"
+        print(f"known: {why}", file=out)
+        return SuiteResult(SUITE, [], why,
                            extra={"skipped": "data not found"})
     from ..world.io import load_map
     from ..world.movingai import read_scen

@@ -6,7 +6,7 @@ detective range (with equal ranges every closed cell is observed and the two
 options coincide), and prints success rate, trajectory length over the
 optimal length, and cells closed.
 
-Usage: ``python -m dplusplus.bench.mark_old [--problems N] [--range R] [--sensor S]``
+Usage: ``python -m dplusplus.bench.mark_old [--problems N] [--range R] [--sensor S] [--data DIR]``
 """
 
 from __future__ import annotations
@@ -17,21 +17,24 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
+from ..errors import InputError
 from ..planners.dpp import DPlusPlus
 from ..sensing.sensors import WindowSensor
 from ..simulation.navigate import navigate
 from ..world.io import load_map
 from ..world.movingai import read_scen, spread_evenly
-from .common import movingai_dir
+from .common import DATA_HINT, movingai_dir
 
 MAPS = ("mapf/maze-32-32-2", "mapf/room-64-64-16", "mapf/random-64-64-10", "mapf/den312d",
         "mapf/warehouse-10-20-10-2-1", "mapf/Berlin_1_256")
 
 
-def study(n_problems: int, r: int, s: int, out=sys.stdout) -> dict:
-    root = movingai_dir()
+def study(n_problems: int, r: int, s: int, out=sys.stdout, data: str | None = None) -> dict:
+    """Run the comparison on ``n_problems`` per map (D++ range ``r``, window sensor ``s``),
+    print the table to ``out`` and return its figures; ``data``: the Moving AI folder."""
+    root = movingai_dir(data)
     if root is None:
-        raise SystemExit("Moving AI data not found (set DPP_MOVINGAI)")
+        raise SystemExit(f"Moving AI data not found ({DATA_HINT})")
     rows = {m: [] for m in ("closed", "observed")}
     jobs = []
     for name in MAPS:
@@ -65,8 +68,13 @@ def main(argv=None) -> int:
     ap.add_argument("--problems", type=int, default=20, help="problems per map (default 20)")
     ap.add_argument("--range", type=int, default=10)
     ap.add_argument("--sensor", type=int, default=3)
+    ap.add_argument("--data", metavar="DIR", help="the Moving AI data folder (default: "
+                    "$DPP_MOVINGAI, else shared/data/movingai beside the repository)")
     a = ap.parse_args(argv)
-    study(a.problems, a.range, a.sensor)
+    try:
+        study(a.problems, a.range, a.sensor, data=a.data)
+    except InputError as exc:
+        ap.error(str(exc))
     return 0
 
 
