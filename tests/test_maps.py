@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import re
 import time
 from pathlib import Path
@@ -643,10 +644,14 @@ def test_load_map_unreadable(tmp_path, monkeypatch):
     # CI runs as root, which reads any file: simulate the refusal the OS gives others.
     path = _write(tmp_path / "locked.txt", "..\n")
 
-    def refuse(self, *args, **kwargs):
-        raise PermissionError(13, "Permission denied", str(self))
+    real_open = os.open
 
-    monkeypatch.setattr(Path, "read_bytes", refuse)
+    def refuse(file, *args, **kwargs):
+        if Path(file) == path:
+            raise PermissionError(13, "Permission denied", str(file))
+        return real_open(file, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", refuse)
     _raises(lambda: load_map(path), path, None, "permission denied")
 
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ._files import char_table, check_map_size, format_char_rows, parse_char_rows, read_text
 from .grid import BLOCKED, FREE, Grid, MapError
-from .io import char_table, format_char_rows, parse_char_rows, read_text
 
 __all__ = ["read_ascii_map", "write_ascii_map"]
 
@@ -39,15 +39,20 @@ def read_ascii_map(path: str | Path) -> Grid:
     Raises
     ------
     MapError
-        For an empty file, rows of different lengths or a character other than
+        For an empty file, a map larger than
+        :data:`~dplusplus.world._files.MAX_CELLS`, rows of different lengths or a character other than
         ``#`` and ``.`` (with line and column).
     """
     path = Path(path)
-    rows = [line.rstrip() for line in read_text(path).split("\n")]
-    while rows and not rows[-1]:
-        rows.pop()
-    if not rows:
+    # Trailing blank lines go first, so the row count is known before the
+    # text is split (a file of newlines alone must not become a huge list).
+    text = read_text(path).rstrip()
+    if not text:
         raise MapError(path, "empty map: no rows", 1)
+    first = text.find("\n")
+    width = len((text if first < 0 else text[:first]).rstrip())
+    check_map_size(path, width, text.count("\n") + 1)
+    rows = [line.rstrip() for line in text.split("\n")]
     if not rows[0]:
         raise MapError(path, "empty first row", 1)
     state = parse_char_rows(path, [row.encode("utf-8") for row in rows], 1, _ASCII_TABLE)
@@ -59,7 +64,7 @@ def write_ascii_map(grid: Grid, path: str | Path) -> None:
 
     Raises
     ------
-    ValueError
+    InputError
         If the grid has ``UNKNOWN`` cells.
     """
     Path(path).write_bytes(format_char_rows(grid, {FREE: ".", BLOCKED: "#"}, "ASCII"))

@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from .grid import BLOCKED, FREE, Grid
-from .io import open_image
+from ..errors import InputError
+from ._files import open_image
+from .grid import BLOCKED, Grid
 
 __all__ = ["check_threshold", "read_image_map", "to_gray8", "write_image_map"]
 
@@ -28,13 +29,13 @@ def check_threshold(threshold: int) -> int:
 
     Raises
     ------
-    ValueError
+    InputError
         If it is not an integer in 0..256.
     """
     if isinstance(threshold, bool) or not isinstance(threshold, numbers.Integral):
-        raise ValueError(f"threshold must be an integer gray level 0..256, got {threshold!r}")
+        raise InputError(f"threshold must be an integer gray level 0..256, got {threshold!r}")
     if not 0 <= threshold <= 256:
-        raise ValueError(f"threshold must be in 0..256, got {threshold}")
+        raise InputError(f"threshold must be in 0..256, got {threshold}")
     return int(threshold)
 
 
@@ -67,15 +68,18 @@ def read_image_map(path: str | Path, threshold: int = 128) -> Grid:
 
     Raises
     ------
-    ValueError
+    InputError
         If ``threshold`` is out of range.
     MapError
-        If the file is missing or not a readable image.
+        If the file is missing, not a readable image, or larger than
+        :data:`~dplusplus.world._files.MAX_CELLS` (refused from its header).
     """
     threshold = check_threshold(threshold)
     path = Path(path)
     gray = to_gray8(open_image(path))
-    state = np.where(gray < threshold, BLOCKED, FREE).astype(np.uint8)
+    # BLOCKED is 1 and FREE 0, so the boolean mask's bytes are the states
+    # (no int64 temporary on a big map).
+    state = (gray < threshold).view(np.uint8)
     return Grid(state, name=path.name, meta={"format": "image", "threshold": threshold})
 
 
@@ -87,11 +91,11 @@ def write_image_map(grid: Grid, path: str | Path) -> None:
 
     Raises
     ------
-    ValueError
+    InputError
         If the grid has ``UNKNOWN`` cells, which a two-level image cannot hold.
     """
     if (grid.state > BLOCKED).any():
-        raise ValueError("plain image maps cannot store UNKNOWN cells; "
+        raise InputError("plain image maps cannot store UNKNOWN cells; "
                          "use a ROS map (.yaml) instead")
     pixels = np.where(grid.state == BLOCKED, 0, 255).astype(np.uint8)
     Image.fromarray(pixels).save(Path(path))

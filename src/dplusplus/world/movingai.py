@@ -17,14 +17,16 @@ Both readers accept CRLF line endings (the street maps use them).
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 import numpy as np
 
+from ._files import (MAX_SCEN_BYTES, char_table, check_map_size, format_char_rows,
+                     parse_char_rows, quote, read_bytes, read_text, shorten)
 from .grid import BLOCKED, FREE, Grid, MapError
-from .io import char_table, format_char_rows, parse_char_rows, read_bytes, read_text
 
 __all__ = [
     "ScenProblem",
@@ -40,22 +42,26 @@ _MAP_TABLE = char_table({".": FREE, "G": FREE, "S": FREE,
 
 
 # -- .map -----------------------------------------------------------------------
+_SPACE = re.compile(rb"\s*")
+_HEADER_CHARS = 256  # a longer line is no header line
+
+
 def _header_int(path: Path, key: str, value: str, line: int) -> int:
     try:
-        number = int(value)
+        number = int(value) if len(value) <= 20 else 0
     except ValueError:
         number = 0
     if number <= 0:
-        raise MapError(path, f"{key} must be a positive integer, got {value!r}", line)
+        raise MapError(path, f"{key} must be a positive integer, got {quote(value)}", line)
     return number
 
 
 def read_movingai_map(path: str | Path) -> Grid:
     """Read a Moving AI ``.map`` file.
 
-    Header keys are case-insensitive and may carry extra whitespace; CRLF line
-    endings, trailing whitespace on rows and blank lines after the last row are
-    accepted.
+    Header keys are case-insensitive and may carry extra whitespace; a UTF-8
+    byte-order mark, CRLF line endings, trailing whitespace on rows and blank
+    lines after the last row are accepted.
 
     Parameters
     ----------
@@ -71,51 +77,66 @@ def read_movingai_map(path: str | Path) -> Grid:
     Raises
     ------
     MapError
-        For a missing or malformed header, a wrong number of rows, a row of the
-        wrong length or an unknown character (with line and column).
+        For a missing or malformed header, a map larger than
+        :data:`~dplusplus.world._files.MAX_CELLS`, a wrong number of rows, a
+        row of the wrong length or an unknown character (with line and column).
     """
     path = Path(path)
-    lines = read_bytes(path).split(b"\n")
+    data = read_bytes(path, text=True)
 
+    # The header is scanned line by line from the start, so a huge file is
+    # never split whole: only its header lines and then `height` rows are.
     header: dict[str, int | str] = {}
     map_line = None  # 1-based line number of the "map" line
-    for i, raw in enumerate(lines):
-        words = raw.decode("ascii", "replace").split()
-        if not words:
-            continue
-        key, values = words[0].lower(), words[1:]
-        if key == "map" and not values:
-            map_line = i + 1
+    pos = 0
+    while True:
+        pos = _SPACE.match(data, pos).end()  # skip blank lines in one step
+        if pos >= len(data):
             break
-        if key not in ("type", "height", "width") or len(values) != 1:
+        end = data.find(b"\n", pos)
+        end = len(data) if end < 0 else end
+        line = data.count(b"\n", 0, pos) + 1
+        raw = data[pos:end]
+        pos = end + 1
+        words = raw[:_HEADER_CHARS].decode("ascii", "replace").split()
+        key, values = words[0].lower(), words[1:]
+        if key == "map" and not values and len(raw) <= _HEADER_CHARS:
+            map_line = line
+            break
+        if key not in ("type", "height", "width") or len(values) != 1 \
+                or len(raw) > _HEADER_CHARS:
             expected = "'type octile', 'height H', 'width W' or 'map'"
-            raise MapError(path, f"bad header line {raw.decode('ascii', 'replace').strip()!r}; "
-                                 f"expected {expected}", i + 1)
+            text = raw.decode("ascii", "replace").strip() if len(raw) <= _HEADER_CHARS \
+                else raw[:_HEADER_CHARS].decode("ascii", "replace")
+            raise MapError(path, f"bad header line {quote(text)}; expected {expected}", line)
         if key in header:
-            raise MapError(path, f"duplicate header key {key!r}", i + 1)
+            raise MapError(path, f"duplicate header key {key!r}", line)
         if key == "type":
             if values[0].lower() != "octile":
-                raise MapError(path, f"unsupported map type {values[0]!r} (expected 'octile')",
-                               i + 1)
+                raise MapError(path, f"unsupported map type {quote(values[0])} "
+                                     f"(expected 'octile')", line)
             header[key] = values[0]
         else:
-            header[key] = _header_int(path, key, values[0], i + 1)
+            header[key] = _header_int(path, key, values[0], line)
     if map_line is None:
-        raise MapError(path, "missing 'map' line ending the header", len(lines))
+        raise MapError(path, "missing 'map' line ending the header", data.count(b"\n") + 1)
     for key in ("type", "height", "width"):
         if key not in header:
             raise MapError(path, f"header has no {key!r} line", map_line)
     height, width = int(header["height"]), int(header["width"])
+    check_map_size(path, width, height, map_line)
 
-    rows = [raw.rstrip(b" \t\r") for raw in lines[map_line:]]
+    pieces = data[pos:].split(b"\n", height) if pos < len(data) else []
+    rest = pieces[height] if len(pieces) > height else b""
+    rows = [raw.rstrip(b" \t\r") for raw in pieces[:height]]
+    if rest.strip():
+        raise MapError(path, f"more than the {height} map rows the header gives",
+                       map_line + height + 1)
     while rows and not rows[-1]:
         rows.pop()
     if len(rows) < height:
         raise MapError(path, f"expected {height} map rows, found {len(rows)}",
                        map_line + len(rows) + 1)
-    if len(rows) > height:
-        raise MapError(path, f"more than the {height} map rows the header gives",
-                       map_line + height + 1)
     state = parse_char_rows(path, rows, map_line + 1, _MAP_TABLE, width)
     return Grid(state, name=path.name, meta={"format": "movingai"})
 
@@ -172,7 +193,7 @@ _SCEN_FIELDS = ("bucket", "map", "width", "height", "start x", "start y",
 
 
 def _parse_version(path: Path, first: str) -> None:
-    words = first.split()
+    words = first[:_HEADER_CHARS].split() if len(first) <= _HEADER_CHARS else []
     if len(words) == 2 and words[0].lower() == "version":
         try:
             version = float(words[1])
@@ -180,7 +201,7 @@ def _parse_version(path: Path, first: str) -> None:
             version = math.nan
         if 1.0 <= version < 2.0:
             return
-        raise MapError(path, f"unsupported scenario version {words[1]!r} (expected 1)", 1)
+        raise MapError(path, f"unsupported scenario version {quote(words[1])} (expected 1)", 1)
     raise MapError(path, "missing 'version 1' header line", 1)
 
 
@@ -198,14 +219,14 @@ def _parse_scen_line(path: Path, text: str, line: int, index: int) -> ScenProble
             numbers.append(int(fields[k]))
         except ValueError:
             raise MapError(path, f"field {k + 1} ({_SCEN_FIELDS[k]}) is not an integer: "
-                                 f"{fields[k]!r}", line) from None
+                                 f"{quote(fields[k])}", line) from None
     try:
-        optimal = float(fields[8])
+        optimal = float(fields[8]) if len(fields[8]) <= 40 else math.nan
     except ValueError:
         optimal = math.nan
     if not math.isfinite(optimal) or optimal < 0:
         raise MapError(path, f"field 9 (optimal length) is not a non-negative number: "
-                             f"{fields[8]!r}", line)
+                             f"{quote(fields[8])}", line)
     bucket, width, height, sx, sy, gx, gy = numbers
     return ScenProblem(index=index, bucket=bucket, map_name=fields[1], width=width,
                        height=height, start=(sx, sy), goal=(gx, gy), optimal=optimal,
@@ -234,7 +255,7 @@ def read_scen(path: str | Path) -> list[ScenProblem]:
         or a non-numeric field (with its line number).
     """
     path = Path(path)
-    lines = read_text(path).split("\n")
+    lines = read_text(path, MAX_SCEN_BYTES).split("\n")
     _parse_version(path, lines[0])
     problems: list[ScenProblem] = []
     for number, text in enumerate(lines[1:], start=2):
@@ -275,7 +296,8 @@ def scen_map_path(scen_path: str | Path, problems: Sequence[ScenProblem]) -> Pat
     ------
     MapError
         If there are no problems, they name more than one map, or the map file
-        does not exist (the message gives the path looked for).
+        does not exist (the message gives the path looked for and points to
+        the CLI's ``--map`` option).
     """
     scen_path = Path(scen_path)
     if not problems:
@@ -283,10 +305,14 @@ def scen_map_path(scen_path: str | Path, problems: Sequence[ScenProblem]) -> Pat
     names = {_basename(p.map_name) for p in problems}
     if len(names) > 1:
         raise MapError(scen_path, f"problems name {len(names)} different maps: "
-                                  f"{', '.join(sorted(names))}")
-    map_path = scen_path.parent / names.pop()
+                                  f"{shorten(', '.join(sorted(names)))}")
+    name = names.pop()
+    map_path = scen_path.parent / name
     if not map_path.is_file():
-        raise MapError(scen_path, f"map {problems[0].map_name!r} not found: expected {map_path}",
+        # No file name is longer than 255 bytes; a longer one is quoted short.
+        looked = map_path if len(name) <= 255 else scen_path.parent / shorten(name)
+        raise MapError(scen_path, f"map {quote(problems[0].map_name)} not found beside the "
+                                  f".scen (looked for {looked}); give it with --map MAP",
                        problems[0].line)
     return map_path
 

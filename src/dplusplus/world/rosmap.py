@@ -68,8 +68,9 @@ import numpy as np
 import yaml
 from PIL import Image
 
+from ..errors import InputError
+from ._files import MAX_YAML_BYTES, open_image, quote, read_text, shorten
 from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError
-from .io import open_image, read_text
 
 __all__ = [
     "MODES",
@@ -87,6 +88,7 @@ OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN = 0, 100, -1  # nav2_util/occ_grid_values.hp
 
 _MAX_RGB = 65535.0  # GraphicsMagick Q16, as nav2 is built on Debian/Ubuntu
 _ALPHA_MODES = ("LA", "La", "PA", "RGBA", "RGBa")
+_CHUNK_PIXELS = 2**20  # pixels converted at a time
 _SAVE_GRAY = {FREE: 254, BLOCKED: 0, UNKNOWN: 205}  # map_saver, trinary mode
 
 
@@ -94,21 +96,52 @@ _SAVE_GRAY = {FREE: 254, BLOCKED: 0, UNKNOWN: 205}  # map_saver, trinary mode
 _MISSING = object()
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing aliases and duplicate keys.
+
+    An alias (``*name``) can make a small file expand into billions of
+    nodes (a "billion laughs" document); no map YAML needs one.  A repeated
+    key would silently keep only its last value.
+    """
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, f"YAML aliases are not accepted in a map file "
+                            f"(*{quote(event.anchor)[1:-1]})", event.start_mark)
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> Any:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                duplicate = key in seen
+                seen.add(key)
+            except TypeError:  # unhashable: the base class reports it
+                continue
+            if duplicate:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {quote(key)}", key_node.start_mark)
+        return super().construct_mapping(node, deep)
+
+
 class _MapYaml:
     """A parsed map YAML with the line number of each top-level value."""
 
     def __init__(self, path: Path):
         self.path = path
-        loader = yaml.SafeLoader(read_text(path))
+        loader = _StrictLoader(read_text(path, MAX_YAML_BYTES))
         try:
             node = loader.get_single_node()
             data = loader.construct_document(node) if node is not None else None
         except yaml.MarkedYAMLError as exc:
             mark = exc.problem_mark or exc.context_mark
-            raise MapError(path, f"invalid YAML: {exc.problem or exc.context}",
+            raise MapError(path, f"invalid YAML: {shorten(str(exc.problem or exc.context), 120)}",
                            mark.line + 1 if mark else None) from None
         except yaml.YAMLError as exc:
-            raise MapError(path, f"invalid YAML: {exc}") from None
+            raise MapError(path, f"invalid YAML: {shorten(str(exc), 120)}") from None
         finally:
             loader.dispose()
         if not isinstance(data, dict):
@@ -128,6 +161,12 @@ class _MapYaml:
             raise MapError(self.path, f"missing required key '{key}'")
         return self.data[key]
 
+    def finite(self, key: str, value: Any = _MISSING) -> float:
+        number = self.number(key, value)
+        if not math.isfinite(number):
+            raise self.error(key, f"'{key}' must be a finite number, got {number}")
+        return number
+
     def number(self, key: str, value: Any = _MISSING) -> float:
         # yaml-cpp's as<double>() converts any numeric scalar; PyYAML leaves
         # some (e.g. 5e-2, no dot) as strings, so accept numeric strings too.
@@ -140,7 +179,7 @@ class _MapYaml:
                     return float(value)
                 except ValueError:
                     pass
-        raise self.error(key, f"'{key}' must be a number, got {value!r}")
+        raise self.error(key, f"'{key}' must be a number, got {quote(value)}")
 
     def flag(self, key: str) -> bool:
         # nav2 tries as<int>() (any non-zero negates), then as<bool>().
@@ -154,7 +193,7 @@ class _MapYaml:
                 return int(value) != 0
             except ValueError:
                 pass
-        raise self.error(key, f"'{key}' must be 0 or 1 (or true/false), got {value!r}")
+        raise self.error(key, f"'{key}' must be 0 or 1 (or true/false), got {quote(value)}")
 
 
 # -- pixels -> occupancy ----------------------------------------------------------
@@ -188,7 +227,22 @@ def image_to_occupancy(img: Image.Image, mode: str = "trinary", negate: bool = F
     module docstring.  The result is in image orientation (row 0 = top).
     """
     if mode not in MODES:
-        raise ValueError(f"unknown map mode {mode!r}; expected one of {', '.join(MODES)}")
+        raise InputError(f"unknown map mode {quote(mode)}; expected one of {', '.join(MODES)}")
+    width, height = img.size
+    rows = max(1, _CHUNK_PIXELS // max(width, 1))
+    if height <= rows:
+        return _occupancy(img, mode, negate, occupied_thresh, free_thresh)
+    # Row blocks bound the float64 temporaries on a big map; every pixel is
+    # computed on its own, so the values are the same.
+    out = np.empty((height, width), dtype=np.int8)
+    for top in range(0, height, rows):
+        block = img.crop((0, top, width, min(height, top + rows)))
+        out[top:top + rows] = _occupancy(block, mode, negate, occupied_thresh, free_thresh)
+    return out
+
+
+def _occupancy(img: Image.Image, mode: str, negate: bool, occupied_thresh: float,
+               free_thresh: float) -> np.ndarray:
     rgb, alpha = _quanta(img)
     if mode == "trinary" and alpha is not None:
         shade = (rgb + alpha) / 4.0 / _MAX_RGB
@@ -256,30 +310,39 @@ def read_ros_map(yaml_path: str | Path) -> Grid:
 
     image_name = doc.require("image")
     if not isinstance(image_name, str) or not image_name.strip():
-        raise doc.error("image", f"'image' must be a non-empty file name, got {image_name!r}")
-    resolution = doc.number("resolution")
-    if not (math.isfinite(resolution) and resolution > 0):
+        raise doc.error("image", f"'image' must be a non-empty file name, "
+                                 f"got {quote(image_name)}")
+    resolution = doc.finite("resolution")
+    if not resolution > 0:
         raise doc.error("resolution", f"'resolution' must be positive, got {resolution}")
     origin = doc.require("origin")
     if not isinstance(origin, list) or len(origin) != 3:
         raise doc.error("origin", f"'origin' must be a list [x, y, yaw] of 3 numbers, "
-                                  f"got {origin!r}")
-    x, y, yaw = (doc.number("origin", v) for v in origin)
-    free_thresh = doc.number("free_thresh")
-    occupied_thresh = doc.number("occupied_thresh")
-    mode = str(doc.data.get("mode", "trinary")).lower()
+                                  f"got {quote(origin)}")
+    x, y, yaw = (doc.finite("origin", v) for v in origin)
+    # nav2's map_saver refuses thresholds outside 0 <= free < occupied <= 1;
+    # the loader is held to the same rule, which every mode's arithmetic needs.
+    free_thresh = doc.finite("free_thresh")
+    occupied_thresh = doc.finite("occupied_thresh")
+    for key, value in (("occupied_thresh", occupied_thresh), ("free_thresh", free_thresh)):
+        if not 0.0 <= value <= 1.0:
+            raise doc.error(key, f"'{key}' must be in [0, 1], got {value}")
+    if not free_thresh < occupied_thresh:
+        raise doc.error("free_thresh", f"'free_thresh' ({free_thresh}) must be less than "
+                                       f"'occupied_thresh' ({occupied_thresh}): "
+                                       f"free_thresh < occupied_thresh")
+    mode = doc.data.get("mode", "trinary")
+    mode = mode.lower() if isinstance(mode, str) else mode
     if mode not in MODES:
-        raise doc.error("mode", f"unknown mode {doc.data['mode']!r} "
+        raise doc.error("mode", f"unknown mode {quote(doc.data['mode'])} "
                                 f"(expected trinary, scale or raw)")
-    if mode == "scale" and not free_thresh < occupied_thresh:
-        raise doc.error("free_thresh", "scale mode needs free_thresh < occupied_thresh")
     negate = doc.flag("negate")
 
     # nav2: relative names are relative to the YAML file's folder.
     image_path = Path(image_name) if Path(image_name).is_absolute() \
         else yaml_path.parent / image_name
-    if not image_path.is_file():
-        raise doc.error("image", f"image file not found: {image_path}")
+    if not image_path.exists():
+        raise doc.error("image", f"image file not found: {shorten(str(image_path), 200)}")
     try:
         img = open_image(image_path)
     except MapError as exc:
@@ -323,25 +386,25 @@ def write_ros_map(grid: Grid, yaml_path: str | Path, image_format: str = "pgm", 
 
     Raises
     ------
-    ValueError
+    InputError
         For an unsupported image format, bad thresholds (nav2's checks:
         ``occupied_thresh <= 1``, ``free_thresh >= 0``, ``free < occupied``) or
         a non-positive resolution.
     """
     image_format = image_format.lower().lstrip(".")
     if image_format not in ("pgm", "png", "bmp"):
-        raise ValueError(f"image_format must be 'pgm', 'png' or 'bmp', got {image_format!r}")
+        raise InputError(f"image_format must be 'pgm', 'png' or 'bmp', got {image_format!r}")
     if occupied_thresh > 1.0 or free_thresh < 0.0 or occupied_thresh <= free_thresh:
-        raise ValueError("thresholds must satisfy 0 <= free_thresh < occupied_thresh <= 1, "
+        raise InputError("thresholds must satisfy 0 <= free_thresh < occupied_thresh <= 1, "
                          f"got free {free_thresh}, occupied {occupied_thresh}")
     if resolution is None:
         resolution = grid.resolution if grid.resolution is not None else 0.05
     if not (math.isfinite(resolution) and resolution > 0):
-        raise ValueError(f"resolution must be positive, got {resolution}")
+        raise InputError(f"resolution must be positive, got {resolution}")
     if origin is None:
         origin = grid.origin if grid.origin is not None else (0.0, 0.0, 0.0)
     if len(origin) != 3:
-        raise ValueError(f"origin must be (x, y, yaw), got {origin!r}")
+        raise InputError(f"origin must be (x, y, yaw), got {origin!r}")
 
     yaml_path = Path(yaml_path)
     image_path = yaml_path.with_suffix("." + image_format)
