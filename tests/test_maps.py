@@ -33,6 +33,7 @@ from dplusplus.world import (
     write_movingai_map,
     write_ros_map,
 )
+from dplusplus.world import rosmap
 from dplusplus.world.image import write_image_map
 
 HERE = Path(__file__).resolve().parent
@@ -432,6 +433,29 @@ def test_ros_gray_alpha_and_palette_png(tmp_path):
     pal.save(tmp_path / "p.png", transparency=0)
     path = ros_map(tmp_path, None, "p.png", free_thresh=0.25)
     assert read_ros_map(path).meta["occupancy"].tolist() == [[-1, 100]]
+
+
+@pytest.mark.parametrize("image_mode", ["L", "LA", "RGB", "RGBA", "P", "I;16"])
+@pytest.mark.parametrize("mode", ["trinary", "scale", "raw"])
+def test_ros_occupancy_by_row_blocks_matches_whole_image(monkeypatch, image_mode, mode):
+    # A big image is converted a block of rows at a time; every mode and
+    # pixel format must give the values of the whole-image conversion.
+    rng = np.random.default_rng(7)
+    if image_mode == "I;16":
+        img = Image.fromarray(rng.integers(0, 65536, (23, 11)).astype(np.uint16))
+    else:
+        channels = {"L": 1, "LA": 2, "RGB": 3, "RGBA": 4, "P": 1}[image_mode]
+        pixels = rng.integers(0, 256, (23, 11, channels)).astype(np.uint8)
+        img = Image.fromarray(pixels[..., 0] if channels == 1 else pixels,
+                              "L" if channels == 1 else image_mode)
+        if image_mode == "P":
+            img = img.convert("RGB").quantize(17)
+            img.info["transparency"] = 3
+    whole = rosmap.image_to_occupancy(img, mode, False, 0.65, 0.196)
+    monkeypatch.setattr(rosmap, "_CHUNK_PIXELS", 30)  # blocks of 2 rows, a short last one
+    blocks = rosmap.image_to_occupancy(img, mode, False, 0.65, 0.196)
+    assert blocks.shape == (23, 11)
+    assert np.array_equal(blocks, whole)
 
 
 def test_ros_image_orientation_and_paths(tmp_path):

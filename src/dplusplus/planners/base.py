@@ -19,7 +19,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..world.grid import Grid
+from ..world.grid import Grid, as_grid
 
 Cell = tuple[int, int]
 
@@ -51,19 +51,42 @@ class Status(StrEnum):
 class Problem:
     """A start and a goal on a map; validated on construction.
 
+    The rule for start and goal: each must be a pair of integers ``(x, y)``
+    on the map, on a cell the search may enter, that is a ``FREE`` cell, or
+    an ``UNKNOWN`` one only when ``allow_unknown`` is true (as it is for a
+    search that may cross unknown cells).  A ``BLOCKED`` cell is never
+    accepted.
+
+    Parameters
+    ----------
+    grid : Grid
+        The map.
+    start, goal : (x, y)
+        Cells (Python or numpy integers; floats, bools and a third value are
+        refused).
+    allow_unknown : bool
+        Whether start and goal may be ``UNKNOWN`` cells; give the search's
+        own ``allow_unknown``.
+
     Raises
     ------
-    ValueError
-        If start or goal lies outside the map or on a blocked cell.
+    TypeError
+        If ``grid`` is not a :class:`~dplusplus.world.grid.Grid` (a map path,
+        an array).
+    InputError
+        Naming ``start`` or ``goal``, the cell and what is wrong with it.
     """
 
     grid: Grid
     start: Cell
     goal: Cell
+    allow_unknown: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", self.grid.check_cell(self.start, "start"))
-        object.__setattr__(self, "goal", self.grid.check_cell(self.goal, "goal"))
+        grid = as_grid(self.grid)
+        for what in ("start", "goal"):
+            cell = grid.check_cell(getattr(self, what), what, allow_unknown=self.allow_unknown)
+            object.__setattr__(self, what, cell)
 
 
 @dataclass

@@ -103,7 +103,7 @@ class GridSearch:
         """
         self.load(grid.state)
         for start, goal in pairs:
-            problem = Problem(grid, start, goal)
+            problem = Problem(grid, start, goal, allow_unknown=self.allow_unknown)
             t0 = time.perf_counter()
             path, expanded = self.search_loaded(problem.start, problem.goal)
             yield self._result(problem, path, expanded, time.perf_counter() - t0)
@@ -119,8 +119,8 @@ def plan(grid: Grid, start: Cell, goal: Cell, algo: str = "astar", *,
     >>> plan(Grid.empty(10, 10), (0, 9), (9, 0)).length  # doctest: +ELLIPSIS
     12.72792...
     """
-    return GridSearch(algo, connectivity=connectivity,
-                      allow_unknown=allow_unknown).plan(Problem(grid, start, goal))
+    problem = Problem(grid, start, goal, allow_unknown=allow_unknown)
+    return GridSearch(algo, connectivity=connectivity, allow_unknown=allow_unknown).plan(problem)
 
 
 class AStarReplan:

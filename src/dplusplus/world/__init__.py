@@ -1,7 +1,7 @@
 """Maps: the shared :class:`Grid` model and readers/writers for map formats."""
 
 from .ascii import read_ascii_map, write_ascii_map
-from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError
+from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError, as_grid
 from .image import read_image_map, write_image_map
 from .io import LOAD_EXTENSIONS, SAVE_EXTENSIONS, load_map, save_map
 from .movingai import (
@@ -23,6 +23,7 @@ __all__ = [
     "Grid",
     "MapError",
     "ScenProblem",
+    "as_grid",
     "check_scen_against_map",
     "load_map",
     "read_ascii_map",

@@ -10,8 +10,8 @@ One rule for every reader (``.map``, ``.scen``, ``.yaml``, images, ``.txt``):
 * a map larger than :data:`MAX_CELLS` cells, or :data:`MAX_SIDE` cells a side,
   is refused from its header (for images, before any pixel is decoded);
 * a leading UTF-8 byte-order mark is dropped from every text file;
-* an error message quotes at most :data:`QUOTE_CHARS` characters of what it
-  found (:func:`quote`).
+* an error message quotes at most a short prefix of what it found
+  (:func:`dplusplus.errors.quote`).
 
 Every refusal is a one-line :class:`~dplusplus.world.grid.MapError`.
 """
@@ -20,17 +20,15 @@ from __future__ import annotations
 
 import io
 import os
-import reprlib
 import stat
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from PIL import Image
 
-from ..errors import InputError
+from ..errors import InputError, shorten
 from .grid import Grid, MapError
 
 #: The largest map supported, in cells (8192 x 8192).  Loading and planning on
@@ -54,37 +52,7 @@ MAX_SCEN_BYTES: int = 16 * 2**20
 #: The most bytes the ROS map YAML reader takes (a map YAML is a few lines).
 MAX_YAML_BYTES: int = 2**20
 
-#: At most this many characters of an offending value are quoted in an error.
-QUOTE_CHARS: int = 60
-
 _UTF8_BOM = b"\xef\xbb\xbf"
-
-_repr = reprlib.Repr()
-_repr.maxstring = QUOTE_CHARS
-_repr.maxother = QUOTE_CHARS
-_repr.maxlevel = 3
-_repr.maxlist = _repr.maxtuple = _repr.maxdict = _repr.maxset = 6
-
-
-def shorten(text: str, limit: int = QUOTE_CHARS) -> str:
-    """``text`` on one line, cut to ``limit`` characters (``...`` marks a cut)."""
-    cut = len(text) > 4 * limit
-    text = " ".join(text[:4 * limit].split())
-    return text[:limit] + "..." if cut or len(text) > limit else text
-
-
-def quote(value: Any) -> str:
-    """``repr(value)`` cut to about :data:`QUOTE_CHARS` characters.
-
-    Bounded in time as well as length, whatever the size of ``value``
-    (strings are cut before ``repr`` is taken, containers are walked only a
-    few items deep).
-    """
-    if isinstance(value, (str, bytes)):
-        text = repr(value[:QUOTE_CHARS])
-        return text + "..." if len(value) > QUOTE_CHARS else text
-    text = _repr.repr(value)
-    return text if len(text) <= 2 * QUOTE_CHARS else text[:QUOTE_CHARS] + "..."
 
 
 def describe_size(width: int, height: int) -> str:

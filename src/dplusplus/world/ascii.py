@@ -11,7 +11,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._files import char_table, check_map_size, format_char_rows, parse_char_rows, read_text
+from ._files import (
+    char_table,
+    check_map_size,
+    format_char_rows,
+    parse_char_rows,
+    read_text,
+)
 from .grid import BLOCKED, FREE, Grid, MapError
 
 __all__ = ["read_ascii_map", "write_ascii_map"]

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quote
 
 FREE: int = 0
 BLOCKED: int = 1
@@ -57,6 +57,71 @@ class MapError(InputError):
         super().__init__(f"{where}: {message}")
 
 
+_STATES = "FREE (0), BLOCKED (1) or UNKNOWN (2)"
+
+
+def _check_state(state: object) -> np.ndarray:
+    """``state`` as a C-contiguous ``uint8`` array of cell states, or an InputError."""
+    array = np.asarray(state)
+    if array.dtype == np.bool_:
+        raise InputError("a boolean array is ambiguous as a grid: build it with "
+                         "Grid.from_passable(mask) (True = passable), or give cell states "
+                         f"{_STATES}")
+    if array.dtype.kind not in "iuf":
+        raise InputError(f"grid cells must be numbers {_STATES}, got an array of "
+                         f"{array.dtype}")
+    if array.ndim != 2 or array.shape[0] == 0 or array.shape[1] == 0:
+        raise InputError(f"a grid needs a non-empty 2-D array, got shape {array.shape}")
+    if array.dtype.kind == "f":
+        if not np.isfinite(array).all():
+            raise InputError(f"grid cells must be {_STATES}; the float array holds NaN or "
+                             f"infinity")
+        if not (array == np.floor(array)).all():
+            raise InputError(f"grid cells must be {_STATES}; the float array holds "
+                             f"non-integral values")
+    # uint8 cannot be negative; other types are checked before the cast wraps them.
+    low = 0 if array.dtype == np.uint8 else array.min()
+    if low < FREE or array.max() > UNKNOWN:
+        raise InputError(f"grid cells must be {_STATES}, found values from {low} to "
+                         f"{array.max()}")
+    return np.ascontiguousarray(array, dtype=np.uint8)
+
+
+def as_grid(obj: object, what: str = "grid") -> Grid:
+    """``obj`` if it is a :class:`Grid`, else a ``TypeError`` saying what to do.
+
+    Parameters
+    ----------
+    obj : object
+        The value given where a grid is expected.
+    what : str
+        What it is called in the message.
+
+    Raises
+    ------
+    TypeError
+        If ``obj`` is not a :class:`Grid`.
+    """
+    if isinstance(obj, Grid):
+        return obj
+    kind = type(obj).__name__
+    if isinstance(obj, (str, Path)):
+        hint = "; load it with dpp.load_map(path)"
+    elif isinstance(obj, np.ndarray):
+        hint = "; wrap it with dpp.Grid(states) or dpp.Grid.from_passable(mask)"
+    else:
+        hint = ""
+    raise TypeError(f"{what}: expected a dplusplus.Grid, got {kind}{hint}")
+
+
+def _coordinate(value: object) -> int | None:
+    # Python and numpy integers only: a float would be truncated, a bool is
+    # almost certainly a mistake.
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        return None
+    return int(value)
+
+
 @dataclass
 class Grid:
     """An occupancy grid.
@@ -64,8 +129,12 @@ class Grid:
     Parameters
     ----------
     state : numpy.ndarray
-        ``(height, width)`` array of ``uint8`` cell states (``FREE``,
-        ``BLOCKED``, ``UNKNOWN``), indexed ``[y, x]``.
+        ``(height, width)`` array of cell states (``FREE`` 0, ``BLOCKED`` 1,
+        ``UNKNOWN`` 2), indexed ``[y, x]``, stored as ``uint8``.  Any integer
+        array of those values is accepted (a C-contiguous ``uint8`` one is
+        used as it is, not copied), and so is a float array holding exactly
+        those values.  A boolean array is refused, since ``True`` could mean
+        passable or blocked: use :meth:`from_passable` (``True`` = passable).
     resolution : float, optional
         Metres per cell (ROS maps).
     origin : tuple of float, optional
@@ -81,22 +150,17 @@ class Grid:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        state = np.ascontiguousarray(self.state, dtype=np.uint8)
-        if state.ndim != 2 or state.shape[0] == 0 or state.shape[1] == 0:
-            raise ValueError(f"a grid needs a non-empty 2-D array, got shape {state.shape}")
-        if state.max(initial=0) > UNKNOWN:
-            raise ValueError("grid cells must be FREE (0), BLOCKED (1) or UNKNOWN (2)")
-        self.state = state
+        self.state = _check_state(self.state)
 
     # -- constructors -------------------------------------------------------
     @classmethod
-    def from_passable(cls, passable: np.ndarray, **kwargs) -> "Grid":
+    def from_passable(cls, passable: np.ndarray, **kwargs) -> Grid:
         """Build a grid from a boolean array, ``True`` meaning passable."""
         passable = np.asarray(passable, dtype=bool)
         return cls(np.where(passable, FREE, BLOCKED).astype(np.uint8), **kwargs)
 
     @classmethod
-    def empty(cls, width: int, height: int, **kwargs) -> "Grid":
+    def empty(cls, width: int, height: int, **kwargs) -> Grid:
         """An all-free ``width`` x ``height`` grid."""
         return cls(np.zeros((height, width), dtype=np.uint8), **kwargs)
 
@@ -120,21 +184,55 @@ class Grid:
     def cell_to_world(self, x: int, y: int) -> tuple[float, float]:
         """Centre of cell ``(x, y)`` in the ROS world frame (needs resolution)."""
         if self.resolution is None:
-            raise ValueError("this grid has no resolution/origin (not a ROS map)")
+            raise InputError("this grid has no resolution/origin (not a ROS map)")
         ox, oy = (self.origin or (0.0, 0.0, 0.0))[:2]
         return (ox + (x + 0.5) * self.resolution,
                 oy + (self.height - 1 - y + 0.5) * self.resolution)
 
-    def check_cell(self, cell: tuple[int, int], what: str = "cell") -> tuple[int, int]:
-        """Validate a start/goal cell; raise ``ValueError`` with a clear message."""
+    def check_cell(self, cell: tuple[int, int], what: str = "cell", *,
+                   allow_unknown: bool = False) -> tuple[int, int]:
+        """Validate a start/goal cell: a cell a search may enter.
+
+        Parameters
+        ----------
+        cell : (x, y)
+            Exactly two integers (Python or numpy; floats and bools are refused).
+        what : str
+            Its name in the message (``"start"``, ``"goal"``).
+        allow_unknown : bool
+            Whether an ``UNKNOWN`` cell is acceptable (it is when the search
+            may cross unknown cells).
+
+        Returns
+        -------
+        (int, int)
+            The cell as Python ints.
+
+        Raises
+        ------
+        InputError
+            If ``cell`` is not two integers, or lies outside the map, on a
+            ``BLOCKED`` cell, or on an ``UNKNOWN`` one without ``allow_unknown``.
+        """
         try:
-            x, y = int(cell[0]), int(cell[1])
-        except (TypeError, ValueError, IndexError):
-            raise ValueError(f"{what} must be a pair of integers (x, y), got {cell!r}") from None
+            n = len(cell)  # type: ignore[arg-type]
+        except TypeError:
+            n = -1
+        if isinstance(cell, (str, bytes)):
+            n = -1
+        xy = [_coordinate(v) for v in cell] if n == 2 else [None]
+        if n != 2 or None in xy:
+            raise InputError(f"{what} must be a pair of integers (x, y), got {quote(cell)}")
+        x, y = xy[0], xy[1]
+        assert x is not None and y is not None
         if not self.in_bounds(x, y):
-            raise ValueError(f"{what} ({x}, {y}) is outside the {self.width}x{self.height} map")
-        if self.state[y, x] == BLOCKED:
-            raise ValueError(f"{what} ({x}, {y}) is on a blocked cell")
+            raise InputError(f"{what} ({x}, {y}) is outside the {self.width}x{self.height} map")
+        state = self.state[y, x]
+        if state == BLOCKED:
+            raise InputError(f"{what} ({x}, {y}) is on a blocked cell")
+        if state == UNKNOWN and not allow_unknown:
+            raise InputError(f"{what} ({x}, {y}) is on an unknown cell, which the search may "
+                             f"not enter (allow unknown cells to use it)")
         return x, y
 
     def __repr__(self) -> str:

@@ -24,8 +24,16 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from ._files import (MAX_SCEN_BYTES, char_table, check_map_size, format_char_rows,
-                     parse_char_rows, quote, read_bytes, read_text, shorten)
+from ..errors import quote, shorten
+from ._files import (
+    MAX_SCEN_BYTES,
+    char_table,
+    check_map_size,
+    format_char_rows,
+    parse_char_rows,
+    read_bytes,
+    read_text,
+)
 from .grid import BLOCKED, FREE, Grid, MapError
 
 __all__ = [

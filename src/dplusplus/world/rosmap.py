@@ -68,8 +68,8 @@ import numpy as np
 import yaml
 from PIL import Image
 
-from ..errors import InputError
-from ._files import MAX_YAML_BYTES, open_image, quote, read_text, shorten
+from ..errors import InputError, quote, shorten
+from ._files import MAX_YAML_BYTES, open_image, read_text
 from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError
 
 __all__ = [
