@@ -272,7 +272,7 @@ def test_huge_first_line_is_quoted_short(tmp_path):
 
 
 def test_long_yaml_values_are_quoted_short(tmp_path):
-    path = _ros_yaml(tmp_path, resolution="a" * 500_000)
+    path = _ros_yaml(tmp_path, resolution="a" * 10_000)
     text = _raises(MapError, lambda: read_ros_map(path), "'resolution' must be a number", "...")
     assert "a" * 61 not in text
 
@@ -475,3 +475,14 @@ def test_cli_bad_files_exit_2_on_one_line(tmp_path):
         assert len(lines) == 1 and word in lines[0], (path, run.stderr[:500])
         assert "Traceback" not in run.stderr and "Warning" not in run.stderr
         assert len(run.stdout) == 0
+
+
+def test_scen_problem_on_an_unknown_cell_follows_the_same_rule(tmp_path):
+    from dplusplus.world import check_scen_against_map
+
+    path = tmp_path / "u.scen"
+    path.write_text("version 1\n0\tu.map\t4\t3\t1\t1\t3\t2\t2.8\n", encoding="utf-8")
+    problems = read_scen(path)
+    _raises(MapError, lambda: check_scen_against_map(path, problems, _unknown_grid()),
+            f"{path}:2:", "goal (3, 2)", "unknown cell")
+    check_scen_against_map(path, problems, _unknown_grid(), allow_unknown=True)

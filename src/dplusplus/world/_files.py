@@ -49,8 +49,9 @@ MAX_FILE_BYTES: int = 4 * MAX_CELLS + 2**20
 #: Moving AI benchmark files hold at most a few thousand each).
 MAX_SCEN_BYTES: int = 16 * 2**20
 
-#: The most bytes the ROS map YAML reader takes (a map YAML is a few lines).
-MAX_YAML_BYTES: int = 2**20
+#: The most bytes the ROS map YAML reader takes (a map YAML is a few lines;
+#: PyYAML's pure-Python parser, needed to refuse aliases, is slow on big files).
+MAX_YAML_BYTES: int = 16 * 2**10
 
 _UTF8_BOM = b"\xef\xbb\xbf"
 

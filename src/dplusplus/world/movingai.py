@@ -24,7 +24,7 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from ..errors import quote, shorten
+from ..errors import InputError, quote, shorten
 from ._files import (
     MAX_SCEN_BYTES,
     char_table,
@@ -326,14 +326,18 @@ def scen_map_path(scen_path: str | Path, problems: Sequence[ScenProblem]) -> Pat
 
 
 def check_scen_against_map(scen_path: str | Path, problems: Sequence[ScenProblem],
-                           grid: Grid) -> None:
+                           grid: Grid, *, allow_unknown: bool = False) -> None:
     """Check that every problem fits ``grid``.
+
+    Start and goal follow :class:`~dplusplus.planners.base.Problem`'s rule:
+    on the map, not blocked, and ``UNKNOWN`` only with ``allow_unknown``.
 
     Raises
     ------
     MapError
         At the first problem whose width/height differ from the map's, or whose
-        start or goal is out of bounds or on a blocked cell (with its line).
+        start or goal is out of bounds, on a blocked cell or on an unknown one
+        without ``allow_unknown`` (with its line).
     """
     for p in problems:
         if (p.width, p.height) != (grid.width, grid.height):
@@ -342,6 +346,6 @@ def check_scen_against_map(scen_path: str | Path, problems: Sequence[ScenProblem
                            p.line)
         for what, cell in (("start", p.start), ("goal", p.goal)):
             try:
-                grid.check_cell(cell, what)
-            except ValueError as exc:
+                grid.check_cell(cell, what, allow_unknown=allow_unknown)
+            except InputError as exc:
                 raise MapError(scen_path, str(exc), p.line) from None
