@@ -98,7 +98,8 @@ def read_movingai_map(path: str | Path) -> Grid:
     map_line = None  # 1-based line number of the "map" line
     pos = 0
     while True:
-        pos = _SPACE.match(data, pos).end()  # skip blank lines in one step
+        blank = _SPACE.match(data, pos)  # skip blank lines in one step; always matches
+        pos = blank.end() if blank else pos
         if pos >= len(data):
             break
         end = data.find(b"\n", pos)
