@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import re
 import time
 from pathlib import Path
@@ -32,6 +33,7 @@ from dplusplus.world import (
     write_movingai_map,
     write_ros_map,
 )
+from dplusplus.world import rosmap
 from dplusplus.world.image import write_image_map
 
 HERE = Path(__file__).resolve().parent
@@ -433,6 +435,29 @@ def test_ros_gray_alpha_and_palette_png(tmp_path):
     assert read_ros_map(path).meta["occupancy"].tolist() == [[-1, 100]]
 
 
+@pytest.mark.parametrize("image_mode", ["L", "LA", "RGB", "RGBA", "P", "I;16"])
+@pytest.mark.parametrize("mode", ["trinary", "scale", "raw"])
+def test_ros_occupancy_by_row_blocks_matches_whole_image(monkeypatch, image_mode, mode):
+    # A big image is converted a block of rows at a time; every mode and
+    # pixel format must give the values of the whole-image conversion.
+    rng = np.random.default_rng(7)
+    if image_mode == "I;16":
+        img = Image.fromarray(rng.integers(0, 65536, (23, 11)).astype(np.uint16))
+    else:
+        channels = {"L": 1, "LA": 2, "RGB": 3, "RGBA": 4, "P": 1}[image_mode]
+        pixels = rng.integers(0, 256, (23, 11, channels)).astype(np.uint8)
+        img = Image.fromarray(pixels[..., 0] if channels == 1 else pixels,
+                              "L" if channels == 1 else image_mode)
+        if image_mode == "P":
+            img = img.convert("RGB").quantize(17)
+            img.info["transparency"] = 3
+    whole = rosmap.image_to_occupancy(img, mode, False, 0.65, 0.196)
+    monkeypatch.setattr(rosmap, "_CHUNK_PIXELS", 30)  # blocks of 2 rows, a short last one
+    blocks = rosmap.image_to_occupancy(img, mode, False, 0.65, 0.196)
+    assert blocks.shape == (23, 11)
+    assert np.array_equal(blocks, whole)
+
+
 def test_ros_image_orientation_and_paths(tmp_path):
     sub = tmp_path / "imgs"
     sub.mkdir()
@@ -643,10 +668,14 @@ def test_load_map_unreadable(tmp_path, monkeypatch):
     # CI runs as root, which reads any file: simulate the refusal the OS gives others.
     path = _write(tmp_path / "locked.txt", "..\n")
 
-    def refuse(self, *args, **kwargs):
-        raise PermissionError(13, "Permission denied", str(self))
+    real_open = os.open
 
-    monkeypatch.setattr(Path, "read_bytes", refuse)
+    def refuse(file, *args, **kwargs):
+        if Path(file) == path:
+            raise PermissionError(13, "Permission denied", str(file))
+        return real_open(file, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", refuse)
     _raises(lambda: load_map(path), path, None, "permission denied")
 
 
