@@ -1,4 +1,4 @@
-"""D++ as the paper's Fig. 4 and the issue's decisions define it."""
+"""D++ as the paper's Fig. 4 defines it, with the package's documented additions."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from dplusplus import DPlusPlus, Grid, WindowSensor, load_map, navigate, plan
 from dplusplus.demo import CASES, demo_map
 from dplusplus.planners.dpp import OLD
 from dplusplus.planners.kernel import Workspace
+from dplusplus.world.moves import can_step
 
 
 @pytest.mark.parametrize("r", range(1, 31))
@@ -79,11 +80,11 @@ def test_demo_worlds_are_solved(name):
 
 
 def test_no_shuttling_once_the_goal_is_seen(movingai):
-    # Regression: at R = 15 the in-window path to the goal flipped sides as the
-    # window moved, and the robot shuttled between (14, 17) and (14, 18).
+    # At R = 15 the in-window path to the goal flips sides as the window moves;
+    # without the kept path the robot shuttles between (14, 17) and (14, 18).
     grid = load_map(movingai / "mapf" / "maze-32-32-2.map")
     res = navigate(grid, (4, 25), (5, 3), DPlusPlus(15), WindowSensor(15), max_steps=3062)
-    assert res.status == "reached"  # (it hit the 3062-move limit before the fix)
+    assert res.status == "reached"  # a shuttling robot would hit the 3062-move limit
     assert res.length <= 2 * plan(grid, (4, 25), (5, 3)).length
     # Some cycles just follow the kept path to the goal: they search nothing.
     first = res.cycles.waypoint.index((5, 3))
@@ -103,6 +104,22 @@ def test_goal_path_is_dropped_when_blocked():
     k[1, 2] = 1  # ...and the next cell of the kept path is now blocked
     d = p.decide(k, (1, 1))
     assert d.closed > 0 and d.move != (2, 1)  # searched again
+
+
+def test_goal_path_is_dropped_when_its_next_diagonal_cuts_a_blocked_corner():
+    # The kept path is dropped when a cell of it is blocked; a blocked corner of
+    # a later diagonal counts once that step is next, and is never cut.
+    p = DPlusPlus(5)
+    p.reset(10, 10, (0, 0), (4, 4))
+    k = np.zeros((10, 10), dtype=np.uint8)
+    d = p.decide(k, (0, 0))
+    assert d.waypoint == (4, 4) and d.move == (1, 1)  # the path (0,0), (1,1), ..., (4,4)
+    k[2, 3] = 1  # (3, 2): a corner of the step (2, 2) -> (3, 3), no cell of the path
+    d = p.decide(k, (1, 1))
+    assert d.move == (2, 2) and d.closed == 0  # still following
+    d = p.decide(k, (2, 2))
+    assert d.closed > 0 and d.waypoint == (4, 4)  # searched again
+    assert can_step(k, 2, 2, d.move[0] - 2, d.move[1] - 2, True) and d.move != (3, 3)
 
 
 def test_unreachable_when_enclosed_is_quick():

@@ -10,10 +10,11 @@ from hypothesis import strategies as st
 from dplusplus import Grid, GridSearch, Planner, WindowSensor, navigate, plan
 from dplusplus.demo import CASES, demo_map
 from dplusplus.planners._indexed_heap import IndexedHeap, heap_insert, heap_remove, heap_update
+from dplusplus.planners.base import Status
 from dplusplus.planners.dstar import DStar
 from dplusplus.planners.dstar_lite import DStarLite, min_successor
-from dplusplus.planners.kernel import path_length
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN
+from dplusplus.world.moves import path_length
 
 FACTORIES = {
     "dstar-lite": lambda conn: DStarLite(connectivity=conn),
@@ -245,7 +246,8 @@ def test_planner_protocol_and_bad_arguments(algo):
     p.reset(3, 3, (0, 0), (2, 2))
     with pytest.raises(ValueError):
         p.decide(np.zeros((4, 3), dtype=np.uint8), (0, 0))
-    assert p.decide(np.zeros((3, 3), dtype=np.uint8), (2, 2)).status == "reached"
+    at_goal = p.decide(np.zeros((3, 3), dtype=np.uint8), (2, 2))
+    assert at_goal.status == Status.WAIT == "wait" and at_goal.move is None
 
 
 def _state_arrays(p) -> dict:

@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 
 from dplusplus import Grid, WindowSensor, navigate, plan
 from dplusplus.demo import demo_map
-from dplusplus.planners.kernel import can_step
 from dplusplus.planners.local import GreedyBestFirst, PotentialField, potential
 from dplusplus.world.grid import BLOCKED
+from dplusplus.world.moves import can_step
 
 from test_realtime import problems
 

@@ -247,7 +247,7 @@ def test_known_map_planner_replans_when_a_corner_of_its_next_diagonal_is_blocked
         planner = KnownMapPlanner(algo)
         planner.reset(6, 6, (0, 5), (5, 0))
         d = planner.decide(state, (0, 5))
-        path, robot = planner._path, (0, 5)
+        path, robot = planner._follow.path, (0, 5)
         k = next(j for j in range(len(path) - 1)
                  if path[j + 1, 0] != path[j, 0] and path[j + 1, 1] != path[j, 1])
         robot = (int(path[k, 0]), int(path[k, 1]))

@@ -28,9 +28,9 @@ from hypothesis import strategies as st
 
 from dplusplus import Grid, WindowSensor, navigate, plan
 from dplusplus.demo import demo_map
-from dplusplus.planners.kernel import DX, DY, SQRT2, can_step
 from dplusplus.planners.realtime import LRTAStar, LSSLRTAStar, RTAAStar
 from dplusplus.world.grid import BLOCKED
+from dplusplus.world.moves import DX, DY, SQRT2, can_step
 
 PLANNERS = {"lrta": LRTAStar, "lss-lrta": LSSLRTAStar, "rtaa": RTAAStar}
 

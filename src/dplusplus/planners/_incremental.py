@@ -4,6 +4,10 @@ Both keep map-sized arrays made once per map size, a private copy of the
 knowledge their arc costs come from (``belief``), an indexed OPEN list, and
 return a :class:`~dplusplus.planners.base.Decision` from a compiled cycle that
 answers ``(next node or -1, plan cost, work)``.
+
+Decisions are ``Status.MOVE`` (to the next node, with the plan's cost),
+``Status.UNREACHABLE`` (the robot's cost is infinite on the knowledge) or,
+asked at the goal, ``Status.WAIT`` with no move: the robot stays where it is.
 """
 
 from __future__ import annotations
@@ -11,11 +15,11 @@ from __future__ import annotations
 import numpy as np
 
 from ._indexed_heap import IndexedHeap
-from .base import Cell, Decision
+from .base import Cell, Decision, PlannerBase, Status
 from .optimal import _check_connectivity
 
 
-class IncrementalPlanner:
+class IncrementalPlanner(PlannerBase):
     """Base of :class:`~dplusplus.planners.dstar.DStar` and
     :class:`~dplusplus.planners.dstar_lite.DStarLite`."""
 
@@ -59,12 +63,14 @@ class IncrementalPlanner:
         """The Decision for the cycle's answer; remembers where the move leads."""
         if move < 0:
             self._expected = -1
-            return Decision(None, "unreachable", int(work), 0, self.goal)
+            return Decision(move=None, status=Status.UNREACHABLE, closed=int(work),
+                            waypoint=self.goal)
         self._expected = int(move)
         width = self._shape[1]
-        return Decision((int(move % width), int(move // width)), "move", int(work), 0,
-                        self.goal, float(cost))
+        return Decision(move=(int(move % width), int(move // width)), closed=int(work),
+                        waypoint=self.goal, plan_cost=float(cost))
 
     @staticmethod
     def _at_goal(goal: Cell) -> Decision:
-        return Decision(None, "reached", 0, 0, goal, 0.0)
+        """Asked at the goal: no move, stand still (the plan costs nothing)."""
+        return Decision(move=None, status=Status.WAIT, waypoint=goal, plan_cost=0.0)

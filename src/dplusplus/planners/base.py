@@ -1,7 +1,7 @@
 """The problem, the results, and the one planner interface.
 
 As in OMPL, the *problem* (map, start, goal), the *planner* and the validity
-rules (:func:`dplusplus.planners.kernel.can_step`) are separate objects.
+rules (:func:`dplusplus.world.moves.can_step`) are separate objects.
 
 Two kinds of use share these types:
 
@@ -32,8 +32,9 @@ class Status(StrEnum):
 
     * known-map search (:class:`PlanResult`): ``FOUND`` or ``UNREACHABLE``;
     * one cycle's decision (:class:`Decision`): ``MOVE``, ``WAIT`` (the planner
-      asks to stand still for a cycle), ``UNREACHABLE`` (proved on the
-      planner's knowledge) or ``STUCK`` (a local method gave up);
+      asks to stand still for a cycle; D* and D* Lite answer it when asked at
+      the goal), ``UNREACHABLE`` (proved on the planner's knowledge) or
+      ``STUCK`` (a local method gave up);
     * a navigation run (``NavResult``): ``REACHED``, ``UNREACHABLE``, ``STUCK``
       or ``STEP_LIMIT``.
     """
@@ -70,11 +71,12 @@ class Problem:
 class PlanResult:
     """Outcome of a known-map search.
 
-    ``path`` is an ``(n, 2)`` integer array of ``(x, y)`` from start to goal
-    (empty when ``status == "unreachable"``, and ``length`` is then ``None``).
+    ``status`` is ``Status.FOUND`` or ``Status.UNREACHABLE``.  ``path`` is an
+    ``(n, 2)`` integer array of ``(x, y)`` from start to goal (empty when the
+    goal is unreachable, and ``length`` is then ``None``).
     """
 
-    status: str  # "found" | "unreachable"
+    status: Status
     algo: str
     start: Cell
     goal: Cell
@@ -85,7 +87,7 @@ class PlanResult:
 
     @property
     def found(self) -> bool:
-        return self.status == "found"
+        return self.status == Status.FOUND
 
     def to_json(self) -> dict:
         return {
@@ -100,17 +102,20 @@ class PlanResult:
         }
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Decision:
     """What a navigation planner decided in one cycle.
+
+    Every field is keyword-only: ``Decision(move=(3, 4), closed=12)``.
 
     Attributes
     ----------
     move : (x, y) or None
-        The neighbour cell to move to; ``None`` when ``status`` is not "move".
-    status : str
-        ``"move"``, ``"unreachable"`` (the planner proved the goal cannot be
-        reached on its knowledge) or ``"stuck"`` (a local method gave up).
+        The neighbour cell to move to; ``None`` when ``status`` is not ``MOVE``.
+    status : Status
+        ``MOVE``, ``WAIT`` (stand still for a cycle), ``UNREACHABLE`` (the
+        planner proved the goal cannot be reached on its knowledge) or
+        ``STUCK`` (a local method gave up).
     closed : int
         Cells closed by all searches of this cycle (work done).
     range_used : int
@@ -124,7 +129,7 @@ class Decision:
     """
 
     move: Cell | None
-    status: str = "move"
+    status: Status = Status.MOVE
     closed: int = 0
     range_used: int = 0
     waypoint: Cell | None = None
@@ -140,10 +145,30 @@ class Planner(Protocol):
     is an ``(k, 2)`` integer array of the cells (x, y) whose knowledge changed
     since the previous call (all observed cells on the first call), so that
     incremental planners (D*, D* Lite) need not compare whole maps.
+
+    Attributes
+    ----------
+    name : str
+        The planner's name (its CLI name for the library's planners).
+    connectivity : int
+        8 (orthogonal and diagonal moves, no corner cutting) or 4.
+    detective_range : int
+        Half-width of the planner's search window (D++'s DETECTIVE RANGE); 0
+        when the planner has no window.
+    old_mask : numpy.ndarray or None
+        Boolean ``(height, width)`` map of the cells the planner counts as
+        visited (D++'s OLD cells); ``None`` when it keeps none.
+
+    :class:`PlannerBase` gives a planner the defaults of the last three.
     """
 
     name: str
     connectivity: int
+    detective_range: int
+
+    @property
+    def old_mask(self) -> np.ndarray | None:
+        """Boolean map of the cells the planner counts as visited, or ``None``."""
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
         """Forget everything; a new run on a ``width`` x ``height`` map begins."""
@@ -151,3 +176,17 @@ class Planner(Protocol):
     def decide(self, knowledge: np.ndarray, robot: Cell,
                changed: np.ndarray | None = None) -> Decision:
         """Choose the next move from ``robot`` (never called at the goal)."""
+
+
+class PlannerBase:
+    """Defaults of the :class:`Planner` attributes: 8-connected, no search
+    window (``detective_range = 0``) and no visited-cell map (``old_mask`` is
+    ``None``).  Planners that have them set or override them."""
+
+    connectivity: int = 8
+    detective_range: int = 0
+
+    @property
+    def old_mask(self) -> np.ndarray | None:
+        """``None``: the planner keeps no map of visited cells."""
+        return None

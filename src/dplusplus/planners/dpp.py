@@ -26,6 +26,9 @@ the WAYPOINT, the robot keeps to the path traced to it until a cell of that
 path turns out blocked (:meth:`DPlusPlus._follow_goal_path` says why); those
 cycles search nothing and report ``closed = 0``, ``range_used = 0``.
 
+Decisions are ``Status.MOVE`` or ``Status.UNREACHABLE`` (Step 8 found no
+window that closes a NEW cell or the goal).
+
 The search runs over the robot's knowledge with the freespace assumption:
 unknown cells are searched as free.  With ``mark_old="observed"`` only cells
 the robot has observed become OLD.
@@ -44,10 +47,12 @@ import mmap
 import numpy as np
 from numba import njit
 
-from .base import Cell, Decision
-from .kernel import (MODE_DIJKSTRA, Workspace, build_codes, can_step, grid_search, next_gen,
-                     trace_path)
-from ..world.grid import BLOCKED, UNKNOWN
+from ..errors import InputError
+from ..world.grid import UNKNOWN
+from .base import Cell, Decision, PlannerBase
+from .codes import MOVE, NEED_CAPACITY, UNREACHABLE, to_status
+from .follow import PathFollower
+from .kernel import MODE_DIJKSTRA, Workspace, build_codes, grid_search, next_gen, trace_path
 
 NEW = 0
 OLD = 1
@@ -67,7 +72,7 @@ def tile_index(x, y):
     the map (>= 0: a negative one would index far outside, unchecked).
 
     The two tile indices are unsigned, so numba skips the negative-index
-    wraparound for them (a third of the time of a window scan).
+    wraparound for them, a large part of a window scan's time.
     """
     return np.uint64(y >> TILE_BITS), np.uint64(x >> TILE_BITS), y & TILE_MASK, x & TILE_MASK
 
@@ -100,10 +105,6 @@ def status_mask(status: np.ndarray, width: int, height: int, value: int) -> np.n
         row = status[ty].transpose(1, 0, 2).reshape(TILE, tw * TILE)
         np.equal(row, value, out=out[ty * TILE:(ty + 1) * TILE])
     return out[:height, :width]
-
-MOVE = 0
-UNREACHABLE = 1
-NEED_CAPACITY = 2
 
 WIDENINGS = ("gallop", "linear")
 MARK_OLD = ("closed", "observed")
@@ -264,7 +265,7 @@ def dpp_cycle(knowledge, status, rx, ry, gx, gy, r_set, diagonal, linear, observ
     return MOVE
 
 
-class DPlusPlus:
+class DPlusPlus(PlannerBase):
     """The D++ navigation planner.
 
     Parameters
@@ -289,13 +290,13 @@ class DPlusPlus:
     def __init__(self, detective_range: int = 10, *, connectivity: int = 8,
                  mark_old: str = "closed", widening: str = "gallop"):
         if int(detective_range) != detective_range or detective_range < 1:
-            raise ValueError(f"detective range must be an integer >= 1, got {detective_range!r}")
+            raise InputError(f"detective range must be an integer >= 1, got {detective_range!r}")
         if connectivity not in (4, 8):
-            raise ValueError(f"connectivity must be 4 or 8, got {connectivity!r}")
+            raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
         if mark_old not in MARK_OLD:
-            raise ValueError(f"mark_old must be one of {MARK_OLD}, got {mark_old!r}")
+            raise InputError(f"mark_old must be one of {MARK_OLD}, got {mark_old!r}")
         if widening not in WIDENINGS:
-            raise ValueError(f"widening must be one of {WIDENINGS}, got {widening!r}")
+            raise InputError(f"widening must be one of {WIDENINGS}, got {widening!r}")
         self.detective_range = int(detective_range)
         self.connectivity = connectivity
         self.mark_old = mark_old
@@ -317,8 +318,7 @@ class DPlusPlus:
         self._flags = (self.detective_range, self.connectivity == 8,
                        self.widening == "linear", self.mark_old == "observed")
         self._kernel_arrays = (self._ws.codes, *self._ws.arrays, self._ws.genbox, self._out)
-        self._goal_path: np.ndarray | None = None  # see _follow_goal_path
-        self._goal_i = 0
+        self._goal_path = PathFollower(horizon="cells", allow_unknown=True)  # see _follow_goal_path
 
     def _follow_goal_path(self, knowledge: np.ndarray, robot: Cell) -> Decision | None:
         """Keep driving the path to the goal that a cycle found, while it is clear.
@@ -329,24 +329,15 @@ class DPlusPlus:
         back, and the robot would shuttle between two cells for ever (seen on
         Moving AI's maze-32-32-2 at R = 15).  So the robot follows the traced
         path to the goal and searches again only when a cell of it turns out
-        blocked (or it is off the path): in a static world that happens a
-        finite number of times, so every run ends.
+        blocked, its next step is no longer legal (a corner of a diagonal
+        blocked) or the robot is off the path: in a static world that happens
+        a finite number of times, so every run ends.
         """
-        path = self._goal_path
-        if path is None:
+        move = self._goal_path.next_move(knowledge, robot)
+        if move is None:
+            self._goal_path.clear()
             return None
-        i = self._goal_i
-        if i + 1 >= len(path) or (path[i, 0], path[i, 1]) != (robot[0], robot[1]):
-            self._goal_path = None
-            return None
-        rest = path[i + 1:]
-        nx, ny = int(rest[0, 0]), int(rest[0, 1])
-        if (knowledge[rest[:, 1], rest[:, 0]] == BLOCKED).any() or not can_step(
-                knowledge, robot[0], robot[1], nx - robot[0], ny - robot[1], True):
-            self._goal_path = None
-            return None
-        self._goal_i = i + 1
-        return Decision((nx, ny), "move", 0, 0, self.goal)
+        return Decision(move=move, waypoint=self.goal)
 
     def decide(self, knowledge: np.ndarray, robot: Cell,
                changed: np.ndarray | None = None) -> Decision:
@@ -370,19 +361,19 @@ class DPlusPlus:
             # A wide Step 8: grow geometrically so this happens O(log) times a run.
             ws.ensure(min(max(int(self._out[6]), 2 * ws.capacity), Workspace.nodes_for(w, h)))
             self._kernel_arrays = (ws.codes, *ws.arrays, ws.genbox, self._out)
-        # one conversion of the outputs (a numpy scalar each costs 0.1 us)
+        # one conversion of the outputs: reading numpy scalars one by one costs more
         move_x, move_y, wp_x, wp_y, r, work, _ = self._out.tolist()
         if code == UNREACHABLE:
-            return Decision(None, "unreachable", work, 0, None)
+            return Decision(move=None, status=to_status(code), closed=work)
         waypoint = (wp_x, wp_y)
         if waypoint == self.goal:
             # Step 10's traced path, kept: see _follow_goal_path.
             x0, y0, x1, _ = detective_window(robot[0], robot[1], r, w, h)
             ww = x1 - x0 + 3
             node = (self.goal[1] - y0 + 1) * ww + (self.goal[0] - x0 + 1)
-            self._goal_path = trace_path(ws.parent, node, x0, y0, ww)
-            self._goal_i = 1
-        return Decision((move_x, move_y), "move", work, r, waypoint)
+            self._goal_path.start(trace_path(ws.parent, node, x0, y0, ww))
+        return Decision(move=(move_x, move_y), status=to_status(code), closed=work,
+                        range_used=r, waypoint=waypoint)
 
     @property
     def old_mask(self) -> np.ndarray:

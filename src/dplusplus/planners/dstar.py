@@ -40,7 +40,7 @@ both: with ``g = 0`` every comparison below reduces to the 1994 paper's
 The graph and the cell-to-edge bookkeeping are D* Lite's
 (:func:`~dplusplus.planners.dstar_lite.edge_cost`,
 :func:`~dplusplus.planners.dstar_lite.cell_cost_changes`): cells with the move
-rules of :func:`~dplusplus.planners.kernel.can_step` and the freespace
+rules of :func:`~dplusplus.world.moves.can_step` and the freespace
 assumption, on the planner's own copy ``belief`` of the knowledge, updated one
 changed cell at a time.  Arcs that become impassable get an infinite cost;
 the planner handles both increases and decreases (a cell blocked, then freed).
@@ -55,11 +55,11 @@ import numpy as np
 from numba import njit
 
 from ..world.grid import UNKNOWN
+from ..world.moves import DX, DY, octile
+from ._incremental import IncrementalPlanner
 from ._indexed_heap import heap_insert, heap_remove, heap_update, key_less
 from .base import Cell, Decision
 from .dstar_lite import cell_cost_changes, cost_changes_pending, edge_cost
-from .kernel import DX, DY, octile
-from ._incremental import IncrementalPlanner
 
 INF = math.inf
 
@@ -312,8 +312,8 @@ class DStar(IncrementalPlanner):
         -------
         Decision
             The move to ``b(R)`` with ``plan_cost = h(R)`` and ``closed`` the
-            states processed, or status ``"unreachable"`` when ``h(R)`` is
-            infinite.
+            states processed; ``Status.UNREACHABLE`` when ``h(R)`` is
+            infinite; ``Status.WAIT`` (no move) when the robot is at the goal.
         """
         begun = self._begin(knowledge, robot, changed)
         if begun is None:

@@ -23,7 +23,7 @@ where its last move took it (or the first cycle) triggers the same update.
 The graph
 ---------
 Vertices are the cells of the map (node ``y * width + x``); the move rules are
-those of :func:`dplusplus.planners.kernel.can_step`, on the planner's *belief*
+those of :func:`dplusplus.world.moves.can_step`, on the planner's *belief*
 with the freespace assumption (UNKNOWN cells are free): ``c(u, v)`` is 1 for an
 orthogonal and sqrt(2) for a diagonal step that ``can_step`` allows, and
 infinite otherwise.  As in the kernel's A*, the cost of leaving ``u`` does not
@@ -53,10 +53,10 @@ import numpy as np
 from numba import njit
 
 from ..world.grid import UNKNOWN
-from ._indexed_heap import heap_insert, heap_remove, heap_update, key_less
+from ..world.moves import DX, DY, SQRT2, can_step, octile, passable
 from ._incremental import IncrementalPlanner
+from ._indexed_heap import heap_insert, heap_remove, heap_update, key_less
 from .base import Cell, Decision
-from .kernel import DX, DY, SQRT2, can_step, octile, passable
 
 INF = math.inf
 
@@ -68,7 +68,7 @@ INF = math.inf
 def edge_cost(belief, ux, uy, dx, dy):
     """``c(u, v)`` for the move ``u = (ux, uy) -> v = (ux + dx, uy + dy)``.
 
-    1 or sqrt(2) when :func:`~dplusplus.planners.kernel.can_step` allows it on
+    1 or sqrt(2) when :func:`~dplusplus.world.moves.can_step` allows it on
     ``belief`` with unknown cells free, infinite otherwise (also when ``u`` is
     off the map).
     """
@@ -389,7 +389,8 @@ class DStarLite(IncrementalPlanner):
         Decision
             The successor minimising ``c(s_start, s') + g(s')`` with
             ``plan_cost = rhs(s_start)`` and ``closed`` the vertices expanded,
-            or status ``"unreachable"`` when ``rhs(s_start)`` is infinite.
+            ``Status.UNREACHABLE`` when ``rhs(s_start)`` is infinite, and
+            ``Status.WAIT`` (no move) when the robot is at the goal.
         """
         begun = self._begin(knowledge, robot, changed)
         if begun is None:

@@ -10,7 +10,7 @@
   attractive potential towards the goal plus Khatib's FIRAS repulsive
   potential of every known obstacle cell within the influence distance; the
   robot steps to its legal neighbour of least potential, and gives up
-  ("stuck") at a local minimum or when it keeps coming back to a cell.
+  (``Status.STUCK``) at a local minimum or when it keeps coming back to a cell.
 """
 
 from __future__ import annotations
@@ -20,15 +20,14 @@ import math
 import numpy as np
 from numba import njit
 
+from ..errors import InputError
 from ..world.grid import BLOCKED
-from ._local_search import PathFollower
-from .base import Cell, Decision
-from .kernel import DX, DY, Workspace, can_step, path_length
+from ..world.moves import DX, DY, can_step, path_length
+from .base import Cell, Decision, PlannerBase, Status
+from .codes import MOVE, STUCK, UNREACHABLE, to_status
+from .follow import PathFollower
+from .kernel import Workspace
 from .optimal import GridSearch, _check_connectivity
-
-MOVE = 0
-STUCK = 1
-UNREACHABLE = 2
 
 ATTRACTIVE = ("quadratic", "conic")
 
@@ -36,7 +35,7 @@ ATTRACTIVE = ("quadratic", "conic")
 REPLAN = ("blocked", "always")
 
 
-class GreedyBestFirst:
+class GreedyBestFirst(PlannerBase):
     """Greedy best-first search from the robot to the goal on the knowledge.
 
     The search is :class:`~dplusplus.planners.optimal.GridSearch` in
@@ -60,17 +59,20 @@ class GreedyBestFirst:
         reachable.
     connectivity : {8, 4}
         Moves searched.
+
+    Decisions are ``Status.MOVE`` or ``Status.UNREACHABLE`` (no path on the
+    knowledge).
     """
 
     name = "greedy"
 
     def __init__(self, *, replan: str = "blocked", connectivity: int = 8):
         if replan not in REPLAN:
-            raise ValueError(f"replan must be one of {REPLAN}, got {replan!r}")
+            raise InputError(f"replan must be one of {REPLAN}, got {replan!r}")
         self.replan = replan
         self.connectivity = _check_connectivity(connectivity)
         self._search = GridSearch("greedy", connectivity=connectivity, allow_unknown=True)
-        self._follow = PathFollower()
+        self._follow = PathFollower(horizon="path", allow_unknown=True)
         self.goal: Cell = (0, 0)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
@@ -84,14 +86,15 @@ class GreedyBestFirst:
         if self.replan == "blocked":
             move = self._follow.next_move(knowledge, robot)
             if move is not None:
-                return Decision(move, "move", 0, 0, self.goal,
-                                float(path_length(self._follow.remaining())))
+                return Decision(move=move, waypoint=self.goal,
+                                plan_cost=float(path_length(self._follow.remaining())))
         path, expanded = self._search.search(knowledge, robot, self.goal)
         if path is None or len(path) < 2:
             self._follow.clear()
-            return Decision(None, "unreachable", expanded)
+            return Decision(move=None, status=Status.UNREACHABLE, closed=expanded)
         move = self._follow.start(path)
-        return Decision(move, "move", expanded, 0, self.goal, float(path_length(path)))
+        return Decision(move=move, closed=expanded, waypoint=self.goal,
+                        plan_cost=float(path_length(path)))
 
 
 # --------------------------------------------------------------------------
@@ -159,14 +162,14 @@ def apf_decide(knowledge, rx, ry, gx, gy, diagonal, k_att, k_rep, d0, conic, out
     return MOVE
 
 
-class PotentialField:
+class PotentialField(PlannerBase):
     """Artificial potential field navigation (Khatib 1986) on the grid.
 
     Each cycle the robot steps to its legal neighbour (no corner cutting,
     unknown cells free) of least potential U = attractive + repulsive, see
     :func:`potential`; only known obstacles repel.
 
-    The run ends with status ``"stuck"`` when
+    The run ends with ``Status.STUCK`` when
 
     * the robot is at a local minimum: no legal neighbour has a potential
       strictly lower than its own cell's; or
@@ -176,7 +179,8 @@ class PotentialField:
       revisits happen when newly seen obstacles raise the potential ahead, the
       classic APF oscillation in front of a trap or in a corridor.)
 
-    ``"unreachable"`` is returned only when the robot has no legal move.
+    ``Status.UNREACHABLE`` is returned only when the robot has no legal move;
+    every other decision is ``Status.MOVE``.
 
     Parameters
     ----------
@@ -204,13 +208,13 @@ class PotentialField:
                  max_revisits: int = 3, *, attractive: str = "quadratic",
                  connectivity: int = 8):
         if not k_att > 0 or not k_rep >= 0:
-            raise ValueError(f"need k_att > 0 and k_rep >= 0, got {k_att!r}, {k_rep!r}")
+            raise InputError(f"need k_att > 0 and k_rep >= 0, got {k_att!r}, {k_rep!r}")
         if not influence > 1:
-            raise ValueError(f"influence distance must be > 1 cell, got {influence!r}")
+            raise InputError(f"influence distance must be > 1 cell, got {influence!r}")
         if int(max_revisits) != max_revisits or max_revisits < 1:
-            raise ValueError(f"max_revisits must be an integer >= 1, got {max_revisits!r}")
+            raise InputError(f"max_revisits must be an integer >= 1, got {max_revisits!r}")
         if attractive not in ATTRACTIVE:
-            raise ValueError(f"attractive must be one of {ATTRACTIVE}, got {attractive!r}")
+            raise InputError(f"attractive must be one of {ATTRACTIVE}, got {attractive!r}")
         self.k_att = float(k_att)
         self.k_rep = float(k_rep)
         self.influence = float(influence)
@@ -230,12 +234,9 @@ class PotentialField:
         x, y = robot
         self.visits[y, x] += 1
         if self.visits[y, x] > self.max_revisits:
-            return Decision(None, "stuck", 0, 0, self.goal)
+            return Decision(move=None, status=Status.STUCK, waypoint=self.goal)
         out = self._out
         code = apf_decide(knowledge, x, y, self.goal[0], self.goal[1], self.connectivity == 8,
                           self.k_att, self.k_rep, self.influence, self.attractive == "conic", out)
-        if code == STUCK:
-            return Decision(None, "stuck", int(out[2]), 0, self.goal)
-        if code == UNREACHABLE:
-            return Decision(None, "unreachable", int(out[2]), 0, self.goal)
-        return Decision((int(out[0]), int(out[1])), "move", int(out[2]), 0, self.goal)
+        move = (int(out[0]), int(out[1])) if code == MOVE else None
+        return Decision(move=move, status=to_status(code), closed=int(out[2]), waypoint=self.goal)

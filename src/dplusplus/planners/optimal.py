@@ -11,10 +11,13 @@ import time
 
 import numpy as np
 
+from ..errors import InputError
 from ..world.grid import Grid
-from .base import Cell, Decision, PlanResult, Problem
-from .kernel import (MODE_ASTAR, MODE_DIJKSTRA, MODE_GREEDY, Workspace, build_codes, can_step,
-                     grid_search, next_gen, path_length, trace_path)
+from ..world.moves import path_length
+from .base import Cell, Decision, PlannerBase, PlanResult, Problem, Status
+from .follow import PathFollower
+from .kernel import (MODE_ASTAR, MODE_DIJKSTRA, MODE_GREEDY, Workspace, build_codes, grid_search,
+                     next_gen, trace_path)
 
 ALGOS = ("astar", "dijkstra", "greedy")
 _MODES = {"astar": MODE_ASTAR, "dijkstra": MODE_DIJKSTRA, "greedy": MODE_GREEDY}
@@ -22,7 +25,7 @@ _MODES = {"astar": MODE_ASTAR, "dijkstra": MODE_DIJKSTRA, "greedy": MODE_GREEDY}
 
 def _check_connectivity(connectivity: int) -> int:
     if connectivity not in (4, 8):
-        raise ValueError(f"connectivity must be 4 or 8, got {connectivity!r}")
+        raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
     return int(connectivity)
 
 
@@ -38,11 +41,14 @@ class GridSearch:
         8: orthogonal and diagonal moves (no corner cutting); 4: orthogonal only.
     allow_unknown : bool
         Whether UNKNOWN cells may be crossed (as nav2's ``allow_unknown``).
+
+    :meth:`plan` answers a :class:`PlanResult` with status ``Status.FOUND`` or
+    ``Status.UNREACHABLE``.
     """
 
     def __init__(self, algo: str = "astar", *, connectivity: int = 8, allow_unknown: bool = False):
         if algo not in ALGOS:
-            raise ValueError(f"algo must be one of {', '.join(ALGOS)}, got {algo!r}")
+            raise InputError(f"algo must be one of {', '.join(ALGOS)}, got {algo!r}")
         self.name = algo
         self.connectivity = _check_connectivity(connectivity)
         self.allow_unknown = bool(allow_unknown)
@@ -84,9 +90,9 @@ class GridSearch:
 
     def _result(self, problem: Problem, path: np.ndarray | None, expanded: int, dt: float) -> PlanResult:
         if path is None:
-            return PlanResult("unreachable", self.name, problem.start, problem.goal,
+            return PlanResult(Status.UNREACHABLE, self.name, problem.start, problem.goal,
                               np.empty((0, 2), dtype=np.int64), None, expanded, dt)
-        return PlanResult("found", self.name, problem.start, problem.goal,
+        return PlanResult(Status.FOUND, self.name, problem.start, problem.goal,
                           path, float(path_length(path)), expanded, dt)
 
     def plan(self, problem: Problem) -> PlanResult:
@@ -123,10 +129,13 @@ def plan(grid: Grid, start: Cell, goal: Cell, algo: str = "astar", *,
                       allow_unknown=allow_unknown).plan(Problem(grid, start, goal))
 
 
-class AStarReplan:
+class AStarReplan(PlannerBase):
     """Replanning A*: A* from the robot to the goal on what the robot knows,
     unknown cells assumed free, solved again every cycle; the robot takes the
     first step of the path.
+
+    Decisions are ``Status.MOVE`` or ``Status.UNREACHABLE`` (no path on the
+    knowledge).
     """
 
     name = "astar-replan"
@@ -144,47 +153,45 @@ class AStarReplan:
                changed: np.ndarray | None = None) -> Decision:
         path, expanded = self._search.search(knowledge, robot, self.goal)
         if path is None or len(path) < 2:
-            return Decision(None, "unreachable", expanded)
-        return Decision((int(path[1, 0]), int(path[1, 1])), "move", expanded, 0, self.goal,
-                        float(path_length(path)))
+            return Decision(move=None, status=Status.UNREACHABLE, closed=expanded)
+        return Decision(move=(int(path[1, 0]), int(path[1, 1])), closed=expanded,
+                        waypoint=self.goal, plan_cost=float(path_length(path)))
 
 
-class KnownMapPlanner:
+class KnownMapPlanner(PlannerBase):
     """Dijkstra or A* as the paper uses them: on the whole map, known in advance.
 
     The first :meth:`decide` plans the whole path (so the first-move latency
-    includes the whole search); later cycles follow it.  If a cell of the
-    path turns BLOCKED (a moving object), so that the next step is no longer
-    legal, it plans again from where it is.
+    includes the whole search); later cycles follow it.  When the next step
+    is no longer legal (its cell, or a corner of a diagonal, turned BLOCKED:
+    a moving object, or a cell felt on an unknown map), it plans again from
+    where it is; an object further along the path may be gone when the robot
+    gets there, so only the next step is checked.
     Run it with ``navigate(..., known_map=True)``.
+
+    Decisions are ``Status.MOVE`` or ``Status.UNREACHABLE``.
     """
 
     def __init__(self, algo: str = "astar", *, connectivity: int = 8):
         self._search = GridSearch(algo, connectivity=connectivity, allow_unknown=True)
         self.name = algo
         self.connectivity = self._search.connectivity
+        self._follow = PathFollower(horizon="step", allow_unknown=True)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
         self.goal = goal
-        self._path = np.empty((0, 2), dtype=np.int64)
-        self._i = 0  # index of the robot's cell on the path
+        self._follow.clear()
         self._search._ws = Workspace(Workspace.nodes_for(width, height))
 
     def decide(self, knowledge: np.ndarray, robot: Cell,
                changed: np.ndarray | None = None) -> Decision:
         expanded = 0
-        p, i = self._path, self._i
-        on_path = i + 1 < len(p) and tuple(p[i]) == tuple(robot)
-        # The next step must still be legal: its cell, and for a diagonal both
-        # corner cells, not BLOCKED (a moving object, or a cell felt on an
-        # unknown map; checking the cell alone let a diagonal cut a corner).
-        if not on_path or not can_step(knowledge, robot[0], robot[1], int(p[i + 1, 0]) - robot[0],
-                                       int(p[i + 1, 1]) - robot[1], True):
+        move = self._follow.next_move(knowledge, robot)
+        if move is None:
             path, expanded = self._search.search(knowledge, robot, self.goal)
             if path is None or len(path) < 2:
-                return Decision(None, "unreachable", expanded)
-            self._path, self._i = path, 0
-        self._i += 1
-        nxt = self._path[self._i]
-        return Decision((int(nxt[0]), int(nxt[1])), "move", expanded, 0, self.goal,
-                        float(path_length(self._path[self._i - 1:])))
+                # The path kept (if any) stays: after a wait it may be clear again.
+                return Decision(move=None, status=Status.UNREACHABLE, closed=expanded)
+            move = self._follow.start(path)
+        return Decision(move=move, closed=expanded, waypoint=self.goal,
+                        plan_cost=float(path_length(self._follow.remaining())))

@@ -21,11 +21,12 @@ a purely greedy agent.
   update h(s) := g(s_bar) + h(s_bar) - g(s) of every closed state.
 
 All three search the robot's knowledge with the freespace assumption (UNKNOWN
-cells are traversable) under the kernel's move rules
-(:func:`~dplusplus.planners.kernel.can_step`: no corner cutting).  In a static
-world the knowledge only ever gains obstacles, i.e. action costs only
-increase, so h-values that were admissible (and consistent) for the knowledge
-stay so, and they are admissible for the true map as well.  Every update
+cells are traversable) under the move rules
+(:func:`~dplusplus.world.moves.can_step`: no corner cutting); their decisions
+are ``Status.MOVE`` or ``Status.UNREACHABLE``.  In a static world the
+knowledge only ever gains obstacles, i.e. action costs only increase, so
+h-values that were admissible (and consistent) for the knowledge stay so, and
+they are admissible for the true map as well.  Every update
 below takes ``max(old, new)``: the papers prove the new value is never lower
 for a consistent h, and the ``max`` keeps that exact under floating-point
 rounding (two sums of 1 and sqrt(2) in a different order can differ by an
@@ -39,8 +40,8 @@ be expanded, leaving OPEN intact so the best OPEN state can be read, and
 :func:`lookahead_astar` is that search; it reuses the kernel's move rule,
 generation stamps and :class:`Workspace`.  Its OPEN list is a heap of
 (f, -g) pairs, so that equal f goes to the larger g as in A* with the usual
-tie-break: the kernel's heap compares f alone, and that left LSS-LRTA* and
-RTAA* about 5% more moves on random maps (measured, lookahead 7).
+tie-break: the kernel's heap compares f alone, and that leaves LSS-LRTA* and
+RTAA* more moves on random maps.
 """
 
 from __future__ import annotations
@@ -50,22 +51,21 @@ import math
 import numpy as np
 from numba import njit
 
-from ._local_search import PathFollower
-from .base import Cell, Decision
+from ..errors import InputError
+from .base import Cell, Decision, PlannerBase, Status
+from .codes import MOVE, UNREACHABLE
+from .follow import PathFollower
 from .kernel import (DX, DY, SQRT2, Workspace, heap_open_nodes, heap_pop, heap_push, can_step,
                      next_gen, octile, trace_path)
-
-MOVE = 0
-UNREACHABLE = 1
 
 INF = math.inf
 
 
 def _check(lookahead: int, connectivity: int) -> None:
     if int(lookahead) != lookahead or lookahead < 1:
-        raise ValueError(f"lookahead must be an integer >= 1, got {lookahead!r}")
+        raise InputError(f"lookahead must be an integer >= 1, got {lookahead!r}")
     if connectivity not in (4, 8):
-        raise ValueError(f"connectivity must be 4 or 8, got {connectivity!r}")
+        raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
 
 
 # --------------------------------------------------------------------------
@@ -400,7 +400,7 @@ def rtaa_update(h, g, closed, n_closed, best):
 # --------------------------------------------------------------------------
 # Planners
 # --------------------------------------------------------------------------
-class LRTAStar:
+class LRTAStar(PlannerBase):
     """Learning Real-Time A* (Korf 1990) on the robot's knowledge.
 
     Each cycle, for the robot's state s, every legal successor s' on the
@@ -458,12 +458,12 @@ class LRTAStar:
                            self.connectivity == 8, self.lookahead,
                            self._sx, self._sy, self._sg, self._sf, self._sc, self._sk, out)
         if code == UNREACHABLE:
-            return Decision(None, "unreachable", int(out[2]))
+            return Decision(move=None, status=Status.UNREACHABLE, closed=int(out[2]))
         move = (int(out[0]), int(out[1]))
-        return Decision(move, "move", int(out[2]), 0, move, None)
+        return Decision(move=move, closed=int(out[2]), waypoint=move)
 
 
-class _LocalSearchSpaceAgent:
+class _LocalSearchSpaceAgent(PlannerBase):
     """What LSS-LRTA* and RTAA* share: the lookahead A*, the path, the h map.
 
     Each search cycle: A* from the robot for ``lookahead`` expansions
@@ -486,7 +486,7 @@ class _LocalSearchSpaceAgent:
         self.connectivity = int(connectivity)
         self.goal: Cell = (0, 0)
         self.h = np.zeros((1, 1), dtype=np.float64)
-        self._follow = PathFollower()
+        self._follow = PathFollower(horizon="path", allow_unknown=True)
         self._target: Cell | None = None
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
@@ -512,7 +512,7 @@ class _LocalSearchSpaceAgent:
                changed: np.ndarray | None = None) -> Decision:
         move = self._follow.next_move(knowledge, robot)
         if move is not None:
-            return Decision(move, "move", 0, 0, self._target, None)
+            return Decision(move=move, waypoint=self._target)
 
         ws = self._ws
         w = knowledge.shape[1]
@@ -523,12 +523,12 @@ class _LocalSearchSpaceAgent:
             ws.g, ws.parent, ws.stamp, ws.hk, self._ht, ws.hn, ws.closed, gen)
         if best < 0:
             self._follow.clear()
-            return Decision(None, "unreachable", int(n_closed))
+            return Decision(move=None, status=Status.UNREACHABLE, closed=int(n_closed))
         # Node v is cell (v % w, v // w): trace_path with a window origin of (1, 1).
         move = self._follow.start(trace_path(ws.parent, best, 1, 1, w))
         self._target = (int(best % w), int(best // w))
         self._learn(knowledge, n_closed, best, n_open, gen)
-        return Decision(move, "move", int(n_closed), 0, self._target, None)
+        return Decision(move=move, closed=int(n_closed), waypoint=self._target)
 
 
 class LSSLRTAStar(_LocalSearchSpaceAgent):

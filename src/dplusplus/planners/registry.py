@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..errors import InputError
 from .base import Planner
 
 #: name -> (module, class, takes a lookahead, plans on a known map)
@@ -30,7 +31,7 @@ def make_planner(name: str, *, detective_range: int = 10, connectivity: int = 8,
                  lookahead: int | None = None, mark_old: str = "closed") -> Planner:
     """Build the planner called ``name`` (see :data:`PLANNERS`)."""
     if name not in PLANNERS:
-        raise ValueError(f"unknown planner {name!r}; known: {', '.join(PLANNERS)}")
+        raise InputError(f"unknown planner {name!r}; known: {', '.join(PLANNERS)}")
     import importlib
 
     module, cls, takes_lookahead, _ = PLANNERS[name]
