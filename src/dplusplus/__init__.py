@@ -9,28 +9,42 @@ Quick tour::
                        dpp.WindowSensor(10))           # unknown world, one cell per cycle
 
 Cells are ``(x, y)`` = (column, row), 0-based, origin at the top-left cell.
+
+The public names are loaded on first use (PEP 562, with ``lazy_loader``; the
+list is ``__init__.pyi``, which type checkers read), so that ``import
+dplusplus`` and the command line's help and input checks do not pay for
+importing numba and the planners.
 """
 
-__version__ = "0.1.0"
+from __future__ import annotations
 
-from . import _numba_cache  # noqa: F401  (must run before any kernel is defined)
+from typing import Any
 
-from .planners import (PLANNERS, AStarReplan, Decision, DPlusPlus, DStar, DStarLite,
-                       GreedyBestFirst, GridSearch, KnownMapPlanner, LRTAStar, LSSLRTAStar,
-                       PlanResult, Planner, PotentialField, Problem, RTAAStar, make_planner, plan)
-from .robot import DiffDrive, PointRobot
-from .sensing import Clearance, IRBeam, IRSensor, Knowledge, LineOfSightSensor, WindowSensor
-from .simulation.navigate import IllegalMoveError, NavResult, navigate
-from .simulation.scenarios import SCENARIOS, get_scenario
-from .simulation.world import MovingObject
-from .world.grid import BLOCKED, FREE, UNKNOWN, Grid, MapError
-from .world.io import load_map, save_map
+import lazy_loader as _lazy
 
-__all__ = [
-    "AStarReplan", "BLOCKED", "Clearance", "DPlusPlus", "DStar", "DStarLite", "Decision",
-    "DiffDrive", "FREE", "Grid", "GreedyBestFirst", "GridSearch", "IRBeam", "IRSensor",
-    "IllegalMoveError", "Knowledge", "KnownMapPlanner", "LRTAStar", "LSSLRTAStar",
-    "LineOfSightSensor", "MapError", "MovingObject", "NavResult", "PLANNERS", "PlanResult",
-    "Planner", "PointRobot", "PotentialField", "Problem", "RTAAStar", "SCENARIOS", "UNKNOWN",
-    "WindowSensor", "get_scenario", "load_map", "make_planner", "navigate", "plan", "save_map",
-]
+from . import _numba_cache
+
+# Before any kernel is defined: this package's kernels get their own cache folder.
+_numba_cache.install()
+
+# The names and the subpackages (``dplusplus.world``) are those of __init__.pyi.
+_lazy_getattr, __dir__, _names = _lazy.attach_stub(__name__, __file__)
+_SUBPACKAGES = {"bench", "planners", "robot", "sensing", "simulation", "visualisation", "world"}
+__all__ = [name for name in sorted(_names) if name not in _SUBPACKAGES]
+
+
+def _version() -> str:
+    """The installed distribution's version: the one place it is written is pyproject.toml."""
+    from importlib import metadata  # not at import: it takes longer than the rest of the CLI's set-up
+
+    try:
+        return metadata.version("dplusplus")
+    except metadata.PackageNotFoundError:  # a source tree on sys.path, not installed
+        return "0+unknown"
+
+
+def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        globals()["__version__"] = version = _version()
+        return version
+    return _lazy_getattr(name)

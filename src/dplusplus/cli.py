@@ -102,13 +102,14 @@ def _load(path: str, threshold: int = 128):
 
 def cmd_plan(a) -> int:
     from .planners.base import Problem
-    from .planners.optimal import GridSearch
-    from .simulation.warmup import warm_up
 
     grid = _load(a.map, a.threshold)
     problem = Problem(grid, a.start, a.goal)
+    from .planners.optimal import GridSearch  # after the input checks: this imports numba
+    from .simulation.warmup import warm_up
+
     planner = GridSearch(a.algo, connectivity=a.connectivity, allow_unknown=a.allow_unknown)
-    warm_up()
+    warm_up(planners=(a.algo,))
     r = planner.plan(problem)
     if a.json:
         print(json.dumps(r.to_json()))
@@ -135,7 +136,7 @@ def cmd_scen(a) -> int:
     check_scen_against_map(a.scen, problems, grid)
     chosen = [problems[i] for i in spread_evenly(len(problems), a.limit)]
     planner = GridSearch(a.algo)
-    warm_up()
+    warm_up(planners=(a.algo,))
     n_bad = n_unreach = 0
     max_diff = 0.0
     times = []
@@ -271,7 +272,7 @@ def cmd_demo(a) -> int:
     return EXIT_OK if all(r.status == "reached" for _, r, _ in rows) else EXIT_UNREACHABLE
 
 
-BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown")
+BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown", "startup")
 
 
 def cmd_bench(a) -> int:
@@ -380,7 +381,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("bench", help="speed benchmarks, printed side by side")
     sp.add_argument("suites", nargs="*", metavar="SUITE",
-                    help="core (default: the core figures), known, cycle, growth, unknown, or all")
+                    help="core (default: the core figures), known, cycle, growth, unknown, startup, "
+                    "or all")
     sp.add_argument("--quick", action="store_true", help="small sizes, a few seconds")
     sp.add_argument("--json", metavar="FILE", help="core: also write the figures as JSON")
     sp.add_argument("--out", default=None, metavar="DIR",
@@ -394,6 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from ._numba_cache import announcing
     from .world.grid import MapError
 
     try:
@@ -401,7 +404,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "bench":
             args.out_given = args.out is not None
             args.out = args.out or "bench-results"
-        return args.func(args)
+        with announcing():  # the first run after an install compiles: say so, once
+            return args.func(args)
     except (BadInput, MapError, ValueError) as e:
         print(f"dpp: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

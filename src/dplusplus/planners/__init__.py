@@ -2,17 +2,10 @@
 
 Every navigation planner implements :class:`~dplusplus.planners.base.Planner`;
 :func:`~dplusplus.planners.registry.make_planner` builds one by its CLI name.
+The names (listed in ``__init__.pyi``) are loaded on first use, so that reading
+the registry (the command line's choices) loads no kernel.
 """
 
-from .base import Decision, PlanResult, Planner, Problem
-from .dpp import DPlusPlus
-from .dstar import DStar
-from .dstar_lite import DStarLite
-from .local import GreedyBestFirst, PotentialField
-from .optimal import AStarReplan, GridSearch, KnownMapPlanner, plan
-from .realtime import LRTAStar, LSSLRTAStar, RTAAStar
-from .registry import PLANNERS, make_planner
+import lazy_loader as _lazy
 
-__all__ = ["AStarReplan", "DPlusPlus", "DStar", "DStarLite", "Decision", "GreedyBestFirst",
-           "GridSearch", "KnownMapPlanner", "LRTAStar", "LSSLRTAStar", "PLANNERS", "PlanResult",
-           "Planner", "PotentialField", "Problem", "RTAAStar", "make_planner", "plan"]
+__getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)

@@ -1,5 +1,9 @@
-"""The simulator: sense, decide, check, move."""
+"""The simulator: sense, decide, check, move.
 
-from .navigate import IllegalMoveError, NavResult, check_move, navigate
+The names (listed in ``__init__.pyi``) are loaded on first use, so that the
+shipped scenarios can be listed without loading the planners.
+"""
 
-__all__ = ["IllegalMoveError", "NavResult", "check_move", "navigate"]
+import lazy_loader as _lazy
+
+__getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)

@@ -1,0 +1,50 @@
+# The public names of the package, for type checkers; at run time they are
+# loaded on first use (``lazy_loader.attach_stub`` reads this file).
+from . import bench as bench
+from . import planners as planners
+from . import robot as robot
+from . import sensing as sensing
+from . import simulation as simulation
+from . import visualisation as visualisation
+from . import world as world
+from .planners import PLANNERS as PLANNERS
+from .planners import AStarReplan as AStarReplan
+from .planners import Decision as Decision
+from .planners import DPlusPlus as DPlusPlus
+from .planners import DStar as DStar
+from .planners import DStarLite as DStarLite
+from .planners import GreedyBestFirst as GreedyBestFirst
+from .planners import GridSearch as GridSearch
+from .planners import KnownMapPlanner as KnownMapPlanner
+from .planners import LRTAStar as LRTAStar
+from .planners import LSSLRTAStar as LSSLRTAStar
+from .planners import Planner as Planner
+from .planners import PlanResult as PlanResult
+from .planners import PotentialField as PotentialField
+from .planners import Problem as Problem
+from .planners import RTAAStar as RTAAStar
+from .planners import make_planner as make_planner
+from .planners import plan as plan
+from .robot import DiffDrive as DiffDrive
+from .robot import PointRobot as PointRobot
+from .sensing import Clearance as Clearance
+from .sensing import IRBeam as IRBeam
+from .sensing import IRSensor as IRSensor
+from .sensing import Knowledge as Knowledge
+from .sensing import LineOfSightSensor as LineOfSightSensor
+from .sensing import WindowSensor as WindowSensor
+from .simulation.navigate import IllegalMoveError as IllegalMoveError
+from .simulation.navigate import NavResult as NavResult
+from .simulation.navigate import navigate as navigate
+from .simulation.scenarios import SCENARIOS as SCENARIOS
+from .simulation.scenarios import get_scenario as get_scenario
+from .simulation.world import MovingObject as MovingObject
+from .world.grid import BLOCKED as BLOCKED
+from .world.grid import FREE as FREE
+from .world.grid import UNKNOWN as UNKNOWN
+from .world.grid import Grid as Grid
+from .world.grid import MapError as MapError
+from .world.io import load_map as load_map
+from .world.io import save_map as save_map
+
+__version__: str
