@@ -18,6 +18,13 @@ from dplusplus.cli import main
 from conftest import movingai_root
 
 
+def needs(*modules: str) -> None:
+    """Skip unless the benchmark peers are installed (the ``bench`` extra)."""
+    for name in modules:
+        pytest.importorskip(name, reason=f"the benchmark peer {name} is not installed "
+                            "(pip install -e .[bench])")
+
+
 @pytest.fixture
 def data_dir(monkeypatch):
     """The shared Moving AI folder, else the small copies in tests/data."""
@@ -43,6 +50,7 @@ def _files(tmp_path, suite, res):
 
 
 def test_known_quick(tmp_path, data_dir):
+    needs("pyastar2d", "scipy")
     res = known.run(BenchContext(quick=True, out_dir=tmp_path, progress=False))
     assert res.suite == "known" and res.rows
     maps = {r["map"] for r in res.rows}
@@ -92,6 +100,7 @@ def test_known_skips_without_data(tmp_path, monkeypatch):
 
 
 def test_known_helpers():
+    needs("scipy")
     assert known.spread_order(1) == [0]
     order = known.spread_order(20)
     assert order[0] == 19 and order[1] == 0 and sorted(order) == list(range(20))
@@ -104,6 +113,7 @@ def test_known_helpers():
 
 
 def test_pathfinding_runs_within_our_astar_rounds(monkeypatch):
+    needs("pyastar2d", "pathfinding")
     from dplusplus.world.io import load_map
     from dplusplus.world.movingai import read_scen
 
@@ -190,6 +200,7 @@ def test_growth_quick(tmp_path):
 
 
 def test_cli_bench_known_quick(tmp_path, data_dir):
+    needs("pyastar2d", "scipy")
     assert main(["bench", "known", "--quick", "--out", str(tmp_path)]) == 0
     for ext in ("json", "csv", "md"):
         assert (tmp_path / f"known.{ext}").is_file()

@@ -112,7 +112,9 @@ def nav_tasks() -> list[dict]:
 
 @needs_data
 def test_dask_local_cluster_matches_local_run(nav_tasks):
-    from dask.distributed import LocalCluster
+    distributed = pytest.importorskip("dask.distributed", reason="dask[distributed] is not installed "
+                                      "(pip install -e .[bench])")
+    LocalCluster = distributed.LocalCluster
 
     local = run_sweep(unknown.navigate_task, nav_tasks, workers=1, progress=False)
     # Loopback only, no dashboard: nothing listens on an outside address.

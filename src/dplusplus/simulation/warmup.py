@@ -193,3 +193,15 @@ def warm_up(again: bool = False, *, planners: Iterable[str] | None = None,
         if again or name not in _done:
             warmers[name]()
             _done.add(name)
+
+
+def warm_up_for(planner: object, sensor: object | None = None, *, clearance: bool = False,
+                again: bool = False) -> None:
+    """Warm what one navigation run uses: its planner's and sensor's kernels, found by their
+    ``name`` (a planner or sensor of another package has none here), and the clearance
+    layer's when ``clearance``.  ``again`` as for :func:`warm_up`."""
+    name = getattr(planner, "name", None)
+    sensor_name = getattr(sensor, "name", None)
+    warm_up(again,
+            planners=[name] if name in PLANNER_WARMERS else [],
+            sensors=[s for s in (sensor_name, "clearance" if clearance else None) if s in SENSOR_WARMERS])
