@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import hashlib
-import importlib.abc
-import importlib.machinery
 import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # importlib.abc alone costs more than the rest of ``import dplusplus``
+    from importlib.machinery import ModuleSpec
 
 ROOT = Path(__file__).resolve().parent
 NOTICE = "dpp: compiling dplusplus kernels (first run only, a few seconds)..."
@@ -41,6 +41,8 @@ _announced = False
 @functools.lru_cache(maxsize=1)
 def source_digest() -> str:
     """A hash of every Python source file of the package (paths and contents)."""
+    import hashlib
+
     digest = hashlib.sha256()
     for path in sorted(ROOT.rglob("*.py")):
         digest.update(path.relative_to(ROOT).as_posix().encode())
@@ -143,7 +145,7 @@ class _Loader:
     def __getattr__(self, name: str) -> Any:
         return getattr(self._loader, name)
 
-    def create_module(self, spec: importlib.machinery.ModuleSpec) -> Any:
+    def create_module(self, spec: ModuleSpec) -> Any:
         return self._loader.create_module(spec)
 
     def exec_module(self, module: Any) -> None:
@@ -155,8 +157,9 @@ class _Loader:
         configure()
 
 
-class _NumbaImportHook(importlib.abc.MetaPathFinder):
-    """Calls :func:`configure` as soon as numba is imported, by anyone."""
+class _NumbaImportHook:
+    """A meta path finder (duck-typed) that calls :func:`configure` as soon as numba is
+    imported, by anyone."""
 
     def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:
         if fullname != "numba":
