@@ -52,7 +52,9 @@ def source_digest() -> str:
 
 def cache_dir() -> Path:
     """The folder this package's kernels are cached in (it may not exist yet)."""
-    user = os.environ.get("NUMBA_CACHE_DIR")
+    # numba's setting once loaded (a program may set it), else the variable numba reads.
+    config = getattr(sys.modules.get("numba"), "config", None)
+    user = getattr(config, "CACHE_DIR", None) or os.environ.get("NUMBA_CACHE_DIR")
     if user:
         return Path(user) / f"dplusplus-{source_digest()}"
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
