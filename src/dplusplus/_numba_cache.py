@@ -12,7 +12,7 @@ user sets ``NUMBA_CACHE_DIR``.
 The folder is chosen by a cache locator (numba's own mechanism) that answers
 only for functions whose source lies inside this package; numba's global
 settings and every other library's kernels keep numba's defaults.  Importing
-:mod:`dplusplus` does not import numba (it costs a third of a second): the
+:mod:`dplusplus` does not import numba (a large part of a CLI run): the
 locator is registered the moment numba is imported, before any kernel of the
 package can be defined.
 """

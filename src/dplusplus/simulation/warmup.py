@@ -31,6 +31,7 @@ class _Observes(Protocol):
     def observe(self, world: Grid, knowledge: Knowledge, x: int, y: int,
                 heading_deg: float = 0.0, t: float = 0.0) -> np.ndarray: ...
 
+
 #: what has been warmed in this process
 _done: set[str] = set()
 
@@ -162,7 +163,7 @@ def warm_up(again: bool = False, *, planners: Iterable[str] | None = None,
     Parameters
     ----------
     again : bool
-        Run the tiny problems even if done before (about 0.6 ms for all):
+        Run the tiny problems even if done before (they are cheap):
         after a large memory write, this brings the planners' code and
         interpreter state back into the CPU caches, so that the next timing
         does not pay for the write (see
