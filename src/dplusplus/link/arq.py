@@ -1,0 +1,485 @@
+"""Stop-and-wait reliability for commands, newest-wins for reports (sans-I/O).
+
+:class:`HostLink` and :class:`RobotLink` are protocol state machines: they are
+fed received bytes and the current time, and they queue bytes to send
+(:meth:`_Endpoint.data_to_send`).  They never read a clock or touch a port, so
+the same code runs over a serial line, a socket, a pty, or a fake clock in a
+test.  The rules they follow are set out in ``docs/protocol.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+from typing import Callable, Optional
+
+from .framing import FrameDecoder, wire_length, wrap
+from .messages import (HEADER, NUM_RANGES, OVERHEAD, Ack, AckStatus, Cmd, FrameError, HostHello,
+                       Message, Ping, Pong, Report, RobotHello, VersionError, decode, encode)
+
+#: A quiet spell longer than this (s) without a valid frame counts as an outage.
+OUTAGE_AFTER = 1.0
+#: Cap on the host's exponentially backed-off retransmission timeout (s).
+MAX_RTO = 1.0
+
+
+class FakeClock:
+    """A clock for tests: time moves only when told to.
+
+    Parameters
+    ----------
+    start : float
+        The first reading.
+    """
+
+    def __init__(self, start: float = 0.0) -> None:
+        self.t = float(start)
+
+    def __call__(self) -> float:
+        return self.t
+
+    def advance(self, dt: float) -> None:
+        """Move time on by ``dt`` seconds (never back)."""
+        self.t += max(0.0, dt)
+
+    sleep = advance
+
+
+def next_seq(seq: int) -> int:
+    """The command seq after ``seq``: 1..255, wrapping past 0 (0 means "none yet")."""
+    return seq % 255 + 1
+
+
+def is_newer(seq: int, than: Optional[int]) -> bool:
+    """Serial-number order on a u8: ``seq`` is newer if 1-127 steps ahead of ``than``."""
+    return than is None or 1 <= (seq - than) % 256 <= 127
+
+
+def byte_time(baud: float) -> float:
+    """Seconds one byte takes on an 8N1 line (10 bit times)."""
+    return 10.0 / baud
+
+
+#: Wire bytes of the largest robot frame a reply may queue behind (a REPORT).
+_REPORT_WIRE = wire_length(OVERHEAD + Report.LAYOUT.size)
+_CMD_WIRE = wire_length(OVERHEAD + Cmd.LAYOUT.size)
+_ACK_WIRE = wire_length(OVERHEAD + Ack.LAYOUT.size)
+
+
+def ack_timeout(baud: float, margin: float = 0.05) -> float:
+    """The first retransmission timeout for a command.
+
+    The CMD out, the ACK back, and one REPORT the ACK may wait behind, at 10
+    bit times a byte, plus ``margin`` seconds for the robot to answer.
+    """
+    return (_CMD_WIRE + _ACK_WIRE + _REPORT_WIRE) * byte_time(baud) + margin
+
+
+@dataclass
+class LinkStats:
+    """Counters of one endpoint (JSON-ready via :meth:`as_dict`)."""
+
+    frames_sent: int = 0
+    frames_received: int = 0
+    retransmissions: int = 0
+    crc_errors: int = 0
+    bad_frames: int = 0
+    duplicates: int = 0
+    stale: int = 0
+    healed_acks: int = 0
+    garbage_bytes: int = 0
+    outages: int = 0
+    outage_s: float = 0.0
+
+    def as_dict(self) -> dict:
+        out = asdict(self)
+        out["outage_s"] = round(self.outage_s, 6)
+        return out
+
+
+# -- events a state machine hands to its owner ------------------------------------------
+
+@dataclass(frozen=True)
+class HelloReceived:
+    """The peer's HELLO arrived (host side: the robot's description)."""
+
+    hello: Message
+
+
+@dataclass(frozen=True)
+class CommandDone:
+    """Host side: command ``seq`` is settled with ``status`` (``healed``: learnt
+    from a REPORT because its ACK was lost)."""
+
+    seq: int
+    cmd: Cmd
+    status: AckStatus
+    healed: bool = False
+
+
+@dataclass(frozen=True)
+class CommandReceived:
+    """Robot side: command ``seq`` was new and the handler settled it as ``status``."""
+
+    seq: int
+    cmd: Cmd
+    status: AckStatus
+
+
+@dataclass(frozen=True)
+class ReportReceived:
+    """Host side: a REPORT newer than any before it."""
+
+    report: Report
+    seq: int
+
+
+@dataclass(frozen=True)
+class PongReceived:
+    """Host side: the answer to a PING."""
+
+    token: int
+
+
+Event = object
+
+
+class _Endpoint:
+    """What both ends share: the decoder, the counters, the outbox, outage tracking."""
+
+    def __init__(self, outage_after: float) -> None:
+        self.stats = LinkStats()
+        self.outage_after = outage_after
+        self._decoder = FrameDecoder()
+        self._rejected_bytes = 0
+        self._out = bytearray()
+        self._t0: Optional[float] = None
+        self._last_rx: Optional[float] = None
+        self.peer_seq: Optional[int] = None          # header seq of the newest valid frame
+
+    # outbox
+    def data_to_send(self) -> bytes:
+        """Take the bytes queued for the line (and clear the queue)."""
+        data = bytes(self._out)
+        self._out.clear()
+        return data
+
+    def _send(self, msg: Message, seq: int, ack: int) -> None:
+        self._out += wrap(encode(msg, seq, ack))
+        self.stats.frames_sent += 1
+
+    # time
+    def _touch(self, now: float) -> None:
+        if self._t0 is None:
+            self._t0 = now
+
+    def silence(self, now: float) -> float:
+        """Seconds since the last valid frame (or since this endpoint first ran)."""
+        self._touch(now)
+        return now - (self._last_rx if self._last_rx is not None else self._t0)
+
+    def _heard(self, now: float) -> None:
+        gap = self.silence(now)
+        if gap > self.outage_after:
+            self.stats.outages += 1
+            self.stats.outage_s += gap
+        self._last_rx = now
+
+    def stats_at(self, now: float) -> LinkStats:
+        """The counters, counting a silence still going on at ``now`` as an outage."""
+        out = replace(self.stats)
+        gap = self.silence(now)
+        if gap > self.outage_after:
+            out.outages += 1
+            out.outage_s += gap
+        return out
+
+    # input
+    def poll(self, now: float) -> list[Event]:
+        """Let timers fire at ``now``; returns the events that causes."""
+        self._touch(now)
+        return []
+
+    def receive(self, data: bytes, now: float) -> list[Event]:
+        """Take bytes from the line at time ``now``.
+
+        Returns
+        -------
+        list
+            Events, oldest first.  Bad frames are counted and dropped.
+
+        Raises
+        ------
+        VersionError
+            Host side: the robot's HELLO names another protocol version.
+        """
+        self._touch(now)
+        events: list[Event] = []
+        for frame in self._decoder.feed(data):
+            try:
+                msg, seq, ack = decode(frame)
+            except VersionError as exc:
+                self._heard(now)
+                self.stats.frames_received += 1
+                events += self._on_version(exc)
+                continue
+            except FrameError as exc:
+                if exc.reason == "crc":
+                    self.stats.crc_errors += 1
+                else:
+                    self.stats.bad_frames += 1
+                self._rejected_bytes += len(frame) + 1    # its stuffed length
+                continue
+            self._heard(now)
+            self.stats.frames_received += 1
+            events += self._handle(msg, seq, ack, now)
+        self.stats.garbage_bytes = self._decoder.garbage_bytes + self._rejected_bytes
+        return events
+
+    def _on_version(self, exc: VersionError) -> list[Event]:
+        raise NotImplementedError
+
+    def _handle(self, msg: Message, seq: int, ack: int, now: float) -> list[Event]:
+        raise NotImplementedError
+
+
+class HostLink(_Endpoint):
+    """The host's side: HELLO, then one command at a time until its ACK.
+
+    Parameters
+    ----------
+    baud : float
+        Line speed; the first retransmission timeout is :func:`ack_timeout`.
+    margin : float
+        Seconds added to the wire time for the robot to answer.
+    backoff : float
+        Each retransmission multiplies the timeout by this ...
+    max_rto : float
+        ... up to this many seconds (or the first timeout, if longer).
+    keepalive : float or None
+        Send a PING when nothing was sent for this long (feeds the robot's
+        watchdog while no command is pending).
+    outage_after : float
+        Silence (s) that counts as an outage.
+    """
+
+    def __init__(self, baud: float = 9600, *, margin: float = 0.05, backoff: float = 2.0,
+                 max_rto: float = MAX_RTO, keepalive: Optional[float] = None,
+                 outage_after: float = OUTAGE_AFTER) -> None:
+        super().__init__(outage_after)
+        self.rto0 = ack_timeout(baud, margin)
+        self.backoff = backoff
+        self.max_rto = max(max_rto, self.rto0)
+        self.keepalive = keepalive
+        self.robot_hello: Optional[RobotHello] = None
+        self.latest_report: Optional[Report] = None
+        self.latest_report_at: Optional[float] = None
+        self.log: list[tuple[int, Cmd, AckStatus]] = []
+        self._next = 1
+        self._pending: Optional[tuple[int, Message]] = None     # (seq, CMD) or (0, HELLO)
+        self._deadline = 0.0
+        self._rto = self.rto0
+        self._last_tx = None
+        self._report_seq: Optional[int] = None
+        self._ping_token = 0
+
+    @property
+    def ready(self) -> bool:
+        """True once the robot's HELLO has been received."""
+        return self.robot_hello is not None
+
+    @property
+    def pending(self) -> Optional[int]:
+        """The seq of the command awaiting its ACK (0 for a HELLO), or None."""
+        return None if self._pending is None else self._pending[0]
+
+    def _ack_byte(self) -> int:
+        return self.peer_seq or 0
+
+    def _transmit(self, now: float) -> None:
+        seq, msg = self._pending
+        self._send(msg, seq, self._ack_byte())
+        self._last_tx = now
+
+    def _arm(self, now: float, msg: Message, seq: int) -> None:
+        self._pending = (seq, msg)
+        self._rto = self.rto0
+        self._deadline = now + self._rto
+        self._transmit(now)
+
+    def hello(self, now: float) -> None:
+        """Open the session: send HELLO until the robot's HELLO answers."""
+        self._touch(now)
+        if self._pending is not None and self._pending[0] != 0:
+            raise RuntimeError("HELLO while a command awaits its ACK")
+        self.robot_hello = None
+        self._arm(now, HostHello(), 0)
+
+    def send_command(self, cmd: Cmd, now: float) -> int:
+        """Send ``cmd``; it is resent by :meth:`poll` until settled.
+
+        Returns
+        -------
+        int
+            Its seq; a :class:`CommandDone` with it follows.
+        """
+        self._touch(now)
+        if not self.ready:
+            raise RuntimeError("send_command before the robot's HELLO")
+        if self._pending is not None:
+            raise RuntimeError(f"command {self._pending[0]} still awaits its ACK")
+        seq = self._next
+        self._arm(now, cmd, seq)
+        return seq
+
+    def ping(self, now: float) -> int:
+        """Send one PING (not retransmitted); returns its token."""
+        self._touch(now)
+        self._ping_token = (self._ping_token + 1) & 0xFFFF
+        self._send(Ping(self._ping_token), 0, self._ack_byte())
+        self._last_tx = now
+        return self._ping_token
+
+    def next_deadline(self) -> Optional[float]:
+        """When :meth:`poll` next has something to do (None: nothing timed)."""
+        times = []
+        if self._pending is not None:
+            times.append(self._deadline)
+        if self.keepalive is not None and self._last_tx is not None:
+            times.append(self._last_tx + self.keepalive)
+        return min(times) if times else None
+
+    def poll(self, now: float) -> list[Event]:
+        """Retransmit a command whose timeout ran out; send a keep-alive PING."""
+        self._touch(now)
+        if self._pending is not None and now >= self._deadline:
+            self.stats.retransmissions += 1
+            self._rto = min(self._rto * self.backoff, self.max_rto)
+            self._deadline = now + self._rto
+            self._transmit(now)
+        elif (self.keepalive is not None and self._last_tx is not None
+              and now - self._last_tx >= self.keepalive):
+            self.ping(now)
+        return []
+
+    def _settle(self, status: AckStatus, healed: bool) -> list[Event]:
+        seq, cmd = self._pending
+        self._pending = None
+        self._next = next_seq(seq)
+        self.log.append((seq, cmd, status))
+        if healed:
+            self.stats.healed_acks += 1
+        return [CommandDone(seq, cmd, status, healed)]
+
+    def _on_version(self, exc: VersionError) -> list[Event]:
+        self._pending = None
+        raise exc
+
+    def _handle(self, msg: Message, seq: int, ack: int, now: float) -> list[Event]:
+        if isinstance(msg, RobotHello):
+            self.peer_seq = seq
+            if self._pending is not None and self._pending[0] == 0:
+                self._pending = None
+                self.robot_hello = msg
+                self._next = next_seq(ack)        # ack = the robot's last executed seq
+                self._report_seq = seq
+                return [HelloReceived(msg)]
+            self.stats.duplicates += 1
+            return []
+        if isinstance(msg, Ack):
+            self.peer_seq = seq
+            if (self._pending is not None and self._pending[0] != 0
+                    and msg.cmd_seq == self._pending[0]):
+                if msg.status == AckStatus.BUSY:
+                    # Not consumed: the same seq goes again when the timer runs out.
+                    self._deadline = now + self._rto
+                    return []
+                return self._settle(msg.status, healed=False)
+            self.stats.duplicates += 1
+            return []
+        if isinstance(msg, Report):
+            if not is_newer(seq, self._report_seq):
+                if seq == self._report_seq:
+                    self.stats.duplicates += 1
+                else:
+                    self.stats.stale += 1
+                return []
+            self.peer_seq = seq
+            self._report_seq = seq
+            self.latest_report = msg
+            self.latest_report_at = now
+            events: list[Event] = [ReportReceived(msg, seq)]
+            if (self._pending is not None and self._pending[0] != 0
+                    and msg.last_cmd_seq == self._pending[0]):
+                events += self._settle(msg.last_status, healed=True)
+            return events
+        if isinstance(msg, Pong):
+            return [PongReceived(msg.token)]
+        self.stats.bad_frames += 1            # a host-to-robot message coming back
+        return []
+
+
+CommandHandler = Callable[[Cmd, int], AckStatus]
+
+
+class RobotLink(_Endpoint):
+    """The robot's side: answer HELLO and PING, execute each command seq once.
+
+    Parameters
+    ----------
+    hello : RobotHello
+        What the robot says about itself.
+    on_command : callable
+        ``on_command(cmd, seq) -> AckStatus``, called once per new seq.
+        Returning ``BUSY`` leaves the seq unconsumed (the host resends it).
+    outage_after : float
+        Silence (s) that counts as an outage.
+    """
+
+    def __init__(self, hello: RobotHello, on_command: CommandHandler, *,
+                 outage_after: float = OUTAGE_AFTER) -> None:
+        super().__init__(outage_after)
+        self.hello = hello
+        self.on_command = on_command
+        self.last_seq = 0
+        self.last_status = AckStatus.OK
+        self._tx = 0
+
+    def _send_robot(self, msg: Message) -> None:
+        self._tx = (self._tx + 1) & 0xFF
+        self._send(msg, self._tx, self.last_seq)
+
+    def send_report(self, report: Report) -> None:
+        """Queue a REPORT; its last-command fields are set from the link's state."""
+        self._send_robot(replace(report, last_cmd_seq=self.last_seq, last_status=self.last_status))
+
+    def _on_version(self, exc: VersionError) -> list[Event]:
+        self._send_robot(self.hello)          # let the host see our version and refuse
+        return []
+
+    def _handle(self, msg: Message, seq: int, ack: int, now: float) -> list[Event]:
+        if isinstance(msg, HostHello):
+            self._send_robot(self.hello)
+            return [HelloReceived(msg)]
+        if isinstance(msg, Cmd):
+            if seq == self.last_seq and seq != 0:
+                self.stats.duplicates += 1
+                self._send_robot(Ack(seq, self.last_status))
+                return []
+            if seq != next_seq(self.last_seq):
+                self.stats.stale += 1             # an old copy overtaken by newer commands
+                return []
+            status = AckStatus(self.on_command(msg, seq))
+            if status != AckStatus.BUSY:
+                self.last_seq, self.last_status = seq, status
+            self._send_robot(Ack(seq, status))
+            return [CommandReceived(seq, msg, status)]
+        if isinstance(msg, Ping):
+            self._send_robot(Pong(msg.token))
+            return []
+        self.stats.bad_frames += 1            # a robot-to-host message coming back
+        return []
+
+
+__all__ = ["AckStatus", "CommandDone", "CommandReceived", "FakeClock", "HEADER", "HelloReceived",
+           "HostLink", "LinkStats", "MAX_RTO", "NUM_RANGES", "OUTAGE_AFTER", "PongReceived",
+           "ReportReceived", "RobotLink", "ack_timeout", "byte_time", "is_newer", "next_seq"]

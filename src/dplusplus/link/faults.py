@@ -1,0 +1,215 @@
+"""A seeded fault layer for one direction of a link: byte drops, bit flips,
+duplicated frames, delays and outages.
+
+It sits between any two endpoints: bytes go in with :meth:`FaultLayer.push`
+and come out, possibly damaged and later, from :meth:`FaultLayer.pull`.  The
+order of bytes is kept, as on a serial line; a delay holds back a frame and
+everything after it.  :class:`FaultyLink` pairs two layers, one per direction.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Optional
+
+from ..errors import InputError
+
+_KEYS = ("drop", "flip", "dup", "delay", "outage")
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """What to inject.
+
+    Attributes
+    ----------
+    drop : float
+        Probability that a byte is lost.
+    flip : float
+        Probability that a byte has one of its bits flipped.
+    dup : float
+        Probability that a frame (a run of bytes up to a 0x00) is sent twice.
+    delay : float
+        Extra latency per frame, uniform in [0, delay] seconds.
+    outages : tuple of (start_s, duration_s)
+        Spans, measured from the layer's start, in which every byte is lost.
+    """
+
+    drop: float = 0.0
+    flip: float = 0.0
+    dup: float = 0.0
+    delay: float = 0.0
+    outages: tuple[tuple[float, float], ...] = field(default_factory=tuple)
+
+    @classmethod
+    def parse(cls, text: str) -> FaultSpec:
+        """Parse ``drop=0.1,flip=0.01,dup=0.02,delay=0.05,outage=3@20``.
+
+        ``outage=D@T`` is a D-second outage starting T seconds in; it may be
+        given more than once.  An empty string (or ``none``) means no faults.
+
+        Raises
+        ------
+        InputError
+            One line naming the part that does not parse.
+        """
+        values: dict = {}
+        outages: list[tuple[float, float]] = []
+        text = text.strip()
+        if text.lower() in ("", "none"):
+            return cls()
+        for part in text.split(","):
+            key, eq, value = part.strip().partition("=")
+            key = key.strip().lower()
+            if not eq or key not in _KEYS:
+                raise InputError(f"--faults: {part.strip()!r} is not one of "
+                                 f"{', '.join(k + '=' for k in _KEYS)} (e.g. drop=0.1,outage=3@20)")
+            if key == "outage":
+                dur, at, start = value.partition("@")
+                if not at:
+                    raise InputError(f"--faults: outage={value} must be DURATION@START, e.g. 3@20")
+                d, t = _number(dur, "outage duration"), _number(start, "outage start")
+                outages.append((t, d))
+                continue
+            if key in values:
+                raise InputError(f"--faults: {key}= is given twice")
+            x = _number(value, key)
+            if key != "delay" and x > 1:
+                raise InputError(f"--faults: {key}={value} is a probability, it must be in [0, 1]")
+            values[key] = x
+        return cls(outages=tuple(outages), **values)
+
+    def __str__(self) -> str:
+        parts = [f"{k}={getattr(self, k):g}" for k in ("drop", "flip", "dup", "delay")
+                 if getattr(self, k)]
+        parts += [f"outage={d:g}@{t:g}" for t, d in self.outages]
+        return ",".join(parts) or "none"
+
+    @property
+    def clean(self) -> bool:
+        """True when nothing is injected."""
+        return not (self.drop or self.flip or self.dup or self.delay or self.outages)
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise InputError(f"--faults: {what} {text.strip()!r} is not a number") from None
+    if not math.isfinite(x) or x < 0:
+        raise InputError(f"--faults: {what} {text.strip()!r} must be a finite number >= 0")
+    return x
+
+
+@dataclass
+class FaultCounts:
+    """What a layer did."""
+
+    bytes_in: int = 0
+    bytes_out: int = 0
+    bytes_dropped: int = 0
+    bits_flipped: int = 0
+    frames_duplicated: int = 0
+    bytes_lost_in_outage: int = 0
+
+
+class FaultLayer:
+    """One direction of a faulty line.
+
+    Parameters
+    ----------
+    spec : FaultSpec or str
+        The faults (a string is parsed with :meth:`FaultSpec.parse`).
+    seed : int or str
+        Seeds the layer's own random generator: the same seed, the same faults.
+    start : float
+        The clock reading that outages are measured from.
+    baud : float, optional
+        If given, the layer also models the line's speed: a byte takes 10 bit
+        times, one after another (for runs on a fake clock).
+    """
+
+    def __init__(self, spec: FaultSpec | str = FaultSpec(), seed: int | str = 0, *,
+                 start: float = 0.0, baud: Optional[float] = None) -> None:
+        self.spec = FaultSpec.parse(spec) if isinstance(spec, str) else spec
+        self.rng = random.Random(f"faults:{seed}")
+        self.start = start
+        self.byte_s = 10.0 / baud if baud else 0.0
+        self.counts = FaultCounts()
+        self._queue: deque[tuple[float, bytes]] = deque()
+        self._free = start              # when the line (or the FIFO) is next free
+
+    def in_outage(self, now: float) -> bool:
+        """True while an outage of the spec is on."""
+        t = now - self.start
+        return any(s <= t < s + d for s, d in self.spec.outages)
+
+    def _damage(self, seg: bytes) -> bytes:
+        spec, rng = self.spec, self.rng
+        if not (spec.drop or spec.flip):
+            return seg
+        out = bytearray()
+        for b in seg:
+            if spec.drop and rng.random() < spec.drop:
+                self.counts.bytes_dropped += 1
+                continue
+            if spec.flip and rng.random() < spec.flip:
+                b ^= 1 << rng.randrange(8)
+                self.counts.bits_flipped += 1
+            out.append(b)
+        return bytes(out)
+
+    def push(self, data: bytes, now: float) -> None:
+        """Send ``data`` into the line at time ``now``."""
+        if not data:
+            return
+        self.counts.bytes_in += len(data)
+        if self.in_outage(now):
+            self.counts.bytes_lost_in_outage += len(data)
+            return
+        segments, begin = [], 0
+        for i, b in enumerate(data):
+            if b == 0:
+                if i + 1 > begin:
+                    segments.append(data[begin:i + 1])
+                begin = i + 1
+        if begin < len(data):
+            segments.append(data[begin:])
+        for seg in segments:
+            copies = 2 if self.spec.dup and self.rng.random() < self.spec.dup else 1
+            self.counts.frames_duplicated += copies - 1
+            for _ in range(copies):
+                piece = self._damage(bytes(seg))
+                due = now + (self.rng.uniform(0.0, self.spec.delay) if self.spec.delay else 0.0)
+                due = max(due, self._free) + len(piece) * self.byte_s
+                self._free = due
+                if piece:
+                    self._queue.append((due, piece))
+
+    def pull(self, now: float) -> bytes:
+        """The bytes that have come out of the line by ``now``."""
+        out = bytearray()
+        while self._queue and self._queue[0][0] <= now:
+            out += self._queue.popleft()[1]
+        self.counts.bytes_out += len(out)
+        return bytes(out)
+
+    def next_due(self) -> Optional[float]:
+        """When the next bytes come out (None: nothing in flight)."""
+        return self._queue[0][0] if self._queue else None
+
+
+class FaultyLink:
+    """Both directions between endpoints A and B, each with its own seeded layer."""
+
+    def __init__(self, spec: FaultSpec | str = FaultSpec(), seed: int = 0, *,
+                 start: float = 0.0, baud: Optional[float] = None) -> None:
+        self.a_to_b = FaultLayer(spec, f"{seed}:ab", start=start, baud=baud)
+        self.b_to_a = FaultLayer(spec, f"{seed}:ba", start=start, baud=baud)
+
+    def next_due(self) -> Optional[float]:
+        times = [t for t in (self.a_to_b.next_due(), self.b_to_a.next_due()) if t is not None]
+        return min(times) if times else None

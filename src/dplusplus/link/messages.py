@@ -1,0 +1,390 @@
+"""The link's messages: fixed little-endian layouts, one frozen dataclass each.
+
+A frame is ``type u8 | seq u8 | ack u8 | payload | crc16 u16 LE``; the CRC
+(:func:`~dplusplus.link.framing.crc16`) covers everything before it.  Types with
+the high bit set travel from the robot to the host.  ``docs/protocol.md``
+gives every layout byte by byte; the ``struct`` formats below are the
+reference it is checked against.
+
+:func:`decode` either returns exactly the message that was encoded or raises
+:class:`FrameError`: a bad CRC, an unknown type, a wrong payload length or an
+out-of-range enum field never becomes a message.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import ClassVar, Union
+
+from ..errors import InputError
+from .framing import MAX_FRAME, crc16
+
+#: Protocol version carried in both HELLOs; a peer with another version is refused.
+PROTOCOL_VERSION = 1
+#: Range slots in every REPORT (the paper's robot has six IR rangers).
+NUM_RANGES = 6
+
+HEADER = struct.Struct("<BBB")
+CRC = struct.Struct("<H")
+#: Header plus CRC: the smallest frame.
+OVERHEAD = HEADER.size + CRC.size
+
+
+class LinkError(Exception):
+    """Something on the link went wrong (a bad frame, a lost link)."""
+
+
+class FrameError(LinkError):
+    """A frame that does not decode into a message.
+
+    Parameters
+    ----------
+    reason : str
+        ``"crc"``, ``"type"``, ``"length"`` or ``"field"``.
+    detail : str
+        One line for a log.
+    """
+
+    def __init__(self, reason: str, detail: str) -> None:
+        super().__init__(f"{reason}: {detail}")
+        self.reason = reason
+
+
+class VersionError(LinkError, InputError):
+    """The peer's HELLO names a protocol version this side does not speak."""
+
+    def __init__(self, version: int) -> None:
+        super().__init__(f"the robot speaks link protocol version {version}; "
+                         f"this host speaks version {PROTOCOL_VERSION}")
+        self.version = version
+
+
+class MsgType(IntEnum):
+    """The frame's first byte.  0x80 set: robot to host."""
+
+    HOST_HELLO = 0x01
+    CMD = 0x02
+    PING = 0x03
+    ROBOT_HELLO = 0x81
+    ACK = 0x82
+    REPORT = 0x83
+    PONG = 0x84
+
+
+class Op(IntEnum):
+    """What a CMD asks for."""
+
+    STOP = 0
+    FORWARD = 1
+    LEFT = 2
+    RIGHT = 3
+
+
+class AckStatus(IntEnum):
+    """What the robot did with a command (see ``docs/protocol.md``).
+
+    ``BUSY`` does not consume the command's seq: the host sends the same seq
+    again later.  Every other status consumes it.
+    """
+
+    OK = 0
+    BUSY = 1
+    REFUSED = 2
+    BUMPED = 3
+    ESTOP = 4
+
+
+class RobotState(IntEnum):
+    """The robot's motion state in a REPORT."""
+
+    IDLE = 0
+    MOVING = 1
+    TURNING = 2
+    STOPPED = 3
+
+
+class Heading(IntEnum):
+    """Cardinal heading: 0 = north (towards row 0), clockwise."""
+
+    N = 0
+    E = 1
+    S = 2
+    W = 3
+
+
+def _enum(kind: type[IntEnum], value: int, name: str) -> IntEnum:
+    try:
+        return kind(value)
+    except ValueError:
+        raise FrameError("field", f"{name}={value} is not a {kind.__name__}") from None
+
+
+def _exact(payload: bytes, layout: struct.Struct, name: str) -> tuple:
+    if len(payload) != layout.size:
+        raise FrameError("length", f"{name} payload has {len(payload)} bytes, not {layout.size}")
+    return layout.unpack(payload)
+
+
+def _pack(layout: struct.Struct, name: str, *values: int) -> bytes:
+    try:
+        return layout.pack(*values)
+    except struct.error as exc:
+        raise ValueError(f"{name}: a field is out of range ({exc})") from None
+
+
+@dataclass(frozen=True)
+class HostHello:
+    """Host to robot: opens (or reopens) a session.  Payload ``version u8``."""
+
+    version: int = PROTOCOL_VERSION
+    TYPE: ClassVar[MsgType] = MsgType.HOST_HELLO
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<B")
+
+    def pack(self) -> bytes:
+        return _pack(self.LAYOUT, "HostHello", self.version)
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> HostHello:
+        if payload[:1] and payload[0] != PROTOCOL_VERSION:
+            raise VersionError(payload[0])
+        (version,) = _exact(payload, cls.LAYOUT, "HostHello")
+        return cls(version)
+
+
+@dataclass(frozen=True)
+class Cmd:
+    """Host to robot: one motion command.  Payload ``op u8 | count u8``.
+
+    ``count`` repeats the motion (cells forward, quarter turns); STOP ignores it.
+    The frame's ``seq`` is the command's sequence number.
+    """
+
+    op: Op
+    count: int = 1
+    TYPE: ClassVar[MsgType] = MsgType.CMD
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<BB")
+
+    def pack(self) -> bytes:
+        return _pack(self.LAYOUT, "Cmd", int(self.op), self.count)
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> Cmd:
+        op, count = _exact(payload, cls.LAYOUT, "Cmd")
+        return cls(_enum(Op, op, "op"), count)
+
+
+@dataclass(frozen=True)
+class Ping:
+    """Host to robot: are you there?  Payload ``token u16``, echoed by PONG."""
+
+    token: int = 0
+    TYPE: ClassVar[MsgType] = MsgType.PING
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<H")
+
+    def pack(self) -> bytes:
+        return _pack(self.LAYOUT, "Ping", self.token)
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> Ping:
+        return cls(*_exact(payload, cls.LAYOUT, "Ping"))
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """One ranger's mounting: angle in degrees (0 = ahead, positive = to the left)
+    and its usable range in millimetres."""
+
+    angle_deg: int
+    min_mm: int
+    max_mm: int
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<hHH")
+
+
+@dataclass(frozen=True)
+class RobotHello:
+    """Robot to host: its protocol version, cell size and rangers.
+
+    Payload ``version u8 | cell_mm u16 | n u8`` then ``n`` times
+    ``angle_deg i16 | min_mm u16 | max_mm u16`` (0 <= n <= 6).  The frame's
+    ``ack`` is the seq of the last command the robot executed (0 = none), from
+    which the host numbers its next command.
+    """
+
+    cell_mm: int
+    sensors: tuple[SensorSpec, ...] = ()
+    version: int = PROTOCOL_VERSION
+    TYPE: ClassVar[MsgType] = MsgType.ROBOT_HELLO
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<BHB")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sensors", tuple(self.sensors))
+        if len(self.sensors) > NUM_RANGES:
+            raise ValueError(f"RobotHello: at most {NUM_RANGES} sensors, not {len(self.sensors)}")
+
+    def pack(self) -> bytes:
+        head = _pack(self.LAYOUT, "RobotHello", self.version, self.cell_mm, len(self.sensors))
+        return head + b"".join(_pack(SensorSpec.LAYOUT, "SensorSpec", s.angle_deg, s.min_mm,
+                                     s.max_mm) for s in self.sensors)
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> RobotHello:
+        if payload[:1] and payload[0] != PROTOCOL_VERSION:
+            raise VersionError(payload[0])
+        if len(payload) < cls.LAYOUT.size:
+            raise FrameError("length", f"RobotHello payload has {len(payload)} bytes")
+        version, cell_mm, n = cls.LAYOUT.unpack_from(payload)
+        if n > NUM_RANGES:
+            raise FrameError("field", f"RobotHello has {n} sensors (at most {NUM_RANGES})")
+        want = cls.LAYOUT.size + n * SensorSpec.LAYOUT.size
+        if len(payload) != want:
+            raise FrameError("length", f"RobotHello payload has {len(payload)} bytes, not {want}")
+        sensors = tuple(SensorSpec(*SensorSpec.LAYOUT.unpack_from(payload, cls.LAYOUT.size + 6 * i))
+                        for i in range(n))
+        return cls(cell_mm, sensors, version)
+
+
+@dataclass(frozen=True)
+class Ack:
+    """Robot to host: the fate of command ``cmd_seq``.  Payload ``cmd_seq u8 | status u8``."""
+
+    cmd_seq: int
+    status: AckStatus = AckStatus.OK
+    TYPE: ClassVar[MsgType] = MsgType.ACK
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<BB")
+
+    def pack(self) -> bytes:
+        return _pack(self.LAYOUT, "Ack", self.cmd_seq, int(self.status))
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> Ack:
+        seq, status = _exact(payload, cls.LAYOUT, "Ack")
+        return cls(seq, _enum(AckStatus, status, "status"))
+
+
+@dataclass(frozen=True)
+class Report:
+    """Robot to host: what the robot is doing and what its sensors see.
+
+    Payload (33 bytes) ``state u8 | flags u8 | last_cmd_seq u8 | last_status u8 |
+    x i16 | y i16 | heading u8 | enc_left i32 | enc_right i32 | yaw_cdeg i32 |
+    ranges 6 x u16``.  ``flags`` bit 0 is the proximity flag; the other bits
+    are sent as 0 and must be 0.  ``yaw_cdeg`` is the gyro's integrated yaw in
+    hundredths of a degree since power-up (counter-clockwise positive, not
+    wrapped).  A range of 0 means nothing in range.
+    """
+
+    state: RobotState = RobotState.IDLE
+    x: int = 0
+    y: int = 0
+    heading: Heading = Heading.N
+    enc_left: int = 0
+    enc_right: int = 0
+    yaw_cdeg: int = 0
+    ranges: tuple[int, ...] = (0,) * NUM_RANGES
+    proximity: bool = False
+    last_cmd_seq: int = 0
+    last_status: AckStatus = AckStatus.OK
+    TYPE: ClassVar[MsgType] = MsgType.REPORT
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<BBBBhhBiii6H")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "ranges", tuple(self.ranges))
+        if len(self.ranges) != NUM_RANGES:
+            raise ValueError(f"Report: {NUM_RANGES} ranges, not {len(self.ranges)}")
+
+    def pack(self) -> bytes:
+        return _pack(self.LAYOUT, "Report", int(self.state), int(bool(self.proximity)),
+                     self.last_cmd_seq, int(self.last_status), self.x, self.y, int(self.heading),
+                     self.enc_left, self.enc_right, self.yaw_cdeg, *self.ranges)
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> Report:
+        (state, flags, last, status, x, y, heading, el, er, yaw,
+         *ranges) = _exact(payload, cls.LAYOUT, "Report")
+        if flags & ~1:
+            raise FrameError("field", f"Report flags {flags:#04x} has reserved bits set")
+        return cls(_enum(RobotState, state, "state"), x, y, _enum(Heading, heading, "heading"),
+                   el, er, yaw, tuple(ranges), bool(flags & 1), last,
+                   _enum(AckStatus, status, "last_status"))
+
+
+@dataclass(frozen=True)
+class Pong:
+    """Robot to host: the answer to PING.  Payload ``token u16`` (the PING's)."""
+
+    token: int = 0
+    TYPE: ClassVar[MsgType] = MsgType.PONG
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<H")
+
+    def pack(self) -> bytes:
+        return _pack(self.LAYOUT, "Pong", self.token)
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> Pong:
+        return cls(*_exact(payload, cls.LAYOUT, "Pong"))
+
+
+Message = Union[HostHello, Cmd, Ping, RobotHello, Ack, Report, Pong]
+MESSAGES: dict[int, type] = {cls.TYPE: cls for cls in
+                             (HostHello, Cmd, Ping, RobotHello, Ack, Report, Pong)}
+
+
+def encode(msg: Message, seq: int, ack: int) -> bytes:
+    """Build one frame: header, payload, CRC (not yet COBS-stuffed).
+
+    Parameters
+    ----------
+    msg : Message
+        The message.
+    seq, ack : int
+        The header's sequence and acknowledgement bytes (0-255).
+
+    Returns
+    -------
+    bytes
+        The frame; :func:`~dplusplus.link.framing.wrap` puts it on the wire.
+
+    Raises
+    ------
+    ValueError
+        A field out of its range, or a frame over ``MAX_FRAME`` bytes.
+    """
+    body = _pack(HEADER, "header", int(msg.TYPE), seq, ack) + msg.pack()
+    if len(body) + CRC.size > MAX_FRAME:
+        raise ValueError(f"frame of {len(body) + CRC.size} bytes is over {MAX_FRAME}")
+    return body + CRC.pack(crc16(body))
+
+
+def decode(frame: bytes) -> tuple[Message, int, int]:
+    """Parse one frame (already unstuffed).
+
+    Parameters
+    ----------
+    frame : bytes
+        What :class:`~dplusplus.link.framing.FrameDecoder` yielded.
+
+    Returns
+    -------
+    (Message, int, int)
+        The message, the header's seq and ack.
+
+    Raises
+    ------
+    FrameError
+        Bad CRC, unknown type, wrong length or a field out of range.
+    VersionError
+        A HELLO (with a good CRC) from another protocol version.
+    """
+    if len(frame) < OVERHEAD:
+        raise FrameError("length", f"frame has {len(frame)} bytes, fewer than {OVERHEAD}")
+    body = frame[:-CRC.size]
+    (crc,) = CRC.unpack(frame[-CRC.size:])
+    if crc16(body) != crc:
+        raise FrameError("crc", f"CRC {crc:#06x} != computed {crc16(body):#06x}")
+    kind, seq, ack = HEADER.unpack_from(body)
+    cls = MESSAGES.get(kind)
+    if cls is None:
+        raise FrameError("type", f"unknown message type {kind:#04x}")
+    return cls.unpack(bytes(body[HEADER.size:])), seq, ack

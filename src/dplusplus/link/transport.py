@@ -1,0 +1,295 @@
+"""Ports, pseudo-terminals, a baud-rate throttle and a real-time driver.
+
+:func:`open_port` opens anything pyserial's ``serial_for_url`` opens (a device
+such as ``/dev/ttyUSB0`` or ``/dev/pts/N``, ``socket://HOST:PORT``,
+``loop://``, ``rfc2217://``) and turns a missing or busy port into a one-line
+:class:`~dplusplus.errors.InputError`.  :class:`Pty` makes a raw pseudo-terminal
+pair, :class:`ByteThrottle` makes a simulated endpoint take 10 bit times per
+byte, and :class:`Driver` runs a sans-I/O endpoint over any of these in real
+time.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import select
+import socket
+import time
+import tty
+from typing import Callable, Optional, Protocol
+
+import serial
+
+from ..errors import InputError
+
+DEFAULT_BAUD = 9600
+
+_REASONS = {
+    errno.ENOENT: "no such device",
+    errno.ENXIO: "no such device",
+    errno.ENODEV: "no such device",
+    errno.EBUSY: "busy (another program has it open)",
+    errno.EAGAIN: "busy (another program has it open)",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "permission denied",
+    errno.ECONNREFUSED: "connection refused (is the robot listening?)",
+}
+
+
+def _reason(exc: BaseException) -> str:
+    code = exc.args[0] if exc.args and isinstance(exc.args[0], int) else getattr(exc, "errno", None)
+    if code in _REASONS:
+        return _REASONS[code]
+    text = " ".join(str(exc).split())
+    for code, reason in _REASONS.items():
+        if f"[Errno {code}]" in text:
+            return reason
+    return text or type(exc).__name__
+
+
+def open_port(url: str, baud: int = DEFAULT_BAUD, *, timeout: float = 0.0) -> serial.SerialBase:
+    """Open a serial port (or anything ``serial_for_url`` opens), exclusively.
+
+    Parameters
+    ----------
+    url : str
+        ``/dev/ttyUSB0``, ``/dev/pts/3``, ``socket://127.0.0.1:5000``, ``loop://``...
+    baud : int
+        Line speed in baud (default 9,600).
+    timeout : float
+        Read timeout in seconds (0: non-blocking).
+
+    Returns
+    -------
+    serial.SerialBase
+        The open port.
+
+    Raises
+    ------
+    InputError
+        One line: the port does not exist, is busy, refuses, or ``baud`` is bad.
+    """
+    if not isinstance(baud, int) or isinstance(baud, bool) or baud <= 0:
+        raise InputError(f"--baud must be a positive whole number, not {baud!r}")
+    try:
+        return serial.serial_for_url(url, baudrate=baud, timeout=timeout, write_timeout=5.0,
+                                     exclusive=True)
+    except (serial.SerialException, OSError, ValueError) as exc:
+        raise InputError(f"cannot open port {url}: {_reason(exc)}") from None
+
+
+class Stream(Protocol):
+    """What :class:`Driver` needs of a byte stream."""
+
+    def read(self, timeout: float) -> bytes: ...
+
+    def write(self, data: bytes) -> None: ...
+
+
+class SerialStream:
+    """A pyserial port as a :class:`Stream`."""
+
+    def __init__(self, port: serial.SerialBase) -> None:
+        self.port = port
+
+    def read(self, timeout: float) -> bytes:
+        self.port.timeout = max(0.0, timeout)
+        first = self.port.read(1)
+        if not first:
+            return b""
+        waiting = self.port.in_waiting
+        return first + (self.port.read(waiting) if waiting else b"")
+
+    def write(self, data: bytes) -> None:
+        self.port.write(data)
+        self.port.flush()
+
+
+class FdStream:
+    """A file descriptor (a pty master) as a :class:`Stream`."""
+
+    def __init__(self, fd: int) -> None:
+        self.fd = fd
+
+    def read(self, timeout: float) -> bytes:
+        ready, _, _ = select.select([self.fd], [], [], max(0.0, timeout))
+        if not ready:
+            return b""
+        try:
+            return os.read(self.fd, 4096)
+        except OSError as exc:
+            if exc.errno == errno.EIO:      # the other side of the pty is closed
+                return b""
+            raise
+
+    def write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            _, ready, _ = select.select([], [self.fd], [], 1.0)
+            if ready:
+                view = view[os.write(self.fd, view):]
+
+
+class SocketStream:
+    """A connected socket as a :class:`Stream`."""
+
+    def __init__(self, sock: socket.socket) -> None:
+        self.sock = sock
+
+    def read(self, timeout: float) -> bytes:
+        ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout))
+        if not ready:
+            return b""
+        try:
+            return self.sock.recv(4096)
+        except (ConnectionResetError, BrokenPipeError):
+            return b""
+
+    def write(self, data: bytes) -> None:
+        self.sock.sendall(data)
+
+
+class Pty:
+    """A raw pseudo-terminal pair: the simulated end uses :attr:`master_fd`, the
+    other program opens :attr:`path` as if it were a serial device.
+
+    The slave end is held open too, so that reads on the master do not fail
+    while no program has the device open.
+    """
+
+    def __init__(self) -> None:
+        self.master_fd, self.slave_fd = os.openpty()
+        tty.setraw(self.slave_fd)        # no echo, no line editing, no CR/LF mangling
+        self.path = os.ttyname(self.slave_fd)
+
+    def stream(self) -> FdStream:
+        """The master end as a :class:`Stream`."""
+        return FdStream(self.master_fd)
+
+    def close(self) -> None:
+        for fd in (self.master_fd, self.slave_fd):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+    def __enter__(self) -> Pty:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class ByteThrottle:
+    """Hands bytes to a stream no faster than the baud rate allows.
+
+    A byte takes 10 bit times (8N1).  Bytes are released in small chunks, each
+    when the line would have finished sending it, so the far end sees them
+    trickle in as from a real UART.
+
+    Parameters
+    ----------
+    baud : float
+        Line speed.
+    clock, sleep : callables
+        ``time.monotonic`` and ``time.sleep`` unless a test injects others.
+    chunk : int
+        Bytes released together.
+    """
+
+    def __init__(self, baud: float = DEFAULT_BAUD, *, clock: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep, chunk: int = 4) -> None:
+        self.byte_s = 10.0 / baud
+        self.clock, self.sleep, self.chunk = clock, sleep, max(1, chunk)
+        self._free = float("-inf")
+
+    def write(self, write: Callable[[bytes], None], data: bytes) -> None:
+        """Pass ``data`` to ``write`` in chunks, each at its due time."""
+        for i in range(0, len(data), self.chunk):
+            piece = data[i:i + self.chunk]
+            now = self.clock()
+            done = max(now, self._free) + len(piece) * self.byte_s
+            if done > now:
+                self.sleep(done - now)
+            write(piece)
+            self._free = done
+
+
+class Driver:
+    """Runs one sans-I/O endpoint (:class:`~dplusplus.link.arq.HostLink` or
+    :class:`~dplusplus.link.arq.RobotLink`) over a :class:`Stream` in real time.
+
+    Parameters
+    ----------
+    endpoint
+        The state machine.
+    stream : Stream
+        The byte stream.
+    throttle : ByteThrottle, optional
+        Pace writes at the baud rate (for a simulated endpoint on a pty or socket).
+    clock : callable
+        ``time.monotonic`` unless a test injects another.
+    fault_out, fault_in : FaultLayer, optional
+        Damage what this side sends / receives.
+    """
+
+    def __init__(self, endpoint, stream: Stream, *, throttle: Optional[ByteThrottle] = None,
+                 clock: Callable[[], float] = time.monotonic, fault_out=None,
+                 fault_in=None) -> None:
+        self.endpoint, self.stream, self.throttle, self.clock = endpoint, stream, throttle, clock
+        self.fault_out, self.fault_in = fault_out, fault_in
+
+    def flush(self) -> None:
+        """Write what the endpoint has queued."""
+        data = self.endpoint.data_to_send()
+        if self.fault_out is not None:
+            self.fault_out.push(data, self.clock())
+            data = self.fault_out.pull(self.clock())
+        if not data:
+            return
+        if self.throttle is not None:
+            self.throttle.write(self.stream.write, data)
+        else:
+            self.stream.write(data)
+
+    def step(self, timeout: float = 0.01) -> list:
+        """Read for up to ``timeout`` s, feed the endpoint, let its timers fire, write."""
+        due = getattr(self.endpoint, "next_deadline", lambda: None)()
+        if due is not None:
+            timeout = min(timeout, max(0.0, due - self.clock()))
+        if self.fault_in is not None:
+            nxt = self.fault_in.next_due()
+            if nxt is not None:
+                timeout = min(timeout, max(0.0, nxt - self.clock()))
+        data = self.stream.read(timeout)
+        now = self.clock()
+        if self.fault_in is not None:
+            self.fault_in.push(data, now)
+            data = self.fault_in.pull(now)
+        events = self.endpoint.receive(data, now) if data else []
+        events += self.endpoint.poll(self.clock())
+        self.flush()
+        if self.fault_out is not None:     # delayed bytes whose time has come
+            late = self.fault_out.pull(self.clock())
+            if late:
+                self.stream.write(late)
+        return events
+
+    def run_until(self, done: Callable[[list], bool], timeout: float) -> list:
+        """Step until ``done(events_so_far)`` or ``timeout`` s; returns all events.
+
+        Raises
+        ------
+        TimeoutError
+            If ``done`` never held.
+        """
+        end = self.clock() + timeout
+        events: list = []
+        self.flush()
+        while True:
+            events += self.step(min(0.01, max(0.0, end - self.clock())))
+            if done(events):
+                return events
+            if self.clock() >= end:
+                raise TimeoutError(f"link: nothing settled within {timeout:g} s")
