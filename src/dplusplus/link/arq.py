@@ -341,12 +341,11 @@ class HostLink(_Endpoint):
 
     def next_deadline(self) -> Optional[float]:
         """When :meth:`poll` next has something to do (None: nothing timed)."""
-        times = []
         if self._pending is not None:
-            times.append(self._deadline)
+            return self._deadline           # retransmissions keep the robot's watchdog fed
         if self.keepalive is not None and self._last_tx is not None:
-            times.append(self._last_tx + self.keepalive)
-        return min(times) if times else None
+            return self._last_tx + self.keepalive
+        return None
 
     def poll(self, now: float) -> list[Event]:
         """Retransmit a command whose timeout ran out; send a keep-alive PING."""

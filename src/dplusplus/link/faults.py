@@ -147,42 +147,56 @@ class FaultLayer:
         t = now - self.start
         return any(s <= t < s + d for s, d in self.spec.outages)
 
+    def _hits(self, p: float, n: int) -> list[int]:
+        """Indices in ``range(n)`` hit by an event of probability ``p`` each.
+
+        Draws the geometric gaps between hits, not one number per byte.
+        """
+        if p <= 0.0:
+            return []
+        if p >= 1.0:
+            return list(range(n))
+        out, i, log_q = [], -1, math.log1p(-p)
+        while True:
+            i += 1 + int(math.log(1.0 - self.rng.random()) / log_q)
+            if i >= n:
+                return out
+            out.append(i)
+
     def _damage(self, seg: bytes) -> bytes:
-        spec, rng = self.spec, self.rng
+        spec = self.spec
         if not (spec.drop or spec.flip):
             return seg
-        out = bytearray()
-        for b in seg:
-            if spec.drop and rng.random() < spec.drop:
-                self.counts.bytes_dropped += 1
-                continue
-            if spec.flip and rng.random() < spec.flip:
-                b ^= 1 << rng.randrange(8)
-                self.counts.bits_flipped += 1
-            out.append(b)
+        out = bytearray(seg)
+        for i in self._hits(spec.flip, len(out)):
+            out[i] ^= 1 << self.rng.randrange(8)
+            self.counts.bits_flipped += 1
+        drops = self._hits(spec.drop, len(out))
+        for i in reversed(drops):
+            del out[i]
+        self.counts.bytes_dropped += len(drops)
         return bytes(out)
 
     def push(self, data: bytes, now: float) -> None:
         """Send ``data`` into the line at time ``now``."""
         if not data:
             return
+        data = bytes(data)
         self.counts.bytes_in += len(data)
         if self.in_outage(now):
             self.counts.bytes_lost_in_outage += len(data)
             return
         segments, begin = [], 0
-        for i, b in enumerate(data):
-            if b == 0:
-                if i + 1 > begin:
-                    segments.append(data[begin:i + 1])
-                begin = i + 1
-        if begin < len(data):
-            segments.append(data[begin:])
+        while begin < len(data):           # split after each 0x00, keeping it
+            end = data.find(b"\x00", begin)
+            end = len(data) if end < 0 else end + 1
+            segments.append(data[begin:end])
+            begin = end
         for seg in segments:
             copies = 2 if self.spec.dup and self.rng.random() < self.spec.dup else 1
             self.counts.frames_duplicated += copies - 1
             for _ in range(copies):
-                piece = self._damage(bytes(seg))
+                piece = self._damage(seg)
                 due = now + (self.rng.uniform(0.0, self.spec.delay) if self.spec.delay else 0.0)
                 due = max(due, self._free) + len(piece) * self.byte_s
                 self._free = due
