@@ -31,7 +31,8 @@ class FaultSpec:
     flip : float
         Probability that a byte has one of its bits flipped.
     dup : float
-        Probability that a frame (a run of bytes up to a 0x00) is sent twice.
+        Probability that a frame (its leading 0x00s, its bytes and the 0x00
+        that closes it) is sent twice.
     delay : float
         Extra latency per frame, uniform in [0, delay] seconds.
     outages : tuple of (start_s, duration_s)
@@ -187,8 +188,12 @@ class FaultLayer:
             self.counts.bytes_lost_in_outage += len(data)
             return
         segments, begin = [], 0
-        while begin < len(data):           # split after each 0x00, keeping it
-            end = data.find(b"\x00", begin)
+        while begin < len(data):
+            # a frame: leading 0x00s, its stuffed bytes, up to and with its closing 0x00
+            body = begin
+            while body < len(data) and data[body] == 0:
+                body += 1
+            end = data.find(b"\x00", body)
             end = len(data) if end < 0 else end + 1
             segments.append(data[begin:end])
             begin = end

@@ -241,11 +241,12 @@ class Driver:
         self.fault_out, self.fault_in = fault_out, fault_in
 
     def flush(self) -> None:
-        """Write what the endpoint has queued."""
+        """Write what the endpoint has queued (and delayed bytes whose time has come)."""
         data = self.endpoint.data_to_send()
         if self.fault_out is not None:
-            self.fault_out.push(data, self.clock())
-            data = self.fault_out.pull(self.clock())
+            now = self.clock()
+            self.fault_out.push(data, now)
+            data = self.fault_out.pull(now)
         if not data:
             return
         if self.throttle is not None:
@@ -254,14 +255,19 @@ class Driver:
             self.stream.write(data)
 
     def step(self, timeout: float = 0.01) -> list:
-        """Read for up to ``timeout`` s, feed the endpoint, let its timers fire, write."""
-        due = getattr(self.endpoint, "next_deadline", lambda: None)()
-        if due is not None:
-            timeout = min(timeout, max(0.0, due - self.clock()))
-        if self.fault_in is not None:
-            nxt = self.fault_in.next_due()
-            if nxt is not None:
-                timeout = min(timeout, max(0.0, nxt - self.clock()))
+        """Read for up to ``timeout`` s, feed the endpoint, let its timers fire, write.
+
+        Returns
+        -------
+        list
+            The endpoint's events.
+        """
+        now = self.clock()
+        for due in (getattr(self.endpoint, "next_deadline", lambda: None)(),
+                    self.fault_in.next_due() if self.fault_in is not None else None,
+                    self.fault_out.next_due() if self.fault_out is not None else None):
+            if due is not None:
+                timeout = min(timeout, max(0.0, due - now))
         data = self.stream.read(timeout)
         now = self.clock()
         if self.fault_in is not None:
@@ -270,10 +276,6 @@ class Driver:
         events = self.endpoint.receive(data, now) if data else []
         events += self.endpoint.poll(self.clock())
         self.flush()
-        if self.fault_out is not None:     # delayed bytes whose time has come
-            late = self.fault_out.pull(self.clock())
-            if late:
-                self.stream.write(late)
         return events
 
     def run_until(self, done: Callable[[list], bool], timeout: float) -> list:
