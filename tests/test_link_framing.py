@@ -6,7 +6,6 @@ from __future__ import annotations
 import itertools
 
 import pytest
-from cobs import cobs
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

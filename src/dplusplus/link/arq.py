@@ -10,11 +10,11 @@ test.  The rules they follow are set out in ``docs/protocol.md``.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
-from typing import Callable, Optional
+from typing import Callable, Optional, Union
 
 from .framing import FrameDecoder, wire_length, wrap
-from .messages import (HEADER, NUM_RANGES, OVERHEAD, Ack, AckStatus, Cmd, FrameError, HostHello,
-                       Message, Ping, Pong, Report, RobotHello, VersionError, decode, encode)
+from .messages import (OVERHEAD, Ack, AckStatus, Cmd, FrameError, HostHello, Message, Ping, Pong,
+                       Report, RobotHello, VersionError, decode, encode)
 
 #: A quiet spell longer than this (s) without a valid frame counts as an outage.
 OUTAGE_AFTER = 1.0
@@ -140,7 +140,7 @@ class PongReceived:
     token: int
 
 
-Event = object
+Event = Union[HelloReceived, CommandDone, CommandReceived, ReportReceived, PongReceived]
 
 
 class _Endpoint:
@@ -479,6 +479,6 @@ class RobotLink(_Endpoint):
         return []
 
 
-__all__ = ["AckStatus", "CommandDone", "CommandReceived", "FakeClock", "HEADER", "HelloReceived",
-           "HostLink", "LinkStats", "MAX_RTO", "NUM_RANGES", "OUTAGE_AFTER", "PongReceived",
-           "ReportReceived", "RobotLink", "ack_timeout", "byte_time", "is_newer", "next_seq"]
+__all__ = ["CommandDone", "CommandReceived", "Event", "FakeClock", "HelloReceived", "HostLink",
+           "LinkStats", "MAX_RTO", "OUTAGE_AFTER", "PongReceived", "ReportReceived", "RobotLink",
+           "ack_timeout", "byte_time", "is_newer", "next_seq"]

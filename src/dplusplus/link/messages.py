@@ -14,7 +14,7 @@ out-of-range enum field never becomes a message.
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import IntEnum
 from typing import ClassVar, Union
 
