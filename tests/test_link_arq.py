@@ -85,7 +85,7 @@ def run_case(seed: int, spec: FaultSpec, *, n_cmds: int = 5, baud: int = 9600,
             sent += 1
         if now >= next_report:
             robot.send_report(Report(x=sent))
-            next_report = now + 0.2
+            next_report = now + 0.3
         a_to_b.push(host.data_to_send(), now)
         b_to_a.push(robot.data_to_send(), now)
         later = [t for t in (host.next_deadline(), a_to_b.next_due(), b_to_a.next_due(),
@@ -106,7 +106,7 @@ def _spec(rng: random.Random) -> FaultSpec:
 @pytest.mark.parametrize("reorder", [False, True], ids=["serial", "reordering"])
 def test_exactly_once_in_order_under_faults(reorder):
     totals = dict(retransmissions=0, duplicates=0, healed=0, crc=0, stale=0, outages=0)
-    cases = 1000 if not reorder else 500
+    cases = 1300 if not reorder else 700
     for seed in range(cases):
         cmds, host, robot, robot_log, done, _ = run_case(seed, _spec(random.Random(seed)),
                                                          reorder=reorder)

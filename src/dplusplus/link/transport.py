@@ -94,7 +94,9 @@ class SerialStream:
         self.port = port
 
     def read(self, timeout: float) -> bytes:
-        self.port.timeout = max(0.0, timeout)
+        timeout = round(max(0.0, timeout), 3)
+        if self.port.timeout != timeout:       # pyserial reconfigures the port on each set
+            self.port.timeout = timeout
         first = self.port.read(1)
         if not first:
             return b""
