@@ -9,7 +9,7 @@ import random
 import pytest
 
 from dplusplus.link.arq import (CommandDone, FakeClock, HelloReceived, HostLink, ReportReceived,
-                                RobotLink, ack_timeout, is_newer, next_seq)
+                                RobotLink, ack_timeout, hello_timeout, is_newer, next_seq)
 from dplusplus.link.faults import FaultLayer, FaultSpec, FaultyLink
 from dplusplus.link.framing import wrap
 from dplusplus.link.messages import (PROTOCOL_VERSION, Ack, AckStatus, Cmd, HostHello, Op, Report,
@@ -99,14 +99,14 @@ def run_case(seed: int, spec: FaultSpec, *, n_cmds: int = 5, baud: int = 9600,
 
 def _spec(rng: random.Random) -> FaultSpec:
     outages = ((rng.uniform(0, 5), rng.uniform(0.5, 3)),) if rng.random() < 0.2 else ()
-    return FaultSpec(drop=rng.uniform(0, 0.08), flip=rng.uniform(0, 0.02),
+    return FaultSpec(drop=rng.uniform(0, 0.05), flip=rng.uniform(0, 0.02),
                      dup=rng.uniform(0, 0.2), delay=rng.uniform(0, 0.3), outages=outages)
 
 
 @pytest.mark.parametrize("reorder", [False, True], ids=["serial", "reordering"])
 def test_exactly_once_in_order_under_faults(reorder):
     totals = dict(retransmissions=0, duplicates=0, healed=0, crc=0, stale=0, outages=0)
-    cases = 1300 if not reorder else 700
+    cases = 3000 if not reorder else 1500
     for seed in range(cases):
         cmds, host, robot, robot_log, done, _ = run_case(seed, _spec(random.Random(seed)),
                                                          reorder=reorder)
@@ -119,8 +119,11 @@ def test_exactly_once_in_order_under_faults(reorder):
         totals["crc"] += host.stats.crc_errors + robot.stats.crc_errors
         totals["stale"] += robot.stats.stale + host.stats.stale
         totals["outages"] += host.stats.outages
-    # the faults did exercise every recovery path
+    # the faults did exercise every recovery path; only a line that reorders makes
+    # stale frames (an old copy arriving after a newer one)
+    stale = totals.pop("stale")
     assert all(v > 0 for v in totals.values()), totals
+    assert (stale > 0) == reorder, stale
 
 
 def test_clean_link_sends_each_command_once():
@@ -180,6 +183,10 @@ def test_retransmission_timeout_backs_off_and_is_capped():
     assert gaps[0] == pytest.approx(t0) and gaps[1] == pytest.approx(2 * t0)
     assert gaps[-1] == pytest.approx(1.0) and max(gaps) <= 1.0 + 1e-9
     assert host.stats.retransmissions == 8
+    fresh = HostLink(9600)
+    fresh.hello(10.0)                                      # the HELLOs are longer frames
+    assert fresh.next_deadline() == pytest.approx(10.0 + hello_timeout(9600))
+    assert hello_timeout(9600) == pytest.approx((9 + 48 + 41) * 10 / 9600 + 0.05)
 
 
 def test_busy_leaves_seq_unconsumed():

@@ -14,7 +14,7 @@ from typing import Callable, Optional, Union
 
 from .framing import FrameDecoder, wire_length, wrap
 from .messages import (OVERHEAD, Ack, AckStatus, Cmd, FrameError, HostHello, Message, Ping, Pong,
-                       Report, RobotHello, VersionError, decode, encode)
+                       Report, RobotHello, SensorSpec, VersionError, decode, encode)
 
 #: A quiet spell longer than this (s) without a valid frame counts as an outage.
 OUTAGE_AFTER = 1.0
@@ -63,6 +63,8 @@ def byte_time(baud: float) -> float:
 _REPORT_WIRE = wire_length(OVERHEAD + Report.LAYOUT.size)
 _CMD_WIRE = wire_length(OVERHEAD + Cmd.LAYOUT.size)
 _ACK_WIRE = wire_length(OVERHEAD + Ack.LAYOUT.size)
+_HOST_HELLO_WIRE = wire_length(OVERHEAD + HostHello.LAYOUT.size)
+_ROBOT_HELLO_WIRE = wire_length(OVERHEAD + RobotHello.LAYOUT.size + 6 * SensorSpec.LAYOUT.size)
 
 
 def ack_timeout(baud: float, margin: float = 0.05) -> float:
@@ -72,6 +74,12 @@ def ack_timeout(baud: float, margin: float = 0.05) -> float:
     bit times a byte, plus ``margin`` seconds for the robot to answer.
     """
     return (_CMD_WIRE + _ACK_WIRE + _REPORT_WIRE) * byte_time(baud) + margin
+
+
+def hello_timeout(baud: float, margin: float = 0.05) -> float:
+    """The first retransmission timeout for a HELLO: as :func:`ack_timeout`, with
+    the HELLOs (the robot's with six rangers) in place of the CMD and its ACK."""
+    return (_HOST_HELLO_WIRE + _ROBOT_HELLO_WIRE + _REPORT_WIRE) * byte_time(baud) + margin
 
 
 @dataclass
@@ -267,8 +275,9 @@ class HostLink(_Endpoint):
                  outage_after: float = OUTAGE_AFTER) -> None:
         super().__init__(outage_after)
         self.rto0 = ack_timeout(baud, margin)
+        self.hello_rto0 = hello_timeout(baud, margin)
         self.backoff = backoff
-        self.max_rto = max(max_rto, self.rto0)
+        self.max_rto = max(max_rto, self.hello_rto0)
         self.keepalive = keepalive
         self.robot_hello: Optional[RobotHello] = None
         self.latest_report: Optional[Report] = None
@@ -302,7 +311,7 @@ class HostLink(_Endpoint):
 
     def _arm(self, now: float, msg: Message, seq: int) -> None:
         self._pending = (seq, msg)
-        self._rto = self.rto0
+        self._rto = self.hello_rto0 if seq == 0 else self.rto0
         self._deadline = now + self._rto
         self._transmit(now)
 
@@ -481,4 +490,4 @@ class RobotLink(_Endpoint):
 
 __all__ = ["CommandDone", "CommandReceived", "Event", "FakeClock", "HelloReceived", "HostLink",
            "LinkStats", "MAX_RTO", "OUTAGE_AFTER", "PongReceived", "ReportReceived", "RobotLink",
-           "ack_timeout", "byte_time", "is_newer", "next_seq"]
+           "ack_timeout", "byte_time", "hello_timeout", "is_newer", "next_seq"]
