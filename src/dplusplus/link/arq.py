@@ -9,12 +9,27 @@ test.  The rules they follow are set out in ``docs/protocol.md``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
-from typing import Callable, Optional, Union
 
 from .framing import FrameDecoder, wire_length, wrap
-from .messages import (OVERHEAD, Ack, AckStatus, Cmd, FrameError, HostHello, Message, Ping, Pong,
-                       Report, RobotHello, SensorSpec, VersionError, decode, encode)
+from .messages import (
+    OVERHEAD,
+    Ack,
+    AckStatus,
+    Cmd,
+    FrameError,
+    HostHello,
+    Message,
+    Ping,
+    Pong,
+    Report,
+    RobotHello,
+    SensorSpec,
+    VersionError,
+    decode,
+    encode,
+)
 
 #: A quiet spell longer than this (s) without a valid frame counts as an outage.
 OUTAGE_AFTER = 1.0
@@ -49,7 +64,7 @@ def next_seq(seq: int) -> int:
     return seq % 255 + 1
 
 
-def is_newer(seq: int, than: Optional[int]) -> bool:
+def is_newer(seq: int, than: int | None) -> bool:
     """Serial-number order on a u8: ``seq`` is newer if 1-127 steps ahead of ``than``."""
     return than is None or 1 <= (seq - than) % 256 <= 127
 
@@ -148,7 +163,7 @@ class PongReceived:
     token: int
 
 
-Event = Union[HelloReceived, CommandDone, CommandReceived, ReportReceived, PongReceived]
+Event = HelloReceived | CommandDone | CommandReceived | ReportReceived | PongReceived
 
 
 class _Endpoint:
@@ -160,9 +175,9 @@ class _Endpoint:
         self._decoder = FrameDecoder()
         self._rejected_bytes = 0
         self._out = bytearray()
-        self._t0: Optional[float] = None
-        self._last_rx: Optional[float] = None
-        self.peer_seq: Optional[int] = None          # header seq of the newest valid frame
+        self._t0: float | None = None
+        self._last_rx: float | None = None
+        self.peer_seq: int | None = None          # header seq of the newest valid frame
 
     # outbox
     def data_to_send(self) -> bytes:
@@ -271,7 +286,7 @@ class HostLink(_Endpoint):
     """
 
     def __init__(self, baud: float = 9600, *, margin: float = 0.05, backoff: float = 2.0,
-                 max_rto: float = MAX_RTO, keepalive: Optional[float] = None,
+                 max_rto: float = MAX_RTO, keepalive: float | None = None,
                  outage_after: float = OUTAGE_AFTER) -> None:
         super().__init__(outage_after)
         self.rto0 = ack_timeout(baud, margin)
@@ -279,16 +294,16 @@ class HostLink(_Endpoint):
         self.backoff = backoff
         self.max_rto = max(max_rto, self.hello_rto0)
         self.keepalive = keepalive
-        self.robot_hello: Optional[RobotHello] = None
-        self.latest_report: Optional[Report] = None
-        self.latest_report_at: Optional[float] = None
+        self.robot_hello: RobotHello | None = None
+        self.latest_report: Report | None = None
+        self.latest_report_at: float | None = None
         self.log: list[tuple[int, Cmd, AckStatus]] = []
         self._next = 1
-        self._pending: Optional[tuple[int, Message]] = None     # (seq, CMD) or (0, HELLO)
+        self._pending: tuple[int, Message] | None = None     # (seq, CMD) or (0, HELLO)
         self._deadline = 0.0
         self._rto = self.rto0
         self._last_tx = None
-        self._report_seq: Optional[int] = None
+        self._report_seq: int | None = None
         self._ping_token = 0
 
     @property
@@ -297,7 +312,7 @@ class HostLink(_Endpoint):
         return self.robot_hello is not None
 
     @property
-    def pending(self) -> Optional[int]:
+    def pending(self) -> int | None:
         """The seq of the command awaiting its ACK (0 for a HELLO), or None."""
         return None if self._pending is None else self._pending[0]
 
@@ -348,7 +363,7 @@ class HostLink(_Endpoint):
         self._last_tx = now
         return self._ping_token
 
-    def next_deadline(self) -> Optional[float]:
+    def next_deadline(self) -> float | None:
         """When :meth:`poll` next has something to do (None: nothing timed)."""
         if self._pending is not None:
             return self._deadline           # retransmissions keep the robot's watchdog fed
@@ -488,6 +503,22 @@ class RobotLink(_Endpoint):
         return []
 
 
-__all__ = ["CommandDone", "CommandReceived", "Event", "FakeClock", "HelloReceived", "HostLink",
-           "LinkStats", "MAX_RTO", "OUTAGE_AFTER", "PongReceived", "ReportReceived", "RobotLink",
-           "ack_timeout", "byte_time", "hello_timeout", "is_newer", "next_seq"]
+__all__ = [
+    "MAX_RTO",
+    "OUTAGE_AFTER",
+    "CommandDone",
+    "CommandReceived",
+    "Event",
+    "FakeClock",
+    "HelloReceived",
+    "HostLink",
+    "LinkStats",
+    "PongReceived",
+    "ReportReceived",
+    "RobotLink",
+    "ack_timeout",
+    "byte_time",
+    "hello_timeout",
+    "is_newer",
+    "next_seq",
+]

@@ -13,7 +13,6 @@ import math
 import random
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Optional
 
 from ..errors import InputError
 
@@ -134,7 +133,7 @@ class FaultLayer:
     """
 
     def __init__(self, spec: FaultSpec | str = FaultSpec(), seed: int | str = 0, *,
-                 start: float = 0.0, baud: Optional[float] = None) -> None:
+                 start: float = 0.0, baud: float | None = None) -> None:
         self.spec = FaultSpec.parse(spec) if isinstance(spec, str) else spec
         self.rng = random.Random(f"faults:{seed}")
         self.start = start
@@ -216,7 +215,7 @@ class FaultLayer:
         self.counts.bytes_out += len(out)
         return bytes(out)
 
-    def next_due(self) -> Optional[float]:
+    def next_due(self) -> float | None:
         """When the next bytes come out (None: nothing in flight)."""
         return self._queue[0][0] if self._queue else None
 
@@ -225,10 +224,10 @@ class FaultyLink:
     """Both directions between endpoints A and B, each with its own seeded layer."""
 
     def __init__(self, spec: FaultSpec | str = FaultSpec(), seed: int = 0, *,
-                 start: float = 0.0, baud: Optional[float] = None) -> None:
+                 start: float = 0.0, baud: float | None = None) -> None:
         self.a_to_b = FaultLayer(spec, f"{seed}:ab", start=start, baud=baud)
         self.b_to_a = FaultLayer(spec, f"{seed}:ba", start=start, baud=baud)
 
-    def next_due(self) -> Optional[float]:
+    def next_due(self) -> float | None:
         times = [t for t in (self.a_to_b.next_due(), self.b_to_a.next_due()) if t is not None]
         return min(times) if times else None

@@ -16,7 +16,7 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import ClassVar, Union
+from typing import ClassVar
 
 from ..errors import InputError
 from .framing import MAX_FRAME, crc16
@@ -326,7 +326,7 @@ class Pong:
         return cls(*_exact(payload, cls.LAYOUT, "Pong"))
 
 
-Message = Union[HostHello, Cmd, Ping, RobotHello, Ack, Report, Pong]
+Message = HostHello | Cmd | Ping | RobotHello | Ack | Report | Pong
 MESSAGES: dict[int, type] = {cls.TYPE: cls for cls in
                              (HostHello, Cmd, Ping, RobotHello, Ack, Report, Pong)}
 

@@ -17,7 +17,8 @@ import select
 import socket
 import time
 import tty
-from typing import Callable, Optional, Protocol
+from collections.abc import Callable
+from typing import Protocol, Self
 
 import serial
 
@@ -176,7 +177,7 @@ class Pty:
             except OSError:
                 pass
 
-    def __enter__(self) -> Pty:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -236,7 +237,7 @@ class Driver:
         Damage what this side sends / receives.
     """
 
-    def __init__(self, endpoint, stream: Stream, *, throttle: Optional[ByteThrottle] = None,
+    def __init__(self, endpoint, stream: Stream, *, throttle: ByteThrottle | None = None,
                  clock: Callable[[], float] = time.monotonic, fault_out=None,
                  fault_in=None) -> None:
         self.endpoint, self.stream, self.throttle, self.clock = endpoint, stream, throttle, clock

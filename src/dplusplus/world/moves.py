@@ -51,11 +51,9 @@ def can_step(state, x, y, dx, dy, allow_unknown):
         return False
     if not passable(state, nx, ny, allow_unknown):
         return False
-    if dx != 0 and dy != 0:
-        # Moving AI rule: both orthogonal neighbours must be free.
-        if not passable(state, nx, y, allow_unknown) or not passable(state, x, ny, allow_unknown):
-            return False
-    return True
+    # Moving AI rule: a diagonal needs both orthogonal neighbours free.
+    return not (dx != 0 and dy != 0
+                and not (passable(state, nx, y, allow_unknown) and passable(state, x, ny, allow_unknown)))
 
 
 @njit(cache=True)
