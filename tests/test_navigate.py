@@ -17,17 +17,19 @@ class _Rammer:
 
     name = "rammer"
     connectivity = 8
+    detective_range = 0  # no window
+    old_mask = None
 
     def reset(self, width, height, start, goal):
         pass
 
     def decide(self, knowledge, robot, changed=None):
-        return Decision((robot[0] + 1, robot[1]))
+        return Decision(move=(robot[0] + 1, robot[1]))
 
 
 class _CornerCutter(_Rammer):
     def decide(self, knowledge, robot, changed=None):
-        return Decision((robot[0] + 1, robot[1] + 1))
+        return Decision(move=(robot[0] + 1, robot[1] + 1))
 
 
 def test_illegal_moves_fail_loudly():
@@ -83,7 +85,7 @@ def test_result_fields_and_simulated_time():
 def test_expanded_total_adds_up_the_planners_work():
     class Counted(_Rammer):
         def decide(self, knowledge, robot, changed=None):
-            return Decision((robot[0] + 1, robot[1]), closed=7)
+            return Decision(move=(robot[0] + 1, robot[1]), closed=7)
 
     res = navigate(Grid.empty(6, 1), (0, 0), (5, 0), Counted())
     assert res.steps == 5 and res.expanded_total == 35
@@ -105,8 +107,8 @@ def test_felt_cells_reach_the_planner():
         def decide(self, knowledge, robot, changed=None):
             self.seen.append([tuple(c) for c in changed.tolist()])
             if knowledge[robot[1], robot[0] + 1] == BLOCKED:
-                return Decision((robot[0], robot[1] + 1))
-            return Decision((robot[0] + 1, robot[1]))
+                return Decision(move=(robot[0], robot[1] + 1))
+            return Decision(move=(robot[0] + 1, robot[1]))
 
     s = np.zeros((2, 4), dtype=np.uint8)
     s[0, 2] = BLOCKED
@@ -139,7 +141,7 @@ def test_changed_cells_are_reported_to_planners():
 
         def decide(self, knowledge, robot, changed=None):
             self.seen.append(changed.copy())
-            return Decision((robot[0] + 1, robot[1]))
+            return Decision(move=(robot[0] + 1, robot[1]))
 
     s = np.zeros((5, 8), dtype=np.uint8)
     s[0, 4] = BLOCKED

@@ -64,7 +64,7 @@ def test_scripted_bounce_and_loop():
 def test_objects_walking_into_a_waiting_robot_are_object_collisions():
     # The robot waits (planner says "wait") while an object is scripted across its cell.
     class Waiter:
-        name, connectivity = "waiter", 8
+        name, connectivity, detective_range, old_mask = "waiter", 8, 0, None
 
         def reset(self, *a):
             pass
@@ -72,7 +72,7 @@ def test_objects_walking_into_a_waiting_robot_are_object_collisions():
         def decide(self, knowledge, robot, changed=None):
             from dplusplus import Decision
 
-            return Decision(None, "wait")
+            return Decision(move=None, status="wait")
 
     ob = MovingObject((0, 2), 10.0, "bounce", [(0, 2), (1, 2), (2, 2), (3, 2), (4, 2)])
     res = navigate(Grid.empty(5, 5), (2, 2), (4, 4), Waiter(), objects=[ob], patience=20)
@@ -83,7 +83,7 @@ def test_objects_walking_into_a_waiting_robot_are_object_collisions():
 class _Blind:
     """Drives right every cycle, whatever it sees."""
 
-    name, connectivity = "blind", 8
+    name, connectivity, detective_range, old_mask = "blind", 8, 0, None
 
     def reset(self, *a):
         pass
@@ -91,7 +91,7 @@ class _Blind:
     def decide(self, knowledge, robot, changed=None):
         from dplusplus import Decision
 
-        return Decision((robot[0] + 1, robot[1]))
+        return Decision(move=(robot[0] + 1, robot[1]))
 
 
 def test_robot_moving_into_an_object_is_a_robot_collision():

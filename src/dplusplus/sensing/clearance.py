@@ -24,7 +24,9 @@ import math
 import numpy as np
 from numba import njit
 
+from ..errors import InputError
 from ..world.grid import BLOCKED, unique_cells
+from .extent import clip_reach
 
 _INF = np.inf
 
@@ -63,15 +65,17 @@ class Clearance:
     Parameters
     ----------
     radius : float
-        C >= 0 (0 disables the layer).
+        C >= 0 (0 disables the layer).  A radius beyond the map's diagonal
+        blocks nothing more than the diagonal does, and is clipped to it
+        (:func:`~dplusplus.sensing.extent.clip_reach`).
     width, height : int
         Map size.
     """
 
     def __init__(self, radius: float, width: int, height: int):
         if not (radius >= 0 and np.isfinite(radius)):
-            raise ValueError(f"clearance must be a finite number >= 0, got {radius!r}")
-        self.radius = float(radius)
+            raise InputError(f"clearance must be a finite number >= 0, got {radius!r}")
+        self.radius = float(clip_reach(radius, width, height))
         self.dist = np.full((height, width), np.inf)
         self.state: np.ndarray | None = None
         self._opened: list[tuple[int, int]] = []
@@ -117,14 +121,20 @@ class Clearance:
             self.state[y, x] = BLOCKED if (knowledge[y, x] == BLOCKED or self.in_band((x, y))) \
                 else knowledge[y, x]
         # Every cell within r of a changed cell may change, each refreshed once.
+        # (Refreshing a cell no change is near leaves it as it is, so when the
+        # squares around the changes hold more cells than the map, all are.)
         r = int(math.ceil(self.radius))
         h, w = knowledge.shape
-        span = np.arange(-r, r + 1)
-        dy, dx = np.meshgrid(span, span, indexing="ij")
-        qx = (changed[:, 0, None] + dx.ravel()[None, :]).ravel()
-        qy = (changed[:, 1, None] + dy.ravel()[None, :]).ravel()
-        keep = (qx >= 0) & (qy >= 0) & (qx < w) & (qy < h)
-        q = unique_cells(qx[keep], qy[keep], h)
+        rx, ry = min(r, w - 1), min(r, h - 1)
+        if len(changed) * (2 * rx + 1) * (2 * ry + 1) >= w * h:
+            xx, yy = np.divmod(np.arange(w * h, dtype=np.int64), h)  # by x, then y, as below
+            q = np.stack([xx, yy], axis=1)
+        else:
+            dy, dx = np.meshgrid(np.arange(-ry, ry + 1), np.arange(-rx, rx + 1), indexing="ij")
+            qx = (changed[:, 0, None] + dx.ravel()[None, :]).ravel()
+            qy = (changed[:, 1, None] + dy.ravel()[None, :]).ravel()
+            keep = (qx >= 0) & (qy >= 0) & (qx < w) & (qy < h)
+            q = unique_cells(qx[keep], qy[keep], h)
         ox = np.empty(len(q), dtype=np.int64)
         oy = np.empty(len(q), dtype=np.int64)
         n = _refresh(knowledge, self.dist, self.state, np.ascontiguousarray(q[:, 0]),

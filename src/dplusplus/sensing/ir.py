@@ -61,6 +61,7 @@ from typing import Sequence
 import numpy as np
 from numba import njit
 
+from ..errors import InputError
 from ..world.grid import BLOCKED, FREE, Grid
 from .knowledge import Knowledge
 from .raycast import CORNER_EPS, cast_ray, check_position, ray_capacity
@@ -88,9 +89,9 @@ class IRBeam:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.angle_deg) and math.isfinite(self.min_cm)
                 and math.isfinite(self.max_cm)):
-            raise ValueError(f"IR beam {self.name!r}: angle and range must be finite")
+            raise InputError(f"IR beam {self.name!r}: angle and range must be finite")
         if not 0.0 <= self.min_cm < self.max_cm:
-            raise ValueError(f"IR beam {self.name!r}: need 0 <= min_cm < max_cm, "
+            raise InputError(f"IR beam {self.name!r}: need 0 <= min_cm < max_cm, "
                              f"got {self.min_cm} and {self.max_cm}")
 
 
@@ -207,18 +208,18 @@ class IRSensor:
                  seed: int | np.random.Generator | None = None):
         beams = tuple(PAPER_BEAMS if beams is None else beams)
         if not beams:
-            raise ValueError("an IR sensor needs at least one beam")
+            raise InputError("an IR sensor needs at least one beam")
         if not all(isinstance(b, IRBeam) for b in beams):
-            raise ValueError("beams must be IRBeam instances")
+            raise InputError("beams must be IRBeam instances")
         names = [b.name for b in beams]
         if len(set(names)) != len(names):
-            raise ValueError(f"IR beam names must be unique, got {names}")
+            raise InputError(f"IR beam names must be unique, got {names}")
         if not (math.isfinite(cell_cm) and cell_cm > 0):
-            raise ValueError(f"cell_cm must be > 0, got {cell_cm!r}")
+            raise InputError(f"cell_cm must be > 0, got {cell_cm!r}")
         if not (math.isfinite(noise_cm) and noise_cm >= 0):
-            raise ValueError(f"noise_cm must be >= 0, got {noise_cm!r}")
+            raise InputError(f"noise_cm must be >= 0, got {noise_cm!r}")
         if not 0.0 <= dropout <= 1.0:
-            raise ValueError(f"dropout must be within [0, 1], got {dropout!r}")
+            raise InputError(f"dropout must be within [0, 1], got {dropout!r}")
         self.beams = beams
         self.cell_cm = float(cell_cm)
         self.noise_cm = float(noise_cm)

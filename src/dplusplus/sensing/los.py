@@ -18,7 +18,9 @@ import math
 import numpy as np
 from numba import njit
 
+from ..errors import InputError
 from ..world.grid import Grid
+from .extent import clip_reach
 from .knowledge import Knowledge
 from .raycast import cast_ray, check_position, ray_capacity
 
@@ -65,6 +67,10 @@ def _disc_offsets(radius: int) -> np.ndarray:
     return np.ascontiguousarray(np.stack([dx[keep], dy[keep]], axis=1)[order], dtype=np.int64)
 
 
+#: Discs up to this radius are built with the sensor, larger ones when a map needs them.
+EAGER_RADIUS = 512
+
+
 class LineOfSightSensor:
     """Sees every cell within a Euclidean ``radius`` that no wall hides.
 
@@ -82,7 +88,7 @@ class LineOfSightSensor:
 
     Raises
     ------
-    ValueError
+    InputError
         If ``radius`` is not an integer >= 1.
     """
 
@@ -90,18 +96,27 @@ class LineOfSightSensor:
 
     def __init__(self, radius: int):
         if isinstance(radius, bool):
-            raise ValueError(f"sensor radius must be an integer >= 1, got {radius!r}")
+            raise InputError(f"sensor radius must be an integer >= 1, got {radius!r}")
         try:
             ok = int(radius) == radius and radius >= 1
         except (TypeError, ValueError):
             ok = False
         if not ok:
-            raise ValueError(f"sensor radius must be an integer >= 1, got {radius!r}")
+            raise InputError(f"sensor radius must be an integer >= 1, got {radius!r}")
         self.radius = int(radius)
-        self._offsets = _disc_offsets(self.radius)
-        # Scratch buffers, allocated once: observe() allocates nothing
-        # map-sized, only the small arrays Knowledge.record returns.
-        cap = ray_capacity(self.radius)
+        # A radius beyond the map's diagonal sees nothing more, so a huge one
+        # is built only as far as the map observed needs (on the first
+        # observation); offsets off the map are skipped, so the cells seen and
+        # their order do not depend on how far the disc was built.
+        self._build(min(self.radius, EAGER_RADIUS))
+
+    def _build(self, radius: int) -> None:
+        """The disc of offsets and the scratch buffers for ``radius``."""
+        self._built = radius
+        self._offsets = _disc_offsets(radius)
+        # Scratch buffers, allocated with the disc: observe() allocates
+        # nothing map-sized, only the small arrays Knowledge.record returns.
+        cap = ray_capacity(radius)
         self._ray_x = np.empty(cap, dtype=np.int64)
         self._ray_y = np.empty(cap, dtype=np.int64)
         self._ray_t = np.empty(cap, dtype=np.float64)
@@ -122,6 +137,9 @@ class LineOfSightSensor:
         """
         x, y = int(x), int(y)
         check_position(world.state, knowledge.state, x, y)
+        need = clip_reach(self.radius, world.width, world.height)
+        if need > self._built:
+            self._build(need)
         n = _los_kernel(world.state, x, y, self._offsets, self._ray_x, self._ray_y, self._ray_t,
                         self._out_x, self._out_y, self._out_s)
         return knowledge.record(self._out_x[:n], self._out_y[:n], self._out_s[:n], t)

@@ -13,6 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
+from ..errors import InputError
 from ..world.grid import Grid
 from .knowledge import Knowledge
 
@@ -46,7 +47,7 @@ class WindowSensor:
 
     def __init__(self, half_width: int):
         if int(half_width) != half_width or half_width < 1:
-            raise ValueError(f"sensor range must be an integer >= 1, got {half_width!r}")
+            raise InputError(f"sensor range must be an integer >= 1, got {half_width!r}")
         self.half_width = int(half_width)
 
     @property

@@ -20,19 +20,28 @@ cycle lasts max(cycle time, compute time).
 While moving objects are about, a planner that finds no way is not believed
 at once: the robot waits (up to ``patience`` cycles in a row) and plans again,
 since an object may be what blocks the way.
+
+:class:`Simulator` is the loop, one cycle per :meth:`Simulator.step`;
+:func:`navigate` runs it to the end.  Its pieces (:meth:`Simulator.perceive`,
+:meth:`Simulator.decide`, :meth:`Simulator.feel`, :func:`check_move`,
+:meth:`Simulator.act`) are separate so that a loop driving a real robot can
+reuse them with its own sensing.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..planners.base import Cell, Planner, Problem
-from ..robot.motion import DiffDrive, MotionModel, PointRobot
+from ..errors import InputError
+from ..planners.base import Cell, Decision, Planner, Problem, Status
+from ..robot.motion import MAX_ACTION_S, MotionModel, PointRobot
 from ..sensing.clearance import Clearance
+from ..sensing.extent import clip_reach
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import Sensor, WindowSensor
 from ..world.grid import BLOCKED, UNKNOWN, Grid, unique_cells
@@ -44,6 +53,7 @@ from .world import DynamicWorld, MovingObject
 DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
 DEFAULT_PATIENCE = 100  # cycles a robot waits for a moving object to clear the way
 CLEARANCE_HORIZON = 10  # cells: obstacles farther away do not count for min_clearance
+PROGRESS_DELAY_S = 2.0  # a run shows progress (on a terminal) once it has taken this long
 
 
 class IllegalMoveError(RuntimeError):
@@ -54,8 +64,8 @@ class IllegalMoveError(RuntimeError):
 class NavResult:
     """Outcome of one navigation run.
 
-    ``status`` is ``"reached"``, ``"unreachable"``, ``"stuck"`` or
-    ``"step_limit"``.  ``trajectory`` is an ``(n, 2)`` array of the cells
+    ``status`` is :attr:`Status.REACHED`, ``UNREACHABLE``, ``STUCK`` or
+    ``STEP_LIMIT`` (each equal to its string, e.g. ``"reached"``).  ``trajectory`` is an ``(n, 2)`` array of the cells
     occupied, start first.
     """
 
@@ -142,12 +152,302 @@ def true_clearance(state: np.ndarray, cell: Cell, horizon: int = CLEARANCE_HORIZ
     return float(d) if d <= horizon else math.inf
 
 
+class Simulator:
+    """One navigation run, one control cycle per :meth:`step`.
+
+    The constructor is the set-up, all of it before the planner's clock
+    starts: it validates the arguments (:class:`~dplusplus.errors.InputError`),
+    builds the true world and the robot's knowledge (for a robot given the
+    map, the list of its cells and the clearance layer over it), runs
+    :func:`~dplusplus.simulation.warmup.warm_up` again (the set-up's memory
+    writes evict the planners' code from the CPU caches on big maps), then
+    starts the clock and calls ``planner.reset``.  Call :meth:`step` until it
+    returns False, then :meth:`result`.
+
+    The parameters are those of :func:`navigate`.
+    """
+
+    def __init__(self, grid: Grid, start: Cell, goal: Cell, planner: Planner,
+                 sensor: Sensor | None = None, *, cycle_s: float = DEFAULT_CYCLE_S,
+                 max_steps: int | None = None, known_map: bool = False,
+                 objects: list[MovingObject] | None = None, seed: int = 0,
+                 clearance: float = 0.0, robot: MotionModel | None = None,
+                 patience: int = DEFAULT_PATIENCE):
+        problem = Problem(grid, start, goal)
+        start, goal = problem.start, problem.goal
+        if not (cycle_s >= 0 and math.isfinite(cycle_s) and cycle_s <= MAX_ACTION_S):
+            raise InputError(f"cycle time must be a finite number >= 0 and at most "
+                             f"{MAX_ACTION_S:g} s, got {cycle_s!r}")
+        if int(patience) != patience or patience < 0:
+            raise InputError(f"patience must be an integer >= 0, got {patience!r}")
+        motion = robot if robot is not None else PointRobot(cycle_s)
+        conn = planner.connectivity
+        if motion.connectivity == 4 and conn != 4:
+            raise InputError(f"the {motion.name} robot moves along the axes only: "
+                             f"give the planner connectivity 4")
+        world = DynamicWorld(grid, objects, seed)
+        if world.dynamic:
+            world.check_pace(motion.longest_duration())
+        if world.occupied_by_object(start):
+            raise InputError(f"start {start} is occupied by a moving object at time 0")
+        if sensor is None:
+            sensor = WindowSensor(clip_reach(max(1, planner.detective_range), grid.width, grid.height))
+        if max_steps is None:
+            max_steps = 4 * grid.width * grid.height
+        if max_steps < 0:
+            raise InputError(f"max_steps must be >= 0, got {max_steps!r}")
+        layer = Clearance(clearance, grid.width, grid.height) if clearance > 0 else None
+
+        # The simulator's own set-up (world, knowledge map, its bookkeeping) is
+        # not the planner's latency: the clock starts when the planner is told
+        # the problem.
+        knowledge = Knowledge.full(Grid(world.static)) if known_map else Knowledge(grid.width, grid.height)
+        # A robot given the map tells its planner, at the first decision, that
+        # every cell is known, and builds its clearance layer over the whole
+        # map: both belong to loading the map, not to planning.
+        will_decide = start != goal and max_steps > 0
+        known_cells = None
+        if known_map and will_decide:
+            known_cells = np.argwhere(knowledge.state != UNKNOWN)[:, ::-1]
+            if layer is not None:
+                known_cells = layer.update(knowledge.state, known_cells, start, goal, conn)
+
+        self.grid, self.start, self.goal, self.planner = grid, start, goal, planner
+        self.sensor, self.motion, self.world, self.layer = sensor, motion, world, layer
+        self.knowledge = knowledge
+        self.connectivity = conn
+        self.cycle_s = cycle_s
+        self.max_steps = max_steps
+        self.patience = patience
+        self.log = CycleLog()
+        self.trajectory: list[Cell] = [start]
+        self.actions: list[str] = []
+        self.here = start
+        self.t = 0.0  # the simulated clock, shared with the moving objects
+        self.first_move_s: float | None = None
+        self.expanded = self.collisions = self.object_collisions = self.waits = 0
+        self.waited = 0  # waits in a row
+        self.decisions = 0
+        self.min_clear = true_clearance(world.state, start)
+        self.status: Status | None = None  # set when the run ends
+        self._known_cells = known_cells
+        self._pending: list[np.ndarray] = []  # changed cells not yet reported to the planner
+        # Nor is JIT loading, nor the caches that the set-up just flushed: the
+        # knowledge writes 5 bytes a cell, which on a big map evicts the
+        # planners' code from the CPU caches.  So the tiny warm-up problems run
+        # again (untimed): the first move is timed with the library planners'
+        # code warm whatever the map size (``dpp bench growth`` also times the
+        # cold case).
+        if will_decide:
+            warm_up(again=True)
+        self._t_start = time.perf_counter()
+        planner.reset(grid.width, grid.height, start, goal)
+        self._conclude()
+
+    @property
+    def running(self) -> bool:
+        """Whether the run goes on (the robot is not at the goal, and no end was met)."""
+        return self.status is None
+
+    # -- one cycle -------------------------------------------------------------
+    def step(self) -> bool:
+        """One control cycle: sense, decide, check, act.
+
+        Returns
+        -------
+        bool
+            Whether the run goes on; once False, :meth:`result` is final.
+
+        Raises
+        ------
+        IllegalMoveError
+            If the planner asked for a move the true map does not allow.
+        """
+        if not self.running:
+            return False
+        plan_map, changed = self.perceive(self.sense())
+        decision = self.decide(plan_map, changed)
+        if decision.move is None:
+            self._no_move(decision)
+        else:
+            self.waited = 0
+            move = (int(decision.move[0]), int(decision.move[1]))
+            if self.feel(move):
+                check_move(self.world.static, self.here, move, self.connectivity)
+                self.drive(move)
+        self._conclude()
+        return self.running
+
+    def sense(self) -> np.ndarray:
+        """Read the sensor at the robot's cell; returns the cells whose knowledge changed."""
+        return self.sensor.observe(self.world.grid, self.knowledge, self.here[0], self.here[1],
+                                   self.motion.heading_deg, self.t)
+
+    def perceive(self, changed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the planner is given this cycle, from the cells a reading changed.
+
+        Adds the cells learnt since the last decision (felt, or seen after a
+        turn), then brings the clearance layer up to date.
+
+        Returns
+        -------
+        plan_map : numpy.ndarray
+            The map the planner plans on (the knowledge, or its clearance layer).
+        changed : numpy.ndarray
+            ``(k, 2)`` cells (x, y) of ``plan_map`` changed since the last decision.
+        """
+        if self._pending:
+            changed = np.concatenate(self._pending + [changed])
+            changed = unique_cells(changed[:, 0], changed[:, 1], self.grid.height)
+            self._pending = []
+        if self.layer is not None:
+            changed = self.layer.update(self.knowledge.state, changed, self.here, self.goal,
+                                        self.connectivity)
+            plan_map = self.layer.state
+        else:
+            plan_map = self.knowledge.state
+        if self._known_cells is not None:  # the first decision of a robot given the map:
+            changed, self._known_cells = self._known_cells, None  # every cell, so all that changed
+        return plan_map, changed
+
+    def decide(self, plan_map: np.ndarray, changed: np.ndarray) -> Decision:
+        """Ask the planner for one move, timed; the time goes into the cycle log."""
+        t0 = time.perf_counter()
+        decision = self.planner.decide(plan_map, self.here, changed)
+        t1 = time.perf_counter()
+        self.decisions += 1
+        if self.first_move_s is None:
+            self.first_move_s = t1 - self._t_start
+        self.log.add(t1 - t0, decision)
+        self.expanded += decision.closed
+        return decision
+
+    def _no_move(self, decision: Decision) -> None:
+        """No move decided: wait (for a moving object, with patience) or end the run."""
+        may_wait = decision.status == Status.WAIT or (
+            decision.status == Status.UNREACHABLE and self.world.dynamic)
+        if may_wait and self.waited < self.patience:
+            self.waits += 1
+            self.waited += 1
+            self.actions.append("wait")
+            self.act("wait", self.here)
+            return
+        self.status = Status.UNREACHABLE if decision.status == Status.WAIT else Status(decision.status)
+
+    def feel(self, move: Cell) -> bool:
+        """The proximity check before the robot commits to ``move``.
+
+        Cells the move needs (the target, and for a diagonal the two side
+        cells) that no sensor has reported are felt (the paper's short-range
+        IR role) and reported to the planner at the next decision.  Returns
+        False when one of them is blocked: the robot plans again with what it
+        felt.  So only a move the robot's knowledge allowed can be a planner bug.
+        """
+        here = self.here
+        if not (self.grid.in_bounds(*move) and max(abs(move[0] - here[0]), abs(move[1] - here[1])) == 1):
+            check_move(self.world.static, here, move, self.connectivity)  # raises: off the map or not one step
+        state = self.knowledge.state
+        diagonal = move[0] != here[0] and move[1] != here[1]
+        need = [move] + ([(move[0], here[1]), (here[0], move[1])] if diagonal else [])
+        unseen = [c for c in need if state[c[1], c[0]] == UNKNOWN]
+        if unseen:
+            xs, ys = zip(*unseen)
+            self._pending.append(self.knowledge.record(np.array(xs), np.array(ys),
+                                                       self.world.state[list(ys), list(xs)], self.t))
+            if any(state[c[1], c[0]] == BLOCKED for c in unseen):
+                return False
+        return True
+
+    def drive(self, move: Cell) -> None:
+        """Carry out the motion model's actions for one checked move."""
+        for action in self.motion.actions_to(self.here, move):
+            if self.motion.guarded(action) and self.knowledge.state[move[1], move[0]] == BLOCKED:
+                break  # seen after turning: an object stepped in front
+            self.actions.append(action)
+            self.act(action, move)
+            if self.motion.turns(action):
+                self._pending.append(self.sense())
+        if self.trajectory[-1] != self.here:
+            self.trajectory.append(self.here)
+
+    def act(self, action: str, there: Cell) -> None:
+        """Carry out one timed action towards ``there``; count the collisions it brings.
+
+        The world's objects move for the action's duration on the shared clock.
+        """
+        here = self.here
+        dur = self.motion.duration(action)
+        before = self.world.object_at(there)
+        hits = self.world.advance(self.t + dur, robot=here)
+        self.t += dur
+        new = self.motion.apply(action, here, there)
+        if new != here:
+            swapped = before >= 0 and self.world.object_at(here) == before
+            if self.world.object_at(new) >= 0 or swapped:
+                self.collisions += 1  # the robot's move ran into an object
+        else:
+            self.object_collisions += hits  # an object walked into the robot standing still
+        self.min_clear = min(self.min_clear, true_clearance(self.world.state, new))
+        self.here = new
+
+    def _conclude(self) -> None:
+        """End the run at the goal or at the step limit."""
+        if self.running:
+            if self.here == self.goal:
+                self.status = Status.REACHED
+            elif self.decisions >= self.max_steps:
+                self.status = Status.STEP_LIMIT
+
+    # -- the whole run ---------------------------------------------------------
+    def run(self, progress: bool | None = None) -> NavResult:
+        """Step to the end; returns :meth:`result`.
+
+        Parameters
+        ----------
+        progress : bool, optional
+            Show the number of steps on stderr once the run has taken
+            :data:`PROGRESS_DELAY_S`.  Default: only when stderr is a terminal.
+        """
+        if progress is None:
+            progress = _is_terminal(sys.stderr)
+        if not progress:
+            while self.step():
+                pass
+            return self.result()
+        from tqdm import tqdm
+
+        with tqdm(desc="navigate", unit="step", file=sys.stderr, delay=PROGRESS_DELAY_S,
+                  leave=False) as bar:
+            while self.step():
+                bar.update()
+        return self.result()
+
+    def result(self) -> NavResult:
+        """The outcome of the run (once :meth:`step` has returned False)."""
+        if self.running:
+            raise RuntimeError("the run is not over: call step() until it returns False")
+        trajectory = np.asarray(self.trajectory, dtype=np.int64).reshape(-1, 2)
+        return NavResult(self.status, self.planner.name, self.start, self.goal, trajectory,
+                         float(path_length(trajectory)), self.expanded, self.first_move_s,
+                         self.cycle_s, self.log, self.knowledge.state, self.planner.old_mask,
+                         self.collisions, self.object_collisions, self.waits,
+                         None if math.isinf(self.min_clear) else self.min_clear,
+                         self.actions if self.motion.records_actions else None, self.t)
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # no isatty, or a closed stream
+        return False
+
+
 def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
              sensor: Sensor | None = None, *, cycle_s: float = DEFAULT_CYCLE_S,
              max_steps: int | None = None, known_map: bool = False,
              objects: list[MovingObject] | None = None, seed: int = 0,
              clearance: float = 0.0, robot: MotionModel | None = None,
-             patience: int = DEFAULT_PATIENCE) -> NavResult:
+             patience: int = DEFAULT_PATIENCE, progress: bool | None = None) -> NavResult:
     """Drive ``planner`` from ``start`` to ``goal`` through ``grid``.
 
     Parameters
@@ -158,25 +458,43 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
         Any navigation planner; its ``connectivity`` must match the robot's
         (4 for ``DiffDrive``).
     sensor : Sensor, optional
-        Defaults to a window the size of the planner's detective range (or 1).
+        Defaults to a window the size of the planner's ``detective_range``
+        (1 for a planner without a window), clipped to the map's diagonal.
     cycle_s : float
-        Control cycle (default 20 ms): the point robot's time per move.
+        Control cycle (default 20 ms, at most :data:`~dplusplus.robot.motion.MAX_ACTION_S`):
+        the default point robot's time per move.
     max_steps : int, optional
         Stop with status ``"step_limit"`` after this many decisions (moves and
         waits; default ``4 * width * height``).
     known_map : bool
         Give the robot the whole static map in advance.
     objects : list of MovingObject, optional
-        Moving objects; ``seed`` seeds their random walks.
+        Moving objects; ``seed`` seeds their random walks.  An object that
+        would take more than
+        :data:`~dplusplus.simulation.world.MAX_STEPS_PER_ACTION` steps during
+        the robot's longest action is refused.
     clearance : float
         C: keep this many cells (Euclidean) from known obstacles (see
-        :mod:`dplusplus.sensing.clearance`); 0 disables it.
+        :mod:`dplusplus.sensing.clearance`); 0 disables it.  Clipped to the
+        map's diagonal.
     robot : MotionModel, optional
-        :class:`~dplusplus.robot.motion.PointRobot` (default) or
-        :class:`~dplusplus.robot.motion.DiffDrive`.
+        :class:`~dplusplus.robot.motion.PointRobot` (default, one move per
+        ``cycle_s``) or :class:`~dplusplus.robot.motion.DiffDrive`.  The clock
+        advances by the durations the model gives.
     patience : int
         With moving objects about, how many cycles in a row the robot waits
         when its planner finds no way, before the run ends "unreachable".
+    progress : bool, optional
+        Show the number of steps on stderr once the run has taken
+        :data:`PROGRESS_DELAY_S`; default: only when stderr is a terminal.
+
+    Raises
+    ------
+    InputError
+        For a bad argument (an off-map or blocked start or goal, a bad cycle
+        time, a robot and planner that disagree on connectivity, ...).
+    IllegalMoveError
+        If the planner asks for a move the true map does not allow.
 
     Notes
     -----
@@ -184,152 +502,10 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     decision, the first sensor reading included.  The simulator's set-up (the
     world, the knowledge map; for a robot given the map, the list of every
     cell and the clearance layer over it) is off the clock, and is followed by
-    :func:`~dplusplus.simulation.warmup.warm_up` run again (about 0.6 ms per
-    call, which a sweep of many tiny runs will notice), so that the library's
-    planners start with warm code whatever the map size.
+    :func:`~dplusplus.simulation.warmup.warm_up` run again (a sweep of many
+    tiny runs will notice its cost), so that the library's planners start
+    with warm code whatever the map size.  See :class:`Simulator`.
     """
-    problem = Problem(grid, start, goal)
-    start, goal = problem.start, problem.goal
-    if not (cycle_s >= 0 and math.isfinite(cycle_s)):
-        raise ValueError(f"cycle time must be a finite number >= 0, got {cycle_s!r}")
-    if int(patience) != patience or patience < 0:
-        raise ValueError(f"patience must be an integer >= 0, got {patience!r}")
-    motion = robot if robot is not None else PointRobot(cycle_s)
-    conn = getattr(planner, "connectivity", 8)
-    if motion.connectivity == 4 and conn != 4:
-        raise ValueError(f"the {motion.name} robot moves along the axes only: "
-                         f"give the planner connectivity 4")
-    world = DynamicWorld(grid, objects, seed)
-    if world.occupied_by_object(start):
-        raise ValueError(f"start {start} is occupied by a moving object at time 0")
-    if sensor is None:
-        sensor = WindowSensor(max(1, getattr(planner, "detective_range", 1)))
-    if max_steps is None:
-        max_steps = 4 * grid.width * grid.height
-    if max_steps < 0:
-        raise ValueError(f"max_steps must be >= 0, got {max_steps!r}")
-    layer = Clearance(clearance, grid.width, grid.height) if clearance > 0 else None
-
-    # The simulator's own set-up (world, knowledge map, its bookkeeping) is
-    # not the planner's latency: the clock starts when the planner is told
-    # the problem.
-    knowledge = Knowledge.full(Grid(world.static)) if known_map else Knowledge(grid.width, grid.height)
-    # A robot given the map tells its planner, at the first decision, that every
-    # cell is known (16.7 million cells, 268 MB, on 4096x4096: ~200 ms), and
-    # builds its clearance layer over the whole map (5-7 s on 1024x1024): both
-    # belong to loading the map, not to planning.
-    will_decide = start != goal and max_steps > 0
-    known_cells = None
-    if known_map and will_decide:
-        known_cells = np.argwhere(knowledge.state != UNKNOWN)[:, ::-1]
-        if layer is not None:
-            known_cells = layer.update(knowledge.state, known_cells, start, goal, conn)
-    log = CycleLog()
-    traj = [start]
-    actions: list[str] = []
-    here = start
-    t = 0.0
-    first_move_s = None
-    expanded = collisions = object_collisions = waits = waited = 0
-    min_clear = true_clearance(world.state, here)
-    status = "reached"
-    decisions = 0
-    pending: list[np.ndarray] = []  # changed cells not yet reported to the planner
-    # Nor is JIT loading, nor the caches that the set-up just flushed: making
-    # the knowledge writes 5 bytes a cell (80 MiB on 4096x4096), which evicts
-    # the planners' code from the CPU caches on big maps only, and made D++'s
-    # first move 5x to 8x slower on 4096x4096 than on 100x100.  So the tiny
-    # warm-up problems run again (~0.6 ms, untimed): the first move is timed
-    # with the library planners' code warm whatever the map size.  (``dpp
-    # bench growth`` also times the cold case.)
-    if will_decide:
-        warm_up(again=True)
-    t_start = time.perf_counter()
-    planner.reset(grid.width, grid.height, start, goal)
-
-    def act(action: str, there: Cell) -> Cell:
-        """Carry out one timed action; count the collisions it brings."""
-        nonlocal t, collisions, object_collisions, min_clear
-        dur = motion.duration(action) if isinstance(motion, DiffDrive) else cycle_s
-        before = world.object_at(there)
-        hits = world.advance(t + dur, robot=here)
-        t += dur
-        new = motion.apply(action, here, there)
-        if new != here:
-            swapped = before >= 0 and world.object_at(here) == before
-            if world.object_at(new) >= 0 or swapped:
-                collisions += 1  # the robot's move ran into an object
-        else:
-            object_collisions += hits  # an object walked into the robot standing still
-        min_clear = min(min_clear, true_clearance(world.state, new))
-        return new
-
-    while here != goal:
-        if decisions >= max_steps:
-            status = "step_limit"
-            break
-        changed = sensor.observe(world.grid, knowledge, here[0], here[1], motion.heading_deg, t)
-        if pending:  # cells learnt between decisions (felt, or seen after a turn)
-            changed = np.concatenate(pending + [changed])
-            changed = unique_cells(changed[:, 0], changed[:, 1], grid.height)
-            pending = []
-        if layer is not None:
-            changed = layer.update(knowledge.state, changed, here, goal, conn)
-            plan_map = layer.state
-        else:
-            plan_map = knowledge.state
-        if known_cells is not None:  # the first decision of a robot given the map:
-            changed, known_cells = known_cells, None  # every cell, so all that changed
-        t0 = time.perf_counter()
-        decision = planner.decide(plan_map, here, changed)
-        t1 = time.perf_counter()
-        decisions += 1
-        if first_move_s is None:
-            first_move_s = t1 - t_start
-        log.add(t1 - t0, decision)
-        expanded += decision.closed
-
-        if decision.move is None:
-            may_wait = decision.status == "wait" or (decision.status == "unreachable" and world.dynamic)
-            if may_wait and waited < patience:
-                waits += 1
-                waited += 1
-                actions.append("wait")
-                act("wait", here)
-                continue
-            status = "unreachable" if decision.status == "wait" else decision.status
-            break
-        waited = 0
-        move = (int(decision.move[0]), int(decision.move[1]))
-        # Proximity check: cells the move needs but no sensor has reported
-        # are felt before the robot commits (the paper's short-range IR role);
-        # only a move the robot's knowledge allowed can be a planner bug.
-        if not (grid.in_bounds(*move) and max(abs(move[0] - here[0]), abs(move[1] - here[1])) == 1):
-            check_move(world.static, here, move, conn)  # raises: off the map or not one step
-        need = [move] + ([(move[0], here[1]), (here[0], move[1])] if move[0] != here[0] and move[1] != here[1] else [])
-        unseen = [c for c in need if knowledge.state[c[1], c[0]] == UNKNOWN]
-        if unseen:
-            xs, ys = zip(*unseen)
-            pending.append(knowledge.record(np.array(xs), np.array(ys),
-                                            world.state[list(ys), list(xs)], t))
-            if any(knowledge.state[c[1], c[0]] == BLOCKED for c in unseen):
-                continue  # plan again with what the robot just felt
-        check_move(world.static, here, move, conn)
-        for action in motion.actions_to(here, move):
-            if action == "forward" and knowledge.state[move[1], move[0]] == BLOCKED:
-                break  # seen after turning: an object stepped in front
-            actions.append(action)
-            here = act(action, move)
-            if action in ("left", "right"):
-                pending.append(sensor.observe(world.grid, knowledge, here[0], here[1],
-                                              motion.heading_deg, t))
-        if traj[-1] != here:
-            traj.append(here)
-
-    trajectory = np.asarray(traj, dtype=np.int64).reshape(-1, 2)
-    return NavResult(status, planner.name, start, goal, trajectory,
-                     float(path_length(trajectory)), expanded, first_move_s, cycle_s,
-                     log, knowledge.state, getattr(planner, "old_mask", None),
-                     collisions, object_collisions, waits,
-                     None if math.isinf(min_clear) else min_clear,
-                     actions if isinstance(motion, DiffDrive) else None, t)
+    return Simulator(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=max_steps,
+                     known_map=known_map, objects=objects, seed=seed, clearance=clearance,
+                     robot=robot, patience=patience).run(progress)

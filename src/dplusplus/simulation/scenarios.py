@@ -12,6 +12,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..errors import InputError
 from ..world.grid import FREE, Grid
 from .world import MovingObject
 
@@ -71,21 +72,21 @@ def get_scenario(name: str) -> Scenario:
     try:
         return SCENARIOS[name]
     except KeyError:
-        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
+        raise InputError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
 
 
 def random_objects(grid: Grid, n: int, speed: float, seed: int,
                    avoid: tuple[tuple[int, int], ...] = ()) -> list[MovingObject]:
     """``n`` one-cell random walkers on distinct free cells (seeded), away from ``avoid``."""
     if n < 0:
-        raise ValueError(f"number of objects must be >= 0, got {n}")
+        raise InputError(f"number of objects must be >= 0, got {n}")
     free = np.argwhere(grid.state == FREE)  # (y, x)
     keep = np.ones(len(free), dtype=bool)
     for ax, ay in avoid:
         keep &= np.maximum(abs(free[:, 1] - ax), abs(free[:, 0] - ay)) > 2
     free = free[keep]
     if n > len(free):
-        raise ValueError(f"cannot place {n} objects: only {len(free)} free cells away from start and goal")
+        raise InputError(f"cannot place {n} objects: only {len(free)} free cells away from start and goal")
     rng = np.random.default_rng(seed)
     picks = free[rng.choice(len(free), size=n, replace=False)] if n else free[:0]
     return [MovingObject((int(x), int(y)), speed=speed, mode="random") for y, x in picks]

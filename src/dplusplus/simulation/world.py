@@ -16,6 +16,15 @@ Objects
 
 An object is one cell, or a ``size`` x ``size`` block whose top-left cell is
 its position.
+
+Pace
+----
+:meth:`DynamicWorld.advance` plays object steps one by one, so its cost grows
+with speed x elapsed time.  A world refuses (:meth:`DynamicWorld.check_pace`)
+an object that would take more than :data:`MAX_STEPS_PER_ACTION` steps while
+the robot carries out its longest action: at that pace the objects jump
+around the map between two looks of the robot, which no longer simulates
+anything, and one cycle would take minutes.
 """
 
 from __future__ import annotations
@@ -24,10 +33,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InputError
 from ..world.grid import BLOCKED, FREE, UNKNOWN, Grid
 
 _STEPS4 = ((1, 0), (0, 1), (-1, 0), (0, -1))
 MODES = ("random", "loop", "bounce")
+#: The most steps one object may take during one robot action (see "Pace").
+MAX_STEPS_PER_ACTION = 1000
 
 
 @dataclass
@@ -58,19 +70,19 @@ class MovingObject:
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
-            raise ValueError(f"object mode must be one of {MODES}, got {self.mode!r}")
+            raise InputError(f"object mode must be one of {MODES}, got {self.mode!r}")
         if not (self.speed > 0 and np.isfinite(self.speed)):
-            raise ValueError(f"object speed must be a positive number of cells/s, got {self.speed!r}")
+            raise InputError(f"object speed must be a positive number of cells/s, got {self.speed!r}")
         if int(self.size) != self.size or self.size < 1:
-            raise ValueError(f"object size must be an integer >= 1, got {self.size!r}")
+            raise InputError(f"object size must be an integer >= 1, got {self.size!r}")
         self.position = (int(self.position[0]), int(self.position[1]))
         if self.mode != "random":
             if not self.path or len(self.path) < 2:
-                raise ValueError(f"a {self.mode!r} object needs a path of at least two cells")
+                raise InputError(f"a {self.mode!r} object needs a path of at least two cells")
             self.path = [(int(x), int(y)) for x, y in self.path]
             for a, b in zip(self.path, self.path[1:] + ([self.path[0]] if self.mode == "loop" else [])):
                 if max(abs(a[0] - b[0]), abs(a[1] - b[1])) > 1:
-                    raise ValueError(f"scripted path cells {a} and {b} are not adjacent")
+                    raise InputError(f"scripted path cells {a} and {b} are not adjacent")
             self.position = self.path[0]
         self._next_t = 1.0 / self.speed
 
@@ -98,17 +110,34 @@ class DynamicWorld:
         for i, ob in enumerate(self.objects):
             for (x, y) in ob.cells():
                 if not (0 <= x < grid.width and 0 <= y < grid.height):
-                    raise ValueError(f"object {i} at {ob.position} lies off the map")
+                    raise InputError(f"object {i} at {ob.position} lies off the map")
                 if static[y, x] != FREE:
-                    raise ValueError(f"object {i} at {ob.position} lies on a static obstacle")
+                    raise InputError(f"object {i} at {ob.position} lies on a static obstacle")
                 if self._owner[y, x] >= 0:
-                    raise ValueError(f"objects {self._owner[y, x]} and {i} overlap at {(x, y)}")
+                    raise InputError(f"objects {self._owner[y, x]} and {i} overlap at {(x, y)}")
                 self._owner[y, x] = i
                 self.state[y, x] = BLOCKED
 
     @property
     def dynamic(self) -> bool:
         return bool(self.objects)
+
+    def check_pace(self, action_s: float) -> None:
+        """Refuse objects that would take more than :data:`MAX_STEPS_PER_ACTION`
+        steps in ``action_s`` seconds (the robot's longest action).
+
+        Raises
+        ------
+        InputError
+            Naming the first object too fast, its speed and the action time.
+        """
+        for i, ob in enumerate(self.objects):
+            steps = ob.speed * action_s
+            if steps > MAX_STEPS_PER_ACTION:
+                raise InputError(
+                    f"moving object {i} would take {steps:.3g} steps during one {action_s:g} s robot "
+                    f"action (speed {ob.speed:g} cells/s); at most {MAX_STEPS_PER_ACTION} are "
+                    f"simulated: lower the object speed or the cycle time")
 
     def object_at(self, cell: tuple[int, int]) -> int:
         """Index of the object covering ``cell``, or -1."""
