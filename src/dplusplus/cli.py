@@ -1,10 +1,18 @@
 """The ``dpp`` command line.
 
 Exit codes (a stable contract): 0 found / reached; 1 ``scen`` mismatch;
-2 bad input (one line on stderr); 3 goal unreachable; 4 step limit; 5 stuck
-(a local method such as APF gave up in a local minimum or an oscillation);
-70 internal error (a planner bug, e.g. an illegal move; set DPP_DEBUG=1 for
-the traceback).
+2 bad input (one line on stderr: :class:`~dplusplus.errors.InputError`, which
+:class:`~dplusplus.world.grid.MapError` is, or a file that cannot be read or
+written); 3 goal unreachable; 4 step limit; 5 stuck (a local method such as
+APF gave up in a local minimum or an oscillation); 70 internal error (anything
+else, e.g. a planner bug such as an illegal move; one line, set DPP_DEBUG=1
+for the traceback).
+
+Size-like options (``--range``, ``--sensor-range``, ``--clearance``,
+``--lookahead``) larger than the map can need are clipped to it (see
+:mod:`dplusplus.sensing.extent`): a value beyond the map's diagonal sees or
+blocks nothing more, and a lookahead beyond the map's number of cells
+searches nothing more.
 """
 
 from __future__ import annotations
@@ -12,12 +20,15 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import math
 import os
+import re
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+from .errors import InputError
+from .robot.motion import MAX_ACTION_S
 
 EXIT_OK = 0
 EXIT_MISMATCH = 1
@@ -32,8 +43,8 @@ NAV_EXIT = {"reached": EXIT_OK, "unreachable": EXIT_UNREACHABLE, "step_limit": E
             "stuck": EXIT_STUCK}
 
 
-class BadInput(Exception):
-    """Raised for anything the user must fix; printed on one line, exit 2."""
+class BadInput(InputError):
+    """Raised for anything the user must fix on the command line; printed on one line, exit 2."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -64,10 +75,27 @@ def _int_at_least(lo: int):
     return parse
 
 
+def _int_in(lo: int, hi: int):
+    def parse(text: str) -> int:
+        v = _int_at_least(lo)(text)
+        if v > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi}, got {v}")
+        return v
+    return parse
+
+
 def _pos_float(text: str) -> float:
     v = _nonneg_float(text)
     if v <= 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return v
+
+
+def _cycle_ms(text: str) -> float:
+    v = _nonneg_float(text)
+    if v > MAX_ACTION_S * 1000:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_ACTION_S * 1000:g} ms "
+                                         f"({MAX_ACTION_S:g} s), got {text!r}")
     return v
 
 
@@ -88,7 +116,7 @@ def _nonneg_float(text: str) -> float:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not np.isfinite(v) or v < 0:
+    if not math.isfinite(v) or v < 0:
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
     return v
 
@@ -100,12 +128,22 @@ def _load(path: str, threshold: int = 128):
     return load_map(path, threshold=threshold)
 
 
+def _check_cells(grid, **cells: tuple[int, int]) -> None:
+    """Start and goal on the map, else one line and exit 2 (before anything is built)."""
+    for what, cell in cells.items():
+        try:
+            grid.check_cell(cell, what)
+        except ValueError as e:  # the grid's cell rule; raised for bad input only
+            raise BadInput(str(e)) from None
+
+
 def cmd_plan(a) -> int:
     from .planners.base import Problem
     from .planners.optimal import GridSearch
     from .simulation.warmup import warm_up
 
     grid = _load(a.map, a.threshold)
+    _check_cells(grid, start=a.start, goal=a.goal)
     problem = Problem(grid, a.start, a.goal)
     planner = GridSearch(a.algo, connectivity=a.connectivity, allow_unknown=a.allow_unknown)
     warm_up()
@@ -121,6 +159,7 @@ def cmd_plan(a) -> int:
 
 
 def cmd_scen(a) -> int:
+    import numpy as np
     from tqdm import tqdm
 
     from .planners.optimal import GridSearch
@@ -173,29 +212,22 @@ def cmd_scen(a) -> int:
     return EXIT_MISMATCH if n_bad else EXIT_OK
 
 
-SENSORS = ("window", "los", "ir")
 ROBOTS = ("point", "diffdrive")
 NAV_DEFAULTS = {"range": 10, "cycle_ms": 20.0, "clearance": 0.0, "robot": "point",
                 "sensor": "window", "dyn_speed": 10.0, "seed": 0, "dynamic": 0}
 
 
-def _make_sensor(kind: str, reach: int, seed: int):
-    from .sensing import sensors
+def _sensor_names() -> list[str]:
+    from .sensing.registry import SENSORS
 
-    if kind == "window":
-        return sensors.WindowSensor(reach)
-    if kind == "los":
-        from .sensing.los import LineOfSightSensor
-
-        return LineOfSightSensor(reach)
-    from .sensing.ir import IRSensor
-
-    return IRSensor(seed=seed)
+    return list(SENSORS)
 
 
 def cmd_navigate(a) -> int:
     from .planners.registry import make_planner, needs_known_map
     from .robot.motion import DiffDrive, PointRobot
+    from .sensing.extent import clip_count, clip_reach
+    from .sensing.registry import make_sensor
     from .simulation.navigate import navigate
     from .simulation.scenarios import get_scenario, random_objects
 
@@ -215,19 +247,27 @@ def cmd_navigate(a) -> int:
     goal = a.goal or (scenario.goal if scenario else None)
     if start is None or goal is None:
         raise BadInput("navigate: --start and --goal are needed (or --scenario NAME)")
+    _check_cells(grid, start=start, goal=goal)
+    # One rule for every size-like option: what the map cannot need is clipped.
+    w, h = grid.width, grid.height
+    reach = clip_reach(a.range, w, h)
+    sensor_reach = clip_reach(a.sensor_range if a.sensor_range is not None else a.range, w, h)
+    lookahead = clip_count(a.lookahead, w, h) if a.lookahead is not None else None
     objects = scenario.make_objects() if scenario and not a.map else []
     if a.dynamic:
         objects += random_objects(grid, a.dynamic, a.dyn_speed, a.seed, avoid=(start, goal))
     cycle_s = a.cycle_ms / 1000.0
     motion = DiffDrive(wait_s=cycle_s) if a.robot == "diffdrive" else PointRobot(cycle_s)
     conn = 4 if a.robot == "diffdrive" else a.connectivity
-    planner = make_planner(a.algo, detective_range=a.range, connectivity=conn,
-                           lookahead=a.lookahead, mark_old=a.mark_old)
-    sensor = _make_sensor(a.sensor, a.sensor_range if a.sensor_range is not None else a.range, a.seed)
+    planner = make_planner(a.algo, detective_range=reach, connectivity=conn,
+                           lookahead=lookahead, mark_old=a.mark_old)
+    sensor = make_sensor(a.sensor, sensor_reach, a.seed)
+    # Progress on a terminal's stderr, but not while JSON goes to a program.
+    progress = None if not a.json or _is_terminal(sys.stdout) else False
     r = navigate(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=a.max_steps,
                  known_map=needs_known_map(a.algo), objects=objects, seed=a.seed,
-                 clearance=a.clearance, robot=motion,
-                 patience=a.patience if a.patience is not None else 100)
+                 clearance=clip_reach(a.clearance, w, h), robot=motion,
+                 patience=a.patience if a.patience is not None else 100, progress=progress)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -250,6 +290,13 @@ def cmd_navigate(a) -> int:
         if a.png:
             print(f"picture: {a.png}")
     return NAV_EXIT[r.status]
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # no isatty, or a closed stream
+        return False
 
 
 def cmd_demo(a) -> int:
@@ -305,6 +352,45 @@ def cmd_bench(a) -> int:
 
 
 # -- parser ------------------------------------------------------------------
+MAP_FORMATS = ("map formats, by extension: .map (Moving AI), .yaml/.yml (ROS map_server), "
+               ".png/.bmp/.pgm (image: gray below --threshold is blocked), .txt (ASCII: "
+               "'.' free, '#' blocked)")
+EXIT_CODES = ("exit codes: 0 found/reached, 1 scen mismatch, 2 bad input (one line on "
+              "stderr), 3 unreachable, 4 step limit, 5 stuck, 70 internal error "
+              "(set DPP_DEBUG=1 for the traceback)")
+SIZES = ("size-like values (--range, --sensor-range, --clearance, --lookahead) beyond what "
+         "the map can need are clipped to it: distances to the map's diagonal, "
+         "ceil(hypot(width, height)), the lookahead to its number of cells")
+
+
+def _epilog(*parts: str) -> str:
+    return "\n\n".join(parts)
+
+
+#: Options whose value is a cell X,Y (their value may start with a minus sign).
+CELL_OPTIONS = ("--start", "--goal")
+_NEGATIVE_CELL = re.compile(r"^-\d")
+
+
+def _attach_negative_cells(argv: list[str]) -> list[str]:
+    """``--start -1,0`` -> ``--start=-1,0``: argparse takes ``-1,0`` for an option,
+    so a negative coordinate would never reach the cell check and its message."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if (arg in CELL_OPTIONS and i + 1 < len(argv) and _NEGATIVE_CELL.match(argv[i + 1])):
+            out.append(f"{arg}={argv[i + 1]}")
+            i += 2
+            continue
+        if arg == "--":
+            out.extend(argv[i:])
+            break
+        out.append(arg)
+        i += 1
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="dpp", description="D++ mobile-robot navigation toolkit. "
                 "Cells are (x, y) = (column, row), 0-based, origin at the top-left.")
@@ -312,12 +398,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     def map_opts(sp):
-        sp.add_argument("--threshold", type=_int_at_least(0), default=128,
+        sp.add_argument("--threshold", type=_int_in(0, 256), default=128,
                         help="images: gray below this is blocked (default 128)")
         sp.add_argument("--connectivity", type=int, choices=(8, 4), default=8,
                         help="8 (diagonals, no corner cutting; default) or 4")
 
-    sp = sub.add_parser("plan", help="shortest path on a known map")
+    formatter = argparse.RawDescriptionHelpFormatter
+    sp = sub.add_parser("plan", help="shortest path on a known map", formatter_class=formatter,
+                        epilog=_epilog(MAP_FORMATS, EXIT_CODES))
     sp.add_argument("map")
     sp.add_argument("--start", type=_cell, required=True, metavar="X,Y")
     sp.add_argument("--goal", type=_cell, required=True, metavar="X,Y")
@@ -327,7 +415,8 @@ def build_parser() -> argparse.ArgumentParser:
     map_opts(sp)
     sp.set_defaults(func=cmd_plan)
 
-    sp = sub.add_parser("scen", help="check a Moving AI .scen file against its optimal lengths")
+    sp = sub.add_parser("scen", help="check a Moving AI .scen file against its optimal lengths",
+                        formatter_class=formatter, epilog=_epilog(MAP_FORMATS, EXIT_CODES))
     sp.add_argument("scen")
     sp.add_argument("--map", help="the map (default: the file the .scen names, beside it)")
     sp.add_argument("--algo", choices=("astar", "dijkstra"), default="astar")
@@ -338,7 +427,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true", help="one JSON object per problem per line")
     sp.set_defaults(func=cmd_scen)
 
-    sp = sub.add_parser("navigate", help="drive a robot through an unknown (and dynamic) map")
+    sp = sub.add_parser("navigate", help="drive a robot through an unknown (and dynamic) map",
+                        formatter_class=formatter, epilog=_epilog(MAP_FORMATS, SIZES, EXIT_CODES))
     sp.add_argument("map", nargs="?", help="the map (optional with --scenario)")
     sp.add_argument("--start", type=_cell, metavar="X,Y")
     sp.add_argument("--goal", type=_cell, metavar="X,Y")
@@ -347,8 +437,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--algo", choices=_planner_names(), default="dpp")
     sp.add_argument("--range", type=_int_at_least(1), metavar="R",
                     help="D++ detective range (half-width, cells; default 10)")
-    sp.add_argument("--sensor", choices=SENSORS, help="window (default), los (line of sight) or "
-                    "ir (the paper's six infrared rays)")
+    sp.add_argument("--sensor", choices=_sensor_names(), help="window (default), los (line of "
+                    "sight) or ir (the paper's six infrared rays)")
     sp.add_argument("--sensor-range", type=_int_at_least(1), metavar="S",
                     help="window half-width / line-of-sight radius (default: the detective range)")
     sp.add_argument("--mark-old", choices=("closed", "observed"), default="closed",
@@ -360,13 +450,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--dynamic", type=_int_at_least(0), metavar="N",
                     help="add N randomly walking objects")
     sp.add_argument("--dyn-speed", type=_pos_float, metavar="CELLS_PER_S",
-                    help="their speed (default 10 cells/s, the paper's one cell per 100 ms)")
+                    help="their speed (default 10 cells/s, the paper's one cell per 100 ms); "
+                    "at most 1000 steps per robot action")
     sp.add_argument("--seed", type=_int_at_least(0), help="seed for objects and sensor noise (default 0)")
     sp.add_argument("--patience", type=_int_at_least(0), metavar="CYCLES",
                     help="with moving objects: cycles to wait when no way is found (default 100)")
     sp.add_argument("--robot", choices=ROBOTS, help="point (default, 8-connected) or diffdrive "
                     "(the paper's robot: 4-connected, 90-degree turns)")
-    sp.add_argument("--cycle-ms", type=_nonneg_float, help="control cycle (default 20 ms)")
+    sp.add_argument("--cycle-ms", type=_cycle_ms,
+                    help=f"control cycle (default 20 ms, at most {MAX_ACTION_S * 1000:g})")
     sp.add_argument("--max-steps", type=_int_at_least(0),
                     help="stop after N decisions (default 4 x width x height)")
     sp.add_argument("--png", help="write a picture of the run")
@@ -394,15 +486,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .world.grid import MapError
-
     try:
-        args = build_parser().parse_args(argv)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = build_parser().parse_args(_attach_negative_cells(argv))
         if args.command == "bench":
             args.out_given = args.out is not None
             args.out = args.out or "bench-results"
         return args.func(args)
-    except (BadInput, MapError, ValueError) as e:
+    except InputError as e:  # BadInput and MapError are InputErrors
         print(f"dpp: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as e:  # e.g. an output path that cannot be written
