@@ -223,3 +223,53 @@ def test_warm_up_again_reruns_the_tiny_problems(monkeypatch):
     assert calls == []  # done already: skipped
     warmup.warm_up(again=True)
     assert calls == [1]
+
+
+def test_simulator_steps_to_the_same_result_as_navigate():
+    from dplusplus.simulation.navigate import Simulator
+
+    s = np.zeros((12, 16), dtype=np.uint8)
+    s[3:10, 7] = BLOCKED
+    grid = Grid(s)
+    sim = Simulator(grid, (1, 6), (14, 6), DPlusPlus(3), clearance=1.0)
+    with pytest.raises(RuntimeError, match="not over"):
+        sim.result()
+    steps = 1
+    while sim.step():
+        steps += 1
+        assert sim.trajectory[-1] == sim.here
+    assert sim.step() is False  # over: nothing more happens
+    a = sim.result().to_json()
+    b = navigate(grid, (1, 6), (14, 6), DPlusPlus(3), clearance=1.0).to_json()
+    assert steps == sim.decisions == a["steps"]  # no waits or re-plans here: one move per step
+    for key in ("status", "trajectory", "length", "expanded_total", "min_clearance", "actions"):
+        assert a[key] == b[key]
+
+
+def test_a_motion_model_of_ones_own_is_driven_through_the_interface():
+    # Not a DiffDrive: what the loop needs comes from the model's own answers.
+    from dplusplus.robot.motion import PointRobot
+
+    class Crawler(PointRobot):
+        name = "crawler"
+        records_actions = True  # keep the actions; the clock is the sum of their durations
+
+        def duration(self, action):
+            return 0.5 if action == "move" else 0.1
+
+    res = navigate(Grid.empty(6, 3), (0, 1), (5, 1), DPlusPlus(2), robot=Crawler())
+    assert res.status == "reached" and res.actions == ["move"] * 5
+    assert res.sim_time_s == pytest.approx(2.5)
+
+
+def test_bad_arguments_are_input_errors():
+    from dplusplus.errors import InputError
+    from dplusplus.robot.motion import DiffDrive
+
+    for kwargs, needle in (({"cycle_s": 1e300}, "cycle time"), ({"cycle_s": float("nan")}, "cycle"),
+                           ({"patience": -1}, "patience"), ({"max_steps": -1}, "max_steps")):
+        with pytest.raises(InputError, match=needle):
+            navigate(Grid.empty(5, 5), (0, 0), (4, 4), DPlusPlus(2), **kwargs)
+    for kwargs in ({"forward_s": float("inf")}, {"turn_s": 0}, {"wait_s": 1e9}, {"heading": "Q"}):
+        with pytest.raises(InputError):
+            DiffDrive(**kwargs)

@@ -470,3 +470,60 @@ def test_ir_beam_validated():
         IRBeam(0.0, 30.0, 20.0, "backwards")
     with pytest.raises(ValueError):
         IRBeam(0.0, -1.0, 20.0, "negative")
+
+
+# -- the registry and the size limit ------------------------------------------
+def test_sensor_registry_builds_each_sensor():
+    from dplusplus.errors import InputError
+    from dplusplus.sensing.registry import SENSORS, make_sensor
+    from dplusplus.sensing.sensors import WindowSensor
+
+    assert set(SENSORS) == {"window", "los", "ir"}
+    w = make_sensor("window", 3)
+    assert isinstance(w, WindowSensor) and w.reach == 3
+    assert isinstance(make_sensor("los", 4), LineOfSightSensor) and make_sensor("los", 4).reach == 4
+    a, b = make_sensor("ir", seed=5, noise_cm=2.0), make_sensor("ir", seed=5, noise_cm=2.0)
+    assert isinstance(a, IRSensor) and a.noise_cm == 2.0
+    world = Grid(np.zeros((9, 9), dtype=np.uint8))
+    ka, kb = Knowledge(9, 9), Knowledge(9, 9)
+    a.observe(world, ka, 4, 4, 0.0)
+    b.observe(world, kb, 4, 4, 0.0)
+    assert a.last_readings == b.last_readings  # seeded alike
+    with pytest.raises(InputError, match="unknown sensor"):
+        make_sensor("sonar", 3)
+    with pytest.raises(InputError, match=">= 1"):
+        make_sensor("window", 0)
+
+
+def test_los_radius_beyond_the_map_sees_what_the_diagonal_sees():
+    from dplusplus.sensing.extent import map_diagonal
+
+    rng = np.random.default_rng(3)
+    s = (rng.random((14, 23)) < 0.25).astype(np.uint8)
+    s[6, 9] = FREE
+    world = Grid(s)
+    d = map_diagonal(23, 14)
+    huge = LineOfSightSensor(10 ** 9)  # built only as far as the map needs, not 10**18 offsets
+    ka, kb = Knowledge(23, 14), Knowledge(23, 14)
+    got = huge.observe(world, ka, 9, 6)
+    want = LineOfSightSensor(d).observe(world, kb, 9, 6)
+    assert np.array_equal(got, want) and np.array_equal(ka.state, kb.state)
+    # a short radius sees less: the comparison above can tell radii apart
+    near = Knowledge(23, 14)
+    LineOfSightSensor(5).observe(world, near, 9, 6)
+    assert near.observed.sum() < ka.observed.sum()
+
+
+def test_clearance_beyond_the_map_is_clipped_to_its_diagonal():
+    from dplusplus.sensing.clearance import Clearance
+    from dplusplus.sensing.extent import map_diagonal
+
+    k = np.full((6, 10), FREE, dtype=np.uint8)
+    k[2, 3] = BLOCKED
+    huge, diag = Clearance(1e9, 10, 6), Clearance(float(map_diagonal(10, 6)), 10, 6)
+    assert huge.radius == map_diagonal(10, 6)
+    cells = np.argwhere(k != UNKNOWN)[:, ::-1]
+    a = huge.update(k, cells, (0, 0), (9, 5))
+    b = diag.update(k, cells, (0, 0), (9, 5))
+    assert np.array_equal(a, b) and np.array_equal(huge.state, diag.state)
+    assert (huge.state == BLOCKED).sum() > 1  # the band covers more than the obstacle

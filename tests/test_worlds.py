@@ -246,3 +246,21 @@ def test_unique_cells_matches_numpy_row_unique():
         assert got.dtype == np.int64 and np.array_equal(got, expect)
     assert unique_cells(np.array([], dtype=np.int64), np.array([], dtype=np.int64), 4).shape == (0, 2)
 
+
+
+def test_objects_too_fast_for_the_robot_are_refused():
+    from dplusplus.errors import InputError
+    from dplusplus.simulation.world import MAX_STEPS_PER_ACTION
+
+    grid = Grid.empty(10, 10)
+    fast = MAX_STEPS_PER_ACTION / 0.02 * 1.01  # just over the limit in one 20 ms cycle
+    with pytest.raises(InputError, match="steps during one 0.02 s robot action"):
+        navigate(grid, (0, 0), (9, 9), DPlusPlus(2), objects=[MovingObject((5, 5), fast)])
+    # the robot's longest action counts: a diffdrive's 0.6 s forward move
+    with pytest.raises(InputError, match="0.6 s"):
+        navigate(grid, (0, 0), (9, 9), DPlusPlus(2, connectivity=4), robot=DiffDrive(),
+                 objects=[MovingObject((5, 5), MAX_STEPS_PER_ACTION / 0.6 * 1.01)])
+    # just under the limit runs, and the world plays every step
+    ob = MovingObject((5, 5), MAX_STEPS_PER_ACTION / 0.02 * 0.99)
+    res = navigate(grid, (0, 0), (9, 9), DPlusPlus(2), objects=[ob], max_steps=3)
+    assert res.steps + res.waits <= 3 and ob._next_t > 3 * 0.02

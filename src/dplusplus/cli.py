@@ -94,7 +94,7 @@ def _pos_float(text: str) -> float:
 def _cycle_ms(text: str) -> float:
     v = _nonneg_float(text)
     if v > MAX_ACTION_S * 1000:
-        raise argparse.ArgumentTypeError(f"must be at most {MAX_ACTION_S * 1000:g} ms "
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_ACTION_S * 1000:.0f} ms "
                                          f"({MAX_ACTION_S:g} s), got {text!r}")
     return v
 
@@ -451,14 +451,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="add N randomly walking objects")
     sp.add_argument("--dyn-speed", type=_pos_float, metavar="CELLS_PER_S",
                     help="their speed (default 10 cells/s, the paper's one cell per 100 ms); "
-                    "at most 1000 steps per robot action")
+                    "objects taking more than 100 steps per robot action are refused")
     sp.add_argument("--seed", type=_int_at_least(0), help="seed for objects and sensor noise (default 0)")
     sp.add_argument("--patience", type=_int_at_least(0), metavar="CYCLES",
                     help="with moving objects: cycles to wait when no way is found (default 100)")
     sp.add_argument("--robot", choices=ROBOTS, help="point (default, 8-connected) or diffdrive "
                     "(the paper's robot: 4-connected, 90-degree turns)")
     sp.add_argument("--cycle-ms", type=_cycle_ms,
-                    help=f"control cycle (default 20 ms, at most {MAX_ACTION_S * 1000:g})")
+                    help=f"control cycle (default 20 ms, at most {MAX_ACTION_S * 1000:.0f})")
     sp.add_argument("--max-steps", type=_int_at_least(0),
                     help="stop after N decisions (default 4 x width x height)")
     sp.add_argument("--png", help="write a picture of the run")

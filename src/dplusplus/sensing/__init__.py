@@ -5,7 +5,8 @@ from .clearance import Clearance
 from .ir import PAPER_BEAMS, IRBeam, IRSensor
 from .knowledge import Knowledge
 from .los import LineOfSightSensor
+from .registry import SENSORS, make_sensor
 from .sensors import Sensor, WindowSensor
 
 __all__ = ["Clearance", "IRBeam", "IRSensor", "Knowledge", "LineOfSightSensor", "PAPER_BEAMS",
-           "Sensor", "WindowSensor"]
+           "SENSORS", "Sensor", "WindowSensor", "make_sensor"]

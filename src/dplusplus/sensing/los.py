@@ -105,9 +105,9 @@ class LineOfSightSensor:
             raise InputError(f"sensor radius must be an integer >= 1, got {radius!r}")
         self.radius = int(radius)
         # A radius beyond the map's diagonal sees nothing more, so a huge one
-        # is built only as far as the map observed needs (on the first
-        # observation); offsets off the map are skipped, so the cells seen and
-        # their order do not depend on how far the disc was built.
+        # is built at the first observation, only as far as that map needs;
+        # offsets off the map are skipped, so the cells seen and their order
+        # do not depend on how far the disc was built.
         self._build(min(self.radius, EAGER_RADIUS))
 
     def _build(self, radius: int) -> None:
@@ -137,9 +137,10 @@ class LineOfSightSensor:
         """
         x, y = int(x), int(y)
         check_position(world.state, knowledge.state, x, y)
-        need = clip_reach(self.radius, world.width, world.height)
-        if need > self._built:
-            self._build(need)
+        if self.radius > EAGER_RADIUS:  # built as far as this map needs
+            need = clip_reach(self.radius, world.width, world.height)
+            if need != self._built:
+                self._build(need)
         n = _los_kernel(world.state, x, y, self._offsets, self._ray_x, self._ray_y, self._ray_t,
                         self._out_x, self._out_y, self._out_s)
         return knowledge.record(self._out_x[:n], self._out_y[:n], self._out_s[:n], t)

@@ -1,5 +1,5 @@
 """The simulator: sense, decide, check, move."""
 
-from .navigate import IllegalMoveError, NavResult, check_move, navigate
+from .navigate import IllegalMoveError, NavResult, Simulator, check_move, navigate
 
-__all__ = ["IllegalMoveError", "NavResult", "check_move", "navigate"]
+__all__ = ["IllegalMoveError", "NavResult", "Simulator", "check_move", "navigate"]

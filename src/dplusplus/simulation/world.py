@@ -39,7 +39,7 @@ from ..world.grid import BLOCKED, FREE, UNKNOWN, Grid
 _STEPS4 = ((1, 0), (0, 1), (-1, 0), (0, -1))
 MODES = ("random", "loop", "bounce")
 #: The most steps one object may take during one robot action (see "Pace").
-MAX_STEPS_PER_ACTION = 1000
+MAX_STEPS_PER_ACTION = 100
 
 
 @dataclass

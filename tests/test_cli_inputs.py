@@ -1,0 +1,202 @@
+"""Bad and extreme input to ``dpp``, as a new user types it: one line, the right exit code.
+
+Each case runs the real program (``python -m dplusplus.cli``) with a timeout, so
+a hang or a memory blow-up fails the test instead of stalling the suite.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dplusplus.cli import main
+from dplusplus.sensing.extent import map_diagonal
+
+REPO = Path(__file__).resolve().parents[1]
+TIMEOUT_S = 120  # generous for a loaded machine; a hang or a blow-up still ends here
+TIMING_FIELDS = ("first_move_s", "cycle_s", "sim_time_s")
+
+
+def dpp(*argv: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
+    env.pop("DPP_DEBUG", None)
+    return subprocess.run([sys.executable, "-m", "dplusplus.cli", *argv], capture_output=True,
+                          text=True, timeout=TIMEOUT_S, env=env)
+
+
+def one_line_error(p: subprocess.CompletedProcess, code: int, needle: str) -> None:
+    assert p.returncode == code, p.stderr
+    assert p.stderr.count("\n") == 1, p.stderr
+    assert needle in p.stderr
+    assert "Traceback" not in p.stderr and "Warning" not in p.stderr
+
+
+@pytest.fixture
+def open_map(tmp_path) -> str:
+    p = tmp_path / "open.txt"
+    p.write_text(("." * 30 + "\n") * 30)
+    return str(p)
+
+
+@pytest.fixture
+def wall_map(tmp_path) -> str:
+    rows = ["." * 12] * 9
+    rows[4] = "..########.."
+    p = tmp_path / "wall.txt"
+    p.write_text("\n".join(rows) + "\n")
+    return str(p)
+
+
+# -- moving objects and the clock ---------------------------------------------
+@pytest.mark.parametrize("extra, needle", [
+    (["--dyn-speed", "1e12"], "steps during one 0.02 s robot action"),
+    (["--cycle-ms", "1e9"], "--cycle-ms: must be at most 3600000 ms"),
+    (["--cycle-ms", "1e300"], "--cycle-ms: must be at most"),
+    (["--cycle-ms", "3600000"], "steps during one 3600 s robot action"),
+    (["--dyn-speed", "200", "--robot", "diffdrive"], "steps during one 0.6 s robot action"),
+])
+def test_objects_too_fast_for_the_clock_are_refused(open_map, extra, needle):
+    p = dpp("navigate", open_map, "--start", "0,0", "--goal", "29,29", "--dynamic", "3", *extra)
+    one_line_error(p, 2, needle)
+
+
+def test_a_huge_cycle_without_objects_is_refused_too(open_map):
+    p = dpp("navigate", open_map, "--start", "0,0", "--goal", "29,29", "--cycle-ms", "1e300")
+    one_line_error(p, 2, "--cycle-ms")
+
+
+# -- size-like options: clipped to the map, same run as the map's diagonal ----------
+def _run_json(*argv: str) -> tuple[int, dict]:
+    p = dpp("navigate", *argv, "--json")
+    assert "Traceback" not in p.stderr, p.stderr
+    j = json.loads(p.stdout)
+    for key in TIMING_FIELDS:
+        j.pop(key)
+    return p.returncode, j
+
+
+@pytest.mark.parametrize("option, huge, extra", [
+    ("--range", str(10 ** 30), []),
+    ("--sensor-range", str(10 ** 9), ["--sensor", "los"]),
+    ("--clearance", "1e9", []),
+    ("--lookahead", str(10 ** 9), ["--algo", "lss-lrta"]),
+])
+def test_size_like_options_are_clipped_to_the_map(wall_map, option, huge, extra):
+    # 12 x 9 map: distances are clipped to its diagonal, the lookahead to its 108 cells.
+    clipped = str(12 * 9) if option == "--lookahead" else str(map_diagonal(12, 9))
+    base = [wall_map, "--start", "1,8", "--goal", "10,0", *extra]
+    code, huge_run = _run_json(*base, option, huge)
+    code_clipped, clipped_run = _run_json(*base, option, clipped)
+    assert code == code_clipped and huge_run == clipped_run
+    assert huge_run["trajectory"][0] == [1, 8]
+
+
+# -- cells ----------------------------------------------------------------------------
+@pytest.mark.parametrize("argv, needle", [
+    (["plan", "{m}", "--start", "-1,0", "--goal", "3,3"], "start (-1, 0) is outside the 30x30 map"),
+    (["plan", "{m}", "--start", "0,0", "--goal", "-2,-7"], "goal (-2, -7) is outside"),
+    (["navigate", "{m}", "--start", "-1,0", "--goal", "3,3"], "start (-1, 0) is outside"),
+    (["navigate", "{m}", "--goal", "3,-1", "--start", "0,0"], "goal (3, -1) is outside"),
+    (["plan", "{m}", "--start=-1,0", "--goal", "3,3"], "start (-1, 0) is outside"),
+    (["plan", "{m}", "--start", "-1", "--goal", "3,3"], "X,Y"),
+])
+def test_negative_cells_reach_the_cell_check(open_map, argv, needle):
+    one_line_error(dpp(*[a.replace("{m}", open_map) for a in argv]), 2, needle)
+
+
+# -- help -----------------------------------------------------------------------------
+@pytest.mark.parametrize("command", ["plan", "scen", "navigate"])
+def test_help_names_the_map_formats_and_the_exit_codes(command):
+    from dplusplus.world.io import LOAD_EXTENSIONS
+
+    p = dpp(command, "--help")
+    assert p.returncode == 0
+    text = " ".join(p.stdout.split())
+    assert all(ext in text for ext in LOAD_EXTENSIONS)
+    assert "exit codes:" in text and "2 bad input" in text and "70 internal error" in text
+    if command == "navigate":
+        from dplusplus.simulation.world import MAX_STEPS_PER_ACTION
+
+        assert "clipped" in text and "diagonal" in text
+        assert f"more than {MAX_STEPS_PER_ACTION} steps per robot action" in text
+
+
+# -- a .scen whose map is elsewhere ---------------------------------------------------
+def test_scen_without_its_map_says_where_it_looked(tmp_path, movingai):
+    scen = tmp_path / "arena.map.scen"
+    scen.write_bytes((movingai / "dao" / "arena.map.scen").read_bytes())
+    p = dpp("scen", str(scen))
+    one_line_error(p, 2, str(tmp_path / "arena.map"))
+    # ... and with --map it runs
+    p = dpp("scen", str(scen), "--map", str(movingai / "dao" / "arena.map"), "--limit", "3")
+    assert p.returncode == 0 and "3 of 160 problems" in p.stdout
+
+
+# -- internal errors ------------------------------------------------------------------
+def test_a_value_error_inside_a_planner_is_an_internal_error(monkeypatch, capsys, open_map):
+    from dplusplus.planners.dpp import DPlusPlus
+
+    def broken(self, knowledge, robot, changed=None):
+        raise ValueError("a bug, not the user's input")
+
+    monkeypatch.setattr(DPlusPlus, "decide", broken)
+    monkeypatch.delenv("DPP_DEBUG", raising=False)
+    code = main(["navigate", open_map, "--start", "0,0", "--goal", "29,29"])
+    err = capsys.readouterr().err
+    assert code == 70
+    assert err == "dpp: internal error (ValueError): a bug, not the user's input\n"
+
+
+def test_bad_input_raised_deep_inside_is_still_exit_2(capsys, open_map):
+    # Raised by the object placement, not by the parser: still the user's to fix.
+    code = main(["navigate", open_map, "--start", "0,0", "--goal", "29,29", "--dynamic", "2000"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("dpp: error: cannot place 2000 objects")
+
+
+# -- progress ----------------------------------------------------------------------------
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.fixture
+def no_delay(monkeypatch):
+    import importlib
+
+    nav = importlib.import_module("dplusplus.simulation.navigate")  # the module, not the function
+    monkeypatch.setattr(nav, "PROGRESS_DELAY_S", 0.0)
+
+
+def test_navigate_shows_progress_only_on_a_terminal(monkeypatch, no_delay):
+    from dplusplus import DPlusPlus, Grid, navigate
+
+    for stream, shown in ((_Terminal(), True), (io.StringIO(), False)):
+        monkeypatch.setattr(sys, "stderr", stream)
+        r = navigate(Grid.empty(30, 30), (0, 0), (29, 29), DPlusPlus(3))
+        assert r.status == "reached"
+        assert ("navigate:" in stream.getvalue() and "step" in stream.getvalue()) == shown
+    stream = io.StringIO()  # forced on, whatever the stream
+    monkeypatch.setattr(sys, "stderr", stream)
+    navigate(Grid.empty(30, 30), (0, 0), (29, 29), DPlusPlus(3), progress=True)
+    assert "navigate:" in stream.getvalue()
+    stream = _Terminal()  # forced off
+    monkeypatch.setattr(sys, "stderr", stream)
+    navigate(Grid.empty(30, 30), (0, 0), (29, 29), DPlusPlus(3), progress=False)
+    assert stream.getvalue() == ""
+
+
+def test_cli_progress_not_with_json_to_a_program(monkeypatch, capsys, no_delay, open_map):
+    args = ["navigate", open_map, "--start", "0,0", "--goal", "29,29"]
+    for extra, shown in (([], True), (["--json"], False)):
+        stream = _Terminal()
+        monkeypatch.setattr(sys, "stderr", stream)  # stdout stays captured: not a terminal
+        assert main(args + extra) == 0
+        assert ("navigate:" in stream.getvalue()) == shown
+    capsys.readouterr()
