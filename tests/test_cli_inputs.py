@@ -120,6 +120,7 @@ def test_help_names_the_map_formats_and_the_exit_codes(command):
     text = " ".join(p.stdout.split())
     assert all(ext in text for ext in LOAD_EXTENSIONS)
     assert "exit codes:" in text and "2 bad input" in text and "70 internal error" in text
+    assert "3 unreachable" in text and "4 step limit" in text and "5 stuck" in text
     if command == "navigate":
         from dplusplus.simulation.world import MAX_STEPS_PER_ACTION
 

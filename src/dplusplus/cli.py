@@ -352,15 +352,19 @@ def cmd_bench(a) -> int:
 
 
 # -- parser ------------------------------------------------------------------
-MAP_FORMATS = ("map formats, by extension: .map (Moving AI), .yaml/.yml (ROS map_server), "
-               ".png/.bmp/.pgm (image: gray below --threshold is blocked), .txt (ASCII: "
-               "'.' free, '#' blocked)")
-EXIT_CODES = ("exit codes: 0 found/reached, 1 scen mismatch, 2 bad input (one line on "
-              "stderr), 3 unreachable, 4 step limit, 5 stuck, 70 internal error "
-              "(set DPP_DEBUG=1 for the traceback)")
-SIZES = ("size-like values (--range, --sensor-range, --clearance, --lookahead) beyond what "
-         "the map can need are clipped to it: distances to the map's diagonal, "
-         "ceil(hypot(width, height)), the lookahead to its number of cells")
+MAP_FORMATS = """map formats, by file extension:
+  .map              Moving AI
+  .yaml, .yml       ROS map_server (the YAML names its image)
+  .png, .bmp, .pgm  image: gray below --threshold is blocked
+  .txt              ASCII: '.' free, '#' blocked"""
+EXIT_CODES = """exit codes:
+  0 found / reached    3 unreachable    5 stuck
+  1 scen mismatch      4 step limit
+  2 bad input (one line on stderr)
+  70 internal error, a bug (one line; DPP_DEBUG=1 shows the traceback)"""
+SIZES = """size-like values (--range, --sensor-range, --clearance, --lookahead) beyond
+what the map can need are clipped to it: distances to the map's diagonal,
+ceil(hypot(width, height)); the lookahead to its number of cells."""
 
 
 def _epilog(*parts: str) -> str:
