@@ -59,9 +59,12 @@ class MotionModel:
     records_actions = False
     #: Every action the model knows, ``"wait"`` (stand still for a cycle) included.
     actions: tuple[str, ...] = ("wait",)
-    #: Direction the robot faces, degrees counter-clockwise from east (the
-    #: sensors that look one way read it).
-    heading_deg: float = 0.0
+
+    @property
+    def heading_deg(self) -> float:
+        """Direction the robot faces, degrees counter-clockwise from east (the
+        sensors that look one way read it)."""
+        return 0.0
 
     def actions_to(self, here: Cell, there: Cell) -> list[str]:
         """The actions that take the robot from ``here`` to the neighbour ``there``."""

@@ -11,6 +11,9 @@ counts cells (a lookahead) is clipped to the map's number of cells.
 from __future__ import annotations
 
 import math
+from typing import TypeVar
+
+Size = TypeVar("Size", int, float)
 
 
 def map_diagonal(width: int, height: int) -> int:
@@ -18,10 +21,10 @@ def map_diagonal(width: int, height: int) -> int:
     return int(math.ceil(math.hypot(width, height)))
 
 
-def clip_reach(value: float, width: int, height: int) -> float:
-    """``value`` clipped to :func:`map_diagonal` (an int stays an int)."""
+def clip_reach(value: Size, width: int, height: int) -> Size:
+    """``value`` clipped to :func:`map_diagonal` (an int stays an int, a float a float)."""
     d = map_diagonal(width, height)
-    return value if value <= d else (d if isinstance(value, int) else float(d))
+    return value if value <= d else type(value)(d)
 
 
 def clip_count(value: int, width: int, height: int) -> int:

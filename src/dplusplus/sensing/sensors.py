@@ -22,8 +22,10 @@ class Sensor(Protocol):
     """The interface of every sensor."""
 
     name: str
-    #: Half-width (cells) of the square that holds everything it can see.
-    reach: int
+
+    @property
+    def reach(self) -> int:
+        """Half-width (cells) of the square that holds everything it can see."""
 
     def observe(self, world: Grid, knowledge: Knowledge, x: int, y: int,
                 heading_deg: float = 0.0, t: float = 0.0) -> np.ndarray:

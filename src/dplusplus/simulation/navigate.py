@@ -191,7 +191,8 @@ class Simulator:
         if world.occupied_by_object(start):
             raise InputError(f"start {start} is occupied by a moving object at time 0")
         if sensor is None:
-            sensor = WindowSensor(clip_reach(max(1, planner.detective_range), grid.width, grid.height))
+            sensor = WindowSensor(clip_reach(max(1, int(planner.detective_range)), grid.width,
+                                             grid.height))
         if max_steps is None:
             max_steps = 4 * grid.width * grid.height
         if max_steps < 0:
@@ -213,7 +214,8 @@ class Simulator:
                 known_cells = layer.update(knowledge.state, known_cells, start, goal, conn)
 
         self.grid, self.start, self.goal, self.planner = grid, start, goal, planner
-        self.sensor, self.motion, self.world, self.layer = sensor, motion, world, layer
+        self.sensor: Sensor = sensor
+        self.motion, self.world, self.layer = motion, world, layer
         self.knowledge = knowledge
         self.connectivity = conn
         self.cycle_s = cycle_s
@@ -300,12 +302,12 @@ class Simulator:
             changed = np.concatenate(self._pending + [changed])
             changed = unique_cells(changed[:, 0], changed[:, 1], self.grid.height)
             self._pending = []
+        plan_map = self.knowledge.state
         if self.layer is not None:
             changed = self.layer.update(self.knowledge.state, changed, self.here, self.goal,
                                         self.connectivity)
-            plan_map = self.layer.state
-        else:
-            plan_map = self.knowledge.state
+            if self.layer.state is not None:  # (always, once updated)
+                plan_map = self.layer.state
         if self._known_cells is not None:  # the first decision of a robot given the map:
             changed, self._known_cells = self._known_cells, None  # every cell, so all that changed
         return plan_map, changed
@@ -424,10 +426,11 @@ class Simulator:
 
     def result(self) -> NavResult:
         """The outcome of the run (once :meth:`step` has returned False)."""
-        if self.running:
+        status = self.status
+        if status is None:
             raise RuntimeError("the run is not over: call step() until it returns False")
         trajectory = np.asarray(self.trajectory, dtype=np.int64).reshape(-1, 2)
-        return NavResult(self.status, self.planner.name, self.start, self.goal, trajectory,
+        return NavResult(status, self.planner.name, self.start, self.goal, trajectory,
                          float(path_length(trajectory)), self.expanded, self.first_move_s,
                          self.cycle_s, self.log, self.knowledge.state, self.planner.old_mask,
                          self.collisions, self.object_collisions, self.waits,
