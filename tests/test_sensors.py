@@ -527,3 +527,23 @@ def test_clearance_beyond_the_map_is_clipped_to_its_diagonal():
     b = diag.update(k, cells, (0, 0), (9, 5))
     assert np.array_equal(a, b) and np.array_equal(huge.state, diag.state)
     assert (huge.state == BLOCKED).sum() > 1  # the band covers more than the obstacle
+
+
+def test_clearance_refreshing_every_cell_equals_refreshing_near_the_changes():
+    # A whole map reported at once (a robot given the map) takes the every-cell
+    # path; the same cells reported a few at a time take the near-the-changes one.
+    from dplusplus.sensing.clearance import Clearance
+
+    rng = np.random.default_rng(11)
+    k = (rng.random((200, 200)) < 0.1).astype(np.uint8)
+    k[0, 0] = k[199, 199] = FREE
+    cells = np.argwhere(k != UNKNOWN)[:, ::-1]
+    once, chunked = Clearance(3.0, 200, 200), Clearance(3.0, 200, 200)
+    once.update(k, cells, (0, 0), (199, 199))
+    seen = np.full_like(k, UNKNOWN)
+    for part in np.array_split(cells, 100):
+        seen[part[:, 1], part[:, 0]] = k[part[:, 1], part[:, 0]]
+        chunked.update(seen, part, (0, 0), (199, 199))
+    assert np.array_equal(seen, k)
+    assert np.array_equal(once.state, chunked.state) and np.array_equal(once.dist, chunked.dist)
+    assert 0 < (once.state == BLOCKED).sum() < k.size

@@ -122,11 +122,12 @@ class Clearance:
                 else knowledge[y, x]
         # Every cell within r of a changed cell may change, each refreshed once.
         # (Refreshing a cell no change is near leaves it as it is, so when the
-        # squares around the changes hold more cells than the map, all are.)
+        # squares around the changes would list the map several times over,
+        # every cell is refreshed instead: memory stays map-sized.)
         r = int(math.ceil(self.radius))
         h, w = knowledge.shape
         rx, ry = min(r, w - 1), min(r, h - 1)
-        if len(changed) * (2 * rx + 1) * (2 * ry + 1) >= w * h:
+        if len(changed) * (2 * rx + 1) * (2 * ry + 1) > max(4 * w * h, 1 << 20):
             xx, yy = np.divmod(np.arange(w * h, dtype=np.int64), h)  # by x, then y, as below
             q = np.stack([xx, yy], axis=1)
         else:
