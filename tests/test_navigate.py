@@ -267,7 +267,8 @@ def test_bad_arguments_are_input_errors():
     from dplusplus.robot.motion import DiffDrive
 
     for kwargs, needle in (({"cycle_s": 1e300}, "cycle time"), ({"cycle_s": float("nan")}, "cycle"),
-                           ({"patience": -1}, "patience"), ({"max_steps": -1}, "max_steps")):
+                           ({"patience": -1}, "patience"), ({"max_steps": -1}, "max_steps"),
+                           ({"clearance": -1.0}, "clearance"), ({"clearance": float("nan")}, "clearance")):
         with pytest.raises(InputError, match=needle):
             navigate(Grid.empty(5, 5), (0, 0), (4, 4), DPlusPlus(2), **kwargs)
     for kwargs in ({"forward_s": float("inf")}, {"turn_s": 0}, {"wait_s": 1e9}, {"heading": "Q"}):

@@ -197,6 +197,8 @@ class Simulator:
             max_steps = 4 * grid.width * grid.height
         if max_steps < 0:
             raise InputError(f"max_steps must be >= 0, got {max_steps!r}")
+        if not (clearance >= 0 and math.isfinite(clearance)):
+            raise InputError(f"clearance must be a finite number >= 0, got {clearance!r}")
         layer = Clearance(clearance, grid.width, grid.height) if clearance > 0 else None
 
         # The simulator's own set-up (world, knowledge map, its bookkeeping) is
