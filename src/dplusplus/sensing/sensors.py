@@ -13,6 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
+from ..errors import InputError
 from ..world.grid import Grid
 from .knowledge import Knowledge
 
@@ -21,8 +22,10 @@ class Sensor(Protocol):
     """The interface of every sensor."""
 
     name: str
-    #: Half-width (cells) of the square that holds everything it can see.
-    reach: int
+
+    @property
+    def reach(self) -> int:
+        """Half-width (cells) of the square that holds everything it can see."""
 
     def observe(self, world: Grid, knowledge: Knowledge, x: int, y: int,
                 heading_deg: float = 0.0, t: float = 0.0) -> np.ndarray:
@@ -46,7 +49,7 @@ class WindowSensor:
 
     def __init__(self, half_width: int):
         if int(half_width) != half_width or half_width < 1:
-            raise ValueError(f"sensor range must be an integer >= 1, got {half_width!r}")
+            raise InputError(f"sensor range must be an integer >= 1, got {half_width!r}")
         self.half_width = int(half_width)
 
     @property

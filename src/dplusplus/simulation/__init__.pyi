@@ -4,3 +4,4 @@ from .navigate import IllegalMoveError as IllegalMoveError
 from .navigate import NavResult as NavResult
 from .navigate import check_move as check_move
 from .navigate import navigate as navigate
+from .navigate import Simulator as Simulator
