@@ -45,6 +45,7 @@ class _AgainstAStar:
         self.inner = inner
         self.name = inner.name
         self.connectivity = inner.connectivity
+        self.detective_range = inner.detective_range
         self.costs: list[tuple[tuple[int, int], float | None, float | None]] = []
 
     def reset(self, width, height, start, goal):
@@ -56,6 +57,10 @@ class _AgainstAStar:
         self.costs.append((robot, d.plan_cost, optimal_cost(knowledge, robot, self.goal,
                                                             self.connectivity)))
         return d
+
+    @property
+    def old_mask(self):
+        return self.inner.old_mask
 
 
 def run_checked(grid: Grid, start, goal, algo: str, conn: int, sensor_range: int):
@@ -219,7 +224,7 @@ def test_changed_none_compares_the_whole_map(algo):
 
     class _NoChanges:
         """Hides ``changed`` from the planner, so it must diff the map itself."""
-        name, connectivity = b.name, 8
+        name, connectivity, detective_range, old_mask = b.name, 8, b.detective_range, None
 
         def reset(self, *args):
             b.reset(*args)

@@ -95,3 +95,19 @@ def test_navigation_statuses_are_status_members():
     assert r.status == Status.REACHED
     res = plan(Grid.empty(4, 4), (0, 0), (3, 3))
     assert res.status is Status.FOUND and res.to_json()["status"] == "found"
+
+
+def test_navigate_refuses_an_object_that_is_not_a_planner():
+    from dplusplus import Grid, navigate
+
+    class Half:  # reset and decide, but none of the Planner attributes
+        def reset(self, *a):
+            pass
+
+        def decide(self, *a):
+            return None
+
+    for bad, words in ((None, "NoneType"), (Half(), "missing name, connectivity, detective_range, old_mask")):
+        with pytest.raises(TypeError, match="expected a dplusplus.Planner") as e:
+            navigate(Grid.empty(4, 4), (0, 0), (3, 3), bad)
+        assert words in str(e.value)

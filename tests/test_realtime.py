@@ -67,6 +67,8 @@ class Checked:
         self.inner = planner
         self.name = planner.name
         self.connectivity = planner.connectivity
+        self.detective_range = planner.detective_range
+        self.old_mask = None
         self.dist = dist
         self.cycles = 0
 

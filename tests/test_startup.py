@@ -228,7 +228,7 @@ def test_warm_up_for_a_run_warms_its_planner_sensor_and_layer(recorded):
 
 
 def test_every_planner_and_cli_sensor_can_be_warmed():
-    from dplusplus.cli import SENSORS
+    from dplusplus.sensing.registry import SENSORS
     from dplusplus.planners.registry import PLANNERS
 
     assert set(warmup.PLANNER_WARMERS) == set(PLANNERS)

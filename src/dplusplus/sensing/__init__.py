@@ -1,12 +1,10 @@
 """What the robot knows and how it learns it: the knowledge map, sensors and
-the clearance (inflation) layer."""
+the clearance (inflation) layer.
 
-from .clearance import Clearance
-from .ir import PAPER_BEAMS, IRBeam, IRSensor
-from .knowledge import Knowledge
-from .los import LineOfSightSensor
-from .registry import SENSORS, make_sensor
-from .sensors import Sensor, WindowSensor
+The names (listed in ``__init__.pyi``) are loaded on first use, so that the
+sensor registry can be listed (``dpp --help``) without loading numba.
+"""
 
-__all__ = ["Clearance", "IRBeam", "IRSensor", "Knowledge", "LineOfSightSensor", "PAPER_BEAMS",
-           "SENSORS", "Sensor", "WindowSensor", "make_sensor"]
+import lazy_loader as _lazy
+
+__getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)

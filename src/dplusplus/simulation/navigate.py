@@ -175,6 +175,12 @@ class Simulator:
                  patience: int = DEFAULT_PATIENCE):
         problem = Problem(grid, start, goal)
         start, goal = problem.start, problem.goal
+        if not isinstance(planner, Planner):  # runtime_checkable: its attributes and methods
+            missing = [n for n in ("name", "connectivity", "detective_range", "old_mask", "reset", "decide")
+                       if not hasattr(planner, n)]
+            raise TypeError(f"expected a dplusplus.Planner, got {type(planner).__name__}"
+                            + (f" (missing {', '.join(missing)}; dplusplus.PlannerBase gives defaults)"
+                               if missing else ""))
         if not (cycle_s >= 0 and math.isfinite(cycle_s) and cycle_s <= MAX_ACTION_S):
             raise InputError(f"cycle time must be a finite number >= 0 and at most "
                              f"{MAX_ACTION_S:g} s, got {cycle_s!r}")
