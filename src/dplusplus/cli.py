@@ -306,6 +306,7 @@ def cmd_demo(a) -> int:
     print(head)
     print("-" * len(head))
     for case, r, best in rows:
+        assert r.first_move_s is not None and r.old_mask is not None  # D++ always decides once
         grid_size = f"{r.knowledge.shape[1]}x{r.knowledge.shape[0]}"
         print(f"{case.name:<11} {grid_size:>7} {case.detective_range:>3} {r.status:<11} "
               f"{r.steps:>5} {r.length:>7.1f} {best:>7.1f} {r.length / best:>5.2f} "
@@ -507,7 +508,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("dpp: interrupted", file=sys.stderr)
         return 130
-    except Exception as e:  # noqa: BLE001 - a bug: say so on one line, no traceback
+    except Exception as e:
         from .simulation.navigate import IllegalMoveError
 
         if os.environ.get("DPP_DEBUG"):

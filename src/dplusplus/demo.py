@@ -51,5 +51,6 @@ def run_demo(out_dir: str | Path) -> list[tuple[DemoCase, NavResult, float]]:
                    title=f"D++ (R={case.detective_range}) on {case.name}: {result.status}, "
                          f"{result.steps} moves, length {result.length:.1f} "
                          f"(optimal {best.length:.1f})")
+        assert best.length is not None  # every demo map is solvable
         rows.append((case, result, best.length))
     return rows

@@ -37,7 +37,7 @@ def _refresh(knowledge, dist, layer, qxs, qys, radius, out_x, out_y):
     ``radius``; else inf) and ``layer`` at each cell (qxs[i], qys[i]); write the
     layer cells that changed to ``out_x``/``out_y``, return their number."""
     h, w = knowledge.shape
-    r = int(math.ceil(radius))
+    r = math.ceil(radius)
     n_out = 0
     for i in range(qxs.shape[0]):
         qx = qxs[i]
@@ -47,8 +47,7 @@ def _refresh(knowledge, dist, layer, qxs, qys, radius, out_x, out_y):
             for bx in range(max(0, qx - r), min(w, qx + r + 1)):
                 if knowledge[by, bx] == BLOCKED:
                     d = math.sqrt((bx - qx) ** 2 + (by - qy) ** 2)
-                    if d < best:
-                        best = d
+                    best = min(best, d)
         dist[qy, qx] = best if best <= radius else _INF
         new = BLOCKED if (knowledge[qy, qx] == BLOCKED or best <= radius) else knowledge[qy, qx]
         if layer[qy, qx] != new:
@@ -124,7 +123,7 @@ class Clearance:
         # (Refreshing a cell no change is near leaves it as it is, so when the
         # squares around the changes would list the map several times over,
         # every cell is refreshed instead: memory stays map-sized.)
-        r = int(math.ceil(self.radius))
+        r = math.ceil(self.radius)
         h, w = knowledge.shape
         rx, ry = min(r, w - 1), min(r, h - 1)
         if len(changed) * (2 * rx + 1) * (2 * ry + 1) > max(4 * w * h, 1 << 20):

@@ -18,7 +18,7 @@ Size = TypeVar("Size", int, float)
 
 def map_diagonal(width: int, height: int) -> int:
     """``ceil(hypot(width, height))``: at least the distance between any two cells."""
-    return int(math.ceil(math.hypot(width, height)))
+    return math.ceil(math.hypot(width, height))
 
 
 def clip_reach(value: Size, width: int, height: int) -> Size:

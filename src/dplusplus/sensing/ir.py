@@ -55,8 +55,8 @@ What a beam writes into the knowledge
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numba import njit
@@ -230,7 +230,7 @@ class IRSensor:
         self._angles = np.radians([b.angle_deg for b in beams]).astype(np.float64)
         self._min_c = np.array([b.min_cm for b in beams], dtype=np.float64) / self.cell_cm
         self._max_c = np.array([b.max_cm for b in beams], dtype=np.float64) / self.cell_cm
-        self._reach = int(math.ceil(float(self._max_c.max()))) + 1
+        self._reach = math.ceil(float(self._max_c.max())) + 1
         # Scratch, allocated once; observe() allocates nothing map-sized.
         cap = ray_capacity(float(self._max_c.max()))
         self._ray_x = np.empty(cap, dtype=np.int64)

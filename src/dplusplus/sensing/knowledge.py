@@ -26,7 +26,7 @@ class Knowledge:
         self.last_seen = np.full((height, width), -np.inf, dtype=np.float32)
 
     @classmethod
-    def full(cls, grid: Grid) -> "Knowledge":
+    def full(cls, grid: Grid) -> Knowledge:
         """Knowledge of a robot that was given the whole map in advance."""
         k = cls(grid.width, grid.height)
         k.state[:] = grid.state

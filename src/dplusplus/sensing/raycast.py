@@ -70,7 +70,7 @@ def ray_capacity(length: float) -> int:
     A ray of length L crosses at most ``(|dx| + |dy|) L + 2 <= sqrt(2) L + 2``
     cell edges; add the start cell and up to two corner hits, plus a margin.
     """
-    return int(math.ceil(2.0 * float(length))) + 8
+    return math.ceil(2.0 * float(length)) + 8
 
 
 @njit(cache=True)

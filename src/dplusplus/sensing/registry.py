@@ -6,7 +6,8 @@ names (``dpp navigate --help``) loads no kernel.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from ..errors import InputError
 from .sensors import Sensor

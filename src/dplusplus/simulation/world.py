@@ -174,6 +174,7 @@ class DynamicWorld:
             if not options:
                 return ob.position
             return options[int(self.rng.integers(len(options)))]
+        assert ob.path is not None  # a scripted object has a path (checked when it is made)
         n = len(ob.path)
         if ob.mode == "loop":
             nxt = (ob._index + 1) % n
