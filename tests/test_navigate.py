@@ -178,11 +178,11 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
             events.append("clock")
             return time.perf_counter()
 
-    real, real_clearance, real_argwhere = warmup.warm_up, nav.true_clearance, nav.np.argwhere
+    real, real_clearance, real_argwhere = warmup.warm_up_for, nav.true_clearance, nav.np.argwhere
     monkeypatch.setattr(nav, "Knowledge", Recording)
     monkeypatch.setattr(nav, "time", Clock)
-    monkeypatch.setattr(nav, "warm_up", lambda again=False: (events.append(("warm_up", again)),
-                                                             real(again))[1])
+    monkeypatch.setattr(nav, "warm_up_for", lambda p, s, clearance=False, again=False: (
+        events.append(("warm_up", again)), real(p, s, clearance=clearance, again=again))[1])
     monkeypatch.setattr(nav, "true_clearance", lambda *a: (events.append("clearance"),
                                                            real_clearance(*a))[1])
     navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner())
@@ -202,7 +202,8 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
     real_update = Clearance.update
     monkeypatch.setattr(Clearance, "update", lambda self, *a, **k: (events.append(("layer", len(a[1]))),
                                                                     real_update(self, *a, **k))[1])
-    monkeypatch.setattr(nav, "warm_up", lambda again=False: events.append(("warm_up", again)))
+    monkeypatch.setattr(nav, "warm_up_for", lambda p, s, clearance=False, again=False:
+                        events.append(("warm_up", again)))
     events.clear()  # (the warm-up's own tiny layer is left out of this record)
     r = navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner(), known_map=True, clearance=0.5)
     assert r.status == "reached"

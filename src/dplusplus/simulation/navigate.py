@@ -47,7 +47,7 @@ from ..sensing.sensors import Sensor, WindowSensor
 from ..world.grid import BLOCKED, UNKNOWN, Grid, unique_cells
 from ..world.moves import can_step, path_length
 from .log import CycleLog
-from .warmup import warm_up
+from .warmup import warm_up_for
 from .world import DynamicWorld, MovingObject
 
 DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
@@ -159,7 +159,7 @@ class Simulator:
     starts: it validates the arguments (:class:`~dplusplus.errors.InputError`),
     builds the true world and the robot's knowledge (for a robot given the
     map, the list of its cells and the clearance layer over it), runs
-    :func:`~dplusplus.simulation.warmup.warm_up` again (the set-up's memory
+    :func:`~dplusplus.simulation.warmup.warm_up_for` its planner and sensor again (the set-up's memory
     writes evict the planners' code from the CPU caches on big maps), then
     starts the clock and calls ``planner.reset``.  Call :meth:`step` until it
     returns False, then :meth:`result`.
@@ -245,11 +245,11 @@ class Simulator:
         # Nor is JIT loading, nor the caches that the set-up just flushed: the
         # knowledge writes 5 bytes a cell, which on a big map evicts the
         # planners' code from the CPU caches.  So the tiny warm-up problems run
-        # again (untimed): the first move is timed with the library planners'
-        # code warm whatever the map size (``dpp bench growth`` also times the
-        # cold case).
+        # again (untimed): the first move is timed with this run's planner and
+        # sensor code warm whatever the map size (``dpp bench growth`` also
+        # times the cold case).  Only their kernels: a first run compiles no others.
         if will_decide:
-            warm_up(again=True)
+            warm_up_for(planner, sensor, clearance=layer is not None, again=True)
         self._t_start = time.perf_counter()
         planner.reset(grid.width, grid.height, start, goal)
         self._conclude()
@@ -513,7 +513,7 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     decision, the first sensor reading included.  The simulator's set-up (the
     world, the knowledge map; for a robot given the map, the list of every
     cell and the clearance layer over it) is off the clock, and is followed by
-    :func:`~dplusplus.simulation.warmup.warm_up` run again (a sweep of many
+    :func:`~dplusplus.simulation.warmup.warm_up_for` run again (a sweep of many
     tiny runs will notice its cost), so that the library's planners start
     with warm code whatever the map size.  See :class:`Simulator`.
     """
