@@ -10,12 +10,11 @@ import json
 import numpy as np
 import pytest
 
+from conftest import movingai_root
 from dplusplus.bench import growth, known
-from dplusplus.bench.core import movingai_dir
+from dplusplus.bench.common import movingai_dir
 from dplusplus.bench.report import BenchContext, write
 from dplusplus.cli import main
-
-from conftest import movingai_root
 
 
 def needs(*modules: str) -> None:

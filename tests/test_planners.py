@@ -236,7 +236,7 @@ def test_heap_compaction_keeps_each_open_node_once_with_its_key(astar):
 
 
 def test_known_map_planner_replans_when_a_corner_of_its_next_diagonal_is_blocked():
-    from dplusplus.bench.core import random_grid
+    from dplusplus.bench.common import random_grid
     from dplusplus.planners.kernel import can_step
     from dplusplus.planners.optimal import KnownMapPlanner
     from dplusplus.simulation.navigate import navigate

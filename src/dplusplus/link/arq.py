@@ -191,14 +191,16 @@ class _Endpoint:
         self.stats.frames_sent += 1
 
     # time
-    def _touch(self, now: float) -> None:
+    def _touch(self, now: float) -> float:
+        """Start the clock on the first call; return when it started."""
         if self._t0 is None:
             self._t0 = now
+        return self._t0
 
     def silence(self, now: float) -> float:
         """Seconds since the last valid frame (or since this endpoint first ran)."""
-        self._touch(now)
-        return now - (self._last_rx if self._last_rx is not None else self._t0)
+        t0 = self._touch(now)
+        return now - (self._last_rx if self._last_rx is not None else t0)
 
     def _heard(self, now: float) -> None:
         gap = self.silence(now)
@@ -302,7 +304,7 @@ class HostLink(_Endpoint):
         self._pending: tuple[int, Message] | None = None     # (seq, CMD) or (0, HELLO)
         self._deadline = 0.0
         self._rto = self.rto0
-        self._last_tx = None
+        self._last_tx: float | None = None
         self._report_seq: int | None = None
         self._ping_token = 0
 
@@ -320,6 +322,8 @@ class HostLink(_Endpoint):
         return self.peer_seq or 0
 
     def _transmit(self, now: float) -> None:
+        if self._pending is None:
+            raise RuntimeError("nothing awaits transmission")
         seq, msg = self._pending
         self._send(msg, seq, self._ack_byte())
         self._last_tx = now
@@ -385,7 +389,11 @@ class HostLink(_Endpoint):
         return []
 
     def _settle(self, status: AckStatus, healed: bool) -> list[Event]:
+        if self._pending is None:
+            raise RuntimeError("no command awaits its ACK")
         seq, cmd = self._pending
+        if not isinstance(cmd, Cmd):            # seq 0 is the HELLO, which is never settled
+            raise TypeError(f"pending message {seq} is a {type(cmd).__name__}, not a Cmd")
         self._pending = None
         self._next = next_seq(seq)
         self.log.append((seq, cmd, status))

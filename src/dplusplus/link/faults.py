@@ -156,7 +156,8 @@ class FaultLayer:
             return []
         if p >= 1.0:
             return list(range(n))
-        out, i, log_q = [], -1, math.log1p(-p)
+        out: list[int] = []
+        i, log_q = -1, math.log1p(-p)
         while True:
             i += 1 + int(math.log(1.0 - self.rng.random()) / log_q)
             if i >= n:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import binascii
 
-from cobs import cobs
+from cobs import cobs  # type: ignore[import-untyped]  # cobs ships no type information
 
 DELIMITER = b"\x00"
 #: Largest decoded frame (header, payload and CRC).  COBS adds one byte to a

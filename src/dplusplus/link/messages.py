@@ -16,7 +16,7 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import ClassVar
+from typing import ClassVar, TypeVar
 
 from ..errors import InputError
 from .framing import MAX_FRAME, crc16
@@ -114,7 +114,10 @@ class Heading(IntEnum):
     W = 3
 
 
-def _enum(kind: type[IntEnum], value: int, name: str) -> IntEnum:
+_E = TypeVar("_E", bound=IntEnum)
+
+
+def _enum(kind: type[_E], value: int, name: str) -> _E:
     try:
         return kind(value)
     except ValueError:
@@ -327,7 +330,7 @@ class Pong:
 
 
 Message = HostHello | Cmd | Ping | RobotHello | Ack | Report | Pong
-MESSAGES: dict[int, type] = {cls.TYPE: cls for cls in
+MESSAGES: dict[int, type[Message]] = {cls.TYPE: cls for cls in
                              (HostHello, Cmd, Ping, RobotHello, Ack, Report, Pong)}
 
 

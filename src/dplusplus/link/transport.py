@@ -49,7 +49,7 @@ def _reason(exc: BaseException) -> str:
     return text or type(exc).__name__
 
 
-def open_port(url: str, baud: int = DEFAULT_BAUD, *, timeout: float = 0.0) -> serial.SerialBase:
+def open_port(url: str, baud: int = DEFAULT_BAUD, *, timeout: float = 0.0) -> serial.Serial:
     """Open a serial port (or anything ``serial_for_url`` opens), exclusively.
 
     Parameters
@@ -63,8 +63,8 @@ def open_port(url: str, baud: int = DEFAULT_BAUD, *, timeout: float = 0.0) -> se
 
     Returns
     -------
-    serial.SerialBase
-        The open port.
+    serial.Serial
+        The open port (pyserial's declared type; a URL handler's own ``Serial`` class).
 
     Raises
     ------
@@ -91,7 +91,7 @@ class Stream(Protocol):
 class SerialStream:
     """A pyserial port as a :class:`Stream`."""
 
-    def __init__(self, port: serial.SerialBase) -> None:
+    def __init__(self, port: serial.Serial) -> None:
         self.port = port
 
     def read(self, timeout: float) -> bytes:

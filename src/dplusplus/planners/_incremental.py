@@ -43,6 +43,13 @@ class IncrementalPlanner(PlannerBase):
         self._shape = (height, width)
         return True
 
+    @property
+    def _width(self) -> int:
+        """The map width the arrays are for (after :meth:`reset`)."""
+        if self._shape is None:
+            raise RuntimeError("reset() must be called before decide()")
+        return self._shape[1]
+
     def _begin(self, knowledge: np.ndarray, robot: Cell,
                changed: np.ndarray | None) -> tuple[int, bool, np.ndarray] | None:
         """Check the call; ``(robot node, scan_all, changed cells)``, or None at the goal."""
@@ -66,7 +73,7 @@ class IncrementalPlanner(PlannerBase):
             return Decision(move=None, status=Status.UNREACHABLE, closed=int(work),
                             waypoint=self.goal)
         self._expected = int(move)
-        width = self._shape[1]
+        width = self._width
         return Decision(move=(int(move % width), int(move // width)), closed=int(work),
                         waypoint=self.goal, plan_cost=float(cost))
 

@@ -55,7 +55,7 @@ from numba import njit
 from ..world.grid import UNKNOWN
 from ..world.moves import DX, DY, SQRT2, can_step, octile, passable
 from ._incremental import IncrementalPlanner
-from ._indexed_heap import heap_insert, heap_remove, heap_update, key_less
+from ._indexed_heap import IndexedHeap, heap_insert, heap_remove, heap_update, key_less
 from .base import Cell, Decision
 
 INF = math.inf
@@ -275,9 +275,8 @@ def update_edge_costs(knowledge, changed, scan_all, belief, g, rhs, keys, nodes,
             if c_old > c_new:
                 if u != goal:
                     rhs[u] = min(rhs[u], c_new + g[v])
-            elif rhs[u] == c_old + g[v]:
-                if u != goal:
-                    rhs[u] = min_successor(belief, g, u, diagonal)[0]
+            elif rhs[u] == c_old + g[v] and u != goal:
+                rhs[u] = min_successor(belief, g, u, diagonal)[0]
             update_vertex(u, g, rhs, keys, nodes, pos, size, w, start, k_m, diagonal)
     return n_changed
 
@@ -348,7 +347,7 @@ class DStarLite(IncrementalPlanner):
         return True
 
     @property
-    def U(self):
+    def U(self) -> IndexedHeap:
         """The priority queue U of the paper (the shared OPEN list)."""
         return self.open_list
 
@@ -396,7 +395,7 @@ class DStarLite(IncrementalPlanner):
         if begun is None:
             return self._at_goal(self.goal)
         start, scan_all, cells = begun
-        width = self._shape[1]
+        width = self._width
         move, cost, expanded, self.s_last, self.k_m = dstar_lite_cycle(
             knowledge, cells, scan_all, start != self._expected, self.belief, self.g, self.rhs,
             *self.U.arrays, self._enodes, self._ecost, start, self.goal[1] * width + self.goal[0],

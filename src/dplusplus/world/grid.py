@@ -215,7 +215,7 @@ class Grid:
             ``BLOCKED`` cell, or on an ``UNKNOWN`` one without ``allow_unknown``.
         """
         try:
-            n = len(cell)  # type: ignore[arg-type]
+            n = len(cell)
         except TypeError:
             n = -1
         if isinstance(cell, (str, bytes)):
