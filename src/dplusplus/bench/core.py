@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
@@ -78,7 +79,8 @@ def known_map_suite(root: Path, n_problems: int, maps=KNOWN_MAPS) -> list[dict]:
     return rows
 
 
-def run_bench(quick: bool = False, json_path: str | None = None, out=None) -> int:
+def run_bench(quick: bool = False, json_path: str | None = None,
+              out: TextIO | None = None) -> int:
     """Run the benchmark, print the tables (to ``out``, default stdout), optionally write JSON.
 
     Returns 0."""
@@ -111,6 +113,8 @@ def run_bench(quick: bool = False, json_path: str | None = None, out=None) -> in
         if r == 15:
             med15, ratio15 = meds[0], ratio
         print(f"{r:>4} " + " ".join(cells) + f" {ratio:>6.2f}", file=out)
+    if med15 is None or ratio15 is None:
+        raise RuntimeError("RANGES must include R=15, the range the targets are for")
 
     root = movingai_dir()
     known = []
@@ -137,11 +141,11 @@ def run_bench(quick: bool = False, json_path: str | None = None, out=None) -> in
 
     print("\nTargets", file=out)
     checks = [(f"D++ R=15 median cycle < {TARGET_R15_MEDIAN_S * 1e3:g} ms on {sizes[0]}x{sizes[0]}",
-               med15 is not None and med15 < TARGET_R15_MEDIAN_S, f"{med15 * 1e6:.1f} us"),
+               med15 < TARGET_R15_MEDIAN_S, f"{med15 * 1e6:.1f} us"),
               (f"D++ R=15 {sizes[1]}x{sizes[1]} within {TARGET_SIZE_RATIO}x of {sizes[0]}x{sizes[0]}",
-               ratio15 is not None and ratio15 <= TARGET_SIZE_RATIO, f"{ratio15:.2f}x"),
+               ratio15 <= TARGET_SIZE_RATIO, f"{ratio15:.2f}x"),
               (f"D++ R=15 median cycle < {TARGET_R15_STRICT_S * 1e6:g} us on {sizes[0]}x{sizes[0]}",
-               med15 is not None and med15 < TARGET_R15_STRICT_S, f"{med15 * 1e6:.1f} us")]
+               med15 < TARGET_R15_STRICT_S, f"{med15 * 1e6:.1f} us")]
     for row in known:
         if "pyastar2d" in row:
             q = row["astar"]["median_s"] / row["pyastar2d"]["median_s"]

@@ -87,7 +87,7 @@ CONTROL_REPEATS = 7
 GROW_RATIO = 10.0
 
 #: (planner name, make_planner keyword arguments)
-PLANNERS = (
+PLANNERS: tuple[tuple[str, dict[str, int]], ...] = (
     ("dijkstra", {}),
     ("astar", {}),
     ("dstar-lite", {}),

@@ -45,13 +45,14 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
 from ..planners.optimal import GridSearch
 from ..simulation.warmup import warm_up
-from ..world.grid import MapError
+from ..world.grid import Grid, MapError
 from ..world.moves import SQRT2, path_length
 from ..world.movingai import read_movingai_map, spread_evenly
 from .common import DATA_HINT, available, corner_cuts, movingai_dir
@@ -216,7 +217,8 @@ def _check_path(state: np.ndarray, xy: np.ndarray | None) -> tuple[float | None,
 def _budgeted(probs: list, budget: float | None, solve) -> list[tuple[int, dict]]:
     """Run ``solve(problem) -> record`` in spread order until ``budget`` seconds
     of query time are spent (at least one problem)."""
-    out, spent = [], 0.0
+    out: list[tuple[int, dict]] = []
+    spent = 0.0
     for i in (spread_order(len(probs)) if budget is not None else range(len(probs))):
         if out and budget is not None and spent >= budget:
             break
@@ -370,7 +372,7 @@ def run_scipy(grid, probs: list, budget: float | None) -> tuple[float, list[tupl
     return build_s, _budgeted(probs, budget, solve)
 
 
-def build_networkx(grid):
+def build_networkx(grid: Grid) -> tuple[Any, float]:
     import networkx as nx
 
     t0 = time.perf_counter()
@@ -445,7 +447,8 @@ def run(ctx: BenchContext) -> SuiteResult:
                 "width": case.width, "height": case.height, "cells": case.cells,
                 "free_cells": int(np.count_nonzero(grid.state == 0)), "problems_sampled": len(probs),
                 "quick": bool(ctx.quick)}
-        nx_graph = nx_build = None
+        nx_graph: Any = None  # a networkx.DiGraph, built once per map when a networkx peer runs
+        nx_build = 0.0        # its build time, read only once it is built
         # python-pathfinding's queries run within our A*'s rounds (see
         # run_astar_side_by_side); on their own only if pyastar2d is missing
         pf_budget = (None if ctx.quick or "pathfinding-astar" not in peers
@@ -514,8 +517,6 @@ def run(ctx: BenchContext) -> SuiteResult:
 def _warm_peers(peers) -> None:
     """Load each library's code once on a tiny map, so no import or first-call
     cost lands in a timed query."""
-    from ..world.grid import Grid
-
     class P:  # a scen-like problem
         def __init__(self):
             self.start, self.goal, self.optimal, self.index = (0, 0), (4, 3), 0.0, 0
@@ -611,8 +612,8 @@ def make_targets(summary: dict, ratios: dict) -> list[Target]:
           if v.get("pathfinding_over_astar") is not None}
     big = {k: q for k, q in pf.items() if summary[k]["size"] in ("512x512", "1024x1024")}
     if big:
-        worst = min(big, key=big.get)
-        every = min(pf, key=pf.get)
+        worst = min(big, key=big.__getitem__)
+        every = min(pf, key=pf.__getitem__)
         targets.append(Target(f"our A* >= {PATHFINDING_TARGET_SPEEDUP:g}x faster than python-pathfinding "
                               f"on the 512x512 and 1024x1024 maps (median over the problems both ran)",
                               big[worst] >= PATHFINDING_TARGET_SPEEDUP,
@@ -623,7 +624,7 @@ def make_targets(summary: dict, ratios: dict) -> list[Target]:
     sc = {k: v["dijkstra_over_scipy"] for k, v in ratios.items()
           if v.get("dijkstra_over_scipy") is not None}
     if sc:
-        worst = max(sc, key=sc.get)
+        worst = max(sc, key=sc.__getitem__)
         targets.append(Target("our Dijkstra faster than scipy.sparse.csgraph.dijkstra incl. graph "
                               "build (every map; ours incl. its map load)",
                               sc[worst] < 1.0, f"worst ratio {sc[worst]:.3f} on {worst}",

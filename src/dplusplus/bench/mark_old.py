@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TextIO
 
 import numpy as np
 from tqdm import tqdm
@@ -29,13 +30,14 @@ MAPS = ("mapf/maze-32-32-2", "mapf/room-64-64-16", "mapf/random-64-64-10", "mapf
         "mapf/warehouse-10-20-10-2-1", "mapf/Berlin_1_256")
 
 
-def study(n_problems: int, r: int, s: int, out=sys.stdout, data: str | None = None) -> dict:
+def study(n_problems: int, r: int, s: int, out: TextIO = sys.stdout, data: str | None = None) -> dict:
     """Run the comparison on ``n_problems`` per map (D++ range ``r``, window sensor ``s``),
     print the table to ``out`` and return its figures; ``data``: the Moving AI folder."""
     root = movingai_dir(data)
     if root is None:
         raise SystemExit(f"Moving AI data not found ({DATA_HINT})")
-    rows = {m: [] for m in ("closed", "observed")}
+    # (map, reached, length / optimal, cells closed, steps) per run, by marking mode
+    rows: dict[str, list[tuple[str, bool, float, int, int]]] = {m: [] for m in ("closed", "observed")}
     jobs = []
     for name in MAPS:
         grid = load_map(root / f"{name}.map")

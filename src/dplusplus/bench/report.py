@@ -15,6 +15,7 @@ import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO
 
 from .common import machine
 
@@ -28,7 +29,7 @@ class BenchContext:
     workers: int | None = None  # local processes for sweeps (None: all cores)
     scheduler: str | None = None  # dask.distributed scheduler address, e.g. tcp://127.0.0.1:8786
     progress: bool | None = None  # tqdm's "None": bars only on a terminal
-    out: object = field(default_factory=lambda: sys.stdout)  # looked up when made, not at import
+    out: TextIO = field(default_factory=lambda: sys.stdout)  # looked up when made, not at import
 
     @property
     def tqdm_disable(self) -> bool | None:

@@ -44,6 +44,7 @@ from __future__ import annotations
 import functools
 import zlib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -185,9 +186,10 @@ def navigate_task(map: str, start: list[int], goal: list[int], planner: str,
     root = movingai_dir()
     if root is None:
         raise FileNotFoundError("Moving AI data not found on this host (set DPP_MOVINGAI)")
-    kwargs = {} if detective_range is None else {"detective_range": detective_range}
+    kwargs: dict[str, Any] = {} if detective_range is None else {"detective_range": detective_range}
     algo = make_planner(planner, lookahead=lookahead, **kwargs)
-    res = navigate(_grid(str(root), map), tuple(start), tuple(goal), algo, WindowSensor(sensor),
+    (sx, sy), (gx, gy) = start, goal
+    res = navigate(_grid(str(root), map), (sx, sy), (gx, gy), algo, WindowSensor(sensor),
                    max_steps=max_steps)
     c = np.asarray(res.cycles.compute_s)
     stats = res.cycle_stats
