@@ -7,6 +7,7 @@ from . import sensing as sensing
 from . import simulation as simulation
 from . import visualisation as visualisation
 from . import world as world
+from .errors import InputError as InputError
 from .planners import PLANNERS as PLANNERS
 from .planners import AStarReplan as AStarReplan
 from .planners import Decision as Decision
@@ -19,22 +20,27 @@ from .planners import KnownMapPlanner as KnownMapPlanner
 from .planners import LRTAStar as LRTAStar
 from .planners import LSSLRTAStar as LSSLRTAStar
 from .planners import Planner as Planner
+from .planners import PlannerBase as PlannerBase
 from .planners import PlanResult as PlanResult
 from .planners import PotentialField as PotentialField
 from .planners import Problem as Problem
 from .planners import RTAAStar as RTAAStar
+from .planners import Status as Status
 from .planners import make_planner as make_planner
 from .planners import plan as plan
 from .robot import DiffDrive as DiffDrive
 from .robot import PointRobot as PointRobot
+from .sensing import SENSORS as SENSORS
 from .sensing import Clearance as Clearance
 from .sensing import IRBeam as IRBeam
 from .sensing import IRSensor as IRSensor
 from .sensing import Knowledge as Knowledge
 from .sensing import LineOfSightSensor as LineOfSightSensor
 from .sensing import WindowSensor as WindowSensor
+from .sensing import make_sensor as make_sensor
 from .simulation.navigate import IllegalMoveError as IllegalMoveError
 from .simulation.navigate import NavResult as NavResult
+from .simulation.navigate import Simulator as Simulator
 from .simulation.navigate import navigate as navigate
 from .simulation.scenarios import SCENARIOS as SCENARIOS
 from .simulation.scenarios import get_scenario as get_scenario
@@ -44,6 +50,7 @@ from .world.grid import FREE as FREE
 from .world.grid import UNKNOWN as UNKNOWN
 from .world.grid import Grid as Grid
 from .world.grid import MapError as MapError
+from .world.io import data_path as data_path
 from .world.io import load_map as load_map
 from .world.io import save_map as save_map
 

@@ -327,6 +327,9 @@ def cmd_bench(a) -> int:
     bad = [x for x in a.suites if x not in (*BENCH_SUITES, "all")]
     if bad:
         raise BadInput(f"bench: unknown suite {bad[0]!r} (choose from {', '.join(BENCH_SUITES)}, all)")
+    if a.data is not None:  # every suite, and the sweep's worker processes, read $DPP_MOVINGAI
+        from .bench.common import DATA_ENV, movingai_dir
+        os.environ[DATA_ENV] = str(movingai_dir(a.data))
     suites = list(dict.fromkeys(a.suites)) or ["core"]
     if "all" in suites:
         suites = list(BENCH_SUITES)
@@ -480,6 +483,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", metavar="FILE", help="core: also write the figures as JSON")
     sp.add_argument("--out", default=None, metavar="DIR",
                     help="folder for each suite's JSON, CSV, Markdown and plots (default bench-results)")
+    sp.add_argument("--data", metavar="DIR", help="the Moving AI data folder (default: $DPP_MOVINGAI, "
+                    "else shared/data/movingai beside the repository)")
     sp.add_argument("--workers", type=_int_at_least(1), metavar="N",
                     help="sweeps: local worker processes (default: all cores)")
     sp.add_argument("--scheduler", metavar="tcp://HOST:PORT",

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 from .planners.dpp import DPlusPlus
@@ -11,7 +10,7 @@ from .planners.optimal import plan
 from .simulation.navigate import NavResult, navigate
 from .visualisation.plot import render_run
 from .world.grid import Grid
-from .world.io import load_map
+from .world.io import data_path, load_map
 
 
 @dataclass(frozen=True)
@@ -32,8 +31,7 @@ CASES = (
 
 def demo_map(file: str) -> Grid:
     """Load one of the maps shipped in ``dplusplus/world/data``."""
-    with resources.as_file(resources.files("dplusplus.world") / "data" / file) as p:
-        return load_map(p)
+    return load_map(data_path(file))
 
 
 def run_demo(out_dir: str | Path) -> list[tuple[DemoCase, NavResult, float]]:

@@ -27,7 +27,7 @@ median is reported.
 Cache control (Table 3): navigate makes the map-sized knowledge (5 bytes a
 cell, 80 MB on 4096x4096) just before the planner's ``reset``.  That write
 evicts the planners' code from the CPU caches on a big map only, so navigate
-runs its tiny warm-up problems again after it (``warm_up(again=True)``,
+runs its planner's tiny warm-up problems again after it (``warm_up_for``,
 untimed) and times the first move with warm code whatever the map size.  To
 show what the warm-up does, D++'s first move is also made by hand on the
 smallest and the largest map (``first_move_by_hand``: navigate's set-up
@@ -58,7 +58,7 @@ from ..planners.registry import make_planner, needs_known_map
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import WindowSensor
 from ..simulation.navigate import navigate
-from ..simulation.warmup import warm_up
+from ..simulation.warmup import warm_up, warm_up_for
 from ..simulation.world import DynamicWorld
 from ..world.grid import Grid
 from .common import random_grid
@@ -158,7 +158,7 @@ def first_move_by_hand(grid: Grid, scratch: np.ndarray | None,
     if scratch is not None:
         scratch.fill(1)
     if rewarm:
-        warm_up(again=True)
+        warm_up_for(planner, sensor, again=True)
     t_start = time.perf_counter()
     planner.reset(grid.width, grid.height, start, goal)
     changed = sensor.observe(world.grid, knowledge, start[0], start[1])

@@ -2,8 +2,10 @@
 # loaded on first use (``lazy_loader.attach_stub`` reads this file).
 from .base import Decision as Decision
 from .base import Planner as Planner
+from .base import PlannerBase as PlannerBase
 from .base import PlanResult as PlanResult
 from .base import Problem as Problem
+from .base import Status as Status
 from .dpp import DPlusPlus as DPlusPlus
 from .dstar import DStar as DStar
 from .dstar_lite import DStarLite as DStarLite

@@ -3,7 +3,7 @@
 from .ascii import read_ascii_map, write_ascii_map
 from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError, as_grid
 from .image import read_image_map, write_image_map
-from .io import LOAD_EXTENSIONS, SAVE_EXTENSIONS, load_map, save_map
+from .io import LOAD_EXTENSIONS, SAVE_EXTENSIONS, data_path, load_map, save_map, shipped_maps
 from .movingai import (
     ScenProblem,
     check_scen_against_map,
@@ -25,6 +25,7 @@ __all__ = [
     "ScenProblem",
     "as_grid",
     "check_scen_against_map",
+    "data_path",
     "load_map",
     "read_ascii_map",
     "read_image_map",
@@ -33,6 +34,7 @@ __all__ = [
     "read_scen",
     "save_map",
     "scen_map_path",
+    "shipped_maps",
     "write_ascii_map",
     "write_image_map",
     "write_movingai_map",

@@ -124,3 +124,27 @@ def save_map(grid: Grid, path: str | Path) -> Path:
         raise InputError(f"{path}: cannot save a map as {suffix or '(no extension)'!r}; "
                          f"supported: {', '.join(SAVE_EXTENSIONS)}")
     return path
+
+
+def shipped_maps() -> list[str]:
+    """The names of the maps shipped in the package (``dplusplus/world/data``)."""
+    from importlib import resources
+
+    folder = resources.files("dplusplus.world") / "data"
+    return sorted(p.name for p in folder.iterdir() if p.name != "README.md" and p.is_file())
+
+
+def data_path(name: str) -> Path:
+    """The path of a map shipped in the package, e.g. ``data_path("maze-32-32-2.map")``.
+
+    Raises
+    ------
+    InputError
+        If no shipped map has that name (the message lists them).
+    """
+    from importlib import resources
+
+    if name not in shipped_maps():
+        raise InputError(f"no shipped map {name!r}; the package ships {', '.join(shipped_maps())}")
+    # The package is installed as files (setuptools, editable or not), so this is a real path.
+    return Path(str(resources.files("dplusplus.world") / "data" / name))
