@@ -345,8 +345,7 @@ def cmd_bench(a) -> int:
             run_bench(quick=a.quick, json_path=str(Path(a.out) / "core.json"))
             continue
         module = importlib.import_module(f".bench.{name}", __package__)
-        # A suite's garbage is not the next one's: after `known`, the timings of the
-        # suite that followed ran 25-30% slow without this.
+        # A suite's garbage is not the next one's to collect (docs/performance.md).
         gc.collect()
         write(module.run(ctx), ctx)
     return EXIT_OK

@@ -34,9 +34,8 @@ def unique_cells(xs: np.ndarray, ys: np.ndarray, height: int) -> np.ndarray:
     ``np.unique(np.stack([xs, ys], axis=1), axis=0)`` (by x, then y).
 
     Done on one int64 key per cell: ``np.unique(..., axis=0)`` sorts rows as
-    opaque bytes, 28 s for the 26 million candidate cells of a whole
-    1024x1024 map given in advance (the clearance layer), against about 2 s
-    this way.
+    opaque bytes, many times slower on the millions of cells of a whole map
+    given in advance (docs/performance.md).
     """
     keys = np.unique(np.asarray(xs, dtype=np.int64) * height + np.asarray(ys, dtype=np.int64))
     return np.stack([keys // height, keys % height], axis=1)
