@@ -9,12 +9,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..errors import InputError
-from ..world.grid import FREE, Grid
-from .world import MovingObject
+
+if TYPE_CHECKING:  # at run time imported where used: listing the scenarios (dpp --help) needs no numpy
+    from ..world.grid import Grid
+    from .world import MovingObject
 
 
 @dataclass(frozen=True)
@@ -29,12 +30,18 @@ class Scenario:
 
 
 def _paper_dynamic_objects() -> list[MovingObject]:
+    from .world import MovingObject
+
     # Nine objects clustered in the middle (Fig. 9), one cell per 100 ms each.
     return [MovingObject((28 + 2 * i, 28 + 2 * j), speed=10.0, mode="random")
             for j in range(3) for i in range(3)]
 
 
 def _paper_robot_grid() -> Grid:
+    import numpy as np
+
+    from ..world.grid import FREE, Grid
+
     # A 12 x 9 lab floor of 30 cm cells with a wall stub on each side of the
     # middle, so the object's crossing is the short way through.
     s = np.full((9, 12), FREE, dtype=np.uint8)
@@ -45,7 +52,15 @@ def _paper_robot_grid() -> Grid:
     return Grid(s, name="paper-robot-floor")
 
 
+def _paper_dynamic_grid() -> Grid:
+    from ..world.grid import Grid
+
+    return Grid.empty(60, 60, name="paper-dynamic")
+
+
 def _paper_robot_objects() -> list[MovingObject]:
+    from .world import MovingObject
+
     # Fig. 25-27: one object moving forward (back and forth) across the middle.
     path = [(5, y) for y in range(1, 8)]
     return [MovingObject(path[0], speed=1.0, mode="bounce", path=path)]
@@ -56,7 +71,7 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario("paper-dynamic",
                  "Fig. 9-10: 60x60 open map, nine objects clustered in the middle moving "
                  "randomly one cell per 100 ms, D++ range 10, clearance 1",
-                 lambda: Grid.empty(60, 60, name="paper-dynamic"), (2, 57), (57, 2),
+                 _paper_dynamic_grid, (2, 57), (57, 2),
                  _paper_dynamic_objects,
                  {"range": 10, "clearance": 1.0, "cycle_ms": 20.0, "robot": "point"}),
         Scenario("paper-robot-dynamic",
@@ -78,6 +93,11 @@ def get_scenario(name: str) -> Scenario:
 def random_objects(grid: Grid, n: int, speed: float, seed: int,
                    avoid: tuple[tuple[int, int], ...] = ()) -> list[MovingObject]:
     """``n`` one-cell random walkers on distinct free cells (seeded), away from ``avoid``."""
+    import numpy as np
+
+    from ..world.grid import FREE
+    from .world import MovingObject
+
     if n < 0:
         raise InputError(f"number of objects must be >= 0, got {n}")
     free = np.argwhere(grid.state == FREE)  # (y, x)
