@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections import deque
 
@@ -12,9 +13,11 @@ from hypothesis import strategies as st
 from numba import njit
 
 from dplusplus import Grid, GridSearch, Problem, plan
-from dplusplus.planners.kernel import (FP_ONE, FP_SQRT2, N_BUCKET_WORDS, N_BUCKETS, _compact_heap,
-                                       _next_bucket, fixed_h, heap_pop, heap_push, node_xy,
-                                       octile, path_length)
+from dplusplus.planners.kernel import (FP_ONE, FP_SQRT2, N_BUCKET_WORDS, N_BUCKETS, fixed_h,
+                                       heap_pop, heap_push, next_bucket, node_xy)
+from dplusplus.planners.kernel.astar import _compact_heap, astar_buckets
+from dplusplus.planners.kernel.dijkstra import dijkstra_buckets
+from dplusplus.world.moves import can_step, octile, path_length
 from dplusplus.simulation.navigate import check_move
 from dplusplus.world.io import load_map
 from dplusplus.world.movingai import read_scen, scen_map_path
@@ -175,9 +178,9 @@ def test_next_bucket_is_the_first_set_bucket_circularly(seed):
         for slot in edges + rng.integers(0, N_BUCKETS, 10).tolist():
             want = next((slot + d) % N_BUCKETS for d in range(N_BUCKETS)
                         if (slot + d) % N_BUCKETS in buckets)
-            assert _next_bucket(bitmap, summary, slot) == want
+            assert next_bucket(bitmap, summary, slot) == want
     empty, none = _bucket_bits([])
-    assert _next_bucket(empty, none, 0) == -1 and _next_bucket(empty, none, N_BUCKETS - 1) == -1
+    assert next_bucket(empty, none, 0) == -1 and next_bucket(empty, none, N_BUCKETS - 1) == -1
 
 
 @njit
@@ -237,7 +240,6 @@ def test_heap_compaction_keeps_each_open_node_once_with_its_key(astar):
 
 def test_known_map_planner_replans_when_a_corner_of_its_next_diagonal_is_blocked():
     from dplusplus.bench.core import random_grid
-    from dplusplus.planners.kernel import can_step
     from dplusplus.planners.optimal import KnownMapPlanner
     from dplusplus.simulation.navigate import navigate
 
@@ -265,3 +267,89 @@ def test_known_map_planner_replans_when_a_corner_of_its_next_diagonal_is_blocked
         for algo in ("astar", "dijkstra"):
             r = navigate(g, (0, 47), (47, 0), KnownMapPlanner(algo), max_steps=2000)
             assert r.status == "reached", (seed, algo, r.status)
+
+
+def _code_lines(func):
+    """The source lines of a numba kernel without comments or blank lines."""
+    src = inspect.getsource(getattr(func, "py_func", func))
+    lines = (line.split("#", 1)[0].rstrip() for line in src.splitlines())
+    return [line for line in lines if line.strip()]
+
+
+def _block(lines, header):
+    """The statements under the one line that reads ``header``, dedented to it."""
+    heads = [i for i, line in enumerate(lines) if line.strip() == header]
+    assert len(heads) == 1, (header, heads)
+    i = heads[0]
+    indent = len(lines[i]) - len(lines[i].lstrip())
+    body = []
+    for line in lines[i + 1:]:
+        if len(line) - len(line.lstrip()) <= indent:
+            break
+        body.append(line[indent:])
+    return body
+
+
+@pytest.mark.parametrize("func, var", [(dijkstra_buckets, "d"), (astar_buckets, "k")])
+def test_orthogonal_and_diagonal_relaxations_are_the_same_code(func, var):
+    # The relaxation is written twice for speed; the copies may differ only in
+    # the diagonal's corner test and the orthogonal loop's note of a blocked
+    # neighbour, which that test reads.
+    lines = _code_lines(func)
+    ortho = _block(lines, f"for {var} in range(4):")
+    diag = _block(lines, f"for {var} in range(4, 8):")
+    assert diag[:2] == [f"    if blocked & DIAG_CORNERS[{var} - 4]:", "        continue"]
+    note = f"        blocked |= 1 << {var}"
+    assert ortho.count(note) == 1 and ortho[ortho.index(note) - 1] == "    if c == C_BLOCKED:"
+    ortho.remove(note)
+    assert ortho == diag[2:]
+    assert len(diag) > 20  # the whole relaxation was compared, not a stub
+
+
+def test_astar_bucket_bit_updates_are_the_same_code():
+    # Clearing a bucket's bit is written out where A* drains a bucket and where a
+    # node leaves one; the copies differ only in how the bucket is named.
+    lines = [line.strip() for line in _code_lines(astar_buckets)]
+    at = [i for i, line in enumerate(lines) if line.startswith("bitmap[wi] &= ~")]
+    assert len(at) == 3  # the drain, and the orthogonal and diagonal relaxations
+    copies = {tuple(line.replace("(-p - 1)", "slot") for line in lines[i - 1:i + 3]) for i in at}
+    assert copies == {("wi = np.uint64(slot >> 6)",
+                       "bitmap[wi] &= ~(np.uint64(1) << np.uint64(slot & 63))",
+                       "if bitmap[wi] == 0:",
+                       "summary &= ~(np.uint64(1) << wi)")}
+    sets = [i for i, line in enumerate(lines) if line.startswith("bitmap[wi] |=")]
+    assert len(sets) == 2
+    assert len({tuple(lines[i - 1:i + 2]) for i in sets}) == 1
+
+
+def test_lazy_heap_pops_the_least_key_or_key_and_tie():
+    # One float key (the kernel's OPEN list) or (key, tie) with the tie array
+    # (the real-time planners'); pops interleaved with pushes.
+    rng = np.random.default_rng(3)
+    n = 300
+    keys = rng.integers(0, 6, n).astype(np.float64)
+    ties = rng.integers(-4, 0, n).astype(np.float64)
+    for tied in (False, True):
+        hk, ht, hn = np.empty(n), np.empty(n), np.empty(n, dtype=np.int32)
+        size = 0
+        present, popped = set(), []
+
+        def pop():
+            v = int(hn[0])
+            want = min((keys[u], ties[u]) if tied else keys[u] for u in present)
+            assert ((keys[v], ties[v]) if tied else keys[v]) == want
+            present.remove(v)
+            popped.append(v)
+            return heap_pop(hk, hn, size, ht) if tied else heap_pop(hk, hn, size)
+
+        for v in range(n):
+            if tied:
+                size = heap_push(hk, hn, size, keys[v], v, ht, ties[v])
+            else:
+                size = heap_push(hk, hn, size, keys[v], v)
+            present.add(v)
+            if v % 3 == 2:
+                size = pop()
+        while size:
+            size = pop()
+        assert sorted(popped) == list(range(n))

@@ -45,8 +45,8 @@ import numpy as np
 from numba import njit
 
 from .base import Cell, Decision
-from .kernel import (MODE_DIJKSTRA, Workspace, build_codes, can_step, grid_search, next_gen,
-                     trace_path)
+from .kernel import (MODE_DIJKSTRA, SearchArrays, Workspace, build_codes, can_step, grid_search,
+                     next_gen, trace_path)
 from ..world.grid import BLOCKED, UNKNOWN
 
 NEW = 0
@@ -136,8 +136,10 @@ def search_detective_range(knowledge, status, rx, ry, gx, gy, r, diagonal,
     ty = gy - y0 + 1
     t = ty * ww + tx if (x0 <= gx <= x1 and y0 <= gy <= y1) else -1
     gen = next_gen(stamp, genbox)
+    arrays = SearchArrays(codes=codes, g=g, parent=parent, stamp=stamp, hk=hk, hn=hn,
+                          closed=closed, bins=bins)
     n_closed, goal_closed, hit_border = grid_search(
-        codes, ww, s, t, tx, ty, diagonal, MODE_DIJKSTRA, False, g, parent, stamp, hk, hn, closed, bins, gen)
+        arrays, ww, s, t, tx, ty, diagonal, MODE_DIJKSTRA, False, gen)
     if goal_closed:
         return t, n_closed, hit_border, 0
     return select_waypoint(status, stamp, gen, g, x0, y0, x1, y1, ww, gx, gy), n_closed, hit_border, 0
@@ -316,9 +318,16 @@ class DPlusPlus:
         # dpp_cycle's arguments after the robot and goal, made once per run
         self._flags = (self.detective_range, self.connectivity == 8,
                        self.widening == "linear", self.mark_old == "observed")
-        self._kernel_arrays = (self._ws.codes, *self._ws.arrays, self._ws.genbox, self._out)
+        self._kernel_arrays = self._arrays_for(self._ws)
         self._goal_path: np.ndarray | None = None  # see _follow_goal_path
         self._goal_i = 0
+
+    def _arrays_for(self, ws: Workspace) -> tuple:
+        """dpp_cycle's array arguments.  One by one, not ``ws.arrays``: numba types a
+        named tuple passed from Python far slower than arrays, and a cycle is short."""
+        a = ws.arrays
+        return (a.codes, a.g, a.parent, a.stamp, a.hk, a.hn, a.closed, a.bins, ws.genbox,
+                self._out)
 
     def _follow_goal_path(self, knowledge: np.ndarray, robot: Cell) -> Decision | None:
         """Keep driving the path to the goal that a cycle found, while it is clear.
@@ -369,7 +378,7 @@ class DPlusPlus:
                 break
             # A wide Step 8: grow geometrically so this happens O(log) times a run.
             ws.ensure(min(max(int(self._out[6]), 2 * ws.capacity), Workspace.nodes_for(w, h)))
-            self._kernel_arrays = (ws.codes, *ws.arrays, ws.genbox, self._out)
+            self._kernel_arrays = self._arrays_for(ws)
         # one conversion of the outputs (a numpy scalar each costs 0.1 us)
         move_x, move_y, wp_x, wp_y, r, work, _ = self._out.tolist()
         if code == UNREACHABLE:

@@ -70,9 +70,8 @@ class GridSearch:
         s = (start[1] + 1) * ww + start[0] + 1
         t = (goal[1] + 1) * ww + goal[0] + 1
         gen = next_gen(ws.stamp, ws.genbox)
-        n_closed, reached, _ = grid_search(ws.codes, ww, s, t, goal[0] + 1, goal[1] + 1,
-                                           self.connectivity == 8, self._mode, True,
-                                           *ws.arrays, gen)
+        n_closed, reached, _ = grid_search(ws.arrays, ww, s, t, goal[0] + 1, goal[1] + 1,
+                                           self.connectivity == 8, self._mode, True, gen)
         if not reached:
             return None, int(n_closed)
         return trace_path(ws.parent, t, 0, 0, ww), int(n_closed)

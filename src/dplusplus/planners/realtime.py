@@ -37,10 +37,10 @@ distance, (b) stop after ``lookahead`` expansions or when the goal is about to
 be expanded, leaving OPEN intact so the best OPEN state can be read, and
 (c) touch only what it expands, not build a padded window of the map first.
 :func:`lookahead_astar` is that search; it reuses the kernel's move rule,
-generation stamps and :class:`Workspace`.  Its OPEN list is a heap of
-(f, -g) pairs, so that equal f goes to the larger g as in A* with the usual
-tie-break: the kernel's heap compares f alone, and that left LSS-LRTA* and
-RTAA* about 5% more moves on random maps (measured, lookahead 7).
+generation stamps and :class:`Workspace`.  Its OPEN list is the kernel's
+heap with a tie array (:mod:`.kernel.queues`), ordered by (f, -g), so that
+equal f goes to the larger g as in A* with the usual tie-break: f alone
+leaves LSS-LRTA* and RTAA* more moves (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -52,8 +52,8 @@ from numba import njit
 
 from ._local_search import PathFollower
 from .base import Cell, Decision
-from .kernel import (DX, DY, SQRT2, Workspace, heap_open_nodes, heap_pop, heap_push, can_step,
-                     next_gen, octile, trace_path)
+from ..world.moves import DX, DY, SQRT2, can_step, octile
+from .kernel import Workspace, heap_open_nodes, heap_pop, heap_push, next_gen, trace_path
 
 MOVE = 0
 UNREACHABLE = 1
@@ -207,53 +207,6 @@ def lrta_decide(knowledge, h, rx, ry, gx, gy, diagonal, depth, sx, sy, sg, sf, s
 
 
 # --------------------------------------------------------------------------
-# The lookahead A*'s OPEN list: a binary heap of (f, tie, node), ordered by f
-# and then by tie = -g (the deeper node first), with lazy deletion.
-# --------------------------------------------------------------------------
-@njit(cache=True)
-def _tied_push(hk, ht, hn, n, key, tie, node):
-    i = n
-    while i > 0:
-        p = (i - 1) >> 1
-        if hk[p] < key or (hk[p] == key and ht[p] <= tie):
-            break
-        hk[i] = hk[p]
-        ht[i] = ht[p]
-        hn[i] = hn[p]
-        i = p
-    hk[i] = key
-    ht[i] = tie
-    hn[i] = node
-    return n + 1
-
-
-@njit(cache=True)
-def _tied_pop(hk, ht, hn, n):
-    """Remove the top entry (read it first from ``hn[0]``); returns the new size."""
-    n -= 1
-    key = hk[n]
-    tie = ht[n]
-    node = hn[n]
-    i = 0
-    while True:
-        c = 2 * i + 1
-        if c >= n:
-            break
-        if c + 1 < n and (hk[c + 1] < hk[c] or (hk[c + 1] == hk[c] and ht[c + 1] < ht[c])):
-            c += 1
-        if hk[c] > key or (hk[c] == key and ht[c] >= tie):
-            break
-        hk[i] = hk[c]
-        ht[i] = ht[c]
-        hn[i] = hn[c]
-        i = c
-    hk[i] = key
-    ht[i] = tie
-    hn[i] = node
-    return n
-
-
-# --------------------------------------------------------------------------
 # LSS-LRTA* and RTAA*: bounded A*, then learning over the local search space
 # --------------------------------------------------------------------------
 @njit(cache=True)
@@ -286,16 +239,16 @@ def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
     stamp[s] = gen
     g[s] = 0.0
     parent[s] = -1
-    n_open = _tied_push(hk, ht, hn, 0, hf[s], 0.0, s)
+    n_open = heap_push(hk, hn, 0, hf[s], s, ht, 0.0)
     n_closed = 0
     while n_open > 0:
         u = hn[0]
         if stamp[u] != gen:  # a stale entry of a node closed already
-            n_open = _tied_pop(hk, ht, hn, n_open)
+            n_open = heap_pop(hk, hn, n_open, ht)
             continue
         if u == t or n_closed >= lookahead:
             return n_closed, u, n_open
-        n_open = _tied_pop(hk, ht, hn, n_open)
+        n_open = heap_pop(hk, hn, n_open, ht)
         stamp[u] = -gen
         closed[n_closed] = u
         n_closed += 1
@@ -304,7 +257,7 @@ def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
             n_open = 0
             for i in range(m):
                 v = hn[i]
-                n_open = _tied_push(hk, ht, hn, n_open, g[v] + hf[v], -g[v], v)
+                n_open = heap_push(hk, hn, n_open, g[v] + hf[v], v, ht, -g[v])
         ux = u % w
         uy = u // w
         gu = g[u]
@@ -320,7 +273,7 @@ def lookahead_astar(knowledge, h, sx, sy, gx, gy, diagonal, lookahead,
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
-                n_open = _tied_push(hk, ht, hn, n_open, ng + hf[v], -ng, v)
+                n_open = heap_push(hk, hn, n_open, ng + hf[v], v, ht, -ng)
     return n_closed, -1, 0
 
 
