@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 from numba import njit
 
 from dplusplus import Grid, GridSearch, Problem, plan
-from dplusplus.planners.kernel import (FP_ONE, FP_SQRT2, N_BUCKET_WORDS, N_BUCKETS, fixed_h,
-                                       heap_pop, heap_push, next_bucket, node_xy)
+from dplusplus.planners.kernel import (FP_ONE, FP_SQRT2, N_BUCKET_WORDS, N_BUCKETS, Workspace,
+                                       bins_size, fixed_h, heap_pop, heap_push, next_bucket,
+                                       node_xy)
 from dplusplus.planners.kernel.astar import _compact_heap, astar_buckets
 from dplusplus.planners.kernel.dijkstra import dijkstra_buckets
 from dplusplus.world.moves import can_step, octile, path_length
@@ -322,34 +323,51 @@ def test_astar_bucket_bit_updates_are_the_same_code():
     assert len({tuple(lines[i - 1:i + 2]) for i in sets}) == 1
 
 
-def test_lazy_heap_pops_the_least_key_or_key_and_tie():
-    # One float key (the kernel's OPEN list) or (key, tie) with the tie array
-    # (the real-time planners'); pops interleaved with pushes.
-    rng = np.random.default_rng(3)
-    n = 300
-    keys = rng.integers(0, 6, n).astype(np.float64)
-    ties = rng.integers(-4, 0, n).astype(np.float64)
-    for tied in (False, True):
-        hk, ht, hn = np.empty(n), np.empty(n), np.empty(n, dtype=np.int32)
-        size = 0
-        present, popped = set(), []
-
-        def pop():
-            v = int(hn[0])
-            want = min((keys[u], ties[u]) if tied else keys[u] for u in present)
-            assert ((keys[v], ties[v]) if tied else keys[v]) == want
-            present.remove(v)
-            popped.append(v)
-            return heap_pop(hk, hn, size, ht) if tied else heap_pop(hk, hn, size)
-
-        for v in range(n):
+def _lazy_heap_pops(keys, ties, tied):
+    """Push ``keys`` (with ``ties`` when ``tied``), popping after every third push
+    and then to the end; checks each pop is the least entry present."""
+    n = len(keys)
+    hk, ht, hn = np.empty(n), np.empty(n), np.empty(n, dtype=np.int32)
+    size = 0
+    present, popped = set(), []
+    for v in range(n + n):
+        if v < n:
             if tied:
                 size = heap_push(hk, hn, size, keys[v], v, ht, ties[v])
             else:
                 size = heap_push(hk, hn, size, keys[v], v)
             present.add(v)
-            if v % 3 == 2:
-                size = pop()
-        while size:
-            size = pop()
-        assert sorted(popped) == list(range(n))
+            if v % 3 != 2:
+                continue
+        if size == 0:
+            break
+        u = int(hn[0])
+        least = min((keys[w], ties[w]) if tied else keys[w] for w in present)
+        assert ((keys[u], ties[u]) if tied else keys[u]) == least
+        present.remove(u)
+        popped.append(u)
+        size = heap_pop(hk, hn, size, ht) if tied else heap_pop(hk, hn, size)
+    return popped
+
+
+def test_lazy_heap_pops_the_least_key_or_key_and_tie():
+    # One float key (the kernel's OPEN list) or (key, tie) with the tie array
+    # (the real-time planners'), with many equal keys.
+    rng = np.random.default_rng(3)
+    keys = rng.integers(0, 6, 300).astype(np.float64)
+    ties = rng.integers(-4, 0, 300).astype(np.float64)
+    for tied in (False, True):
+        assert sorted(_lazy_heap_pops(keys, ties, tied)) == list(range(300))
+
+
+def test_workspace_arrays_are_its_named_arrays_and_grow_together():
+    ws = Workspace(10)
+    for _ in range(2):
+        assert ws.arrays._fields == ("codes", "g", "parent", "stamp", "hk", "hn", "closed", "bins")
+        for name in ws.arrays._fields:
+            assert getattr(ws, name) is getattr(ws.arrays, name)
+        n = ws.capacity
+        assert len(ws.g) == len(ws.codes) == len(ws.closed) == n and len(ws.hk) == 2 * n + 8
+        assert len(ws.bins) == bins_size(n)
+        ws.ensure(4 * n)
+    assert ws.capacity == 160

@@ -35,9 +35,9 @@ from .workspace import SearchArrays, Workspace, bins_size, next_gen, trace_path
 from ...world.moves import DX, DY, SQRT2, can_step, octile, passable, path_length  # noqa: F401
 
 __all__ = [
-    "BUCKET_MASK", "BUCKET_SHIFT", "BUCKETS_PER_UNIT", "C_BLOCKED", "C_OPEN", "C_OUTSIDE",
-    "DIAG_CORNERS", "FP_BITS", "FP_ONE", "FP_SCALE", "FP_SQRT2", "IndexedHeap", "MODE_ASTAR",
-    "MODE_DIJKSTRA", "MODE_GREEDY", "N_BUCKETS", "N_BUCKET_WORDS", "SearchArrays", "Workspace",
+    "BUCKETS_PER_UNIT", "BUCKET_MASK", "BUCKET_SHIFT", "C_BLOCKED", "C_OPEN", "C_OUTSIDE",
+    "DIAG_CORNERS", "FP_BITS", "FP_ONE", "FP_SCALE", "FP_SQRT2", "MODE_ASTAR", "MODE_DIJKSTRA",
+    "MODE_GREEDY", "N_BUCKETS", "N_BUCKET_WORDS", "IndexedHeap", "SearchArrays", "Workspace",
     "bins_size", "build_codes", "fixed_h", "grid_search", "heap_open_nodes", "heap_pop",
     "heap_push", "move_offsets", "next_bucket", "next_gen", "node_xy", "trace_path",
 ]

@@ -66,12 +66,32 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 # --------------------------------------------------------------------------
 # The lazy-deletion heap
 # --------------------------------------------------------------------------
+# The helpers index unsigned: numba then skips its negative-index wraparound,
+# which it would not prove needless once they are inlined.
 @njit(cache=True)
-def _key_less(hk, ht, i, key, tie):
-    """Whether ``(key, tie)`` orders before entry ``i`` (``key`` alone when ``ht`` is None)."""
+def _right_first(hk, ht, c):
+    """Whether entry ``c + 1`` orders strictly before its sibling ``c``."""
+    r = np.uint64(c + 1)
+    lf = np.uint64(c)
     if ht is None:
-        return key < hk[i]
-    return key < hk[i] or (key == hk[i] and tie < ht[i])
+        return hk[r] < hk[lf]
+    return hk[r] < hk[lf] or (hk[r] == hk[lf] and ht[r] < ht[lf])
+
+
+@njit(cache=True)
+def _stops_below(hk, ht, p, key, tie, equal_rises):
+    """Whether an entry ``(key, tie)`` sifting up stays below parent ``p``.
+
+    It rises above a parent that orders after it and, with ``equal_rises``,
+    above one equal to it on both key and tie.  Without a tie array this is
+    ``key >= hk[p]``, one comparison.
+    """
+    q = np.uint64(p)
+    if ht is None:
+        return key >= hk[q]
+    if equal_rises:
+        return hk[q] < key or (hk[q] == key and ht[q] < tie)
+    return not (key < hk[q] or (key == hk[q] and tie < ht[q]))
 
 
 @njit(cache=True)
@@ -89,7 +109,7 @@ def heap_push(hk, hn, n, key, node, ht=None, tie=0.0):
     i = n
     while i > 0:
         p = (i - 1) >> 1
-        if not _key_less(hk, ht, p, key, tie):
+        if _stops_below(hk, ht, p, key, tie, False):
             break
         hk[i] = hk[p]
         if ht is not None:
@@ -118,7 +138,7 @@ def heap_pop(hk, hn, n, ht=None):
     i = 0
     c = 1
     while c + 1 < n:
-        c += _key_less(hk, ht, c, hk[c + 1], _tie(ht, c + 1))
+        c += _right_first(hk, ht, c)
         hk[i] = hk[c]
         if ht is not None:
             ht[i] = ht[c]
@@ -133,7 +153,10 @@ def heap_pop(hk, hn, n, ht=None):
         i = c
     while i > 0:
         p = (i - 1) >> 1
-        if not _key_less(hk, ht, p, key, tie):
+        # With a tie array the last entry rises above entries that tie with it
+        # on both: they then end where a top-down sift would leave them (the
+        # real-time planners' runs depend on that order).
+        if _stops_below(hk, ht, p, key, tie, True):
             break
         hk[i] = hk[p]
         if ht is not None:
