@@ -66,32 +66,21 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 # --------------------------------------------------------------------------
 # The lazy-deletion heap
 # --------------------------------------------------------------------------
-# The helpers index unsigned: numba then skips its negative-index wraparound,
-# which it would not prove needless once they are inlined.
+# The helper takes the keys read by the caller, so that without a tie array
+# it is one comparison of two floats, as in a hand-written one-key heap.
 @njit(cache=True)
-def _right_first(hk, ht, c):
-    """Whether entry ``c + 1`` orders strictly before its sibling ``c``."""
-    r = np.uint64(c + 1)
-    lf = np.uint64(c)
-    if ht is None:
-        return hk[r] < hk[lf]
-    return hk[r] < hk[lf] or (hk[r] == hk[lf] and ht[r] < ht[lf])
-
-
-@njit(cache=True)
-def _stops_below(hk, ht, p, key, tie, equal_rises):
-    """Whether an entry ``(key, tie)`` sifting up stays below parent ``p``.
+def _stops_below(key, tie, parent, ht, p, equal_rises):
+    """Whether an entry ``(key, tie)`` sifting up stays below parent ``p``
+    (key ``parent``).
 
     It rises above a parent that orders after it and, with ``equal_rises``,
-    above one equal to it on both key and tie.  Without a tie array this is
-    ``key >= hk[p]``, one comparison.
+    above one equal to it on both key and tie.
     """
-    q = np.uint64(p)
     if ht is None:
-        return key >= hk[q]
+        return key >= parent
     if equal_rises:
-        return hk[q] < key or (hk[q] == key and ht[q] < tie)
-    return not (key < hk[q] or (key == hk[q] and tie < ht[q]))
+        return parent < key or (parent == key and ht[p] < tie)
+    return key > parent or (key == parent and tie >= ht[p])
 
 
 @njit(cache=True)
@@ -109,7 +98,7 @@ def heap_push(hk, hn, n, key, node, ht=None, tie=0.0):
     i = n
     while i > 0:
         p = (i - 1) >> 1
-        if _stops_below(hk, ht, p, key, tie, False):
+        if _stops_below(key, tie, hk[p], ht, p, False):
             break
         hk[i] = hk[p]
         if ht is not None:
@@ -138,7 +127,11 @@ def heap_pop(hk, hn, n, ht=None):
     i = 0
     c = 1
     while c + 1 < n:
-        c += _right_first(hk, ht, c)
+        # Inline: a helper's result added to c kept numba's negative-index checks.
+        if ht is None:
+            c += hk[c + 1] < hk[c]
+        else:
+            c += hk[c + 1] < hk[c] or (hk[c + 1] == hk[c] and ht[c + 1] < ht[c])
         hk[i] = hk[c]
         if ht is not None:
             ht[i] = ht[c]
@@ -156,7 +149,7 @@ def heap_pop(hk, hn, n, ht=None):
         # With a tie array the last entry rises above entries that tie with it
         # on both: they then end where a top-down sift would leave them (the
         # real-time planners' runs depend on that order).
-        if _stops_below(hk, ht, p, key, tie, True):
+        if _stops_below(key, tie, hk[p], ht, p, True):
             break
         hk[i] = hk[p]
         if ht is not None:
