@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dplusplus import DPlusPlus, Grid, WindowSensor, load_map, navigate, plan
+from dplusplus import BLOCKED, DPlusPlus, Grid, WindowSensor, load_map, navigate, plan
 from dplusplus.demo import CASES, demo_map
 from dplusplus.planners.dpp import OLD
 from dplusplus.planners.kernel import Workspace
@@ -257,3 +257,13 @@ def test_status_map_is_private_to_the_process():
         os._exit(0)
     os.waitpid(pid, 0)
     assert not p.old_mask.any()
+
+
+def test_a_range_beyond_the_map_is_the_whole_map():
+    # R larger than the map searches nothing more (and must not overflow the kernel)
+    grid = Grid.empty(12, 9)
+    grid.state[4, 1:11] = BLOCKED
+    huge = navigate(grid, (0, 0), (11, 8), DPlusPlus(10**30))
+    whole = navigate(grid, (0, 0), (11, 8), DPlusPlus(12))
+    assert huge.status == "reached"
+    assert np.array_equal(huge.trajectory, whole.trajectory)

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._indexed_heap import IndexedHeap
 from .base import Cell, Decision, PlannerBase, Status
+from .kernel.queues import IndexedHeap
 from .optimal import _check_connectivity
 
 

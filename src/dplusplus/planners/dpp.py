@@ -155,7 +155,7 @@ def select_waypoint(status, stamp, gen, g, x0, y0, x1, y1, ww, gx, gy):
     scanned in (y, x) order and only a strictly better cell replaces the best,
     so no division by the row length is needed per cell.
     """
-    best = -1
+    best = np.int64(-1)
     best_d2 = 0
     best_g = 0.0
     for y in range(y0, y1 + 1):
@@ -313,11 +313,14 @@ class DPlusPlus(PlannerBase):
         self.status = new_status(width, height)
         self._shape = (height, width)
         self.goal = goal
-        side = 2 * self.detective_range + 1
+        # A window of half-width max(width, height) already holds the whole map from any
+        # cell: a larger R searches nothing more, and would overflow the kernel's integers.
+        r = min(self.detective_range, max(width, height))
+        side = 2 * r + 1
         self._ws = Workspace(Workspace.nodes_for(min(side, width), min(side, height)))
         self._out = np.zeros(7, dtype=np.int64)
         # dpp_cycle's arguments after the robot and goal, made once per run
-        self._flags = (self.detective_range, self.connectivity == 8,
+        self._flags = (r, self.connectivity == 8,
                        self.widening == "linear", self.mark_old == "observed")
         self._kernel_arrays = self._arrays_for(self._ws)
         self._goal_path = PathFollower(horizon="cells", allow_unknown=True)  # see _follow_goal_path

@@ -57,9 +57,9 @@ from numba import njit
 from ..world.grid import UNKNOWN
 from ..world.moves import DX, DY, octile
 from ._incremental import IncrementalPlanner
-from ._indexed_heap import heap_insert, heap_remove, heap_update, key_less
 from .base import Cell, Decision
 from .dstar_lite import cell_cost_changes, cost_changes_pending, edge_cost
+from .kernel.queues import heap_insert, heap_remove, heap_update, key_less
 
 INF = math.inf
 

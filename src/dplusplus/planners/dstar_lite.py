@@ -55,8 +55,8 @@ from numba import njit
 from ..world.grid import UNKNOWN
 from ..world.moves import DX, DY, SQRT2, can_step, octile, passable
 from ._incremental import IncrementalPlanner
-from ._indexed_heap import IndexedHeap, heap_insert, heap_remove, heap_update, key_less
 from .base import Cell, Decision
+from .kernel.queues import IndexedHeap, heap_insert, heap_remove, heap_update, key_less
 
 INF = math.inf
 

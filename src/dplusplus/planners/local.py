@@ -117,7 +117,7 @@ def potential(knowledge, x, y, gx, gy, k_att, k_rep, d0, conic):
     dyg = float(y - gy)
     d = math.sqrt(dxg * dxg + dyg * dyg)
     u = k_att * d if conic else 0.5 * k_att * d * d
-    r = int(math.floor(d0))
+    r = int(math.floor(d0))  # noqa: RUF046  (an explicit integer type for numba)
     for oy in range(max(0, y - r), min(hh, y + r + 1)):
         for ox in range(max(0, x - r), min(w, x + r + 1)):
             if knowledge[oy, ox] != BLOCKED:

@@ -16,8 +16,16 @@ from ..world.grid import Grid
 from ..world.moves import path_length
 from .base import Cell, Decision, PlannerBase, PlanResult, Problem, Status
 from .follow import PathFollower
-from .kernel import (MODE_ASTAR, MODE_DIJKSTRA, MODE_GREEDY, Workspace, build_codes, grid_search,
-                     next_gen, trace_path)
+from .kernel import (
+    MODE_ASTAR,
+    MODE_DIJKSTRA,
+    MODE_GREEDY,
+    Workspace,
+    build_codes,
+    grid_search,
+    next_gen,
+    trace_path,
+)
 
 ALGOS = ("astar", "dijkstra", "greedy")
 _MODES = {"astar": MODE_ASTAR, "dijkstra": MODE_DIJKSTRA, "greedy": MODE_GREEDY}
@@ -70,8 +78,10 @@ class GridSearch:
 
     def search_loaded(self, start: Cell, goal: Cell) -> tuple[np.ndarray | None, int]:
         """Shortest path on the last :meth:`load`-ed map: ``(path or None, expanded)``."""
-        h, w = self._shape
+        _, w = self._shape
         ws = self._ws
+        if ws is None:
+            raise RuntimeError("load() a map before search_loaded()")
         ww = w + 2
         s = (start[1] + 1) * ww + start[0] + 1
         t = (goal[1] + 1) * ww + goal[0] + 1

@@ -199,8 +199,7 @@ def lrta_decide(knowledge, h, rx, ry, gx, gy, diagonal, depth, sx, sy, sg, sf, s
         if any_move:
             h[ry, rx] = INF  # no frontier: the goal is provably out of reach
         return UNREACHABLE
-    if best > h[ry, rx]:
-        h[ry, rx] = best
+    h[ry, rx] = max(h[ry, rx], best)
     out[0] = rx + DX[best_k]
     out[1] = ry + DY[best_k]
     return MOVE
@@ -334,8 +333,7 @@ def lss_dijkstra_update(knowledge, h, diagonal, closed, n_closed, n_open, hsave,
                 n = heap_push(dk, dn, n, nh, v)
     for i in range(n_closed):
         u = closed[i]
-        if hsave[i] > hf[u]:
-            hf[u] = hsave[i]
+        hf[u] = max(hf[u], hsave[i])
 
 
 @njit(cache=True)
@@ -346,8 +344,7 @@ def rtaa_update(h, g, closed, n_closed, best):
     for i in range(n_closed):
         u = closed[i]
         nh = f_bar - g[u]
-        if nh > hf[u]:
-            hf[u] = nh
+        hf[u] = max(hf[u], nh)
 
 
 # --------------------------------------------------------------------------

@@ -23,16 +23,30 @@ pass the whole map, D++ its DETECTIVE RANGE.  The modules, by concern:
 from __future__ import annotations
 
 from .astar import BUCKET_SHIFT, FP_BITS, FP_ONE, FP_SCALE, FP_SQRT2, fixed_h, node_xy
-from .queues import (BUCKET_MASK, BUCKETS_PER_UNIT, N_BUCKET_WORDS, N_BUCKETS, IndexedHeap,
-                     heap_open_nodes, heap_pop, heap_push, next_bucket)
+from .queues import (
+                     BUCKET_MASK,
+                     BUCKETS_PER_UNIT,
+                     N_BUCKET_WORDS,
+                     N_BUCKETS,
+                     IndexedHeap,
+                     heap_open_nodes,
+                     heap_pop,
+                     heap_push,
+                     next_bucket,
+)
 from .search import grid_search
-from .window import (C_BLOCKED, C_OPEN, C_OUTSIDE, DIAG_CORNERS, MODE_ASTAR, MODE_DIJKSTRA,
-                     MODE_GREEDY, build_codes, move_offsets)
+from .window import (
+                     C_BLOCKED,
+                     C_OPEN,
+                     C_OUTSIDE,
+                     DIAG_CORNERS,
+                     MODE_ASTAR,
+                     MODE_DIJKSTRA,
+                     MODE_GREEDY,
+                     build_codes,
+                     move_offsets,
+)
 from .workspace import SearchArrays, Workspace, bins_size, next_gen, trace_path
-
-# The move rules live in world.moves; these names stay importable from here for
-# the planners that still import them from the kernel.
-from ...world.moves import DX, DY, SQRT2, can_step, octile, passable, path_length  # noqa: F401
 
 __all__ = [
     "BUCKETS_PER_UNIT", "BUCKET_MASK", "BUCKET_SHIFT", "C_BLOCKED", "C_OPEN", "C_OUTSIDE",

@@ -8,11 +8,18 @@ import numpy as np
 from numba import njit
 
 from ...world.moves import DX, DY, SQRT2, octile
-from .queues import (BUCKET_MASK, BUCKETS_PER_UNIT, N_BUCKET_WORDS, N_BUCKETS, heap_open_nodes,
-                     heap_pop, heap_push, next_bucket)
+from .queues import (
+    BUCKET_MASK,
+    BUCKETS_PER_UNIT,
+    N_BUCKET_WORDS,
+    N_BUCKETS,
+    heap_open_nodes,
+    heap_pop,
+    heap_push,
+    next_bucket,
+)
 from .window import C_BLOCKED, C_OUTSIDE, DIAG_CORNERS, move_offsets
 from .workspace import bins_size
-
 
 # A*'s costs are fixed-point integers: a path of n orthogonal and m diagonal
 # steps costs n * FP_ONE + m * FP_SQRT2 whatever the order of its steps (float

@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
 # LLVM's cttz, one instruction: numba's own intrinsic (in numba since before 0.59, our
 # lowest version), though not in its documented API
 from numba.cpython.unsafe.numbers import trailing_zeros
@@ -211,13 +212,13 @@ def next_bucket(bitmap, summary, slot):
     wi = slot >> 6
     word = bitmap[np.uint64(wi)] & (np.uint64(0xFFFFFFFFFFFFFFFF) << np.uint64(slot & 63))
     if word != 0:
-        return (wi << 6) + np.int64(trailing_zeros(word))
+        return (wi << 6) + np.int64(trailing_zeros(word))  # type: ignore[call-arg]  # numba intrinsic
     later = summary & ~((np.uint64(2) << np.uint64(wi)) - np.uint64(1))  # the words after wi
     if later == 0:
         later = summary  # round the circle (to the buckets below slot)
         if later == 0:
             return -1
-    wi = np.int64(trailing_zeros(later))
+    wi = np.int64(trailing_zeros(later))  # type: ignore[call-arg]  # numba intrinsic
     return (wi << 6) + np.int64(trailing_zeros(bitmap[np.uint64(wi)]))
 
 
