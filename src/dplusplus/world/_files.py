@@ -94,13 +94,18 @@ def check_file(path: str | Path, limit: int = MAX_FILE_BYTES) -> None:
     path = Path(path)
     try:
         st = os.stat(path)  # stat never blocks, unlike opening a FIFO
-    except FileNotFoundError:
-        raise MapError(path, "no such file") from None
-    except PermissionError:
-        raise MapError(path, "permission denied") from None
     except OSError as exc:
-        raise MapError(path, f"cannot read file: {exc.strerror or exc}") from None
+        raise _open_error(path, exc) from None
     _check_stat(path, st, limit)
+
+
+def _open_error(path: Path, exc: OSError) -> MapError:
+    """The one-line error for a file that cannot be stat'ed or opened."""
+    if isinstance(exc, FileNotFoundError):
+        return MapError(path, "no such file")
+    if isinstance(exc, PermissionError):
+        return MapError(path, "permission denied")
+    return MapError(path, f"cannot read file: {exc.strerror or exc}")
 
 
 def read_bytes(path: str | Path, *, text: bool = False, limit: int = MAX_FILE_BYTES) -> bytes:
@@ -126,12 +131,8 @@ def read_bytes(path: str | Path, *, text: bool = False, limit: int = MAX_FILE_BY
         # O_NONBLOCK: should the file have turned into a FIFO since the stat,
         # the open still returns at once, and the fstat below refuses it.
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except FileNotFoundError:
-        raise MapError(path, "no such file") from None
-    except PermissionError:
-        raise MapError(path, "permission denied") from None
     except OSError as exc:
-        raise MapError(path, f"cannot read file: {exc.strerror or exc}") from None
+        raise _open_error(path, exc) from None
     with os.fdopen(fd, "rb") as f:
         _check_stat(path, os.fstat(fd), limit)
         try:
