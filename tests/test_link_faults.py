@@ -37,11 +37,29 @@ def test_same_seed_same_faults_other_seed_other_faults():
 
 
 def test_rates_are_about_right():
-    layer = FaultLayer("drop=0.1,flip=0.02", 1)
+    # flip is per byte
+    layer = FaultLayer("flip=0.02", 1)
     layer.push(bytes(100_000), 0.0)
+    assert 1_600 < layer.counts.bits_flipped < 2_400 and layer.counts.bytes_dropped == 0
+    assert len(layer.pull(0.0)) == 100_000
+    # drop is per frame: one frame in ten loses exactly one byte, whatever its length
+    frame = wrap(bytes(range(1, 200)))
+    layer = FaultLayer("drop=0.1", 1)
+    for _ in range(10_000):
+        layer.push(frame, 0.0)
     c = layer.counts
-    assert 9_000 < c.bytes_dropped < 11_000 and 1_600 < c.bits_flipped < 2_400
-    assert len(layer.pull(0.0)) == 100_000 - c.bytes_dropped
+    assert 900 < c.frames_hit < 1_100 and c.bytes_dropped == c.frames_hit
+    assert len(layer.pull(0.0)) == 10_000 * len(frame) - c.bytes_dropped
+
+
+def test_drop_counts_a_frame_split_over_pushes_once():
+    frame = wrap(bytes(range(1, 60)))
+    whole, split = FaultLayer("drop=1", 2), FaultLayer("drop=1", 2)
+    for _ in range(100):
+        whole.push(frame, 0.0)
+        for i in range(0, len(frame), 7):           # as a port hands over a frame in chunks
+            split.push(frame[i:i + 7], 0.0)
+    assert whole.counts.frames_hit == 100 == split.counts.frames_hit
 
 
 def test_dup_sends_whole_frames_twice():
@@ -85,7 +103,7 @@ def test_baud_models_the_line_speed():
 
 
 def test_faulty_link_directions_are_independent():
-    link = FaultyLink("drop=0.3", 5)
+    link = FaultyLink("drop=0.3,flip=0.05", 5)
     data = bytes(range(1, 200))
     link.a_to_b.push(data, 0.0)
     link.b_to_a.push(data, 0.0)

@@ -1,5 +1,10 @@
-"""A seeded fault layer for one direction of a link: byte drops, bit flips,
-duplicated frames, delays and outages.
+"""A seeded fault layer for one direction of a link: frames that lose a byte,
+bit flips, duplicated frames, delays and outages.
+
+``drop`` is a rate per frame (a frame loses one of its bytes, as when a UART
+misses a start bit), so ``drop=0.1`` loses about one frame in ten whatever its
+length; ``flip`` is a rate per byte (a bit error rate times eight), so long
+frames are hit more often than short ones, as on a noisy radio.
 
 It sits between any two endpoints: bytes go in with :meth:`FaultLayer.push`
 and come out, possibly damaged and later, from :meth:`FaultLayer.pull`.  The
@@ -26,9 +31,9 @@ class FaultSpec:
     Attributes
     ----------
     drop : float
-        Probability that a byte is lost.
+        Probability that a frame loses one of its bytes (per frame).
     flip : float
-        Probability that a byte has one of its bits flipped.
+        Probability that a byte has one of its bits flipped (per byte).
     dup : float
         Probability that a frame (its leading 0x00s, its bytes and the 0x00
         that closes it) is sent twice.
@@ -111,6 +116,7 @@ class FaultCounts:
     bytes_in: int = 0
     bytes_out: int = 0
     bytes_dropped: int = 0
+    frames_hit: int = 0
     bits_flipped: int = 0
     frames_duplicated: int = 0
     bytes_lost_in_outage: int = 0
@@ -141,6 +147,7 @@ class FaultLayer:
         self.counts = FaultCounts()
         self._queue: deque[tuple[float, bytes]] = deque()
         self._free = start              # when the line (or the FIFO) is next free
+        self._in_body = False           # the last byte pushed was inside a frame's body
 
     def in_outage(self, now: float) -> bool:
         """True while an outage of the spec is on."""
@@ -164,7 +171,8 @@ class FaultLayer:
                 return out
             out.append(i)
 
-    def _damage(self, seg: bytes) -> bytes:
+    def _damage(self, seg: bytes, new_frame: bool = True) -> bytes:
+        """Flip bits (per byte); drop one byte of a frame that starts in ``seg`` (per frame)."""
         spec = self.spec
         if not (spec.drop or spec.flip):
             return seg
@@ -172,10 +180,10 @@ class FaultLayer:
         for i in self._hits(spec.flip, len(out)):
             out[i] ^= 1 << self.rng.randrange(8)
             self.counts.bits_flipped += 1
-        drops = self._hits(spec.drop, len(out))
-        for i in reversed(drops):
-            del out[i]
-        self.counts.bytes_dropped += len(drops)
+        if new_frame and spec.drop and out and self.rng.random() < spec.drop:
+            del out[self.rng.randrange(len(out))]
+            self.counts.bytes_dropped += 1
+            self.counts.frames_hit += 1
         return bytes(out)
 
     def push(self, data: bytes, now: float) -> None:
@@ -189,19 +197,22 @@ class FaultLayer:
             return
         segments, begin = [], 0
         while begin < len(data):
-            # a frame: leading 0x00s, its stuffed bytes, up to and with its closing 0x00
+            # a frame: leading 0x00s, its stuffed bytes, up to and with its closing 0x00;
+            # a piece that continues the body of the last push's frame is no new frame
+            new_frame = not (begin == 0 and self._in_body and data[0] != 0)
             body = begin
             while body < len(data) and data[body] == 0:
                 body += 1
             end = data.find(b"\x00", body)
             end = len(data) if end < 0 else end + 1
-            segments.append(data[begin:end])
+            segments.append((data[begin:end], new_frame and body < end))
             begin = end
-        for seg in segments:
+        self._in_body = data[-1] != 0
+        for seg, new_frame in segments:
             copies = 2 if self.spec.dup and self.rng.random() < self.spec.dup else 1
             self.counts.frames_duplicated += copies - 1
             for _ in range(copies):
-                piece = self._damage(seg)
+                piece = self._damage(seg, new_frame)
                 due = now + (self.rng.uniform(0.0, self.spec.delay) if self.spec.delay else 0.0)
                 due = max(due, self._free) + len(piece) * self.byte_s
                 self._free = due
