@@ -291,9 +291,12 @@ def check_ir_observation(grid, x, y, heading, sensor, k, exact=True):
             if beam.min_cm < hit_cm < beam.max_cm:
                 assert reading is not None and reading == pytest.approx(hit_cm, abs=1e-6)
                 # A blocked cell touched at the hit distance is recorded as a
-                # wall (at a corner, the diagonal one may stay hidden).
-                at_hit = (np.abs(entry - hit_t) < 1e-7) & (grid.state[cells[:, 1], cells[:, 0]] == BLOCKED)
-                assert any(k.state[cy, cx] == BLOCKED for cx, cy in cells[at_hit])
+                # wall, unless the hit is at a lattice corner (several cells
+                # touched there): a range alone does not say which one it was.
+                touched = np.abs(entry - hit_t) < 1e-7
+                at_hit = touched & (grid.state[cells[:, 1], cells[:, 0]] == BLOCKED)
+                if touched.sum() == 1:
+                    assert any(k.state[cy, cx] == BLOCKED for cx, cy in cells[at_hit])
             else:
                 assert reading is None  # nearer than min (fold-back) or beyond max
     for cx, cy in observed_cells(k):
@@ -402,8 +405,13 @@ def test_ir_45_degree_beam_stopped_by_a_corner():
     s.observe(grid, k, 0, 2, heading_deg=0.0)
     # ...whose side cell (1, 2) is blocked: the beam hits that corner.
     assert s.last_readings[0][1] == pytest.approx(30.0 * math.sqrt(0.5))
+    # The range alone cannot tell (1, 2) from (0, 1) or (1, 1): nothing written...
+    assert np.all(k.state == UNKNOWN)
+    # ...until the other two are known free: then the hit can only be (1, 2).
+    k.record(np.array([0, 1]), np.array([1, 1]), np.array([FREE, FREE]))
+    s.observe(grid, k, 0, 2, heading_deg=0.0)
     assert k.state[2, 1] == BLOCKED
-    assert k.state[1, 1] == UNKNOWN and k.state[0, 2] == UNKNOWN
+    assert k.state[0, 2] == UNKNOWN
 
 
 def test_ir_seeded_noise_and_dropout_repeatable():

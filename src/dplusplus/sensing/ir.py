@@ -28,8 +28,12 @@ The model, beam by beam
   decides *whether* a beam reports, only dropout does.  A dropped beam
   (probability ``dropout``) reports nothing and writes nothing.
 
-What a beam writes into the knowledge
--------------------------------------
+What the readings write into the knowledge
+------------------------------------------
+Only the readings are used (:meth:`IRSensor.record`), never the true map: a
+host that gets the ranges over a link from a real robot writes exactly what
+this simulator writes (``dpp drive`` calls the same method).
+
 * A cell is written FREE only if the beam entered it at a distance
   ``>= min_cm``: because of the fold-back, a reading cannot prove the part of
   the ray below the minimum range empty.  (With the defaults the short-range
@@ -37,10 +41,13 @@ What a beam writes into the knowledge
   The robot's own cell (entered at 0) is never written.
 * Reading at distance d: the cells entered before d (and beyond the minimum)
   are FREE, the cell the reading ends in is BLOCKED.  Without noise that is
-  exactly the hit cell (two cells when the beam hit a corner whose two side
-  cells are blocked).  With noise a short reading marks the cell it ends in
-  as a (phantom) obstacle; a long reading still ends at the true hit cell,
-  as the beam physically stopped there, so noise never reveals anything
+  the hit cell.  A reading that ends exactly where the beam passes a lattice
+  corner does not say which of the three cells there stopped it (either side
+  cell, or the diagonal one): it is written only when exactly one of them is
+  not known FREE (from earlier knowledge or another beam of the same
+  reading).  With noise a short reading marks the cell it ends in as a
+  (phantom) obstacle; a reading is never longer than the true range (the
+  beam physically stopped at the wall), so noise never reveals anything
   behind the first wall.
 * No reading because nothing is within ``max_cm``: the cells entered at a
   distance in ``[min_cm, max_cm]`` are FREE (blocked cells are whole cells,
@@ -111,63 +118,128 @@ PAPER_BEAMS: tuple[IRBeam, ...] = (
 )
 
 
-@njit(cache=True)
-def _ir_kernel(state, x, y, heading_rad, angles, min_c, max_c, noise_c, dropped,
-               ray_x, ray_y, ray_t, window, reach, out_x, out_y, out_s, readings):
-    """Cast every beam from (x, y); collect the cells to write, once each.
+#: A reading that saw nothing within the beam's maximum range (its cells are free).
+NO_RETURN = math.inf
+#: No usable reading: an object nearer than the minimum range (fold-back), or a dropout.
+NO_READING = math.nan
 
-    Distances are in cells.  ``noise_c[i]`` is beam i's range error and
-    ``dropped[i]`` whether it drops out.  ``window`` is a ``(2 reach + 1)^2``
-    scratch of -1 mapping a cell near the robot to its slot in ``out_*``; it
-    is restored to -1 before returning.  ``readings[i]`` receives the reported
-    distance, or NaN.  Returns the number of cells in ``out_*``.
+
+@njit(cache=True)
+def _measure_kernel(state, x, y, heading_rad, angles, min_c, max_c, noise_c, dropped,
+                    ray_x, ray_y, ray_t, readings):
+    """What every beam reads from (x, y) on the true map, in cells.
+
+    ``readings[i]`` receives a distance, ``inf`` (nothing within the maximum
+    range) or NaN (fold-back below the minimum range, or dropped).  Noise
+    ``noise_c[i]`` is added and the result clipped to the window; a reading is
+    never longer than the true one (the beam stopped at the wall), so noise
+    never reveals what lies behind it.
     """
-    n = 0
-    side = 2 * reach + 1
     for b in range(angles.shape[0]):
-        readings[b] = math.nan
         if dropped[b]:
+            readings[b] = math.nan
             continue
         a = heading_rad + angles[b]
         # Map y grows down, so counter-clockwise (up the map) is -y.
         m, n_hit = cast_ray(state, x, y, math.cos(a), -math.sin(a), max_c[b], ray_x, ray_y, ray_t)
-        n_free = m  # ray cells [0, n_free) are FREE candidates, [n_free, n_end) BLOCKED
-        n_end = m
-        if n_hit > 0:
-            d_true = ray_t[m - n_hit]
-            if d_true < min_c[b] or d_true > max_c[b]:
-                continue  # fold-back below the minimum range: ambiguous, nothing
-            d = min(max(d_true + noise_c[b], min_c[b]), max_c[b])
-            readings[b] = d
-            if d + CORNER_EPS >= d_true:
-                n_free = m - n_hit
-            else:
-                # A short (noisy) reading ends in an earlier, free cell: the
-                # last one the beam entered at or before d.
-                j = m - n_hit - 1
-                while j > 0 and ray_t[j] > d + CORNER_EPS:
-                    j -= 1
-                n_free = j
-                n_end = j + 1
-        for i in range(1, n_end):  # slot 0 is the robot's own cell: never written
-            if i < n_free:
-                if ray_t[i] < min_c[b]:
-                    continue  # not provably free below the minimum range
-                s = FREE
-            else:
-                s = BLOCKED
-            cx = ray_x[i]
-            cy = ray_y[i]
-            k = (cy - y + reach) * side + (cx - x + reach)
-            slot = window[k]
-            if slot < 0:
-                window[k] = n
-                out_x[n] = cx
-                out_y[n] = cy
-                out_s[n] = s
-                n += 1
-            elif s == BLOCKED:
-                out_s[slot] = BLOCKED  # wins over another beam's FREE
+        if n_hit == 0:
+            readings[b] = math.inf
+            continue
+        d_true = ray_t[m - n_hit]
+        if d_true < min_c[b] or d_true > max_c[b]:
+            readings[b] = math.nan  # fold-back below the minimum range: ambiguous
+            continue
+        readings[b] = min(min(max(d_true + noise_c[b], min_c[b]), max_c[b]), d_true)
+
+
+@njit(cache=True)
+def _add(window, side, reach, x, y, cx, cy, s, out_x, out_y, out_s, n):
+    """Put cell (cx, cy) with state ``s`` into ``out_*`` once (BLOCKED wins); returns n."""
+    k = (cy - y + reach) * side + (cx - x + reach)
+    slot = window[k]
+    if slot < 0:
+        window[k] = n
+        out_x[n] = cx
+        out_y[n] = cy
+        out_s[n] = s
+        return n + 1
+    if s == BLOCKED:
+        out_s[slot] = BLOCKED  # wins over another beam's FREE
+    return n
+
+
+@njit(cache=True)
+def _readings_kernel(empty, pad, known, x, y, heading_rad, angles, min_c, max_c, readings, tol,
+                     ray_x, ray_y, ray_t, window, reach, out_x, out_y, out_s, corners):
+    """The cells a set of readings proves FREE or BLOCKED; returns their number.
+
+    ``empty`` is an all-FREE map of the world's size plus ``pad`` cells on
+    every side: the beams are traced geometrically (whoever reads the ranges
+    does not know the map), past the edge too, where a beam may graze a
+    corner of the map's last cells.
+    ``known`` is the knowledge before these readings.  A reading d (cells,
+    known to within ``tol``) makes the cells entered before it (and at or
+    beyond the minimum range) FREE and the cell it ends in BLOCKED.  A reading
+    that ends where the beam passed a lattice corner names no single cell
+    (either side cell or the diagonal one may have stopped it): the hit is
+    written only if exactly one of the three is not known FREE (from
+    ``known`` or another beam of these readings).  ``inf``: the cells entered
+    within the window are FREE.  NaN: nothing.  ``window`` (``(2 reach +
+    1)^2`` of -1) and ``corners`` (``(n_beams, 6)``) are scratch.
+    """
+    n = 0
+    side = 2 * reach + 1
+    h, w = known.shape
+    n_corner = 0
+    for b in range(angles.shape[0]):
+        d = readings[b]
+        if math.isnan(d):
+            continue
+        a = heading_rad + angles[b]
+        length = max_c[b] if math.isinf(d) else d + tol
+        m, _ = cast_ray(empty, x + pad, y + pad, math.cos(a), -math.sin(a), length,
+                        ray_x, ray_y, ray_t)
+        n_free = m if math.isinf(d) else m - 1
+        for i in range(1, n_free):  # slot 0 is the robot's own cell: never written
+            cx = ray_x[i] - pad
+            cy = ray_y[i] - pad
+            # not provably free below the minimum range; nothing off the map
+            if ray_t[i] >= min_c[b] and 0 <= cx < w and 0 <= cy < h:
+                n = _add(window, side, reach, x, y, cx, cy, FREE, out_x, out_y, out_s, n)
+        if math.isinf(d) or m < 2:
+            continue
+        j = m - 1
+        hx, hy = ray_x[j] - pad, ray_y[j] - pad
+        px, py = ray_x[j - 1] - pad, ray_y[j - 1] - pad
+        if hx != px and hy != py and d - ray_t[j] <= tol:  # ends at a corner: resolved below
+            corners[n_corner, 0] = hx
+            corners[n_corner, 1] = hy
+            corners[n_corner, 2] = hx
+            corners[n_corner, 3] = py
+            corners[n_corner, 4] = px
+            corners[n_corner, 5] = hy
+            n_corner += 1
+        elif 0 <= hx < w and 0 <= hy < h:
+            n = _add(window, side, reach, x, y, hx, hy, BLOCKED, out_x, out_y, out_s, n)
+    for c in range(n_corner):
+        open_n = 0
+        ox = 0
+        oy = 0
+        for q in range(3):
+            cx = corners[c, 2 * q]
+            cy = corners[c, 2 * q + 1]
+            if not (0 <= cx < w and 0 <= cy < h):
+                continue
+            if known[cy, cx] == FREE:
+                continue
+            slot = window[(cy - y + reach) * side + (cx - x + reach)]
+            if slot >= 0 and out_s[slot] == FREE:
+                continue
+            open_n += 1
+            ox = cx
+            oy = cy
+        if open_n == 1:
+            n = _add(window, side, reach, x, y, ox, oy, BLOCKED, out_x, out_y, out_s, n)
     for i in range(n):
         window[(out_y[i] - y + reach) * side + (out_x[i] - x + reach)] = -1
     return n
@@ -244,6 +316,8 @@ class IRSensor:
         self._readings = np.empty(len(beams), dtype=np.float64)
         self._no_noise = np.zeros(len(beams), dtype=np.float64)
         self._no_drop = np.zeros(len(beams), dtype=np.bool_)
+        self._corners = np.zeros((len(beams), 6), dtype=np.int64)
+        self._empty = np.zeros((0, 0), dtype=np.uint8)  # all-FREE, the map's size and a margin
 
     @property
     def reach(self) -> int:
@@ -254,11 +328,28 @@ class IRSensor:
                 heading_deg: float = 0.0, t: float = 0.0) -> np.ndarray:
         """Fire every beam from (x, y) with the robot facing ``heading_deg``.
 
+        :meth:`measure` on the true map, then :meth:`record` of those
+        readings (the path a host that only gets the ranges takes too).
         Updates :attr:`last_readings` and returns the ``(k, 2)`` array of
         cells (x, y) whose knowledge changed.
         """
+        check_position(world.state, knowledge.state, int(x), int(y))
+        readings = self.measure(world, x, y, heading_deg)
+        return self.record(knowledge, x, y, heading_deg, readings, t)
+
+    def measure(self, world: Grid, x: int, y: int, heading_deg: float = 0.0) -> list[float]:
+        """What each beam reads from (x, y) on the true map, in cm.
+
+        Returns
+        -------
+        list of float
+            One per beam: a distance within the beam's window,
+            :data:`NO_RETURN` (``inf``: nothing within its maximum range) or
+            :data:`NO_READING` (NaN: fold-back below the minimum range, or a
+            dropout).  Sets :attr:`last_readings`.
+        """
         x, y = int(x), int(y)
-        check_position(world.state, knowledge.state, x, y)
+        check_position(world.state, world.state, x, y)
         if not math.isfinite(heading_deg):
             raise ValueError(f"heading must be finite, got {heading_deg!r}")
         k = len(self.beams)
@@ -266,14 +357,59 @@ class IRSensor:
         noise = (self.rng.normal(0.0, self.noise_cm / self.cell_cm, k)
                  if self.noise_cm > 0 else self._no_noise)
         dropped = self.rng.random(k) < self.dropout if self.dropout > 0 else self._no_drop
-        n = _ir_kernel(world.state, x, y, math.radians(float(heading_deg)), self._angles,
-                       self._min_c, self._max_c, noise, dropped, self._ray_x, self._ray_y,
-                       self._ray_t, self._window, self._reach, self._out_x, self._out_y,
-                       self._out_s, self._readings)
-        self.last_readings = [
-            (b.name, None if math.isnan(d) else self._to_cm(d, b))
-            for b, d in zip(self.beams, self._readings.tolist())
-        ]
+        _measure_kernel(world.state, x, y, math.radians(float(heading_deg)), self._angles,
+                        self._min_c, self._max_c, noise, dropped, self._ray_x, self._ray_y,
+                        self._ray_t, self._readings)
+        out = [d if not math.isfinite(d) else self._to_cm(d, b)
+               for b, d in zip(self.beams, self._readings.tolist())]
+        self.last_readings = [(b.name, d if math.isfinite(d) else None)
+                              for b, d in zip(self.beams, out)]
+        return out
+
+    def record(self, knowledge: Knowledge, x: int, y: int, heading_deg: float,
+               readings_cm: Sequence[float], t: float = 0.0,
+               resolution_cm: float = 0.0) -> np.ndarray:
+        """Write what the readings prove into ``knowledge``: the one path from
+        ranges to cells, for this simulator and for a host driving a robot.
+
+        Parameters
+        ----------
+        knowledge : Knowledge
+            The robot's knowledge; the beams are traced on its size only.
+        x, y, heading_deg
+            The robot's cell and heading when it read them.
+        readings_cm : sequence of float
+            One per beam, as :meth:`measure` returns them (``inf``: no return,
+            NaN: no reading).
+        t : float
+            Time stamp for the written cells.
+        resolution_cm : float
+            How far a reading may be from the true range by rounding (half
+            the unit it travelled in), so it still names the cell it ended in.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(k, 2)`` cells (x, y) whose knowledge changed.
+        """
+        x, y = int(x), int(y)
+        h, w = knowledge.state.shape
+        if not (0 <= x < w and 0 <= y < h):
+            raise ValueError(f"robot cell ({x}, {y}) is outside the {w}x{h} map")
+        if not math.isfinite(heading_deg):
+            raise ValueError(f"heading must be finite, got {heading_deg!r}")
+        if len(readings_cm) != len(self.beams):
+            raise ValueError(f"{len(self.beams)} readings expected, got {len(readings_cm)}")
+        pad = self._reach + 1
+        if self._empty.shape != (h + 2 * pad, w + 2 * pad):
+            self._empty = np.zeros((h + 2 * pad, w + 2 * pad), dtype=np.uint8)
+        for i, d in enumerate(readings_cm):
+            self._readings[i] = float(d) / self.cell_cm
+        tol = CORNER_EPS + max(0.0, float(resolution_cm)) / self.cell_cm
+        n = _readings_kernel(self._empty, pad, knowledge.state, x, y, math.radians(float(heading_deg)),
+                             self._angles, self._min_c, self._max_c, self._readings, tol,
+                             self._ray_x, self._ray_y, self._ray_t, self._window, self._reach,
+                             self._out_x, self._out_y, self._out_s, self._corners)
         return knowledge.record(self._out_x[:n], self._out_y[:n], self._out_s[:n], t)
 
     def _to_cm(self, d_cells: float, beam: IRBeam) -> float:
