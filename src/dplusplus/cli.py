@@ -4,7 +4,8 @@ Exit codes (a stable contract): 0 found / reached; 1 ``scen`` mismatch;
 2 bad input (one line on stderr: :class:`~dplusplus.errors.InputError`, which
 :class:`~dplusplus.world.grid.MapError` is, or a file that cannot be read or
 written); 3 goal unreachable; 4 step limit; 5 stuck (a local method such as
-APF gave up in a local minimum or an oscillation); 70 internal error (anything
+APF gave up in a local minimum or an oscillation); 6 link lost (``dpp drive``:
+no valid frame from the robot for ``--link-timeout`` seconds); 70 internal error (anything
 else, e.g. a planner bug such as an illegal move; one line, set DPP_DEBUG=1
 for the traceback).
 
@@ -38,6 +39,7 @@ EXIT_STEP_LIMIT = 4
 EXIT_INTERNAL = 70
 
 EXIT_STUCK = 5
+EXIT_LINK_LOST = 6
 
 NAV_EXIT = {"reached": EXIT_OK, "unreachable": EXIT_UNREACHABLE, "step_limit": EXIT_STEP_LIMIT,
             "stuck": EXIT_STUCK}
@@ -289,6 +291,66 @@ def cmd_navigate(a) -> int:
     return NAV_EXIT[r.status]
 
 
+def _size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not m or int(m.group(1)) < 1 or int(m.group(2)) < 1:
+        raise argparse.ArgumentTypeError(f"expected WxH (two positive integers), got {text!r}")
+    return int(m.group(1)), int(m.group(2))
+
+
+def cmd_robot_sim(a) -> int:
+    from .link.faults import FaultSpec
+    from .robot.sim import RobotSim, parse_listen, run
+
+    faults = FaultSpec.parse(a.faults or "")
+    listen = parse_listen(a.listen) if a.listen else None
+    grid = _load(a.map, a.threshold)
+    _check_cells(grid, start=a.start)
+    sim = RobotSim(grid, a.start, a.heading, baud=a.baud, faults=faults, seed=a.seed,
+                   turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog)
+    return run(sim, pty=a.pty, listen=listen)
+
+
+def cmd_drive(a) -> int:
+    from .planners.registry import make_planner, needs_known_map
+    from .sensing.extent import clip_reach
+    from .simulation.host import LINK_LOST, drive
+    from .world.grid import Grid
+
+    w, h = a.size
+    grid = Grid.empty(w, h)
+    _check_cells(grid, start=a.start, goal=a.goal)
+    if needs_known_map(a.algo):
+        raise BadInput(f"drive: {a.algo} needs the whole map in advance; the host knows "
+                       f"only its size")
+    planner = make_planner(a.algo, detective_range=clip_reach(a.range, w, h), connectivity=4,
+                           lookahead=None, mark_old="closed")
+    r = drive(a.port, (w, h), a.start, a.goal, a.heading, planner,
+              clearance=clip_reach(a.clearance, w, h), baud=a.baud,
+              link_timeout=a.link_timeout, max_steps=a.max_steps)
+    if a.png:
+        from .visualisation.plot import render_run
+
+        render_run(grid, r.nav, a.png)
+    if a.json:
+        print(json.dumps(r.to_json()))
+    else:
+        n = r.nav
+        link = r.link
+        where = ""
+        if r.robot is not None:
+            where = f", robot last at ({r.robot['cell'][0]}, {r.robot['cell'][1]}) facing {r.robot['heading']}"
+        print(f"{n.algo}: {n.status}, {n.steps} moves, {len(n.actions or [])} actions, "
+              f"{link['frames_sent']} frames sent, {link['retransmissions']} retransmissions, "
+              f"{link['crc_errors']} CRC errors, {link['outages']} outages "
+              f"({link['outage_s']:.1f} s), wall {link['wall_s']:.1f} s{where}")
+        if a.png:
+            print(f"picture: {a.png}")
+    if r.status == LINK_LOST:
+        return EXIT_LINK_LOST
+    return NAV_EXIT[r.status]
+
+
 def _is_terminal(stream) -> bool:
     try:
         return bool(stream.isatty())
@@ -360,7 +422,7 @@ MAP_FORMATS = """map formats, by file extension:
   .txt              ASCII: '.' free, '#' blocked"""
 EXIT_CODES = """exit codes:
   0 found / reached    3 unreachable    5 stuck
-  1 scen mismatch      4 step limit
+  1 scen mismatch      4 step limit     6 link lost (drive)
   2 bad input (one line on stderr)
   70 internal error, a bug (one line; DPP_DEBUG=1 shows the traceback)"""
 SIZES = """size-like values (--range, --sensor-range, --clearance, --lookahead) beyond
@@ -470,6 +532,56 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true")
     map_opts(sp)
     sp.set_defaults(func=cmd_navigate)
+
+    faults_help = ("faults on both directions, seeded: drop=P (a frame loses one byte), "
+                   "flip=P (per byte, one bit flipped), dup=P (a frame sent twice), "
+                   "delay=S (up to S s late, in order), outage=D@T (D s of silence from T s "
+                   "after the host's first byte; repeatable); e.g. drop=0.1,flip=0.01,outage=3@20")
+    sp = sub.add_parser("robot-sim", help="a simulated robot on a pty or a TCP socket (for dpp drive)",
+                        formatter_class=formatter, epilog=_epilog(MAP_FORMATS, """\
+It prints the device path (--pty) or socket://HOST:PORT (--listen) as its first
+line, serves one host at a time, and ends when the host has sent STOP and closed
+the line, or on SIGTERM/SIGINT; it then prints one JSON line (the commands it
+executed, collisions, pose, state, watchdog stops, link counters)."""))
+    sp.add_argument("map")
+    sp.add_argument("--start", type=_cell, required=True, metavar="X,Y")
+    sp.add_argument("--heading", choices=("N", "E", "S", "W"), required=True)
+    where = sp.add_mutually_exclusive_group(required=True)
+    where.add_argument("--pty", action="store_true", help="create a pseudo-terminal pair")
+    where.add_argument("--listen", metavar="HOST:PORT", help="serve on TCP (HOST defaults to "
+                       "127.0.0.1; port 0 picks a free one)")
+    sp.add_argument("--baud", type=_int_at_least(1), default=9600, help="line speed (default 9600)")
+    sp.add_argument("--faults", metavar="SPEC", help=faults_help)
+    sp.add_argument("--seed", type=_int_at_least(0), default=0, help="seeds the faults (default 0)")
+    sp.add_argument("--turn-s", type=_pos_float, default=0.5, help="a 90-degree turn, s (default 0.5)")
+    sp.add_argument("--forward-s", type=_pos_float, default=0.6, help="one cell forward, s (default 0.6)")
+    sp.add_argument("--watchdog", type=_pos_float, default=1.0,
+                    help="stop after this many seconds without a valid frame (default 1.0)")
+    sp.add_argument("--threshold", type=_int_in(0, 256), default=128,
+                    help="images: gray below this is blocked (default 128)")
+    sp.set_defaults(func=cmd_robot_sim)
+
+    sp = sub.add_parser("drive", help="drive a robot (or dpp robot-sim) over a serial link",
+                        formatter_class=formatter, epilog=EXIT_CODES)
+    sp.add_argument("--port", required=True, metavar="URL", help="/dev/ttyUSB0, /dev/pts/N, "
+                    "socket://HOST:PORT, rfc2217://..., anything pyserial opens")
+    sp.add_argument("--size", type=_size, required=True, metavar="WxH", help="the map's size, cells")
+    sp.add_argument("--start", type=_cell, required=True, metavar="X,Y")
+    sp.add_argument("--heading", choices=("N", "E", "S", "W"), required=True)
+    sp.add_argument("--goal", type=_cell, required=True, metavar="X,Y")
+    sp.add_argument("--algo", choices=_planner_names(), default="dpp")
+    sp.add_argument("--range", type=_int_at_least(1), default=10, metavar="R",
+                    help="D++ detective range (default 10)")
+    sp.add_argument("--clearance", type=_nonneg_float, default=0.0, metavar="C",
+                    help="keep C cells from known obstacles (default 0)")
+    sp.add_argument("--baud", type=_int_at_least(1), default=9600, help="line speed (default 9600)")
+    sp.add_argument("--link-timeout", type=_pos_float, default=5.0, metavar="S",
+                    help="seconds without a valid frame before the link is lost, exit 6 (default 5)")
+    sp.add_argument("--max-steps", type=_int_at_least(0),
+                    help="stop after N decisions (default 4 x width x height)")
+    sp.add_argument("--png", help="write a picture of the run")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_drive)
 
     sp = sub.add_parser("demo", help="D++ on a U-shaped trap, a maze and an open field")
     sp.add_argument("--out", default="dpp-demo", help="folder for the pictures (default ./dpp-demo)")

@@ -1,0 +1,270 @@
+"""The robot's side of the link (its "firmware"), whatever its body.
+
+:class:`Firmware` speaks the protocol of ``docs/protocol.md`` through a
+:class:`~dplusplus.link.arq.RobotLink`: it executes each command once, keeps
+its own estimate of its cell and heading from the motions it completed, sends
+a REPORT whenever its state changes and every ``report_every`` seconds, and
+keeps itself safe:
+
+* FORWARD is refused (``refused``) when its short-range front sensor sees the
+  next cell blocked, and answered ``bumped`` when something is nearer than
+  that sensor's minimum range (the proximity flag);
+* when no valid frame has arrived for ``watchdog`` seconds it stops (a motion
+  under way is aborted) and reports state ``stopped``; the next command from
+  the host starts it again.
+
+The body is anything with the small :class:`Body` interface: the grid
+simulation of :mod:`dplusplus.robot.grid_body`, or a physics body.  Like the
+link's state machines the firmware never reads a clock: every call is given
+``now``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Protocol
+
+from ..link.arq import Event, RobotLink
+from ..link.messages import (
+    NUM_RANGES,
+    AckStatus,
+    Cmd,
+    Heading,
+    Op,
+    Report,
+    RobotHello,
+    RobotState,
+    SensorSpec,
+)
+
+#: A range slot that saw nothing within the ranger's maximum range.
+RANGE_NONE = 0
+#: A range slot without a usable reading (something nearer than the ranger's
+#: minimum range, where a Sharp sensor folds back, or a dropout).
+RANGE_INVALID = 0xFFFF
+
+#: Headings (dx, dy) on the map, y down, in :class:`Heading` order (clockwise from north).
+STEP = ((0, -1), (1, 0), (0, 1), (-1, 0))
+
+
+class Body(Protocol):
+    """What the firmware needs of a robot body.
+
+    A body executes one motion at a time: a quarter turn or one cell forward.
+    """
+
+    #: The side of a grid cell, mm.
+    cell_mm: int
+    #: The rangers, in range-slot order.
+    sensors: tuple[SensorSpec, ...]
+
+    def start(self, op: Op, now: float) -> None:
+        """Begin ``op`` (FORWARD, LEFT or RIGHT)."""
+
+    def done(self, now: float) -> bool:
+        """Whether the motion begun last has finished by ``now``."""
+
+    def halt(self, now: float) -> None:
+        """Stop the motion under way at once (it does not complete)."""
+
+    def ranges_mm(self) -> tuple[int, ...]:
+        """The rangers' readings (mm, :data:`RANGE_NONE`, :data:`RANGE_INVALID`)."""
+
+    def encoders(self) -> tuple[int, int]:
+        """Left and right wheel encoder counts since power-up."""
+
+    def yaw_cdeg(self) -> int:
+        """Gyro yaw since power-up, hundredths of a degree, counter-clockwise positive."""
+
+
+def encode_ranges(readings_cm: Sequence[float]) -> tuple[int, ...]:
+    """Readings in cm (``inf``: no return, NaN: no reading) -> REPORT range slots (mm)."""
+    out = []
+    for d in readings_cm:
+        if math.isnan(d):
+            out.append(RANGE_INVALID)
+        elif math.isinf(d):
+            out.append(RANGE_NONE)
+        else:
+            out.append(min(max(1, round(d * 10.0)), RANGE_INVALID - 1))
+    return tuple(out + [RANGE_NONE] * (NUM_RANGES - len(out)))
+
+
+def decode_ranges(ranges_mm: Sequence[int], n: int) -> list[float]:
+    """The first ``n`` REPORT range slots -> readings in cm, as :func:`encode_ranges` made them."""
+    return [math.nan if r == RANGE_INVALID else math.inf if r == RANGE_NONE else r / 10.0
+            for r in ranges_mm[:n]]
+
+
+#: Half the wire's unit (1 mm): how far a decoded reading may be from the measured one, cm.
+RANGE_RESOLUTION_CM = 0.05
+
+
+def short_front(sensors: Sequence[SensorSpec]) -> int | None:
+    """The slot of the short-range ranger looking straight ahead (None: there is none)."""
+    ahead = [(s.max_mm, k) for k, s in enumerate(sensors) if s.angle_deg == 0]
+    return min(ahead)[1] if ahead else None
+
+
+class Firmware:
+    """The robot's protocol logic over a :class:`Body`.
+
+    Parameters
+    ----------
+    body : Body
+        The body it drives and reads.
+    x, y : int
+        The cell it starts in (its own estimate from then on).
+    heading : Heading
+        The way it faces.
+    watchdog : float
+        Stop after this many seconds without a valid frame.
+    report_every : float
+        Seconds between periodic REPORTs.
+
+    Attributes
+    ----------
+    log : list of (int, Cmd, AckStatus)
+        Every command it consumed, in order: what the host's log must equal.
+    watchdog_stops : int
+        How often the watchdog stopped it.
+    stop_received : bool
+        Whether the host has sent STOP.
+    """
+
+    def __init__(self, body: Body, x: int, y: int, heading: Heading, *, watchdog: float = 1.0,
+                 report_every: float = 0.25) -> None:
+        self.body = body
+        self.x, self.y, self.heading = int(x), int(y), Heading(heading)
+        self.watchdog = watchdog
+        self.report_every = report_every
+        self.state = RobotState.IDLE
+        self.link = RobotLink(RobotHello(body.cell_mm, tuple(body.sensors)), self._on_command)
+        self.log: list[tuple[int, Cmd, AckStatus]] = []
+        self.watchdog_stops = 0
+        self.stop_received = False
+        self._front = short_front(body.sensors)
+        self._motion: Op | None = None
+        self._left = 0                     # motions of the current command still to do
+        self._now = 0.0
+        self._next_report: float | None = None
+        self._changed = False
+
+    # -- what a driver calls (the same names as the link's state machines) ------
+    def receive(self, data: bytes, now: float) -> list[Event]:
+        """Bytes from the host at ``now``: commands are executed as they arrive."""
+        self._now = now
+        events = self.link.receive(data, now)
+        self._flush_report(now)
+        return events
+
+    def poll(self, now: float) -> list[Event]:
+        """Let time pass: finish motions, feed the watchdog, send due REPORTs."""
+        self._now = now
+        if self.link.silence(now) > self.watchdog and self.state != RobotState.STOPPED:
+            if self._motion is not None:
+                self.body.halt(now)
+                self._motion, self._left = None, 0
+            self.state = RobotState.STOPPED
+            self.watchdog_stops += 1
+            self._changed = True
+        if self._motion is not None and self.body.done(now):
+            self._complete(self._motion)
+            self._left -= 1
+            self._motion = None
+            if self._left > 0:
+                self._begin(Op(self.log[-1][1].op), now)
+            else:
+                self.state = RobotState.IDLE
+            self._changed = True
+        self._flush_report(now)
+        return []
+
+    def data_to_send(self) -> bytes:
+        return self.link.data_to_send()
+
+    def next_deadline(self) -> float | None:
+        """When :meth:`poll` next has something to do."""
+        times = [self._next_report if self._next_report is not None else self._now]
+        if self.state != RobotState.STOPPED:
+            times.append(self._now + max(0.0, self.watchdog - self.link.silence(self._now)))
+        if self._motion is not None:
+            times.append(self._now + 0.005)   # a moving body is looked at often
+        return min(times)
+
+    # -- the robot's logic --------------------------------------------------------
+    def report(self) -> Report:
+        """The REPORT it would send now (its last-command fields are the link's)."""
+        ranges = self.body.ranges_mm()
+        left, right = self.body.encoders()
+        proximity = self._front is not None and ranges[self._front] == RANGE_INVALID
+        return Report(self.state, self.x, self.y, self.heading, left, right,
+                      self.body.yaw_cdeg(), encode_pad(ranges), proximity)
+
+    def _flush_report(self, now: float) -> None:
+        if self._changed or self._next_report is None or now >= self._next_report:
+            self.link.send_report(self.report())
+            self._changed = False
+            self._next_report = now + self.report_every
+
+    def _on_command(self, cmd: Cmd, seq: int) -> AckStatus:
+        now = self._now
+        if cmd.op == Op.STOP:
+            if self._motion is not None:
+                self.body.halt(now)
+            self._motion, self._left = None, 0
+            self.state = RobotState.STOPPED
+            self.stop_received = True
+            status = AckStatus.OK
+        elif self._motion is not None:
+            return AckStatus.BUSY            # not consumed: the host sends it again
+        elif cmd.count == 0:
+            status = AckStatus.OK
+        else:
+            status = self._check(cmd.op)
+            if status == AckStatus.OK:
+                self._left = cmd.count
+                self._begin(cmd.op, now)
+        self.log.append((seq, cmd, status))
+        self._changed = True
+        return status
+
+    def _check(self, op: Op) -> AckStatus:
+        """May ``op`` start?  FORWARD only with the next cell clear to the short-range sensor."""
+        if op != Op.FORWARD or self._front is None:
+            return AckStatus.OK
+        r = self.body.ranges_mm()[self._front]
+        if r == RANGE_INVALID:
+            return AckStatus.BUMPED           # something nearer than the sensor can range
+        if r != RANGE_NONE:
+            return AckStatus.REFUSED          # within its range: the next cell is taken
+        return AckStatus.OK
+
+    def _begin(self, op: Op, now: float) -> None:
+        if op == Op.FORWARD and self._check(op) != AckStatus.OK:
+            self._left = 0                    # a later cell of a multi-cell FORWARD is taken
+            self.state = RobotState.IDLE
+            return
+        self.body.start(op, now)
+        self._motion = op
+        self.state = RobotState.MOVING if op == Op.FORWARD else RobotState.TURNING
+
+    def _complete(self, op: Op) -> None:
+        """Dead reckoning: the cell and heading after a finished motion."""
+        if op == Op.FORWARD:
+            dx, dy = STEP[self.heading]
+            self.x, self.y = self.x + dx, self.y + dy
+        elif op == Op.LEFT:
+            self.heading = Heading((self.heading - 1) % 4)
+        elif op == Op.RIGHT:
+            self.heading = Heading((self.heading + 1) % 4)
+
+
+def encode_pad(ranges: Sequence[int]) -> tuple[int, ...]:
+    """Range slots padded with :data:`RANGE_NONE` to the REPORT's six."""
+    return tuple(ranges) + (RANGE_NONE,) * (NUM_RANGES - len(ranges))
+
+
+__all__ = ["RANGE_INVALID", "RANGE_NONE", "RANGE_RESOLUTION_CM", "STEP", "Body", "Firmware",
+           "decode_ranges", "encode_ranges", "short_front"]

@@ -1,0 +1,269 @@
+"""``dpp robot-sim``: a simulated robot at the end of a serial line or a socket.
+
+The :class:`~dplusplus.robot.firmware.Firmware` drives a
+:class:`~dplusplus.robot.grid_body.GridBody` on the true map.  Its bytes go
+out no faster than the baud rate allows (10 bit times a byte) and, with
+``--faults``, through a seeded :class:`~dplusplus.link.faults.FaultLayer` in
+each direction.  The faults' clock (``outage=D@T``) starts with the first
+byte the host sends.
+
+It serves one host at a time: on a pseudo-terminal (its device path is the
+first line on stdout) or on a TCP socket (``socket://HOST:PORT`` is the first
+line).  It ends when the host has sent STOP and closed the line, or when it
+is killed (SIGTERM or SIGINT); it then prints one JSON line: the commands it
+executed, its collisions, its pose and state, its watchdog stops and its
+link counters.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import select
+import signal
+import socket
+import sys
+import time
+from collections.abc import Callable
+from types import FrameType
+from typing import TextIO
+
+from ..errors import InputError
+from ..link.faults import FaultLayer, FaultSpec
+from ..link.messages import Heading
+from ..link.transport import ByteThrottle, Driver, Pty
+from ..world.grid import Grid
+from .firmware import Firmware
+from .grid_body import GridBody
+
+
+class _Line:
+    """One host's byte stream; notes when the host has gone (``closed``)."""
+
+    closed = False
+
+    def read(self, timeout: float) -> bytes:
+        raise NotImplementedError
+
+    def write(self, data: bytes) -> None:
+        raise NotImplementedError
+
+
+class _PtyLine(_Line):
+    """The master end of a pty.  Once the host has sent something, the slave
+    end this process holds is closed, so that the host closing it reads as EIO."""
+
+    def __init__(self, pty: Pty) -> None:
+        self.pty = pty
+        self.heard = False
+
+    def read(self, timeout: float) -> bytes:
+        ready, _, _ = select.select([self.pty.master_fd], [], [], max(0.0, timeout))
+        if not ready:
+            return b""
+        try:
+            data = os.read(self.pty.master_fd, 4096)
+        except OSError as exc:
+            if exc.errno != errno.EIO:
+                raise
+            if self.heard:
+                self.closed = True
+            time.sleep(max(0.0, min(timeout, 0.05)))   # no host on the line (yet)
+            return b""
+        if data and not self.heard:
+            self.heard = True
+            os.close(self.pty.slave_fd)
+            self.pty.slave_fd = -1
+        return data
+
+    def write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            _, ready, _ = select.select([], [self.pty.master_fd], [], 1.0)
+            if not ready:
+                return                       # nobody reads: the bytes are lost, as on a radio
+            try:
+                view = view[os.write(self.pty.master_fd, view):]
+            except OSError:
+                return
+
+
+class _SocketLine(_Line):
+    def __init__(self, sock: socket.socket) -> None:
+        self.sock = sock
+
+    def read(self, timeout: float) -> bytes:
+        ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout))
+        if not ready:
+            return b""
+        try:
+            data = self.sock.recv(4096)
+        except OSError:
+            data = b""
+        if not data:
+            self.closed = True
+        return data
+
+    def write(self, data: bytes) -> None:
+        try:
+            self.sock.sendall(data)
+        except OSError:
+            self.closed = True
+
+
+def parse_listen(text: str) -> tuple[str, int]:
+    """``HOST:PORT`` or ``PORT`` (loopback) -> (host, port)."""
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        host, port = "127.0.0.1", text
+    try:
+        number = int(port)
+    except ValueError:
+        raise InputError(f"--listen: expected HOST:PORT, got {text!r}") from None
+    if not 0 <= number <= 65535:
+        raise InputError(f"--listen: port {number} is not in 0-65535")
+    return host or "127.0.0.1", number
+
+
+class RobotSim:
+    """The simulated robot process (one instance per ``dpp robot-sim``).
+
+    Parameters
+    ----------
+    grid : Grid
+        The true map.
+    start : (x, y)
+        Its start cell.
+    heading : str
+        ``N``, ``E``, ``S`` or ``W``.
+    baud : int
+        Line speed.
+    faults : FaultSpec
+        Faults in both directions.
+    seed : int
+        Seeds the faults.
+    turn_s, forward_s : float
+        Motion durations.
+    watchdog : float
+        Seconds of silence after which the robot stops.
+    """
+
+    def __init__(self, grid: Grid, start: tuple[int, int], heading: str, *, baud: int = 9600,
+                 faults: FaultSpec | None = None, seed: int = 0, turn_s: float = 0.5,
+                 forward_s: float = 0.6, watchdog: float = 1.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if heading not in Heading.__members__:
+            raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
+        if not (watchdog > 0):
+            raise InputError(f"--watchdog must be > 0 s, got {watchdog!r}")
+        if baud <= 0:
+            raise InputError(f"--baud must be a positive whole number, not {baud!r}")
+        self.body = GridBody(grid, start[0], start[1], Heading[heading], turn_s=turn_s,
+                             forward_s=forward_s)
+        self.firmware = Firmware(self.body, start[0], start[1], Heading[heading],
+                                 watchdog=watchdog)
+        self.baud, self.clock = baud, clock
+        faults = faults or FaultSpec()
+        self.fault_in = FaultLayer(faults, f"{seed}:in", start=clock()) if not faults.clean else None
+        self.fault_out = FaultLayer(faults, f"{seed}:out", start=clock()) if not faults.clean else None
+        self._heard = False
+
+    def serve(self, line: _Line, until: Callable[[], bool] = lambda: False) -> None:
+        """Run the robot on ``line`` until the host closes it or ``until()``."""
+        drv = Driver(self.firmware, line, throttle=ByteThrottle(self.baud, clock=self.clock),
+                     clock=self.clock, fault_out=self.fault_out, fault_in=self.fault_in)
+        while not line.closed and not until():
+            if not self._heard:         # silent until the host speaks: nothing piles up unread
+                data = line.read(0.05)
+                if data:
+                    self._start_faults()
+                    self._feed(drv, data)
+                continue
+            drv.step(0.02)
+
+    def _start_faults(self) -> None:
+        self._heard = True
+        now = self.clock()
+        for layer in (self.fault_in, self.fault_out):
+            if layer is not None:
+                layer.start = now
+
+    def _feed(self, drv: Driver, data: bytes) -> None:
+        now = self.clock()
+        if self.fault_in is not None:
+            self.fault_in.push(data, now)
+            data = self.fault_in.pull(now)
+        if data:
+            self.firmware.receive(data, now)
+        drv.flush()
+
+    def summary(self) -> dict:
+        fw, body = self.firmware, self.body
+        return {
+            "log": [[seq, cmd.op.name, cmd.count, status.name.lower()] for seq, cmd, status in fw.log],
+            "collisions": body.collisions,
+            "pose": {"cell": [body.x, body.y], "heading": body.heading.name},
+            "estimate": {"cell": [fw.x, fw.y], "heading": fw.heading.name},
+            "state": fw.state.name.lower(),
+            "watchdog_stops": fw.watchdog_stops,
+            "stop_received": fw.stop_received,
+            "link": fw.link.stats_at(self.clock()).as_dict(),
+        }
+
+
+class _Killed(Exception):
+    pass
+
+
+def _on_signal(signum: int, frame: FrameType | None) -> None:
+    raise _Killed()
+
+
+def run(sim: RobotSim, *, pty: bool, listen: tuple[str, int] | None,
+        out: TextIO = sys.stdout) -> int:
+    """Serve hosts until one sends STOP and closes, or a signal; print the summary.
+
+    The first stdout line is the device path (``pty``) or ``socket://HOST:PORT``.
+    """
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    server: socket.socket | None = None
+    pair: Pty | None = None
+    try:
+        if pty:
+            pair = Pty()
+            print(pair.path, file=out, flush=True)
+        else:
+            assert listen is not None
+            try:
+                server = socket.create_server(listen)
+            except OSError as exc:
+                raise InputError(f"--listen {listen[0]}:{listen[1]}: {exc.strerror or exc}") from None
+            host, port = server.getsockname()[:2]
+            print(f"socket://{host}:{port}", file=out, flush=True)
+        while True:
+            if pair is not None:
+                line: _Line = _PtyLine(pair)
+            else:
+                assert server is not None
+                conn, _ = server.accept()
+                conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                line = _SocketLine(conn)
+            sim.serve(line)
+            if isinstance(line, _SocketLine):
+                line.sock.close()
+            if sim.firmware.stop_received:
+                break
+            if pair is not None:        # the host went without STOP: wait for the next one
+                pair.slave_fd = os.open(pair.path, os.O_RDWR | os.O_NOCTTY)
+    except _Killed:
+        pass
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        if server is not None:
+            server.close()
+        if pair is not None:
+            pair.close()
+    print(json.dumps(sim.summary()), file=out, flush=True)
+    return 0

@@ -1,0 +1,295 @@
+"""``dpp drive``: the host's side of the paper's system (Fig. 19).
+
+The host knows the map's size only.  It opens the session (HELLO: a robot
+speaking another protocol version is refused), then each cycle takes the
+newest REPORT, turns its ranges into knowledge with
+:meth:`~dplusplus.sensing.ir.IRSensor.record` (the path the simulator's ``ir``
+sensor takes), lets the planner decide, and sends the diffdrive actions one
+command at a time, each acknowledged and followed by the REPORT that shows it
+done.  The decision making is :class:`~dplusplus.simulation.navigate.Simulator`'s
+own (:meth:`~Simulator.perceive`, :meth:`~Simulator.decide`, its clearance
+layer and its ends), on a map of the given size that it never looks into: the
+host has no true map.
+
+Two things differ from ``dpp navigate --robot diffdrive``, because a host
+cannot know what a simulator knows: it does not feel a cell it has not seen
+before turning towards it (the robot's own sensors, and its refusal of a
+FORWARD into a blocked cell, tell it after the turn); and its pose is the
+robot's, taken from every REPORT, so a motion the robot aborted (its
+watchdog) is simply not in the trajectory.
+
+The link is lost when no valid frame has arrived for ``link_timeout``
+seconds: the run ends with status ``link_lost`` (exit 6) and the robot's last
+known pose.  A shorter outage is ridden out: the pending command is resent
+until its ACK (or a REPORT naming it) arrives, and the host carries on from
+the newest REPORT, so no command is lost or executed twice.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..link.arq import HostLink
+from ..link.messages import AckStatus, Cmd, Heading, Op, Report, RobotHello, RobotState
+from ..link.transport import Driver, SerialStream, Stream, open_port
+from ..planners.base import Cell, Planner, Status
+from ..robot.firmware import RANGE_RESOLUTION_CM, decode_ranges
+from ..robot.motion import DiffDrive
+from ..sensing.ir import IRBeam, IRSensor
+from ..world.grid import BLOCKED, Grid
+from .navigate import NavResult, Simulator, check_move
+
+LINK_LOST = "link_lost"
+#: Seconds between the host's keep-alive PINGs while no command is pending.
+KEEPALIVE_S = 0.2
+#: How long the host waits for the ACK of its final STOP before it closes the port.
+STOP_WAIT_S = 1.0
+
+_OPS = {"forward": Op.FORWARD, "left": Op.LEFT, "right": Op.RIGHT}
+
+
+class LinkLost(Exception):
+    """No valid frame for the link timeout."""
+
+
+@dataclass
+class DriveResult:
+    """What ``dpp drive`` reports: navigate's result, the link's counters and the robot."""
+
+    nav: NavResult
+    link: dict
+    robot: dict | None
+    commands: list[tuple[int, str, int, str]] = field(default_factory=list)
+
+    @property
+    def status(self) -> str:
+        return self.nav.status
+
+    def to_json(self) -> dict:
+        out = self.nav.to_json()
+        out["link"] = self.link
+        out["robot"] = self.robot
+        out["commands"] = [list(c) for c in self.commands]
+        return out
+
+
+def beams_of(hello: RobotHello) -> list[IRBeam]:
+    """The robot's rangers, as the IR sensor model's beams (cm)."""
+    if not hello.sensors:
+        raise InputError("the robot reports no rangers: nothing to navigate by")
+    return [IRBeam(float(s.angle_deg), s.min_mm / 10.0, s.max_mm / 10.0, f"ranger{k}")
+            for k, s in enumerate(hello.sensors)]
+
+
+class Host:
+    """One ``dpp drive`` run over an open byte stream.
+
+    Parameters
+    ----------
+    stream : Stream
+        The line to the robot.
+    size : (width, height)
+        The map's size in cells.
+    start, goal : (x, y)
+        Where the robot is and where it goes.
+    heading : str
+        Its heading at the start (``N``, ``E``, ``S``, ``W``).
+    planner : Planner
+        Any navigation planner with connectivity 4.
+    clearance : float
+        As for ``dpp navigate``.
+    baud : int
+        Line speed (sets the retransmission timeout).
+    link_timeout : float
+        Seconds without a valid frame after which the link is lost.
+    max_steps : int, optional
+        As for ``dpp navigate``.
+    """
+
+    def __init__(self, stream: Stream, size: tuple[int, int], start: Cell, goal: Cell,
+                 heading: str, planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
+                 link_timeout: float = 5.0, max_steps: int | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if heading not in Heading.__members__:
+            raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
+        if not (link_timeout > 0 and math.isfinite(link_timeout)):
+            raise InputError(f"--link-timeout must be a finite number of seconds > 0, "
+                             f"got {link_timeout!r}")
+        self.grid = Grid.empty(*size)
+        self.grid.check_cell(start, "start")
+        self.grid.check_cell(goal, "goal")
+        self.size, self.start, self.goal, self.heading = size, start, goal, heading
+        self.planner, self.clearance, self.max_steps = planner, clearance, max_steps
+        self.link_timeout, self.clock = link_timeout, clock
+        self.link = HostLink(baud, keepalive=KEEPALIVE_S)
+        self.driver = Driver(self.link, stream, clock=clock)
+        self.report: Report | None = None
+        self._t0 = clock()
+
+    # -- the link ------------------------------------------------------------------
+    def _wait(self, done: Callable[[], bool]) -> None:
+        """Step the link until ``done()``; :class:`LinkLost` after ``link_timeout`` of silence."""
+        while not done():
+            self.driver.step(0.01)
+            if self.link.latest_report is not None:
+                self.report = self.link.latest_report
+            if self.link.silence(self.clock()) >= self.link_timeout:
+                raise LinkLost()
+
+    def connect(self) -> RobotHello:
+        """HELLO until the robot answers, then its first REPORT."""
+        self.link.hello(self.clock())
+        self.driver.flush()
+        self._wait(lambda: self.link.ready)
+        hello = self.link.robot_hello
+        assert hello is not None
+        self._wait(lambda: self.link.latest_report is not None)
+        return hello
+
+    def command(self, op: Op) -> tuple[AckStatus, Report]:
+        """Send one command; wait for its verdict and, if it runs, the REPORT that shows it done."""
+        seq = self.link.send_command(Cmd(op, 1), self.clock())
+        self.driver.flush()
+        verdict: list[AckStatus] = []
+
+        def settled() -> bool:
+            for e in self.link.log[-1:]:
+                if e[0] == seq and not verdict:
+                    verdict.append(e[2])
+            return bool(verdict)
+
+        self._wait(settled)
+        status = verdict[0]
+        if status == AckStatus.OK:
+            self._wait(lambda: self.report is not None and self.report.last_cmd_seq == seq
+                       and self.report.state in (RobotState.IDLE, RobotState.STOPPED))
+        assert self.report is not None
+        return status, self.report
+
+    def stop(self) -> None:
+        """Best effort: STOP, and wait a little for its ACK."""
+        if not self.link.ready or self.link.pending is not None:
+            return
+        seq = self.link.send_command(Cmd(Op.STOP, 0), self.clock())
+        self.driver.flush()
+        end = self.clock() + STOP_WAIT_S
+        while self.clock() < end and not any(e[0] == seq for e in self.link.log[-1:]):
+            self.driver.step(0.01)
+
+    # -- the run ------------------------------------------------------------------
+    def run(self) -> DriveResult:
+        """Drive to the goal (or to an end); the link is closed by the caller."""
+        # The set-up (and its warm-up, which may compile) comes before the link
+        # is opened, so that it never counts as the link's silence.
+        sensor = IRSensor(cell_cm=30.0)
+        motion = DiffDrive(heading=self.heading)
+        sim = Simulator(self.grid, self.start, self.goal, self.planner, sensor,
+                        max_steps=self.max_steps, clearance=self.clearance, robot=motion)
+        status: str | None = None
+        try:
+            hello = self.connect()
+            sim.sensor = sensor = IRSensor(beams_of(hello), cell_cm=hello.cell_mm / 10.0)
+            report = self.report
+            assert report is not None
+            if (report.x, report.y) != tuple(self.start) or report.heading.name != self.heading:
+                raise InputError(f"the robot reports it is at ({report.x}, {report.y}) facing "
+                                 f"{report.heading.name}, not at {tuple(self.start)} facing "
+                                 f"{self.heading}")
+            sim._t_start = time.perf_counter()      # the planner's clock starts with the robot
+            self._loop(sim, sensor)
+            self.stop()
+        except LinkLost:
+            status = LINK_LOST
+        return self._result(sim, status)
+
+    def _sense(self, sim: Simulator, sensor: IRSensor, report: Report) -> np.ndarray:
+        heading = sim.motion.heading_deg
+        readings = decode_ranges(report.ranges, len(sensor.beams))
+        return sensor.record(sim.knowledge, sim.here[0], sim.here[1], heading, readings, sim.t,
+                             resolution_cm=RANGE_RESOLUTION_CM)
+
+    def _resync(self, sim: Simulator, report: Report) -> None:
+        """The robot's pose is the truth: take it from its newest REPORT."""
+        sim.here = (int(report.x), int(report.y))
+        assert isinstance(sim.motion, DiffDrive)
+        sim.motion.heading = report.heading.name
+
+    def _loop(self, sim: Simulator, sensor: IRSensor) -> None:
+        assert isinstance(sim.motion, DiffDrive)
+        motion = sim.motion
+        while sim.running:
+            assert self.report is not None
+            self._resync(sim, self.report)
+            plan_map, changed = sim.perceive(self._sense(sim, sensor, self.report))
+            decision = sim.decide(plan_map, changed)
+            if decision.move is None:
+                sim._no_move(decision)
+                break
+            move = (int(decision.move[0]), int(decision.move[1]))
+            check_move(sim.world.static, sim.here, move, sim.connectivity)  # geometry only
+            for action in motion.actions_to(sim.here, move):
+                if motion.guarded(action) and sim.knowledge.state[move[1], move[0]] == BLOCKED:
+                    break
+                t0 = self.clock()
+                status, report = self.command(_OPS[action])
+                if status in (AckStatus.REFUSED, AckStatus.BUMPED):
+                    # the robot's own sensor says the cell is taken: plan again knowing it
+                    sim.collisions += int(status == AckStatus.BUMPED)
+                    sim._pending.append(sim.knowledge.record(
+                        np.array([move[0]]), np.array([move[1]]), np.array([BLOCKED]), sim.t))
+                    break
+                if status != AckStatus.OK:             # the emergency stop is latched
+                    sim.status = Status.STUCK
+                    return
+                expected = (motion.apply(action, sim.here, move), motion.heading)
+                sim.t += self.clock() - t0
+                self._resync(sim, report)
+                if (sim.here, motion.heading) != expected:
+                    break                              # aborted (its watchdog): plan again
+                sim.actions.append(action)
+                if motion.turns(action):
+                    sim._pending.append(self._sense(sim, sensor, report))
+            if sim.trajectory[-1] != sim.here:
+                sim.trajectory.append(sim.here)
+            sim._conclude()
+
+    def _result(self, sim: Simulator, status: str | None) -> DriveResult:
+        now = self.clock()
+        link = self.link.stats_at(now).as_dict()
+        link["wall_s"] = round(now - self._t0, 6)
+        rep = self.report
+        robot = None if rep is None else {
+            "cell": [rep.x, rep.y], "heading": rep.heading.name, "state": rep.state.name.lower(),
+            "last_cmd_seq": rep.last_cmd_seq,
+            "age_s": round(now - (self.link.latest_report_at or now), 6)}
+        commands = [(seq, cmd.op.name, cmd.count, st.name.lower()) for seq, cmd, st in self.link.log]
+        if status is not None:
+            sim.status = Status.STUCK   # so that result() builds; its status is replaced below
+        nav = sim.result()
+        if status is not None:
+            nav.status = status
+        return DriveResult(nav, link, robot, commands)
+
+
+def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: str,
+          planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
+          link_timeout: float = 5.0, max_steps: int | None = None) -> DriveResult:
+    """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards."""
+    Grid.empty(*size).check_cell(start, "start")
+    Grid.empty(*size).check_cell(goal, "goal")
+    serial_port = open_port(port, baud)
+    try:
+        return Host(SerialStream(serial_port), size, start, goal, heading, planner,
+                    clearance=clearance, baud=baud, link_timeout=link_timeout,
+                    max_steps=max_steps).run()
+    finally:
+        serial_port.close()
+
+
+__all__ = ["LINK_LOST", "DriveResult", "Host", "LinkLost", "beams_of", "drive"]
