@@ -1,0 +1,274 @@
+"""The simulated robot: its firmware over a grid body (on a fake clock), the
+one path from ranges to knowledge, and the ``dpp robot-sim`` process."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dplusplus.link import AckStatus, Cmd, FakeClock, Heading, HostLink, Op, RobotState
+from dplusplus.link.transport import open_port
+from dplusplus.robot.firmware import (RANGE_INVALID, RANGE_NONE, RANGE_RESOLUTION_CM, Firmware,
+                                      decode_ranges, encode_ranges)
+from dplusplus.robot.grid_body import GridBody
+from dplusplus.sensing.ir import PAPER_BEAMS, IRSensor
+from dplusplus.sensing.knowledge import Knowledge
+from dplusplus.world.grid import Grid
+from dplusplus.world.io import data_path, load_map
+
+REPO = Path(__file__).resolve().parents[1]
+TIMEOUT_S = 60
+
+
+def grid_of(rows: list[str]) -> Grid:
+    return Grid(np.array([[c == "#" for c in r] for r in rows], dtype=np.uint8))
+
+
+class Bench:
+    """A host link and a robot's firmware joined by a perfect in-memory line."""
+
+    def __init__(self, rows: list[str], x: int, y: int, heading: Heading, **kw) -> None:
+        self.clock = FakeClock()
+        self.body = GridBody(grid_of(rows), x, y, heading, turn_s=kw.pop("turn_s", 0.5),
+                             forward_s=kw.pop("forward_s", 0.6))
+        self.fw = Firmware(self.body, x, y, heading, **kw)
+        self.host = HostLink(9600, keepalive=0.2)       # feeds the watchdog
+        self.host.hello(0.0)
+        self.pump(lambda: self.host.ready)
+
+    def pump(self, done, limit: float = 30.0, dt: float = 0.01) -> None:
+        end = self.clock() + limit
+        while not done():
+            now = self.clock()
+            data = self.host.data_to_send()
+            if data:
+                self.fw.receive(data, now)
+            self.fw.poll(now)
+            data = self.fw.data_to_send()
+            if data:
+                self.host.receive(data, now)
+            self.host.poll(now)
+            assert now < end, "nothing settled"
+            self.clock.advance(dt)
+
+    def command(self, op: Op) -> AckStatus:
+        seq = self.host.send_command(Cmd(op, 1), self.clock())
+        self.pump(lambda: self.host.pending is None)
+        assert self.host.log[-1][0] == seq
+        return self.host.log[-1][2]
+
+    def idle(self) -> None:
+        self.pump(lambda: self.fw.state == RobotState.IDLE)
+
+
+def test_forward_turns_and_dead_reckoning():
+    b = Bench(["....", "....", "...."], 0, 1, Heading.E)
+    assert b.command(Op.FORWARD) == AckStatus.OK
+    assert b.fw.state == RobotState.MOVING
+    b.idle()
+    assert (b.body.x, b.body.y) == (b.fw.x, b.fw.y) == (1, 1)
+    assert b.command(Op.LEFT) == AckStatus.OK
+    b.idle()
+    assert b.fw.heading == b.body.heading == Heading.N
+    assert b.body.yaw_cdeg() == 9000                      # counter-clockwise positive
+    left, right = b.body.encoders()
+    assert right > left                                   # turning left: the right wheel leads
+    b.pump(lambda: b.host.latest_report is not None and b.host.latest_report.heading == Heading.N)
+    rep = b.host.latest_report
+    assert (rep.x, rep.y, rep.state) == (1, 1, RobotState.IDLE) and rep.yaw_cdeg == 9000
+
+
+def test_forward_into_a_seen_wall_is_refused_and_nothing_moves():
+    b = Bench([".#.."], 0, 0, Heading.E)
+    assert b.command(Op.FORWARD) == AckStatus.REFUSED
+    assert (b.body.x, b.body.y) == (0, 0) and b.body.collisions == 0
+    assert b.fw.log == b.host.log and b.fw.state == RobotState.IDLE
+
+
+def test_busy_while_moving_then_the_same_seq_runs_once():
+    b = Bench(["....."], 0, 0, Heading.E, forward_s=1.0)
+    assert b.command(Op.FORWARD) == AckStatus.OK
+    seq = b.host.send_command(Cmd(Op.FORWARD, 1), b.clock())
+    b.pump(lambda: b.host.pending is None)            # BUSY until the first cell is done
+    assert b.host.log[-1] == (seq, Cmd(Op.FORWARD, 1), AckStatus.OK)
+    b.idle()
+    assert b.body.x == 2 and [s for s, _, _ in b.fw.log] == [1, 2]
+
+
+def test_duplicate_command_frame_is_not_executed_again():
+    b = Bench(["....."], 0, 0, Heading.E, forward_s=0.1)
+    b.host.send_command(Cmd(Op.FORWARD, 1), 0.0)
+    frame = b.host.data_to_send()
+    for _ in range(3):
+        b.fw.receive(frame, b.clock())
+    b.pump(lambda: b.fw.state == RobotState.IDLE and b.host.pending is None)
+    assert b.body.x == 1 and len(b.fw.log) == 1 and b.fw.link.stats.duplicates == 2
+
+
+def test_watchdog_stops_a_motion_on_silence_and_the_host_restarts_it():
+    b = Bench(["....."], 0, 0, Heading.E, forward_s=2.0, watchdog=0.5)
+    assert b.command(Op.FORWARD) == AckStatus.OK
+    t = b.clock()
+    while b.clock() < t + 1.0:                  # the host falls silent
+        b.fw.poll(b.clock())
+        b.clock.advance(0.01)
+    assert b.fw.state == RobotState.STOPPED and b.fw.watchdog_stops == 1
+    assert (b.body.x, b.fw.x) == (0, 0)         # the halted motion did not happen
+    b.body.done(b.clock() + 10)                 # nor does it later
+    assert b.body.x == 0
+    assert b.fw.report().state == RobotState.STOPPED
+    assert b.command(Op.FORWARD) == AckStatus.OK
+    b.idle()
+    assert b.body.x == b.fw.x == 1
+
+
+def test_stop_halts_and_is_remembered():
+    b = Bench(["....."], 0, 0, Heading.E, forward_s=2.0)
+    b.command(Op.FORWARD)
+    b.pump(lambda: True)
+    seq = b.host.send_command(Cmd(Op.STOP, 0), b.clock())
+    b.pump(lambda: b.host.pending is None and b.host.log[-1][0] == seq)
+    assert b.fw.stop_received and b.fw.state == RobotState.STOPPED and b.body.x == 0
+
+
+def test_range_slots_round_trip():
+    readings = [105.0, math.inf, math.nan, 21.21, 15.0, math.inf]
+    slots = encode_ranges(readings)
+    assert slots == (1050, RANGE_NONE, RANGE_INVALID, 212, 150, RANGE_NONE)
+    back = decode_ranges(slots, 6)
+    assert back[0] == 105.0 and math.isinf(back[1]) and math.isnan(back[2])
+    assert abs(back[3] - 21.21) <= RANGE_RESOLUTION_CM
+
+
+def test_one_path_from_ranges_to_cells():
+    """What the simulator's ir sensor writes equals what a host writes from the
+    REPORT's millimetres, at every free cell and heading of the shipped maze."""
+    grid = load_map(data_path("fig20_maze.txt"))
+    body_k, host_k = Knowledge(grid.width, grid.height), Knowledge(grid.width, grid.height)
+    sim, host = IRSensor(), IRSensor(PAPER_BEAMS, cell_cm=30.0)
+    for y in range(grid.height):
+        for x in range(grid.width):
+            if grid.state[y, x]:
+                continue
+            for heading in (0.0, 90.0, 180.0, 270.0):
+                a = sim.observe(grid, body_k, x, y, heading)
+                slots = encode_ranges(sim.measure(grid, x, y, heading))
+                b = host.record(host_k, x, y, heading, decode_ranges(slots, 6),
+                                resolution_cm=RANGE_RESOLUTION_CM)
+                assert np.array_equal(a, b)
+                assert np.array_equal(body_k.state, host_k.state)
+    seen = body_k.state != 2
+    assert seen.sum() > 30 and np.array_equal(body_k.state[seen], grid.state[seen])
+
+
+# -- the process ----------------------------------------------------------------------
+
+def _env() -> dict:
+    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
+    env.pop("DPP_DEBUG", None)
+    return env
+
+
+def dpp(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dplusplus.cli", *argv], capture_output=True,
+                          text=True, timeout=TIMEOUT_S, env=_env())
+
+
+@pytest.fixture
+def procs():
+    started: list[subprocess.Popen] = []
+    yield started
+    for p in started:
+        if p.poll() is None:
+            p.kill()
+        p.wait(timeout=10)
+
+
+def start_robot(procs, *argv: str) -> tuple[subprocess.Popen, str]:
+    p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", *argv],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
+    procs.append(p)
+    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
+    assert ready, "robot-sim printed nothing"
+    first = p.stdout.readline().strip()
+    assert first, p.stderr.read()
+    return p, first
+
+
+def finish(p: subprocess.Popen) -> dict:
+    """SIGTERM the robot; its last stdout line is its summary."""
+    if p.poll() is None:
+        p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=TIMEOUT_S)
+    assert p.returncode == 0, err
+    assert "Traceback" not in err
+    return json.loads(out.strip().splitlines()[-1])
+
+
+MAZE = str(data_path("fig20_maze.txt"))
+
+
+def test_pty_path_is_the_first_line_and_a_host_can_talk_to_it(procs):
+    p, path = start_robot(procs, MAZE, "--start", "0,0", "--heading", "E", "--pty",
+                          "--turn-s", "0.05", "--forward-s", "0.05")
+    assert path.startswith("/dev/")
+    port = open_port(path, 9600)
+    try:
+        host = HostLink(9600)
+        from dplusplus.link.transport import Driver, SerialStream
+
+        drv = Driver(host, SerialStream(port))
+        host.hello(time.monotonic())
+        drv.run_until(lambda ev: host.ready, 10.0)
+        assert [s.max_mm for s in host.robot_hello.sensors] == [1500, 1500, 1500, 300, 300, 300]
+        host.send_command(Cmd(Op.LEFT), time.monotonic())
+        drv.run_until(lambda ev: host.pending is None, 10.0)
+        drv.run_until(lambda ev: host.latest_report.heading == Heading.N, 10.0)
+    finally:
+        port.close()
+    summary = finish(p)
+    assert summary["log"] == [[1, "LEFT", 1, "ok"]] and summary["pose"]["heading"] == "N"
+
+
+def test_listen_serves_loopback_and_watchdog_stops_it(procs):
+    import socket
+
+    p, url = start_robot(procs, MAZE, "--start", "0,0", "--heading", "E", "--listen",
+                         "127.0.0.1:0", "--watchdog", "0.3")
+    assert url.startswith("socket://127.0.0.1:")
+    host, port = url[len("socket://"):].rsplit(":", 1)
+    with socket.create_connection((host, int(port)), timeout=10) as s:
+        hello = HostLink(9600)
+        hello.hello(0.0)
+        s.sendall(hello.data_to_send())
+        time.sleep(1.0)                          # then silence: the watchdog stops it
+    summary = finish(p)
+    assert summary["state"] == "stopped" and summary["watchdog_stops"] >= 1
+    assert summary["log"] == [] and summary["collisions"] == 0
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--faults", "drop=2"], "--faults: drop=2 is a probability"),
+    (["--faults", "jitter=1"], "--faults: 'jitter=1' is not one of"),
+    (["--start", "3,0"], "start"),
+    (["--listen", "127.0.0.1:99999"], "--listen: port 99999"),
+])
+def test_bad_input_is_one_line_exit_2(argv, needle):
+    base = {"--start": "0,0", "--heading": "E"}
+    args = [MAZE, "--pty"] if "--listen" not in argv else [MAZE]
+    for k, v in base.items():
+        if k not in argv:
+            args += [k, v]
+    p = dpp("robot-sim", *args, *argv)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    assert p.stderr.count("\n") == 1 and needle in p.stderr and "Traceback" not in p.stderr
