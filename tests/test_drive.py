@@ -1,0 +1,247 @@
+"""``dpp drive`` against the simulated robot: on a fake clock through the
+fault layer (many seeds), then the real programs over a pseudo-terminal pair
+and a loopback socket."""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+from dplusplus.link import FakeClock, FaultyLink, Heading, RobotHello
+from dplusplus.link.framing import wrap
+from dplusplus.link.messages import encode
+from dplusplus.link.transport import open_port
+from dplusplus.planners.registry import make_planner
+from dplusplus.robot.firmware import Firmware
+from dplusplus.robot.grid_body import GridBody
+from dplusplus.simulation.host import LINK_LOST, Host
+from dplusplus.world.io import data_path, load_map
+
+REPO = Path(__file__).resolve().parents[1]
+TIMEOUT_S = 90
+MAZE = str(data_path("fig20_maze.txt"))
+START, GOAL = (0, 0), (6, 5)
+FAST = ["--turn-s", "0.05", "--forward-s", "0.05"]
+
+
+class SimLine:
+    """The host's stream to a firmware on a fake clock, through a faulty line at 9,600 baud."""
+
+    def __init__(self, fw: Firmware, clock: FakeClock, spec: str, seed: int) -> None:
+        self.fw, self.clock = fw, clock
+        self.line = FaultyLink(spec, seed, baud=9600)
+
+    def write(self, data: bytes) -> None:
+        self.line.a_to_b.push(data, self.clock())
+
+    def read(self, timeout: float) -> bytes:
+        end = self.clock() + max(timeout, 0.002)
+        while True:
+            now = self.clock()
+            data = self.line.a_to_b.pull(now)
+            if data:
+                self.fw.receive(data, now)
+            self.fw.poll(now)
+            self.line.b_to_a.push(self.fw.data_to_send(), now)
+            out = self.line.b_to_a.pull(now)
+            if out or now >= end:
+                return out
+            self.clock.advance(0.002)
+
+
+def fake_run(spec: str, seed: int, link_timeout: float = 5.0, watchdog: float = 1.0):
+    grid = load_map(MAZE)
+    clock = FakeClock()
+    body = GridBody(grid, *START, Heading.E, turn_s=0.5, forward_s=0.6)
+    fw = Firmware(body, *START, Heading.E, watchdog=watchdog)
+    host = Host(SimLine(fw, clock, spec, seed), (grid.width, grid.height), START, GOAL, "E",
+                make_planner("dpp", detective_range=3, connectivity=4), link_timeout=link_timeout,
+                clock=clock)
+    return host.run(), fw, body
+
+
+def test_fake_clock_faulty_link_reaches_with_logs_equal():
+    """Drops, flips, duplicates, delays and an outage shorter than the link timeout:
+    every run reaches, each command once and in order, the host's pose is the robot's."""
+    clean, _, _ = fake_run("", 0)
+    assert clean.status == "reached"
+    outages = retrans = 0
+    for seed in range(12):
+        r, fw, body = fake_run("drop=0.1,flip=0.01,dup=0.02,delay=0.05,outage=3@6", seed)
+        assert r.status == "reached", seed
+        assert [list(c) for c in r.commands] == [[s, c.op.name, c.count, st.name.lower()]
+                                                 for s, c, st in fw.log], seed
+        assert r.robot["cell"] == [body.x, body.y] == list(r.nav.trajectory[-1]), seed
+        assert r.robot["heading"] == body.heading.name and body.collisions == 0
+        assert r.nav.trajectory.tolist() == clean.nav.trajectory.tolist()
+        outages += r.link["outages"]
+        retrans += r.link["retransmissions"]
+    assert outages >= 12 and retrans > 0
+
+
+def test_fake_clock_long_outage_is_link_lost_and_the_robot_stops():
+    r, fw, body = fake_run("outage=10@4", 1, link_timeout=1.0, watchdog=0.5)
+    assert r.status == LINK_LOST and r.link["outages"] == 1
+    assert r.robot is not None and fw.state.name == "STOPPED" and fw.watchdog_stops >= 1
+
+
+# -- the real programs ---------------------------------------------------------------
+
+def _env() -> dict:
+    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
+    env.pop("DPP_DEBUG", None)
+    return env
+
+
+def dpp(*argv: str, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dplusplus.cli", *argv], capture_output=True,
+                          text=True, timeout=timeout, env=_env())
+
+
+@pytest.fixture
+def procs():
+    started: list[subprocess.Popen] = []
+    yield started
+    for p in started:
+        if p.poll() is None:
+            p.kill()
+        p.wait(timeout=10)
+
+
+def robot(procs, *argv: str) -> tuple[subprocess.Popen, str]:
+    p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", MAZE, "--start",
+                          "0,0", "--heading", "E", *FAST, *argv], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=_env())
+    procs.append(p)
+    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
+    assert ready, "robot-sim printed nothing"
+    return p, p.stdout.readline().strip()
+
+
+def summary_of(p: subprocess.Popen) -> dict:
+    try:
+        out, err = p.communicate(timeout=5)          # it ends by itself after STOP and close
+    except subprocess.TimeoutExpired:
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=TIMEOUT_S)
+    assert p.returncode == 0 and "Traceback" not in err, err
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def drive(port: str, *argv: str) -> subprocess.CompletedProcess:
+    return dpp("drive", "--port", port, "--size", "7x6", "--start", "0,0", "--heading", "E",
+               "--goal", "6,5", "--range", "3", "--json", *argv)
+
+
+def test_drive_and_navigate_give_the_same_trajectory(procs):
+    p, path = robot(procs, "--pty")
+    d = drive(path)
+    assert d.returncode == 0, d.stderr
+    got = json.loads(d.stdout)
+    n = dpp("navigate", MAZE, "--start", "0,0", "--goal", "6,5", "--robot", "diffdrive",
+            "--sensor", "ir", "--range", "3", "--json")
+    assert n.returncode == 0, n.stderr
+    want = json.loads(n.stdout)
+    assert got["status"] == want["status"] == "reached"
+    assert got["trajectory"] == want["trajectory"] and got["actions"] == want["actions"]
+    for key in ("steps", "length", "first_move_s", "cycle_s", "sim_time_s", "collisions", "link"):
+        assert key in got
+    assert got["link"]["frames_sent"] > 0 and got["link"]["wall_s"] > 0
+    s = summary_of(p)
+    assert s["log"] == got["commands"] and s["collisions"] == 0 and s["stop_received"]
+
+
+@pytest.mark.parametrize("where", ["pty", "socket"])
+def test_maze_with_faults_and_an_outage_reaches(procs, where):
+    p, port = robot(procs, "--pty" if where == "pty" else "--listen=127.0.0.1:0",
+                    "--faults", "drop=0.1,flip=0.01,outage=3@1.5", "--seed", "5")
+    d = drive(port)
+    assert d.returncode == 0, d.stderr
+    got = json.loads(d.stdout)
+    s = summary_of(p)
+    assert got["status"] == "reached" and got["collisions"] == 0 and s["collisions"] == 0
+    assert s["log"] == got["commands"]                          # once each, in order
+    assert s["pose"] == {"cell": got["robot"]["cell"], "heading": got["robot"]["heading"]}
+    assert got["trajectory"][-1] == [6, 5]
+    assert got["link"]["outages"] >= 1 and got["link"]["outage_s"] >= 2.5
+
+
+def test_long_outage_exits_6_and_the_robot_is_stopped(procs):
+    p, port = robot(procs, "--listen=127.0.0.1:0", "--faults", "outage=10@0.5",
+                    "--watchdog", "0.5")
+    d = drive(port, "--link-timeout", "1")
+    assert d.returncode == 6, d.stderr
+    got = json.loads(d.stdout)
+    assert got["status"] == "link_lost" and got["robot"]["cell"] is not None
+    p.send_signal(signal.SIGTERM)
+    s = summary_of(p)
+    assert s["state"] == "stopped" and s["watchdog_stops"] >= 1 and not s["stop_received"]
+    assert s["estimate"]["cell"] == s["pose"]["cell"]
+
+
+# -- bad input -----------------------------------------------------------------------
+
+def one_line_exit_2(d: subprocess.CompletedProcess, needle: str) -> None:
+    assert d.returncode == 2, (d.stdout, d.stderr)
+    assert d.stderr.count("\n") == 1 and needle in d.stderr, d.stderr
+    assert "Traceback" not in d.stderr
+
+
+def test_unknown_protocol_version_is_refused():
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+
+    def robot_of_the_future():
+        conn, _ = server.accept()
+        with conn:
+            conn.settimeout(10)
+            conn.recv(64)
+            conn.sendall(wrap(encode(RobotHello(300, (), version=2), 1, 0)))
+            try:
+                conn.recv(64)
+            except OSError:
+                pass
+
+    t = threading.Thread(target=robot_of_the_future, daemon=True)
+    t.start()
+    try:
+        d = drive(f"socket://127.0.0.1:{port}")
+    finally:
+        server.close()
+    t.join(10)
+    one_line_exit_2(d, "protocol version 2")
+
+
+def test_missing_and_busy_ports(procs):
+    one_line_exit_2(drive("/dev/no-such-tty"), "no such device")
+    p, path = robot(procs, "--pty")
+    holder = open_port(path, 9600)                # another program has it
+    try:
+        one_line_exit_2(drive(path), "busy")
+    finally:
+        holder.close()
+    p.kill()
+    p.wait(10)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--size", "6x6"], "goal"),
+    (["--size", "7x6", "--start", "7,0"], "start"),
+    (["--size", "7"], "WxH"),
+])
+def test_size_must_contain_start_and_goal(argv, needle):
+    base = dict(zip(["--size", "--start"], ["7x6", "0,0"]))
+    for k, v in zip(argv[::2], argv[1::2]):
+        base[k] = v
+    d = dpp("drive", "--port", "/dev/null", "--heading", "E", "--goal", "6,5",
+            *[x for kv in base.items() for x in kv])
+    one_line_exit_2(d, needle)
