@@ -165,7 +165,9 @@ class RobotSim:
                                  watchdog=watchdog)
         self.baud, self.clock = baud, clock
         faults = faults or FaultSpec()
-        self.fault_in = FaultLayer(faults, f"{seed}:in", start=clock()) if not faults.clean else None
+        # What the host sends arrives at the baud rate too (its own port may not pace it).
+        self.fault_in = FaultLayer(faults, f"{seed}:in", start=clock(),
+                                   baud=baud)
         self.fault_out = FaultLayer(faults, f"{seed}:out", start=clock()) if not faults.clean else None
         self._heard = False
 

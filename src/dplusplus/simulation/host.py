@@ -185,8 +185,8 @@ class Host:
     # -- the run ------------------------------------------------------------------
     def run(self) -> DriveResult:
         """Drive to the goal (or to an end); the link is closed by the caller."""
-        # The set-up (and its warm-up, which may compile) comes before the link
-        # is opened, so that it never counts as the link's silence.
+        # The set-up (and its warm-up, which may compile) comes before the
+        # session opens, so that it never counts as the link's silence.
         sensor = IRSensor(cell_cm=30.0)
         motion = DiffDrive(heading=self.heading)
         sim = Simulator(self.grid, self.start, self.goal, self.planner, sensor,
@@ -281,8 +281,9 @@ def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: st
           planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
           link_timeout: float = 5.0, max_steps: int | None = None) -> DriveResult:
     """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards."""
-    Grid.empty(*size).check_cell(start, "start")
-    Grid.empty(*size).check_cell(goal, "goal")
+    grid = Grid.empty(*size)                  # a bad size is refused before the port is opened
+    grid.check_cell(start, "start")
+    grid.check_cell(goal, "goal")
     serial_port = open_port(port, baud)
     try:
         return Host(SerialStream(serial_port), size, start, goal, heading, planner,
