@@ -190,9 +190,15 @@ def test_long_outage_exits_6_and_the_robot_is_stopped(procs):
 
 # -- bad input -----------------------------------------------------------------------
 
+def errors_of(stderr: str) -> list[str]:
+    """stderr without the one-off notice of a first run that compiles the kernels."""
+    return [line for line in stderr.splitlines() if not line.startswith("dpp: compiling")]
+
+
 def one_line_exit_2(d: subprocess.CompletedProcess, needle: str) -> None:
     assert d.returncode == 2, (d.stdout, d.stderr)
-    assert d.stderr.count("\n") == 1 and needle in d.stderr, d.stderr
+    lines = errors_of(d.stderr)
+    assert len(lines) == 1 and needle in lines[0], d.stderr
     assert "Traceback" not in d.stderr
 
 
@@ -203,7 +209,7 @@ def test_unknown_protocol_version_is_refused():
     def robot_of_the_future():
         conn, _ = server.accept()
         with conn:
-            conn.settimeout(10)
+            conn.settimeout(TIMEOUT_S)
             conn.recv(64)
             conn.sendall(wrap(encode(RobotHello(300, (), version=2), 1, 0)))
             try:
@@ -217,8 +223,36 @@ def test_unknown_protocol_version_is_refused():
         d = drive(f"socket://127.0.0.1:{port}")
     finally:
         server.close()
-    t.join(10)
+    t.join(TIMEOUT_S)
     one_line_exit_2(d, "protocol version 2")
+
+
+def test_a_robot_that_hangs_up_is_a_lost_link():
+    from dplusplus.link import Report, SensorSpec
+
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+    sensors = tuple(SensorSpec(a, 200, 1500) for a in (0, 45, -45))
+
+    def robot_that_hangs_up():
+        conn, _ = server.accept()
+        with conn:
+            conn.settimeout(TIMEOUT_S)
+            conn.recv(64)
+            conn.sendall(wrap(encode(RobotHello(300, sensors), 1, 0))
+                         + wrap(encode(Report(x=0, y=0, heading=Heading.E), 2, 0)))
+            conn.recv(64)                      # its first command: then the line goes dead
+
+    t = threading.Thread(target=robot_that_hangs_up, daemon=True)
+    t.start()
+    try:
+        d = drive(f"socket://127.0.0.1:{port}")
+    finally:
+        server.close()
+    t.join(TIMEOUT_S)
+    assert d.returncode == 6, d.stderr
+    got = json.loads(d.stdout)
+    assert got["status"] == "link_lost" and got["robot"]["cell"] == [0, 0]
 
 
 def test_missing_and_busy_ports(procs):

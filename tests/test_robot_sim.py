@@ -271,4 +271,5 @@ def test_bad_input_is_one_line_exit_2(argv, needle):
             args += [k, v]
     p = dpp("robot-sim", *args, *argv)
     assert p.returncode == 2, (p.stdout, p.stderr)
-    assert p.stderr.count("\n") == 1 and needle in p.stderr and "Traceback" not in p.stderr
+    lines = [x for x in p.stderr.splitlines() if not x.startswith("dpp: compiling")]
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in p.stderr

@@ -33,6 +33,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import serial
 
 from ..errors import InputError
 from ..link.arq import HostLink
@@ -136,16 +137,25 @@ class Host:
     def _wait(self, done: Callable[[], bool]) -> None:
         """Step the link until ``done()``; :class:`LinkLost` after ``link_timeout`` of silence."""
         while not done():
-            self.driver.step(0.01)
+            try:
+                self.driver.step(0.01)
+            except (OSError, serial.SerialException):
+                raise LinkLost() from None           # the port or socket went away
             if self.link.latest_report is not None:
                 self.report = self.link.latest_report
             if self.link.silence(self.clock()) >= self.link_timeout:
                 raise LinkLost()
 
+    def _flush(self) -> None:
+        try:
+            self.driver.flush()
+        except (OSError, serial.SerialException):
+            raise LinkLost() from None
+
     def connect(self) -> RobotHello:
         """HELLO until the robot answers, then its first REPORT."""
         self.link.hello(self.clock())
-        self.driver.flush()
+        self._flush()
         self._wait(lambda: self.link.ready)
         hello = self.link.robot_hello
         assert hello is not None
@@ -155,7 +165,7 @@ class Host:
     def command(self, op: Op) -> tuple[AckStatus, Report]:
         """Send one command; wait for its verdict and, if it runs, the REPORT that shows it done."""
         seq = self.link.send_command(Cmd(op, 1), self.clock())
-        self.driver.flush()
+        self._flush()
         verdict: list[AckStatus] = []
 
         def settled() -> bool:
@@ -177,10 +187,16 @@ class Host:
         if not self.link.ready or self.link.pending is not None:
             return
         seq = self.link.send_command(Cmd(Op.STOP, 0), self.clock())
-        self.driver.flush()
+        try:
+            self.driver.flush()
+        except (OSError, serial.SerialException):
+            return
         end = self.clock() + STOP_WAIT_S
         while self.clock() < end and not any(e[0] == seq for e in self.link.log[-1:]):
-            self.driver.step(0.01)
+            try:
+                self.driver.step(0.01)
+            except (OSError, serial.SerialException):
+                return
 
     # -- the run ------------------------------------------------------------------
     def run(self) -> DriveResult:
