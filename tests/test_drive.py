@@ -267,6 +267,15 @@ def test_missing_and_busy_ports(procs):
     p.wait(10)
 
 
+def test_a_robot_elsewhere_is_refused(procs):
+    p, path = robot(procs, "--pty")
+    d = dpp("drive", "--port", path, "--size", "7x6", "--start", "0,0", "--heading", "S",
+            "--goal", "6,5")
+    one_line_exit_2(d, "the robot reports it is at (0, 0) facing E")
+    p.send_signal(signal.SIGTERM)
+    assert summary_of(p)["log"] == []            # nothing was sent to it but HELLO
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["--size", "6x6"], "goal"),
     (["--size", "7x6", "--start", "7,0"], "start"),
