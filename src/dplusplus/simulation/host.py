@@ -217,7 +217,7 @@ class Host:
                 raise InputError(f"the robot reports it is at ({report.x}, {report.y}) facing "
                                  f"{report.heading.name}, not at {tuple(self.start)} facing "
                                  f"{self.heading}")
-            sim._t_start = time.perf_counter()      # the planner's clock starts with the robot
+            sim.start_clock()      # the planner's clock starts with the robot
             self._loop(sim, sensor)
             self.stop()
         except LinkLost:
@@ -245,7 +245,7 @@ class Host:
             plan_map, changed = sim.perceive(self._sense(sim, sensor, self.report))
             decision = sim.decide(plan_map, changed)
             if decision.move is None:
-                sim._no_move(decision)
+                sim.no_move(decision)
                 break
             move = (int(decision.move[0]), int(decision.move[1]))
             check_move(sim.world.static, sim.here, move, sim.connectivity)  # geometry only
@@ -257,7 +257,7 @@ class Host:
                 if status in (AckStatus.REFUSED, AckStatus.BUMPED):
                     # the robot's own sensor says the cell is taken: plan again knowing it
                     sim.collisions += int(status == AckStatus.BUMPED)
-                    sim._pending.append(sim.knowledge.record(
+                    sim.learn(sim.knowledge.record(
                         np.array([move[0]]), np.array([move[1]]), np.array([BLOCKED]), sim.t))
                     break
                 if status != AckStatus.OK:             # the emergency stop is latched
@@ -270,10 +270,10 @@ class Host:
                     break                              # aborted (its watchdog): plan again
                 sim.actions.append(action)
                 if motion.turns(action):
-                    sim._pending.append(self._sense(sim, sensor, report))
+                    sim.learn(self._sense(sim, sensor, report))
             if sim.trajectory[-1] != sim.here:
                 sim.trajectory.append(sim.here)
-            sim._conclude()
+            sim.conclude()
 
     def _result(self, sim: Simulator, status: str | None) -> DriveResult:
         now = self.clock()

@@ -252,7 +252,7 @@ class Simulator:
             warm_up_for(planner, sensor, clearance=layer is not None, again=True)
         self._t_start = time.perf_counter()
         planner.reset(grid.width, grid.height, start, goal)
-        self._conclude()
+        self.conclude()
 
     @property
     def running(self) -> bool:
@@ -278,14 +278,14 @@ class Simulator:
         plan_map, changed = self.perceive(self.sense())
         decision = self.decide(plan_map, changed)
         if decision.move is None:
-            self._no_move(decision)
+            self.no_move(decision)
         else:
             self.waited = 0
             move = (int(decision.move[0]), int(decision.move[1]))
             if self.feel(move):
                 check_move(self.world.static, self.here, move, self.connectivity)
                 self.drive(move)
-        self._conclude()
+        self.conclude()
         return self.running
 
     def sense(self) -> np.ndarray:
@@ -332,7 +332,7 @@ class Simulator:
         self.expanded += decision.closed
         return decision
 
-    def _no_move(self, decision: Decision) -> None:
+    def no_move(self, decision: Decision) -> None:
         """No move decided: wait (for a moving object, with patience) or end the run."""
         may_wait = decision.status == Status.WAIT or (
             decision.status == Status.UNREACHABLE and self.world.dynamic)
@@ -343,6 +343,15 @@ class Simulator:
             self.act("wait", self.here)
             return
         self.status = Status.UNREACHABLE if decision.status == Status.WAIT else Status(decision.status)
+
+    def learn(self, changed: np.ndarray) -> None:
+        """Cells whose knowledge changed between decisions (felt, or seen after a turn):
+        the planner is told of them with the next decision's changes."""
+        self._pending.append(changed)
+
+    def start_clock(self) -> None:
+        """(Re)start the planner's clock: ``first_move_s`` runs from here to the first move."""
+        self._t_start = time.perf_counter()
 
     def feel(self, move: Cell) -> bool:
         """The proximity check before the robot commits to ``move``.
@@ -362,7 +371,7 @@ class Simulator:
         unseen = [c for c in need if state[c[1], c[0]] == UNKNOWN]
         if unseen:
             xs, ys = zip(*unseen)
-            self._pending.append(self.knowledge.record(np.array(xs), np.array(ys),
+            self.learn(self.knowledge.record(np.array(xs), np.array(ys),
                                                        self.world.state[list(ys), list(xs)], self.t))
             if any(state[c[1], c[0]] == BLOCKED for c in unseen):
                 return False
@@ -376,7 +385,7 @@ class Simulator:
             self.actions.append(action)
             self.act(action, move)
             if self.motion.turns(action):
-                self._pending.append(self.sense())
+                self.learn(self.sense())
         if self.trajectory[-1] != self.here:
             self.trajectory.append(self.here)
 
@@ -400,7 +409,7 @@ class Simulator:
         self.min_clear = min(self.min_clear, true_clearance(self.world.state, new))
         self.here = new
 
-    def _conclude(self) -> None:
+    def conclude(self) -> None:
         """End the run at the goal or at the step limit."""
         if self.running:
             if self.here == self.goal:
