@@ -32,9 +32,9 @@ def test_kernel_codes_are_distinct_and_map_to_decision_statuses():
 
 
 def test_the_kernel_modules_use_the_shared_codes():
-    from dplusplus.planners import dpp, local, realtime
+    from dplusplus.planners import dpp, dppm, local, realtime
 
-    for module in (dpp, local, realtime):
+    for module in (dpp, dppm, local, realtime):
         for name in ("MOVE", "UNREACHABLE", "STUCK", "NEED_CAPACITY"):
             if hasattr(module, name):
                 assert getattr(module, name) == getattr(codes, name), (module.__name__, name)
@@ -45,10 +45,10 @@ def test_every_planner_has_the_interface_attributes(name):
     p = make_planner(name, detective_range=4, connectivity=4)
     assert isinstance(p, Planner)
     assert p.connectivity == 4
-    assert p.detective_range == (4 if name == "dpp" else 0)
+    assert p.detective_range == (4 if name in ("dpp", "dppm") else 0)
     p.reset(6, 5, (0, 0), (5, 4))
     p.decide(np.zeros((5, 6), dtype=np.uint8), (0, 0))
-    if name == "dpp":
+    if name in ("dpp", "dppm"):
         assert p.old_mask.shape == (5, 6) and p.old_mask.dtype == bool and p.old_mask[0, 0]
     else:
         assert p.old_mask is None

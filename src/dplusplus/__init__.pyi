@@ -12,6 +12,7 @@ from .planners import PLANNERS as PLANNERS
 from .planners import AStarReplan as AStarReplan
 from .planners import Decision as Decision
 from .planners import DPlusPlus as DPlusPlus
+from .planners import DPlusPlusM as DPlusPlusM
 from .planners import DStar as DStar
 from .planners import DStarLite as DStarLite
 from .planners import GreedyBestFirst as GreedyBestFirst

@@ -94,9 +94,10 @@ def planner_configs(quick: bool = False) -> list[dict]:
                 "sensor": r if planner == "dpp" else BASELINE_SENSOR}
 
     if quick:
-        return [cfg("dpp", 10), cfg("astar-replan"), cfg("dstar-lite"),
+        return [cfg("dpp", 10), cfg("dppm", 10), cfg("astar-replan"), cfg("dstar-lite"),
                 cfg("lss-lrta", k=LOOKAHEADS[0]), cfg("rtaa", k=LOOKAHEADS[0])]
-    return ([cfg("dpp", r) for r in RANGES] + [cfg("astar-replan"), cfg("dstar-lite")]
+    return ([cfg("dpp", r) for r in RANGES] + [cfg("dppm", r) for r in (5, 10)]
+            + [cfg("astar-replan"), cfg("dstar-lite")]
             + [cfg(p, k=k) for p in ("lss-lrta", "rtaa") for k in LOOKAHEADS])
 
 
@@ -294,7 +295,7 @@ def _notes(summary: dict[str, dict], rows: list[dict]) -> list[str]:
     notes = [(f"Like-for-like comparison: {ref} and every baseline see a window of "
               f"half-width {BASELINE_SENSOR}; D++ at R = {', '.join(ranges)} uses S = R.")]
     d = summary[ref]
-    for other in [n for n in summary if not n.startswith("dpp")]:
+    for other in [n for n in summary if not n.startswith("dpp R=")]:
         o = summary[other]
         pair = _paired(rows, ref, other)
         if o["ratio_median"] is None or d["ratio_median"] is None or pair is None:

@@ -7,6 +7,7 @@ from .base import PlanResult as PlanResult
 from .base import Problem as Problem
 from .base import Status as Status
 from .dpp import DPlusPlus as DPlusPlus
+from .dppm import DPlusPlusM as DPlusPlusM
 from .dstar import DStar as DStar
 from .dstar_lite import DStarLite as DStarLite
 from .local import GreedyBestFirst as GreedyBestFirst

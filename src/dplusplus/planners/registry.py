@@ -8,6 +8,7 @@ from .base import Planner
 #: name -> (module, class, takes a lookahead, plans on a known map)
 PLANNERS = {
     "dpp": ("dpp", "DPlusPlus", False, False),
+    "dppm": ("dppm", "DPlusPlusM", False, False),
     "astar": ("optimal", "KnownMapPlanner", False, True),
     "dijkstra": ("optimal", "KnownMapPlanner", False, True),
     "astar-replan": ("optimal", "AStarReplan", False, False),
@@ -38,6 +39,8 @@ def make_planner(name: str, *, detective_range: int = 10, connectivity: int = 8,
     factory = getattr(importlib.import_module(f".{module}", __package__), cls)
     if name == "dpp":
         return factory(detective_range, connectivity=connectivity, mark_old=mark_old)
+    if name == "dppm":
+        return factory(detective_range, connectivity=connectivity)
     if name in ("astar", "dijkstra"):
         return factory(name, connectivity=connectivity)
     kwargs = {"connectivity": connectivity}

@@ -126,6 +126,7 @@ def _ir() -> _Observes:
 #: planner name (as :data:`~dplusplus.planners.registry.PLANNERS`) -> its tiny problem
 PLANNER_WARMERS: dict[str, Callable[[], None]] = {
     "dpp": _planner("dpp", "DPlusPlus", 1),
+    "dppm": _planner("dppm", "DPlusPlusM", 1),
     "astar": _grid_search("astar"),
     "dijkstra": _grid_search("dijkstra"),
     "astar-replan": _planner("optimal", "AStarReplan"),

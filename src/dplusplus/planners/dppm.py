@@ -1,0 +1,426 @@
+"""D++M: D++'s DETECTIVE RANGE with a memory and a hard per-cycle budget.
+
+D++ (:mod:`.dpp`) clears its OPEN and CLOSE lists every cycle and keeps only
+the NEW/OLD marks, so in a dead end its Step 8 widens the range until the
+window holds a NEW cell: a search of everything explored so far, in one
+cycle.  D++M keeps what makes D++ D++ - a Dijkstra search from the robot
+that never expands a cell outside the DETECTIVE RANGE, a WAYPOINT chosen
+among the cells that search reaches, the first cell of the traced path as
+the move - and adds two things that survive between cycles:
+
+* a learned cost-to-goal ``h`` for every cell (as in LSS-LRTA*, Koenig and
+  Sun 2009): initially the octile (Manhattan for 4-connected moves) distance,
+  after every window search raised over the window's closed cells to
+  ``h(s) = min over the frontier f of dist(s, f) + h(f)``.  ``h`` stays
+  admissible for the true map in a static world (the knowledge only gains
+  obstacles) and never decreases, so a dead end, once searched, *stays*
+  expensive: the robot does not re-enter it and no widening is needed.
+* an OLD mark for every cell the robot has stood on, D++'s NEW/OLD, here
+  the tie-break between frontier cells of equal ``g + h`` (NEW first).
+
+The WAYPOINT replaces D++'s Steps 6-9: it is the frontier cell (generated,
+not closed: just outside the window, or cut off by the budget) of least
+``g + h``.  Steps 8's widening is gone: the learned ``h`` takes its place.
+
+The budget: every cycle expands at most ``budget`` cells in all.  The window
+search gets ``budget - reserve`` of them (``reserve = max(1, budget // 4)``);
+the reserve feeds a flood fill of the robot's component that is carried
+over from cycle to cycle and proves a goal unreachable (below).  A cycle
+whose window search is cut by the budget still moves: its frontier holds the
+cells it did not get to.
+
+Completeness on static maps.  When the goal is reachable, LSS-LRTA*'s
+argument applies (finite map, admissible non-decreasing ``h``, moves towards
+the frontier cell of least ``g + h``).  When it is not, either the window
+search closes the robot's whole component (an empty frontier:
+``unreachable`` at once), or the carried-over flood fill does: it starts
+once the run has taken more cycles than a doubling threshold, expands at
+most ``reserve`` cells a cycle, and tests each step against the knowledge
+of the cycle that expands it.  In a static world a step found blocked is
+blocked in truth, so the flood covers at least the robot's true component;
+if it ends without reaching the goal, the goal is unreachable.  If it
+reaches the goal (through unknown cells), it stops and a later one starts
+again at twice the threshold.
+
+With moving objects the knowledge also loses obstacles, ``h`` may then
+overestimate for a while; the robot still never steps onto a cell its
+knowledge shows blocked, since every move is the first step of a path the
+window search found this cycle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..errors import InputError
+from ..world.moves import DX, DY, SQRT2, can_step, octile
+from .base import Cell, Decision, PlannerBase, Status
+from .codes import MOVE, UNREACHABLE
+from .follow import PathFollower
+from .kernel import heap_open_nodes, heap_pop, heap_push, trace_path
+
+INF = math.inf
+
+#: :func:`dppm_cycle`'s code for "the goal is the WAYPOINT" (beside the shared codes)
+GOAL = 16
+
+DEFAULT_BUDGET = 2048
+
+
+@njit(cache=True)
+def _h(hl, v, x, y, gx, gy, diagonal):
+    """The learned h of node ``v`` = cell (x, y); 0 stores "not learned yet":
+    every learned value off the goal is >= the octile distance > 0."""
+    hv = hl[v]
+    return hv if hv > 0.0 else octile(x, y, gx, gy, diagonal)
+
+
+@njit(cache=True)
+def window_search(knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
+                  hk, hn, closed, front, gen):
+    """Dijkstra from the robot that expands only cells in the DETECTIVE RANGE.
+
+    Nodes are map indices ``y * width + x``; ``stamp == gen`` open, ``-gen``
+    closed.  A neighbour outside the range is generated (g, parent) and put
+    on the frontier list ``front``, never expanded.  The search stops before
+    expanding the goal, or after ``cap`` expansions; the open nodes left in
+    the heap then join the frontier.
+
+    Returns ``(n_closed, n_front, goal_next)``: cells closed, frontier size,
+    and whether the goal was the next node to expand (then ``front`` is not
+    filled).
+    """
+    h, w = knowledge.shape
+    n_dirs = 8 if diagonal else 4
+    x0, y0, x1, y1 = max(0, rx - r), max(0, ry - r), min(w - 1, rx + r), min(h - 1, ry + r)
+    s = ry * w + rx
+    t = gy * w + gx
+    stamp[s] = gen
+    g[s] = 0.0
+    parent[s] = -1
+    n = heap_push(hk, hn, 0, 0.0, s)
+    n_closed = 0
+    n_out = 0
+    while n > 0:
+        u = hn[0]
+        if stamp[u] != gen or hk[0] != g[u]:
+            n = heap_pop(hk, hn, n)  # stale: closed already, or improved since
+            continue
+        if u == t:
+            return n_closed, 0, True
+        if n_closed >= cap:
+            break
+        n = heap_pop(hk, hn, n)
+        stamp[u] = -gen
+        closed[n_closed] = u
+        n_closed += 1
+        ux = u % w
+        uy = u // w
+        gu = g[u]
+        for k in range(n_dirs):
+            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
+                continue
+            nx = ux + DX[k]
+            ny = uy + DY[k]
+            v = u + DY[k] * w + DX[k]
+            sv = stamp[v]
+            if sv == -gen:
+                continue
+            ng = gu + (1.0 if k < 4 else SQRT2)
+            if sv != gen or ng < g[v]:
+                inside = x0 <= nx <= x1 and y0 <= ny <= y1
+                if not inside and sv != gen:
+                    front[n_out] = v
+                    n_out += 1
+                stamp[v] = gen
+                g[v] = ng
+                parent[v] = u
+                if inside or v == t:
+                    n = heap_push(hk, hn, n, ng, v)
+    # budget cut: the open nodes still in the heap are frontier too
+    m = heap_open_nodes(hn, n, stamp, gen)
+    for i in range(m):
+        v = hn[i]
+        vx = v % w
+        vy = v // w
+        if x0 <= vx <= x1 and y0 <= vy <= y1:  # the goal outside is on the list already
+            front[n_out] = v
+            n_out += 1
+    return n_closed, n_out, False
+
+
+@njit(cache=True)
+def learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
+          hsave, dk, dn):
+    """LSS-LRTA*'s Dijkstra update of h over the window's closed cells.
+
+    Every closed cell's h becomes the least cost of a path through closed
+    cells to a frontier cell f plus h(f), and never less than it was
+    (``max``: exact under rounding).  Moves are symmetric, so the search runs
+    backwards from the frontier over the same move rule.
+    """
+    w = knowledge.shape[1]
+    n_dirs = 8 if diagonal else 4
+    n = 0
+    for i in range(n_front):
+        v = front[i]
+        n = heap_push(dk, dn, n, _h(hl, v, v % w, v // w, gx, gy, diagonal), v)
+    for i in range(n_closed):
+        u = closed[i]
+        hsave[i] = _h(hl, u, u % w, u // w, gx, gy, diagonal)
+        hl[u] = INF
+    left = n_closed
+    while left > 0 and n > 0:
+        u = dn[0]
+        key = dk[0]
+        n = heap_pop(dk, dn, n)
+        ux = u % w
+        uy = u // w
+        hu = _h(hl, u, ux, uy, gx, gy, diagonal)
+        if key != hu:
+            continue  # stale
+        if stamp[u] == -gen:
+            stamp[u] = 0  # out of CLOSED: its h is final
+            left -= 1
+        for k in range(n_dirs):
+            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
+                continue
+            v = u + DY[k] * w + DX[k]
+            if stamp[v] != -gen:
+                continue
+            nh = hu + (1.0 if k < 4 else SQRT2)
+            if nh < hl[v]:
+                hl[v] = nh
+                n = heap_push(dk, dn, n, nh, v)
+    for i in range(n_closed):
+        u = closed[i]
+        hl[u] = max(hl[u], hsave[i])
+
+
+@njit(cache=True)
+def flood_start(fmark, fq, fs, rx, ry, w):
+    """Start a new flood fill of the robot's component from (rx, ry)."""
+    fs[3] += 1
+    s = ry * w + rx
+    fmark[s] = fs[3]
+    fq[0] = s
+    fs[0] = 1
+    fs[1] = 0
+    fs[2] = 1
+
+
+@njit(cache=True)
+def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
+    """Expand up to ``quota`` cells of the carried-over flood fill.
+
+    Returns ``(expanded, result)``: result 0 going on (or idle), 1 it reached
+    the goal (it stops), 2 it ran out of cells: the goal is unreachable.
+    ``fs = [active, head, tail, flood id]``.
+    """
+    if fs[0] == 0:
+        return 0, 0
+    w = knowledge.shape[1]
+    n_dirs = 8 if diagonal else 4
+    t = gy * w + gx
+    fid = fs[3]
+    head = fs[1]
+    tail = fs[2]
+    done = 0
+    while done < quota:
+        if head == tail:
+            fs[0] = 0
+            return done, 2
+        u = fq[head]
+        head += 1
+        done += 1
+        ux = u % w
+        uy = u // w
+        for k in range(n_dirs):
+            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
+                continue
+            v = u + DY[k] * w + DX[k]
+            if fmark[v] == fid:
+                continue
+            if v == t:
+                fs[0] = 0
+                return done, 1
+            fmark[v] = fid
+            fq[tail] = v
+            tail += 1
+    fs[1] = head
+    fs[2] = tail
+    return done, 0
+
+
+@njit(cache=True)
+def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap,
+               g, parent, stamp, hk, hn, closed, front, genbox, hsave, dk, dn, out):
+    """One D++M window cycle for a robot at (rx, ry).
+
+    Writes ``out = [move_x, move_y, waypoint_x, waypoint_y, cells_closed]``
+    and returns ``MOVE``, ``GOAL`` (the goal is the WAYPOINT: the path to it
+    is in ``parent``) or ``UNREACHABLE`` (the window search closed the robot's
+    whole component).
+    """
+    w = knowledge.shape[1]
+    s = ry * w + rx
+    old[s] = 1  # the robot's cell is visited: OLD
+    genbox[0] += 1
+    gen = genbox[0]
+    n_closed, n_front, goal_next = window_search(
+        knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, hk, hn, closed, front, gen)
+    out[4] = n_closed
+    if goal_next:
+        wp = gy * w + gx
+        code = GOAL
+    else:
+        if n_front == 0:
+            return UNREACHABLE
+        # the WAYPOINT: least g + h; ties NEW first, then lower g
+        wp = -1
+        best_f = INF
+        best_old = np.int64(2)
+        best_g = INF
+        for i in range(n_front):
+            v = front[i]
+            f = g[v] + _h(hl, v, v % w, v // w, gx, gy, diagonal)
+            o = np.int64(old[v])
+            if (f < best_f or (f == best_f and (o < best_old or (o == best_old and g[v] < best_g)))):
+                wp, best_f, best_old, best_g = v, f, o, g[v]
+        learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
+              hsave, dk, dn)
+        code = MOVE
+    step_node = wp
+    while parent[step_node] >= 0 and parent[parent[step_node]] >= 0:
+        step_node = parent[step_node]
+    out[0] = step_node % w
+    out[1] = step_node // w
+    out[2] = wp % w
+    out[3] = wp // w
+    return code
+
+
+class DPlusPlusM(PlannerBase):
+    """D++M: D++'s window search with a learned cost-to-goal and a hard budget.
+
+    Parameters
+    ----------
+    range : int
+        R, the half-width of the DETECTIVE RANGE (as D++'s ``detective_range``).
+    budget : int
+        Most cells expanded in one cycle, all searches included (>= 8).
+    connectivity : {8, 4}
+        Moves searched (4 for a robot that only drives along the axes).
+
+    Attributes
+    ----------
+    h : numpy.ndarray
+        After :meth:`reset`, the ``(height, width)`` learned h (0 where
+        nothing was learned: the octile distance holds there).
+    """
+
+    name = "dppm"
+
+    def __init__(self, range: int = 10, *, budget: int = DEFAULT_BUDGET, connectivity: int = 8,
+                 detective_range: int | None = None):
+        if detective_range is not None:
+            range = detective_range
+        if int(range) != range or range < 1:
+            raise InputError(f"range must be an integer >= 1, got {range!r}")
+        if int(budget) != budget or budget < 8:
+            raise InputError(f"budget must be an integer >= 8, got {budget!r}")
+        if connectivity not in (4, 8):
+            raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
+        self.detective_range = int(range)
+        self.budget = int(budget)
+        self.connectivity = int(connectivity)
+        self.goal: Cell = (0, 0)
+        self._shape = (1, 1)
+        self.h = np.zeros((1, 1), dtype=np.float64)
+        self._old = np.zeros(1, dtype=np.uint8)
+
+    @property
+    def reserve(self) -> int:
+        """Expansions of every cycle kept for the flood fill that proves unreachability."""
+        return max(1, self.budget // 4)
+
+    def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
+        self.goal = (int(goal[0]), int(goal[1]))
+        self._shape = (height, width)
+        n = width * height
+        # np.zeros of a large array maps zero pages lazily: a 4096 x 4096 map costs
+        # nothing until the robot's windows touch it, so the first move stays flat.
+        self.h = np.zeros((height, width), dtype=np.float64)
+        self._hl = self.h.reshape(-1)
+        self._old = np.zeros(n, dtype=np.uint8)
+        self._g = np.empty(n, dtype=np.float64)
+        self._parent = np.empty(n, dtype=np.int32)
+        self._stamp = np.zeros(n, dtype=np.int32)
+        cap = self.budget - self.reserve
+        self._cap = cap
+        self._hk = np.empty(8 * cap + 16, dtype=np.float64)
+        self._hn = np.empty(8 * cap + 16, dtype=np.int32)
+        self._closed = np.empty(cap, dtype=np.int32)
+        self._front = np.empty(8 * cap + 16, dtype=np.int32)
+        self._hsave = np.empty(cap, dtype=np.float64)
+        self._dk = np.empty(16 * cap + 32, dtype=np.float64)
+        self._dn = np.empty(16 * cap + 32, dtype=np.int32)
+        self._genbox = np.zeros(1, dtype=np.int64)
+        self._out = np.zeros(5, dtype=np.int64)
+        self._fmark = np.zeros(n, dtype=np.int32)
+        self._fq = np.empty(n, dtype=np.int32)
+        self._fs = np.zeros(4, dtype=np.int64)
+        self._r = min(self.detective_range, max(width, height))
+        diag = self.connectivity == 8
+        # The flood starts once the run has taken this many cycles (doubled each
+        # time a flood reaches the goal through cells not known yet).
+        self._trigger = 2 * int(octile(start[0], start[1], goal[0], goal[1], diag)) + 4 * self._r + 16
+        self._cycles = 0
+        self._goal_path = PathFollower(horizon="cells", allow_unknown=True)
+
+    def decide(self, knowledge: np.ndarray, robot: Cell,
+               changed: np.ndarray | None = None) -> Decision:
+        h, w = knowledge.shape
+        if (h, w) != self._shape:
+            raise ValueError(f"knowledge is {w}x{h}, but the planner was reset for "
+                             f"{self._shape[1]}x{self._shape[0]}")
+        if not (0 <= robot[0] < w and 0 <= robot[1] < h):
+            raise ValueError(f"robot cell ({robot[0]}, {robot[1]}) is outside the {w}x{h} map")
+        self._cycles += 1
+        diag = self.connectivity == 8
+        # the flood fill carried over between cycles (see the module docstring)
+        if self._fs[0] == 0 and self._cycles >= self._trigger:
+            flood_start(self._fmark, self._fq, self._fs, robot[0], robot[1], w)
+        flooded, result = flood_step(knowledge, self._fmark, self._fq, self._fs,
+                                     self.goal[0], self.goal[1], diag, self.reserve)
+        if result == 2:
+            return Decision(move=None, status=Status.UNREACHABLE, closed=int(flooded))
+        if result == 1:
+            self._trigger = 2 * self._cycles
+        move = self._goal_path.next_move(knowledge, robot)
+        if move is not None:
+            return Decision(move=move, closed=int(flooded), waypoint=self.goal)
+        self._goal_path.clear()
+        out = self._out
+        code = dppm_cycle(knowledge, self._hl, self._old, robot[0], robot[1],
+                          self.goal[0], self.goal[1], self._r, diag, self._cap,
+                          self._g, self._parent, self._stamp, self._hk, self._hn, self._closed,
+                          self._front, self._genbox, self._hsave, self._dk, self._dn, out)
+        move_x, move_y, wp_x, wp_y, n_closed = out.tolist()
+        work = n_closed + int(flooded)
+        if code == UNREACHABLE:
+            return Decision(move=None, status=Status.UNREACHABLE, closed=work)
+        if code == GOAL:
+            # Keep to the path to the goal while it stays clear, as D++ does.
+            self._goal_path.start(trace_path(self._parent, self.goal[1] * w + self.goal[0], 1, 1, w))
+        return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
+                        waypoint=(wp_x, wp_y))
+
+    @property
+    def old_mask(self) -> np.ndarray:
+        """Boolean ``(height, width)`` map of the OLD cells (those the robot stood on)."""
+        h, w = self._shape
+        return self._old.reshape(h, w).astype(bool)

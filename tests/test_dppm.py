@@ -1,0 +1,222 @@
+"""D++M: D++'s window search with a learned cost-to-goal and a hard budget."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import dplusplus as dpp
+from dplusplus import Grid, WindowSensor, navigate, plan
+from dplusplus.errors import InputError
+from dplusplus.planners.dpp import DPlusPlus
+from dplusplus.planners.dppm import DPlusPlusM
+from dplusplus.planners.registry import make_planner
+from dplusplus.robot.motion import DiffDrive
+from dplusplus.simulation.scenarios import get_scenario
+
+
+class Recorder:
+    """Wraps a planner and keeps every Decision it returns."""
+
+    def __init__(self, planner):
+        self.inner = planner
+        self.decisions = []
+        self.name = planner.name
+        self.connectivity = planner.connectivity
+        self.detective_range = planner.detective_range
+
+    @property
+    def old_mask(self):
+        return self.inner.old_mask
+
+    def reset(self, width, height, start, goal):
+        self.inner.reset(width, height, start, goal)
+
+    def decide(self, knowledge, robot, changed=None):
+        d = self.inner.decide(knowledge, robot, changed)
+        self.decisions.append(d)
+        return d
+
+
+def u_trap() -> np.ndarray:
+    """A U open towards the start, whose bottom faces the goal."""
+    s = np.zeros((60, 60), dtype=np.uint8)
+    s[10:50, 40] = 1
+    s[10, 15:41] = 1
+    s[49, 15:41] = 1
+    return s
+
+
+def test_api_names_and_registry():
+    assert dpp.DPlusPlusM is DPlusPlusM
+    p = make_planner("dppm", detective_range=7, connectivity=4)
+    assert isinstance(p, DPlusPlusM) and p.name == "dppm"
+    assert p.detective_range == 7 and p.connectivity == 4
+    q = DPlusPlusM(range=5, budget=100)
+    assert q.detective_range == 5 and q.budget == 100 and q.reserve == 25
+
+
+@pytest.mark.parametrize("kwargs", [{"range": 0}, {"range": 2.5}, {"budget": 7},
+                                    {"budget": 100.5}, {"connectivity": 6}])
+def test_bad_options(kwargs):
+    with pytest.raises(InputError):
+        DPlusPlusM(**kwargs)
+
+
+def test_straight_line_on_an_empty_map():
+    res = navigate(Grid.empty(30, 30), (0, 0), (29, 29), DPlusPlusM(5), WindowSensor(5))
+    assert res.status == "reached" and res.steps == 29
+
+
+def test_u_trap_escape_is_shorter_than_dpp_and_budgeted():
+    grid = Grid(u_trap())
+    rec = Recorder(DPlusPlusM(3, budget=64))
+    res = navigate(grid, (30, 30), (55, 30), rec, WindowSensor(3))
+    assert res.status == "reached"
+    assert max(d.closed for d in rec.decisions) <= 64
+    ref = Recorder(DPlusPlus(3))
+    navigate(grid, (30, 30), (55, 30), ref, WindowSensor(3))
+    # D++ widens in the U: one cycle searches far beyond the budget.
+    assert max(d.closed for d in ref.decisions) > 64
+
+
+def test_learned_h_never_decreases_and_stays_admissible():
+    state = u_trap()
+    grid = Grid(state)
+    goal = (55, 30)
+    p = DPlusPlusM(3, budget=64)
+    snapshots = []
+
+    class Watch(Recorder):
+        def decide(self, knowledge, robot, changed=None):
+            d = super().decide(knowledge, robot, changed)
+            snapshots.append(self.inner.h.copy())
+            return d
+
+    navigate(grid, (30, 30), goal, Watch(p), WindowSensor(3))
+    for a, b in zip(snapshots, snapshots[1:]):
+        learned = a > 0
+        assert (b[learned] >= a[learned]).all()
+    final = snapshots[-1]
+    # admissible: never above the true cost to the goal
+    for cell in ((30, 30), (20, 20), (39, 30), (35, 45)):
+        if final[cell[1], cell[0]] > 0:
+            true = plan(grid, cell, goal).length
+            assert final[cell[1], cell[0]] <= true + 1e-9
+
+
+@pytest.mark.parametrize("budget", [8, 30, 200])
+def test_budget_is_never_exceeded(budget):
+    rng = np.random.default_rng(3)
+    state = (rng.random((40, 40)) < 0.3).astype(np.uint8)
+    start, goal = (1, 1), (38, 38)
+    state[1, 1] = state[38, 38] = 0
+    grid = Grid(state)
+    rec = Recorder(DPlusPlusM(6, budget=budget))
+    res = navigate(grid, start, goal, rec, WindowSensor(6))
+    assert res.status == ("reached" if plan(grid, start, goal).found else "unreachable")
+    assert rec.decisions and all(d.closed <= budget for d in rec.decisions)
+    if budget < 169:  # the window holds more cells than the search may close
+        assert any(d.closed == budget - rec.inner.reserve for d in rec.decisions)
+
+
+def test_first_move_work_does_not_grow_with_the_map():
+    closed = []
+    for n in (64, 2048):
+        p = DPlusPlusM(10)
+        p.reset(n, n, (5, 5), (n - 5, n - 5))
+        knowledge = np.full((n, n), 2, dtype=np.uint8)  # all unknown
+        d = p.decide(knowledge, (5, 5))
+        assert d.move == (6, 6)
+        closed.append(d.closed)
+    assert closed[0] == closed[1] <= 21 * 21
+
+
+def test_unreachable_when_enclosed():
+    s = np.zeros((40, 40), dtype=np.uint8)
+    s[8:13, 8] = s[8:13, 12] = s[8, 8:13] = s[12, 8:13] = 1
+    res = navigate(Grid(s), (10, 10), (30, 30), DPlusPlusM(5))
+    assert res.status == "unreachable" and res.steps <= 2
+
+
+def test_unreachable_goal_in_a_closed_box_ends():
+    s = np.zeros((40, 40), dtype=np.uint8)
+    s[28:33, 28] = s[28:33, 32] = s[28, 28:33] = s[32, 28:33] = 1
+    for r in (1, 4):
+        res = navigate(Grid(s), (2, 2), (30, 30), DPlusPlusM(r, budget=64))
+        assert res.status == "unreachable" and res.steps < 4 * 40 * 40
+
+
+def test_four_connected_moves_only_along_axes():
+    res = navigate(Grid.empty(12, 12), (0, 0), (11, 11), DPlusPlusM(3, connectivity=4),
+                   WindowSensor(3))
+    assert res.status == "reached"
+    steps = np.diff(np.array(res.trajectory), axis=0)
+    assert (np.abs(steps).sum(axis=1) == 1).all()
+
+
+def run_scenario(name: str, seed: int):
+    sc = get_scenario(name)
+    s = sc.settings
+    robot = DiffDrive() if s["robot"] == "diffdrive" else None
+    planner = DPlusPlusM(s["range"], connectivity=4 if robot else 8)
+    return navigate(sc.make_grid(), sc.start, sc.goal, planner, objects=sc.make_objects(),
+                    seed=seed, clearance=s["clearance"], robot=robot, cycle_s=s["cycle_ms"] / 1000)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_paper_dynamic_no_robot_caused_collisions(seed):
+    res = run_scenario("paper-dynamic", seed)
+    assert res.status == "reached" and res.collisions == 0
+
+
+def test_diffdrive_robot_scenario():
+    res = run_scenario("paper-robot-dynamic", 0)
+    assert res.status == "reached" and res.collisions == 0
+    assert set(res.actions) <= {"left", "right", "forward", "wait"}
+
+
+def test_clearance_is_kept():
+    s = np.zeros((20, 30), dtype=np.uint8)
+    s[0:14, 10] = 1
+    s[6:20, 20] = 1
+    res = navigate(Grid(s), (2, 2), (27, 17), DPlusPlusM(4), WindowSensor(4), clearance=1.0)
+    assert res.status == "reached" and res.collisions == 0
+    assert res.min_clearance >= 1.0
+
+
+def test_decide_refuses_a_robot_off_the_map_or_another_map_size():
+    p = DPlusPlusM(3)
+    p.reset(20, 10, (0, 0), (19, 9))
+    knowledge = np.full((10, 20), 2, dtype=np.uint8)
+    with pytest.raises(ValueError, match="outside the 20x10 map"):
+        p.decide(knowledge, (20, 0))
+    with pytest.raises(ValueError, match="reset for 20x10"):
+        p.decide(np.full((20, 20), 2, dtype=np.uint8), (0, 0))
+
+
+maps = st.integers(3, 12).flatmap(lambda w: st.integers(3, 12).flatmap(
+    lambda h: st.tuples(st.just((w, h)),
+                        st.lists(st.integers(0, 99), min_size=w * h, max_size=w * h),
+                        st.integers(5, 45), st.integers(0, w * h - 1), st.integers(0, w * h - 1),
+                        st.integers(1, 6), st.integers(1, 6), st.sampled_from([4, 8]),
+                        st.sampled_from([8, 20, 2048]))))
+
+
+@settings(max_examples=250, deadline=None)
+@given(maps)
+def test_property_reaches_iff_astar_finds_a_path(case):
+    (w, h), noise, density, si, gi, r, s, conn, budget = case
+    state = (np.array(noise).reshape(h, w) < density).astype(np.uint8)
+    start, goal = (si % w, si // w), (gi % w, gi // w)
+    state[start[1], start[0]] = state[goal[1], goal[0]] = 0
+    grid = Grid(state)
+    solvable = plan(grid, start, goal, connectivity=conn).found
+    rec = Recorder(DPlusPlusM(r, budget=budget, connectivity=conn))
+    # navigate() checks every move against the true map and raises on an illegal one.
+    res = navigate(grid, start, goal, rec, WindowSensor(s), max_steps=4 * w * h)
+    assert res.status == ("reached" if solvable else "unreachable")
+    assert all(state[y, x] == 0 for x, y in res.trajectory)
+    assert all(d.closed <= budget for d in rec.decisions)
