@@ -124,14 +124,14 @@ def test_budget_is_never_exceeded(budget):
 
 def test_first_move_work_does_not_grow_with_the_map():
     closed = []
-    for n in (64, 2048):
+    for n in (256, 4096):
         p = DPlusPlusM(10)
-        p.reset(n, n, (5, 5), (n - 5, n - 5))
+        p.reset(n, n, (5, 5), (250, 250))
         knowledge = np.full((n, n), 2, dtype=np.uint8)  # all unknown
         d = p.decide(knowledge, (5, 5))
         assert d.move == (6, 6)
         closed.append(d.closed)
-    assert closed[0] == closed[1] <= 21 * 21
+    assert closed[0] == closed[1] <= p.budget - p.reserve
 
 
 def test_unreachable_when_enclosed():

@@ -153,6 +153,61 @@ def window_search(knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, st
 
 
 @njit(cache=True)
+def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
+                 g, parent, stamp, ak, an, at, closed, gen):
+    """Spend what is left of the budget on an A* beyond the DETECTIVE RANGE.
+
+    The window search's frontier is the OPEN list, now ordered by g + h
+    (learned h; equal f to the larger g), and the search goes on, anywhere on
+    the map, until ``cap`` cells are closed in all or the goal is next (as
+    LSS-LRTA*'s lookahead).  Its OPEN nodes are the new frontier, in
+    ``front``.
+
+    Returns ``(n_closed, n_front, goal_next)`` as :func:`window_search`.
+    """
+    w = knowledge.shape[1]
+    n_dirs = 8 if diagonal else 4
+    t = gy * w + gx
+    n = 0
+    for i in range(n_front):
+        v = front[i]
+        n = heap_push(ak, an, n, g[v] + _h(hl, v, v % w, v // w, gx, gy, diagonal), v, at, -g[v])
+    while n > 0:
+        u = an[0]
+        ux = u % w
+        uy = u // w
+        if stamp[u] != gen or ak[0] != g[u] + _h(hl, u, ux, uy, gx, gy, diagonal):
+            n = heap_pop(ak, an, n, at)  # stale
+            continue
+        if u == t:
+            return n_closed, 0, True
+        if n_closed >= cap:
+            break
+        n = heap_pop(ak, an, n, at)
+        stamp[u] = -gen
+        closed[n_closed] = u
+        n_closed += 1
+        gu = g[u]
+        for k in range(n_dirs):
+            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
+                continue
+            v = u + DY[k] * w + DX[k]
+            sv = stamp[v]
+            if sv == -gen:
+                continue  # learned h stays consistent: a closed cell is not reopened
+            ng = gu + (1.0 if k < 4 else SQRT2)
+            if sv != gen or ng < g[v]:
+                stamp[v] = gen
+                g[v] = ng
+                parent[v] = u
+                n = heap_push(ak, an, n, ng + _h(hl, v, v % w, v // w, gx, gy, diagonal), v, at, -ng)
+    m = heap_open_nodes(an, n, stamp, gen)
+    for i in range(m):
+        front[i] = an[i]
+    return n_closed, m, False
+
+
+@njit(cache=True)
 def learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
           hsave, dk, dn):
     """LSS-LRTA*'s Dijkstra update of h over the window's closed cells.
@@ -256,8 +311,8 @@ def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
 
 
 @njit(cache=True)
-def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap,
-               g, parent, stamp, hk, hn, closed, front, genbox, hsave, dk, dn, out):
+def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend,
+               g, parent, stamp, hk, hn, closed, front, genbox, hsave, dk, dn, at, out):
     """One D++M window cycle for a robot at (rx, ry).
 
     Writes ``out = [move_x, move_y, waypoint_x, waypoint_y, cells_closed]``
@@ -272,6 +327,10 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap,
     gen = genbox[0]
     n_closed, n_front, goal_next = window_search(
         knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, hk, hn, closed, front, gen)
+    if not goal_next and extend and n_front > 0 and n_closed < cap:
+        n_closed, n_front, goal_next = astar_extend(
+            knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
+            g, parent, stamp, dk, dn, at, closed, gen)
     out[4] = n_closed
     if goal_next:
         wp = gy * w + gx
@@ -279,16 +338,16 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap,
     else:
         if n_front == 0:
             return UNREACHABLE
-        # the WAYPOINT: least g + h; ties NEW first, then lower g
+        # the WAYPOINT: least g + h; ties NEW first, then the larger g
         wp = -1
         best_f = INF
         best_old = np.int64(2)
-        best_g = INF
+        best_g = -1.0
         for i in range(n_front):
             v = front[i]
             f = g[v] + _h(hl, v, v % w, v // w, gx, gy, diagonal)
             o = np.int64(old[v])
-            if (f < best_f or (f == best_f and (o < best_old or (o == best_old and g[v] < best_g)))):
+            if (f < best_f or (f == best_f and (o < best_old or (o == best_old and g[v] > best_g)))):
                 wp, best_f, best_old, best_g = v, f, o, g[v]
         learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
               hsave, dk, dn)
@@ -314,6 +373,13 @@ class DPlusPlusM(PlannerBase):
         Most cells expanded in one cycle, all searches included (>= 8).
     connectivity : {8, 4}
         Moves searched (4 for a robot that only drives along the axes).
+    extend : bool
+        Spend the budget the window search leaves on an A* beyond the range
+        (:func:`astar_extend`); off, each search is the window alone.
+    follow : bool
+        Drive the whole path to the WAYPOINT before searching again (while it
+        stays legal on the knowledge), as LSS-LRTA* does; off, every cycle
+        searches, as D++ does.
 
     Attributes
     ----------
@@ -325,7 +391,7 @@ class DPlusPlusM(PlannerBase):
     name = "dppm"
 
     def __init__(self, range: int = 10, *, budget: int = DEFAULT_BUDGET, connectivity: int = 8,
-                 detective_range: int | None = None):
+                 extend: bool = True, follow: bool = True, detective_range: int | None = None):
         if detective_range is not None:
             range = detective_range
         if int(range) != range or range < 1:
@@ -337,6 +403,8 @@ class DPlusPlusM(PlannerBase):
         self.detective_range = int(range)
         self.budget = int(budget)
         self.connectivity = int(connectivity)
+        self.extend = bool(extend)
+        self.follow = bool(follow)
         self.goal: Cell = (0, 0)
         self._shape = (1, 1)
         self.h = np.zeros((1, 1), dtype=np.float64)
@@ -368,6 +436,7 @@ class DPlusPlusM(PlannerBase):
         self._hsave = np.empty(cap, dtype=np.float64)
         self._dk = np.empty(16 * cap + 32, dtype=np.float64)
         self._dn = np.empty(16 * cap + 32, dtype=np.int32)
+        self._at = np.empty(16 * cap + 32, dtype=np.float64)  # astar_extend's ties
         self._genbox = np.zeros(1, dtype=np.int64)
         self._out = np.zeros(5, dtype=np.int64)
         self._fmark = np.zeros(n, dtype=np.int32)
@@ -380,6 +449,8 @@ class DPlusPlusM(PlannerBase):
         self._trigger = 2 * int(octile(start[0], start[1], goal[0], goal[1], diag)) + 4 * self._r + 16
         self._cycles = 0
         self._goal_path = PathFollower(horizon="cells", allow_unknown=True)
+        self._path = PathFollower(horizon="path", allow_unknown=True)
+        self._target: Cell | None = None
 
     def decide(self, knowledge: np.ndarray, robot: Cell,
                changed: np.ndarray | None = None) -> Decision:
@@ -404,11 +475,15 @@ class DPlusPlusM(PlannerBase):
         if move is not None:
             return Decision(move=move, closed=int(flooded), waypoint=self.goal)
         self._goal_path.clear()
+        move = self._path.next_move(knowledge, robot)
+        if move is not None:
+            return Decision(move=move, closed=int(flooded), waypoint=self._target)
+        self._path.clear()
         out = self._out
         code = dppm_cycle(knowledge, self._hl, self._old, robot[0], robot[1],
-                          self.goal[0], self.goal[1], self._r, diag, self._cap,
+                          self.goal[0], self.goal[1], self._r, diag, self._cap, self.extend,
                           self._g, self._parent, self._stamp, self._hk, self._hn, self._closed,
-                          self._front, self._genbox, self._hsave, self._dk, self._dn, out)
+                          self._front, self._genbox, self._hsave, self._dk, self._dn, self._at, out)
         move_x, move_y, wp_x, wp_y, n_closed = out.tolist()
         work = n_closed + int(flooded)
         if code == UNREACHABLE:
@@ -416,6 +491,9 @@ class DPlusPlusM(PlannerBase):
         if code == GOAL:
             # Keep to the path to the goal while it stays clear, as D++ does.
             self._goal_path.start(trace_path(self._parent, self.goal[1] * w + self.goal[0], 1, 1, w))
+        elif self.follow:
+            self._target = (wp_x, wp_y)
+            self._path.start(trace_path(self._parent, wp_y * w + wp_x, 1, 1, w))
         return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
                         waypoint=(wp_x, wp_y))
 
