@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -96,7 +98,7 @@ def test_learned_h_never_decreases_and_stays_admissible():
             return d
 
     navigate(grid, (30, 30), goal, Watch(p), WindowSensor(3))
-    for a, b in zip(snapshots, snapshots[1:]):
+    for a, b in itertools.pairwise(snapshots):
         learned = a > 0
         assert (b[learned] >= a[learned]).all()
     final = snapshots[-1]
@@ -202,19 +204,19 @@ maps = st.integers(3, 12).flatmap(lambda w: st.integers(3, 12).flatmap(
                         st.lists(st.integers(0, 99), min_size=w * h, max_size=w * h),
                         st.integers(5, 45), st.integers(0, w * h - 1), st.integers(0, w * h - 1),
                         st.integers(1, 6), st.integers(1, 6), st.sampled_from([4, 8]),
-                        st.sampled_from([8, 20, 2048]))))
+                        st.sampled_from([8, 20, 2048]), st.booleans(), st.booleans())))
 
 
-@settings(max_examples=250, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(maps)
 def test_property_reaches_iff_astar_finds_a_path(case):
-    (w, h), noise, density, si, gi, r, s, conn, budget = case
+    (w, h), noise, density, si, gi, r, s, conn, budget, extend, follow = case
     state = (np.array(noise).reshape(h, w) < density).astype(np.uint8)
     start, goal = (si % w, si // w), (gi % w, gi // w)
     state[start[1], start[0]] = state[goal[1], goal[0]] = 0
     grid = Grid(state)
     solvable = plan(grid, start, goal, connectivity=conn).found
-    rec = Recorder(DPlusPlusM(r, budget=budget, connectivity=conn))
+    rec = Recorder(DPlusPlusM(r, budget=budget, connectivity=conn, extend=extend, follow=follow))
     # navigate() checks every move against the true map and raises on an illegal one.
     res = navigate(grid, start, goal, rec, WindowSensor(s), max_steps=4 * w * h)
     assert res.status == ("reached" if solvable else "unreachable")

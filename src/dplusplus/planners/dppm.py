@@ -10,7 +10,7 @@ the move - and adds two things that survive between cycles:
 
 * a learned cost-to-goal ``h`` for every cell (as in LSS-LRTA*, Koenig and
   Sun 2009): initially the octile (Manhattan for 4-connected moves) distance,
-  after every window search raised over the window's closed cells to
+  after every search raised over the cells it closed to
   ``h(s) = min over the frontier f of dist(s, f) + h(f)``.  ``h`` stays
   admissible for the true map in a static world (the knowledge only gains
   obstacles) and never decreases, so a dead end, once searched, *stays*
@@ -18,16 +18,22 @@ the move - and adds two things that survive between cycles:
 * an OLD mark for every cell the robot has stood on, D++'s NEW/OLD, here
   the tie-break between frontier cells of equal ``g + h`` (NEW first).
 
-The WAYPOINT replaces D++'s Steps 6-9: it is the frontier cell (generated,
-not closed: just outside the window, or cut off by the budget) of least
-``g + h``.  Steps 8's widening is gone: the learned ``h`` takes its place.
+A search has two parts that share one OPEN list and one budget: the window
+search (Dijkstra from the robot, never expanding a cell outside the range),
+then, with the expansions it leaves, an A* ordered by ``g + h`` from the
+window's frontier on beyond the range (:func:`astar_extend`, LSS-LRTA*'s
+lookahead).  The WAYPOINT replaces D++'s Steps 6-9: it is the frontier cell
+(open, not closed) of least ``g + h`` (ties: NEW first, then the larger g).
+Step 8's widening is gone: the learned ``h`` takes its place.  The robot then
+drives the traced path to the WAYPOINT while every step of it stays legal on
+its knowledge, and searches again at its end or when it is not (the real-time
+search papers' rule); those cycles search nothing.
 
-The budget: every cycle expands at most ``budget`` cells in all.  The window
-search gets ``budget - reserve`` of them (``reserve = max(1, budget // 4)``);
-the reserve feeds a flood fill of the robot's component that is carried
-over from cycle to cycle and proves a goal unreachable (below).  A cycle
-whose window search is cut by the budget still moves: its frontier holds the
-cells it did not get to.
+The budget: every cycle expands at most ``budget`` cells in all.  The search
+gets ``budget - reserve`` of them (``reserve = max(1, budget // 4)``); the
+reserve feeds a flood fill of the robot's component that is carried over
+from cycle to cycle and proves a goal unreachable (below).  A search cut by
+the budget still moves: its frontier holds the cells it did not get to.
 
 Completeness on static maps.  When the goal is reachable, LSS-LRTA*'s
 argument applies (finite map, admissible non-decreasing ``h``, moves towards
@@ -44,8 +50,9 @@ again at twice the threshold.
 
 With moving objects the knowledge also loses obstacles, ``h`` may then
 overestimate for a while; the robot still never steps onto a cell its
-knowledge shows blocked, since every move is the first step of a path the
-window search found this cycle.
+knowledge shows blocked: every move is a step of a path the follower has just
+checked against the knowledge of this cycle, or the first step of one found
+in it.
 """
 
 from __future__ import annotations
