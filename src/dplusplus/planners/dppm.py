@@ -318,7 +318,7 @@ def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
 
 
 @njit(cache=True)
-def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend,
+def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, memory,
                g, parent, stamp, hk, hn, closed, front, genbox, hsave, dk, dn, at, out):
     """One D++M window cycle for a robot at (rx, ry).
 
@@ -356,8 +356,9 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend,
             o = np.int64(old[v])
             if (f < best_f or (f == best_f and (o < best_old or (o == best_old and g[v] > best_g)))):
                 wp, best_f, best_old, best_g = v, f, o, g[v]
-        learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
-              hsave, dk, dn)
+        if memory:
+            learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
+                  hsave, dk, dn)
         code = MOVE
     step_node = wp
     while parent[step_node] >= 0 and parent[parent[step_node]] >= 0:
@@ -387,6 +388,10 @@ class DPlusPlusM(PlannerBase):
         Drive the whole path to the WAYPOINT before searching again (while it
         stays legal on the knowledge), as LSS-LRTA* does; off, every cycle
         searches, as D++ does.
+    memory : bool
+        Learn h (default).  Off, h stays the octile distance: for measuring
+        what the memory contributes only - the planner is then not complete
+        (it can circle in a dead end until the step limit).
 
     Attributes
     ----------
@@ -398,7 +403,8 @@ class DPlusPlusM(PlannerBase):
     name = "dppm"
 
     def __init__(self, range: int = 10, *, budget: int = DEFAULT_BUDGET, connectivity: int = 8,
-                 extend: bool = True, follow: bool = True, detective_range: int | None = None):
+                 extend: bool = True, follow: bool = True, memory: bool = True,
+                 detective_range: int | None = None):
         if detective_range is not None:
             range = detective_range
         if int(range) != range or range < 1:
@@ -412,6 +418,7 @@ class DPlusPlusM(PlannerBase):
         self.connectivity = int(connectivity)
         self.extend = bool(extend)
         self.follow = bool(follow)
+        self.memory = bool(memory)
         self.goal: Cell = (0, 0)
         self._shape = (1, 1)
         self.h = np.zeros((1, 1), dtype=np.float64)
@@ -488,7 +495,7 @@ class DPlusPlusM(PlannerBase):
         self._path.clear()
         out = self._out
         code = dppm_cycle(knowledge, self._hl, self._old, robot[0], robot[1],
-                          self.goal[0], self.goal[1], self._r, diag, self._cap, self.extend,
+                          self.goal[0], self.goal[1], self._r, diag, self._cap, self.extend, self.memory,
                           self._g, self._parent, self._stamp, self._hk, self._hn, self._closed,
                           self._front, self._genbox, self._hsave, self._dk, self._dn, self._at, out)
         move_x, move_y, wp_x, wp_y, n_closed = out.tolist()
