@@ -58,6 +58,7 @@ in it.
 from __future__ import annotations
 
 import math
+import mmap
 
 import numpy as np
 from numba import njit
@@ -66,8 +67,9 @@ from ..errors import InputError
 from ..world.moves import DX, DY, SQRT2, can_step, octile
 from .base import Cell, Decision, PlannerBase, Status
 from .codes import MOVE, UNREACHABLE
+from .dpp import TILE, TILE_BITS, TILE_MASK
 from .follow import PathFollower
-from .kernel import heap_open_nodes, heap_pop, heap_push, trace_path
+from .kernel import heap_open_nodes, heap_pop, heap_push
 
 INF = math.inf
 
@@ -77,12 +79,66 @@ GOAL = 16
 DEFAULT_BUDGET = 2048
 
 
+def lazy_zeros(n: int, dtype: type) -> np.ndarray:
+    """``n`` zeros in an anonymous private memory map.
+
+    The OS maps a zero page on first touch, so a map-sized array costs only
+    what the searches touch.  Not ``np.zeros``: numpy asks for huge pages on
+    large arrays, and the first touch of each then clears 2 MiB, which on a
+    4096-wide map made the first move pay for every tile row it crosses.
+    """
+    size = max(1, n * np.dtype(dtype).itemsize)
+    buf = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS,
+                    prot=mmap.PROT_READ | mmap.PROT_WRITE)
+    return np.frombuffer(buf, dtype=dtype, count=n)
+
+
 @njit(cache=True)
-def _h(hl, v, x, y, gx, gy, diagonal):
-    """The learned h of node ``v`` = cell (x, y); 0 stores "not learned yet":
-    every learned value off the goal is >= the octile distance > 0."""
+def node_of(x, y, tw):
+    """The node of cell (x, y): its index in 64 x 64 tiles of ``tw`` tiles a row.
+
+    Tiled as D++'s NEW/OLD map (:mod:`.dpp`): a search near the robot touches a
+    few pages of each per-cell array whatever the map's width, so the first
+    move does not pay for one fresh page per window row on a wide map.
+    """
+    return ((((y >> TILE_BITS) * tw + (x >> TILE_BITS)) << (2 * TILE_BITS))
+            + ((y & TILE_MASK) << TILE_BITS) + (x & TILE_MASK))
+
+
+@njit(cache=True)
+def cell_of(v, tw):
+    """The cell (x, y) of node ``v`` (inverse of :func:`node_of`)."""
+    tile = v >> (2 * TILE_BITS)
+    ty = tile // tw
+    tx = tile - ty * tw
+    return tx * TILE + (v & TILE_MASK), ty * TILE + ((v >> TILE_BITS) & TILE_MASK)
+
+
+@njit(cache=True)
+def trace_nodes(parent, node, tw):
+    """Cells from the search's start to ``node`` as an (n, 2) array of (x, y)."""
+    n = 0
+    v = node
+    while v >= 0:
+        n += 1
+        v = parent[v]
+    out = np.empty((n, 2), dtype=np.int64)
+    v = node
+    for i in range(n - 1, -1, -1):
+        out[i, 0], out[i, 1] = cell_of(v, tw)
+        v = parent[v]
+    return out
+
+
+@njit(cache=True)
+def _hv(hl, v, tw, gx, gy, diagonal):
+    """The learned h of node ``v``; 0 stores "not learned yet": every learned
+    value off the goal is >= the octile distance > 0."""
     hv = hl[v]
-    return hv if hv > 0.0 else octile(x, y, gx, gy, diagonal)
+    if hv > 0.0:
+        return hv
+    x, y = cell_of(v, tw)
+    return octile(x, y, gx, gy, diagonal)
 
 
 @njit(cache=True)
@@ -90,7 +146,7 @@ def window_search(knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, st
                   hk, hn, closed, front, gen):
     """Dijkstra from the robot that expands only cells in the DETECTIVE RANGE.
 
-    Nodes are map indices ``y * width + x``; ``stamp == gen`` open, ``-gen``
+    Nodes are tiled cell indices (:func:`node_of`); ``stamp == gen`` open, ``-gen``
     closed.  A neighbour outside the range is generated (g, parent) and put
     on the frontier list ``front``, never expanded.  The search stops before
     expanding the goal, or after ``cap`` expansions; the open nodes left in
@@ -101,10 +157,11 @@ def window_search(knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, st
     filled).
     """
     h, w = knowledge.shape
+    tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
     x0, y0, x1, y1 = max(0, rx - r), max(0, ry - r), min(w - 1, rx + r), min(h - 1, ry + r)
-    s = ry * w + rx
-    t = gy * w + gx
+    s = node_of(rx, ry, tw)
+    t = node_of(gx, gy, tw)
     stamp[s] = gen
     g[s] = 0.0
     parent[s] = -1
@@ -124,15 +181,14 @@ def window_search(knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, st
         stamp[u] = -gen
         closed[n_closed] = u
         n_closed += 1
-        ux = u % w
-        uy = u // w
+        ux, uy = cell_of(u, tw)
         gu = g[u]
         for k in range(n_dirs):
             if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
                 continue
             nx = ux + DX[k]
             ny = uy + DY[k]
-            v = u + DY[k] * w + DX[k]
+            v = node_of(ux + DX[k], uy + DY[k], tw)
             sv = stamp[v]
             if sv == -gen:
                 continue
@@ -151,8 +207,7 @@ def window_search(knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, st
     m = heap_open_nodes(hn, n, stamp, gen)
     for i in range(m):
         v = hn[i]
-        vx = v % w
-        vy = v // w
+        vx, vy = cell_of(v, tw)
         if x0 <= vx <= x1 and y0 <= vy <= y1:  # the goal outside is on the list already
             front[n_out] = v
             n_out += 1
@@ -173,17 +228,17 @@ def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
     Returns ``(n_closed, n_front, goal_next)`` as :func:`window_search`.
     """
     w = knowledge.shape[1]
+    tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
-    t = gy * w + gx
+    t = node_of(gx, gy, tw)
     n = 0
     for i in range(n_front):
         v = front[i]
-        n = heap_push(ak, an, n, g[v] + _h(hl, v, v % w, v // w, gx, gy, diagonal), v, at, -g[v])
+        n = heap_push(ak, an, n, g[v] + _hv(hl, v, tw, gx, gy, diagonal), v, at, -g[v])
     while n > 0:
         u = an[0]
-        ux = u % w
-        uy = u // w
-        if stamp[u] != gen or ak[0] != g[u] + _h(hl, u, ux, uy, gx, gy, diagonal):
+        ux, uy = cell_of(u, tw)
+        if stamp[u] != gen or ak[0] != g[u] + _hv(hl, u, tw, gx, gy, diagonal):
             n = heap_pop(ak, an, n, at)  # stale
             continue
         if u == t:
@@ -198,7 +253,7 @@ def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
         for k in range(n_dirs):
             if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
                 continue
-            v = u + DY[k] * w + DX[k]
+            v = node_of(ux + DX[k], uy + DY[k], tw)
             sv = stamp[v]
             if sv == -gen:
                 continue  # learned h stays consistent: a closed cell is not reopened
@@ -207,7 +262,7 @@ def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
-                n = heap_push(ak, an, n, ng + _h(hl, v, v % w, v // w, gx, gy, diagonal), v, at, -ng)
+                n = heap_push(ak, an, n, ng + _hv(hl, v, tw, gx, gy, diagonal), v, at, -ng)
     m = heap_open_nodes(an, n, stamp, gen)
     for i in range(m):
         front[i] = an[i]
@@ -225,23 +280,23 @@ def learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, sta
     backwards from the frontier over the same move rule.
     """
     w = knowledge.shape[1]
+    tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
     n = 0
     for i in range(n_front):
         v = front[i]
-        n = heap_push(dk, dn, n, _h(hl, v, v % w, v // w, gx, gy, diagonal), v)
+        n = heap_push(dk, dn, n, _hv(hl, v, tw, gx, gy, diagonal), v)
     for i in range(n_closed):
         u = closed[i]
-        hsave[i] = _h(hl, u, u % w, u // w, gx, gy, diagonal)
+        hsave[i] = _hv(hl, u, tw, gx, gy, diagonal)
         hl[u] = INF
     left = n_closed
     while left > 0 and n > 0:
         u = dn[0]
         key = dk[0]
         n = heap_pop(dk, dn, n)
-        ux = u % w
-        uy = u // w
-        hu = _h(hl, u, ux, uy, gx, gy, diagonal)
+        ux, uy = cell_of(u, tw)
+        hu = _hv(hl, u, tw, gx, gy, diagonal)
         if key != hu:
             continue  # stale
         if stamp[u] == -gen:
@@ -250,7 +305,7 @@ def learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, sta
         for k in range(n_dirs):
             if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
                 continue
-            v = u + DY[k] * w + DX[k]
+            v = node_of(ux + DX[k], uy + DY[k], tw)
             if stamp[v] != -gen:
                 continue
             nh = hu + (1.0 if k < 4 else SQRT2)
@@ -328,7 +383,8 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, mem
     whole component).
     """
     w = knowledge.shape[1]
-    s = ry * w + rx
+    tw = (w + TILE_MASK) >> TILE_BITS
+    s = node_of(rx, ry, tw)
     old[s] = 1  # the robot's cell is visited: OLD
     genbox[0] += 1
     gen = genbox[0]
@@ -340,7 +396,7 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, mem
             g, parent, stamp, dk, dn, at, closed, gen)
     out[4] = n_closed
     if goal_next:
-        wp = gy * w + gx
+        wp = node_of(gx, gy, tw)
         code = GOAL
     else:
         if n_front == 0:
@@ -352,7 +408,7 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, mem
         best_g = -1.0
         for i in range(n_front):
             v = front[i]
-            f = g[v] + _h(hl, v, v % w, v // w, gx, gy, diagonal)
+            f = g[v] + _hv(hl, v, tw, gx, gy, diagonal)
             o = np.int64(old[v])
             if (f < best_f or (f == best_f and (o < best_old or (o == best_old and g[v] > best_g)))):
                 wp, best_f, best_old, best_g = v, f, o, g[v]
@@ -363,10 +419,8 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, mem
     step_node = wp
     while parent[step_node] >= 0 and parent[parent[step_node]] >= 0:
         step_node = parent[step_node]
-    out[0] = step_node % w
-    out[1] = step_node // w
-    out[2] = wp % w
-    out[3] = wp // w
+    out[0], out[1] = cell_of(step_node, tw)
+    out[2], out[3] = cell_of(wp, tw)
     return code
 
 
@@ -393,11 +447,6 @@ class DPlusPlusM(PlannerBase):
         what the memory contributes only - the planner is then not complete
         (it can circle in a dead end until the step limit).
 
-    Attributes
-    ----------
-    h : numpy.ndarray
-        After :meth:`reset`, the ``(height, width)`` learned h (0 where
-        nothing was learned: the octile distance holds there).
     """
 
     name = "dppm"
@@ -421,8 +470,9 @@ class DPlusPlusM(PlannerBase):
         self.memory = bool(memory)
         self.goal: Cell = (0, 0)
         self._shape = (1, 1)
-        self.h = np.zeros((1, 1), dtype=np.float64)
-        self._old = np.zeros(1, dtype=np.uint8)
+        self._tw = self._th = 1
+        self._hl = np.zeros(TILE * TILE, dtype=np.float64)
+        self._old = np.zeros(TILE * TILE, dtype=np.uint8)
 
     @property
     def reserve(self) -> int:
@@ -432,15 +482,15 @@ class DPlusPlusM(PlannerBase):
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
         self.goal = (int(goal[0]), int(goal[1]))
         self._shape = (height, width)
-        n = width * height
-        # np.zeros of a large array maps zero pages lazily: a 4096 x 4096 map costs
-        # nothing until the robot's windows touch it, so the first move stays flat.
-        self.h = np.zeros((height, width), dtype=np.float64)
-        self._hl = self.h.reshape(-1)
-        self._old = np.zeros(n, dtype=np.uint8)
-        self._g = np.empty(n, dtype=np.float64)
-        self._parent = np.empty(n, dtype=np.int32)
-        self._stamp = np.zeros(n, dtype=np.int32)
+        self._tw = (width + TILE_MASK) >> TILE_BITS
+        self._th = (height + TILE_MASK) >> TILE_BITS
+        n = self._th * self._tw * TILE * TILE  # nodes: whole tiles (node_of)
+        # lazy_zeros: a 4096 x 4096 map costs nothing until the searches touch it.
+        self._hl = lazy_zeros(n, np.float64)
+        self._old = lazy_zeros(n, np.uint8)
+        self._g = lazy_zeros(n, np.float64)
+        self._parent = lazy_zeros(n, np.int32)
+        self._stamp = lazy_zeros(n, np.int32)
         cap = self.budget - self.reserve
         self._cap = cap
         self._hk = np.empty(8 * cap + 16, dtype=np.float64)
@@ -453,8 +503,8 @@ class DPlusPlusM(PlannerBase):
         self._at = np.empty(16 * cap + 32, dtype=np.float64)  # astar_extend's ties
         self._genbox = np.zeros(1, dtype=np.int64)
         self._out = np.zeros(5, dtype=np.int64)
-        self._fmark = np.zeros(n, dtype=np.int32)
-        self._fq = np.empty(n, dtype=np.int32)
+        self._fmark = lazy_zeros(width * height, np.int32)  # the flood: row-major
+        self._fq = lazy_zeros(width * height, np.int32)
         self._fs = np.zeros(4, dtype=np.int64)
         self._r = min(self.detective_range, max(width, height))
         diag = self.connectivity == 8
@@ -504,15 +554,29 @@ class DPlusPlusM(PlannerBase):
             return Decision(move=None, status=Status.UNREACHABLE, closed=work)
         if code == GOAL:
             # Keep to the path to the goal while it stays clear, as D++ does.
-            self._goal_path.start(trace_path(self._parent, self.goal[1] * w + self.goal[0], 1, 1, w))
+            self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw))
         elif self.follow:
             self._target = (wp_x, wp_y)
-            self._path.start(trace_path(self._parent, wp_y * w + wp_x, 1, 1, w))
+            self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw))
         return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
                         waypoint=(wp_x, wp_y))
+
+    def _node(self, cell: Cell) -> int:
+        return int(node_of(cell[0], cell[1], self._tw))
+
+    def _untile(self, a: np.ndarray) -> np.ndarray:
+        """A per-node array as its ``(height, width)`` map."""
+        h, w = self._shape
+        t = a.reshape(self._th, self._tw, TILE, TILE).transpose(0, 2, 1, 3)
+        return t.reshape(self._th * TILE, self._tw * TILE)[:h, :w]
+
+    @property
+    def h(self) -> np.ndarray:
+        """The learned h as a ``(height, width)`` copy; 0 where nothing was learned
+        yet (the octile distance holds there)."""
+        return self._untile(self._hl).copy()
 
     @property
     def old_mask(self) -> np.ndarray:
         """Boolean ``(height, width)`` map of the OLD cells (those the robot stood on)."""
-        h, w = self._shape
-        return self._old.reshape(h, w).astype(bool)
+        return self._untile(self._old).astype(bool)
