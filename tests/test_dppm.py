@@ -222,3 +222,14 @@ def test_property_reaches_iff_astar_finds_a_path(case):
     assert res.status == ("reached" if solvable else "unreachable")
     assert all(state[y, x] == 0 for x, y in res.trajectory)
     assert all(d.closed <= budget for d in rec.decisions)
+
+
+def test_unknown_suite_and_warm_up_know_dppm():
+    from dplusplus.bench import unknown
+    from dplusplus.simulation.warmup import PLANNER_WARMERS
+
+    for quick in (True, False):
+        rows = [c for c in unknown.planner_configs(quick) if c["planner"] == "dppm"]
+        assert rows and all(c["sensor"] == unknown.BASELINE_SENSOR for c in rows)
+    assert "dppm" in PLANNER_WARMERS
+    PLANNER_WARMERS["dppm"]()
