@@ -378,6 +378,17 @@ def cmd_demo(a) -> int:
     return EXIT_OK if all(r.status == "reached" for _, r, _ in rows) else EXIT_UNREACHABLE
 
 
+def cmd_paper(a) -> int:
+    from .report.paper import run_paper
+
+    out = Path(a.out).resolve()
+    sections = run_paper(out, quick=a.quick, only=a.only, progress=_is_terminal(sys.stderr))
+    for s in sections:
+        print(s.title)
+    print(f"\nreport written to {out / 'report.md'} and {out / 'report.html'}")
+    return EXIT_OK
+
+
 BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown", "startup")
 
 
@@ -585,6 +596,13 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp = sub.add_parser("demo", help="D++ on a U-shaped trap, a maze and an open field")
     sp.add_argument("--out", default="dpp-demo", help="folder for the pictures (default ./dpp-demo)")
     sp.set_defaults(func=cmd_demo)
+
+    sp = sub.add_parser("paper", help="re-run the D++ paper's figures and tables into a report")
+    sp.add_argument("--quick", action="store_true", help="fewer seeds, ranges and sizes (under a minute)")
+    sp.add_argument("--out", default="dpp-paper", help="folder for the report (default ./dpp-paper)")
+    sp.add_argument("--only", action="append", metavar="FIG",
+                    help="only this figure (6, 7, 9, 11, 12, 14, 15, table2, robot; repeatable)")
+    sp.set_defaults(func=cmd_paper)
 
     sp = sub.add_parser("bench", help="speed benchmarks, printed side by side")
     sp.add_argument("suites", nargs="*", metavar="SUITE",

@@ -1,0 +1,1 @@
+"""Reports that re-run published experiments on this implementation (``dpp paper``)."""

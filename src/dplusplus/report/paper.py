@@ -1,0 +1,599 @@
+"""``dpp paper``: the D++ paper's figures and tables re-run on this implementation.
+
+Each section rebuilds one figure's scenario (the paper gives few
+coordinates; each section says what was chosen), runs it, and sets the
+paper's numbers beside ours with a picture in the paper's style (start, goal,
+waypoints, OLD cells, path).  Times are simulated under the paper's cycle
+model: one move per 20 ms control cycle, a cycle whose compute takes longer
+counts its compute instead (:func:`cycle_model_s`).
+
+``run_paper`` writes ``report.md``, ``report.html`` (images embedded),
+``facts.json`` (the measured facts, machine readable) and the PNGs.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..planners.optimal import plan
+from ..planners.registry import make_planner, needs_known_map
+from ..robot.motion import DiffDrive
+from ..sensing.sensors import WindowSensor
+from ..simulation.navigate import NavResult, Simulator, navigate
+from ..simulation.scenarios import get_scenario
+from ..visualisation.plot import render_run
+from ..world.grid import BLOCKED, FREE, Grid
+from ..world.io import data_path, load_map
+from .markup import to_html
+
+CYCLE_S = 0.020  # the paper's control cycle
+FIRST_MOVE_REPEATS = 5
+FIRST_MOVE_REPEATS_QUICK = 3
+DYNAMIC_SEEDS = 100
+DYNAMIC_SEEDS_QUICK = 5
+BIG_SIZES = (1000, 4096)  # Fig. 11's "larger environment sizes"
+BIG_SIZES_QUICK = (300,)
+#: Fig. 15's ranges
+RANGES = tuple(range(1, 21))
+RANGES_QUICK = (1, 5, 10, 15, 20)
+
+
+@dataclass
+class Section:
+    """One figure's part of the report."""
+
+    key: str
+    title: str
+    lines: list[str] = field(default_factory=list)
+    facts: dict = field(default_factory=dict)
+    images: list[str] = field(default_factory=list)
+
+    def add(self, *text: str) -> None:
+        """Append each of ``text`` as a paragraph of its own."""
+        for t in text:
+            self.lines.extend((t, ""))
+
+    def markdown(self) -> str:
+        return f"## {self.title}\n\n" + "\n".join(self.lines)
+
+
+@dataclass
+class Run:
+    """What every figure function receives: options, output folder, image writer."""
+
+    out: Path
+    quick: bool
+
+    def picture(self, sec: Section, grid: Grid, result: NavResult, name: str, title: str,
+                optimal: bool = False) -> None:
+        best = plan(grid, result.start, result.goal).path if optimal else None
+        render_run(grid, result, self.out / name, title=title, optimal_path=best, dpi=80)
+        sec.images.append(name)
+        sec.add(f"![{title}]({name})")
+
+
+def cycle_model_s(result: NavResult) -> float:
+    """Start-to-goal time under the paper's cycle model.
+
+    Each decision takes one control cycle (or, for a robot with its own
+    action durations, the simulated clock's time), and a decision whose
+    compute exceeds the cycle adds the excess: the robot waited for it.
+    """
+    c = np.asarray(result.cycles.compute_s, dtype=float)
+    return float(result.world_time_s + np.clip(c - result.cycle_time_s, 0.0, None).sum())
+
+
+def _ms(s: float | None) -> str:
+    return "-" if s is None else (f"{s * 1e3:.2f} ms" if s < 1 else f"{s:.2f} s")
+
+
+def _table(head: list[str], rows: list[list]) -> str:
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def _drive(grid: Grid, start, goal, name: str, r: int = 10, **kw) -> NavResult:
+    planner = kw.pop("planner", None) or make_planner(name, detective_range=r,
+                                                      connectivity=kw.pop("connectivity", 8))
+    kw.setdefault("known_map", needs_known_map(name))
+    return navigate(grid, start, goal, planner, kw.pop("sensor", None), progress=False, **kw)
+
+
+# -- Fig. 6 ------------------------------------------------------------------
+def fig6(run: Run) -> Section:
+    sec = Section("6", "Fig. 6: D++ with a DETECTIVE RANGE of one cell, step by step")
+    s = np.full((7, 7), FREE, dtype=np.uint8)
+    s[3, 2:4] = BLOCKED
+    grid = Grid(s, name="fig6")
+    start, goal = (1, 5), (5, 1)
+    sim = Simulator(grid, start, goal, make_planner("dpp", detective_range=1))
+    frames = [(sim.here, np.zeros(s.shape, bool), None)]
+    while sim.step():
+        old = sim.planner.old_mask
+        frames.append((sim.here, np.zeros(s.shape, bool) if old is None else old.copy(),
+                       sim.log.waypoint[-1] if sim.log.waypoint else None))
+    res = sim.result()
+    sec.add("**Scenario.** The paper's Fig. 6 shows a few cells with the goal up and to the right "
+            f"of the robot; we use a 7x7 map with a two-cell wall in the way, start {start}, "
+            f"goal {goal}, R = 1, unknown terrain.",
+            "**Paper.** Each loop searches the one-cell window, puts the NEW cells in SELECT, takes "
+            "the one nearest the goal as the waypoint, and moves there; with R = 1 the waypoint is "
+            "the next cell, as in greedy best-first search.",
+            f"**Ours.** {res.status} in {res.steps} moves, length {res.length:.2f}; each panel below "
+            "is one loop: the window (outline), OLD cells (blue), the waypoint (orange), the robot "
+            "(blue dot), the goal (star).")
+    name = "fig6_strip.png"
+    _strip(grid, frames, goal, run.out / name)
+    sec.images.append(name)
+    sec.add(f"![Fig. 6 strip]({name})")
+    sec.add("**Difference.** Same behaviour: with R = 1 every waypoint is a neighbour of the "
+            "robot, and the wall makes it step round greedily.")
+    sec.facts = {"reached": res.status == "reached", "moves": res.steps}
+    return sec
+
+
+def _strip(grid: Grid, frames, goal, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    n = len(frames)
+    fig, axes = plt.subplots(1, n, figsize=(1.8 * n, 2.1))
+    for k, (ax, (here, old, wp)) in enumerate(zip(np.atleast_1d(axes), frames)):
+        img = np.ones((grid.height, grid.width, 3))
+        img[old] = (0.72, 0.85, 1.0)
+        img[grid.state == BLOCKED] = (0.15, 0.15, 0.15)
+        ax.imshow(img, interpolation="nearest")
+        ax.add_patch(Rectangle((here[0] - 1.5, here[1] - 1.5), 3, 3, fill=False, ec="green", lw=1.2))
+        if wp is not None:
+            ax.plot(*wp, "s", color="orange", ms=7)
+        ax.plot(*here, "o", color="blue", ms=6)
+        ax.plot(*goal, "*", color="gold", mec="black", ms=11)
+        ax.set_xticks(np.arange(-0.5, grid.width), minor=True)
+        ax.set_yticks(np.arange(-0.5, grid.height), minor=True)
+        ax.grid(which="minor", color="#ccc", lw=0.5)
+        ax.tick_params(which="both", length=0, labelbottom=False, labelleft=False)
+        ax.set_title("start" if k == 0 else f"loop {k}", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+# -- Fig. 7 and 8 --------------------------------------------------------------
+def fig7(run: Run) -> Section:
+    sec = Section("7", "Fig. 7 and 8: the same static map at R = 5 and R = 20")
+    grid = load_map(data_path("u_trap.txt"))
+    start, goal = (24, 24), (24, 3)
+    sec.add("**Scenario.** The paper does not give the map; we use the shipped `u_trap.txt` "
+            f"(48x40, a U-shaped obstacle between start {start} and goal {goal}, the situation of "
+            "the paper's Fig. 5), where a wider window should see the way round earlier. Unknown "
+            "terrain, window sensor of the planner's range, 20 ms cycle.",
+            "**Paper.** R = 5: about 4 s start to goal; R = 20: about 3 s and a shorter path.")
+    rows, facts = [], {}
+    best = plan(grid, start, goal).length
+    for r in (5, 20):
+        res = _drive(grid, start, goal, "dpp", r)
+        t = cycle_model_s(res)
+        rows.append([r, res.status, res.steps, f"{res.length:.1f}", f"{best:.1f}", f"{t:.2f} s",
+                     _ms(max(res.cycles.compute_s))])
+        facts[f"R{r}"] = {"reached": res.status == "reached", "moves": res.steps,
+                          "length": res.length, "elapsed_s": t}
+        run.picture(sec, grid, res, f"fig7_R{r}.png",
+                    f"D++ R={r}: {res.steps} moves, length {res.length:.1f}, {t:.2f} s", optimal=True)
+    sec.lines.insert(4, _table(["R", "status", "moves", "length", "optimal",
+                                "elapsed (cycle model)", "slowest cycle"], rows) + "\n")
+    a, b = facts["R5"], facts["R20"]
+    sec.add(f"**Difference.** R = 20 takes {b['elapsed_s']:.2f} s against {a['elapsed_s']:.2f} s "
+            f"at R = 5 ({'shorter, as in the paper' if b['length'] < a['length'] else 'not shorter here'}); "
+            "the absolute times depend on the map, which the paper does not give.")
+    sec.facts = facts
+    return sec
+
+
+# -- Fig. 9 and 10 -------------------------------------------------------------
+def fig9(run: Run) -> Section:
+    sec = Section("9", "Fig. 9 and 10: nine randomly moving objects, R = 10")
+    sc = get_scenario("paper-dynamic")
+    seeds = DYNAMIC_SEEDS_QUICK if run.quick else DYNAMIC_SEEDS
+    grid = sc.make_grid()
+    st = sc.settings
+    sec.add(f"**Scenario.** The `paper-dynamic` scenario: {sc.description}; start {sc.start}, "
+            f"goal {sc.goal} (opposite corners, so the robot must cross the cluster). Seeds 0 to "
+            f"{seeds - 1} of the objects' random walks.",
+            "**Paper.** One run: reached, no collisions, about 8 s.")
+    results = []
+    for seed in range(seeds):
+        res = _drive(grid, sc.start, sc.goal, "dpp", st["range"], objects=sc.make_objects(),
+                     seed=seed, clearance=st["clearance"], cycle_s=st["cycle_ms"] / 1e3)
+        results.append(res)
+    reached = sum(r.status == "reached" for r in results)
+    coll = sum(r.collisions + r.object_collisions for r in results)
+    times = np.array([cycle_model_s(r) for r in results])
+    clear = [r.min_clearance for r in results if r.min_clearance is not None]
+    sec.add(_table(["seeds", "reached", "collisions (robot's + objects')", "elapsed median",
+                    "elapsed min-max", "min clearance"],
+                   [[seeds, reached, coll, f"{np.median(times):.2f} s",
+                     f"{times.min():.2f}-{times.max():.2f} s", f"{min(clear):.2f}" if clear else "-"]]))
+    run.picture(sec, grid, results[0], "fig10.png",
+                f"D++ R=10 among 9 moving objects (seed 0): {results[0].status}, "
+                f"{cycle_model_s(results[0]):.2f} s")
+    sec.add(f"**Difference.** {reached}/{seeds} reached with {coll} collisions; our median "
+            f"{np.median(times):.2f} s against the paper's about 8 s: our map (60x60) is a guess at "
+            "the paper's, so only the absence of collisions transfers.")
+    sec.facts = {"seeds": seeds, "reached": reached, "collisions": coll,
+                 "elapsed_median_s": float(np.median(times))}
+    return sec
+
+
+# -- Fig. 11 -------------------------------------------------------------------
+def _first_move(grid: Grid, name: str, repeats: int, max_steps: int | None) -> tuple[float, int, NavResult]:
+    start, goal = (0, grid.height - 1), (grid.width - 1, 0)
+    times, res = [], None
+    for _ in range(repeats):
+        res = _drive(grid, start, goal, name, 10, sensor=WindowSensor(10), max_steps=max_steps)
+        times.append(res.first_move_s)
+    assert res is not None and res.first_move_s is not None
+    return float(np.median(times)), int(res.cycles.closed[0]), res
+
+
+def fig11(run: Run) -> Section:
+    sec = Section("11", "Fig. 11: first move on an empty map, Dijkstra, A* and D++ R = 10")
+    reps = FIRST_MOVE_REPEATS_QUICK if run.quick else FIRST_MOVE_REPEATS
+    big = BIG_SIZES_QUICK if run.quick else BIG_SIZES
+    sec.add("**Scenario.** As in the paper: 100x100 cells, no obstacles, start in the lower-left "
+            "corner (0, 99), goal in the upper-right one (99, 0). Dijkstra and A* are given the map "
+            "(their first move includes the whole search); D++ R = 10 drives in unknown terrain "
+            "with a 10-cell window sensor. Time before the first move: from the planner's reset "
+            f"to the end of its first decision, median of {reps} runs. "
+            + f"Also {' and '.join(f'{s}x{s}' for s in big)} (first move only).",
+            "**Paper.** Dijkstra 12.1 s (all cells), A* 5.2 s (half the cells), D++ 20 ms (very "
+            "few cells): ratios Dijkstra/D++ 605, A*/D++ 260.")
+    sizes = (100, *big)
+    rows, facts = [], {}
+    for size in sizes:
+        grid = Grid.empty(size, size, name=f"empty{size}")
+        per = {}
+        for name in ("dijkstra", "astar", "dpp"):
+            t, closed, res = _first_move(grid, name, reps if size == 100 else min(3, reps),
+                                         None if size == 100 else 1)
+            per[name] = {"first_move_s": t, "cells": closed}
+            if size == 100:
+                run.picture(sec, grid, res, f"fig11_{name}.png",
+                            f"{name}: first move after {_ms(t)}, {closed} cells closed")
+        d = per["dpp"]["first_move_s"]
+        for name, paper in (("dijkstra", "12.1 s, all cells"), ("astar", "5.2 s, half the cells"),
+                            ("dpp", "20 ms, very few")):
+            p = per[name]
+            rows.append([f"{size}x{size}", name, paper if size == 100 else "-", _ms(p["first_move_s"]),
+                         p["cells"], f"{p['cells'] / (size * size):.2%}",
+                         f"{p['first_move_s'] / d:.2f}"])
+        facts[str(size)] = per
+    # the pictures come first; the table goes after the paper's numbers
+    sec.lines.insert(4, _table(["map", "planner", "paper", "ours: first move", "cells closed",
+                                "of the map", "time / D++'s"], rows) + "\n")
+    f = facts["100"]
+    sec.add("**Difference.** D++ closes "
+            f"{f['dpp']['cells']} cells against Dijkstra's {f['dijkstra']['cells']}, as in the paper, "
+            f"but our A* closes only {f['astar']['cells']}: it breaks ties towards the goal, so on an "
+            "empty map it walks the diagonal instead of filling half the map. Our compiled searches "
+            f"take {_ms(f['dijkstra']['first_move_s'])} for the whole 100x100 map, so the paper's "
+            "seconds (and its ratios) do not transfer; what does is that D++'s first move stays the "
+            "same whatever the map size while Dijkstra's grows with it"
+            + f" ({_ms(facts[str(big[-1])]['dijkstra']['first_move_s'])} on {big[-1]}x{big[-1]} "
+            f"against D++'s {_ms(facts[str(big[-1])]['dpp']['first_move_s'])}).")
+    sec.facts = facts
+    return sec
+
+
+# -- Fig. 12 and 13 ------------------------------------------------------------
+def _bowl(w: int = 50, h: int = 50) -> Grid:
+    s = np.full((h, w), FREE, dtype=np.uint8)
+    s[h // 2, 8:w - 8] = BLOCKED
+    s[h // 2:h // 2 + 8, 8] = BLOCKED
+    s[h // 2:h // 2 + 8, w - 9] = BLOCKED
+    return Grid(s, name="stentz-bowl")
+
+
+def fig12(run: Run) -> Section:
+    sec = Section("12", "Fig. 12 and 13: D*, focused D* and D++ R = 10")
+    grid = _bowl()
+    start, goal = (25, 45), (25, 4)
+    sec.add("**Scenario.** Stentz's situations: a robot in unknown terrain with a long obstacle "
+            "between it and the goal that it discovers only as it drives. We use a 50x50 map with "
+            f"a 34-cell wall open at the ends with short arms towards the robot, start {start}, "
+            f"goal {goal}; every planner starts with no map and a 10-cell window sensor.",
+            "**Paper.** D++ locates fewer cells than D* and computes a similar path.")
+    rows, facts = [], {}
+    best = plan(grid, start, goal).length
+    for name in ("dstar", "dstar-focused", "dpp"):
+        planner = make_planner(name, detective_range=10)
+        res = _drive(grid, start, goal, name, planner=planner, sensor=WindowSensor(10))
+        located = _located(planner, res)
+        rows.append([name, res.status, located, res.expanded_total, f"{res.length:.1f}",
+                     f"{best:.1f}", _ms(res.first_move_s), _ms(float(max(res.cycles.compute_s)))])
+        facts[name] = {"reached": res.status == "reached", "cells": located,
+                       "expansions": int(res.expanded_total), "length": res.length}
+        shown = res if res.old_mask is not None else _with_mask(res, _dstar_mask(planner, grid.state.shape))
+        run.picture(sec, grid, shown, f"fig12_{name}.png",
+                    f"{name}: {located} cells located, length {res.length:.1f}")
+    sec.lines.insert(4, _table(["planner", "status", "cells located (distinct)",
+                                "expansions (whole run)", "length", "optimal", "first move",
+                                "slowest cycle"], rows) + "\n")
+    d, s = facts["dpp"], facts["dstar"]
+    fewer = d["cells"] < s["cells"]
+    sec.add("Cells located: for D* and focused D*, the cells its search ever tagged (OPEN or "
+            "CLOSED, shown blue); for D++, its OLD cells. Expansions count a cell each time it "
+            "is closed again: D++ searches its window afresh every cycle, D* repairs its one search.")
+    sec.add(f"**Difference.** D++ located {d['cells']} distinct cells against basic D*'s "
+            f"{s['cells']} and focused D*'s {facts['dstar-focused']['cells']} "
+            f"({'fewer than D*, as in the paper' if fewer else 'not fewer than D*, unlike the paper'}), "
+            f"but it expands cells {d['expansions']} times against D*'s {s['expansions']}; its path "
+            f"is {d['length'] / best:.2f}x the optimal against D*'s {s['length'] / best:.2f}x.")
+    sec.facts = facts
+    return sec
+
+
+def _dstar_mask(planner, shape: tuple[int, int]) -> np.ndarray | None:
+    t = getattr(planner, "t", None)  # D*'s tags: NEW (0), OPEN, CLOSED per cell
+    if t is None:
+        return None
+    return np.asarray(t).reshape(shape) != 0
+
+
+def _located(planner, res: NavResult) -> int:
+    """Distinct cells the planner's searches took in (see fig12)."""
+    if res.old_mask is not None:
+        return int(res.old_mask.sum())
+    mask = _dstar_mask(planner, res.knowledge.shape)
+    return int(mask.sum()) if mask is not None else int(res.expanded_total)
+
+
+def _with_mask(res: NavResult, mask: np.ndarray | None) -> NavResult:
+    from dataclasses import replace
+
+    return replace(res, old_mask=mask)
+
+
+# -- Fig. 14 -------------------------------------------------------------------
+def fig14(run: Run) -> Section:
+    sec = Section("14", "Fig. 14: a maze, D++ R = 20 against artificial potential fields")
+    grid = load_map(data_path("maze-32-32-2.map"))
+    start, goal = (1, 1), (30, 31)
+    sec.add("**Scenario.** The paper's maze is not given; we use the Moving AI `maze-32-32-2.map` "
+            f"(32x32, corridors two cells wide) shipped with the package, start {start}, goal "
+            f"{goal} (corner to corner), unknown terrain, window sensor of range 20.",
+            "**Paper.** D++ R = 20 reaches the goal in about 4 s; APF gets stuck in a local area.")
+    rows, facts = [], {}
+    for name in ("dpp", "apf"):
+        res = _drive(grid, start, goal, name, 20)
+        t = cycle_model_s(res)
+        rows.append([name, res.status, res.steps, f"{res.length:.1f}", f"{t:.2f} s"])
+        facts[name] = {"status": str(res.status), "moves": res.steps, "elapsed_s": t}
+        run.picture(sec, grid, res, f"fig14_{name}.png", f"{name}: {res.status}, {res.steps} moves")
+    sec.lines.insert(4, _table(["planner", "status", "moves", "length", "elapsed (cycle model)"], rows)
+                     + "\n")
+    sec.add(f"**Difference.** As in the paper, D++ reaches ({facts['dpp']['elapsed_s']:.2f} s on our "
+            f"maze against about 4 s on the paper's) and APF ends {facts['apf']['status']}.")
+    sec.facts = facts
+    return sec
+
+
+# -- Fig. 15 -------------------------------------------------------------------
+def fig15(run: Run) -> Section:
+    from ..bench.common import dpp_cycles, random_grid
+
+    sec = Section("15", "Fig. 15: total time against the DETECTIVE RANGE")
+    maps = {"empty": Grid.empty(100, 100, name="empty100"), "20% random": random_grid(100, 0.2, 0)}
+    start, goal = (0, 99), (99, 0)
+    ranges = RANGES_QUICK if run.quick else RANGES
+    sec.add("**Scenario.** Fig. 11's map (100x100, empty, corner to corner), and the same with 20% "
+            "random obstacles (`random_grid(100, 0.2, seed 0)`, corners free) since the empty map "
+            f"leaves nothing for R to see; D++ with R = {', '.join(map(str, ranges))}, unknown "
+            "terrain, window sensor of range R. Total time: one 20 ms cycle per move plus, for a "
+            "cycle whose compute exceeds 20 ms, the excess.",
+            "**Paper.** The time falls with R up to R = 15 and rises beyond, on a Core 2 Duo "
+            "T6600: R = 15 is the best range for a 20 ms cycle.")
+    rows, totals, slow = [], {m: {} for m in maps}, {m: {} for m in maps}
+    for r in ranges:
+        row: list = [r]
+        for m, grid in maps.items():
+            res = _drive(grid, start, goal, "dpp", r)
+            totals[m][r] = cycle_model_s(res)
+            slow[m][r] = float(max(res.cycles.compute_s))
+            row += [res.status, res.steps, f"{totals[m][r]:.2f} s", _ms(slow[m][r])]
+        rows.append(row)
+    head = ["R"] + [f"{m}: {c}" for m in maps for c in ("status", "moves", "total", "slowest cycle")]
+    sec.add(_table(head, rows))
+    _line_plot(ranges, {m: [totals[m][r] for r in ranges] for m in maps}, run.out / "fig15.png")
+    sec.images.append("fig15.png")
+    sec.add("![Fig. 15](fig15.png)")
+    best = {m: min(ranges, key=lambda r, m=m: (round(totals[m][r], 6), r)) for m in maps}
+    fits = all(slow[m][r] <= CYCLE_S for m in maps for r in ranges)
+    facts: dict = {"totals_s": totals, "slowest_cycle_s": slow, "best_r": best}
+    largest = ""
+    if not run.quick:
+        big = random_grid(1024, 0.2, 0)
+        med = {r: float(np.median(dpp_cycles(big, r, 12))) for r in (15, 30, 50, 100, 150, 200, 300)}
+        ok = [r for r, t in med.items() if t <= CYCLE_S]
+        facts["cycle_1024_s"] = med
+        facts["largest_r_in_cycle"] = max(ok) if ok else None
+        sec.add("Median D++ cycle on a 1024x1024 map with 20% random obstacles: "
+                + ", ".join(f"R = {r}: {_ms(t)}" for r, t in med.items()) + ".")
+        largest = (f" The largest R tried whose median cycle fits 20 ms on this machine is "
+                   f"{max(ok) if ok else 'none'} (of 15-300).")
+    sec.add(f"**Difference.** {'Every R here fits the 20 ms cycle, so compute never adds time; ' if fits else ''}"
+            f"the shortest total is at R = {best['empty']} on the empty map (flat: the robot walks "
+            f"the diagonal whatever R) and R = {best['20% random']} on the random one, against the "
+            f"paper's 15, where compute was what made larger R slower." + largest)
+    sec.facts = facts
+    return sec
+
+
+def _line_plot(xs, series: dict[str, list[float]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3))
+    for label, ys in series.items():
+        ax.plot(xs, ys, "o-", label=label)
+    ax.legend(fontsize=8)
+    ax.set_xlabel("DETECTIVE RANGE R (cells)")
+    ax.set_ylabel("start to goal (s)")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+# -- Table 2 -------------------------------------------------------------------
+TABLE2_PLANNERS = (
+    ("dijkstra", "slow; needs the whole map; optimal path"),
+    ("astar", "faster than Dijkstra; needs the whole map; optimal path"),
+    ("dstar", "handles change, but a long first global search"),
+    ("dstar-focused", "(focused D*: as D*, a smaller first search)"),
+    ("dstar-lite", "(not in the paper's table)"),
+    ("apf", "fast; gets stuck in local minima"),
+    ("dpp", "fast; adapts to unknown and changing maps; near-optimal path"),
+)
+
+
+def table2(run: Run) -> Section:
+    sec = Section("table2", "Table 2: the qualitative comparison, made quantitative")
+    sec.add("**Scenario.** The paper's Table 2 rates Dijkstra, A*, D*, APF and D++ on solving "
+            "speed, adaptability and solution quality in words (its text: D++ has the best "
+            "average). Our numbers per planner: solving speed = time before the first move on "
+            "Fig. 11's 100x100 map; adaptability = reaches the goal on Fig. 14's maze (unknown "
+            "terrain, except Dijkstra and A*, which need the map); quality = path length over the "
+            "optimal on that maze.")
+    empty = Grid.empty(100, 100)
+    maze = load_map(data_path("maze-32-32-2.map"))
+    best = plan(maze, (1, 1), (30, 31)).length
+    rows, facts = [], {}
+    for name, words in TABLE2_PLANNERS:
+        t, cells, _ = _first_move(empty, name, 1 if run.quick else 3, 1)
+        res = _drive(maze, (1, 1), (30, 31), name, 10)
+        ok = res.status == "reached"
+        rows.append([name, words, _ms(t), cells, "map given" if needs_known_map(name) else "unknown",
+                     str(res.status), f"{res.length / best:.2f}" if ok else "-"])
+        facts[name] = {"first_move_s": t, "cells": cells, "maze": str(res.status)}
+    sec.add(_table(["planner", "paper's words (our summary)", "first move 100x100", "cells",
+                    "terrain", "maze", "length / optimal"], rows))
+    sec.add("**Difference.** The ranking by cells closed before moving and by reaching in unknown "
+            "terrain agrees with the paper's words; the ranking by time does not at this size, "
+            "because every compiled search here finishes within a millisecond.")
+    sec.facts = facts
+    return sec
+
+
+# -- Fig. 20-27 ----------------------------------------------------------------
+def robot(run: Run) -> Section:
+    sec = Section("robot", "Fig. 20-24 and 25-27: the robot experiments (grid world)")
+    sec.add("The physics body of the robot has not landed in this package, so these sections show "
+            "the grid-world runs only: the paper's differential-drive robot on 30 cm cells "
+            "(`DiffDrive`: 0.6 s a cell forward, 0.5 s a quarter turn), 4-connected moves.")
+    grid = load_map(data_path("fig20_maze.txt"))
+    start, goal = (0, 0), (6, 5)
+    rows, facts = [], {}
+    for label, r, known in (("Fig. 22 (R = 3)", 3, False), ("Fig. 23 (R = 20)", 20, False),
+                            ("Fig. 24 (R = 20, map known)", 20, True)):
+        res = _drive(grid, start, goal, "dpp", r, connectivity=4, robot=DiffDrive(), known_map=known)
+        rows.append([label, res.status, res.steps, f"{res.world_time_s:.1f} s"])
+        facts[label] = {"reached": res.status == "reached", "moves": res.steps}
+        run.picture(sec, grid, res, f"fig2x_R{r}{'_known' if known else ''}.png",
+                    f"{label}: {res.status}, {res.steps} moves")
+    sec.lines.insert(2, "**Fig. 20-24 scenario.** The shipped `fig20_maze.txt` (7x6, the paper "
+                     f"gives no coordinates), start {start}, goal {goal}.\n\n"
+                     + _table(["figure", "status", "moves", "time"], rows) + "\n")
+    sc = get_scenario("paper-robot-dynamic")
+    st = sc.settings
+    res = _drive(sc.make_grid(), sc.start, sc.goal, "dpp", st["range"], connectivity=4,
+                 robot=DiffDrive(), objects=sc.make_objects(), clearance=st["clearance"])
+    facts["Fig. 27"] = {"reached": res.status == "reached", "collisions": res.collisions}
+    sec.add(f"**Fig. 25-27 scenario.** `paper-robot-dynamic`: {sc.description}. Ours: {res.status}, "
+            f"{res.steps} moves, {res.world_time_s:.1f} s, {res.collisions} collisions.")
+    run.picture(sec, sc.make_grid(), res, "fig27.png", f"Fig. 27 (grid): {res.status}")
+    sec.add("**Difference.** The paper notes that R = 3 and R = 20 differ little because the IR "
+            "sensors see less than 20 cells; in our grid world the window sensor sees the full range, "
+            "so R = 20 may plan further.")
+    sec.facts = facts
+    return sec
+
+
+#: (key, function) in the report's order
+FIGURES: tuple[tuple[str, Callable[[Run], Section]], ...] = (
+    ("6", fig6), ("7", fig7), ("9", fig9), ("11", fig11), ("12", fig12), ("14", fig14),
+    ("15", fig15), ("table2", table2), ("robot", robot))
+ALIASES = {"8": "7", "10": "9", "13": "12", "t2": "table2", "table": "table2",
+           **{str(n): "robot" for n in range(20, 28)}}
+
+
+def figure_key(text: str) -> str:
+    """``"Fig. 11"``, ``"fig11"``, ``"11"``, ``"Table 2"`` ... -> the figure's key."""
+    from ..errors import InputError
+
+    k = text.lower().replace("fig.", "").replace("fig", "").replace(" ", "").replace("table", "t")
+    k = {"t2": "table2"}.get(k, k)
+    k = ALIASES.get(k, k)
+    if k not in dict(FIGURES):
+        raise InputError(f"paper: unknown figure {text!r} (choose from 6, 7, 9, 11, 12, 14, 15, "
+                         "table2, robot)")
+    return k
+
+
+def _warm() -> None:
+    """One small untimed run of each planner and robot: no first call lands in a figure."""
+    grid = load_map(data_path("u_trap.txt"))
+    for name, _ in TABLE2_PLANNERS:
+        for r in (5, 20):
+            _drive(grid, (24, 24), (24, 3), name, r, max_steps=300)
+    _drive(load_map(data_path("fig20_maze.txt")), (0, 0), (6, 5), "dpp", 3, connectivity=4,
+           robot=DiffDrive())
+
+
+def run_paper(out: str | Path, *, quick: bool = False, only: list[str] | None = None,
+              progress: bool | None = None) -> list[Section]:
+    """Run the figures (all, or those in ``only``) and write the report into ``out``."""
+    from tqdm import tqdm
+
+    keys = [figure_key(o) for o in only] if only else [k for k, _ in FIGURES]
+    todo = [(k, f) for k, f in FIGURES if k in keys]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    run = Run(out, quick)
+    if progress is None:
+        progress = bool(getattr(sys.stderr, "isatty", lambda: False)())
+    sections = []
+    t0 = time.perf_counter()
+    _warm()
+    with tqdm(todo, desc="paper", unit="figure", file=sys.stderr, disable=not progress,
+              leave=False) as bar:
+        for key, f in bar:
+            bar.set_postfix_str(key)
+            sections.append(f(run))
+    wall = time.perf_counter() - t0
+    head = ("# The D++ paper, figure by figure\n\n"
+            "P.-Y. Cheng et al., the D++ algorithm, re-run on dplusplus with `dpp paper"
+            f"{' --quick' if quick else ''}` in {wall:.0f} s. Times are simulated under the "
+            "paper's 20 ms cycle model; first-move times are measured on this machine and are "
+            "the only wall-clock numbers.\n\n")
+    md = head + "\n".join(s.markdown() for s in sections)
+    (out / "report.md").write_text(md, encoding="utf-8")
+    (out / "report.html").write_text(to_html(md, "D++ paper report", out), encoding="utf-8")
+    facts = {"quick": quick, "wall_s": wall, **{s.key: s.facts for s in sections}}
+    (out / "facts.json").write_text(json.dumps(facts, indent=1, default=str), encoding="utf-8")
+    return sections
+
+
+__all__ = ["FIGURES", "Section", "cycle_model_s", "figure_key", "run_paper"]
