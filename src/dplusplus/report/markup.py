@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import base64
 import html
+import importlib
 import re
 from pathlib import Path
 
@@ -88,8 +89,8 @@ def _embed(body: str, base: Path) -> str:
 
 def to_html(md: str, title: str, base: Path) -> str:
     """A whole HTML page for ``md``, its images (relative to ``base``) embedded."""
-    try:
-        import markdown  # optional: renders more of Markdown than simple_html
+    try:  # optional: renders more of Markdown than simple_html (imported by name: no stubs needed)
+        markdown = importlib.import_module("markdown")
     except ImportError:
         body = simple_html(md)
     else:

@@ -43,6 +43,8 @@ BIG_SIZES_QUICK = (300,)
 #: Fig. 15's ranges
 RANGES = tuple(range(1, 21))
 RANGES_QUICK = (1, 5, 10, 15, 20)
+#: ranges whose cycle time is measured on a big map (full run): the largest that fits 20 ms
+CYCLE_RANGES = (15, 50, 100, 200, 300, 500, 700, 1000)
 
 
 @dataclass
@@ -100,6 +102,14 @@ def _table(head: list[str], rows: list[list]) -> str:
     return "\n".join(out)
 
 
+def _optimal(grid: Grid, start, goal) -> float:
+    """The known-map shortest length (every figure's map is solvable)."""
+    length = plan(grid, start, goal).length
+    if length is None:
+        raise RuntimeError(f"{grid.name}: no path from {start} to {goal}")
+    return length
+
+
 def _drive(grid: Grid, start, goal, name: str, r: int = 10, **kw) -> NavResult:
     planner = kw.pop("planner", None) or make_planner(name, detective_range=r,
                                                       connectivity=kw.pop("connectivity", 8))
@@ -115,7 +125,8 @@ def fig6(run: Run) -> Section:
     grid = Grid(s, name="fig6")
     start, goal = (1, 5), (5, 1)
     sim = Simulator(grid, start, goal, make_planner("dpp", detective_range=1))
-    frames = [(sim.here, np.zeros(s.shape, bool), None)]
+    frames: list[tuple[tuple[int, int], np.ndarray, tuple[int, int] | None]] = [
+        (sim.here, np.zeros(s.shape, bool), None)]
     while sim.step():
         old = sim.planner.old_mask
         frames.append((sim.here, np.zeros(s.shape, bool) if old is None else old.copy(),
@@ -180,7 +191,7 @@ def fig7(run: Run) -> Section:
             "terrain, window sensor of the planner's range, 20 ms cycle.",
             "**Paper.** R = 5: about 4 s start to goal; R = 20: about 3 s and a shorter path.")
     rows, facts = [], {}
-    best = plan(grid, start, goal).length
+    best = _optimal(grid, start, goal)
     for r in (5, 20):
         res = _drive(grid, start, goal, "dpp", r)
         t = cycle_model_s(res)
@@ -238,11 +249,14 @@ def fig9(run: Run) -> Section:
 # -- Fig. 11 -------------------------------------------------------------------
 def _first_move(grid: Grid, name: str, repeats: int, max_steps: int | None) -> tuple[float, int, NavResult]:
     start, goal = (0, grid.height - 1), (grid.width - 1, 0)
-    times, res = [], None
+    times: list[float] = []
+    res = None
     for _ in range(repeats):
         res = _drive(grid, start, goal, name, 10, sensor=WindowSensor(10), max_steps=max_steps)
+        if res.first_move_s is None:  # every planner here decides at least once
+            raise RuntimeError(f"{name} made no first move on {grid.name}")
         times.append(res.first_move_s)
-    assert res is not None and res.first_move_s is not None
+    assert res is not None
     return float(np.median(times)), int(res.cycles.closed[0]), res
 
 
@@ -314,7 +328,7 @@ def fig12(run: Run) -> Section:
             f"goal {goal}; every planner starts with no map and a 10-cell window sensor.",
             "**Paper.** D++ locates fewer cells than D* and computes a similar path.")
     rows, facts = [], {}
-    best = plan(grid, start, goal).length
+    best = _optimal(grid, start, goal)
     for name in ("dstar", "dstar-focused", "dpp"):
         planner = make_planner(name, detective_range=10)
         res = _drive(grid, start, goal, name, planner=planner, sensor=WindowSensor(10))
@@ -403,13 +417,17 @@ def fig15(run: Run) -> Section:
             "cycle whose compute exceeds 20 ms, the excess.",
             "**Paper.** The time falls with R up to R = 15 and rises beyond, on a Core 2 Duo "
             "T6600: R = 15 is the best range for a 20 ms cycle.")
-    rows, totals, slow = [], {m: {} for m in maps}, {m: {} for m in maps}
+    rows: list[list] = []
+    totals: dict[str, dict[int, float]] = {m: {} for m in maps}
+    slow: dict[str, dict[int, float]] = {m: {} for m in maps}
+    statuses: dict[str, dict[int, str]] = {m: {} for m in maps}
     for r in ranges:
         row: list = [r]
         for m, grid in maps.items():
             res = _drive(grid, start, goal, "dpp", r)
             totals[m][r] = cycle_model_s(res)
             slow[m][r] = float(max(res.cycles.compute_s))
+            statuses[m][r] = str(res.status)
             row += [res.status, res.steps, f"{totals[m][r]:.2f} s", _ms(slow[m][r])]
         rows.append(row)
     head = ["R"] + [f"{m}: {c}" for m in maps for c in ("status", "moves", "total", "slowest cycle")]
@@ -417,20 +435,21 @@ def fig15(run: Run) -> Section:
     _line_plot(ranges, {m: [totals[m][r] for r in ranges] for m in maps}, run.out / "fig15.png")
     sec.images.append("fig15.png")
     sec.add("![Fig. 15](fig15.png)")
-    best = {m: min(ranges, key=lambda r, m=m: (round(totals[m][r], 6), r)) for m in maps}
+    best = {m: min(ranges, key=lambda r: (round(t[r], 6), r)) for m, t in totals.items()}
     fits = all(slow[m][r] <= CYCLE_S for m in maps for r in ranges)
-    facts: dict = {"totals_s": totals, "slowest_cycle_s": slow, "best_r": best}
+    facts: dict = {"totals_s": totals, "slowest_cycle_s": slow, "best_r": best,
+                   "status": statuses}
     largest = ""
     if not run.quick:
-        big = random_grid(1024, 0.2, 0)
-        med = {r: float(np.median(dpp_cycles(big, r, 12))) for r in (15, 30, 50, 100, 150, 200, 300)}
+        big = random_grid(2048, 0.2, 0)
+        med = {r: float(np.median(dpp_cycles(big, r, 12))) for r in CYCLE_RANGES}
         ok = [r for r, t in med.items() if t <= CYCLE_S]
         facts["cycle_1024_s"] = med
         facts["largest_r_in_cycle"] = max(ok) if ok else None
-        sec.add("Median D++ cycle on a 1024x1024 map with 20% random obstacles: "
+        sec.add("Median D++ cycle on a 2048x2048 map with 20% random obstacles: "
                 + ", ".join(f"R = {r}: {_ms(t)}" for r, t in med.items()) + ".")
         largest = (f" The largest R tried whose median cycle fits 20 ms on this machine is "
-                   f"{max(ok) if ok else 'none'} (of 15-300).")
+                   f"{max(ok) if ok else 'none'} (of {CYCLE_RANGES[0]}-{CYCLE_RANGES[-1]}).")
     sec.add(f"**Difference.** {'Every R here fits the 20 ms cycle, so compute never adds time; ' if fits else ''}"
             f"the shortest total is at R = {best['empty']} on the empty map (flat: the robot walks "
             f"the diagonal whatever R) and R = {best['20% random']} on the random one, against the "
@@ -479,7 +498,7 @@ def table2(run: Run) -> Section:
             "optimal on that maze.")
     empty = Grid.empty(100, 100)
     maze = load_map(data_path("maze-32-32-2.map"))
-    best = plan(maze, (1, 1), (30, 31)).length
+    best = _optimal(maze, (1, 1), (30, 31))
     rows, facts = [], {}
     for name, words in TABLE2_PLANNERS:
         t, cells, _ = _first_move(empty, name, 1 if run.quick else 3, 1)

@@ -1,0 +1,100 @@
+"""``dpp paper --quick``: the report's structure and the paper's facts that hold on any machine."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+from dplusplus.cli import main
+from dplusplus.errors import InputError
+from dplusplus.report.markup import simple_html
+from dplusplus.report.paper import FIGURES, figure_key
+
+HEADINGS = ("Fig. 6", "Fig. 7 and 8", "Fig. 9 and 10", "Fig. 11", "Fig. 12 and 13", "Fig. 14",
+            "Fig. 15", "Table 2", "Fig. 20-24 and 25-27")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    assert main(["paper", "--quick", "--out", str(out)]) == 0
+    return out, (out / "report.md").read_text(encoding="utf-8"), json.loads(
+        (out / "facts.json").read_text(encoding="utf-8"))
+
+
+def test_report_has_every_section_and_its_images(report):
+    out, md, _ = report
+    heads = re.findall(r"^## (.*)$", md, flags=re.MULTILINE)
+    assert len(heads) == len(FIGURES)
+    for name, head in zip(HEADINGS, heads):
+        assert head.startswith(name + ":")
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert len(images) >= len(FIGURES)
+    for img in images:
+        assert (out / img).stat().st_size > 1000, img
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert html.count("<h2>") == len(FIGURES)
+    assert html.count('src="data:image/png;base64,') == len(images)  # self-contained
+
+
+def test_fig11_dpp_first_move_closes_few_cells_whatever_the_map_size(report):
+    f = report[2]["11"]
+    small, big = f["100"], f["300"]
+    assert small["dpp"]["cells"] * 10 < small["dijkstra"]["cells"]
+    assert small["dijkstra"]["cells"] == 100 * 100
+    # D++'s first search is bounded by its window; A*'s and Dijkstra's grow with the map
+    assert big["dpp"]["cells"] == small["dpp"]["cells"] <= 21 * 21
+    assert big["dpp"]["cells"] < big["astar"]["cells"] < big["dijkstra"]["cells"]
+    for size in (small, big):
+        assert all(size[p]["first_move_s"] > 0 for p in ("dijkstra", "astar", "dpp"))
+
+
+def test_dpp_reaches_in_every_figure(report):
+    facts = report[2]
+    assert facts["6"]["reached"]
+    assert facts["7"]["R5"]["reached"] and facts["7"]["R20"]["reached"]
+    assert facts["7"]["R20"]["length"] <= facts["7"]["R5"]["length"]
+    assert facts["9"]["reached"] == facts["9"]["seeds"] >= 5
+    assert facts["12"]["dpp"]["reached"]
+    assert facts["14"]["dpp"]["status"] == "reached"
+    runs = [s for by_r in facts["15"]["status"].values() for s in by_r.values()]
+    assert len(runs) >= 10 and set(runs) == {"reached"}
+    assert facts["table2"]["dpp"]["maze"] == "reached"
+    assert all(v["reached"] for v in facts["robot"].values())
+
+
+def test_fig14_apf_is_stuck_in_the_maze(report):
+    assert report[2]["14"]["apf"]["status"] == "stuck"
+    assert report[2]["table2"]["apf"]["maze"] == "stuck"
+
+
+def test_fig10_no_collisions_over_the_seeds(report):
+    assert report[2]["9"]["collisions"] == 0
+    assert report[2]["robot"]["Fig. 27"]["collisions"] == 0
+
+
+def test_only_runs_the_figures_asked_for(tmp_path):
+    assert main(["paper", "--quick", "--out", str(tmp_path), "--only", "Fig. 14", "--only", "6"]) == 0
+    heads = re.findall(r"^## (Fig\. \d+)", (tmp_path / "report.md").read_text(), flags=re.MULTILINE)
+    assert heads == ["Fig. 6", "Fig. 14"]
+
+
+def test_figure_names(capsys):
+    assert figure_key("Fig. 8") == "7"
+    assert figure_key("Table 2") == "table2"
+    assert figure_key("fig25") == "robot"
+    with pytest.raises(InputError):
+        figure_key("Fig. 99")
+    assert main(["paper", "--only", "99", "--out", "unused"]) == 2
+    assert "unknown figure" in capsys.readouterr().err
+
+
+def test_simple_html_renders_the_report_subset():
+    html = simple_html("# T\n\ntext with `code` and **bold**\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\n"
+                       "- one\n- two\n\n![pic](x.png)\n")
+    assert "<h1>T</h1>" in html and "<code>code</code>" in html and "<strong>bold</strong>" in html
+    assert "<th>a</th>" in html and "<td>2</td>" in html
+    assert "<li>one</li><li>two</li>" in html
+    assert '<img alt="pic" src="x.png">' in html
