@@ -139,8 +139,8 @@ def fig6(run: Run) -> Section:
             "the one nearest the goal as the waypoint, and moves there; with R = 1 the waypoint is "
             "the next cell, as in greedy best-first search.",
             f"**Ours.** {res.status} in {res.steps} moves, length {res.length:.2f}; each panel below "
-            "is one loop: the window (outline), OLD cells (blue), the waypoint (orange), the robot "
-            "(blue dot), the goal (star).")
+            "is one loop: the window it searched (green outline), OLD cells (blue), the waypoint "
+            "(orange), the path so far (red), the robot after the move (blue dot), the goal (star).")
     name = "fig6_strip.png"
     _strip(grid, frames, goal, run.out / name)
     sec.images.append(name)
@@ -165,7 +165,11 @@ def _strip(grid: Grid, frames, goal, path: Path) -> None:
         img[old] = (0.72, 0.85, 1.0)
         img[grid.state == BLOCKED] = (0.15, 0.15, 0.15)
         ax.imshow(img, interpolation="nearest")
-        ax.add_patch(Rectangle((here[0] - 1.5, here[1] - 1.5), 3, 3, fill=False, ec="green", lw=1.2))
+        seen = frames[max(k - 1, 0)][0]  # the loop searched the window around where it started
+        ax.add_patch(Rectangle((seen[0] - 1.5, seen[1] - 1.5), 3, 3, fill=False, ec="green", lw=1.2))
+        if k:
+            trail = np.array([f[0] for f in frames[:k + 1]])
+            ax.plot(trail[:, 0], trail[:, 1], "-", color="crimson", lw=1.2)
         if wp is not None:
             ax.plot(*wp, "s", color="orange", ms=7)
         ax.plot(*here, "o", color="blue", ms=6)
