@@ -96,6 +96,10 @@ def _ms(s: float | None) -> str:
     return "-" if s is None else (f"{s * 1e3:.2f} ms" if s < 1 else f"{s:.2f} s")
 
 
+def _ratio(x: float | None) -> str:
+    return "-" if x is None else f"{x:.2f}x"
+
+
 def _table(head: list[str], rows: list[list]) -> str:
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
@@ -145,9 +149,17 @@ def fig6(run: Run) -> Section:
     _strip(grid, frames, goal, run.out / name)
     sec.images.append(name)
     sec.add(f"![Fig. 6 strip]({name})")
-    sec.add("**Difference.** Same behaviour: with R = 1 every waypoint is a neighbour of the "
-            "robot, and the wall makes it step round greedily.")
-    sec.facts = {"reached": res.status == "reached", "moves": res.steps}
+    widened = [k + 1 for k, r in enumerate(res.cycles.range_used) if r > 1]
+    moved = [tuple(c) for c in res.trajectory[1:].tolist()]
+    short = [k + 1 for k, (w, m) in enumerate(zip(res.cycles.waypoint, moved)) if w != m]
+    sec.add("**Difference.** Same behaviour: with R = 1 the waypoint is a neighbour of the robot "
+            "and the robot steps round the wall greedily"
+            + (f"; in loop {', '.join(map(str, short))} the waypoint is diagonal past the wall's "
+               "corner, and since moves do not cut corners the robot takes the first of the two "
+               "moves to it" if short else "")
+            + (f"; in loop {', '.join(map(str, widened))} the window held no NEW cell, so D++ "
+               "widened its range (the paper's Fig. 5 rule)" if widened else "") + ".")
+    sec.facts = {"reached": res.status == "reached", "moves": res.steps, "widened_loops": widened}
     return sec
 
 
@@ -308,7 +320,9 @@ def fig11(run: Run) -> Section:
             "seconds (and its ratios) do not transfer; what does is that D++'s first move stays the "
             "same whatever the map size while Dijkstra's grows with it"
             + f" ({_ms(facts[str(big[-1])]['dijkstra']['first_move_s'])} on {big[-1]}x{big[-1]} "
-            f"against D++'s {_ms(facts[str(big[-1])]['dpp']['first_move_s'])}).")
+            f"against D++'s {_ms(facts[str(big[-1])]['dpp']['first_move_s'])}). The paper's ratios "
+            "at 100x100 appear here only on bigger maps; A*'s first move grows with the map even "
+            "though it closes few cells, because its reset and search arrays are map-sized.")
     sec.facts = facts
     return sec
 
@@ -503,19 +517,26 @@ def table2(run: Run) -> Section:
     empty = Grid.empty(100, 100)
     maze = load_map(data_path("maze-32-32-2.map"))
     best = _optimal(maze, (1, 1), (30, 31))
-    rows, facts = [], {}
+    rows: list[list] = []
+    facts: dict[str, dict] = {}
     for name, words in TABLE2_PLANNERS:
         t, cells, _ = _first_move(empty, name, 1 if run.quick else 3, 1)
         res = _drive(maze, (1, 1), (30, 31), name, 10)
         ok = res.status == "reached"
         rows.append([name, words, _ms(t), cells, "map given" if needs_known_map(name) else "unknown",
                      str(res.status), f"{res.length / best:.2f}" if ok else "-"])
-        facts[name] = {"first_move_s": t, "cells": cells, "maze": str(res.status)}
+        facts[name] = {"first_move_s": t, "cells": cells, "maze": str(res.status),
+                       "length_ratio": res.length / best if ok else None}
     sec.add(_table(["planner", "paper's words (our summary)", "first move 100x100", "cells",
                     "terrain", "maze", "length / optimal"], rows))
-    sec.add("**Difference.** The ranking by cells closed before moving and by reaching in unknown "
-            "terrain agrees with the paper's words; the ranking by time does not at this size, "
-            "because every compiled search here finishes within a millisecond.")
+    d, ds = facts["dpp"], facts["dstar"]
+    sec.add("**Difference.** On adaptability and quality our numbers agree with the paper's words: "
+            f"D++ reaches the maze in unknown terrain where APF ends {facts['apf']['maze']}, with a "
+            f"path {_ratio(d['length_ratio'])} the optimal against D*'s "
+            f"{_ratio(ds['length_ratio'])}. On solving speed they do not at this size: every "
+            "compiled search here finishes within a millisecond on 100x100, and on an empty map A* "
+            "and focused D* close as few cells as D++ (ties broken towards the goal); the gap the "
+            "paper saw appears on bigger maps (Fig. 11).")
     sec.facts = facts
     return sec
 
@@ -547,9 +568,11 @@ def robot(run: Run) -> Section:
     sec.add(f"**Fig. 25-27 scenario.** `paper-robot-dynamic`: {sc.description}. Ours: {res.status}, "
             f"{res.steps} moves, {res.world_time_s:.1f} s, {res.collisions} collisions.")
     run.picture(sec, sc.make_grid(), res, "fig27.png", f"Fig. 27 (grid): {res.status}")
-    sec.add("**Difference.** The paper notes that R = 3 and R = 20 differ little because the IR "
-            "sensors see less than 20 cells; in our grid world the window sensor sees the full range, "
-            "so R = 20 may plan further.")
+    m3, m20 = facts["Fig. 22 (R = 3)"]["moves"], facts["Fig. 23 (R = 20)"]["moves"]
+    sec.add("**Difference.** The paper finds R = 3 and R = 20 differ little because its IR sensors "
+            "see less than 20 cells; our window sensor sees the whole range, yet "
+            + (f"here too both take {m3} moves: the 7x6 maze is smaller than either window."
+               if m3 == m20 else f"R = 3 takes {m3} moves and R = 20 {m20}."))
     sec.facts = facts
     return sec
 
