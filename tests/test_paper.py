@@ -9,7 +9,7 @@ import pytest
 
 from dplusplus.cli import main
 from dplusplus.errors import InputError
-from dplusplus.report.markup import simple_html
+from dplusplus.report.markup import to_html
 from dplusplus.report.paper import FIGURES, figure_key
 
 HEADINGS = ("Fig. 6", "Fig. 7 and 8", "Fig. 9 and 10", "Fig. 11", "Fig. 12 and 13", "Fig. 14",
@@ -91,10 +91,13 @@ def test_figure_names(capsys):
     assert "unknown figure" in capsys.readouterr().err
 
 
-def test_simple_html_renders_the_report_subset():
-    html = simple_html("# T\n\ntext with `code` and **bold**\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\n"
-                       "- one\n- two\n\n![pic](x.png)\n")
-    assert "<h1>T</h1>" in html and "<code>code</code>" in html and "<strong>bold</strong>" in html
-    assert "<th>a</th>" in html and "<td>2</td>" in html
-    assert "<li>one</li><li>two</li>" in html
-    assert '<img alt="pic" src="x.png">' in html
+def test_html_page_renders_tables_and_embeds_images(tmp_path):
+    from PIL import Image
+
+    Image.new("RGB", (2, 2)).save(tmp_path / "x.png")
+    page = to_html("# T\n\ntext with `code` and **bold**\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\n"
+                   "- one\n- two\n\n![pic](x.png)\n", "title", tmp_path)
+    assert "<h1>T</h1>" in page and "<code>code</code>" in page and "<strong>bold</strong>" in page
+    assert "<th>a</th>" in page and "<td>2</td>" in page
+    assert "<li>one</li>" in page and "<li>two</li>" in page
+    assert 'src="data:image/png;base64,' in page and 'src="x.png"' not in page
