@@ -213,3 +213,14 @@ class PlannerBase:
     def old_mask(self) -> np.ndarray | None:
         """``None``: the planner keeps no map of visited cells."""
         return None
+
+
+def check_decide_call(knowledge: np.ndarray, robot: Cell, shape: tuple[int, int]) -> None:
+    """Raise ``ValueError`` unless ``knowledge`` is the ``shape`` the planner was reset for
+    and ``robot`` is on it (kernels that index without bounds checks call this first)."""
+    h, w = knowledge.shape
+    if (h, w) != shape:
+        raise ValueError(f"knowledge is {w}x{h}, but the planner was reset for "
+                         f"{shape[1]}x{shape[0]}")
+    if not (0 <= robot[0] < w and 0 <= robot[1] < h):
+        raise ValueError(f"robot cell ({robot[0]}, {robot[1]}) is outside the {w}x{h} map")

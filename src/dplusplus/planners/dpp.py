@@ -49,7 +49,7 @@ from numba import njit
 
 from ..errors import InputError
 from ..world.grid import UNKNOWN
-from .base import Cell, Decision, PlannerBase
+from .base import Cell, Decision, PlannerBase, check_decide_call
 from .codes import MOVE, NEED_CAPACITY, UNREACHABLE, to_status
 from .follow import PathFollower
 from .kernel import MODE_DIJKSTRA, SearchArrays, Workspace, build_codes, grid_search, next_gen, trace_path
@@ -356,11 +356,7 @@ class DPlusPlus(PlannerBase):
         h, w = knowledge.shape
         # The kernels index without bounds checks (and tile_index unsigned), so
         # a bad call must stop here, not write outside the status map.
-        if (h, w) != self._shape:
-            raise ValueError(f"knowledge is {w}x{h}, but the planner was reset for "
-                             f"{self._shape[1]}x{self._shape[0]}")
-        if not (0 <= robot[0] < w and 0 <= robot[1] < h):
-            raise ValueError(f"robot cell ({robot[0]}, {robot[1]}) is outside the {w}x{h} map")
+        check_decide_call(knowledge, robot, self._shape)
         following = self._follow_goal_path(knowledge, robot)
         if following is not None:
             return following

@@ -65,7 +65,7 @@ from numba import njit
 
 from ..errors import InputError
 from ..world.moves import DX, DY, SQRT2, can_step, octile
-from .base import Cell, Decision, PlannerBase, Status
+from .base import Cell, Decision, PlannerBase, Status, check_decide_call
 from .codes import MOVE, UNREACHABLE
 from .dpp import TILE, TILE_BITS, TILE_MASK
 from .follow import PathFollower
@@ -518,12 +518,8 @@ class DPlusPlusM(PlannerBase):
 
     def decide(self, knowledge: np.ndarray, robot: Cell,
                changed: np.ndarray | None = None) -> Decision:
-        h, w = knowledge.shape
-        if (h, w) != self._shape:
-            raise ValueError(f"knowledge is {w}x{h}, but the planner was reset for "
-                             f"{self._shape[1]}x{self._shape[0]}")
-        if not (0 <= robot[0] < w and 0 <= robot[1] < h):
-            raise ValueError(f"robot cell ({robot[0]}, {robot[1]}) is outside the {w}x{h} map")
+        w = knowledge.shape[1]
+        check_decide_call(knowledge, robot, self._shape)
         self._cycles += 1
         diag = self.connectivity == 8
         # the flood fill carried over between cycles (see the module docstring)
