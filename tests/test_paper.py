@@ -10,10 +10,10 @@ import pytest
 from dplusplus.cli import main
 from dplusplus.errors import InputError
 from dplusplus.report.markup import to_html
-from dplusplus.report.paper import FIGURES, figure_key
+from dplusplus.report.paper import FIGURES, Run, beyond, figure_key
 
 HEADINGS = ("Fig. 6", "Fig. 7 and 8", "Fig. 9 and 10", "Fig. 11", "Fig. 12 and 13", "Fig. 14",
-            "Fig. 15", "Table 2", "Fig. 20-24 and 25-27")
+            "Fig. 15", "Table 2", "Fig. 20-24 and 25-27", "Beyond the paper")
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +73,27 @@ def test_fig14_apf_is_stuck_in_the_maze(report):
 def test_fig10_no_collisions_over_the_seeds(report):
     assert report[2]["9"]["collisions"] == 0
     assert report[2]["robot"]["Fig. 27"]["collisions"] == 0
+
+
+def test_beyond_the_paper_shows_the_moving_ai_table(report):
+    _, md, facts = report
+    sec = md.split("## Beyond the paper:")[1]
+    assert "| planner | reached | length / optimal (median)" in sec
+    labels = ("dpp R=5", "dpp R=10", "dpp R=15", "dpp R=20", "dpp R=50", "dstar-lite",
+              "lss-lrta k=441", "rtaa k=441", "astar-replan")
+    for label in labels:
+        assert f"| {label} | " in sec, label
+    b = facts["beyond"]
+    assert b["available"] and b["commit"]
+    assert b["commit"] in sec
+    d = b["planners"]["dpp R=10"]
+    assert 0 < d["reached"] <= d["runs"] and d["length_ratio_median"] >= 1.0
+
+
+def test_beyond_the_paper_says_so_without_the_docs(tmp_path):
+    sec = beyond(Run(tmp_path, True), docs=tmp_path / "none")
+    assert sec.facts == {"available": False}
+    assert "Not available" in sec.markdown()
 
 
 def test_only_runs_the_figures_asked_for(tmp_path):

@@ -577,10 +577,96 @@ def robot(run: Run) -> Section:
     return sec
 
 
+# -- Beyond the paper ------------------------------------------------------------
+#: the repository's docs folder (absent from an installed package)
+DOCS = Path(__file__).resolve().parents[3] / "docs"
+
+
+def _bench_commit(docs: Path, suite: str) -> str | None:
+    """The commit docs/benchmarks.md gives for ``suite``'s committed results."""
+    import re
+
+    try:
+        text = (docs / "benchmarks.md").read_text(encoding="utf-8")
+    except OSError:
+        return None
+    m = re.search(rf"^\| `{suite}` \([^|]*\| ([0-9a-f]{{7,40}}) \|", text, flags=re.MULTILINE)
+    return m.group(1) if m else None
+
+
+def _unknown_rows(path: Path) -> dict[str, list[dict[str, str]]]:
+    """The ``unknown`` suite's csv rows per planner label ("dpp R=10", "rtaa k=441", ...)."""
+    import csv
+
+    runs: dict[str, list[dict[str, str]]] = {}
+    with path.open(newline="", encoding="utf-8") as f:
+        for r in csv.DictReader(f):
+            label = r["planner"] + (f" R={r['detective_range']}" if r["planner"] == "dpp" else "")
+            label += f" k={r['lookahead']}" if r.get("lookahead") else ""
+            runs.setdefault(label, []).append(r)
+    return runs
+
+
+def beyond(run: Run, docs: Path | None = None) -> Section:
+    sec = Section("beyond", "Beyond the paper: the Moving AI evaluation")
+    docs = DOCS if docs is None else docs
+    path = docs / "results" / "bench" / "unknown.csv"
+    sec.add("**Scenario.** Where D++ stands on real benchmark maps: the committed run of "
+            "`dpp bench unknown` (96 Moving AI problems on 8 maps, unknown terrain; every planner "
+            "sees a window of half-width 10, D++ at R uses S = R). This section reads that run's "
+            "file, it runs nothing; the paper has no such evaluation.")
+    if not path.is_file():
+        sec.add(f"**Ours.** Not available: `{path.name}` is not here (an installed package ships "
+                "no docs folder); run `dpp bench unknown` or read docs/benchmarks.md in the "
+                "repository.")
+        sec.facts = {"available": False}
+        return sec
+    commit = _bench_commit(docs, "unknown")
+    rows: list[list] = []
+    facts: dict = {"available": True, "commit": commit, "planners": {}}
+    for label, runs in _unknown_rows(path).items():
+        ok = [r for r in runs if r["status"] == "reached"]
+        ratios = [float(r["length_ratio"]) for r in ok]
+        first = [float(r["first_move_s"]) for r in runs if r["first_move_s"]]
+        worst = max((float(r["cycle_max_s"]) for r in runs if r["cycle_max_s"]), default=None)
+        med = float(np.median(ratios)) if ratios else None
+        mean = float(np.mean(ratios)) if ratios else None
+        fm = float(np.median(first)) if first else None
+        rows.append([label, f"{len(ok)}/{len(runs)}", "-" if med is None else f"{med:.3f}",
+                     "-" if mean is None else f"{mean:.3f}",
+                     "-" if fm is None else f"{fm * 1e3:.3f} ms", _ms(worst)])
+        facts["planners"][label] = {"reached": len(ok), "runs": len(runs), "length_ratio_median": med,
+                                    "length_ratio_mean": mean, "first_move_s": fm,
+                                    "worst_cycle_s": worst}
+    sec.add(f"**Ours** (`docs/results/bench/unknown.csv`, of commit {commit or 'unknown'} as "
+            "docs/benchmarks.md gives it). Lengths over reached runs; first move the median over "
+            "runs, worst cycle the slowest single decision of any run, both on that machine.",
+            _table(["planner", "reached", "length / optimal (median)", "length / optimal (mean)",
+                    "first move (median)", "worst cycle"], rows))
+    p = facts["planners"]
+    d, over = p.get("dpp R=10"), [k for k, v in p.items() if (v["worst_cycle_s"] or 0) > CYCLE_S]
+    if d is not None:
+        others = [v["length_ratio_median"] for k, v in p.items()
+                  if not k.startswith("dpp") and v["length_ratio_median"] is not None]
+        sec.add(f"**Difference.** With the same window D++ R = 10 reaches "
+                f"{d['reached']}/{d['runs']}, but its paths are longer (median "
+                f"{d['length_ratio_median']:.3f} of the optimal against "
+                f"{min(others):.3f} to {max(others):.3f} for the others"
+                "); a wider range shortens them (R = 50, which sees a 101x101 window, drives "
+                "the shortest), and the means, well above the medians, show D++'s long tail in "
+                "dead ends. Its first move stays well inside the paper's "
+                "20 ms cycle; "
+                + (f"the slowest single cycle exceeds 20 ms for {', '.join(over)}."
+                   if over else "no planner's slowest cycle exceeds 20 ms.")
+                + " Every planner and map: docs/results/bench/unknown.md.")
+    sec.facts = facts
+    return sec
+
+
 #: (key, function) in the report's order
 FIGURES: tuple[tuple[str, Callable[[Run], Section]], ...] = (
     ("6", fig6), ("7", fig7), ("9", fig9), ("11", fig11), ("12", fig12), ("14", fig14),
-    ("15", fig15), ("table2", table2), ("robot", robot))
+    ("15", fig15), ("table2", table2), ("robot", robot), ("beyond", beyond))
 ALIASES = {"8": "7", "10": "9", "13": "12", "t2": "table2", "table": "table2",
            **{str(n): "robot" for n in range(20, 28)}}
 
@@ -594,7 +680,7 @@ def figure_key(text: str) -> str:
     k = ALIASES.get(k, k)
     if k not in dict(FIGURES):
         raise InputError(f"paper: unknown figure {text!r} (choose from 6, 7, 9, 11, 12, 14, 15, "
-                         "table2, robot)")
+                         "table2, robot, beyond)")
     return k
 
 
