@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 
+import numpy as np
 import pytest
 
 from dplusplus.cli import main
@@ -73,6 +74,26 @@ def test_fig14_apf_is_stuck_in_the_maze(report):
 def test_fig10_no_collisions_over_the_seeds(report):
     assert report[2]["9"]["collisions"] == 0
     assert report[2]["robot"]["Fig. 27"]["collisions"] == 0
+    out, md, _ = report
+    assert "![Fig. 10](fig10.png)" in md.split("## Fig. 9 and 10:")[1].split("\n## ")[0]
+    assert (out / "fig10.png").stat().st_size > 1000
+
+
+def test_fig10_recording_run_is_navigates_run():
+    from dplusplus.report.paper import _drive, _drive_recording
+    from dplusplus.simulation.scenarios import get_scenario
+
+    sc = get_scenario("paper-dynamic")
+    grid, st = sc.make_grid(), sc.settings
+    kw = {"clearance": st["clearance"], "cycle_s": st["cycle_ms"] / 1e3}
+    res, trails, sizes = _drive_recording(grid, sc.start, sc.goal, st["range"], sc.make_objects(),
+                                          seed=1, **kw)
+    ref = _drive(grid, sc.start, sc.goal, "dpp", st["range"], objects=sc.make_objects(), seed=1, **kw)
+    assert (res.trajectory == ref.trajectory).all() and res.world_time_s == ref.world_time_s
+    assert trails.shape == (len(res.cycles.compute_s) + 1, len(sizes), 2)  # time 0, then each cycle
+    assert [tuple(c) for c in trails[0]] == [ob.position for ob in sc.make_objects()]
+    steps = np.abs(np.diff(trails, axis=0)).sum(axis=2)
+    assert steps.max() <= 1 and steps.sum() > 0  # one cell at a time, and they do move
 
 
 def test_beyond_the_paper_shows_the_moving_ai_table(report):

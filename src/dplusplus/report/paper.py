@@ -238,11 +238,14 @@ def fig9(run: Run) -> Section:
             f"goal {sc.goal} (opposite corners, so the robot must cross the cluster). Seeds 0 to "
             f"{seeds - 1} of the objects' random walks.",
             "**Paper.** One run: reached, no collisions, about 8 s.")
-    results = []
-    for seed in range(seeds):
-        res = _drive(grid, sc.start, sc.goal, "dpp", st["range"], objects=sc.make_objects(),
-                     seed=seed, clearance=st["clearance"], cycle_s=st["cycle_ms"] / 1e3)
-        results.append(res)
+    kw = {"clearance": st["clearance"], "cycle_s": st["cycle_ms"] / 1e3}
+    # seed 0 is stepped by hand to record the objects' cells (same run as navigate's)
+    first, trails, sizes = _drive_recording(grid, sc.start, sc.goal, st["range"], sc.make_objects(),
+                                            seed=0, **kw)
+    results = [first]
+    for seed in range(1, seeds):
+        results.append(_drive(grid, sc.start, sc.goal, "dpp", st["range"], objects=sc.make_objects(),
+                              seed=seed, **kw))
     reached = sum(r.status == "reached" for r in results)
     coll = sum(r.collisions + r.object_collisions for r in results)
     times = np.array([cycle_model_s(r) for r in results])
@@ -251,15 +254,77 @@ def fig9(run: Run) -> Section:
                     "elapsed min-max", "min clearance"],
                    [[seeds, reached, coll, f"{np.median(times):.2f} s",
                      f"{times.min():.2f}-{times.max():.2f} s", f"{min(clear):.2f}" if clear else "-"]]))
-    run.picture(sec, grid, results[0], "fig10.png",
-                f"D++ R=10 among 9 moving objects (seed 0): {results[0].status}, "
-                f"{cycle_model_s(results[0]):.2f} s")
+    _render_with_objects(grid, first, trails, sizes, run.out / "fig10.png",
+                         f"D++ R=10 among {len(sizes)} moving objects (seed 0): {first.status}, "
+                         f"{cycle_model_s(first):.2f} s")
+    sec.images.append("fig10.png")
+    sec.add("The robot's trajectory (red) and the objects' trails (grey), each object drawn where "
+            "it started (hollow square) and where it was when the robot arrived (filled square).",
+            "![Fig. 10](fig10.png)")
     sec.add(f"**Difference.** {reached}/{seeds} reached with {coll} collisions; our median "
             f"{np.median(times):.2f} s against the paper's about 8 s: our map (60x60) is a guess at "
             "the paper's, so only the absence of collisions transfers.")
     sec.facts = {"seeds": seeds, "reached": reached, "collisions": coll,
                  "elapsed_median_s": float(np.median(times))}
     return sec
+
+
+def _drive_recording(grid: Grid, start, goal, r: int, objects: list, *, seed: int,
+                     **kw) -> tuple[NavResult, np.ndarray, list[int]]:
+    """A D++ run with moving objects, stepped as ``navigate`` steps it, recording their cells.
+
+    Returns the result, the objects' top-left cells after each cycle
+    (``(cycles + 1, objects, 2)``, time 0 first) and their sizes.
+    """
+    sim = Simulator(grid, start, goal, make_planner("dpp", detective_range=r), objects=objects,
+                    seed=seed, **kw)
+    obs = sim.world.objects
+    trails = [[ob.position for ob in obs]]
+    while sim.step():
+        trails.append([ob.position for ob in obs])
+    trails.append([ob.position for ob in obs])  # after the last cycle (the arrival)
+    return sim.result(), np.asarray(trails, dtype=int).reshape(-1, len(obs), 2), [ob.size for ob in obs]
+
+
+def _render_with_objects(grid: Grid, res: NavResult, trails: np.ndarray, sizes: list[int],
+                         path: Path, title: str) -> None:
+    """Fig. 10's picture: ``render_run``'s map, waypoints and trajectory, plus the objects."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    from ..visualisation.plot import _base_image
+
+    fig, ax = plt.subplots(figsize=(6.4, 6.4 * grid.height / grid.width + 0.6))
+    ax.imshow(_base_image(grid, res.old_mask), interpolation="nearest", origin="upper")
+    wps = [w for w in res.cycles.waypoint if w is not None]
+    scale = max(grid.width, grid.height)
+    if wps:
+        wp = np.unique(np.asarray(wps), axis=0)
+        ax.scatter(wp[:, 0], wp[:, 1], s=max(2, 600 / scale), c="orange", marker="s",
+                   linewidths=0, label="waypoints", zorder=2)
+    for i, size in enumerate(sizes):
+        c = trails[:, i] + (size - 1) / 2  # the block's centre
+        ax.plot(c[:, 0], c[:, 1], "-", color="grey", lw=0.8, alpha=0.8, zorder=3,
+                label="objects' trails" if i == 0 else None)
+        for (x, y), filled in ((trails[0, i], False), (trails[-1, i], True)):
+            ax.add_patch(Rectangle((x - 0.5, y - 0.5), size, size, zorder=4, lw=1.0,
+                                   ec="dimgrey", fc="dimgrey" if filled else "none"))
+    t = res.trajectory
+    ax.plot(t[:, 0], t[:, 1], "-", color="crimson", lw=1.6, label="trajectory", zorder=5)
+    ax.plot(*res.start, "o", color="blue", ms=7, label="start", zorder=6)
+    ax.plot(*res.goal, "*", color="gold", mec="black", ms=13, label="goal", zorder=6)
+    ax.set_xlim(-0.5, grid.width - 0.5)
+    ax.set_ylim(grid.height - 0.5, -0.5)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=3, fontsize=8, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
 
 
 # -- Fig. 11 -------------------------------------------------------------------
