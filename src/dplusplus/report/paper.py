@@ -718,8 +718,8 @@ def beyond(run: Run, docs: Path | None = None) -> Section:
                 f"{d['length_ratio_median']:.3f} of the optimal against "
                 f"{min(others):.3f} to {max(others):.3f} for the others"
                 "); a wider range shortens them (R = 50, which sees a 101x101 window, drives "
-                "the shortest), and the means, well above the medians, show D++'s long tail in "
-                "dead ends. Its first move stays well inside the paper's "
+                "the shortest); every planner's mean is well above its median, from a few long "
+                "detours. Its first move stays well inside the paper's "
                 "20 ms cycle; "
                 + (f"the slowest single cycle exceeds 20 ms for {', '.join(over)}."
                    if over else "no planner's slowest cycle exceeds 20 ms.")
