@@ -5,15 +5,16 @@ from __future__ import annotations
 import json
 import re
 
+import numpy as np
 import pytest
 
 from dplusplus.cli import main
 from dplusplus.errors import InputError
 from dplusplus.report.markup import to_html
-from dplusplus.report.paper import FIGURES, figure_key
+from dplusplus.report.paper import FIGURES, Run, beyond, figure_key
 
 HEADINGS = ("Fig. 6", "Fig. 7 and 8", "Fig. 9 and 10", "Fig. 11", "Fig. 12 and 13", "Fig. 14",
-            "Fig. 15", "Table 2", "Fig. 20-24 and 25-27")
+            "Fig. 15", "Table 2", "Fig. 20-24 and 25-27", "Beyond the paper")
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +74,47 @@ def test_fig14_apf_is_stuck_in_the_maze(report):
 def test_fig10_no_collisions_over_the_seeds(report):
     assert report[2]["9"]["collisions"] == 0
     assert report[2]["robot"]["Fig. 27"]["collisions"] == 0
+    out, md, _ = report
+    assert "![Fig. 10](fig10.png)" in md.split("## Fig. 9 and 10:")[1].split("\n## ")[0]
+    assert (out / "fig10.png").stat().st_size > 1000
+
+
+def test_fig10_recording_run_is_navigates_run():
+    from dplusplus.report.paper import _drive, _drive_recording
+    from dplusplus.simulation.scenarios import get_scenario
+
+    sc = get_scenario("paper-dynamic")
+    grid, st = sc.make_grid(), sc.settings
+    kw = {"clearance": st["clearance"], "cycle_s": st["cycle_ms"] / 1e3}
+    res, trails, sizes = _drive_recording(grid, sc.start, sc.goal, st["range"], sc.make_objects(),
+                                          seed=1, **kw)
+    ref = _drive(grid, sc.start, sc.goal, "dpp", st["range"], objects=sc.make_objects(), seed=1, **kw)
+    assert (res.trajectory == ref.trajectory).all() and res.world_time_s == ref.world_time_s
+    assert trails.shape == (len(res.cycles.compute_s) + 1, len(sizes), 2)  # time 0, then each cycle
+    assert [tuple(c) for c in trails[0]] == [ob.position for ob in sc.make_objects()]
+    steps = np.abs(np.diff(trails, axis=0)).sum(axis=2)
+    assert steps.max() <= 1 and steps.sum() > 0  # one cell at a time, and they do move
+
+
+def test_beyond_the_paper_shows_the_moving_ai_table(report):
+    _, md, facts = report
+    sec = md.split("## Beyond the paper:")[1]
+    assert "| planner | reached | length / optimal (median)" in sec
+    labels = ("dpp R=5", "dpp R=10", "dpp R=15", "dpp R=20", "dpp R=50", "dstar-lite",
+              "lss-lrta k=441", "rtaa k=441", "astar-replan")
+    for label in labels:
+        assert f"| {label} | " in sec, label
+    b = facts["beyond"]
+    assert b["available"] and b["commit"]
+    assert b["commit"] in sec
+    d = b["planners"]["dpp R=10"]
+    assert 0 < d["reached"] <= d["runs"] and d["length_ratio_median"] >= 1.0
+
+
+def test_beyond_the_paper_says_so_without_the_docs(tmp_path):
+    sec = beyond(Run(tmp_path, True), docs=tmp_path / "none")
+    assert sec.facts == {"available": False}
+    assert "Not available" in sec.markdown()
 
 
 def test_only_runs_the_figures_asked_for(tmp_path):
