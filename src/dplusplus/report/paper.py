@@ -288,43 +288,19 @@ def _drive_recording(grid: Grid, start, goal, r: int, objects: list, *, seed: in
 
 def _render_with_objects(grid: Grid, res: NavResult, trails: np.ndarray, sizes: list[int],
                          path: Path, title: str) -> None:
-    """Fig. 10's picture: ``render_run``'s map, waypoints and trajectory, plus the objects."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """Fig. 10's picture: ``render_run``'s, plus each object's trail, first and last cell."""
     from matplotlib.patches import Rectangle
 
-    from ..visualisation.plot import _base_image
+    def objects(ax) -> None:
+        for i, size in enumerate(sizes):
+            c = trails[:, i] + (size - 1) / 2  # the block's centre
+            ax.plot(c[:, 0], c[:, 1], "-", color="grey", lw=0.8, alpha=0.8, zorder=3,
+                    label="objects' trails" if i == 0 else None)
+            for (x, y), filled in ((trails[0, i], False), (trails[-1, i], True)):
+                ax.add_patch(Rectangle((x - 0.5, y - 0.5), size, size, zorder=4, lw=1.0,
+                                       ec="dimgrey", fc="dimgrey" if filled else "none"))
 
-    fig, ax = plt.subplots(figsize=(6.4, 6.4 * grid.height / grid.width + 0.6))
-    ax.imshow(_base_image(grid, res.old_mask), interpolation="nearest", origin="upper")
-    wps = [w for w in res.cycles.waypoint if w is not None]
-    scale = max(grid.width, grid.height)
-    if wps:
-        wp = np.unique(np.asarray(wps), axis=0)
-        ax.scatter(wp[:, 0], wp[:, 1], s=max(2, 600 / scale), c="orange", marker="s",
-                   linewidths=0, label="waypoints", zorder=2)
-    for i, size in enumerate(sizes):
-        c = trails[:, i] + (size - 1) / 2  # the block's centre
-        ax.plot(c[:, 0], c[:, 1], "-", color="grey", lw=0.8, alpha=0.8, zorder=3,
-                label="objects' trails" if i == 0 else None)
-        for (x, y), filled in ((trails[0, i], False), (trails[-1, i], True)):
-            ax.add_patch(Rectangle((x - 0.5, y - 0.5), size, size, zorder=4, lw=1.0,
-                                   ec="dimgrey", fc="dimgrey" if filled else "none"))
-    t = res.trajectory
-    ax.plot(t[:, 0], t[:, 1], "-", color="crimson", lw=1.6, label="trajectory", zorder=5)
-    ax.plot(*res.start, "o", color="blue", ms=7, label="start", zorder=6)
-    ax.plot(*res.goal, "*", color="gold", mec="black", ms=13, label="goal", zorder=6)
-    ax.set_xlim(-0.5, grid.width - 0.5)
-    ax.set_ylim(grid.height - 0.5, -0.5)
-    ax.set_xticks([])
-    ax.set_yticks([])
-    ax.set_title(title, fontsize=10)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=3, fontsize=8, frameon=False)
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    render_run(grid, res, path, title=title, dpi=80, draw=objects)
 
 
 # -- Fig. 11 -------------------------------------------------------------------

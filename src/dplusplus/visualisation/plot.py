@@ -7,7 +7,9 @@ search loop.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +33,8 @@ def _base_image(grid: Grid, old_mask: np.ndarray | None) -> np.ndarray:
 
 
 def render_run(grid: Grid, result, path: str | Path, *, title: str | None = None,
-               optimal_path: np.ndarray | None = None, dpi: int = 110) -> Path:
+               optimal_path: np.ndarray | None = None, dpi: int = 110,
+               draw: Callable[[Any], None] | None = None) -> Path:
     """Write a PNG of ``result``: map, OLD cells, trajectory, waypoints, start, goal.
 
     Parameters
@@ -44,6 +47,9 @@ def render_run(grid: Grid, result, path: str | Path, *, title: str | None = None
         Where the PNG goes.
     optimal_path : (n, 2) array, optional
         Known-map shortest path, drawn dashed for comparison.
+    draw : callable, optional
+        Called with the matplotlib axes after the map and the waypoints and before
+        the trajectory, to add layers of its own (moving objects, for example).
     """
     import matplotlib
 
@@ -62,10 +68,12 @@ def render_run(grid: Grid, result, path: str | Path, *, title: str | None = None
     if optimal_path is not None and len(optimal_path):
         ax.plot(optimal_path[:, 0], optimal_path[:, 1], "--", color="green", lw=1.0,
                 label="optimal (known map)", zorder=3)
+    if draw is not None:
+        draw(ax)
     t = result.trajectory
-    ax.plot(t[:, 0], t[:, 1], "-", color="crimson", lw=1.6, label="trajectory", zorder=4)
-    ax.plot(*result.start, "o", color="blue", ms=7, label="start", zorder=5)
-    ax.plot(*result.goal, "*", color="gold", mec="black", ms=13, label="goal", zorder=5)
+    ax.plot(t[:, 0], t[:, 1], "-", color="crimson", lw=1.6, label="trajectory", zorder=5)
+    ax.plot(*result.start, "o", color="blue", ms=7, label="start", zorder=6)
+    ax.plot(*result.goal, "*", color="gold", mec="black", ms=13, label="goal", zorder=6)
     ax.set_xlim(-0.5, grid.width - 0.5)
     ax.set_ylim(grid.height - 0.5, -0.5)
     ax.set_xticks([])
