@@ -5,7 +5,6 @@ and a loopback socket."""
 from __future__ import annotations
 
 import json
-import os
 import select
 import signal
 import socket
@@ -16,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import run_dpp, subprocess_env
 from dplusplus.link import FakeClock, FaultyLink, Heading, RobotHello
 from dplusplus.link.framing import wrap
 from dplusplus.link.messages import encode
@@ -97,24 +97,11 @@ def test_fake_clock_long_outage_is_link_lost_and_the_robot_stops():
 # -- the real programs ---------------------------------------------------------------
 
 def _env() -> dict:
-    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
-    env.pop("DPP_DEBUG", None)
-    return env
+    return subprocess_env()
 
 
 def dpp(*argv: str, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "dplusplus.cli", *argv], capture_output=True,
-                          text=True, timeout=timeout, env=_env())
-
-
-@pytest.fixture
-def procs():
-    started: list[subprocess.Popen] = []
-    yield started
-    for p in started:
-        if p.poll() is None:
-            p.kill()
-        p.wait(timeout=10)
+    return run_dpp(*argv, timeout=timeout)
 
 
 def robot(procs, *argv: str) -> tuple[subprocess.Popen, str]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import select
 import signal
 import subprocess
@@ -16,10 +15,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import run_dpp, subprocess_env
 from dplusplus.link import AckStatus, Cmd, FakeClock, Heading, HostLink, Op, RobotState
 from dplusplus.link.transport import open_port
-from dplusplus.robot.firmware import (RANGE_INVALID, RANGE_NONE, RANGE_RESOLUTION_CM, Firmware,
-                                      decode_ranges, encode_ranges)
+from dplusplus.robot.firmware import (
+    RANGE_INVALID,
+    RANGE_NONE,
+    RANGE_RESOLUTION_CM,
+    Firmware,
+    decode_ranges,
+    encode_ranges,
+)
 from dplusplus.robot.grid_body import GridBody
 from dplusplus.sensing.ir import PAPER_BEAMS, IRSensor
 from dplusplus.sensing.knowledge import Knowledge
@@ -174,24 +180,11 @@ def test_one_path_from_ranges_to_cells():
 # -- the process ----------------------------------------------------------------------
 
 def _env() -> dict:
-    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
-    env.pop("DPP_DEBUG", None)
-    return env
+    return subprocess_env()
 
 
 def dpp(*argv: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "dplusplus.cli", *argv], capture_output=True,
-                          text=True, timeout=TIMEOUT_S, env=_env())
-
-
-@pytest.fixture
-def procs():
-    started: list[subprocess.Popen] = []
-    yield started
-    for p in started:
-        if p.poll() is None:
-            p.kill()
-        p.wait(timeout=10)
+    return run_dpp(*argv, timeout=TIMEOUT_S)
 
 
 def start_robot(procs, *argv: str) -> tuple[subprocess.Popen, str]:
