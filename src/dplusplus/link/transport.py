@@ -122,20 +122,34 @@ class FdStream:
         try:
             return os.read(self.fd, 4096)
         except OSError as exc:
-            if exc.errno == errno.EIO:      # the other side of the pty is closed
-                return b""
-            raise
+            if exc.errno != errno.EIO:
+                raise
+            return self._hung_up(timeout)
+
+    def _hung_up(self, timeout: float) -> bytes:
+        """EIO: the other side of the pty is closed; nothing to read."""
+        return b""
 
     def write(self, data: bytes) -> None:
+        """Write ``data``; bytes that cannot go out within a second are lost, as on a radio
+        link whose other end does not listen."""
         view = memoryview(data)
         while view:
             _, ready, _ = select.select([], [self.fd], [], 1.0)
-            if ready:
+            if not ready:
+                return
+            try:
                 view = view[os.write(self.fd, view):]
+            except OSError:
+                return
 
 
 class SocketStream:
-    """A connected socket as a :class:`Stream`."""
+    """A connected socket as a :class:`Stream`; ``closed`` turns True once the peer has gone."""
+
+    closed = False
+    #: recv errors that mean the peer has gone (read then returns b"")
+    gone_errors: tuple[type[OSError], ...] = (ConnectionResetError, BrokenPipeError)
 
     def __init__(self, sock: socket.socket) -> None:
         self.sock = sock
@@ -145,9 +159,12 @@ class SocketStream:
         if not ready:
             return b""
         try:
-            return self.sock.recv(4096)
-        except (ConnectionResetError, BrokenPipeError):
-            return b""
+            data = self.sock.recv(4096)
+        except self.gone_errors:
+            data = b""
+        if not data:  # readable but empty: the peer closed
+            self.closed = True
+        return data
 
     def write(self, data: bytes) -> None:
         self.sock.sendall(data)

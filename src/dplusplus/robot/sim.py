@@ -17,97 +17,68 @@ link counters.
 
 from __future__ import annotations
 
-import errno
 import json
 import os
-import select
 import signal
 import socket
 import sys
 import time
 from collections.abc import Callable
 from types import FrameType
-from typing import TextIO
+from typing import Protocol, TextIO
 
 from ..errors import InputError
 from ..link.faults import FaultLayer, FaultSpec
 from ..link.messages import Heading
-from ..link.transport import ByteThrottle, Driver, Pty
+from ..link.transport import ByteThrottle, Driver, FdStream, Pty, SocketStream
 from ..world.grid import Grid
 from .firmware import Firmware
 from .grid_body import GridBody
 
 
-class _Line:
-    """One host's byte stream; notes when the host has gone (``closed``)."""
+class _Line(Protocol):
+    """One host's byte stream; ``closed`` once the host has gone."""
 
-    closed = False
+    closed: bool
 
-    def read(self, timeout: float) -> bytes:
-        raise NotImplementedError
+    def read(self, timeout: float) -> bytes: ...
 
-    def write(self, data: bytes) -> None:
-        raise NotImplementedError
+    def write(self, data: bytes) -> None: ...
 
 
-class _PtyLine(_Line):
+class _PtyLine(FdStream):
     """The master end of a pty.  Once the host has sent something, the slave
     end this process holds is closed, so that the host closing it reads as EIO."""
 
     def __init__(self, pty: Pty) -> None:
+        super().__init__(pty.master_fd)
         self.pty = pty
         self.heard = False
+        self.closed = False
+
+    def _hung_up(self, timeout: float) -> bytes:
+        if self.heard:
+            self.closed = True
+        time.sleep(max(0.0, min(timeout, 0.05)))   # no host on the line (yet)
+        return b""
 
     def read(self, timeout: float) -> bytes:
-        ready, _, _ = select.select([self.pty.master_fd], [], [], max(0.0, timeout))
-        if not ready:
-            return b""
-        try:
-            data = os.read(self.pty.master_fd, 4096)
-        except OSError as exc:
-            if exc.errno != errno.EIO:
-                raise
-            if self.heard:
-                self.closed = True
-            time.sleep(max(0.0, min(timeout, 0.05)))   # no host on the line (yet)
-            return b""
+        data = super().read(timeout)
         if data and not self.heard:
             self.heard = True
             os.close(self.pty.slave_fd)
             self.pty.slave_fd = -1
         return data
 
-    def write(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:
-            _, ready, _ = select.select([], [self.pty.master_fd], [], 1.0)
-            if not ready:
-                return                       # nobody reads: the bytes are lost, as on a radio
-            try:
-                view = view[os.write(self.pty.master_fd, view):]
-            except OSError:
-                return
 
+class _SocketLine(SocketStream):
+    """A host's socket; any recv error means it has gone, and what cannot be sent is lost."""
 
-class _SocketLine(_Line):
-    def __init__(self, sock: socket.socket) -> None:
-        self.sock = sock
-
-    def read(self, timeout: float) -> bytes:
-        ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout))
-        if not ready:
-            return b""
-        try:
-            data = self.sock.recv(4096)
-        except OSError:
-            data = b""
-        if not data:
-            self.closed = True
-        return data
+    gone_errors = (OSError,)
 
     def write(self, data: bytes) -> None:
         try:
-            self.sock.sendall(data)
+            super().write(data)
         except OSError:
             self.closed = True
 
