@@ -27,7 +27,7 @@ from .workspace import bins_size
 # compare equal, so the plateau stack would miss ties).  Limits: FP_SQRT2 is
 # sqrt(2) rounded to 2**-32, so two different real keys are ordered correctly
 # unless the paths' diagonal counts differ by more than 55,000 (the first
-# misordered pair of this rounding needs 275,807, and differs by 2.6e-6);
+# misordered pair of the rounding needs 275,807, and differs by 2.6e-6);
 # keys are exact as floats up to costs of 2**21 (beyond, distinct keys may
 # merge, which keeps their order); int64 holds costs up to 2**31.
 FP_BITS = 32
