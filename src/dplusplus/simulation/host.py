@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,6 +44,7 @@ from ..robot.firmware import RANGE_RESOLUTION_CM, decode_ranges
 from ..robot.motion import DiffDrive
 from ..sensing.ir import IRBeam, IRSensor
 from ..world.grid import BLOCKED, Grid
+from .frames import Observer
 from .navigate import NavResult, Simulator, check_move
 
 LINK_LOST = "link_lost"
@@ -111,12 +112,16 @@ class Host:
         Seconds without a valid frame after which the link is lost.
     max_steps : int, optional
         As for ``dpp navigate``.
+    observers : sequence of callables, optional
+        As for :func:`~dplusplus.simulation.navigate.navigate`: called with a
+        :class:`~dplusplus.simulation.frames.Frame` after every cycle.
     """
 
     def __init__(self, stream: Stream, size: tuple[int, int], start: Cell, goal: Cell,
                  heading: str, planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
                  link_timeout: float = 5.0, max_steps: int | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 observers: Sequence[Observer] = ()) -> None:
         if heading not in Heading.__members__:
             raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
         if not (link_timeout > 0 and math.isfinite(link_timeout)):
@@ -128,6 +133,7 @@ class Host:
         self.size, self.start, self.goal, self.heading = size, start, goal, heading
         self.planner, self.clearance, self.max_steps = planner, clearance, max_steps
         self.link_timeout, self.clock = link_timeout, clock
+        self.observers = list(observers)
         self.link = HostLink(baud, keepalive=KEEPALIVE_S)
         self.driver = Driver(self.link, stream, clock=clock)
         self.report: Report | None = None
@@ -206,7 +212,8 @@ class Host:
         sensor = IRSensor(cell_cm=30.0)
         motion = DiffDrive(heading=self.heading)
         sim = Simulator(self.grid, self.start, self.goal, self.planner, sensor,
-                        max_steps=self.max_steps, clearance=self.clearance, robot=motion)
+                        max_steps=self.max_steps, clearance=self.clearance, robot=motion,
+                        observers=self.observers)
         status: str | None = None
         try:
             hello = self.connect()
@@ -246,6 +253,7 @@ class Host:
             decision = sim.decide(plan_map, changed)
             if decision.move is None:
                 sim.no_move(decision)
+                sim.emit(decision)
                 break
             move = (int(decision.move[0]), int(decision.move[1]))
             check_move(sim.world.static, sim.here, move, sim.connectivity)  # geometry only
@@ -274,6 +282,7 @@ class Host:
             if sim.trajectory[-1] != sim.here:
                 sim.trajectory.append(sim.here)
             sim.conclude()
+            sim.emit(decision)
 
     def _result(self, sim: Simulator, status: str | None) -> DriveResult:
         now = self.clock()
@@ -295,7 +304,8 @@ class Host:
 
 def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: str,
           planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
-          link_timeout: float = 5.0, max_steps: int | None = None) -> DriveResult:
+          link_timeout: float = 5.0, max_steps: int | None = None,
+          observers: Sequence[Observer] = ()) -> DriveResult:
     """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards."""
     grid = Grid.empty(*size)                  # a bad size is refused before the port is opened
     grid.check_cell(start, "start")
@@ -304,7 +314,7 @@ def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: st
     try:
         return Host(SerialStream(serial_port), size, start, goal, heading, planner,
                     clearance=clearance, baud=baud, link_timeout=link_timeout,
-                    max_steps=max_steps).run()
+                    max_steps=max_steps, observers=observers).run()
     finally:
         serial_port.close()
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,6 +47,7 @@ from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import Sensor, WindowSensor
 from ..world.grid import BLOCKED, UNKNOWN, Grid, unique_cells
 from ..world.moves import can_step, path_length
+from .frames import FrameMaker, Observer
 from .log import CycleLog
 from .warmup import warm_up_for
 from .world import DynamicWorld, MovingObject
@@ -172,7 +174,7 @@ class Simulator:
                  max_steps: int | None = None, known_map: bool = False,
                  objects: list[MovingObject] | None = None, seed: int = 0,
                  clearance: float = 0.0, robot: MotionModel | None = None,
-                 patience: int = DEFAULT_PATIENCE):
+                 patience: int = DEFAULT_PATIENCE, observers: Sequence[Observer] = ()):
         problem = Problem(grid, start, goal)
         start, goal = problem.start, problem.goal
         if not isinstance(planner, Planner):  # runtime_checkable: its attributes and methods
@@ -242,6 +244,8 @@ class Simulator:
         self.status: Status | None = None  # set when the run ends
         self._known_cells = known_cells
         self._pending: list[np.ndarray] = []  # changed cells not yet reported to the planner
+        self.observers = list(observers)
+        self._frames = FrameMaker() if self.observers else None
         # Nor is JIT loading, nor the caches that the set-up just flushed: the
         # knowledge writes 5 bytes a cell, which on a big map evicts the
         # planners' code from the CPU caches.  So the tiny warm-up problems run
@@ -250,6 +254,7 @@ class Simulator:
         # times the cold case).  Only their kernels: a first run compiles no others.
         if will_decide:
             warm_up_for(planner, sensor, clearance=layer is not None, again=True)
+        self.emit(None)  # frame 0: observers read the knowledge whole
         self._t_start = time.perf_counter()
         planner.reset(grid.width, grid.height, start, goal)
         self.conclude()
@@ -286,7 +291,18 @@ class Simulator:
                 check_move(self.world.static, self.here, move, self.connectivity)
                 self.drive(move)
         self.conclude()
+        self.emit(decision)
         return self.running
+
+    def emit(self, decision: Decision | None) -> None:
+        """Give each observer this cycle's :class:`~dplusplus.simulation.frames.Frame`
+        (``decision`` is ``None`` for the start)."""
+        if self._frames is None:
+            return
+        compute_s = self.log.compute_s[-1] if decision is not None and self.log.compute_s else None
+        frame = self._frames.make(self, decision, compute_s)
+        for observer in self.observers:
+            observer(self, frame)
 
     def sense(self) -> np.ndarray:
         """Read the sensor at the robot's cell; returns the cells whose knowledge changed."""
@@ -306,6 +322,8 @@ class Simulator:
         changed : numpy.ndarray
             ``(k, 2)`` cells (x, y) of ``plan_map`` changed since the last decision.
         """
+        if self._frames is not None:
+            self._frames.note(changed)
         if self._pending:
             changed = np.concatenate(self._pending + [changed])
             changed = unique_cells(changed[:, 0], changed[:, 1], self.grid.height)
@@ -347,6 +365,8 @@ class Simulator:
     def learn(self, changed: np.ndarray) -> None:
         """Cells whose knowledge changed between decisions (felt, or seen after a turn):
         the planner is told of them with the next decision's changes."""
+        if self._frames is not None:
+            self._frames.note(changed)
         self._pending.append(changed)
 
     def start_clock(self) -> None:
@@ -467,7 +487,8 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
              max_steps: int | None = None, known_map: bool = False,
              objects: list[MovingObject] | None = None, seed: int = 0,
              clearance: float = 0.0, robot: MotionModel | None = None,
-             patience: int = DEFAULT_PATIENCE, progress: bool | None = None) -> NavResult:
+             patience: int = DEFAULT_PATIENCE, progress: bool | None = None,
+             observers: Sequence[Observer] = ()) -> NavResult:
     """Drive ``planner`` from ``start`` to ``goal`` through ``grid``.
 
     Parameters
@@ -507,6 +528,11 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     progress : bool, optional
         Show the number of steps on stderr once the run has taken
         :data:`PROGRESS_DELAY_S`; default: only when stderr is a terminal.
+    observers : sequence of callables, optional
+        Each is called as ``observer(simulator, frame)`` with a
+        :class:`~dplusplus.simulation.frames.Frame` after the set-up and after
+        every cycle (a live monitor, a recording); see
+        :mod:`dplusplus.simulation.frames`.
 
     Raises
     ------
@@ -528,4 +554,4 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     """
     return Simulator(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=max_steps,
                      known_map=known_map, objects=objects, seed=seed, clearance=clearance,
-                     robot=robot, patience=patience).run(progress)
+                     robot=robot, patience=patience, observers=observers).run(progress)

@@ -1,0 +1,118 @@
+"""Snapshots of a run, one per control cycle, for live monitors and recordings.
+
+A :class:`~dplusplus.simulation.navigate.Simulator` given ``observers`` calls
+each of them with a :class:`Frame` once after its set-up (``index`` 0, before
+the planner's clock starts) and once after every control cycle, in
+``dpp navigate`` and in the ``dpp drive`` host alike.  A frame carries what
+changed since the previous one; the whole state (the true map, the knowledge,
+the planner's OLD cells) stays readable on the simulator the observer is given.
+Observers run outside the planner's timed decision.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..planners.base import Cell, Decision
+
+if TYPE_CHECKING:
+    from .navigate import Simulator
+
+
+@dataclass(frozen=True, kw_only=True)
+class Frame:
+    """The run after one control cycle.
+
+    Attributes
+    ----------
+    index : int
+        0 for the start, then one more per cycle.
+    t : float
+        The simulated clock, s.
+    status : str
+        ``"running"``, or the run's final status once it has ended.
+    robot : (x, y)
+        The robot's cell.
+    heading_deg : float
+        Its heading, degrees counter-clockwise from east (0 for a point robot).
+    goal : (x, y)
+        The goal cell.
+    decision : Decision or None
+        This cycle's decision (move, status, waypoint, range used, cells closed);
+        ``None`` for the start.
+    compute_s : float or None
+        The planner's time for this cycle's decision, s.
+    changed : numpy.ndarray
+        ``(k, 3)`` int64 rows ``x, y, value``: knowledge cells changed since the
+        previous frame, with their new FREE / BLOCKED / UNKNOWN value (none in
+        frame 0: read ``sim.knowledge.state`` whole there).
+    objects : tuple of (x, y)
+        Cells of the moving objects.
+    steps : int
+        Cells moved so far.
+    length : float
+        Length of the trajectory so far, cells (octile).
+    """
+
+    index: int
+    t: float
+    status: str
+    robot: Cell
+    heading_deg: float
+    goal: Cell
+    decision: Decision | None
+    compute_s: float | None
+    changed: np.ndarray
+    objects: tuple[Cell, ...]
+    steps: int
+    length: float
+
+
+#: An observer is called with the simulator and its newest frame.
+Observer = Callable[["Simulator", Frame], None]
+
+_NO_CELLS = np.zeros((0, 2), dtype=np.int64)
+
+
+class FrameMaker:
+    """Collects the knowledge changes of a run between frames and builds each :class:`Frame`."""
+
+    def __init__(self) -> None:
+        self.index = 0
+        self._changed: list[np.ndarray] = []
+        self._length = 0.0
+        self._seen = 1  # trajectory cells already counted in the length
+
+    def note(self, changed: np.ndarray) -> None:
+        """Cells ``(k, 2)`` whose knowledge changed (any order, repeats allowed)."""
+        if len(changed):
+            self._changed.append(np.asarray(changed, dtype=np.int64).reshape(-1, 2))
+
+    def make(self, sim: Simulator, decision: Decision | None, compute_s: float | None) -> Frame:
+        from ..world.moves import path_length
+
+        cells = np.concatenate(self._changed) if self._changed else _NO_CELLS
+        self._changed = []
+        if len(cells):
+            cells = np.unique(cells, axis=0)
+        values = sim.knowledge.state[cells[:, 1], cells[:, 0]].astype(np.int64)
+        traj = sim.trajectory
+        if len(traj) > self._seen:
+            self._length += float(path_length(np.asarray(traj[self._seen - 1:])))
+            self._seen = len(traj)
+        frame = Frame(index=self.index, t=float(sim.t),
+                      status="running" if sim.status is None else str(sim.status),
+                      robot=(int(sim.here[0]), int(sim.here[1])),
+                      heading_deg=float(sim.motion.heading_deg), goal=sim.goal, decision=decision,
+                      compute_s=compute_s, changed=np.column_stack([cells, values]),
+                      objects=tuple((int(o.position[0]), int(o.position[1])) for o in sim.world.objects),
+                      steps=len(traj) - 1, length=self._length)
+        self.index += 1
+        return frame
+
+
+__all__ = ["Frame", "FrameMaker", "Observer"]
