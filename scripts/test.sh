@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The checks and the whole test suite (extra arguments go to pytest).
 source "$(dirname "${BASH_SOURCE[0]}")/_venv.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/_system.sh"
 cd "$ROOT"
-"$VENV/bin/ruff" check src/
+"$VENV/bin/ruff" check src/ tests/
 "$VENV/bin/mypy" src/
 exec "$VENV/bin/python" -m pytest "$@"

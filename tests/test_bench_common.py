@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import BUNDLED_MOVINGAI, REPO, SHARED_MOVINGAI
 
+from conftest import BUNDLED_MOVINGAI, REPO, SHARED_MOVINGAI
 from dplusplus.bench import common, core, growth, known, mark_old
 from dplusplus.errors import InputError
 from dplusplus.world.movingai import read_scen, spread_evenly

@@ -9,9 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from dplusplus.cli import main
-
 from conftest import NAV_FIELDS, movingai_root
+from dplusplus.cli import main
 
 ARENA = movingai_root() / "dao" / "arena.map"
 
@@ -59,7 +58,7 @@ def test_plan_unreachable_exit_3(capsys, tmp_path):
 ])
 def test_bad_input_is_one_line_exit_2(capsys, tmp_path, argv, needle):
     m = _txt(tmp_path, ["..#..", ".....", "....."])
-    code, out, err = run(capsys, *[a.replace("{m}", m) for a in argv])
+    code, _out, err = run(capsys, *[a.replace("{m}", m) for a in argv])
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("dpp: error:") and needle in err
     assert "Traceback" not in err
@@ -126,7 +125,7 @@ def test_bench_quick_prints_the_side_by_side_table(capsys, tmp_path):
 
 def test_bench_core_out_makes_the_directory(capsys, tmp_path):
     out_dir = tmp_path / "not" / "yet"
-    code, out, _ = run(capsys, "bench", "--quick", "--out", str(out_dir))
+    code, _out, _ = run(capsys, "bench", "--quick", "--out", str(out_dir))
     assert code == 0
     report = json.loads((out_dir / "core.json").read_text())
     assert {r["range"] for r in report["dpp"]} == {5, 15, 50}
@@ -134,7 +133,7 @@ def test_bench_core_out_makes_the_directory(capsys, tmp_path):
 
 def test_entry_point_runs_as_a_program():
     p = subprocess.run([sys.executable, "-m", "dplusplus.cli", "plan", str(ARENA),
-                        "--start", "3,3", "--goal", "4,4"], capture_output=True, text=True)
+                        "--start", "3,3", "--goal", "4,4"], capture_output=True, text=True, check=False)
     assert p.returncode == 0 and "found, length 1.41421" in p.stdout
 
 

@@ -27,7 +27,7 @@ def dpp(*argv: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
     env.pop("DPP_DEBUG", None)
     return subprocess.run([sys.executable, "-m", "dplusplus.cli", *argv], capture_output=True,
-                          text=True, timeout=TIMEOUT_S, env=env)
+                          text=True, timeout=TIMEOUT_S, env=env, check=False)
 
 
 def one_line_error(p: subprocess.CompletedProcess, code: int, needle: str) -> None:

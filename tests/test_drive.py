@@ -89,7 +89,7 @@ def test_fake_clock_faulty_link_reaches_with_logs_equal():
 
 
 def test_fake_clock_long_outage_is_link_lost_and_the_robot_stops():
-    r, fw, body = fake_run("outage=10@4", 1, link_timeout=1.0, watchdog=0.5)
+    r, fw, _body = fake_run("outage=10@4", 1, link_timeout=1.0, watchdog=0.5)
     assert r.status == LINK_LOST and r.link["outages"] == 1
     assert r.robot is not None and fw.state.name == "STOPPED" and fw.watchdog_stops >= 1
 

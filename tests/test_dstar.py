@@ -9,10 +9,10 @@ from hypothesis import strategies as st
 
 from dplusplus import Grid, GridSearch, Planner, WindowSensor, navigate, plan
 from dplusplus.demo import CASES, demo_map
-from dplusplus.planners.kernel.queues import IndexedHeap, heap_insert, heap_remove, heap_update
 from dplusplus.planners.base import Status
 from dplusplus.planners.dstar import DStar
 from dplusplus.planners.dstar_lite import DStarLite, min_successor
+from dplusplus.planners.kernel.queues import IndexedHeap, heap_insert, heap_remove, heap_update
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN
 from dplusplus.world.moves import path_length
 

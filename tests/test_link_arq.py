@@ -8,12 +8,33 @@ import random
 
 import pytest
 
-from dplusplus.link.arq import (CommandDone, FakeClock, HelloReceived, HostLink, ReportReceived,
-                                RobotLink, ack_timeout, hello_timeout, is_newer, next_seq)
+from dplusplus.link.arq import (
+    CommandDone,
+    FakeClock,
+    HelloReceived,
+    HostLink,
+    ReportReceived,
+    RobotLink,
+    ack_timeout,
+    hello_timeout,
+    is_newer,
+    next_seq,
+)
 from dplusplus.link.faults import FaultLayer, FaultSpec, FaultyLink
 from dplusplus.link.framing import wrap
-from dplusplus.link.messages import (PROTOCOL_VERSION, Ack, AckStatus, Cmd, HostHello, Op, Report,
-                                     RobotHello, SensorSpec, VersionError, encode)
+from dplusplus.link.messages import (
+    PROTOCOL_VERSION,
+    Ack,
+    AckStatus,
+    Cmd,
+    HostHello,
+    Op,
+    Report,
+    RobotHello,
+    SensorSpec,
+    VersionError,
+    encode,
+)
 
 HELLO = RobotHello(300, [SensorSpec(a, 200, 1500) for a in (0, 45, -45)]
                    + [SensorSpec(a, 40, 300) for a in (0, 90, -90)])
@@ -105,7 +126,7 @@ def _spec(rng: random.Random) -> FaultSpec:
 
 @pytest.mark.parametrize("reorder", [False, True], ids=["serial", "reordering"])
 def test_exactly_once_in_order_under_faults(reorder):
-    totals = dict(retransmissions=0, duplicates=0, healed=0, crc=0, stale=0, outages=0)
+    totals = {"retransmissions": 0, "duplicates": 0, "healed": 0, "crc": 0, "stale": 0, "outages": 0}
     cases = 3000 if not reorder else 1500
     for seed in range(cases):
         cmds, host, robot, robot_log, done, _ = run_case(seed, _spec(random.Random(seed)),
@@ -127,7 +148,7 @@ def test_exactly_once_in_order_under_faults(reorder):
 
 
 def test_clean_link_sends_each_command_once():
-    cmds, host, robot, robot_log, done, t = run_case(1, FaultSpec(), n_cmds=20, busy_s=0.0)
+    _cmds, host, robot, robot_log, done, _t = run_case(1, FaultSpec(), n_cmds=20, busy_s=0.0)
     assert host.log == robot_log and len(done) == 20
     assert host.stats.retransmissions == 0 and robot.stats.duplicates == 0
     assert host.stats.crc_errors == robot.stats.crc_errors == 0
@@ -156,7 +177,7 @@ def test_duplicate_is_acked_again_not_executed_again():
 
 
 def test_lost_ack_heals_from_report():
-    host, robot, log = _pair()
+    host, robot, _log = _pair()
     seq = host.send_command(Cmd(Op.LEFT), 0.0)
     robot.receive(host.data_to_send(), 0.0)
     robot.data_to_send()                                    # ACK lost
@@ -168,7 +189,7 @@ def test_lost_ack_heals_from_report():
 
 
 def test_retransmission_timeout_backs_off_and_is_capped():
-    host, robot, log = _pair()
+    host, _robot, _log = _pair()
     t0 = ack_timeout(9600)
     assert t0 == pytest.approx((10 + 10 + 41) * 10 / 9600 + 0.05)
     host.send_command(Cmd(Op.RIGHT), 0.0)

@@ -9,8 +9,21 @@ from pathlib import Path
 import pytest
 
 from dplusplus.link.framing import crc16, wrap
-from dplusplus.link.messages import (MESSAGES, Ack, AckStatus, Cmd, Heading, MsgType, Op, Report,
-                                     RobotHello, RobotState, SensorSpec, decode, encode)
+from dplusplus.link.messages import (
+    MESSAGES,
+    Ack,
+    AckStatus,
+    Cmd,
+    Heading,
+    MsgType,
+    Op,
+    Report,
+    RobotHello,
+    RobotState,
+    SensorSpec,
+    decode,
+    encode,
+)
 
 DOC = (Path(__file__).resolve().parents[1] / "docs" / "protocol.md").read_text()
 TYPES = {"B": "u8", "b": "i8", "H": "u16", "h": "i16", "I": "u32", "i": "i32"}
@@ -26,7 +39,7 @@ def _fields(fmt: str) -> list[str]:
 def _tables() -> dict[str, list[list[str]]]:
     """Message name -> rows (offset, size, type, field) of its first table."""
     out: dict[str, list[list[str]]] = {}
-    for m in re.finditer(r"^### 0x([0-9A-F]{2}) (\w+)(.*?)(?=^### |^## |\Z)", DOC, re.M | re.S):
+    for m in re.finditer(r"^### 0x([0-9A-F]{2}) (\w+)(.*?)(?=^### |^## |\Z)", DOC, re.MULTILINE | re.DOTALL):
         code, name, body = int(m.group(1), 16), m.group(2), m.group(3)
         assert MsgType[name] == code, name
         rows = [[c.strip() for c in line.strip().strip("|").split("|")]
@@ -67,7 +80,7 @@ def test_tables_match_struct_layouts(kind):
 
 
 def _hex(label: str) -> bytes:
-    m = re.search(rf"^{label}:\s+([0-9a-f ]+)$", DOC, re.M)
+    m = re.search(rf"^{label}:\s+([0-9a-f ]+)$", DOC, re.MULTILINE)
     assert m, label
     return bytes.fromhex(m.group(1))
 

@@ -10,8 +10,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dplusplus.link.framing import MAX_ENCODED, MAX_FRAME, FrameDecoder, crc16, wire_length, wrap
-from dplusplus.link.messages import (Ack, AckStatus, Cmd, LinkError, Op, Report, RobotHello,
-                                     SensorSpec, decode, encode)
+from dplusplus.link.messages import (
+    Ack,
+    AckStatus,
+    Cmd,
+    LinkError,
+    Op,
+    Report,
+    RobotHello,
+    SensorSpec,
+    decode,
+    encode,
+)
 
 # The COBS paper's / Wikipedia's examples: data -> stuffed bytes with the 00 delimiter.
 COBS_VECTORS = [

@@ -8,10 +8,30 @@ from hypothesis import strategies as st
 
 from dplusplus.errors import InputError
 from dplusplus.link.framing import crc16
-from dplusplus.link.messages import (CRC, HEADER, MESSAGES, NUM_RANGES, PROTOCOL_VERSION, Ack,
-                                     AckStatus, Cmd, FrameError, Heading, HostHello, MsgType, Op,
-                                     Ping, Pong, Report, RobotHello, RobotState, SensorSpec,
-                                     VersionError, decode, encode)
+from dplusplus.link.messages import (
+    CRC,
+    HEADER,
+    MESSAGES,
+    NUM_RANGES,
+    PROTOCOL_VERSION,
+    Ack,
+    AckStatus,
+    Cmd,
+    FrameError,
+    Heading,
+    HostHello,
+    MsgType,
+    Op,
+    Ping,
+    Pong,
+    Report,
+    RobotHello,
+    RobotState,
+    SensorSpec,
+    VersionError,
+    decode,
+    encode,
+)
 
 u8, u16 = st.integers(0, 255), st.integers(0, 0xFFFF)
 i16, i32 = st.integers(-2**15, 2**15 - 1), st.integers(-2**31, 2**31 - 1)

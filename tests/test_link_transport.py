@@ -10,12 +10,18 @@ import time
 import pytest
 
 from dplusplus.errors import InputError
-from dplusplus.link.arq import (CommandDone, CommandReceived, FakeClock, HelloReceived, HostLink,
-                                RobotLink)
+from dplusplus.link.arq import CommandDone, CommandReceived, FakeClock, HelloReceived, HostLink, RobotLink
 from dplusplus.link.faults import FaultLayer
 from dplusplus.link.messages import AckStatus, Cmd, Op, Report, RobotHello, SensorSpec
-from dplusplus.link.transport import (ByteThrottle, Driver, FdStream, Pty, SerialStream,
-                                      SocketStream, open_port)
+from dplusplus.link.transport import (
+    ByteThrottle,
+    Driver,
+    FdStream,
+    Pty,
+    SerialStream,
+    SocketStream,
+    open_port,
+)
 
 HELLO = RobotHello(300, [SensorSpec(a, 200, 1500) for a in (0, 45, -45)]
                    + [SensorSpec(a, 40, 300) for a in (0, 90, -90)])
@@ -47,7 +53,7 @@ class EchoRobot(threading.Thread):
                     if isinstance(e, CommandReceived):
                         self.link.send_report(Report(x=len(self.log)))
                 self.driver.flush()
-        except BaseException as exc:          # surfaced by the test
+        except BaseException as exc:  # noqa: BLE001 (surfaced by the test)
             self.error = exc
 
 

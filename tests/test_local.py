@@ -15,7 +15,6 @@ from dplusplus.demo import demo_map
 from dplusplus.planners.local import GreedyBestFirst, PotentialField, potential
 from dplusplus.world.grid import BLOCKED
 from dplusplus.world.moves import can_step
-
 from test_realtime import problems
 
 

@@ -27,13 +27,13 @@ from dplusplus.world import (
     read_movingai_map,
     read_ros_map,
     read_scen,
+    rosmap,
     save_map,
     scen_map_path,
     write_ascii_map,
     write_movingai_map,
     write_ros_map,
 )
-from dplusplus.world import rosmap
 from dplusplus.world.image import write_image_map
 
 HERE = Path(__file__).resolve().parent
@@ -61,7 +61,7 @@ def _provenance() -> tuple[dict[str, tuple[int, int]], dict[str, tuple[int, int,
 EXPECTED_MAPS, EXPECTED_SCENS = _provenance()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _map(path: Path) -> Grid:
     return read_movingai_map(path)
 

@@ -5,11 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dplusplus import (AStarReplan, Decision, DPlusPlus, Grid, IllegalMoveError, Knowledge,
-                       WindowSensor, navigate, plan)
-from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN
-
 from conftest import NAV_FIELDS
+from dplusplus import (
+    AStarReplan,
+    Decision,
+    DPlusPlus,
+    Grid,
+    IllegalMoveError,
+    Knowledge,
+    WindowSensor,
+    navigate,
+    plan,
+)
+from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN
 
 
 class _Rammer:

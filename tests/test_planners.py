@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import itertools
 import math
 from collections import deque
 
@@ -12,18 +13,27 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
+from conftest import movingai_root
 from dplusplus import Grid, GridSearch, Problem, plan
-from dplusplus.planners.kernel import (FP_ONE, FP_SQRT2, N_BUCKET_WORDS, N_BUCKETS, Workspace,
-                                       bins_size, fixed_h, heap_pop, heap_push, next_bucket,
-                                       node_xy)
+from dplusplus.planners.kernel import (
+    FP_ONE,
+    FP_SQRT2,
+    N_BUCKET_WORDS,
+    N_BUCKETS,
+    Workspace,
+    bins_size,
+    fixed_h,
+    heap_pop,
+    heap_push,
+    next_bucket,
+    node_xy,
+)
 from dplusplus.planners.kernel.astar import _compact_heap, astar_buckets
 from dplusplus.planners.kernel.dijkstra import dijkstra_buckets
-from dplusplus.world.moves import can_step, octile, path_length
 from dplusplus.simulation.navigate import check_move
 from dplusplus.world.io import load_map
+from dplusplus.world.moves import can_step, octile, path_length
 from dplusplus.world.movingai import read_scen, scen_map_path
-
-from conftest import movingai_root
 
 SAMPLE_PER_FILE = 12  # CI sample; `dpp scen` runs whole files
 
@@ -34,7 +44,7 @@ def _scen_files():
 
 def assert_legal_path(state: np.ndarray, path: np.ndarray, start, goal, connectivity=8):
     assert tuple(path[0]) == tuple(start) and tuple(path[-1]) == tuple(goal)
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         check_move(state, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), connectivity)
 
 

@@ -465,8 +465,8 @@ def test_ir_changed_and_last_seen_with_prior_knowledge():
 
 
 @pytest.mark.parametrize("kwargs", [
-    dict(beams=[]), dict(cell_cm=0.0), dict(noise_cm=-1.0), dict(dropout=1.5),
-    dict(beams=[IRBeam(0, 4, 30, "a"), IRBeam(90, 4, 30, "a")]),
+    {"beams": []}, {"cell_cm": 0.0}, {"noise_cm": -1.0}, {"dropout": 1.5},
+    {"beams": [IRBeam(0, 4, 30, "a"), IRBeam(90, 4, 30, "a")]},
 ])
 def test_ir_arguments_validated(kwargs):
     with pytest.raises(ValueError):

@@ -228,8 +228,8 @@ def test_warm_up_for_a_run_warms_its_planner_sensor_and_layer(recorded):
 
 
 def test_every_planner_and_cli_sensor_can_be_warmed():
-    from dplusplus.sensing.registry import SENSORS
     from dplusplus.planners.registry import PLANNERS
+    from dplusplus.sensing.registry import SENSORS
 
     assert set(warmup.PLANNER_WARMERS) == set(PLANNERS)
     assert set(SENSORS) <= set(warmup.SENSOR_WARMERS)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -10,11 +11,10 @@ import pytest
 from dplusplus import DPlusPlus, Grid, WindowSensor, navigate
 from dplusplus.robot.motion import DiffDrive
 from dplusplus.sensing.clearance import Clearance
-from dplusplus.world.grid import unique_cells
 from dplusplus.simulation.navigate import true_clearance
 from dplusplus.simulation.scenarios import SCENARIOS, get_scenario, random_objects
 from dplusplus.simulation.world import DynamicWorld, MovingObject
-from dplusplus.world.grid import BLOCKED
+from dplusplus.world.grid import BLOCKED, unique_cells
 
 
 def run_scenario(name: str, seed: int, **kw):
@@ -161,7 +161,7 @@ def test_clearance_band_is_entered_only_to_leave_it(c):
         known_dist.append(true_clearance(grid.state, (int(x), int(y))))
     # Static, fully observed near the path: clearance along the run never
     # decreases while the robot is inside the band, and stays above C outside.
-    for d0, d1 in zip(known_dist, known_dist[1:]):
+    for d0, d1 in itertools.pairwise(known_dist):
         if d1 <= c:
             assert d0 <= c and d1 > d0
     assert res.min_clearance == pytest.approx(min(known_dist))

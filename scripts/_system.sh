@@ -1,0 +1,22 @@
+# Sourced by scripts/test.sh: the Debian packages that the firmware, rendering and
+# browser tests need (avr-gcc and simavr, Mesa's EGL, Chromium), installed when
+# missing and this user may (root, or sudo without a password).
+SYSTEM_PACKAGES=(gcc-avr avr-libc simavr libsimavr-dev libsimavrparts1 arduino-core-avr
+                 chromium libegl1 libegl-mesa0 libgl1-mesa-dri)
+missing=()
+if command -v dpkg-query >/dev/null 2>&1; then
+  for p in "${SYSTEM_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+fi
+if [ "${#missing[@]}" -gt 0 ]; then
+  if [ "$(id -u)" = 0 ]; then SUDO=(); elif sudo -n true 2>/dev/null; then SUDO=(sudo -n); else SUDO=(none); fi
+  if [ "${SUDO[*]-}" != none ] && command -v apt-get >/dev/null 2>&1; then
+    echo "installing Debian packages: ${missing[*]}" >&2
+    "${SUDO[@]}" apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive "${SUDO[@]}" apt-get install -y -qq --no-install-recommends \
+      "${missing[@]}" >&2
+  else
+    echo "warning: Debian packages missing (${missing[*]}); the tests that need them are skipped" >&2
+  fi
+fi
