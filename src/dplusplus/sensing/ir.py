@@ -267,6 +267,10 @@ class IRSensor:
     last_readings : list of (str, float or None)
         After each :meth:`observe`, one ``(beam name, distance_cm)`` per beam,
         in beam order; ``None`` when the beam reported nothing.
+    last_ranges_cm : list of float
+        After each :meth:`record` (so after each :meth:`observe` too), the
+        readings it was given, one per beam: a distance, ``inf`` (no return)
+        or NaN (no reading); what a recording's range messages carry.
 
     Notes
     -----
@@ -298,6 +302,7 @@ class IRSensor:
         self.dropout = float(dropout)
         self.rng = np.random.default_rng(seed)
         self.last_readings: list[tuple[str, float | None]] = [(b.name, None) for b in beams]
+        self.last_ranges_cm: list[float] = [math.nan] * len(beams)
 
         self._angles = np.radians([b.angle_deg for b in beams]).astype(np.float64)
         self._min_c = np.array([b.min_cm for b in beams], dtype=np.float64) / self.cell_cm
@@ -403,6 +408,7 @@ class IRSensor:
         pad = self._reach + 1
         if self._empty.shape != (h + 2 * pad, w + 2 * pad):
             self._empty = np.zeros((h + 2 * pad, w + 2 * pad), dtype=np.uint8)
+        self.last_ranges_cm = [float(d) for d in readings_cm]
         for i, d in enumerate(readings_cm):
             self._readings[i] = float(d) / self.cell_cm
         tol = CORNER_EPS + max(0.0, float(resolution_cm)) / self.cell_cm

@@ -73,18 +73,23 @@ from ._files import MAX_YAML_BYTES, open_image, read_text
 from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError
 
 __all__ = [
+    "DEFAULT_RESOLUTION",
     "MODES",
     "OCC_FREE",
     "OCC_OCCUPIED",
     "OCC_UNKNOWN",
     "image_to_occupancy",
+    "message_rows",
     "occupancy_to_state",
     "read_ros_map",
+    "state_to_occupancy",
     "write_ros_map",
 ]
 
 MODES: tuple[str, ...] = ("trinary", "scale", "raw")
 OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN = 0, 100, -1  # nav2_util/occ_grid_values.hpp
+#: Metres per cell for a map that carries no resolution (map_saver's default).
+DEFAULT_RESOLUTION = 0.05
 
 _MAX_RGB = 65535.0  # GraphicsMagick Q16, as nav2 is built on Debian/Ubuntu
 _ALPHA_MODES = ("LA", "La", "PA", "RGBA", "RGBa")
@@ -282,6 +287,27 @@ def occupancy_to_state(occupancy: np.ndarray) -> np.ndarray:
     return state
 
 
+def state_to_occupancy(state: np.ndarray) -> np.ndarray:
+    """nav2 occupancy values (int8) for cell states: the trinary values map_saver reads back.
+
+    ``FREE`` -> 0, ``BLOCKED`` -> 100, ``UNKNOWN`` -> -1; the inverse of
+    :func:`occupancy_to_state` on those three values.  Same orientation as ``state``.
+    """
+    table = np.array([OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN], dtype=np.int8)  # index = state
+    return table[np.asarray(state)]
+
+
+def message_rows(rows: np.ndarray) -> np.ndarray:
+    """Image orientation (row 0 = top, as ``grid.state``) <-> ``nav_msgs/OccupancyGrid`` order.
+
+    The message's cell ``(0, 0)`` is the map's lower-left cell, at ``origin``,
+    and its rows go up (+y), so the rows are flipped; the flip is its own
+    inverse, so the same call reads a message's rows back.  Cell centres in
+    metres follow the same rule (:meth:`~dplusplus.world.grid.Grid.cell_to_world`).
+    """
+    return np.flipud(rows)
+
+
 # -- public API -------------------------------------------------------------------
 def read_ros_map(yaml_path: str | Path) -> Grid:
     """Read a ROS map_server map (YAML plus image) as nav2 does.
@@ -398,7 +424,7 @@ def write_ros_map(grid: Grid, yaml_path: str | Path, image_format: str = "pgm", 
         raise InputError("thresholds must satisfy 0 <= free_thresh < occupied_thresh <= 1, "
                          f"got free {free_thresh}, occupied {occupied_thresh}")
     if resolution is None:
-        resolution = grid.resolution if grid.resolution is not None else 0.05
+        resolution = grid.resolution if grid.resolution is not None else DEFAULT_RESOLUTION
     if not (math.isfinite(resolution) and resolution > 0):
         raise InputError(f"resolution must be positive, got {resolution}")
     if origin is None:

@@ -1,0 +1,477 @@
+"""Recordings of a run: an MCAP file of ROS 2 messages, and reading it back.
+
+:class:`Recorder` is an observer (:mod:`dplusplus.simulation.frames`): give it
+to ``navigate(..., observers=[rec])``, ``Simulator`` or ``drive`` and it writes
+one group of messages per frame.  The file is a single ROS 2 MCAP file
+(profile ``ros2``, schemas ``ros2msg`` as rosbag2 writes them, messages
+``cdr``), which Foxglove, Lichtblick, Rerun and ``ros2 bag`` open.
+docs/recordings.md lists the topics.  :func:`read_frames` reads it back, one
+dict per frame, for replay.
+
+The file is finished (summary and footer written) by :meth:`Recorder.finish`,
+which the context manager calls on any exit, an exception or Ctrl-C
+included; messages go out in chunks as they come, so a run that fails midway
+loses nothing it had recorded.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from types import TracebackType
+from typing import IO, TYPE_CHECKING, Any, Self
+
+import numpy as np
+
+from ..errors import InputError
+from ..world.grid import Grid
+from . import convert
+from .messages import deserialize, make, msgdef, require, serialize, typestore
+
+if TYPE_CHECKING:
+    from ..simulation.frames import Frame
+    from ..simulation.navigate import Simulator
+
+#: Topic -> message type, in the order they are written each frame.
+TOPICS: dict[str, str] = {
+    "/map_true": "nav_msgs/msg/OccupancyGrid",
+    "/map": "nav_msgs/msg/OccupancyGrid",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/robot_pose": "geometry_msgs/msg/PoseStamped",
+    "/trajectory": "nav_msgs/msg/Path",
+    "/plan": "nav_msgs/msg/Path",
+    "/dpp/markers": "visualization_msgs/msg/MarkerArray",
+    "/dpp/cycle": "std_msgs/msg/String",
+}
+#: Each IR beam's readings go to ``/ir/<beam name>`` as ``sensor_msgs/msg/Range``.
+RANGE_TOPIC = "/ir/{}"
+RANGE_TYPE = "sensor_msgs/msg/Range"
+ROBOT_FRAME = "base_link"
+#: Nominal cone drawn for an IR beam (the model's beam is a ray).
+IR_FIELD_OF_VIEW_RAD = math.radians(5.0)
+#: Frames at the same simulated time (a cycle time of 0) are spread this far apart.
+MIN_STEP_NS = 1_000_000
+_CHUNK_BYTES = 256 * 1024  # small chunks: what a killed run had recorded is mostly on disk
+_LATCHED = ("/map_true", "/map", "/tf_static")
+
+
+def _qos(latched: bool) -> str:
+    """rosbag2's ``offered_qos_profiles`` (its integer form, which every ROS 2 release reads)."""
+    import yaml
+
+    never = {"sec": 2147483647, "nsec": 4294967295}
+    profile = {"history": 3, "depth": 0, "reliability": 1, "durability": 1 if latched else 2,
+               "deadline": never, "lifespan": never, "liveliness": 1,
+               "liveliness_lease_duration": never, "avoid_ros_namespace_conventions": False}
+    return yaml.safe_dump([profile], sort_keys=False).strip()
+
+
+class Recorder:
+    """An observer that writes a run to ``path`` as a ROS 2 MCAP file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The ``.mcap`` file; it is created (or replaced) at once.
+    true_map : bool
+        Write the simulator's true map once on ``/map_true`` (``False`` for
+        ``dpp drive``, whose host has none).
+    resolution : float, optional
+        Metres per cell.  Default: the map's own (a ROS map), else the IR
+        sensor's cell size, else :data:`~dplusplus.world.rosmap.DEFAULT_RESOLUTION`.
+    plan : bool
+        Write ``/plan``: the shortest path from the robot to the goal on its
+        knowledge, unknown cells counted free (A*, computed here: planners
+        keep no whole path).
+
+    Raises
+    ------
+    InputError
+        If the ``record`` extra is missing, or the file cannot be created
+        (missing folder, not writable); before anything runs.
+    """
+
+    def __init__(self, path: str | Path, *, true_map: bool = True, resolution: float | None = None,
+                 plan: bool = True) -> None:
+        writer_mod = require("mcap.writer")
+        typestore()
+        self.path = Path(path)
+        try:
+            self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed by finish()
+        except OSError as exc:
+            raise InputError(f"cannot write the recording {self.path}: "
+                             f"{exc.strerror or exc}") from None
+        self._writer = writer_mod.Writer(self._file, chunk_size=_CHUNK_BYTES,
+                                         compression=writer_mod.CompressionType.ZSTD)
+        from .. import __version__
+
+        self._writer.start(profile="ros2", library=f"dplusplus-{__version__}")
+        self.true_map, self.resolution, self.plan = true_map, resolution, plan
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._t0 = time.time_ns()
+        self._last_ns: int | None = None
+        self._geo: Grid | None = None
+        self._beams: tuple | None = None
+        self._search: Any = None
+        self._path: list[tuple[int, int]] | None = None
+        self._old: np.ndarray | None = None
+        self._last: dict | None = None
+        self.frames = 0
+        self.finished = False
+
+    # -- writing ----------------------------------------------------------------------
+    def _channel(self, topic: str, typename: str) -> int:
+        channel = self._channels.get(topic)
+        if channel is None:
+            schema = self._schemas.get(typename)
+            if schema is None:
+                schema = self._writer.register_schema(name=typename, encoding="ros2msg",
+                                                      data=msgdef(typename).encode())
+                self._schemas[typename] = schema
+            channel = self._writer.register_channel(
+                topic=topic, message_encoding="cdr", schema_id=schema,
+                metadata={"offered_qos_profiles": _qos(topic in _LATCHED)})
+            self._channels[topic] = channel
+        return channel
+
+    def _write(self, topic: str, message: Any, ns: int) -> None:
+        self._writer.add_message(channel_id=self._channel(topic, message.__msgtype__),
+                                 log_time=ns, publish_time=ns, data=serialize(message))
+
+    def _stamp(self, t: float) -> int:
+        ns = self._t0 + round(t * 1e9)
+        if self._last_ns is not None:
+            ns = max(ns, self._last_ns + MIN_STEP_NS)
+        self._last_ns = ns
+        return ns
+
+    # -- one frame ----------------------------------------------------------------------
+    def __call__(self, sim: Simulator, frame: Frame) -> None:
+        if self.finished:
+            return
+        ns = self._stamp(frame.t)
+        if self._geo is None:
+            self._geo = convert.with_geometry(sim.grid, self.resolution or _sensor_resolution(sim))
+            if self.true_map:
+                self._write("/map_true", convert.occupancy_grid(
+                    self._geo, state=sim.world.static, stamp_ns=ns), ns)
+        geo = self._geo
+        if frame.index == 0 or len(frame.changed):
+            self._write("/map", convert.occupancy_grid(geo, state=sim.knowledge.state, stamp_ns=ns),
+                        ns)
+        ranges = self._ranges(sim, geo, ns)
+        robot_pose = convert.pose(geo, frame.robot, frame.heading_deg)
+        self._write("/tf", make("tf2_msgs/msg/TFMessage", transforms=[
+            _transform(convert.FRAME, ROBOT_FRAME, robot_pose, ns)]), ns)
+        self._write("/robot_pose", make("geometry_msgs/msg/PoseStamped",
+                                        header=convert.header(ns), pose=robot_pose), ns)
+        self._write("/trajectory", convert.path(geo, sim.trajectory, ns), ns)
+        plan = self._plan(sim, frame) if self.plan else None
+        if self.plan:
+            self._write("/plan", convert.path(geo, plan or [], ns), ns)
+        select = self._select(sim, frame)
+        decision = frame.decision
+        info = {
+            "index": frame.index, "t": frame.t, "status": frame.status,
+            "robot": list(frame.robot), "heading_deg": frame.heading_deg, "goal": list(frame.goal),
+            "waypoint": list(decision.waypoint) if decision and decision.waypoint else None,
+            "range_used": int(decision.range_used) if decision else 0,
+            "compute_s": frame.compute_s, "closed": int(decision.closed) if decision else 0,
+            "steps": frame.steps, "length": frame.length,
+            "objects": [list(o) for o in frame.objects],
+            "changed": frame.changed.tolist(), "select": select, "ranges": ranges,
+            "width": geo.width, "height": geo.height, "resolution": geo.resolution,
+            "origin": list(geo.origin or (0.0, 0.0, 0.0)), "algo": sim.planner.name,
+        }
+        self._write("/dpp/markers", self._markers(sim, frame, info, ns), ns)
+        self._write("/dpp/cycle", make("std_msgs/msg/String", data=json.dumps(info, allow_nan=False)),
+                    ns)
+        self._last = info
+        self.frames += 1
+
+    def _ranges(self, sim: Simulator, geo: Grid, ns: int) -> list[dict] | None:
+        sensor = sim.sensor
+        beams: tuple | None = getattr(sensor, "beams", None)
+        readings = getattr(sensor, "last_ranges_cm", None)
+        if beams is None or readings is None:
+            return None
+        if beams is not self._beams:  # the sensor's mounting, once (again if the host learns it)
+            self._beams = beams
+            self._write("/tf_static", make("tf2_msgs/msg/TFMessage", transforms=[
+                _transform(ROBOT_FRAME, f"ir_{b.name}", make(
+                    "geometry_msgs/msg/Pose", orientation=convert.quaternion(b.angle_deg)), ns)
+                for b in beams]), ns)
+        out = []
+        for beam, cm in zip(beams, readings):
+            # REP 117: +inf is "nothing within range"; NaN is no usable reading.
+            metres = cm / 100.0 if math.isfinite(cm) else (math.inf if cm > 0 else math.nan)
+            self._write(RANGE_TOPIC.format(beam.name), make(
+                RANGE_TYPE, header=convert.header(ns, f"ir_{beam.name}"), radiation_type=1,
+                field_of_view=IR_FIELD_OF_VIEW_RAD, min_range=beam.min_cm / 100.0,
+                max_range=beam.max_cm / 100.0, range=metres), ns)
+            out.append({"name": beam.name, "angle_deg": beam.angle_deg,
+                        "cm": cm if math.isfinite(cm) else None})
+        return out
+
+    def _plan(self, sim: Simulator, frame: Frame) -> list[tuple[int, int]] | None:
+        here = frame.robot
+        if here == frame.goal:
+            self._path = [here]
+            return self._path
+        path = self._path
+        if path is not None and not len(frame.changed) and here in path:
+            self._path = path[path.index(here):]  # still clear: the knowledge did not change
+            return self._path
+        if self._search is None:
+            from ..planners.optimal import GridSearch
+
+            self._search = GridSearch("astar", connectivity=sim.connectivity, allow_unknown=True)
+        found, _ = self._search.search(sim.knowledge.state, here, frame.goal)
+        self._path = None if found is None else [(int(x), int(y)) for x, y in found]
+        return self._path
+
+    def _select(self, sim: Simulator, frame: Frame) -> list[list[int]]:
+        """The cells that turned OLD this cycle: the SELECT list of a D++ cycle."""
+        old = sim.planner.old_mask
+        if old is None:
+            return []
+        old = np.asarray(old, dtype=bool)
+        before = self._old if self._old is not None else np.zeros_like(old)
+        self._old = old.copy()
+        ys, xs = np.nonzero(old & ~before)
+        return np.column_stack([xs, ys]).tolist() if frame.index else []
+
+    def _markers(self, sim: Simulator, frame: Frame, info: dict, ns: int) -> Any:
+        geo = self._geo
+        assert geo is not None
+        res = float(geo.resolution or 1.0)
+        markers = []
+
+        def cells(ns_name: str, mid: int, points: list, rgba: tuple, z: float, kind: int = 6) -> None:
+            pts = [make("geometry_msgs/msg/Point", x=p.position.x, y=p.position.y, z=z)
+                   for p in (convert.pose(geo, c) for c in points)]
+            markers.append(_marker(ns_name, mid, kind, pts, rgba, (res, res, 0.01), ns,
+                                   action=0 if pts else 2))
+
+        old = sim.planner.old_mask
+        old_cells = [] if old is None else [(int(x), int(y)) for y, x in np.argwhere(old)]
+        cells("old", 0, old_cells, (0.45, 0.45, 0.85, 0.5), 0.002)
+        cells("select", 1, info["select"], (1.0, 0.85, 0.1, 0.8), 0.004)
+        cells("objects", 2, [tuple(o) for o in frame.objects], (0.9, 0.1, 0.1, 0.9), 0.006)
+        wp = info["waypoint"]
+        cells("waypoint", 3, [tuple(wp)] if wp else [], (1.0, 0.5, 0.0, 1.0), 0.01, kind=7)
+        cells("goal", 4, [frame.goal], (0.1, 0.8, 0.2, 1.0), 0.01, kind=7)
+        r = info["range_used"]
+        if r:  # the detective window actually searched, its outline
+            x, y = frame.robot
+            x0, y0 = max(0, x - r), max(0, y - r)
+            x1, y1 = min(geo.width - 1, x + r), min(geo.height - 1, y + r)
+            ox, oy = (geo.origin or (0.0, 0.0, 0.0))[:2]
+            left, right = ox + x0 * res, ox + (x1 + 1) * res
+            bottom, top = oy + (geo.height - 1 - y1) * res, oy + (geo.height - y0) * res
+            corners = [(left, bottom), (right, bottom), (right, top), (left, top), (left, bottom)]
+            pts = [make("geometry_msgs/msg/Point", x=a, y=b, z=0.01) for a, b in corners]
+            markers.append(_marker("window", 5, 4, pts, (0.2, 0.6, 1.0, 1.0), (res / 10, 0, 0), ns))
+        else:
+            markers.append(_marker("window", 5, 4, [], (0, 0, 0, 0), (0, 0, 0), ns, action=2))
+        ms = "-" if frame.compute_s is None else f"{frame.compute_s * 1e3:.3f} ms"
+        text = f"{frame.status} | step {frame.steps} | R {r} | {ms}"
+        tx, ty = geo.cell_to_world(*frame.robot)
+        label = _marker("info", 6, 9, [], (1.0, 1.0, 1.0, 1.0), (0, 0, res), ns, text=text)
+        label.pose.position.x, label.pose.position.y, label.pose.position.z = tx, ty, 2 * res
+        markers.append(label)
+        return make("visualization_msgs/msg/MarkerArray", markers=markers)
+
+    # -- the end ------------------------------------------------------------------------
+    def finish(self, status: str | None = None) -> None:
+        """Finish the file; idempotent.
+
+        ``status``: how the run ended.  When it is not the last frame's
+        (``link_lost``, ``interrupted``, ``error``), one more ``/dpp/cycle``
+        message repeats the last frame with that status and ``"end": true``.
+        """
+        if self.finished:
+            return
+        self.finished = True
+        try:
+            last = self._last
+            if status is not None and last is not None and last["status"] != str(status):
+                end = dict(last, index=last["index"] + 1, status=str(status), end=True,
+                           changed=[], select=[], compute_s=None, closed=0)
+                ns = (self._last_ns or self._t0) + MIN_STEP_NS
+                self._write("/dpp/cycle", make("std_msgs/msg/String",
+                                               data=json.dumps(end, allow_nan=False)), ns)
+            self._writer.finish()
+        finally:
+            self._file.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if kind is None:
+            self.finish()
+        else:
+            self.finish("interrupted" if issubclass(kind, KeyboardInterrupt) else "error")
+
+
+def _sensor_resolution(sim: Simulator) -> float | None:
+    cell_cm = getattr(sim.sensor, "cell_cm", None)
+    return float(cell_cm) / 100.0 if cell_cm else None
+
+
+def _transform(parent: str, child: str, pose: Any, ns: int) -> Any:
+    p, q = pose.position, pose.orientation
+    return make("geometry_msgs/msg/TransformStamped", header=convert.header(ns, parent),
+                child_frame_id=child, transform=make(
+                    "geometry_msgs/msg/Transform",
+                    translation=make("geometry_msgs/msg/Vector3", x=p.x, y=p.y, z=p.z),
+                    rotation=make("geometry_msgs/msg/Quaternion", x=q.x, y=q.y, z=q.z, w=q.w)))
+
+
+def _marker(ns_name: str, mid: int, kind: int, points: list, rgba: tuple, scale: tuple, ns: int,
+            action: int = 0, text: str = "") -> Any:
+    r, g, b, a = (float(v) for v in rgba)
+    return make("visualization_msgs/msg/Marker", header=convert.header(ns), ns=ns_name, id=mid,
+                type=kind, action=action,
+                pose=make("geometry_msgs/msg/Pose",
+                          orientation=make("geometry_msgs/msg/Quaternion", w=1.0)),
+                scale=make("geometry_msgs/msg/Vector3", x=float(scale[0]), y=float(scale[1]),
+                           z=float(scale[2])),
+                color=make("std_msgs/msg/ColorRGBA", r=r, g=g, b=b, a=a), points=points, text=text)
+
+
+# -- reading --------------------------------------------------------------------------
+def read_frames(path: str | Path) -> Iterator[dict]:
+    """The frames of a recording, in order, one dict per recorded cycle.
+
+    Read with the ``mcap`` reader; the ROS messages are decoded with
+    ``rosbags`` and converted back with :mod:`dplusplus.ros.convert`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A file written by :class:`Recorder` (``--record RUN.mcap``).
+
+    Yields
+    ------
+    dict
+        ``index`` (int)
+            0 for the start, then one per cycle.
+        ``t`` (float)
+            The run's clock, s (simulated; for ``dpp drive``, the time its actions took).
+        ``status`` (str)
+            ``"running"``, or the run's end (``"reached"``, ``"unreachable"``,
+            ``"stuck"``, ``"step_limit"``, ``"link_lost"``, and for a run
+            stopped by an error or Ctrl-C ``"error"`` / ``"interrupted"``).
+        ``end`` (bool)
+            True only for a last dict added because the run ended without a
+            cycle (link lost, an error): it repeats the last frame's state.
+        ``robot``, ``goal`` ([x, y])
+            Cells (from ``/robot_pose``; the goal from ``/dpp/cycle``).
+        ``heading_deg`` (float)
+            Degrees counter-clockwise from east (0 for a point robot).
+        ``path`` (list of [x, y] or None)
+            ``/plan``: the shortest path from the robot to the goal on its
+            knowledge; ``None`` when there is none (or it was not recorded).
+        ``trajectory`` (list of [x, y])
+            The cells visited so far, start first (``/trajectory``).
+        ``knowledge`` (list of lists of int)
+            The robot's knowledge, ``knowledge[y][x]`` in FREE (0) / BLOCKED
+            (1) / UNKNOWN (2) (from ``/map``).
+        ``changed`` (list of [x, y, value])
+            Knowledge cells changed since the previous frame.
+        ``true_map`` (list of lists of int or None)
+            The true map (``/map_true``), ``None`` for ``dpp drive``.
+        ``old``, ``select`` (list of [x, y])
+            The planner's OLD cells; the cells that turned OLD this cycle
+            (D++'s SELECT list).
+        ``waypoint`` ([x, y] or None)
+            The cell the planner steered towards.
+        ``range_used`` (int)
+            Its search window half-width after any widening (0: no window).
+        ``compute_s`` (float or None)
+            The planner's time for this decision, s (``None`` at the start).
+        ``closed`` (int)
+            Cells its searches closed this cycle.
+        ``steps`` (int), ``length`` (float)
+            Moves so far; trajectory length so far, cells (octile).
+        ``objects`` (list of [x, y])
+            Moving objects' cells.
+        ``ranges`` (list of dict or None)
+            IR readings ``{"name", "angle_deg", "cm"}`` (``cm`` None: no
+            reading); ``None`` when the sensor is not an IR sensor.
+        ``width``, ``height`` (int), ``resolution`` (float), ``origin`` ([x, y, yaw])
+            The map's size and its placement in metres.
+        ``algo`` (str)
+            The planner's name.
+
+    Raises
+    ------
+    InputError
+        If the file is missing or is not a recording, or the ``record`` extra
+        is missing.
+    """
+    reader_mod = require("mcap.reader")
+    path = Path(path)
+    try:
+        stream = open(path, "rb")  # noqa: SIM115 - the with below closes it
+    except OSError as exc:
+        raise InputError(f"cannot read the recording {path}: {exc.strerror or exc}") from None
+    with stream:
+        try:
+            reader = reader_mod.make_reader(stream)
+            messages = reader.iter_messages(log_time_order=False)
+            yield from _frames(messages)
+        except InputError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the mcap reader and the decoders raise many types
+            raise InputError(f"{path}: not a readable recording ({type(exc).__name__}: {exc})") from None
+
+
+def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict]:
+    knowledge: list | None = None
+    true_map: list | None = None
+    geo: Grid | None = None
+    robot: list[int] | None = None
+    trajectory: list[list[int]] = []
+    plan: list[list[int]] | None = None
+    old: list[list[int]] = []
+    for schema, channel, message in messages:
+        topic = channel.topic
+        if topic == "/map" or topic == "/map_true":
+            grid = convert.grid_from_occupancy(deserialize(message.data, schema.name))
+            geo = grid
+            cells = grid.state.tolist()
+            if topic == "/map":
+                knowledge = cells
+            else:
+                true_map = cells
+        elif geo is None:
+            continue
+        elif topic == "/robot_pose":
+            robot = list(convert.cell_of_pose(geo, deserialize(message.data, schema.name).pose))
+        elif topic == "/trajectory":
+            trajectory = [list(c) for c in convert.cells_of_path(geo, deserialize(message.data, schema.name))]
+        elif topic == "/plan":
+            cells_ = convert.cells_of_path(geo, deserialize(message.data, schema.name))
+            plan = [list(c) for c in cells_] or None
+        elif topic == "/dpp/markers":
+            for m in deserialize(message.data, schema.name).markers:
+                if m.ns == "old":
+                    old = [list(convert.cell_of_pose(geo, p)) for p in m.points]
+        elif topic == "/dpp/cycle":
+            info = json.loads(deserialize(message.data, schema.name).data)
+            info.setdefault("end", False)
+            info.update(robot=robot if robot is not None else info["robot"], path=plan,
+                        trajectory=trajectory, knowledge=knowledge, true_map=true_map, old=old)
+            yield info
+
+
+__all__ = ["RANGE_TOPIC", "TOPICS", "Recorder", "read_frames"]
