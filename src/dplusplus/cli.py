@@ -19,6 +19,7 @@ searches nothing more.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import json
 import math
@@ -263,10 +264,13 @@ def cmd_navigate(a) -> int:
     sensor = make_sensor(a.sensor, sensor_reach, a.seed)
     # Progress on a terminal's stderr, but not while JSON goes to a program.
     progress = None if not a.json or _is_terminal(sys.stdout) else False
-    r = navigate(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=a.max_steps,
-                 known_map=needs_known_map(a.algo), objects=objects, seed=a.seed,
-                 clearance=clip_reach(a.clearance, w, h), robot=motion,
-                 patience=a.patience if a.patience is not None else 100, progress=progress)
+    with _recording(a.record, true_map=True) as observers:
+        r = navigate(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=a.max_steps,
+                     known_map=needs_known_map(a.algo), objects=objects, seed=a.seed,
+                     clearance=clip_reach(a.clearance, w, h), robot=motion,
+                     patience=a.patience if a.patience is not None else 100, progress=progress,
+                     observers=observers)
+        _recorded(observers, r.status)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -289,6 +293,41 @@ def cmd_navigate(a) -> int:
         if a.png:
             print(f"picture: {a.png}")
     return NAV_EXIT[r.status]
+
+
+RECORD_HELP = ("write the run as a ROS 2 MCAP file (Foxglove, Rerun, ros2 bag; "
+               "docs/recordings.md); needs the 'record' extra")
+
+
+@contextlib.contextmanager
+def _recording(path: str | None, *, true_map: bool):
+    """``--record``: the observers of a run, the recorder among them, finished on any exit.
+
+    The file is created here, before the run (a bad path: one line, exit 2);
+    SIGTERM ends the run as Ctrl-C does, so the file is finished then too.
+    """
+    if not path:
+        yield []
+        return
+    import signal
+
+    from .ros.record import Recorder
+
+    def terminate(signum, frame):
+        raise KeyboardInterrupt()
+
+    with Recorder(path, true_map=true_map) as recorder:
+        previous = signal.signal(signal.SIGTERM, terminate)
+        try:
+            yield [recorder]
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _recorded(observers: list, status: str) -> None:
+    """Finish the recording of a run that ended with ``status``."""
+    for observer in observers:
+        observer.finish(status)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -325,9 +364,11 @@ def cmd_drive(a) -> int:
                        f"only its size")
     planner = make_planner(a.algo, detective_range=clip_reach(a.range, w, h), connectivity=4,
                            lookahead=None, mark_old="closed")
-    r = drive(a.port, (w, h), a.start, a.goal, a.heading, planner,
-              clearance=clip_reach(a.clearance, w, h), baud=a.baud,
-              link_timeout=a.link_timeout, max_steps=a.max_steps)
+    with _recording(a.record, true_map=False) as observers:
+        r = drive(a.port, (w, h), a.start, a.goal, a.heading, planner,
+                  clearance=clip_reach(a.clearance, w, h), baud=a.baud,
+                  link_timeout=a.link_timeout, max_steps=a.max_steps, observers=observers)
+        _recorded(observers, r.status)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -540,6 +581,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="stop after N decisions (default 4 x width x height)")
     sp.add_argument("--png", help="write a picture of the run")
     sp.add_argument("--json", action="store_true")
+    sp.add_argument("--record", metavar="RUN.mcap", help=RECORD_HELP)
     map_opts(sp)
     sp.set_defaults(func=cmd_navigate)
 
@@ -591,6 +633,7 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
                     help="stop after N decisions (default 4 x width x height)")
     sp.add_argument("--png", help="write a picture of the run")
     sp.add_argument("--json", action="store_true")
+    sp.add_argument("--record", metavar="RUN.mcap", help=RECORD_HELP)
     sp.set_defaults(func=cmd_drive)
 
     sp = sub.add_parser("demo", help="D++ on a U-shaped trap, a maze and an open field")

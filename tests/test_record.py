@@ -1,0 +1,260 @@
+"""Recordings (--record RUN.mcap): read back with the mcap reader and with rosbags,
+they hold what the run's JSON says; drive records too; a failed run leaves a readable file."""
+
+from __future__ import annotations
+
+import json
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+import dplusplus as dpp
+from conftest import run_dpp, subprocess_env
+from dplusplus.ros import Recorder, cell_of_pose, cells_of_path, grid_from_occupancy, read_frames
+from dplusplus.world.grid import UNKNOWN
+from dplusplus.world.io import data_path, load_map
+
+TIMEOUT_S = 90
+MAZE = str(data_path("fig20_maze.txt"))
+TRAP = str(data_path("u_trap.txt"))
+
+
+def errors_of(stderr: str) -> list[str]:
+    return [line for line in stderr.splitlines() if not line.startswith("dpp: compiling")]
+
+
+def with_mcap(path: Path) -> dict[str, list]:
+    """Every message, decoded by mcap_ros2 (as Foxglove's own tools decode), by topic."""
+    out: dict[str, list] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count > 0  # finished: a footer
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+        for _, channel, _, msg in reader.iter_decoded_messages(log_time_order=False):
+            out.setdefault(channel.topic, []).append(msg)
+    return out
+
+
+def with_rosbags(path: Path) -> dict[str, list]:
+    out: dict[str, list] = {}
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        for conn, _, raw in reader.messages():
+            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    return out
+
+
+def cells_in_order(cells: list) -> list:
+    """Consecutive repeats dropped (a frame where the robot did not move)."""
+    out: list = []
+    for c in cells:
+        if not out or out[-1] != c:
+            out.append(c)
+    return out
+
+
+def test_navigate_recording_holds_the_runs_map_poses_and_path(tmp_path):
+    rec = tmp_path / "run.mcap"
+    d = run_dpp("navigate", TRAP, "--start", "2,20", "--goal", "45,20", "--range", "5", "--json",
+                "--record", str(rec), timeout=TIMEOUT_S)
+    assert d.returncode == 0, d.stderr
+    run = json.loads(d.stdout)
+    assert run["status"] == "reached"
+    truth = load_map(TRAP)
+    for topics in (with_mcap(rec), with_rosbags(rec)):
+        assert len(topics["/map_true"]) == 1
+        true_map = grid_from_occupancy(topics["/map_true"][0])
+        assert np.array_equal(true_map.state, truth.state)
+        poses = [list(cell_of_pose(true_map, m.pose)) for m in topics["/robot_pose"]]
+        assert cells_in_order(poses) == run["trajectory"]
+        assert len(poses) == run["steps"] + 1      # the start, then one per decision (no waits)
+        assert [list(c) for c in cells_of_path(true_map, topics["/trajectory"][-1])] == run["trajectory"]
+        assert [list(c) for c in cells_of_path(true_map, topics["/plan"][-1])] == [run["goal"]]
+        known = grid_from_occupancy(topics["/map"][-1]).state
+        seen = known != UNKNOWN
+        assert seen.sum() > 0 and np.array_equal(known[seen], truth.state[seen])
+        cycles = [json.loads(m.data) for m in topics["/dpp/cycle"]]
+        assert cycles[-1]["status"] == "reached" and cycles[-1]["steps"] == run["steps"]
+        assert cycles[-1]["length"] == pytest.approx(run["length"])
+        assert {"/tf", "/dpp/markers"} <= set(topics)
+        assert not any(t.startswith("/ir/") for t in topics)   # the window sensor has no beams
+
+
+def test_read_frames_replays_the_run_frame_by_frame(tmp_path):
+    grid = load_map(TRAP)
+    path = tmp_path / "api.mcap"
+    with Recorder(path) as rec:
+        res = dpp.navigate(grid, (2, 20), (45, 20), dpp.DPlusPlus(detective_range=5), observers=[rec])
+        rec.finish(res.status)
+    frames = list(read_frames(path))
+    assert len(frames) == len(res.cycles.compute_s) + 1
+    assert [f["index"] for f in frames] == list(range(len(frames)))
+    assert all(f["status"] == "running" for f in frames[:-1]) and frames[-1]["status"] == "reached"
+    last = frames[-1]
+    assert last["robot"] == [45, 20] == last["goal"] and last["trajectory"] == res.trajectory.tolist()
+    assert np.array_equal(np.array(last["knowledge"]), res.knowledge)
+    assert np.array_equal(np.array(last["true_map"]), grid.state)
+    assert (last["width"], last["height"]) == (grid.width, grid.height)
+    assert [f["compute_s"] for f in frames[1:]] == res.cycles.compute_s
+    assert [tuple(f["waypoint"]) if f["waypoint"] else None for f in frames[1:]] == res.cycles.waypoint
+    assert sum(f["closed"] for f in frames) == res.expanded_total
+    assert max(f["range_used"] for f in frames) > 5                # the trap makes D++ widen
+    # the changes rebuild the knowledge in every frame; the SELECT cells are new OLD cells
+    known = np.full_like(res.knowledge, UNKNOWN)
+    old: set = set()
+    for f in frames:
+        for x, y, v in f["changed"]:
+            known[y, x] = v
+        assert np.array_equal(known, np.array(f["knowledge"])), f["index"]
+        now = {tuple(c) for c in f["old"]}
+        assert {tuple(c) for c in f["select"]} == now - old
+        old = now
+        if f["path"] is not None:
+            assert f["path"][0] == f["robot"] and f["path"][-1] == f["goal"]
+    assert {tuple(c) for c in last["old"]} == {tuple(c) for c in np.argwhere(res.old_mask)[:, ::-1].tolist()}
+
+
+def test_a_diffdrive_run_with_ir_sensors_records_their_ranges(tmp_path):
+    rec = tmp_path / "ir.mcap"
+    d = run_dpp("navigate", MAZE, "--start", "0,0", "--goal", "6,5", "--robot", "diffdrive",
+                "--sensor", "ir", "--range", "3", "--json", "--record", str(rec), timeout=TIMEOUT_S)
+    assert d.returncode == 0, d.stderr
+    run = json.loads(d.stdout)
+    topics = with_mcap(rec)
+    names = {"long_front", "long_left", "long_right", "short_front", "short_left", "short_right"}
+    assert {t for t in topics if t.startswith("/ir/")} == {f"/ir/{n}" for n in names}
+    ranges = [m.range for m in topics["/ir/long_front"]]
+    assert any(0.2 <= r <= 1.5 for r in ranges)                # a reading, in metres
+    assert topics["/ir/long_front"][0].header.frame_id == "ir_long_front"
+    assert {t.child_frame_id for t in topics["/tf_static"][0].transforms} == {f"ir_{n}" for n in names}
+    frames = list(read_frames(rec))
+    assert frames[-1]["trajectory"] == run["trajectory"]
+    assert frames[-1]["resolution"] == pytest.approx(0.3)       # the IR sensor's 30 cm cells
+    assert {f["heading_deg"] for f in frames} <= {0.0, 90.0, 180.0, 270.0}
+
+
+def test_zero_cycle_time_still_gives_increasing_log_times(tmp_path):
+    rec = tmp_path / "zero.mcap"
+    d = run_dpp("navigate", MAZE, "--start", "0,0", "--goal", "6,5", "--cycle-ms", "0",
+                "--record", str(rec), timeout=TIMEOUT_S)
+    assert d.returncode == 0, d.stderr
+    with open(rec, "rb") as f:
+        times = [m.log_time for _, c, m in make_reader(f).iter_messages(topics=["/dpp/cycle"])]
+    assert len(times) > 2 and all(b > a for a, b in zip(times, times[1:]))
+
+
+def test_an_error_midway_leaves_a_finished_file(tmp_path):
+    path = tmp_path / "broken.mcap"
+
+    def fail_at_5(sim, frame):
+        if frame.index == 5:
+            raise RuntimeError("an observer fails")
+
+    with pytest.raises(RuntimeError), Recorder(path) as rec:
+        dpp.navigate(load_map(TRAP), (2, 20), (45, 20), dpp.DPlusPlus(detective_range=5),
+                     observers=[rec, fail_at_5])
+    frames = list(read_frames(path))
+    assert [f["index"] for f in frames] == list(range(7))        # frames 0-5, then the end
+    assert frames[-1]["status"] == "error" and frames[-1]["end"]
+    assert frames[-1]["robot"] == frames[-2]["robot"]
+    assert len(with_rosbags(path)["/robot_pose"]) == 6
+
+
+def test_bad_record_paths_are_one_line_exit_2_before_the_run(tmp_path):
+    for bad, needle in ((tmp_path / "no" / "run.mcap", "No such file"), (tmp_path, "Is a directory")):
+        d = run_dpp("navigate", MAZE, "--start", "0,0", "--goal", "6,5", "--json", "--record",
+                    str(bad), timeout=TIMEOUT_S)
+        lines = errors_of(d.stderr)
+        assert d.returncode == 2 and d.stdout == "", d.stderr
+        assert len(lines) == 1 and "cannot write the recording" in lines[0] and needle in lines[0]
+    assert not (tmp_path / "no").exists()
+
+
+def test_without_the_extra_the_error_names_it(tmp_path):
+    code = ("import sys; sys.modules['mcap'] = None; from dplusplus.cli import main; "
+            f"sys.exit(main(['navigate', {MAZE!r}, '--start', '0,0', '--goal', '6,5', "
+            f"'--record', {str(tmp_path / 'x.mcap')!r}]))")
+    d = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=TIMEOUT_S, env=subprocess_env(), check=False)
+    lines = errors_of(d.stderr)
+    assert d.returncode == 2 and len(lines) == 1, d.stderr
+    assert "'record' extra" in lines[0] and "pip install" in lines[0]
+    assert not (tmp_path / "x.mcap").exists()
+
+
+# -- dpp drive ------------------------------------------------------------------------
+
+def robot(procs, *argv: str) -> str:
+    p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", MAZE, "--start", "0,0",
+                          "--heading", "E", *argv], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=subprocess_env())
+    procs.append(p)
+    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
+    assert ready, "robot-sim printed nothing"
+    return p.stdout.readline().strip()
+
+
+def drive_argv(port: str, rec: Path, *extra: str) -> list[str]:
+    return ["drive", "--port", port, "--size", "7x6", "--start", "0,0", "--heading", "E",
+            "--goal", "6,5", "--range", "3", "--json", "--record", str(rec), *extra]
+
+
+def test_drive_records_the_robots_run(procs, tmp_path):
+    port = robot(procs, "--pty", "--turn-s", "0.05", "--forward-s", "0.05")
+    rec = tmp_path / "drive.mcap"
+    d = run_dpp(*drive_argv(port, rec), timeout=TIMEOUT_S)
+    assert d.returncode == 0, d.stderr
+    run = json.loads(d.stdout)
+    assert run["status"] == "reached"
+    for topics in (with_mcap(rec), with_rosbags(rec)):
+        assert "/map_true" not in topics                            # the host has no true map
+        geo = grid_from_occupancy(topics["/map"][-1])
+        assert (geo.width, geo.height) == (7, 6)
+        poses = [list(cell_of_pose(geo, m.pose)) for m in topics["/robot_pose"]]
+        assert cells_in_order(poses) == run["trajectory"]
+        assert poses[-1] == run["robot"]["cell"]
+        assert {t for t in topics if t.startswith("/ir/")}         # the robot's rangers
+    frames = list(read_frames(rec))
+    assert frames[-1]["status"] == "reached" and frames[-1]["trajectory"] == run["trajectory"]
+    assert frames[-1]["true_map"] is None
+
+
+def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_path):
+    port = robot(procs, "--listen=127.0.0.1:0", "--faults", "outage=10@0.5", "--watchdog", "0.5")
+    lost = tmp_path / "lost.mcap"
+    d = run_dpp(*drive_argv(port, lost, "--link-timeout", "1"), timeout=TIMEOUT_S)
+    assert d.returncode == 6, d.stderr
+    run = json.loads(d.stdout)
+    frames = list(read_frames(lost))
+    assert frames[-1]["status"] == "link_lost" and frames[-1]["end"]
+    assert frames[-1]["robot"] == run["robot"]["cell"]
+
+    # Ctrl-C (and SIGTERM) midway: a slow robot, the host stopped after its first moves
+    port = robot(procs, "--pty", "--turn-s", "0.5", "--forward-s", "0.6")
+    cut = tmp_path / "cut.mcap"
+    host = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", *drive_argv(port, cut)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=subprocess_env())
+    procs.append(host)
+    deadline = time.monotonic() + TIMEOUT_S
+    while time.monotonic() < deadline and not cut.exists():
+        time.sleep(0.1)
+    time.sleep(2.0)           # into the run: its moves take several seconds on this robot
+    host.send_signal(signal.SIGTERM)
+    _, err = host.communicate(timeout=TIMEOUT_S)
+    assert host.returncode == 130 and "Traceback" not in err, err
+    frames = list(read_frames(cut))
+    assert frames[0]["index"] == 0 and frames[0]["robot"] == [0, 0]
+    assert frames[-1]["status"] == "interrupted" and frames[-1]["end"]
