@@ -3,6 +3,7 @@ they hold what the run's JSON says; drive records too; a failed run leaves a rea
 
 from __future__ import annotations
 
+import itertools
 import json
 import select
 import signal
@@ -152,7 +153,7 @@ def test_zero_cycle_time_still_gives_increasing_log_times(tmp_path):
     assert d.returncode == 0, d.stderr
     with open(rec, "rb") as f:
         times = [m.log_time for _, c, m in make_reader(f).iter_messages(topics=["/dpp/cycle"])]
-    assert len(times) > 2 and all(b > a for a, b in zip(times, times[1:]))
+    assert len(times) > 2 and all(b > a for a, b in itertools.pairwise(times))
 
 
 def test_an_error_midway_leaves_a_finished_file(tmp_path):
@@ -232,14 +233,17 @@ def test_drive_records_the_robots_run(procs, tmp_path):
 
 
 def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_path):
-    port = robot(procs, "--listen=127.0.0.1:0", "--faults", "outage=10@0.5", "--watchdog", "0.5")
+    # the line goes silent 2 s into the session: a move or two on this robot's default speeds
+    port = robot(procs, "--listen=127.0.0.1:0", "--faults", "outage=30@2", "--watchdog", "0.5")
     lost = tmp_path / "lost.mcap"
     d = run_dpp(*drive_argv(port, lost, "--link-timeout", "1"), timeout=TIMEOUT_S)
     assert d.returncode == 6, d.stderr
     run = json.loads(d.stdout)
     frames = list(read_frames(lost))
     assert frames[-1]["status"] == "link_lost" and frames[-1]["end"]
-    assert frames[-1]["robot"] == run["robot"]["cell"]
+    assert frames[-1]["trajectory"] == run["trajectory"]
+    if run["robot"] is not None:                   # (None: lost before the robot's first report)
+        assert frames[-1]["robot"] == run["robot"]["cell"]
 
     # Ctrl-C (and SIGTERM) midway: a slow robot, the host stopped after its first moves
     port = robot(procs, "--pty", "--turn-s", "0.5", "--forward-s", "0.6")

@@ -36,9 +36,13 @@ from ..errors import InputError
 from ..planners.base import Cell
 from ..world.grid import Grid
 from ..world.rosmap import DEFAULT_RESOLUTION, message_rows, occupancy_to_state, state_to_occupancy
-from .messages import make
+from .messages import make, typestore
 
 FRAME = "map"
+
+
+def _types() -> dict[str, Any]:
+    return typestore().types  # the message classes, for the messages made many at a time
 
 
 def with_geometry(grid: Grid, resolution: float | None = None,
@@ -72,7 +76,7 @@ def header(ns: int, frame_id: str = FRAME) -> Any:
 def quaternion(yaw_deg: float) -> Any:
     """The rotation by ``yaw_deg`` about +z."""
     half = math.radians(yaw_deg) / 2.0
-    return make("geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))
+    return _types()["geometry_msgs/msg/Quaternion"](0.0, 0.0, math.sin(half), math.cos(half))
 
 
 def heading_of(q: Any) -> float:
@@ -131,11 +135,25 @@ def grid_from_occupancy(msg: Any, name: str = "") -> Grid:
 
 
 # -- poses and paths -----------------------------------------------------------------
+def centres(grid: Grid, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centres in metres of ``(k, 2)`` cells (x, y): :meth:`Grid.cell_to_world`, all at once."""
+    cells = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
+    xs, ys = with_geometry(grid).cell_to_world(cells[:, 0], cells[:, 1])  # type: ignore[arg-type]
+    return np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64)
+
+
+def points(grid: Grid, cells: np.ndarray, z: float = 0.0) -> list[Any]:
+    """``geometry_msgs/Point`` at the centre of each cell (a marker's points)."""
+    point = _types()["geometry_msgs/msg/Point"]
+    xs, ys = centres(grid, cells)
+    return [point(x, y, z) for x, y in zip(xs.tolist(), ys.tolist())]
+
+
 def pose(grid: Grid, cell: Cell, heading_deg: float = 0.0) -> Any:
     """``geometry_msgs/Pose`` at the centre of ``cell``, facing ``heading_deg``."""
     x, y = with_geometry(grid).cell_to_world(int(cell[0]), int(cell[1]))
-    return make("geometry_msgs/msg/Pose", position=make("geometry_msgs/msg/Point", x=x, y=y, z=0.0),
-                orientation=quaternion(heading_deg))
+    t = _types()
+    return t["geometry_msgs/msg/Pose"](t["geometry_msgs/msg/Point"](x, y, 0.0), quaternion(heading_deg))
 
 
 def pose_stamped(grid: Grid, cell: Cell, heading_deg: float = 0.0, stamp_ns: int = 0,
@@ -156,17 +174,29 @@ def cell_of_pose(grid: Grid, p: Any) -> Cell:
     return col, grid.height - 1 - row_up
 
 
-def path(grid: Grid, cells: Iterable[Cell], stamp_ns: int = 0, frame_id: str = FRAME) -> Any:
-    """``nav_msgs/Path`` through the centres of ``cells``; each pose faces the next cell."""
-    cells = [(int(c[0]), int(c[1])) for c in cells]
+def path(grid: Grid, cells: Iterable[Cell] | np.ndarray, stamp_ns: int = 0,
+         frame_id: str = FRAME) -> Any:
+    """``nav_msgs/Path`` through the centres of ``cells``; each pose faces the next cell
+    (the last one as the step before it)."""
+    t = _types()
+    point, pose_t, stamped = (t["geometry_msgs/msg/Point"], t["geometry_msgs/msg/Pose"],
+                              t["geometry_msgs/msg/PoseStamped"])
+    c = np.asarray(cells if isinstance(cells, np.ndarray) else list(cells), dtype=np.int64).reshape(-1, 2)
+    head = header(stamp_ns, frame_id)  # one header object for every pose: they share the stamp
+    if not len(c):
+        return make("nav_msgs/msg/Path", header=head, poses=[])
+    step = np.diff(c, axis=0)
+    step = np.vstack([step, step[-1:]]) if len(step) else np.zeros((1, 2), dtype=np.int64)
+    yaws = np.degrees(np.arctan2(-step[:, 1], step[:, 0])) % 360.0
+    xs, ys = centres(grid, c)
+    quats: dict[float, Any] = {}
     poses = []
-    for i, c in enumerate(cells):
-        nxt = cells[i + 1] if i + 1 < len(cells) else None
-        prv = cells[i - 1] if i > 0 else None
-        a, b = (c, nxt) if nxt is not None else (prv, c) if prv is not None else (c, c)
-        yaw = math.degrees(math.atan2(-(b[1] - a[1]), b[0] - a[0])) % 360.0
-        poses.append(pose_stamped(grid, c, yaw, stamp_ns, frame_id))
-    return make("nav_msgs/msg/Path", header=header(stamp_ns, frame_id), poses=poses)
+    for x, y, yaw in zip(xs.tolist(), ys.tolist(), yaws.tolist()):
+        q = quats.get(yaw)
+        if q is None:
+            q = quats[yaw] = quaternion(yaw)
+        poses.append(stamped(head, pose_t(point(x, y, 0.0), q)))
+    return make("nav_msgs/msg/Path", header=head, poses=poses)
 
 
 def cells_of_path(grid: Grid, msg: Any) -> list[Cell]:
@@ -174,6 +204,20 @@ def cells_of_path(grid: Grid, msg: Any) -> list[Cell]:
     return [cell_of_pose(grid, p.pose) for p in msg.poses]
 
 
-__all__ = ["FRAME", "cell_of_pose", "cells_of_path", "grid_from_occupancy", "header", "heading_of",
-           "occupancy_grid", "path", "pose", "pose_stamped", "quaternion", "time_msg",
-           "with_geometry"]
+__all__ = [
+    "FRAME",
+    "cell_of_pose",
+    "cells_of_path",
+    "centres",
+    "grid_from_occupancy",
+    "header",
+    "heading_of",
+    "occupancy_grid",
+    "path",
+    "points",
+    "pose",
+    "pose_stamped",
+    "quaternion",
+    "time_msg",
+    "with_geometry",
+]

@@ -27,7 +27,7 @@ from typing import IO, TYPE_CHECKING, Any, Self
 import numpy as np
 
 from ..errors import InputError
-from ..world.grid import Grid
+from ..world.grid import BLOCKED, FREE, Grid
 from . import convert
 from .messages import deserialize, make, msgdef, require, serialize, typestore
 
@@ -44,6 +44,7 @@ TOPICS: dict[str, str] = {
     "/robot_pose": "geometry_msgs/msg/PoseStamped",
     "/trajectory": "nav_msgs/msg/Path",
     "/plan": "nav_msgs/msg/Path",
+    "/dpp/old": "nav_msgs/msg/OccupancyGrid",
     "/dpp/markers": "visualization_msgs/msg/MarkerArray",
     "/dpp/cycle": "std_msgs/msg/String",
 }
@@ -56,7 +57,7 @@ IR_FIELD_OF_VIEW_RAD = math.radians(5.0)
 #: Frames at the same simulated time (a cycle time of 0) are spread this far apart.
 MIN_STEP_NS = 1_000_000
 _CHUNK_BYTES = 256 * 1024  # small chunks: what a killed run had recorded is mostly on disk
-_LATCHED = ("/map_true", "/map", "/tf_static")
+_LATCHED = ("/map_true", "/map", "/tf_static", "/dpp/old")
 
 
 def _qos(latched: bool) -> str:
@@ -174,7 +175,7 @@ class Recorder:
         plan = self._plan(sim, frame) if self.plan else None
         if self.plan:
             self._write("/plan", convert.path(geo, plan or [], ns), ns)
-        select = self._select(sim, frame)
+        select = self._select(sim, frame, ns)
         decision = frame.decision
         info = {
             "index": frame.index, "t": frame.t, "status": frame.status,
@@ -235,16 +236,26 @@ class Recorder:
         self._path = None if found is None else [(int(x), int(y)) for x, y in found]
         return self._path
 
-    def _select(self, sim: Simulator, frame: Frame) -> list[list[int]]:
-        """The cells that turned OLD this cycle: the SELECT list of a D++ cycle."""
+    def _select(self, sim: Simulator, frame: Frame, ns: int) -> list[list[int]]:
+        """The cells that turned OLD this cycle (the SELECT list of a D++ cycle); the OLD
+        cells go to ``/dpp/old`` when they change."""
         old = sim.planner.old_mask
         if old is None:
             return []
         old = np.asarray(old, dtype=bool)
-        before = self._old if self._old is not None else np.zeros_like(old)
-        self._old = old.copy()
-        ys, xs = np.nonzero(old & ~before)
-        return np.column_stack([xs, ys]).tolist() if frame.index else []
+        if old.shape != sim.knowledge.state.shape:  # frame 0 comes before the planner's reset
+            old = np.zeros(sim.knowledge.state.shape, dtype=bool)
+        before = self._old
+        new = old if before is None else old & ~before
+        if before is None or new.any():
+            self._old = old.copy()
+            assert self._geo is not None
+            self._write("/dpp/old", convert.occupancy_grid(
+                self._geo, state=np.where(old, BLOCKED, FREE).astype(np.uint8), stamp_ns=ns), ns)
+        if before is None:
+            return []
+        ys, xs = np.nonzero(new)
+        return np.column_stack([xs, ys]).tolist()
 
     def _markers(self, sim: Simulator, frame: Frame, info: dict, ns: int) -> Any:
         geo = self._geo
@@ -252,15 +263,11 @@ class Recorder:
         res = float(geo.resolution or 1.0)
         markers = []
 
-        def cells(ns_name: str, mid: int, points: list, rgba: tuple, z: float, kind: int = 6) -> None:
-            pts = [make("geometry_msgs/msg/Point", x=p.position.x, y=p.position.y, z=z)
-                   for p in (convert.pose(geo, c) for c in points)]
+        def cells(ns_name: str, mid: int, cells: list, rgba: tuple, z: float, kind: int = 6) -> None:
+            pts = convert.points(geo, np.asarray(cells, dtype=np.int64), z)
             markers.append(_marker(ns_name, mid, kind, pts, rgba, (res, res, 0.01), ns,
                                    action=0 if pts else 2))
 
-        old = sim.planner.old_mask
-        old_cells = [] if old is None else [(int(x), int(y)) for y, x in np.argwhere(old)]
-        cells("old", 0, old_cells, (0.45, 0.45, 0.85, 0.5), 0.002)
         cells("select", 1, info["select"], (1.0, 0.85, 0.1, 0.8), 0.004)
         cells("objects", 2, [tuple(o) for o in frame.objects], (0.9, 0.1, 0.1, 0.9), 0.006)
         wp = info["waypoint"]
@@ -462,10 +469,10 @@ def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict]:
         elif topic == "/plan":
             cells_ = convert.cells_of_path(geo, deserialize(message.data, schema.name))
             plan = [list(c) for c in cells_] or None
-        elif topic == "/dpp/markers":
-            for m in deserialize(message.data, schema.name).markers:
-                if m.ns == "old":
-                    old = [list(convert.cell_of_pose(geo, p)) for p in m.points]
+        elif topic == "/dpp/old":
+            mask = convert.grid_from_occupancy(deserialize(message.data, schema.name)).state == BLOCKED
+            ys, xs = np.nonzero(mask)
+            old = np.column_stack([xs, ys]).tolist()
         elif topic == "/dpp/cycle":
             info = json.loads(deserialize(message.data, schema.name).data)
             info.setdefault("end", False)
