@@ -137,6 +137,7 @@ def test_a_diffdrive_run_with_ir_sensors_records_their_ranges(tmp_path):
     names = {"long_front", "long_left", "long_right", "short_front", "short_left", "short_right"}
     assert {t for t in topics if t.startswith("/ir/")} == {f"/ir/{n}" for n in names}
     ranges = [m.range for m in topics["/ir/long_front"]]
+    assert len(ranges) == len(topics["/robot_pose"]) - 1          # every cycle, not the start
     assert any(0.2 <= r <= 1.5 for r in ranges)                # a reading, in metres
     assert topics["/ir/long_front"][0].header.frame_id == "ir_long_front"
     assert {t.child_frame_id for t in topics["/tf_static"][0].transforms} == {f"ir_{n}" for n in names}
@@ -226,7 +227,9 @@ def test_drive_records_the_robots_run(procs, tmp_path):
         poses = [list(cell_of_pose(geo, m.pose)) for m in topics["/robot_pose"]]
         assert cells_in_order(poses) == run["trajectory"]
         assert poses[-1] == run["robot"]["cell"]
-        assert {t for t in topics if t.startswith("/ir/")}         # the robot's rangers
+        rangers = {t for t in topics if t.startswith("/ir/")}
+        assert rangers and all(t.startswith("/ir/ranger") for t in rangers)  # the robot's, from HELLO
+        assert all(len(topics[t]) == len(poses) - 1 for t in rangers)       # every cycle, not the start
     frames = list(read_frames(rec))
     assert frames[-1]["status"] == "reached" and frames[-1]["trajectory"] == run["trajectory"]
     assert frames[-1]["true_map"] is None

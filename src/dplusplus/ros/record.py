@@ -165,7 +165,8 @@ class Recorder:
         if frame.index == 0 or len(frame.changed):
             self._write("/map", convert.occupancy_grid(geo, state=sim.knowledge.state, stamp_ns=ns),
                         ns)
-        ranges = self._ranges(sim, geo, ns)
+        # No reading before the first cycle (and dpp drive learns the robot's rangers then).
+        ranges = self._ranges(sim, geo, ns) if frame.index else None
         robot_pose = convert.pose(geo, frame.robot, frame.heading_deg)
         self._write("/tf", make("tf2_msgs/msg/TFMessage", transforms=[
             _transform(convert.FRAME, ROBOT_FRAME, robot_pose, ns)]), ns)
