@@ -265,3 +265,35 @@ def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_pa
     frames = list(read_frames(cut))
     assert frames[0]["index"] == 0 and frames[0]["robot"] == [0, 0]
     assert frames[-1]["status"] == "interrupted" and frames[-1]["end"]
+
+
+def test_big_maps_and_long_runs_send_maps_and_paths_less_often_and_replay_exactly(tmp_path, monkeypatch):
+    from dplusplus.ros import record
+
+    monkeypatch.setattr(record, "MAP_CELLS_PER_FRAME", 100)   # the trap's 1920 cells: every 19th
+    monkeypatch.setattr(record, "PATH_POSES_PER_FRAME", 4)
+    grid = load_map(TRAP)
+    path = tmp_path / "sparse.mcap"
+    seen = []
+
+    def truth(sim, frame):
+        old = sim.planner.old_mask
+        old = old.copy() if old is not None and old.shape == sim.knowledge.state.shape else None
+        seen.append((sim.knowledge.state.copy(), list(map(list, sim.trajectory)), old))
+
+    with Recorder(path) as rec:
+        res = dpp.navigate(grid, (2, 20), (45, 20), dpp.DPlusPlus(detective_range=5),
+                           observers=[rec, truth])
+        rec.finish(res.status)
+    frames = list(read_frames(path))
+    assert len(frames) == len(seen)
+    for f, (known, trajectory, old) in zip(frames, seen):
+        assert np.array_equal(np.array(f["knowledge"]), known), f["index"]
+        assert f["trajectory"] == trajectory, f["index"]
+        if old is not None:
+            assert {tuple(c) for c in f["old"]} == {tuple(c) for c in np.argwhere(old)[:, ::-1].tolist()}
+    topics = with_mcap(path)
+    assert len(topics["/map"]) < len(frames) // 10 and len(topics["/trajectory"]) < len(frames) // 2
+    assert np.array_equal(grid_from_occupancy(topics["/map"][-1]).state, res.knowledge)  # the end's
+    assert [list(c) for c in cells_of_path(grid_from_occupancy(topics["/map"][-1]),
+                                           topics["/trajectory"][-1])] == res.trajectory.tolist()

@@ -57,6 +57,11 @@ IR_FIELD_OF_VIEW_RAD = math.radians(5.0)
 #: Frames at the same simulated time (a cycle time of 0) are spread this far apart.
 MIN_STEP_NS = 1_000_000
 _CHUNK_BYTES = 256 * 1024  # small chunks: what a killed run had recorded is mostly on disk
+#: Above this many cells a map goes out at most every ``cells // MAP_CELLS_PER_FRAME``
+#: frames (and at the end), so a big map's messages do not grow the file by a map a cycle.
+MAP_CELLS_PER_FRAME = 512 * 512
+#: The same for ``/trajectory``, in poses: a long run's path is not re-sent whole every cycle.
+PATH_POSES_PER_FRAME = 1000
 _LATCHED = ("/map_true", "/map", "/tf_static", "/dpp/old")
 
 
@@ -122,6 +127,10 @@ class Recorder:
         self._path: list[tuple[int, int]] | None = None
         self._old: np.ndarray | None = None
         self._last: dict | None = None
+        self._sim: Any = None
+        self._stale: set[str] = set()       # topics whose content changed since they were sent
+        self._sent_at: dict[str, int] = {}  # topic -> the frame it was last sent in
+        self._trajectory_len = 0
         self.frames = 0
         self.finished = False
 
@@ -162,9 +171,14 @@ class Recorder:
                 self._write("/map_true", convert.occupancy_grid(
                     self._geo, state=sim.world.static, stamp_ns=ns), ns)
         geo = self._geo
+        self._sim = sim
         if frame.index == 0 or len(frame.changed):
-            self._write("/map", convert.occupancy_grid(geo, state=sim.knowledge.state, stamp_ns=ns),
-                        ns)
+            self._stale.add("/map")
+        if len(sim.trajectory) != self._trajectory_len:
+            self._trajectory_len = len(sim.trajectory)
+            self._stale.add("/trajectory")
+        final = frame.status != "running"
+        self._flush_grids(frame.index, final, ns)
         # No reading before the first cycle (and dpp drive learns the robot's rangers then).
         ranges = self._ranges(sim, geo, ns) if frame.index else None
         robot_pose = convert.pose(geo, frame.robot, frame.heading_deg)
@@ -172,7 +186,9 @@ class Recorder:
             _transform(convert.FRAME, ROBOT_FRAME, robot_pose, ns)]), ns)
         self._write("/robot_pose", make("geometry_msgs/msg/PoseStamped",
                                         header=convert.header(ns), pose=robot_pose), ns)
-        self._write("/trajectory", convert.path(geo, sim.trajectory, ns), ns)
+        if "/trajectory" in self._stale and self._due("/trajectory", len(sim.trajectory),
+                                                      PATH_POSES_PER_FRAME, frame.index, final):
+            self._send("/trajectory", frame.index, ns)
         plan = self._plan(sim, frame) if self.plan else None
         if self.plan:
             self._write("/plan", convert.path(geo, plan or [], ns), ns)
@@ -250,13 +266,41 @@ class Recorder:
         new = old if before is None else old & ~before
         if before is None or new.any():
             self._old = old.copy()
-            assert self._geo is not None
-            self._write("/dpp/old", convert.occupancy_grid(
-                self._geo, state=np.where(old, BLOCKED, FREE).astype(np.uint8), stamp_ns=ns), ns)
+            self._stale.add("/dpp/old")
+        if "/dpp/old" in self._stale and self._due("/dpp/old", old.size, MAP_CELLS_PER_FRAME,
+                                                   frame.index, frame.status != "running"):
+            self._send("/dpp/old", frame.index, ns)
         if before is None:
             return []
         ys, xs = np.nonzero(new)
         return np.column_stack([xs, ys]).tolist()
+
+    # -- the messages that grow with the map or the run ------------------------------------
+    def _flush_grids(self, index: int, final: bool, ns: int) -> None:
+        sim = self._sim
+        if "/map" in self._stale and self._due("/map", sim.knowledge.state.size,
+                                               MAP_CELLS_PER_FRAME, index, final):
+            self._send("/map", index, ns)
+
+    def _due(self, topic: str, size: int, per_frame: int, index: int, final: bool) -> bool:
+        """Whether a changed message of ``size`` units goes out in frame ``index``."""
+        every = max(1, size // per_frame)
+        return final or index - self._sent_at.get(topic, -every) >= every
+
+    def _send(self, topic: str, index: int, ns: int) -> None:
+        sim, geo = self._sim, self._geo
+        assert geo is not None
+        if topic == "/map":
+            message = convert.occupancy_grid(geo, state=sim.knowledge.state, stamp_ns=ns)
+        elif topic == "/dpp/old":
+            assert self._old is not None
+            message = convert.occupancy_grid(
+                geo, state=np.where(self._old, BLOCKED, FREE).astype(np.uint8), stamp_ns=ns)
+        else:
+            message = convert.path(geo, sim.trajectory, ns)
+        self._write(topic, message, ns)
+        self._stale.discard(topic)
+        self._sent_at[topic] = index
 
     def _markers(self, sim: Simulator, frame: Frame, info: dict, ns: int) -> Any:
         geo = self._geo
@@ -308,6 +352,9 @@ class Recorder:
         self.finished = True
         try:
             last = self._last
+            ns = self._last_ns or self._t0
+            for topic in sorted(self._stale):  # what a big map's or a long run's end left unsent
+                self._send(topic, last["index"] if last else 0, ns)
             if status is not None and last is not None and last["status"] != str(status):
                 end = dict(last, index=last["index"] + 1, status=str(status), end=True,
                            changed=[], select=[], compute_s=None, closed=0)
@@ -392,7 +439,9 @@ def read_frames(path: str | Path) -> Iterator[dict]:
             The cells visited so far, start first (``/trajectory``).
         ``knowledge`` (list of lists of int)
             The robot's knowledge, ``knowledge[y][x]`` in FREE (0) / BLOCKED
-            (1) / UNKNOWN (2) (from ``/map``).
+            (1) / UNKNOWN (2) (from ``/map`` and the changed cells).  The same
+            list object is given again while the knowledge does not change:
+            copy it before changing it (``old`` and ``true_map`` likewise).
         ``changed`` (list of [x, y, value])
             Knowledge cells changed since the previous frame.
         ``true_map`` (list of lists of int or None)
@@ -444,23 +493,26 @@ def read_frames(path: str | Path) -> Iterator[dict]:
 
 
 def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict]:
-    knowledge: list | None = None
+    # /map, /dpp/old and /trajectory may skip frames on a big map or a long run; the cycle's
+    # JSON (its changed cells, its SELECT cells) and its pose fill in between, exactly.
+    known: np.ndarray | None = None
+    known_list: list | None = None
     true_map: list | None = None
     geo: Grid | None = None
     robot: list[int] | None = None
     trajectory: list[list[int]] = []
     plan: list[list[int]] | None = None
-    old: list[list[int]] = []
+    old: np.ndarray | None = None
+    old_list: list | None = None
     for schema, channel, message in messages:
         topic = channel.topic
-        if topic == "/map" or topic == "/map_true":
+        if topic in ("/map", "/map_true"):
             grid = convert.grid_from_occupancy(deserialize(message.data, schema.name))
             geo = grid
-            cells = grid.state.tolist()
             if topic == "/map":
-                knowledge = cells
+                known, known_list = grid.state.copy(), None
             else:
-                true_map = cells
+                true_map = grid.state.tolist()
         elif geo is None:
             continue
         elif topic == "/robot_pose":
@@ -468,17 +520,31 @@ def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict]:
         elif topic == "/trajectory":
             trajectory = [list(c) for c in convert.cells_of_path(geo, deserialize(message.data, schema.name))]
         elif topic == "/plan":
-            cells_ = convert.cells_of_path(geo, deserialize(message.data, schema.name))
-            plan = [list(c) for c in cells_] or None
+            cells = convert.cells_of_path(geo, deserialize(message.data, schema.name))
+            plan = [list(c) for c in cells] or None
         elif topic == "/dpp/old":
-            mask = convert.grid_from_occupancy(deserialize(message.data, schema.name)).state == BLOCKED
-            ys, xs = np.nonzero(mask)
-            old = np.column_stack([xs, ys]).tolist()
+            old = convert.grid_from_occupancy(deserialize(message.data, schema.name)).state == BLOCKED
+            old_list = None
         elif topic == "/dpp/cycle":
             info = json.loads(deserialize(message.data, schema.name).data)
+            if known is not None and info["changed"]:
+                changed = np.asarray(info["changed"], dtype=np.int64)
+                known[changed[:, 1], changed[:, 0]] = changed[:, 2]
+                known_list = None
+            if old is not None and info["select"]:
+                select = np.asarray(info["select"], dtype=np.int64)
+                old[select[:, 1], select[:, 0]] = True
+                old_list = None
+            if known is not None and known_list is None:
+                known_list = known.tolist()
+            if old_list is None:
+                old_list = [] if old is None else np.argwhere(old)[:, ::-1].tolist()
+            here = robot if robot is not None else info["robot"]
+            if not trajectory or trajectory[-1] != here:
+                trajectory.append(list(here))
             info.setdefault("end", False)
-            info.update(robot=robot if robot is not None else info["robot"], path=plan,
-                        trajectory=trajectory, knowledge=knowledge, true_map=true_map, old=old)
+            info.update(robot=here, path=plan, trajectory=list(trajectory), knowledge=known_list,
+                        true_map=true_map, old=old_list)
             yield info
 
 
