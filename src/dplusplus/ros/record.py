@@ -59,9 +59,9 @@ MIN_STEP_NS = 1_000_000
 _CHUNK_BYTES = 256 * 1024  # small chunks: what a killed run had recorded is mostly on disk
 #: Above this many cells a map goes out at most every ``cells // MAP_CELLS_PER_FRAME``
 #: frames (and at the end), so a big map's messages do not grow the file by a map a cycle.
-MAP_CELLS_PER_FRAME = 512 * 512
-#: The same for ``/trajectory``, in poses: a long run's path is not re-sent whole every cycle.
-PATH_POSES_PER_FRAME = 1000
+MAP_CELLS_PER_FRAME = 256 * 256
+#: The same for ``/trajectory`` and ``/plan``, in poses: long paths are not sent whole every cycle.
+PATH_POSES_PER_FRAME = 250
 _LATCHED = ("/map_true", "/map", "/tf_static", "/dpp/old")
 
 
@@ -92,7 +92,8 @@ class Recorder:
     plan : bool
         Write ``/plan``: the shortest path from the robot to the goal on its
         knowledge, unknown cells counted free (A*, computed here: planners
-        keep no whole path).
+        keep no whole path; on a big map, or for a plan of more than
+        :data:`PATH_POSES_PER_FRAME` cells, it is computed again only every few frames).
 
     Raises
     ------
@@ -131,6 +132,7 @@ class Recorder:
         self._stale: set[str] = set()       # topics whose content changed since they were sent
         self._sent_at: dict[str, int] = {}  # topic -> the frame it was last sent in
         self._trajectory_len = 0
+        self._plan_dirty = True             # the knowledge changed since the plan was made
         self.frames = 0
         self.finished = False
 
@@ -174,6 +176,7 @@ class Recorder:
         self._sim = sim
         if frame.index == 0 or len(frame.changed):
             self._stale.add("/map")
+            self._plan_dirty = True
         if len(sim.trajectory) != self._trajectory_len:
             self._trajectory_len = len(sim.trajectory)
             self._stale.add("/trajectory")
@@ -189,9 +192,12 @@ class Recorder:
         if "/trajectory" in self._stale and self._due("/trajectory", len(sim.trajectory),
                                                       PATH_POSES_PER_FRAME, frame.index, final):
             self._send("/trajectory", frame.index, ns)
-        plan = self._plan(sim, frame) if self.plan else None
-        if self.plan:
-            self._write("/plan", convert.path(geo, plan or [], ns), ns)
+        # A search over the whole map: as often as the map itself on a big one
+        if self.plan and self._due("/plan", max(len(self._path or ()) * MAP_CELLS_PER_FRAME
+                                                // PATH_POSES_PER_FRAME, sim.knowledge.state.size),
+                                   MAP_CELLS_PER_FRAME, frame.index, final):
+            self._write("/plan", convert.path(geo, self._plan(sim, frame) or [], ns), ns)
+            self._sent_at["/plan"] = frame.index
         select = self._select(sim, frame, ns)
         decision = frame.decision
         info = {
@@ -242,7 +248,7 @@ class Recorder:
             self._path = [here]
             return self._path
         path = self._path
-        if path is not None and not len(frame.changed) and here in path:
+        if path is not None and not self._plan_dirty and here in path:
             self._path = path[path.index(here):]  # still clear: the knowledge did not change
             return self._path
         if self._search is None:
@@ -250,6 +256,7 @@ class Recorder:
 
             self._search = GridSearch("astar", connectivity=sim.connectivity, allow_unknown=True)
         found, _ = self._search.search(sim.knowledge.state, here, frame.goal)
+        self._plan_dirty = False
         self._path = None if found is None else [(int(x), int(y)) for x, y in found]
         return self._path
 
@@ -272,8 +279,11 @@ class Recorder:
             self._send("/dpp/old", frame.index, ns)
         if before is None:
             return []
-        ys, xs = np.nonzero(new)
-        return np.column_stack([xs, ys]).tolist()
+        rows = np.flatnonzero(new.any(axis=1))  # the rows first: most of a big map has none
+        if not len(rows):
+            return []
+        ys, xs = np.nonzero(new[rows[0]:rows[-1] + 1])
+        return np.column_stack([xs, ys + rows[0]]).tolist()
 
     # -- the messages that grow with the map or the run ------------------------------------
     def _flush_grids(self, index: int, final: bool, ns: int) -> None:
@@ -434,7 +444,9 @@ def read_frames(path: str | Path) -> Iterator[dict]:
             Degrees counter-clockwise from east (0 for a point robot).
         ``path`` (list of [x, y] or None)
             ``/plan``: the shortest path from the robot to the goal on its
-            knowledge; ``None`` when there is none (or it was not recorded).
+            knowledge (on a big map or a long plan, that of a frame or a few
+            before); ``None`` when there is
+            none (or it was not recorded).
         ``trajectory`` (list of [x, y])
             The cells visited so far, start first (``/trajectory``).
         ``knowledge`` (list of lists of int)
