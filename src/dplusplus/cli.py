@@ -266,7 +266,8 @@ def cmd_navigate(a) -> int:
     r = navigate(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=a.max_steps,
                  known_map=needs_known_map(a.algo), objects=objects, seed=a.seed,
                  clearance=clip_reach(a.clearance, w, h), robot=motion,
-                 patience=a.patience if a.patience is not None else 100, progress=progress)
+                 patience=a.patience if a.patience is not None else 100, progress=progress,
+                 observers=_monitor_feeds(a, "navigate", 1.0 / cycle_s if cycle_s > 0 else 50.0))
     if a.png:
         from .visualisation.plot import render_run
 
@@ -327,7 +328,8 @@ def cmd_drive(a) -> int:
                            lookahead=None, mark_old="closed")
     r = drive(a.port, (w, h), a.start, a.goal, a.heading, planner,
               clearance=clip_reach(a.clearance, w, h), baud=a.baud,
-              link_timeout=a.link_timeout, max_steps=a.max_steps)
+              link_timeout=a.link_timeout, max_steps=a.max_steps,
+              observers=_monitor_feeds(a, "drive"))
     if a.png:
         from .visualisation.plot import render_run
 
@@ -356,6 +358,42 @@ def _is_terminal(stream) -> bool:
         return bool(stream.isatty())
     except (AttributeError, ValueError):  # no isatty, or a closed stream
         return False
+
+
+def _monitor_feeds(a, mode: str, speed: float = 50.0) -> list:
+    """``--monitor [HOST:]PORT``: the observer that feeds a running ``dpp monitor``."""
+    if not getattr(a, "monitor", None):
+        return []
+    from .monitor import require
+    from .monitor.feed import MonitorFeed
+
+    require()
+    return [MonitorFeed(a.monitor, mode, speed=speed)]
+
+
+def cmd_monitor(a) -> int:
+    from .monitor import serve
+
+    if a.demo and a.recording:
+        raise BadInput("monitor: give a recording or --demo, not both")
+    return serve(host=a.host, port=a.port, demo=a.demo, recording=a.recording)
+
+
+def _add_monitor_parser(sub) -> None:
+    sp = sub.add_parser("monitor", help="the live monitor in the browser (fed by navigate/drive "
+                        "--monitor, a demo, or a recording)", epilog="""\
+It prints the page's URL as its first line and serves until interrupted
+(SIGINT/SIGTERM, exit 0).  Off 127.0.0.1 the URL carries a random token that
+every connection needs.  Needs the monitor extra: pip install 'dplusplus[monitor]'.""")
+    sp.add_argument("recording", nargs="?", metavar="RUN.mcap", help="replay this recording")
+    sp.add_argument("--demo", action="store_true", help="run a built-in map in a loop in the server")
+    sp.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    sp.add_argument("--port", type=_int_in(0, 65535), default=8765,
+                    help="port (default 8765; 0 picks a free one)")
+    sp.set_defaults(func=cmd_monitor)
+
+
+MONITOR_HELP = "show the run live on a running 'dpp monitor' ([HOST:]PORT, HOST 127.0.0.1 by default)"
 
 
 def cmd_demo(a) -> int:
@@ -540,6 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="stop after N decisions (default 4 x width x height)")
     sp.add_argument("--png", help="write a picture of the run")
     sp.add_argument("--json", action="store_true")
+    sp.add_argument("--monitor", metavar="[HOST:]PORT", help=MONITOR_HELP)
     map_opts(sp)
     sp.set_defaults(func=cmd_navigate)
 
@@ -591,7 +630,9 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
                     help="stop after N decisions (default 4 x width x height)")
     sp.add_argument("--png", help="write a picture of the run")
     sp.add_argument("--json", action="store_true")
+    sp.add_argument("--monitor", metavar="[HOST:]PORT", help=MONITOR_HELP)
     sp.set_defaults(func=cmd_drive)
+    _add_monitor_parser(sub)
 
     sp = sub.add_parser("demo", help="D++ on a U-shaped trap, a maze and an open field")
     sp.add_argument("--out", default="dpp-demo", help="folder for the pictures (default ./dpp-demo)")

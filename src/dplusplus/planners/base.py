@@ -201,6 +201,27 @@ class Planner(Protocol):
         """Choose the next move from ``robot`` (never called at the goal)."""
 
 
+@dataclass(frozen=True)
+class SearchView:
+    """What a planner's last decision looked at, for monitors and recordings.
+
+    Attributes
+    ----------
+    path : numpy.ndarray or None
+        ``(n, 2)`` cells (x, y) of the path the decision follows, from the cell
+        the robot decided at to where the planner steers (its WAYPOINT or the goal).
+    window : (x0, y0, x1, y1) or None
+        The search window of the decision's last search (D++'s DETECTIVE RANGE,
+        clipped to the map); ``None`` when the decision searched nothing.
+    closed : numpy.ndarray or None
+        ``(k, 2)`` cells closed by that search.
+    """
+
+    path: np.ndarray | None = None
+    window: tuple[int, int, int, int] | None = None
+    closed: np.ndarray | None = None
+
+
 class PlannerBase:
     """Defaults of the :class:`Planner` attributes: 8-connected, no search
     window (``detective_range = 0``) and no visited-cell map (``old_mask`` is
@@ -212,6 +233,15 @@ class PlannerBase:
     @property
     def old_mask(self) -> np.ndarray | None:
         """``None``: the planner keeps no map of visited cells."""
+        return None
+
+    def last_search(self, robot: Cell, decision: Decision) -> SearchView | None:
+        """What the last :meth:`decide` (made at ``robot``, answered ``decision``) looked at.
+
+        Read after the decision, outside its timing, and only by observers
+        (a monitor, a recording): it changes nothing.  ``None`` (the default):
+        the planner shows nothing.
+        """
         return None
 
 

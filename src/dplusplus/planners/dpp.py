@@ -49,7 +49,7 @@ from numba import njit
 
 from ..errors import InputError
 from ..world.grid import UNKNOWN
-from .base import Cell, Decision, PlannerBase, check_decide_call
+from .base import Cell, Decision, PlannerBase, SearchView, check_decide_call
 from .codes import MOVE, NEED_CAPACITY, UNREACHABLE, to_status
 from .follow import PathFollower
 from .kernel import MODE_DIJKSTRA, SearchArrays, Workspace, build_codes, grid_search, next_gen, trace_path
@@ -388,3 +388,27 @@ class DPlusPlus(PlannerBase):
         """Boolean ``(height, width)`` map of the OLD cells."""
         h, w = self._shape
         return status_mask(self.status, w, h, OLD)
+
+    def last_search(self, robot: Cell, decision: Decision) -> SearchView | None:
+        """The path to the WAYPOINT, the DETECTIVE RANGE and the cells closed by the
+        last search of the decision made at ``robot`` (read from the workspace that
+        search left; a cycle that kept to the path to the goal shows that path only).
+        """
+        if decision.move is None:
+            return None
+        if decision.range_used == 0:  # kept to the path to the goal: no search this cycle
+            if self._goal_path.path is None:
+                return None
+            return SearchView(path=self._goal_path.remaining().copy())
+        h, w = self._shape
+        x0, y0, x1, y1 = detective_window(robot[0], robot[1], decision.range_used, w, h)
+        ww = x1 - x0 + 3
+        ws = self._ws
+        ys, xs = np.mgrid[y0:y1 + 1, x0:x1 + 1]
+        nodes = (ys - y0 + 1) * ww + (xs - x0 + 1)
+        done = ws.stamp[nodes] == -ws.genbox[0]  # closed by the last search (see grid_search)
+        closed = np.column_stack([xs[done], ys[done]]).astype(np.int64)
+        wp = decision.waypoint if decision.waypoint is not None else decision.move
+        node = (wp[1] - y0 + 1) * ww + (wp[0] - x0 + 1)
+        return SearchView(path=trace_path(ws.parent, node, x0, y0, ww), window=(x0, y0, x1, y1),
+                          closed=closed)

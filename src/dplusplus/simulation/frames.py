@@ -56,6 +56,17 @@ class Frame:
         Cells moved so far.
     length : float
         Length of the trajectory so far, cells (octile).
+    path : numpy.ndarray or None
+        ``(n, 2)`` cells of the path this cycle's decision follows, from the
+        cell it was made at (planners that show one: D++).
+    window : (x0, y0, x1, y1) or None
+        The window of the decision's last search (D++'s DETECTIVE RANGE).
+    select : numpy.ndarray or None
+        ``(k, 2)`` cells of D++'s SELECT list: the NEW cells that search closed.
+    beams : tuple of (angle_deg, length, hit)
+        Range sensors (IR) after this cycle: each beam's direction (degrees
+        counter-clockwise from east), its reading in cells (its maximum range
+        when it reported nothing) and whether it reported an obstacle.
     """
 
     index: int
@@ -70,6 +81,10 @@ class Frame:
     objects: tuple[Cell, ...]
     steps: int
     length: float
+    path: np.ndarray | None = None
+    window: tuple[int, int, int, int] | None = None
+    select: np.ndarray | None = None
+    beams: tuple[tuple[float, float, bool], ...] = ()
 
 
 #: An observer is called with the simulator and its newest frame.
@@ -86,6 +101,11 @@ class FrameMaker:
         self._changed: list[np.ndarray] = []
         self._length = 0.0
         self._seen = 1  # trajectory cells already counted in the length
+        self._old: np.ndarray | None = None  # the OLD cells at the previous frame
+
+    def forget_old(self) -> None:
+        """The planner was reset: every cell is NEW again."""
+        self._old = None
 
     def note(self, changed: np.ndarray) -> None:
         """Cells ``(k, 2)`` whose knowledge changed (any order, repeats allowed)."""
@@ -104,15 +124,45 @@ class FrameMaker:
         if len(traj) > self._seen:
             self._length += float(path_length(np.asarray(traj[self._seen - 1:])))
             self._seen = len(traj)
+        view = None
+        last_search = getattr(sim.planner, "last_search", None)
+        if decision is not None and last_search is not None:
+            view = last_search(sim.decided_at, decision)
+        select = None
+        if view is not None and view.closed is not None:
+            old = sim.planner.old_mask
+            if old is not None:
+                # SELECT = the NEW cells the search closed: NEW at the previous frame
+                select = view.closed
+                if self._old is not None:
+                    select = select[~self._old[select[:, 1], select[:, 0]]]
+                self._old = old.copy()
         frame = Frame(index=self.index, t=float(sim.t),
                       status="running" if sim.status is None else str(sim.status),
                       robot=(int(sim.here[0]), int(sim.here[1])),
                       heading_deg=float(sim.motion.heading_deg), goal=sim.goal, decision=decision,
                       compute_s=compute_s, changed=np.column_stack([cells, values]),
                       objects=tuple((int(o.position[0]), int(o.position[1])) for o in sim.world.objects),
-                      steps=len(traj) - 1, length=self._length)
+                      steps=len(traj) - 1, length=self._length,
+                      path=view.path if view is not None else None,
+                      window=view.window if view is not None else None, select=select,
+                      beams=_beams(sim))
         self.index += 1
         return frame
+
+
+def _beams(sim: Simulator) -> tuple[tuple[float, float, bool], ...]:
+    """The range sensors' last readings, as (direction, length in cells, hit)."""
+    sensor = sim.sensor
+    beams = getattr(sensor, "beams", None)
+    readings = getattr(sensor, "last_readings", None)
+    cell_cm = getattr(sensor, "cell_cm", None)
+    if not beams or readings is None or not cell_cm:
+        return ()
+    heading = float(sim.motion.heading_deg)
+    return tuple(((heading + b.angle_deg) % 360.0,
+                  (d if d is not None else b.max_cm) / cell_cm, d is not None)
+                 for b, (_, d) in zip(beams, readings))
 
 
 __all__ = ["Frame", "FrameMaker", "Observer"]

@@ -214,6 +214,7 @@ class Host:
         sim = Simulator(self.grid, self.start, self.goal, self.planner, sensor,
                         max_steps=self.max_steps, clearance=self.clearance, robot=motion,
                         observers=self.observers)
+        sim.link_stats = lambda: self.link.stats_at(self.clock()).as_dict()
         status: str | None = None
         try:
             hello = self.connect()

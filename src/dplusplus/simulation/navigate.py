@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,7 +45,7 @@ from ..sensing.clearance import Clearance
 from ..sensing.extent import clip_reach
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import Sensor, WindowSensor
-from ..world.grid import BLOCKED, UNKNOWN, Grid, unique_cells
+from ..world.grid import BLOCKED, FREE, UNKNOWN, Grid, unique_cells
 from ..world.moves import can_step, path_length
 from .frames import FrameMaker, Observer
 from .log import CycleLog
@@ -242,6 +242,9 @@ class Simulator:
         self.decisions = 0
         self.min_clear = true_clearance(world.state, start)
         self.status: Status | None = None  # set when the run ends
+        self.decided_at: Cell = start  # the robot's cell at the last decision
+        #: Set by the ``dpp drive`` host: the link's statistics now, for monitors.
+        self.link_stats: Callable[[], dict] | None = None
         self._known_cells = known_cells
         self._pending: list[np.ndarray] = []  # changed cells not yet reported to the planner
         self.observers = list(observers)
@@ -344,6 +347,7 @@ class Simulator:
         decision = self.planner.decide(plan_map, self.here, changed)
         t1 = time.perf_counter()
         self.decisions += 1
+        self.decided_at = self.here
         if self.first_move_s is None:
             self.first_move_s = t1 - self._t_start
         self.log.add(t1 - t0, decision)
@@ -368,6 +372,55 @@ class Simulator:
         if self._frames is not None:
             self._frames.note(changed)
         self._pending.append(changed)
+
+    # -- changes made while the run goes on (a live monitor's clicks) ---------
+    def set_obstacle(self, cell: Cell, blocked: bool = True) -> None:
+        """Add (``blocked``) or remove a static obstacle of the true map, between cycles.
+
+        Only the world changes: the robot learns of it when its sensors reach
+        the cell, as of any obstacle it has not seen yet (a removed obstacle it
+        had seen stays in its knowledge until it looks again).
+
+        Raises
+        ------
+        InputError
+            For a cell off the map, the robot's cell, the goal or a moving object's cell.
+        """
+        x, y = Grid.empty(self.grid.width, self.grid.height).check_cell(cell, "obstacle")
+        if blocked and (x, y) in (self.here, self.goal):
+            raise InputError(f"obstacle: ({x}, {y}) is the robot's cell or the goal")
+        world = self.world
+        if world.occupied_by_object((x, y)):
+            raise InputError(f"obstacle: ({x}, {y}) is a moving object's cell")
+        world.static[y, x] = BLOCKED if blocked else FREE
+        world.state[y, x] = world.static[y, x]
+
+    def set_goal(self, cell: Cell) -> None:
+        """Move the goal, between cycles; the planner is reset for the new goal.
+
+        The reset planner is then told, at the next decision, of every cell the
+        robot knows (as at the first decision of a robot given the map).  A run
+        that had ended goes on towards the new goal.
+
+        Raises
+        ------
+        InputError
+            For a cell off the map or blocked on the true map.
+        """
+        x, y = Grid.empty(self.grid.width, self.grid.height).check_cell(cell, "goal")
+        if self.world.static[y, x] != FREE:
+            raise InputError(f"goal: ({x}, {y}) is blocked")
+        self.goal = (x, y)
+        w, h = self.grid.width, self.grid.height
+        self.planner.reset(w, h, self.here, self.goal)
+        plan_map = self.layer.state if self.layer is not None and self.layer.state is not None \
+            else self.knowledge.state
+        self._known_cells = np.argwhere(plan_map != UNKNOWN)[:, ::-1].astype(np.int64)
+        if self._frames is not None:
+            self._frames.forget_old()
+        if self.status is not None and self.status != Status.STEP_LIMIT:
+            self.status = None
+        self.conclude()
 
     def start_clock(self) -> None:
         """(Re)start the planner's clock: ``first_move_s`` runs from here to the first move."""

@@ -1,0 +1,182 @@
+"""A run in this process feeding a running ``dpp monitor`` (``--monitor [HOST:]PORT``).
+
+:class:`MonitorFeed` is an observer (:mod:`dplusplus.simulation.frames`): it
+sends each frame to the monitor's ``/feed`` WebSocket and, between cycles,
+carries out the pages' commands that the monitor passes back (pause, play,
+single step and speed pace the run; a click adds or removes an obstacle or
+moves the goal).  A monitor that cannot be reached or goes away never stops
+the run: the feed says so on stderr once and the run goes on without it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import re
+import sys
+import time
+from typing import TYPE_CHECKING, Any, TextIO
+from urllib.parse import parse_qs, urlsplit
+
+from websockets.exceptions import WebSocketException
+
+from ..errors import InputError
+from .encode import FrameEncoder
+
+if TYPE_CHECKING:
+    from ..simulation.frames import Frame
+    from ..simulation.navigate import Simulator
+
+DEFAULT_HOST = "127.0.0.1"
+CONNECT_TIMEOUT_S = 3.0
+
+
+def parse_address(text: str) -> tuple[str, int, str | None]:
+    """``[HOST:]PORT``, or the URL ``dpp monitor`` printed, as (host, port, token).
+
+    Raises
+    ------
+    InputError
+        For anything else (one line naming the expected form).
+    """
+    token = None
+    if "://" in text:
+        parts = urlsplit(text)
+        host, port_text = parts.hostname or DEFAULT_HOST, str(parts.port or "")
+        tokens = parse_qs(parts.query).get("token")
+        token = tokens[0] if tokens else None
+    else:
+        m = re.fullmatch(r"(?:\[?([^\[\]]*?)\]?:)?(\d+)", text.strip())
+        if not m:
+            raise InputError(f"--monitor: expected [HOST:]PORT or the monitor's URL, got {text!r}")
+        host, port_text = m.group(1) or DEFAULT_HOST, m.group(2)
+    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise InputError(f"--monitor: expected a port in 1..65535, got {text!r}")
+    return host, int(port_text), token
+
+
+class MonitorFeed:
+    """An observer that shows the run on a ``dpp monitor``.
+
+    Parameters
+    ----------
+    address : str
+        ``[HOST:]PORT`` or the monitor's URL (with its token).
+    mode : str
+        ``"navigate"`` (a simulation: the pages may pace it, add obstacles and
+        move the goal) or ``"drive"`` (a robot: the pages only watch; its
+        knowledge is shown, not a true map).
+    speed : float
+        Cycles per second shown while the pages have not chosen a speed
+        (``navigate``; a robot runs at its own pace).
+    err : file
+        Where the one note about a lost monitor goes.
+    """
+
+    def __init__(self, address: str, mode: str = "navigate", *, speed: float = 50.0,
+                 err: TextIO | None = None) -> None:
+        self.host, self.port, self.token = parse_address(address)
+        self.mode = mode
+        controls = ("play", "pause", "step", "speed", "obstacle", "goal") if mode == "navigate" else ()
+        self.encoder = FrameEncoder(controls, truth=mode == "navigate")
+        self.speed = speed if mode == "navigate" else 0.0
+        self.playing, self.steps = True, 0
+        self.err = err if err is not None else sys.stderr
+        self._ws: Any = None
+        self._dead = False
+        self._last = 0.0
+
+    @property
+    def url(self) -> str:
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"ws://{host}:{self.port}/feed" + (f"?token={self.token}" if self.token else "")
+
+    def _lost(self, why: str) -> None:
+        if not self._dead:
+            print(f"dpp: monitor at {self.host}:{self.port}: {why}; the run goes on without it",
+                  file=self.err, flush=True)
+        self._dead = True
+        self.close()
+
+    def close(self) -> None:
+        """Close the connection (the run has ended)."""
+        ws, self._ws = self._ws, None
+        if ws is not None:
+            with contextlib.suppress(OSError, WebSocketException):  # already gone
+                ws.close()
+
+    def _send(self, msg: dict) -> None:
+        try:
+            self._ws.send(json.dumps(msg))
+        except (OSError, WebSocketException) as e:
+            self._lost(f"connection lost ({type(e).__name__})")
+
+    def __call__(self, sim: Simulator, frame: Frame) -> None:
+        if self._dead:
+            return
+        if self._ws is None:
+            try:
+                from websockets.sync.client import connect
+
+                self._ws = connect(self.url, open_timeout=CONNECT_TIMEOUT_S, max_size=1 << 20)
+            except (OSError, WebSocketException) as e:
+                self._lost(f"cannot connect ({e})")
+                return
+        if frame.index == 0:
+            self._send(self.encoder.run_message(sim, self.mode))
+        if self._ws is not None:
+            self._send(self.encoder.frame_message(sim, frame))
+        if self._ws is not None and sim.running:
+            self._obey(sim)
+        if not sim.running:
+            self.close()
+
+    def _obey(self, sim: Simulator) -> None:
+        """The pages' commands, then the pause or pace before the next cycle."""
+        while self._ws is not None:
+            due = self._last + (1.0 / self.speed if self.speed > 0 else 0.0)
+            wait = 0.0 if self.steps else (None if not self.playing else max(0.0, due - time.monotonic()))
+            try:
+                text = self._ws.recv(timeout=0.5 if wait is None else wait)
+            except TimeoutError:
+                if wait is None:  # paused: keep waiting
+                    continue
+                break
+            except (OSError, WebSocketException) as e:
+                self._lost(f"connection lost ({type(e).__name__})")
+                return
+            self._command(sim, text)
+        if self.steps:
+            self.steps -= 1
+        self._last = time.monotonic()
+
+    def _command(self, sim: Simulator, text: str | bytes) -> None:
+        """One command passed on by the monitor (it validated it against the map)."""
+        from .encode import apply_edit
+
+        try:
+            msg = json.loads(text)
+        except ValueError:
+            return
+        cmd = msg.get("command") if isinstance(msg, dict) and msg.get("type") == "command" else None
+        if not isinstance(cmd, dict):
+            return
+        kind = cmd.get("type")
+        if kind == "play":
+            self.playing = True
+        elif kind == "pause":
+            self.playing = False
+        elif kind == "step":
+            self.playing, self.steps = False, self.steps + 1
+        elif kind == "speed" and isinstance(cmd.get("value"), (int, float)) and cmd["value"] > 0:
+            self.speed = float(cmd["value"])
+        elif kind in ("obstacle", "goal") and self.mode == "navigate":
+            try:
+                apply_edit(sim, cmd)
+            except (InputError, KeyError, TypeError, ValueError) as e:
+                self._send({"type": "error", "error": str(e)})
+                return
+            self._send(self.encoder.world_message(sim))
+
+
+__all__ = ["MonitorFeed", "parse_address"]
