@@ -62,8 +62,8 @@ class FrameEncoder:
         self._old: np.ndarray | None = None
         self._compute: list[float] = []
 
-    def run_message(self, sim: Simulator, mode: str) -> Message:
-        """The ``run`` message (call it before the first frame)."""
+    def run_message(self, sim: Simulator, mode: str, speed: float | None = None) -> Message:
+        """The ``run`` message (call it before the first frame); ``speed``: cycles per second shown."""
         planner = sim.planner
         self._truth = sim.world.static.copy() if self.truth else None
         self._old = None
@@ -72,7 +72,7 @@ class FrameEncoder:
                 "name": sim.grid.name, "truth": _rows(self._truth) if self._truth is not None else None,
                 "start": list(sim.start), "goal": list(sim.goal), "planner": planner.name,
                 "range": int(planner.detective_range), "connectivity": int(sim.connectivity),
-                "controls": list(self.controls)}
+                "controls": list(self.controls), "speed": speed}
 
     def _truth_changes(self, sim: Simulator) -> list[list[int]]:
         if self._truth is None:

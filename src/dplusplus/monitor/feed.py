@@ -123,7 +123,7 @@ class MonitorFeed:
                 self._lost(f"cannot connect ({e})")
                 return
         if frame.index == 0:
-            self._send(self.encoder.run_message(sim, self.mode))
+            self._send(self.encoder.run_message(sim, self.mode, self.speed or None))
         if self._ws is not None:
             self._send(self.encoder.frame_message(sim, frame))
         if self._ws is not None and sim.running:

@@ -270,7 +270,7 @@ class DemoSource(Source):
 
     def _observe(self, sim: Any, frame: Any) -> None:  # in the worker thread
         if frame.index == 0:
-            self._outbox.append(self.encoder.run_message(sim, "demo"))
+            self._outbox.append(self.encoder.run_message(sim, "demo", self.speed))
         self._outbox.append(self.encoder.frame_message(sim, frame))
 
     async def _flush(self) -> None:

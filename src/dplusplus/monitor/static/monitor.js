@@ -5,7 +5,7 @@
   const FREE = 0, BLOCKED = 1, UNKNOWN = 2;
   const COLOURS = {
     free: [255, 255, 255], blocked: [43, 43, 43], unknownFree: [201, 201, 201],
-    unknownBlocked: [110, 110, 110], old: [242, 220, 162],
+    unknownBlocked: [110, 110, 110], old: [242, 220, 162], unknownOld: [212, 196, 158],
     select: "#2ca02c", window: "#1f77b4", path: "#1f77b4", trail: "#ff7f0e", waypoint: "#c2185b",
     goal: "#17becf", robot: "#d62728", heading: "#ffffff", object: "#8e44ad", beam: "#e377c2",
     hit: "#b3261e",
@@ -76,6 +76,11 @@
         $("view").disabled = !S.truth;
         if (m.frames !== undefined) { $("seek").max = Math.max(0, m.frames - 1); }
         setControls(m.controls);
+        if (m.speed) {
+          let best = 0;
+          SPEEDS.forEach((v, i) => { if (Math.abs(Math.log(v / m.speed)) < Math.abs(Math.log(SPEEDS[best] / m.speed))) best = i; });
+          $("speed").value = best; $("speed-label").textContent = `${SPEEDS[best]}/s`;
+        }
         layout();
         break;
       }
@@ -176,10 +181,10 @@
       let c;
       if (truthView) {
         const t = S.truth[i];
-        c = k === UNKNOWN ? (t === FREE ? COLOURS.unknownFree : COLOURS.unknownBlocked)
+        c = k === UNKNOWN ? (t !== FREE ? COLOURS.unknownBlocked : S.old[i] ? COLOURS.unknownOld : COLOURS.unknownFree)
           : (t === FREE ? (S.old[i] ? COLOURS.old : COLOURS.free) : COLOURS.blocked);
       } else {
-        c = k === UNKNOWN ? COLOURS.unknownFree : k === BLOCKED ? COLOURS.blocked
+        c = k === UNKNOWN ? (S.old[i] ? COLOURS.unknownOld : COLOURS.unknownFree) : k === BLOCKED ? COLOURS.blocked
           : (S.old[i] ? COLOURS.old : COLOURS.free);
       }
       d[4 * i] = c[0]; d[4 * i + 1] = c[1]; d[4 * i + 2] = c[2]; d[4 * i + 3] = 255;
@@ -219,13 +224,13 @@
       ctx.strokeRect(x0 * cs + 1, y0 * cs + 1, (x1 - x0 + 1) * cs - 2, (y1 - y0 + 1) * cs - 2);
       ctx.setLineDash([]);
     }
-    if (f && f.select) {
-      ctx.fillStyle = COLOURS.select;
-      const s = Math.max(2, cs * 0.3);
-      for (const c of f.select) { const [x, y] = centre(c); ctx.fillRect(x - s / 2, y - s / 2, s, s); }
-    }
     line(S.trail, COLOURS.trail, Math.max(2, cs * 0.25));
     if (f && f.path) line(f.path, COLOURS.path, Math.max(2, cs * 0.2));
+    if (f && f.select) {
+      ctx.fillStyle = COLOURS.select;
+      const s = Math.max(2, cs * 0.4);
+      for (const c of f.select) { const [x, y] = centre(c); ctx.fillRect(x - s / 2, y - s / 2, s, s); }
+    }
     if (S.run.goal) disc(S.run.goal, Math.max(3, cs * 0.42), COLOURS.goal);
     if (f && f.waypoint) {
       const [x, y] = centre(f.waypoint);

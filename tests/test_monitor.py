@@ -1,0 +1,407 @@
+"""dpp monitor without a browser: the simulator's live edits, what D++ shows, the
+messages, the server (Starlette's TestClient), the feeds and the command line."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import dplusplus as dpp
+from dplusplus.errors import InputError
+from dplusplus.simulation.navigate import Simulator, navigate
+from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
+
+from conftest import REPO, run_dpp, subprocess_env
+
+pytest.importorskip("starlette")
+pytest.importorskip("uvicorn")
+pytest.importorskip("websockets")
+
+from dplusplus.monitor.encode import FrameEncoder, RunPicture  # noqa: E402
+from dplusplus.monitor.feed import MonitorFeed, parse_address  # noqa: E402
+from dplusplus.monitor.server import MAX_MESSAGE, SIM_CONTROLS, parse_command  # noqa: E402
+
+# Starlette asks for httpx2 in its TestClient; httpx is what the test extra installs.
+pytestmark = pytest.mark.filterwarnings("ignore:Using `httpx`")
+
+CORRIDOR = Grid.empty(30, 9)
+U_TRAP = REPO / "src" / "dplusplus" / "world" / "data" / "u_trap.txt"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+# -- the simulator's edits ---------------------------------------------------------
+def test_an_obstacle_added_on_the_way_is_seen_and_avoided():
+    sim = Simulator(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3))
+    for _ in range(3):
+        sim.step()
+    wall = [(15, y) for y in range(0, 8)]  # a wall with one gap, at y = 8
+    for cell in wall:
+        sim.set_obstacle(cell)
+    assert sim.world.static[4, 15] == BLOCKED and sim.world.grid.state[4, 15] == BLOCKED
+    assert sim.knowledge.state[4, 15] == UNKNOWN  # not seen yet: only the world changed
+    while sim.step():
+        pass
+    r = sim.result()
+    assert r.status == "reached"
+    assert not set(wall) & {tuple(c) for c in r.trajectory.tolist()}
+    assert (15, 8) in {tuple(c) for c in r.trajectory.tolist()}  # through the gap
+    assert r.knowledge[4, 15] == BLOCKED
+
+
+def test_a_removed_obstacle_frees_the_world():
+    g = Grid.empty(10, 5)
+    g.state[:, 5] = BLOCKED
+    sim = Simulator(g, (1, 2), (8, 2), dpp.DPlusPlus(2))
+    sim.set_obstacle((5, 2), blocked=False)
+    assert sim.world.static[2, 5] == FREE
+    while sim.step():
+        pass
+    assert sim.result().status == "reached"
+
+
+@pytest.mark.parametrize("cell, what", [((30, 1), "outside"), ((1, 4), "robot"), ((28, 4), "goal"),
+                                        ((1.5, 2), "pair of integers")])
+def test_bad_obstacles_are_refused(cell, what):
+    sim = Simulator(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3))
+    with pytest.raises(InputError, match=what):
+        sim.set_obstacle(cell)
+
+
+@pytest.mark.parametrize("algo", ["dpp", "dstar-lite", "dstar", "lss-lrta"])
+def test_moving_the_goal_resets_the_planner_and_the_run_reaches_it(algo):
+    from dplusplus.planners.registry import make_planner
+
+    sim = Simulator(CORRIDOR, (1, 4), (28, 4), make_planner(algo, detective_range=3))
+    for _ in range(8):
+        sim.step()
+    sim.set_goal((2, 7))
+    assert sim.goal == (2, 7)
+    while sim.step():
+        pass
+    r = sim.result()
+    assert r.status == "reached" and tuple(r.trajectory[-1]) == (2, 7)
+
+
+def test_a_new_goal_reopens_an_ended_run_and_a_blocked_goal_is_refused():
+    sim = Simulator(CORRIDOR, (1, 4), (5, 4), dpp.DPlusPlus(3))
+    while sim.step():
+        pass
+    assert sim.result().status == "reached"
+    sim.set_obstacle((10, 4))
+    with pytest.raises(InputError, match="blocked"):
+        sim.set_goal((10, 4))
+    with pytest.raises(InputError, match="outside"):
+        sim.set_goal((-1, 4))
+    sim.set_goal((20, 4))
+    assert sim.running
+    while sim.step():
+        pass
+    assert sim.result().status == "reached" and sim.here == (20, 4)
+
+
+# -- what D++ shows --------------------------------------------------------------------
+def test_dpp_shows_its_path_window_and_select_cells():
+    frames = []
+    g = Grid.from_passable(np.array([[c == "." for c in row] for row in [
+        "..........", ".######...", "......#...", ".####.#.#.", "......#.#."]]))
+    planner = dpp.DPlusPlus(detective_range=2)
+    olds = []
+    res = navigate(g, (0, 0), (9, 4), planner,
+                   observers=[lambda sim, f: (frames.append(f), olds.append(sim.planner.old_mask.copy()))])
+    assert res.status == "reached"
+    searched = 0
+    for i, f in enumerate(frames[1:], start=1):
+        d = f.decision
+        if d.move is None:
+            continue
+        assert f.path is not None
+        decided_at = frames[i - 1].robot
+        assert tuple(f.path[0]) == decided_at and tuple(f.path[1]) == d.move
+        assert tuple(f.path[-1]) == (d.waypoint if d.range_used else res.goal)
+        if d.range_used == 0:  # kept to the path to the goal: no search
+            assert f.window is None and f.select is None
+            continue
+        searched += 1
+        x0, y0, x1, y1 = f.window
+        assert (x0, y0, x1, y1) == (max(0, decided_at[0] - d.range_used), max(0, decided_at[1] - d.range_used),
+                                    min(9, decided_at[0] + d.range_used), min(4, decided_at[1] + d.range_used))
+        for x, y in f.select.tolist():
+            assert x0 <= x <= x1 and y0 <= y <= y1
+            assert olds[i][y, x]  # closed, so OLD now
+            assert i == 1 or not olds[i - 1][y, x]  # and NEW before the cycle
+        if d.waypoint != res.goal:
+            assert list(d.waypoint) in f.select.tolist()  # Step 9 picks a SELECT cell
+    assert searched > 3
+
+
+def test_a_planner_without_a_view_shows_none():
+    from dplusplus.planners.registry import make_planner
+
+    frames = []
+    navigate(CORRIDOR, (1, 4), (8, 4), make_planner("apf"), observers=[lambda sim, f: frames.append(f)])
+    assert all(f.path is None and f.select is None and f.window is None for f in frames)
+
+
+def test_ir_beams_are_in_the_frames():
+    from dplusplus.robot.motion import DiffDrive
+    from dplusplus.sensing.ir import PAPER_BEAMS, IRSensor
+
+    g = Grid.empty(12, 6)
+    g.state[:, 8] = BLOCKED
+    g.state[5, 8] = FREE
+    frames = []
+    navigate(g, (1, 2), (10, 2), dpp.DPlusPlus(3, connectivity=4), IRSensor(), robot=DiffDrive(heading="E"),
+             observers=[lambda sim, f: frames.append(f)])
+    beams = frames[1].beams
+    assert len(beams) == len(PAPER_BEAMS)
+    assert [a for a, _, _ in beams] == [(frames[1].heading_deg + b.angle_deg) % 360 for b in PAPER_BEAMS]
+    assert any(hit for f in frames for _, _, hit in f.beams)
+
+
+# -- the messages ------------------------------------------------------------------------
+def test_the_messages_rebuild_the_run_and_a_late_page_gets_it_whole():
+    enc, picture, sims = FrameEncoder(SIM_CONTROLS), RunPicture(), []
+
+    def observe(sim, f):
+        if f.index == 0:
+            picture.apply(enc.run_message(sim, "test"))
+        if f.index == 5:
+            sim.set_obstacle((20, 4))
+            picture.apply(enc.world_message(sim))
+        picture.apply(json.loads(json.dumps(enc.frame_message(sim, f))))
+        sims.append(sim)
+
+    res = navigate(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3), observers=[observe])
+    sim = sims[-1]
+    assert np.array_equal(picture.knowledge, res.knowledge)
+    assert np.array_equal(picture.old, res.old_mask)
+    assert np.array_equal(picture.truth, sim.world.static) and picture.truth[4, 20] == BLOCKED
+    assert picture.trail == res.trajectory.tolist()
+    assert picture.last["status"] == "reached"
+    assert picture.last["compute"]["median"] == pytest.approx(res.cycle_stats["median"])
+    late = RunPicture()
+    for msg in picture.snapshot():
+        late.apply(json.loads(json.dumps(msg)))
+    assert np.array_equal(late.knowledge, res.knowledge) and np.array_equal(late.old, res.old_mask)
+    assert np.array_equal(late.truth, picture.truth)
+
+
+# -- the page's messages, validated --------------------------------------------------------
+@pytest.mark.parametrize("text, what", [
+    ("{not json", "malformed JSON"),
+    ("[1, 2]", "JSON object"),
+    ('{"type": "launch"}', "unknown message type"),
+    ('{"kind": "play"}', "unknown message type"),
+    ('{"type": "obstacle", "cell": [30, 2]}', "outside the 30x9 map"),
+    ('{"type": "obstacle", "cell": [-1, 2]}', "outside"),
+    ('{"type": "goal", "cell": [1, "2"]}', "two integers"),
+    ('{"type": "goal", "cell": [true, 2]}', "two integers"),
+    ('{"type": "obstacle", "cell": [1, 2], "blocked": "yes"}', "true or false"),
+    ('{"type": "speed", "value": 0}', "cycles per second"),
+    ('{"type": "speed", "value": NaN}', "cycles per second"),
+    ('{"type": "restart", "planner": "rm -rf", "range": 3}', "planner"),
+    ('{"type": "restart", "planner": "dpp", "range": 0}', "range"),
+    ('{"type": "seek", "index": 1}', "does not apply"),
+    ('{"type": "play", "pad": "' + "x" * MAX_MESSAGE + '"}', "too large"),
+])
+def test_bad_page_messages_are_refused(text, what):
+    with pytest.raises(InputError, match=what):
+        parse_command(text, (30, 9), SIM_CONTROLS + ("restart",))
+
+
+def test_good_page_messages_pass():
+    ok = SIM_CONTROLS + ("restart",)
+    assert parse_command('{"type": "obstacle", "cell": [29, 8]}', (30, 9), ok)["cell"] == [29, 8]
+    assert parse_command(b'{"type": "speed", "value": 50}', (30, 9), ok)["value"] == 50
+    assert parse_command('{"type": "restart", "planner": "dstar-lite", "range": 4}', (30, 9), ok)
+    with pytest.raises(InputError, match="takes no commands"):
+        parse_command('{"type": "pause"}', (30, 9), ())
+
+
+def test_feed_addresses():
+    assert parse_address("8765") == ("127.0.0.1", 8765, None)
+    assert parse_address("10.0.0.2:9000") == ("10.0.0.2", 9000, None)
+    assert parse_address("[::1]:9000") == ("::1", 9000, None)
+    assert parse_address("http://10.0.0.2:9000/?token=abc") == ("10.0.0.2", 9000, "abc")
+    for bad in ("", "host:", "a:b:c", "99999", "0", "http://host/"):
+        with pytest.raises(InputError, match="--monitor"):
+            parse_address(bad)
+
+
+# -- the server, through Starlette's TestClient ------------------------------------------------
+@pytest.fixture
+def demo_client():
+    from starlette.testclient import TestClient
+
+    from dplusplus.monitor.server import DemoSource, Hub, create_app
+
+    hub = Hub(None)
+    source = DemoSource(hub, speed=200.0, hold_s=30.0)
+    with TestClient(create_app(hub, source)) as client:
+        yield client, source
+
+
+def _until(ws, kind: str, limit: int = 2000, **fields):
+    for _ in range(limit):
+        msg = ws.receive_json()
+        if msg["type"] == kind and all(msg.get(k) == v for k, v in fields.items()):
+            return msg
+    raise AssertionError(f"no {kind} message {fields}")
+
+
+def test_the_page_gets_the_run_and_bad_messages_get_errors(demo_client):
+    client, source = demo_client
+    assert client.get("/").status_code == 200 and "monitor.js" in client.get("/").text
+    assert "dppMonitor" in client.get("/static/monitor.js").text
+    with client.websocket_connect("/ws") as ws:
+        hello = ws.receive_json()
+        assert hello["type"] == "hello" and "dpp" in hello["planners"]
+        run = _until(ws, "run")
+        assert (run["width"], run["height"]) == (48, 40) and len(run["truth"]) == 40
+        ws.send_text('{"type": "pause"}')
+        _until(ws, "ok", command="pause")
+        for bad in ("{oops", '{"type": "teleport"}', '{"type": "obstacle", "cell": [48, 0]}',
+                    "x" * (MAX_MESSAGE + 1), '{"type": "goal", "cell": [24, 24]}'.replace("24, 24", "0")):
+            ws.send_text(bad)
+            assert _until(ws, "error")["error"]
+        ws.send_bytes(b"\xff\xfe")
+        assert "malformed" in _until(ws, "error")["error"]
+        # the server and the run go on: a step and an obstacle work
+        ws.send_text('{"type": "step"}')
+        frame = _until(ws, "frame")
+        ws.send_text(json.dumps({"type": "obstacle", "cell": [0, 0]}))
+        world = _until(ws, "world")
+        assert world["truth"] == [[0, 0, BLOCKED]]
+        ws.send_text(json.dumps({"type": "obstacle", "cell": [0, 0]}))  # a toggle
+        assert _until(ws, "world")["truth"] == [[0, 0, FREE]]
+        ws.send_text(json.dumps({"type": "goal", "cell": list(frame["robot"])}))  # the robot's own cell
+        assert _until(ws, "world")["status"] == "reached"
+        ws.send_text(json.dumps({"type": "goal", "cell": [24, 3]}))
+        ws.send_text('{"type": "play"}')
+        assert _until(ws, "frame", status="reached")["robot"] == [24, 3]
+
+
+def test_restart_takes_another_planner(demo_client):
+    client, _ = demo_client
+    with client.websocket_connect("/ws") as ws:
+        _until(ws, "run")
+        ws.send_text(json.dumps({"type": "restart", "planner": "dstar-lite", "range": 4}))
+        run = _until(ws, "run", planner="dstar-lite")
+        assert run["controls"] and "restart" in run["controls"]
+        assert _until(ws, "frame", status="reached")["robot"] == [24, 3]
+
+
+def test_a_token_is_needed_off_the_loopback_address():
+    from starlette.testclient import TestClient
+    from starlette.websockets import WebSocketDisconnect
+
+    from dplusplus.monitor.server import Hub, create_app, new_token
+
+    assert new_token("127.0.0.1") is None and new_token("localhost") is None
+    token = new_token("0.0.0.0")
+    assert token and len(token) >= 16 and token != new_token("0.0.0.0")
+    with TestClient(create_app(Hub(token))) as client:
+        for path in ("/ws", "/ws?token=wrong", "/feed", "/feed?token=" + token[:-1]):
+            with pytest.raises(WebSocketDisconnect) as e, client.websocket_connect(path) as ws:
+                ws.receive_json()
+            assert e.value.code == 1008
+        with client.websocket_connect(f"/ws?token={token}") as ws:
+            assert ws.receive_json()["type"] == "hello"
+
+
+def test_a_feed_reaches_the_pages_and_their_commands_reach_it():
+    from starlette.testclient import TestClient
+
+    from dplusplus.monitor.server import Hub, create_app
+
+    with TestClient(create_app(Hub(None))) as client:
+        with client.websocket_connect("/ws") as page:
+            page.receive_json()
+            page.send_text('{"type": "pause"}')
+            assert "no commands" in _until(page, "error")["error"]
+            with client.websocket_connect("/feed") as feed:
+                feed.send_text(json.dumps({"type": "run", "mode": "navigate", "width": 4, "height": 3,
+                                           "truth": ["0000", "0000", "0000"], "start": [0, 0],
+                                           "goal": [3, 2], "controls": ["pause", "obstacle"]}))
+                assert _until(page, "run")["width"] == 4
+                page.send_text('{"type": "obstacle", "cell": [2, 1]}')
+                assert feed.receive_json() == {"type": "command",
+                                               "command": {"type": "obstacle", "cell": [2, 1]}}
+                _until(page, "ok")
+                page.send_text('{"type": "obstacle", "cell": [4, 1]}')
+                assert "outside the 4x3 map" in _until(page, "error")["error"]
+                with pytest.raises(Exception), client.websocket_connect("/feed") as second:
+                    second.receive_json()  # one feed at a time
+            assert _until(page, "feed_closed")
+
+
+# -- feeds in this process ---------------------------------------------------------------------
+def test_an_unreachable_monitor_is_noted_once_and_the_run_goes_on(capsys):
+    feed = MonitorFeed(str(free_port()))
+    res = navigate(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3), observers=[feed])
+    assert res.status == "reached"
+    err = capsys.readouterr().err
+    assert err.count("monitor at 127.0.0.1") == 1 and "the run goes on" in err
+
+
+# -- the command line -------------------------------------------------------------------------
+def _start_monitor(procs, *args):
+    p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "monitor", "--port", "0", *args],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=subprocess_env())
+    procs.append(p)
+    url = p.stdout.readline().strip()
+    assert url.startswith("http://127.0.0.1:") and url.endswith("/"), (url, p.stderr.read() if p.poll() else "")
+    return p, url, int(url.rsplit(":", 1)[1].strip("/"))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_monitor_prints_its_url_first_and_stops_cleanly(procs, sig):
+    import urllib.request
+
+    p, url, _ = _start_monitor(procs)
+    with urllib.request.urlopen(url, timeout=10) as r:
+        assert b"dpp monitor" in r.read()
+    p.send_signal(sig)
+    assert p.wait(timeout=20) == 0
+    assert "Traceback" not in p.stderr.read()
+
+
+def test_monitor_bad_input_is_one_line_exit_2(procs):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen(1)
+        busy = s.getsockname()[1]
+        r = run_dpp("monitor", "--port", str(busy), timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "cannot listen" in r.stderr
+    r = run_dpp("monitor", "--port", "70000", timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    r = run_dpp("monitor", "--host", "no such host.invalid", "--port", "0", timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    r = run_dpp("navigate", "--scenario", "paper-dynamic", "--monitor", "host:port", timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--monitor" in r.stderr
+
+
+def test_a_monitor_that_goes_away_does_not_stop_navigate(procs):
+    p, _, port = _start_monitor(procs)
+    nav = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "navigate", str(U_TRAP), "--start", "24,24",
+                            "--goal", "24,3", "--robot", "diffdrive", "--json", "--monitor", str(port)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True, env=subprocess_env())
+    procs.append(nav)
+    time.sleep(3)
+    p.terminate()
+    out, err = nav.communicate(timeout=300)
+    assert nav.returncode == 0, err
+    assert json.loads(out)["status"] == "reached"
+    assert err.count("monitor at 127.0.0.1") == 1 and "the run goes on" in err
