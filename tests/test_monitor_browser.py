@@ -1,0 +1,173 @@
+"""dpp monitor in a real browser: Playwright driving Debian's Chromium, headless.
+
+Never ``playwright install``: the browser is /usr/bin/chromium (apt).  The
+tests start ``dpp monitor`` as a child process on a free port.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REPO, subprocess_env
+
+CHROMIUM = Path("/usr/bin/chromium")
+FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+         "--disable-sync", "--no-first-run"]
+ROBOT_RGB = (214, 39, 40)  # monitor.js COLOURS.robot, #d62728
+U_TRAP = REPO / "src" / "dplusplus" / "world" / "data" / "u_trap.txt"
+FIRST_FRAME_MS = 240_000  # a fresh checkout compiles the kernels first
+
+pytestmark = pytest.mark.skipif(not CHROMIUM.exists(), reason="/usr/bin/chromium is missing")
+sync_api = pytest.importorskip("playwright.sync_api")
+pytest.importorskip("uvicorn")
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    with sync_api.sync_playwright() as p:
+        context = p.chromium.launch_persistent_context(
+            str(tmp_path_factory.mktemp("chromium-profile")), executable_path=str(CHROMIUM),
+            headless=True, args=FLAGS, viewport={"width": 1100, "height": 720})
+        yield context
+        context.close()
+
+
+@pytest.fixture
+def page(browser):
+    pg = browser.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    yield pg
+    pg.close()
+    assert not errors, errors  # no JavaScript errors on the page
+
+
+def start_monitor(procs, *args: str) -> tuple[str, int]:
+    p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "monitor", "--port", "0", *args],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=subprocess_env())
+    procs.append(p)
+    url = p.stdout.readline().strip()
+    assert url.startswith("http://127.0.0.1:"), p.stderr.read() if p.poll() is not None else url
+    return url, int(url.rsplit(":", 1)[1].strip("/"))
+
+
+@pytest.fixture
+def demo(procs, page):
+    url, _ = start_monitor(procs, "--demo")
+    page.goto(url)
+    page.wait_for_function("window.dppMonitor && dppMonitor.state.frame", timeout=FIRST_FRAME_MS)
+    return page
+
+
+def state(page, expr: str):
+    return page.evaluate(f"(() => {{ const S = dppMonitor.state; return {expr}; }})()")
+
+
+def wait(page, expr: str, timeout: float = 60_000) -> None:
+    page.wait_for_function(f"(() => {{ const S = dppMonitor.state; return {expr}; }})()", timeout=timeout)
+
+
+def fresh_paused_run(page) -> None:
+    """Restart the demo and pause it at once; then step until D++ has a path a few cells long."""
+    page.evaluate("window.__before = dppMonitor.state.run")
+    page.click("#restart")
+    page.click("#pause")
+    wait(page, "S.run !== window.__before && S.frame !== null", FIRST_FRAME_MS)
+    for _ in range(50):
+        if state(page, "S.frame.index >= 1 && S.frame.path !== null && S.frame.path.length >= 5"):
+            return
+        index = state(page, "S.frame.index")
+        page.click("#stepbtn")
+        wait(page, f"S.frame.index > {index}")
+    raise AssertionError("no path of 5 cells")
+
+
+def test_the_page_loads_and_the_demo_reaches_the_goal(demo):
+    page = demo
+    assert "demo: u_trap.txt 48x40, dpp R=5" in page.inner_text("#run-name")
+    page.wait_for_function("document.getElementById('status').textContent === 'reached'", timeout=120_000)
+    assert state(page, "S.frame.robot") == state(page, "S.run.goal")
+    assert float(page.inner_text("#length")) > 21  # the way out of the U
+    assert page.inner_text("#compute-median").endswith("s") and page.inner_text("#compute-p99").endswith("s")
+
+
+def test_a_click_on_the_path_adds_an_obstacle_and_the_robot_goes_round(demo):
+    page = demo
+    fresh_paused_run(page)
+    path = state(page, "S.frame.path")
+    goal = state(page, "S.run.goal")
+    x, y = next(c for c in path[3:] if c != goal)
+    w = state(page, "S.run.width")
+    assert state(page, f"S.truth[{y * w + x}]") == 0
+    pos = page.evaluate(f"dppMonitor.cellCentre({x}, {y})")
+    page.mouse.click(pos["x"], pos["y"])
+    wait(page, f"S.truth[{y * w + x}] === 1")  # the true map changed at once, while paused
+    index = state(page, "S.frame.index")
+    page.click("#stepbtn")
+    wait(page, f"S.frame.index > {index}")
+    new_path = state(page, "S.frame.path")
+    assert new_path != path and [x, y] not in new_path  # the robot saw it and planned round it
+    assert state(page, f"S.know[{y * w + x}]") == 1
+    page.click("#play")
+    page.wait_for_function("document.getElementById('status').textContent === 'reached'", timeout=120_000)
+    assert [x, y] not in state(page, "S.trail")
+
+
+def test_the_screenshot_shows_the_robot_at_its_cell(demo):
+    from PIL import Image
+
+    page = demo
+    fresh_paused_run(page)
+    (rx, ry), cs = state(page, "S.frame.robot"), state(page, "S.cs")
+    shot = Image.open(io.BytesIO(page.locator("#map").screenshot())).convert("RGB")
+    assert shot.size == (48 * cs + 2, 40 * cs + 2)  # the canvas and its 1-pixel border
+    shot = shot.crop((1, 1, 48 * cs + 1, 40 * cs + 1))
+    centre = shot.getpixel((int((rx + 0.5) * cs), int((ry + 0.5) * cs)))
+    assert all(abs(a - b) <= 12 for a, b in zip(centre, ROBOT_RGB)), centre
+    # and not elsewhere: the robot's colour is nowhere else on the map but the robot's cell
+    pixels = np.asarray(shot).astype(int)
+    ys, xs = np.nonzero((np.abs(pixels - ROBOT_RGB) <= 12).all(axis=2))
+    assert len(xs) and (np.abs(xs // cs - rx) <= 1).all() and (np.abs(ys // cs - ry) <= 1).all()
+
+
+def test_bad_websocket_messages_get_errors_and_the_page_still_works(demo):
+    page = demo
+    fresh_paused_run(page)
+    bad = ["{oops", json.dumps({"type": "warp"}), json.dumps({"type": "obstacle", "cell": [48, 40]}),
+           json.dumps({"type": "play", "pad": "x" * 100_000}), json.dumps({"type": "goal", "cell": ["a", 1]})]
+    for text in bad:
+        page.evaluate("t => dppMonitor.send(t)", text)
+    wait(page, f"S.errors.length >= {len(bad)}")
+    errors = state(page, "S.errors")
+    for what in ("malformed JSON", "unknown message type", "outside the 48x40 map", "too large", "two integers"):
+        assert any(what in e for e in errors), (what, errors)
+    assert page.inner_text("#errors") == errors[-1]
+    assert state(page, "S.frame.status") == "running"  # still paused where it was: nothing moved it
+    index = state(page, "S.frame.index")
+    page.click("#stepbtn")
+    wait(page, f"S.frame.index === {index + 1}")
+    page.click("#play")
+    page.wait_for_function("document.getElementById('status').textContent === 'reached'", timeout=120_000)
+
+
+def test_navigate_feeds_a_running_monitor(procs, page):
+    url, port = start_monitor(procs)
+    page.goto(url)
+    page.wait_for_function("document.getElementById('conn').textContent === 'connected'", timeout=30_000)
+    nav = subprocess.run([sys.executable, "-m", "dplusplus.cli", "navigate", str(U_TRAP), "--start", "24,24",
+                          "--goal", "24,3", "--range", "5", "--sensor", "ir", "--json", "--monitor", str(port)],
+                         capture_output=True, text=True, timeout=600, env=subprocess_env(), check=False)
+    assert nav.returncode == 0, nav.stderr
+    result = json.loads(nav.stdout)
+    page.wait_for_function("document.getElementById('status').textContent === 'reached'", timeout=60_000)
+    assert page.inner_text("#run-name").startswith("navigate: u_trap.txt 48x40, dpp R=5")
+    assert state(page, "S.trail") == result["trajectory"]
+    assert state(page, "S.frame.beams.length") == 6  # the paper's six IR sensors
+    assert float(page.inner_text("#length")) == pytest.approx(result["length"], abs=0.01)
