@@ -14,19 +14,18 @@ import numpy as np
 import pytest
 
 import dplusplus as dpp
+from conftest import REPO, run_dpp, subprocess_env
 from dplusplus.errors import InputError
 from dplusplus.simulation.navigate import Simulator, navigate
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
-
-from conftest import REPO, run_dpp, subprocess_env
 
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 pytest.importorskip("websockets")
 
-from dplusplus.monitor.encode import FrameEncoder, RunPicture  # noqa: E402
-from dplusplus.monitor.feed import MonitorFeed, parse_address  # noqa: E402
-from dplusplus.monitor.server import MAX_MESSAGE, SIM_CONTROLS, parse_command  # noqa: E402
+from dplusplus.monitor.encode import FrameEncoder, RunPicture
+from dplusplus.monitor.feed import MonitorFeed, parse_address
+from dplusplus.monitor.server import MAX_MESSAGE, SIM_CONTROLS, parse_command
 
 # Starlette asks for httpx2 in its TestClient; httpx is what the test extra installs.
 pytestmark = pytest.mark.filterwarnings("ignore:Using `httpx`")
@@ -46,7 +45,7 @@ def test_an_obstacle_added_on_the_way_is_seen_and_avoided():
     sim = Simulator(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3))
     for _ in range(3):
         sim.step()
-    wall = [(15, y) for y in range(0, 8)]  # a wall with one gap, at y = 8
+    wall = [(15, y) for y in range(8)]  # a wall with one gap, at y = 8
     for cell in wall:
         sim.set_obstacle(cell)
     assert sim.world.static[4, 15] == BLOCKED and sim.world.grid.state[4, 15] == BLOCKED
@@ -262,7 +261,7 @@ def _until(ws, kind: str, limit: int = 2000, **fields):
 
 
 def test_the_page_gets_the_run_and_bad_messages_get_errors(demo_client):
-    client, source = demo_client
+    client, _ = demo_client
     assert client.get("/").status_code == 200 and "monitor.js" in client.get("/").text
     assert "dppMonitor" in client.get("/static/monitor.js").text
     with client.websocket_connect("/ws") as ws:
@@ -323,28 +322,29 @@ def test_a_token_is_needed_off_the_loopback_address():
 
 def test_a_feed_reaches_the_pages_and_their_commands_reach_it():
     from starlette.testclient import TestClient
+    from starlette.websockets import WebSocketDisconnect
 
     from dplusplus.monitor.server import Hub, create_app
 
-    with TestClient(create_app(Hub(None))) as client:
-        with client.websocket_connect("/ws") as page:
-            page.receive_json()
-            page.send_text('{"type": "pause"}')
-            assert "no commands" in _until(page, "error")["error"]
-            with client.websocket_connect("/feed") as feed:
-                feed.send_text(json.dumps({"type": "run", "mode": "navigate", "width": 4, "height": 3,
-                                           "truth": ["0000", "0000", "0000"], "start": [0, 0],
-                                           "goal": [3, 2], "controls": ["pause", "obstacle"]}))
-                assert _until(page, "run")["width"] == 4
-                page.send_text('{"type": "obstacle", "cell": [2, 1]}')
-                assert feed.receive_json() == {"type": "command",
-                                               "command": {"type": "obstacle", "cell": [2, 1]}}
-                _until(page, "ok")
-                page.send_text('{"type": "obstacle", "cell": [4, 1]}')
-                assert "outside the 4x3 map" in _until(page, "error")["error"]
-                with pytest.raises(Exception), client.websocket_connect("/feed") as second:
-                    second.receive_json()  # one feed at a time
-            assert _until(page, "feed_closed")
+    with TestClient(create_app(Hub(None))) as client, client.websocket_connect("/ws") as page:
+        page.receive_json()
+        page.send_text('{"type": "pause"}')
+        assert "no commands" in _until(page, "error")["error"]
+        with client.websocket_connect("/feed") as feed:
+            feed.send_text(json.dumps({"type": "run", "mode": "navigate", "width": 4, "height": 3,
+                                       "truth": ["0000", "0000", "0000"], "start": [0, 0],
+                                       "goal": [3, 2], "controls": ["pause", "obstacle"]}))
+            assert _until(page, "run")["width"] == 4
+            page.send_text('{"type": "obstacle", "cell": [2, 1]}')
+            assert feed.receive_json() == {"type": "command",
+                                           "command": {"type": "obstacle", "cell": [2, 1]}}
+            _until(page, "ok")
+            page.send_text('{"type": "obstacle", "cell": [4, 1]}')
+            assert "outside the 4x3 map" in _until(page, "error")["error"]
+            with pytest.raises(WebSocketDisconnect) as refused, client.websocket_connect("/feed") as second:
+                second.receive_json()  # one feed at a time
+            assert refused.value.code == 1013
+        assert _until(page, "feed_closed")
 
 
 # -- feeds in this process ---------------------------------------------------------------------
