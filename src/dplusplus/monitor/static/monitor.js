@@ -166,7 +166,7 @@
     if (!S.run) return;
     const w = S.run.width, h = S.run.height;
     const availW = Math.max(200, window.innerWidth - 360), availH = Math.max(200, window.innerHeight - 90);
-    S.cs = Math.max(2, Math.min(24, Math.floor(Math.min(availW / w, availH / h))));
+    S.cs = Math.max(2, Math.min(48, Math.floor(Math.min(availW / w, availH / h))));
     canvas.width = w * S.cs; canvas.height = h * S.cs;
     canvas.dataset.cell = S.cs;
     base.width = w; base.height = h;
