@@ -405,3 +405,83 @@ def test_a_monitor_that_goes_away_does_not_stop_navigate(procs):
     assert nav.returncode == 0, err
     assert json.loads(out)["status"] == "reached"
     assert err.count("monitor at 127.0.0.1") == 1 and "the run goes on" in err
+
+
+def test_without_the_extra_the_monitor_is_one_line_naming_it(monkeypatch, capsys):
+    import importlib.util
+
+    from dplusplus.cli import main
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "uvicorn" else real(name, *a))
+    assert main(["monitor", "--port", "0"]) == 2
+    assert main(["navigate", str(U_TRAP), "--start", "24,24", "--goal", "24,3", "--monitor", "8765"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and all("pip install 'dplusplus[monitor]'" in line for line in err)
+
+
+def _page_messages(port: int, until, timeout: float = 300.0) -> list[dict]:
+    """What a page connected to the monitor on ``port`` receives, until ``until(msg)``."""
+    from websockets.sync.client import connect
+
+    got = []
+    with connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) as ws:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            got.append(json.loads(ws.recv(timeout=end - time.monotonic())))
+            if until(got[-1]):
+                return got
+    raise AssertionError(f"no end after {len(got)} messages")
+
+
+def test_navigate_monitor_changes_nothing_in_the_run(procs):
+    import threading
+
+    _, _, port = _start_monitor(procs)
+    seen: list[dict] = []
+    page = threading.Thread(target=lambda: seen.extend(_page_messages(
+        port, lambda m: m["type"] == "frame" and m["status"] != "running")))
+    page.start()
+    time.sleep(1)
+    args = ("navigate", str(U_TRAP), "--start", "24,24", "--goal", "24,3", "--range", "5", "--json")
+    fed = run_dpp(*args, "--monitor", str(port), timeout=300)
+    page.join(timeout=300)
+    plain = run_dpp(*args, timeout=300)
+    assert fed.returncode == plain.returncode == 0, fed.stderr
+    a, b = json.loads(fed.stdout), json.loads(plain.stdout)
+    for key in ("trajectory", "length", "expanded_total", "status"):
+        assert a[key] == b[key]
+    frames = [m for m in seen if m["type"] == "frame"]
+    assert [m["type"] for m in seen[:2]] == ["hello", "run"] and seen[1]["mode"] == "navigate"
+    assert len(frames) == a["steps"] + 1 and frames[-1]["robot"] == [24, 3]
+
+
+def test_drive_monitor_shows_the_robot_and_its_link(procs):
+    import select
+    import threading
+
+    maze = str(REPO / "src" / "dplusplus" / "world" / "data" / "fig20_maze.txt")
+    robot = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", maze, "--start", "0,0",
+                              "--heading", "E", "--turn-s", "0.05", "--forward-s", "0.05",
+                              "--listen=127.0.0.1:0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, env=subprocess_env())
+    procs.append(robot)
+    assert select.select([robot.stdout], [], [], 120)[0], "robot-sim printed nothing"
+    line = robot.stdout.readline().strip()
+    _, _, port = _start_monitor(procs)
+    seen: list[dict] = []
+    page = threading.Thread(target=lambda: seen.extend(_page_messages(
+        port, lambda m: m["type"] == "frame" and m["status"] != "running")))
+    page.start()
+    time.sleep(1)
+    d = run_dpp("drive", "--port", line, "--size", "7x6", "--start", "0,0", "--heading", "E", "--goal", "6,5",
+                "--range", "3", "--json", "--monitor", str(port), timeout=300)
+    page.join(timeout=300)
+    assert d.returncode == 0, d.stderr
+    got = json.loads(d.stdout)
+    run = next(m for m in seen if m["type"] == "run")
+    frames = [m for m in seen if m["type"] == "frame"]
+    assert run["mode"] == "drive" and run["truth"] is None and run["controls"] == []
+    assert frames[-1]["status"] == "reached" and frames[-1]["robot"] == got["trajectory"][-1]
+    assert frames[-1]["link"]["frames_sent"] > 0
+    assert len(frames[-1]["beams"]) == 6
