@@ -485,3 +485,38 @@ def test_drive_monitor_shows_the_robot_and_its_link(procs):
     assert frames[-1]["status"] == "reached" and frames[-1]["robot"] == got["trajectory"][-1]
     assert frames[-1]["link"]["frames_sent"] > 0
     assert len(frames[-1]["beams"]) == 6
+    assert any(hit for m in frames for _, _, hit in m["beams"])  # the ranges the robot sent
+
+
+def test_a_recording_replays_with_a_slider(tmp_path):
+    pytest.importorskip("mcap")
+    pytest.importorskip("rosbags")
+    from starlette.testclient import TestClient
+
+    from dplusplus.monitor.replay import messages_of
+    from dplusplus.monitor.server import Hub, ReplaySource, create_app
+    from dplusplus.ros import read_frames
+
+    run = tmp_path / "run.mcap"
+    r = run_dpp("navigate", str(U_TRAP), "--start", "24,24", "--goal", "24,3", "--range", "5", "--sensor", "ir",
+                "--json", "--record", str(run), timeout=300)
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout)
+    messages = messages_of(read_frames(run))
+    assert messages[0]["type"] == "run" and messages[0]["range"] == 5 and messages[0]["truth"] is not None
+    hub = Hub(None)
+    with TestClient(create_app(hub, ReplaySource(hub, messages))) as client, client.websocket_connect("/ws") as ws:
+        start = _until(ws, "frame")
+        assert start["index"] == 0 and start["robot"] == [24, 24]
+        ws.send_text(json.dumps({"type": "seek", "index": 10 ** 6}))  # past the end: the last frame
+        last = _until(ws, "frame", status="reached")
+        assert last["robot"] == result["trajectory"][-1] and last["trail"] == result["trajectory"]
+        assert last["length"] == pytest.approx(result["length"])
+        ws.send_text(json.dumps({"type": "seek", "index": 3}))
+        assert _until(ws, "frame")["index"] == 3
+        ws.send_text(json.dumps({"type": "obstacle", "cell": [1, 1]}))
+        assert "does not apply" in _until(ws, "error")["error"]
+        ws.send_text(json.dumps({"type": "play"}))
+        assert _until(ws, "frame")["index"] == 4
+    r = run_dpp("monitor", str(tmp_path / "missing.mcap"), "--port", "0", timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1

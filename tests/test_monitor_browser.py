@@ -171,3 +171,24 @@ def test_navigate_feeds_a_running_monitor(procs, page):
     assert state(page, "S.trail") == result["trajectory"]
     assert state(page, "S.frame.beams.length") == 6  # the paper's six IR sensors
     assert float(page.inner_text("#length")) == pytest.approx(result["length"], abs=0.01)
+
+
+def test_a_recording_replays_to_the_runs_last_pose(procs, page, tmp_path):
+    pytest.importorskip("mcap")
+    pytest.importorskip("rosbags")
+    run = tmp_path / "run.mcap"
+    nav = subprocess.run([sys.executable, "-m", "dplusplus.cli", "navigate", str(U_TRAP), "--start", "24,24",
+                          "--goal", "24,3", "--range", "5", "--json", "--record", str(run)],
+                         capture_output=True, text=True, timeout=600, env=subprocess_env(), check=False)
+    assert nav.returncode == 0, nav.stderr
+    result = json.loads(nav.stdout)
+    url, _ = start_monitor(procs, str(run))
+    page.goto(url)
+    page.wait_for_function("window.dppMonitor && dppMonitor.state.frame", timeout=FIRST_FRAME_MS)
+    assert page.is_visible("#seek") and state(page, "S.frame.index") == 0
+    page.evaluate("""() => { const s = document.getElementById('seek');
+                             s.value = s.max; s.dispatchEvent(new Event('input')); }""")
+    page.wait_for_function("document.getElementById('status').textContent === 'reached'", timeout=60_000)
+    assert state(page, "S.frame.robot") == result["trajectory"][-1]
+    assert state(page, "S.trail") == result["trajectory"]
+    assert page.inner_text("#seek-label").startswith(f"{state(page, 'S.frame.index')} / ")

@@ -106,15 +106,13 @@ def serve(*, host: str = "127.0.0.1", port: int = 8765, demo: bool = False,
 
 def _read_recording(path: str) -> list[dict]:
     """A recording's run as the monitor's messages."""
-    import importlib
+    from ..ros import read_frames
+    from .replay import messages_of
 
-    try:
-        ros = importlib.import_module("dplusplus.ros")
-        replay = importlib.import_module("dplusplus.monitor.replay")
-    except ImportError:
-        raise InputError("monitor: replaying a recording needs dplusplus.ros, "
-                         "not in this installation") from None
-    return replay.messages_of(ros.read_frames(path))
+    messages = messages_of(read_frames(path))
+    if not messages:
+        raise InputError(f"monitor: {path} holds no frames")
+    return messages
 
 
 def _quiet_server_class() -> type:

@@ -11,6 +11,7 @@ Observers run outside the planner's timed decision.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -66,7 +67,8 @@ class Frame:
     beams : tuple of (angle_deg, length, hit)
         Range sensors (IR) after this cycle: each beam's direction (degrees
         counter-clockwise from east), its reading in cells (its maximum range
-        when it reported nothing) and whether it reported an obstacle.
+        when nothing was within it, its minimum range when it gave no reading)
+        and whether it reported an obstacle.
     """
 
     index: int
@@ -155,14 +157,19 @@ def _beams(sim: Simulator) -> tuple[tuple[float, float, bool], ...]:
     """The range sensors' last readings, as (direction, length in cells, hit)."""
     sensor = sim.sensor
     beams = getattr(sensor, "beams", None)
-    readings = getattr(sensor, "last_readings", None)
+    ranges = getattr(sensor, "last_ranges_cm", None)  # what the last reading wrote from
     cell_cm = getattr(sensor, "cell_cm", None)
-    if not beams or readings is None or not cell_cm:
+    if not beams or ranges is None or not cell_cm:
         return ()
     heading = float(sim.motion.heading_deg)
-    return tuple(((heading + b.angle_deg) % 360.0,
-                  (d if d is not None else b.max_cm) / cell_cm, d is not None)
-                 for b, (_, d) in zip(beams, readings))
+    out = []
+    for b, d in zip(beams, ranges):
+        if math.isfinite(d):
+            length, hit = d, True
+        else:  # inf: nothing within the maximum range; NaN: no reading (nearer than the minimum)
+            length, hit = (b.max_cm if d == math.inf else b.min_cm), False
+        out.append(((heading + b.angle_deg) % 360.0, length / cell_cm, hit))
+    return tuple(out)
 
 
 __all__ = ["Frame", "FrameMaker", "Observer"]
