@@ -192,3 +192,17 @@ def test_a_recording_replays_to_the_runs_last_pose(procs, page, tmp_path):
     assert state(page, "S.frame.robot") == result["trajectory"][-1]
     assert state(page, "S.trail") == result["trajectory"]
     assert page.inner_text("#seek-label").startswith(f"{state(page, 'S.frame.index')} / ")
+
+
+def test_a_shift_click_moves_the_goal_and_the_robot_goes_there(demo):
+    page = demo
+    fresh_paused_run(page)
+    goal = [40, 35]
+    pos = page.evaluate(f"dppMonitor.cellCentre({goal[0]}, {goal[1]})")
+    page.keyboard.down("Shift")
+    page.mouse.click(pos["x"], pos["y"])
+    page.keyboard.up("Shift")
+    wait(page, f"S.run.goal[0] === {goal[0]} && S.run.goal[1] === {goal[1]}")
+    page.click("#play")
+    page.wait_for_function("document.getElementById('status').textContent === 'reached'", timeout=120_000)
+    assert state(page, "S.frame.robot") == goal
