@@ -163,12 +163,15 @@ def test_maze_with_faults_and_an_outage_reaches(procs, where):
 
 
 def test_long_outage_exits_6_and_the_robot_is_stopped(procs):
-    p, port = robot(procs, "--listen=127.0.0.1:0", "--faults", "outage=10@0.5",
+    # The outage starts 2 s after the host's first byte: time for HELLO and the
+    # first REPORT even on a loaded machine, and well before the goal.
+    p, port = robot(procs, "--listen=127.0.0.1:0", "--faults", "outage=10@2",
                     "--watchdog", "0.5")
     d = drive(port, "--link-timeout", "1")
     assert d.returncode == 6, d.stderr
     got = json.loads(d.stdout)
-    assert got["status"] == "link_lost" and got["robot"]["cell"] is not None
+    assert got["status"] == "link_lost" and got["robot"] is not None, (got["link"], d.stderr)
+    assert got["robot"]["cell"] is not None
     p.send_signal(signal.SIGTERM)
     s = summary_of(p)
     assert s["state"] == "stopped" and s["watchdog_stops"] >= 1 and not s["stop_received"]
