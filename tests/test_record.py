@@ -182,6 +182,12 @@ def test_bad_record_paths_are_one_line_exit_2_before_the_run(tmp_path):
         assert d.returncode == 2 and d.stdout == "", d.stderr
         assert len(lines) == 1 and "cannot write the recording" in lines[0] and needle in lines[0]
     assert not (tmp_path / "no").exists()
+    # a run that fails before its start leaves no file
+    unused = tmp_path / "unused.mcap"
+    d = run_dpp("drive", "--port", "/dev/no-such-tty", "--size", "7x6", "--start", "0,0",
+                "--heading", "E", "--goal", "6,5", "--record", str(unused), timeout=TIMEOUT_S)
+    assert d.returncode == 2 and len(errors_of(d.stderr)) == 1, d.stderr
+    assert not unused.exists()
 
 
 def test_without_the_extra_the_error_names_it(tmp_path):

@@ -11,7 +11,8 @@ dict per frame, for replay.
 The file is finished (summary and footer written) by :meth:`Recorder.finish`,
 which the context manager calls on any exit, an exception or Ctrl-C
 included; messages go out in chunks as they come, so a run that fails midway
-loses nothing it had recorded.
+loses nothing it had recorded.  A run that fails before its first frame (a
+bad start cell, a port that does not open) leaves no file.
 """
 
 from __future__ import annotations
@@ -382,8 +383,10 @@ class Recorder:
                  tb: TracebackType | None) -> None:
         if kind is None:
             self.finish()
-        else:
-            self.finish("interrupted" if issubclass(kind, KeyboardInterrupt) else "error")
+            return
+        self.finish("interrupted" if issubclass(kind, KeyboardInterrupt) else "error")
+        if not self.frames:  # it failed before its start (a bad map, a missing port): no file
+            self.path.unlink(missing_ok=True)
 
 
 def _sensor_resolution(sim: Simulator) -> float | None:
