@@ -165,7 +165,7 @@ def test_maze_with_faults_and_an_outage_reaches(procs, where):
 def test_long_outage_exits_6_and_the_robot_is_stopped(procs):
     # The outage starts 2 s after the host's first byte: time for HELLO and the
     # first REPORT even on a loaded machine, and well before the goal.
-    p, port = robot(procs, "--listen=127.0.0.1:0", "--faults", "outage=10@2",
+    p, port = robot(procs, "--listen=127.0.0.1:0", "--faults", "outage=10@0.5",
                     "--watchdog", "0.5")
     d = drive(port, "--link-timeout", "1")
     assert d.returncode == 6, d.stderr

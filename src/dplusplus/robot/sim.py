@@ -31,6 +31,7 @@ from ..errors import InputError
 from ..link.faults import FaultLayer, FaultSpec
 from ..link.messages import Heading
 from ..link.transport import ByteThrottle, Driver, FdStream, Pty, SocketStream
+from ..simulation.warmup import warm_up
 from ..world.grid import Grid
 from .firmware import Firmware
 from .grid_body import GridBody
@@ -199,6 +200,9 @@ def run(sim: RobotSim, *, pty: bool, listen: tuple[str, int] | None,
 
     The first stdout line is the device path (``pty``) or ``socket://HOST:PORT``.
     """
+    # Ready means ready: the rangers' kernel is loaded before the first line, so a
+    # host that connects at once is answered within its link timeout.
+    warm_up(sensors=["ir"])
     old = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     server: socket.socket | None = None
     pair: Pty | None = None
