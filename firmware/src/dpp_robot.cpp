@@ -1,0 +1,180 @@
+/*
+ * dpp_robot: the firmware of the D++ robot (Arduino Mega 1280 + L298P, two wheel
+ * encoders, an ADXRS620 rate gyro, six Sharp IR rangers, a 9600-baud radio on UART0).
+ *
+ * The loop of Fig. 19: read the link and execute each command once; sample the gyro
+ * (1 kHz) and integrate it; every control period read the rangers, advance the motion
+ * (FORWARD on the encoders with heading hold, quarter turns on the gyro) and run the
+ * wheel-speed loop into the L298P; REPORT on every change and every REPORT_EVERY_MS;
+ * stop the wheels when the link has been silent for WATCHDOG_MS.
+ *
+ * The start pose comes from the EEPROM (docs/firmware.md): D5, x i16, y i16, heading u8.
+ */
+#include <Arduino.h>
+#include <avr/eeprom.h>
+
+extern "C" {
+#include "config.h"
+#include "ir.h"
+#include "proto.h"
+#include "robot.h"
+}
+
+static link_t g_link;
+static robot_t g_robot;
+static volatile int32_t g_enc_left, g_enc_right;
+static int64_t g_gyro_acc;          /* sum of (code * 16 - null16) * dt_us */
+static int32_t g_gyro_null16;       /* the gyro's null, 1/16 ADC step */
+static uint32_t g_gyro_us, g_control_ms, g_report_ms;
+static const uint8_t KINDS[NUM_RANGERS] = RANGER_KINDS;
+static const int16_t ANGLES[NUM_RANGERS] = RANGER_ANGLES_DEG;
+
+/* 1/16 LSB x microseconds per hundredth of a degree */
+#define GYRO_DIV ((int64_t)ADC_STEPS * GYRO_UV_PER_DPS * 16 * 1000 / ((int64_t)ADC_REF_MV * 100))
+
+/* Encoder A edges: forward when A differs from B after the edge. */
+static void isr_left()
+{
+    uint8_t a = (PINE >> 4) & 1, b = PINA & 1;
+    g_enc_left += (a != b) ? 1 : -1;
+}
+
+static void isr_right()
+{
+    uint8_t a = (PIND >> 3) & 1, b = (PINA >> 1) & 1;
+    g_enc_right += (a != b) ? 1 : -1;
+}
+
+extern "C" void link_write(const uint8_t *wire, uint16_t n)
+{
+    Serial.write(wire, n);
+}
+
+static void put16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
+
+extern "C" uint8_t robot_hello_payload(uint8_t *p)
+{
+    p[0] = PROTOCOL_VERSION;
+    put16(p + 1, CELL_MM);
+    p[3] = NUM_RANGERS;
+    for (uint8_t k = 0; k < NUM_RANGERS; k++) {
+        const ir_model_t *m = &IR_MODELS[KINDS[k]];
+        put16(p + 4 + 6 * k, (uint16_t)ANGLES[k]);
+        put16(p + 6 + 6 * k, m->min_mm);
+        put16(p + 8 + 6 * k, m->max_mm);
+    }
+    return (uint8_t)(4 + 6 * NUM_RANGERS);
+}
+
+extern "C" uint8_t robot_command(uint8_t op, uint8_t count)
+{
+    return robot_decide(&g_robot, op, count, millis());
+}
+
+static void drive(uint8_t pwm_pin, uint8_t dir_pin, int16_t pwm)
+{
+    digitalWrite(dir_pin, pwm >= 0 ? HIGH : LOW);
+    analogWrite(pwm_pin, pwm >= 0 ? pwm : -pwm);
+}
+
+static void read_sensors()
+{
+    noInterrupts();
+    g_robot.enc_left = g_enc_left;
+    g_robot.enc_right = g_enc_right;
+    interrupts();
+    g_robot.yaw_cdeg = (int32_t)(g_gyro_acc / GYRO_DIV);
+    for (uint8_t k = 0; k < NUM_RANGERS; k++)
+        g_robot.ranges[k] = ir_mm_from_adc(KINDS[k], (uint16_t)analogRead(A0 + ADC_IR_FIRST + k));
+}
+
+static void send_report()
+{
+    report_t r;
+    r.state = g_robot.state;
+    r.flags = robot_proximity(&g_robot);
+    r.x = g_robot.x;
+    r.y = g_robot.y;
+    r.heading = g_robot.heading;
+    r.enc_left = g_robot.enc_left;
+    r.enc_right = g_robot.enc_right;
+    r.yaw_cdeg = g_robot.yaw_cdeg;
+    for (uint8_t k = 0; k < 6; k++)
+        r.ranges[k] = k < NUM_RANGERS ? g_robot.ranges[k] : RANGE_NONE;
+    link_send_report(&g_link, &r);
+}
+
+static void load_start_pose()
+{
+    int16_t x = 0, y = 0;
+    uint8_t heading = 1;                 /* unset EEPROM: cell (0, 0) facing east */
+    if (eeprom_read_byte((const uint8_t *)0) == 0xD5) {
+        x = (int16_t)eeprom_read_word((const uint16_t *)1);
+        y = (int16_t)eeprom_read_word((const uint16_t *)3);
+        heading = eeprom_read_byte((const uint8_t *)5) & 3;
+    }
+    robot_init(&g_robot, x, y, heading);
+}
+
+void setup()
+{
+    pinMode(PIN_DIR_LEFT, OUTPUT);
+    pinMode(PIN_DIR_RIGHT, OUTPUT);
+    pinMode(PIN_BRAKE_LEFT, OUTPUT);
+    pinMode(PIN_BRAKE_RIGHT, OUTPUT);
+    digitalWrite(PIN_BRAKE_LEFT, LOW);
+    digitalWrite(PIN_BRAKE_RIGHT, LOW);
+    analogWrite(PIN_PWM_LEFT, 0);
+    analogWrite(PIN_PWM_RIGHT, 0);
+    pinMode(PIN_ENC_LEFT_A, INPUT_PULLUP);
+    pinMode(PIN_ENC_LEFT_B, INPUT_PULLUP);
+    pinMode(PIN_ENC_RIGHT_A, INPUT_PULLUP);
+    pinMode(PIN_ENC_RIGHT_B, INPUT_PULLUP);
+    attachInterrupt(digitalPinToInterrupt(PIN_ENC_LEFT_A), isr_left, CHANGE);
+    attachInterrupt(digitalPinToInterrupt(PIN_ENC_RIGHT_A), isr_right, CHANGE);
+    Serial.begin(LINK_BAUD);
+    link_init(&g_link);
+    load_start_pose();
+    /* the gyro's null, measured standing still */
+    int32_t sum = 0;
+    for (uint16_t i = 0; i < GYRO_CAL_SAMPLES; i++)
+        sum += analogRead(PIN_GYRO);
+    g_gyro_null16 = (int32_t)((sum * 16 + GYRO_CAL_SAMPLES / 2) / GYRO_CAL_SAMPLES);
+    g_gyro_us = micros();
+    g_control_ms = g_report_ms = millis();
+}
+
+void loop()
+{
+    while (Serial.available() > 0)
+        link_rx_byte(&g_link, (uint8_t)Serial.read(), millis());
+
+    uint32_t us = micros();
+    if (us - g_gyro_us >= GYRO_PERIOD_US) {
+        int32_t code16 = (int32_t)analogRead(PIN_GYRO) * 16;
+        g_gyro_acc += (int64_t)(code16 - g_gyro_null16) * (int32_t)(us - g_gyro_us);
+        g_gyro_us = us;
+    }
+
+    uint32_t now = millis();
+    if (now - g_control_ms >= CONTROL_PERIOD_MS) {
+        g_control_ms += CONTROL_PERIOD_MS;
+        if (now - g_control_ms > 10 * CONTROL_PERIOD_MS)
+            g_control_ms = now;              /* fell far behind: do not race to catch up */
+        read_sensors();
+        /* silence is counted from power-up until the first frame, as from the last one after */
+        if (now - g_link.last_rx_ms > WATCHDOG_MS && g_robot.state != STATE_STOPPED) {
+            robot_halt(&g_robot, STATE_STOPPED);
+            g_robot.watchdog_stops++;
+        }
+        robot_control(&g_robot, now);
+        drive(PIN_PWM_LEFT, PIN_DIR_LEFT, g_robot.left.pwm);
+        drive(PIN_PWM_RIGHT, PIN_DIR_RIGHT, g_robot.right.pwm);
+    }
+    /* quiet until a host has spoken, so nothing piles up on an unread line */
+    if (g_link.heard && (g_robot.changed || now - g_report_ms >= REPORT_EVERY_MS)) {
+        send_report();
+        g_robot.changed = 0;
+        g_report_ms = now;
+    }
+}

@@ -1,0 +1,168 @@
+#include "proto.h"
+#include "config.h"
+#include <util/crc16.h>
+
+uint16_t crc16_ccitt_false(const uint8_t *data, uint16_t n)
+{
+    uint16_t crc = 0xFFFF;
+    for (uint16_t i = 0; i < n; i++)
+        crc = _crc_xmodem_update(crc, data[i]);
+    return crc;
+}
+
+static void put16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
+static void put32(uint8_t *p, uint32_t v) { put16(p, (uint16_t)v); put16(p + 2, (uint16_t)(v >> 16)); }
+
+uint8_t link_parse(const uint8_t *f, uint16_t len, frame_t *out)
+{
+    if (len < FRAME_OVERHEAD)
+        return PARSE_LENGTH;
+    uint16_t body = len - 2;
+    uint16_t crc = (uint16_t)(f[body] | ((uint16_t)f[body + 1] << 8));
+    if (crc16_ccitt_false(f, body) != crc)
+        return PARSE_CRC;
+    out->type = f[0];
+    out->seq = f[1];
+    out->ack = f[2];
+    out->payload = f + 3;
+    out->n = (uint8_t)(body - 3);
+    switch (out->type) {
+    case MSG_HOST_HELLO:
+        if (out->n >= 1 && out->payload[0] != PROTOCOL_VERSION)
+            return PARSE_VERSION;
+        return out->n == 1 ? PARSE_OK : PARSE_LENGTH;
+    case MSG_CMD:
+        if (out->n != 2)
+            return PARSE_LENGTH;
+        return out->payload[0] <= OP_RIGHT ? PARSE_OK : PARSE_FIELD;
+    case MSG_PING:
+        return out->n == 2 ? PARSE_OK : PARSE_LENGTH;
+    default:
+        return PARSE_TYPE;     /* unknown, or a robot-to-host type coming back */
+    }
+}
+
+uint16_t link_frame(uint8_t type, uint8_t seq, uint8_t ack, const uint8_t *payload, uint8_t n,
+                    uint8_t *out)
+{
+    out[0] = type;
+    out[1] = seq;
+    out[2] = ack;
+    for (uint8_t i = 0; i < n; i++)
+        out[3 + i] = payload[i];
+    uint16_t crc = crc16_ccitt_false(out, (uint16_t)(3 + n));
+    put16(out + 3 + n, crc);
+    return (uint16_t)(5 + n);
+}
+
+void link_init(link_t *l)
+{
+    cobs_decoder_init(&l->dec);
+    l->last_seq = 0;
+    l->last_status = ACK_OK;
+    l->tx_seq = 0;
+    l->last_rx_ms = 0;
+    l->heard = 0;
+    l->stats = (link_stats_t){0, 0, 0, 0, 0, 0};
+}
+
+void link_send(link_t *l, uint8_t type, const uint8_t *payload, uint8_t n)
+{
+    uint8_t frame[COBS_MAX_FRAME];
+    uint8_t wire[WIRE_MAX];
+    l->tx_seq++;
+    uint16_t m = link_frame(type, l->tx_seq, l->last_seq, payload, n, frame);
+    wire[0] = 0;
+    uint16_t k = cobs_encode(frame, m, wire + 1);
+    wire[k + 1] = 0;
+    l->stats.frames_sent++;
+    link_write(wire, (uint16_t)(k + 2));
+}
+
+static void send_ack(link_t *l, uint8_t seq, uint8_t status)
+{
+    uint8_t p[2] = {seq, status};
+    link_send(l, MSG_ACK, p, 2);
+}
+
+static void send_hello(link_t *l)
+{
+    uint8_t p[HELLO_PAYLOAD_MAX];
+    link_send(l, MSG_ROBOT_HELLO, p, robot_hello_payload(p));
+}
+
+void link_handle_frame(link_t *l, const uint8_t *f, uint16_t len, uint32_t now_ms)
+{
+    frame_t fr;
+    uint8_t why = link_parse(f, len, &fr);
+    if (why == PARSE_CRC) {
+        l->stats.crc_errors++;
+        return;
+    }
+    if (why == PARSE_VERSION) {           /* answer, so the host can say which version it met */
+        l->last_rx_ms = now_ms;
+        l->heard = 1;
+        send_hello(l);
+        return;
+    }
+    if (why != PARSE_OK) {
+        l->stats.bad_frames++;
+        return;
+    }
+    l->stats.frames_received++;
+    l->last_rx_ms = now_ms;
+    l->heard = 1;
+    if (fr.type == MSG_HOST_HELLO) {
+        send_hello(l);
+    } else if (fr.type == MSG_PING) {
+        uint8_t p[2] = {fr.payload[0], fr.payload[1]};
+        link_send(l, MSG_PONG, p, 2);
+    } else {                               /* CMD */
+        uint8_t seq = fr.seq;
+        uint8_t next = (uint8_t)(l->last_seq == 255 ? 1 : l->last_seq + 1);
+        if (seq == l->last_seq && seq != 0) {
+            l->stats.duplicates++;         /* re-acked with the stored status, not re-run */
+            send_ack(l, seq, l->last_status);
+        } else if (seq != next) {
+            l->stats.stale++;              /* an old copy overtaken by newer commands */
+        } else {
+            uint8_t status = robot_command(fr.payload[0], fr.payload[1]);
+            if (status != ACK_BUSY) {
+                l->last_seq = seq;
+                l->last_status = status;
+            }
+            send_ack(l, seq, status);
+        }
+    }
+}
+
+void link_rx_byte(link_t *l, uint8_t byte, uint32_t now_ms)
+{
+    uint8_t frame[COBS_MAX_FRAME];
+    uint16_t n = cobs_feed(&l->dec, byte, frame);
+    if (n)
+        link_handle_frame(l, frame, n, now_ms);
+}
+
+uint8_t report_pack(const link_t *l, const report_t *r, uint8_t *p)
+{
+    p[0] = r->state;
+    p[1] = r->flags;
+    p[2] = l->last_seq;
+    p[3] = l->last_status;
+    put16(p + 4, (uint16_t)r->x);
+    put16(p + 6, (uint16_t)r->y);
+    p[8] = r->heading;
+    put32(p + 9, (uint32_t)r->enc_left);
+    put32(p + 13, (uint32_t)r->enc_right);
+    put32(p + 17, (uint32_t)r->yaw_cdeg);
+    for (uint8_t k = 0; k < 6; k++)
+        put16(p + 21 + 2 * k, r->ranges[k]);
+    return REPORT_PAYLOAD;
+}
+
+void link_send_report(link_t *l, const report_t *r)
+{
+    uint8_t p[REPORT_PAYLOAD];
+    link_send(l, MSG_REPORT, p, report_pack(l, r, p));
+}

@@ -1,0 +1,86 @@
+/*
+ * The robot's side of the wire protocol of docs/protocol.md: frames, messages and
+ * the exactly-once rule for commands.  Plain C without hardware access, so that
+ * the same source runs on the ATmega1280 and in the native unit tests.
+ */
+#ifndef DPP_PROTO_H
+#define DPP_PROTO_H
+#include <stdint.h>
+#include "cobs.h"
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum { MSG_HOST_HELLO = 0x01, MSG_CMD = 0x02, MSG_PING = 0x03,
+       MSG_ROBOT_HELLO = 0x81, MSG_ACK = 0x82, MSG_REPORT = 0x83, MSG_PONG = 0x84 };
+enum { OP_STOP = 0, OP_FORWARD = 1, OP_LEFT = 2, OP_RIGHT = 3 };
+enum { ACK_OK = 0, ACK_BUSY = 1, ACK_REFUSED = 2, ACK_BUMPED = 3, ACK_ESTOP = 4 };
+enum { STATE_IDLE = 0, STATE_MOVING = 1, STATE_TURNING = 2, STATE_STOPPED = 3 };
+/* What link_parse says of a frame. */
+enum { PARSE_OK = 0, PARSE_LENGTH, PARSE_CRC, PARSE_TYPE, PARSE_FIELD, PARSE_VERSION };
+
+#define FRAME_OVERHEAD   5      /* type, seq, ack, crc16 */
+#define REPORT_PAYLOAD   33
+#define HELLO_PAYLOAD_MAX (4 + 6 * 6)
+#define WIRE_MAX         (COBS_MAX_ENCODED + 2)
+
+/* CRC-16/CCITT-FALSE: avr-libc's _crc_xmodem_update (poly 0x1021) seeded with 0xFFFF. */
+uint16_t crc16_ccitt_false(const uint8_t *data, uint16_t n);
+
+typedef struct {
+    uint8_t type, seq, ack;
+    const uint8_t *payload;
+    uint8_t n;                  /* payload length */
+} frame_t;
+
+/* Check one unstuffed frame as a robot receives it (host-to-robot types only). */
+uint8_t link_parse(const uint8_t *frame, uint16_t len, frame_t *out);
+/* Header + payload + CRC into out; returns the frame's length. */
+uint16_t link_frame(uint8_t type, uint8_t seq, uint8_t ack, const uint8_t *payload, uint8_t n,
+                    uint8_t *out);
+
+typedef struct {
+    uint8_t state, flags;
+    int16_t x, y;
+    uint8_t heading;
+    int32_t enc_left, enc_right, yaw_cdeg;
+    uint16_t ranges[6];
+} report_t;
+
+typedef struct {
+    uint32_t frames_sent, frames_received, crc_errors, bad_frames, duplicates, stale;
+} link_stats_t;
+
+typedef struct {
+    cobs_decoder_t dec;
+    uint8_t last_seq;           /* the last command consumed (0: none since power-up) */
+    uint8_t last_status;
+    uint8_t tx_seq;             /* the robot's frame counter */
+    uint32_t last_rx_ms;        /* when the last valid frame arrived */
+    uint8_t heard;              /* any valid frame since power-up */
+    link_stats_t stats;
+} link_t;
+
+/* Hooks the application provides. */
+/* A new command (seq is last + 1): decide, start it if it can, return its ACK status. */
+uint8_t robot_command(uint8_t op, uint8_t count);
+/* Put wire bytes on the line (both delimiters included). */
+void link_write(const uint8_t *wire, uint16_t n);
+/* The ROBOT_HELLO payload (version, cell size, rangers); returns its length. */
+uint8_t robot_hello_payload(uint8_t *out);
+
+void link_init(link_t *l);
+/* One byte from the line at now_ms: frames are handled as they complete. */
+void link_rx_byte(link_t *l, uint8_t byte, uint32_t now_ms);
+/* Handle one unstuffed frame. */
+void link_handle_frame(link_t *l, const uint8_t *frame, uint16_t len, uint32_t now_ms);
+/* Send one robot-to-host message (seq = next frame counter, ack = last_seq). */
+void link_send(link_t *l, uint8_t type, const uint8_t *payload, uint8_t n);
+/* The 33-byte REPORT payload; last_cmd_seq and last_status come from the link. */
+uint8_t report_pack(const link_t *l, const report_t *r, uint8_t *out);
+void link_send_report(link_t *l, const report_t *r);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
