@@ -19,7 +19,7 @@ FW_C := src/cobs.c src/proto.c src/ir.c src/robot.c
 CORE_OBJ := $(CORE_C:%.c=$(B)/core/%.o) $(CORE_CXX:%.cpp=$(B)/core/%.o)
 FW_OBJ := $(FW_C:src/%.c=$(B)/avr/%.o) $(B)/avr/dpp_robot.o
 
-HOST_CFLAGS := -std=c11 -O2 -Wall -Wextra -Isrc
+HOST_CFLAGS := -std=gnu11 -O2 -Wall -Wextra -Isrc
 SIMAVR_INC ?= /usr/include/simavr
 
 all: $(B)/dpp_robot.elf $(B)/dpp_robot.hex $(B)/fw_native $(B)/dpp_harness size
@@ -46,7 +46,7 @@ $(B)/fw_native: $(FW_C) test/fw_native.c src/*.h test/host/util/crc16.h | $(B)
 # The simavr harness: the firmware image on simavr's atmega1280 core.
 $(B)/dpp_harness: harness/harness.c src/ir.c src/*.h | $(B)
 	gcc $(HOST_CFLAGS) -D_GNU_SOURCE -I$(SIMAVR_INC) -Itest/host harness/harness.c src/ir.c \
-		-lsimavr -lsimavrparts -lelf -lpthread -lutil -o $@
+		-DF_CPU_HZ=16000000L -lsimavr -lsimavrparts -lpthread -lutil -o $@
 
 size: $(B)/dpp_robot.elf
 	avr-size -C --mcu=$(MCU) $<

@@ -28,10 +28,11 @@
 #define PIN_ENC_LEFT_B       22       /* PA0 */
 #define PIN_ENC_RIGHT_A      18       /* PD3, INT3 */
 #define PIN_ENC_RIGHT_B      23       /* PA1 */
-/* Six Sharp IR rangers on A8..A13 (A0/A1 are the motor shield's current sense). */
-#define ADC_IR_FIRST         8        /* ADC channel of ranger 0; ranger k on ADC8+k */
-#define PIN_GYRO             A14      /* ADXRS620 rate output (ADC14) */
-#define ADC_GYRO             14
+/* Six Sharp IR rangers on A0..A5 (the motor shield's current-sense jumpers SNS0/SNS1
+ * cut, so that A0/A1 are free; simavr feeds ADC0..7 only) and the gyro on A6. */
+#define ADC_IR_FIRST         0        /* ADC channel of ranger 0; ranger k on ADC0+k */
+#define PIN_GYRO             A6       /* ADXRS620 rate output (ADC6) */
+#define ADC_GYRO             6
 
 /* ---- the rangers, in REPORT slot order (the host's PAPER_BEAMS) ----------- */
 #define NUM_RANGERS          6

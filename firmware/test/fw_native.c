@@ -1,0 +1,144 @@
+/*
+ * fw_native: the firmware's protocol, IR tables and motion logic compiled for the host,
+ * driven line by line from stdin by tests/test_firmware.py.  Commands:
+ *
+ *   crc HEX            -> the CRC-16/CCITT-FALSE of the bytes
+ *   enc HEX            -> their COBS stuffing;  dec HEX -> unstuffed, or "error"
+ *   ir KIND MV         -> range slot for a voltage;  adc KIND CODE;  irmv KIND MM
+ *   status N           -> the next robot_command answers N (default 0 ok)
+ *   time MS            -> the clock the link sees
+ *   rx HEX             -> bytes from the host; every frame the robot sends is printed
+ *                         as "tx HEX" (wire bytes), every command executed as
+ *                         "exec OP COUNT"
+ *   report STATE FLAGS X Y HEADING EL ER YAW R0..R5  -> send a REPORT ("tx HEX")
+ *   stats              -> "stats sent received crc bad duplicates stale garbage last_seq"
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "config.h"
+#include "cobs.h"
+#include "ir.h"
+#include "proto.h"
+
+static link_t g_link;
+static uint8_t g_next_status = ACK_OK;
+
+static int unhex(const char *s, uint8_t *out)
+{
+    int n = 0;
+    while (s[0] && s[1] && s[0] != '\n') {
+        unsigned v;
+        if (sscanf(s, "%2x", &v) != 1)
+            break;
+        out[n++] = (uint8_t)v;
+        s += 2;
+    }
+    return n;
+}
+
+static void hex(const char *tag, const uint8_t *p, int n)
+{
+    printf("%s ", tag);
+    for (int i = 0; i < n; i++)
+        printf("%02x", p[i]);
+    printf("\n");
+}
+
+uint8_t robot_command(uint8_t op, uint8_t count)
+{
+    printf("exec %u %u\n", op, count);
+    return g_next_status;
+}
+
+void link_write(const uint8_t *wire, uint16_t n)
+{
+    hex("tx", wire, n);
+}
+
+uint8_t robot_hello_payload(uint8_t *p)
+{
+    static const uint8_t kinds[NUM_RANGERS] = RANGER_KINDS;
+    static const int16_t angles[NUM_RANGERS] = RANGER_ANGLES_DEG;
+    p[0] = PROTOCOL_VERSION;
+    p[1] = CELL_MM & 0xFF;
+    p[2] = CELL_MM >> 8;
+    p[3] = NUM_RANGERS;
+    for (int k = 0; k < NUM_RANGERS; k++) {
+        const ir_model_t *m = &IR_MODELS[kinds[k]];
+        uint16_t v[3] = {(uint16_t)angles[k], m->min_mm, m->max_mm};
+        for (int j = 0; j < 3; j++) {
+            p[4 + 6 * k + 2 * j] = (uint8_t)v[j];
+            p[5 + 6 * k + 2 * j] = (uint8_t)(v[j] >> 8);
+        }
+    }
+    return 4 + 6 * NUM_RANGERS;
+}
+
+int main(void)
+{
+    char line[2048];
+    uint8_t buf[1024], out[1024];
+    uint32_t now = 0;
+    link_init(&g_link);
+    while (fgets(line, sizeof line, stdin)) {
+        char cmd[16] = "";
+        int off = 0;
+        if (sscanf(line, "%15s %n", cmd, &off) < 1)
+            continue;
+        const char *arg = line + off;
+        if (!strcmp(cmd, "crc")) {
+            int n = unhex(arg, buf);
+            printf("crc %04x\n", crc16_ccitt_false(buf, (uint16_t)n));
+        } else if (!strcmp(cmd, "enc")) {
+            int n = unhex(arg, buf);
+            hex("enc", out, cobs_encode(buf, (uint16_t)n, out));
+        } else if (!strcmp(cmd, "dec")) {
+            int n = unhex(arg, buf);
+            int16_t m = cobs_decode(buf, (uint16_t)n, out);
+            if (m < 0)
+                printf("dec error\n");
+            else
+                hex("dec", out, m);
+        } else if (!strcmp(cmd, "ir") || !strcmp(cmd, "adc") || !strcmp(cmd, "irmv")) {
+            unsigned kind, v;
+            if (sscanf(arg, "%u %u", &kind, &v) != 2 || kind > 1)
+                return 2;
+            unsigned r = !strcmp(cmd, "ir") ? ir_mm_from_mv((uint8_t)kind, (uint16_t)v)
+                       : !strcmp(cmd, "adc") ? ir_mm_from_adc((uint8_t)kind, (uint16_t)v)
+                       : ir_mv_from_mm((uint8_t)kind, (uint16_t)v);
+            printf("%s %u\n", cmd, r);
+        } else if (!strcmp(cmd, "status")) {
+            g_next_status = (uint8_t)atoi(arg);
+        } else if (!strcmp(cmd, "time")) {
+            now = (uint32_t)strtoul(arg, NULL, 10);
+        } else if (!strcmp(cmd, "rx")) {
+            int n = unhex(arg, buf);
+            for (int i = 0; i < n; i++)
+                link_rx_byte(&g_link, buf[i], now);
+        } else if (!strcmp(cmd, "report")) {
+            long v[17];
+            int k = sscanf(arg, "%ld %ld %ld %ld %ld %ld %ld %ld %ld %ld %ld %ld %ld %ld", &v[0],
+                           &v[1], &v[2], &v[3], &v[4], &v[5], &v[6], &v[7], &v[8], &v[9], &v[10],
+                           &v[11], &v[12], &v[13]);
+            if (k != 14)
+                return 2;
+            report_t r = {(uint8_t)v[0], (uint8_t)v[1], (int16_t)v[2], (int16_t)v[3],
+                          (uint8_t)v[4], (int32_t)v[5], (int32_t)v[6], (int32_t)v[7],
+                          {(uint16_t)v[8], (uint16_t)v[9], (uint16_t)v[10], (uint16_t)v[11],
+                           (uint16_t)v[12], (uint16_t)v[13]}};
+            link_send_report(&g_link, &r);
+        } else if (!strcmp(cmd, "stats")) {
+            link_stats_t *s = &g_link.stats;
+            printf("stats %u %u %u %u %u %u %u %u\n", s->frames_sent, s->frames_received,
+                   s->crc_errors, s->bad_frames, s->duplicates, s->stale,
+                   g_link.dec.garbage_bytes, g_link.last_seq);
+        } else {
+            fprintf(stderr, "fw_native: unknown command %s\n", cmd);
+            return 2;
+        }
+        fflush(stdout);
+    }
+    return 0;
+}
