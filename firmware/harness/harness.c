@@ -70,6 +70,13 @@ static void on_uart_byte(struct avr_irq_t *irq, uint32_t value, void *param)
     last_rx_cycle = (int64_t)avr->cycle;
 }
 
+/* simavr scales an input by 1023/AREF where the ATmega's converter gives Vin*1024/VREF;
+ * the voltage is scaled up by 1024/1023 so the firmware sees the real part's codes. */
+static uint32_t adc_input_mv(uint32_t mv)
+{
+    return (mv * 1024u + 511u) / 1023u;
+}
+
 static double wall(void)
 {
     struct timespec ts;
@@ -175,7 +182,7 @@ int main(int argc, char **argv)
                             on_uart_byte, NULL);
 
     encoder_t enc[2] = {
-        {avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('E'), 4),
+        {avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 2),
          avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('A'), 0), 0, 0},
         {avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 3),
          avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('A'), 1), 0, 0},
@@ -223,10 +230,10 @@ int main(int argc, char **argv)
             target[1] = (int32_t)er;
         }
         for (int k = 0; k < NUM_RANGERS; k++)
-            avr_raise_irq(adc_ir[k], ir_mv_from_mm(kinds[k], (uint16_t)ranges[k]));
+            avr_raise_irq(adc_ir[k], adc_input_mv(ir_mv_from_mm(kinds[k], (uint16_t)ranges[k])));
         /* rate in cdeg/s -> mV: GYRO_UV_PER_DPS uV per deg/s, rounded to the nearest mV */
         long gyro_uv = GYRO_NULL_MV * 1000L + rate * GYRO_UV_PER_DPS / 100;
-        avr_raise_irq(adc_gyro, (uint32_t)((gyro_uv + 500) / 1000));
+        avr_raise_irq(adc_gyro, adc_input_mv((uint32_t)((gyro_uv + 500) / 1000)));
 
         /* spread each wheel's counts evenly over the step */
         avr_cycle_count_t begin = avr->cycle, end = begin + step;

@@ -24,7 +24,7 @@
 #define PIN_DIR_RIGHT        13       /* PB7 */
 #define PIN_BRAKE_RIGHT      8        /* PH5, held low (coast) */
 /* Quadrature wheel encoders: channel A on an external interrupt (both edges), B read in the ISR. */
-#define PIN_ENC_LEFT_A       2        /* PE4, INT4 */
+#define PIN_ENC_LEFT_A       19       /* PD2, INT2 */
 #define PIN_ENC_LEFT_B       22       /* PA0 */
 #define PIN_ENC_RIGHT_A      18       /* PD3, INT3 */
 #define PIN_ENC_RIGHT_B      23       /* PA1 */

@@ -25,6 +25,7 @@ static robot_t g_robot;
 static volatile int32_t g_enc_left, g_enc_right;
 static int64_t g_gyro_acc;          /* sum of (code * 16 - null16) * dt_us */
 static int32_t g_gyro_null16;       /* the gyro's null, 1/16 ADC step */
+static int32_t g_gyro_prev16;       /* the previous sample, for trapezoidal integration */
 static uint32_t g_gyro_us, g_control_ms, g_report_ms;
 static const uint8_t KINDS[NUM_RANGERS] = RANGER_KINDS;
 static const int16_t ANGLES[NUM_RANGERS] = RANGER_ANGLES_DEG;
@@ -35,7 +36,7 @@ static const int16_t ANGLES[NUM_RANGERS] = RANGER_ANGLES_DEG;
 /* Encoder A edges: forward when A differs from B after the edge. */
 static void isr_left()
 {
-    uint8_t a = (PINE >> 4) & 1, b = PINA & 1;
+    uint8_t a = (PIND >> 2) & 1, b = PINA & 1;
     g_enc_left += (a != b) ? 1 : -1;
 }
 
@@ -45,9 +46,33 @@ static void isr_right()
     g_enc_right += (a != b) ? 1 : -1;
 }
 
+/* Outgoing bytes wait here and go to the UART as it has room, so that the loop never
+ * blocks on the 9600-baud line (a blocked loop would miss gyro samples).  A frame that
+ * does not fit is dropped whole: the protocol heals a lost ACK or REPORT. */
+#define TXQ_SIZE 512
+static uint8_t g_txq[TXQ_SIZE];
+static uint16_t g_txq_head, g_txq_len;
+static uint16_t g_tx_dropped;
+
 extern "C" void link_write(const uint8_t *wire, uint16_t n)
 {
-    Serial.write(wire, n);
+    if (n > TXQ_SIZE - g_txq_len) {
+        g_tx_dropped++;
+        return;
+    }
+    for (uint16_t i = 0; i < n; i++)
+        g_txq[(g_txq_head + g_txq_len + i) % TXQ_SIZE] = wire[i];
+    g_txq_len += n;
+}
+
+static void tx_drain()
+{
+    int room = Serial.availableForWrite();
+    while (room-- > 0 && g_txq_len > 0) {
+        Serial.write(g_txq[g_txq_head]);
+        g_txq_head = (g_txq_head + 1) % TXQ_SIZE;
+        g_txq_len--;
+    }
 }
 
 static void put16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
@@ -140,6 +165,7 @@ void setup()
     for (uint16_t i = 0; i < GYRO_CAL_SAMPLES; i++)
         sum += analogRead(PIN_GYRO);
     g_gyro_null16 = (int32_t)((sum * 16 + GYRO_CAL_SAMPLES / 2) / GYRO_CAL_SAMPLES);
+    g_gyro_prev16 = g_gyro_null16;
     g_gyro_us = micros();
     g_control_ms = g_report_ms = millis();
 }
@@ -148,11 +174,15 @@ void loop()
 {
     while (Serial.available() > 0)
         link_rx_byte(&g_link, (uint8_t)Serial.read(), millis());
+    tx_drain();
 
     uint32_t us = micros();
     if (us - g_gyro_us >= GYRO_PERIOD_US) {
         int32_t code16 = (int32_t)analogRead(PIN_GYRO) * 16;
-        g_gyro_acc += (int64_t)(code16 - g_gyro_null16) * (int32_t)(us - g_gyro_us);
+        /* trapezoid: a late sample (a busy loop) does not stretch one reading over the gap */
+        g_gyro_acc += (int64_t)((code16 + g_gyro_prev16) / 2 - g_gyro_null16)
+                      * (int32_t)(us - g_gyro_us);
+        g_gyro_prev16 = code16;
         g_gyro_us = us;
     }
 

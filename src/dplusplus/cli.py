@@ -306,8 +306,13 @@ def cmd_robot_sim(a) -> int:
     listen = parse_listen(a.listen) if a.listen else None
     grid = _load(a.map, a.threshold)
     _check_cells(grid, start=a.start)
-    sim = RobotSim(grid, a.start, a.heading, baud=a.baud, faults=faults, seed=a.seed,
-                   turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog)
+    if a.firmware:
+        from .robot.hil import HilSim
+        sim = HilSim(grid, a.start, a.heading, firmware=a.firmware, baud=a.baud, faults=faults,
+                     seed=a.seed)
+    else:
+        sim = RobotSim(grid, a.start, a.heading, baud=a.baud, faults=faults, seed=a.seed,
+                       turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog)
     return run(sim, pty=a.pty, listen=listen)
 
 
@@ -327,7 +332,8 @@ def cmd_drive(a) -> int:
                            lookahead=None, mark_old="closed")
     r = drive(a.port, (w, h), a.start, a.goal, a.heading, planner,
               clearance=clip_reach(a.clearance, w, h), baud=a.baud,
-              link_timeout=a.link_timeout, max_steps=a.max_steps)
+              link_timeout=a.link_timeout, max_steps=a.max_steps,
+              range_resolution_cm=a.range_resolution)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -567,6 +573,9 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp.add_argument("--forward-s", type=_pos_float, default=0.6, help="one cell forward, s (default 0.6)")
     sp.add_argument("--watchdog", type=_pos_float, default=1.0,
                     help="stop after this many seconds without a valid frame (default 1.0)")
+    sp.add_argument("--firmware", metavar="ELF", help="run this firmware image in simavr "
+                    "(firmware/build/dpp_robot.elf, from make -C firmware) instead of the "
+                    "Python robot; the motion times and the watchdog are then the firmware's")
     sp.add_argument("--threshold", type=_int_in(0, 256), default=128,
                     help="images: gray below this is blocked (default 128)")
     sp.set_defaults(func=cmd_robot_sim)
@@ -585,6 +594,9 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp.add_argument("--clearance", type=_nonneg_float, default=0.0, metavar="C",
                     help="keep C cells from known obstacles (default 0)")
     sp.add_argument("--baud", type=_int_at_least(1), default=9600, help="line speed (default 9600)")
+    sp.add_argument("--range-resolution", type=_nonneg_float, default=0.05, metavar="CM",
+                    help="how far a robot's range reading may be off by its own rounding "
+                    "(default 0.05: the wire's 1 mm; the firmware's ADC: see docs/firmware.md)")
     sp.add_argument("--link-timeout", type=_pos_float, default=5.0, metavar="S",
                     help="seconds without a valid frame before the link is lost, exit 6 (default 5)")
     sp.add_argument("--max-steps", type=_int_at_least(0),

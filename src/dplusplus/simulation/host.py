@@ -116,7 +116,12 @@ class Host:
     def __init__(self, stream: Stream, size: tuple[int, int], start: Cell, goal: Cell,
                  heading: str, planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
                  link_timeout: float = 5.0, max_steps: int | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 range_resolution_cm: float = RANGE_RESOLUTION_CM) -> None:
+        if not (range_resolution_cm >= 0 and math.isfinite(range_resolution_cm)):
+            raise InputError(f"--range-resolution must be a finite number of cm >= 0, "
+                             f"got {range_resolution_cm!r}")
+        self.range_resolution_cm = range_resolution_cm
         if heading not in Heading.__members__:
             raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
         if not (link_timeout > 0 and math.isfinite(link_timeout)):
@@ -228,7 +233,7 @@ class Host:
         heading = sim.motion.heading_deg
         readings = decode_ranges(report.ranges, len(sensor.beams))
         return sensor.record(sim.knowledge, sim.here[0], sim.here[1], heading, readings, sim.t,
-                             resolution_cm=RANGE_RESOLUTION_CM)
+                             resolution_cm=self.range_resolution_cm)
 
     def _resync(self, sim: Simulator, report: Report) -> None:
         """The robot's pose is the truth: take it from its newest REPORT."""
@@ -295,7 +300,8 @@ class Host:
 
 def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: str,
           planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
-          link_timeout: float = 5.0, max_steps: int | None = None) -> DriveResult:
+          link_timeout: float = 5.0, max_steps: int | None = None,
+          range_resolution_cm: float = RANGE_RESOLUTION_CM) -> DriveResult:
     """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards."""
     grid = Grid.empty(*size)                  # a bad size is refused before the port is opened
     grid.check_cell(start, "start")
@@ -304,7 +310,7 @@ def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: st
     try:
         return Host(SerialStream(serial_port), size, start, goal, heading, planner,
                     clearance=clearance, baud=baud, link_timeout=link_timeout,
-                    max_steps=max_steps).run()
+                    max_steps=max_steps, range_resolution_cm=range_resolution_cm).run()
     finally:
         serial_port.close()
 

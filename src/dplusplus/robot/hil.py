@@ -1,0 +1,383 @@
+"""Hardware in the loop: ``dpp robot-sim MAP ... --firmware firmware/build/dpp_robot.elf``.
+
+The firmware image runs in simavr's atmega1280 core (``firmware/build/dpp_harness``,
+built by ``make -C firmware``).  This module is the rest of the robot:
+
+* :class:`WheelBody` is the body: it integrates the wheel commands the harness
+  reads back from the L298P's PWM and DIR pins (a first-order motor per wheel),
+  so the encoders and the gyro follow real wheel motion; its rangers read the
+  true map with :meth:`dplusplus.sensing.ir.IRSensor.measure` from the cell its
+  centre is in and the nearest quarter heading (the grid's resolution, as for
+  :class:`~dplusplus.robot.grid_body.GridBody`).  Driving into a blocked cell
+  stalls it (a collision).
+* :class:`FirmwareBridge` stands where :class:`~dplusplus.robot.firmware.Firmware`
+  stands in ``dpp robot-sim``: the host's bytes (through the fault layers) go to
+  the harness's UART pseudo-terminal and the firmware's bytes come back; it reads
+  the frames on the firmware's side of the faults, to log each command the
+  firmware consumed and its REPORTs.
+
+Simulated time advances in lockstep with the body (one line each way per step)
+and never ahead of the wall clock, so the host's timers and the firmware's agree.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import threading
+import time
+import tty
+from collections.abc import Callable
+from pathlib import Path
+
+from ..errors import InputError
+from ..link.faults import FaultLayer, FaultSpec
+from ..link.framing import FrameDecoder
+from ..link.messages import Ack, AckStatus, Cmd, FrameError, Heading, LinkError, Report, RobotState, decode
+from ..sensing.ir import PAPER_BEAMS, IRSensor
+from ..world.grid import BLOCKED, Grid
+from .firmware import encode_ranges
+from .motion import HEADING_DEG
+from .sim import RobotSim
+
+#: The harness binary beside a firmware image built by ``make -C firmware``.
+HARNESS_NAME = "dpp_harness"
+#: Time constant of the wheels' first-order response to PWM, s.
+MOTOR_TAU_S = 0.05
+
+
+def find_harness(firmware: str | os.PathLike) -> Path:
+    """The harness for ``firmware`` (beside it), or a one-line :class:`InputError`."""
+    elf = Path(firmware)
+    if not elf.is_file():
+        raise InputError(f"--firmware: no such file {str(elf)!r} (build it: make -C firmware)")
+    harness = elf.with_name(HARNESS_NAME)
+    if not os.access(harness, os.X_OK):
+        raise InputError(f"--firmware: no {HARNESS_NAME} beside {str(elf)!r} "
+                         "(make -C firmware builds both; it needs libsimavr-dev)")
+    return harness
+
+
+def tools_missing() -> list[str]:
+    """The programs building and running the firmware needs that this machine lacks."""
+    need = ["avr-gcc", "avr-g++", "avr-size", "make", "gcc"]
+    missing = [t for t in need if shutil.which(t) is None]
+    if not Path("/usr/include/simavr/sim_avr.h").is_file():
+        missing.append("libsimavr-dev")
+    return missing
+
+
+class WheelBody:
+    """A differential-drive body on a grid, moved by wheel PWM.
+
+    Parameters
+    ----------
+    grid : Grid
+        The true map.
+    x, y : int
+        The start cell.
+    heading : Heading
+        The way it faces.
+    ticks_per_cell, cell_mm, wheel_base_mm, full_speed : int
+        The robot's geometry as the firmware's header gives it (the harness sends it):
+        encoder ticks per cell, the cell's side, the wheel base, ticks/s at PWM 255.
+    """
+
+    def __init__(self, grid: Grid, x: int, y: int, heading: Heading, *, ticks_per_cell: int,
+                 cell_mm: int, wheel_base_mm: int, full_speed: int) -> None:
+        grid.check_cell((x, y), "start")
+        self.grid = grid
+        self.cell_mm = cell_mm
+        self.ticks_per_mm = ticks_per_cell / cell_mm
+        self.wheel_base_mm = wheel_base_mm
+        self.full_speed = full_speed
+        self.px = (x + 0.5) * cell_mm          # mm, map frame (y down)
+        self.py = (y + 0.5) * cell_mm
+        self.theta = math.radians(HEADING_DEG[Heading(heading).name])   # CCW from east
+        self.v = [0.0, 0.0]                    # wheel speeds, ticks/s
+        self.enc = [0.0, 0.0]
+        self.omega = 0.0                       # rad/s, CCW positive
+        self.collisions = 0
+        self._blocked = False
+        self.ir = IRSensor(PAPER_BEAMS, cell_cm=cell_mm / 10.0)
+        self._ranges: tuple[tuple[int, int, int], tuple[int, ...]] | None = None
+
+    @property
+    def cell(self) -> tuple[int, int]:
+        return int(self.px // self.cell_mm), int(self.py // self.cell_mm)
+
+    @property
+    def heading(self) -> Heading:
+        """The nearest quarter heading."""
+        quarter = round(math.degrees(self.theta) / 90.0) % 4        # 0 E, 1 N, 2 W, 3 S
+        return (Heading.E, Heading.N, Heading.W, Heading.S)[quarter]
+
+    def step(self, dt: float, pwm_left: int, pwm_right: int) -> None:
+        """Advance ``dt`` seconds with these wheel commands (-255 .. 255)."""
+        a = 1.0 - math.exp(-dt / MOTOR_TAU_S)
+        for i, pwm in enumerate((pwm_left, pwm_right)):
+            self.v[i] += (pwm / 255.0 * self.full_speed - self.v[i]) * a
+        vl, vr = self.v
+        speed = (vl + vr) / 2.0 / self.ticks_per_mm                 # mm/s
+        self.omega = (vr - vl) / self.ticks_per_mm / self.wheel_base_mm
+        nx = self.px + speed * math.cos(self.theta) * dt
+        ny = self.py - speed * math.sin(self.theta) * dt
+        cx, cy = int(nx // self.cell_mm), int(ny // self.cell_mm)
+        if not self.grid.in_bounds(cx, cy) or self.grid.state[cy, cx] == BLOCKED:
+            if not self._blocked:
+                self.collisions += 1           # it touches the wall: the wheels stall
+            self._blocked = True
+            self.v = [0.0, 0.0]
+            self.omega = 0.0
+            return
+        self._blocked = False
+        self.px, self.py = nx, ny
+        self.theta += self.omega * dt
+        self.enc[0] += vl * dt
+        self.enc[1] += vr * dt
+
+    def ranges_mm(self) -> tuple[int, ...]:
+        x, y = self.cell
+        h = self.heading
+        key = (x, y, int(h))
+        if self._ranges is None or self._ranges[0] != key:
+            got = encode_ranges(self.ir.measure(self.grid, x, y, HEADING_DEG[h.name]))
+            self._ranges = (key, got)
+        return self._ranges[1]
+
+    def line(self) -> str:
+        """The harness's input line: encoders, gyro rate (cdeg/s), ranges (mm)."""
+        rate = round(math.degrees(self.omega) * 100.0)
+        ranges = " ".join(str(r) for r in self.ranges_mm())
+        return f"B {math.floor(self.enc[0])} {math.floor(self.enc[1])} {rate} {ranges}\n"
+
+
+class Harness:
+    """The ``dpp_harness`` child process and the body thread that serves it."""
+
+    def __init__(self, elf: str | os.PathLike, grid: Grid, start: tuple[int, int],
+                 heading: Heading) -> None:
+        harness = find_harness(elf)
+        self.proc = subprocess.Popen(
+            [str(harness), str(elf), "--start", f"{start[0]},{start[1]},{int(heading)}"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            bufsize=1)
+        assert self.proc.stdout is not None and self.proc.stdin is not None
+        first = self.proc.stdout.readline().split()
+        geom = self.proc.stdout.readline().split()
+        if len(first) != 2 or first[0] != "pty" or len(geom) != 7 or geom[0] != "geom":
+            err = self.proc.stderr.read() if self.proc.stderr else ""
+            self.proc.kill()
+            raise InputError(f"--firmware: the harness did not start: {err.strip()[:200]}")
+        self.pty_path = first[1]
+        ticks, cell_mm, base, full, step_us, watchdog_ms = (int(v) for v in geom[1:])
+        self.step_s = step_us / 1e6
+        self.watchdog_s = watchdog_ms / 1000.0
+        self.body = WheelBody(grid, start[0], start[1], heading, ticks_per_cell=ticks,
+                              cell_mm=cell_mm, wheel_base_mm=base, full_speed=full)
+        self.sim_time = 0.0
+        self.pwm = (0, 0)
+        self.max_silent_drive_s = 0.0     # longest the wheels ran with the UART silent
+        self.longest_silence_s = 0.0
+        self.started = time.monotonic()
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._serve, daemon=True)
+        self._thread.start()
+
+    def _serve(self) -> None:
+        out, inp = self.proc.stdout, self.proc.stdin
+        assert out is not None and inp is not None
+        try:
+            for text in out:
+                parts = text.split()
+                if len(parts) != 5 or parts[0] != "S":
+                    continue
+                t = int(parts[1]) / 1e6
+                pl, pr, rx = int(parts[2]), int(parts[3]), int(parts[4])
+                with self._lock:
+                    self.sim_time, self.pwm = t, (pl, pr)
+                    silence = t - rx / 1e6 if rx >= 0 else t
+                    self.longest_silence_s = max(self.longest_silence_s, silence)
+                    if pl or pr:
+                        self.max_silent_drive_s = max(self.max_silent_drive_s, silence)
+                    self.body.step(self.step_s, pl, pr)
+                    line = self.body.line()
+                inp.write(line)
+                inp.flush()
+        except (OSError, ValueError):
+            pass                          # the harness has gone
+
+    def stats(self) -> dict:
+        with self._lock:
+            wall = time.monotonic() - self.started
+            return {"sim_time_s": round(self.sim_time, 3), "wall_s": round(wall, 3),
+                    "pwm": list(self.pwm),
+                    "max_silent_drive_s": round(self.max_silent_drive_s, 3),
+                    "longest_silence_s": round(self.longest_silence_s, 3)}
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+        for f in (self.proc.stdin, self.proc.stdout, self.proc.stderr):
+            try:
+                if f is not None:
+                    f.close()
+            except OSError:
+                pass
+
+
+class FirmwareBridge:
+    """The firmware in simavr as ``dpp robot-sim``'s endpoint (receive/poll/data_to_send).
+
+    Attributes
+    ----------
+    log : list of (int, Cmd, AckStatus)
+        Every command the firmware consumed (its ACKs other than busy, once per seq).
+    stop_received : bool
+        Whether the firmware has accepted a STOP.
+    watchdog_stops : int
+        How often the firmware reported itself stopped without a STOP.
+    """
+
+    def __init__(self, harness: Harness) -> None:
+        self.harness = harness
+        self.fd = os.open(harness.pty_path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        tty.setraw(self.fd)
+        self._out = bytearray()
+        self._to_fw = FrameDecoder()
+        self._from_fw = FrameDecoder()
+        self._cmds: dict[int, Cmd] = {}
+        self.log: list[tuple[int, Cmd, AckStatus]] = []
+        self.report: Report | None = None
+        self.stop_received = False
+        self.watchdog_stops = 0
+        self.frames_to_firmware = 0
+        self.frames_from_firmware = 0
+        self._last_in = time.monotonic()
+
+    def receive(self, data: bytes, now: float) -> list:
+        if data:
+            self._last_in = time.monotonic()
+        for frame in self._to_fw.feed(data):
+            self.frames_to_firmware += 1
+            try:
+                msg, seq, _ = decode(frame)
+            except (FrameError, LinkError):
+                continue
+            if isinstance(msg, Cmd):
+                self._cmds[seq] = msg
+        view = memoryview(bytes(data))
+        while view:
+            try:
+                n = os.write(self.fd, view)
+            except BlockingIOError:
+                time.sleep(0.001)
+                continue
+            view = view[n:]
+        return []
+
+    def poll(self, now: float) -> list:
+        while True:
+            try:
+                data = os.read(self.fd, 4096)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                break
+            if not data:
+                break
+            self._out += data
+            for frame in self._from_fw.feed(data):
+                self._sniff(frame)
+        return []
+
+    def _sniff(self, frame: bytes) -> None:
+        self.frames_from_firmware += 1
+        try:
+            msg, _, _ = decode(frame)
+        except (FrameError, LinkError):
+            return
+        if isinstance(msg, Ack) and msg.status != AckStatus.BUSY:
+            if not self.log or self.log[-1][0] != msg.cmd_seq:
+                cmd = self._cmds.get(msg.cmd_seq, Cmd(0))
+                self.log.append((msg.cmd_seq, cmd, msg.status))
+                if cmd.op == 0:
+                    self.stop_received = True
+        elif isinstance(msg, Report):
+            was = self.report.state if self.report is not None else None
+            silent = time.monotonic() - self._last_in
+            # stopped with the line silent for (about) the watchdog time: the watchdog did it
+            if (msg.state == RobotState.STOPPED and was not in (None, RobotState.STOPPED)
+                    and silent >= 0.9 * self.harness.watchdog_s):
+                self.watchdog_stops += 1
+            self.report = msg
+
+    def data_to_send(self) -> bytes:
+        out, self._out = bytes(self._out), bytearray()
+        return out
+
+    def next_deadline(self) -> float | None:
+        return time.monotonic() + 0.005
+
+    def close(self) -> None:
+        try:
+            os.close(self.fd)
+        except OSError:
+            pass
+
+
+class HilSim(RobotSim):
+    """``dpp robot-sim`` with the firmware image in simavr instead of the Python firmware.
+
+    Parameters are those of :class:`~dplusplus.robot.sim.RobotSim` plus ``firmware``,
+    the ``.elf``; the motion durations and the watchdog are the firmware's own.
+    """
+
+    def __init__(self, grid: Grid, start: tuple[int, int], heading: str, *, firmware: str,
+                 baud: int = 9600, faults: FaultSpec | None = None, seed: int = 0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if heading not in Heading.__members__:
+            raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
+        if baud <= 0:
+            raise InputError(f"--baud must be a positive whole number, not {baud!r}")
+        grid.check_cell(start, "start")
+        self.harness = Harness(firmware, grid, start, Heading[heading])
+        self.body = self.harness.body
+        self.firmware = FirmwareBridge(self.harness)   # type: ignore[assignment]
+        self.elf = str(firmware)
+        self.baud, self.clock = baud, clock
+        faults = faults or FaultSpec()
+        self.fault_in = FaultLayer(faults, f"{seed}:in", start=clock(), baud=baud)
+        self.fault_out = FaultLayer(faults, f"{seed}:out", start=clock()) if not faults.clean else None
+        self._heard = False
+
+    def summary(self) -> dict:
+        br, body = self.firmware, self.body
+        assert isinstance(br, FirmwareBridge)
+        rep = br.report
+        stats = self.harness.stats()
+        self.harness.close()
+        br.close()
+        return {
+            "log": [[seq, cmd.op.name, cmd.count, status.name.lower()] for seq, cmd, status in br.log],
+            "collisions": body.collisions,
+            "pose": {"cell": list(body.cell), "heading": body.heading.name},
+            "estimate": ({"cell": [rep.x, rep.y], "heading": rep.heading.name}
+                         if rep is not None else None),
+            "state": rep.state.name.lower() if rep is not None else "idle",
+            "watchdog_stops": br.watchdog_stops,
+            "stop_received": br.stop_received,
+            "link": {"frames_to_firmware": br.frames_to_firmware,
+                     "frames_from_firmware": br.frames_from_firmware},
+            "firmware": {"elf": self.elf, **stats},
+        }
+
+
+__all__ = ["FirmwareBridge", "Harness", "HilSim", "WheelBody", "find_harness", "tools_missing"]
