@@ -1,0 +1,129 @@
+"""Hardware in the loop: the firmware image (``make -C firmware``) in simavr's
+atmega1280 core behind ``dpp robot-sim --firmware``, driven by ``dpp drive`` over a
+pseudo-terminal at 9,600 baud with faults on the line."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import select
+import signal
+import subprocess
+import sys
+import time
+import tty
+from pathlib import Path
+
+import pytest
+
+from conftest import run_dpp, subprocess_env
+from dplusplus.link import Cmd, HostLink, Op
+from dplusplus.link.transport import Driver, FdStream
+from dplusplus.robot.hil import tools_missing
+from dplusplus.world.io import data_path
+
+REPO = Path(__file__).resolve().parents[1]
+FW = REPO / "firmware"
+ELF = FW / "build" / "dpp_robot.elf"
+MAZE = str(data_path("fig20_maze.txt"))
+TIMEOUT_S = 240
+#: The firmware's ADC steps make a long-range reading up to about 2 cm long.
+RESOLUTION = ["--range-resolution", "2.5"]
+
+needs_tools = pytest.mark.skipif(bool(tools_missing()),
+                                reason=f"HIL needs avr-gcc and simavr: missing {tools_missing()}")
+
+
+@pytest.fixture(scope="module")
+def built() -> str:
+    out = subprocess.run(["make", "-C", str(FW)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+def robot(procs, *argv: str) -> tuple[subprocess.Popen, str]:
+    p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", MAZE, "--start",
+                          "0,0", "--heading", "E", "--pty", "--firmware", str(ELF), *argv],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=subprocess_env())
+    procs.append(p)
+    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
+    assert ready, "robot-sim printed nothing"
+    return p, p.stdout.readline().strip()
+
+
+def summary_of(p: subprocess.Popen) -> dict:
+    try:
+        out, err = p.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=60)
+    assert p.returncode == 0 and "Traceback" not in err, err
+    return json.loads(out.strip().splitlines()[-1])
+
+
+@needs_tools
+def test_the_image_fits_with_room_to_spare(built):
+    flash = re.search(r"Program:\s+(\d+) bytes", built)
+    ram = re.search(r"Data:\s+(\d+) bytes", built)
+    assert flash and ram, built
+    assert int(flash.group(1)) < 128 * 1024 // 2 and int(ram.group(1)) < 8 * 1024 // 2
+
+
+@needs_tools
+def test_drive_reaches_the_fig20_goal_through_faults(built, procs):
+    p, port = robot(procs, "--faults", "drop=0.1,flip=0.01,outage=0.6@4", "--seed", "3")
+    d = run_dpp("drive", "--port", port, "--size", "7x6", "--start", "0,0", "--heading", "E",
+                "--goal", "6,5", "--range", "3", "--json", *RESOLUTION, timeout=TIMEOUT_S)
+    assert d.returncode == 0, d.stderr
+    got = json.loads(d.stdout)
+    s = summary_of(p)
+    assert got["status"] == "reached" and got["trajectory"][-1] == [6, 5]
+    assert s["log"] == got["commands"]                   # each command once, in order
+    assert s["log"][-1][1] == "STOP" and s["stop_received"]
+    assert s["collisions"] == 0 and got["collisions"] == 0
+    # the body really is where the firmware and the host say
+    assert s["pose"] == s["estimate"] == {"cell": got["robot"]["cell"],
+                                          "heading": got["robot"]["heading"]}
+    assert got["link"]["retransmissions"] > 0 and got["link"]["crc_errors"] + \
+        got["link"]["garbage_bytes"] > 0
+    assert s["firmware"]["sim_time_s"] > 5 and s["firmware"]["pwm"] == [0, 0]
+
+
+@needs_tools
+def test_a_long_outage_stops_the_wheels(built, procs):
+    """A FORWARD of five cells, then the line goes dead: the firmware's watchdog, not the
+    end of the motion, takes the PWM to zero about a second after the last byte."""
+    p, port = robot(procs, "--faults", "outage=20@1")
+    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
+    tty.setraw(fd)
+    host = HostLink(9600, keepalive=0.2)
+    drv = Driver(host, FdStream(fd))
+    try:
+        host.hello(time.monotonic())
+        drv.run_until(lambda ev: host.ready, 30)
+        host.send_command(Cmd(Op.FORWARD, 5), time.monotonic())
+        drv.run_until(lambda ev: host.pending is None, 30)
+        end = time.monotonic() + 4.0                      # keep pinging into the outage
+        while time.monotonic() < end:
+            drv.step(0.05)
+    finally:
+        os.close(fd)
+    p.send_signal(signal.SIGTERM)
+    s = summary_of(p)
+    fw = s["firmware"]
+    assert s["log"] == [[1, "FORWARD", 5, "ok"]]
+    assert s["state"] == "stopped" and s["watchdog_stops"] >= 1 and fw["pwm"] == [0, 0]
+    # the wheels ran on into the silence for the watchdog's second (and a control period)
+    assert 0.8 <= fw["max_silent_drive_s"] <= 1.1, fw
+    assert fw["longest_silence_s"] >= 2.0
+    assert s["pose"]["cell"][0] < 5 and s["pose"]["cell"] == s["estimate"]["cell"]
+
+
+def test_firmware_option_errors_are_one_line(tmp_path):
+    d = run_dpp("robot-sim", MAZE, "--start", "0,0", "--heading", "E", "--pty", "--firmware",
+                str(tmp_path / "nope.elf"), timeout=60)
+    assert d.returncode == 2 and "Traceback" not in d.stderr
+    assert [line for line in d.stderr.splitlines() if not line.startswith("dpp: compiling")] \
+        == [line for line in d.stderr.splitlines() if "--firmware" in line]
