@@ -42,9 +42,9 @@ def built() -> str:
     return out.stdout
 
 
-def robot(procs, *argv: str) -> tuple[subprocess.Popen, str]:
-    p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", MAZE, "--start",
-                          "0,0", "--heading", "E", "--pty", "--firmware", str(ELF), *argv],
+def robot(procs, *argv: str, world: str = MAZE, start: str = "0,0") -> tuple[subprocess.Popen, str]:
+    p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", world, "--start",
+                          start, "--heading", "E", "--pty", "--firmware", str(ELF), *argv],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=subprocess_env())
     procs.append(p)
@@ -92,33 +92,34 @@ def test_drive_reaches_the_fig20_goal_through_faults(built, procs):
 
 
 @needs_tools
-def test_a_long_outage_stops_the_wheels(built, procs):
-    """A FORWARD of five cells, then the line goes dead: the firmware's watchdog, not the
-    end of the motion, takes the PWM to zero about a second after the last byte."""
-    p, port = robot(procs, "--faults", "outage=20@1")
+def test_a_long_outage_stops_the_wheels(built, procs, tmp_path):
+    """A FORWARD of eight cells down an open corridor, then the line goes dead: the
+    firmware's watchdog, not the end of the motion, takes the PWM to zero a second
+    (simulated time) after the last byte it heard."""
+    corridor = tmp_path / "corridor.txt"
+    corridor.write_text(("." * 12 + "\n") * 3)
+    p, port = robot(procs, world=str(corridor), start="0,1")
     fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
     tty.setraw(fd)
-    host = HostLink(9600, keepalive=0.2)
+    host = HostLink(9600)
     drv = Driver(host, FdStream(fd))
     try:
         host.hello(time.monotonic())
-        drv.run_until(lambda ev: host.ready, 30)
-        host.send_command(Cmd(Op.FORWARD, 5), time.monotonic())
-        drv.run_until(lambda ev: host.pending is None, 30)
-        end = time.monotonic() + 4.0                      # keep pinging into the outage
-        while time.monotonic() < end:
-            drv.step(0.05)
+        drv.run_until(lambda ev: host.ready, 60)
+        host.send_command(Cmd(Op.FORWARD, 8), time.monotonic())
+        drv.run_until(lambda ev: host.pending is None, 60)
+        time.sleep(6.0)                 # the host falls silent: no PING, nothing
     finally:
         os.close(fd)
     p.send_signal(signal.SIGTERM)
     s = summary_of(p)
     fw = s["firmware"]
-    assert s["log"] == [[1, "FORWARD", 5, "ok"]]
-    assert s["state"] == "stopped" and s["watchdog_stops"] >= 1 and fw["pwm"] == [0, 0]
+    assert s["log"] == [[1, "FORWARD", 8, "ok"]]
+    assert s["state"] == "stopped" and s["watchdog_stops"] == 1 and fw["pwm"] == [0, 0], s
     # the wheels ran on into the silence for the watchdog's second (and a control period)
-    assert 0.8 <= fw["max_silent_drive_s"] <= 1.1, fw
-    assert fw["longest_silence_s"] >= 2.0
-    assert s["pose"]["cell"][0] < 5 and s["pose"]["cell"] == s["estimate"]["cell"]
+    assert 0.9 <= fw["max_silent_drive_s"] <= 1.1, fw
+    assert fw["longest_silence_s"] >= 1.5, fw
+    assert 1 <= s["pose"]["cell"][0] < 8 and s["pose"]["cell"] == s["estimate"]["cell"], s
 
 
 def test_firmware_option_errors_are_one_line(tmp_path):

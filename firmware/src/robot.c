@@ -29,6 +29,7 @@ void robot_init(robot_t *r, int16_t x, int16_t y, uint8_t heading)
     r->yaw_target = 0;           /* the gyro's zero is the start heading */
     r->op = OP_STOP;
     r->s_turn = 0;
+    r->settling = MOTION_NONE;
     r->motion_ms = 0;
     wheel_reset(&r->left, 0);
     wheel_reset(&r->right, 0);
@@ -91,21 +92,34 @@ static void turn_done(robot_t *r, uint8_t op)
     r->s_center += mean_s(r) - r->s_turn;
 }
 
-/* The motion under way ends without finishing: the estimate keeps the nearest pose. */
-static void abort_motion(robot_t *r)
+/* An aborted motion's pose is settled once the wheels have stopped turning (they coast a
+ * little after the PWM goes to zero): the estimate keeps the nearest cell and heading. */
+static void settle(robot_t *r)
 {
-    if (r->motion == OP_FORWARD) {
-        if (mean_s(r) - r->s_center >= TICKS_PER_CELL / 2)
+    uint8_t op = r->settling;
+    r->settling = MOTION_NONE;
+    if (op == OP_FORWARD) {
+        if (mean_s(r) - r->s_center >= TICKS_PER_CELL / 2) {
+            r->s_target = r->s_center + TICKS_PER_CELL;
             step_cell(r);         /* past the middle: it is in the next cell */
-    } else if (r->motion != MOTION_NONE) {
+        }
+    } else if (op != MOTION_NONE) {
         int32_t rem = r->yaw_target - r->yaw_cdeg;
         if (rem < 0)
             rem = -rem;
         if (rem <= TURN_CDEG / 2)
-            turn_done(r, r->motion);
+            turn_done(r, op);
         else
-            r->yaw_target += r->motion == OP_LEFT ? -TURN_CDEG : TURN_CDEG;
+            r->yaw_target += op == OP_LEFT ? -TURN_CDEG : TURN_CDEG;
+    }
+    r->changed = 1;
+}
 
+static void abort_motion(robot_t *r)
+{
+    if (r->motion != MOTION_NONE) {
+        r->settling = r->motion;
+        r->quiet = 0;
     }
     r->motion = MOTION_NONE;
     r->repeats = 0;
@@ -129,6 +143,8 @@ uint8_t robot_decide(robot_t *r, uint8_t op, uint8_t count, uint32_t now_ms)
     }
     if (r->motion != MOTION_NONE)
         return ACK_BUSY;          /* not consumed: the host sends it again */
+    if (r->settling != MOTION_NONE)
+        settle(r);                /* a new motion starts from the nearest pose */
     if (count == 0)
         return ACK_OK;
     status = check(r, op);
@@ -164,6 +180,13 @@ static int32_t at_least(int32_t v, int32_t lo)
 
 void robot_control(robot_t *r, uint32_t now_ms)
 {
+    if (r->settling != MOTION_NONE) {
+        /* the wheels have stopped (no tick for a few periods): where did it end up? */
+        int still = r->enc_left == r->left.enc_prev && r->enc_right == r->right.enc_prev;
+        r->quiet = still ? (uint8_t)(r->quiet + 1) : 0;
+        if (r->quiet >= 3)
+            settle(r);
+    }
     if (r->motion != MOTION_NONE && now_ms - r->motion_ms > MOTION_TIMEOUT_MS) {
         robot_halt(r, STATE_STOPPED);      /* stalled: give up, keep the nearest pose */
         return;

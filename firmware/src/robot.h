@@ -28,6 +28,8 @@ typedef struct {
     uint8_t heading;             /* 0 N, 1 E, 2 S, 3 W */
     uint8_t state;               /* STATE_* of proto.h */
     uint8_t motion;              /* the op under way, or MOTION_NONE */
+    uint8_t settling;            /* an aborted op whose pose is decided when the wheels stop */
+    uint8_t quiet;               /* control periods without an encoder tick while settling */
     uint8_t repeats;             /* motions of the current command still to do */
     uint8_t op;                  /* the current command's op */
     int32_t s_turn;              /* mean encoder count when the turn under way began */

@@ -181,6 +181,8 @@ class Harness:
         self.pwm = (0, 0)
         self.max_silent_drive_s = 0.0     # longest the wheels ran with the UART silent
         self.longest_silence_s = 0.0
+        self.silence_s = 0.0              # how long the UART has heard nothing, now
+        self.body.ranges_mm()             # compile the ray kernels before the AVR runs
         self.started = time.monotonic()
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._serve, daemon=True)
@@ -199,6 +201,7 @@ class Harness:
                 with self._lock:
                     self.sim_time, self.pwm = t, (pl, pr)
                     silence = t - rx / 1e6 if rx >= 0 else t
+                    self.silence_s = silence
                     self.longest_silence_s = max(self.longest_silence_s, silence)
                     if pl or pr:
                         self.max_silent_drive_s = max(self.max_silent_drive_s, silence)
@@ -260,11 +263,8 @@ class FirmwareBridge:
         self.watchdog_stops = 0
         self.frames_to_firmware = 0
         self.frames_from_firmware = 0
-        self._last_in = time.monotonic()
 
     def receive(self, data: bytes, now: float) -> list:
-        if data:
-            self._last_in = time.monotonic()
         for frame in self._to_fw.feed(data):
             self.frames_to_firmware += 1
             try:
@@ -312,10 +312,9 @@ class FirmwareBridge:
                     self.stop_received = True
         elif isinstance(msg, Report):
             was = self.report.state if self.report is not None else None
-            silent = time.monotonic() - self._last_in
-            # stopped with the line silent for (about) the watchdog time: the watchdog did it
+            # stopped while the UART has been silent for the watchdog's time: the watchdog did it
             if (msg.state == RobotState.STOPPED and was not in (None, RobotState.STOPPED)
-                    and silent >= 0.9 * self.harness.watchdog_s):
+                    and self.harness.silence_s >= 0.9 * self.harness.watchdog_s):
                 self.watchdog_stops += 1
             self.report = msg
 
