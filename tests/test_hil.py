@@ -73,7 +73,7 @@ def test_the_image_fits_with_room_to_spare(built):
 
 @needs_tools
 def test_drive_reaches_the_fig20_goal_through_faults(built, procs):
-    p, port = robot(procs, "--faults", "drop=0.1,flip=0.01,outage=0.6@4", "--seed", "3")
+    p, port = robot(procs, "--faults", "drop=0.1,flip=0.01,outage=3@4", "--seed", "3")
     d = run_dpp("drive", "--port", port, "--size", "7x6", "--start", "0,0", "--heading", "E",
                 "--goal", "6,5", "--range", "3", "--json", *RESOLUTION, timeout=TIMEOUT_S)
     assert d.returncode == 0, d.stderr
@@ -86,7 +86,8 @@ def test_drive_reaches_the_fig20_goal_through_faults(built, procs):
     # the body really is where the firmware and the host say
     assert s["pose"] == s["estimate"] == {"cell": got["robot"]["cell"],
                                           "heading": got["robot"]["heading"]}
-    assert got["link"]["retransmissions"] > 0 and got["link"]["crc_errors"] + \
+    assert got["link"]["outages"] >= 1 and got["link"]["retransmissions"] > 0
+    assert got["link"]["crc_errors"] + \
         got["link"]["garbage_bytes"] > 0
     assert s["firmware"]["sim_time_s"] > 5 and s["firmware"]["pwm"] == [0, 0]
 
