@@ -6,6 +6,7 @@ what :mod:`dplusplus.link` encodes the C parser accepts, and what the C side sen
 from __future__ import annotations
 
 import binascii
+import itertools
 import random
 import shutil
 import subprocess
@@ -123,7 +124,7 @@ def test_hello_ping_and_report_decode_in_python_to_what_python_encodes(native):
 
 
 def test_seq_rule_duplicates_are_re_acked_not_re_executed(native):
-    f = lambda seq, op=Op.FORWARD, n=1: rx(encode(Cmd(op, n), seq, 0))  # noqa: E731
+    f = lambda seq, op=Op.FORWARD, n=1: rx(encode(Cmd(op, n), seq, 0))
     lines = run(native,
                 f(1), f(1),                  # new, then a duplicate: re-acked, not run
                 f(3),                        # not last + 1: stale, ignored
@@ -136,7 +137,7 @@ def test_seq_rule_duplicates_are_re_acked_not_re_executed(native):
     acks = [decode(fr)[0] for fr in tx_frames(lines)]
     assert acks == [Ack(1), Ack(1), Ack(2, AckStatus.BUSY), Ack(2, AckStatus.REFUSED),
                     Ack(2, AckStatus.REFUSED)]
-    sent, received, crc, bad, dups, stale, garbage, last = map(int, lines[-1].split()[1:])
+    sent, received, crc, bad, dups, stale, _garbage, last = map(int, lines[-1].split()[1:])
     assert (sent, received, dups, stale, last) == (5, 6, 2, 1, 2) and crc == bad == 0
 
 
@@ -153,7 +154,7 @@ def test_seq_wraps_from_255_to_1(native):
 def test_bad_frames_are_counted_and_never_acted_on(native):
     good = bytearray(encode(Cmd(Op.FORWARD, 1), 1, 0))
     flipped = bytes(good[:3]) + bytes([good[3] ^ 0x04]) + bytes(good[4:])
-    raw = lambda body: rx(body + crc16(body).to_bytes(2, "little"))  # noqa: E731
+    raw = lambda body: rx(body + crc16(body).to_bytes(2, "little"))
     lines = run(native,
                 rx(flipped),                       # CRC error
                 raw(bytes([0x02, 1, 0, 7, 1])),    # op out of range
@@ -163,7 +164,7 @@ def test_bad_frames_are_counted_and_never_acted_on(native):
                 "rx 0005112200",                   # does not unstuff: 3 garbage bytes
                 "stats")
     assert not [line for line in lines if line.startswith(("exec", "tx"))]
-    sent, received, crc, bad, dups, stale, garbage, last = map(int, lines[-1].split()[1:])
+    sent, received, crc, bad, _dups, _stale, garbage, last = map(int, lines[-1].split()[1:])
     assert (crc, bad, sent, received, last) == (1, 4, 0, 0, 0) and garbage == 3
 
 
@@ -184,7 +185,7 @@ def test_ir_tables_round_trip_and_window(native, kind, window):
     lo, hi = window
     mms = list(range(lo, hi + 1, 7)) + [hi]
     mv = [int(line.split()[1]) for line in run(native, *(f"irmv {kind} {d}" for d in mms))]
-    assert all(a >= b for a, b in zip(mv, mv[1:]))         # farther, lower voltage
+    assert all(a >= b for a, b in itertools.pairwise(mv))         # farther, lower voltage
     back = [int(line.split()[1]) for line in run(native, *(f"ir {kind} {v}" for v in mv))]
     assert all(d <= b <= d + 3 for d, b in zip(mms, back))  # the table inverts itself
     via_adc = [int(line.split()[1]) for line in

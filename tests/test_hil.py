@@ -37,7 +37,8 @@ needs_tools = pytest.mark.skipif(bool(tools_missing()),
 
 @pytest.fixture(scope="module")
 def built() -> str:
-    out = subprocess.run(["make", "-C", str(FW)], capture_output=True, text=True, timeout=600)
+    out = subprocess.run(["make", "-C", str(FW)], capture_output=True, text=True, timeout=600,
+                         check=False)
     assert out.returncode == 0, out.stderr
     return out.stdout
 

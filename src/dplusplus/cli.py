@@ -306,6 +306,7 @@ def cmd_robot_sim(a) -> int:
     listen = parse_listen(a.listen) if a.listen else None
     grid = _load(a.map, a.threshold)
     _check_cells(grid, start=a.start)
+    sim: RobotSim
     if a.firmware:
         from .robot.hil import HilSim
         sim = HilSim(grid, a.start, a.heading, firmware=a.firmware, baud=a.baud, faults=faults,

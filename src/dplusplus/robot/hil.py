@@ -35,7 +35,18 @@ from pathlib import Path
 from ..errors import InputError
 from ..link.faults import FaultLayer, FaultSpec
 from ..link.framing import FrameDecoder
-from ..link.messages import Ack, AckStatus, Cmd, FrameError, Heading, LinkError, Report, RobotState, decode
+from ..link.messages import (
+    Ack,
+    AckStatus,
+    Cmd,
+    FrameError,
+    Heading,
+    LinkError,
+    Op,
+    Report,
+    RobotState,
+    decode,
+)
 from ..sensing.ir import PAPER_BEAMS, IRSensor
 from ..world.grid import BLOCKED, Grid
 from .firmware import encode_ranges
@@ -306,9 +317,9 @@ class FirmwareBridge:
             return
         if isinstance(msg, Ack) and msg.status != AckStatus.BUSY:
             if not self.log or self.log[-1][0] != msg.cmd_seq:
-                cmd = self._cmds.get(msg.cmd_seq, Cmd(0))
+                cmd = self._cmds.get(msg.cmd_seq, Cmd(Op.STOP))
                 self.log.append((msg.cmd_seq, cmd, msg.status))
-                if cmd.op == 0:
+                if cmd.op == Op.STOP:
                     self.stop_received = True
         elif isinstance(msg, Report):
             was = self.report.state if self.report is not None else None
@@ -348,7 +359,6 @@ class HilSim(RobotSim):
             raise InputError(f"--baud must be a positive whole number, not {baud!r}")
         grid.check_cell(start, "start")
         self.harness = Harness(firmware, grid, start, Heading[heading])
-        self.body = self.harness.body
         self.firmware = FirmwareBridge(self.harness)   # type: ignore[assignment]
         self.elf = str(firmware)
         self.baud, self.clock = baud, clock
@@ -358,7 +368,7 @@ class HilSim(RobotSim):
         self._heard = False
 
     def summary(self) -> dict:
-        br, body = self.firmware, self.body
+        br, body = self.firmware, self.harness.body
         assert isinstance(br, FirmwareBridge)
         rep = br.report
         stats = self.harness.stats()
