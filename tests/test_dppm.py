@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import heapq
 import itertools
 
 import numpy as np
@@ -16,6 +17,7 @@ from dplusplus.planners.dpp import DPlusPlus
 from dplusplus.planners.dppm import DPlusPlusM
 from dplusplus.planners.registry import make_planner
 from dplusplus.robot.motion import DiffDrive
+from dplusplus.world.moves import DX, DY, SQRT2, can_step
 from dplusplus.simulation.scenarios import get_scenario
 
 
@@ -51,6 +53,26 @@ def u_trap() -> np.ndarray:
     return s
 
 
+def goal_distances(state: np.ndarray, goal) -> np.ndarray:
+    """True cost to ``goal`` of every cell (8-connected, no corner cutting): Dijkstra."""
+    h, w = state.shape
+    dist = np.full((h, w), np.inf)
+    dist[goal[1], goal[0]] = 0.0
+    queue = [(0.0, goal)]
+    while queue:
+        d, (x, y) = heapq.heappop(queue)
+        if d > dist[y, x]:
+            continue
+        for k in range(8):
+            if can_step(state, x, y, DX[k], DY[k], False):
+                nx, ny = x + int(DX[k]), y + int(DY[k])
+                nd = d + (1.0 if k < 4 else SQRT2)
+                if nd < dist[ny, nx]:
+                    dist[ny, nx] = nd
+                    heapq.heappush(queue, (nd, (nx, ny)))
+    return dist
+
+
 def test_api_names_and_registry():
     assert dpp.DPlusPlusM is DPlusPlusM
     p = make_planner("dppm", detective_range=7, connectivity=4)
@@ -61,7 +83,7 @@ def test_api_names_and_registry():
 
 
 @pytest.mark.parametrize("kwargs", [{"range": 0}, {"range": 2.5}, {"budget": 7},
-                                    {"budget": 100.5}, {"connectivity": 6}])
+                                    {"budget": 100.5}, {"connectivity": 6}, {"update": "lrta"}])
 def test_bad_options(kwargs):
     with pytest.raises(InputError):
         DPlusPlusM(**kwargs)
@@ -84,11 +106,12 @@ def test_u_trap_escape_is_shorter_than_dpp_and_budgeted():
     assert max(d.closed for d in ref.decisions) > 64
 
 
-def test_learned_h_never_decreases_and_stays_admissible():
+@pytest.mark.parametrize("update", ["rtaa", "lss"])
+def test_learned_h_never_decreases_and_stays_admissible(update):
     state = u_trap()
     grid = Grid(state)
     goal = (55, 30)
-    p = DPlusPlusM(3, budget=64)
+    p = DPlusPlusM(3, budget=64, update=update)
     snapshots = []
 
     class Watch(Recorder):
@@ -102,11 +125,11 @@ def test_learned_h_never_decreases_and_stays_admissible():
         learned = a > 0
         assert (b[learned] >= a[learned]).all()
     final = snapshots[-1]
-    # admissible: never above the true cost to the goal
-    for cell in ((30, 30), (20, 20), (39, 30), (35, 45)):
-        if final[cell[1], cell[0]] > 0:
-            true = plan(grid, cell, goal).length
-            assert final[cell[1], cell[0]] <= true + 1e-9
+    learned = final > 0
+    assert learned.sum() > 100
+    # admissible: never above the true cost to the goal, on every learned cell
+    true = goal_distances(state, goal)
+    assert (final[learned] <= true[learned] + 1e-9).all()
 
 
 @pytest.mark.parametrize("budget", [8, 30, 200])
@@ -204,19 +227,21 @@ maps = st.integers(3, 12).flatmap(lambda w: st.integers(3, 12).flatmap(
                         st.lists(st.integers(0, 99), min_size=w * h, max_size=w * h),
                         st.integers(5, 45), st.integers(0, w * h - 1), st.integers(0, w * h - 1),
                         st.integers(1, 6), st.integers(1, 6), st.sampled_from([4, 8]),
-                        st.sampled_from([8, 20, 2048]), st.booleans(), st.booleans())))
+                        st.sampled_from([8, 20, 2048]), st.booleans(), st.booleans(),
+                        st.sampled_from(["rtaa", "lss"]))))
 
 
 @settings(max_examples=400, deadline=None)
 @given(maps)
 def test_property_reaches_iff_astar_finds_a_path(case):
-    (w, h), noise, density, si, gi, r, s, conn, budget, extend, follow = case
+    (w, h), noise, density, si, gi, r, s, conn, budget, extend, follow, update = case
     state = (np.array(noise).reshape(h, w) < density).astype(np.uint8)
     start, goal = (si % w, si // w), (gi % w, gi // w)
     state[start[1], start[0]] = state[goal[1], goal[0]] = 0
     grid = Grid(state)
     solvable = plan(grid, start, goal, connectivity=conn).found
-    rec = Recorder(DPlusPlusM(r, budget=budget, connectivity=conn, extend=extend, follow=follow))
+    rec = Recorder(DPlusPlusM(r, budget=budget, connectivity=conn, extend=extend, follow=follow,
+                              update=update))
     # navigate() checks every move against the true map and raises on an illegal one.
     res = navigate(grid, start, goal, rec, WindowSensor(s), max_steps=4 * w * h)
     assert res.status == ("reached" if solvable else "unreachable")

@@ -78,6 +78,20 @@ GOAL = 16
 
 DEFAULT_BUDGET = 2048
 
+#: :func:`dppm_cycle`'s ``memory``: how h is learned after a search
+UPDATE_NONE, UPDATE_RTAA, UPDATE_LSS = 0, 1, 2
+UPDATES = {"rtaa": UPDATE_RTAA, "lss": UPDATE_LSS}
+
+#: Ties in f between frontier cells go to the larger g (deeper first, as
+#: LSS-LRTA*'s lookahead): the A* key is ``f - TIE_EPS * g``, one float, so
+#: the heap compares one number (a pair-key heap is several times slower).
+#: Distinct f closer than ``TIE_EPS * g`` may swap: a slack far below any
+#: step cost, which only changes the order of near-ties.
+TIE_EPS = 1e-9
+#: A closed cell is reopened when a path shorter by more than this reaches it
+#: (a lesser gain is a rounding difference between equal paths).
+REOPEN_TOL = 1e-9
+
 
 def lazy_zeros(n: int, dtype: type) -> np.ndarray:
     """``n`` zeros in an anonymous private memory map.
@@ -142,88 +156,119 @@ def _hv(hl, v, tw, gx, gy, diagonal):
 
 
 @njit(cache=True)
-def window_search(knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
-                  hk, hn, closed, front, gen):
+def _left_open(bins, size, slot_cap, stamp, gen, front, n_out, tw, x0, y0, x1, y1):
+    """Add the open nodes in the range still in the buckets to ``front`` (once
+    each; those outside are on it already); returns its new size."""
+    m = n_out
+    for slot in range(3):
+        for i in range(size[slot]):
+            v = bins[slot * slot_cap + i]
+            if stamp[v] != gen:
+                continue
+            vx, vy = cell_of(v, tw)
+            if x0 <= vx <= x1 and y0 <= vy <= y1:
+                stamp[v] = gen + 1  # listed: skip its other entries
+                front[m] = v
+                m += 1
+    for i in range(n_out, m):
+        stamp[front[i]] = gen
+    return m
+
+
+@njit(cache=True)
+def window_search(knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
+                  bins, closed, front, gen):
     """Dijkstra from the robot that expands only cells in the DETECTIVE RANGE.
 
     Nodes are tiled cell indices (:func:`node_of`); ``stamp == gen`` open, ``-gen``
     closed.  A neighbour outside the range is generated (g, parent) and put
-    on the frontier list ``front``, never expanded.  The search stops before
-    expanding the goal, or after ``cap`` expansions; the open nodes left in
-    the heap then join the frontier.
+    on the frontier list ``front``, never expanded.  The search stops when it
+    is to expand the goal, or after ``cap`` expansions; the open nodes left
+    in the range then join the frontier.  OPEN is three rotating cost buckets [k, k+1), as
+    in the kernel's :func:`~.kernel.dijkstra.dijkstra_buckets` (every step
+    costs 1 to sqrt(2), so the lowest bucket's nodes are final in any order):
+    no heap.  ``bins`` holds ``3 * (2r+1)^2`` nodes.
 
     Returns ``(n_closed, n_front, goal_next)``: cells closed, frontier size,
-    and whether the goal was the next node to expand (then ``front`` is not
-    filled).
+    and whether the goal was reached (then ``front`` is not filled).
     """
     h, w = knowledge.shape
     tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
     x0, y0, x1, y1 = max(0, rx - r), max(0, ry - r), min(w - 1, rx + r), min(h - 1, ry + r)
+    slot_cap = bins.shape[0] // 3
     s = node_of(rx, ry, tw)
     t = node_of(gx, gy, tw)
     stamp[s] = gen
     g[s] = 0.0
     parent[s] = -1
-    n = heap_push(hk, hn, 0, 0.0, s)
+    size = np.zeros(3, dtype=np.int64)
+    bins[0] = s
+    size[0] = 1
+    live = 1
     n_closed = 0
     n_out = 0
-    while n > 0:
-        u = hn[0]
-        if stamp[u] != gen or hk[0] != g[u]:
-            n = heap_pop(hk, hn, n)  # stale: closed already, or improved since
-            continue
-        if u == t:
-            return n_closed, 0, True
-        if n_closed >= cap:
-            break
-        n = heap_pop(hk, hn, n)
-        stamp[u] = -gen
-        closed[n_closed] = u
-        n_closed += 1
-        ux, uy = cell_of(u, tw)
-        gu = g[u]
-        for k in range(n_dirs):
-            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
-                continue
-            nx = ux + DX[k]
-            ny = uy + DY[k]
-            v = node_of(ux + DX[k], uy + DY[k], tw)
-            sv = stamp[v]
-            if sv == -gen:
-                continue
-            ng = gu + (1.0 if k < 4 else SQRT2)
-            if sv != gen or ng < g[v]:
-                inside = x0 <= nx <= x1 and y0 <= ny <= y1
-                if not inside and sv != gen:
-                    front[n_out] = v
-                    n_out += 1
-                stamp[v] = gen
-                g[v] = ng
-                parent[v] = u
-                if inside or v == t:
-                    n = heap_push(hk, hn, n, ng, v)
-    # budget cut: the open nodes still in the heap are frontier too
-    m = heap_open_nodes(hn, n, stamp, gen)
-    for i in range(m):
-        v = hn[i]
-        vx, vy = cell_of(v, tw)
-        if x0 <= vx <= x1 and y0 <= vy <= y1:  # the goal outside is on the list already
-            front[n_out] = v
-            n_out += 1
+    k = 0
+    while live > 0:
+        slot = k % 3
+        base = slot * slot_cap
+        i = 0
+        while i < size[slot]:
+            u = bins[base + i]
+            i += 1
+            if stamp[u] != gen:
+                continue  # stale: closed from a lower bucket already
+            if u == t:
+                return n_closed, 0, True
+            if n_closed >= cap:
+                return n_closed, _left_open(bins, size, slot_cap, stamp, gen, front, n_out,
+                                            tw, x0, y0, x1, y1), False
+            stamp[u] = -gen
+            closed[n_closed] = u
+            n_closed += 1
+            ux, uy = cell_of(u, tw)
+            gu = g[u]
+            for d in range(n_dirs):
+                if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
+                    continue
+                nx = ux + DX[d]
+                ny = uy + DY[d]
+                v = node_of(nx, ny, tw)
+                sv = stamp[v]
+                if sv == -gen:
+                    continue
+                ng = gu + (1.0 if d < 4 else SQRT2)
+                if sv != gen or ng < g[v]:
+                    inside = x0 <= nx <= x1 and y0 <= ny <= y1
+                    if not inside and sv != gen:
+                        front[n_out] = v
+                        n_out += 1
+                    b = int(ng)
+                    fresh = sv != gen or int(g[v]) != b  # one entry per node and bucket
+                    stamp[v] = gen
+                    g[v] = ng
+                    parent[v] = u
+                    if (inside or v == t) and fresh:
+                        bs = b % 3
+                        bins[bs * slot_cap + size[bs]] = v
+                        size[bs] += 1
+                        live += 1
+        live -= size[slot]
+        size[slot] = 0
+        k += 1
     return n_closed, n_out, False
 
 
 @njit(cache=True)
 def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
-                 g, parent, stamp, ak, an, at, closed, gen):
+                 g, parent, stamp, ak, an, closed, gen):
     """Spend what is left of the budget on an A* beyond the DETECTIVE RANGE.
 
     The window search's frontier is the OPEN list, now ordered by g + h
-    (learned h; equal f to the larger g), and the search goes on, anywhere on
-    the map, until ``cap`` cells are closed in all or the goal is next (as
-    LSS-LRTA*'s lookahead).  Its OPEN nodes are the new frontier, in
-    ``front``.
+    (learned h; equal f to the larger g: :data:`TIE_EPS`), and the search goes
+    on, anywhere on the map, until ``cap`` cells are closed in all or the goal
+    is next (as LSS-LRTA*'s lookahead).  Its OPEN nodes are the new frontier,
+    in ``front``.
 
     Returns ``(n_closed, n_front, goal_next)`` as :func:`window_search`.
     """
@@ -234,35 +279,42 @@ def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
     n = 0
     for i in range(n_front):
         v = front[i]
-        n = heap_push(ak, an, n, g[v] + _hv(hl, v, tw, gx, gy, diagonal), v, at, -g[v])
+        gv = g[v]
+        n = heap_push(ak, an, n, gv + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * gv, v)
     while n > 0:
         u = an[0]
-        ux, uy = cell_of(u, tw)
-        if stamp[u] != gen or ak[0] != g[u] + _hv(hl, u, tw, gx, gy, diagonal):
-            n = heap_pop(ak, an, n, at)  # stale
+        key = ak[0]
+        gu = g[u]
+        if stamp[u] != gen or key != gu + _hv(hl, u, tw, gx, gy, diagonal) - TIE_EPS * gu:
+            n = heap_pop(ak, an, n)  # stale
             continue
         if u == t:
             return n_closed, 0, True
         if n_closed >= cap:
             break
-        n = heap_pop(ak, an, n, at)
+        n = heap_pop(ak, an, n)
         stamp[u] = -gen
         closed[n_closed] = u
         n_closed += 1
-        gu = g[u]
-        for k in range(n_dirs):
-            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
+        ux, uy = cell_of(u, tw)
+        for d in range(n_dirs):
+            if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
                 continue
-            v = node_of(ux + DX[k], uy + DY[k], tw)
+            v = node_of(ux + DX[d], uy + DY[d], tw)
             sv = stamp[v]
-            if sv == -gen:
-                continue  # learned h stays consistent: a closed cell is not reopened
-            ng = gu + (1.0 if k < 4 else SQRT2)
+            ng = gu + (1.0 if d < 4 else SQRT2)
+            if sv == -gen and g[v] <= ng + REOPEN_TOL:
+                continue
+            # A closed cell is reopened only when a path around the range reaches
+            # it cheaper than the window search did (the learned h is consistent,
+            # so A* itself never improves a cell it closed): then every closed cell
+            # s keeps g(v) <= g(s) + c(s, v) for its neighbours v, which the
+            # RTAA* update (rtaa_update) needs.
             if sv != gen or ng < g[v]:
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
-                n = heap_push(ak, an, n, ng + _hv(hl, v, tw, gx, gy, diagonal), v, at, -ng)
+                n = heap_push(ak, an, n, ng + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * ng, v)
     m = heap_open_nodes(an, n, stamp, gen)
     for i in range(m):
         front[i] = an[i]
@@ -271,50 +323,107 @@ def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
 
 @njit(cache=True)
 def learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
-          hsave, dk, dn):
-    """LSS-LRTA*'s Dijkstra update of h over the window's closed cells.
+          hsave, hf, bins):
+    """LSS-LRTA*'s Dijkstra update of h over the search's closed cells.
 
     Every closed cell's h becomes the least cost of a path through closed
     cells to a frontier cell f plus h(f), and never less than it was
     (``max``: exact under rounding).  Moves are symmetric, so the search runs
-    backwards from the frontier over the same move rule.
+    backwards from the frontier over the same move rule.  A multi-source
+    Dijkstra on three rotating cost buckets (as :func:`window_search`): the
+    frontier cells, sorted by h, join the OPEN list when its lowest bucket
+    reaches their key.  ``bins`` holds ``3 * (n_closed + n_front)`` nodes.
     """
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
-    n = 0
+    if n_front == 0 or n_closed == 0:
+        return
     for i in range(n_front):
-        v = front[i]
-        n = heap_push(dk, dn, n, _hv(hl, v, tw, gx, gy, diagonal), v)
+        hf[i] = _hv(hl, front[i], tw, gx, gy, diagonal)
+    order = np.argsort(hf[:n_front])
     for i in range(n_closed):
         u = closed[i]
-        hsave[i] = _hv(hl, u, tw, gx, gy, diagonal)
+        hsave[i] = _hv(hl, u, tw, gx, gy, diagonal)  # INF: u is listed twice (reopened)
         hl[u] = INF
+    slot_cap = bins.shape[0] // 3
+    size = np.zeros(3, dtype=np.int64)
+    k = int(hf[order[0]])
+    src = 0
+    live = 0
     left = n_closed
-    while left > 0 and n > 0:
-        u = dn[0]
-        key = dk[0]
-        n = heap_pop(dk, dn, n)
-        ux, uy = cell_of(u, tw)
-        hu = _hv(hl, u, tw, gx, gy, diagonal)
-        if key != hu:
-            continue  # stale
-        if stamp[u] == -gen:
-            stamp[u] = 0  # out of CLOSED: its h is final
-            left -= 1
-        for k in range(n_dirs):
-            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
-                continue
-            v = node_of(ux + DX[k], uy + DY[k], tw)
-            if stamp[v] != -gen:
-                continue
-            nh = hu + (1.0 if k < 4 else SQRT2)
-            if nh < hl[v]:
-                hl[v] = nh
-                n = heap_push(dk, dn, n, nh, v)
+    while left > 0 and (live > 0 or src < n_front):
+        if live == 0:
+            k = int(hf[order[src]])  # skip empty buckets up to the next source
+        while src < n_front and int(hf[order[src]]) == k:
+            bs = k % 3
+            bins[bs * slot_cap + size[bs]] = front[order[src]]
+            size[bs] += 1
+            live += 1
+            src += 1
+        slot = k % 3
+        base = slot * slot_cap
+        i = 0
+        while i < size[slot]:
+            u = bins[base + i]
+            i += 1
+            su = stamp[u]
+            if su == gen:
+                stamp[u] = gen + 1  # a source: relax it once (it may sit in a bucket twice)
+                hu = _hv(hl, u, tw, gx, gy, diagonal)
+            elif su == -gen:
+                stamp[u] = 0  # out of CLOSED: its h is final
+                left -= 1
+                hu = hl[u]
+            else:
+                continue  # done already: a stale entry, or a source relaxed before
+            ux, uy = cell_of(u, tw)
+            for d in range(n_dirs):
+                if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
+                    continue
+                v = node_of(ux + DX[d], uy + DY[d], tw)
+                if stamp[v] != -gen:
+                    continue
+                nh = hu + (1.0 if d < 4 else SQRT2)
+                if nh < hl[v]:
+                    b = int(nh)
+                    fresh = hl[v] == INF or int(hl[v]) != b
+                    hl[v] = nh
+                    if fresh:
+                        bs = b % 3
+                        bins[bs * slot_cap + size[bs]] = v
+                        size[bs] += 1
+                        live += 1
+        live -= size[slot]
+        size[slot] = 0
+        k += 1
+    for i in range(n_front):
+        if stamp[front[i]] == gen + 1:
+            stamp[front[i]] = gen
     for i in range(n_closed):
         u = closed[i]
-        hl[u] = max(hl[u], hsave[i])
+        if hsave[i] < INF:
+            hl[u] = max(hl[u], hsave[i])
+
+
+@njit(cache=True)
+def rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, f_best):
+    """RTAA*'s update (Koenig and Likhachev 2006): ``h(s) := f* - g(s)`` for
+    every closed cell s, where f* is the least g + h on the frontier; never
+    lowered (``max``).
+
+    Admissible: a shortest path from s to the goal leaves the closed cells at
+    a frontier cell f with ``g(f) <= g(s) + dist(s, f)`` (every closed cell's
+    neighbours have ``g <= g(s) + step``: :func:`astar_extend` reopens a cell
+    that breaks it), so ``dist(s, goal) >= g(f) - g(s) + h(f) >= f* - g(s)``.
+    One pass over the closed cells, no search: far cheaper than
+    :func:`learn`, so the budget goes to a deeper lookahead instead.
+    """
+    for i in range(n_closed):
+        u = closed[i]
+        nh = f_best - g[u]
+        if nh > _hv(hl, u, tw, gx, gy, diagonal):
+            hl[u] = nh
 
 
 @njit(cache=True)
@@ -374,7 +483,7 @@ def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
 
 @njit(cache=True)
 def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, memory,
-               g, parent, stamp, hk, hn, closed, front, genbox, hsave, dk, dn, at, out):
+               g, parent, stamp, wbins, closed, front, genbox, hsave, hf, ak, an, lbins, out):
     """One D++M window cycle for a robot at (rx, ry).
 
     Writes ``out = [move_x, move_y, waypoint_x, waypoint_y, cells_closed]``
@@ -389,11 +498,11 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, mem
     genbox[0] += 1
     gen = genbox[0]
     n_closed, n_front, goal_next = window_search(
-        knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, hk, hn, closed, front, gen)
+        knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, wbins, closed, front, gen)
     if not goal_next and extend and n_front > 0 and n_closed < cap:
         n_closed, n_front, goal_next = astar_extend(
             knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
-            g, parent, stamp, dk, dn, at, closed, gen)
+            g, parent, stamp, ak, an, closed, gen)
     out[4] = n_closed
     if goal_next:
         wp = node_of(gx, gy, tw)
@@ -412,9 +521,11 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, mem
             o = np.int64(old[v])
             if (f < best_f or (f == best_f and (o < best_old or (o == best_old and g[v] > best_g)))):
                 wp, best_f, best_old, best_g = v, f, o, g[v]
-        if memory:
+        if memory == UPDATE_RTAA:
+            rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, best_f)
+        elif memory == UPDATE_LSS:
             learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
-                  hsave, dk, dn)
+                  hsave, hf, lbins)
         code = MOVE
     step_node = wp
     while parent[step_node] >= 0 and parent[parent[step_node]] >= 0:
@@ -446,6 +557,10 @@ class DPlusPlusM(PlannerBase):
         Learn h (default).  Off, h stays the octile distance: for measuring
         what the memory contributes only - the planner is then not complete
         (it can circle in a dead end until the step limit).
+    update : {"rtaa", "lss"}
+        How h is learned: RTAA*'s ``h(s) = f* - g(s)`` over the closed cells
+        (default: one pass, :func:`rtaa_update`) or LSS-LRTA*'s Dijkstra from
+        the frontier (tighter, a second search per cycle: :func:`learn`).
 
     """
 
@@ -453,7 +568,7 @@ class DPlusPlusM(PlannerBase):
 
     def __init__(self, range: int = 10, *, budget: int = DEFAULT_BUDGET, connectivity: int = 8,
                  extend: bool = True, follow: bool = True, memory: bool = True,
-                 detective_range: int | None = None):
+                 update: str = "rtaa", detective_range: int | None = None):
         if detective_range is not None:
             range = detective_range
         if int(range) != range or range < 1:
@@ -462,12 +577,16 @@ class DPlusPlusM(PlannerBase):
             raise InputError(f"budget must be an integer >= 8, got {budget!r}")
         if connectivity not in (4, 8):
             raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
+        if update not in UPDATES:
+            raise InputError(f"update must be one of {sorted(UPDATES)}, got {update!r}")
         self.detective_range = int(range)
         self.budget = int(budget)
         self.connectivity = int(connectivity)
         self.extend = bool(extend)
         self.follow = bool(follow)
         self.memory = bool(memory)
+        self.update = update
+        self._update = UPDATES[update] if self.memory else UPDATE_NONE
         self.goal: Cell = (0, 0)
         self._shape = (1, 1)
         self._tw = self._th = 1
@@ -493,20 +612,23 @@ class DPlusPlusM(PlannerBase):
         self._stamp = lazy_zeros(n, np.int32)
         cap = self.budget - self.reserve
         self._cap = cap
-        self._hk = np.empty(8 * cap + 16, dtype=np.float64)
-        self._hn = np.empty(8 * cap + 16, dtype=np.int32)
+        self._r = min(self.detective_range, max(width, height))
+        side = 2 * self._r + 1
+        window = min(side, width) * min(side, height) + 1  # the range's cells, and the goal
+        n_front = 8 * cap + 16  # a search's frontier: at most 8 cells per expansion
+        self._wbins = np.empty(3 * window, dtype=np.int32)
         self._closed = np.empty(cap, dtype=np.int32)
-        self._front = np.empty(8 * cap + 16, dtype=np.int32)
+        self._front = np.empty(n_front, dtype=np.int32)
         self._hsave = np.empty(cap, dtype=np.float64)
-        self._dk = np.empty(16 * cap + 32, dtype=np.float64)
-        self._dn = np.empty(16 * cap + 32, dtype=np.int32)
-        self._at = np.empty(16 * cap + 32, dtype=np.float64)  # astar_extend's ties
+        self._hf = np.empty(n_front, dtype=np.float64)
+        self._ak = np.empty(n_front + 8 * cap, dtype=np.float64)
+        self._an = np.empty(n_front + 8 * cap, dtype=np.int32)
+        self._lbins = np.empty(3 * (cap + n_front), dtype=np.int32)
         self._genbox = np.zeros(1, dtype=np.int64)
         self._out = np.zeros(5, dtype=np.int64)
         self._fmark = lazy_zeros(width * height, np.int32)  # the flood: row-major
         self._fq = lazy_zeros(width * height, np.int32)
         self._fs = np.zeros(4, dtype=np.int64)
-        self._r = min(self.detective_range, max(width, height))
         diag = self.connectivity == 8
         # The flood starts once the run has taken this many cycles (doubled each
         # time a flood reaches the goal through cells not known yet).
@@ -541,9 +663,10 @@ class DPlusPlusM(PlannerBase):
         self._path.clear()
         out = self._out
         code = dppm_cycle(knowledge, self._hl, self._old, robot[0], robot[1],
-                          self.goal[0], self.goal[1], self._r, diag, self._cap, self.extend, self.memory,
-                          self._g, self._parent, self._stamp, self._hk, self._hn, self._closed,
-                          self._front, self._genbox, self._hsave, self._dk, self._dn, self._at, out)
+                          self.goal[0], self.goal[1], self._r, diag, self._cap, self.extend, self._update,
+                          self._g, self._parent, self._stamp, self._wbins, self._closed,
+                          self._front, self._genbox, self._hsave, self._hf, self._ak, self._an,
+                          self._lbins, out)
         move_x, move_y, wp_x, wp_y, n_closed = out.tolist()
         work = n_closed + int(flooded)
         if code == UNREACHABLE:
