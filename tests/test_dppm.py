@@ -83,7 +83,8 @@ def test_api_names_and_registry():
 
 
 @pytest.mark.parametrize("kwargs", [{"range": 0}, {"range": 2.5}, {"budget": 7},
-                                    {"budget": 100.5}, {"connectivity": 6}, {"update": "lrta"}])
+                                    {"budget": 100.5}, {"connectivity": 6}, {"update": "lrta"},
+                                    {"carry": 0}, {"carry": 1.5}, {"rise": -1.0}])
 def test_bad_options(kwargs):
     with pytest.raises(InputError):
         DPlusPlusM(**kwargs)
@@ -130,6 +131,23 @@ def test_learned_h_never_decreases_and_stays_admissible(update):
     # admissible: never above the true cost to the goal, on every learned cell
     true = goal_distances(state, goal)
     assert (final[learned] <= true[learned] + 1e-9).all()
+
+
+def test_a_search_carried_over_in_a_dead_end_waits_within_the_budget():
+    grid = Grid(u_trap())
+    runs = {}
+    for carry in (1, 8):
+        rec = Recorder(DPlusPlusM(3, budget=64, carry=carry, rise=0.0))
+        res = navigate(grid, (30, 30), (55, 30), rec, WindowSensor(3))
+        assert res.status == "reached"
+        assert all(d.closed <= 64 for d in rec.decisions)
+        waits = [d for d in rec.decisions if d.status == "wait"]
+        runs[carry] = (res, waits)
+    assert not runs[1][1]  # carry 1: every search is acted on at once
+    res, waits = runs[8]
+    assert waits and all(d.move is None and d.closed > 0 for d in waits)
+    # the robot waits where it stood: waits add cycles, not trajectory
+    assert res.waits == len(waits) and len(res.trajectory) == res.steps + 1
 
 
 @pytest.mark.parametrize("budget", [8, 30, 200])
@@ -228,20 +246,21 @@ maps = st.integers(3, 12).flatmap(lambda w: st.integers(3, 12).flatmap(
                         st.integers(5, 45), st.integers(0, w * h - 1), st.integers(0, w * h - 1),
                         st.integers(1, 6), st.integers(1, 6), st.sampled_from([4, 8]),
                         st.sampled_from([8, 20, 2048]), st.booleans(), st.booleans(),
-                        st.sampled_from(["rtaa", "lss"]))))
+                        st.sampled_from(["rtaa", "lss"]), st.sampled_from([1, 3]),
+                        st.sampled_from([0.0, None]))))
 
 
 @settings(max_examples=400, deadline=None)
 @given(maps)
 def test_property_reaches_iff_astar_finds_a_path(case):
-    (w, h), noise, density, si, gi, r, s, conn, budget, extend, follow, update = case
+    (w, h), noise, density, si, gi, r, s, conn, budget, extend, follow, update, carry, rise = case
     state = (np.array(noise).reshape(h, w) < density).astype(np.uint8)
     start, goal = (si % w, si // w), (gi % w, gi // w)
     state[start[1], start[0]] = state[goal[1], goal[0]] = 0
     grid = Grid(state)
     solvable = plan(grid, start, goal, connectivity=conn).found
     rec = Recorder(DPlusPlusM(r, budget=budget, connectivity=conn, extend=extend, follow=follow,
-                              update=update))
+                              update=update, carry=carry, rise=rise))
     # navigate() checks every move against the true map and raises on an illegal one.
     res = navigate(grid, start, goal, rec, WindowSensor(s), max_steps=4 * w * h)
     assert res.status == ("reached" if solvable else "unreachable")

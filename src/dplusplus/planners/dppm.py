@@ -75,8 +75,11 @@ INF = math.inf
 
 #: :func:`dppm_cycle`'s code for "the goal is the WAYPOINT" (beside the shared codes)
 GOAL = 16
+#: :func:`dppm_cycle`'s code for "the search goes on next cycle": the robot waits
+CARRY = 17
 
-DEFAULT_BUDGET = 2048
+DEFAULT_BUDGET = 4096
+DEFAULT_CARRY = 4
 
 #: :func:`dppm_cycle`'s ``memory``: how h is learned after a search
 UPDATE_NONE, UPDATE_RTAA, UPDATE_LSS = 0, 1, 2
@@ -260,27 +263,29 @@ def window_search(knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
 
 
 @njit(cache=True)
-def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
+def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front, n_heap,
                  g, parent, stamp, ak, an, closed, gen):
     """Spend what is left of the budget on an A* beyond the DETECTIVE RANGE.
 
-    The window search's frontier is the OPEN list, now ordered by g + h
-    (learned h; equal f to the larger g: :data:`TIE_EPS`), and the search goes
-    on, anywhere on the map, until ``cap`` cells are closed in all or the goal
-    is next (as LSS-LRTA*'s lookahead).  Its OPEN nodes are the new frontier,
-    in ``front``.
+    The window search's frontier (``front[:n_front]``) becomes the OPEN list,
+    ordered by g + h (learned h; equal f to the larger g: :data:`TIE_EPS`), and
+    the search goes on, anywhere on the map, until ``cap`` cells are closed in
+    all or the goal is next (as LSS-LRTA*'s lookahead).  With ``n_heap > 0``
+    the heap ``ak``/``an`` of a carried-over search is taken up as it was
+    left instead.  :func:`collect_front` lists the OPEN cells afterwards.
 
-    Returns ``(n_closed, n_front, goal_next)`` as :func:`window_search`.
+    Returns ``(n_closed, n_heap, goal_next)``.
     """
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
     t = node_of(gx, gy, tw)
-    n = 0
-    for i in range(n_front):
-        v = front[i]
-        gv = g[v]
-        n = heap_push(ak, an, n, gv + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * gv, v)
+    n = n_heap
+    if n == 0:
+        for i in range(n_front):
+            v = front[i]
+            gv = g[v]
+            n = heap_push(ak, an, n, gv + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * gv, v)
     while n > 0:
         u = an[0]
         key = ak[0]
@@ -289,7 +294,7 @@ def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
             n = heap_pop(ak, an, n)  # stale
             continue
         if u == t:
-            return n_closed, 0, True
+            return n_closed, n, True
         if n_closed >= cap:
             break
         n = heap_pop(ak, an, n)
@@ -315,10 +320,24 @@ def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
                 g[v] = ng
                 parent[v] = u
                 n = heap_push(ak, an, n, ng + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * ng, v)
-    m = heap_open_nodes(an, n, stamp, gen)
+    return n_closed, n, False
+
+
+@njit(cache=True)
+def collect_front(an, n, stamp, gen, front):
+    """List the distinct OPEN nodes among the heap's ``n`` entries in ``front``
+    (the heap is left as it is); returns how many."""
+    m = 0
+    for i in range(n):
+        v = an[i]
+        if stamp[v] != gen:
+            continue
+        stamp[v] = gen + 1  # listed: skip its other entries
+        front[m] = v
+        m += 1
     for i in range(m):
-        front[i] = an[i]
-    return n_closed, m, False
+        stamp[front[i]] = gen
+    return m
 
 
 @njit(cache=True)
@@ -482,28 +501,55 @@ def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
 
 
 @njit(cache=True)
-def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, memory,
-               g, parent, stamp, wbins, closed, front, genbox, hsave, hf, ak, an, lbins, out):
-    """One D++M window cycle for a robot at (rx, ry).
+def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, deep_cap, extend, memory,
+               rise, g, parent, stamp, wbins, closed, front, genbox, hsave, hf, ak, an, lbins, out):
+    """One D++M search cycle for a robot at (rx, ry).
 
-    Writes ``out = [move_x, move_y, waypoint_x, waypoint_y, cells_closed]``
-    and returns ``MOVE``, ``GOAL`` (the goal is the WAYPOINT: the path to it
-    is in ``parent``) or ``UNREACHABLE`` (the window search closed the robot's
-    whole component).
+    A new search (``out[5] == 0``) closes at most ``cap`` cells.  If its best
+    frontier cell's f exceeds the robot's h by more than ``rise`` (the robot
+    is in a heuristic depression), it is carried over instead of acted on:
+    the next cycles go on with it (same generation, closed cells and
+    frontier; the caller checks that the robot and its knowledge are as they
+    were), ``cap`` more cells each, until it reaches the goal or has closed
+    ``deep_cap`` cells.
+
+    Writes ``out = [move_x, move_y, waypoint_x, waypoint_y, cells_closed,
+    carried, n_closed_total, n_front]`` (``cells_closed``: this cycle's
+    expansions) and returns ``MOVE``, ``GOAL`` (the goal is the WAYPOINT: the
+    path to it is in ``parent``), ``UNREACHABLE`` (the search closed the
+    robot's whole component) or ``CARRY`` (the search goes on next cycle).
     """
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
     s = node_of(rx, ry, tw)
-    old[s] = 1  # the robot's cell is visited: OLD
-    genbox[0] += 1
-    gen = genbox[0]
-    n_closed, n_front, goal_next = window_search(
-        knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, wbins, closed, front, gen)
-    if not goal_next and extend and n_front > 0 and n_closed < cap:
-        n_closed, n_front, goal_next = astar_extend(
-            knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
-            g, parent, stamp, ak, an, closed, gen)
-    out[4] = n_closed
+    carried = out[5] != 0
+    out[5] = 0
+    if not carried:
+        old[s] = 1  # the robot's cell is visited: OLD
+        genbox[0] += 1
+        gen = genbox[0]
+        n_closed, n_front, goal_next = window_search(
+            knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, wbins, closed, front, gen)
+        n_heap = 0
+        if not goal_next and extend and n_front > 0 and n_closed < cap:
+            n_closed, n_heap, goal_next = astar_extend(
+                knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front, 0,
+                g, parent, stamp, ak, an, closed, gen)
+            n_front = collect_front(an, n_heap, stamp, gen, front)
+        out[4] = n_closed
+    else:
+        gen = genbox[0]
+        before = out[6]
+        n_closed, n_heap, goal_next = astar_extend(
+            knowledge, hl, gx, gy, diagonal, min(before + cap, deep_cap), before, front, 0,
+            out[7], g, parent, stamp, ak, an, closed, gen)
+        out[4] = n_closed - before
+        if not goal_next and n_heap > 0 and n_closed < deep_cap:
+            out[5] = 1  # the depression is why it was carried: on to deep_cap
+            out[6] = n_closed
+            out[7] = n_heap
+            return CARRY
+        n_front = collect_front(an, n_heap, stamp, gen, front)
     if goal_next:
         wp = node_of(gx, gy, tw)
         code = GOAL
@@ -521,6 +567,11 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, mem
             o = np.int64(old[v])
             if (f < best_f or (f == best_f and (o < best_old or (o == best_old and g[v] > best_g)))):
                 wp, best_f, best_old, best_g = v, f, o, g[v]
+        if n_heap > 0 and n_closed < deep_cap and best_f > _hv(hl, s, tw, gx, gy, diagonal) + rise:
+            out[5] = 1
+            out[6] = n_closed
+            out[7] = n_heap
+            return CARRY
         if memory == UPDATE_RTAA:
             rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, best_f)
         elif memory == UPDATE_LSS:
@@ -557,6 +608,14 @@ class DPlusPlusM(PlannerBase):
         Learn h (default).  Off, h stays the octile distance: for measuring
         what the memory contributes only - the planner is then not complete
         (it can circle in a dead end until the step limit).
+    carry : int
+        Most cycles one search may run (>= 1; 1: never carried over).  A
+        search that finds the robot in a heuristic depression (its best
+        frontier f above the robot's h by more than ``rise``) is carried
+        over: the robot waits while it goes on, ``budget`` a cycle, until it
+        reaches the goal or has closed ``carry`` times a cycle's cells.
+    rise : float, optional
+        The rise of h that carries a search over; default half the range R.
     update : {"rtaa", "lss"}
         How h is learned: RTAA*'s ``h(s) = f* - g(s)`` over the closed cells
         (default: one pass, :func:`rtaa_update`) or LSS-LRTA*'s Dijkstra from
@@ -568,7 +627,8 @@ class DPlusPlusM(PlannerBase):
 
     def __init__(self, range: int = 10, *, budget: int = DEFAULT_BUDGET, connectivity: int = 8,
                  extend: bool = True, follow: bool = True, memory: bool = True,
-                 update: str = "rtaa", detective_range: int | None = None):
+                 carry: int = DEFAULT_CARRY, rise: float | None = None, update: str = "rtaa",
+                 detective_range: int | None = None):
         if detective_range is not None:
             range = detective_range
         if int(range) != range or range < 1:
@@ -577,6 +637,10 @@ class DPlusPlusM(PlannerBase):
             raise InputError(f"budget must be an integer >= 8, got {budget!r}")
         if connectivity not in (4, 8):
             raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
+        if int(carry) != carry or carry < 1:
+            raise InputError(f"carry must be an integer >= 1, got {carry!r}")
+        if rise is not None and not rise >= 0:
+            raise InputError(f"rise must be >= 0, got {rise!r}")
         if update not in UPDATES:
             raise InputError(f"update must be one of {sorted(UPDATES)}, got {update!r}")
         self.detective_range = int(range)
@@ -586,6 +650,8 @@ class DPlusPlusM(PlannerBase):
         self.follow = bool(follow)
         self.memory = bool(memory)
         self.update = update
+        self.carry = int(carry)
+        self.rise = float(self.detective_range / 2 if rise is None else rise)
         self._update = UPDATES[update] if self.memory else UPDATE_NONE
         self.goal: Cell = (0, 0)
         self._shape = (1, 1)
@@ -615,17 +681,21 @@ class DPlusPlusM(PlannerBase):
         self._r = min(self.detective_range, max(width, height))
         side = 2 * self._r + 1
         window = min(side, width) * min(side, height) + 1  # the range's cells, and the goal
-        n_front = 8 * cap + 16  # a search's frontier: at most 8 cells per expansion
+        deep = cap * self.carry  # a carried-over search's cells
+        self._deep_cap = deep
+        n_front = 8 * deep + 16  # a search's frontier: at most 8 cells per expansion
         self._wbins = np.empty(3 * window, dtype=np.int32)
-        self._closed = np.empty(cap, dtype=np.int32)
+        self._closed = np.empty(deep, dtype=np.int32)
         self._front = np.empty(n_front, dtype=np.int32)
-        self._hsave = np.empty(cap, dtype=np.float64)
+        self._hsave = np.empty(deep, dtype=np.float64)
         self._hf = np.empty(n_front, dtype=np.float64)
-        self._ak = np.empty(n_front + 8 * cap, dtype=np.float64)
-        self._an = np.empty(n_front + 8 * cap, dtype=np.int32)
-        self._lbins = np.empty(3 * (cap + n_front), dtype=np.int32)
+        self._ak = np.empty(n_front + 8 * deep, dtype=np.float64)
+        self._an = np.empty(n_front + 8 * deep, dtype=np.int32)
+        self._lbins = np.empty(3 * (deep + n_front), dtype=np.int32)
+        self._carry_from: Cell | None = None  # where the robot waits for a carried search
+        self._no_carry_until = 0
         self._genbox = np.zeros(1, dtype=np.int64)
-        self._out = np.zeros(5, dtype=np.int64)
+        self._out = np.zeros(8, dtype=np.int64)
         self._fmark = lazy_zeros(width * height, np.int32)  # the flood: row-major
         self._fq = lazy_zeros(width * height, np.int32)
         self._fs = np.zeros(4, dtype=np.int64)
@@ -662,19 +732,34 @@ class DPlusPlusM(PlannerBase):
             return Decision(move=move, closed=int(flooded), waypoint=self._target)
         self._path.clear()
         out = self._out
+        robot = (int(robot[0]), int(robot[1]))
+        if out[5] and (robot != self._carry_from or (changed is not None and len(changed))):
+            # The carried search is stale: the robot was moved, or its knowledge
+            # changed (a moving object).  Drop it, and search afresh without
+            # carrying for a while, so that a busy view cannot keep the robot waiting.
+            out[5] = 0
+            self._no_carry_until = self._cycles + 2 * self._r
+        first = self._cycles == 1  # a first move that costs a window search, as D++'s
+        may_carry = self.extend and not first and self._cycles >= self._no_carry_until
         code = dppm_cycle(knowledge, self._hl, self._old, robot[0], robot[1],
-                          self.goal[0], self.goal[1], self._r, diag, self._cap, self.extend, self._update,
+                          self.goal[0], self.goal[1], self._r, diag, self._cap, self._deep_cap,
+                          self.extend and not first, self._update,
+                          self.rise if may_carry else INF,
                           self._g, self._parent, self._stamp, self._wbins, self._closed,
                           self._front, self._genbox, self._hsave, self._hf, self._ak, self._an,
                           self._lbins, out)
-        move_x, move_y, wp_x, wp_y, n_closed = out.tolist()
+        if code == CARRY:
+            self._carry_from = robot
+            return Decision(move=None, status=Status.WAIT, closed=int(out[4]) + int(flooded),
+                            range_used=self._r)
+        move_x, move_y, wp_x, wp_y, n_closed = out[:5].tolist()
         work = n_closed + int(flooded)
         if code == UNREACHABLE:
             return Decision(move=None, status=Status.UNREACHABLE, closed=work)
         if code == GOAL:
             # Keep to the path to the goal while it stays clear, as D++ does.
             self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw))
-        elif self.follow:
+        elif self.follow and not first:  # the first WAYPOINT saw the window only
             self._target = (wp_x, wp_y)
             self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw))
         return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
