@@ -658,6 +658,22 @@ class DPlusPlusM(PlannerBase):
         self._tw = self._th = 1
         self._hl = np.zeros(TILE * TILE, dtype=np.float64)
         self._old = np.zeros(TILE * TILE, dtype=np.uint8)
+        # The work arrays depend on the budget and the range only, not on the
+        # map: made once here, so that reset (and the first move) does not pay for them.
+        cap = self.budget - self.reserve
+        self._cap = cap
+        side = 2 * self.detective_range + 1
+        deep = cap * self.carry  # a carried-over search's cells
+        self._deep_cap = deep
+        n_front = 8 * deep + 16  # a search's frontier: at most 8 cells per expansion
+        self._wbins = np.empty(3 * (side * side + 1), dtype=np.int32)  # the range, and the goal
+        self._closed = np.empty(deep, dtype=np.int32)
+        self._front = np.empty(n_front, dtype=np.int32)
+        self._hsave = np.empty(deep, dtype=np.float64)
+        self._hf = np.empty(n_front, dtype=np.float64)
+        self._ak = np.empty(n_front + 8 * deep, dtype=np.float64)
+        self._an = np.empty(n_front + 8 * deep, dtype=np.int32)
+        self._lbins = np.empty(3 * (deep + n_front), dtype=np.int32)
 
     @property
     def reserve(self) -> int:
@@ -670,34 +686,20 @@ class DPlusPlusM(PlannerBase):
         self._tw = (width + TILE_MASK) >> TILE_BITS
         self._th = (height + TILE_MASK) >> TILE_BITS
         n = self._th * self._tw * TILE * TILE  # nodes: whole tiles (node_of)
-        # lazy_zeros: a 4096 x 4096 map costs nothing until the searches touch it.
-        self._hl = lazy_zeros(n, np.float64)
-        self._old = lazy_zeros(n, np.uint8)
-        self._g = lazy_zeros(n, np.float64)
-        self._parent = lazy_zeros(n, np.int32)
-        self._stamp = lazy_zeros(n, np.int32)
-        cap = self.budget - self.reserve
-        self._cap = cap
+        # One lazily zeroed map for the per-node arrays: a 4096 x 4096 map costs
+        # nothing until the searches touch it, and one mmap call, not five.
+        nodes = lazy_zeros(n * 25, np.uint8)  # 8 + 8 + 4 + 4 + 1 bytes a node
+        self._hl = nodes[:8 * n].view(np.float64)
+        self._g = nodes[8 * n:16 * n].view(np.float64)
+        self._parent = nodes[16 * n:20 * n].view(np.int32)
+        self._stamp = nodes[20 * n:24 * n].view(np.int32)
+        self._old = nodes[24 * n:]
         self._r = min(self.detective_range, max(width, height))
-        side = 2 * self._r + 1
-        window = min(side, width) * min(side, height) + 1  # the range's cells, and the goal
-        deep = cap * self.carry  # a carried-over search's cells
-        self._deep_cap = deep
-        n_front = 8 * deep + 16  # a search's frontier: at most 8 cells per expansion
-        self._wbins = np.empty(3 * window, dtype=np.int32)
-        self._closed = np.empty(deep, dtype=np.int32)
-        self._front = np.empty(n_front, dtype=np.int32)
-        self._hsave = np.empty(deep, dtype=np.float64)
-        self._hf = np.empty(n_front, dtype=np.float64)
-        self._ak = np.empty(n_front + 8 * deep, dtype=np.float64)
-        self._an = np.empty(n_front + 8 * deep, dtype=np.int32)
-        self._lbins = np.empty(3 * (deep + n_front), dtype=np.int32)
         self._carry_from: Cell | None = None  # where the robot waits for a carried search
         self._no_carry_until = 0
         self._genbox = np.zeros(1, dtype=np.int64)
         self._out = np.zeros(8, dtype=np.int64)
-        self._fmark = lazy_zeros(width * height, np.int32)  # the flood: row-major
-        self._fq = lazy_zeros(width * height, np.int32)
+        self._fmark = self._fq = None  # the flood's arrays (row-major), made when it starts
         self._fs = np.zeros(4, dtype=np.int64)
         diag = self.connectivity == 8
         # The flood starts once the run has taken this many cycles (doubled each
@@ -716,9 +718,15 @@ class DPlusPlusM(PlannerBase):
         diag = self.connectivity == 8
         # the flood fill carried over between cycles (see the module docstring)
         if self._fs[0] == 0 and self._cycles >= self._trigger:
+            if self._fmark is None:
+                h = knowledge.shape[0]
+                self._fmark = lazy_zeros(w * h, np.int32)
+                self._fq = lazy_zeros(w * h, np.int32)
             flood_start(self._fmark, self._fq, self._fs, robot[0], robot[1], w)
-        flooded, result = flood_step(knowledge, self._fmark, self._fq, self._fs,
-                                     self.goal[0], self.goal[1], diag, self.reserve)
+        flooded = result = 0
+        if self._fs[0]:
+            flooded, result = flood_step(knowledge, self._fmark, self._fq, self._fs,
+                                         self.goal[0], self.goal[1], diag, self.reserve)
         if result == 2:
             return Decision(move=None, status=Status.UNREACHABLE, closed=int(flooded))
         if result == 1:
