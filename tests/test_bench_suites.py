@@ -180,7 +180,7 @@ def test_growth_quick(tmp_path):
     med = growth.medians(res.rows)
     assert med[(0.0, 256, "dijkstra")]["expanded_total"] == 256 * 256
     assert med[(0.0, 100, "dijkstra")]["expanded_total"] == 100 * 100
-    assert len(res.targets) == 12
+    assert len(res.targets) == 18
     # the cache control: smallest and largest size, as navigate (warm-up again), without the
     # warm-up, and cold (the largest knowledge's size swept, no warm-up)
     control = res.extra["cache_control"]

@@ -10,8 +10,8 @@ lower-left corner ``(0, size - 1)``, goal in the upper-right one
 * ``dijkstra`` and ``astar``: known map (``navigate(..., known_map=True)``),
   so their first move includes the whole search;
 * ``dstar-lite``, ``lss-lrta`` (lookahead ``LSS_LOOKAHEAD`` = 100
-  expansions per search) and ``dpp`` (detective range 10): unknown terrain,
-  ``WindowSensor(10)``.
+  expansions per search), ``dpp`` and ``dppm`` (D++M; both detective range
+  10): unknown terrain, ``WindowSensor(10)``.
 
 Per run: ``first_move_s`` (navigate's: from the planner's ``reset`` to the end of
 the first decision, so it includes the reset and the first sensor reading, but
@@ -85,6 +85,10 @@ RUN_BUDGET_S = 120.0
 FLAT_RATIO = 2.0
 CONTROL_REPEATS = 7
 GROW_RATIO = 10.0
+#: D++M's first move (navigate's first_move_s) on the largest map: at most this
+DPPM_FIRST_MOVE_S = 1e-4
+#: display names in the targets
+DISPLAY = {"dpp": "D++", "dppm": "D++M"}
 
 #: (planner name, make_planner keyword arguments)
 PLANNERS: tuple[tuple[str, dict[str, int]], ...] = (
@@ -93,6 +97,7 @@ PLANNERS: tuple[tuple[str, dict[str, int]], ...] = (
     ("dstar-lite", {}),
     ("lss-lrta", {"lookahead": LSS_LOOKAHEAD}),
     ("dpp", {"detective_range": DETECTIVE_RANGE}),
+    ("dppm", {"detective_range": DETECTIVE_RANGE}),
 )
 
 
@@ -308,13 +313,21 @@ def make_targets(med: dict, sizes) -> list[Target]:
 
     for d in DENSITIES:
         label = "empty" if d == 0 else f"{int(d * 100)}% random"
-        for field, what in (("first_decision_s", "first decision (planner compute)"),
-                            ("first_move_s", "first_move_s (incl. reset + first sensor reading)")):
-            q, a, b = ratio(d, "dpp", field)
-            if q is not None:
-                targets.append(Target(f"D++ {what} {big}x{big} within {FLAT_RATIO:g}x of {small}x{small}, "
-                                      f"{label}", q <= FLAT_RATIO, f"{q:.2f}x",
-                                      f"{a[field] * 1e3:.3f} -> {b[field] * 1e3:.3f} ms"))
+        for planner in ("dpp", "dppm"):
+            for field, what in (("first_decision_s", "first decision (planner compute)"),
+                                ("first_move_s", "first_move_s (incl. reset + first sensor reading)")):
+                q, a, b = ratio(d, planner, field)
+                if q is not None:
+                    targets.append(Target(
+                        f"{DISPLAY[planner]} {what} {big}x{big} within {FLAT_RATIO:g}x of "
+                        f"{small}x{small}, {label}", q <= FLAT_RATIO, f"{q:.2f}x",
+                        f"{a[field] * 1e3:.3f} -> {b[field] * 1e3:.3f} ms"))
+        b = med.get((d, big, "dppm"))
+        if b and b["first_move_s"] is not None:
+            targets.append(Target(f"D++M first_move_s {big}x{big} <= {DPPM_FIRST_MOVE_S * 1e3:g} ms, {label}",
+                                  b["first_move_s"] <= DPPM_FIRST_MOVE_S,
+                                  f"{b['first_move_s'] * 1e3:.3f} ms",
+                                  f"first decision {b['first_decision_s'] * 1e3:.3f} ms"))
         for planner in ("astar", "dijkstra"):
             q, a, b = ratio(d, planner, "first_move_s")
             if q is not None:
@@ -397,7 +410,7 @@ def make_table(med: dict, sizes, skipped: list, quick: bool) -> str:
         ("Table 2: total planning time (sum of cycle compute) / moves; 'stopped': the run hit "
          f"max_steps = {MAX_STEPS_FACTOR} x size and the time is the time to that move."),
         (f"dijkstra, astar: known map (first move = whole search); dstar-lite, lss-lrta "
-         f"(lookahead {LSS_LOOKAHEAD}), dpp (R = {DETECTIVE_RANGE}): unknown terrain, "
+         f"(lookahead {LSS_LOOKAHEAD}), dpp and dppm (R = {DETECTIVE_RANGE}): unknown terrain, "
          f"WindowSensor({SENSOR_RANGE}). Start (0, size-1), goal (size-1, 0); 20% maps: "
          f"bench.common.random_grid(size, 0.2, seed={SEED})."),
     ]
