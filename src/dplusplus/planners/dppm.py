@@ -132,8 +132,9 @@ def cell_of(v, tw):
 
 
 @njit(cache=True)
-def trace_nodes(parent, node, tw):
-    """Cells from the search's start to ``node`` as an (n, 2) array of (x, y)."""
+def trace_nodes(parent, node, tw, ox, oy):
+    """Cells from the search's start to ``node`` as an (n, 2) array of (x, y);
+    the nodes are those of the part of the map from (ox, oy) (as :func:`window_search`)."""
     n = 0
     v = node
     while v >= 0:
@@ -142,7 +143,9 @@ def trace_nodes(parent, node, tw):
     out = np.empty((n, 2), dtype=np.int64)
     v = node
     for i in range(n - 1, -1, -1):
-        out[i, 0], out[i, 1] = cell_of(v, tw)
+        x, y = cell_of(v, tw)
+        out[i, 0] = x + ox
+        out[i, 1] = y + oy
         v = parent[v]
     return out
 
@@ -159,7 +162,7 @@ def _hv(hl, v, tw, gx, gy, diagonal):
 
 
 @njit(cache=True)
-def _left_open(bins, size, slot_cap, stamp, gen, front, n_out, tw, x0, y0, x1, y1):
+def _left_open(bins, size, slot_cap, stamp, gen, front, n_out, tn, ox, oy, x0, y0, x1, y1):
     """Add the open nodes in the range still in the buckets to ``front`` (once
     each; those outside are on it already); returns its new size."""
     m = n_out
@@ -168,8 +171,8 @@ def _left_open(bins, size, slot_cap, stamp, gen, front, n_out, tw, x0, y0, x1, y
             v = bins[slot * slot_cap + i]
             if stamp[v] != gen:
                 continue
-            vx, vy = cell_of(v, tw)
-            if x0 <= vx <= x1 and y0 <= vy <= y1:
+            vx, vy = cell_of(v, tn)
+            if x0 <= vx + ox <= x1 and y0 <= vy + oy <= y1:
                 stamp[v] = gen + 1  # listed: skip its other entries
                 front[m] = v
                 m += 1
@@ -180,7 +183,7 @@ def _left_open(bins, size, slot_cap, stamp, gen, front, n_out, tw, x0, y0, x1, y
 
 @njit(cache=True)
 def window_search(knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
-                  bins, closed, front, gen):
+                  bins, closed, front, gen, ox, oy, tn, ex, ey):
     """Dijkstra from the robot that expands only cells in the DETECTIVE RANGE.
 
     Nodes are tiled cell indices (:func:`node_of`); ``stamp == gen`` open, ``-gen``
@@ -192,16 +195,21 @@ def window_search(knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
     costs 1 to sqrt(2), so the lowest bucket's nodes are final in any order):
     no heap.  ``bins`` holds ``3 * (2r+1)^2`` nodes.
 
+    The nodes are those of an ``ex`` x ``ey`` part of the map from (ox, oy),
+    tiled ``tn`` tiles a row: the whole map (``0, 0, tw, w, h``), or, for the
+    first cycle, a window-sized scratch (:func:`first_cycle`).
+
     Returns ``(n_closed, n_front, goal_next)``: cells closed, frontier size,
     and whether the goal was reached (then ``front`` is not filled).
     """
     h, w = knowledge.shape
-    tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
     x0, y0, x1, y1 = max(0, rx - r), max(0, ry - r), min(w - 1, rx + r), min(h - 1, ry + r)
     slot_cap = bins.shape[0] // 3
-    s = node_of(rx, ry, tw)
-    t = node_of(gx, gy, tw)
+    s = node_of(rx - ox, ry - oy, tn)
+    t = -1  # the goal, if it is among the nodes
+    if ox <= gx < ox + ex and oy <= gy < oy + ey:
+        t = node_of(gx - ox, gy - oy, tn)
     stamp[s] = gen
     g[s] = 0.0
     parent[s] = -1
@@ -225,18 +233,20 @@ def window_search(knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
                 return n_closed, 0, True
             if n_closed >= cap:
                 return n_closed, _left_open(bins, size, slot_cap, stamp, gen, front, n_out,
-                                            tw, x0, y0, x1, y1), False
+                                            tn, ox, oy, x0, y0, x1, y1), False
             stamp[u] = -gen
             closed[n_closed] = u
             n_closed += 1
-            ux, uy = cell_of(u, tw)
+            ux, uy = cell_of(u, tn)
+            ux += ox
+            uy += oy
             gu = g[u]
             for d in range(n_dirs):
                 if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
                     continue
                 nx = ux + DX[d]
                 ny = uy + DY[d]
-                v = node_of(nx, ny, tw)
+                v = node_of(nx - ox, ny - oy, tn)
                 sv = stamp[v]
                 if sv == -gen:
                     continue
@@ -501,6 +511,59 @@ def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
 
 
 @njit(cache=True)
+def first_cycle(knowledge, old, rx, ry, gx, gy, r, diagonal, cap, sg, sparent, sstamp,
+                wbins, closed, front, out):
+    """The first cycle: D++'s window search alone, on window-sized scratch arrays.
+
+    Nothing is learned yet, so h is the octile distance and the map-sized
+    arrays are not touched but for the robot's OLD mark: the first move costs
+    a window search and a few fresh pages whatever the map's size.  The
+    scratch holds the window and the ring of cells around it, from
+    ``(out[8], out[9])``, ``out[10]`` tiles a row.  Writes ``out`` as
+    :func:`dppm_cycle` and returns ``MOVE``, ``GOAL`` or ``UNREACHABLE``.
+    """
+    h, w = knowledge.shape
+    tw = (w + TILE_MASK) >> TILE_BITS
+    ox, oy = max(0, rx - r - 1), max(0, ry - r - 1)
+    ex, ey = min(w, rx + r + 2) - ox, min(h, ry + r + 2) - oy
+    tn = (ex + TILE_MASK) >> TILE_BITS
+    sstamp[:] = 0
+    old[node_of(rx, ry, tw)] = 1  # the robot's cell is visited: OLD
+    n_closed, n_front, goal_next = window_search(
+        knowledge, rx, ry, gx, gy, r, diagonal, cap, sg, sparent, sstamp, wbins, closed, front, 1,
+        ox, oy, tn, ex, ey)
+    out[4] = n_closed
+    out[5] = 0
+    out[8], out[9], out[10] = ox, oy, tn
+    if goal_next:
+        wp = node_of(gx - ox, gy - oy, tn)
+        code = GOAL
+    else:
+        if n_front == 0:
+            return UNREACHABLE
+        wp = -1
+        best_f = INF
+        best_old = np.int64(2)
+        best_g = -1.0
+        for i in range(n_front):
+            v = front[i]
+            vx, vy = cell_of(v, tn)
+            f = sg[v] + octile(vx + ox, vy + oy, gx, gy, diagonal)
+            o = np.int64(old[node_of(vx + ox, vy + oy, tw)])
+            if (f < best_f or (f == best_f and (o < best_old or (o == best_old and sg[v] > best_g)))):
+                wp, best_f, best_old, best_g = v, f, o, sg[v]
+        code = MOVE
+    step_node = wp
+    while sparent[step_node] >= 0 and sparent[sparent[step_node]] >= 0:
+        step_node = sparent[step_node]
+    x, y = cell_of(step_node, tn)
+    out[0], out[1] = x + ox, y + oy
+    x, y = cell_of(wp, tn)
+    out[2], out[3] = x + ox, y + oy
+    return code
+
+
+@njit(cache=True)
 def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, deep_cap, extend, memory,
                rise, g, parent, stamp, wbins, closed, front, genbox, hsave, hf, ak, an, lbins, out):
     """One D++M search cycle for a robot at (rx, ry).
@@ -529,7 +592,8 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, deep_cap, e
         genbox[0] += 1
         gen = genbox[0]
         n_closed, n_front, goal_next = window_search(
-            knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, wbins, closed, front, gen)
+            knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, wbins, closed, front, gen,
+            0, 0, tw, w, knowledge.shape[0])
         n_heap = 0
         if not goal_next and extend and n_front > 0 and n_closed < cap:
             n_closed, n_heap, goal_next = astar_extend(
@@ -674,6 +738,11 @@ class DPlusPlusM(PlannerBase):
         self._ak = np.empty(n_front + 8 * deep, dtype=np.float64)
         self._an = np.empty(n_front + 8 * deep, dtype=np.int32)
         self._lbins = np.empty(3 * (deep + n_front), dtype=np.int32)
+        # the first cycle's scratch: the range and the ring around it, tiled as node_of
+        tiles = (side + 2 + TILE_MASK) >> TILE_BITS
+        self._sg = np.zeros(tiles * tiles * TILE * TILE, dtype=np.float64)
+        self._sparent = np.zeros(tiles * tiles * TILE * TILE, dtype=np.int32)
+        self._sstamp = np.zeros(tiles * tiles * TILE * TILE, dtype=np.int32)
 
     @property
     def reserve(self) -> int:
@@ -698,7 +767,7 @@ class DPlusPlusM(PlannerBase):
         self._carry_from: Cell | None = None  # where the robot waits for a carried search
         self._no_carry_until = 0
         self._genbox = np.zeros(1, dtype=np.int64)
-        self._out = np.zeros(8, dtype=np.int64)
+        self._out = np.zeros(11, dtype=np.int64)
         self._fmark = self._fq = None  # the flood's arrays (row-major), made when it starts
         self._fs = np.zeros(4, dtype=np.int64)
         diag = self.connectivity == 8
@@ -747,11 +816,12 @@ class DPlusPlusM(PlannerBase):
             # carrying for a while, so that a busy view cannot keep the robot waiting.
             out[5] = 0
             self._no_carry_until = self._cycles + 2 * self._r
-        first = self._cycles == 1  # a first move that costs a window search, as D++'s
-        may_carry = self.extend and not first and self._cycles >= self._no_carry_until
+        if self._cycles == 1:  # a first move that costs a window search, as D++'s
+            return self._first(knowledge, robot, int(flooded))
+        may_carry = self.extend and self._cycles >= self._no_carry_until
         code = dppm_cycle(knowledge, self._hl, self._old, robot[0], robot[1],
                           self.goal[0], self.goal[1], self._r, diag, self._cap, self._deep_cap,
-                          self.extend and not first, self._update,
+                          self.extend, self._update,
                           self.rise if may_carry else INF,
                           self._g, self._parent, self._stamp, self._wbins, self._closed,
                           self._front, self._genbox, self._hsave, self._hf, self._ak, self._an,
@@ -766,10 +836,28 @@ class DPlusPlusM(PlannerBase):
             return Decision(move=None, status=Status.UNREACHABLE, closed=work)
         if code == GOAL:
             # Keep to the path to the goal while it stays clear, as D++ does.
-            self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw))
-        elif self.follow and not first:  # the first WAYPOINT saw the window only
+            self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw, 0, 0))
+        elif self.follow:
             self._target = (wp_x, wp_y)
-            self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw))
+            self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw, 0, 0))
+        return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
+                        waypoint=(wp_x, wp_y))
+
+    def _first(self, knowledge: np.ndarray, robot: Cell, flooded: int) -> Decision:
+        """The first cycle (:func:`first_cycle`): its WAYPOINT saw the window only, so
+        its path is not kept, but a path to the goal is."""
+        out = self._out
+        code = first_cycle(knowledge, self._old, robot[0], robot[1], self.goal[0], self.goal[1],
+                           self._r, self.connectivity == 8, self._cap, self._sg, self._sparent,
+                           self._sstamp, self._wbins, self._closed, self._front, out)
+        move_x, move_y, wp_x, wp_y, n_closed = out[:5].tolist()
+        work = n_closed + flooded
+        if code == UNREACHABLE:
+            return Decision(move=None, status=Status.UNREACHABLE, closed=work)
+        if code == GOAL:
+            ox, oy, tn = out[8:11].tolist()
+            goal = int(node_of(self.goal[0] - ox, self.goal[1] - oy, tn))
+            self._goal_path.start(trace_nodes(self._sparent, goal, tn, ox, oy))
         return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
                         waypoint=(wp_x, wp_y))
 
