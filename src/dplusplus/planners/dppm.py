@@ -8,35 +8,45 @@ that never expands a cell outside the DETECTIVE RANGE, a WAYPOINT chosen
 among the cells that search reaches, the first cell of the traced path as
 the move - and adds two things that survive between cycles:
 
-* a learned cost-to-goal ``h`` for every cell (as in LSS-LRTA*, Koenig and
-  Sun 2009): initially the octile (Manhattan for 4-connected moves) distance,
-  after every search raised over the cells it closed to
-  ``h(s) = min over the frontier f of dist(s, f) + h(f)``.  ``h`` stays
-  admissible for the true map in a static world (the knowledge only gains
-  obstacles) and never decreases, so a dead end, once searched, *stays*
-  expensive: the robot does not re-enter it and no widening is needed.
+* a learned cost-to-goal ``h`` for every cell: initially the octile
+  (Manhattan for 4-connected moves) distance, after every search raised over
+  the cells it closed by RTAA*'s update (Koenig and Likhachev 2006),
+  ``h(s) = f* - g(s)`` with f* the least ``g + h`` on the frontier
+  (:func:`rtaa_update`; ``update="lss"``: LSS-LRTA*'s Dijkstra from the
+  frontier, :func:`learn`).  ``h`` stays admissible for the true map in a
+  static world (the knowledge only gains obstacles) and never decreases, so a
+  dead end, once searched, *stays* expensive: the robot does not re-enter it
+  and no widening is needed.
 * an OLD mark for every cell the robot has stood on, D++'s NEW/OLD, here
   the tie-break between frontier cells of equal ``g + h`` (NEW first).
 
 A search has two parts that share one OPEN list and one budget: the window
-search (Dijkstra from the robot, never expanding a cell outside the range),
-then, with the expansions it leaves, an A* ordered by ``g + h`` from the
-window's frontier on beyond the range (:func:`astar_extend`, LSS-LRTA*'s
-lookahead).  The WAYPOINT replaces D++'s Steps 6-9: it is the frontier cell
-(open, not closed) of least ``g + h`` (ties: NEW first, then the larger g).
-Step 8's widening is gone: the learned ``h`` takes its place.  The robot then
-drives the traced path to the WAYPOINT while every step of it stays legal on
-its knowledge, and searches again at its end or when it is not (the real-time
-search papers' rule); those cycles search nothing.
+search (Dijkstra from the robot, never expanding a cell outside the range,
+on rotating cost buckets as the kernel's), then, with the expansions it
+leaves, an A* ordered by ``g + h`` from the window's frontier on beyond the
+range (:func:`astar_extend`, LSS-LRTA*'s lookahead).  The WAYPOINT replaces
+D++'s Steps 6-9: it is the frontier cell (open, not closed) of least
+``g + h`` (ties: NEW first, then the larger g).  Step 8's widening is gone:
+the learned ``h`` takes its place.  The robot then drives the traced path to
+the WAYPOINT while every step of it stays legal on its knowledge, and
+searches again at its end or when it is not (the real-time search papers'
+rule); those cycles search nothing.  The first cycle is D++'s window search
+alone, on window-sized scratch arrays (:func:`first_cycle`), so the first
+move costs what D++'s costs whatever the map's size.
 
 The budget: every cycle expands at most ``budget`` cells in all.  The search
 gets ``budget - reserve`` of them (``reserve = max(1, budget // 4)``); the
 reserve feeds a flood fill of the robot's component that is carried over
 from cycle to cycle and proves a goal unreachable (below).  A search cut by
-the budget still moves: its frontier holds the cells it did not get to.
+the budget still moves: its frontier holds the cells it did not get to;
+except in a heuristic depression (its f* above the robot's h by more than
+``rise``), where the search is carried over (as Time-Bounded A*'s): the
+robot waits while it goes on, a budget a cycle, for at most ``carry``
+cycles or until it reaches the goal.  A carried search is dropped when the
+robot's knowledge changes.
 
-Completeness on static maps.  When the goal is reachable, LSS-LRTA*'s
-argument applies (finite map, admissible non-decreasing ``h``, moves towards
+Completeness on static maps.  When the goal is reachable, LSS-LRTA*'s and
+RTAA*'s argument applies (finite map, admissible non-decreasing ``h``, moves towards
 the frontier cell of least ``g + h``).  When it is not, either the window
 search closes the robot's whole component (an empty frontier:
 ``unreachable`` at once), or the carried-over flood fill does: it starts
@@ -650,6 +660,37 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, deep_cap, e
     return code
 
 
+_warm = False  # whether this process has run warm_kernels
+
+
+def warm_kernels() -> None:
+    """Compile (or load from numba's cache) every kernel D++M calls, once a process.
+
+    The planner calls it when it is made, so that no first call of a kernel
+    that only later cycles use (the search beyond the first, the flood, the
+    path tracing) lands in a timed cycle.
+    """
+    global _warm
+    if _warm:
+        return
+    _warm = True
+    from ..world.grid import BLOCKED, UNKNOWN
+
+    knowledge = np.full((5, 6), UNKNOWN, dtype=np.uint8)
+    knowledge[0:4, 2] = BLOCKED
+    for update in UPDATES:
+        p = DPlusPlusM(1, budget=16, update=update)
+        p.reset(6, 5, (0, 0), (5, 0))
+        for robot in ((0, 0), (1, 1)):  # the first cycle, then a search beyond the range
+            p.decide(knowledge, robot)
+    fmark = lazy_zeros(30, np.int32)
+    fq = lazy_zeros(30, np.int32)
+    fs = np.zeros(4, dtype=np.int64)
+    flood_start(fmark, fq, fs, 0, 0, 6)
+    flood_step(knowledge, fmark, fq, fs, 5, 0, True, 4)
+    trace_nodes(p._parent, p._node((0, 0)), p._tw, 0, 0)
+
+
 class DPlusPlusM(PlannerBase):
     """D++M: D++'s window search with a learned cost-to-goal and a hard budget.
 
@@ -720,6 +761,7 @@ class DPlusPlusM(PlannerBase):
         self.goal: Cell = (0, 0)
         self._shape = (1, 1)
         self._tw = self._th = 1
+        warm_kernels()
         self._hl = np.zeros(TILE * TILE, dtype=np.float64)
         self._old = np.zeros(TILE * TILE, dtype=np.uint8)
         # The work arrays depend on the budget and the range only, not on the
