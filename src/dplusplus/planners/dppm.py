@@ -717,8 +717,9 @@ class DPlusPlusM(PlannerBase):
         Most cycles one search may run (>= 1; 1: never carried over).  A
         search that finds the robot in a heuristic depression (its best
         frontier f above the robot's h by more than ``rise``) is carried
-        over: the robot waits while it goes on, ``budget`` a cycle, until it
-        reaches the goal or has closed ``carry`` times a cycle's cells.
+        over: the robot waits while it goes on, the search's share of the
+        budget a cycle, until it reaches the goal or has closed ``carry``
+        times a cycle's cells.
     rise : float, optional
         The rise of h that carries a search over; default half the range R.
     update : {"rtaa", "lss"}
