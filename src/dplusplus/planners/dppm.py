@@ -8,35 +8,45 @@ that never expands a cell outside the DETECTIVE RANGE, a WAYPOINT chosen
 among the cells that search reaches, the first cell of the traced path as
 the move - and adds two things that survive between cycles:
 
-* a learned cost-to-goal ``h`` for every cell (as in LSS-LRTA*, Koenig and
-  Sun 2009): initially the octile (Manhattan for 4-connected moves) distance,
-  after every search raised over the cells it closed to
-  ``h(s) = min over the frontier f of dist(s, f) + h(f)``.  ``h`` stays
-  admissible for the true map in a static world (the knowledge only gains
-  obstacles) and never decreases, so a dead end, once searched, *stays*
-  expensive: the robot does not re-enter it and no widening is needed.
+* a learned cost-to-goal ``h`` for every cell: initially the octile
+  (Manhattan for 4-connected moves) distance, after every search raised over
+  the cells it closed by RTAA*'s update (Koenig and Likhachev 2006),
+  ``h(s) = f* - g(s)`` with f* the least ``g + h`` on the frontier
+  (:func:`rtaa_update`; ``update="lss"``: LSS-LRTA*'s Dijkstra from the
+  frontier, :func:`learn`).  ``h`` stays admissible for the true map in a
+  static world (the knowledge only gains obstacles) and never decreases, so a
+  dead end, once searched, *stays* expensive: the robot does not re-enter it
+  and no widening is needed.
 * an OLD mark for every cell the robot has stood on, D++'s NEW/OLD, here
   the tie-break between frontier cells of equal ``g + h`` (NEW first).
 
 A search has two parts that share one OPEN list and one budget: the window
-search (Dijkstra from the robot, never expanding a cell outside the range),
-then, with the expansions it leaves, an A* ordered by ``g + h`` from the
-window's frontier on beyond the range (:func:`astar_extend`, LSS-LRTA*'s
-lookahead).  The WAYPOINT replaces D++'s Steps 6-9: it is the frontier cell
-(open, not closed) of least ``g + h`` (ties: NEW first, then the larger g).
-Step 8's widening is gone: the learned ``h`` takes its place.  The robot then
-drives the traced path to the WAYPOINT while every step of it stays legal on
-its knowledge, and searches again at its end or when it is not (the real-time
-search papers' rule); those cycles search nothing.
+search (Dijkstra from the robot, never expanding a cell outside the range,
+on rotating cost buckets as the kernel's), then, with the expansions it
+leaves, an A* ordered by ``g + h`` from the window's frontier on beyond the
+range (:func:`astar_extend`, LSS-LRTA*'s lookahead).  The WAYPOINT replaces
+D++'s Steps 6-9: it is the frontier cell (open, not closed) of least
+``g + h`` (ties: NEW first, then the larger g).  Step 8's widening is gone:
+the learned ``h`` takes its place.  The robot then drives the traced path to
+the WAYPOINT while every step of it stays legal on its knowledge, and
+searches again at its end or when it is not (the real-time search papers'
+rule); those cycles search nothing.  The first cycle is D++'s window search
+alone, on window-sized scratch arrays (:func:`first_cycle`), so the first
+move costs what D++'s costs whatever the map's size.
 
 The budget: every cycle expands at most ``budget`` cells in all.  The search
 gets ``budget - reserve`` of them (``reserve = max(1, budget // 4)``); the
 reserve feeds a flood fill of the robot's component that is carried over
 from cycle to cycle and proves a goal unreachable (below).  A search cut by
-the budget still moves: its frontier holds the cells it did not get to.
+the budget still moves: its frontier holds the cells it did not get to;
+except in a heuristic depression (its f* above the robot's h by more than
+``rise``), where the search is carried over (as Time-Bounded A*'s): the
+robot waits while it goes on, a budget a cycle, for at most ``carry``
+cycles or until it reaches the goal.  A carried search is dropped when the
+robot's knowledge changes.
 
-Completeness on static maps.  When the goal is reachable, LSS-LRTA*'s
-argument applies (finite map, admissible non-decreasing ``h``, moves towards
+Completeness on static maps.  When the goal is reachable, LSS-LRTA*'s and
+RTAA*'s argument applies (finite map, admissible non-decreasing ``h``, moves towards
 the frontier cell of least ``g + h``).  When it is not, either the window
 search closes the robot's whole component (an empty frontier:
 ``unreachable`` at once), or the carried-over flood fill does: it starts
@@ -75,8 +85,25 @@ INF = math.inf
 
 #: :func:`dppm_cycle`'s code for "the goal is the WAYPOINT" (beside the shared codes)
 GOAL = 16
+#: :func:`dppm_cycle`'s code for "the search goes on next cycle": the robot waits
+CARRY = 17
 
-DEFAULT_BUDGET = 2048
+DEFAULT_BUDGET = 4096
+DEFAULT_CARRY = 4
+
+#: :func:`dppm_cycle`'s ``memory``: how h is learned after a search
+UPDATE_NONE, UPDATE_RTAA, UPDATE_LSS = 0, 1, 2
+UPDATES = {"rtaa": UPDATE_RTAA, "lss": UPDATE_LSS}
+
+#: Ties in f between frontier cells go to the larger g (deeper first, as
+#: LSS-LRTA*'s lookahead): the A* key is ``f - TIE_EPS * g``, one float, so
+#: the heap compares one number (a pair-key heap is several times slower).
+#: Distinct f closer than ``TIE_EPS * g`` may swap: a slack far below any
+#: step cost, which only changes the order of near-ties.
+TIE_EPS = 1e-9
+#: A closed cell is reopened when a path shorter by more than this reaches it
+#: (a lesser gain is a rounding difference between equal paths).
+REOPEN_TOL = 1e-9
 
 
 def lazy_zeros(n: int, dtype: type) -> np.ndarray:
@@ -115,8 +142,9 @@ def cell_of(v, tw):
 
 
 @njit(cache=True)
-def trace_nodes(parent, node, tw):
-    """Cells from the search's start to ``node`` as an (n, 2) array of (x, y)."""
+def trace_nodes(parent, node, tw, ox, oy):
+    """Cells from the search's start to ``node`` as an (n, 2) array of (x, y);
+    the nodes are those of the part of the map from (ox, oy) (as :func:`window_search`)."""
     n = 0
     v = node
     while v >= 0:
@@ -125,7 +153,9 @@ def trace_nodes(parent, node, tw):
     out = np.empty((n, 2), dtype=np.int64)
     v = node
     for i in range(n - 1, -1, -1):
-        out[i, 0], out[i, 1] = cell_of(v, tw)
+        x, y = cell_of(v, tw)
+        out[i, 0] = x + ox
+        out[i, 1] = y + oy
         v = parent[v]
     return out
 
@@ -142,179 +172,297 @@ def _hv(hl, v, tw, gx, gy, diagonal):
 
 
 @njit(cache=True)
-def window_search(knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
-                  hk, hn, closed, front, gen):
+def _left_open(bins, size, slot_cap, stamp, gen, front, n_out, tn, ox, oy, x0, y0, x1, y1):
+    """Add the open nodes in the range still in the buckets to ``front`` (once
+    each; those outside are on it already); returns its new size."""
+    m = n_out
+    for slot in range(3):
+        for i in range(size[slot]):
+            v = bins[slot * slot_cap + i]
+            if stamp[v] != gen:
+                continue
+            vx, vy = cell_of(v, tn)
+            if x0 <= vx + ox <= x1 and y0 <= vy + oy <= y1:
+                stamp[v] = gen + 1  # listed: skip its other entries
+                front[m] = v
+                m += 1
+    for i in range(n_out, m):
+        stamp[front[i]] = gen
+    return m
+
+
+@njit(cache=True)
+def window_search(knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
+                  bins, closed, front, gen, ox, oy, tn, ex, ey):
     """Dijkstra from the robot that expands only cells in the DETECTIVE RANGE.
 
     Nodes are tiled cell indices (:func:`node_of`); ``stamp == gen`` open, ``-gen``
     closed.  A neighbour outside the range is generated (g, parent) and put
-    on the frontier list ``front``, never expanded.  The search stops before
-    expanding the goal, or after ``cap`` expansions; the open nodes left in
-    the heap then join the frontier.
+    on the frontier list ``front``, never expanded.  The search stops when it
+    is to expand the goal, or after ``cap`` expansions; the open nodes left
+    in the range then join the frontier.  OPEN is three rotating cost buckets [k, k+1), as
+    in the kernel's :func:`~.kernel.dijkstra.dijkstra_buckets` (every step
+    costs 1 to sqrt(2), so the lowest bucket's nodes are final in any order):
+    no heap.  ``bins`` holds ``3 * (2r+1)^2`` nodes.
+
+    The nodes are those of an ``ex`` x ``ey`` part of the map from (ox, oy),
+    tiled ``tn`` tiles a row: the whole map (``0, 0, tw, w, h``), or, for the
+    first cycle, a window-sized scratch (:func:`first_cycle`).
 
     Returns ``(n_closed, n_front, goal_next)``: cells closed, frontier size,
-    and whether the goal was the next node to expand (then ``front`` is not
-    filled).
+    and whether the goal was reached (then ``front`` is not filled).
     """
     h, w = knowledge.shape
-    tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
     x0, y0, x1, y1 = max(0, rx - r), max(0, ry - r), min(w - 1, rx + r), min(h - 1, ry + r)
-    s = node_of(rx, ry, tw)
-    t = node_of(gx, gy, tw)
+    slot_cap = bins.shape[0] // 3
+    s = node_of(rx - ox, ry - oy, tn)
+    t = -1  # the goal, if it is among the nodes
+    if ox <= gx < ox + ex and oy <= gy < oy + ey:
+        t = node_of(gx - ox, gy - oy, tn)
     stamp[s] = gen
     g[s] = 0.0
     parent[s] = -1
-    n = heap_push(hk, hn, 0, 0.0, s)
+    size = np.zeros(3, dtype=np.int64)
+    bins[0] = s
+    size[0] = 1
+    live = 1
     n_closed = 0
     n_out = 0
-    while n > 0:
-        u = hn[0]
-        if stamp[u] != gen or hk[0] != g[u]:
-            n = heap_pop(hk, hn, n)  # stale: closed already, or improved since
-            continue
-        if u == t:
-            return n_closed, 0, True
-        if n_closed >= cap:
-            break
-        n = heap_pop(hk, hn, n)
-        stamp[u] = -gen
-        closed[n_closed] = u
-        n_closed += 1
-        ux, uy = cell_of(u, tw)
-        gu = g[u]
-        for k in range(n_dirs):
-            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
-                continue
-            nx = ux + DX[k]
-            ny = uy + DY[k]
-            v = node_of(ux + DX[k], uy + DY[k], tw)
-            sv = stamp[v]
-            if sv == -gen:
-                continue
-            ng = gu + (1.0 if k < 4 else SQRT2)
-            if sv != gen or ng < g[v]:
-                inside = x0 <= nx <= x1 and y0 <= ny <= y1
-                if not inside and sv != gen:
-                    front[n_out] = v
-                    n_out += 1
-                stamp[v] = gen
-                g[v] = ng
-                parent[v] = u
-                if inside or v == t:
-                    n = heap_push(hk, hn, n, ng, v)
-    # budget cut: the open nodes still in the heap are frontier too
-    m = heap_open_nodes(hn, n, stamp, gen)
-    for i in range(m):
-        v = hn[i]
-        vx, vy = cell_of(v, tw)
-        if x0 <= vx <= x1 and y0 <= vy <= y1:  # the goal outside is on the list already
-            front[n_out] = v
-            n_out += 1
+    k = 0
+    while live > 0:
+        slot = k % 3
+        base = slot * slot_cap
+        i = 0
+        while i < size[slot]:
+            u = bins[base + i]
+            i += 1
+            if stamp[u] != gen:
+                continue  # stale: closed from a lower bucket already
+            if u == t:
+                return n_closed, 0, True
+            if n_closed >= cap:
+                return n_closed, _left_open(bins, size, slot_cap, stamp, gen, front, n_out,
+                                            tn, ox, oy, x0, y0, x1, y1), False
+            stamp[u] = -gen
+            closed[n_closed] = u
+            n_closed += 1
+            ux, uy = cell_of(u, tn)
+            ux += ox
+            uy += oy
+            gu = g[u]
+            for d in range(n_dirs):
+                if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
+                    continue
+                nx = ux + DX[d]
+                ny = uy + DY[d]
+                v = node_of(nx - ox, ny - oy, tn)
+                sv = stamp[v]
+                if sv == -gen:
+                    continue
+                ng = gu + (1.0 if d < 4 else SQRT2)
+                if sv != gen or ng < g[v]:
+                    inside = x0 <= nx <= x1 and y0 <= ny <= y1
+                    if not inside and sv != gen:
+                        front[n_out] = v
+                        n_out += 1
+                    b = int(ng)
+                    fresh = sv != gen or int(g[v]) != b  # one entry per node and bucket
+                    stamp[v] = gen
+                    g[v] = ng
+                    parent[v] = u
+                    if (inside or v == t) and fresh:
+                        bs = b % 3
+                        bins[bs * slot_cap + size[bs]] = v
+                        size[bs] += 1
+                        live += 1
+        live -= size[slot]
+        size[slot] = 0
+        k += 1
     return n_closed, n_out, False
 
 
 @njit(cache=True)
-def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
-                 g, parent, stamp, ak, an, at, closed, gen):
+def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front, n_heap,
+                 g, parent, stamp, ak, an, closed, gen):
     """Spend what is left of the budget on an A* beyond the DETECTIVE RANGE.
 
-    The window search's frontier is the OPEN list, now ordered by g + h
-    (learned h; equal f to the larger g), and the search goes on, anywhere on
-    the map, until ``cap`` cells are closed in all or the goal is next (as
-    LSS-LRTA*'s lookahead).  Its OPEN nodes are the new frontier, in
-    ``front``.
+    The window search's frontier (``front[:n_front]``) becomes the OPEN list,
+    ordered by g + h (learned h; equal f to the larger g: :data:`TIE_EPS`), and
+    the search goes on, anywhere on the map, until ``cap`` cells are closed in
+    all or the goal is next (as LSS-LRTA*'s lookahead).  With ``n_heap > 0``
+    the heap ``ak``/``an`` of a carried-over search is taken up as it was
+    left instead.  :func:`collect_front` lists the OPEN cells afterwards.
 
-    Returns ``(n_closed, n_front, goal_next)`` as :func:`window_search`.
+    Returns ``(n_closed, n_heap, goal_next)``.
     """
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
     t = node_of(gx, gy, tw)
-    n = 0
-    for i in range(n_front):
-        v = front[i]
-        n = heap_push(ak, an, n, g[v] + _hv(hl, v, tw, gx, gy, diagonal), v, at, -g[v])
+    n = n_heap
+    if n == 0:
+        for i in range(n_front):
+            v = front[i]
+            gv = g[v]
+            n = heap_push(ak, an, n, gv + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * gv, v)
     while n > 0:
         u = an[0]
-        ux, uy = cell_of(u, tw)
-        if stamp[u] != gen or ak[0] != g[u] + _hv(hl, u, tw, gx, gy, diagonal):
-            n = heap_pop(ak, an, n, at)  # stale
+        key = ak[0]
+        gu = g[u]
+        if stamp[u] != gen or key != gu + _hv(hl, u, tw, gx, gy, diagonal) - TIE_EPS * gu:
+            n = heap_pop(ak, an, n)  # stale
             continue
         if u == t:
-            return n_closed, 0, True
+            return n_closed, n, True
         if n_closed >= cap:
             break
-        n = heap_pop(ak, an, n, at)
+        n = heap_pop(ak, an, n)
         stamp[u] = -gen
         closed[n_closed] = u
         n_closed += 1
-        gu = g[u]
-        for k in range(n_dirs):
-            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
+        ux, uy = cell_of(u, tw)
+        for d in range(n_dirs):
+            if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
                 continue
-            v = node_of(ux + DX[k], uy + DY[k], tw)
+            v = node_of(ux + DX[d], uy + DY[d], tw)
             sv = stamp[v]
-            if sv == -gen:
-                continue  # learned h stays consistent: a closed cell is not reopened
-            ng = gu + (1.0 if k < 4 else SQRT2)
+            ng = gu + (1.0 if d < 4 else SQRT2)
+            if sv == -gen and g[v] <= ng + REOPEN_TOL:
+                continue
+            # A closed cell is reopened only when a path around the range reaches
+            # it cheaper than the window search did (the learned h is consistent,
+            # so A* itself never improves a cell it closed): then every closed cell
+            # s keeps g(v) <= g(s) + c(s, v) for its neighbours v, which the
+            # RTAA* update (rtaa_update) needs.
             if sv != gen or ng < g[v]:
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
-                n = heap_push(ak, an, n, ng + _hv(hl, v, tw, gx, gy, diagonal), v, at, -ng)
-    m = heap_open_nodes(an, n, stamp, gen)
+                n = heap_push(ak, an, n, ng + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * ng, v)
+    return n_closed, n, False
+
+
+@njit(cache=True)
+def collect_front(an, n, stamp, gen, front):
+    """List the distinct OPEN nodes among the heap's ``n`` entries in ``front``
+    (the heap is left as it is); returns how many."""
+    m = 0
+    for i in range(n):
+        v = an[i]
+        if stamp[v] != gen:
+            continue
+        stamp[v] = gen + 1  # listed: skip its other entries
+        front[m] = v
+        m += 1
     for i in range(m):
-        front[i] = an[i]
-    return n_closed, m, False
+        stamp[front[i]] = gen
+    return m
 
 
 @njit(cache=True)
 def learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
-          hsave, dk, dn):
-    """LSS-LRTA*'s Dijkstra update of h over the window's closed cells.
+          hsave, hf, bins):
+    """LSS-LRTA*'s Dijkstra update of h over the search's closed cells.
 
     Every closed cell's h becomes the least cost of a path through closed
     cells to a frontier cell f plus h(f), and never less than it was
     (``max``: exact under rounding).  Moves are symmetric, so the search runs
-    backwards from the frontier over the same move rule.
+    backwards from the frontier over the same move rule.  A multi-source
+    Dijkstra on three rotating cost buckets (as :func:`window_search`): the
+    frontier cells, sorted by h, join the OPEN list when its lowest bucket
+    reaches their key.  ``bins`` holds ``3 * (n_closed + n_front)`` nodes.
     """
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
-    n = 0
+    if n_front == 0 or n_closed == 0:
+        return
     for i in range(n_front):
-        v = front[i]
-        n = heap_push(dk, dn, n, _hv(hl, v, tw, gx, gy, diagonal), v)
+        hf[i] = _hv(hl, front[i], tw, gx, gy, diagonal)
+    order = np.argsort(hf[:n_front])
     for i in range(n_closed):
         u = closed[i]
-        hsave[i] = _hv(hl, u, tw, gx, gy, diagonal)
+        hsave[i] = _hv(hl, u, tw, gx, gy, diagonal)  # INF: u is listed twice (reopened)
         hl[u] = INF
+    slot_cap = bins.shape[0] // 3
+    size = np.zeros(3, dtype=np.int64)
+    k = int(hf[order[0]])
+    src = 0
+    live = 0
     left = n_closed
-    while left > 0 and n > 0:
-        u = dn[0]
-        key = dk[0]
-        n = heap_pop(dk, dn, n)
-        ux, uy = cell_of(u, tw)
-        hu = _hv(hl, u, tw, gx, gy, diagonal)
-        if key != hu:
-            continue  # stale
-        if stamp[u] == -gen:
-            stamp[u] = 0  # out of CLOSED: its h is final
-            left -= 1
-        for k in range(n_dirs):
-            if not can_step(knowledge, ux, uy, DX[k], DY[k], True):
-                continue
-            v = node_of(ux + DX[k], uy + DY[k], tw)
-            if stamp[v] != -gen:
-                continue
-            nh = hu + (1.0 if k < 4 else SQRT2)
-            if nh < hl[v]:
-                hl[v] = nh
-                n = heap_push(dk, dn, n, nh, v)
+    while left > 0 and (live > 0 or src < n_front):
+        if live == 0:
+            k = int(hf[order[src]])  # skip empty buckets up to the next source
+        while src < n_front and int(hf[order[src]]) == k:
+            bs = k % 3
+            bins[bs * slot_cap + size[bs]] = front[order[src]]
+            size[bs] += 1
+            live += 1
+            src += 1
+        slot = k % 3
+        base = slot * slot_cap
+        i = 0
+        while i < size[slot]:
+            u = bins[base + i]
+            i += 1
+            su = stamp[u]
+            if su == gen:
+                stamp[u] = gen + 1  # a source: relax it once (it may sit in a bucket twice)
+                hu = _hv(hl, u, tw, gx, gy, diagonal)
+            elif su == -gen:
+                stamp[u] = 0  # out of CLOSED: its h is final
+                left -= 1
+                hu = hl[u]
+            else:
+                continue  # done already: a stale entry, or a source relaxed before
+            ux, uy = cell_of(u, tw)
+            for d in range(n_dirs):
+                if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
+                    continue
+                v = node_of(ux + DX[d], uy + DY[d], tw)
+                if stamp[v] != -gen:
+                    continue
+                nh = hu + (1.0 if d < 4 else SQRT2)
+                if nh < hl[v]:
+                    b = int(nh)
+                    fresh = hl[v] == INF or int(hl[v]) != b
+                    hl[v] = nh
+                    if fresh:
+                        bs = b % 3
+                        bins[bs * slot_cap + size[bs]] = v
+                        size[bs] += 1
+                        live += 1
+        live -= size[slot]
+        size[slot] = 0
+        k += 1
+    for i in range(n_front):
+        if stamp[front[i]] == gen + 1:
+            stamp[front[i]] = gen
     for i in range(n_closed):
         u = closed[i]
-        hl[u] = max(hl[u], hsave[i])
+        if hsave[i] < INF:
+            hl[u] = max(hl[u], hsave[i])
+
+
+@njit(cache=True)
+def rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, f_best):
+    """RTAA*'s update (Koenig and Likhachev 2006): ``h(s) := f* - g(s)`` for
+    every closed cell s, where f* is the least g + h on the frontier; never
+    lowered (``max``).
+
+    Admissible: a shortest path from s to the goal leaves the closed cells at
+    a frontier cell f with ``g(f) <= g(s) + dist(s, f)`` (every closed cell's
+    neighbours have ``g <= g(s) + step``: :func:`astar_extend` reopens a cell
+    that breaks it), so ``dist(s, goal) >= g(f) - g(s) + h(f) >= f* - g(s)``.
+    One pass over the closed cells, no search: far cheaper than
+    :func:`learn`, so the budget goes to a deeper lookahead instead.
+    """
+    for i in range(n_closed):
+        u = closed[i]
+        nh = f_best - g[u]
+        if nh > _hv(hl, u, tw, gx, gy, diagonal):
+            hl[u] = nh
 
 
 @njit(cache=True)
@@ -373,28 +521,109 @@ def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
 
 
 @njit(cache=True)
-def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, memory,
-               g, parent, stamp, hk, hn, closed, front, genbox, hsave, dk, dn, at, out):
-    """One D++M window cycle for a robot at (rx, ry).
+def first_cycle(knowledge, old, rx, ry, gx, gy, r, diagonal, cap, sg, sparent, sstamp,
+                wbins, closed, front, out):
+    """The first cycle: D++'s window search alone, on window-sized scratch arrays.
 
-    Writes ``out = [move_x, move_y, waypoint_x, waypoint_y, cells_closed]``
-    and returns ``MOVE``, ``GOAL`` (the goal is the WAYPOINT: the path to it
-    is in ``parent``) or ``UNREACHABLE`` (the window search closed the robot's
-    whole component).
+    Nothing is learned yet, so h is the octile distance and the map-sized
+    arrays are not touched but for the robot's OLD mark: the first move costs
+    a window search and a few fresh pages whatever the map's size.  The
+    scratch holds the window and the ring of cells around it, from
+    ``(out[8], out[9])``, ``out[10]`` tiles a row.  Writes ``out`` as
+    :func:`dppm_cycle` and returns ``MOVE``, ``GOAL`` or ``UNREACHABLE``.
+    """
+    h, w = knowledge.shape
+    tw = (w + TILE_MASK) >> TILE_BITS
+    ox, oy = max(0, rx - r - 1), max(0, ry - r - 1)
+    ex, ey = min(w, rx + r + 2) - ox, min(h, ry + r + 2) - oy
+    tn = (ex + TILE_MASK) >> TILE_BITS
+    sstamp[:] = 0
+    old[node_of(rx, ry, tw)] = 1  # the robot's cell is visited: OLD
+    n_closed, n_front, goal_next = window_search(
+        knowledge, rx, ry, gx, gy, r, diagonal, cap, sg, sparent, sstamp, wbins, closed, front, 1,
+        ox, oy, tn, ex, ey)
+    out[4] = n_closed
+    out[5] = 0
+    out[8], out[9], out[10] = ox, oy, tn
+    if goal_next:
+        wp = node_of(gx - ox, gy - oy, tn)
+        code = GOAL
+    else:
+        if n_front == 0:
+            return UNREACHABLE
+        wp = -1
+        best_f = INF
+        best_old = np.int64(2)
+        best_g = -1.0
+        for i in range(n_front):
+            v = front[i]
+            vx, vy = cell_of(v, tn)
+            f = sg[v] + octile(vx + ox, vy + oy, gx, gy, diagonal)
+            o = np.int64(old[node_of(vx + ox, vy + oy, tw)])
+            if (f < best_f or (f == best_f and (o < best_old or (o == best_old and sg[v] > best_g)))):
+                wp, best_f, best_old, best_g = v, f, o, sg[v]
+        code = MOVE
+    step_node = wp
+    while sparent[step_node] >= 0 and sparent[sparent[step_node]] >= 0:
+        step_node = sparent[step_node]
+    x, y = cell_of(step_node, tn)
+    out[0], out[1] = x + ox, y + oy
+    x, y = cell_of(wp, tn)
+    out[2], out[3] = x + ox, y + oy
+    return code
+
+
+@njit(cache=True)
+def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, deep_cap, extend, memory,
+               rise, g, parent, stamp, wbins, closed, front, genbox, hsave, hf, ak, an, lbins, out):
+    """One D++M search cycle for a robot at (rx, ry).
+
+    A new search (``out[5] == 0``) closes at most ``cap`` cells.  If its best
+    frontier cell's f exceeds the robot's h by more than ``rise`` (the robot
+    is in a heuristic depression), it is carried over instead of acted on:
+    the next cycles go on with it (same generation, closed cells and
+    frontier; the caller checks that the robot and its knowledge are as they
+    were), ``cap`` more cells each, until it reaches the goal or has closed
+    ``deep_cap`` cells.
+
+    Writes ``out = [move_x, move_y, waypoint_x, waypoint_y, cells_closed,
+    carried, n_closed_total, n_front]`` (``cells_closed``: this cycle's
+    expansions) and returns ``MOVE``, ``GOAL`` (the goal is the WAYPOINT: the
+    path to it is in ``parent``), ``UNREACHABLE`` (the search closed the
+    robot's whole component) or ``CARRY`` (the search goes on next cycle).
     """
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
     s = node_of(rx, ry, tw)
-    old[s] = 1  # the robot's cell is visited: OLD
-    genbox[0] += 1
-    gen = genbox[0]
-    n_closed, n_front, goal_next = window_search(
-        knowledge, hl, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, hk, hn, closed, front, gen)
-    if not goal_next and extend and n_front > 0 and n_closed < cap:
-        n_closed, n_front, goal_next = astar_extend(
-            knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
-            g, parent, stamp, dk, dn, at, closed, gen)
-    out[4] = n_closed
+    carried = out[5] != 0
+    out[5] = 0
+    if not carried:
+        old[s] = 1  # the robot's cell is visited: OLD
+        genbox[0] += 1
+        gen = genbox[0]
+        n_closed, n_front, goal_next = window_search(
+            knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp, wbins, closed, front, gen,
+            0, 0, tw, w, knowledge.shape[0])
+        n_heap = 0
+        if not goal_next and extend and n_front > 0 and n_closed < cap:
+            n_closed, n_heap, goal_next = astar_extend(
+                knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front, 0,
+                g, parent, stamp, ak, an, closed, gen)
+            n_front = collect_front(an, n_heap, stamp, gen, front)
+        out[4] = n_closed
+    else:
+        gen = genbox[0]
+        before = out[6]
+        n_closed, n_heap, goal_next = astar_extend(
+            knowledge, hl, gx, gy, diagonal, min(before + cap, deep_cap), before, front, 0,
+            out[7], g, parent, stamp, ak, an, closed, gen)
+        out[4] = n_closed - before
+        if not goal_next and n_heap > 0 and n_closed < deep_cap:
+            out[5] = 1  # the depression is why it was carried: on to deep_cap
+            out[6] = n_closed
+            out[7] = n_heap
+            return CARRY
+        n_front = collect_front(an, n_heap, stamp, gen, front)
     if goal_next:
         wp = node_of(gx, gy, tw)
         code = GOAL
@@ -412,9 +641,16 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, mem
             o = np.int64(old[v])
             if (f < best_f or (f == best_f and (o < best_old or (o == best_old and g[v] > best_g)))):
                 wp, best_f, best_old, best_g = v, f, o, g[v]
-        if memory:
+        if n_heap > 0 and n_closed < deep_cap and best_f > _hv(hl, s, tw, gx, gy, diagonal) + rise:
+            out[5] = 1
+            out[6] = n_closed
+            out[7] = n_heap
+            return CARRY
+        if memory == UPDATE_RTAA:
+            rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, best_f)
+        elif memory == UPDATE_LSS:
             learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
-                  hsave, dk, dn)
+                  hsave, hf, lbins)
         code = MOVE
     step_node = wp
     while parent[step_node] >= 0 and parent[parent[step_node]] >= 0:
@@ -422,6 +658,37 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, extend, mem
     out[0], out[1] = cell_of(step_node, tw)
     out[2], out[3] = cell_of(wp, tw)
     return code
+
+
+_warm = False  # whether this process has run warm_kernels
+
+
+def warm_kernels() -> None:
+    """Compile (or load from numba's cache) every kernel D++M calls, once a process.
+
+    The planner calls it when it is made, so that no first call of a kernel
+    that only later cycles use (the search beyond the first, the flood, the
+    path tracing) lands in a timed cycle.
+    """
+    global _warm
+    if _warm:
+        return
+    _warm = True
+    from ..world.grid import BLOCKED, UNKNOWN
+
+    knowledge = np.full((5, 6), UNKNOWN, dtype=np.uint8)
+    knowledge[0:4, 2] = BLOCKED
+    for update in UPDATES:
+        p = DPlusPlusM(1, budget=16, update=update)
+        p.reset(6, 5, (0, 0), (5, 0))
+        for robot in ((0, 0), (1, 1)):  # the first cycle, then a search beyond the range
+            p.decide(knowledge, robot)
+    fmark = lazy_zeros(30, np.int32)
+    fq = lazy_zeros(30, np.int32)
+    fs = np.zeros(4, dtype=np.int64)
+    flood_start(fmark, fq, fs, 0, 0, 6)
+    flood_step(knowledge, fmark, fq, fs, 5, 0, True, 4)
+    trace_nodes(p._parent, p._node((0, 0)), p._tw, 0, 0)
 
 
 class DPlusPlusM(PlannerBase):
@@ -446,6 +713,19 @@ class DPlusPlusM(PlannerBase):
         Learn h (default).  Off, h stays the octile distance: for measuring
         what the memory contributes only - the planner is then not complete
         (it can circle in a dead end until the step limit).
+    carry : int
+        Most cycles one search may run (>= 1; 1: never carried over).  A
+        search that finds the robot in a heuristic depression (its best
+        frontier f above the robot's h by more than ``rise``) is carried
+        over: the robot waits while it goes on, the search's share of the
+        budget a cycle, until it reaches the goal or has closed ``carry``
+        times a cycle's cells.
+    rise : float, optional
+        The rise of h that carries a search over; default half the range R.
+    update : {"rtaa", "lss"}
+        How h is learned: RTAA*'s ``h(s) = f* - g(s)`` over the closed cells
+        (default: one pass, :func:`rtaa_update`) or LSS-LRTA*'s Dijkstra from
+        the frontier (tighter, a second search per cycle: :func:`learn`).
 
     """
 
@@ -453,6 +733,7 @@ class DPlusPlusM(PlannerBase):
 
     def __init__(self, range: int = 10, *, budget: int = DEFAULT_BUDGET, connectivity: int = 8,
                  extend: bool = True, follow: bool = True, memory: bool = True,
+                 carry: int = DEFAULT_CARRY, rise: float | None = None, update: str = "rtaa",
                  detective_range: int | None = None):
         if detective_range is not None:
             range = detective_range
@@ -462,17 +743,49 @@ class DPlusPlusM(PlannerBase):
             raise InputError(f"budget must be an integer >= 8, got {budget!r}")
         if connectivity not in (4, 8):
             raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
+        if int(carry) != carry or carry < 1:
+            raise InputError(f"carry must be an integer >= 1, got {carry!r}")
+        if rise is not None and not rise >= 0:
+            raise InputError(f"rise must be >= 0, got {rise!r}")
+        if update not in UPDATES:
+            raise InputError(f"update must be one of {sorted(UPDATES)}, got {update!r}")
         self.detective_range = int(range)
         self.budget = int(budget)
         self.connectivity = int(connectivity)
         self.extend = bool(extend)
         self.follow = bool(follow)
         self.memory = bool(memory)
+        self.update = update
+        self.carry = int(carry)
+        self.rise = float(self.detective_range / 2 if rise is None else rise)
+        self._update = UPDATES[update] if self.memory else UPDATE_NONE
         self.goal: Cell = (0, 0)
         self._shape = (1, 1)
         self._tw = self._th = 1
+        warm_kernels()
         self._hl = np.zeros(TILE * TILE, dtype=np.float64)
         self._old = np.zeros(TILE * TILE, dtype=np.uint8)
+        # The work arrays depend on the budget and the range only, not on the
+        # map: made once here, so that reset (and the first move) does not pay for them.
+        cap = self.budget - self.reserve
+        self._cap = cap
+        side = 2 * self.detective_range + 1
+        deep = cap * self.carry  # a carried-over search's cells
+        self._deep_cap = deep
+        n_front = 8 * deep + 16  # a search's frontier: at most 8 cells per expansion
+        self._wbins = np.empty(3 * (side * side + 1), dtype=np.int32)  # the range, and the goal
+        self._closed = np.empty(deep, dtype=np.int32)
+        self._front = np.empty(n_front, dtype=np.int32)
+        self._hsave = np.empty(deep, dtype=np.float64)
+        self._hf = np.empty(n_front, dtype=np.float64)
+        self._ak = np.empty(n_front + 8 * deep, dtype=np.float64)
+        self._an = np.empty(n_front + 8 * deep, dtype=np.int32)
+        self._lbins = np.empty(3 * (deep + n_front), dtype=np.int32)
+        # the first cycle's scratch: the range and the ring around it, tiled as node_of
+        tiles = (side + 2 + TILE_MASK) >> TILE_BITS
+        self._sg = np.zeros(tiles * tiles * TILE * TILE, dtype=np.float64)
+        self._sparent = np.zeros(tiles * tiles * TILE * TILE, dtype=np.int32)
+        self._sstamp = np.zeros(tiles * tiles * TILE * TILE, dtype=np.int32)
 
     @property
     def reserve(self) -> int:
@@ -485,28 +798,21 @@ class DPlusPlusM(PlannerBase):
         self._tw = (width + TILE_MASK) >> TILE_BITS
         self._th = (height + TILE_MASK) >> TILE_BITS
         n = self._th * self._tw * TILE * TILE  # nodes: whole tiles (node_of)
-        # lazy_zeros: a 4096 x 4096 map costs nothing until the searches touch it.
-        self._hl = lazy_zeros(n, np.float64)
-        self._old = lazy_zeros(n, np.uint8)
-        self._g = lazy_zeros(n, np.float64)
-        self._parent = lazy_zeros(n, np.int32)
-        self._stamp = lazy_zeros(n, np.int32)
-        cap = self.budget - self.reserve
-        self._cap = cap
-        self._hk = np.empty(8 * cap + 16, dtype=np.float64)
-        self._hn = np.empty(8 * cap + 16, dtype=np.int32)
-        self._closed = np.empty(cap, dtype=np.int32)
-        self._front = np.empty(8 * cap + 16, dtype=np.int32)
-        self._hsave = np.empty(cap, dtype=np.float64)
-        self._dk = np.empty(16 * cap + 32, dtype=np.float64)
-        self._dn = np.empty(16 * cap + 32, dtype=np.int32)
-        self._at = np.empty(16 * cap + 32, dtype=np.float64)  # astar_extend's ties
-        self._genbox = np.zeros(1, dtype=np.int64)
-        self._out = np.zeros(5, dtype=np.int64)
-        self._fmark = lazy_zeros(width * height, np.int32)  # the flood: row-major
-        self._fq = lazy_zeros(width * height, np.int32)
-        self._fs = np.zeros(4, dtype=np.int64)
+        # One lazily zeroed map for the per-node arrays: a 4096 x 4096 map costs
+        # nothing until the searches touch it, and one mmap call, not five.
+        nodes = lazy_zeros(n * 25, np.uint8)  # 8 + 8 + 4 + 4 + 1 bytes a node
+        self._hl = nodes[:8 * n].view(np.float64)
+        self._g = nodes[8 * n:16 * n].view(np.float64)
+        self._parent = nodes[16 * n:20 * n].view(np.int32)
+        self._stamp = nodes[20 * n:24 * n].view(np.int32)
+        self._old = nodes[24 * n:]
         self._r = min(self.detective_range, max(width, height))
+        self._carry_from: Cell | None = None  # where the robot waits for a carried search
+        self._no_carry_until = 0
+        self._genbox = np.zeros(1, dtype=np.int64)
+        self._out = np.zeros(11, dtype=np.int64)
+        self._fmark = self._fq = None  # the flood's arrays (row-major), made when it starts
+        self._fs = np.zeros(4, dtype=np.int64)
         diag = self.connectivity == 8
         # The flood starts once the run has taken this many cycles (doubled each
         # time a flood reaches the goal through cells not known yet).
@@ -524,9 +830,15 @@ class DPlusPlusM(PlannerBase):
         diag = self.connectivity == 8
         # the flood fill carried over between cycles (see the module docstring)
         if self._fs[0] == 0 and self._cycles >= self._trigger:
+            if self._fmark is None:
+                h = knowledge.shape[0]
+                self._fmark = lazy_zeros(w * h, np.int32)
+                self._fq = lazy_zeros(w * h, np.int32)
             flood_start(self._fmark, self._fq, self._fs, robot[0], robot[1], w)
-        flooded, result = flood_step(knowledge, self._fmark, self._fq, self._fs,
-                                     self.goal[0], self.goal[1], diag, self.reserve)
+        flooded = result = 0
+        if self._fs[0]:
+            flooded, result = flood_step(knowledge, self._fmark, self._fq, self._fs,
+                                         self.goal[0], self.goal[1], diag, self.reserve)
         if result == 2:
             return Decision(move=None, status=Status.UNREACHABLE, closed=int(flooded))
         if result == 1:
@@ -540,20 +852,55 @@ class DPlusPlusM(PlannerBase):
             return Decision(move=move, closed=int(flooded), waypoint=self._target)
         self._path.clear()
         out = self._out
+        robot = (int(robot[0]), int(robot[1]))
+        if out[5] and (robot != self._carry_from or (changed is not None and len(changed))):
+            # The carried search is stale: the robot was moved, or its knowledge
+            # changed (a moving object).  Drop it, and search afresh without
+            # carrying for a while, so that a busy view cannot keep the robot waiting.
+            out[5] = 0
+            self._no_carry_until = self._cycles + 2 * self._r
+        if self._cycles == 1:  # a first move that costs a window search, as D++'s
+            return self._first(knowledge, robot, int(flooded))
+        may_carry = self.extend and self._cycles >= self._no_carry_until
         code = dppm_cycle(knowledge, self._hl, self._old, robot[0], robot[1],
-                          self.goal[0], self.goal[1], self._r, diag, self._cap, self.extend, self.memory,
-                          self._g, self._parent, self._stamp, self._hk, self._hn, self._closed,
-                          self._front, self._genbox, self._hsave, self._dk, self._dn, self._at, out)
-        move_x, move_y, wp_x, wp_y, n_closed = out.tolist()
+                          self.goal[0], self.goal[1], self._r, diag, self._cap, self._deep_cap,
+                          self.extend, self._update,
+                          self.rise if may_carry else INF,
+                          self._g, self._parent, self._stamp, self._wbins, self._closed,
+                          self._front, self._genbox, self._hsave, self._hf, self._ak, self._an,
+                          self._lbins, out)
+        if code == CARRY:
+            self._carry_from = robot
+            return Decision(move=None, status=Status.WAIT, closed=int(out[4]) + int(flooded),
+                            range_used=self._r)
+        move_x, move_y, wp_x, wp_y, n_closed = out[:5].tolist()
         work = n_closed + int(flooded)
         if code == UNREACHABLE:
             return Decision(move=None, status=Status.UNREACHABLE, closed=work)
         if code == GOAL:
             # Keep to the path to the goal while it stays clear, as D++ does.
-            self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw))
+            self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw, 0, 0))
         elif self.follow:
             self._target = (wp_x, wp_y)
-            self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw))
+            self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw, 0, 0))
+        return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
+                        waypoint=(wp_x, wp_y))
+
+    def _first(self, knowledge: np.ndarray, robot: Cell, flooded: int) -> Decision:
+        """The first cycle (:func:`first_cycle`): its WAYPOINT saw the window only, so
+        its path is not kept, but a path to the goal is."""
+        out = self._out
+        code = first_cycle(knowledge, self._old, robot[0], robot[1], self.goal[0], self.goal[1],
+                           self._r, self.connectivity == 8, self._cap, self._sg, self._sparent,
+                           self._sstamp, self._wbins, self._closed, self._front, out)
+        move_x, move_y, wp_x, wp_y, n_closed = out[:5].tolist()
+        work = n_closed + flooded
+        if code == UNREACHABLE:
+            return Decision(move=None, status=Status.UNREACHABLE, closed=work)
+        if code == GOAL:
+            ox, oy, tn = out[8:11].tolist()
+            goal = int(node_of(self.goal[0] - ox, self.goal[1] - oy, tn))
+            self._goal_path.start(trace_nodes(self._sparent, goal, tn, ox, oy))
         return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
                         waypoint=(wp_x, wp_y))
 
