@@ -17,8 +17,8 @@ from dplusplus.planners.dpp import DPlusPlus
 from dplusplus.planners.dppm import DPlusPlusM
 from dplusplus.planners.registry import make_planner
 from dplusplus.robot.motion import DiffDrive
-from dplusplus.world.moves import DX, DY, SQRT2, can_step
 from dplusplus.simulation.scenarios import get_scenario
+from dplusplus.world.moves import DX, DY, SQRT2, can_step
 
 
 class Recorder:

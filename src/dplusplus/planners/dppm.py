@@ -79,7 +79,7 @@ from .base import Cell, Decision, PlannerBase, Status, check_decide_call
 from .codes import MOVE, UNREACHABLE
 from .dpp import TILE, TILE_BITS, TILE_MASK
 from .follow import PathFollower
-from .kernel import heap_open_nodes, heap_pop, heap_push
+from .kernel import heap_pop, heap_push
 
 INF = math.inf
 
