@@ -125,6 +125,29 @@ NO_READING = math.nan
 
 
 @njit(cache=True)
+def _sharp(d_true, lo, hi, noise, dropped):
+    """One beam's reading of an obstacle ``d_true`` away (``inf``: none in its way).
+
+    The window, fold-back, noise and clipping rule of the module docstring,
+    in whatever unit the arguments share.
+    """
+    if dropped:
+        return math.nan
+    if math.isinf(d_true):
+        return math.inf
+    if d_true < lo or d_true > hi:
+        return math.nan  # fold-back below the minimum range: ambiguous
+    return min(min(max(d_true + noise, lo), hi), d_true)
+
+
+@njit(cache=True)
+def _sharp_kernel(d_true, min_c, max_c, noise_c, dropped, readings):
+    """:func:`_sharp` for every beam, true ranges ``d_true`` given (in cells)."""
+    for b in range(d_true.shape[0]):
+        readings[b] = _sharp(d_true[b], min_c[b], max_c[b], noise_c[b], dropped[b])
+
+
+@njit(cache=True)
 def _measure_kernel(state, x, y, heading_rad, angles, min_c, max_c, noise_c, dropped,
                     ray_x, ray_y, ray_t, readings):
     """What every beam reads from (x, y) on the true map, in cells.
@@ -142,14 +165,8 @@ def _measure_kernel(state, x, y, heading_rad, angles, min_c, max_c, noise_c, dro
         a = heading_rad + angles[b]
         # Map y grows down, so counter-clockwise (up the map) is -y.
         m, n_hit = cast_ray(state, x, y, math.cos(a), -math.sin(a), max_c[b], ray_x, ray_y, ray_t)
-        if n_hit == 0:
-            readings[b] = math.inf
-            continue
-        d_true = ray_t[m - n_hit]
-        if d_true < min_c[b] or d_true > max_c[b]:
-            readings[b] = math.nan  # fold-back below the minimum range: ambiguous
-            continue
-        readings[b] = min(min(max(d_true + noise_c[b], min_c[b]), max_c[b]), d_true)
+        d_true = math.inf if n_hit == 0 else ray_t[m - n_hit]
+        readings[b] = _sharp(d_true, min_c[b], max_c[b], noise_c[b], False)
 
 
 @njit(cache=True)
@@ -352,14 +369,50 @@ class IRSensor:
         check_position(world.state, world.state, x, y)
         if not math.isfinite(heading_deg):
             raise ValueError(f"heading must be finite, got {heading_deg!r}")
+        noise, dropped = self._draw()
+        _measure_kernel(world.state, x, y, math.radians(float(heading_deg)), self._angles,
+                        self._min_c, self._max_c, noise, dropped, self._ray_x, self._ray_y,
+                        self._ray_t, self._readings)
+        return self._readings_cm()
+
+    def read(self, true_cm: Sequence[float]) -> list[float]:
+        """What each beam reads when its ray meets an obstacle ``true_cm`` away.
+
+        The same sensor model as :meth:`measure` (window, fold-back, noise,
+        dropout, the same random draws), for ranges found by another
+        geometry, e.g. a physics engine's ray casts.
+
+        Parameters
+        ----------
+        true_cm : sequence of float
+            One true range per beam, cm from the robot's centre; ``inf``
+            when nothing lies within the beam's maximum range.
+
+        Returns
+        -------
+        list of float
+            As :meth:`measure` returns them.  Sets :attr:`last_readings`.
+        """
+        if len(true_cm) != len(self.beams):
+            raise ValueError(f"{len(self.beams)} ranges expected, got {len(true_cm)}")
+        d = np.array(true_cm, dtype=np.float64) / self.cell_cm
+        if np.isnan(d).any() or (d < 0).any():
+            raise ValueError(f"true ranges must be >= 0 or inf, got {list(true_cm)}")
+        noise, dropped = self._draw()
+        _sharp_kernel(d, self._min_c, self._max_c, noise, dropped, self._readings)
+        return self._readings_cm()
+
+    def _draw(self) -> tuple[np.ndarray, np.ndarray]:
+        """This observation's noise (cells) and dropouts, one per beam."""
         k = len(self.beams)
         # Draw only what is used, so a noiseless sensor consumes no randomness.
         noise = (self.rng.normal(0.0, self.noise_cm / self.cell_cm, k)
                  if self.noise_cm > 0 else self._no_noise)
         dropped = self.rng.random(k) < self.dropout if self.dropout > 0 else self._no_drop
-        _measure_kernel(world.state, x, y, math.radians(float(heading_deg)), self._angles,
-                        self._min_c, self._max_c, noise, dropped, self._ray_x, self._ray_y,
-                        self._ray_t, self._readings)
+        return noise, dropped
+
+    def _readings_cm(self) -> list[float]:
+        """The kernel's readings (cells) in cm; sets :attr:`last_readings`."""
         out = [d if not math.isfinite(d) else self._to_cm(d, b)
                for b, d in zip(self.beams, self._readings.tolist())]
         self.last_readings = [(b.name, d if math.isfinite(d) else None)
