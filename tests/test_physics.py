@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
 
+# MuJoCo picks its OpenGL back end when first imported: offscreen EGL, unless chosen.
+os.environ.setdefault("MUJOCO_GL", "egl")
 pytest.importorskip("mujoco", reason="the physics extra (mujoco) is not installed")
 
 from dplusplus.link.messages import Heading, Op

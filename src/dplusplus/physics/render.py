@@ -52,8 +52,9 @@ def _renderer(body: PhysicsBody, width: int, height: int) -> Any:
         return mujoco.Renderer(body.model, height=height, width=width)
     except (RuntimeError, ImportError, OSError, AttributeError, mujoco.FatalError) as exc:
         # no OpenGL context: name what is missing
-        raise InputError(f"offscreen rendering failed ({type(exc).__name__}: {exc}); it needs EGL "
-                         f"(apt install libegl1 libegl-mesa0 libgl1-mesa-dri) or MUJOCO_GL=osmesa") from None
+        raise InputError(f"offscreen rendering failed ({type(exc).__name__}: {exc}); it needs "
+                         f"MUJOCO_GL=egl set before MuJoCo is first imported, and EGL (apt install "
+                         f"libegl1 libegl-mesa0 libgl1-mesa-dri)") from None
 
 
 def render(body: PhysicsBody, view: str = "angle", width: int = 640, height: int = 480) -> np.ndarray:

@@ -1,0 +1,111 @@
+"""The robot's firmware drives the MuJoCo body through the shipped Fig. 20 maze (needs ``physics``)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+from collections import deque
+
+import pytest
+
+# MuJoCo picks its OpenGL back end when first imported: offscreen EGL, unless chosen.
+os.environ.setdefault("MUJOCO_GL", "egl")
+pytest.importorskip("mujoco", reason="the physics extra (mujoco) is not installed")
+
+from dplusplus.link import AckStatus, Cmd, FakeClock, Heading, HostLink, Op, RobotState
+from dplusplus.physics import PhysicsBody
+from dplusplus.robot.firmware import Firmware
+from dplusplus.robot.motion import DiffDrive
+from dplusplus.world.grid import Grid
+from dplusplus.world.io import data_path, load_map
+from dplusplus.world.moves import DX, DY, can_step
+
+START, GOAL = (0, 0), (6, 5)
+
+
+def shortest_actions(grid: Grid, start: tuple[int, int], goal: tuple[int, int],
+                     heading: str) -> list[str]:
+    """Breadth-first 4-connected shortest path, as diffdrive actions."""
+    prev: dict[tuple[int, int], tuple[int, int] | None] = {start: None}
+    todo = deque([start])
+    while todo:
+        c = todo.popleft()
+        for k in range(8):
+            if DX[k] and DY[k]:
+                continue
+            n = (c[0] + DX[k], c[1] + DY[k])
+            if n not in prev and can_step(grid.state, c[0], c[1], DX[k], DY[k], 4):
+                prev[n] = c
+                todo.append(n)
+    path = [goal]
+    while prev[path[-1]] is not None:
+        path.append(prev[path[-1]])
+    path.reverse()
+    robot, actions = DiffDrive(heading=heading), []
+    for here, there in itertools.pairwise(path):
+        for a in robot.actions_to(here, there):
+            robot.apply(a, here, there)
+            actions.append(a)
+    return actions
+
+
+class Bench:
+    """A host link and the firmware over a physics body, on a fake clock."""
+
+    def __init__(self, body: PhysicsBody, x: int, y: int, heading: Heading) -> None:
+        self.clock = FakeClock()
+        self.body = body
+        self.fw = Firmware(body, x, y, heading)
+        self.host = HostLink(9600, keepalive=0.2)
+        self.host.hello(0.0)
+        self.pump(lambda: self.host.ready)
+
+    def pump(self, done, limit: float = 30.0, dt: float = 0.01) -> None:
+        end = self.clock() + limit
+        while not done():
+            now = self.clock()
+            data = self.host.data_to_send()
+            if data:
+                self.fw.receive(data, now)
+            self.fw.poll(now)
+            data = self.fw.data_to_send()
+            if data:
+                self.host.receive(data, now)
+            self.host.poll(now)
+            assert now < end, "nothing settled"
+            self.clock.advance(dt)
+
+    def command(self, op: Op) -> AckStatus:
+        seq = self.host.send_command(Cmd(op, 1), self.clock())
+        self.pump(lambda: self.host.pending is None)
+        assert self.host.log[-1][0] == seq
+        self.pump(lambda: self.fw.state == RobotState.IDLE)
+        return self.host.log[-1][2]
+
+
+def test_the_firmware_drives_the_maze_on_the_physics_body_without_a_collision():
+    grid = load_map(data_path("fig20_maze.txt"))
+    actions = shortest_actions(grid, START, GOAL, "E")
+    assert actions.count("forward") == 11
+    body = PhysicsBody(grid, *START, Heading.E)
+    bench = Bench(body, *START, Heading.E)
+    ops = {"forward": Op.FORWARD, "left": Op.LEFT, "right": Op.RIGHT}
+    for a in actions:
+        assert bench.command(ops[a]) == AckStatus.OK, a
+        assert body.outcome == "ok"
+    assert (body.x, body.y) == GOAL == (bench.fw.x, bench.fw.y)
+    assert body.collisions == 0 and body.contacts == {"robot": 0, "object": 0}
+    assert body.pose_error()[0] < 0.03 and body.cell_offset()[0] < 0.03
+    # The firmware reported what the body measured: gyro yaw agrees with the body's heading.
+    yaw = body.yaw_cdeg() / 100.0
+    assert abs(math.remainder(yaw - body.true_pose()[2], 360.0)) < 2.0
+    assert body.sim_time > 10.0                         # the motions took physical time
+
+
+def test_the_firmware_refuses_to_drive_into_a_wall():
+    grid = load_map(data_path("fig20_maze.txt"))
+    body = PhysicsBody(grid, 2, 0, Heading.E)            # (3, 0) is a wall
+    bench = Bench(body, 2, 0, Heading.E)
+    assert bench.command(Op.FORWARD) == AckStatus.REFUSED
+    assert (body.x, body.y) == (2, 0) and body.motions == 0 and body.collisions == 0
