@@ -170,7 +170,7 @@ def test_contacts_are_counted_once_per_touch_and_by_cause():
     assert b.touch_s > 0.05
     # Driving into a wall is robot-caused.
     w = PhysicsBody(grid_of(["...#"]), 2, 0, Heading.E, lockstep=True)
-    w._bump = lambda v, to_go: False                # blind the bump check: it must hit
+    w._bump = lambda reading, v, to_go: False                # blind the bump check: it must hit
     w.start(Op.FORWARD, 0.0)
     t = 0.0
     while not w.done(t):

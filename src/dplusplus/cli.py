@@ -307,7 +307,7 @@ def cmd_robot_sim(a) -> int:
     grid = _load(a.map, a.threshold)
     _check_cells(grid, start=a.start)
     sim = RobotSim(grid, a.start, a.heading, baud=a.baud, faults=faults, seed=a.seed,
-                   turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog)
+                   turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog, body=a.body)
     return run(sim, pty=a.pty, listen=listen)
 
 
@@ -389,7 +389,7 @@ def cmd_paper(a) -> int:
     return EXIT_OK
 
 
-BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown", "startup")
+BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown", "startup", "physics")
 
 
 def cmd_bench(a) -> int:
@@ -405,7 +405,11 @@ def cmd_bench(a) -> int:
         os.environ[DATA_ENV] = str(movingai_dir(a.data))
     suites = list(dict.fromkeys(a.suites)) or ["core"]
     if "all" in suites:
-        suites = list(BENCH_SUITES)
+        import importlib.util
+
+        # "all" runs the physics suite only where its optional extra is installed.
+        suites = [x for x in BENCH_SUITES
+                  if x != "physics" or importlib.util.find_spec("mujoco") is not None]
     if suites == ["core"] and not a.out_given:
         from .bench.core import run_bench
 
@@ -567,6 +571,9 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp.add_argument("--forward-s", type=_pos_float, default=0.6, help="one cell forward, s (default 0.6)")
     sp.add_argument("--watchdog", type=_pos_float, default=1.0,
                     help="stop after this many seconds without a valid frame (default 1.0)")
+    sp.add_argument("--body", choices=("grid", "physics"), default="grid",
+                    help="grid: whole cells, exact (default); physics: the MuJoCo robot, real time "
+                    "(pip install 'dplusplus[physics]'; see docs/physics.md)")
     sp.add_argument("--threshold", type=_int_in(0, 256), default=128,
                     help="images: gray below this is blocked (default 128)")
     sp.set_defaults(func=cmd_robot_sim)
@@ -607,7 +614,7 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp = sub.add_parser("bench", help="speed benchmarks, printed side by side")
     sp.add_argument("suites", nargs="*", metavar="SUITE",
                     help="core (default: the core figures), known, cycle, growth, unknown, startup, "
-                    "or all")
+                    "physics (the MuJoCo body's real-time factor), or all")
     sp.add_argument("--quick", action="store_true", help="small sizes, a few seconds")
     sp.add_argument("--json", metavar="FILE", help="core: also write the figures as JSON")
     sp.add_argument("--out", default=None, metavar="DIR",

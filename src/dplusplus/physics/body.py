@@ -10,6 +10,11 @@ The motion layer
   from integrating the gyro's rate.  From these two the robot keeps a dead
   reckoned pose, its *estimate*; the simulator's true pose is separate
   (:meth:`PhysicsBody.true_pose`, :meth:`PhysicsBody.pose_error`).
+* While it drives forward, the short-range rangers that see a wall at a
+  cell edge (beside it, or ahead past the target cell) pull the estimate
+  towards what they measure (walls are whole cells, so their faces lie on
+  cell edges): in corridors the estimate stays with the truth, in the open
+  it drifts.
 * FORWARD drives to the centre of the next cell *of the estimate* along a
   trapezoidal profile that takes ``forward_s`` when the acceleration limit
   allows (longer otherwise), with heading hold on the gyro (and a small
@@ -80,6 +85,9 @@ ACCEL = 2.0
 ANG_ACCEL = 30.0
 #: Clearance the bump check keeps in front of the chassis, m.
 BUMP_MARGIN_M = 0.02
+#: Wall corrections of the estimate during FORWARD: the largest disagreement believed (m) and
+#: the share of it corrected each control period.
+WALL_GATE_M, WALL_GAIN = 0.04, 0.1
 #: Braking deceleration after a bump, m/s^2.
 BRAKE = 3.0
 #: A motion settles when within these of its target (m, rad) and nearly still (m/s, rad/s).
@@ -95,7 +103,7 @@ KP_POS, KP_YAW, KP_CROSS = 8.0, 10.0, 3.0
 #: Feed-forward torque per wheel for the profiles' accelerations: half the robot's mass and,
 #: for a turn, its yaw inertia over the track, times the wheel radius (N m per m/s^2, per rad/s^2).
 FF_LIN = (rb.BODY_KG + 2 * rb.WHEEL_KG) / 2 * rb.WHEEL_R_M
-FF_ANG = 0.01 / (2 * rb.HALF_TRACK_M) * rb.WHEEL_R_M
+FF_ANG = rb.YAW_INERTIA / (2 * rb.HALF_TRACK_M) * rb.WHEEL_R_M
 #: Contacts with the same wall or object closer together than this are one touch, s.
 CONTACT_GAP_S = 0.2
 #: Frames per second of a recorded run.
@@ -223,8 +231,12 @@ class PhysicsBody:
         if front is None:
             raise InputError("the physics body needs a short-range ranger looking ahead")
         self._front = front
-        # The bump check reads its own copy of that beam, so it does not shift the six rangers' draws.
-        self._bump_ir = IRSensor([PAPER_BEAMS[front]], cell_cm=self.cell_mm / 10.0,
+        # The motion layer's own reads of the short-range rangers (ahead, left, right) have their
+        # own draws, so that they do not shift the six rangers' readings the host gets.
+        near = [front] + [self._short_side(a) for a in (90, -90)]
+        self._near = [k for k in near if k is not None]
+        self._sides = [(1.0 if PAPER_BEAMS[k].angle_deg > 0 else -1.0) for k in self._near[1:]]
+        self._near_ir = IRSensor([PAPER_BEAMS[k] for k in self._near], cell_cm=self.cell_mm / 10.0,
                                  noise_cm=noise_cm, dropout=dropout,
                                  seed=np.random.default_rng([self.seed, 1]))
 
@@ -384,7 +396,7 @@ class PhysicsBody:
 
     def estimated_pose(self) -> tuple[float, float, float]:
         """The robot's dead-reckoned pose (encoders and gyro), same units as :meth:`true_pose`."""
-        return self._est[0], self._est[1], math.degrees(self._yaw_est)
+        return self._est[0], self._est[1], math.degrees(_wrap(self._yaw_est))
 
     def estimated_cell(self) -> tuple[int, int]:
         """The cell of the dead-reckoned pose."""
@@ -453,6 +465,11 @@ class PhysicsBody:
             b = int(m.body_parentid[b])
         return False
 
+    def _short_side(self, angle: int) -> int | None:
+        """The shortest-range ranger looking ``angle`` degrees to the side, if any."""
+        side = [(s.max_mm, k) for k, s in enumerate(self.sensors) if s.angle_deg == angle]
+        return min(side)[1] if side else None
+
     def _true_yaw(self) -> float:
         w, x, y, z = self.data.qpos[3:7]
         return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
@@ -497,13 +514,14 @@ class PhysicsBody:
         # -- sense: encoders and gyro (the values the robot's own hardware gives)
         dt = CONTROL_DT
         ds = [0.0, 0.0]
+        sensed = d.sensordata.tolist()         # gyro x, y, z, left and right wheel angles
         for i in range(2):
-            ticks = math.floor(float(d.sensordata[3 + i]) / self._rad_per_tick)
+            ticks = math.floor(sensed[3 + i] / self._rad_per_tick)
             dticks = ticks - self._enc[i]
             self._enc[i] = ticks
             self._speed[i] = dticks * self._rad_per_tick / dt
             ds[i] = dticks * self._rad_per_tick * rb.WHEEL_R_M
-        rate = float(d.sensordata[2])
+        rate = sensed[2]
         yaw_prev = self._yaw_est
         self._yaw_est += 0.5 * (rate + self._rate_prev) * dt
         self._rate_prev = rate
@@ -521,8 +539,11 @@ class PhysicsBody:
         v_cmd = w_cmd = 0.0
         ff_lin = ff_ang = 0.0             # feed-forward accelerations, m/s^2 and rad/s^2
         if self._mode == "forward":
+            near = self._near_readings()
+            if self._op is not None:
+                self._wall_fix(p, near)
             s = (self._est[0] - p["x0"]) * p["ux"] + (self._est[1] - p["y0"]) * p["uy"]
-            if self._op is not None and self._bump(v_meas, p["dist"] - s):
+            if self._op is not None and self._bump(near[0], v_meas, p["dist"] - s):
                 self._mode = "brake"
                 self.outcome = BUMPED
                 self.bumps += 1
@@ -575,9 +596,44 @@ class PhysicsBody:
         self.sim_time += dt
         self._after_step(dt)
 
-    def _bump(self, v: float, to_go: float) -> bool:
-        """Whether the short front ranger sees something too near to go on."""
-        reading = self._bump_ir.read(self._true_ranges_cm([self._front]))[0]
+    def _near_readings(self) -> list[float]:
+        """The short-range rangers' readings (cm) through the IR model: ahead, then the sides."""
+        true_cm = self._true_ranges_cm(self._near)
+        if all(math.isinf(d) for d in true_cm):
+            return true_cm              # nothing within their reach: nothing to read
+        return self._near_ir.read(true_cm)
+
+    def _wall_fix(self, p: dict[str, Any], near: list[float]) -> None:
+        """Pull the estimate towards what the short rangers say of walls at cell edges.
+
+        Walls are whole cells, so a wall seen beside or ahead has its face on
+        a cell edge: half a cell from the centre line, or half a cell beyond
+        the target cell's centre.  A reading within :data:`WALL_GATE_M` of
+        where the estimate puts that face corrects the estimate by
+        :data:`WALL_GAIN` of the difference, each control period.
+        """
+        half = self.cell_m / 2
+        ux, uy = p["ux"], p["uy"]
+        ex, ey = self._est[0] - p["tx"], self._est[1] - p["ty"]
+        cross = -ex * uy + ey * ux           # left of the centre line, m
+        along = ex * ux + ey * uy            # past the target cell's centre, m
+        for side, r in zip(self._sides, near[1:]):
+            if math.isfinite(r):
+                measured = side * (half - r / 100.0)
+                if abs(measured - cross) < WALL_GATE_M:
+                    k = WALL_GAIN * (measured - cross)
+                    self._est[0] -= k * uy
+                    self._est[1] += k * ux
+        r = near[0]
+        if math.isfinite(r):
+            measured = half - r / 100.0
+            if abs(measured - along) < WALL_GATE_M:
+                k = WALL_GAIN * (measured - along)
+                self._est[0] += k * ux
+                self._est[1] += k * uy
+
+    def _bump(self, reading: float, v: float, to_go: float) -> bool:
+        """Whether the short front ranger's ``reading`` (cm) is too near to go on."""
         if not math.isfinite(reading):
             return False               # nothing in range, or no usable reading
         stop = rb.FRONT_M + BUMP_MARGIN_M + max(v, 0.0) ** 2 / (2 * BRAKE)
@@ -613,33 +669,33 @@ class PhysicsBody:
     def _after_step(self, dt: float) -> None:
         d = self.data
         # True travel and slip: how far the axle moved against what the encoders counted.
-        px, py = float(d.qpos[0]), float(d.qpos[1])
-        moved = math.hypot(px - self._true_prev[0], py - self._true_prev[1])
-        self._true_travel += moved
+        q = d.qpos.tolist()
+        qv = d.qvel.tolist()
+        px, py = q[0], q[1]
+        self._true_travel += math.hypot(px - self._true_prev[0], py - self._true_prev[1])
         self._true_prev = (px, py)
-        vx, vy = float(d.qvel[0]), float(d.qvel[1])
-        yaw = self._true_yaw()
-        v_fwd = vx * math.cos(yaw) + vy * math.sin(yaw)
-        w = float(d.qvel[5])
-        for i, side in enumerate((-1, 1)):
-            rim = float(d.qvel[6 + i]) * rb.WHEEL_R_M
-            ground = v_fwd + side * w * rb.HALF_TRACK_M
-            self._slip_max = max(self._slip_max, abs(rim - ground))
+        qw, qx, qy, qz = q[3:7]
+        yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+        v_fwd = qv[0] * math.cos(yaw) + qv[1] * math.sin(yaw)
+        # Free joint: angular velocity in the body's frame, whose z stays up.
+        w = qv[5]
+        slip = max(abs(qv[6] * rb.WHEEL_R_M - (v_fwd - w * rb.HALF_TRACK_M)),
+                   abs(qv[7] * rb.WHEEL_R_M - (v_fwd + w * rb.HALF_TRACK_M)))
+        if slip > self._slip_max:
+            self._slip_max = slip
         self._contacts(dt)
         if self.record and self.sim_time + 1e-9 >= self._next_frame:
             self._snapshot()
 
     def _contacts(self, dt: float) -> None:
         d = self.data
-        n = d.ncon
         touching = False
-        if n:
-            g1 = d.contact.geom1[:n]
-            g2 = d.contact.geom2[:n]
-            k1, k2 = self._kind[g1], self._kind[g2]
-            hit = ((k1 == _ROBOT) & (k2 >= _WALL)) | ((k2 == _ROBOT) & (k1 >= _WALL))
-            for j in np.flatnonzero(hit):
-                other = int(g2[j]) if k1[j] == _ROBOT else int(g1[j])
+        if d.ncon:
+            geoms = d.contact.geom
+            kinds = self._kind[geoms]
+            # Only the robot touches walls and objects (collision bits): any such contact is one.
+            for j in np.flatnonzero((kinds >= _WALL).any(axis=1)):
+                other = int(geoms[j, 1]) if kinds[j, 0] == _ROBOT else int(geoms[j, 0])
                 kind = int(self._kind[other])
                 key = (kind, int(self._geom_object[other]) if kind == _OBJECT else 0)
                 touching = True

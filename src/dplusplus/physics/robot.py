@@ -1,16 +1,16 @@
 """The paper's robot as a MuJoCo body.
 
 About 20 x 20 x 30 cm (section 3 of the paper; the dimensions below are
-this model's choice): a box chassis, two driven wheels at its rear on hinge
-joints with torque-limited motors, a frictionless front caster (and a rear
-skid 4 mm above the floor that only touches when the robot pitches back), a
-gyro, an encoder on each wheel and six IR ranger sites.
+this model's choice): an upright cylindrical chassis 20 cm across, two driven
+wheels in wells at its rear half on hinge joints with torque-limited motors,
+a frictionless front caster (and a rear skid 4 mm above the floor that only
+touches when the robot pitches back), a gyro, an encoder on each wheel and
+six IR ranger sites.
 
 The robot's reference point, the one its pose gives, is the middle of the
-wheel axle at floor level: a turn in place turns about it, so a robot centred
-in a cell stays there.  The chassis reaches :data:`FRONT_M` ahead of it and
-its farthest corner stays within half a cell (15 cm) while it turns, so it
-can turn between two walls.
+wheel axle at floor level, on the chassis' axis: a turn in place turns about
+it, so a robot centred in a cell stays there, and being round it sweeps
+nothing new while it turns (5 cm from the walls of a 30 cm cell).
 
 The ranger sites sit on the reference point's vertical, :data:`SENSOR_Z_M`
 above the floor, their z axes at the beams' mounting angles: a reading is a
@@ -28,20 +28,25 @@ from ..sensing.ir import IRBeam
 
 #: Wheel radius, m, and the lateral distance of each wheel from the centre line.
 WHEEL_R_M = 0.035
-HALF_TRACK_M = 0.10
-#: Chassis: centre ahead of the axle, half extents (length, width, height), m.
-CHASSIS_X_M = 0.02
-CHASSIS_HALF_M = (0.09, 0.09, 0.14)
-#: How far the chassis reaches ahead of the reference point, m.
-FRONT_M = CHASSIS_X_M + CHASSIS_HALF_M[0]
+HALF_TRACK_M = 0.085
+#: Chassis: an upright cylinder on the axle's middle, radius and half height, m.
+CHASSIS_R_M = 0.10
+CHASSIS_HALF_H_M = 0.14
+#: How far the chassis reaches ahead of the reference point (and every other way), m.
+FRONT_M = CHASSIS_R_M
+#: Centre of mass ahead of the axle, m (the battery sits over the caster side).
+COM_X_M = 0.02
 #: Height of the ranger sites above the floor, m.
 SENSOR_Z_M = 0.10
 #: Masses, kg.
 BODY_KG = 1.5
 WHEEL_KG = 0.1
+#: The robot's inertia about the vertical through the axle's middle, kg m^2 (the motion
+#: layer's feed-forward uses it).
+YAW_INERTIA = BODY_KG * (CHASSIS_R_M ** 2 / 2 + COM_X_M ** 2) + 2 * WHEEL_KG * HALF_TRACK_M ** 2
 #: Caster ball radius, m, and its place ahead of the axle.
 CASTER_R_M = 0.012
-CASTER_X_M = 0.09
+CASTER_X_M = 0.075
 
 
 def _f(*v: float) -> str:
@@ -51,13 +56,12 @@ def _f(*v: float) -> str:
 def robot_xml(x_m: float, y_m: float, yaw_rad: float, beams: Sequence[IRBeam], *,
               friction: float) -> str:
     """The robot's ``<body>`` at world (x_m, y_m) facing ``yaw_rad``."""
-    lx, ly, lz = CHASSIS_HALF_M
+    lz = CHASSIS_HALF_H_M
     # The chassis floats above the floor: its bottom is 25 mm up.
     cz = 0.025 - WHEEL_R_M + lz
-    # Inertia of a box of the body's mass about its centre (the battery low down: COM at 6 cm).
-    ixx = BODY_KG * ((2 * ly) ** 2 + 0.12 ** 2) / 12
-    iyy = BODY_KG * ((2 * lx) ** 2 + 0.12 ** 2) / 12
-    izz = BODY_KG * ((2 * lx) ** 2 + (2 * ly) ** 2) / 12
+    # Inertia of a cylinder of the body's mass about its centre (the battery low down: COM at 6 cm).
+    ixx = iyy = BODY_KG * (3 * CHASSIS_R_M ** 2 + 0.12 ** 2) / 12
+    izz = BODY_KG * CHASSIS_R_M ** 2 / 2
     sites = []
     for b in beams:
         a = math.radians(b.angle_deg)
@@ -75,11 +79,11 @@ def robot_xml(x_m: float, y_m: float, yaw_rad: float, beams: Sequence[IRBeam], *
             f'</body>')
     return f"""    <body name="robot" pos="{_f(x_m, y_m, WHEEL_R_M)}" euler="{_f(0, 0, yaw_rad)}">
       <freejoint name="robot"/>
-      <inertial pos="{_f(CHASSIS_X_M, 0, 0.06 - WHEEL_R_M)}" mass="{BODY_KG}" diaginertia="{_f(ixx, iyy, izz)}"/>
-      <geom name="chassis" class="robot" type="box" pos="{_f(CHASSIS_X_M, 0, cz)}" size="{_f(lx, ly, lz)}"
+      <inertial pos="{_f(COM_X_M, 0, 0.06 - WHEEL_R_M)}" mass="{BODY_KG}" diaginertia="{_f(ixx, iyy, izz)}"/>
+      <geom name="chassis" class="robot" type="cylinder" pos="{_f(0, 0, cz)}" size="{_f(CHASSIS_R_M, lz)}"
             rgba="0.2 0.45 0.8 1"/>
-      <geom name="nose" class="robot" type="box" pos="{_f(FRONT_M - 0.005, 0, cz + lz - 0.03)}"
-            size="0.006 0.04 0.02" rgba="0.95 0.8 0.1 1" contype="0" conaffinity="0"/>
+      <geom name="nose" class="robot" type="box" pos="{_f(FRONT_M - 0.004, 0, cz + lz - 0.03)}"
+            size="0.006 0.03 0.02" rgba="0.95 0.8 0.1 1" contype="0" conaffinity="0"/>
       <geom name="caster" class="robot" type="sphere" size="{CASTER_R_M}"
             pos="{_f(CASTER_X_M, 0, CASTER_R_M - WHEEL_R_M)}" condim="1" priority="1" friction="0"
             rgba="0.6 0.6 0.6 1"/>

@@ -25,7 +25,7 @@ import sys
 import time
 from collections.abc import Callable
 from types import FrameType
-from typing import Protocol, TextIO
+from typing import TYPE_CHECKING, Protocol, TextIO
 
 from ..errors import InputError
 from ..link.faults import FaultLayer, FaultSpec
@@ -34,6 +34,9 @@ from ..link.transport import ByteThrottle, Driver, FdStream, Pty, SocketStream
 from ..world.grid import Grid
 from .firmware import Firmware
 from .grid_body import GridBody
+
+if TYPE_CHECKING:
+    from ..physics import PhysicsBody
 
 
 class _Line(Protocol):
@@ -118,20 +121,33 @@ class RobotSim:
         Motion durations.
     watchdog : float
         Seconds of silence after which the robot stops.
+    body : {"grid", "physics"}
+        The robot's body: :class:`~dplusplus.robot.grid_body.GridBody`, or the
+        MuJoCo :class:`~dplusplus.physics.PhysicsBody` (the ``physics`` extra)
+        following the wall clock.
     """
 
     def __init__(self, grid: Grid, start: tuple[int, int], heading: str, *, baud: int = 9600,
                  faults: FaultSpec | None = None, seed: int = 0, turn_s: float = 0.5,
                  forward_s: float = 0.6, watchdog: float = 1.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, body: str = "grid") -> None:
         if heading not in Heading.__members__:
             raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
         if not (watchdog > 0):
             raise InputError(f"--watchdog must be > 0 s, got {watchdog!r}")
         if baud <= 0:
             raise InputError(f"--baud must be a positive whole number, not {baud!r}")
-        self.body = GridBody(grid, start[0], start[1], Heading[heading], turn_s=turn_s,
-                             forward_s=forward_s)
+        self.body: GridBody | PhysicsBody
+        if body == "physics":
+            from ..physics import PhysicsBody
+
+            self.body = PhysicsBody(grid, start[0], start[1], Heading[heading], seed=seed,
+                                    turn_s=turn_s, forward_s=forward_s, lockstep=True)
+        elif body == "grid":
+            self.body = GridBody(grid, start[0], start[1], Heading[heading], turn_s=turn_s,
+                                 forward_s=forward_s)
+        else:
+            raise InputError(f"--body must be grid or physics, got {body!r}")
         self.firmware = Firmware(self.body, start[0], start[1], Heading[heading],
                                  watchdog=watchdog)
         self.baud, self.clock = baud, clock
@@ -182,6 +198,7 @@ class RobotSim:
             "watchdog_stops": fw.watchdog_stops,
             "stop_received": fw.stop_received,
             "link": fw.link.stats_at(self.clock()).as_dict(),
+            **({"physics": body.report()} if not isinstance(body, GridBody) else {}),
         }
 
 
