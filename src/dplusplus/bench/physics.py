@@ -18,6 +18,7 @@ Building the scene is timed apart.  Target: at least 50 x real time.
 from __future__ import annotations
 
 import os
+import platform
 import time
 
 from ..link.messages import Heading, Op
@@ -67,6 +68,20 @@ def replay(grid: Grid, start: tuple[int, int], heading: str, actions: list[str])
             "pose_error_max_deg": rep["pose_error_max"]["deg"], "mujoco": rep["mujoco"]}
 
 
+def _commit() -> str:
+    """The source tree's git commit (short), or "unknown" outside a checkout."""
+    import subprocess
+    from pathlib import Path
+
+    try:
+        out = subprocess.run(["git", "-C", str(Path(__file__).resolve().parent), "rev-parse",
+                              "--short", "HEAD"], capture_output=True, text=True, timeout=10,
+                             check=False)
+    except OSError:
+        return "unknown"
+    return out.stdout.strip() or "unknown"
+
+
 def run(ctx: BenchContext) -> SuiteResult:
     from ..physics._mujoco import load_mujoco
 
@@ -99,7 +114,12 @@ def run(ctx: BenchContext) -> SuiteResult:
           f"{r['rtf_cpu']:.0f}x", f"{r['build_s']:.3f}", r["geoms"], tuple(r["grid_end"]),
           tuple(r["end_cell"]), r["collisions"], r["bumps"],
           f"{r['pose_error_max_m'] * 1000:.1f} mm / {r['pose_error_max_deg']:.2f} deg"] for r in rows])
-    loads = (f"load average {load_before[0]:.2f} before, {load_after[0]:.2f} after, on "
-             f"{os.cpu_count()} CPUs; MuJoCo {rows[0]['mujoco']}")
+    commit = _commit()
+    loads = (f"commit {commit}, {platform.machine()} {platform.platform()}, Python "
+             f"{platform.python_version()}, MuJoCo {rows[0]['mujoco']}; load average "
+             f"{load_before[0]:.2f} before, {load_after[0]:.2f} after, on {os.cpu_count()} CPUs. "
+             f"RTF (wall): simulated s per wall s, best of the runs; RTF (CPU): per CPU s of this "
+             f"process (the machine's load does not enter it).")
     return SuiteResult("physics", rows, table + f"\n\n{loads}", targets,
-                       extra={"loadavg_before": load_before, "loadavg_after": load_after})
+                       extra={"loadavg_before": load_before, "loadavg_after": load_after,
+                              "commit": commit})

@@ -681,8 +681,7 @@ class PhysicsBody:
         w = qv[5]
         slip = max(abs(qv[6] * rb.WHEEL_R_M - (v_fwd - w * rb.HALF_TRACK_M)),
                    abs(qv[7] * rb.WHEEL_R_M - (v_fwd + w * rb.HALF_TRACK_M)))
-        if slip > self._slip_max:
-            self._slip_max = slip
+        self._slip_max = max(self._slip_max, slip)
         self._contacts(dt)
         if self.record and self.sim_time + 1e-9 >= self._next_frame:
             self._snapshot()

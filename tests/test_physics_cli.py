@@ -1,0 +1,81 @@
+"""``dpp robot-sim --body physics`` and ``dpp bench physics`` as a user meets them."""
+
+from __future__ import annotations
+
+import json
+import select
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import run_dpp, subprocess_env
+from dplusplus.world.io import data_path
+
+MAZE = str(data_path("fig20_maze.txt"))
+TIMEOUT_S = 60
+# A child that cannot import mujoco, whatever is installed.
+NO_MUJOCO = ("import sys; sys.modules['mujoco'] = None; from dplusplus.cli import main; "
+             "sys.exit(main(sys.argv[1:]))")
+
+
+def _no_mujoco(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", NO_MUJOCO, *argv], capture_output=True, text=True,
+                          timeout=TIMEOUT_S, env=subprocess_env(), check=False)
+
+
+def _one_line(p: subprocess.CompletedProcess) -> str:
+    lines = [x for x in p.stderr.splitlines() if not x.startswith("dpp: compiling")]
+    assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    return lines[0]
+
+
+def test_without_mujoco_the_physics_body_is_one_line_naming_the_extra():
+    p = _no_mujoco("robot-sim", MAZE, "--start", "0,0", "--heading", "E", "--pty",
+                   "--body", "physics")
+    assert p.returncode == 2 and p.stdout == ""
+    assert "pip install 'dplusplus[physics]'" in _one_line(p)
+    p = _no_mujoco("bench", "physics", "--out", "/nonexistent-never-written")
+    assert p.returncode == 2 and "pip install 'dplusplus[physics]'" in _one_line(p)
+
+
+def test_grid_stays_the_default_body_and_imports_no_mujoco():
+    code = "import sys; import dplusplus.robot.sim, dplusplus.cli; print('mujoco' in sys.modules)"
+    p = subprocess.run([sys.executable, "-c", code],
+                       capture_output=True, text=True, timeout=TIMEOUT_S, env=subprocess_env(),
+                       check=False)
+    assert p.stdout.strip() == "False", p.stderr
+    p = run_dpp("robot-sim", "--help", timeout=TIMEOUT_S)
+    assert "--body {grid,physics}" in p.stdout
+
+
+def test_robot_sim_with_the_physics_body_serves_dpp_drive(procs):
+    pytest.importorskip("mujoco", reason="the physics extra (mujoco) is not installed")
+    robot = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", MAZE, "--start",
+                              "0,0", "--heading", "E", "--listen", "127.0.0.1:0", "--body",
+                              "physics"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, env=subprocess_env())
+    procs.append(robot)
+    ready, _, _ = select.select([robot.stdout], [], [], TIMEOUT_S)
+    assert ready, "robot-sim printed nothing"
+    url = robot.stdout.readline().strip()
+    assert url.startswith("socket://"), robot.stderr.read()
+    t0 = time.monotonic()
+    drive = run_dpp("drive", "--port", url, "--size", "7x6", "--start", "0,0", "--goal", "2,0",
+                    "--heading", "E", "--range", "3", "--json", timeout=TIMEOUT_S)
+    wall = time.monotonic() - t0
+    assert drive.returncode == 0, drive.stderr
+    host = json.loads(drive.stdout)
+    assert host["status"] == "reached" and host["actions"] == ["forward", "forward"]
+    robot.send_signal(signal.SIGTERM)
+    out, err = robot.communicate(timeout=TIMEOUT_S)
+    assert robot.returncode == 0 and "Traceback" not in err, err
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["pose"]["cell"] == [2, 0] and summary["collisions"] == 0
+    phys = summary["physics"]
+    assert phys["contacts"] == {"robot": 0, "object": 0} and phys["motions"] == 2
+    # The body followed the wall clock: two cells took physical time, within the run's time.
+    assert 1.0 < phys["sim_time_s"] < wall + 1.0
+    assert phys["pose_error"]["m"] < 0.02
