@@ -91,15 +91,15 @@ WALL_GATE_M, WALL_GAIN = 0.04, 0.1
 #: Braking deceleration after a bump, m/s^2.
 BRAKE = 3.0
 #: A motion settles when within these of its target (m, rad) and nearly still (m/s, rad/s).
-SETTLE_M, SETTLE_RAD = 0.001, math.radians(0.2)
-STILL_MS, STILL_RADS = 0.01, 0.05
+SETTLE_M, SETTLE_RAD = 0.002, math.radians(0.3)
+STILL_MS, STILL_RADS = 0.015, 0.05
 #: Time allowed past a profile's end before a motion is given up, s.
 TIMEOUT_S = 1.5
 #: Longest stretch of standing still simulated in lockstep mode, s.
 MAX_IDLE_S = 5.0
 #: Wheel speed PD (N m per rad/s, N m per rad/s^2), outer position and heading gains (1/s).
-KP_WHEEL, KD_WHEEL = 0.04, 0.0004
-KP_POS, KP_YAW, KP_CROSS = 8.0, 10.0, 3.0
+KP_WHEEL, KD_WHEEL = 0.02, 0.0002
+KP_POS, KP_YAW, KP_CROSS = 12.0, 10.0, 3.0
 #: Feed-forward torque per wheel for the profiles' accelerations: half the robot's mass and,
 #: for a turn, its yaw inertia over the track, times the wheel radius (N m per m/s^2, per rad/s^2).
 FF_LIN = (rb.BODY_KG + 2 * rb.WHEEL_KG) / 2 * rb.WHEEL_R_M

@@ -72,7 +72,7 @@ def robot_xml(x_m: float, y_m: float, yaw_rad: float, beams: Sequence[IRBeam], *
     for name, side in (("left", 1), ("right", -1)):
         wheels.append(
             f'<body name="wheel_{name}" pos="{_f(0, side * HALF_TRACK_M, 0)}">'
-            f'<joint name="wheel_{name}" type="hinge" axis="0 1 0" damping="0.0005" armature="0.0001"/>'
+            f'<joint name="wheel_{name}" type="hinge" axis="0 1 0" damping="0.0005" armature="0.0003"/>'
             f'<inertial pos="0 0 0" mass="{WHEEL_KG}" diaginertia="{_f(wheel_ir * 0.6, wheel_ir, wheel_ir * 0.6)}"/>'
             f'<geom name="wheel_{name}" class="robot" type="cylinder" size="{_f(WHEEL_R_M, 0.01)}" '
             f'zaxis="0 1 0" friction="{_f(friction, 0.005, 0.0001)}" rgba="0.1 0.1 0.1 1"/>'
