@@ -51,31 +51,35 @@ def test_grid_stays_the_default_body_and_imports_no_mujoco():
     assert "--body {grid,physics}" in p.stdout
 
 
-def test_robot_sim_with_the_physics_body_serves_dpp_drive(procs):
+def test_robot_sim_with_the_physics_body_serves_dpp_drive(procs, tmp_path):
     pytest.importorskip("mujoco", reason="the physics extra (mujoco) is not installed")
-    robot = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", MAZE, "--start",
-                              "0,0", "--heading", "E", "--listen", "127.0.0.1:0", "--body",
-                              "physics"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True, env=subprocess_env())
+    # An open floor: the route is straight whatever millimetres the readings are off by
+    # (in a maze they can write phantom walls; docs/physics.md, "What a host should expect").
+    floor = tmp_path / "floor.txt"
+    floor.write_text("......\n" * 3)
+    robot = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", str(floor),
+                              "--start", "0,1", "--heading", "E", "--listen", "127.0.0.1:0",
+                              "--body", "physics"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, env=subprocess_env())
     procs.append(robot)
     ready, _, _ = select.select([robot.stdout], [], [], TIMEOUT_S)
     assert ready, "robot-sim printed nothing"
     url = robot.stdout.readline().strip()
     assert url.startswith("socket://"), robot.stderr.read()
     t0 = time.monotonic()
-    drive = run_dpp("drive", "--port", url, "--size", "7x6", "--start", "0,0", "--goal", "2,0",
+    drive = run_dpp("drive", "--port", url, "--size", "6x3", "--start", "0,1", "--goal", "3,1",
                     "--heading", "E", "--range", "3", "--json", timeout=TIMEOUT_S)
     wall = time.monotonic() - t0
     assert drive.returncode == 0, drive.stderr
     host = json.loads(drive.stdout)
-    assert host["status"] == "reached" and host["actions"] == ["forward", "forward"]
+    assert host["status"] == "reached" and host["actions"] == ["forward"] * 3
     robot.send_signal(signal.SIGTERM)
     out, err = robot.communicate(timeout=TIMEOUT_S)
     assert robot.returncode == 0 and "Traceback" not in err, err
     summary = json.loads(out.strip().splitlines()[-1])
-    assert summary["pose"]["cell"] == [2, 0] and summary["collisions"] == 0
+    assert summary["pose"]["cell"] == [3, 1] and summary["collisions"] == 0
     phys = summary["physics"]
-    assert phys["contacts"] == {"robot": 0, "object": 0} and phys["motions"] == 2
-    # The body followed the wall clock: two cells took physical time, within the run's time.
+    assert phys["contacts"] == {"robot": 0, "object": 0} and phys["motions"] == 3
+    # The body followed the wall clock: three cells took physical time, within the run's time.
     assert 1.0 < phys["sim_time_s"] < wall + 1.0
     assert phys["pose_error"]["m"] < 0.02

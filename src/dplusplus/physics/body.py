@@ -564,7 +564,8 @@ class PhysicsBody:
         if self._mode == "brake":
             v_cmd = max(0.0, p["brake_v"] - BRAKE * (t - p["brake_t"]))
             w_cmd = KP_YAW * _wrap(p["yaw"] - self._yaw_est)
-            if self._op is not None and v_cmd == 0.0 and abs(v_meas) < STILL_MS:
+            if self._op is not None and ((v_cmd == 0.0 and abs(v_meas) < STILL_MS)
+                                         or t - p["brake_t"] > TIMEOUT_S):
                 self._end_motion(BUMPED)
         elif self._mode == "turn":
             a_ref, w_ref, ff_ang = _ref(t, p["ang"], p["v"], p["ramp"], p["total"])
