@@ -46,8 +46,9 @@ the motion has finished in simulated time.
 
 Contacts
 --------
-MuJoCo's contacts between the robot and walls or objects are counted once
-per touch: a contact that lasts, or that breaks and comes back within
+MuJoCo's contact sensors (the robot's subtree against the world body, which
+holds the walls, and against each object) are read every control period;
+contacts are counted once per touch: a contact that lasts, or that breaks and comes back within
 :data:`CONTACT_GAP_S` (a push makes the bodies bounce), is one.  A touch of a wall is robot-caused;
 a touch of an object is robot-caused when the robot closes on it faster than
 it closes on the robot, else object-caused (as ``navigate`` counts them).
@@ -113,8 +114,8 @@ RECORD_FPS = 20
 OK, BUMPED, TIMEOUT, HALTED = "ok", "bumped", "timeout", "halted"
 
 _YAW = {h: math.radians(HEADING_DEG[h.name]) for h in Heading}
-# Contact classes of geoms.
-_OTHER, _ROBOT, _WALL, _OBJECT = 0, 1, 2, 3
+# Where the contact sensors' counts start in the sensor data (after gyro and encoders).
+_TOUCH = 5
 
 
 def _wrap(a: float) -> float:
@@ -189,7 +190,8 @@ class PhysicsBody:
     noise_cm, dropout : float
         The IR model's Gaussian noise and dropout (see :class:`~dplusplus.sensing.ir.IRSensor`).
     timestep : float
-        Physics step, s (at most 5 ms; the control period, 10 ms, must be a whole number of them).
+        Physics step, s (at most and by default 5 ms; the control period, 10 ms, must be a
+        whole number of them).
     lockstep : bool
         Follow the caller's clock (see "Time" in the module docstring).
     """
@@ -198,7 +200,7 @@ class PhysicsBody:
                  seed: int = 0, objects: list[MovingObject] | None = None, turn_s: float = 0.5,
                  forward_s: float = 0.6, torque: float = 0.15, friction: float = 1.0,
                  record: bool = False, ticks_per_turn: int = 2000, noise_cm: float = 0.0,
-                 dropout: float = 0.0, timestep: float = 0.0025, lockstep: bool = False) -> None:
+                 dropout: float = 0.0, timestep: float = 0.005, lockstep: bool = False) -> None:
         grid.check_cell((x, y), "start")
         self.grid = grid
         self.cell_mm = int(cell_mm)
@@ -260,19 +262,8 @@ class PhysicsBody:
         self._groups = np.zeros(6, dtype=np.uint8)
         self._groups[GROUP_WORLD] = 1
         self._geomid = np.zeros(1, dtype=np.int32)
-        kind = np.zeros(m.ngeom, dtype=np.int8)
-        self._geom_object = -np.ones(m.ngeom, dtype=np.int32)
-        robot_bodies = {b for b in range(m.nbody) if self._in_robot(b)}
-        for g in range(m.ngeom):
-            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
-            if int(m.geom_bodyid[g]) in robot_bodies:
-                kind[g] = _ROBOT
-            elif name.startswith("wall"):
-                kind[g] = _WALL
-            elif name.startswith("object"):
-                kind[g] = _OBJECT
-                self._geom_object[g] = int(name[len("object"):])
-        self._kind = kind
+        if m.nsensordata != _TOUCH + 1 + len(obs):
+            raise RuntimeError("the scene's sensors are not gyro, encoders and contact counts")
         self._mocap = [int(m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"object{i}")])
                        for i in range(len(obs))]
         self._obj_speed = np.array([o.speed * self.cell_m for o in obs])
@@ -296,7 +287,7 @@ class PhysicsBody:
         self.collisions = 0               # robot-caused (as GridBody's)
         self.contacts: dict[str, int] = {"robot": 0, "object": 0}
         self.touch_s = 0.0                # simulated time in contact with a wall or an object
-        self._touching: dict[tuple[int, int], float] = {}   # (class, object) -> last touched
+        self._touching: dict[int, float] = {}   # 0 walls, 1 + i object i -> last touched
         self.bumps = 0
         self.outcome = OK
         self.motions = 0
@@ -683,38 +674,32 @@ class PhysicsBody:
         slip = max(abs(qv[6] * rb.WHEEL_R_M - (v_fwd - w * rb.HALF_TRACK_M)),
                    abs(qv[7] * rb.WHEEL_R_M - (v_fwd + w * rb.HALF_TRACK_M)))
         self._slip_max = max(self._slip_max, slip)
-        self._contacts(dt)
+        self._contacts(d.sensordata.tolist(), dt)
         if self.record and self.sim_time + 1e-9 >= self._next_frame:
             self._snapshot()
 
-    def _contacts(self, dt: float) -> None:
-        d = self.data
+    def _contacts(self, sensed: list[float], dt: float) -> None:
+        """Count new touches from the contact sensors (walls, then each object)."""
         touching = False
-        if d.ncon:
-            geoms = d.contact.geom
-            kinds = self._kind[geoms]
-            # Only the robot touches walls and objects (collision bits): any such contact is one.
-            for j in np.flatnonzero((kinds >= _WALL).any(axis=1)):
-                other = int(geoms[j, 1]) if kinds[j, 0] == _ROBOT else int(geoms[j, 0])
-                kind = int(self._kind[other])
-                key = (kind, int(self._geom_object[other]) if kind == _OBJECT else 0)
-                touching = True
-                last = self._touching.get(key)
-                self._touching[key] = self.sim_time
-                if last is not None and self.sim_time - last <= CONTACT_GAP_S:
-                    continue                # the same touch, bouncing
-                if kind == _WALL or self._robot_closes(int(j), other):
-                    self.contacts["robot"] += 1
-                    self.collisions += 1
-                else:
-                    self.contacts["object"] += 1
+        for k, found in enumerate(sensed[_TOUCH:]):
+            if found <= 0:
+                continue
+            touching = True
+            last = self._touching.get(k)
+            self._touching[k] = self.sim_time
+            if last is not None and self.sim_time - last <= CONTACT_GAP_S:
+                continue                    # the same touch, bouncing
+            if k == 0 or self._robot_closes(k - 1):
+                self.contacts["robot"] += 1
+                self.collisions += 1
+            else:
+                self.contacts["object"] += 1
         if touching:
             self.touch_s += dt
 
-    def _robot_closes(self, j: int, geom: int) -> bool:
-        """At contact ``j`` with object geom ``geom``: does the robot close faster than the object?"""
+    def _robot_closes(self, i: int) -> bool:
+        """Touching object ``i``: does the robot close on it faster than it closes on the robot?"""
         d = self.data
-        i = int(self._geom_object[geom])
         ox, oy = float(d.mocap_pos[self._mocap[i], 0]), float(d.mocap_pos[self._mocap[i], 1])
         nx, ny = ox - float(d.qpos[0]), oy - float(d.qpos[1])
         norm = math.hypot(nx, ny) or 1.0

@@ -10,6 +10,9 @@ north, as :data:`dplusplus.robot.motion.HEADING_DEG`.
   rectangles, so a long wall is one box.  A wall one cell thick runs round
   the map outside it, so the robot cannot drive off the floor (the grid body
   counts that as a collision; a ranger reading it writes nothing on the map).
+* The walls are the world body's geoms (the floor has a static body of its
+  own), so contact sensors count the robot's contacts with the walls (the
+  world body) and with each object.
 * Moving objects are mocap (kinematic) boxes a little smaller than their
   cells, floating 5 mm above the floor: they push the robot, nothing pushes
   them.
@@ -177,9 +180,11 @@ def scene_xml(grid: Grid, robot_xml: str, actuators_xml: str, sensors_xml: str, 
   </default>
   <worldbody>
     <light pos="{_f(fx / 2, -fy / 2, max(fx, fy) + 2)}" dir="0 0 -1" diffuse="0.5 0.5 0.5"/>
-    <geom name="floor" type="plane" group="{GROUP_FLOOR}" contype="1" conaffinity="1"
-          pos="{_f(fx / 2, -fy / 2, 0)}" size="{_f(fx / 2 + cell_m, fy / 2 + cell_m, 0.05)}"
-          friction="{_f(friction, 0.005, 0.0001)}" material="floor"/>
+    <body name="floor">
+      <geom name="floor" type="plane" group="{GROUP_FLOOR}" contype="1" conaffinity="1"
+            pos="{_f(fx / 2, -fy / 2, 0)}" size="{_f(fx / 2 + cell_m, fy / 2 + cell_m, 0.05)}"
+            friction="{_f(friction, 0.005, 0.0001)}" material="floor"/>
+    </body>
     {body}
 {robot_xml}
   </worldbody>
@@ -188,9 +193,18 @@ def scene_xml(grid: Grid, robot_xml: str, actuators_xml: str, sensors_xml: str, 
   </actuator>
   <sensor>
 {sensors_xml}
+{touch_xml(len(objs))}
   </sensor>
 </mujoco>
 """
+
+
+def touch_xml(n_objects: int) -> str:
+    """Contact sensors: how many contacts the robot has with the walls, then with each object."""
+    lines = ['    <contact name="touch_walls" subtree1="robot" body2="world" data="found"/>']
+    lines += [f'    <contact name="touch_object{i}" subtree1="robot" body2="object{i}" data="found"/>'
+              for i in range(n_objects)]
+    return "\n".join(lines)
 
 
 def _escape(text: str) -> str:
