@@ -156,6 +156,12 @@ def _ref(t: float, dist: float, v: float, t_ramp: float, total: float) -> tuple[
     return dist, 0.0, 0.0
 
 
+#: How far (cm) this body's readings of a wall on a cell edge may be from that edge through
+#: its pose error: the ``resolution_cm`` a host should record them with (docs/physics.md,
+#: "What a host should expect").
+READING_TOLERANCE_CM = 1.0
+
+
 class PhysicsBody:
     """The paper's robot in a MuJoCo scene of ``grid``.
 
@@ -714,4 +720,4 @@ class PhysicsBody:
         self._next_frame = self.sim_time + 1.0 / RECORD_FPS
 
 
-__all__ = ["BUMPED", "HALTED", "OK", "TIMEOUT", "PhysicsBody"]
+__all__ = ["BUMPED", "HALTED", "OK", "READING_TOLERANCE_CM", "TIMEOUT", "PhysicsBody"]
