@@ -212,3 +212,17 @@ def test_bad_parameters_are_input_errors():
             PhysicsBody(OPEN, 1, 2, Heading.E, **kw)
     with pytest.raises(InputError):
         PhysicsBody(OPEN, 9, 2, Heading.E)
+
+
+def test_the_fence_round_the_map_stops_the_robot_but_the_rangers_do_not_see_it():
+    # As in the grid model, the map's edge is not a wall: a beam leaving the map returns nothing.
+    b = PhysicsBody(grid_of(["..."] * 3), 1, 1, Heading.E)
+    assert b.ranges_mm() == (RANGE_NONE,) * 6
+    b = PhysicsBody(grid_of(["..."]), 2, 0, Heading.E, lockstep=True)
+    b._bump = lambda reading, v, to_go: False       # drive off the map's edge
+    b.start(Op.FORWARD, 0.0)
+    t = 0.0
+    while not b.done(t):
+        t += 0.05
+    assert b.contacts["robot"] == 1 == b.collisions
+    assert b.true_pose()[0] < 0.9 - 0.05            # it stayed on the map

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import InputError
 from ._mujoco import load_mujoco
+from .scene import GROUP_FENCE
 
 if TYPE_CHECKING:
     from .body import PhysicsBody
@@ -47,6 +48,13 @@ def _camera(body: PhysicsBody, view: str, aspect: float) -> Any:
     return cam
 
 
+def _option() -> Any:
+    """What is drawn: MuJoCo's default groups and the fence round the map."""
+    opt = mujoco.MjvOption()
+    opt.geomgroup[GROUP_FENCE] = 1
+    return opt
+
+
 def _renderer(body: PhysicsBody, width: int, height: int) -> Any:
     try:
         return mujoco.Renderer(body.model, height=height, width=width)
@@ -61,7 +69,7 @@ def render(body: PhysicsBody, view: str = "angle", width: int = 640, height: int
     """The scene as it is now, an RGB ``(height, width, 3)`` uint8 array."""
     r = _renderer(body, width, height)
     try:
-        r.update_scene(body.data, camera=_camera(body, view, width / height))
+        r.update_scene(body.data, camera=_camera(body, view, width / height), scene_option=_option())
         return r.render().copy()
     finally:
         r.close()
@@ -83,13 +91,14 @@ def render_states(body: PhysicsBody, states: Sequence[tuple[float, np.ndarray, n
     data = mujoco.MjData(body.model)
     r = _renderer(body, width, height)
     cam = _camera(body, view, width / height)
+    opt = _option()
     out = []
     try:
         for _, qpos, mocap in states:
             data.qpos[:] = qpos
             data.mocap_pos[:] = mocap
             mujoco.mj_forward(body.model, data)
-            r.update_scene(data, camera=cam)
+            r.update_scene(data, camera=cam, scene_option=opt)
             out.append(r.render().copy())
     finally:
         r.close()

@@ -7,9 +7,12 @@ north, as :data:`dplusplus.robot.motion.HEADING_DEG`.
 
 * Blocked (and UNKNOWN) cells become wall boxes ``wall_m`` high; cells of a
   row are merged into runs and equal runs of consecutive rows into
-  rectangles, so a long wall is one box.  A wall one cell thick runs round
-  the map outside it, so the robot cannot drive off the floor (the grid body
-  counts that as a collision; a ranger reading it writes nothing on the map).
+  rectangles, so a long wall is one box.
+* A fence one cell thick runs round the map outside it, so the robot cannot
+  drive off the map (touching it is a robot-caused collision, as the grid
+  body counts a move off the map).  The rangers do not see it: as in the
+  grid model, the map's edge is not a wall and a beam leaving the map
+  returns nothing.  Pictures draw it translucent.
 * The walls are the world body's geoms (the floor has a static body of its
   own), so contact sensors count the robot's contacts with the walls (the
   world body) and with each object.
@@ -20,8 +23,8 @@ north, as :data:`dplusplus.robot.motion.HEADING_DEG`.
 
 Collision bits (``contype``/``conaffinity``): the robot touches the floor,
 the walls and the objects; walls and objects touch nothing else.  Geom
-groups: 0 floor, 1 robot, 2 walls and objects; the rangers cast their rays
-on group 2 only, so they never see the robot.
+groups: 0 floor, 1 robot, 2 walls and objects, 3 the fence; the rangers
+cast their rays on group 2 only, so they never see the robot or the fence.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ import numpy as np
 from ..world.grid import FREE, Grid
 
 #: Geom groups.
-GROUP_FLOOR, GROUP_ROBOT, GROUP_WORLD = 0, 1, 2
+GROUP_FLOOR, GROUP_ROBOT, GROUP_WORLD, GROUP_FENCE = 0, 1, 2, 3
 #: Wall height, m.
 WALL_M = 0.3
 #: Mocap objects' clearance from the floor and from their cells' edges, m.
@@ -102,14 +105,18 @@ def _f(*v: float) -> str:
 
 
 def walls_xml(grid: Grid, cell_m: float, wall_m: float = WALL_M) -> list[str]:
-    """``<geom>`` lines of the map's walls, the border ring included."""
+    """``<geom>`` lines of the map's walls, then of the fence round it."""
     h, w = grid.state.shape
-    blocked = np.ones((h + 2, w + 2), dtype=bool)
-    blocked[1:-1, 1:-1] = grid.state != FREE       # UNKNOWN counts as an obstacle
     lines = []
-    for i, b in enumerate(merge_blocked(blocked)):
-        cx, cy = cell_centre(b.x - 1 + (b.w - 1) / 2, b.y - 1 + (b.h - 1) / 2, cell_m)
+    for i, b in enumerate(merge_blocked(grid.state != FREE)):   # UNKNOWN counts as an obstacle
+        cx, cy = cell_centre(b.x + (b.w - 1) / 2, b.y + (b.h - 1) / 2, cell_m)
         lines.append(f'<geom name="wall{i}" type="box" class="wall" pos="{_f(cx, cy, wall_m / 2)}" '
+                     f'size="{_f(b.w * cell_m / 2, b.h * cell_m / 2, wall_m / 2)}"/>')
+    # One cell thick, outside the map: north and south the full width, west and east between.
+    for i, b in enumerate((Box(-1, -1, w + 2, 1), Box(-1, h, w + 2, 1), Box(-1, 0, 1, h),
+                           Box(w, 0, 1, h))):
+        cx, cy = cell_centre(b.x + (b.w - 1) / 2, b.y + (b.h - 1) / 2, cell_m)
+        lines.append(f'<geom name="fence{i}" type="box" class="fence" pos="{_f(cx, cy, wall_m / 2)}" '
                      f'size="{_f(b.w * cell_m / 2, b.h * cell_m / 2, wall_m / 2)}"/>')
     return lines
 
@@ -170,6 +177,9 @@ def scene_xml(grid: Grid, robot_xml: str, actuators_xml: str, sensors_xml: str, 
   <default>
     <default class="wall">
       <geom group="{GROUP_WORLD}" contype="2" conaffinity="0" rgba="0.25 0.27 0.32 1"/>
+    </default>
+    <default class="fence">
+      <geom group="{GROUP_FENCE}" contype="2" conaffinity="0" rgba="0.25 0.27 0.32 0.35"/>
     </default>
     <default class="object">
       <geom group="{GROUP_WORLD}" contype="4" conaffinity="0" rgba="0.85 0.35 0.2 1"/>
