@@ -347,12 +347,15 @@ def cmd_robot_sim(a) -> int:
     _check_cells(grid, start=a.start)
     sim: RobotSim
     if a.firmware:
+        if a.body != "grid":
+            raise InputError("--firmware drives its own wheel model: --body physics is not "
+                             "available with it")
         from .robot.hil import HilSim
         sim = HilSim(grid, a.start, a.heading, firmware=a.firmware, baud=a.baud, faults=faults,
                      seed=a.seed)
     else:
         sim = RobotSim(grid, a.start, a.heading, baud=a.baud, faults=faults, seed=a.seed,
-                       turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog)
+                       turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog, body=a.body)
     return run(sim, pty=a.pty, listen=listen)
 
 
@@ -474,7 +477,7 @@ def cmd_paper(a) -> int:
     return EXIT_OK
 
 
-BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown", "startup")
+BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown", "startup", "physics")
 
 
 def cmd_bench(a) -> int:
@@ -490,7 +493,11 @@ def cmd_bench(a) -> int:
         os.environ[DATA_ENV] = str(movingai_dir(a.data))
     suites = list(dict.fromkeys(a.suites)) or ["core"]
     if "all" in suites:
-        suites = list(BENCH_SUITES)
+        import importlib.util
+
+        # "all" runs the physics suite only where its optional extra is installed.
+        suites = [x for x in BENCH_SUITES
+                  if x != "physics" or importlib.util.find_spec("mujoco") is not None]
     if suites == ["core"] and not a.out_given:
         from .bench.core import run_bench
 
@@ -657,6 +664,9 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp.add_argument("--firmware", metavar="ELF", help="run this firmware image in simavr "
                     "(firmware/build/dpp_robot.elf, from make -C firmware) instead of the "
                     "Python robot; the motion times and the watchdog are then the firmware's")
+    sp.add_argument("--body", choices=("grid", "physics"), default="grid",
+                    help="grid: whole cells, exact (default); physics: the MuJoCo robot, real time "
+                    "(pip install 'dplusplus[physics]'; see docs/physics.md)")
     sp.add_argument("--threshold", type=_int_in(0, 256), default=128,
                     help="images: gray below this is blocked (default 128)")
     sp.set_defaults(func=cmd_robot_sim)
@@ -703,7 +713,7 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp = sub.add_parser("bench", help="speed benchmarks, printed side by side")
     sp.add_argument("suites", nargs="*", metavar="SUITE",
                     help="core (default: the core figures), known, cycle, growth, unknown, startup, "
-                    "or all")
+                    "physics (the MuJoCo body's real-time factor), or all")
     sp.add_argument("--quick", action="store_true", help="small sizes, a few seconds")
     sp.add_argument("--json", metavar="FILE", help="core: also write the figures as JSON")
     sp.add_argument("--out", default=None, metavar="DIR",

@@ -811,7 +811,9 @@ class DPlusPlusM(PlannerBase):
         self._no_carry_until = 0
         self._genbox = np.zeros(1, dtype=np.int64)
         self._out = np.zeros(11, dtype=np.int64)
-        self._fmark = self._fq = None  # the flood's arrays (row-major), made when it starts
+        # the flood's arrays (row-major), made when it starts
+        self._fmark: np.ndarray | None = None
+        self._fq: np.ndarray | None = None
         self._fs = np.zeros(4, dtype=np.int64)
         diag = self.connectivity == 8
         # The flood starts once the run has taken this many cycles (doubled each
