@@ -18,6 +18,6 @@ stamp="$VENV/.dplusplus-installed"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "installing dplusplus and its dependencies into $VENV" >&2
   "$VENV/bin/python" -m pip install -q --upgrade pip
-  "$VENV/bin/python" -m pip install -q -e "$ROOT[test,bench]"
+  "$VENV/bin/python" -m pip install -q -e "$ROOT[test,bench,physics,record,monitor]"
   echo "$want" > "$stamp"
 fi
