@@ -232,7 +232,7 @@ def test_true_clearance():
 
 
 def test_scenarios_are_listed():
-    assert set(SCENARIOS) == {"paper-dynamic", "paper-robot-dynamic"}
+    assert set(SCENARIOS) == {"paper-dynamic", "paper-robot-dynamic", "paper-robot-maze"}
     with pytest.raises(ValueError, match="unknown scenario"):
         get_scenario("nope")
 

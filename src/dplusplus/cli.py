@@ -211,7 +211,7 @@ def cmd_scen(a) -> int:
     return EXIT_MISMATCH if n_bad else EXIT_OK
 
 
-ROBOTS = ("point", "diffdrive")
+ROBOTS = ("point", "diffdrive", "physics")
 NAV_DEFAULTS = {"range": 10, "cycle_ms": 20.0, "clearance": 0.0, "robot": "point",
                 "sensor": "window", "dyn_speed": 10.0, "seed": 0, "dynamic": 0}
 
@@ -233,6 +233,7 @@ def cmd_navigate(a) -> int:
     # Scenario values fill what the command line left unset; then the defaults.
     scenario = get_scenario(a.scenario) if a.scenario else None
     given = scenario.settings if scenario else {}
+    a.sensor_given = a.sensor   # before the defaults: a physics body has its own sensors
     for key, default in NAV_DEFAULTS.items():
         if getattr(a, key) is None:
             setattr(a, key, given.get(key, default))
@@ -256,6 +257,13 @@ def cmd_navigate(a) -> int:
     if a.dynamic:
         objects += random_objects(grid, a.dynamic, a.dyn_speed, a.seed, avoid=(start, goal))
     cycle_s = a.cycle_ms / 1000.0
+    knowledge = _knowledge_in(a, w, h)
+    if a.knowledge_out:
+        from .simulation.knowledge_file import check_knowledge_out
+
+        check_knowledge_out(a.knowledge_out)
+    if a.robot == "physics":
+        return _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge)
     motion = DiffDrive(wait_s=cycle_s) if a.robot == "diffdrive" else PointRobot(cycle_s)
     conn = 4 if a.robot == "diffdrive" else a.connectivity
     planner = make_planner(a.algo, detective_range=reach, connectivity=conn,
@@ -266,7 +274,9 @@ def cmd_navigate(a) -> int:
     r = navigate(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=a.max_steps,
                  known_map=needs_known_map(a.algo), objects=objects, seed=a.seed,
                  clearance=clip_reach(a.clearance, w, h), robot=motion,
-                 patience=a.patience if a.patience is not None else 100, progress=progress)
+                 patience=a.patience if a.patience is not None else 100, progress=progress,
+                 knowledge=knowledge)
+    _knowledge_out(a, r.knowledge)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -289,6 +299,65 @@ def cmd_navigate(a) -> int:
         if a.png:
             print(f"picture: {a.png}")
     return NAV_EXIT[r.status]
+
+
+def _knowledge_in(a, width: int, height: int):
+    """``--knowledge-in FILE``: the starting knowledge (a map of the map's size), or None."""
+    if not a.knowledge_in:
+        return None
+    from .simulation.knowledge_file import load_knowledge
+
+    return load_knowledge(a.knowledge_in, width, height)
+
+
+def _knowledge_out(a, state, cell_m: float = 0.3) -> None:
+    """``--knowledge-out FILE``: what the robot knows at the end of the run."""
+    if a.knowledge_out:
+        from .simulation.knowledge_file import save_knowledge
+
+        save_knowledge(state, a.knowledge_out, cell_m=cell_m)
+
+
+def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) -> int:
+    """``navigate --robot physics``: the host's loop against the physics body, in process."""
+    from .planners.registry import make_planner, needs_known_map
+    from .sensing.extent import clip_reach
+    from .simulation.embodied import require_body, run_embodied
+
+    if a.sensor_given not in (None, "ir"):
+        raise BadInput(f"navigate: --robot physics senses with its own IR rangers; "
+                       f"--sensor {a.sensor_given} is not for it (give --sensor ir or none)")
+    if needs_known_map(a.algo):
+        raise BadInput(f"navigate: {a.algo} needs the whole map in advance; a robot body "
+                       f"knows what its sensors see")
+    require_body("physics")
+    w, h = grid.width, grid.height
+    planner = make_planner(a.algo, detective_range=reach, connectivity=4, lookahead=None,
+                           mark_old=a.mark_old)
+    r = run_embodied(grid, start, goal, planner, body="physics",
+                     clearance=clip_reach(a.clearance, w, h), max_steps=a.max_steps,
+                     objects=objects, seed=a.seed,
+                     patience=a.patience if a.patience is not None else 100, wait_s=cycle_s,
+                     knowledge=knowledge)
+    n = r.nav
+    _knowledge_out(a, n.knowledge)
+    if a.png:
+        from .visualisation.plot import render_run
+
+        render_run(grid, n, a.png)
+    if a.json:
+        print(json.dumps(r.to_json()))
+    else:
+        actions = n.actions or []
+        turns = sum(x in ("left", "right") for x in actions)
+        pm, pd = r.pose_error_final
+        mm, md = r.pose_error_max
+        print(f"{n.algo}: {n.status}, {n.steps} moves, {turns} turns, length {n.length:.3f}, "
+              f"simulated time {n.sim_time_s:.2f} s, {n.collisions} collisions, final pose "
+              f"error {pm * 1000:.0f} mm {pd:.1f} deg (max {mm * 1000:.0f} mm {md:.1f} deg)")
+        if a.png:
+            print(f"picture: {a.png}")
+    return NAV_EXIT.get(str(n.status), EXIT_INTERNAL)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -323,11 +392,17 @@ def cmd_drive(a) -> int:
     if needs_known_map(a.algo):
         raise BadInput(f"drive: {a.algo} needs the whole map in advance; the host knows "
                        f"only its size")
+    knowledge = _knowledge_in(a, w, h)
+    if a.knowledge_out:
+        from .simulation.knowledge_file import check_knowledge_out
+
+        check_knowledge_out(a.knowledge_out)
     planner = make_planner(a.algo, detective_range=clip_reach(a.range, w, h), connectivity=4,
                            lookahead=None, mark_old="closed")
     r = drive(a.port, (w, h), a.start, a.goal, a.heading, planner,
               clearance=clip_reach(a.clearance, w, h), baud=a.baud,
-              link_timeout=a.link_timeout, max_steps=a.max_steps)
+              link_timeout=a.link_timeout, max_steps=a.max_steps, knowledge=knowledge)
+    _knowledge_out(a, r.nav.knowledge)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -480,6 +555,13 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--connectivity", type=int, choices=(8, 4), default=8,
                         help="8 (diagonals, no corner cutting; default) or 4")
 
+
+    def knowledge_opts(sp):
+        sp.add_argument("--knowledge-in", metavar="FILE", help="start knowing what FILE says "
+                        "(a map of the same size, e.g. a --knowledge-out file; docs/knowledge-files.md)")
+        sp.add_argument("--knowledge-out", metavar="FILE.yaml", help="save what the robot knows at "
+                        "the end as a ROS map (FILE.yaml + FILE.pgm; unknown cells kept)")
+
     formatter = argparse.RawDescriptionHelpFormatter
     sp = sub.add_parser("plan", help="shortest path on a known map", formatter_class=formatter,
                         epilog=_epilog(MAP_FORMATS, EXIT_CODES))
@@ -532,14 +614,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=_int_at_least(0), help="seed for objects and sensor noise (default 0)")
     sp.add_argument("--patience", type=_int_at_least(0), metavar="CYCLES",
                     help="with moving objects: cycles to wait when no way is found (default 100)")
-    sp.add_argument("--robot", choices=ROBOTS, help="point (default, 8-connected) or diffdrive "
-                    "(the paper's robot: 4-connected, 90-degree turns)")
+    sp.add_argument("--robot", choices=ROBOTS, help="point (default, 8-connected), diffdrive "
+                    "(the paper's robot: 4-connected, 90-degree turns) or physics (that robot "
+                    "on wheels in MuJoCo, its IR rangers, in process; the [physics] extra)")
     sp.add_argument("--cycle-ms", type=_cycle_ms,
                     help=f"control cycle (default 20 ms, at most {MAX_ACTION_S * 1000:.0f})")
     sp.add_argument("--max-steps", type=_int_at_least(0),
                     help="stop after N decisions (default 4 x width x height)")
     sp.add_argument("--png", help="write a picture of the run")
     sp.add_argument("--json", action="store_true")
+    knowledge_opts(sp)
     map_opts(sp)
     sp.set_defaults(func=cmd_navigate)
 
@@ -591,6 +675,7 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
                     help="stop after N decisions (default 4 x width x height)")
     sp.add_argument("--png", help="write a picture of the run")
     sp.add_argument("--json", action="store_true")
+    knowledge_opts(sp)
     sp.set_defaults(func=cmd_drive)
 
     sp = sub.add_parser("demo", help="D++ on a U-shaped trap, a maze and an open field")

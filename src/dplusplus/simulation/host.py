@@ -44,7 +44,14 @@ from ..robot.firmware import RANGE_RESOLUTION_CM, decode_ranges
 from ..robot.motion import DiffDrive
 from ..sensing.ir import IRBeam, IRSensor
 from ..world.grid import BLOCKED, Grid
-from .navigate import NavResult, Simulator, check_move
+from .navigate import (
+    DEFAULT_CYCLE_S,
+    DEFAULT_PATIENCE,
+    NavResult,
+    Simulator,
+    check_move,
+    starting_knowledge,
+)
 
 LINK_LOST = "link_lost"
 #: Seconds between the host's keep-alive PINGs while no command is pending.
@@ -111,12 +118,29 @@ class Host:
         Seconds without a valid frame after which the link is lost.
     max_steps : int, optional
         As for ``dpp navigate``.
+    clock : callable
+        The host's clock (``time.monotonic``; a simulated clock for a robot in process).
+    knowledge : Grid, optional
+        Starting knowledge (what an earlier run learnt), as for ``dpp navigate``.
+    expect_objects : bool
+        Moving objects may be about: a planner that finds no way is not believed
+        at once, the robot waits (``patience`` waits of ``wait_s`` in a row).
+    patience : int
+        As for ``dpp navigate``.
+    wait_s : float
+        How long one wait lasts, s.
+    observe : callable, optional
+        Called once the session is open and after each command the robot
+        settled (a simulator samples the body's true pose there).
     """
 
     def __init__(self, stream: Stream, size: tuple[int, int], start: Cell, goal: Cell,
                  heading: str, planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
                  link_timeout: float = 5.0, max_steps: int | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, knowledge: Grid | None = None,
+                 expect_objects: bool = False, patience: int = DEFAULT_PATIENCE,
+                 wait_s: float = DEFAULT_CYCLE_S,
+                 observe: Callable[[], None] | None = None) -> None:
         if heading not in Heading.__members__:
             raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
         if not (link_timeout > 0 and math.isfinite(link_timeout)):
@@ -128,6 +152,8 @@ class Host:
         self.size, self.start, self.goal, self.heading = size, start, goal, heading
         self.planner, self.clearance, self.max_steps = planner, clearance, max_steps
         self.link_timeout, self.clock = link_timeout, clock
+        self.knowledge, self.expect_objects, self.patience = knowledge, expect_objects, patience
+        self.wait_s, self.observe = wait_s, observe
         self.link = HostLink(baud, keepalive=KEEPALIVE_S)
         self.driver = Driver(self.link, stream, clock=clock)
         self.report: Report | None = None
@@ -182,6 +208,11 @@ class Host:
         assert self.report is not None
         return status, self.report
 
+    def _pause(self, seconds: float) -> None:
+        """Let ``seconds`` pass on the host's clock, the link served meanwhile."""
+        end = self.clock() + seconds
+        self._wait(lambda: self.clock() >= end)
+
     def stop(self) -> None:
         """Best effort: STOP, and wait a little for its ACK."""
         if not self.link.ready or self.link.pending is not None:
@@ -204,9 +235,11 @@ class Host:
         # The set-up (and its warm-up, which may compile) comes before the
         # session opens, so that it never counts as the link's silence.
         sensor = IRSensor(cell_cm=30.0)
-        motion = DiffDrive(heading=self.heading)
+        motion = DiffDrive(heading=self.heading, wait_s=self.wait_s)
         sim = Simulator(self.grid, self.start, self.goal, self.planner, sensor,
-                        max_steps=self.max_steps, clearance=self.clearance, robot=motion)
+                        max_steps=self.max_steps, clearance=self.clearance, robot=motion,
+                        knowledge=self.knowledge, patience=self.patience)
+        sim.expect_objects = self.expect_objects
         status: str | None = None
         try:
             hello = self.connect()
@@ -217,6 +250,8 @@ class Host:
                 raise InputError(f"the robot reports it is at ({report.x}, {report.y}) facing "
                                  f"{report.heading.name}, not at {tuple(self.start)} facing "
                                  f"{self.heading}")
+            if self.observe is not None:
+                self.observe()
             sim.start_clock()      # the planner's clock starts with the robot
             self._loop(sim, sensor)
             self.stop()
@@ -246,7 +281,11 @@ class Host:
             decision = sim.decide(plan_map, changed)
             if decision.move is None:
                 sim.no_move(decision)
-                break
+                if sim.running:    # a wait: the robot stands still while the line stays alive
+                    self._pause(motion.duration("wait"))
+                    sim.conclude()
+                continue
+            sim.waited = 0
             move = (int(decision.move[0]), int(decision.move[1]))
             check_move(sim.world.static, sim.here, move, sim.connectivity)  # geometry only
             for action in motion.actions_to(sim.here, move):
@@ -254,6 +293,8 @@ class Host:
                     break
                 t0 = self.clock()
                 status, report = self.command(_OPS[action])
+                if self.observe is not None:
+                    self.observe()
                 if status in (AckStatus.REFUSED, AckStatus.BUMPED):
                     # the robot's own sensor says the cell is taken: plan again knowing it
                     sim.collisions += int(status == AckStatus.BUMPED)
@@ -295,16 +336,22 @@ class Host:
 
 def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: str,
           planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
-          link_timeout: float = 5.0, max_steps: int | None = None) -> DriveResult:
-    """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards."""
+          link_timeout: float = 5.0, max_steps: int | None = None,
+          knowledge: Grid | None = None) -> DriveResult:
+    """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards.
+
+    ``knowledge`` is the robot's starting knowledge (see :class:`Host`).
+    """
     grid = Grid.empty(*size)                  # a bad size is refused before the port is opened
     grid.check_cell(start, "start")
     grid.check_cell(goal, "goal")
+    if knowledge is not None:
+        starting_knowledge(knowledge, *size)       # a wrong size too
     serial_port = open_port(port, baud)
     try:
         return Host(SerialStream(serial_port), size, start, goal, heading, planner,
                     clearance=clearance, baud=baud, link_timeout=link_timeout,
-                    max_steps=max_steps).run()
+                    max_steps=max_steps, knowledge=knowledge).run()
     finally:
         serial_port.close()
 

@@ -152,6 +152,23 @@ def true_clearance(state: np.ndarray, cell: Cell, horizon: int = CLEARANCE_HORIZ
     return float(d) if d <= horizon else math.inf
 
 
+def starting_knowledge(learnt: Grid, width: int, height: int) -> Knowledge:
+    """A robot's starting knowledge from a map of what it learnt before (UNKNOWN cells stay so).
+
+    Raises
+    ------
+    InputError
+        If ``learnt`` is not ``width`` x ``height``.
+    """
+    if (learnt.width, learnt.height) != (width, height):
+        name = learnt.name or "the knowledge map"
+        raise InputError(f"{name}: the knowledge is {learnt.width}x{learnt.height} cells, "
+                         f"the map {width}x{height}")
+    k = Knowledge.full(learnt)
+    k.last_seen[~k.observed] = -np.inf
+    return k
+
+
 class Simulator:
     """One navigation run, one control cycle per :meth:`step`.
 
@@ -172,7 +189,7 @@ class Simulator:
                  max_steps: int | None = None, known_map: bool = False,
                  objects: list[MovingObject] | None = None, seed: int = 0,
                  clearance: float = 0.0, robot: MotionModel | None = None,
-                 patience: int = DEFAULT_PATIENCE):
+                 patience: int = DEFAULT_PATIENCE, knowledge: Grid | None = None):
         problem = Problem(grid, start, goal)
         start, goal = problem.start, problem.goal
         if not isinstance(planner, Planner):  # runtime_checkable: its attributes and methods
@@ -210,13 +227,18 @@ class Simulator:
         # The simulator's own set-up (world, knowledge map, its bookkeeping) is
         # not the planner's latency: the clock starts when the planner is told
         # the problem.
-        knowledge = Knowledge.full(Grid(world.static)) if known_map else Knowledge(grid.width, grid.height)
+        if known_map:
+            knowledge = Knowledge.full(Grid(world.static))
+        elif knowledge is not None:  # what an earlier run learnt (its UNKNOWN cells stay so)
+            knowledge = starting_knowledge(knowledge, grid.width, grid.height)
+        else:
+            knowledge = Knowledge(grid.width, grid.height)
         # A robot given the map tells its planner, at the first decision, that
         # every cell is known, and builds its clearance layer over the whole
         # map: both belong to loading the map, not to planning.
         will_decide = start != goal and max_steps > 0
         known_cells = None
-        if known_map and will_decide:
+        if will_decide and bool(knowledge.observed.any()):
             known_cells = np.argwhere(knowledge.state != UNKNOWN)[:, ::-1]
             if layer is not None:
                 known_cells = layer.update(knowledge.state, known_cells, start, goal, conn)
@@ -229,6 +251,8 @@ class Simulator:
         self.cycle_s = cycle_s
         self.max_steps = max_steps
         self.patience = patience
+        # With moving objects about, "no way" may be an object in the way: wait for it.
+        self.expect_objects = world.dynamic
         self.log = CycleLog()
         self.trajectory: list[Cell] = [start]
         self.actions: list[str] = []
@@ -335,7 +359,7 @@ class Simulator:
     def no_move(self, decision: Decision) -> None:
         """No move decided: wait (for a moving object, with patience) or end the run."""
         may_wait = decision.status == Status.WAIT or (
-            decision.status == Status.UNREACHABLE and self.world.dynamic)
+            decision.status == Status.UNREACHABLE and self.expect_objects)
         if may_wait and self.waited < self.patience:
             self.waits += 1
             self.waited += 1
@@ -467,7 +491,8 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
              max_steps: int | None = None, known_map: bool = False,
              objects: list[MovingObject] | None = None, seed: int = 0,
              clearance: float = 0.0, robot: MotionModel | None = None,
-             patience: int = DEFAULT_PATIENCE, progress: bool | None = None) -> NavResult:
+             patience: int = DEFAULT_PATIENCE, progress: bool | None = None,
+             knowledge: Grid | None = None) -> NavResult:
     """Drive ``planner`` from ``start`` to ``goal`` through ``grid``.
 
     Parameters
@@ -507,6 +532,11 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     progress : bool, optional
         Show the number of steps on stderr once the run has taken
         :data:`PROGRESS_DELAY_S`; default: only when stderr is a terminal.
+    knowledge : Grid, optional
+        The robot's starting knowledge (what an earlier run learnt, see
+        :mod:`dplusplus.simulation.knowledge_file`): its FREE and BLOCKED
+        cells are known from the start, its UNKNOWN cells are not.  Ignored
+        with ``known_map``.
 
     Raises
     ------
@@ -528,4 +558,4 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     """
     return Simulator(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=max_steps,
                      known_map=known_map, objects=objects, seed=seed, clearance=clearance,
-                     robot=robot, patience=patience).run(progress)
+                     robot=robot, patience=patience, knowledge=knowledge).run(progress)

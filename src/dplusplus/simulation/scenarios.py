@@ -1,4 +1,4 @@
-"""Named scenarios that reproduce the paper's dynamic experiments.
+"""Named scenarios that reproduce the paper's dynamic and robot experiments.
 
 ``dpp navigate --scenario NAME`` takes the map, start, goal, objects and
 settings from one of these; any option given on the command line overrides
@@ -52,6 +52,16 @@ def _paper_robot_grid() -> Grid:
     return Grid(s, name="paper-robot-floor")
 
 
+def _paper_maze_grid() -> Grid:
+    from ..world.io import data_path, load_map
+
+    return load_map(data_path("fig20_maze.txt"))
+
+
+def _no_objects() -> list[MovingObject]:
+    return []
+
+
 def _paper_dynamic_grid() -> Grid:
     from ..world.grid import Grid
 
@@ -79,6 +89,12 @@ SCENARIOS: dict[str, Scenario] = {
                  "while one object moves back and forth across the middle, D++ range 5",
                  _paper_robot_grid, (2, 4), (10, 4), _paper_robot_objects,
                  {"range": 5, "clearance": 0.0, "cycle_ms": 20.0, "robot": "diffdrive"}),
+        Scenario("paper-robot-maze",
+                 "Fig. 20-22: the paper's robot (diffdrive, 30 cm cells, its six IR rangers) in "
+                 "the 7x6-cell maze, unknown in advance, D++ range 3",
+                 _paper_maze_grid, (0, 0), (6, 5), _no_objects,
+                 {"range": 3, "clearance": 0.0, "cycle_ms": 20.0, "robot": "diffdrive",
+                  "sensor": "ir"}),
     )
 }
 

@@ -1,0 +1,247 @@
+"""A robot body in process: ``dpp navigate --robot physics``.
+
+The run is ``dpp drive`` against ``dpp robot-sim`` without the serial line:
+the host (:class:`~dplusplus.simulation.host.Host`, the one decision loop)
+talks to the robot's :class:`~dplusplus.robot.firmware.Firmware` through
+:class:`LocalLine`, an in-memory byte pipe on a simulated clock
+(:class:`~dplusplus.link.arq.FakeClock`).  The host speaks the same protocol
+and cannot tell the difference; time moves only when the host waits for the
+robot, and then straight to the firmware's next deadline, so a run goes as
+fast as the body can be simulated (no sleeps).
+
+The body comes from :func:`make_body`: ``grid`` (the whole-cell
+:class:`~dplusplus.robot.grid_body.GridBody` of ``dpp robot-sim``) or
+``physics`` (:class:`dplusplus.physics.PhysicsBody`, imported only then; the
+optional extra ``[physics]``).  The simulator knows the body's true pose:
+the result adds it, sampled once per command, beside the robot's own
+estimate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from ..errors import InputError
+from ..link.arq import FakeClock
+from ..link.messages import Heading
+from ..planners.base import Cell, Planner
+from ..robot.firmware import Body, Firmware
+from ..robot.grid_body import GridBody
+from ..world.grid import Grid
+from .host import DriveResult, Host
+from .navigate import DEFAULT_CYCLE_S, DEFAULT_PATIENCE
+from .world import MovingObject
+
+#: The bodies :func:`make_body` builds.
+BODIES = ("grid", "physics")
+#: The shortest step the simulated clock takes, s (a zero timeout must still let time pass).
+MIN_STEP_S = 0.001
+#: What a user without MuJoCo is told.
+PHYSICS_MISSING = ("--robot physics needs the optional extra [physics] (MuJoCo): "
+                   "pip install 'dplusplus[physics]'")
+
+
+class LocalLine:
+    """The host's byte stream to a firmware in the same process, on a simulated clock.
+
+    What the host writes reaches the firmware at once; a read lets simulated
+    time pass (the firmware polled at each of its deadlines, so a moving body
+    is stepped as often as on the robot) until the firmware has something to
+    say or ``timeout`` has passed.
+
+    Parameters
+    ----------
+    firmware : Firmware
+        The robot's side.
+    clock : FakeClock
+        The clock both sides read.
+    """
+
+    def __init__(self, firmware: Firmware, clock: FakeClock) -> None:
+        self.firmware, self.clock = firmware, clock
+
+    def write(self, data: bytes) -> None:
+        self.firmware.receive(data, self.clock())
+
+    def read(self, timeout: float) -> bytes:
+        fw, clock = self.firmware, self.clock
+        end = clock() + max(timeout, MIN_STEP_S)
+        while True:
+            now = clock()
+            fw.poll(now)
+            out = fw.data_to_send()
+            if out or now >= end:
+                return out
+            due = fw.next_deadline()
+            step = end if due is None else min(end, max(due, now + MIN_STEP_S))
+            clock.advance(step - now)
+
+
+def require_body(kind: str) -> None:
+    """Refuse, before anything is built, a body whose optional extra is not installed.
+
+    Raises
+    ------
+    InputError
+        ``physics`` without MuJoCo: one line naming the extra.
+    """
+    if kind == "physics":
+        _physics_body()
+
+
+def _physics_body():
+    try:
+        from ..physics import PhysicsBody
+    except ImportError as exc:
+        if _is_missing_physics(exc):
+            raise InputError(PHYSICS_MISSING) from None
+        raise
+    return PhysicsBody
+
+
+def make_body(kind: str, grid: Grid, x: int, y: int, heading: Heading, *, cell_mm: int = 300,
+              seed: int = 0, objects: list[MovingObject] | None = None) -> Body:
+    """The robot body ``kind`` (one of :data:`BODIES`) at cell (x, y) on the true map ``grid``.
+
+    Raises
+    ------
+    InputError
+        For an unknown kind, moving objects for the grid body (it has none), or
+        ``physics`` without MuJoCo installed (one line naming the extra).
+    """
+    if kind == "grid":
+        if objects:
+            raise InputError("the grid body has no moving objects: use --robot physics, "
+                             "or --robot diffdrive for the grid simulation")
+        return GridBody(grid, x, y, heading, cell_mm=cell_mm)
+    if kind == "physics":
+        return _physics_body()(grid, x, y, heading, cell_mm=cell_mm, seed=seed, objects=objects)
+    raise InputError(f"unknown robot body {kind!r}; known: {', '.join(BODIES)}")
+
+
+def _is_missing_physics(exc: ImportError) -> bool:
+    """Whether ``exc`` says MuJoCo (or the physics module itself) is not installed."""
+    name = getattr(exc, "name", None) or ""
+    return name == "mujoco" or name.startswith("mujoco.") or name.endswith("physics")
+
+
+def true_pose(body: Body) -> tuple[float, float, float]:
+    """The body's true pose ``(x_m, y_m, yaw_deg)``: the body's own, else its cell's centre.
+
+    Metres from the map's top-left corner, x to the right and y down the rows
+    (as cells are numbered); yaw counter-clockwise from east, as the gyro.
+    """
+    own = getattr(body, "true_pose", None)
+    if own is not None:
+        x_m, y_m, yaw = own()
+        return float(x_m), float(y_m), float(yaw)
+    cell_m = body.cell_mm / 1000.0
+    heading = Heading(getattr(body, "heading"))
+    yaw = (90.0, 0.0, -90.0, 180.0)[heading]
+    return ((getattr(body, "x") + 0.5) * cell_m, (getattr(body, "y") + 0.5) * cell_m, yaw)
+
+
+def pose_error(body: Body) -> tuple[float, float]:
+    """How far the robot's estimate is from the truth ``(m, deg)`` (0 for a grid body)."""
+    own = getattr(body, "pose_error", None)
+    if own is None:
+        return 0.0, 0.0
+    m, deg = own()
+    return float(m), float(deg)
+
+
+@dataclass
+class EmbodiedResult:
+    """A run of the host against a body in process: ``dpp drive``'s result and the truth."""
+
+    drive: DriveResult
+    body: str
+    true_trajectory: list[list[float]] = field(default_factory=list)
+    pose_error_max: tuple[float, float] = (0.0, 0.0)
+    pose_error_final: tuple[float, float] = (0.0, 0.0)
+    contacts: dict = field(default_factory=dict)
+
+    @property
+    def nav(self):
+        return self.drive.nav
+
+    @property
+    def status(self) -> str:
+        return self.drive.status
+
+    def to_json(self) -> dict:
+        out = self.nav.to_json()
+        out["body"] = self.body
+        out["true_trajectory"] = self.true_trajectory
+        out["pose_error_max"] = {"m": round(self.pose_error_max[0], 6),
+                                 "deg": round(self.pose_error_max[1], 4)}
+        out["pose_error_final"] = {"m": round(self.pose_error_final[0], 6),
+                                   "deg": round(self.pose_error_final[1], 4)}
+        out["contacts"] = self.contacts
+        out["robot"] = self.drive.robot
+        return out
+
+
+def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body: str = "grid",
+                 heading: str = "E", clearance: float = 0.0, max_steps: int | None = None,
+                 objects: list[MovingObject] | None = None, seed: int = 0,
+                 patience: int = DEFAULT_PATIENCE, wait_s: float = DEFAULT_CYCLE_S,
+                 knowledge: Grid | None = None, cell_mm: int = 300,
+                 make: Callable[..., Body] = make_body) -> EmbodiedResult:
+    """Drive ``planner`` from ``start`` to ``goal`` with a simulated robot body on ``grid``.
+
+    Parameters
+    ----------
+    grid : Grid
+        The true map; the host knows its size only.
+    body : str
+        ``grid`` or ``physics`` (see :func:`make_body`).
+    heading : str
+        The robot's heading at the start (``N``, ``E``, ``S``, ``W``).
+    objects : list of MovingObject, optional
+        Moving objects (the physics body moves them in its scene).
+    knowledge : Grid, optional
+        The robot's starting knowledge (what an earlier run learnt).
+
+    The other parameters are ``dpp navigate``'s.
+
+    Raises
+    ------
+    InputError
+        For bad input, as ``dpp navigate`` and ``dpp drive``.
+    """
+    if heading not in Heading.__members__:
+        raise InputError(f"heading must be one of N, E, S, W, got {heading!r}")
+    grid.check_cell(start, "start")
+    grid.check_cell(goal, "goal")
+    robot = make(body, grid, start[0], start[1], Heading[heading], cell_mm=cell_mm, seed=seed,
+                 objects=objects)
+    clock = FakeClock()
+    # The watchdog is the robot's: a host in process is never silent that long.
+    firmware = Firmware(robot, start[0], start[1], Heading[heading])
+    samples: list[list[float]] = []
+    worst = [0.0, 0.0]
+
+    def observe() -> None:
+        x_m, y_m, yaw = true_pose(robot)
+        samples.append([round(x_m, 6), round(y_m, 6), round(yaw, 4)])
+        m, deg = pose_error(robot)
+        worst[0], worst[1] = max(worst[0], m), max(worst[1], deg)
+
+    host = Host(LocalLine(firmware, clock), (grid.width, grid.height), start, goal, heading,
+                planner, clearance=clearance, max_steps=max_steps, clock=clock,
+                knowledge=knowledge, expect_objects=bool(objects), patience=patience,
+                wait_s=wait_s, observe=observe)
+    result = host.run()
+    nav = result.nav
+    # The simulator knows what the robot hit (the host only what it was told: bumps).
+    nav.collisions = int(getattr(robot, "collisions", nav.collisions))
+    contacts = dict(getattr(robot, "contacts", {}) or {})
+    if "object" in contacts and isinstance(contacts["object"], int):
+        nav.object_collisions = contacts["object"]
+    return EmbodiedResult(result, body, samples, (worst[0], worst[1]), pose_error(robot), contacts)
+
+
+__all__ = ["BODIES", "PHYSICS_MISSING", "EmbodiedResult", "LocalLine", "make_body", "pose_error",
+           "require_body", "run_embodied", "true_pose"]

@@ -1,0 +1,76 @@
+"""The robot's learned knowledge on disk (``--knowledge-out`` / ``--knowledge-in``).
+
+A knowledge file is a ROS map_server map (a ``.yaml`` file and a ``.pgm``
+image beside it, trinary: free, blocked, unknown), as ``docs/knowledge-files.md``
+describes: the cells the robot saw free or blocked, and UNKNOWN for the cells
+it never saw.  :func:`dplusplus.world.io.load_map` reads it like any map, and
+any map that reader reads can be given as starting knowledge (a map without
+unknown cells is a robot that knows everything).  Its size must be the map's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..world.grid import Grid
+
+#: Extensions a knowledge file is written with (a ROS map: the only format with unknown cells).
+KNOWLEDGE_EXTENSIONS = (".yaml", ".yml")
+#: Metres per cell written when the caller gives none (the paper's 30 cm cells).
+DEFAULT_CELL_M = 0.3
+
+
+def check_knowledge_out(path: str | Path) -> Path:
+    """Refuse, before a run, a knowledge file name that could not be written.
+
+    Raises
+    ------
+    InputError
+        For an extension other than ``.yaml`` / ``.yml`` or a folder that does not exist.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in KNOWLEDGE_EXTENSIONS:
+        raise InputError(f"--knowledge-out {path}: a knowledge file is a ROS map, name it "
+                         f"*.yaml (it keeps the unknown cells; an image goes beside it)")
+    if not path.parent.is_dir():
+        raise InputError(f"--knowledge-out {path}: no such folder {str(path.parent)!r}")
+    return path
+
+
+def load_knowledge(path: str | Path, width: int, height: int) -> Grid:
+    """Read a knowledge file (any map :func:`~dplusplus.world.io.load_map` reads).
+
+    Raises
+    ------
+    InputError
+        For a file that cannot be read as a map (a :class:`~dplusplus.world.grid.MapError`),
+        or one whose size is not ``width`` x ``height``.
+    """
+    from ..world.io import load_map
+
+    grid = load_map(path)
+    if (grid.width, grid.height) != (width, height):
+        raise InputError(f"--knowledge-in {path}: the knowledge is {grid.width}x{grid.height} "
+                         f"cells, the map {width}x{height}")
+    return grid
+
+
+def save_knowledge(state: np.ndarray, path: str | Path, *, cell_m: float = DEFAULT_CELL_M) -> Path:
+    """Write a knowledge map (FREE / BLOCKED / UNKNOWN per cell) as a ROS map.
+
+    Returns
+    -------
+    pathlib.Path
+        The YAML file written (the ``.pgm`` image is beside it).
+    """
+    from ..world.rosmap import write_ros_map
+
+    path = check_knowledge_out(path)
+    return write_ros_map(Grid(np.ascontiguousarray(state, dtype=np.uint8)), path,
+                         resolution=cell_m)
+
+
+__all__ = ["KNOWLEDGE_EXTENSIONS", "check_knowledge_out", "load_knowledge", "save_knowledge"]
