@@ -1,0 +1,193 @@
+"""A robot body in process (``dpp navigate --robot physics``): the host's own loop against
+the firmware over an in-memory line on a simulated clock."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+
+import pytest
+
+from dplusplus.cli import main
+from dplusplus.link import FakeClock, FaultyLink, Heading
+from dplusplus.planners.base import Decision, PlannerBase, Status
+from dplusplus.planners.registry import make_planner
+from dplusplus.robot.firmware import Firmware
+from dplusplus.robot.grid_body import GridBody
+from dplusplus.robot.motion import DiffDrive
+from dplusplus.sensing.registry import make_sensor
+from dplusplus.simulation.embodied import (
+    PHYSICS_MISSING,
+    LocalLine,
+    make_body,
+    run_embodied,
+)
+from dplusplus.simulation.host import Host
+from dplusplus.simulation.navigate import navigate
+from dplusplus.world.grid import Grid
+from dplusplus.world.io import data_path, load_map
+
+MAZE = str(data_path("fig20_maze.txt"))
+START, GOAL = (0, 0), (6, 5)
+HAS_PHYSICS = (importlib.util.find_spec("mujoco") is not None
+               and importlib.util.find_spec("dplusplus.physics") is not None)
+
+
+def dpp3():
+    return make_planner("dpp", detective_range=3, connectivity=4)
+
+
+class WireLine:
+    """The host's stream to a firmware on a fake clock through a 9,600-baud line: what
+    ``dpp drive`` against ``dpp robot-sim`` does, without processes."""
+
+    def __init__(self, fw: Firmware, clock: FakeClock) -> None:
+        self.fw, self.clock = fw, clock
+        self.line = FaultyLink("", 0, baud=9600)
+
+    def write(self, data: bytes) -> None:
+        self.line.a_to_b.push(data, self.clock())
+
+    def read(self, timeout: float) -> bytes:
+        end = self.clock() + max(timeout, 0.002)
+        while True:
+            now = self.clock()
+            data = self.line.a_to_b.pull(now)
+            if data:
+                self.fw.receive(data, now)
+            self.fw.poll(now)
+            self.line.b_to_a.push(self.fw.data_to_send(), now)
+            out = self.line.b_to_a.pull(now)
+            if out or now >= end:
+                return out
+            self.clock.advance(0.002)
+
+
+def test_grid_body_in_process_is_drive_against_robot_sim():
+    grid = load_map(MAZE)
+    r = run_embodied(grid, START, GOAL, dpp3(), body="grid")
+    assert r.status == "reached" and r.nav.collisions == 0
+    # the host over a serial-speed line to the same firmware and body
+    clock = FakeClock()
+    body = GridBody(grid, *START, Heading.E)
+    fw = Firmware(body, *START, Heading.E)
+    wired = Host(WireLine(fw, clock), (7, 6), START, GOAL, "E", dpp3(), clock=clock).run()
+    assert r.nav.trajectory.tolist() == wired.nav.trajectory.tolist()
+    assert r.nav.actions == wired.nav.actions
+    assert [c[1:] for c in r.drive.commands] == [c[1:] for c in wired.commands]
+    # and navigate's diffdrive robot with the ir sensor, which dpp drive equals (test_drive)
+    n = navigate(grid, START, GOAL, dpp3(), make_sensor("ir", 3, 0), robot=DiffDrive())
+    assert r.nav.trajectory.tolist() == n.trajectory.tolist() and r.nav.actions == n.actions
+    # the robot's time is its motions' (0.6 s forward, 0.5 s a turn), not the line's
+    assert r.nav.sim_time_s == pytest.approx(n.sim_time_s, abs=0.05)
+    assert wired.nav.sim_time_s > r.nav.sim_time_s
+
+
+def test_true_trajectory_is_sampled_per_command_in_metres():
+    r = run_embodied(load_map(MAZE), START, GOAL, dpp3(), body="grid")
+    j = r.to_json()
+    tt = j["true_trajectory"]
+    motions = [c for c in r.drive.commands if c[1] != "STOP"]
+    assert len(tt) == len(motions) + 1 == len(r.nav.actions) + 1
+    assert tt[0] == [0.15, 0.15, 0.0]                      # cell (0, 0)'s centre, facing east
+    x, y = j["trajectory"][-1]
+    assert tt[-1][:2] == pytest.approx([(x + 0.5) * 0.3, (y + 0.5) * 0.3])
+    assert j["pose_error_max"] == {"m": 0.0, "deg": 0.0} and j["pose_error_final"]["m"] == 0.0
+    assert j["body"] == "grid" and j["contacts"] == {}
+    assert j["robot"]["cell"] == [6, 5]
+    for key in ("status", "trajectory", "steps", "length", "actions", "sim_time_s", "collisions"):
+        assert key in j
+
+
+def test_local_line_lets_time_pass_only_when_read():
+    grid = load_map(MAZE)
+    clock = FakeClock()
+    fw = Firmware(GridBody(grid, 0, 0, Heading.E), 0, 0, Heading.E)
+    line = LocalLine(fw, clock)
+    assert clock() == 0.0
+    out = line.read(0.3)                 # the firmware's first REPORT is due at once
+    assert out and clock() == 0.0
+    assert line.read(0.1) == b"" and clock() == pytest.approx(0.1)
+    line.read(1.0)                       # the next periodic REPORT (every 0.25 s)
+    assert clock() == pytest.approx(0.25)
+
+
+class WaitThenGo(PlannerBase):
+    """WAITs ``n`` times, then walks east along row 0."""
+
+    name = "wait-then-go"
+    connectivity = 4
+    detective_range = 1
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+
+    def reset(self, width, height, start, goal) -> None:
+        pass
+
+    def decide(self, knowledge, here, changed) -> Decision:
+        if self.n > 0:
+            self.n -= 1
+            return Decision(move=None, status=Status.WAIT)
+        return Decision(move=(here[0] + 1, here[1]), status=Status.MOVE)
+
+
+def test_a_wait_lets_time_pass_and_the_run_goes_on():
+    grid = Grid.empty(4, 1)
+    r = run_embodied(grid, (0, 0), (3, 0), WaitThenGo(3), body="grid", wait_s=0.1)
+    assert r.status == "reached" and r.nav.waits == 3
+    assert r.nav.actions == ["wait"] * 3 + ["forward"] * 3
+    assert r.nav.sim_time_s == pytest.approx(3 * 0.1 + 3 * 0.6, abs=0.05)
+
+
+def test_grid_body_has_no_moving_objects():
+    from dplusplus.simulation.world import MovingObject
+
+    with pytest.raises(ValueError, match="no moving objects"):
+        make_body("grid", Grid.empty(4, 4), 0, 0, Heading.E, objects=[MovingObject((2, 2))])
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def errors_of(err: str) -> list[str]:
+    return [line for line in err.splitlines() if not line.startswith("dpp: compiling")]
+
+
+def test_physics_without_mujoco_is_one_line_naming_the_extra(capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)       # import mujoco raises ImportError
+    for name in [m for m in sys.modules if m.startswith("dplusplus.physics")]:
+        monkeypatch.delitem(sys.modules, name)
+    code, out, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot", "physics")
+    lines = errors_of(err)
+    assert code == 2 and out == "" and len(lines) == 1, err
+    assert lines[0] == f"dpp: error: {PHYSICS_MISSING}" and "[physics]" in lines[0]
+
+
+def test_physics_refuses_another_sensor_and_map_given_planners(capsys):
+    code, _, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot", "physics",
+                       "--sensor", "window")
+    assert code == 2 and "its own IR rangers" in errors_of(err)[0]
+    code, _, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot", "physics",
+                       "--algo", "astar")
+    assert code == 2 and "needs the whole map" in errors_of(err)[0]
+
+
+# -- the physics body (MuJoCo) ---------------------------------------------------
+
+@pytest.mark.skipif(not HAS_PHYSICS, reason="the [physics] extra (MuJoCo) is not installed")
+def test_physics_maze_reaches_without_collisions(capsys):
+    code, out, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot",
+                         "physics", "--json")
+    assert code == 0, err
+    j = json.loads(out)
+    assert j["status"] == "reached" and j["collisions"] == 0
+    assert j["trajectory"][-1] == [6, 5] and j["robot"]["cell"] == [6, 5]
+    assert len(j["true_trajectory"]) >= len(j["actions"]) + 1
+    x_m, y_m, _ = j["true_trajectory"][-1]
+    assert abs(x_m - 6.5 * 0.3) < 0.1 and abs(y_m - 5.5 * 0.3) < 0.1   # within the goal cell
+    assert j["pose_error_max"]["m"] < 0.15
