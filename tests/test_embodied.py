@@ -191,3 +191,20 @@ def test_physics_maze_reaches_without_collisions(capsys):
     x_m, y_m, _ = j["true_trajectory"][-1]
     assert abs(x_m - 6.5 * 0.3) < 0.1 and abs(y_m - 5.5 * 0.3) < 0.1   # within the goal cell
     assert j["pose_error_max"]["m"] < 0.15
+
+
+def test_paper_section_sets_the_grid_beside_the_physical_robot(tmp_path):
+    from dplusplus.report.paper import Run, _physics_available, physical
+
+    sec = physical(Run(tmp_path, True))
+    rows = sec.facts["rows"]
+    robots = {r["robot"] for r in rows}
+    assert robots == ({"diffdrive", "physics"} if _physics_available() else {"diffdrive"})
+    assert sec.facts["physics"] == _physics_available()
+    grid = {r["key"]: r for r in rows if r["robot"] == "diffdrive"}
+    assert set(grid) == {"fig22", "fig23", "fig24", "fig27"}
+    assert all(r["status"] == "reached" and r["collisions"] == 0 for r in grid.values())
+    assert grid["fig24"]["moves"] <= grid["fig23"]["moves"]
+    text = "\n".join(sec.lines)
+    assert "| Fig. 24 | grid | yes |" in text
+    assert ("Not run: MuJoCo" in text) != _physics_available()

@@ -14,7 +14,8 @@ from dplusplus.report.markup import to_html
 from dplusplus.report.paper import FIGURES, Run, beyond, figure_key
 
 HEADINGS = ("Fig. 6", "Fig. 7 and 8", "Fig. 9 and 10", "Fig. 11", "Fig. 12 and 13", "Fig. 14",
-            "Fig. 15", "Table 2", "Fig. 20-24 and 25-27", "Beyond the paper")
+            "Fig. 15", "Table 2", "Fig. 20-24 and 25-27", "Fig. 20-27 on the physical robot",
+            "Beyond the paper")
 
 
 @pytest.fixture(scope="module")

@@ -686,7 +686,7 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp.add_argument("--quick", action="store_true", help="fewer seeds, ranges and sizes (under a minute)")
     sp.add_argument("--out", default="dpp-paper", help="folder for the report (default ./dpp-paper)")
     sp.add_argument("--only", action="append", metavar="FIG",
-                    help="only this figure (6, 7, 9, 11, 12, 14, 15, table2, robot; repeatable)")
+                    help="only this figure (6, 7, 9, 11, 12, 14, 15, table2, robot, physical; repeatable)")
     sp.set_defaults(func=cmd_paper)
 
     sp = sub.add_parser("bench", help="speed benchmarks, printed side by side")

@@ -618,6 +618,51 @@ def robot(run: Run) -> Section:
     return sec
 
 
+# -- Fig. 20-27 on the physical robot -----------------------------------------------
+def _physics_available() -> bool:
+    """Whether the physics body can run here (the [physics] extra, MuJoCo, installed)."""
+    import importlib.util
+
+    return (importlib.util.find_spec("mujoco") is not None
+            and importlib.util.find_spec("dplusplus.physics") is not None)
+
+
+def physical(run: Run) -> Section:
+    from ..simulation.experiments import EXPERIMENTS, run_experiments, table
+
+    sec = Section("physical", "Fig. 20-27 on the physical robot: simulation versus real robot")
+    sec.add("**Scenario.** Each of the paper's robot runs twice, D++ with the paper's six IR "
+            "rangers: in the grid simulation (`--robot diffdrive --sensor ir`: whole cells, exact "
+            "motions) and on the physical robot (`--robot physics`: the same host loop driving the "
+            "robot's firmware over an in-memory line, a MuJoCo body on wheels with encoders, a gyro "
+            "and rangefinders). Fig. 24 starts from the map the Fig. 23 run learnt. Commands: "
+            + "; ".join(f"`{ex.command('physics')}`" for ex in EXPERIMENTS) + ".")
+    have = _physics_available()
+    rows = run_experiments(("diffdrive", "physics") if have else ("diffdrive",))
+    if not have:
+        sec.add("**Physical robot.** Not run: MuJoCo (the `[physics]` extra, "
+                "`pip install 'dplusplus[physics]'`) is not installed here; the grid rows only.")
+    sec.add("**Ours.**", table(rows))
+    sec.facts = {"physics": have, "rows": [r.as_dict() for r in rows]}
+    by = {(r.key, r.robot): r for r in rows}
+    g22, g23 = by[("fig22", "diffdrive")], by[("fig23", "diffdrive")]
+    text = ("**Difference.** As in the paper, R = 3 and R = 20 drive the same way "
+            if g22.trajectory == g23.trajectory else
+            f"**Difference.** R = 3 takes {g22.moves} moves and R = 20 {g23.moves}; ")
+    text += ("(the long rangers see 150 cm, five cells, and the maze's 7x6 cells fit in either "
+             "window); the second run, given the learnt map, takes "
+             f"{by[('fig24', 'diffdrive')].moves} moves on the grid.")
+    if have:
+        worst = max((r for r in rows if r.robot == "physics"), key=lambda r: r.pose_error_m)
+        same = sum(by[(ex.key, "physics")].trajectory == by[(ex.key, "diffdrive")].trajectory
+                   for ex in EXPERIMENTS)
+        text += (f" The physical robot drives the grid's path in {same} of {len(EXPERIMENTS)} "
+                 f"runs; its largest final pose error is {worst.pose_error_m * 1000:.0f} mm "
+                 f"({worst.figure}).")
+    sec.add(text)
+    return sec
+
+
 # -- Beyond the paper ------------------------------------------------------------
 #: the repository's docs folder (absent from an installed package)
 DOCS = Path(__file__).resolve().parents[3] / "docs"
@@ -707,7 +752,8 @@ def beyond(run: Run, docs: Path | None = None) -> Section:
 #: (key, function) in the report's order
 FIGURES: tuple[tuple[str, Callable[[Run], Section]], ...] = (
     ("6", fig6), ("7", fig7), ("9", fig9), ("11", fig11), ("12", fig12), ("14", fig14),
-    ("15", fig15), ("table2", table2), ("robot", robot), ("beyond", beyond))
+    ("15", fig15), ("table2", table2), ("robot", robot), ("physical", physical),
+    ("beyond", beyond))
 ALIASES = {"8": "7", "10": "9", "13": "12", "t2": "table2", "table": "table2",
            **{str(n): "robot" for n in range(20, 28)}}
 
@@ -721,7 +767,7 @@ def figure_key(text: str) -> str:
     k = ALIASES.get(k, k)
     if k not in dict(FIGURES):
         raise InputError(f"paper: unknown figure {text!r} (choose from 6, 7, 9, 11, 12, 14, 15, "
-                         "table2, robot, beyond)")
+                         "table2, robot, physical, beyond)")
     return k
 
 
