@@ -17,12 +17,7 @@ from dplusplus.robot.firmware import Firmware
 from dplusplus.robot.grid_body import GridBody
 from dplusplus.robot.motion import DiffDrive
 from dplusplus.sensing.registry import make_sensor
-from dplusplus.simulation.embodied import (
-    PHYSICS_MISSING,
-    LocalLine,
-    make_body,
-    run_embodied,
-)
+from dplusplus.simulation.embodied import LocalLine, make_body, run_embodied
 from dplusplus.simulation.host import Host
 from dplusplus.simulation.navigate import navigate
 from dplusplus.world.grid import Grid
@@ -90,9 +85,9 @@ def test_true_trajectory_is_sampled_per_command_in_metres():
     tt = j["true_trajectory"]
     motions = [c for c in r.drive.commands if c[1] != "STOP"]
     assert len(tt) == len(motions) + 1 == len(r.nav.actions) + 1
-    assert tt[0] == [0.15, 0.15, 0.0]                      # cell (0, 0)'s centre, facing east
+    assert tt[0] == [0.15, -0.15, 0.0]                     # cell (0, 0)'s centre, facing east
     x, y = j["trajectory"][-1]
-    assert tt[-1][:2] == pytest.approx([(x + 0.5) * 0.3, (y + 0.5) * 0.3])
+    assert tt[-1][:2] == pytest.approx([(x + 0.5) * 0.3, -(y + 0.5) * 0.3])
     assert j["pose_error_max"] == {"m": 0.0, "deg": 0.0} and j["pose_error_final"]["m"] == 0.0
     assert j["body"] == "grid" and j["contacts"] == {}
     assert j["robot"]["cell"] == [6, 5]
@@ -141,6 +136,21 @@ def test_a_wait_lets_time_pass_and_the_run_goes_on():
     assert r.nav.sim_time_s == pytest.approx(3 * 0.1 + 3 * 0.6, abs=0.05)
 
 
+def test_a_beam_past_the_edge_of_the_map_saw_nothing_on_it():
+    from dplusplus.sensing.ir import PAPER_BEAMS, IRSensor
+    from dplusplus.simulation.host import off_the_map
+
+    ir = IRSensor(PAPER_BEAMS, cell_cm=30.0)
+    # at (5, 1) facing east on a 7x3 map: the edge is 45 cm ahead of the cell's centre
+    readings = [44.8, 63.4, 30.0, float("inf"), float("nan"), 15.0]
+    got = off_the_map(ir, (5, 1), 0.0, readings, (7, 3), 3.0)
+    assert got[0] == float("inf")                    # 44.8 + 3 cm ends past x = 7 cells
+    assert got[1] == float("inf")                    # 45 degrees left, out through the top
+    assert got[2] == 30.0 and got[5] == 15.0         # both end on the map
+    assert got[3] == float("inf") and got[4] != got[4]
+    assert off_the_map(ir, (5, 1), 0.0, readings, (9, 3), 3.0)[0] == 44.8
+
+
 def test_grid_body_has_no_moving_objects():
     from dplusplus.simulation.world import MovingObject
 
@@ -165,7 +175,8 @@ def test_physics_without_mujoco_is_one_line_naming_the_extra(capsys, monkeypatch
     code, out, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot", "physics")
     lines = errors_of(err)
     assert code == 2 and out == "" and len(lines) == 1, err
-    assert lines[0] == f"dpp: error: {PHYSICS_MISSING}" and "[physics]" in lines[0]
+    assert lines[0].startswith("dpp: error: ") and "MuJoCo" in lines[0]
+    assert "pip install 'dplusplus[physics]'" in lines[0]
 
 
 def test_physics_refuses_another_sensor_and_map_given_planners(capsys):
@@ -179,7 +190,7 @@ def test_physics_refuses_another_sensor_and_map_given_planners(capsys):
 
 # -- the physics body (MuJoCo) ---------------------------------------------------
 
-@pytest.mark.skipif(not HAS_PHYSICS, reason="the [physics] extra (MuJoCo) is not installed")
+@pytest.mark.skipif(not HAS_PHYSICS, reason="MuJoCo (the [physics] extra) is not installed")
 def test_physics_maze_reaches_without_collisions(capsys):
     code, out, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot",
                          "physics", "--json")
@@ -189,8 +200,36 @@ def test_physics_maze_reaches_without_collisions(capsys):
     assert j["trajectory"][-1] == [6, 5] and j["robot"]["cell"] == [6, 5]
     assert len(j["true_trajectory"]) >= len(j["actions"]) + 1
     x_m, y_m, _ = j["true_trajectory"][-1]
-    assert abs(x_m - 6.5 * 0.3) < 0.1 and abs(y_m - 5.5 * 0.3) < 0.1   # within the goal cell
+    assert abs(x_m - 6.5 * 0.3) < 0.1 and abs(y_m + 5.5 * 0.3) < 0.1   # within the goal cell
     assert j["pose_error_max"]["m"] < 0.15
+    assert set(j["contacts"]) >= {"robot", "object"} and j["contacts"]["robot"] == 0
+
+
+@pytest.mark.skipif(not HAS_PHYSICS, reason="MuJoCo (the [physics] extra) is not installed")
+def test_physics_learns_only_what_is_true_and_repeats_itself(tmp_path):
+    """Off its cells' centres by millimetres, in a walled room: no cell learnt wrong, and the
+    same inputs give the same run twice."""
+    grid = load_map(MAZE)
+    runs = [run_embodied(grid, START, GOAL, make_planner("dpp", detective_range=3,
+                                                         connectivity=4), body="physics")
+            for _ in range(2)]
+    r = runs[0]
+    assert r.status == "reached" and r.nav.collisions == 0
+    known = r.nav.knowledge != 2
+    assert known.sum() > 20
+    assert (r.nav.knowledge[known] == grid.state[known]).all()
+    assert r.pose_error_max[0] > 0                       # it does drift, a little
+    assert runs[1].true_trajectory == r.true_trajectory
+    assert runs[1].nav.trajectory.tolist() == r.nav.trajectory.tolist()
+
+
+@pytest.mark.skipif(not HAS_PHYSICS, reason="MuJoCo (the [physics] extra) is not installed")
+def test_physics_dynamic_scenario_reaches(capsys):
+    code, out, err = run(capsys, "navigate", "--scenario", "paper-robot-dynamic", "--robot",
+                         "physics", "--json")
+    assert code == 0, err
+    j = json.loads(out)
+    assert j["status"] == "reached" and j["collisions"] == 0 and j["object_collisions"] == 0
 
 
 def test_paper_section_sets_the_grid_beside_the_physical_robot(tmp_path):

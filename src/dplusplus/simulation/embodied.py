@@ -37,6 +37,9 @@ from .world import MovingObject
 BODIES = ("grid", "physics")
 #: The shortest step the simulated clock takes, s (a zero timeout must still let time pass).
 MIN_STEP_S = 0.001
+#: How far a physical robot's reading may be from its cell-centre range, cm: it stands a few
+#: mm off its cell's centre and a fraction of a degree off its heading (see docs/physical-robot.md).
+PHYSICAL_TOLERANCE_CM = 3.0
 #: What a user without MuJoCo is told.
 PHYSICS_MISSING = ("--robot physics needs the optional extra [physics] (MuJoCo): "
                    "pip install 'dplusplus[physics]'")
@@ -91,6 +94,7 @@ def require_body(kind: str) -> None:
 
 
 def _physics_body():
+    """The PhysicsBody class; dplusplus.physics itself names the extra when MuJoCo is missing."""
     try:
         from ..physics import PhysicsBody
     except ImportError as exc:
@@ -116,7 +120,10 @@ def make_body(kind: str, grid: Grid, x: int, y: int, heading: Heading, *, cell_m
                              "or --robot diffdrive for the grid simulation")
         return GridBody(grid, x, y, heading, cell_mm=cell_mm)
     if kind == "physics":
-        return _physics_body()(grid, x, y, heading, cell_mm=cell_mm, seed=seed, objects=objects)
+        # Lockstep: the body's clock is the host's, so objects move on while the robot
+        # stands and plans, and the host's waits take simulated time.
+        return _physics_body()(grid, x, y, heading, cell_mm=cell_mm, seed=seed, objects=objects,
+                               lockstep=True)
     raise InputError(f"unknown robot body {kind!r}; known: {', '.join(BODIES)}")
 
 
@@ -129,8 +136,11 @@ def _is_missing_physics(exc: ImportError) -> bool:
 def true_pose(body: Body) -> tuple[float, float, float]:
     """The body's true pose ``(x_m, y_m, yaw_deg)``: the body's own, else its cell's centre.
 
-    Metres from the map's top-left corner, x to the right and y down the rows
-    (as cells are numbered); yaw counter-clockwise from east, as the gyro.
+    World coordinates as the physics scene's (:mod:`dplusplus.physics.scene`):
+    metres from the map's top-left corner, x along the columns and y up, so
+    that a row's y is negative (cell (x, y)'s centre is ``((x + 0.5) c,
+    -(y + 0.5) c)`` for cells of side c); yaw counter-clockwise from east,
+    degrees, as the gyro.
     """
     own = getattr(body, "true_pose", None)
     if own is not None:
@@ -139,7 +149,7 @@ def true_pose(body: Body) -> tuple[float, float, float]:
     cell_m = body.cell_mm / 1000.0
     heading = Heading(getattr(body, "heading"))
     yaw = (90.0, 0.0, -90.0, 180.0)[heading]
-    return ((getattr(body, "x") + 0.5) * cell_m, (getattr(body, "y") + 0.5) * cell_m, yaw)
+    return ((getattr(body, "x") + 0.5) * cell_m, -(getattr(body, "y") + 0.5) * cell_m, yaw)
 
 
 def pose_error(body: Body) -> tuple[float, float]:
@@ -232,7 +242,8 @@ def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body:
     host = Host(LocalLine(firmware, clock), (grid.width, grid.height), start, goal, heading,
                 planner, clearance=clearance, max_steps=max_steps, clock=clock,
                 knowledge=knowledge, expect_objects=bool(objects), patience=patience,
-                wait_s=wait_s, observe=observe)
+                wait_s=wait_s, observe=observe,
+                range_tolerance_cm=PHYSICAL_TOLERANCE_CM if body == "physics" else 0.0)
     result = host.run()
     nav = result.nav
     # The simulator knows what the robot hit (the host only what it was told: bumps).

@@ -95,6 +95,30 @@ def beams_of(hello: RobotHello) -> list[IRBeam]:
             for k, s in enumerate(hello.sensors)]
 
 
+def off_the_map(sensor: IRSensor, here: Cell, heading_deg: float, readings: list[float],
+                size: tuple[int, int], tolerance_cm: float) -> list[float]:
+    """Readings that ended beyond the map's edge read as "nothing on the map".
+
+    A robot in a room sees the room's walls round the map: a beam that ends
+    past the edge (``tolerance_cm`` included) crossed every cell of the map
+    on its way free, so it is recorded as a beam that saw nothing (``inf``).
+    Without this, a hit at the edge next to a lattice corner would be blamed
+    on the one cell of the corner that lies on the map.
+    """
+    w, h = size
+    cx, cy = here[0] + 0.5, here[1] + 0.5
+    out = list(readings)
+    for i, (beam, d) in enumerate(zip(sensor.beams, readings)):
+        if not math.isfinite(d):
+            continue
+        a = math.radians(heading_deg + beam.angle_deg)
+        reach = (d + tolerance_cm) / sensor.cell_cm
+        ex, ey = cx + reach * math.cos(a), cy - reach * math.sin(a)
+        if not (0.0 <= ex <= w and 0.0 <= ey <= h):
+            out[i] = math.inf
+    return out
+
+
 class Host:
     """One ``dpp drive`` run over an open byte stream.
 
@@ -129,6 +153,10 @@ class Host:
         As for ``dpp navigate``.
     wait_s : float
         How long one wait lasts, s.
+    range_tolerance_cm : float
+        How far a reading may be from the range the robot's cell and heading
+        give (the wire's rounding; for a robot on wheels, also how far it may
+        stand from its cell's centre), so that it still names the cell it hit.
     observe : callable, optional
         Called once the session is open and after each command the robot
         settled (a simulator samples the body's true pose there).
@@ -139,7 +167,7 @@ class Host:
                  link_timeout: float = 5.0, max_steps: int | None = None,
                  clock: Callable[[], float] = time.monotonic, knowledge: Grid | None = None,
                  expect_objects: bool = False, patience: int = DEFAULT_PATIENCE,
-                 wait_s: float = DEFAULT_CYCLE_S,
+                 wait_s: float = DEFAULT_CYCLE_S, range_tolerance_cm: float = RANGE_RESOLUTION_CM,
                  observe: Callable[[], None] | None = None) -> None:
         if heading not in Heading.__members__:
             raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
@@ -154,6 +182,10 @@ class Host:
         self.link_timeout, self.clock = link_timeout, clock
         self.knowledge, self.expect_objects, self.patience = knowledge, expect_objects, patience
         self.wait_s, self.observe = wait_s, observe
+        if not (range_tolerance_cm >= 0 and math.isfinite(range_tolerance_cm)):
+            raise InputError(f"range tolerance must be a finite number of cm >= 0, "
+                             f"got {range_tolerance_cm!r}")
+        self.range_tolerance_cm = max(float(range_tolerance_cm), RANGE_RESOLUTION_CM)
         self.link = HostLink(baud, keepalive=KEEPALIVE_S)
         self.driver = Driver(self.link, stream, clock=clock)
         self.report: Report | None = None
@@ -261,9 +293,11 @@ class Host:
 
     def _sense(self, sim: Simulator, sensor: IRSensor, report: Report) -> np.ndarray:
         heading = sim.motion.heading_deg
-        readings = decode_ranges(report.ranges, len(sensor.beams))
+        readings = off_the_map(sensor, sim.here, heading,
+                               decode_ranges(report.ranges, len(sensor.beams)), self.size,
+                               self.range_tolerance_cm)
         return sensor.record(sim.knowledge, sim.here[0], sim.here[1], heading, readings, sim.t,
-                             resolution_cm=RANGE_RESOLUTION_CM)
+                             resolution_cm=self.range_tolerance_cm)
 
     def _resync(self, sim: Simulator, report: Report) -> None:
         """The robot's pose is the truth: take it from its newest REPORT."""
@@ -356,4 +390,4 @@ def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: st
         serial_port.close()
 
 
-__all__ = ["LINK_LOST", "DriveResult", "Host", "LinkLost", "beams_of", "drive"]
+__all__ = ["LINK_LOST", "DriveResult", "Host", "LinkLost", "beams_of", "drive", "off_the_map"]
