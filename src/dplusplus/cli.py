@@ -401,7 +401,8 @@ def cmd_drive(a) -> int:
                            lookahead=None, mark_old="closed")
     r = drive(a.port, (w, h), a.start, a.goal, a.heading, planner,
               clearance=clip_reach(a.clearance, w, h), baud=a.baud,
-              link_timeout=a.link_timeout, max_steps=a.max_steps, knowledge=knowledge)
+              link_timeout=a.link_timeout, max_steps=a.max_steps, knowledge=knowledge,
+              range_tolerance_cm=a.range_tolerance)
     _knowledge_out(a, r.nav.knowledge)
     if a.png:
         from .visualisation.plot import render_run
@@ -673,6 +674,9 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
                     help="seconds without a valid frame before the link is lost, exit 6 (default 5)")
     sp.add_argument("--max-steps", type=_int_at_least(0),
                     help="stop after N decisions (default 4 x width x height)")
+    sp.add_argument("--range-tolerance", type=_nonneg_float, default=0.05, metavar="CM",
+                    help="how far a reading may be off the range from the cell's centre and still "
+                    "name its cell (default 0.05, the wire's rounding; a robot on wheels: ~3)")
     sp.add_argument("--png", help="write a picture of the run")
     sp.add_argument("--json", action="store_true")
     knowledge_opts(sp)

@@ -619,6 +619,15 @@ def robot(run: Run) -> Section:
 
 
 # -- Fig. 20-27 on the physical robot -----------------------------------------------
+def _optimal_4(row) -> int:
+    """Moves of a shortest 4-connected path between the row's ends on its scenario's map."""
+    from ..simulation.scenarios import get_scenario
+
+    sc = get_scenario("paper-robot-maze" if row.key != "fig27" else "paper-robot-dynamic")
+    path = plan(sc.make_grid(), sc.start, sc.goal, connectivity=4).path
+    return len(path) - 1
+
+
 def _physics_available() -> bool:
     """Whether the physics body can run here (the [physics] extra, MuJoCo, installed)."""
     import importlib.util
@@ -645,19 +654,26 @@ def physical(run: Run) -> Section:
     sec.add("**Ours.**", table(rows))
     sec.facts = {"physics": have, "rows": [r.as_dict() for r in rows]}
     by = {(r.key, r.robot): r for r in rows}
-    g22, g23 = by[("fig22", "diffdrive")], by[("fig23", "diffdrive")]
-    text = ("**Difference.** As in the paper, R = 3 and R = 20 drive the same way "
+    g22, g23, g24 = (by[(k, "diffdrive")] for k in ("fig22", "fig23", "fig24"))
+    text = ("**Difference.** As in the paper, R = 3 and R = 20 drive the same way"
             if g22.trajectory == g23.trajectory else
-            f"**Difference.** R = 3 takes {g22.moves} moves and R = 20 {g23.moves}; ")
-    text += ("(the long rangers see 150 cm, five cells, and the maze's 7x6 cells fit in either "
-             "window); the second run, given the learnt map, takes "
-             f"{by[('fig24', 'diffdrive')].moves} moves on the grid.")
+            f"**Difference.** R = 3 takes {g22.moves} moves and R = 20 {g23.moves}")
+    text += (f": the rangers see five cells at most, so D++ plans on the same knowledge "
+             f"({g22.known_cells} and {g23.known_cells} cells known at the end); the second run, "
+             f"given the learnt map, takes {g24.moves} moves, the shortest path being "
+             f"{_optimal_4(g24)} moves.")
     if have:
-        worst = max((r for r in rows if r.robot == "physics"), key=lambda r: r.pose_error_m)
+        phys = [r for r in rows if r.robot == "physics"]
+        worst = max(phys, key=lambda r: r.pose_error_m)
         same = sum(by[(ex.key, "physics")].trajectory == by[(ex.key, "diffdrive")].trajectory
                    for ex in EXPERIMENTS)
+        slower = [p.time_s / by[(p.key, "diffdrive")].time_s for p in phys]
+        span = (f"{min(slower):.2f}" if f"{min(slower):.2f}" == f"{max(slower):.2f}"
+                else f"{min(slower):.2f} to {max(slower):.2f}")
         text += (f" The physical robot drives the grid's path in {same} of {len(EXPERIMENTS)} "
-                 f"runs; its largest final pose error is {worst.pose_error_m * 1000:.0f} mm "
+                 f"runs, {span} times as long (acceleration "
+                 f"limits and settling), with {sum(r.collisions for r in phys)} collisions; its "
+                 f"largest final pose error is {worst.pose_error_m * 1000:.0f} mm "
                  f"({worst.figure}).")
     sec.add(text)
     return sec

@@ -17,7 +17,7 @@ import numpy as np
 from ..planners.registry import make_planner
 from ..robot.motion import DiffDrive
 from ..sensing.registry import make_sensor
-from ..world.grid import Grid
+from ..world.grid import UNKNOWN, Grid
 from .embodied import run_embodied
 from .navigate import navigate
 from .scenarios import get_scenario
@@ -75,6 +75,7 @@ class Row:
     pose_error_m: float
     pose_error_deg: float
     pose_error_max_m: float
+    known_cells: int
     trajectory: list
 
     def as_dict(self) -> dict:
@@ -99,7 +100,8 @@ def _run(ex: Experiment, robot: str, knowledge: Grid | None, seed: int = 0):
     row = Row(ex.key, ex.figure, robot, str(nav.status), nav.steps,
               sum(a in ("left", "right") for a in actions), actions.count("wait"),
               round(float(nav.sim_time_s), 3), int(nav.collisions + nav.object_collisions),
-              round(err[0], 4), round(err[1], 2), round(worst[0], 4), nav.trajectory.tolist())
+              round(err[0], 4), round(err[1], 2), round(worst[0], 4),
+              int((nav.knowledge != UNKNOWN).sum()), nav.trajectory.tolist())
     return row, Grid(np.array(nav.knowledge))
 
 

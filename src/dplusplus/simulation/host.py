@@ -371,10 +371,11 @@ class Host:
 def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: str,
           planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
           link_timeout: float = 5.0, max_steps: int | None = None,
-          knowledge: Grid | None = None) -> DriveResult:
+          knowledge: Grid | None = None,
+          range_tolerance_cm: float = RANGE_RESOLUTION_CM) -> DriveResult:
     """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards.
 
-    ``knowledge`` is the robot's starting knowledge (see :class:`Host`).
+    ``knowledge`` and ``range_tolerance_cm`` are as for :class:`Host`.
     """
     grid = Grid.empty(*size)                  # a bad size is refused before the port is opened
     grid.check_cell(start, "start")
@@ -385,7 +386,8 @@ def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: st
     try:
         return Host(SerialStream(serial_port), size, start, goal, heading, planner,
                     clearance=clearance, baud=baud, link_timeout=link_timeout,
-                    max_steps=max_steps, knowledge=knowledge).run()
+                    max_steps=max_steps, knowledge=knowledge,
+                    range_tolerance_cm=range_tolerance_cm).run()
     finally:
         serial_port.close()
 
