@@ -147,9 +147,9 @@ def true_pose(body: Body) -> tuple[float, float, float]:
         x_m, y_m, yaw = own()
         return float(x_m), float(y_m), float(yaw)
     cell_m = body.cell_mm / 1000.0
-    heading = Heading(getattr(body, "heading"))
-    yaw = (90.0, 0.0, -90.0, 180.0)[heading]
-    return ((getattr(body, "x") + 0.5) * cell_m, -(getattr(body, "y") + 0.5) * cell_m, yaw)
+    x, y = getattr(body, "x"), getattr(body, "y")  # noqa: B009  (not in the Body protocol)
+    yaw = (90.0, 0.0, -90.0, 180.0)[Heading(getattr(body, "heading"))]  # noqa: B009
+    return (x + 0.5) * cell_m, -(y + 0.5) * cell_m, yaw
 
 
 def pose_error(body: Body) -> tuple[float, float]:

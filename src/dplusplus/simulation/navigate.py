@@ -228,25 +228,25 @@ class Simulator:
         # not the planner's latency: the clock starts when the planner is told
         # the problem.
         if known_map:
-            knowledge = Knowledge.full(Grid(world.static))
+            belief = Knowledge.full(Grid(world.static))
         elif knowledge is not None:  # what an earlier run learnt (its UNKNOWN cells stay so)
-            knowledge = starting_knowledge(knowledge, grid.width, grid.height)
+            belief = starting_knowledge(knowledge, grid.width, grid.height)
         else:
-            knowledge = Knowledge(grid.width, grid.height)
+            belief = Knowledge(grid.width, grid.height)
         # A robot given the map tells its planner, at the first decision, that
         # every cell is known, and builds its clearance layer over the whole
         # map: both belong to loading the map, not to planning.
         will_decide = start != goal and max_steps > 0
         known_cells = None
-        if will_decide and bool(knowledge.observed.any()):
-            known_cells = np.argwhere(knowledge.state != UNKNOWN)[:, ::-1]
+        if will_decide and bool(belief.observed.any()):
+            known_cells = np.argwhere(belief.state != UNKNOWN)[:, ::-1]
             if layer is not None:
-                known_cells = layer.update(knowledge.state, known_cells, start, goal, conn)
+                known_cells = layer.update(belief.state, known_cells, start, goal, conn)
 
         self.grid, self.start, self.goal, self.planner = grid, start, goal, planner
         self.sensor: Sensor = sensor
         self.motion, self.world, self.layer = motion, world, layer
-        self.knowledge = knowledge
+        self.knowledge = belief
         self.connectivity = conn
         self.cycle_s = cycle_s
         self.max_steps = max_steps
