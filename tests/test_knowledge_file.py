@@ -79,7 +79,11 @@ def first_knowledge(trajectory: list) -> np.ndarray:
     r = navigate(grid, (0, 0), (6, 5), make_planner("dpp", detective_range=20, connectivity=4),
                  make_sensor("ir", 20, 0), robot=DiffDrive())
     assert r.trajectory.tolist() == trajectory
-    return r.knowledge
+    k = r.knowledge.copy()
+    xs, ys = r.trajectory.T
+    assert (k[ys, xs] != BLOCKED).all()
+    k[ys, xs] = FREE                     # where it stood (its start: no sensor reports it)
+    return k
 
 
 def test_knowledge_shortens_a_trap_run_and_unknown_cells_stay_unknown(capsys, tmp_path):
@@ -164,3 +168,39 @@ def test_navigate_api_refuses_knowledge_of_another_size():
     with pytest.raises(ValueError, match="the knowledge is 3x3 cells, the map 7x6"):
         navigate(grid, (0, 0), (6, 5), make_planner("dpp", detective_range=3),
                  knowledge=Grid.empty(3, 3))
+
+
+def test_drive_saves_and_loads_knowledge_over_the_link(procs, tmp_path):
+    """``dpp drive --knowledge-out`` against ``dpp robot-sim``, then ``--knowledge-in``."""
+    import select
+    import subprocess
+    import sys
+
+    from conftest import run_dpp, subprocess_env
+
+    def robot() -> str:
+        p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", TRAP,
+                              "--start", "24,24", "--heading", "E", "--turn-s", "0.02",
+                              "--forward-s", "0.02", "--pty"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, env=subprocess_env())
+        procs.append(p)
+        ready, _, _ = select.select([p.stdout], [], [], 90)
+        assert ready, "robot-sim printed nothing"
+        return p.stdout.readline().strip()
+
+    k = tmp_path / "k.yaml"
+    runs = []
+    for extra in (["--knowledge-out", str(k)], ["--knowledge-in", str(k)]):
+        d = run_dpp("drive", "--port", robot(), "--size", "48x40", "--start", "24,24",
+                    "--heading", "E", "--goal", "24,3", "--range", "3", "--baud", "115200",
+                    "--json", *extra, timeout=300)
+        assert d.returncode == 0, d.stderr
+        runs.append(json.loads(d.stdout))
+        if len(runs) == 1:
+            learnt = load_knowledge(k, 48, 40).state
+            xs, ys = np.array(runs[0]["trajectory"]).T
+            assert (learnt[ys, xs] == FREE).all()
+            known = learnt != UNKNOWN
+            assert (learnt[known] == load_map(TRAP).state[known]).all()
+    assert runs[0]["status"] == runs[1]["status"] == "reached"
+    assert runs[1]["steps"] < runs[0]["steps"]

@@ -276,7 +276,7 @@ def cmd_navigate(a) -> int:
                  clearance=clip_reach(a.clearance, w, h), robot=motion,
                  patience=a.patience if a.patience is not None else 100, progress=progress,
                  knowledge=knowledge)
-    _knowledge_out(a, r.knowledge)
+    _knowledge_out(a, r)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -310,12 +310,13 @@ def _knowledge_in(a, width: int, height: int):
     return load_knowledge(a.knowledge_in, width, height)
 
 
-def _knowledge_out(a, state, cell_m: float = 0.3) -> None:
-    """``--knowledge-out FILE``: what the robot knows at the end of the run."""
+def _knowledge_out(a, result, cell_m: float = 0.3) -> None:
+    """``--knowledge-out FILE``: what the robot knows at the end of the run (a NavResult's)."""
     if a.knowledge_out:
         from .simulation.knowledge_file import save_knowledge
 
-        save_knowledge(state, a.knowledge_out, cell_m=cell_m)
+        save_knowledge(result.knowledge, a.knowledge_out, cell_m=cell_m,
+                       visited=result.trajectory)
 
 
 def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) -> int:
@@ -340,7 +341,7 @@ def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) 
                      patience=a.patience if a.patience is not None else 100, wait_s=cycle_s,
                      knowledge=knowledge)
     n = r.nav
-    _knowledge_out(a, n.knowledge)
+    _knowledge_out(a, n)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -403,7 +404,7 @@ def cmd_drive(a) -> int:
               clearance=clip_reach(a.clearance, w, h), baud=a.baud,
               link_timeout=a.link_timeout, max_steps=a.max_steps, knowledge=knowledge,
               range_tolerance_cm=a.range_tolerance)
-    _knowledge_out(a, r.nav.knowledge)
+    _knowledge_out(a, r.nav)
     if a.png:
         from .visualisation.plot import render_run
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..world.grid import Grid
+from ..world.grid import FREE, UNKNOWN, Grid
 
 #: Extensions a knowledge file is written with (a ROS map: the only format with unknown cells).
 KNOWLEDGE_EXTENSIONS = (".yaml", ".yml")
@@ -58,8 +58,13 @@ def load_knowledge(path: str | Path, width: int, height: int) -> Grid:
     return grid
 
 
-def save_knowledge(state: np.ndarray, path: str | Path, *, cell_m: float = DEFAULT_CELL_M) -> Path:
+def save_knowledge(state: np.ndarray, path: str | Path, *, cell_m: float = DEFAULT_CELL_M,
+                   visited: np.ndarray | None = None) -> Path:
     """Write a knowledge map (FREE / BLOCKED / UNKNOWN per cell) as a ROS map.
+
+    ``visited`` (``(n, 2)`` cells x, y: the run's trajectory) are written FREE
+    where the sensors left them UNKNOWN: the robot stood there (its own cell
+    is never one its rangers report).
 
     Returns
     -------
@@ -69,8 +74,12 @@ def save_knowledge(state: np.ndarray, path: str | Path, *, cell_m: float = DEFAU
     from ..world.rosmap import write_ros_map
 
     path = check_knowledge_out(path)
-    return write_ros_map(Grid(np.ascontiguousarray(state, dtype=np.uint8)), path,
-                         resolution=cell_m)
+    state = np.array(state, dtype=np.uint8)
+    if visited is not None and len(visited):
+        xs, ys = np.asarray(visited, dtype=np.int64).reshape(-1, 2).T
+        unseen = state[ys, xs] == UNKNOWN
+        state[ys[unseen], xs[unseen]] = FREE
+    return write_ros_map(Grid(state), path, resolution=cell_m)
 
 
 __all__ = ["KNOWLEDGE_EXTENSIONS", "check_knowledge_out", "load_knowledge", "save_knowledge"]
