@@ -12,13 +12,12 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import numpy as np
-
 from ..planners.registry import make_planner
 from ..robot.motion import DiffDrive
 from ..sensing.registry import make_sensor
 from ..world.grid import UNKNOWN, Grid
 from .embodied import run_embodied
+from .knowledge_file import learnt_map
 from .navigate import navigate
 from .scenarios import get_scenario
 
@@ -102,7 +101,7 @@ def _run(ex: Experiment, robot: str, knowledge: Grid | None, seed: int = 0):
               round(float(nav.sim_time_s), 3), int(nav.collisions + nav.object_collisions),
               round(err[0], 4), round(err[1], 2), round(worst[0], 4),
               int((nav.knowledge != UNKNOWN).sum()), nav.trajectory.tolist())
-    return row, Grid(np.array(nav.knowledge))
+    return row, learnt_map(nav.knowledge, nav.trajectory)
 
 
 def run_experiments(robots: tuple[str, ...] = ROBOTS, seed: int = 0) -> list[Row]:

@@ -74,12 +74,20 @@ def save_knowledge(state: np.ndarray, path: str | Path, *, cell_m: float = DEFAU
     from ..world.rosmap import write_ros_map
 
     path = check_knowledge_out(path)
+    return write_ros_map(learnt_map(state, visited), path, resolution=cell_m)
+
+
+def learnt_map(state: np.ndarray, visited: np.ndarray | None = None) -> Grid:
+    """What a run learnt, as the next run's starting knowledge: ``state`` with the
+    ``visited`` cells (x, y) FREE where the sensors left them UNKNOWN (what a
+    knowledge file holds, without the file)."""
     state = np.array(state, dtype=np.uint8)
     if visited is not None and len(visited):
         xs, ys = np.asarray(visited, dtype=np.int64).reshape(-1, 2).T
         unseen = state[ys, xs] == UNKNOWN
         state[ys[unseen], xs[unseen]] = FREE
-    return write_ros_map(Grid(state), path, resolution=cell_m)
+    return Grid(state)
 
 
-__all__ = ["KNOWLEDGE_EXTENSIONS", "check_knowledge_out", "load_knowledge", "save_knowledge"]
+__all__ = ["KNOWLEDGE_EXTENSIONS", "check_knowledge_out", "learnt_map", "load_knowledge",
+           "save_knowledge"]
