@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
 
+# MuJoCo picks its OpenGL back end when first imported: offscreen EGL, unless chosen.
+os.environ.setdefault("MUJOCO_GL", "egl")
 pytest.importorskip("mujoco", reason="the physics extra (mujoco) is not installed")
 
 from dplusplus.link.messages import Heading, Op
@@ -167,7 +170,7 @@ def test_contacts_are_counted_once_per_touch_and_by_cause():
     assert b.touch_s > 0.05
     # Driving into a wall is robot-caused.
     w = PhysicsBody(grid_of(["...#"]), 2, 0, Heading.E, lockstep=True)
-    w._bump = lambda v, to_go: False                # blind the bump check: it must hit
+    w._bump = lambda reading, v, to_go: False                # blind the bump check: it must hit
     w.start(Op.FORWARD, 0.0)
     t = 0.0
     while not w.done(t):
