@@ -248,7 +248,7 @@ def test_paper_section_sets_the_grid_beside_the_physical_robot(tmp_path):
     assert all(r["status"] == "reached" and r["collisions"] == 0 for r in phys)
     for r in phys:                      # the same path as the grid's, seen from a wheeled body
         assert r["trajectory"] == grid[r["key"]]["trajectory"]
-        assert r["time_s"] > grid[r["key"]]["time_s"] and r["pose_error_m"] > 0
+        assert r["time_s"] > grid[r["key"]]["time_s"] and r["pose_error_max_m"] > 0
     text = "\n".join(sec.lines)
     assert "| Fig. 24 | grid | yes |" in text
     assert ("Not run: MuJoCo" in text) != _physics_available()

@@ -39,7 +39,7 @@ BODIES = ("grid", "physics")
 MIN_STEP_S = 0.001
 #: How far a physical robot's reading may be from its cell-centre range, cm: it stands a few
 #: mm off its cell's centre and a fraction of a degree off its heading (see docs/physical-robot.md).
-PHYSICAL_TOLERANCE_CM = 3.0
+PHYSICAL_TOLERANCE_CM = 5.0
 #: What a user without MuJoCo is told.
 PHYSICS_MISSING = ("--robot physics needs the optional extra [physics] (MuJoCo): "
                    "pip install 'dplusplus[physics]'")

@@ -119,14 +119,15 @@ def run_experiments(robots: tuple[str, ...] = ROBOTS, seed: int = 0) -> list[Row
 def table(rows: list[Row]) -> str:
     """The rows as a Markdown table (the README's and the report's)."""
     head = ["figure", "robot", "reached", "moves", "turns", "time", "collisions",
-            "final pose error"]
+            "final pose error", "largest pose error"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        err = ("-" if r.robot != "physics"
-               else f"{r.pose_error_m * 1000:.0f} mm, {r.pose_error_deg:.1f} deg")
-        lines.append(f"| {r.figure} | {'grid' if r.robot == 'diffdrive' else 'physics'} | "
+        phys = r.robot == "physics"
+        err = f"{r.pose_error_m * 1000:.1f} mm, {r.pose_error_deg:.1f} deg" if phys else "-"
+        worst = f"{r.pose_error_max_m * 1000:.1f} mm" if phys else "-"
+        lines.append(f"| {r.figure} | {'physics' if phys else 'grid'} | "
                      f"{'yes' if r.status == 'reached' else r.status} | {r.moves} | {r.turns} | "
-                     f"{r.time_s:.1f} s | {r.collisions} | {err} |")
+                     f"{r.time_s:.1f} s | {r.collisions} | {err} | {worst} |")
     return "\n".join(lines)
 
 
