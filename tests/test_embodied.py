@@ -221,6 +221,13 @@ def test_physics_learns_only_what_is_true_and_repeats_itself(tmp_path):
     assert r.pose_error_max[0] > 0                       # it does drift, a little
     assert runs[1].true_trajectory == r.true_trajectory
     assert runs[1].nav.trajectory.tolist() == r.nav.trajectory.tolist()
+    # a longer drive, tens of millimetres off: still nothing learnt wrong
+    trap = load_map(str(data_path("u_trap.txt")))
+    t = run_embodied(trap, (24, 24), (24, 3), make_planner("dpp", detective_range=3,
+                                                           connectivity=4), body="physics")
+    known = t.nav.knowledge != 2
+    assert t.status == "reached" and t.nav.collisions == 0 and t.pose_error_max[0] > 0.01
+    assert (t.nav.knowledge[known] == trap.state[known]).all()
 
 
 @pytest.mark.skipif(not HAS_PHYSICS, reason="MuJoCo (the [physics] extra) is not installed")
