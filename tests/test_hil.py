@@ -29,7 +29,7 @@ ELF = FW / "build" / "dpp_robot.elf"
 MAZE = str(data_path("fig20_maze.txt"))
 TIMEOUT_S = 240
 #: The firmware's ADC steps make a long-range reading up to about 2 cm long.
-RESOLUTION = ["--range-resolution", "2.5"]
+RESOLUTION = ["--range-tolerance", "2.5"]
 
 needs_tools = pytest.mark.skipif(bool(tools_missing()),
                                 reason=f"HIL needs avr-gcc and simavr: missing {tools_missing()}")

@@ -212,7 +212,7 @@ def cmd_scen(a) -> int:
     return EXIT_MISMATCH if n_bad else EXIT_OK
 
 
-ROBOTS = ("point", "diffdrive")
+ROBOTS = ("point", "diffdrive", "physics")
 NAV_DEFAULTS = {"range": 10, "cycle_ms": 20.0, "clearance": 0.0, "robot": "point",
                 "sensor": "window", "dyn_speed": 10.0, "seed": 0, "dynamic": 0}
 
@@ -234,6 +234,7 @@ def cmd_navigate(a) -> int:
     # Scenario values fill what the command line left unset; then the defaults.
     scenario = get_scenario(a.scenario) if a.scenario else None
     given = scenario.settings if scenario else {}
+    a.sensor_given = a.sensor   # before the defaults: a physics body has its own sensors
     for key, default in NAV_DEFAULTS.items():
         if getattr(a, key) is None:
             setattr(a, key, given.get(key, default))
@@ -257,6 +258,13 @@ def cmd_navigate(a) -> int:
     if a.dynamic:
         objects += random_objects(grid, a.dynamic, a.dyn_speed, a.seed, avoid=(start, goal))
     cycle_s = a.cycle_ms / 1000.0
+    knowledge = _knowledge_in(a, w, h)
+    if a.knowledge_out:
+        from .simulation.knowledge_file import check_knowledge_out
+
+        check_knowledge_out(a.knowledge_out)
+    if a.robot == "physics":
+        return _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge)
     motion = DiffDrive(wait_s=cycle_s) if a.robot == "diffdrive" else PointRobot(cycle_s)
     conn = 4 if a.robot == "diffdrive" else a.connectivity
     planner = make_planner(a.algo, detective_range=reach, connectivity=conn,
@@ -269,8 +277,10 @@ def cmd_navigate(a) -> int:
                      known_map=needs_known_map(a.algo), objects=objects, seed=a.seed,
                      clearance=clip_reach(a.clearance, w, h), robot=motion,
                      patience=a.patience if a.patience is not None else 100, progress=progress,
+                     knowledge=knowledge,
                      observers=observers + _monitor_feeds(a, "navigate", 1.0 / cycle_s if cycle_s > 0 else 50.0))
         _recorded(observers, r.status)
+    _knowledge_out(a, r)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -330,6 +340,68 @@ def _recorded(observers: list, status: str) -> None:
         observer.finish(status)
 
 
+def _knowledge_in(a, width: int, height: int):
+    """``--knowledge-in FILE``: the starting knowledge (a map of the map's size), or None."""
+    if not a.knowledge_in:
+        return None
+    from .simulation.knowledge_file import load_knowledge
+
+    return load_knowledge(a.knowledge_in, width, height)
+
+
+def _knowledge_out(a, result, cell_m: float = 0.3) -> None:
+    """``--knowledge-out FILE``: what the robot knows at the end of the run (a NavResult's)."""
+    if a.knowledge_out:
+        from .simulation.knowledge_file import save_knowledge
+
+        save_knowledge(result.knowledge, a.knowledge_out, cell_m=cell_m,
+                       visited=result.trajectory)
+
+
+def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) -> int:
+    """``navigate --robot physics``: the host's loop against the physics body, in process."""
+    from .planners.registry import make_planner, needs_known_map
+    from .sensing.extent import clip_reach
+    from .simulation.embodied import require_body, run_embodied
+
+    if a.sensor_given not in (None, "ir"):
+        raise BadInput(f"navigate: --robot physics senses with its own IR rangers; "
+                       f"--sensor {a.sensor_given} is not for it (give --sensor ir or none)")
+    if needs_known_map(a.algo):
+        raise BadInput(f"navigate: {a.algo} needs the whole map in advance; a robot body "
+                       f"knows what its sensors see")
+    require_body("physics")
+    w, h = grid.width, grid.height
+    planner = make_planner(a.algo, detective_range=reach, connectivity=4, lookahead=None,
+                           mark_old=a.mark_old)
+    with _recording(a.record, true_map=True) as observers:
+        r = run_embodied(grid, start, goal, planner, body="physics",
+                         clearance=clip_reach(a.clearance, w, h), max_steps=a.max_steps,
+                         objects=objects, seed=a.seed,
+                         patience=a.patience if a.patience is not None else 100, wait_s=cycle_s,
+                         knowledge=knowledge, observers=observers + _monitor_feeds(a, "navigate"))
+        _recorded(observers, r.status)
+    n = r.nav
+    _knowledge_out(a, n)
+    if a.png:
+        from .visualisation.plot import render_run
+
+        render_run(grid, n, a.png)
+    if a.json:
+        print(json.dumps(r.to_json()))
+    else:
+        actions = n.actions or []
+        turns = sum(x in ("left", "right") for x in actions)
+        pm, pd = r.pose_error_final
+        mm, md = r.pose_error_max
+        print(f"{n.algo}: {n.status}, {n.steps} moves, {turns} turns, length {n.length:.3f}, "
+              f"simulated time {n.sim_time_s:.2f} s, {n.collisions} collisions, final pose "
+              f"error {pm * 1000:.0f} mm {pd:.1f} deg (max {mm * 1000:.0f} mm {md:.1f} deg)")
+        if a.png:
+            print(f"picture: {a.png}")
+    return NAV_EXIT.get(str(n.status), EXIT_INTERNAL)
+
+
 def _size(text: str) -> tuple[int, int]:
     m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
     if not m or int(m.group(1)) < 1 or int(m.group(2)) < 1:
@@ -371,15 +443,21 @@ def cmd_drive(a) -> int:
     if needs_known_map(a.algo):
         raise BadInput(f"drive: {a.algo} needs the whole map in advance; the host knows "
                        f"only its size")
+    knowledge = _knowledge_in(a, w, h)
+    if a.knowledge_out:
+        from .simulation.knowledge_file import check_knowledge_out
+
+        check_knowledge_out(a.knowledge_out)
     planner = make_planner(a.algo, detective_range=clip_reach(a.range, w, h), connectivity=4,
                            lookahead=None, mark_old="closed")
     with _recording(a.record, true_map=False) as observers:
         r = drive(a.port, (w, h), a.start, a.goal, a.heading, planner,
                   clearance=clip_reach(a.clearance, w, h), baud=a.baud,
-                  link_timeout=a.link_timeout, max_steps=a.max_steps,
-                  observers=observers + _monitor_feeds(a, "drive"),
-                  range_resolution_cm=a.range_resolution)
+                  link_timeout=a.link_timeout, max_steps=a.max_steps, knowledge=knowledge,
+                  range_tolerance_cm=a.range_tolerance,
+                  observers=observers + _monitor_feeds(a, "drive"))
         _recorded(observers, r.status)
+    _knowledge_out(a, r.nav)
     if a.png:
         from .visualisation.plot import render_run
 
@@ -572,6 +650,13 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--connectivity", type=int, choices=(8, 4), default=8,
                         help="8 (diagonals, no corner cutting; default) or 4")
 
+
+    def knowledge_opts(sp):
+        sp.add_argument("--knowledge-in", metavar="FILE", help="start knowing what FILE says "
+                        "(a map of the same size, e.g. a --knowledge-out file; docs/knowledge-files.md)")
+        sp.add_argument("--knowledge-out", metavar="FILE.yaml", help="save what the robot knows at "
+                        "the end as a ROS map (FILE.yaml + FILE.pgm; unknown cells kept)")
+
     formatter = argparse.RawDescriptionHelpFormatter
     sp = sub.add_parser("plan", help="shortest path on a known map", formatter_class=formatter,
                         epilog=_epilog(MAP_FORMATS, EXIT_CODES))
@@ -624,8 +709,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=_int_at_least(0), help="seed for objects and sensor noise (default 0)")
     sp.add_argument("--patience", type=_int_at_least(0), metavar="CYCLES",
                     help="with moving objects: cycles to wait when no way is found (default 100)")
-    sp.add_argument("--robot", choices=ROBOTS, help="point (default, 8-connected) or diffdrive "
-                    "(the paper's robot: 4-connected, 90-degree turns)")
+    sp.add_argument("--robot", choices=ROBOTS, help="point (default, 8-connected), diffdrive "
+                    "(the paper's robot: 4-connected, 90-degree turns) or physics (that robot "
+                    "on wheels in MuJoCo, its IR rangers, in process; the [physics] extra)")
     sp.add_argument("--cycle-ms", type=_cycle_ms,
                     help=f"control cycle (default 20 ms, at most {MAX_ACTION_S * 1000:.0f})")
     sp.add_argument("--max-steps", type=_int_at_least(0),
@@ -634,6 +720,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--record", metavar="RUN.mcap", help=RECORD_HELP)
     sp.add_argument("--monitor", metavar="[HOST:]PORT", help=MONITOR_HELP)
+    knowledge_opts(sp)
     map_opts(sp)
     sp.set_defaults(func=cmd_navigate)
 
@@ -685,17 +772,19 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp.add_argument("--clearance", type=_nonneg_float, default=0.0, metavar="C",
                     help="keep C cells from known obstacles (default 0)")
     sp.add_argument("--baud", type=_int_at_least(1), default=9600, help="line speed (default 9600)")
-    sp.add_argument("--range-resolution", type=_nonneg_float, default=0.05, metavar="CM",
-                    help="how far a robot's range reading may be off by its own rounding "
-                    "(default 0.05: the wire's 1 mm; the firmware's ADC: see docs/firmware.md)")
     sp.add_argument("--link-timeout", type=_pos_float, default=5.0, metavar="S",
                     help="seconds without a valid frame before the link is lost, exit 6 (default 5)")
     sp.add_argument("--max-steps", type=_int_at_least(0),
                     help="stop after N decisions (default 4 x width x height)")
+    sp.add_argument("--range-tolerance", type=_nonneg_float, default=0.05, metavar="CM",
+                    help="how far a reading may be off the range from the cell's centre and still "
+                    "name its cell (default 0.05, the wire's rounding; the firmware's ADC: 2.5, "
+                    "docs/firmware.md; a robot on wheels off its cell's centre: 5, docs/physical-robot.md)")
     sp.add_argument("--png", help="write a picture of the run")
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--record", metavar="RUN.mcap", help=RECORD_HELP)
     sp.add_argument("--monitor", metavar="[HOST:]PORT", help=MONITOR_HELP)
+    knowledge_opts(sp)
     sp.set_defaults(func=cmd_drive)
     _add_monitor_parser(sub)
 
@@ -707,7 +796,7 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp.add_argument("--quick", action="store_true", help="fewer seeds, ranges and sizes (under a minute)")
     sp.add_argument("--out", default="dpp-paper", help="folder for the report (default ./dpp-paper)")
     sp.add_argument("--only", action="append", metavar="FIG",
-                    help="only this figure (6, 7, 9, 11, 12, 14, 15, table2, robot; repeatable)")
+                    help="only this figure (6, 7, 9, 11, 12, 14, 15, table2, robot, physical; repeatable)")
     sp.set_defaults(func=cmd_paper)
 
     sp = sub.add_parser("bench", help="speed benchmarks, printed side by side")

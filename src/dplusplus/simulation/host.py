@@ -45,7 +45,14 @@ from ..robot.motion import DiffDrive
 from ..sensing.ir import IRBeam, IRSensor
 from ..world.grid import BLOCKED, Grid
 from .frames import Observer
-from .navigate import NavResult, Simulator, check_move
+from .navigate import (
+    DEFAULT_CYCLE_S,
+    DEFAULT_PATIENCE,
+    NavResult,
+    Simulator,
+    check_move,
+    starting_knowledge,
+)
 
 LINK_LOST = "link_lost"
 #: Seconds between the host's keep-alive PINGs while no command is pending.
@@ -89,6 +96,30 @@ def beams_of(hello: RobotHello) -> list[IRBeam]:
             for k, s in enumerate(hello.sensors)]
 
 
+def off_the_map(sensor: IRSensor, here: Cell, heading_deg: float, readings: list[float],
+                size: tuple[int, int], tolerance_cm: float) -> list[float]:
+    """Readings that ended beyond the map's edge read as "nothing on the map".
+
+    A robot in a room sees the room's walls round the map: a beam that ends
+    past the edge (``tolerance_cm`` included) crossed every cell of the map
+    on its way free, so it is recorded as a beam that saw nothing (``inf``).
+    Without this, a hit at the edge next to a lattice corner would be blamed
+    on the one cell of the corner that lies on the map.
+    """
+    w, h = size
+    cx, cy = here[0] + 0.5, here[1] + 0.5
+    out = list(readings)
+    for i, (beam, d) in enumerate(zip(sensor.beams, readings)):
+        if not math.isfinite(d):
+            continue
+        a = math.radians(heading_deg + beam.angle_deg)
+        reach = (d + tolerance_cm) / sensor.cell_cm
+        ex, ey = cx + reach * math.cos(a), cy - reach * math.sin(a)
+        if not (0.0 <= ex <= w and 0.0 <= ey <= h):
+            out[i] = math.inf
+    return out
+
+
 class Host:
     """One ``dpp drive`` run over an open byte stream.
 
@@ -112,6 +143,24 @@ class Host:
         Seconds without a valid frame after which the link is lost.
     max_steps : int, optional
         As for ``dpp navigate``.
+    clock : callable
+        The host's clock (``time.monotonic``; a simulated clock for a robot in process).
+    knowledge : Grid, optional
+        Starting knowledge (what an earlier run learnt), as for ``dpp navigate``.
+    expect_objects : bool
+        Moving objects may be about: a planner that finds no way is not believed
+        at once, the robot waits (``patience`` waits of ``wait_s`` in a row).
+    patience : int
+        As for ``dpp navigate``.
+    wait_s : float
+        How long one wait lasts, s.
+    range_tolerance_cm : float
+        How far a reading may be from the range the robot's cell and heading
+        give (the wire's rounding; for a robot on wheels, also how far it may
+        stand from its cell's centre), so that it still names the cell it hit.
+    observe : callable, optional
+        Called once the session is open and after each command the robot
+        settled (a simulator samples the body's true pose there).
     observers : sequence of callables, optional
         As for :func:`~dplusplus.simulation.navigate.navigate`: called with a
         :class:`~dplusplus.simulation.frames.Frame` after every cycle.
@@ -120,13 +169,11 @@ class Host:
     def __init__(self, stream: Stream, size: tuple[int, int], start: Cell, goal: Cell,
                  heading: str, planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
                  link_timeout: float = 5.0, max_steps: int | None = None,
-                 clock: Callable[[], float] = time.monotonic,
-                 observers: Sequence[Observer] = (),
-                 range_resolution_cm: float = RANGE_RESOLUTION_CM) -> None:
-        if not (range_resolution_cm >= 0 and math.isfinite(range_resolution_cm)):
-            raise InputError(f"--range-resolution must be a finite number of cm >= 0, "
-                             f"got {range_resolution_cm!r}")
-        self.range_resolution_cm = range_resolution_cm
+                 clock: Callable[[], float] = time.monotonic, knowledge: Grid | None = None,
+                 expect_objects: bool = False, patience: int = DEFAULT_PATIENCE,
+                 wait_s: float = DEFAULT_CYCLE_S, range_tolerance_cm: float = RANGE_RESOLUTION_CM,
+                 observe: Callable[[], None] | None = None,
+                 observers: Sequence[Observer] = ()) -> None:
         if heading not in Heading.__members__:
             raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
         if not (link_timeout > 0 and math.isfinite(link_timeout)):
@@ -139,6 +186,12 @@ class Host:
         self.planner, self.clearance, self.max_steps = planner, clearance, max_steps
         self.link_timeout, self.clock = link_timeout, clock
         self.observers = list(observers)
+        self.knowledge, self.expect_objects, self.patience = knowledge, expect_objects, patience
+        self.wait_s, self.observe = wait_s, observe
+        if not (range_tolerance_cm >= 0 and math.isfinite(range_tolerance_cm)):
+            raise InputError(f"range tolerance must be a finite number of cm >= 0, "
+                             f"got {range_tolerance_cm!r}")
+        self.range_tolerance_cm = max(float(range_tolerance_cm), RANGE_RESOLUTION_CM)
         self.link = HostLink(baud, keepalive=KEEPALIVE_S)
         self.driver = Driver(self.link, stream, clock=clock)
         self.report: Report | None = None
@@ -193,6 +246,11 @@ class Host:
         assert self.report is not None
         return status, self.report
 
+    def _pause(self, seconds: float) -> None:
+        """Let ``seconds`` pass on the host's clock, the link served meanwhile."""
+        end = self.clock() + seconds
+        self._wait(lambda: self.clock() >= end)
+
     def stop(self) -> None:
         """Best effort: STOP, and wait a little for its ACK."""
         if not self.link.ready or self.link.pending is not None:
@@ -215,10 +273,12 @@ class Host:
         # The set-up (and its warm-up, which may compile) comes before the
         # session opens, so that it never counts as the link's silence.
         sensor = IRSensor(cell_cm=30.0)
-        motion = DiffDrive(heading=self.heading)
+        motion = DiffDrive(heading=self.heading, wait_s=self.wait_s)
         sim = Simulator(self.grid, self.start, self.goal, self.planner, sensor,
                         max_steps=self.max_steps, clearance=self.clearance, robot=motion,
+                        knowledge=self.knowledge, patience=self.patience,
                         observers=self.observers)
+        sim.expect_objects = self.expect_objects
         sim.link_stats = lambda: self.link.stats_at(self.clock()).as_dict()
         status: str | None = None
         try:
@@ -230,6 +290,8 @@ class Host:
                 raise InputError(f"the robot reports it is at ({report.x}, {report.y}) facing "
                                  f"{report.heading.name}, not at {tuple(self.start)} facing "
                                  f"{self.heading}")
+            if self.observe is not None:
+                self.observe()
             sim.start_clock()      # the planner's clock starts with the robot
             self._loop(sim, sensor)
             self.stop()
@@ -239,9 +301,11 @@ class Host:
 
     def _sense(self, sim: Simulator, sensor: IRSensor, report: Report) -> np.ndarray:
         heading = sim.motion.heading_deg
-        readings = decode_ranges(report.ranges, len(sensor.beams))
+        readings = off_the_map(sensor, sim.here, heading,
+                               decode_ranges(report.ranges, len(sensor.beams)), self.size,
+                               self.range_tolerance_cm)
         return sensor.record(sim.knowledge, sim.here[0], sim.here[1], heading, readings, sim.t,
-                             resolution_cm=self.range_resolution_cm)
+                             resolution_cm=self.range_tolerance_cm)
 
     def _resync(self, sim: Simulator, report: Report) -> None:
         """The robot's pose is the truth: take it from its newest REPORT."""
@@ -259,8 +323,12 @@ class Host:
             decision = sim.decide(plan_map, changed)
             if decision.move is None:
                 sim.no_move(decision)
+                if sim.running:    # a wait: the robot stands still while the line stays alive
+                    self._pause(motion.duration("wait"))
+                    sim.conclude()
                 sim.emit(decision)
-                break
+                continue
+            sim.waited = 0
             move = (int(decision.move[0]), int(decision.move[1]))
             check_move(sim.world.static, sim.here, move, sim.connectivity)  # geometry only
             for action in motion.actions_to(sim.here, move):
@@ -268,6 +336,8 @@ class Host:
                     break
                 t0 = self.clock()
                 status, report = self.command(_OPS[action])
+                if self.observe is not None:
+                    self.observe()
                 if status in (AckStatus.REFUSED, AckStatus.BUMPED):
                     # the robot's own sensor says the cell is taken: plan again knowing it
                     sim.collisions += int(status == AckStatus.BUMPED)
@@ -311,20 +381,26 @@ class Host:
 def drive(port: str, size: tuple[int, int], start: Cell, goal: Cell, heading: str,
           planner: Planner, *, clearance: float = 0.0, baud: int = 9600,
           link_timeout: float = 5.0, max_steps: int | None = None,
-          observers: Sequence[Observer] = (),
-          range_resolution_cm: float = RANGE_RESOLUTION_CM) -> DriveResult:
-    """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards."""
+          knowledge: Grid | None = None,
+          range_tolerance_cm: float = RANGE_RESOLUTION_CM,
+          observers: Sequence[Observer] = ()) -> DriveResult:
+    """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards.
+
+    ``knowledge``, ``range_tolerance_cm`` and ``observers`` are as for :class:`Host`.
+    """
     grid = Grid.empty(*size)                  # a bad size is refused before the port is opened
     grid.check_cell(start, "start")
     grid.check_cell(goal, "goal")
+    if knowledge is not None:
+        starting_knowledge(knowledge, *size)       # a wrong size too
     serial_port = open_port(port, baud)
     try:
         return Host(SerialStream(serial_port), size, start, goal, heading, planner,
                     clearance=clearance, baud=baud, link_timeout=link_timeout,
-                    max_steps=max_steps, observers=observers,
-                    range_resolution_cm=range_resolution_cm).run()
+                    max_steps=max_steps, knowledge=knowledge,
+                    range_tolerance_cm=range_tolerance_cm, observers=observers).run()
     finally:
         serial_port.close()
 
 
-__all__ = ["LINK_LOST", "DriveResult", "Host", "LinkLost", "beams_of", "drive"]
+__all__ = ["LINK_LOST", "DriveResult", "Host", "LinkLost", "beams_of", "drive", "off_the_map"]

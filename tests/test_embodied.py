@@ -1,0 +1,262 @@
+"""A robot body in process (``dpp navigate --robot physics``): the host's own loop against
+the firmware over an in-memory line on a simulated clock."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+
+import pytest
+
+from dplusplus.cli import main
+from dplusplus.link import FakeClock, FaultyLink, Heading
+from dplusplus.planners.base import Decision, PlannerBase, Status
+from dplusplus.planners.registry import make_planner
+from dplusplus.robot.firmware import Firmware
+from dplusplus.robot.grid_body import GridBody
+from dplusplus.robot.motion import DiffDrive
+from dplusplus.sensing.registry import make_sensor
+from dplusplus.simulation.embodied import LocalLine, make_body, run_embodied
+from dplusplus.simulation.host import Host
+from dplusplus.simulation.navigate import navigate
+from dplusplus.world.grid import Grid
+from dplusplus.world.io import data_path, load_map
+
+MAZE = str(data_path("fig20_maze.txt"))
+START, GOAL = (0, 0), (6, 5)
+HAS_PHYSICS = (importlib.util.find_spec("mujoco") is not None
+               and importlib.util.find_spec("dplusplus.physics") is not None)
+
+
+def dpp3():
+    return make_planner("dpp", detective_range=3, connectivity=4)
+
+
+class WireLine:
+    """The host's stream to a firmware on a fake clock through a 9,600-baud line: what
+    ``dpp drive`` against ``dpp robot-sim`` does, without processes."""
+
+    def __init__(self, fw: Firmware, clock: FakeClock) -> None:
+        self.fw, self.clock = fw, clock
+        self.line = FaultyLink("", 0, baud=9600)
+
+    def write(self, data: bytes) -> None:
+        self.line.a_to_b.push(data, self.clock())
+
+    def read(self, timeout: float) -> bytes:
+        end = self.clock() + max(timeout, 0.002)
+        while True:
+            now = self.clock()
+            data = self.line.a_to_b.pull(now)
+            if data:
+                self.fw.receive(data, now)
+            self.fw.poll(now)
+            self.line.b_to_a.push(self.fw.data_to_send(), now)
+            out = self.line.b_to_a.pull(now)
+            if out or now >= end:
+                return out
+            self.clock.advance(0.002)
+
+
+def test_grid_body_in_process_is_drive_against_robot_sim():
+    grid = load_map(MAZE)
+    r = run_embodied(grid, START, GOAL, dpp3(), body="grid")
+    assert r.status == "reached" and r.nav.collisions == 0
+    # the host over a serial-speed line to the same firmware and body
+    clock = FakeClock()
+    body = GridBody(grid, *START, Heading.E)
+    fw = Firmware(body, *START, Heading.E)
+    wired = Host(WireLine(fw, clock), (7, 6), START, GOAL, "E", dpp3(), clock=clock).run()
+    assert r.nav.trajectory.tolist() == wired.nav.trajectory.tolist()
+    assert r.nav.actions == wired.nav.actions
+    assert [c[1:] for c in r.drive.commands] == [c[1:] for c in wired.commands]
+    # and navigate's diffdrive robot with the ir sensor, which dpp drive equals (test_drive)
+    n = navigate(grid, START, GOAL, dpp3(), make_sensor("ir", 3, 0), robot=DiffDrive())
+    assert r.nav.trajectory.tolist() == n.trajectory.tolist() and r.nav.actions == n.actions
+    # the robot's time is its motions' (0.6 s forward, 0.5 s a turn), not the line's
+    assert r.nav.sim_time_s == pytest.approx(n.sim_time_s, abs=0.05)
+    assert wired.nav.sim_time_s > r.nav.sim_time_s
+
+
+def test_true_trajectory_is_sampled_per_command_in_metres():
+    r = run_embodied(load_map(MAZE), START, GOAL, dpp3(), body="grid")
+    j = r.to_json()
+    tt = j["true_trajectory"]
+    motions = [c for c in r.drive.commands if c[1] != "STOP"]
+    assert len(tt) == len(motions) + 1 == len(r.nav.actions) + 1
+    assert tt[0] == [0.15, -0.15, 0.0]                     # cell (0, 0)'s centre, facing east
+    x, y = j["trajectory"][-1]
+    assert tt[-1][:2] == pytest.approx([(x + 0.5) * 0.3, -(y + 0.5) * 0.3])
+    assert j["pose_error_max"] == {"m": 0.0, "deg": 0.0} and j["pose_error_final"]["m"] == 0.0
+    assert j["body"] == "grid" and j["contacts"] == {}
+    assert j["robot"]["cell"] == [6, 5]
+    for key in ("status", "trajectory", "steps", "length", "actions", "sim_time_s", "collisions"):
+        assert key in j
+
+
+def test_local_line_lets_time_pass_only_when_read():
+    grid = load_map(MAZE)
+    clock = FakeClock()
+    fw = Firmware(GridBody(grid, 0, 0, Heading.E), 0, 0, Heading.E)
+    line = LocalLine(fw, clock)
+    assert clock() == 0.0
+    out = line.read(0.3)                 # the firmware's first REPORT is due at once
+    assert out and clock() == 0.0
+    assert line.read(0.1) == b"" and clock() == pytest.approx(0.1)
+    line.read(1.0)                       # the next periodic REPORT (every 0.25 s)
+    assert clock() == pytest.approx(0.25)
+
+
+class WaitThenGo(PlannerBase):
+    """WAITs ``n`` times, then walks east along row 0."""
+
+    name = "wait-then-go"
+    connectivity = 4
+    detective_range = 1
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+
+    def reset(self, width, height, start, goal) -> None:
+        pass
+
+    def decide(self, knowledge, here, changed) -> Decision:
+        if self.n > 0:
+            self.n -= 1
+            return Decision(move=None, status=Status.WAIT)
+        return Decision(move=(here[0] + 1, here[1]), status=Status.MOVE)
+
+
+def test_a_wait_lets_time_pass_and_the_run_goes_on():
+    grid = Grid.empty(4, 1)
+    r = run_embodied(grid, (0, 0), (3, 0), WaitThenGo(3), body="grid", wait_s=0.1)
+    assert r.status == "reached" and r.nav.waits == 3
+    assert r.nav.actions == ["wait"] * 3 + ["forward"] * 3
+    assert r.nav.sim_time_s == pytest.approx(3 * 0.1 + 3 * 0.6, abs=0.05)
+
+
+def test_a_beam_past_the_edge_of_the_map_saw_nothing_on_it():
+    from dplusplus.sensing.ir import PAPER_BEAMS, IRSensor
+    from dplusplus.simulation.host import off_the_map
+
+    ir = IRSensor(PAPER_BEAMS, cell_cm=30.0)
+    # at (5, 1) facing east on a 7x3 map: the edge is 45 cm ahead of the cell's centre
+    readings = [44.8, 63.4, 30.0, float("inf"), float("nan"), 15.0]
+    got = off_the_map(ir, (5, 1), 0.0, readings, (7, 3), 3.0)
+    assert got[0] == float("inf")                    # 44.8 + 3 cm ends past x = 7 cells
+    assert got[1] == float("inf")                    # 45 degrees left, out through the top
+    assert got[2] == 30.0 and got[5] == 15.0         # both end on the map
+    assert got[3] == float("inf") and got[4] != got[4]
+    assert off_the_map(ir, (5, 1), 0.0, readings, (9, 3), 3.0)[0] == 44.8
+
+
+def test_grid_body_has_no_moving_objects():
+    from dplusplus.simulation.world import MovingObject
+
+    with pytest.raises(ValueError, match="no moving objects"):
+        make_body("grid", Grid.empty(4, 4), 0, 0, Heading.E, objects=[MovingObject((2, 2))])
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def errors_of(err: str) -> list[str]:
+    return [line for line in err.splitlines() if not line.startswith("dpp: compiling")]
+
+
+def test_physics_without_mujoco_is_one_line_naming_the_extra(capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)       # import mujoco raises ImportError
+    for name in [m for m in sys.modules if m.startswith("dplusplus.physics")]:
+        monkeypatch.delitem(sys.modules, name)
+    code, out, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot", "physics")
+    lines = errors_of(err)
+    assert code == 2 and out == "" and len(lines) == 1, err
+    assert lines[0].startswith("dpp: error: ") and "MuJoCo" in lines[0]
+    assert "pip install 'dplusplus[physics]'" in lines[0]
+
+
+def test_physics_refuses_another_sensor_and_map_given_planners(capsys):
+    code, _, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot", "physics",
+                       "--sensor", "window")
+    assert code == 2 and "its own IR rangers" in errors_of(err)[0]
+    code, _, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot", "physics",
+                       "--algo", "astar")
+    assert code == 2 and "needs the whole map" in errors_of(err)[0]
+
+
+# -- the physics body (MuJoCo) ---------------------------------------------------
+
+@pytest.mark.skipif(not HAS_PHYSICS, reason="MuJoCo (the [physics] extra) is not installed")
+def test_physics_maze_reaches_without_collisions(capsys):
+    code, out, err = run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot",
+                         "physics", "--json")
+    assert code == 0, err
+    j = json.loads(out)
+    assert j["status"] == "reached" and j["collisions"] == 0
+    assert j["trajectory"][-1] == [6, 5] and j["robot"]["cell"] == [6, 5]
+    assert len(j["true_trajectory"]) >= len(j["actions"]) + 1
+    x_m, y_m, _ = j["true_trajectory"][-1]
+    assert abs(x_m - 6.5 * 0.3) < 0.1 and abs(y_m + 5.5 * 0.3) < 0.1   # within the goal cell
+    assert j["pose_error_max"]["m"] < 0.15
+    assert set(j["contacts"]) >= {"robot", "object"} and j["contacts"]["robot"] == 0
+
+
+@pytest.mark.skipif(not HAS_PHYSICS, reason="MuJoCo (the [physics] extra) is not installed")
+def test_physics_learns_only_what_is_true_and_repeats_itself(tmp_path):
+    """Off its cells' centres by millimetres, in a walled room: no maze cell learnt wrong, and
+    the same inputs give the same run twice."""
+    grid = load_map(MAZE)
+    runs = [run_embodied(grid, START, GOAL, make_planner("dpp", detective_range=3,
+                                                         connectivity=4), body="physics")
+            for _ in range(2)]
+    r = runs[0]
+    assert r.status == "reached" and r.nav.collisions == 0
+    known = r.nav.knowledge != 2
+    assert known.sum() > 20
+    assert (r.nav.knowledge[known] == grid.state[known]).all()
+    assert r.pose_error_max[0] > 0                       # it does drift, a little
+    assert runs[1].true_trajectory == r.true_trajectory
+    assert runs[1].nav.trajectory.tolist() == r.nav.trajectory.tolist()
+    # a longer drive, centimetres off: a cell or so in a hundred learnt wrong, no contact
+    trap = load_map(str(data_path("u_trap.txt")))
+    t = run_embodied(trap, (24, 24), (24, 3), make_planner("dpp", detective_range=3,
+                                                           connectivity=4), body="physics")
+    known = t.nav.knowledge != 2
+    assert t.status == "reached" and t.nav.collisions == 0 and t.pose_error_max[0] > 0.01
+    wrong = int((t.nav.knowledge[known] != trap.state[known]).sum())
+    assert wrong <= 0.01 * known.sum()
+
+
+@pytest.mark.skipif(not HAS_PHYSICS, reason="MuJoCo (the [physics] extra) is not installed")
+def test_physics_dynamic_scenario_reaches(capsys):
+    code, out, err = run(capsys, "navigate", "--scenario", "paper-robot-dynamic", "--robot",
+                         "physics", "--json")
+    assert code == 0, err
+    j = json.loads(out)
+    assert j["status"] == "reached" and j["collisions"] == 0 and j["object_collisions"] == 0
+
+
+def test_paper_section_sets_the_grid_beside_the_physical_robot(tmp_path):
+    from dplusplus.report.paper import Run, _physics_available, physical
+
+    sec = physical(Run(tmp_path, True))
+    rows = sec.facts["rows"]
+    robots = {r["robot"] for r in rows}
+    assert robots == ({"diffdrive", "physics"} if _physics_available() else {"diffdrive"})
+    assert sec.facts["physics"] == _physics_available()
+    grid = {r["key"]: r for r in rows if r["robot"] == "diffdrive"}
+    assert set(grid) == {"fig22", "fig23", "fig24", "fig27"}
+    assert all(r["status"] == "reached" and r["collisions"] == 0 for r in grid.values())
+    assert grid["fig24"]["moves"] <= grid["fig23"]["moves"]
+    phys = [r for r in rows if r["robot"] == "physics"]
+    assert all(r["status"] == "reached" and r["collisions"] == 0 for r in phys)
+    for r in phys:                      # the same path as the grid's, seen from a wheeled body
+        assert r["trajectory"] == grid[r["key"]]["trajectory"]
+        assert r["time_s"] > grid[r["key"]]["time_s"] and r["pose_error_max_m"] > 0
+    text = "\n".join(sec.lines)
+    assert "| Fig. 24 | grid | yes |" in text
+    assert ("Not run: MuJoCo" in text) != _physics_available()
