@@ -396,7 +396,9 @@ def test_monitor_bad_input_is_one_line_exit_2(procs):
 def test_a_monitor_that_goes_away_does_not_stop_navigate(procs):
     p, _, port = _start_monitor(procs)
     nav = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "navigate", str(U_TRAP), "--start", "24,24",
-                            "--goal", "24,3", "--robot", "diffdrive", "--json", "--monitor", str(port)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            "--goal", "24,3", "--robot", "diffdrive", "--json", "--monitor", str(port),
+                            "--cycle-ms", "100"],  # 10 cycles/s: the run outlasts the monitor
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True, env=subprocess_env())
     procs.append(nav)
     time.sleep(3)
