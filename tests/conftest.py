@@ -53,3 +53,76 @@ def procs():
             p.kill()
         p.wait(timeout=10)
 
+
+
+class FirmwareLine:
+    """The host's stream to a robot's firmware on a fake clock, through a faulty line at
+    9,600 baud (``spec`` as ``dpp robot-sim --faults``; empty: a perfect line)."""
+
+    def __init__(self, fw, clock, spec: str = "", seed: int = 0) -> None:
+        from dplusplus.link import FaultyLink
+
+        self.fw, self.clock = fw, clock
+        self.line = FaultyLink(spec, seed, baud=9600)
+
+    def write(self, data: bytes) -> None:
+        self.line.a_to_b.push(data, self.clock())
+
+    def read(self, timeout: float) -> bytes:
+        end = self.clock() + max(timeout, 0.002)
+        while True:
+            now = self.clock()
+            data = self.line.a_to_b.pull(now)
+            if data:
+                self.fw.receive(data, now)
+            self.fw.poll(now)
+            self.line.b_to_a.push(self.fw.data_to_send(), now)
+            out = self.line.b_to_a.pull(now)
+            if out or now >= end:
+                return out
+            self.clock.advance(0.002)
+
+
+class LinkBench:
+    """A host link and a robot's firmware on ``body`` joined by a perfect in-memory line,
+    on a fake clock."""
+
+    def __init__(self, body, x: int, y: int, heading, **firmware_kw) -> None:
+        from dplusplus.link import FakeClock, HostLink
+        from dplusplus.robot.firmware import Firmware
+
+        self.clock = FakeClock()
+        self.body = body
+        self.fw = Firmware(body, x, y, heading, **firmware_kw)
+        self.host = HostLink(9600, keepalive=0.2)       # feeds the watchdog
+        self.host.hello(0.0)
+        self.pump(lambda: self.host.ready)
+
+    def pump(self, done, limit: float = 30.0, dt: float = 0.01) -> None:
+        end = self.clock() + limit
+        while not done():
+            now = self.clock()
+            data = self.host.data_to_send()
+            if data:
+                self.fw.receive(data, now)
+            self.fw.poll(now)
+            data = self.fw.data_to_send()
+            if data:
+                self.host.receive(data, now)
+            self.host.poll(now)
+            assert now < end, "nothing settled"
+            self.clock.advance(dt)
+
+    def command(self, op):
+        """Send one command; its ACK status once the host has it."""
+        from dplusplus.link import Cmd
+
+        seq = self.host.send_command(Cmd(op, 1), self.clock())
+        self.pump(lambda: self.host.pending is None)
+        assert self.host.log[-1][0] == seq
+        return self.host.log[-1][2]
+
+    def idle(self) -> None:
+        from dplusplus.link import RobotState
+
+        self.pump(lambda: self.fw.state == RobotState.IDLE)

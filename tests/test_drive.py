@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import run_dpp, subprocess_env
-from dplusplus.link import FakeClock, FaultyLink, Heading, RobotHello
+from conftest import FirmwareLine, run_dpp, subprocess_env
+from dplusplus.link import FakeClock, Heading, RobotHello
 from dplusplus.link.framing import wrap
 from dplusplus.link.messages import encode
 from dplusplus.link.transport import open_port
@@ -33,37 +33,12 @@ START, GOAL = (0, 0), (6, 5)
 FAST = ["--turn-s", "0.05", "--forward-s", "0.05"]
 
 
-class SimLine:
-    """The host's stream to a firmware on a fake clock, through a faulty line at 9,600 baud."""
-
-    def __init__(self, fw: Firmware, clock: FakeClock, spec: str, seed: int) -> None:
-        self.fw, self.clock = fw, clock
-        self.line = FaultyLink(spec, seed, baud=9600)
-
-    def write(self, data: bytes) -> None:
-        self.line.a_to_b.push(data, self.clock())
-
-    def read(self, timeout: float) -> bytes:
-        end = self.clock() + max(timeout, 0.002)
-        while True:
-            now = self.clock()
-            data = self.line.a_to_b.pull(now)
-            if data:
-                self.fw.receive(data, now)
-            self.fw.poll(now)
-            self.line.b_to_a.push(self.fw.data_to_send(), now)
-            out = self.line.b_to_a.pull(now)
-            if out or now >= end:
-                return out
-            self.clock.advance(0.002)
-
-
 def fake_run(spec: str, seed: int, link_timeout: float = 5.0, watchdog: float = 1.0):
     grid = load_map(MAZE)
     clock = FakeClock()
     body = GridBody(grid, *START, Heading.E, turn_s=0.5, forward_s=0.6)
     fw = Firmware(body, *START, Heading.E, watchdog=watchdog)
-    host = Host(SimLine(fw, clock, spec, seed), (grid.width, grid.height), START, GOAL, "E",
+    host = Host(FirmwareLine(fw, clock, spec, seed), (grid.width, grid.height), START, GOAL, "E",
                 make_planner("dpp", detective_range=3, connectivity=4), link_timeout=link_timeout,
                 clock=clock)
     return host.run(), fw, body

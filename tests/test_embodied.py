@@ -9,8 +9,9 @@ import sys
 
 import pytest
 
+from conftest import FirmwareLine
 from dplusplus.cli import main
-from dplusplus.link import FakeClock, FaultyLink, Heading
+from dplusplus.link import FakeClock, Heading
 from dplusplus.planners.base import Decision, PlannerBase, Status
 from dplusplus.planners.registry import make_planner
 from dplusplus.robot.firmware import Firmware
@@ -33,32 +34,6 @@ def dpp3():
     return make_planner("dpp", detective_range=3, connectivity=4)
 
 
-class WireLine:
-    """The host's stream to a firmware on a fake clock through a 9,600-baud line: what
-    ``dpp drive`` against ``dpp robot-sim`` does, without processes."""
-
-    def __init__(self, fw: Firmware, clock: FakeClock) -> None:
-        self.fw, self.clock = fw, clock
-        self.line = FaultyLink("", 0, baud=9600)
-
-    def write(self, data: bytes) -> None:
-        self.line.a_to_b.push(data, self.clock())
-
-    def read(self, timeout: float) -> bytes:
-        end = self.clock() + max(timeout, 0.002)
-        while True:
-            now = self.clock()
-            data = self.line.a_to_b.pull(now)
-            if data:
-                self.fw.receive(data, now)
-            self.fw.poll(now)
-            self.line.b_to_a.push(self.fw.data_to_send(), now)
-            out = self.line.b_to_a.pull(now)
-            if out or now >= end:
-                return out
-            self.clock.advance(0.002)
-
-
 def test_grid_body_in_process_is_drive_against_robot_sim():
     grid = load_map(MAZE)
     r = run_embodied(grid, START, GOAL, dpp3(), body="grid")
@@ -67,7 +42,7 @@ def test_grid_body_in_process_is_drive_against_robot_sim():
     clock = FakeClock()
     body = GridBody(grid, *START, Heading.E)
     fw = Firmware(body, *START, Heading.E)
-    wired = Host(WireLine(fw, clock), (7, 6), START, GOAL, "E", dpp3(), clock=clock).run()
+    wired = Host(FirmwareLine(fw, clock), (7, 6), START, GOAL, "E", dpp3(), clock=clock).run()
     assert r.nav.trajectory.tolist() == wired.nav.trajectory.tolist()
     assert r.nav.actions == wired.nav.actions
     assert [c[1:] for c in r.drive.commands] == [c[1:] for c in wired.commands]

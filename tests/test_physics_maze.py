@@ -13,9 +13,9 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 pytest.importorskip("mujoco", reason="the physics extra (mujoco) is not installed")
 
-from dplusplus.link import AckStatus, Cmd, FakeClock, Heading, HostLink, Op, RobotState
+from conftest import LinkBench
+from dplusplus.link import AckStatus, Heading, Op
 from dplusplus.physics import PhysicsBody
-from dplusplus.robot.firmware import Firmware
 from dplusplus.robot.motion import DiffDrive
 from dplusplus.world.grid import Grid
 from dplusplus.world.io import data_path, load_map
@@ -50,49 +50,16 @@ def shortest_actions(grid: Grid, start: tuple[int, int], goal: tuple[int, int],
     return actions
 
 
-class Bench:
-    """A host link and the firmware over a physics body, on a fake clock."""
-
-    def __init__(self, body: PhysicsBody, x: int, y: int, heading: Heading) -> None:
-        self.clock = FakeClock()
-        self.body = body
-        self.fw = Firmware(body, x, y, heading)
-        self.host = HostLink(9600, keepalive=0.2)
-        self.host.hello(0.0)
-        self.pump(lambda: self.host.ready)
-
-    def pump(self, done, limit: float = 30.0, dt: float = 0.01) -> None:
-        end = self.clock() + limit
-        while not done():
-            now = self.clock()
-            data = self.host.data_to_send()
-            if data:
-                self.fw.receive(data, now)
-            self.fw.poll(now)
-            data = self.fw.data_to_send()
-            if data:
-                self.host.receive(data, now)
-            self.host.poll(now)
-            assert now < end, "nothing settled"
-            self.clock.advance(dt)
-
-    def command(self, op: Op) -> AckStatus:
-        seq = self.host.send_command(Cmd(op, 1), self.clock())
-        self.pump(lambda: self.host.pending is None)
-        assert self.host.log[-1][0] == seq
-        self.pump(lambda: self.fw.state == RobotState.IDLE)
-        return self.host.log[-1][2]
-
-
 def test_the_firmware_drives_the_maze_on_the_physics_body_without_a_collision():
     grid = load_map(data_path("fig20_maze.txt"))
     actions = shortest_actions(grid, START, GOAL, "E")
     assert actions.count("forward") == 11
     body = PhysicsBody(grid, *START, Heading.E)
-    bench = Bench(body, *START, Heading.E)
+    bench = LinkBench(body, *START, Heading.E)
     ops = {"forward": Op.FORWARD, "left": Op.LEFT, "right": Op.RIGHT}
     for a in actions:
         assert bench.command(ops[a]) == AckStatus.OK, a
+        bench.idle()
         assert body.outcome == "ok"
     assert (body.x, body.y) == GOAL == (bench.fw.x, bench.fw.y)
     assert body.collisions == 0 and body.contacts == {"robot": 0, "object": 0}
@@ -106,6 +73,6 @@ def test_the_firmware_drives_the_maze_on_the_physics_body_without_a_collision():
 def test_the_firmware_refuses_to_drive_into_a_wall():
     grid = load_map(data_path("fig20_maze.txt"))
     body = PhysicsBody(grid, 2, 0, Heading.E)            # (3, 0) is a wall
-    bench = Bench(body, 2, 0, Heading.E)
+    bench = LinkBench(body, 2, 0, Heading.E)
     assert bench.command(Op.FORWARD) == AckStatus.REFUSED
     assert (body.x, body.y) == (2, 0) and body.motions == 0 and body.collisions == 0

@@ -15,14 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import run_dpp, subprocess_env
-from dplusplus.link import AckStatus, Cmd, FakeClock, Heading, HostLink, Op, RobotState
+from conftest import LinkBench, run_dpp, subprocess_env
+from dplusplus.link import AckStatus, Cmd, Heading, HostLink, Op, RobotState
 from dplusplus.link.transport import open_port
 from dplusplus.robot.firmware import (
     RANGE_INVALID,
     RANGE_NONE,
     RANGE_RESOLUTION_CM,
-    Firmware,
     decode_ranges,
     encode_ranges,
 )
@@ -40,41 +39,11 @@ def grid_of(rows: list[str]) -> Grid:
     return Grid(np.array([[c == "#" for c in r] for r in rows], dtype=np.uint8))
 
 
-class Bench:
-    """A host link and a robot's firmware joined by a perfect in-memory line."""
-
-    def __init__(self, rows: list[str], x: int, y: int, heading: Heading, **kw) -> None:
-        self.clock = FakeClock()
-        self.body = GridBody(grid_of(rows), x, y, heading, turn_s=kw.pop("turn_s", 0.5),
-                             forward_s=kw.pop("forward_s", 0.6))
-        self.fw = Firmware(self.body, x, y, heading, **kw)
-        self.host = HostLink(9600, keepalive=0.2)       # feeds the watchdog
-        self.host.hello(0.0)
-        self.pump(lambda: self.host.ready)
-
-    def pump(self, done, limit: float = 30.0, dt: float = 0.01) -> None:
-        end = self.clock() + limit
-        while not done():
-            now = self.clock()
-            data = self.host.data_to_send()
-            if data:
-                self.fw.receive(data, now)
-            self.fw.poll(now)
-            data = self.fw.data_to_send()
-            if data:
-                self.host.receive(data, now)
-            self.host.poll(now)
-            assert now < end, "nothing settled"
-            self.clock.advance(dt)
-
-    def command(self, op: Op) -> AckStatus:
-        seq = self.host.send_command(Cmd(op, 1), self.clock())
-        self.pump(lambda: self.host.pending is None)
-        assert self.host.log[-1][0] == seq
-        return self.host.log[-1][2]
-
-    def idle(self) -> None:
-        self.pump(lambda: self.fw.state == RobotState.IDLE)
+def Bench(rows: list[str], x: int, y: int, heading: Heading, **kw) -> LinkBench:
+    """A host link and a robot's firmware on a grid body, joined by a perfect line."""
+    body = GridBody(grid_of(rows), x, y, heading, turn_s=kw.pop("turn_s", 0.5),
+                    forward_s=kw.pop("forward_s", 0.6))
+    return LinkBench(body, x, y, heading, **kw)
 
 
 def test_forward_turns_and_dead_reckoning():
