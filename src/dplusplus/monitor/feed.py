@@ -22,6 +22,7 @@ from websockets.exceptions import WebSocketException
 
 from ..errors import InputError
 from .encode import FrameEncoder
+from .playback import Playback
 
 if TYPE_CHECKING:
     from ..simulation.frames import Frame
@@ -55,7 +56,7 @@ def parse_address(text: str) -> tuple[str, int, str | None]:
     return host, int(port_text), token
 
 
-class MonitorFeed:
+class MonitorFeed(Playback):
     """An observer that shows the run on a ``dpp monitor``.
 
     Parameters
@@ -162,15 +163,9 @@ class MonitorFeed:
         if not isinstance(cmd, dict):
             return
         kind = cmd.get("type")
-        if kind == "play":
-            self.playing = True
-        elif kind == "pause":
-            self.playing = False
-        elif kind == "step":
-            self.playing, self.steps = False, self.steps + 1
-        elif kind == "speed" and isinstance(cmd.get("value"), (int, float)) and cmd["value"] > 0:
-            self.speed = float(cmd["value"])
-        elif kind in ("obstacle", "goal") and self.mode == "navigate":
+        if self.play_control(cmd):
+            return
+        if kind in ("obstacle", "goal") and self.mode == "navigate":
             try:
                 apply_edit(sim, cmd)
             except (InputError, KeyError, TypeError, ValueError) as e:

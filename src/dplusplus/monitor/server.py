@@ -34,6 +34,7 @@ from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from ..errors import InputError
 from .encode import FrameEncoder, Message, RunPicture, apply_edit
+from .playback import Playback
 
 STATIC = Path(__file__).with_name("static")
 #: The longest page message accepted, bytes; a longer one gets an error reply.
@@ -239,7 +240,7 @@ class FeedSource(Source):
             raise InputError("the run feeding this monitor has gone") from None
 
 
-class DemoSource(Source):
+class DemoSource(Source, Playback):
     """A simulation run by the server itself, in a loop, under the pages' control.
 
     Each cycle runs in a worker thread (a cycle may compile kernels the first
@@ -328,16 +329,7 @@ class DemoSource(Source):
 
     async def command(self, cmd: Message) -> None:
         kind = cmd["type"]
-        if kind == "play":
-            self.playing = True
-        elif kind == "pause":
-            self.playing = False
-        elif kind == "step":
-            self.playing = False
-            self.steps += 1
-        elif kind == "speed":
-            self.speed = float(cmd["value"])
-        elif kind == "restart":
+        if kind == "restart":
             self.planner_name, self.detective_range = cmd["planner"], int(cmd["range"])
             self._restart = True
         elif kind in ("obstacle", "goal"):
@@ -348,10 +340,12 @@ class DemoSource(Source):
                 if kind == "goal":
                     self.goal = self.sim.goal
                 await self.hub.publish(self.encoder.world_message(self.sim))
+        else:
+            self.play_control(cmd)
         self._wake.set()
 
 
-class ReplaySource(Source):
+class ReplaySource(Source, Playback):
     """A recorded run, frame by frame, with a time slider (``seek``)."""
 
     kind = "replay"
@@ -394,17 +388,11 @@ class ReplaySource(Source):
 
     async def command(self, cmd: Message) -> None:
         kind = cmd["type"]
-        if kind == "play":
-            self.playing = True
-        elif kind == "pause":
-            self.playing = False
-        elif kind == "step":
-            self.playing, self.steps = False, self.steps + 1
-        elif kind == "speed":
-            self.speed = float(cmd["value"])
-        elif kind == "seek":
+        if kind == "seek":
             self.playing = False
             await self._show(min(int(cmd["index"]), max(0, len(self.frames) - 1)))
+        else:
+            self.play_control(cmd)
         self._wake.set()
 
 
