@@ -265,6 +265,9 @@ def cmd_navigate(a) -> int:
         check_knowledge_out(a.knowledge_out)
     if a.robot == "physics":
         return _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge)
+    if a.animation or a.scene_png:
+        raise BadInput("navigate: --animation and --scene-png picture the MuJoCo scene: they need "
+                       "--robot physics (--png pictures any run)")
     motion = DiffDrive(wait_s=cycle_s) if a.robot == "diffdrive" else PointRobot(cycle_s)
     conn = 4 if a.robot == "diffdrive" else a.connectivity
     planner = make_planner(a.algo, detective_range=reach, connectivity=conn,
@@ -371,6 +374,7 @@ def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) 
         raise BadInput(f"navigate: {a.algo} needs the whole map in advance; a robot body "
                        f"knows what its sensors see")
     require_body("physics")
+    _check_scene_pictures(a)
     w, h = grid.width, grid.height
     planner = make_planner(a.algo, detective_range=reach, connectivity=4, lookahead=None,
                            mark_old=a.mark_old)
@@ -379,7 +383,8 @@ def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) 
                          clearance=clip_reach(a.clearance, w, h), max_steps=a.max_steps,
                          objects=objects, seed=a.seed,
                          patience=a.patience if a.patience is not None else 100, wait_s=cycle_s,
-                         knowledge=knowledge, observers=observers + _monitor_feeds(a, "navigate"))
+                         knowledge=knowledge, observers=observers + _monitor_feeds(a, "navigate"),
+                         record=bool(a.animation))
         _recorded(observers, r.status)
     n = r.nav
     _knowledge_out(a, n)
@@ -387,6 +392,7 @@ def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) 
         from .visualisation.plot import render_run
 
         render_run(grid, n, a.png)
+    _write_scene_pictures(a, r)
     if a.json:
         print(json.dumps(r.to_json()))
     else:
@@ -399,7 +405,36 @@ def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) 
               f"error {pm * 1000:.0f} mm {pd:.1f} deg (max {mm * 1000:.0f} mm {md:.1f} deg)")
         if a.png:
             print(f"picture: {a.png}")
+        if a.scene_png:
+            print(f"scene: {a.scene_png}")
+        if a.animation:
+            print(f"animation: {a.animation}")
     return NAV_EXIT.get(str(n.status), EXIT_INTERNAL)
+
+
+def _check_scene_pictures(a) -> None:
+    """``--animation``/``--scene-png``: the files' kinds, their places and EGL, before the run."""
+    if not (a.animation or a.scene_png):
+        return
+    from .physics.render import ANIMATION_SUFFIXES, PNG_SUFFIXES, check_picture_path, check_rendering
+
+    if a.animation:
+        check_picture_path(a.animation, ANIMATION_SUFFIXES, "--animation")
+    if a.scene_png:
+        check_picture_path(a.scene_png, PNG_SUFFIXES, "--scene-png")
+    check_rendering()
+
+
+def _write_scene_pictures(a, r) -> None:
+    """Write the pictures ``--scene-png`` and ``--animation`` asked for, of an embodied run ``r``."""
+    if not (a.animation or a.scene_png):
+        return
+    from .physics.render import save_run_animation, save_scene_png
+
+    if a.scene_png:
+        save_scene_png(r.robot_body, a.scene_png, trail=r.true_trajectory)
+    if a.animation:
+        save_run_animation(r.robot_body, a.animation)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -418,6 +453,9 @@ def cmd_robot_sim(a) -> int:
     grid = _load(a.map, a.threshold)
     _check_cells(grid, start=a.start)
     sim: RobotSim
+    if (a.animation or a.scene_png) and (a.body != "physics" or a.firmware):
+        raise BadInput("robot-sim: --animation and --scene-png picture the MuJoCo scene: "
+                       "they need --body physics (without --firmware)")
     if a.firmware:
         if a.body != "grid":
             raise InputError("--firmware drives its own wheel model: --body physics is not "
@@ -426,9 +464,24 @@ def cmd_robot_sim(a) -> int:
         sim = HilSim(grid, a.start, a.heading, firmware=a.firmware, baud=a.baud, faults=faults,
                      seed=a.seed)
     else:
+        if a.animation or a.scene_png:
+            from .simulation.embodied import require_body
+
+            require_body("physics")
+            _check_scene_pictures(a)
         sim = RobotSim(grid, a.start, a.heading, baud=a.baud, faults=faults, seed=a.seed,
                        turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog, body=a.body)
-    return run(sim, pty=a.pty, listen=listen)
+        if a.animation:
+            sim.body.record = True  # the body keeps its poses from its next step on
+    code = run(sim, pty=a.pty, listen=listen)
+    if a.animation or a.scene_png:
+        from .physics.render import save_run_animation, save_scene_png
+
+        if a.scene_png:
+            save_scene_png(sim.body, a.scene_png)
+        if a.animation:
+            save_run_animation(sim.body, a.animation)
+    return code
 
 
 def cmd_drive(a) -> int:
@@ -720,6 +773,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--record", metavar="RUN.mcap", help=RECORD_HELP)
     sp.add_argument("--monitor", metavar="[HOST:]PORT", help=MONITOR_HELP)
+    sp.add_argument("--animation", metavar="FILE.gif|.mp4", help="--robot physics: the run in the "
+                    "MuJoCo scene, seen at an angle, 4 frames a simulated second played at twice "
+                    "the speed (MP4 needs imageio-ffmpeg; docs/physical-robot.md)")
+    sp.add_argument("--scene-png", metavar="FILE.png", help="--robot physics: the scene at the "
+                    "run's end from above and at an angle, side by side, the true path in red")
     knowledge_opts(sp)
     map_opts(sp)
     sp.set_defaults(func=cmd_navigate)
@@ -754,6 +812,10 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
     sp.add_argument("--body", choices=("grid", "physics"), default="grid",
                     help="grid: whole cells, exact (default); physics: the MuJoCo robot, real time "
                     "(pip install 'dplusplus[physics]'; see docs/physics.md)")
+    sp.add_argument("--animation", metavar="FILE.gif|.mp4", help="--body physics: the robot's "
+                    "run, written when robot-sim ends (as navigate's --animation)")
+    sp.add_argument("--scene-png", metavar="FILE.png", help="--body physics: the scene when "
+                    "robot-sim ends, from above and at an angle")
     sp.add_argument("--threshold", type=_int_in(0, 256), default=128,
                     help="images: gray below this is blocked (default 128)")
     sp.set_defaults(func=cmd_robot_sim)

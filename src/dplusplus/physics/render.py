@@ -9,6 +9,7 @@ libgl1-mesa-dri``.  Nothing here runs unless a picture is asked for.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -122,3 +123,130 @@ def save_animation(frames: Sequence[np.ndarray], path: str | Path, fps: int = 20
     else:
         raise InputError(f"animation file must end in .gif or .mp4, got {p.name!r}")
     return str(p)
+
+
+# -- pictures of a whole run (``dpp navigate --robot physics --animation/--scene-png``) ----------
+#: What each picture option writes.
+ANIMATION_SUFFIXES = (".gif", ".mp4")
+PNG_SUFFIXES = (".png",)
+#: Frames per simulated second in a run's animation, and its speed-up when played: small
+#: files (the maze's whole run well under 1 MB as a GIF) that still show each action.
+ANIMATION_FPS, ANIMATION_SPEEDUP = 4, 2
+
+
+def check_picture_path(path: str | Path, suffixes: Sequence[str], option: str) -> Path:
+    """Refuse, before a run, a picture file of the wrong kind or in a place that cannot be written.
+
+    Raises
+    ------
+    InputError
+        One line naming the option and what is wrong.
+    """
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        raise InputError(f"{option}: the file must end in {' or '.join(suffixes)}, got {p.name!r}")
+    if p.suffix.lower() == ".mp4":
+        import importlib.util
+
+        if importlib.util.find_spec("imageio_ffmpeg") is None:
+            raise InputError(f"{option}: writing MP4 needs imageio-ffmpeg "
+                             f"(pip install imageio-ffmpeg); .gif needs nothing more")
+    if p.is_dir():
+        raise InputError(f"{option}: {str(p)!r} is a directory")
+    existed = p.exists()
+    try:
+        with open(p, "ab"):
+            pass
+    except OSError as exc:
+        raise InputError(f"{option}: cannot write {str(p)!r} ({exc.strerror or exc})") from None
+    if not existed:
+        p.unlink()      # only probed: a failed run leaves no empty picture behind
+    return p
+
+
+def check_rendering() -> None:
+    """Make a tiny offscreen context now, so that a run asked for pictures fails before it starts.
+
+    Raises
+    ------
+    InputError
+        No OpenGL context: one line naming what is missing (see :func:`_renderer`).
+    """
+    model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
+    try:
+        r = mujoco.Renderer(model, height=8, width=8)
+    except (RuntimeError, ImportError, OSError, AttributeError, mujoco.FatalError) as exc:
+        raise InputError(f"offscreen rendering failed ({type(exc).__name__}: {exc}); it needs "
+                         f"MUJOCO_GL=egl set before MuJoCo is first imported, and EGL (apt install "
+                         f"libegl1 libegl-mesa0 libgl1-mesa-dri)") from None
+    r.close()
+
+
+def _trail(scene: Any, points: Sequence[Sequence[float]], height: float) -> None:
+    """Draw the robot's true path (x, y in metres) as a red line a little above the floor."""
+    rgba = np.array([0.85, 0.1, 0.1, 1.0], dtype=np.float32)
+    for (x0, y0, *_), (x1, y1, *_) in itertools.pairwise(points):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        if math.hypot(x1 - x0, y1 - y0) < 1e-4:
+            continue
+        g = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
+                            np.eye(3).ravel(), rgba)
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.012,
+                             np.array([x0, y0, height]), np.array([x1, y1, height]))
+        scene.ngeom += 1
+
+
+def scene_picture(body: PhysicsBody, trail: Sequence[Sequence[float]] = (), width: int = 480,
+                  height: int = 360) -> np.ndarray:
+    """The scene as it is now from above (left) and at an angle (right), side by side.
+
+    ``trail`` is the robot's true path, ``(x_m, y_m, ...)`` samples in the
+    scene's coordinates (a run's ``true_trajectory``), drawn as a red line.
+    """
+    r = _renderer(body, width, height)
+    opt = _option()
+    out = []
+    try:
+        for view in VIEWS:
+            r.update_scene(body.data, camera=_camera(body, view, width / height), scene_option=opt)
+            _trail(r.scene, list(trail), 0.01)
+            out.append(r.render().copy())
+    finally:
+        r.close()
+    gap = np.full((height, 4, 3), 255, dtype=np.uint8)
+    return np.concatenate([out[0], gap, out[1]], axis=1)
+
+
+def save_scene_png(body: PhysicsBody, path: str | Path, trail: Sequence[Sequence[float]] = (),
+                   width: int = 480, height: int = 360) -> Path:
+    """Write :func:`scene_picture` as a PNG (``2 * width + 4`` pixels wide); returns the path."""
+    import imageio.v3 as iio
+
+    p = Path(path)
+    iio.imwrite(p, scene_picture(body, trail, width, height))
+    return p
+
+
+def save_run_animation(body: PhysicsBody, path: str | Path, *, view: str = "angle",
+                       width: int = 320, height: int = 240, fps: int = ANIMATION_FPS,
+                       speedup: float = ANIMATION_SPEEDUP) -> str:
+    """Write a recorded run (a body made with ``record=True``) as a GIF or MP4.
+
+    The recording is thinned to ``fps`` frames per simulated second, its last
+    frame kept, and played ``speedup`` times as fast.
+    """
+    if not body.record:
+        raise InputError("an animation needs a body made with record=True")
+    states = body._frames   # the recording: (time, qpos, mocap_pos) at the body's frame rate
+    if not states:
+        raise InputError("no frames to write")
+    period = (states[-1][0] - states[0][0]) / (len(states) - 1) if len(states) > 1 else 1.0 / fps
+    stride = max(1, round(1.0 / (fps * period))) if period > 0 else 1
+    picked = list(states[::stride])
+    if states and picked[-1] is not states[-1]:
+        picked.append(states[-1])
+    frames = render_states(body, picked, view=view, width=width, height=height)
+    play = max(1, round(speedup / (stride * period))) if period > 0 else fps
+    return save_animation(frames, path, fps=play)

@@ -106,25 +106,30 @@ def _physics_body():
 
 
 def make_body(kind: str, grid: Grid, x: int, y: int, heading: Heading, *, cell_mm: int = 300,
-              seed: int = 0, objects: list[MovingObject] | None = None) -> Body:
+              seed: int = 0, objects: list[MovingObject] | None = None,
+              record: bool = False) -> Body:
     """The robot body ``kind`` (one of :data:`BODIES`) at cell (x, y) on the true map ``grid``.
+
+    ``record`` keeps the physics body's poses for an animation of the run.
 
     Raises
     ------
     InputError
-        For an unknown kind, moving objects for the grid body (it has none), or
-        ``physics`` without MuJoCo installed (one line naming the extra).
+        For an unknown kind, moving objects or ``record`` for the grid body (it
+        has neither), or ``physics`` without MuJoCo installed (one line naming the extra).
     """
     if kind == "grid":
         if objects:
             raise InputError("the grid body has no moving objects: use --robot physics, "
                              "or --robot diffdrive for the grid simulation")
+        if record:
+            raise InputError("the grid body has no scene to record: pictures need --robot physics")
         return GridBody(grid, x, y, heading, cell_mm=cell_mm)
     if kind == "physics":
         # Lockstep: the body's clock is the host's, so objects move on while the robot
         # stands and plans, and the host's waits take simulated time.
         return _physics_body()(grid, x, y, heading, cell_mm=cell_mm, seed=seed, objects=objects,
-                               lockstep=True)
+                               lockstep=True, record=record)
     raise InputError(f"unknown robot body {kind!r}; known: {', '.join(BODIES)}")
 
 
@@ -172,6 +177,8 @@ class EmbodiedResult:
     pose_error_max: tuple[float, float] = (0.0, 0.0)
     pose_error_final: tuple[float, float] = (0.0, 0.0)
     contacts: dict = field(default_factory=dict)
+    #: The body itself, for pictures of the run's end (and, recorded, of the whole run).
+    robot_body: Body | None = field(default=None, repr=False, compare=False)
 
     @property
     def nav(self):
@@ -200,7 +207,7 @@ def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body:
                  patience: int = DEFAULT_PATIENCE, wait_s: float = DEFAULT_CYCLE_S,
                  knowledge: Grid | None = None, cell_mm: int = 300,
                  make: Callable[..., Body] = make_body,
-                 observers: Sequence[Observer] = ()) -> EmbodiedResult:
+                 observers: Sequence[Observer] = (), record: bool = False) -> EmbodiedResult:
     """Drive ``planner`` from ``start`` to ``goal`` with a simulated robot body on ``grid``.
 
     Parameters
@@ -218,6 +225,9 @@ def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body:
     observers : sequence of callables, optional
         Called with each cycle's :class:`~dplusplus.simulation.frames.Frame`
         (a recording, a live monitor), as for ``dpp navigate``.
+    record : bool
+        Keep the physics body's poses for an animation
+        (:func:`dplusplus.physics.render.save_run_animation` of the result's ``robot_body``).
 
     The other parameters are ``dpp navigate``'s.
 
@@ -230,8 +240,9 @@ def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body:
         raise InputError(f"heading must be one of N, E, S, W, got {heading!r}")
     grid.check_cell(start, "start")
     grid.check_cell(goal, "goal")
+    # record only when asked: a caller's own ``make`` need not know of it
     robot = make(body, grid, start[0], start[1], Heading[heading], cell_mm=cell_mm, seed=seed,
-                 objects=objects)
+                 objects=objects, **({"record": True} if record else {}))
     clock = FakeClock()
     # The watchdog is the robot's: a host in process is never silent that long.
     firmware = Firmware(robot, start[0], start[1], Heading[heading])
@@ -256,7 +267,8 @@ def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body:
     contacts = dict(getattr(robot, "contacts", {}) or {})
     if "object" in contacts and isinstance(contacts["object"], int):
         nav.object_collisions = contacts["object"]
-    return EmbodiedResult(result, body, samples, (worst[0], worst[1]), pose_error(robot), contacts)
+    return EmbodiedResult(result, body, samples, (worst[0], worst[1]), pose_error(robot), contacts,
+                          robot)
 
 
 __all__ = ["BODIES", "PHYSICS_MISSING", "EmbodiedResult", "LocalLine", "make_body", "pose_error",
