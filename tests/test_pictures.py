@@ -158,3 +158,18 @@ def test_robot_sim_writes_the_pictures_when_it_ends(procs, tmp_path):
     _not_uniform(frames[0])
     assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).max() > 50   # it drove
     assert iio.imread(png).shape == (360, 964, 3)
+
+
+def test_the_paper_report_shows_the_physical_runs(tmp_path):
+    from dplusplus.report.paper import run_paper
+
+    sections = {s.key: s for s in run_paper(tmp_path, quick=True, only=["robot", "physical"],
+                                            progress=False)}
+    assert "fig21_physical.png" in sections["physical"].images
+    assert "fig26_physical.png" in sections["physical"].images
+    for name in ("fig21_physical.png", "fig26_physical.png"):
+        img = iio.imread(tmp_path / name)
+        assert img.shape == (360, 964, 3)
+        _not_uniform(img)
+    md = (tmp_path / "report.md").read_text(encoding="utf-8")
+    assert "has not landed" not in md and "on the physical robot" in sections["robot"].markdown()

@@ -585,9 +585,12 @@ def table2(run: Run) -> Section:
 # -- Fig. 20-27 ----------------------------------------------------------------
 def robot(run: Run) -> Section:
     sec = Section("robot", "Fig. 20-24 and 25-27: the robot experiments (grid world)")
-    sec.add("The physics body of the robot has not landed in this package, so these sections show "
-            "the grid-world runs only: the paper's differential-drive robot on 30 cm cells "
-            "(`DiffDrive`: 0.6 s a cell forward, 0.5 s a quarter turn), 4-connected moves.")
+    sec.add("This section shows the grid-world runs: the paper's differential-drive robot on 30 cm "
+            "cells (`DiffDrive`: 0.6 s a cell forward, 0.5 s a quarter turn), 4-connected moves, "
+            "a window sensor of the planner's range. The next section, \"Fig. 20-27 on the "
+            "physical robot\", runs the same experiments with the paper's six IR rangers, in the "
+            "grid simulation and on the MuJoCo robot on wheels (`--robot physics`) side by side, "
+            "with pictures of the physical runs.")
     grid = load_map(data_path("fig20_maze.txt"))
     start, goal = (0, 0), (6, 5)
     rows, facts = [], {}
@@ -676,7 +679,44 @@ def physical(run: Run) -> Section:
                  f"largest final pose error is {worst.pose_error_m * 1000:.0f} mm "
                  f"({worst.figure}).")
     sec.add(text)
+    if have:
+        _physical_pictures(run, sec)
     return sec
+
+
+#: The physical runs the report pictures: (scenario, D++ range, file, caption).
+PHYSICAL_PICTURES = (
+    ("paper-robot-maze", 3, "fig21_physical.png", "Fig. 21 (physical robot, R = 3)"),
+    ("paper-robot-dynamic", 5, "fig26_physical.png", "Fig. 26 (physical robot, R = 5)"),
+)
+
+
+def _physical_pictures(run: Run, sec: Section) -> None:
+    """The scene at the end of each pictured physical run, as the paper's photos (Fig. 21, 26)."""
+    from ..errors import InputError
+    from ..planners.registry import make_planner
+    from ..simulation.embodied import run_embodied
+    from ..simulation.scenarios import get_scenario
+
+    try:
+        from ..physics.render import check_rendering, save_scene_png
+
+        check_rendering()
+    except InputError as exc:
+        sec.add(f"**Pictures.** Not drawn: {exc}")
+        return
+    sec.add("**Pictures.** The paper photographs its robot in the maze (Fig. 21) and beside the "
+            "moving object (Fig. 26). Ours are the MuJoCo scene at the end of each run, from "
+            "above and at an angle, the robot's true path in red (`dpp navigate ... --robot "
+            "physics --scene-png FILE.png`; `--animation FILE.gif` for the whole run).")
+    for name, r, file, caption in PHYSICAL_PICTURES:
+        sc = get_scenario(name)
+        planner = make_planner("dpp", detective_range=r, connectivity=4)
+        res = run_embodied(sc.make_grid(), sc.start, sc.goal, planner, body="physics",
+                           objects=sc.make_objects())
+        save_scene_png(res.robot_body, run.out / file, trail=res.true_trajectory)
+        sec.images.append(file)
+        sec.add(f"![{caption}: {res.status}, {res.nav.steps} moves]({file})")
 
 
 # -- Beyond the paper ------------------------------------------------------------
