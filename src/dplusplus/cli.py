@@ -471,16 +471,21 @@ def cmd_robot_sim(a) -> int:
             _check_scene_pictures(a)
         sim = RobotSim(grid, a.start, a.heading, baud=a.baud, faults=faults, seed=a.seed,
                        turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog, body=a.body)
-        if a.animation:
-            sim.body.record = True  # the body keeps its poses from its next step on
-    code = run(sim, pty=a.pty, listen=listen)
+    pictured = None
     if a.animation or a.scene_png:
+        from .physics import PhysicsBody
+
+        assert isinstance(sim.body, PhysicsBody)   # checked above: --body physics
+        pictured = sim.body
+        pictured.record = bool(a.animation)   # the body keeps its poses from its next step on
+    code = run(sim, pty=a.pty, listen=listen)
+    if pictured is not None:
         from .physics.render import save_run_animation, save_scene_png
 
         if a.scene_png:
-            save_scene_png(sim.body, a.scene_png)
+            save_scene_png(pictured, a.scene_png)
         if a.animation:
-            save_run_animation(sim.body, a.animation)
+            save_run_animation(pictured, a.animation)
     return code
 
 

@@ -699,6 +699,7 @@ def _physical_pictures(run: Run, sec: Section) -> None:
     from ..simulation.scenarios import get_scenario
 
     try:
+        from ..physics import PhysicsBody
         from ..physics.render import check_rendering, save_scene_png
 
         check_rendering()
@@ -714,6 +715,7 @@ def _physical_pictures(run: Run, sec: Section) -> None:
         planner = make_planner("dpp", detective_range=r, connectivity=4)
         res = run_embodied(sc.make_grid(), sc.start, sc.goal, planner, body="physics",
                            objects=sc.make_objects())
+        assert isinstance(res.robot_body, PhysicsBody)
         save_scene_png(res.robot_body, run.out / file, trail=res.true_trajectory)
         sec.images.append(file)
         sec.add(f"![{caption}: {res.status}, {res.nav.steps} moves]({file})")
