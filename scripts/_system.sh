@@ -17,6 +17,10 @@ if [ "${#missing[@]}" -gt 0 ]; then
     DEBIAN_FRONTEND=noninteractive "${SUDO[@]}" apt-get install -y -qq --no-install-recommends \
       "${missing[@]}" >&2
   else
+    if [ -n "${CI:-}" ]; then
+      echo "error: Debian packages missing (${missing[*]}) and cannot be installed here" >&2
+      exit 1
+    fi
     echo "warning: Debian packages missing (${missing[*]}); the tests that need them are skipped" >&2
   fi
 fi
