@@ -157,9 +157,9 @@ def _ref(t: float, dist: float, v: float, t_ramp: float, total: float) -> tuple[
 
 
 #: How far (cm) this body's readings of a wall on a cell edge may be from that edge through
-#: its pose error: the ``resolution_cm`` a host should record them with (docs/physics.md,
-#: "What a host should expect").
-READING_TOLERANCE_CM = 1.0
+#: its pose error: the range tolerance a host should record them with (``dpp drive
+#: --range-tolerance``; docs/physical-robot.md measures 1 cm too little on a long drive).
+READING_TOLERANCE_CM = 5.0
 
 
 class PhysicsBody:

@@ -38,9 +38,6 @@ from .world import MovingObject
 BODIES = ("grid", "physics")
 #: The shortest step the simulated clock takes, s (a zero timeout must still let time pass).
 MIN_STEP_S = 0.001
-#: How far a physical robot's reading may be from its cell-centre range, cm: it stands a few
-#: mm off its cell's centre and a fraction of a degree off its heading (see docs/physical-robot.md).
-PHYSICAL_TOLERANCE_CM = 5.0
 #: What a user without MuJoCo is told.
 PHYSICS_MISSING = ("--robot physics needs the optional extra [physics] (MuJoCo): "
                    "pip install 'dplusplus[physics]'")
@@ -103,6 +100,16 @@ def _physics_body():
             raise InputError(PHYSICS_MISSING) from None
         raise
     return PhysicsBody
+
+
+def _tolerance_cm(body: str) -> float:
+    """The range tolerance the host records a body's readings with: the physics body's own
+    (it stands a few mm off its cell's centre), none for the exact grid body."""
+    if body != "physics":
+        return 0.0
+    from ..physics.body import READING_TOLERANCE_CM
+
+    return READING_TOLERANCE_CM
 
 
 def make_body(kind: str, grid: Grid, x: int, y: int, heading: Heading, *, cell_mm: int = 300,
@@ -259,7 +266,7 @@ def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body:
                 planner, clearance=clearance, max_steps=max_steps, clock=clock,
                 knowledge=knowledge, expect_objects=bool(objects), patience=patience,
                 wait_s=wait_s, observe=observe, observers=observers,
-                range_tolerance_cm=PHYSICAL_TOLERANCE_CM if body == "physics" else 0.0)
+                range_tolerance_cm=_tolerance_cm(body))
     result = host.run()
     nav = result.nav
     # The simulator knows what the robot hit (the host only what it was told: bumps).
