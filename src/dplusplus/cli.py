@@ -258,11 +258,11 @@ def cmd_navigate(a) -> int:
     if a.dynamic:
         objects += random_objects(grid, a.dynamic, a.dyn_speed, a.seed, avoid=(start, goal))
     cycle_s = a.cycle_ms / 1000.0
-    knowledge = _knowledge_in(a, w, h)
+    knowledge = _knowledge_in(a, w, h, start, goal)
     if a.knowledge_out:
         from .simulation.knowledge_file import check_knowledge_out
 
-        check_knowledge_out(a.knowledge_out)
+        check_knowledge_out(a.knowledge_out, keep=a.map)
     if a.robot == "physics":
         return _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge)
     if a.animation or a.scene_png:
@@ -322,6 +322,8 @@ def _recording(path: str | None, *, true_map: bool):
     if not path:
         yield []
         return
+    if not path.lower().endswith(".mcap") and not os.path.isdir(path):  # a folder: the writer says so
+        raise BadInput(f"--record {path}: a recording is an MCAP file, name it *.mcap")
     import signal
 
     from .ros.record import Recorder
@@ -343,13 +345,14 @@ def _recorded(observers: list, status: str) -> None:
         observer.finish(status)
 
 
-def _knowledge_in(a, width: int, height: int):
-    """``--knowledge-in FILE``: the starting knowledge (a map of the map's size), or None."""
+def _knowledge_in(a, width: int, height: int, start, goal):
+    """``--knowledge-in FILE``: the starting knowledge (a map of the map's size that leaves
+    the start and the goal free), or None."""
     if not a.knowledge_in:
         return None
     from .simulation.knowledge_file import load_knowledge
 
-    return load_knowledge(a.knowledge_in, width, height)
+    return load_knowledge(a.knowledge_in, width, height, {"start": start, "goal": goal})
 
 
 def _knowledge_out(a, result, cell_m: float = 0.3) -> None:
@@ -501,7 +504,7 @@ def cmd_drive(a) -> int:
     if needs_known_map(a.algo):
         raise BadInput(f"drive: {a.algo} needs the whole map in advance; the host knows "
                        f"only its size")
-    knowledge = _knowledge_in(a, w, h)
+    knowledge = _knowledge_in(a, w, h, a.start, a.goal)
     if a.knowledge_out:
         from .simulation.knowledge_file import check_knowledge_out
 

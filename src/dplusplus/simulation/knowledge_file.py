@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..world.grid import FREE, UNKNOWN, Grid
+from ..world.grid import BLOCKED, FREE, UNKNOWN, Grid
 
 #: Extensions a knowledge file is written with (a ROS map: the only format with unknown cells).
 KNOWLEDGE_EXTENSIONS = (".yaml", ".yml")
@@ -23,15 +23,23 @@ KNOWLEDGE_EXTENSIONS = (".yaml", ".yml")
 DEFAULT_CELL_M = 0.3
 
 
-def check_knowledge_out(path: str | Path) -> Path:
-    """Refuse, before a run, a knowledge file name that could not be written.
+def check_knowledge_out(path: str | Path, keep: str | Path | None = None) -> Path:
+    """Refuse, before a run, a knowledge file name that could not be written, or that would
+    overwrite ``keep`` (the run's map, or the image beside it).
 
     Raises
     ------
     InputError
-        For an extension other than ``.yaml`` / ``.yml`` or a folder that does not exist.
+        For an extension other than ``.yaml`` / ``.yml``, a folder that does not exist, or a
+        name that is the map's own.
     """
     path = Path(path)
+    if keep is not None:
+        keep_path = Path(keep).resolve()
+        for written in (path, path.with_suffix(".pgm")):
+            if written.resolve() == keep_path:
+                raise InputError(f"--knowledge-out {path}: that would overwrite the map "
+                                 f"{str(keep)!r}; name another file")
     if path.suffix.lower() not in KNOWLEDGE_EXTENSIONS:
         raise InputError(f"--knowledge-out {path}: a knowledge file is a ROS map, name it "
                          f"*.yaml (it keeps the unknown cells; an image goes beside it)")
@@ -40,14 +48,18 @@ def check_knowledge_out(path: str | Path) -> Path:
     return path
 
 
-def load_knowledge(path: str | Path, width: int, height: int) -> Grid:
+def load_knowledge(path: str | Path, width: int, height: int,
+                   cells: dict[str, tuple[int, int]] | None = None) -> Grid:
     """Read a knowledge file (any map :func:`~dplusplus.world.io.load_map` reads).
+
+    ``cells`` names cells the knowledge must not say are blocked (``{"start": (x, y),
+    "goal": (x, y)}``): such a run could only end unreachable.
 
     Raises
     ------
     InputError
         For a file that cannot be read as a map (a :class:`~dplusplus.world.grid.MapError`),
-        or one whose size is not ``width`` x ``height``.
+        or one whose size is not ``width`` x ``height``, or that blocks one of ``cells``.
     """
     from ..world.io import load_map
 
@@ -55,6 +67,9 @@ def load_knowledge(path: str | Path, width: int, height: int) -> Grid:
     if (grid.width, grid.height) != (width, height):
         raise InputError(f"--knowledge-in {path}: the knowledge is {grid.width}x{grid.height} "
                          f"cells, the map {width}x{height}")
+    for name, cell in (cells or {}).items():
+        if grid.state[cell[1], cell[0]] == BLOCKED:
+            raise InputError(f"--knowledge-in {path}: it says the {name} {tuple(cell)} is blocked")
     return grid
 
 
