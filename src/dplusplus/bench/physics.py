@@ -45,6 +45,16 @@ def grid_actions(grid: Grid, start: tuple[int, int], goal: tuple[int, int], head
     return [a for a in (res.actions or []) if a != "wait"], str(res.status), (last[0], last[1])
 
 
+def cell_after(start: tuple[int, int], heading: str, actions: list[str]) -> tuple[int, int]:
+    """The grid robot's cell after ``actions`` from ``start`` facing ``heading``."""
+    from ..robot.motion import DiffDrive
+
+    motion, here = DiffDrive(heading=heading), start
+    for a in actions:
+        here = motion.apply(a, here, here)
+    return here
+
+
 def replay(grid: Grid, start: tuple[int, int], heading: str, actions: list[str]) -> dict:
     """Carry ``actions`` out on a fresh physics body; speed and outcome."""
     from ..physics import PhysicsBody
@@ -96,6 +106,8 @@ def run(ctx: BenchContext) -> SuiteResult:
         actions, status, last = grid_actions(grid, start, goal, heading)
         if ctx.quick:
             actions = actions[:60]
+            last = cell_after(start, heading, actions)     # where the grid robot was then
+        replay(grid, start, heading, actions[:2])            # loads MuJoCo's code: not timed
         reps = [replay(grid, start, heading, actions) for _ in range(1 if ctx.quick else 3)]
         best = max(reps, key=lambda r: r["rtf"])
         rows.append({"case": name, "map": f"{grid.width}x{grid.height}", "start": list(start),
