@@ -22,6 +22,7 @@ from dplusplus.robot.firmware import (
     RANGE_INVALID,
     RANGE_NONE,
     RANGE_RESOLUTION_CM,
+    Firmware,
     decode_ranges,
     encode_ranges,
 )
@@ -235,3 +236,18 @@ def test_bad_input_is_one_line_exit_2(argv, needle):
     assert p.returncode == 2, (p.stdout, p.stderr)
     lines = [x for x in p.stderr.splitlines() if not x.startswith("dpp: compiling")]
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in p.stderr
+
+
+def test_a_clock_far_from_zero_counts_no_outage_before_the_first_frame():
+    """A driver that asks when to poll before any byte arrived must not start the link's
+    clock at 0: the first HELLO at t = 10,000 s is not a 10,000 s outage."""
+    body = GridBody(grid_of(["...", "..."]), 0, 0, Heading.E)
+    fw = Firmware(body, 0, 0, Heading.E)
+    assert fw.next_deadline() is None
+    host = HostLink(9600, keepalive=0.2)
+    host.hello(10_000.0)
+    fw.receive(host.data_to_send(), 10_000.0)
+    fw.poll(10_000.1)
+    assert fw.next_deadline() is not None
+    stats = fw.link.stats_at(10_000.2)
+    assert stats.outages == 0 and stats.outage_s == 0.0

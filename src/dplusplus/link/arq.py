@@ -197,6 +197,11 @@ class _Endpoint:
             self._t0 = now
         return self._t0
 
+    @property
+    def silence_started(self) -> bool:
+        """Whether the clock of :meth:`silence` has started (a first call set it)."""
+        return self._t0 is not None
+
     def silence(self, now: float) -> float:
         """Seconds since the last valid frame (or since this endpoint first ran)."""
         t0 = self._touch(now)

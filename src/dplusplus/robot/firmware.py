@@ -185,7 +185,9 @@ class Firmware:
         return self.link.data_to_send()
 
     def next_deadline(self) -> float | None:
-        """When :meth:`poll` next has something to do."""
+        """When :meth:`poll` next has something to do (``None`` before any time was seen)."""
+        if not self.link.silence_started:
+            return None      # asking the link now would start its clock at 0
         times = [self._next_report if self._next_report is not None else self._now]
         if self.state != RobotState.STOPPED:
             times.append(self._now + max(0.0, self.watchdog - self.link.silence(self._now)))
