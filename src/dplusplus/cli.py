@@ -419,12 +419,9 @@ def cmd_robot_sim(a) -> int:
     _check_cells(grid, start=a.start)
     sim: RobotSim
     if a.firmware:
-        if a.body != "grid":
-            raise InputError("--firmware drives its own wheel model: --body physics is not "
-                             "available with it")
         from .robot.hil import HilSim
         sim = HilSim(grid, a.start, a.heading, firmware=a.firmware, baud=a.baud, faults=faults,
-                     seed=a.seed)
+                     seed=a.seed, body=a.body)
     else:
         sim = RobotSim(grid, a.start, a.heading, baud=a.baud, faults=faults, seed=a.seed,
                        turn_s=a.turn_s, forward_s=a.forward_s, watchdog=a.watchdog, body=a.body)

@@ -54,41 +54,50 @@ def _f(*v: float) -> str:
 
 
 def robot_xml(x_m: float, y_m: float, yaw_rad: float, beams: Sequence[IRBeam], *,
-              friction: float) -> str:
-    """The robot's ``<body>`` at world (x_m, y_m) facing ``yaw_rad``."""
+              friction: float, wheel_r_m: float = WHEEL_R_M,
+              half_track_m: float = HALF_TRACK_M) -> str:
+    """The robot's ``<body>`` at world (x_m, y_m) facing ``yaw_rad``.
+
+    ``wheel_r_m`` and ``half_track_m`` (the wheel radius and each wheel's distance from
+    the centre line) default to :data:`WHEEL_R_M` and :data:`HALF_TRACK_M`; a body that
+    must match another robot's geometry (the firmware's header) sets them.
+    """
+    if not (0.02 <= wheel_r_m <= 0.06 and 0.05 <= half_track_m <= CHASSIS_R_M - 0.012):
+        raise ValueError(f"wheels of radius {wheel_r_m!r} m at {half_track_m!r} m from the "
+                         "centre line do not fit the chassis")
     lz = CHASSIS_HALF_H_M
     # The chassis floats above the floor: its bottom is 25 mm up.
-    cz = 0.025 - WHEEL_R_M + lz
+    cz = 0.025 - wheel_r_m + lz
     # Inertia of a cylinder of the body's mass about its centre (the battery low down: COM at 6 cm).
     ixx = iyy = BODY_KG * (3 * CHASSIS_R_M ** 2 + 0.12 ** 2) / 12
     izz = BODY_KG * CHASSIS_R_M ** 2 / 2
     sites = []
     for b in beams:
         a = math.radians(b.angle_deg)
-        sites.append(f'<site name="ir_{b.name}" pos="{_f(0, 0, SENSOR_Z_M - WHEEL_R_M)}" '
+        sites.append(f'<site name="ir_{b.name}" pos="{_f(0, 0, SENSOR_Z_M - wheel_r_m)}" '
                      f'zaxis="{_f(math.cos(a), math.sin(a), 0)}" size="0.005" group="{4}"/>')
-    wheel_ir = WHEEL_KG * WHEEL_R_M ** 2 / 2
+    wheel_ir = WHEEL_KG * wheel_r_m ** 2 / 2
     wheels = []
     for name, side in (("left", 1), ("right", -1)):
         wheels.append(
-            f'<body name="wheel_{name}" pos="{_f(0, side * HALF_TRACK_M, 0)}">'
+            f'<body name="wheel_{name}" pos="{_f(0, side * half_track_m, 0)}">'
             f'<joint name="wheel_{name}" type="hinge" axis="0 1 0" damping="0.0005" armature="0.0003"/>'
             f'<inertial pos="0 0 0" mass="{WHEEL_KG}" diaginertia="{_f(wheel_ir * 0.6, wheel_ir, wheel_ir * 0.6)}"/>'
-            f'<geom name="wheel_{name}" class="robot" type="cylinder" size="{_f(WHEEL_R_M, 0.01)}" '
+            f'<geom name="wheel_{name}" class="robot" type="cylinder" size="{_f(wheel_r_m, 0.01)}" '
             f'zaxis="0 1 0" friction="{_f(friction, 0.005, 0.0001)}" rgba="0.1 0.1 0.1 1"/>'
             f'</body>')
-    return f"""    <body name="robot" pos="{_f(x_m, y_m, WHEEL_R_M)}" euler="{_f(0, 0, yaw_rad)}">
+    return f"""    <body name="robot" pos="{_f(x_m, y_m, wheel_r_m)}" euler="{_f(0, 0, yaw_rad)}">
       <freejoint name="robot"/>
-      <inertial pos="{_f(COM_X_M, 0, 0.06 - WHEEL_R_M)}" mass="{BODY_KG}" diaginertia="{_f(ixx, iyy, izz)}"/>
+      <inertial pos="{_f(COM_X_M, 0, 0.06 - wheel_r_m)}" mass="{BODY_KG}" diaginertia="{_f(ixx, iyy, izz)}"/>
       <geom name="chassis" class="robot" type="cylinder" pos="{_f(0, 0, cz)}" size="{_f(CHASSIS_R_M, lz)}"
             rgba="0.2 0.45 0.8 1"/>
       <geom name="nose" class="robot" type="box" pos="{_f(FRONT_M - 0.004, 0, cz + lz - 0.03)}"
             size="0.006 0.03 0.02" rgba="0.95 0.8 0.1 1" contype="0" conaffinity="0"/>
       <geom name="caster" class="robot" type="sphere" size="{CASTER_R_M}"
-            pos="{_f(CASTER_X_M, 0, CASTER_R_M - WHEEL_R_M)}" condim="1" priority="1" friction="0"
+            pos="{_f(CASTER_X_M, 0, CASTER_R_M - wheel_r_m)}" condim="1" priority="1" friction="0"
             rgba="0.6 0.6 0.6 1"/>
       <geom name="skid" class="robot" type="sphere" size="{CASTER_R_M}"
-            pos="{_f(-0.06, 0, CASTER_R_M - WHEEL_R_M + 0.004)}" condim="1" priority="1" friction="0"
+            pos="{_f(-0.06, 0, CASTER_R_M - wheel_r_m + 0.004)}" condim="1" priority="1" friction="0"
             rgba="0.6 0.6 0.6 1"/>
       <site name="imu" pos="0 0 0" size="0.01"/>
       {chr(10).join('      ' + s for s in sites).lstrip()}

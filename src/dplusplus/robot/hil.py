@@ -9,7 +9,9 @@ built by ``make -C firmware``).  This module is the rest of the robot:
   true map with :meth:`dplusplus.sensing.ir.IRSensor.measure` from the cell its
   centre is in and the nearest quarter heading (the grid's resolution, as for
   :class:`~dplusplus.robot.grid_body.GridBody`).  Driving into a blocked cell
-  stalls it (a collision).
+  stalls it (a collision).  With ``--body physics`` the body is the MuJoCo robot
+  instead (:class:`~dplusplus.physics.wheels.PhysicsWheels`): the same lines to the
+  harness, the PWMs on its wheel motors, its joints, gyro and rangefinders read back.
 * :class:`FirmwareBridge` stands where :class:`~dplusplus.robot.firmware.Firmware`
   stands in ``dpp robot-sim``: the host's bytes (through the fault layers) go to
   the harness's UART pseudo-terminal and the firmware's bytes come back; it reads
@@ -30,6 +32,7 @@ import threading
 import time
 import tty
 from collections.abc import Callable
+from typing import Any
 from pathlib import Path
 
 from ..errors import InputError
@@ -165,11 +168,28 @@ class WheelBody:
         return f"B {math.floor(self.enc[0])} {math.floor(self.enc[1])} {rate} {ranges}\n"
 
 
+def _body_factory(body: str, seed: int) -> Callable[..., Any]:
+    """The wheel-level body class for ``--body`` (``physics``: the MuJoCo robot)."""
+    if body == "physics":
+        from ..physics.wheels import PhysicsWheels
+
+        return lambda *a, **k: PhysicsWheels(*a, seed=seed, **k)
+    return WheelBody
+
+
 class Harness:
-    """The ``dpp_harness`` child process and the body thread that serves it."""
+    """The ``dpp_harness`` child process and the body thread that serves it.
+
+    ``body`` is ``grid`` (:class:`WheelBody`) or ``physics``
+    (:class:`~dplusplus.physics.wheels.PhysicsWheels`, the MuJoCo robot); both take the
+    same geometry from the harness and speak the same lines to it.
+    """
 
     def __init__(self, elf: str | os.PathLike, grid: Grid, start: tuple[int, int],
-                 heading: Heading) -> None:
+                 heading: Heading, body: str = "grid", seed: int = 0) -> None:
+        if body not in ("grid", "physics"):
+            raise InputError(f"--body must be grid or physics, got {body!r}")
+        make_body = _body_factory(body, seed)     # imports MuJoCo before a child is started
         harness = find_harness(elf)
         self.proc = subprocess.Popen(
             [str(harness), str(elf), "--start", f"{start[0]},{start[1]},{int(heading)}"],
@@ -186,8 +206,13 @@ class Harness:
         ticks, cell_mm, base, full, step_us, watchdog_ms = (int(v) for v in geom[1:])
         self.step_s = step_us / 1e6
         self.watchdog_s = watchdog_ms / 1000.0
-        self.body = WheelBody(grid, start[0], start[1], heading, ticks_per_cell=ticks,
-                              cell_mm=cell_mm, wheel_base_mm=base, full_speed=full)
+        try:
+            self.body = make_body(grid, start[0], start[1], heading, ticks_per_cell=ticks,
+                                  cell_mm=cell_mm, wheel_base_mm=base, full_speed=full)
+        except Exception:
+            self.proc.kill()
+            self.proc.wait(timeout=5)
+            raise
         self.sim_time = 0.0
         self.pwm = (0, 0)
         self.max_silent_drive_s = 0.0     # longest the wheels ran with the UART silent
@@ -347,18 +372,20 @@ class HilSim(RobotSim):
     """``dpp robot-sim`` with the firmware image in simavr instead of the Python firmware.
 
     Parameters are those of :class:`~dplusplus.robot.sim.RobotSim` plus ``firmware``,
-    the ``.elf``; the motion durations and the watchdog are the firmware's own.
+    the ``.elf``; the motion durations and the watchdog are the firmware's own.  ``body``
+    is ``grid`` (:class:`WheelBody`) or ``physics`` (the MuJoCo robot at wheel level; the
+    summary then adds ``physics``, its report).
     """
 
     def __init__(self, grid: Grid, start: tuple[int, int], heading: str, *, firmware: str,
                  baud: int = 9600, faults: FaultSpec | None = None, seed: int = 0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, body: str = "grid") -> None:
         if heading not in Heading.__members__:
             raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
         if baud <= 0:
             raise InputError(f"--baud must be a positive whole number, not {baud!r}")
         grid.check_cell(start, "start")
-        self.harness = Harness(firmware, grid, start, Heading[heading])
+        self.harness = Harness(firmware, grid, start, Heading[heading], body=body, seed=seed)
         self.firmware = FirmwareBridge(self.harness)   # type: ignore[assignment]
         self.elf = str(firmware)
         self.baud, self.clock = baud, clock
@@ -386,6 +413,7 @@ class HilSim(RobotSim):
             "link": {"frames_to_firmware": br.frames_to_firmware,
                      "frames_from_firmware": br.frames_from_firmware},
             "firmware": {"elf": self.elf, **stats},
+            **({"physics": body.report()} if not isinstance(body, WheelBody) else {}),
         }
 
 
