@@ -33,7 +33,7 @@ from ..link.messages import Heading
 from ..sensing.ir import PAPER_BEAMS
 from ..world.grid import Grid
 from . import robot as rb
-from .body import PhysicsBody, mujoco
+from .body import PhysicsBody, _wrap, mujoco
 from .scene import cell_centre, scene_xml
 
 #: The firmware's wheel diameter, mm (``WHEEL_DIAMETER_MM`` in firmware/src/config.h; the
@@ -45,6 +45,12 @@ TIMESTEP = 0.001
 #: line), N m, and the most the driver's current lets it give, N m.
 STALL_TORQUE = 0.6
 TORQUE_LIMIT = 0.12
+#: The gyro's null offset, deg/s: its output at rest is this rate's voltage, not the nominal
+#: null (the ADXRS620's null varies from part to part; the firmware measures it at power-up).
+#: This one puts the rest voltage mid-way in an ADC step: the harness's converter has no
+#: noise, and with the null on a step's edge its steps would bias the rate while turning
+#: (docs/firmware.md, "The physics body in the loop").
+GYRO_NULL_OFFSET_DPS = -0.32
 #: Wheels standing still this long after a motion: the pose is sampled for the rest error, s.
 REST_S = 0.1
 
@@ -133,9 +139,13 @@ class PhysicsWheels(PhysicsBody):
             omega = float(d.qvel[self._wheel_dofs[i]])
             u = self.stall_torque * (pwm / 255.0 - omega / self.free_speed)
             d.ctrl[i] = max(-self.torque, min(self.torque, u))
+        yaw0 = self._true_yaw()
         mujoco.mj_step(self.model, d, nstep=nsub)
         self.sim_time += dt
-        self.rate = float(d.sensordata[2])
+        # The harness holds the rate for the whole step: the step's mean rate makes the
+        # firmware's integral of it the yaw the body turned (the gyro sensor's rate is the
+        # step's last instant's).
+        self.rate = _wrap(self._true_yaw() - yaw0) / dt
         self._contacts(d.sensordata.tolist(), dt)
         self._rest(dt)
         if self.record and self.sim_time + 1e-9 >= self._next_frame:
@@ -162,7 +172,7 @@ class PhysicsWheels(PhysicsBody):
     def line(self) -> str:
         """The harness's input line: encoders, gyro rate (cdeg/s), ranges (mm)."""
         left, right = self.encoder_ticks()
-        rate = round(math.degrees(self.rate) * 100.0)
+        rate = round((math.degrees(self.rate) + GYRO_NULL_OFFSET_DPS) * 100.0)
         ranges = " ".join(str(r) for r in self.ranges_mm())
         return f"B {left} {right} {rate} {ranges}\n"
 
