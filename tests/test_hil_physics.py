@@ -45,7 +45,7 @@ needs_tools = pytest.mark.skipif(bool(tools_missing()),
 def header() -> dict[str, int]:
     """The integer ``#define``s of the firmware's config.h."""
     out = {}
-    for m in re.finditer(r"^#define\s+(\w+)\s+(\d+)L?U?L?\b", CONFIG.read_text(), re.M):
+    for m in re.finditer(r"^#define\s+(\w+)\s+(\d+)L?U?L?\b", CONFIG.read_text(), re.MULTILINE):
         out[m.group(1)] = int(m.group(2))
     return out
 

@@ -32,8 +32,8 @@ import threading
 import time
 import tty
 from collections.abc import Callable
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError
 from ..link.faults import FaultLayer, FaultSpec
