@@ -25,7 +25,9 @@ from dplusplus.link.transport import Driver, FdStream
 from dplusplus.robot.hil import tools_missing
 from dplusplus.world.io import data_path
 
-mujoco = pytest.importorskip("mujoco", reason="the physics body needs the physics extra")
+# MuJoCo picks its OpenGL back end when first imported: offscreen EGL, unless chosen.
+os.environ.setdefault("MUJOCO_GL", "egl")
+mujoco = pytest.importorskip("mujoco", reason="the physics extra (mujoco) is not installed")
 
 REPO = Path(__file__).resolve().parents[1]
 FW = REPO / "firmware"
