@@ -460,12 +460,9 @@ def cmd_robot_sim(a) -> int:
         raise BadInput("robot-sim: --animation and --scene-png picture the MuJoCo scene: "
                        "they need --body physics (without --firmware)")
     if a.firmware:
-        if a.body != "grid":
-            raise InputError("--firmware drives its own wheel model: --body physics is not "
-                             "available with it")
         from .robot.hil import HilSim
         sim = HilSim(grid, a.start, a.heading, firmware=a.firmware, baud=a.baud, faults=faults,
-                     seed=a.seed)
+                     seed=a.seed, body=a.body)
     else:
         if a.animation or a.scene_png:
             from .simulation.embodied import require_body
