@@ -30,6 +30,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..link.messages import Heading
+from ..robot.harness_line import body_line
 from ..sensing.ir import PAPER_BEAMS
 from ..world.grid import Grid
 from . import robot as rb
@@ -45,12 +46,6 @@ TIMESTEP = 0.001
 #: line), N m, and the most the driver's current lets it give, N m.
 STALL_TORQUE = 0.6
 TORQUE_LIMIT = 0.12
-#: The gyro's null offset, deg/s: its output at rest is this rate's voltage, not the nominal
-#: null (the ADXRS620's null varies from part to part; the firmware measures it at power-up).
-#: This one puts the rest voltage mid-way in an ADC step: the harness's converter has no
-#: noise, and with the null on a step's edge its steps would bias the rate while turning
-#: (docs/firmware.md, "The physics body in the loop").
-GYRO_NULL_OFFSET_DPS = -0.32
 #: Wheels standing still this long after a motion: the pose is sampled for the rest error, s.
 REST_S = 0.1
 
@@ -172,9 +167,7 @@ class PhysicsWheels(PhysicsBody):
     def line(self) -> str:
         """The harness's input line: encoders, gyro rate (cdeg/s), ranges (mm)."""
         left, right = self.encoder_ticks()
-        rate = round((math.degrees(self.rate) + GYRO_NULL_OFFSET_DPS) * 100.0)
-        ranges = " ".join(str(r) for r in self.ranges_mm())
-        return f"B {left} {right} {rate} {ranges}\n"
+        return body_line(left, right, self.rate, self.ranges_mm())
 
     def report(self) -> dict[str, Any]:
         """The physics side of a run: true pose, how far off a cell's centre, contacts."""

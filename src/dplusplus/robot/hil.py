@@ -53,6 +53,7 @@ from ..link.messages import (
 from ..sensing.ir import PAPER_BEAMS, IRSensor
 from ..world.grid import BLOCKED, Grid
 from .firmware import encode_ranges
+from .harness_line import body_line
 from .motion import HEADING_DEG
 from .sim import RobotSim
 
@@ -163,9 +164,7 @@ class WheelBody:
 
     def line(self) -> str:
         """The harness's input line: encoders, gyro rate (cdeg/s), ranges (mm)."""
-        rate = round(math.degrees(self.omega) * 100.0)
-        ranges = " ".join(str(r) for r in self.ranges_mm())
-        return f"B {math.floor(self.enc[0])} {math.floor(self.enc[1])} {rate} {ranges}\n"
+        return body_line(self.enc[0], self.enc[1], self.omega, self.ranges_mm())
 
 
 def _body_factory(body: str, seed: int) -> Callable[..., Any]:
