@@ -466,6 +466,69 @@ def rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, f_best):
 
 
 @njit(cache=True)
+def goal_search(knowledge, hl, dist, bstamp, bk, bn, bs, gx, gy, diagonal, quota):
+    """Expand up to ``quota`` cells of a Dijkstra from the GOAL carried over
+    between cycles, and raise the learned h of each cell it closes to its
+    distance from the goal (``max``: h never decreases).
+
+    The moves are symmetric, so the search runs from the goal over the same
+    move rule, on the knowledge of the cycle that expands each cell, unknown
+    = free.  In a static world a step found legal once stays legal in every
+    older knowledge, so a path to the goal legal in the final knowledge
+    leaves the closed cells through a step that was legal when its closed
+    end was expanded: every closed distance is at most the true one
+    (admissible), whatever cycle closed it.  This is D* Lite's measure of
+    the freespace distance, gathered in the budget that path following and
+    the window search leave, never in one cycle.  When the search has closed
+    every cell it reaches (or its heap is full) it starts again from the goal
+    on the knowledge then, so later values see more obstacles.
+    ``bs = [heap size, generation]``.  Returns the cells expanded.
+    """
+    w = knowledge.shape[1]
+    tw = (w + TILE_MASK) >> TILE_BITS
+    n_dirs = 8 if diagonal else 4
+    cap = bk.shape[0] - 8
+    n = bs[0]
+    gen = bs[1]
+    if n == 0:
+        gen += 1
+        bs[1] = gen
+        t = node_of(gx, gy, tw)
+        bstamp[t] = gen
+        dist[t] = 0.0
+        n = heap_push(bk, bn, 0, 0.0, t)
+    done = 0
+    while n > 0 and done < quota:
+        u = bn[0]
+        du = bk[0]
+        n = heap_pop(bk, bn, n)
+        if bstamp[u] != gen or du != dist[u]:
+            continue  # stale
+        bstamp[u] = -gen
+        done += 1
+        if du > _hv(hl, u, tw, gx, gy, diagonal):
+            hl[u] = du
+        ux, uy = cell_of(u, tw)
+        for d in range(n_dirs):
+            if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
+                continue
+            v = node_of(ux + DX[d], uy + DY[d], tw)
+            sv = bstamp[v]
+            if sv == -gen:
+                continue
+            nd = du + (1.0 if d < 4 else SQRT2)
+            if sv != gen or nd < dist[v]:
+                if n >= cap:
+                    n = 0  # full: start again next time
+                    break
+                bstamp[v] = gen
+                dist[v] = nd
+                n = heap_push(bk, bn, n, nd, v)
+    bs[0] = n
+    return done
+
+
+@njit(cache=True)
 def flood_start(fmark, fq, fs, rx, ry, w):
     """Start a new flood fill of the robot's component from (rx, ry)."""
     fs[3] += 1
@@ -688,6 +751,8 @@ def warm_kernels() -> None:
     fs = np.zeros(4, dtype=np.int64)
     flood_start(fmark, fq, fs, 0, 0, 6)
     flood_step(knowledge, fmark, fq, fs, 5, 0, True, 4)
+    p._out[5] = 0
+    p._goal_step(knowledge, 4)
     trace_nodes(p._parent, p._node((0, 0)), p._tw, 0, 0)
 
 
@@ -726,6 +791,11 @@ class DPlusPlusM(PlannerBase):
         How h is learned: RTAA*'s ``h(s) = f* - g(s)`` over the closed cells
         (default: one pass, :func:`rtaa_update`) or LSS-LRTA*'s Dijkstra from
         the frontier (tighter, a second search per cycle: :func:`learn`).
+    goal_search : bool
+        Spend the budget a cycle leaves (path following, a short search) on
+        a Dijkstra from the goal carried over between cycles, which raises h
+        to the freespace distance on the knowledge (:func:`goal_search`;
+        with ``memory`` only).
 
     """
 
@@ -734,7 +804,7 @@ class DPlusPlusM(PlannerBase):
     def __init__(self, range: int = 10, *, budget: int = DEFAULT_BUDGET, connectivity: int = 8,
                  extend: bool = True, follow: bool = True, memory: bool = True,
                  carry: int = DEFAULT_CARRY, rise: float | None = None, update: str = "rtaa",
-                 detective_range: int | None = None):
+                 goal_search: bool = True, detective_range: int | None = None):
         if detective_range is not None:
             range = detective_range
         if int(range) != range or range < 1:
@@ -757,6 +827,7 @@ class DPlusPlusM(PlannerBase):
         self.memory = bool(memory)
         self.update = update
         self.carry = int(carry)
+        self.goal_search = bool(goal_search)
         self.rise = float(self.detective_range / 2 if rise is None else rise)
         self._update = UPDATES[update] if self.memory else UPDATE_NONE
         self.goal: Cell = (0, 0)
@@ -815,6 +886,10 @@ class DPlusPlusM(PlannerBase):
         self._fmark: np.ndarray | None = None
         self._fq: np.ndarray | None = None
         self._fs = np.zeros(4, dtype=np.int64)
+        # the goal search's arrays (per node, as h), made when it starts
+        self._bdist: np.ndarray | None = None
+        self._bs = np.zeros(2, dtype=np.int64)
+        self._nodes = n
         diag = self.connectivity == 8
         # The flood starts once the run has taken this many cycles (doubled each
         # time a flood reaches the goal through cells not known yet).
@@ -851,7 +926,8 @@ class DPlusPlusM(PlannerBase):
         self._goal_path.clear()
         move = self._path.next_move(knowledge, robot)
         if move is not None:
-            return Decision(move=move, closed=int(flooded), waypoint=self._target)
+            work = int(flooded) + self._goal_step(knowledge, self._cap)
+            return Decision(move=move, closed=work, waypoint=self._target)
         self._path.clear()
         out = self._out
         robot = (int(robot[0]), int(robot[1]))
@@ -879,6 +955,7 @@ class DPlusPlusM(PlannerBase):
         work = n_closed + int(flooded)
         if code == UNREACHABLE:
             return Decision(move=None, status=Status.UNREACHABLE, closed=work)
+        work += self._goal_step(knowledge, self._cap - n_closed)
         if code == GOAL:
             # Keep to the path to the goal while it stays clear, as D++ does.
             self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw, 0, 0))
@@ -887,6 +964,22 @@ class DPlusPlusM(PlannerBase):
             self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw, 0, 0))
         return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
                         waypoint=(wp_x, wp_y))
+
+    def _goal_step(self, knowledge: np.ndarray, quota: int) -> int:
+        """Run the goal search (:func:`goal_search`) for up to ``quota`` cells;
+        returns the cells expanded.  Not while a search is carried over: its
+        OPEN list is keyed on the h it started with."""
+        if not (self.goal_search and self._update != UPDATE_NONE) or quota <= 0 or self._out[5]:
+            return 0
+        if self._bdist is None:
+            n = self._nodes
+            self._bdist = lazy_zeros(n, np.float64)
+            self._bstamp = lazy_zeros(n, np.int32)
+            self._bk = lazy_zeros(n + 1024, np.float64)
+            self._bn = lazy_zeros(n + 1024, np.int32)
+        return int(goal_search(knowledge, self._hl, self._bdist, self._bstamp, self._bk, self._bn,
+                               self._bs, self.goal[0], self.goal[1], self.connectivity == 8,
+                               quota))
 
     def _first(self, knowledge: np.ndarray, robot: Cell, flooded: int) -> Decision:
         """The first cycle (:func:`first_cycle`): its WAYPOINT saw the window only, so
