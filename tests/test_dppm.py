@@ -133,6 +133,32 @@ def test_learned_h_never_decreases_and_stays_admissible(update):
     assert (final[learned] <= true[learned] + 1e-9).all()
 
 
+def test_goal_search_raises_h_to_the_distance_to_the_goal_within_its_quota():
+    state = u_trap()
+    goal = (55, 30)
+    p = DPlusPlusM(3, budget=64)
+    p.reset(60, 60, (30, 30), goal)
+    knowledge = state.copy()  # the whole map known: a pass is the exact distance
+    done = []
+    while p._bs[0] < 2:  # until the first pass has closed every cell and a second starts
+        done.append(p._goal_step(knowledge, 16))
+    assert max(done) == 16 and sum(done) > 3000
+    true = goal_distances(state, goal)
+    h = p.h
+    free = np.isfinite(true) & (true > 0)
+    # h is the larger of the octile distance (stored as 0) and the true distance
+    assert np.allclose(h[free & (h > 0)], true[free & (h > 0)])
+    assert (h[free] > 0).sum() > 1000  # behind the U the octile distance is far too low
+    learned_before = h.copy()
+    off = DPlusPlusM(3, budget=64, goal_search=False)
+    off.reset(60, 60, (30, 30), goal)
+    assert off._goal_step(knowledge, 16) == 0 and not (off.h > 0).any()
+    # a second pass on a knowledge with fewer obstacles never lowers h
+    for _ in range(500):
+        p._goal_step(np.zeros_like(state), 16)
+    assert (p.h >= learned_before).all()
+
+
 def test_a_search_carried_over_in_a_dead_end_waits_within_the_budget():
     grid = Grid(u_trap())
     runs = {}
@@ -247,20 +273,20 @@ maps = st.integers(3, 12).flatmap(lambda w: st.integers(3, 12).flatmap(
                         st.integers(1, 6), st.integers(1, 6), st.sampled_from([4, 8]),
                         st.sampled_from([8, 20, 2048]), st.booleans(), st.booleans(),
                         st.sampled_from(["rtaa", "lss"]), st.sampled_from([1, 3]),
-                        st.sampled_from([0.0, None]))))
+                        st.sampled_from([0.0, None]), st.booleans())))
 
 
 @settings(max_examples=400, deadline=None)
 @given(maps)
 def test_property_reaches_iff_astar_finds_a_path(case):
-    (w, h), noise, density, si, gi, r, s, conn, budget, extend, follow, update, carry, rise = case
+    (w, h), noise, density, si, gi, r, s, conn, budget, extend, follow, update, carry, rise, gs = case
     state = (np.array(noise).reshape(h, w) < density).astype(np.uint8)
     start, goal = (si % w, si // w), (gi % w, gi // w)
     state[start[1], start[0]] = state[goal[1], goal[0]] = 0
     grid = Grid(state)
     solvable = plan(grid, start, goal, connectivity=conn).found
     rec = Recorder(DPlusPlusM(r, budget=budget, connectivity=conn, extend=extend, follow=follow,
-                              update=update, carry=carry, rise=rise))
+                              update=update, carry=carry, rise=rise, goal_search=gs))
     # navigate() checks every move against the true map and raises on an illegal one.
     res = navigate(grid, start, goal, rec, WindowSensor(s), max_steps=4 * w * h)
     assert res.status == ("reached" if solvable else "unreachable")

@@ -466,46 +466,62 @@ def rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, f_best):
 
 
 @njit(cache=True)
-def goal_search(knowledge, hl, dist, bstamp, bk, bn, bs, gx, gy, diagonal, quota):
+def goal_search(knowledge, hl, dist, bstamp, bins, bs, gx, gy, diagonal, quota):
     """Expand up to ``quota`` cells of a Dijkstra from the GOAL carried over
     between cycles, and raise the learned h of each cell it closes to its
     distance from the goal (``max``: h never decreases).
 
     The moves are symmetric, so the search runs from the goal over the same
     move rule, on the knowledge of the cycle that expands each cell, unknown
-    = free.  In a static world a step found legal once stays legal in every
-    older knowledge, so a path to the goal legal in the final knowledge
-    leaves the closed cells through a step that was legal when its closed
-    end was expanded: every closed distance is at most the true one
-    (admissible), whatever cycle closed it.  This is D* Lite's measure of
-    the freespace distance, gathered in the budget that path following and
-    the window search leave, never in one cycle.  When the search has closed
-    every cell it reaches (or its heap is full) it starts again from the goal
-    on the knowledge then, so later values see more obstacles.
-    ``bs = [heap size, generation]``.  Returns the cells expanded.
+    = free.  In a static world a step legal now was legal in every older
+    knowledge, so a path to the goal legal in the final knowledge leaves the
+    closed cells through a step that was legal when its closed end was
+    expanded: every closed distance is at most the true one (admissible),
+    whatever cycle closed it.  This is D* Lite's freespace distance,
+    gathered in the budget the other searches leave, never in one cycle.
+    When a pass has closed every cell it reaches it starts again from the
+    goal, on the knowledge then, so later passes see more obstacles.  OPEN
+    is three rotating cost buckets as in :func:`window_search`; ``bins``
+    holds ``3 * slot`` nodes, ``bs = [generation, bucket, position in it,
+    size of each of the three buckets, entries left]``.  Returns the cells
+    expanded.
     """
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
-    cap = bk.shape[0] - 8
-    n = bs[0]
-    gen = bs[1]
-    if n == 0:
+    slot_cap = bins.shape[0] // 3
+    gen = bs[0]
+    k = bs[1]
+    i = bs[2]
+    live = bs[6]
+    if live == 0:
         gen += 1
-        bs[1] = gen
+        k = 0
+        i = 0
         t = node_of(gx, gy, tw)
         bstamp[t] = gen
         dist[t] = 0.0
-        n = heap_push(bk, bn, 0, 0.0, t)
+        bins[0] = t
+        bs[3] = 1
+        bs[4] = 0
+        bs[5] = 0
+        live = 1
     done = 0
-    while n > 0 and done < quota:
-        u = bn[0]
-        du = bk[0]
-        n = heap_pop(bk, bn, n)
-        if bstamp[u] != gen or du != dist[u]:
-            continue  # stale
+    while live > 0 and done < quota:
+        slot = k % 3
+        if i >= bs[3 + slot]:
+            live -= bs[3 + slot]
+            bs[3 + slot] = 0
+            k += 1
+            i = 0
+            continue
+        u = bins[slot * slot_cap + i]
+        i += 1
+        if bstamp[u] != gen:
+            continue  # stale: closed from a lower bucket already
         bstamp[u] = -gen
         done += 1
+        du = dist[u]
         if du > _hv(hl, u, tw, gx, gy, diagonal):
             hl[u] = du
         ux, uy = cell_of(u, tw)
@@ -518,13 +534,19 @@ def goal_search(knowledge, hl, dist, bstamp, bk, bn, bs, gx, gy, diagonal, quota
                 continue
             nd = du + (1.0 if d < 4 else SQRT2)
             if sv != gen or nd < dist[v]:
-                if n >= cap:
-                    n = 0  # full: start again next time
-                    break
+                b = int(nd)
+                fresh = sv != gen or int(dist[v]) != b  # one entry per node and bucket
                 bstamp[v] = gen
                 dist[v] = nd
-                n = heap_push(bk, bn, n, nd, v)
-    bs[0] = n
+                if fresh:
+                    bsl = b % 3
+                    bins[bsl * slot_cap + bs[3 + bsl]] = v
+                    bs[3 + bsl] += 1
+                    live += 1
+    bs[0] = gen
+    bs[1] = k
+    bs[2] = i
+    bs[6] = live
     return done
 
 
@@ -888,7 +910,7 @@ class DPlusPlusM(PlannerBase):
         self._fs = np.zeros(4, dtype=np.int64)
         # the goal search's arrays (per node, as h), made when it starts
         self._bdist: np.ndarray | None = None
-        self._bs = np.zeros(2, dtype=np.int64)
+        self._bs = np.zeros(7, dtype=np.int64)
         self._nodes = n
         diag = self.connectivity == 8
         # The flood starts once the run has taken this many cycles (doubled each
@@ -922,11 +944,12 @@ class DPlusPlusM(PlannerBase):
             self._trigger = 2 * self._cycles
         move = self._goal_path.next_move(knowledge, robot)
         if move is not None:
-            return Decision(move=move, closed=int(flooded), waypoint=self.goal)
+            work = int(flooded) + self._goal_step(knowledge, self._cap // 4)
+            return Decision(move=move, closed=work, waypoint=self.goal)
         self._goal_path.clear()
         move = self._path.next_move(knowledge, robot)
         if move is not None:
-            work = int(flooded) + self._goal_step(knowledge, self._cap)
+            work = int(flooded) + self._goal_step(knowledge, self._cap // 4)
             return Decision(move=move, closed=work, waypoint=self._target)
         self._path.clear()
         out = self._out
@@ -975,9 +998,8 @@ class DPlusPlusM(PlannerBase):
             n = self._nodes
             self._bdist = lazy_zeros(n, np.float64)
             self._bstamp = lazy_zeros(n, np.int32)
-            self._bk = lazy_zeros(n + 1024, np.float64)
-            self._bn = lazy_zeros(n + 1024, np.int32)
-        return int(goal_search(knowledge, self._hl, self._bdist, self._bstamp, self._bk, self._bn,
+            self._bbins = lazy_zeros(3 * n, np.int32)  # a bucket holds a node at most once
+        return int(goal_search(knowledge, self._hl, self._bdist, self._bstamp, self._bbins,
                                self._bs, self.goal[0], self.goal[1], self.connectivity == 8,
                                quota))
 
