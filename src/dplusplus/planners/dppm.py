@@ -19,6 +19,14 @@ the move - and adds two things that survive between cycles:
   and no widening is needed.
 * an OLD mark for every cell the robot has stood on, D++'s NEW/OLD, here
   the tie-break between frontier cells of equal ``g + h`` (NEW first).
+* a Dijkstra from the goal (:func:`goal_search`), carried over from cycle
+  to cycle in the expansions the other searches leave (path-following
+  cycles, searches that end early), that raises ``h`` to the freespace
+  distance to the goal on the knowledge, pass after pass.  RTAA*'s update
+  only raises the cells the robot's searches close, one lookahead at a
+  time, so a large heuristic depression (a dead-end region seen from the
+  inside) is filled slowly; the goal search raises all of it, as D* Lite's
+  distances would, without ever searching more than a budget in a cycle.
 
 A search has two parts that share one OPEN list and one budget: the window
 search (Dijkstra from the robot, never expanding a cell outside the range,
@@ -330,9 +338,9 @@ def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
             ng = gu + (1.0 if d < 4 else SQRT2)
             if sv == -gen and g[v] <= ng + REOPEN_TOL:
                 continue
-            # A closed cell is reopened only when a path around the range reaches
-            # it cheaper than the window search did (the learned h is consistent,
-            # so A* itself never improves a cell it closed): then every closed cell
+            # A closed cell is reopened when a path reaches it cheaper: one around
+            # the range that the window search could not take, or one past the edge
+            # of a goal search pass (where h is not consistent): then every closed cell
             # s keeps g(v) <= g(s) + c(s, v) for its neighbours v, which the
             # RTAA* update (rtaa_update) needs.
             if sv != gen or ng < g[v]:
