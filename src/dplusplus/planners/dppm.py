@@ -19,6 +19,14 @@ the move - and adds two things that survive between cycles:
   and no widening is needed.
 * an OLD mark for every cell the robot has stood on, D++'s NEW/OLD, here
   the tie-break between frontier cells of equal ``g + h`` (NEW first).
+* a Dijkstra from the goal (:func:`goal_search`), carried over from cycle
+  to cycle in the expansions the other searches leave (path-following
+  cycles, searches that end early), that raises ``h`` to the freespace
+  distance to the goal on the knowledge, pass after pass.  RTAA*'s update
+  only raises the cells the robot's searches close, one lookahead at a
+  time, so a large heuristic depression (a dead-end region seen from the
+  inside) is filled slowly; the goal search raises all of it, as D* Lite's
+  distances would, without ever searching more than a budget in a cycle.
 
 A search has two parts that share one OPEN list and one budget: the window
 search (Dijkstra from the robot, never expanding a cell outside the range,
@@ -330,9 +338,9 @@ def astar_extend(knowledge, hl, gx, gy, diagonal, cap, n_closed, front, n_front,
             ng = gu + (1.0 if d < 4 else SQRT2)
             if sv == -gen and g[v] <= ng + REOPEN_TOL:
                 continue
-            # A closed cell is reopened only when a path around the range reaches
-            # it cheaper than the window search did (the learned h is consistent,
-            # so A* itself never improves a cell it closed): then every closed cell
+            # A closed cell is reopened when a path reaches it cheaper: one around
+            # the range that the window search could not take, or one past the edge
+            # of a goal search pass (where h is not consistent): then every closed cell
             # s keeps g(v) <= g(s) + c(s, v) for its neighbours v, which the
             # RTAA* update (rtaa_update) needs.
             if sv != gen or ng < g[v]:
@@ -463,6 +471,91 @@ def rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, f_best):
         nh = f_best - g[u]
         if nh > _hv(hl, u, tw, gx, gy, diagonal):
             hl[u] = nh
+
+
+@njit(cache=True)
+def goal_search(knowledge, hl, dist, bstamp, bins, bs, gx, gy, diagonal, quota):
+    """Expand up to ``quota`` cells of a Dijkstra from the GOAL carried over
+    between cycles, and raise the learned h of each cell it closes to its
+    distance from the goal (``max``: h never decreases).
+
+    The moves are symmetric, so the search runs from the goal over the same
+    move rule, on the knowledge of the cycle that expands each cell, unknown
+    = free.  In a static world a step legal now was legal in every older
+    knowledge, so a path to the goal legal in the final knowledge leaves the
+    closed cells through a step that was legal when its closed end was
+    expanded: every closed distance is at most the true one (admissible),
+    whatever cycle closed it.  This is D* Lite's freespace distance,
+    gathered in the budget the other searches leave, never in one cycle.
+    When a pass has closed every cell it reaches it starts again from the
+    goal, on the knowledge then, so later passes see more obstacles.  OPEN
+    is three rotating cost buckets as in :func:`window_search`; ``bins``
+    holds ``3 * slot`` nodes, ``bs = [generation, bucket, position in it,
+    size of each of the three buckets, entries left]``.  Returns the cells
+    expanded.
+    """
+    w = knowledge.shape[1]
+    tw = (w + TILE_MASK) >> TILE_BITS
+    n_dirs = 8 if diagonal else 4
+    slot_cap = bins.shape[0] // 3
+    gen = bs[0]
+    k = bs[1]
+    i = bs[2]
+    live = bs[6]
+    if live == 0:
+        gen += 1
+        k = 0
+        i = 0
+        t = node_of(gx, gy, tw)
+        bstamp[t] = gen
+        dist[t] = 0.0
+        bins[0] = t
+        bs[3] = 1
+        bs[4] = 0
+        bs[5] = 0
+        live = 1
+    done = 0
+    while live > 0 and done < quota:
+        slot = k % 3
+        if i >= bs[3 + slot]:
+            live -= bs[3 + slot]
+            bs[3 + slot] = 0
+            k += 1
+            i = 0
+            continue
+        u = bins[slot * slot_cap + i]
+        i += 1
+        if bstamp[u] != gen:
+            continue  # stale: closed from a lower bucket already
+        bstamp[u] = -gen
+        done += 1
+        du = dist[u]
+        if du > _hv(hl, u, tw, gx, gy, diagonal):
+            hl[u] = du
+        ux, uy = cell_of(u, tw)
+        for d in range(n_dirs):
+            if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
+                continue
+            v = node_of(ux + DX[d], uy + DY[d], tw)
+            sv = bstamp[v]
+            if sv == -gen:
+                continue
+            nd = du + (1.0 if d < 4 else SQRT2)
+            if sv != gen or nd < dist[v]:
+                b = int(nd)
+                fresh = sv != gen or int(dist[v]) != b  # one entry per node and bucket
+                bstamp[v] = gen
+                dist[v] = nd
+                if fresh:
+                    bsl = b % 3
+                    bins[bsl * slot_cap + bs[3 + bsl]] = v
+                    bs[3 + bsl] += 1
+                    live += 1
+    bs[0] = gen
+    bs[1] = k
+    bs[2] = i
+    bs[6] = live
+    return done
 
 
 @njit(cache=True)
@@ -688,6 +781,8 @@ def warm_kernels() -> None:
     fs = np.zeros(4, dtype=np.int64)
     flood_start(fmark, fq, fs, 0, 0, 6)
     flood_step(knowledge, fmark, fq, fs, 5, 0, True, 4)
+    p._out[5] = 0
+    p._goal_step(knowledge, 4)
     trace_nodes(p._parent, p._node((0, 0)), p._tw, 0, 0)
 
 
@@ -726,6 +821,11 @@ class DPlusPlusM(PlannerBase):
         How h is learned: RTAA*'s ``h(s) = f* - g(s)`` over the closed cells
         (default: one pass, :func:`rtaa_update`) or LSS-LRTA*'s Dijkstra from
         the frontier (tighter, a second search per cycle: :func:`learn`).
+    goal_search : bool
+        Spend the budget a cycle leaves (path following, a short search) on
+        a Dijkstra from the goal carried over between cycles, which raises h
+        to the freespace distance on the knowledge (:func:`goal_search`;
+        with ``memory`` only).
 
     """
 
@@ -734,7 +834,7 @@ class DPlusPlusM(PlannerBase):
     def __init__(self, range: int = 10, *, budget: int = DEFAULT_BUDGET, connectivity: int = 8,
                  extend: bool = True, follow: bool = True, memory: bool = True,
                  carry: int = DEFAULT_CARRY, rise: float | None = None, update: str = "rtaa",
-                 detective_range: int | None = None):
+                 goal_search: bool = True, detective_range: int | None = None):
         if detective_range is not None:
             range = detective_range
         if int(range) != range or range < 1:
@@ -757,6 +857,7 @@ class DPlusPlusM(PlannerBase):
         self.memory = bool(memory)
         self.update = update
         self.carry = int(carry)
+        self.goal_search = bool(goal_search)
         self.rise = float(self.detective_range / 2 if rise is None else rise)
         self._update = UPDATES[update] if self.memory else UPDATE_NONE
         self.goal: Cell = (0, 0)
@@ -815,6 +916,10 @@ class DPlusPlusM(PlannerBase):
         self._fmark: np.ndarray | None = None
         self._fq: np.ndarray | None = None
         self._fs = np.zeros(4, dtype=np.int64)
+        # the goal search's arrays (per node, as h), made when it starts
+        self._bdist: np.ndarray | None = None
+        self._bs = np.zeros(7, dtype=np.int64)
+        self._nodes = n
         diag = self.connectivity == 8
         # The flood starts once the run has taken this many cycles (doubled each
         # time a flood reaches the goal through cells not known yet).
@@ -847,11 +952,13 @@ class DPlusPlusM(PlannerBase):
             self._trigger = 2 * self._cycles
         move = self._goal_path.next_move(knowledge, robot)
         if move is not None:
-            return Decision(move=move, closed=int(flooded), waypoint=self.goal)
+            work = int(flooded) + self._goal_step(knowledge, self._cap // 4)
+            return Decision(move=move, closed=work, waypoint=self.goal)
         self._goal_path.clear()
         move = self._path.next_move(knowledge, robot)
         if move is not None:
-            return Decision(move=move, closed=int(flooded), waypoint=self._target)
+            work = int(flooded) + self._goal_step(knowledge, self._cap // 4)
+            return Decision(move=move, closed=work, waypoint=self._target)
         self._path.clear()
         out = self._out
         robot = (int(robot[0]), int(robot[1]))
@@ -879,6 +986,7 @@ class DPlusPlusM(PlannerBase):
         work = n_closed + int(flooded)
         if code == UNREACHABLE:
             return Decision(move=None, status=Status.UNREACHABLE, closed=work)
+        work += self._goal_step(knowledge, self._cap - n_closed)
         if code == GOAL:
             # Keep to the path to the goal while it stays clear, as D++ does.
             self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw, 0, 0))
@@ -887,6 +995,21 @@ class DPlusPlusM(PlannerBase):
             self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw, 0, 0))
         return Decision(move=(move_x, move_y), closed=work, range_used=self._r,
                         waypoint=(wp_x, wp_y))
+
+    def _goal_step(self, knowledge: np.ndarray, quota: int) -> int:
+        """Run the goal search (:func:`goal_search`) for up to ``quota`` cells;
+        returns the cells expanded.  Not while a search is carried over: its
+        OPEN list is keyed on the h it started with."""
+        if not (self.goal_search and self._update != UPDATE_NONE) or quota <= 0 or self._out[5]:
+            return 0
+        if self._bdist is None:
+            n = self._nodes
+            self._bdist = lazy_zeros(n, np.float64)
+            self._bstamp = lazy_zeros(n, np.int32)
+            self._bbins = lazy_zeros(3 * n, np.int32)  # a bucket holds a node at most once
+        return int(goal_search(knowledge, self._hl, self._bdist, self._bstamp, self._bbins,
+                               self._bs, self.goal[0], self.goal[1], self.connectivity == 8,
+                               quota))
 
     def _first(self, knowledge: np.ndarray, robot: Cell, flooded: int) -> Decision:
         """The first cycle (:func:`first_cycle`): its WAYPOINT saw the window only, so
