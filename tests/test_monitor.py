@@ -331,6 +331,7 @@ def test_a_feed_reaches_the_pages_and_their_commands_reach_it():
         page.send_text('{"type": "pause"}')
         assert "no commands" in _until(page, "error")["error"]
         with client.websocket_connect("/feed") as feed:
+            assert feed.receive_json() == {"type": "pages", "count": 1}  # the pages watching
             feed.send_text(json.dumps({"type": "run", "mode": "navigate", "width": 4, "height": 3,
                                        "truth": ["0000", "0000", "0000"], "start": [0, 0],
                                        "goal": [3, 2], "controls": ["pause", "obstacle"]}))
@@ -345,6 +346,113 @@ def test_a_feed_reaches_the_pages_and_their_commands_reach_it():
                 second.receive_json()  # one feed at a time
             assert refused.value.code == 1013
         assert _until(page, "feed_closed")
+
+
+_RUN = {"type": "run", "mode": "navigate", "width": 4, "height": 3, "truth": ["0000", "0000", "0000"],
+        "start": [0, 0], "goal": [3, 2], "controls": ["pause", "obstacle"]}
+
+
+def test_bad_feed_messages_get_errors_and_the_feed_goes_on():
+    from starlette.testclient import TestClient
+
+    from dplusplus.monitor.server import Hub, create_app
+
+    with TestClient(create_app(Hub(None))) as client, client.websocket_connect("/ws") as page:
+        page.receive_json()
+        with client.websocket_connect("/feed") as feed:
+            assert feed.receive_json() == {"type": "pages", "count": 1}
+            feed.send_text(json.dumps({"type": "frame", "robot": [0, 0]}))  # before any run
+            assert "no run yet" in feed.receive_json()["error"]
+            feed.send_text(json.dumps(_RUN))
+            assert _until(page, "run")["width"] == 4
+            for bad, what in [("{oops", "malformed"), ("[1]", "JSON object"), ('{"type": "boom"}', "unknown"),
+                              (json.dumps({"type": "frame", "changed": [[9, 0, 1]]}), "outside the 4x3"),
+                              (json.dumps({"type": "frame", "old": [[0, -1]]}), "outside"),
+                              (json.dumps({"type": "frame", "robot": [4, 0]}), "outside"),
+                              (json.dumps({"type": "world", "truth": [[1, 1, 7]]}), "0, 1 or 2"),
+                              (json.dumps({"type": "frame", "changed": "x"}), "list"),
+                              (json.dumps({**_RUN, "controls": 5}), "controls"),
+                              (json.dumps({**_RUN, "truth": ["00"]}), "truth"),
+                              (json.dumps({**_RUN, "width": "4"}), "width")]:
+                feed.send_text(bad)
+                msg = feed.receive_json()
+                assert msg["type"] == "error" and what in msg["error"], (bad, msg)
+            # the feed was not dropped: a good frame still reaches the page
+            feed.send_text(json.dumps({"type": "frame", "index": 1, "robot": [1, 0], "changed": [[1, 0, 0]]}))
+            assert _until(page, "frame")["robot"] == [1, 0]
+
+
+def test_another_site_may_not_drive_a_run():
+    from starlette.testclient import TestClient
+    from starlette.websockets import WebSocketDisconnect
+
+    from dplusplus.monitor.server import DemoSource, Hub, create_app, own_origin
+
+    hub = Hub(None)
+    with TestClient(create_app(hub, DemoSource(hub, speed=50.0))) as client:
+        for headers, path in [({"origin": "http://evil.example"}, "/ws"),
+                              ({"origin": "http://testserver:8080"}, "/ws"),
+                              ({"origin": "null"}, "/ws"),
+                              ({"origin": "http://testserver"}, "/feed")]:  # no browser page feeds a run
+            with pytest.raises(WebSocketDisconnect) as e, client.websocket_connect(path, headers=headers) as ws:
+                ws.receive_json()
+            assert e.value.code == 1008
+        with client.websocket_connect("/ws", headers={"origin": "http://testserver"}) as ws:
+            assert ws.receive_json()["type"] == "hello"
+    assert own_origin("http://localhost:8765", ("127.0.0.1", 8765), "127.0.0.1:8765", None)
+    assert own_origin("http://[::1]:8765", ("127.0.0.1", 8765), "x", None)
+    assert not own_origin("http://localhost:8766", ("127.0.0.1", 8765), "localhost:8766", None)
+    assert not own_origin("http://evil.example:8765", ("127.0.0.1", 8765), "evil.example:8765", None)
+    # off the loopback address, with a token, the host name the page was reached by
+    assert own_origin("http://robots.lan:8765", ("10.0.0.2", 8765), "robots.lan:8765", "t")
+
+
+def test_a_busy_monitor_tells_the_feed_why():
+    from starlette.testclient import TestClient
+    from starlette.websockets import WebSocketDisconnect
+
+    from dplusplus.monitor.server import DemoSource, Hub, create_app
+
+    hub = Hub(None)
+    with TestClient(create_app(hub, DemoSource(hub, speed=50.0))) as client:
+        with pytest.raises(WebSocketDisconnect) as e, client.websocket_connect("/feed") as feed:
+            feed.receive_json()
+    assert e.value.code == 1013 and "demo" in e.value.reason
+
+
+def test_a_feed_refused_by_a_busy_monitor_says_why(procs):
+    import io
+
+    _, _, port = _start_monitor(procs, "--demo")
+    out = io.StringIO()
+    res = navigate(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3), observers=[MonitorFeed(str(port), err=out)])
+    assert res.status == "reached"
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 1 and "refused: this monitor shows another run (demo)" in lines[0], lines
+
+
+def test_a_paused_run_plays_on_once_every_page_has_gone(procs):
+    import threading
+
+    from websockets.sync.client import connect
+
+    _, _, port = _start_monitor(procs)
+    done: list = []
+    with connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) as page:
+        assert json.loads(page.recv(timeout=30))["type"] == "hello"
+        feed = MonitorFeed(str(port), speed=20.0)
+        run = threading.Thread(target=lambda: done.append(
+            navigate(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3), observers=[feed])))
+        run.start()
+        while json.loads(page.recv(timeout=60))["type"] != "frame":
+            pass
+        page.send('{"type": "pause"}')
+        while json.loads(page.recv(timeout=60)) != {"type": "ok", "command": "pause"}:
+            pass
+        time.sleep(0.5)  # the feed has the pause
+        assert run.is_alive() and not feed.playing
+    run.join(timeout=120)  # the page has gone: the run plays on to its end
+    assert not run.is_alive() and done[0].status == "reached"
 
 
 # -- feeds in this process ---------------------------------------------------------------------

@@ -6,6 +6,8 @@ carries out the pages' commands that the monitor passes back (pause, play,
 single step and speed pace the run; a click adds or removes an obstacle or
 moves the goal).  A monitor that cannot be reached or goes away never stops
 the run: the feed says so on stderr once and the run goes on without it.
+A run paused from a page plays on once no page is connected any more (the
+monitor tells the feed how many pages watch).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import time
 from typing import TYPE_CHECKING, Any, TextIO
 from urllib.parse import parse_qs, urlsplit
 
-from websockets.exceptions import WebSocketException
+from websockets.exceptions import ConnectionClosed, WebSocketException
 
 from ..errors import InputError
 from .encode import FrameEncoder
@@ -99,6 +101,14 @@ class MonitorFeed(Playback):
         self._dead = True
         self.close()
 
+    @staticmethod
+    def _why(e: Exception) -> str:
+        """Why the connection ended: the monitor's reason when it gave one (busy: code 1013)."""
+        if isinstance(e, ConnectionClosed) and e.rcvd is not None and e.rcvd.reason:
+            return f"refused: {e.rcvd.reason}" if e.rcvd.code == 1013 else \
+                f"connection lost ({e.rcvd.reason})"
+        return f"connection lost ({type(e).__name__})"
+
     def close(self) -> None:
         """Close the connection (the run has ended)."""
         ws, self._ws = self._ws, None
@@ -110,7 +120,7 @@ class MonitorFeed(Playback):
         try:
             self._ws.send(json.dumps(msg))
         except (OSError, WebSocketException) as e:
-            self._lost(f"connection lost ({type(e).__name__})")
+            self._lost(self._why(e))
 
     def __call__(self, sim: Simulator, frame: Frame) -> None:
         if self._dead:
@@ -144,7 +154,7 @@ class MonitorFeed(Playback):
                     continue
                 break
             except (OSError, WebSocketException) as e:
-                self._lost(f"connection lost ({type(e).__name__})")
+                self._lost(self._why(e))
                 return
             self._command(sim, text)
         if self.steps:
@@ -158,6 +168,10 @@ class MonitorFeed(Playback):
         try:
             msg = json.loads(text)
         except ValueError:
+            return
+        if isinstance(msg, dict) and msg.get("type") == "pages":
+            if msg.get("count") == 0:  # no page left to press play: a paused run must not wait for ever
+                self.playing, self.steps = True, 0
             return
         cmd = msg.get("command") if isinstance(msg, dict) and msg.get("type") == "command" else None
         if not isinstance(cmd, dict):

@@ -25,6 +25,7 @@ import secrets
 from collections.abc import AsyncIterator, Sequence
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 from starlette.applications import Starlette
 from starlette.responses import FileResponse, Response
@@ -111,6 +112,116 @@ def parse_command(text: str | bytes, size: tuple[int, int] | None,
     return msg
 
 
+#: The largest map side a feed may announce (cells).
+MAX_SIDE = 4096
+
+
+def _cell_list(msg: Message, key: str, size: tuple[int, int], values: bool) -> None:
+    """``msg[key]``: absent, null, or a list of on-map [x, y] (``values``: [x, y, v], v in 0..2)."""
+    cells = msg.get(key)
+    if cells is None:
+        return
+    n = 3 if values else 2
+    if not isinstance(cells, list):
+        raise InputError(f"{msg['type']}: {key!r} must be a list of cells")
+    for c in cells:
+        if not (isinstance(c, list) and len(c) == n and all(_int(v) for v in c)):
+            raise InputError(f"{msg['type']}: {key!r} holds {str(c)[:40]}, not {n} integers")
+        if not (0 <= c[0] < size[0] and 0 <= c[1] < size[1]):
+            raise InputError(f"{msg['type']}: {key!r} cell ({c[0]}, {c[1]}) is outside "
+                             f"the {size[0]}x{size[1]} map")
+        if values and not 0 <= c[2] <= 2:
+            raise InputError(f"{msg['type']}: {key!r} cell value {c[2]} is not 0, 1 or 2")
+
+
+def _xy(msg: Message, key: str, size: tuple[int, int] | None, required: bool = False) -> None:
+    v = msg.get(key)
+    if v is None and not required:
+        return
+    if not (isinstance(v, list) and len(v) == 2 and all(_int(c) for c in v)):
+        raise InputError(f"{msg['type']}: {key!r} must be [x, y], two integers")
+    if size is not None and not (0 <= v[0] < size[0] and 0 <= v[1] < size[1]):
+        raise InputError(f"{msg['type']}: {key!r} ({v[0]}, {v[1]}) is outside the {size[0]}x{size[1]} map")
+
+
+def parse_feed_message(text: str | bytes, size: tuple[int, int] | None) -> Message:
+    """A feed's message (``run``, ``frame``, ``world`` or ``error``), validated.
+
+    Parameters
+    ----------
+    text : str or bytes
+        The WebSocket message.
+    size : (width, height) or None
+        The current run's map size (a ``frame``/``world``'s cells must lie on
+        it); a ``run`` message brings its own.
+
+    Raises
+    ------
+    InputError
+        Saying what is wrong: not JSON, not an object, an unknown type, a bad
+        size, true map, cell or controls list.
+    """
+    try:
+        msg = json.loads(text)
+    except (ValueError, UnicodeDecodeError) as e:
+        raise InputError(f"malformed JSON: {e}") from None
+    if not isinstance(msg, dict):
+        raise InputError("a message must be a JSON object with a \"type\"")
+    kind = msg.get("type")
+    if kind not in ("run", "frame", "world", "error"):
+        raise InputError(f"unknown feed message type {str(kind)[:40]!r}; known: run, frame, world, error")
+    if kind == "error":
+        return msg
+    if kind == "run":
+        w, h = msg.get("width"), msg.get("height")
+        if not (_int(w) and _int(h) and 1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
+            raise InputError(f"run: \"width\" and \"height\" must be integers in [1, {MAX_SIDE}]")
+        size = (w, h)
+        truth = msg.get("truth")
+        if truth is not None and not (isinstance(truth, list) and len(truth) == h and all(
+                isinstance(row, str) and len(row) == w and set(row) <= set("012") for row in truth)):
+            raise InputError(f"run: \"truth\" must be null or {h} rows of {w} digits 0-2")
+        controls = msg.get("controls", [])
+        if not (isinstance(controls, list) and all(isinstance(c, str) for c in controls)):
+            raise InputError("run: \"controls\" must be a list of command names")
+        _xy(msg, "start", size, required=True)
+        _xy(msg, "goal", size, required=True)
+        return msg
+    if size is None:
+        raise InputError(f"{kind}: no run yet (a feed sends its \"run\" message first)")
+    _cell_list(msg, "truth", size, values=True)
+    _xy(msg, "goal", None)
+    if kind == "frame":
+        _cell_list(msg, "changed", size, values=True)
+        _cell_list(msg, "old", size, values=False)
+        _cell_list(msg, "trail", size, values=False)
+        _xy(msg, "robot", size)
+    return msg
+
+
+def own_origin(origin: str, server: tuple[str, int] | None, host_header: str | None,
+               token: str | None) -> bool:
+    """Whether a browser's ``Origin`` is the monitor's own page.
+
+    The page is served at ``http://HOST:PORT``; on the loopback address
+    ``localhost``, ``127.0.0.1`` and ``[::1]`` name the same server.  Off it,
+    where the token guards every socket, a page reached by a host name (the
+    ``Host`` header it sent) is its own origin too.
+    """
+    try:
+        parts = urlsplit(origin)
+        port = parts.port or {"http": 80, "https": 443}.get(parts.scheme)
+    except ValueError:
+        return False
+    host = parts.hostname
+    if parts.scheme not in ("http", "https") or host is None:
+        return False
+    if server is not None and port == int(server[1]):
+        if host == str(server[0]) or (host in LOOPBACK and str(server[0]) in LOOPBACK):
+            return True
+    return token is not None and host_header is not None and parts.netloc == host_header
+
+
 class Hub:
     """The pages, the current source of messages, and the picture so far."""
 
@@ -122,6 +233,7 @@ class Hub:
         self.feed: WebSocket | None = None
 
     def authorised(self, ws: WebSocket) -> bool:
+        """The token (off the loopback address) is right."""
         if self.token is None:
             return True
         given = ws.query_params.get("token", "")
@@ -144,9 +256,23 @@ class Hub:
             except (RuntimeError, OSError):  # a page that went away: forget it
                 self.pages.discard(ws)
 
+    def page_origin_ok(self, ws: WebSocket) -> bool:
+        """No ``Origin`` (not a browser), or the monitor's own page: another site may not drive a run."""
+        origin = ws.headers.get("origin")
+        if origin is None:
+            return True
+        server = ws.scope.get("server")
+        return own_origin(origin, tuple(server) if server else None, ws.headers.get("host"), self.token)
+
+    async def pages_changed(self) -> None:
+        """Tell the feed how many pages watch (none: a paused run plays on)."""
+        if self.feed is not None:
+            with contextlib.suppress(RuntimeError, OSError):
+                await self.feed.send_json({"type": "pages", "count": len(self.pages)})
+
     async def page(self, ws: WebSocket) -> None:
         """One page's WebSocket: the picture so far, then every message; its commands."""
-        if not self.authorised(ws):
+        if not self.authorised(ws) or not self.page_origin_ok(ws):
             await ws.close(code=1008)
             return
         await ws.accept()
@@ -157,6 +283,7 @@ class Hub:
         for msg in self.picture.snapshot():
             await ws.send_json(msg)
         self.pages.add(ws)
+        await self.pages_changed()
         try:
             while True:
                 event = await ws.receive()
@@ -177,34 +304,43 @@ class Hub:
             pass
         finally:
             self.pages.discard(ws)
+            await self.pages_changed()
 
     async def feed_socket(self, ws: WebSocket) -> None:
         """A feed's WebSocket (``dpp navigate/drive --monitor``): its messages go to the pages."""
-        if not self.authorised(ws):
+        # a browser page may not feed a run (no Origin: a program, dpp navigate/drive)
+        if not self.authorised(ws) or ws.headers.get("origin") is not None:
             await ws.close(code=1008)
             return
         if not isinstance(self.source, (FeedSource, type(None))) or self.feed is not None:
-            await ws.close(code=1013, reason="this monitor shows another run")
+            # accepted first, so that the feed is told why (a refusal before it is only "HTTP 403")
+            await ws.accept()
+            busy = self.source.kind if self.source is not None and self.feed is None else "another feed"
+            await ws.close(code=1013, reason=f"this monitor shows another run ({busy})")
             return
         await ws.accept()
         self.feed = ws
         self.source = FeedSource(self, ws)
+        await self.pages_changed()
         try:
             while True:
                 event = await ws.receive()
                 if event["type"] == "websocket.disconnect":
                     break
+                text = event.get("text")
+                if text is None:
+                    text = event.get("bytes") or b""
                 try:
-                    msg = json.loads(event.get("text") or event.get("bytes") or b"")
-                except ValueError:
+                    msg = parse_feed_message(text, self.picture.size)
+                except InputError as e:
+                    with contextlib.suppress(RuntimeError, OSError):
+                        await ws.send_json({"type": "error", "error": str(e)})
                     continue
-                if not isinstance(msg, dict):
-                    continue
-                if msg.get("type") == "run":
+                if msg["type"] == "run":
                     self.source.controls = tuple(c for c in msg.get("controls", ()) if c in COMMANDS)
-                if msg.get("type") in ("run", "frame", "world"):
+                if msg["type"] in ("run", "frame", "world"):
                     await self.publish(msg)
-                elif msg.get("type") == "error":
+                else:
                     await self.send_all({"type": "error", "error": str(msg.get("error"))[:500]})
         except WebSocketDisconnect:
             pass
@@ -434,4 +570,4 @@ def new_token(host: str) -> str | None:
 
 
 __all__ = ["COMMANDS", "MAX_MESSAGE", "DemoSource", "FeedSource", "Hub", "ReplaySource", "Source",
-           "create_app", "new_token", "parse_command"]
+           "create_app", "new_token", "own_origin", "parse_command", "parse_feed_message"]
