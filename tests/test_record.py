@@ -127,6 +127,32 @@ def test_read_frames_replays_the_run_frame_by_frame(tmp_path):
     assert {tuple(c) for c in last["old"]} == {tuple(c) for c in np.argwhere(res.old_mask)[:, ::-1].tolist()}
 
 
+def test_the_window_outline_is_the_window_the_decision_searched(tmp_path):
+    grid = load_map(TRAP)
+    path = tmp_path / "win.mcap"
+    used: list = []
+    with Recorder(path) as rec:
+        res = dpp.navigate(grid, (2, 20), (45, 20), dpp.DPlusPlus(detective_range=5),
+                           observers=[rec, lambda sim, frame: used.append(frame.window)])
+        rec.finish(res.status)
+    topics = with_rosbags(path)
+    info = topics["/map_true"][0].info
+    res_m, ox, oy, h = info.resolution, info.origin.position.x, info.origin.position.y, info.height
+    drawn = []
+    for array in topics["/dpp/markers"]:
+        for m in array.markers:
+            if m.ns == "window":
+                if m.action == 2 or not m.points:
+                    drawn.append(None)
+                    continue
+                xs, ys = [p.x for p in m.points], [p.y for p in m.points]
+                x0, x1 = round((min(xs) - ox) / res_m), round((max(xs) - ox) / res_m) - 1
+                y1, y0 = h - 1 - round((min(ys) - oy) / res_m), h - round((max(ys) - oy) / res_m)
+                drawn.append((x0, y0, x1, y1))
+    assert sum(w is not None for w in used) > 10
+    assert drawn == [tuple(w) if w is not None else None for w in used]
+
+
 def test_a_diffdrive_run_with_ir_sensors_records_their_ranges(tmp_path):
     rec = tmp_path / "ir.mcap"
     d = run_dpp("navigate", MAZE, "--start", "0,0", "--goal", "6,5", "--robot", "diffdrive",

@@ -12,6 +12,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from ..planners.dpp import detective_window
 from .encode import Message
 
 REPLAY_CONTROLS = ("play", "pause", "step", "speed", "seek")
@@ -49,7 +50,7 @@ def messages_of(frames: Iterable[dict]) -> list[Message]:
         c = np.asarray(compute)
         r = int(f.get("range_used") or 0)
         at = previous["robot"]  # the cell the decision was made at
-        window = ([max(0, at[0] - r), max(0, at[1] - r), min(w - 1, at[0] + r), min(h - 1, at[1] + r)]
+        window = (list(detective_window(int(at[0]), int(at[1]), r, w, h))
                   if r > 0 and f["index"] > 0 else None)
         changed = f.get("changed") or []
         if f is first and f.get("knowledge") is not None:  # the knowledge at the start, whole

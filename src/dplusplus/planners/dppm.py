@@ -77,7 +77,7 @@ from ..errors import InputError
 from ..world.moves import DX, DY, SQRT2, can_step, octile
 from .base import Cell, Decision, PlannerBase, Status, check_decide_call
 from .codes import MOVE, UNREACHABLE
-from .dpp import TILE, TILE_BITS, TILE_MASK
+from .dpp import TILE, TILE_BITS, TILE_MASK, detective_window
 from .follow import PathFollower
 from .kernel import heap_pop, heap_push
 
@@ -214,7 +214,7 @@ def window_search(knowledge, rx, ry, gx, gy, r, diagonal, cap, g, parent, stamp,
     """
     h, w = knowledge.shape
     n_dirs = 8 if diagonal else 4
-    x0, y0, x1, y1 = max(0, rx - r), max(0, ry - r), min(w - 1, rx + r), min(h - 1, ry + r)
+    x0, y0, x1, y1 = detective_window(rx, ry, r, w, h)
     slot_cap = bins.shape[0] // 3
     s = node_of(rx - ox, ry - oy, tn)
     t = -1  # the goal, if it is among the nodes

@@ -329,11 +329,8 @@ class Recorder:
         wp = info["waypoint"]
         cells("waypoint", 3, [tuple(wp)] if wp else [], (1.0, 0.5, 0.0, 1.0), 0.01, kind=7)
         cells("goal", 4, [frame.goal], (0.1, 0.8, 0.2, 1.0), 0.01, kind=7)
-        r = info["range_used"]
-        if r:  # the detective window actually searched, its outline
-            x, y = frame.robot
-            x0, y0 = max(0, x - r), max(0, y - r)
-            x1, y1 = min(geo.width - 1, x + r), min(geo.height - 1, y + r)
+        if frame.window is not None:  # the window the decision actually searched, its outline
+            x0, y0, x1, y1 = frame.window
             ox, oy = (geo.origin or (0.0, 0.0, 0.0))[:2]
             left, right = ox + x0 * res, ox + (x1 + 1) * res
             bottom, top = oy + (geo.height - 1 - y1) * res, oy + (geo.height - y0) * res
@@ -343,7 +340,7 @@ class Recorder:
         else:
             markers.append(_marker("window", 5, 4, [], (0, 0, 0, 0), (0, 0, 0), ns, action=2))
         ms = "-" if frame.compute_s is None else f"{frame.compute_s * 1e3:.3f} ms"
-        text = f"{frame.status} | step {frame.steps} | R {r} | {ms}"
+        text = f"{frame.status} | step {frame.steps} | R {info['range_used']} | {ms}"
         tx, ty = geo.cell_to_world(*frame.robot)
         label = _marker("info", 6, 9, [], (1.0, 1.0, 1.0, 1.0), (0, 0, res), ns, text=text)
         label.pose.position.x, label.pose.position.y, label.pose.position.z = tx, ty, 2 * res
