@@ -7,6 +7,7 @@ import importlib.util
 import json
 import sys
 
+import numpy as np
 import pytest
 
 from conftest import FirmwareLine
@@ -235,3 +236,71 @@ def test_paper_section_sets_the_grid_beside_the_physical_robot(tmp_path):
     text = "\n".join(sec.lines)
     assert "| Fig. 24 | grid | yes |" in text
     assert ("Not run: MuJoCo" in text) != _physics_available()
+
+
+def test_an_embodied_run_records_and_shows_the_true_map_and_takes_no_edits(tmp_path):
+    pytest.importorskip("rosbags")
+    from dplusplus.monitor.encode import FrameEncoder
+    from dplusplus.monitor.feed import PACE_CONTROLS, MonitorFeed
+    from dplusplus.ros import Recorder, read_frames
+
+    grid = load_map(MAZE)
+    sent: list[dict] = []
+
+    class Socket:  # a monitor that takes every message and sends no command
+        def send(self, text):
+            sent.append(json.loads(text))
+
+        def recv(self, timeout=None):
+            raise TimeoutError
+
+        def close(self):
+            pass
+
+    feed = MonitorFeed("1", speed=2000.0)
+    feed._ws = Socket()
+    shown: list = []
+    path = tmp_path / "embodied.mcap"
+    with Recorder(path) as rec:
+        r = run_embodied(grid, START, GOAL, dpp3(), body="grid", observers=[
+            rec, feed, lambda sim, frame: shown.append(FrameEncoder().run_message(sim, "navigate"))])
+        rec.finish(r.status)
+    assert r.status == "reached"
+    assert np.array_equal(np.array(list(read_frames(path))[-1]["true_map"]), grid.state)
+    rows = ["".join(map(str, row)) for row in grid.state.tolist()]
+    assert shown[0]["truth"] == rows and grid.state.any()
+    run = sent[0]
+    assert run["type"] == "run" and run["truth"] == rows and run["controls"] == list(PACE_CONTROLS)
+    assert all(m.get("truth") in (None, []) for m in sent[1:])  # the true map does not change
+    feed._ws = Socket()
+    feed._command(None, json.dumps({"type": "command", "command": {"type": "obstacle", "cell": [1, 1]}}))
+    assert sent[-1]["type"] == "error" and "does not apply" in sent[-1]["error"]
+
+
+def test_physics_takes_the_lookahead(capsys, monkeypatch):
+    import dplusplus.simulation.embodied as embodied
+
+    got = {}
+
+    def stop(grid, start, goal, planner, **kw):
+        got["lookahead"] = planner.lookahead
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(embodied, "require_body", lambda body: None)
+    monkeypatch.setattr(embodied, "run_embodied", stop)
+    run(capsys, "navigate", "--scenario", "paper-robot-maze", "--robot", "physics", "--algo", "lrta",
+        "--lookahead", "7")
+    assert got == {"lookahead": 7}
+
+
+def test_an_embodied_run_shows_its_progress_as_navigate_does(capsys, monkeypatch):
+    import importlib
+
+    nav = importlib.import_module("dplusplus.simulation.navigate")
+
+    monkeypatch.setattr(nav, "PROGRESS_DELAY_S", 0.0)
+    r = run_embodied(load_map(MAZE), START, GOAL, dpp3(), body="grid", progress=True)
+    err = capsys.readouterr().err
+    assert r.status == "reached" and "navigate: 0step" in err  # tqdm throttles the later counts
+    run_embodied(load_map(MAZE), START, GOAL, dpp3(), body="grid", progress=False)
+    assert capsys.readouterr().err == ""

@@ -264,7 +264,7 @@ def cmd_navigate(a) -> int:
 
         check_knowledge_out(a.knowledge_out)
     if a.robot == "physics":
-        return _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge)
+        return _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge, lookahead)
     if a.animation or a.scene_png:
         raise BadInput("navigate: --animation and --scene-png picture the MuJoCo scene: they need "
                        "--robot physics (--png pictures any run)")
@@ -361,7 +361,7 @@ def _knowledge_out(a, result, cell_m: float = 0.3) -> None:
                        visited=result.trajectory)
 
 
-def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) -> int:
+def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge, lookahead=None) -> int:
     """``navigate --robot physics``: the host's loop against the physics body, in process."""
     from .planners.registry import make_planner, needs_known_map
     from .sensing.extent import clip_reach
@@ -376,7 +376,7 @@ def _navigate_physics(a, grid, start, goal, reach, objects, cycle_s, knowledge) 
     require_body("physics")
     _check_scene_pictures(a)
     w, h = grid.width, grid.height
-    planner = make_planner(a.algo, detective_range=reach, connectivity=4, lookahead=None,
+    planner = make_planner(a.algo, detective_range=reach, connectivity=4, lookahead=lookahead,
                            mark_old=a.mark_old)
     with _recording(a.record, true_map=True) as observers:
         r = run_embodied(grid, start, goal, planner, body="physics",

@@ -65,7 +65,8 @@ class FrameEncoder:
     def run_message(self, sim: Simulator, mode: str, speed: float | None = None) -> Message:
         """The ``run`` message (call it before the first frame); ``speed``: cycles per second shown."""
         planner = sim.planner
-        self._truth = sim.world.static.copy() if self.truth else None
+        state = sim.true_state() if self.truth else None
+        self._truth = state.copy() if state is not None else None
         self._old = None
         self._compute = []
         return {"type": "run", "mode": mode, "width": sim.grid.width, "height": sim.grid.height,
@@ -77,7 +78,9 @@ class FrameEncoder:
     def _truth_changes(self, sim: Simulator) -> list[list[int]]:
         if self._truth is None:
             return []
-        now = sim.world.static
+        now = sim.true_state()
+        if now is None:
+            return []
         ys, xs = np.nonzero(now != self._truth)
         self._truth = now.copy()
         return np.column_stack([xs, ys, now[ys, xs]]).astype(np.int64).tolist()

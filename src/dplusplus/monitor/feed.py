@@ -31,6 +31,8 @@ if TYPE_CHECKING:
     from ..simulation.navigate import Simulator
 
 DEFAULT_HOST = "127.0.0.1"
+#: What the pages may do to a run whose world is not the host's (a physics body): pace it.
+PACE_CONTROLS = ("play", "pause", "step", "speed")
 CONNECT_TIMEOUT_S = 3.0
 
 
@@ -82,6 +84,7 @@ class MonitorFeed(Playback):
         self.mode = mode
         controls = ("play", "pause", "step", "speed", "obstacle", "goal") if mode == "navigate" else ()
         self.encoder = FrameEncoder(controls, truth=mode == "navigate")
+        self.edits = mode == "navigate"
         self.speed = speed if mode == "navigate" else 0.0
         self.playing, self.steps = True, 0
         self.err = err if err is not None else sys.stderr
@@ -134,6 +137,10 @@ class MonitorFeed(Playback):
                 self._lost(f"cannot connect ({e})")
                 return
         if frame.index == 0:
+            # a robot's world (a physics body) is not the host's to edit: pacing only
+            self.edits = self.mode == "navigate" and sim.truth is sim.grid
+            if self.mode == "navigate" and not self.edits:
+                self.encoder.controls = PACE_CONTROLS
             self._send(self.encoder.run_message(sim, self.mode, self.speed or None))
         if self._ws is not None:
             self._send(self.encoder.frame_message(sim, frame))
@@ -179,7 +186,11 @@ class MonitorFeed(Playback):
         kind = cmd.get("type")
         if self.play_control(cmd):
             return
-        if kind in ("obstacle", "goal") and self.mode == "navigate":
+        if kind in ("obstacle", "goal") and not self.edits:
+            self._send({"type": "error", "error": f"{kind!r} does not apply to a robot's run "
+                                                  f"(it takes: {', '.join(self.encoder.controls)})"})
+            return
+        if kind in ("obstacle", "goal"):
             try:
                 apply_edit(sim, cmd)
             except (InputError, KeyError, TypeError, ValueError) as e:

@@ -170,9 +170,10 @@ class Recorder:
         ns = self._stamp(frame.t)
         if self._geo is None:
             self._geo = convert.with_geometry(sim.grid, self.resolution or _sensor_resolution(sim))
-            if self.true_map:
+            truth = sim.true_state() if self.true_map else None
+            if truth is not None:
                 self._write("/map_true", convert.occupancy_grid(
-                    self._geo, state=sim.world.static, stamp_ns=ns), ns)
+                    self._geo, state=truth, stamp_ns=ns), ns)
         geo = self._geo
         self._sim = sim
         if frame.index == 0 or len(frame.changed):

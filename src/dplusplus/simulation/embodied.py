@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from ..errors import InputError
 from ..link.arq import FakeClock
@@ -31,7 +32,7 @@ from ..robot.grid_body import GridBody
 from ..world.grid import Grid
 from .frames import Observer
 from .host import DriveResult, Host
-from .navigate import DEFAULT_CYCLE_S, DEFAULT_PATIENCE
+from .navigate import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, progress_bar
 from .world import MovingObject
 
 #: The bodies :func:`make_body` builds.
@@ -207,7 +208,8 @@ def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body:
                  patience: int = DEFAULT_PATIENCE, wait_s: float = DEFAULT_CYCLE_S,
                  knowledge: Grid | None = None, cell_mm: int = 300,
                  make: Callable[..., Body] = make_body,
-                 observers: Sequence[Observer] = (), record: bool = False) -> EmbodiedResult:
+                 observers: Sequence[Observer] = (), record: bool = False,
+                 progress: bool | None = None) -> EmbodiedResult:
     """Drive ``planner`` from ``start`` to ``goal`` with a simulated robot body on ``grid``.
 
     Parameters
@@ -228,6 +230,10 @@ def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body:
     record : bool
         Keep the physics body's poses for an animation
         (:func:`dplusplus.physics.render.save_run_animation` of the result's ``robot_body``).
+    progress : bool, optional
+        Show the number of steps on stderr as ``dpp navigate`` does
+        (:func:`~dplusplus.simulation.navigate.progress_bar`); default: only
+        when stderr is a terminal.
 
     The other parameters are ``dpp navigate``'s.
 
@@ -255,12 +261,18 @@ def run_embodied(grid: Grid, start: Cell, goal: Cell, planner: Planner, *, body:
         m, deg = pose_error(robot)
         worst[0], worst[1] = max(worst[0], m), max(worst[1], deg)
 
-    host = Host(LocalLine(firmware, clock), (grid.width, grid.height), start, goal, heading,
-                planner, clearance=clearance, max_steps=max_steps, clock=clock,
-                knowledge=knowledge, expect_objects=bool(objects), patience=patience,
-                wait_s=wait_s, observe=observe, observers=observers,
-                range_tolerance_cm=PHYSICAL_TOLERANCE_CM if body == "physics" else 0.0)
-    result = host.run()
+    with progress_bar(progress) as bar:
+        def count(sim: Any, frame: Any) -> None:
+            if frame.index > 0:
+                bar.update()
+
+        host = Host(LocalLine(firmware, clock), (grid.width, grid.height), start, goal, heading,
+                    planner, clearance=clearance, max_steps=max_steps, clock=clock,
+                    knowledge=knowledge, expect_objects=bool(objects), patience=patience,
+                    wait_s=wait_s, observe=observe,
+                    observers=[*observers, count] if bar is not None else observers, truth=grid,
+                    range_tolerance_cm=PHYSICAL_TOLERANCE_CM if body == "physics" else 0.0)
+        result = host.run()
     nav = result.nav
     # The simulator knows what the robot hit (the host only what it was told: bumps).
     nav.collisions = int(getattr(robot, "collisions", nav.collisions))

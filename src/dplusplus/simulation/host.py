@@ -173,7 +173,7 @@ class Host:
                  expect_objects: bool = False, patience: int = DEFAULT_PATIENCE,
                  wait_s: float = DEFAULT_CYCLE_S, range_tolerance_cm: float = RANGE_RESOLUTION_CM,
                  observe: Callable[[], None] | None = None,
-                 observers: Sequence[Observer] = ()) -> None:
+                 observers: Sequence[Observer] = (), truth: Grid | None = None) -> None:
         if heading not in Heading.__members__:
             raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
         if not (link_timeout > 0 and math.isfinite(link_timeout)):
@@ -188,6 +188,7 @@ class Host:
         self.observers = list(observers)
         self.knowledge, self.expect_objects, self.patience = knowledge, expect_objects, patience
         self.wait_s, self.observe = wait_s, observe
+        self.truth = truth  # the robot's true map when known (a simulated body), for observers
         if not (range_tolerance_cm >= 0 and math.isfinite(range_tolerance_cm)):
             raise InputError(f"range tolerance must be a finite number of cm >= 0, "
                              f"got {range_tolerance_cm!r}")
@@ -277,7 +278,9 @@ class Host:
         sim = Simulator(self.grid, self.start, self.goal, self.planner, sensor,
                         max_steps=self.max_steps, clearance=self.clearance, robot=motion,
                         knowledge=self.knowledge, patience=self.patience,
-                        observers=self.observers)
+                        observers=self.observers,
+                        # never the blank grid the host plans on
+                        truth=self.truth if self.truth is not None else False)
         sim.expect_objects = self.expect_objects
         sim.link_stats = lambda: self.link.stats_at(self.clock()).as_dict()
         status: str | None = None

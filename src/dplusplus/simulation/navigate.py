@@ -33,8 +33,10 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -171,6 +173,31 @@ def starting_knowledge(learnt: Grid, width: int, height: int) -> Knowledge:
     return k
 
 
+@contextmanager
+def progress_bar(progress: bool | None = None, desc: str = "navigate") -> Iterator[Any]:
+    """A run's progress on stderr (a tqdm bar shown once it has taken :data:`PROGRESS_DELAY_S`).
+
+    Parameters
+    ----------
+    progress : bool, optional
+        Whether to show it; default: only when stderr is a terminal.
+
+    Yields
+    ------
+    tqdm or None
+        The bar (``update()`` it once a step), or ``None`` when not shown.
+    """
+    if progress is None:
+        progress = _is_terminal(sys.stderr)
+    if not progress:
+        yield None
+        return
+    from tqdm import tqdm
+
+    with tqdm(desc=desc, unit="step", file=sys.stderr, delay=PROGRESS_DELAY_S, leave=False) as bar:
+        yield bar
+
+
 class Simulator:
     """One navigation run, one control cycle per :meth:`step`.
 
@@ -192,7 +219,7 @@ class Simulator:
                  objects: list[MovingObject] | None = None, seed: int = 0,
                  clearance: float = 0.0, robot: MotionModel | None = None,
                  patience: int = DEFAULT_PATIENCE, knowledge: Grid | None = None,
-                 observers: Sequence[Observer] = ()):
+                 observers: Sequence[Observer] = (), truth: Grid | bool = True):
         problem = Problem(grid, start, goal)
         start, goal = problem.start, problem.goal
         if not isinstance(planner, Planner):  # runtime_checkable: its attributes and methods
@@ -247,6 +274,10 @@ class Simulator:
                 known_cells = layer.update(belief.state, known_cells, start, goal, conn)
 
         self.grid, self.start, self.goal, self.planner = grid, start, goal, planner
+        # The true map observers show (a recording, a monitor): the world's; a host driving a
+        # robot sets the grid of the robot's world, or None when it does not know it.
+        # ``truth``: True (this grid), a Grid, or False (none).
+        self.truth: Grid | None = grid if truth is True else (None if truth is False else truth)
         self.sensor: Sensor = sensor
         self.motion, self.world, self.layer = motion, world, layer
         self.knowledge = belief
@@ -399,6 +430,12 @@ class Simulator:
         self._pending.append(changed)
 
     # -- changes made while the run goes on (a live monitor's clicks) ---------
+    def true_state(self) -> np.ndarray | None:
+        """The true map's cells as observers show them (with this world's edits), or ``None``."""
+        if self.truth is None:
+            return None
+        return self.world.static if self.truth is self.grid else self.truth.state
+
     def set_obstacle(self, cell: Cell, blocked: bool = True) -> None:
         """Add (``blocked``) or remove a static obstacle of the true map, between cycles.
 
@@ -525,18 +562,10 @@ class Simulator:
             Show the number of steps on stderr once the run has taken
             :data:`PROGRESS_DELAY_S`.  Default: only when stderr is a terminal.
         """
-        if progress is None:
-            progress = _is_terminal(sys.stderr)
-        if not progress:
+        with progress_bar(progress) as bar:
             while self.step():
-                pass
-            return self.result()
-        from tqdm import tqdm
-
-        with tqdm(desc="navigate", unit="step", file=sys.stderr, delay=PROGRESS_DELAY_S,
-                  leave=False) as bar:
-            while self.step():
-                bar.update()
+                if bar is not None:
+                    bar.update()
         return self.result()
 
     def result(self) -> NavResult:
