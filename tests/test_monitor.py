@@ -509,12 +509,14 @@ def test_a_monitor_that_goes_away_does_not_stop_navigate(procs):
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True, env=subprocess_env())
     procs.append(nav)
-    time.sleep(3)
+    # the monitor has the run (a page sees a frame of it) before it goes away
+    _page_messages(port, lambda m: m["type"] == "frame")
     p.terminate()
     out, err = nav.communicate(timeout=300)
     assert nav.returncode == 0, err
     assert json.loads(out)["status"] == "reached"
     assert err.count("monitor at 127.0.0.1") == 1 and "the run goes on" in err
+    assert "connection lost" in err and "cannot connect" not in err
 
 
 def test_without_the_extra_the_monitor_is_one_line_naming_it(monkeypatch, capsys):
@@ -530,12 +532,17 @@ def test_without_the_extra_the_monitor_is_one_line_naming_it(monkeypatch, capsys
     assert len(err) == 2 and all("pip install 'dplusplus[monitor]'" in line for line in err)
 
 
-def _page_messages(port: int, until, timeout: float = 300.0) -> list[dict]:
-    """What a page connected to the monitor on ``port`` receives, until ``until(msg)``."""
+def _page_messages(port: int, until, timeout: float = 300.0, connected=None) -> list[dict]:
+    """What a page connected to the monitor on ``port`` receives, until ``until(msg)``.
+
+    ``connected`` (a threading.Event) is set once the page is connected.
+    """
     from websockets.sync.client import connect
 
     got = []
     with connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) as ws:
+        if connected is not None:
+            connected.set()
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             got.append(json.loads(ws.recv(timeout=end - time.monotonic())))
@@ -549,10 +556,11 @@ def test_navigate_monitor_changes_nothing_in_the_run(procs):
 
     _, _, port = _start_monitor(procs)
     seen: list[dict] = []
+    ready = threading.Event()
     page = threading.Thread(target=lambda: seen.extend(_page_messages(
-        port, lambda m: m["type"] == "frame" and m["status"] != "running")))
+        port, lambda m: m["type"] == "frame" and m["status"] != "running", connected=ready)))
     page.start()
-    time.sleep(1)
+    assert ready.wait(timeout=60)
     args = ("navigate", str(U_TRAP), "--start", "24,24", "--goal", "24,3", "--range", "5", "--json")
     fed = run_dpp(*args, "--monitor", str(port), timeout=300)
     page.join(timeout=300)
@@ -580,10 +588,11 @@ def test_drive_monitor_shows_the_robot_and_its_link(procs):
     line = robot.stdout.readline().strip()
     _, _, port = _start_monitor(procs)
     seen: list[dict] = []
+    ready = threading.Event()
     page = threading.Thread(target=lambda: seen.extend(_page_messages(
-        port, lambda m: m["type"] == "frame" and m["status"] != "running")))
+        port, lambda m: m["type"] == "frame" and m["status"] != "running", connected=ready)))
     page.start()
-    time.sleep(1)
+    assert ready.wait(timeout=60)
     d = run_dpp("drive", "--port", line, "--size", "7x6", "--start", "0,0", "--heading", "E", "--goal", "6,5",
                 "--range", "3", "--json", "--monitor", str(port), timeout=300)
     page.join(timeout=300)
