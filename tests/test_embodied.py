@@ -278,7 +278,7 @@ def test_an_embodied_run_records_and_shows_the_true_map_and_takes_no_edits(tmp_p
 
 
 def test_physics_takes_the_lookahead(capsys, monkeypatch):
-    import dplusplus.simulation.embodied as embodied
+    from dplusplus.simulation import embodied
 
     got = {}
 

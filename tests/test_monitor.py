@@ -414,9 +414,9 @@ def test_a_busy_monitor_tells_the_feed_why():
     from dplusplus.monitor.server import DemoSource, Hub, create_app
 
     hub = Hub(None)
-    with TestClient(create_app(hub, DemoSource(hub, speed=50.0))) as client:
-        with pytest.raises(WebSocketDisconnect) as e, client.websocket_connect("/feed") as feed:
-            feed.receive_json()
+    with (TestClient(create_app(hub, DemoSource(hub, speed=50.0))) as client,
+          pytest.raises(WebSocketDisconnect) as e, client.websocket_connect("/feed") as feed):
+        feed.receive_json()
     assert e.value.code == 1013 and "demo" in e.value.reason
 
 

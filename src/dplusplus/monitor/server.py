@@ -173,7 +173,8 @@ def parse_feed_message(text: str | bytes, size: tuple[int, int] | None) -> Messa
     if kind == "error":
         return msg
     if kind == "run":
-        w, h = msg.get("width"), msg.get("height")
+        w: Any = msg.get("width")
+        h: Any = msg.get("height")
         if not (_int(w) and _int(h) and 1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
             raise InputError(f"run: \"width\" and \"height\" must be integers in [1, {MAX_SIDE}]")
         size = (w, h)
@@ -216,9 +217,9 @@ def own_origin(origin: str, server: tuple[str, int] | None, host_header: str | N
     host = parts.hostname
     if parts.scheme not in ("http", "https") or host is None:
         return False
-    if server is not None and port == int(server[1]):
-        if host == str(server[0]) or (host in LOOPBACK and str(server[0]) in LOOPBACK):
-            return True
+    if server is not None and port == int(server[1]) and (
+            host == str(server[0]) or (host in LOOPBACK and str(server[0]) in LOOPBACK)):
+        return True
     return token is not None and host_header is not None and parts.netloc == host_header
 
 
