@@ -206,3 +206,35 @@ def test_a_shift_click_moves_the_goal_and_the_robot_goes_there(demo):
     page.click("#play")
     page.wait_for_function("document.getElementById('status').textContent === 'reached'", timeout=120_000)
     assert state(page, "S.frame.robot") == goal
+
+
+def test_a_run_that_takes_no_edits_sends_no_clicks(procs, page):
+    from websockets.sync.client import connect
+
+    _, port = start_monitor(procs)
+    with connect(f"ws://127.0.0.1:{port}/feed") as feed:
+        assert json.loads(feed.recv(timeout=30))["type"] == "pages"
+        feed.send(json.dumps({"type": "run", "mode": "navigate", "width": 6, "height": 4, "name": "x",
+                              "truth": ["000000"] * 4, "start": [0, 0], "goal": [5, 3], "planner": "dpp",
+                              "range": 3, "connectivity": 4, "speed": None,
+                              "controls": ["play", "pause", "step", "speed"]}))  # a robot's world
+        feed.send(json.dumps({"type": "frame", "index": 0, "t": 0.0, "status": "running", "robot": [0, 0],
+                              "heading": 0.0, "goal": [5, 3], "changed": [], "truth": [], "old": None,
+                              "old_reset": False, "path": None, "window": None, "select": None,
+                              "waypoint": None, "beams": [], "objects": [], "steps": 0, "length": 0.0,
+                              "compute": {"last": None, "median": None, "p99": None}, "closed": None,
+                              "range_used": None, "link": None}))
+        page.goto(f"http://127.0.0.1:{port}/")
+        page.wait_for_function("window.dppMonitor && dppMonitor.state.frame", timeout=30_000)
+        seen = state(page, "S.messages")
+        pos = page.evaluate("dppMonitor.cellCentre(3, 2)")
+        page.mouse.click(pos["x"], pos["y"])
+        page.keyboard.down("Shift")
+        page.mouse.click(pos["x"], pos["y"])
+        page.keyboard.up("Shift")
+        page.click("#pause")
+        while (msg := json.loads(feed.recv(timeout=30)))["type"] != "command":
+            pass
+        assert msg["command"] == {"type": "pause"}  # the first command the run gets
+        wait(page, f"S.messages >= {seen + 1}")  # the reply to pause (after any to the clicks)
+        assert state(page, "S.errors") == []

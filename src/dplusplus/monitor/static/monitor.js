@@ -263,9 +263,9 @@
   }
 
   canvas.addEventListener("click", (ev) => {
-    if (!S.run) return;
-    const cell = cellAt(ev);
-    send(ev.shiftKey ? { type: "goal", cell } : { type: "obstacle", cell });
+    const type = ev.shiftKey ? "goal" : "obstacle";
+    if (!S.run || !S.controls.includes(type)) return;  // a run that takes no edits (a robot's world)
+    send({ type, cell: cellAt(ev) });
   });
   $("play").onclick = () => send({ type: "play" });
   $("pause").onclick = () => send({ type: "pause" });
