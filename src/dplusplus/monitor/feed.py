@@ -6,6 +6,8 @@ carries out the pages' commands that the monitor passes back (pause, play,
 single step and speed pace the run; a click adds or removes an obstacle or
 moves the goal).  A monitor that cannot be reached or goes away never stops
 the run: the feed says so on stderr once and the run goes on without it.
+A run paused from a page plays on once no page is connected any more (the
+monitor tells the feed how many pages watch).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import time
 from typing import TYPE_CHECKING, Any, TextIO
 from urllib.parse import parse_qs, urlsplit
 
-from websockets.exceptions import WebSocketException
+from websockets.exceptions import ConnectionClosed, WebSocketException
 
 from ..errors import InputError
 from .encode import FrameEncoder
@@ -29,6 +31,8 @@ if TYPE_CHECKING:
     from ..simulation.navigate import Simulator
 
 DEFAULT_HOST = "127.0.0.1"
+#: What the pages may do to a run whose world is not the host's (a physics body): pace it.
+PACE_CONTROLS = ("play", "pause", "step", "speed")
 CONNECT_TIMEOUT_S = 3.0
 
 
@@ -80,6 +84,7 @@ class MonitorFeed(Playback):
         self.mode = mode
         controls = ("play", "pause", "step", "speed", "obstacle", "goal") if mode == "navigate" else ()
         self.encoder = FrameEncoder(controls, truth=mode == "navigate")
+        self.edits = mode == "navigate"
         self.speed = speed if mode == "navigate" else 0.0
         self.playing, self.steps = True, 0
         self.err = err if err is not None else sys.stderr
@@ -99,6 +104,14 @@ class MonitorFeed(Playback):
         self._dead = True
         self.close()
 
+    @staticmethod
+    def _why(e: Exception) -> str:
+        """Why the connection ended: the monitor's reason when it gave one (busy: code 1013)."""
+        if isinstance(e, ConnectionClosed) and e.rcvd is not None and e.rcvd.reason:
+            return f"refused: {e.rcvd.reason}" if e.rcvd.code == 1013 else \
+                f"connection lost ({e.rcvd.reason})"
+        return f"connection lost ({type(e).__name__})"
+
     def close(self) -> None:
         """Close the connection (the run has ended)."""
         ws, self._ws = self._ws, None
@@ -110,7 +123,7 @@ class MonitorFeed(Playback):
         try:
             self._ws.send(json.dumps(msg))
         except (OSError, WebSocketException) as e:
-            self._lost(f"connection lost ({type(e).__name__})")
+            self._lost(self._why(e))
 
     def __call__(self, sim: Simulator, frame: Frame) -> None:
         if self._dead:
@@ -124,6 +137,10 @@ class MonitorFeed(Playback):
                 self._lost(f"cannot connect ({e})")
                 return
         if frame.index == 0:
+            # a robot's world (a physics body) is not the host's to edit: pacing only
+            self.edits = self.mode == "navigate" and sim.truth is sim.grid
+            if self.mode == "navigate" and not self.edits:
+                self.encoder.controls = PACE_CONTROLS
             self._send(self.encoder.run_message(sim, self.mode, self.speed or None))
         if self._ws is not None:
             self._send(self.encoder.frame_message(sim, frame))
@@ -144,7 +161,7 @@ class MonitorFeed(Playback):
                     continue
                 break
             except (OSError, WebSocketException) as e:
-                self._lost(f"connection lost ({type(e).__name__})")
+                self._lost(self._why(e))
                 return
             self._command(sim, text)
         if self.steps:
@@ -159,13 +176,21 @@ class MonitorFeed(Playback):
             msg = json.loads(text)
         except ValueError:
             return
+        if isinstance(msg, dict) and msg.get("type") == "pages":
+            if msg.get("count") == 0:  # no page left to press play: a paused run must not wait for ever
+                self.playing, self.steps = True, 0
+            return
         cmd = msg.get("command") if isinstance(msg, dict) and msg.get("type") == "command" else None
         if not isinstance(cmd, dict):
             return
         kind = cmd.get("type")
         if self.play_control(cmd):
             return
-        if kind in ("obstacle", "goal") and self.mode == "navigate":
+        if kind in ("obstacle", "goal") and not self.edits:
+            self._send({"type": "error", "error": f"{kind!r} does not apply to a robot's run "
+                                                  f"(it takes: {', '.join(self.encoder.controls)})"})
+            return
+        if kind in ("obstacle", "goal"):
             try:
                 apply_edit(sim, cmd)
             except (InputError, KeyError, TypeError, ValueError) as e:
