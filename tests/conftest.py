@@ -66,6 +66,15 @@ def run_dpp(*argv: str, timeout: float) -> subprocess.CompletedProcess:
                           text=True, timeout=timeout, env=subprocess_env(), check=False)
 
 
+@pytest.fixture(scope="session")
+def built() -> str:
+    """``make -C firmware`` (the firmware image and the simavr harness), once a run; its output."""
+    out = subprocess.run(["make", "-C", str(REPO / "firmware")], capture_output=True, text=True,
+                         timeout=600, check=False)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
 @pytest.fixture
 def procs():
     """Child processes a test starts; each is killed (if still running) and reaped after it."""

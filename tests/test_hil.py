@@ -35,14 +35,6 @@ needs_tools = pytest.mark.skipif(bool(tools_missing()),
                                 reason=f"HIL needs avr-gcc and simavr: missing {tools_missing()}")
 
 
-@pytest.fixture(scope="module")
-def built() -> str:
-    out = subprocess.run(["make", "-C", str(FW)], capture_output=True, text=True, timeout=600,
-                         check=False)
-    assert out.returncode == 0, out.stderr
-    return out.stdout
-
-
 def robot(procs, *argv: str, world: str = MAZE, start: str = "0,0") -> tuple[subprocess.Popen, str]:
     p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", world, "--start",
                           start, "--heading", "E", "--pty", "--firmware", str(ELF), *argv],

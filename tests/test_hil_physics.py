@@ -8,22 +8,22 @@ import json
 import math
 import os
 import re
-import select
 import signal
 import subprocess
-import sys
 import time
 import tty
 from pathlib import Path
 
 import pytest
 
-from conftest import run_dpp, subprocess_env
+from conftest import run_dpp
 from dplusplus.link import Cmd, HostLink, Op
 from dplusplus.link.messages import RobotState
 from dplusplus.link.transport import Driver, FdStream
 from dplusplus.robot.hil import tools_missing
 from dplusplus.world.io import data_path
+from test_hil import robot as hil_robot
+from test_hil import summary_of
 
 # MuJoCo picks its OpenGL back end when first imported: offscreen EGL, unless chosen.
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -79,34 +79,9 @@ def test_the_mujoco_wheels_are_the_firmware_headers():
     assert all(abs(t - h["TICKS_PER_REV"]) <= 1 for t in body.encoder_ticks())
 
 
-@pytest.fixture(scope="module")
-def built() -> str:
-    out = subprocess.run(["make", "-C", str(FW)], capture_output=True, text=True, timeout=600,
-                         check=False)
-    assert out.returncode == 0, out.stderr
-    return out.stdout
-
-
 def robot(procs, world: str = MAZE, start: str = "0,0") -> tuple[subprocess.Popen, str]:
-    p = subprocess.Popen([sys.executable, "-m", "dplusplus.cli", "robot-sim", world, "--start",
-                          start, "--heading", "E", "--pty", "--firmware", str(ELF),
-                          "--body", "physics"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=subprocess_env())
-    procs.append(p)
-    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
-    assert ready, "robot-sim printed nothing"
-    return p, p.stdout.readline().strip()
-
-
-def summary_of(p: subprocess.Popen) -> dict:
-    try:
-        out, err = p.communicate(timeout=10)
-    except subprocess.TimeoutExpired:
-        p.send_signal(signal.SIGTERM)
-        out, err = p.communicate(timeout=60)
-    assert p.returncode == 0 and "Traceback" not in err, err
-    return json.loads(out.strip().splitlines()[-1])
+    """``dpp robot-sim --firmware`` (test_hil's) with the MuJoCo body."""
+    return hil_robot(procs, "--body", "physics", world=world, start=start)
 
 
 @needs_tools
