@@ -89,6 +89,7 @@ class MonitorFeed(Playback):
         self.playing, self.steps = True, 0
         self.err = err if err is not None else sys.stderr
         self._ws: Any = None
+        self._stack = contextlib.ExitStack()  # the connection, entered as websockets asks
         self._dead = False
         self._last = 0.0
 
@@ -114,10 +115,9 @@ class MonitorFeed(Playback):
 
     def close(self) -> None:
         """Close the connection (the run has ended)."""
-        ws, self._ws = self._ws, None
-        if ws is not None:
-            with contextlib.suppress(OSError, WebSocketException):  # already gone
-                ws.close()
+        self._ws = None
+        with contextlib.suppress(OSError, WebSocketException):  # already gone
+            self._stack.close()
 
     def _send(self, msg: dict) -> None:
         try:
@@ -132,7 +132,8 @@ class MonitorFeed(Playback):
             try:
                 from websockets.sync.client import connect
 
-                self._ws = connect(self.url, open_timeout=CONNECT_TIMEOUT_S, max_size=1 << 20)
+                self._ws = self._stack.enter_context(
+                    connect(self.url, open_timeout=CONNECT_TIMEOUT_S, max_size=1 << 20))
             except (OSError, WebSocketException) as e:
                 self._lost(f"cannot connect ({e})")
                 return
