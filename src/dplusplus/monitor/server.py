@@ -22,7 +22,7 @@ import contextlib
 import json
 import math
 import secrets
-from collections.abc import AsyncIterator, Sequence
+from collections.abc import AsyncIterator, MutableMapping, Sequence
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
@@ -223,6 +223,14 @@ def own_origin(origin: str, server: tuple[str, int] | None, host_header: str | N
     return token is not None and host_header is not None and parts.netloc == host_header
 
 
+def _message_text(event: MutableMapping[str, Any]) -> str | bytes | None:
+    """The payload of a WebSocket receive event; ``None`` once the peer has gone."""
+    if event["type"] == "websocket.disconnect":
+        return None
+    text = event.get("text")
+    return text if text is not None else (event.get("bytes") or b"")
+
+
 class Hub:
     """The pages, the current source of messages, and the picture so far."""
 
@@ -286,13 +294,7 @@ class Hub:
         self.pages.add(ws)
         await self.pages_changed()
         try:
-            while True:
-                event = await ws.receive()
-                if event["type"] == "websocket.disconnect":
-                    break
-                text = event.get("text")
-                if text is None:
-                    text = event.get("bytes") or b""
+            while (text := _message_text(await ws.receive())) is not None:
                 try:
                     cmd = parse_command(text, self.picture.size, self.controls)
                     assert self.source is not None  # parse_command takes no command without one
@@ -324,13 +326,7 @@ class Hub:
         self.source = FeedSource(self, ws)
         await self.pages_changed()
         try:
-            while True:
-                event = await ws.receive()
-                if event["type"] == "websocket.disconnect":
-                    break
-                text = event.get("text")
-                if text is None:
-                    text = event.get("bytes") or b""
+            while (text := _message_text(await ws.receive())) is not None:
                 try:
                     msg = parse_feed_message(text, self.picture.size)
                 except InputError as e:
