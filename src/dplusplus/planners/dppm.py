@@ -86,7 +86,7 @@ from ..world.moves import DX, DY, SQRT2, can_step, octile
 from .base import Cell, Decision, PlannerBase, Status, check_decide_call
 from .codes import MOVE, UNREACHABLE
 from .dpp import TILE, TILE_BITS, TILE_MASK, detective_window
-from .follow import PathFollower
+from .follow import PathFollower, warm as warm_follow
 from .kernel import heap_pop, heap_push
 
 INF = math.inf
@@ -784,6 +784,7 @@ def warm_kernels() -> None:
     p._out[5] = 0
     p._goal_step(knowledge, 4)
     trace_nodes(p._parent, p._node((0, 0)), p._tw, 0, 0)
+    warm_follow()
 
 
 class DPlusPlusM(PlannerBase):

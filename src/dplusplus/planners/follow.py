@@ -50,6 +50,19 @@ def path_is_clear(knowledge, path, pos, n_steps, cells_after, allow_unknown):
     return True
 
 
+def warm() -> None:
+    """Load (or compile) :func:`path_is_clear` for the arrays a follower passes it.
+
+    A planner's warm-up calls this: its tiny problem may never follow a path, and
+    the first real call would then load the kernel inside a timed cycle.
+    """
+    from ..world.grid import UNKNOWN
+
+    knowledge = np.full((2, 2), UNKNOWN, dtype=np.uint8)
+    path = np.array([[0, 0], [1, 1]], dtype=np.int64)
+    path_is_clear(knowledge, path, 0, 1, True, True)
+
+
 class PathFollower:
     """A planned path and the robot's place on it.
 
