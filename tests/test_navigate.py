@@ -221,6 +221,56 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
     assert events[first + 1] == "reset" and events[first + 2][0] == "layer"
 
 
+def test_the_rehearsal_runs_a_fresh_planner_before_the_clock(monkeypatch):
+    # after the warm-up, a tiny run's first cycle goes through the simulator with a new
+    # planner of the run's kind; the run's own planner is reset once, after the clock starts
+    import sys
+    import time
+
+    from dplusplus.planners.dppm import DPlusPlusM
+
+    nav = sys.modules["dplusplus.simulation.navigate"]
+    events = []
+
+    class Clock:
+        @staticmethod
+        def perf_counter():
+            events.append("clock")
+            return time.perf_counter()
+
+    for cls, kwargs in ((DPlusPlus, {"connectivity": 4}), (DPlusPlusM, {})):
+        real_reset = cls.reset
+        monkeypatch.setattr(cls, "reset", lambda self, w, h, *a, _r=real_reset: (
+            events.append((id(self), w, h, getattr(nav._rehearsing, "active", False))),
+            _r(self, w, h, *a))[1])
+        monkeypatch.setattr(nav, "time", Clock)
+        events.clear()
+        planner = cls(3, **kwargs)
+        s = np.zeros((9, 12), dtype=np.uint8)
+        s[2:7, 5] = BLOCKED
+        r = navigate(Grid(s), (0, 4), (11, 4), planner, WindowSensor(3))
+        mine = [e for e in events if isinstance(e, tuple) and e[0] == id(planner)]
+        tiny = [e for e in events if isinstance(e, tuple) and e[3]]
+        assert mine == [(id(planner), 12, 9, False)]
+        assert tiny and all(e[1:3] == (nav.REHEARSAL_W, nav.REHEARSAL_H) for e in tiny)
+        start = events.index(mine[0]) - 1
+        assert events[start] == "clock" and events.index(tiny[-1]) < start
+        monkeypatch.setattr(nav, "rehearse", lambda *a, **k: None)
+        bare = navigate(Grid(s), (0, 4), (11, 4), cls(3, **kwargs), WindowSensor(3))
+        assert r.status == bare.status == "reached"
+        assert r.trajectory.tolist() == bare.trajectory.tolist()
+        assert r.expanded_total == bare.expanded_total
+        assert np.array_equal(r.knowledge, bare.knowledge)
+        monkeypatch.undo()
+    assert not getattr(nav._rehearsing, "active", False)
+    # a planner the library does not know is not rehearsed (it could not be made afresh)
+    calls = []
+    monkeypatch.setattr(nav, "Simulator", type("Counting", (nav.Simulator,), {
+        "__init__": lambda self, *a, **k: (calls.append(1), nav.Simulator.__init__(self, *a, **k))[1]}))
+    nav.rehearse(_Rammer())
+    assert calls == []
+
+
 def test_warm_up_again_reruns_the_tiny_problems(monkeypatch):
     from dplusplus.simulation import warmup
 

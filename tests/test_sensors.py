@@ -480,6 +480,62 @@ def test_ir_beam_validated():
         IRBeam(0.0, -1.0, 20.0, "negative")
 
 
+# -- the window sensor ---------------------------------------------------------
+def window_by_slices(world: Grid, k: Knowledge, x: int, y: int, s: int, t: float) -> np.ndarray:
+    """The window reading written with numpy slices: the reference for the compiled one."""
+    y0, y1 = max(0, y - s), min(world.height, y + s + 1)
+    x0, x1 = max(0, x - s), min(world.width, x + s + 1)
+    seen, known = world.state[y0:y1, x0:x1], k.state[y0:y1, x0:x1]
+    rows, cols = np.nonzero(seen != known)
+    known[:] = seen
+    k.last_seen[y0:y1, x0:x1] = t
+    return np.stack([cols + x0, rows + y0], axis=1)
+
+
+@settings(max_examples=150, deadline=None)
+@given(maps_with_robot(), st.integers(1, 6), st.integers(0, 2**32 - 1),
+       st.sampled_from([0.0, 0.02, 1.5, 1e9 + 0.1]))
+def test_window_reading_equals_the_slices_reading(case, s, seed, t):
+    # same changed cells in the same (row-major) order and dtype, same knowledge and times,
+    # from a knowledge that already holds some cells (right, wrong and unknown)
+    from dplusplus.sensing.sensors import WindowSensor
+
+    world, x, y = case
+    rng = np.random.default_rng(seed)
+    prior = rng.choice(np.array([FREE, BLOCKED, UNKNOWN], dtype=np.uint8), size=world.state.shape)
+    got, want = Knowledge(world.width, world.height), Knowledge(world.width, world.height)
+    for k in (got, want):
+        k.state[:] = prior
+        k.last_seen[:] = rng.random(world.state.shape, dtype=np.float32) if k is got else got.last_seen
+    changed = WindowSensor(s).observe(world, got, x, y, 0.0, t)
+    expected = window_by_slices(world, want, x, y, s, t)
+    assert changed.dtype == expected.dtype and changed.shape == expected.shape
+    assert changed.tolist() == expected.tolist()
+    assert np.array_equal(got.state, want.state)
+    assert np.array_equal(got.last_seen, want.last_seen)
+    assert WindowSensor(s).observe(world, got, x, y, 0.0, t).shape == (0, 2)  # nothing new
+
+
+def test_window_reading_off_the_map_keeps_the_slices_rules():
+    # a robot outside the map (or a knowledge of another size) is read with numpy's
+    # slicing, as before: the compiled reading never indexes out of bounds
+    from dplusplus.sensing.sensors import WindowSensor
+
+    world = grid_from(["..#.", "#...", "...."])
+    for x, y in ((5, 1), (1, 4), (-1, 1)):
+        got, want = Knowledge(4, 3), Knowledge(4, 3)
+        changed = WindowSensor(2).observe(world, got, x, y, 0.0, 1.0)
+        assert changed.tolist() == window_by_slices(world, want, x, y, 2, 1.0).tolist()
+        assert np.array_equal(got.state, want.state)
+    got, want = Knowledge(3, 3), Knowledge(3, 3)  # a knowledge narrower than the world
+    changed = WindowSensor(1).observe(world, got, 1, 1, 0.0, 1.0)
+    assert changed.tolist() == window_by_slices(world, want, 1, 1, 1, 1.0).tolist()
+    assert np.array_equal(got.state, want.state)
+    for reading in (WindowSensor(1).observe, lambda w, k, x, y: window_by_slices(w, k, x, y, 1, 0.0)):
+        with pytest.raises(ValueError):  # windows of two shapes
+            reading(world, Knowledge(3, 3), 3, 1)
+
+
 # -- the registry and the size limit ------------------------------------------
 def test_sensor_registry_builds_each_sensor():
     from dplusplus.errors import InputError

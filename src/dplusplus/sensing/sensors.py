@@ -51,6 +51,9 @@ class WindowSensor:
         if int(half_width) != half_width or half_width < 1:
             raise InputError(f"sensor range must be an integer >= 1, got {half_width!r}")
         self.half_width = int(half_width)
+        from .window import read_window  # numba: not on the registry's import path
+
+        self._read = read_window
 
     @property
     def reach(self) -> int:
@@ -59,8 +62,13 @@ class WindowSensor:
     def observe(self, world: Grid, knowledge: Knowledge, x: int, y: int,
                 heading_deg: float = 0.0, t: float = 0.0) -> np.ndarray:
         s = self.half_width
-        y0, y1 = max(0, y - s), min(world.height, y + s + 1)
-        x0, x1 = max(0, x - s), min(world.width, x + s + 1)
+        state, shape = knowledge.state, world.state.shape
+        y0, y1 = max(0, y - s), min(shape[0], y + s + 1)
+        x0, x1 = max(0, x - s), min(shape[1], x + s + 1)
+        if (0 <= x < shape[1] and 0 <= y < shape[0] and state.shape == shape
+                and knowledge.last_seen.shape == shape):
+            return self._read(world.state, state, knowledge.last_seen, x0, y0, x1, y1, t)
+        # a robot off the map or a knowledge of another size: numpy's slicing rules
         seen = world.state[y0:y1, x0:x1]
         known = knowledge.state[y0:y1, x0:x1]
         rows, cols = np.nonzero(seen != known)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -58,6 +59,11 @@ DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
 DEFAULT_PATIENCE = 100  # cycles a robot waits for a moving object to clear the way
 CLEARANCE_HORIZON = 10  # cells: obstacles farther away do not count for min_clearance
 PROGRESS_DELAY_S = 2.0  # a run shows progress (on a terminal) once it has taken this long
+#: the rehearsal's map (see :func:`rehearse`): big enough for a diagonal and a detour
+REHEARSAL_W, REHEARSAL_H = 5, 4
+
+#: ``active`` is True while this thread makes a rehearsal run (which is not rehearsed itself)
+_rehearsing = threading.local()
 
 
 class IllegalMoveError(RuntimeError):
@@ -311,8 +317,9 @@ class Simulator:
         # again (untimed): the first move is timed with this run's planner and
         # sensor code warm whatever the map size (``dpp bench growth`` also
         # times the cold case).  Only their kernels: a first run compiles no others.
-        if will_decide:
+        if will_decide and not getattr(_rehearsing, "active", False):
             warm_up_for(planner, sensor, clearance=layer is not None, again=True)
+            rehearse(planner, known_map)
         self.emit(None)  # frame 0: observers read the knowledge whole
         self._t_start = time.perf_counter()
         planner.reset(grid.width, grid.height, start, goal)
@@ -560,9 +567,17 @@ class Simulator:
         ----------
         progress : bool, optional
             Show the number of steps on stderr once the run has taken
-            :data:`PROGRESS_DELAY_S`.  Default: only when stderr is a terminal.
+            :data:`PROGRESS_DELAY_S` after its first cycle.  Default: only
+            when stderr is a terminal.
         """
+        # The bar is set up after the first cycle: its terminal check is a system
+        # call, and nothing but the planner's reset and first reading comes before
+        # the first move.
+        if not self.step():
+            return self.result()
         with progress_bar(progress) as bar:
+            if bar is not None:
+                bar.update()
             while self.step():
                 if bar is not None:
                     bar.update()
@@ -580,6 +595,37 @@ class Simulator:
                          self.collisions, self.object_collisions, self.waits,
                          None if math.isinf(self.min_clear) else self.min_clear,
                          self.actions if self.motion.records_actions else None, self.t)
+
+
+def rehearse(planner: Planner, known_map: bool = False) -> None:
+    """Run the first cycle of a tiny run through the simulator, with a fresh
+    planner of ``planner``'s kind (untimed; ``planner`` itself is not used).
+
+    :func:`~dplusplus.simulation.warmup.warm_up_for` brings the planner's and
+    the sensor's kernels back into the CPU caches after the set-up's writes;
+    this does the same for the rest of what the first move runs through: the
+    simulator's own cycle (the sensor reading into a :class:`Knowledge`, the
+    planner's reset and decision called from here, the cycle log), so that the
+    first move finds it as warm on a big map as on a small one.  Only for the
+    library's planners (by ``name``, of the class the registry builds), which
+    can be made afresh; others are left alone.
+    """
+    from ..planners.registry import PLANNERS, make_planner
+
+    name = getattr(planner, "name", None)
+    if name not in PLANNERS:
+        return
+    twin = make_planner(name, connectivity=4 if planner.connectivity == 4 else 8)
+    if type(twin) is not type(planner):
+        return
+    grid = Grid.empty(REHEARSAL_W, REHEARSAL_H)
+    _rehearsing.active = True
+    try:
+        sim = Simulator(grid, (0, REHEARSAL_H - 1), (REHEARSAL_W - 1, 0), twin, WindowSensor(2),
+                        max_steps=1, known_map=known_map)
+        sim.step()
+    finally:
+        _rehearsing.active = False
 
 
 def _is_terminal(stream) -> bool:
