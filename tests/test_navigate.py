@@ -263,12 +263,19 @@ def test_the_rehearsal_runs_a_fresh_planner_before_the_clock(monkeypatch):
         assert np.array_equal(r.knowledge, bare.knowledge)
         monkeypatch.undo()
     assert not getattr(nav._rehearsing, "active", False)
-    # a planner the library does not know is not rehearsed (it could not be made afresh)
+    # a planner the library does not know is not rehearsed (it could not be made afresh),
+    # nor a run with another sensor (whose first run would load the window's kernel too)
+    from dplusplus.sensing.los import LineOfSightSensor
+
     calls = []
-    monkeypatch.setattr(nav, "Simulator", type("Counting", (nav.Simulator,), {
-        "__init__": lambda self, *a, **k: (calls.append(1), nav.Simulator.__init__(self, *a, **k))[1]}))
-    nav.rehearse(_Rammer())
+    real = nav.Simulator
+    monkeypatch.setattr(nav, "Simulator", type("Counting", (real,), {
+        "__init__": lambda self, *a, **k: (calls.append(1), real.__init__(self, *a, **k))[1]}))
+    nav.rehearse(_Rammer(), WindowSensor(2))
+    nav.rehearse(DPlusPlus(3), LineOfSightSensor(2))
     assert calls == []
+    nav.rehearse(DPlusPlus(3), WindowSensor(2))
+    assert calls == [1]
 
 
 def test_warm_up_again_reruns_the_tiny_problems(monkeypatch):

@@ -62,7 +62,8 @@ PROGRESS_DELAY_S = 2.0  # a run shows progress (on a terminal) once it has taken
 #: the rehearsal's map (see :func:`rehearse`): big enough for a diagonal and a detour
 REHEARSAL_W, REHEARSAL_H = 5, 4
 
-#: ``active`` is True while this thread makes a rehearsal run (which is not rehearsed itself)
+#: per thread: ``active`` (True during a rehearsal run, which is not rehearsed itself) and
+#: ``twins`` (the rehearsal's planners by kind)
 _rehearsing = threading.local()
 
 
@@ -211,9 +212,10 @@ class Simulator:
     starts: it validates the arguments (:class:`~dplusplus.errors.InputError`),
     builds the true world and the robot's knowledge (for a robot given the
     map, the list of its cells and the clearance layer over it), runs
-    :func:`~dplusplus.simulation.warmup.warm_up_for` its planner and sensor again (the set-up's memory
-    writes evict the planners' code from the CPU caches on big maps), then
-    starts the clock and calls ``planner.reset``.  Call :meth:`step` until it
+    :func:`~dplusplus.simulation.warmup.warm_up_for` its planner and sensor again and
+    :func:`rehearse` a tiny run's first cycle (the set-up's memory writes evict
+    the code from the CPU caches on big maps), then starts the clock and calls
+    ``planner.reset``.  Call :meth:`step` until it
     returns False, then :meth:`result`.
 
     The parameters are those of :func:`navigate`.
@@ -314,12 +316,13 @@ class Simulator:
         # Nor is JIT loading, nor the caches that the set-up just flushed: the
         # knowledge writes 5 bytes a cell, which on a big map evicts the
         # planners' code from the CPU caches.  So the tiny warm-up problems run
-        # again (untimed): the first move is timed with this run's planner and
-        # sensor code warm whatever the map size (``dpp bench growth`` also
-        # times the cold case).  Only their kernels: a first run compiles no others.
+        # again (untimed), and a tiny run's first cycle goes through this code: the
+        # first move is timed with this run's planner, sensor and simulator code warm
+        # whatever the map size (``dpp bench growth`` also times the cold case).
+        # Only their kernels: a first run compiles no others.
         if will_decide and not getattr(_rehearsing, "active", False):
             warm_up_for(planner, sensor, clearance=layer is not None, again=True)
-            rehearse(planner, known_map)
+            rehearse(planner, sensor, known_map)
         self.emit(None)  # frame 0: observers read the knowledge whole
         self._t_start = time.perf_counter()
         planner.reset(grid.width, grid.height, start, goal)
@@ -597,9 +600,10 @@ class Simulator:
                          self.actions if self.motion.records_actions else None, self.t)
 
 
-def rehearse(planner: Planner, known_map: bool = False) -> None:
-    """Run the first cycle of a tiny run through the simulator, with a fresh
-    planner of ``planner``'s kind (untimed; ``planner`` itself is not used).
+def rehearse(planner: Planner, sensor: Sensor, known_map: bool = False) -> None:
+    """Run the first cycle of a tiny run through the simulator, with a planner
+    and a sensor of the kinds of ``planner`` and ``sensor`` (untimed; neither
+    is used itself).
 
     :func:`~dplusplus.simulation.warmup.warm_up_for` brings the planner's and
     the sensor's kernels back into the CPU caches after the set-up's writes;
@@ -608,14 +612,21 @@ def rehearse(planner: Planner, known_map: bool = False) -> None:
     planner's reset and decision called from here, the cycle log), so that the
     first move finds it as warm on a big map as on a small one.  Only for the
     library's planners (by ``name``, of the class the registry builds), which
-    can be made afresh; others are left alone.
+    can be made afresh, with a :class:`WindowSensor` (whose kernel is then
+    loaded already); others are left alone.
     """
     from ..planners.registry import PLANNERS, make_planner
 
     name = getattr(planner, "name", None)
-    if name not in PLANNERS:
+    if name not in PLANNERS or type(sensor) is not WindowSensor:
         return
-    twin = make_planner(name, connectivity=4 if planner.connectivity == 4 else 8)
+    # One twin per kind and thread, made once: its decisions are thrown away, so
+    # what a run left in it does not matter, and a sweep of tiny runs pays once.
+    key = (name, 4 if planner.connectivity == 4 else 8)
+    twins = _rehearsing.__dict__.setdefault("twins", {})
+    if key not in twins:
+        twins[key] = make_planner(name, connectivity=key[1])
+    twin = twins[key]
     if type(twin) is not type(planner):
         return
     grid = Grid.empty(REHEARSAL_W, REHEARSAL_H)
@@ -706,9 +717,10 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     decision, the first sensor reading included.  The simulator's set-up (the
     world, the knowledge map; for a robot given the map, the list of every
     cell and the clearance layer over it) is off the clock, and is followed by
-    :func:`~dplusplus.simulation.warmup.warm_up_for` run again (a sweep of many
-    tiny runs will notice its cost), so that the library's planners start
-    with warm code whatever the map size.  See :class:`Simulator`.
+    :func:`~dplusplus.simulation.warmup.warm_up_for` run again and by
+    :func:`rehearse` (a sweep of many tiny runs will notice their cost), so
+    that the library's planners start with warm code whatever the map size.
+    The progress bar is set up after the first cycle.  See :class:`Simulator`.
     """
     return Simulator(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=max_steps,
                      known_map=known_map, objects=objects, seed=seed, clearance=clearance,
