@@ -15,8 +15,8 @@ lower-left corner ``(0, size - 1)``, goal in the upper-right one
 
 Per run: ``first_move_s`` (navigate's: from the planner's ``reset`` to the end of
 the first decision, so it includes the reset and the first sensor reading, but
-not making the map-sized knowledge, nor the warm-up that navigate runs again
-after it, just before the clock starts), ``first_decision_s`` (the planner's
+not making the map-sized knowledge, nor the warm-up and the rehearsal that
+navigate runs after it, just before the clock starts), ``first_decision_s`` (the planner's
 compute for that first decision alone), ``setup_s`` (their difference) and
 ``total_planning_s`` (the sum of every cycle's compute).  Runs stop at
 ``max_steps = MAX_STEPS_FACTOR * size`` moves; a stopped run reports its
@@ -28,13 +28,15 @@ Cache control (Table 3): navigate makes the map-sized knowledge (5 bytes a
 cell, 80 MB on 4096x4096) just before the planner's ``reset``.  That write
 evicts the planners' code from the CPU caches on a big map only, so navigate
 runs its planner's tiny warm-up problems again after it (``warm_up_for``,
-untimed) and times the first move with warm code whatever the map size.  To
-show what the warm-up does, D++'s first move is also made by hand on the
+untimed), then a tiny run's first cycle through the simulator (``rehearse``:
+the simulator's own code, the sensor reading, reset and decide called as the
+run calls them), and times the first move with warm code whatever the map
+size.  To show what the warm-up does, D++'s first move is also made by hand on the
 smallest and the largest map (``first_move_by_hand``: navigate's set-up
 writes - the world's copies, the knowledge - then ``reset``, one
 ``WindowSensor`` reading, ``decide``, timed as navigate times them),
-``CONTROL_REPEATS`` times each, three ways: with the warm-up, as navigate
-makes it; without the warm-up (as navigate made it before: a cold start on a
+``CONTROL_REPEATS`` times each, three ways: with the warm-up and the
+rehearsal, as navigate makes it; without the warm-up (as navigate made it before: a cold start on a
 big map only); and cold on both sizes (the largest map's knowledge size of
 other memory written between the knowledge and the ``reset``, no warm-up).
 The hand-made move leaves out the rest of navigate's bookkeeping, so its
@@ -57,7 +59,7 @@ from ..planners.dpp import DPlusPlus
 from ..planners.registry import make_planner, needs_known_map
 from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import WindowSensor
-from ..simulation.navigate import navigate
+from ..simulation.navigate import navigate, rehearse
 from ..simulation.warmup import warm_up, warm_up_for
 from ..simulation.world import DynamicWorld
 from ..world.grid import Grid
@@ -148,7 +150,7 @@ def first_move_by_hand(grid: Grid, scratch: np.ndarray | None,
                         rewarm: bool = False) -> tuple[float, float]:
     """D++'s first move made as navigate makes it, with ``scratch`` (if given)
     written between the knowledge and the planner's reset, then (if
-    ``rewarm``) the warm-up run again as navigate runs it.
+    ``rewarm``) the warm-up and the rehearsal run again as navigate runs them.
 
     Returns ``(first_move_s, first_decision_s)`` as navigate counts them: from
     the reset to the end of the first decision, and that decision's compute
@@ -164,6 +166,7 @@ def first_move_by_hand(grid: Grid, scratch: np.ndarray | None,
         scratch.fill(1)
     if rewarm:
         warm_up_for(planner, sensor, again=True)
+        rehearse(planner, sensor)
     t_start = time.perf_counter()
     planner.reset(grid.width, grid.height, start, goal)
     changed = sensor.observe(world.grid, knowledge, start[0], start[1])
@@ -173,7 +176,8 @@ def first_move_by_hand(grid: Grid, scratch: np.ndarray | None,
     return t1 - t_start, t1 - t0
 
 
-#: Table 3's ways of making the first move: (name, sweep the memory, run the warm-up again)
+#: Table 3's ways of making the first move: (name, sweep the memory, run the warm-up and
+#: the rehearsal again)
 CONTROL_WAYS = (("as navigate", False, True), ("no warm-up", False, False),
                 ("cold", True, False))
 
@@ -374,8 +378,8 @@ def control_table(control: list[dict], sizes) -> str:
         body.append(["empty" if d == 0 else f"{int(d * 100)}%"] + cells)
     note = (f"Table 3: D++ (R = {DETECTIVE_RANGE}) first move, ms, as navigate counts first_move_s "
             f"(in brackets: the first decision's compute alone), median of {CONTROL_REPEATS}. "
-            "'as navigate': the knowledge is made, then the warm-up runs again, as navigate "
-            "does; 'no warm-up': the knowledge only (the map's own knowledge is the only big "
+            "'as navigate': the knowledge is made, then the warm-up runs again and a tiny "
+            "run's first cycle is rehearsed, as navigate does; 'no warm-up': the knowledge only (the map's own knowledge is the only big "
             "write: a cold start on the big map alone); 'cold': "
             f"{sweep / 2**20:.3g} MiB (the {big}x{big} knowledge's size) of other memory written "
             "between the knowledge and the planner's reset, no warm-up, so both sizes start "
