@@ -31,14 +31,15 @@ runs its planner's tiny warm-up problems again after it (``warm_up_for``,
 untimed), then a tiny run's first cycle through the simulator (``rehearse``:
 the simulator's own code, the sensor reading, reset and decide called as the
 run calls them), and times the first move with warm code whatever the map
-size.  To show what the warm-up does, D++'s first move is also made by hand on the
-smallest and the largest map (``first_move_by_hand``: navigate's set-up
+size.  To show what the warm-up does, D++'s first move is also made by hand on
+the smallest and the largest map (``first_move_by_hand``: navigate's set-up
 writes - the world's copies, the knowledge - then ``reset``, one
 ``WindowSensor`` reading, ``decide``, timed as navigate times them),
 ``CONTROL_REPEATS`` times each, three ways: with the warm-up and the
-rehearsal, as navigate makes it; without the warm-up (as navigate made it before: a cold start on a
-big map only); and cold on both sizes (the largest map's knowledge size of
-other memory written between the knowledge and the ``reset``, no warm-up).
+rehearsal, as navigate makes it; without them (as navigate made it before
+c43e24d: a cold start on a big map only); and cold on both sizes (the
+largest map's knowledge size of other memory written between the knowledge
+and the ``reset``, no warm-up).
 The hand-made move leaves out the rest of navigate's bookkeeping, so its
 times are close to navigate's own, not equal to them.
 The flatness targets are judged on navigate's own runs, and on the cold pair:
@@ -379,8 +380,9 @@ def control_table(control: list[dict], sizes) -> str:
     note = (f"Table 3: D++ (R = {DETECTIVE_RANGE}) first move, ms, as navigate counts first_move_s "
             f"(in brackets: the first decision's compute alone), median of {CONTROL_REPEATS}. "
             "'as navigate': the knowledge is made, then the warm-up runs again and a tiny "
-            "run's first cycle is rehearsed, as navigate does; 'no warm-up': the knowledge only (the map's own knowledge is the only big "
-            "write: a cold start on the big map alone); 'cold': "
+            "run's first cycle is rehearsed, as navigate does; 'no warm-up': the knowledge "
+            "only (the map's own knowledge is the only big write: a cold start on the big "
+            "map alone); 'cold': "
             f"{sweep / 2**20:.3g} MiB (the {big}x{big} knowledge's size) of other memory written "
             "between the knowledge and the planner's reset, no warm-up, so both sizes start "
             "with the same cold caches.")
