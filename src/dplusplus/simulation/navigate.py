@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -58,6 +59,12 @@ DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
 DEFAULT_PATIENCE = 100  # cycles a robot waits for a moving object to clear the way
 CLEARANCE_HORIZON = 10  # cells: obstacles farther away do not count for min_clearance
 PROGRESS_DELAY_S = 2.0  # a run shows progress (on a terminal) once it has taken this long
+#: the rehearsal's map (see :func:`rehearse`): big enough for a diagonal and a detour
+REHEARSAL_W, REHEARSAL_H = 5, 4
+
+#: per thread: ``active`` (True during a rehearsal run, which is not rehearsed itself) and
+#: ``twins`` (the rehearsal's planners by kind)
+_rehearsing = threading.local()
 
 
 class IllegalMoveError(RuntimeError):
@@ -205,9 +212,10 @@ class Simulator:
     starts: it validates the arguments (:class:`~dplusplus.errors.InputError`),
     builds the true world and the robot's knowledge (for a robot given the
     map, the list of its cells and the clearance layer over it), runs
-    :func:`~dplusplus.simulation.warmup.warm_up_for` its planner and sensor again (the set-up's memory
-    writes evict the planners' code from the CPU caches on big maps), then
-    starts the clock and calls ``planner.reset``.  Call :meth:`step` until it
+    :func:`~dplusplus.simulation.warmup.warm_up_for` its planner and sensor again and
+    :func:`rehearse` a tiny run's first cycle (the set-up's memory writes evict
+    the code from the CPU caches on big maps), then starts the clock and calls
+    ``planner.reset``.  Call :meth:`step` until it
     returns False, then :meth:`result`.
 
     The parameters are those of :func:`navigate`.
@@ -308,11 +316,13 @@ class Simulator:
         # Nor is JIT loading, nor the caches that the set-up just flushed: the
         # knowledge writes 5 bytes a cell, which on a big map evicts the
         # planners' code from the CPU caches.  So the tiny warm-up problems run
-        # again (untimed): the first move is timed with this run's planner and
-        # sensor code warm whatever the map size (``dpp bench growth`` also
-        # times the cold case).  Only their kernels: a first run compiles no others.
-        if will_decide:
+        # again (untimed), and a tiny run's first cycle goes through this code: the
+        # first move is timed with this run's planner, sensor and simulator code warm
+        # whatever the map size (``dpp bench growth`` also times the cold case).
+        # Only their kernels: a first run compiles no others.
+        if will_decide and not getattr(_rehearsing, "active", False):
             warm_up_for(planner, sensor, clearance=layer is not None, again=True)
+            rehearse(planner, sensor, known_map)
         self.emit(None)  # frame 0: observers read the knowledge whole
         self._t_start = time.perf_counter()
         planner.reset(grid.width, grid.height, start, goal)
@@ -560,9 +570,17 @@ class Simulator:
         ----------
         progress : bool, optional
             Show the number of steps on stderr once the run has taken
-            :data:`PROGRESS_DELAY_S`.  Default: only when stderr is a terminal.
+            :data:`PROGRESS_DELAY_S` after its first cycle.  Default: only
+            when stderr is a terminal.
         """
+        # The bar is set up after the first cycle: its terminal check is a system
+        # call, and nothing but the planner's reset and first reading comes before
+        # the first move.
+        if not self.step():
+            return self.result()
         with progress_bar(progress) as bar:
+            if bar is not None:
+                bar.update()
             while self.step():
                 if bar is not None:
                     bar.update()
@@ -580,6 +598,45 @@ class Simulator:
                          self.collisions, self.object_collisions, self.waits,
                          None if math.isinf(self.min_clear) else self.min_clear,
                          self.actions if self.motion.records_actions else None, self.t)
+
+
+def rehearse(planner: Planner, sensor: Sensor, known_map: bool = False) -> None:
+    """Run the first cycle of a tiny run through the simulator, with a planner
+    and a sensor of the kinds of ``planner`` and ``sensor`` (untimed; neither
+    is used itself).
+
+    :func:`~dplusplus.simulation.warmup.warm_up_for` brings the planner's and
+    the sensor's kernels back into the CPU caches after the set-up's writes;
+    this does the same for the rest of what the first move runs through: the
+    simulator's own cycle (the sensor reading into a :class:`Knowledge`, the
+    planner's reset and decision called from here, the cycle log), so that the
+    first move finds it as warm on a big map as on a small one.  Only for the
+    library's planners (by ``name``, of the class the registry builds), which
+    can be made afresh, with a :class:`WindowSensor` (whose kernel is then
+    loaded already); others are left alone.
+    """
+    from ..planners.registry import PLANNERS, make_planner
+
+    name = getattr(planner, "name", None)
+    if name not in PLANNERS or type(sensor) is not WindowSensor:
+        return
+    # One twin per kind and thread, made once: its decisions are thrown away, so
+    # what a run left in it does not matter, and a sweep of tiny runs pays once.
+    key = (name, 4 if planner.connectivity == 4 else 8)
+    twins = _rehearsing.__dict__.setdefault("twins", {})
+    if key not in twins:
+        twins[key] = make_planner(name, connectivity=key[1])
+    twin = twins[key]
+    if type(twin) is not type(planner):
+        return
+    grid = Grid.empty(REHEARSAL_W, REHEARSAL_H)
+    _rehearsing.active = True
+    try:
+        sim = Simulator(grid, (0, REHEARSAL_H - 1), (REHEARSAL_W - 1, 0), twin, WindowSensor(2),
+                        max_steps=1, known_map=known_map)
+        sim.step()
+    finally:
+        _rehearsing.active = False
 
 
 def _is_terminal(stream) -> bool:
@@ -660,9 +717,10 @@ def navigate(grid: Grid, start: Cell, goal: Cell, planner: Planner,
     decision, the first sensor reading included.  The simulator's set-up (the
     world, the knowledge map; for a robot given the map, the list of every
     cell and the clearance layer over it) is off the clock, and is followed by
-    :func:`~dplusplus.simulation.warmup.warm_up_for` run again (a sweep of many
-    tiny runs will notice its cost), so that the library's planners start
-    with warm code whatever the map size.  See :class:`Simulator`.
+    :func:`~dplusplus.simulation.warmup.warm_up_for` run again and by
+    :func:`rehearse` (a sweep of many tiny runs will notice their cost), so
+    that the library's planners start with warm code whatever the map size.
+    The progress bar is set up after the first cycle.  See :class:`Simulator`.
     """
     return Simulator(grid, start, goal, planner, sensor, cycle_s=cycle_s, max_steps=max_steps,
                      known_map=known_map, objects=objects, seed=seed, clearance=clearance,
