@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -201,6 +203,46 @@ def test_first_move_work_does_not_grow_with_the_map():
         assert d.move == (6, 6)
         closed.append(d.closed)
     assert closed[0] == closed[1] <= p.budget - p.reserve
+
+
+NO_LOAD_IN_A_CYCLE = """
+import sys
+from numba.core.registry import CPUDispatcher
+import dplusplus as dpp
+from dplusplus.planners.dppm import DPlusPlusM
+
+def signatures():
+    return {(m, n): len(f.signatures) for m, mod in list(sys.modules.items())
+            if m.startswith("dplusplus") for n, f in vars(mod).items() if isinstance(f, CPUDispatcher)}
+
+loaded = []
+class Watched(DPlusPlusM):
+    def decide(self, knowledge, robot, changed=None):
+        before = signatures()
+        d = super().decide(knowledge, robot, changed)
+        after = signatures()
+        loaded.extend(k for k in after if after[k] != before.get(k, 0))
+        return d
+
+import numpy as np
+from dplusplus.world.grid import BLOCKED
+state = np.zeros((18, 30), dtype=np.uint8)
+state[12, 12:] = BLOCKED  # a wall to go round: searches, then paths followed
+grid = dpp.Grid(state)
+r = dpp.navigate(grid, (0, 0), (29, 17), Watched(3), dpp.WindowSensor(3), max_steps=400)
+print(r.status, sorted(set(loaded)))
+"""
+
+
+def test_no_kernel_is_loaded_inside_a_cycle(tmp_path):
+    # A fresh process: in this one, other tests have loaded every kernel already.
+    from conftest import subprocess_env
+
+    out = subprocess.run([sys.executable, "-c", NO_LOAD_IN_A_CYCLE], capture_output=True, text=True,
+                         timeout=300, env=subprocess_env(), check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[0] == "reached"
+    assert out.stdout.strip().endswith("[]"), out.stdout
 
 
 def test_unreachable_when_enclosed():

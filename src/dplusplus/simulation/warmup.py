@@ -52,9 +52,12 @@ def _decide(make: Callable[[], Planner]) -> Callable[[], None]:
     """A warmer that runs one decision of a planner built by ``make`` on the tiny unknown map."""
 
     def run() -> None:
+        from ..planners.follow import warm
+
         planner = make()
         planner.reset(_W, _H, (0, 0), (_W - 1, _H - 1))
         planner.decide(_unknown(), (0, 0))
+        warm()  # one decision may not follow a path: the follower's kernel too
 
     return run
 
