@@ -86,7 +86,8 @@ from ..world.moves import DX, DY, SQRT2, can_step, octile
 from .base import Cell, Decision, PlannerBase, Status, check_decide_call
 from .codes import MOVE, UNREACHABLE
 from .dpp import TILE, TILE_BITS, TILE_MASK, detective_window
-from .follow import PathFollower, warm as warm_follow
+from .follow import PathFollower
+from .follow import warm as warm_follow
 from .kernel import heap_pop, heap_push
 
 INF = math.inf
