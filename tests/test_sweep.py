@@ -160,3 +160,20 @@ def test_unknown_suite_quick(tmp_path):
     assert len(res.plots) == 2 and all(p.stat().st_size > 0 for p in res.plots)
     paths = write(res, ctx)
     assert {p.name for p in paths} == {"unknown.json", "unknown.csv", "unknown.md"}
+
+
+@needs_data
+def test_unknown_sample_seed_draws_a_held_out_sample_of_the_same_maps():
+    root = movingai_dir()
+
+    def problems(**kw) -> list[tuple]:
+        return [(t["map"], t["index"]) for t in unknown.make_tasks(root, quick=True, **kw)
+                if t["planner"] == "dpp"]
+
+    suite = problems()
+    assert problems(seed=unknown.SEED) == suite
+    held_out = problems(seed=7)
+    assert held_out == problems(seed=7)  # a seed names one sample
+    assert held_out != suite
+    assert sorted({m for m, _ in held_out}) == sorted({m for m, _ in suite})
+    assert len(held_out) == len(suite)

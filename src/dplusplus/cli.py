@@ -638,7 +638,8 @@ def cmd_bench(a) -> int:
         from .bench.core import run_bench
 
         return run_bench(quick=a.quick, json_path=a.json)
-    ctx = BenchContext(quick=a.quick, out_dir=Path(a.out), workers=a.workers, scheduler=a.scheduler)
+    ctx = BenchContext(quick=a.quick, out_dir=Path(a.out), workers=a.workers, scheduler=a.scheduler,
+                       sample_seed=a.sample_seed)
     for name in suites:
         if name == "core":
             from .bench.core import run_bench
@@ -880,6 +881,9 @@ executed, collisions, pose, state, watchdog stops, link counters)."""))
                     help="sweeps: local worker processes (default: all cores)")
     sp.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                     help="sweeps: run on this dask.distributed scheduler instead")
+    sp.add_argument("--sample-seed", type=_int_at_least(0), metavar="N",
+                    help="unknown: draw its problem sample with this seed instead of the suite's "
+                    "(a held-out sample of the same maps)")
     sp.set_defaults(func=cmd_bench)
     return p
 

@@ -29,6 +29,7 @@ class BenchContext:
     workers: int | None = None  # local processes for sweeps (None: all cores)
     scheduler: str | None = None  # dask.distributed scheduler address, e.g. tcp://127.0.0.1:8786
     progress: bool | None = None  # tqdm's "None": bars only on a terminal
+    sample_seed: int | None = None  # unknown: the problem sample's seed (None: the suite's own)
     out: TextIO = field(default_factory=lambda: sys.stdout)  # looked up when made, not at import
 
     @property

@@ -127,8 +127,12 @@ def sample_problems(problems: list[ScenProblem], n: int, name: str,
 
 
 def make_tasks(root: Path, quick: bool = False, maps=None,
-               problems_per_map: int | None = None) -> list[dict]:
-    """One task per (sampled problem, planner setting); maps missing under ``root`` are left out."""
+               problems_per_map: int | None = None, seed: int = SEED) -> list[dict]:
+    """One task per (sampled problem, planner setting); maps missing under ``root`` are left out.
+
+    ``seed`` draws the problem sample (:func:`sample_problems`): the suite's own by
+    default, another one for a held-out sample of the same maps and buckets.
+    """
     maps = maps if maps is not None else (QUICK_MAPS if quick else MAPS)
     n = problems_per_map or (PROBLEMS_QUICK if quick else PROBLEMS_PER_MAP)
     configs = planner_configs(quick)
@@ -136,7 +140,7 @@ def make_tasks(root: Path, quick: bool = False, maps=None,
     for name, map_file, scen_file in maps:
         if not ((root / map_file).is_file() and (root / scen_file).is_file()):
             continue
-        for p in sample_problems(read_scen(root / scen_file), n, name):
+        for p in sample_problems(read_scen(root / scen_file), n, name, seed):
             problem = {"map": map_file, "scen": scen_file, "index": p.index, "bucket": p.bucket,
                        "optimal": p.optimal, "start": list(p.start), "goal": list(p.goal),
                        "max_steps": int(STEP_FACTOR * p.optimal) + STEP_EXTRA}
@@ -362,7 +366,8 @@ def run(ctx: BenchContext) -> SuiteResult:
     if root is None:
         print("skipped: data not found", file=ctx.out)
         return SuiteResult(SUITE, [], "skipped: data not found")
-    tasks = make_tasks(root, ctx.quick)
+    seed = SEED if ctx.sample_seed is None else ctx.sample_seed
+    tasks = make_tasks(root, ctx.quick, seed=seed)
     rows = run_sweep(navigate_task, tasks, workers=ctx.workers, scheduler=ctx.scheduler,
                      progress=ctx.progress, desc=SUITE)
     out = Path(ctx.out_dir)
@@ -373,7 +378,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     n_problems = len({(r["map"], r["index"]) for r in rows})
     n_maps = len({r["map"] for r in rows})
     table = "\n".join([
-        (f"{n_problems} Moving AI problems on {n_maps} maps (upper half of the buckets, seed {SEED}), "
+        (f"{n_problems} Moving AI problems on {n_maps} maps (upper half of the buckets, seed {seed}), "
          f"unknown terrain, window sensor; max steps {STEP_FACTOR} x optimal + {STEP_EXTRA}. "
          f"Lengths, compute and cells closed over reached runs; cycle figures are medians over "
          f"runs of each run's median / p99."),
@@ -388,7 +393,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     if notes:
         table += "\n\nNotes:\n\n" + "\n".join(f"- {n}" for n in notes)
     extra = {"summary": summary, "notes": notes, "rows_file": str(jsonl),
-             "errors": count_errors(rows), "seed": SEED,
+             "errors": count_errors(rows), "seed": seed,
              "problems_per_map": PROBLEMS_QUICK if ctx.quick else PROBLEMS_PER_MAP,
              "lookaheads": list(LOOKAHEADS), "baseline_sensor": BASELINE_SENSOR,
              "maps": sorted({r["map"] for r in rows})}
