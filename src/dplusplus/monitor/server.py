@@ -51,6 +51,17 @@ def _int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
+def _json_object(text: str | bytes) -> tuple[dict, object]:
+    """A WebSocket message's JSON object and its ``"type"``; :class:`InputError` if it is none."""
+    try:
+        msg = json.loads(text)
+    except (ValueError, UnicodeDecodeError) as e:
+        raise InputError(f"malformed JSON: {e}") from None
+    if not isinstance(msg, dict):
+        raise InputError("a message must be a JSON object with a \"type\"")
+    return msg, msg.get("type")
+
+
 def parse_command(text: str | bytes, size: tuple[int, int] | None,
                   controls: Sequence[str]) -> Message:
     """A page's message, validated.
@@ -72,13 +83,7 @@ def parse_command(text: str | bytes, size: tuple[int, int] | None,
     """
     if len(text) > MAX_MESSAGE:
         raise InputError(f"message too large ({len(text)} bytes; at most {MAX_MESSAGE})")
-    try:
-        msg = json.loads(text)
-    except (ValueError, UnicodeDecodeError) as e:
-        raise InputError(f"malformed JSON: {e}") from None
-    if not isinstance(msg, dict):
-        raise InputError("a message must be a JSON object with a \"type\"")
-    kind = msg.get("type")
+    msg, kind = _json_object(text)
     if kind not in COMMANDS:
         raise InputError(f"unknown message type {str(kind)[:40]!r}; known: {', '.join(COMMANDS)}")
     if kind not in controls:
@@ -161,13 +166,7 @@ def parse_feed_message(text: str | bytes, size: tuple[int, int] | None) -> Messa
         Saying what is wrong: not JSON, not an object, an unknown type, a bad
         size, true map, cell or controls list.
     """
-    try:
-        msg = json.loads(text)
-    except (ValueError, UnicodeDecodeError) as e:
-        raise InputError(f"malformed JSON: {e}") from None
-    if not isinstance(msg, dict):
-        raise InputError("a message must be a JSON object with a \"type\"")
-    kind = msg.get("type")
+    msg, kind = _json_object(text)
     if kind not in ("run", "frame", "world", "error"):
         raise InputError(f"unknown feed message type {str(kind)[:40]!r}; known: run, frame, world, error")
     if kind == "error":
