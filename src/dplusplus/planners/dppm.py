@@ -615,6 +615,23 @@ def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
 
 
 @njit(cache=True)
+def preferred(f, o, gv, best_f, best_old, best_g):
+    """The WAYPOINT rule: a frontier cell of f = g + h, OLD mark o (0 NEW, 1 OLD) and
+    g = gv beats the best so far if its f is less; equal f: NEW before OLD, then the
+    larger g."""
+    return f < best_f or (f == best_f and (o < best_old or (o == best_old and gv > best_g)))
+
+
+@njit(cache=True)
+def first_step(parent, node):
+    """The node after the search's root on the traced path to ``node`` (``node``
+    itself when it is next to the root)."""
+    while parent[node] >= 0 and parent[parent[node]] >= 0:
+        node = parent[node]
+    return node
+
+
+@njit(cache=True)
 def first_cycle(knowledge, old, rx, ry, gx, gy, r, diagonal, cap, sg, sparent, sstamp,
                 wbins, closed, front, out):
     """The first cycle: D++'s window search alone, on window-sized scratch arrays.
@@ -654,13 +671,10 @@ def first_cycle(knowledge, old, rx, ry, gx, gy, r, diagonal, cap, sg, sparent, s
             vx, vy = cell_of(v, tn)
             f = sg[v] + octile(vx + ox, vy + oy, gx, gy, diagonal)
             o = np.int64(old[node_of(vx + ox, vy + oy, tw)])
-            if (f < best_f or (f == best_f and (o < best_old or (o == best_old and sg[v] > best_g)))):
+            if preferred(f, o, sg[v], best_f, best_old, best_g):
                 wp, best_f, best_old, best_g = v, f, o, sg[v]
         code = MOVE
-    step_node = wp
-    while sparent[step_node] >= 0 and sparent[sparent[step_node]] >= 0:
-        step_node = sparent[step_node]
-    x, y = cell_of(step_node, tn)
+    x, y = cell_of(first_step(sparent, wp), tn)
     out[0], out[1] = x + ox, y + oy
     x, y = cell_of(wp, tn)
     out[2], out[3] = x + ox, y + oy
@@ -733,7 +747,7 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, deep_cap, e
             v = front[i]
             f = g[v] + _hv(hl, v, tw, gx, gy, diagonal)
             o = np.int64(old[v])
-            if (f < best_f or (f == best_f and (o < best_old or (o == best_old and g[v] > best_g)))):
+            if preferred(f, o, g[v], best_f, best_old, best_g):
                 wp, best_f, best_old, best_g = v, f, o, g[v]
         if n_heap > 0 and n_closed < deep_cap and best_f > _hv(hl, s, tw, gx, gy, diagonal) + rise:
             out[5] = 1
@@ -746,10 +760,7 @@ def dppm_cycle(knowledge, hl, old, rx, ry, gx, gy, r, diagonal, cap, deep_cap, e
             learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen,
                   hsave, hf, lbins)
         code = MOVE
-    step_node = wp
-    while parent[step_node] >= 0 and parent[parent[step_node]] >= 0:
-        step_node = parent[step_node]
-    out[0], out[1] = cell_of(step_node, tw)
+    out[0], out[1] = cell_of(first_step(parent, wp), tw)
     out[2], out[3] = cell_of(wp, tw)
     return code
 
