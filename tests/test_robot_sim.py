@@ -251,3 +251,30 @@ def test_a_clock_far_from_zero_counts_no_outage_before_the_first_frame():
     assert fw.next_deadline() is not None
     stats = fw.link.stats_at(10_000.2)
     assert stats.outages == 0 and stats.outage_s == 0.0
+
+
+def test_a_signal_while_the_run_s_files_are_written_loses_nothing(tmp_path):
+    """``run``'s ``finish`` (robot-sim's --animation/--scene-png pictures) runs
+    after the summary with SIGTERM held back: a kill then waits for the files."""
+    import io
+    import os
+    import threading
+
+    from dplusplus.robot.sim import RobotSim, run
+
+    sim = RobotSim(load_map(MAZE), (0, 0), "E")
+    out = io.StringIO()
+    picture = tmp_path / "run.png"
+
+    def write() -> None:
+        os.kill(os.getpid(), signal.SIGTERM)  # a second kill, while writing
+        time.sleep(0.2)
+        picture.write_bytes(b"complete")
+
+    before = signal.getsignal(signal.SIGTERM)
+    threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM)).start()  # ends the serving
+    assert run(sim, pty=False, listen=("127.0.0.1", 0), out=out, finish=write) == 0
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("socket://127.0.0.1:") and json.loads(lines[1])["log"] == []
+    assert picture.read_bytes() == b"complete"
+    assert signal.getsignal(signal.SIGTERM) is before

@@ -478,15 +478,17 @@ def cmd_robot_sim(a) -> int:
         assert isinstance(sim.body, PhysicsBody)   # checked above: --body physics
         pictured = sim.body
         pictured.record = bool(a.animation)   # the body keeps its poses from its next step on
-    code = run(sim, pty=a.pty, listen=listen)
-    if pictured is not None:
+
+    def write_pictures() -> None:
         from .physics.render import save_run_animation, save_scene_png
 
+        assert pictured is not None
         if a.scene_png:
             save_scene_png(pictured, a.scene_png)
         if a.animation:
             save_run_animation(pictured, a.animation)
-    return code
+    return run(sim, pty=a.pty, listen=listen,
+               finish=write_pictures if pictured is not None else None)
 
 
 def cmd_drive(a) -> int:

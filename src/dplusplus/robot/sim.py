@@ -212,10 +212,13 @@ def _on_signal(signum: int, frame: FrameType | None) -> None:
 
 
 def run(sim: RobotSim, *, pty: bool, listen: tuple[str, int] | None,
-        out: TextIO = sys.stdout) -> int:
+        out: TextIO = sys.stdout, finish: Callable[[], None] | None = None) -> int:
     """Serve hosts until one sends STOP and closes, or a signal; print the summary.
 
     The first stdout line is the device path (``pty``) or ``socket://HOST:PORT``.
+    ``finish`` (writing the run's files) runs after the summary with SIGTERM and
+    SIGINT held back, so that a signal meanwhile cannot leave a file half written;
+    a signal that came then ends nothing more: ``run`` returns as after a kill.
     """
     # Ready means ready: the rangers' kernel is loaded before the first line, so a
     # host that connects at once is answered within its link timeout.
@@ -253,11 +256,18 @@ def run(sim: RobotSim, *, pty: bool, listen: tuple[str, int] | None,
     except _Killed:
         pass
     finally:
-        for s, handler in old.items():
-            signal.signal(s, handler)
+        held: list[int] = []
+        for s in old:  # from here on a signal is noted, not acted on
+            signal.signal(s, lambda signum, frame: held.append(signum))
         if server is not None:
             server.close()
         if pair is not None:
             pair.close()
-    print(json.dumps(sim.summary()), file=out, flush=True)
+    try:
+        print(json.dumps(sim.summary()), file=out, flush=True)
+        if finish is not None:
+            finish()
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
     return 0
