@@ -255,7 +255,7 @@ def test_a_clock_far_from_zero_counts_no_outage_before_the_first_frame():
 
 def test_a_signal_while_the_run_s_files_are_written_loses_nothing(tmp_path):
     """``run``'s ``finish`` (robot-sim's --animation/--scene-png pictures) runs
-    after the summary with SIGTERM held back: a kill then waits for the files."""
+    after the summary with SIGTERM ignored: a kill then does not cut the files short."""
     import io
     import os
     import threading

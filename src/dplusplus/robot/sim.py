@@ -217,8 +217,7 @@ def run(sim: RobotSim, *, pty: bool, listen: tuple[str, int] | None,
 
     The first stdout line is the device path (``pty``) or ``socket://HOST:PORT``.
     ``finish`` (writing the run's files) runs after the summary with SIGTERM and
-    SIGINT held back, so that a signal meanwhile cannot leave a file half written;
-    a signal that came then ends nothing more: ``run`` returns as after a kill.
+    SIGINT ignored, so that a signal meanwhile cannot leave a file half written.
     """
     # Ready means ready: the rangers' kernel is loaded before the first line, so a
     # host that connects at once is answered within its link timeout.
@@ -256,9 +255,8 @@ def run(sim: RobotSim, *, pty: bool, listen: tuple[str, int] | None,
     except _Killed:
         pass
     finally:
-        held: list[int] = []
-        for s in old:  # from here on a signal is noted, not acted on
-            signal.signal(s, lambda signum, frame: held.append(signum))
+        for s in old:  # from here on a signal is ignored: the summary and files get written
+            signal.signal(s, signal.SIG_IGN)
         if server is not None:
             server.close()
         if pair is not None:
