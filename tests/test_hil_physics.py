@@ -12,7 +12,6 @@ import signal
 import subprocess
 import time
 import tty
-from pathlib import Path
 
 import pytest
 
@@ -20,28 +19,16 @@ from conftest import run_dpp
 from dplusplus.link import Cmd, HostLink, Op
 from dplusplus.link.messages import RobotState
 from dplusplus.link.transport import Driver, FdStream
-from dplusplus.robot.hil import tools_missing
-from dplusplus.world.io import data_path
+from test_hil import FW, MAZE, RESOLUTION, TIMEOUT_S, needs_tools, summary_of
 from test_hil import robot as hil_robot
-from test_hil import summary_of
 
 # MuJoCo picks its OpenGL back end when first imported: offscreen EGL, unless chosen.
 os.environ.setdefault("MUJOCO_GL", "egl")
 mujoco = pytest.importorskip("mujoco", reason="the physics extra (mujoco) is not installed")
 
-REPO = Path(__file__).resolve().parents[1]
-FW = REPO / "firmware"
-ELF = FW / "build" / "dpp_robot.elf"
 CONFIG = FW / "src" / "config.h"
-MAZE = str(data_path("fig20_maze.txt"))
-TIMEOUT_S = 240
-#: The firmware's ADC steps make a long-range reading up to about 2 cm long (as in
-#: test_hil.py); docs/firmware.md, "The physics body in the loop", says why the robot's
-#: offset from its cell's centre needs no more.
-RESOLUTION = ["--range-tolerance", "2.5"]
-
-needs_tools = pytest.mark.skipif(bool(tools_missing()),
-                                reason=f"HIL needs avr-gcc and simavr: missing {tools_missing()}")
+# RESOLUTION (test_hil's) holds with the physics body too: docs/firmware.md, "The physics
+# body in the loop", says why the robot's offset from its cell's centre needs no more.
 
 
 def header() -> dict[str, int]:
