@@ -1,0 +1,60 @@
+"""scripts/dppm_samples.py: D++M against D* Lite, problem by problem, over samples."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO, movingai_root, subprocess_env
+from dplusplus.bench.sweep import read_rows
+from dplusplus.bench.unknown import navigate_task
+
+SCRIPT = REPO / "scripts" / "dppm_samples.py"
+
+
+def _run(*argv: str) -> subprocess.CompletedProcess:
+    env = dict(subprocess_env(), DPP_MOVINGAI=str(movingai_root()))
+    return subprocess.run([sys.executable, str(SCRIPT), *argv], capture_output=True, text=True,
+                          timeout=300, env=env, check=False)
+
+
+def test_each_problem_is_run_by_both_planners_and_the_paired_mean_is_theirs(tmp_path, monkeypatch):
+    rows_file = tmp_path / "rows.jsonl"
+    out = _run("--maps", "maze-32-32-2", "--seeds", "2024,1", "--workers", "1",
+               "--rows", str(rows_file))
+    assert out.returncode == 0, out.stderr
+    rows = read_rows(rows_file)
+    assert len(rows) == 2 * 2 * 12  # two samples of 12 problems, two planners
+    dppm, dsl = rows[0::2], rows[1::2]
+    for a, b in zip(dppm, dsl):
+        assert (a["planner"], b["planner"]) == ("dppm", "dstar-lite")
+        assert (a["map"], a["index"], a["seed"]) == (b["map"], b["index"], b["seed"])
+    assert {r["seed"] for r in rows} == {2024, 1}
+    # The suite's own task function gives D* Lite the same length on the same problem.
+    monkeypatch.setenv("DPP_MOVINGAI", str(movingai_root()))
+    first = dsl[0]
+    ref = navigate_task(first["map"], first["start"], first["goal"], "dstar-lite", 10,
+                        first["max_steps"], optimal=first["optimal"])
+    assert ref["length_ratio"] == pytest.approx(first["ratio"])
+    line = next(x for x in out.stdout.splitlines() if x.startswith("all "))
+    runs, mean_a, mean_b, paired, _se = line.split()[1:]
+    a = np.array([r["ratio"] for r in dppm])
+    b = np.array([r["ratio"] for r in dsl])
+    assert int(runs) == 24
+    assert float(mean_a) == pytest.approx(a.mean(), abs=1e-4)
+    assert float(mean_b) == pytest.approx(b.mean(), abs=1e-4)
+    assert float(paired) == pytest.approx((a - b).mean(), abs=1e-4)
+
+
+@pytest.mark.parametrize("argv", [["--dppm", '{"budget": 2}'], ["--dppm", "[1]"],
+                                  ["--dppm", "{"], ["--seeds", "1,x"], ["--maps", "nowhere"],
+                                  ["--workers", "0"]])
+def test_bad_options_are_one_line_and_exit_2(argv):
+    out = _run(*argv)
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr
+    assert re.search(r"error: .+", out.stderr.strip().splitlines()[-1])
