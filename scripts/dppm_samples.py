@@ -21,6 +21,7 @@ import numpy as np
 from dplusplus.bench.common import movingai_dir
 from dplusplus.bench.sweep import run_sweep, write_rows
 from dplusplus.bench.unknown import BASELINE_SENSOR, MAPS, _grid, make_tasks
+from dplusplus.cli import _int_at_least  # the CLI's parser of counts
 from dplusplus.planners.dppm import DPlusPlusM
 from dplusplus.planners.registry import make_planner
 from dplusplus.sensing.sensors import WindowSensor
@@ -61,12 +62,6 @@ def _seeds(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"not a comma-separated list of integers: {text!r}") from None
 
 
-def _positive(text: str) -> int:
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
-    return int(text)
-
-
 def _line(name: str, a: np.ndarray, b: np.ndarray) -> str:
     d = a - b
     se = d.std(ddof=1) / np.sqrt(d.size) if d.size > 1 else float("nan")
@@ -81,7 +76,7 @@ def main() -> None:
                     help="DPlusPlusM options as a JSON object (default: its defaults)")
     ap.add_argument("--maps", metavar="NAMES",
                     help="only these of the suite's maps, comma-separated (e.g. maze-32-32-2,den312d)")
-    ap.add_argument("--workers", type=_positive, default=None, help="worker processes (default: all cores)")
+    ap.add_argument("--workers", type=_int_at_least(1), default=None, help="worker processes (default: all cores)")
     ap.add_argument("--rows", metavar="FILE", help="also write every run's row (JSON lines or .csv)")
     args = ap.parse_args()
     root = movingai_dir()
