@@ -170,8 +170,8 @@ class _Terminal(io.StringIO):
 def no_delay(monkeypatch):
     import importlib
 
-    nav = importlib.import_module("dplusplus.simulation.navigate")  # the module, not the function
-    monkeypatch.setattr(nav, "PROGRESS_DELAY_S", 0.0)
+    loop = importlib.import_module("dplusplus.navigation.loop")  # where the bar is made
+    monkeypatch.setattr(loop, "PROGRESS_DELAY_S", 0.0)
 
 
 def test_navigate_shows_progress_only_on_a_terminal(monkeypatch, no_delay):

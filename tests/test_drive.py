@@ -66,9 +66,9 @@ def test_fake_clock_faulty_link_reaches_with_logs_equal():
         assert [list(c) for c in r.commands] == [
             [s, c.op.name, c.count, st.name.lower()] for s, c, st in fw.log
         ], seed
-        assert r.robot["cell"] == [body.x, body.y] == list(r.nav.trajectory[-1]), seed
+        assert r.robot["cell"] == [body.x, body.y] == list(r.trajectory[-1]), seed
         assert r.robot["heading"] == body.heading.name and body.collisions == 0
-        assert r.nav.trajectory.tolist() == clean.nav.trajectory.tolist()
+        assert r.trajectory.tolist() == clean.trajectory.tolist()
         outages += r.link["outages"]
         retrans += r.link["retransmissions"]
     assert outages >= 12 and retrans > 0

@@ -40,29 +40,29 @@ def dpp3():
 def test_grid_body_in_process_is_drive_against_robot_sim():
     grid = load_map(MAZE)
     r = run_embodied(grid, START, GOAL, dpp3(), body="grid")
-    assert r.status == "reached" and r.nav.collisions == 0
+    assert r.status == "reached" and r.collisions == 0
     # the host over a serial-speed line to the same firmware and body
     clock = FakeClock()
     body = GridBody(grid, *START, Heading.E)
     fw = Firmware(body, *START, Heading.E)
     wired = Host(FirmwareLine(fw, clock), (7, 6), START, GOAL, "E", dpp3(), clock=clock).run()
-    assert r.nav.trajectory.tolist() == wired.nav.trajectory.tolist()
-    assert r.nav.actions == wired.nav.actions
-    assert [c[1:] for c in r.drive.commands] == [c[1:] for c in wired.commands]
+    assert r.trajectory.tolist() == wired.trajectory.tolist()
+    assert r.actions == wired.actions
+    assert [c[1:] for c in r.commands] == [c[1:] for c in wired.commands]
     # and navigate's diffdrive robot with the ir sensor, which dpp drive equals (test_drive)
     n = navigate(grid, START, GOAL, dpp3(), make_sensor("ir", 3, 0), robot=DiffDrive())
-    assert r.nav.trajectory.tolist() == n.trajectory.tolist() and r.nav.actions == n.actions
+    assert r.trajectory.tolist() == n.trajectory.tolist() and r.actions == n.actions
     # the robot's time is its motions' (0.6 s forward, 0.5 s a turn), not the line's
-    assert r.nav.sim_time_s == pytest.approx(n.sim_time_s, abs=0.05)
-    assert wired.nav.sim_time_s > r.nav.sim_time_s
+    assert r.sim_time_s == pytest.approx(n.sim_time_s, abs=0.05)
+    assert wired.sim_time_s > r.sim_time_s
 
 
 def test_true_trajectory_is_sampled_per_command_in_metres():
     r = run_embodied(load_map(MAZE), START, GOAL, dpp3(), body="grid")
     j = r.to_json()
     tt = j["true_trajectory"]
-    motions = [c for c in r.drive.commands if c[1] != "STOP"]
-    assert len(tt) == len(motions) + 1 == len(r.nav.actions) + 1
+    motions = [c for c in r.commands if c[1] != "STOP"]
+    assert len(tt) == len(motions) + 1 == len(r.actions) + 1
     assert tt[0] == [0.15, -0.15, 0.0]  # cell (0, 0)'s centre, facing east
     x, y = j["trajectory"][-1]
     assert tt[-1][:2] == pytest.approx([(x + 0.5) * 0.3, -(y + 0.5) * 0.3])
@@ -109,9 +109,9 @@ class WaitThenGo(PlannerBase):
 def test_a_wait_lets_time_pass_and_the_run_goes_on():
     grid = Grid.empty(4, 1)
     r = run_embodied(grid, (0, 0), (3, 0), WaitThenGo(3), body="grid", wait_s=0.1)
-    assert r.status == "reached" and r.nav.waits == 3
-    assert r.nav.actions == ["wait"] * 3 + ["forward"] * 3
-    assert r.nav.sim_time_s == pytest.approx(3 * 0.1 + 3 * 0.6, abs=0.05)
+    assert r.status == "reached" and r.waits == 3
+    assert r.actions == ["wait"] * 3 + ["forward"] * 3
+    assert r.sim_time_s == pytest.approx(3 * 0.1 + 3 * 0.6, abs=0.05)
 
 
 def test_a_beam_past_the_edge_of_the_map_saw_nothing_on_it():
@@ -201,21 +201,21 @@ def test_physics_learns_only_what_is_true_and_repeats_itself(tmp_path):
         for _ in range(2)
     ]
     r = runs[0]
-    assert r.status == "reached" and r.nav.collisions == 0
-    known = r.nav.knowledge != 2
+    assert r.status == "reached" and r.collisions == 0
+    known = r.knowledge != 2
     assert known.sum() > 20
-    assert (r.nav.knowledge[known] == grid.state[known]).all()
-    assert r.pose_error_max[0] > 0  # it does drift, a little
-    assert runs[1].true_trajectory == r.true_trajectory
-    assert runs[1].nav.trajectory.tolist() == r.nav.trajectory.tolist()
+    assert (r.knowledge[known] == grid.state[known]).all()
+    assert r.body.pose_error_max[0] > 0  # it does drift, a little
+    assert runs[1].body.true_trajectory == r.body.true_trajectory
+    assert runs[1].trajectory.tolist() == r.trajectory.tolist()
     # a longer drive, centimetres off: a cell or so in a hundred learnt wrong, no contact
     trap = load_map(str(data_path("u_trap.txt")))
     t = run_embodied(
         trap, (24, 24), (24, 3), make_planner("dpp", detective_range=3, connectivity=4), body="physics"
     )
-    known = t.nav.knowledge != 2
-    assert t.status == "reached" and t.nav.collisions == 0 and t.pose_error_max[0] > 0.01
-    wrong = int((t.nav.knowledge[known] != trap.state[known]).sum())
+    known = t.knowledge != 2
+    assert t.status == "reached" and t.collisions == 0 and t.body.pose_error_max[0] > 0.01
+    wrong = int((t.knowledge[known] != trap.state[known]).sum())
     assert wrong <= 0.01 * known.sum()
 
 
@@ -332,9 +332,7 @@ def test_physics_takes_the_lookahead(capsys, monkeypatch):
 def test_an_embodied_run_shows_its_progress_as_navigate_does(capsys, monkeypatch):
     import importlib
 
-    nav = importlib.import_module("dplusplus.simulation.navigate")
-
-    monkeypatch.setattr(nav, "PROGRESS_DELAY_S", 0.0)
+    monkeypatch.setattr(importlib.import_module("dplusplus.navigation.loop"), "PROGRESS_DELAY_S", 0.0)
     r = run_embodied(load_map(MAZE), START, GOAL, dpp3(), body="grid", progress=True)
     err = capsys.readouterr().err
     assert r.status == "reached" and "navigate: 0step" in err  # tqdm throttles the later counts

@@ -200,8 +200,8 @@ def test_drive_host_uses_the_knowledge_as_navigate_does(tmp_path):
     )
     got = host.run()
     assert got.status == want.status == "reached"
-    assert got.nav.trajectory.tolist() == want.trajectory.tolist()
-    assert got.nav.steps < first.steps and body.collisions == 0
+    assert got.trajectory.tolist() == want.trajectory.tolist()
+    assert got.steps < first.steps and body.collisions == 0
 
 
 def test_bad_knowledge_files_are_one_line_exit_2(capsys, tmp_path):

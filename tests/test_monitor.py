@@ -15,7 +15,7 @@ import pytest
 
 import dplusplus as dpp
 from dplusplus.errors import InputError
-from dplusplus.simulation.control import SetGoal, SetObstacle
+from dplusplus.navigation.control import SetGoal, SetObstacle
 from dplusplus.simulation.navigate import Simulator, navigate
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
 from helpers import REPO, needs_extra, run_dpp, subprocess_env, wait_until

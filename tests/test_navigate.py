@@ -169,6 +169,8 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
     from dplusplus.planners import warmup
 
     nav = sys.modules["dplusplus.simulation.navigate"]
+    mind = sys.modules["dplusplus.navigation.navigator"]
+    body = sys.modules["dplusplus.simulation.world_body"]
     events = []
 
     class Recording(Knowledge):
@@ -186,9 +188,9 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
             events.append("clock")
             return time.perf_counter()
 
-    real, real_clearance, real_argwhere = warmup.warm_up_for, nav.true_clearance, nav.np.argwhere
+    real, real_clearance, real_argwhere = warmup.warm_up_for, body.true_clearance, mind.np.argwhere
     monkeypatch.setattr(nav, "Knowledge", Recording)
-    monkeypatch.setattr(nav, "time", Clock)
+    monkeypatch.setattr(mind, "time", Clock)
     monkeypatch.setattr(
         nav,
         "warm_up_for",
@@ -197,7 +199,9 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
             real(p, s, clearance=clearance, again=again),
         )[1],
     )
-    monkeypatch.setattr(nav, "true_clearance", lambda *a: (events.append("clearance"), real_clearance(*a))[1])
+    monkeypatch.setattr(
+        body, "true_clearance", lambda *a: (events.append("clearance"), real_clearance(*a))[1]
+    )
     navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner())
     assert ("warm_up", True) not in events  # the simulator prepares nothing by itself
     events.clear()
@@ -207,7 +211,7 @@ def test_the_set_up_and_the_warm_up_come_before_the_clock(monkeypatch):
     assert events[:6] == ["knowledge", "clearance", ("warm_up", True), "clock", "reset", "clock"]
     # a robot given the map: the list of all the cells its planner is told of is set-up too
     events.clear()
-    monkeypatch.setattr(nav.np, "argwhere", lambda a: (events.append("argwhere"), real_argwhere(a))[1])
+    monkeypatch.setattr(mind.np, "argwhere", lambda a: (events.append("argwhere"), real_argwhere(a))[1])
     navigate(Grid.empty(4, 1), (0, 0), (3, 0), Planner(), known_map=True, before_clock=nav.prepare_run)
     assert events[:5] == ["knowledge", "argwhere", "clearance", ("warm_up", True), "clock"]
     assert events.count("argwhere") == 1
@@ -264,7 +268,7 @@ def test_the_rehearsal_runs_a_fresh_planner_before_the_clock(monkeypatch):
             "reset",
             lambda self, w, h, *a, _r=real_reset: (events.append((id(self), w, h)), _r(self, w, h, *a))[1],
         )
-        monkeypatch.setattr(nav, "time", Clock)
+        monkeypatch.setattr(sys.modules["dplusplus.navigation.navigator"], "time", Clock)
         monkeypatch.setattr(
             nav, "rehearse", lambda *a, _r=nav.rehearse: (events.append("rehearse"), _r(*a))[1]
         )
@@ -380,32 +384,64 @@ def test_bad_arguments_are_input_errors():
             DiffDrive(**kwargs)
 
 
-def test_a_loop_driving_a_body_tells_the_simulator_through_its_methods():
-    """What a host learns from its robot (pose, time, verdicts, its end) goes through
-    the simulator's methods; the result is built with it."""
+def test_the_loop_keeps_the_run_from_what_its_body_answers():
+    """One loop for every body: the pose, the time, the actions, the cells learnt and an
+    end come from the body's answers; its account's counts win over the outcomes' sum."""
+    import numpy as np
+
+    from dplusplus.navigation.body import Account, Body, Outcome, Sensed
+    from dplusplus.navigation.loop import Navigation
+    from dplusplus.navigation.navigator import Navigator
     from dplusplus.planners.base import Status
-    from dplusplus.simulation.navigate import Simulator
+    from dplusplus.sensing.knowledge import Knowledge
+    from dplusplus.sensing.sensors import WindowSensor
     from dplusplus.world.motion import DiffDrive
 
-    sim = Simulator(
-        Grid.empty(6, 4),
-        (0, 0),
-        (5, 3),
-        DPlusPlus(2, connectivity=4),
-        robot=DiffDrive(heading="E"),
-        expect_objects=True,
-        link_stats=lambda: {"n": 1},
+    class Scripted:  # a robot that reports where it is; its second move loses the link
+        motion = DiffDrive(heading="E")
+        sensor = WindowSensor(1)
+        truth = None
+
+        def __init__(self):
+            self.here, self.moves = (0, 0), 0
+
+        def true_state(self):
+            return None
+
+        def objects(self):
+            return ()
+
+        def sense(self, knowledge, t):
+            return Sensed(self.here, np.zeros((0, 2), dtype=np.int64))
+
+        def execute(self, move, knowledge, t):
+            self.moves += 1
+            if self.moves == 2:
+                return Outcome(cell=self.here, elapsed_s=0.1, end=Status.LINK_LOST)
+            self.here = move
+            bumped = knowledge.record(np.array([2]), np.array([0]), np.array([BLOCKED]), t)
+            return Outcome(cell=move, actions=("forward",), elapsed_s=0.5, learnt=(bumped,), collisions=1)
+
+        def wait(self, t):
+            raise AssertionError("no wait here")
+
+        def account(self):
+            return Account(collisions=7, link={"frames_sent": 3}, robot={"cell": list(self.here)})
+
+    body = Scripted()
+    assert isinstance(body, Body)
+    frames = []
+    navigator = Navigator(DPlusPlus(2, connectivity=4), Knowledge(6, 4), (5, 0), (0, 0))
+    loop = Navigation(
+        navigator, body, Grid.empty(6, 4), (0, 0), max_steps=50, observers=[lambda v, f: frames.append(f)]
     )
-    assert sim.expect_objects and sim.link_stats is not None and sim.view.link_stats() == {"n": 1}
-    sim.place((1, 0), "S")
-    sim.elapse(0.5)
-    sim.record_action("forward")
-    sim.record_position()
-    sim.record_refusal((1, 1), bumped=True)
-    assert (sim.here, sim.motion.heading, sim.t, sim.actions) == ((1, 0), "S", 0.5, ["forward"])
-    assert sim.knowledge.state[1, 1] == BLOCKED and sim.collisions == 1
-    sim.count_collisions(robot=3, objects=None)
-    sim.end(Status.LINK_LOST)
-    r = sim.result()
+    assert loop.step() and (loop.here, loop.t, loop.actions, loop.collisions) == ((1, 0), 0.5, ["forward"], 1)
+    assert loop.knowledge.state[0, 2] == BLOCKED  # what the body learnt is the planner's next change
+    assert not loop.step()
+    r = loop.result()
     assert r.status is Status.LINK_LOST and r.to_json()["status"] == "link_lost"
-    assert r.trajectory.tolist() == [[0, 0], [1, 0]] and r.collisions == 3 and r.object_collisions == 0
+    assert r.trajectory.tolist() == [[0, 0], [1, 0]] and r.world_time_s == pytest.approx(0.6)
+    assert r.collisions == 7 and r.link == {"frames_sent": 3} and r.to_json()["robot"] == {"cell": [1, 0]}
+    assert [f.status for f in frames] == ["running", "running", "link_lost"]  # the end is shown
+    with pytest.raises(AttributeError):
+        loop.view.here = (0, 0)  # observers read only

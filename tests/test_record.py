@@ -395,7 +395,9 @@ def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_pa
     assert d.returncode == 6, d.stderr
     run = json.loads(d.stdout)
     frames = list(read_frames(lost))
-    assert frames[-1]["status"] == "link_lost" and frames[-1]["end"]
+    # the loop's own last frame shows the end (no repeated frame marked "end" is needed)
+    assert frames[-1]["status"] == "link_lost" and not frames[-1].get("end")
+    assert [f["status"] for f in frames].count("link_lost") == 1
     assert frames[-1]["trajectory"] == run["trajectory"]
     if run["robot"] is not None:  # (None: lost before the robot's first report)
         assert frames[-1]["robot"] == run["robot"]["cell"]

@@ -158,8 +158,9 @@ LAYERS: list[tuple[str, ...]] = [
     ("link",),  # the robot link: framing, messages, arq, faults, transport
     ("sensing",),
     ("planners",),  # with the warm-up of planners' and sensors' kernels
+    ("navigation",),  # the one loop: navigator, Body protocol, result, frames, controls
     ("visualisation",),
-    ("simulation",),  # the Simulator, navigate(), scenarios, frames, logs
+    ("simulation",),  # the grid world's body, the Simulator, navigate(), scenarios
     ("robot",),  # the robot's side of the link: firmware, grid body
     ("physics",),  # the MuJoCo body behind the firmware's Body interface
     ("ros",),

@@ -29,7 +29,7 @@ _numba_cache.install()
 
 # The names and the subpackages (``dplusplus.world``) are those of __init__.pyi.
 _lazy_getattr, __dir__, _names = _lazy.attach_stub(__name__, __file__)
-_SUBPACKAGES = {"bench", "planners", "robot", "sensing", "simulation", "visualisation", "world"}
+_SUBPACKAGES = {"bench", "navigation", "planners", "robot", "sensing", "simulation", "visualisation", "world"}
 __all__ = [name for name in sorted(_names) if name not in _SUBPACKAGES]
 
 

@@ -1,6 +1,7 @@
 # The public names of the package, for type checkers; at run time they are
 # loaded on first use (``lazy_loader.attach_stub`` reads this file).
 from . import bench as bench
+from . import navigation as navigation
 from . import planners as planners
 from . import robot as robot
 from . import sensing as sensing
@@ -9,6 +10,12 @@ from . import visualisation as visualisation
 from . import world as world
 from .errors import InputError as InputError
 from .extras import MissingExtraError as MissingExtraError
+from .navigation.body import Body as Body
+from .navigation.body import IllegalMoveError as IllegalMoveError
+from .navigation.body import Outcome as Outcome
+from .navigation.loop import Navigation as Navigation
+from .navigation.navigator import Navigator as Navigator
+from .navigation.result import NavResult as NavResult
 from .planners import PLANNERS as PLANNERS
 from .planners import AStarReplan as AStarReplan
 from .planners import Decision as Decision
@@ -38,8 +45,6 @@ from .sensing import Knowledge as Knowledge
 from .sensing import LineOfSightSensor as LineOfSightSensor
 from .sensing import WindowSensor as WindowSensor
 from .sensing import make_sensor as make_sensor
-from .simulation.navigate import IllegalMoveError as IllegalMoveError
-from .simulation.navigate import NavResult as NavResult
 from .simulation.navigate import Simulator as Simulator
 from .simulation.navigate import navigate as navigate
 from .simulation.scenarios import SCENARIOS as SCENARIOS

@@ -174,28 +174,26 @@ def run_with_outputs(
     *,
     true_map: bool = True,
     speed: float = MONITOR_SPEED,
-    nav: Callable[[Any], Any] = lambda r: r,
     pictures: Callable[[Any], None] | None = None,
     written: tuple[tuple[str, str | None], ...] = (),
 ) -> int:
     """Run ``go(observers)`` (the recorder and the monitor's feed among them) and write what
     the options ask for: the knowledge at the end, the picture of the run, ``pictures(r)``
     (a command's own), then the JSON or the ``summary(r)`` line, ``picture: FILE`` and each
-    ``(label, file)`` of ``written``; the run's status gives the exit code.  ``nav(r)`` is
-    the run's :class:`~dplusplus.simulation.navigate.NavResult`."""
+    ``(label, file)`` of ``written``; the run's status gives the exit code.  ``r`` is the
+    run's :class:`~dplusplus.navigation.result.NavResult`."""
     with recording(a.record, true_map=true_map) as observers:
         r = go(observers + monitor_feeds(a, a.command, speed))
         for observer in observers:
             observer.finish(r.status)
-    n = nav(r)
     if a.knowledge_out:
         from ..simulation.knowledge_file import save_knowledge
 
-        save_knowledge(n.knowledge, a.knowledge_out, cell_m=0.3, visited=n.trajectory)
+        save_knowledge(r.knowledge, a.knowledge_out, cell_m=0.3, visited=r.trajectory)
     if a.png:
         from ..visualisation.plot import render_run
 
-        render_run(grid, n, a.png)
+        render_run(grid, r, a.png)
     if pictures is not None:
         pictures(r)
     if a.json:

@@ -28,12 +28,13 @@ def run(a) -> int:
     print(head)
     print("-" * len(head))
     for case, r, best in rows:
-        assert r.first_move_s is not None and r.old_mask is not None  # D++ always decides once
+        median = r.cycle_stats["median"]
+        assert r.first_move_s is not None and r.old_mask is not None and median is not None  # D++ decides
         grid_size = f"{r.knowledge.shape[1]}x{r.knowledge.shape[0]}"
         print(
             f"{case.name:<11} {grid_size:>7} {case.detective_range:>3} {r.status:<11} "
             f"{r.steps:>5} {r.length:>7.1f} {best:>7.1f} {r.length / best:>5.2f} "
-            f"{r.first_move_s * 1e3:>6.2f} ms {r.cycle_stats['median'] * 1e6:>7.1f} us "
+            f"{r.first_move_s * 1e3:>6.2f} ms {median * 1e6:>7.1f} us "
             f"{int(r.old_mask.sum()):>9}"
         )
     print(f"\npictures written to {out}")

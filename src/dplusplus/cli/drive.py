@@ -194,11 +194,11 @@ def run(a) -> int:
             observers=observers,
         )
 
-    return run_with_outputs(a, grid, over_the_link, _summary, true_map=False, nav=lambda r: r.nav)
+    return run_with_outputs(a, grid, over_the_link, _summary, true_map=False)
 
 
 def _summary(r) -> str:
-    n, link = r.nav, r.link
+    n, link = r, r.link
     where = ""
     if r.robot is not None:
         where = f", robot last at ({r.robot['cell'][0]}, {r.robot['cell'][1]}) facing {r.robot['heading']}"

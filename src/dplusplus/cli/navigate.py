@@ -141,8 +141,7 @@ def run(a) -> int:
             grid,
             embodied,
             _physics_summary,
-            nav=lambda r: r.nav,
-            pictures=lambda r: write_scene_pictures(a, r.robot_body, trail=r.true_trajectory),
+            pictures=lambda r: write_scene_pictures(a, r.body.instance, trail=r.body.true_trajectory),
             written=(("scene", a.scene_png), ("animation", a.animation)),
         )
     if a.animation or a.scene_png:
@@ -225,10 +224,10 @@ def _summary(r, objects: bool, clearance: float) -> str:
 
 
 def _physics_summary(r) -> str:
-    n = r.nav
+    n = r
     turns = sum(x in ("left", "right") for x in n.actions or [])
-    pm, pd = r.pose_error_final
-    mm, md = r.pose_error_max
+    pm, pd = r.body.pose_error_final
+    mm, md = r.body.pose_error_max
     return (
         f"{n.algo}: {n.status}, {n.steps} moves, {turns} turns, length {n.length:.3f}, "
         f"simulated time {n.sim_time_s:.2f} s, {n.collisions} collisions, final pose "

@@ -7,7 +7,7 @@ three messages, which the page draws:
 * ``run``: a run begins: the map's size, the true map (a simulation) or
   ``null`` (a robot: only its knowledge is known), start, goal, planner, R,
   and which page commands the source obeys (``controls``).
-* ``frame``: one cycle (see :class:`~dplusplus.simulation.frames.Frame`): the
+* ``frame``: one cycle (see :class:`~dplusplus.navigation.frames.Frame`): the
   knowledge cells and OLD cells changed since the previous frame, the robot,
   its heading, the path, the window, SELECT, the waypoint, the IR beams, the
   moving objects and the side panel's figures.
@@ -25,12 +25,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..simulation.control import Command, SetGoal, SetObstacle
+from ..navigation.control import Command, SetGoal, SetObstacle
 from ..world.grid import UNKNOWN
 
 if TYPE_CHECKING:
-    from ..simulation.control import SimView
-    from ..simulation.frames import Frame
+    from ..navigation.control import SimView
+    from ..navigation.frames import Frame
 
 Message = dict[str, Any]
 
@@ -107,7 +107,7 @@ class FrameEncoder:
         }
 
     def frame_message(self, sim: SimView, frame: Frame) -> Message:
-        """The ``frame`` message of one :class:`~dplusplus.simulation.frames.Frame`."""
+        """The ``frame`` message of one :class:`~dplusplus.navigation.frames.Frame`."""
         old = sim.planner.old_mask if frame.index > 0 else None
         old_reset, old_cells = False, None
         if old is not None:
@@ -162,7 +162,7 @@ class FrameEncoder:
 
 def edit_of(cmd: Message) -> Command:
     """A page's ``obstacle`` (a toggle, or ``blocked`` as given) or ``goal`` command as the
-    run's :data:`~dplusplus.simulation.control.Command`, for its control queue.
+    run's :data:`~dplusplus.navigation.control.Command`, for its control queue.
 
     Raises
     ------

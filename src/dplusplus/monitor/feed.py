@@ -1,8 +1,8 @@
 """A run in this process feeding a running ``dpp monitor`` (``--monitor [HOST:]PORT``).
 
-:class:`MonitorFeed` is an observer (:mod:`dplusplus.simulation.frames`): it
+:class:`MonitorFeed` is an observer (:mod:`dplusplus.navigation.frames`): it
 sends each frame to the monitor's ``/feed`` WebSocket and, between cycles (its
-``between``, a :class:`~dplusplus.simulation.control.Pacer`), takes the pages'
+``between``, a :class:`~dplusplus.navigation.control.Pacer`), takes the pages'
 commands that the monitor passes back: pause, play, single step and speed pace
 the run; a click's obstacle or goal goes into the run's control queue, which the
 loop carries out at once (the run itself is never changed by the feed).  A monitor that cannot be reached or goes away never stops
@@ -35,8 +35,8 @@ from .encode import FrameEncoder, edit_of
 from .playback import Playback
 
 if TYPE_CHECKING:
-    from ..simulation.control import SimView
-    from ..simulation.frames import Frame
+    from ..navigation.control import SimView
+    from ..navigation.frames import Frame
 
 DEFAULT_HOST = "127.0.0.1"
 #: What the pages may do to a run whose world is not the host's (a physics body): pace it.
@@ -163,7 +163,7 @@ class MonitorFeed(Playback):
             self.close()
 
     def between(self, sim: SimView) -> Iterator[None]:
-        """Between two cycles (:class:`~dplusplus.simulation.control.Pacer`): the pages'
+        """Between two cycles (:class:`~dplusplus.navigation.control.Pacer`): the pages'
         commands, then the pause or pace before the next cycle.  An obstacle or goal goes
         into the run's control queue, carried out by the loop at the next yield."""
         if self._ws is None or not sim.running:

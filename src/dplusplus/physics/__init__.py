@@ -1,7 +1,7 @@
 """The paper's robot as a MuJoCo body (optional extra ``[physics]``).
 
 :class:`PhysicsBody` implements the firmware's
-:class:`~dplusplus.robot.firmware.Body` interface, so that
+:class:`~dplusplus.robot.firmware.Chassis` interface, so that
 :class:`~dplusplus.robot.firmware.Firmware` (``dpp robot-sim --body
 physics``) drives it as it drives the grid body: the plant (MuJoCo's model and
 data) behind the motion layer of :mod:`dplusplus.robot.control` (plain Python),

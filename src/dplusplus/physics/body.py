@@ -343,7 +343,7 @@ class PhysicsBody:
         self._obj_speed = np.array([o.speed * self.cell_m for o in obs])
         self._obj_vel = np.zeros((len(obs), 2))
 
-    # -- the Body interface -------------------------------------------------------
+    # -- the Chassis interface (what the firmware drives) -------------------------------------------------------
     @property
     def x(self) -> int:
         """The cell the robot's centre is in (true)."""

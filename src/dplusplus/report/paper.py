@@ -974,10 +974,10 @@ def _physical_pictures(run: Run, sec: Section) -> None:
         res = run_embodied(
             sc.make_grid(), sc.start, sc.goal, planner, body="physics", objects=sc.make_objects()
         )
-        assert isinstance(res.robot_body, PhysicsBody)
-        save_scene_png(res.robot_body, run.out / file, trail=res.true_trajectory)
+        assert res.body is not None and isinstance(res.body.instance, PhysicsBody)
+        save_scene_png(res.body.instance, run.out / file, trail=res.body.true_trajectory)
         sec.images.append(file)
-        sec.add(f"![{caption}: {res.status}, {res.nav.steps} moves]({file})")
+        sec.add(f"![{caption}: {res.status}, {res.steps} moves]({file})")
 
 
 # -- Beyond the paper ------------------------------------------------------------

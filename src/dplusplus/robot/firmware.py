@@ -13,7 +13,7 @@ keeps itself safe:
   under way is aborted) and reports state ``stopped``; the next command from
   the host starts it again.
 
-The body is anything with the small :class:`Body` interface: the grid
+The body is anything with the small :class:`Chassis` interface: the grid
 simulation of :mod:`dplusplus.robot.grid_body`, or a physics body.  Like the
 link's state machines the firmware never reads a clock: every call is given
 ``now``.
@@ -48,8 +48,8 @@ RANGE_INVALID = 0xFFFF
 STEP = ((0, -1), (1, 0), (0, 1), (-1, 0))
 
 
-class Body(Protocol):
-    """What the firmware needs of a robot body.
+class Chassis(Protocol):
+    """What the firmware needs of a robot body: its motions, rangers, encoders and gyro.
 
     A body executes one motion at a time: a quarter turn or one cell forward.
     """
@@ -108,12 +108,17 @@ def short_front(sensors: Sequence[SensorSpec]) -> int | None:
     return min(ahead)[1] if ahead else None
 
 
+#: The former name of :class:`Chassis` (the navigation loop's body is
+#: :class:`dplusplus.navigation.body.Body`), kept for one release.
+Body = Chassis
+
+
 class Firmware:
-    """The robot's protocol logic over a :class:`Body`.
+    """The robot's protocol logic over a :class:`Chassis`.
 
     Parameters
     ----------
-    body : Body
+    body : Chassis
         The body it drives and reads.
     x, y : int
         The cell it starts in (its own estimate from then on).
@@ -136,7 +141,7 @@ class Firmware:
 
     def __init__(
         self,
-        body: Body,
+        body: Chassis,
         x: int,
         y: int,
         heading: Heading,
@@ -292,6 +297,7 @@ __all__ = [
     "RANGE_RESOLUTION_CM",
     "STEP",
     "Body",
+    "Chassis",
     "Firmware",
     "decode_ranges",
     "encode_ranges",

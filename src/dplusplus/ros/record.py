@@ -1,6 +1,6 @@
 """Recordings of a run: an MCAP file of ROS 2 messages, and reading it back.
 
-:class:`Recorder` is an observer (:mod:`dplusplus.simulation.frames`): give it
+:class:`Recorder` is an observer (:mod:`dplusplus.navigation.frames`): give it
 to ``navigate(..., observers=[rec])``, ``Simulator`` or ``drive`` and it writes
 one group of messages per frame.  The file is a single ROS 2 MCAP file
 (profile ``ros2``, schemas ``ros2msg`` as rosbag2 writes them, messages
@@ -35,8 +35,8 @@ from . import convert
 from .messages import deserialize, make, msgdef, require, serialize, typestore
 
 if TYPE_CHECKING:
-    from ..simulation.control import SimView
-    from ..simulation.frames import Frame
+    from ..navigation.control import SimView
+    from ..navigation.frames import Frame
 
 #: Topic -> message type, in the order they are written each frame.
 TOPICS: dict[str, str] = {

@@ -1,4 +1,4 @@
-"""The simulator: sense, decide, check, move.
+"""The simulated grid world as a body of the navigation loop: the Simulator, navigate().
 
 The names (listed in ``__init__.pyi``) are loaded on first use, so that the
 shipped scenarios can be listed without loading the planners.

@@ -5,3 +5,4 @@ from .navigate import NavResult as NavResult
 from .navigate import Simulator as Simulator
 from .navigate import check_move as check_move
 from .navigate import navigate as navigate
+from .world_body import WorldBody as WorldBody

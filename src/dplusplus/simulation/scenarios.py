@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 
@@ -26,7 +26,7 @@ class Scenario:
     start: tuple[int, int]
     goal: tuple[int, int]
     make_objects: Callable[[], list[MovingObject]]
-    settings: dict = field(default_factory=dict)  # defaults for navigate options
+    settings: dict[str, Any] = field(default_factory=dict)  # defaults for navigate options
 
 
 def _paper_dynamic_objects() -> list[MovingObject]:

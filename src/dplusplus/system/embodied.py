@@ -20,21 +20,25 @@ estimate.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..extras import require
 from ..link.arq import FakeClock
 from ..link.messages import Heading
-from ..planners.base import Cell, Planner, Status
-from ..robot.firmware import Body, Firmware
+from ..navigation.body import BodyReport
+from ..navigation.frames import Observer
+from ..navigation.loop import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, progress_bar
+from ..navigation.result import NavResult
+from ..planners.base import Cell, Planner
+from ..robot.firmware import Chassis, Firmware
 from ..robot.grid_body import GridBody
-from ..simulation.frames import Observer
-from ..simulation.navigate import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, progress_bar
 from ..world.grid import Grid
 from ..world.objects import MovingObject
-from .host import DriveResult, Host
+from .host import Host
+
+if TYPE_CHECKING:
+    from ..physics import PhysicsBody
 
 #: The bodies :func:`make_body` builds.
 BODIES = ("grid", "physics")
@@ -90,7 +94,7 @@ def require_body(kind: str) -> None:
         require("physics", "the physics body", "mujoco")
 
 
-def _physics_body():
+def _physics_body() -> type[PhysicsBody]:
     """The PhysicsBody class (:class:`~dplusplus.extras.MissingExtraError` without MuJoCo)."""
     require_body("physics")
     from ..physics import PhysicsBody
@@ -119,7 +123,7 @@ def make_body(
     seed: int = 0,
     objects: list[MovingObject] | None = None,
     record: bool = False,
-) -> Body:
+) -> Chassis:
     """The robot body ``kind`` (one of :data:`BODIES`) at cell (x, y) on the true map ``grid``.
 
     ``record`` keeps the physics body's poses for an animation of the run.
@@ -150,7 +154,7 @@ def make_body(
     raise InputError(f"unknown robot body {kind!r}; known: {', '.join(BODIES)}")
 
 
-def true_pose(body: Body) -> tuple[float, float, float]:
+def true_pose(body: Chassis) -> tuple[float, float, float]:
     """The body's true pose ``(x_m, y_m, yaw_deg)``: the body's own, else its cell's centre.
 
     World coordinates as the physics scene's (:mod:`dplusplus.physics.scene`):
@@ -164,12 +168,12 @@ def true_pose(body: Body) -> tuple[float, float, float]:
         x_m, y_m, yaw = own()
         return float(x_m), float(y_m), float(yaw)
     cell_m = body.cell_mm / 1000.0
-    x, y = getattr(body, "x"), getattr(body, "y")  # noqa: B009  (not in the Body protocol)
+    x, y = getattr(body, "x"), getattr(body, "y")  # noqa: B009  (not in the Chassis protocol)
     yaw = (90.0, 0.0, -90.0, 180.0)[Heading(getattr(body, "heading"))]  # noqa: B009
     return (x + 0.5) * cell_m, -(y + 0.5) * cell_m, yaw
 
 
-def pose_error(body: Body) -> tuple[float, float]:
+def pose_error(body: Chassis) -> tuple[float, float]:
     """How far the robot's estimate is from the truth ``(m, deg)`` (0 for a grid body)."""
     own = getattr(body, "pose_error", None)
     if own is None:
@@ -178,42 +182,8 @@ def pose_error(body: Body) -> tuple[float, float]:
     return float(m), float(deg)
 
 
-@dataclass
-class EmbodiedResult:
-    """A run of the host against a body in process: ``dpp drive``'s result and the truth."""
-
-    drive: DriveResult
-    body: str
-    true_trajectory: list[list[float]] = field(default_factory=list)
-    pose_error_max: tuple[float, float] = (0.0, 0.0)
-    pose_error_final: tuple[float, float] = (0.0, 0.0)
-    contacts: dict = field(default_factory=dict)
-    #: The body itself, for pictures of the run's end (and, recorded, of the whole run).
-    robot_body: Body | None = field(default=None, repr=False, compare=False)
-
-    @property
-    def nav(self):
-        return self.drive.nav
-
-    @property
-    def status(self) -> Status:
-        return self.drive.status
-
-    def to_json(self) -> dict:
-        out = self.nav.to_json()
-        out["body"] = self.body
-        out["true_trajectory"] = self.true_trajectory
-        out["pose_error_max"] = {
-            "m": round(self.pose_error_max[0], 6),
-            "deg": round(self.pose_error_max[1], 4),
-        }
-        out["pose_error_final"] = {
-            "m": round(self.pose_error_final[0], 6),
-            "deg": round(self.pose_error_final[1], 4),
-        }
-        out["contacts"] = self.contacts
-        out["robot"] = self.drive.robot
-        return out
+#: What :func:`run_embodied` returns: the one result type, with its link and body parts.
+EmbodiedResult = NavResult
 
 
 def run_embodied(
@@ -232,11 +202,11 @@ def run_embodied(
     wait_s: float = DEFAULT_CYCLE_S,
     knowledge: Grid | None = None,
     cell_mm: int = 300,
-    make: Callable[..., Body] = make_body,
+    make: Callable[..., Chassis] = make_body,
     observers: Sequence[Observer] = (),
     record: bool = False,
     progress: bool | None = None,
-) -> EmbodiedResult:
+) -> NavResult:
     """Drive ``planner`` from ``start`` to ``goal`` with a simulated robot body on ``grid``.
 
     Parameters
@@ -252,11 +222,11 @@ def run_embodied(
     knowledge : Grid, optional
         The robot's starting knowledge (what an earlier run learnt).
     observers : sequence of callables, optional
-        Called with each cycle's :class:`~dplusplus.simulation.frames.Frame`
+        Called with each cycle's :class:`~dplusplus.navigation.frames.Frame`
         (a recording, a live monitor), as for ``dpp navigate``.
     record : bool
         Keep the physics body's poses for an animation
-        (:func:`dplusplus.physics.render.save_run_animation` of the result's ``robot_body``).
+        (:func:`dplusplus.physics.render.save_run_animation` of the result's ``body.instance``).
     progress : bool, optional
         Show the number of steps on stderr as ``dpp navigate`` does
         (:func:`~dplusplus.simulation.navigate.progress_bar`); default: only
@@ -302,6 +272,16 @@ def run_embodied(
         objects = (getattr(robot, "contacts", {}) or {}).get("object")
         return getattr(robot, "collisions", None), objects if isinstance(objects, int) else None
 
+    def body_report() -> BodyReport:
+        return BodyReport(
+            kind=body,
+            true_trajectory=samples,
+            pose_error_max=(worst[0], worst[1]),
+            pose_error_final=pose_error(robot),
+            contacts=dict(getattr(robot, "contacts", {}) or {}),
+            instance=robot,
+        )
+
     with progress_bar(progress) as bar:
 
         def count(sim: Any, frame: Any) -> None:
@@ -327,10 +307,9 @@ def run_embodied(
             truth=grid,
             range_tolerance_cm=_tolerance_cm(body),
             body_collisions=body_collisions,
+            body_report=body_report,
         )
-        result = host.run()
-    contacts = dict(getattr(robot, "contacts", {}) or {})
-    return EmbodiedResult(result, body, samples, (worst[0], worst[1]), pose_error(robot), contacts, robot)
+        return host.run()
 
 
 __all__ = [

@@ -11,6 +11,7 @@ one row per experiment and robot: the measured "simulation versus real robot" ga
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 from ..planners.registry import make_planner
 from ..sensing.registry import make_sensor
@@ -74,13 +75,13 @@ class Row:
     pose_error_deg: float
     pose_error_max_m: float
     known_cells: int
-    trajectory: list
+    trajectory: list[list[int]]
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def _run(ex: Experiment, robot: str, knowledge: Grid | None, seed: int = 0):
+def _run(ex: Experiment, robot: str, knowledge: Grid | None, seed: int = 0) -> tuple[Row, Grid]:
     """One run; returns (row, the knowledge it ends with)."""
     sc = get_scenario(ex.scenario)
     grid = sc.make_grid()
@@ -90,7 +91,8 @@ def _run(ex: Experiment, robot: str, knowledge: Grid | None, seed: int = 0):
         r = run_embodied(
             grid, sc.start, sc.goal, planner, body="physics", objects=objects, seed=seed, knowledge=knowledge
         )
-        nav, err, worst = r.nav, r.pose_error_final, r.pose_error_max
+        assert r.body is not None
+        nav, err, worst = r, r.body.pose_error_final, r.body.pose_error_max
     else:
         nav = navigate(
             grid,

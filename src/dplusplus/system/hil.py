@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..link.arq import Event
 from ..link.faults import FaultLayer, FaultSpec
 from ..link.framing import FrameDecoder
 from ..link.messages import (
@@ -64,7 +65,7 @@ HARNESS_NAME = "dpp_harness"
 MOTOR_TAU_S = 0.05
 
 
-def find_harness(firmware: str | os.PathLike) -> Path:
+def find_harness(firmware: str | os.PathLike[str]) -> Path:
     """The harness for ``firmware`` (beside it), or a one-line :class:`InputError`."""
     elf = Path(firmware)
     if not elf.is_file():
@@ -199,7 +200,7 @@ class Harness:
 
     def __init__(
         self,
-        elf: str | os.PathLike,
+        elf: str | os.PathLike[str],
         grid: Grid,
         start: tuple[int, int],
         heading: Heading,
@@ -279,7 +280,7 @@ class Harness:
         except (OSError, ValueError):
             pass  # the harness has gone
 
-    def stats(self) -> dict:
+    def stats(self) -> dict[str, Any]:
         with self._lock:
             wall = time.monotonic() - self.started
             return {
@@ -334,7 +335,7 @@ class FirmwareBridge:
         self.frames_to_firmware = 0
         self.frames_from_firmware = 0
 
-    def receive(self, data: bytes, now: float) -> list:
+    def receive(self, data: bytes, now: float) -> list[Event]:
         for frame in self._to_fw.feed(data):
             self.frames_to_firmware += 1
             try:
@@ -353,7 +354,7 @@ class FirmwareBridge:
             view = view[n:]
         return []
 
-    def poll(self, now: float) -> list:
+    def poll(self, now: float) -> list[Event]:
         while True:
             try:
                 data = os.read(self.fd, 4096)
@@ -439,7 +440,7 @@ class HilSim(RobotSim):
         self.fault_out = FaultLayer(faults, f"{seed}:out", start=clock()) if not faults.clean else None
         self._heard = False
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         br, body = self.firmware, self.harness.body
         assert isinstance(br, FirmwareBridge)
         rep = br.report

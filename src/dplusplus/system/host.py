@@ -1,15 +1,16 @@
 """``dpp drive``: the host's side of the paper's system (Fig. 19).
 
-The host knows the map's size only.  It opens the session (HELLO: a robot
-speaking another protocol version is refused), then each cycle takes the
-newest REPORT, turns its ranges into knowledge with
-:meth:`~dplusplus.sensing.ir.IRSensor.record` (the path the simulator's ``ir``
-sensor takes), lets the planner decide, and sends the diffdrive actions one
-command at a time, each acknowledged and followed by the REPORT that shows it
-done.  The decision making is :class:`~dplusplus.simulation.navigate.Simulator`'s
-own (:meth:`~Simulator.perceive`, :meth:`~Simulator.decide`, its clearance
-layer and its ends), on a map of the given size that it never looks into: the
-host has no true map.
+The host knows the map's size only.  :class:`Host` is the robot over the
+link as a :class:`~dplusplus.navigation.body.Body` of the one navigation
+loop (:class:`~dplusplus.navigation.loop.Navigation`), which decides as for
+``dpp navigate`` (the same navigator, clearance layer and ends) on a map of
+the given size that it never looks into: the host has no true map.  The
+host opens the session (HELLO: a robot speaking another protocol version is
+refused); each cycle it takes the newest REPORT and turns its ranges into
+knowledge with :meth:`~dplusplus.sensing.ir.IRSensor.record` (the path the
+simulator's ``ir`` sensor takes), and it sends a decided move's diffdrive
+actions one command at a time, each acknowledged and followed by the REPORT
+that shows it done.
 
 Two things differ from ``dpp navigate --robot diffdrive``, because a host
 cannot know what a simulator knows: it does not feel a cell it has not seen
@@ -35,7 +36,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 import serial
@@ -44,19 +44,17 @@ from ..errors import InputError
 from ..link.arq import CommandDone, Event, HelloReceived, HostLink, ReportReceived
 from ..link.messages import AckStatus, Cmd, Heading, Op, Report, RobotHello, RobotState
 from ..link.transport import Driver, SerialStream, Stream, open_port
+from ..navigation.body import Account, BodyReport, Outcome, Sensed, check_move
+from ..navigation.frames import Observer
+from ..navigation.loop import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, Navigation, check_run_options
+from ..navigation.navigator import Navigator
+from ..navigation.result import NavResult
 from ..planners.base import Cell, Planner, Status
 from ..robot.firmware import RANGE_RESOLUTION_CM, decode_ranges
+from ..sensing.clearance import Clearance
 from ..sensing.ir import IRBeam, IRSensor
-from ..simulation.frames import Observer
-from ..simulation.navigate import (
-    DEFAULT_CYCLE_S,
-    DEFAULT_PATIENCE,
-    NavResult,
-    Simulator,
-    check_move,
-    prepare_run,
-    starting_knowledge,
-)
+from ..sensing.knowledge import Knowledge
+from ..simulation.navigate import prepare_run, starting_knowledge
 from ..world.grid import BLOCKED, Grid
 from ..world.motion import DiffDrive
 
@@ -74,25 +72,8 @@ class LinkLost(Exception):
     """No valid frame for the link timeout."""
 
 
-@dataclass
-class DriveResult:
-    """What ``dpp drive`` reports: navigate's result, the link's counters and the robot."""
-
-    nav: NavResult
-    link: dict
-    robot: dict | None
-    commands: list[tuple[int, str, int, str]] = field(default_factory=list)
-
-    @property
-    def status(self) -> Status:
-        return self.nav.status
-
-    def to_json(self) -> dict:
-        out = self.nav.to_json()
-        out["link"] = self.link
-        out["robot"] = self.robot
-        out["commands"] = [list(c) for c in self.commands]
-        return out
+#: What ``dpp drive`` returns: the one result type, with its link part.
+DriveResult = NavResult
 
 
 def beams_of(hello: RobotHello) -> list[IRBeam]:
@@ -136,7 +117,7 @@ def off_the_map(
 
 
 class Host:
-    """One ``dpp drive`` run over an open byte stream.
+    """The robot over the link, as a body of the navigation loop: one ``dpp drive`` run.
 
     Parameters
     ----------
@@ -178,7 +159,7 @@ class Host:
         settled (a simulator samples the body's true pose there).
     observers : sequence of callables, optional
         As for :func:`~dplusplus.simulation.navigate.navigate`: called with a
-        :class:`~dplusplus.simulation.frames.Frame` after every cycle.
+        :class:`~dplusplus.navigation.frames.Frame` after every cycle.
     truth : Grid, optional
         The robot's true map when it is known (a simulated body), for observers.
     body_collisions : callable, optional
@@ -186,6 +167,9 @@ class Host:
         (robot-caused, object-caused) collision counts (``None`` for one it does not
         count), which the result gives instead of the host's own count (the bumps
         it was told of).
+    body_report : callable, optional
+        For a body simulated in process: what it knows of the run (its true poses,
+        pose errors, contacts), the result's ``body``.
     """
 
     def __init__(
@@ -211,11 +195,12 @@ class Host:
         observers: Sequence[Observer] = (),
         truth: Grid | None = None,
         body_collisions: Callable[[], tuple[int | None, int | None]] | None = None,
+        body_report: Callable[[], BodyReport] | None = None,
     ) -> None:
         if heading not in Heading.__members__:
-            raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
+            raise InputError(f"heading must be one of N, E, S, W, got {heading!r}")
         if not (link_timeout > 0 and math.isfinite(link_timeout)):
-            raise InputError(f"--link-timeout must be a finite number of seconds > 0, got {link_timeout!r}")
+            raise InputError(f"link timeout must be a finite number of seconds > 0, got {link_timeout!r}")
         self.grid = Grid.empty(*size)
         self.grid.check_cell(start, "start")
         self.grid.check_cell(goal, "goal")
@@ -225,8 +210,8 @@ class Host:
         self.observers = list(observers)
         self.knowledge, self.expect_objects, self.patience = knowledge, expect_objects, patience
         self.wait_s, self.observe = wait_s, observe
-        self.truth = truth  # the robot's true map when known (a simulated body), for observers
-        self.body_collisions = body_collisions
+        self._truth = truth  # the robot's true map when known (a simulated body), for observers
+        self.body_collisions, self.body_report = body_collisions, body_report
         if not (range_tolerance_cm >= 0 and math.isfinite(range_tolerance_cm)):
             raise InputError(
                 f"range tolerance must be a finite number of cm >= 0, got {range_tolerance_cm!r}"
@@ -234,6 +219,11 @@ class Host:
         self.range_tolerance_cm = max(float(range_tolerance_cm), RANGE_RESOLUTION_CM)
         self.link = HostLink(baud, keepalive=KEEPALIVE_S)
         self.driver = Driver(self.link, stream, clock=clock)
+        #: The body's state for the loop: its motion model (the heading the robot
+        #: reports), its sensor (the rangers its HELLO describes) and its cell.
+        self.motion = DiffDrive(heading=heading, wait_s=wait_s)
+        self.sensor: IRSensor = IRSensor(cell_cm=30.0)
+        self.here: Cell = start
         #: What the link's events told so far: the robot's HELLO, its newest REPORT and the
         #: last command settled.
         self.hello: RobotHello | None = None
@@ -327,112 +317,131 @@ class Host:
             # only the STOP's verdict: the result's ``robot`` is the REPORT the run ended on
             self._take([e for e in events if isinstance(e, CommandDone)])
 
-    # -- the run ------------------------------------------------------------------
-    def run(self) -> DriveResult:
-        """Drive to the goal (or to an end); the link is closed by the caller."""
-        # The set-up (and its warm-up, which may compile) comes before the
-        # session opens, so that it never counts as the link's silence.
-        sensor = IRSensor(cell_cm=30.0)
-        motion = DiffDrive(heading=self.heading, wait_s=self.wait_s)
-        sim = Simulator(
-            self.grid,
-            self.start,
-            self.goal,
-            self.planner,
-            sensor,
-            max_steps=self.max_steps,
-            clearance=self.clearance,
-            robot=motion,
-            knowledge=self.knowledge,
-            patience=self.patience,
-            observers=self.observers,
-            # never the blank grid the host plans on
-            truth=self.truth if self.truth is not None else False,
-            expect_objects=self.expect_objects,
-            link_stats=lambda: self.link.stats_at(self.clock()).as_dict(),
-            # warm code for the first move, the host's start-up
-            before_clock=prepare_run,
-        )
+    # -- the body of the navigation loop ----------------------------------------------
+    @property
+    def truth(self) -> Grid | None:
+        return self._truth
+
+    def true_state(self) -> np.ndarray | None:
+        return None if self._truth is None else self._truth.state
+
+    def objects(self) -> tuple[Cell, ...]:
+        return ()
+
+    def begin(self) -> Status | None:
+        """Open the session: the robot's HELLO names its rangers; it must stand where told."""
         try:
             hello = self.connect()
-            sensor = IRSensor(beams_of(hello), cell_cm=hello.cell_mm / 10.0)
-            sim.use_sensor(sensor)
-            report = self.report
-            assert report is not None
-            if (report.x, report.y) != tuple(self.start) or report.heading.name != self.heading:
-                raise InputError(
-                    f"the robot reports it is at ({report.x}, {report.y}) facing "
-                    f"{report.heading.name}, not at {tuple(self.start)} facing "
-                    f"{self.heading}"
-                )
-            if self.observe is not None:
-                self.observe()
-            sim.start_clock()  # the planner's clock starts with the robot
-            self._loop(sim, sensor)
-            self.stop()
         except LinkLost:
-            sim.end(Status.LINK_LOST)
-        return self._result(sim)
+            return Status.LINK_LOST
+        self.sensor = IRSensor(beams_of(hello), cell_cm=hello.cell_mm / 10.0)
+        report = self.report
+        assert report is not None
+        if (report.x, report.y) != tuple(self.start) or report.heading.name != self.heading:
+            raise InputError(
+                f"the robot reports it is at ({report.x}, {report.y}) facing "
+                f"{report.heading.name}, not at {tuple(self.start)} facing "
+                f"{self.heading}"
+            )
+        if self.observe is not None:
+            self.observe()
+        return None
 
-    def _sense(self, sim: Simulator, sensor: IRSensor, report: Report) -> np.ndarray:
+    def finish(self) -> None:
+        """The run ended by itself: STOP the robot."""
+        self.stop()
+
+    def _resync(self, report: Report) -> None:
+        """The robot's pose is the truth: take it from its newest REPORT."""
+        self.here = (int(report.x), int(report.y))
+        self.motion.heading = report.heading.name
+
+    def _record(self, knowledge: Knowledge, report: Report, t: float) -> np.ndarray:
+        """The REPORT's range readings, written into ``knowledge`` at the robot's pose."""
+        heading = self.motion.heading_deg
         readings = off_the_map(
-            sensor,
-            sim.here,
-            sim.motion.heading_deg,
-            decode_ranges(report.ranges, len(sensor.beams)),
+            self.sensor,
+            self.here,
+            heading,
+            decode_ranges(report.ranges, len(self.sensor.beams)),
             self.size,
             self.range_tolerance_cm,
         )
-        return sim.record_ranges(readings, resolution_cm=self.range_tolerance_cm)
+        changed: np.ndarray = self.sensor.record(
+            knowledge, self.here[0], self.here[1], heading, readings, t, resolution_cm=self.range_tolerance_cm
+        )
+        return changed
 
-    def _resync(self, sim: Simulator, report: Report) -> None:
-        """The robot's pose is the truth: take it from its newest REPORT."""
-        sim.place((int(report.x), int(report.y)), report.heading.name)
+    def sense(self, knowledge: Knowledge, t: float) -> Sensed:
+        """The newest REPORT: the robot's pose, and its ranges written into ``knowledge``."""
+        report = self.report
+        assert report is not None
+        self._resync(report)
+        return Sensed(self.here, self._record(knowledge, report, t))
 
-    def _loop(self, sim: Simulator, sensor: IRSensor) -> None:
-        assert isinstance(sim.motion, DiffDrive)
-        motion = sim.motion
-        while sim.running:
-            assert self.report is not None
-            self._resync(sim, self.report)
-            plan_map, changed = sim.perceive(self._sense(sim, sensor, self.report))
-            decision = sim.decide(plan_map, changed)
-            if decision.move is None:
-                sim.no_move(decision)
-                if sim.running:  # a wait: the robot stands still while the line stays alive
-                    self._pause(motion.duration("wait"))
-                    sim.conclude()
-                sim.emit(decision)
-                continue
-            move = (int(decision.move[0]), int(decision.move[1]))
-            check_move(sim.world.static, sim.here, move, sim.connectivity)  # geometry only
-            for action in motion.actions_to(sim.here, move):
-                if motion.guarded(action) and sim.knowledge.state[move[1], move[0]] == BLOCKED:
-                    break
-                t0 = self.clock()
+    def execute(self, move: Cell, knowledge: Knowledge, t: float) -> Outcome:
+        """Send the move's diffdrive actions one command at a time.
+
+        The robot may refuse a FORWARD (its own sensor finds the cell taken) or
+        bump: the cell is learnt BLOCKED and the loop plans again.  A motion it
+        aborted (its watchdog) leaves the pose it reports, and the loop plans
+        again from there.
+        """
+        check_move(self.grid.state, self.here, move, self.motion.connectivity)  # geometry only
+        motion = self.motion
+        actions: list[str] = []
+        learnt: list[np.ndarray] = []
+        elapsed, bumps = 0.0, 0
+
+        def outcome(end: Status | None = None) -> Outcome:
+            return Outcome(
+                cell=self.here,
+                actions=tuple(actions),
+                elapsed_s=elapsed,
+                learnt=tuple(learnt),
+                collisions=bumps,
+                end=end,
+            )
+
+        for action in motion.actions_to(self.here, move):
+            if motion.guarded(action) and knowledge.state[move[1], move[0]] == BLOCKED:
+                break
+            t0 = self.clock()
+            try:
                 status, report = self.command(_OPS[action])
-                if self.observe is not None:
-                    self.observe()
-                if status in (AckStatus.REFUSED, AckStatus.BUMPED):
-                    # the robot's own sensor says the cell is taken: plan again knowing it
-                    sim.record_refusal(move, bumped=status == AckStatus.BUMPED)
-                    break
-                if status != AckStatus.OK:  # the emergency stop is latched
-                    sim.end(Status.STUCK)
-                    return
-                expected = (motion.apply(action, sim.here, move), motion.heading)
-                sim.elapse(self.clock() - t0)
-                self._resync(sim, report)
-                if (sim.here, motion.heading) != expected:
-                    break  # aborted (its watchdog): plan again
-                sim.record_action(action)
-                if motion.turns(action):
-                    sim.learn(self._sense(sim, sensor, report))
-            sim.record_position()
-            sim.conclude()
-            sim.emit(decision)
+            except LinkLost:
+                return outcome(Status.LINK_LOST)
+            if self.observe is not None:
+                self.observe()
+            if status in (AckStatus.REFUSED, AckStatus.BUMPED):
+                # the robot's own sensor says the cell is taken: plan again knowing it
+                bumps += int(status == AckStatus.BUMPED)
+                cell = np.array([move[0]]), np.array([move[1]])
+                learnt.append(knowledge.record(*cell, np.array([BLOCKED]), t + elapsed))
+                break
+            if status != AckStatus.OK:  # the emergency stop is latched
+                return outcome(Status.STUCK)
+            expected = (motion.apply(action, self.here, move), motion.heading)
+            elapsed += self.clock() - t0
+            self._resync(report)
+            if (self.here, motion.heading) != expected:
+                break  # aborted (its watchdog): plan again
+            actions.append(action)
+            if motion.turns(action):
+                learnt.append(self._record(knowledge, report, t + elapsed))
+        return outcome()
 
-    def _result(self, sim: Simulator) -> DriveResult:
+    def wait(self, t: float) -> Outcome:
+        """Stand still for one wait while the line stays alive."""
+        seconds = self.motion.duration("wait")
+        try:
+            self._pause(seconds)
+        except LinkLost:
+            return Outcome(cell=self.here, actions=("wait",), elapsed_s=seconds, end=Status.LINK_LOST)
+        return Outcome(cell=self.here, actions=("wait",), elapsed_s=seconds)
+
+    def account(self) -> Account:
+        """The link's counters, the robot's last REPORT, every command settled."""
         now = self.clock()
         link = self.link.stats_at(now).as_dict()
         link["wall_s"] = round(now - self._t0, 6)
@@ -450,9 +459,47 @@ class Host:
         )
         # the link's record of every settled command (the control flow above follows its events)
         commands = [(seq, cmd.op.name, cmd.count, st.name.lower()) for seq, cmd, st in self.link.log]
-        if self.body_collisions is not None:
-            sim.count_collisions(*self.body_collisions())
-        return DriveResult(sim.result(), link, robot, commands)
+        collisions, objects = self.body_collisions() if self.body_collisions is not None else (None, None)
+        return Account(
+            collisions=collisions,
+            object_collisions=objects,
+            link=link,
+            robot=robot,
+            commands=commands,
+            body=self.body_report() if self.body_report is not None else None,
+        )
+
+    # -- the run ------------------------------------------------------------------
+    def run(self) -> NavResult:
+        """Drive to the goal (or to an end); the link is closed by the caller."""
+        w, h = self.size
+        check_run_options(patience=self.patience, clearance=self.clearance, max_steps=self.max_steps)
+        layer = Clearance(self.clearance, w, h) if self.clearance > 0 else None
+        belief = starting_knowledge(self.knowledge, w, h) if self.knowledge is not None else Knowledge(w, h)
+        max_steps = 4 * w * h if self.max_steps is None else self.max_steps
+        navigator = Navigator(
+            self.planner,
+            belief,
+            self.goal,
+            self.start,
+            layer=layer,
+            decides=self.start != self.goal and max_steps > 0,
+        )
+        # The set-up (and its warm-up, which may compile) comes before the session
+        # opens, so that it never counts as the link's silence.
+        loop = Navigation(
+            navigator,
+            self,
+            self.grid,
+            self.start,
+            max_steps=max_steps,
+            patience=self.patience,
+            expect_objects=self.expect_objects,
+            observers=self.observers,
+            link_stats=lambda: self.link.stats_at(self.clock()).as_dict(),
+            before_clock=prepare_run,  # warm code for the first move, the host's start-up
+        )
+        return loop.run(progress=False)
 
 
 def drive(
@@ -470,7 +517,7 @@ def drive(
     knowledge: Grid | None = None,
     range_tolerance_cm: float = RANGE_RESOLUTION_CM,
     observers: Sequence[Observer] = (),
-) -> DriveResult:
+) -> NavResult:
     """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards.
 
     ``knowledge``, ``range_tolerance_cm`` and ``observers`` are as for :class:`Host`.

@@ -25,7 +25,7 @@ import sys
 import time
 from collections.abc import Callable
 from types import FrameType
-from typing import TYPE_CHECKING, Protocol, TextIO
+from typing import TYPE_CHECKING, Any, Protocol, TextIO
 
 from ..errors import InputError
 from ..link.faults import FaultLayer, FaultSpec
@@ -212,7 +212,7 @@ class RobotSim:
             self.firmware.receive(data, now)
         drv.flush()
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         fw, body = self.firmware, self.body
         return {
             "log": [[seq, cmd.op.name, cmd.count, status.name.lower()] for seq, cmd, status in fw.log],

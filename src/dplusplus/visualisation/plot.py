@@ -16,7 +16,7 @@ import numpy as np
 from ..world.grid import BLOCKED, UNKNOWN, Grid
 
 if TYPE_CHECKING:
-    from ..simulation.navigate import NavResult
+    from ..navigation.result import NavResult
 
 # RGB colours of the paper's legend (Fig. 3) as near as a plain palette goes.
 _FREE = (1.0, 1.0, 1.0)

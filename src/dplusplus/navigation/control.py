@@ -2,10 +2,10 @@
 
 A live monitor's clicks (an obstacle added or removed, the goal moved) are
 :data:`Command` values.  Whoever asks puts them into the run's
-:class:`ControlQueue` (``Simulator.controls``); the loop carries them out
-between cycles (``Simulator.between_cycles``) and tells each asker the outcome.
+:class:`ControlQueue` (``Navigation.controls``); the loop carries them out
+between cycles (``Navigation.between_cycles``) and tells each asker the outcome.
 Observers never change the run: they are given a :class:`SimView`, which reads
-the simulator and refuses to write it.
+the run and refuses to write it.
 
 An observer that paces the run (a monitor feed paused or slowed from a page)
 also has a ``between(view)`` method, an iterator: the loop holds between
@@ -19,7 +19,7 @@ import threading
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from ..world.grid import Grid
     from ..world.motion import MotionModel
     from ..world.objects import DynamicWorld
-    from .navigate import Simulator
+    from .loop import Navigation
 
 
 @dataclass(frozen=True)
@@ -86,13 +86,13 @@ class ControlQueue:
 
 
 class SimView:
-    """What an observer may see of a :class:`~dplusplus.simulation.navigate.Simulator`:
+    """What an observer may see of a run (:class:`~dplusplus.navigation.loop.Navigation`):
     its state, read-only.  Changes go into :attr:`controls`."""
 
     __slots__ = ("_sim",)
-    _sim: Simulator
+    _sim: Navigation
 
-    def __init__(self, sim: Simulator) -> None:
+    def __init__(self, sim: Navigation) -> None:
         object.__setattr__(self, "_sim", sim)
 
     def __setattr__(self, name: str, value: object) -> None:
@@ -176,12 +176,13 @@ class SimView:
         return self._sim.motion
 
     @property
-    def world(self) -> DynamicWorld:
-        """The true world (read it; change it through :attr:`controls`)."""
+    def world(self) -> DynamicWorld | None:
+        """The true world simulated here (read it; change it through :attr:`controls`),
+        or ``None`` (a robot over the link)."""
         return self._sim.world
 
     @property
-    def link_stats(self) -> Callable[[], dict] | None:
+    def link_stats(self) -> Callable[[], dict[str, Any]] | None:
         """The link's statistics now (``dpp drive``), or ``None``."""
         return self._sim.link_stats
 

@@ -1,14 +1,14 @@
 """Snapshots of a run, one per control cycle, for live monitors and recordings.
 
-A :class:`~dplusplus.simulation.navigate.Simulator` given ``observers`` calls
+A :class:`~dplusplus.navigation.loop.Navigation` given ``observers`` calls
 each of them with a :class:`Frame` once after its set-up (``index`` 0, before
-the planner's clock starts) and once after every control cycle, in
-``dpp navigate`` and in the ``dpp drive`` host alike.  A frame carries what
+the planner's clock starts) and once after every control cycle, whatever the
+body (``dpp navigate``, the ``dpp drive`` host, a body in process).  A frame carries what
 changed since the previous one; the whole state (the true map, the knowledge,
-the planner's OLD cells) stays readable on the simulator's read-only
-:class:`~dplusplus.simulation.control.SimView` the observer is given.  Observers
+the planner's OLD cells) stays readable on the run's read-only
+:class:`~dplusplus.navigation.control.SimView` the observer is given.  Observers
 change nothing: a change (a monitor's click) goes into the view's ``controls``,
-which the loop carries out between cycles (:mod:`dplusplus.simulation.control`).
+which the loop carries out between cycles (:mod:`dplusplus.navigation.control`).
 Observers run outside the planner's timed decision.
 """
 
@@ -25,7 +25,7 @@ from ..planners.base import Cell, Decision
 
 if TYPE_CHECKING:
     from .control import SimView
-    from .navigate import Simulator
+    from .loop import Navigation
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -93,7 +93,7 @@ class Frame:
     beams: tuple[tuple[float, float, bool], ...] = ()
 
 
-#: An observer is called with the simulator's read-only view and its newest frame.
+#: An observer is called with the run's read-only view and its newest frame.
 Observer = Callable[["SimView", Frame], None]
 
 _NO_CELLS = np.zeros((0, 2), dtype=np.int64)
@@ -118,7 +118,7 @@ class FrameMaker:
         if len(changed):
             self._changed.append(np.asarray(changed, dtype=np.int64).reshape(-1, 2))
 
-    def make(self, sim: Simulator, decision: Decision | None, compute_s: float | None) -> Frame:
+    def make(self, sim: Navigation, decision: Decision | None, compute_s: float | None) -> Frame:
         from ..world.moves import path_length
 
         cells = np.concatenate(self._changed) if self._changed else _NO_CELLS
@@ -153,7 +153,7 @@ class FrameMaker:
             decision=decision,
             compute_s=compute_s,
             changed=np.column_stack([cells, values]),
-            objects=tuple((int(o.position[0]), int(o.position[1])) for o in sim.world.objects),
+            objects=sim.body.objects(),
             steps=len(traj) - 1,
             length=self._length,
             path=view.path if view is not None else None,
@@ -165,7 +165,7 @@ class FrameMaker:
         return frame
 
 
-def _beams(sim: Simulator) -> tuple[tuple[float, float, bool], ...]:
+def _beams(sim: Navigation) -> tuple[tuple[float, float, bool], ...]:
     """The range sensors' last readings, as (direction, length in cells, hit)."""
     sensor = sim.sensor
     beams = getattr(sensor, "beams", None)

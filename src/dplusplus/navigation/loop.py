@@ -1,0 +1,496 @@
+"""The navigation loop: sense, decide, act, one cycle per :meth:`Navigation.step`.
+
+One loop runs a :class:`~dplusplus.navigation.navigator.Navigator` (the
+robot's mind) against a :class:`~dplusplus.navigation.body.Body` (the grid
+world simulated here, a robot over the link, a MuJoCo body in process) and
+owns the run's state: its status, the robot's cell as the body reports it,
+the trajectory, the actions, the clock and the counts.  Nothing else writes
+them: observers get a read-only :class:`~dplusplus.navigation.control.SimView`
+and a :class:`~dplusplus.navigation.frames.Frame`, and the changes they ask
+for go into the :class:`~dplusplus.navigation.control.ControlQueue` that the
+loop drains between cycles.
+
+While moving objects may be about, a planner that finds no way is not
+believed at once: the robot waits (up to ``patience`` cycles in a row) and
+plans again, since an object may be what blocks the way.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..planners.base import Cell, Decision, Planner, Status
+from ..sensing.clearance import Clearance
+from ..sensing.knowledge import Knowledge
+from ..sensing.sensors import Sensor
+from ..world.grid import BLOCKED, FREE, Grid
+from ..world.motion import MotionModel
+from ..world.moves import path_length
+from ..world.objects import DynamicWorld
+from .body import Body, EditableWorld, LinkStats, Outcome, Prepares
+from .control import Command, ControlQueue, Pacer, SetGoal, SetObstacle, SimView
+from .frames import FrameMaker, Observer
+from .log import CycleLog
+from .navigator import Navigator
+from .result import NavResult
+
+DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
+DEFAULT_PATIENCE = 100  # cycles a robot waits for a moving object to clear the way
+PROGRESS_DELAY_S = 2.0  # a run shows progress (on a terminal) once it has taken this long
+
+
+def check_run_options(*, patience: int, clearance: float, max_steps: int | None) -> None:
+    """Refuse options no run can take, naming the parameter.
+
+    Raises
+    ------
+    InputError
+        For a patience that is not an integer >= 0, a clearance that is not a
+        finite number >= 0 or a negative ``max_steps``.
+    """
+    if int(patience) != patience or patience < 0:
+        raise InputError(f"patience must be an integer >= 0, got {patience!r}")
+    if max_steps is not None and max_steps < 0:
+        raise InputError(f"max_steps must be >= 0, got {max_steps!r}")
+    if not (clearance >= 0 and math.isfinite(clearance)):
+        raise InputError(f"clearance must be a finite number >= 0, got {clearance!r}")
+
+
+class Navigation:
+    """One run of a navigator against a body, one control cycle per :meth:`step`.
+
+    The constructor ends the set-up: it calls ``before_clock(self)`` when
+    given (and the run will decide), gives observers frame 0, lets the body
+    begin (a robot over the link opens its session), then starts the
+    planner's clock and tells the planner the problem.  Call :meth:`step`
+    until it returns False, then :meth:`result`; or :meth:`run`.
+
+    Parameters
+    ----------
+    navigator : Navigator
+        The robot's knowledge, clearance layer, planner and cycle log.
+    body : Body
+        What senses and moves.
+    grid : Grid
+        The map the run plans on (its size; a host's blank map).
+    start : (x, y)
+        The robot's cell at the start.
+    max_steps : int
+        Decisions (moves and waits) after which the run ends ``step_limit``.
+    cycle_s : float
+        The control cycle, s (the point robot's time per move; see
+        :attr:`NavResult.sim_time_s`).
+    patience : int
+        Waits in a row while objects may be about, before "no way" is believed.
+    expect_objects : bool
+        Whether moving objects may be about.
+    observers : sequence of callables
+        Called as ``observer(view, frame)`` after the set-up and after every cycle.
+    link_stats : callable, optional
+        The link's statistics now, for observers (``dpp drive``).
+    before_clock : callable, optional
+        Called as ``before_clock(self)`` after the set-up, before the clock
+        starts, when the run will decide (a warm-up of the code the first move runs).
+    """
+
+    def __init__(
+        self,
+        navigator: Navigator,
+        body: Body,
+        grid: Grid,
+        start: Cell,
+        *,
+        max_steps: int,
+        cycle_s: float = DEFAULT_CYCLE_S,
+        patience: int = DEFAULT_PATIENCE,
+        expect_objects: bool = False,
+        observers: Sequence[Observer] = (),
+        link_stats: LinkStats | None = None,
+        before_clock: Callable[[Navigation], None] | None = None,
+    ) -> None:
+        if body.motion.connectivity == 4 and navigator.connectivity != 4:
+            raise InputError(
+                f"the {body.motion.name} robot moves along the axes only: give the planner connectivity 4"
+            )
+        self.navigator, self.body, self.grid, self.start = navigator, body, grid, start
+        self.max_steps, self.cycle_s, self.patience = max_steps, cycle_s, patience
+        self.expect_objects = bool(expect_objects)
+        self.link_stats = link_stats
+        self.trajectory: list[Cell] = [start]
+        self.actions: list[str] = []
+        self.here: Cell = start
+        self.t = 0.0  # the run's clock, s: the sum of the body's times
+        self.collisions = self.object_collisions = self.waits = 0
+        self.waited = 0  # waits in a row
+        self.status: Status | None = None  # set when the run ends
+        self.observers = list(observers)
+        self._frames = FrameMaker() if self.observers else None
+        #: Commands for the run (a live monitor's clicks), carried out between cycles.
+        self.controls = ControlQueue()
+        #: What observers are given: this run, read-only.
+        self.view = SimView(self)
+        if start != navigator.goal and max_steps > 0 and before_clock is not None:
+            before_clock(self)
+        self.emit(None)  # frame 0: observers read the knowledge whole
+        if isinstance(body, Prepares):
+            end = body.begin()
+            if end is not None:
+                self.status = Status(end)
+                return
+        navigator.start(start)
+        self.conclude()
+
+    # -- what observers and callers read ------------------------------------------
+    @property
+    def running(self) -> bool:
+        """Whether the run goes on (the robot is not at the goal, and no end was met)."""
+        return self.status is None
+
+    @property
+    def planner(self) -> Planner:
+        return self.navigator.planner
+
+    @property
+    def knowledge(self) -> Knowledge:
+        return self.navigator.knowledge
+
+    @property
+    def layer(self) -> Clearance | None:
+        return self.navigator.layer
+
+    @property
+    def log(self) -> CycleLog:
+        return self.navigator.log
+
+    @property
+    def goal(self) -> Cell:
+        return self.navigator.goal
+
+    @property
+    def connectivity(self) -> int:
+        return self.navigator.connectivity
+
+    @property
+    def decided_at(self) -> Cell:
+        """The robot's cell at the last decision."""
+        return self.navigator.decided_at
+
+    @property
+    def decisions(self) -> int:
+        """Decisions made so far (moves and waits)."""
+        return self.navigator.decisions
+
+    @property
+    def known_map(self) -> bool:
+        return self.navigator.known_map
+
+    @property
+    def sensor(self) -> Sensor:
+        return self.body.sensor
+
+    @property
+    def motion(self) -> MotionModel:
+        return self.body.motion
+
+    @property
+    def truth(self) -> Grid | None:
+        """The true map observers show, or ``None`` (a robot's unknown world)."""
+        return self.body.truth
+
+    def true_state(self) -> np.ndarray | None:
+        """The true map's cells as observers show them (with this world's edits), or ``None``."""
+        return self.body.true_state()
+
+    @property
+    def world(self) -> DynamicWorld | None:
+        """The true world when it is simulated here, else ``None``."""
+        return self.body.world if isinstance(self.body, EditableWorld) else None
+
+    # -- one cycle -----------------------------------------------------------------
+    def step(self) -> bool:
+        """One control cycle: sense, decide, act.
+
+        Returns
+        -------
+        bool
+            Whether the run goes on; once False, :meth:`result` is final.
+
+        Raises
+        ------
+        IllegalMoveError
+            If the planner asked for a move the true map does not allow.
+        """
+        if not self.running:
+            return False
+        nav, body = self.navigator, self.body
+        sensed = body.sense(nav.knowledge, self.t)
+        self.here = sensed.cell
+        if self._frames is not None:
+            self._frames.note(sensed.changed)
+        plan_map, changed = nav.perceive(sensed.changed, self.here)
+        decision = nav.decide(plan_map, self.here, changed)
+        if decision.move is None:
+            self._no_move(decision)
+        else:
+            self.waited = 0  # a move ends a run of waits
+            move = (int(decision.move[0]), int(decision.move[1]))
+            self._take(body.execute(move, nav.knowledge, self.t))
+            if self.trajectory[-1] != self.here:
+                self.trajectory.append(self.here)
+        self.conclude()
+        self.emit(decision)
+        return self.running
+
+    def _no_move(self, decision: Decision) -> None:
+        """No move decided: wait (for a moving object, with patience) or end the run."""
+        may_wait = decision.status == Status.WAIT or (
+            decision.status == Status.UNREACHABLE and self.expect_objects
+        )
+        if may_wait and self.waited < self.patience:
+            self.waits += 1
+            self.waited += 1
+            self._take(self.body.wait(self.t))
+            return
+        self.status = Status.UNREACHABLE if decision.status == Status.WAIT else Status(decision.status)
+
+    def _take(self, outcome: Outcome) -> None:
+        """What the body answered: the robot's cell, its actions, the time, what it learnt."""
+        self.here = outcome.cell
+        self.actions.extend(outcome.actions)
+        self.t += outcome.elapsed_s
+        self.collisions += outcome.collisions
+        self.object_collisions += outcome.object_collisions
+        for changed in outcome.learnt:
+            if self._frames is not None:
+                self._frames.note(changed)
+            self.navigator.learn(changed)
+        if outcome.end is not None:
+            self.status = Status(outcome.end)
+
+    def conclude(self) -> None:
+        """End the run at the goal or at the step limit."""
+        if self.running:
+            if self.here == self.goal:
+                self.status = Status.REACHED
+            elif self.navigator.decisions >= self.max_steps:
+                self.status = Status.STEP_LIMIT
+
+    def end(self, status: Status) -> None:
+        """End the run now with ``status``, an end met outside the cycle (the link lost
+        while the session opened)."""
+        self.status = Status(status)
+
+    # -- observers and the queue of commands ------------------------------------------
+    def emit(self, decision: Decision | None) -> None:
+        """Give each observer this cycle's :class:`~dplusplus.navigation.frames.Frame`
+        (``decision`` is ``None`` for the start) with :attr:`view`, then
+        :meth:`between_cycles`."""
+        if self._frames is not None:
+            log = self.navigator.log
+            compute_s = log.compute_s[-1] if decision is not None and log.compute_s else None
+            frame = self._frames.make(self, decision, compute_s)
+            for observer in self.observers:
+                observer(self.view, frame)
+        self.between_cycles()
+
+    def between_cycles(self) -> None:
+        """Carry out the queued :attr:`controls`; an observer that paces the run
+        (:class:`~dplusplus.navigation.control.Pacer`) holds the loop meanwhile, the
+        queue carried out at each item its ``between`` yields."""
+        self.carry_out_controls()
+        if self._frames is None:
+            return
+        for observer in self.observers:
+            if isinstance(observer, Pacer):
+                for _ in observer.between(self.view):
+                    self.carry_out_controls()
+
+    def carry_out_controls(self) -> None:
+        """Carry out every queued command, in order, telling each asker its outcome."""
+        for command, reply in self.controls.take():
+            error: InputError | None = None
+            try:
+                self.apply(command)
+            except InputError as e:
+                error = e
+            if reply is not None:
+                reply(error)
+
+    def apply(self, command: Command) -> None:
+        """Carry out one command now (between cycles): :meth:`set_obstacle` (a
+        ``blocked`` of ``None`` toggles the cell) or :meth:`set_goal`.
+
+        Raises
+        ------
+        InputError
+            As those methods do.
+        """
+        if isinstance(command, SetGoal):
+            self.set_goal(command.cell)
+            return
+        if not isinstance(command, SetObstacle):
+            raise TypeError(f"expected a SetObstacle or SetGoal, got {type(command).__name__}")
+        blocked = command.blocked
+        if blocked is None:
+            x, y = self._check_cell(command.cell, "obstacle")
+            state = self.true_state()
+            blocked = state is None or bool(state[y, x] != BLOCKED)
+        self.set_obstacle(command.cell, blocked)
+
+    def set_obstacle(self, cell: Cell, blocked: bool = True) -> None:
+        """Add (``blocked``) or remove a static obstacle of the true map, between cycles.
+
+        Only the world changes: the robot learns of it when its sensors reach
+        the cell, as of any obstacle it has not seen yet.
+
+        Raises
+        ------
+        InputError
+            For a cell off the map, the robot's cell, the goal or a moving
+            object's cell, or a body whose world is not simulated here.
+        """
+        x, y = self._check_cell(cell, "obstacle")
+        if not isinstance(self.body, EditableWorld):
+            raise InputError("obstacle: the robot's world is its own, not simulated here")
+        self.body.set_obstacle((x, y), blocked, self.here, self.goal)
+
+    def set_goal(self, cell: Cell) -> None:
+        """Move the goal, between cycles; the planner is reset for the new goal.
+
+        A run that had ended goes on towards the new goal.
+
+        Raises
+        ------
+        InputError
+            For a cell off the map or blocked on the true map.
+        """
+        x, y = self._check_cell(cell, "goal")
+        state = self.true_state()
+        if state is not None and state[y, x] != FREE:
+            raise InputError(f"goal: ({x}, {y}) is blocked")
+        self.navigator.retarget((x, y), self.here)
+        if self._frames is not None:
+            self._frames.forget_old()
+        if self.status is not None and self.status not in (
+            Status.STEP_LIMIT,
+            Status.LINK_LOST,
+            Status.STUCK,
+        ):
+            self.status = None
+        self.conclude()
+
+    def _check_cell(self, cell: Cell, what: str) -> Cell:
+        """``cell`` as two ints on the map (any value), else :class:`InputError`."""
+        return Grid.empty(self.grid.width, self.grid.height).check_cell(cell, what)
+
+    def start_clock(self) -> None:
+        """(Re)start the planner's clock: ``first_move_s`` runs from here to the first move."""
+        self.navigator.start_clock()
+
+    # -- the whole run ---------------------------------------------------------------
+    def run(self, progress: bool | None = None) -> NavResult:
+        """Step to the end; returns :meth:`result`.
+
+        Parameters
+        ----------
+        progress : bool, optional
+            Show the number of steps on stderr once the run has taken
+            :data:`PROGRESS_DELAY_S` after its first cycle.  Default: only
+            when stderr is a terminal.
+        """
+        # The bar is set up after the first cycle: its terminal check is a system
+        # call, and nothing but the planner's reset and first reading comes before
+        # the first move.
+        if self.step():
+            with progress_bar(progress) as bar:
+                if bar is not None:
+                    bar.update()
+                while self.step():
+                    if bar is not None:
+                        bar.update()
+        if isinstance(self.body, Prepares) and self.status != Status.LINK_LOST:
+            self.body.finish()
+        return self.result()
+
+    def result(self) -> NavResult:
+        """The outcome of the run (once :meth:`step` has returned False)."""
+        status = self.status
+        if status is None:
+            raise RuntimeError("the run is not over: call step() until it returns False")
+        nav = self.navigator
+        account = self.body.account()
+        trajectory = np.asarray(self.trajectory, dtype=np.int64).reshape(-1, 2)
+        clearance = account.min_clearance
+        return NavResult(
+            status,
+            nav.planner.name,
+            self.start,
+            nav.goal,
+            trajectory,
+            float(path_length(trajectory)),
+            nav.expanded,
+            nav.first_move_s,
+            self.cycle_s,
+            nav.log,
+            nav.knowledge.state,
+            nav.planner.old_mask,
+            self.collisions if account.collisions is None else account.collisions,
+            self.object_collisions if account.object_collisions is None else account.object_collisions,
+            self.waits,
+            None if clearance is None or math.isinf(clearance) else clearance,
+            self.actions if self.body.motion.records_actions else None,
+            self.t,
+            link=account.link,
+            robot=account.robot,
+            commands=account.commands,
+            body=account.body,
+        )
+
+
+@contextmanager
+def progress_bar(progress: bool | None = None, desc: str = "navigate") -> Iterator[Any]:
+    """A run's progress on stderr (a tqdm bar shown once it has taken :data:`PROGRESS_DELAY_S`).
+
+    Parameters
+    ----------
+    progress : bool, optional
+        Whether to show it; default: only when stderr is a terminal.
+
+    Yields
+    ------
+    tqdm or None
+        The bar (``update()`` it once a step), or ``None`` when not shown.
+    """
+    if progress is None:
+        progress = _is_terminal(sys.stderr)
+    if not progress:
+        yield None
+        return
+    from tqdm import tqdm
+
+    with tqdm(desc=desc, unit="step", file=sys.stderr, delay=PROGRESS_DELAY_S, leave=False) as bar:
+        yield bar
+
+
+def _is_terminal(stream: Any) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # no isatty, or a closed stream
+        return False
+
+
+__all__ = [
+    "DEFAULT_CYCLE_S",
+    "DEFAULT_PATIENCE",
+    "PROGRESS_DELAY_S",
+    "Navigation",
+    "check_run_options",
+    "progress_bar",
+]
