@@ -17,7 +17,7 @@ th{background:#eee}img{max-width:100%;border:1px solid #ddd}code{background:#f4f
 
 
 def _embed(body: str, base: Path) -> str:
-    def sub(m: re.Match) -> str:
+    def sub(m: re.Match[str]) -> str:
         src = m.group(1)
         f = base / src
         if src.startswith(("data:", "http:", "https:")) or not f.is_file():

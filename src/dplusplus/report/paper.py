@@ -16,12 +16,15 @@ from __future__ import annotations
 import json
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from ..planners.base import Planner
 from ..planners.optimal import plan
 from ..planners.registry import make_planner, needs_known_map
 from ..sensing.sensors import WindowSensor
@@ -30,8 +33,14 @@ from ..simulation.scenarios import get_scenario
 from ..visualisation.plot import render_run
 from ..world.grid import BLOCKED, FREE, Grid
 from ..world.io import data_path, load_map
-from ..world.motion import DiffDrive
+from ..world.motion import Cell, DiffDrive
+from ..world.objects import MovingObject
 from .markup import to_html
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from ..system.experiments import Row
 
 CYCLE_S = 0.020  # the paper's control cycle
 FIRST_MOVE_REPEATS = 5
@@ -46,6 +55,9 @@ RANGES_QUICK = (1, 5, 10, 15, 20)
 #: ranges whose cycle time is measured on a big map (full run): the largest that fits 20 ms
 CYCLE_RANGES = (15, 50, 100, 200, 300, 500, 700, 1000)
 
+#: one panel of Fig. 6's strip: the robot's cell, the OLD cells, the waypoint (if any)
+_Frame = tuple[Cell, NDArray[np.bool_], Cell | None]
+
 
 @dataclass
 class Section:
@@ -54,7 +66,7 @@ class Section:
     key: str
     title: str
     lines: list[str] = field(default_factory=list)
-    facts: dict = field(default_factory=dict)
+    facts: dict[str, Any] = field(default_factory=dict)  # facts.json's, JSON
     images: list[str] = field(default_factory=list)
 
     def add(self, *text: str) -> None:
@@ -101,13 +113,13 @@ def _ratio(x: float | None) -> str:
     return "-" if x is None else f"{x:.2f}x"
 
 
-def _table(head: list[str], rows: list[list]) -> str:
+def _table(head: list[str], rows: Sequence[Sequence[object]]) -> str:
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(out)
 
 
-def _optimal(grid: Grid, start, goal) -> float:
+def _optimal(grid: Grid, start: Cell, goal: Cell) -> float:
     """The known-map shortest length (every figure's map is solvable)."""
     length = plan(grid, start, goal).length
     if length is None:
@@ -115,7 +127,7 @@ def _optimal(grid: Grid, start, goal) -> float:
     return length
 
 
-def _drive(grid: Grid, start, goal, name: str, r: int = 10, **kw) -> NavResult:
+def _drive(grid: Grid, start: Cell, goal: Cell, name: str, r: int = 10, **kw: Any) -> NavResult:
     planner = kw.pop("planner", None) or make_planner(
         name, detective_range=r, connectivity=kw.pop("connectivity", 8)
     )
@@ -133,9 +145,7 @@ def fig6(run: Run) -> Section:
     grid = Grid(s, name="fig6")
     start, goal = (1, 5), (5, 1)
     sim = Simulator(grid, start, goal, make_planner("dpp", detective_range=1))
-    frames: list[tuple[tuple[int, int], np.ndarray, tuple[int, int] | None]] = [
-        (sim.here, np.zeros(s.shape, bool), None)
-    ]
+    frames: list[_Frame] = [(sim.here, np.zeros(s.shape, bool), None)]
     while sim.step():
         old = sim.planner.old_mask
         frames.append(
@@ -186,7 +196,7 @@ def fig6(run: Run) -> Section:
     return sec
 
 
-def _strip(grid: Grid, frames, goal, path: Path) -> None:
+def _strip(grid: Grid, frames: list[_Frame], goal: Cell, path: Path) -> None:
     import matplotlib as mpl
 
     mpl.use("Agg")
@@ -354,8 +364,8 @@ def fig9(run: Run) -> Section:
 
 
 def _drive_recording(
-    grid: Grid, start, goal, r: int, objects: list, *, seed: int, **kw
-) -> tuple[NavResult, np.ndarray, list[int]]:
+    grid: Grid, start: Cell, goal: Cell, r: int, objects: list[MovingObject], *, seed: int, **kw: Any
+) -> tuple[NavResult, NDArray[np.int_], list[int]]:
     """A D++ run with moving objects, stepped as ``navigate`` steps it, recording their cells.
 
     Returns the result, the objects' top-left cells after each cycle
@@ -373,12 +383,12 @@ def _drive_recording(
 
 
 def _render_with_objects(
-    grid: Grid, res: NavResult, trails: np.ndarray, sizes: list[int], path: Path, title: str
+    grid: Grid, res: NavResult, trails: NDArray[np.int_], sizes: list[int], path: Path, title: str
 ) -> None:
     """Fig. 10's picture: ``render_run``'s, plus each object's trail, first and last cell."""
     from matplotlib.patches import Rectangle
 
-    def objects(ax) -> None:
+    def objects(ax: Axes) -> None:
         for i, size in enumerate(sizes):
             c = trails[:, i] + (size - 1) / 2  # the block's centre
             ax.plot(
@@ -582,14 +592,15 @@ def fig12(run: Run) -> Section:
     return sec
 
 
-def _dstar_mask(planner, shape: tuple[int, int]) -> np.ndarray | None:
+def _dstar_mask(planner: Planner, shape: tuple[int, int]) -> NDArray[np.bool_] | None:
     t = getattr(planner, "t", None)  # D*'s tags: NEW (0), OPEN, CLOSED per cell
     if t is None:
         return None
-    return np.asarray(t).reshape(shape) != 0
+    mask: NDArray[np.bool_] = np.asarray(t).reshape(shape) != 0
+    return mask
 
 
-def _located(planner, res: NavResult) -> int:
+def _located(planner: Planner, res: NavResult) -> int:
     """Distinct cells the planner's searches took in (see fig12)."""
     if res.old_mask is not None:
         return int(res.old_mask.sum())
@@ -597,7 +608,7 @@ def _located(planner, res: NavResult) -> int:
     return int(mask.sum()) if mask is not None else int(res.expanded_total)
 
 
-def _with_mask(res: NavResult, mask: np.ndarray | None) -> NavResult:
+def _with_mask(res: NavResult, mask: NDArray[np.bool_] | None) -> NavResult:
     from dataclasses import replace
 
     return replace(res, old_mask=mask)
@@ -649,12 +660,12 @@ def fig15(run: Run) -> Section:
         "**Paper.** The time falls with R up to R = 15 and rises beyond, on a Core 2 Duo "
         "T6600: R = 15 is the best range for a 20 ms cycle.",
     )
-    rows: list[list] = []
+    rows: list[list[object]] = []
     totals: dict[str, dict[int, float]] = {m: {} for m in maps}
     slow: dict[str, dict[int, float]] = {m: {} for m in maps}
     statuses: dict[str, dict[int, str]] = {m: {} for m in maps}
     for r in ranges:
-        row: list = [r]
+        row: list[object] = [r]
         for m, grid in maps.items():
             res = _drive(grid, start, goal, "dpp", r)
             totals[m][r] = cycle_model_s(res)
@@ -669,7 +680,7 @@ def fig15(run: Run) -> Section:
     sec.add("![Fig. 15](fig15.png)")
     best = {m: min(ranges, key=lambda r: (round(t[r], 6), r)) for m, t in totals.items()}
     fits = all(slow[m][r] <= CYCLE_S for m in maps for r in ranges)
-    facts: dict = {"totals_s": totals, "slowest_cycle_s": slow, "best_r": best, "status": statuses}
+    facts: dict[str, Any] = {"totals_s": totals, "slowest_cycle_s": slow, "best_r": best, "status": statuses}
     largest = ""
     if not run.quick:
         big = random_grid(2048, 0.2, 0)
@@ -696,7 +707,7 @@ def fig15(run: Run) -> Section:
     return sec
 
 
-def _line_plot(xs, series: dict[str, list[float]], path: Path) -> None:
+def _line_plot(xs: Sequence[int], series: dict[str, list[float]], path: Path) -> None:
     import matplotlib as mpl
 
     mpl.use("Agg")
@@ -739,8 +750,8 @@ def table2(run: Run) -> Section:
     empty = Grid.empty(100, 100)
     maze = load_map(data_path("maze-32-32-2.map"))
     best = _optimal(maze, (1, 1), (30, 31))
-    rows: list[list] = []
-    facts: dict[str, dict] = {}
+    rows: list[list[object]] = []
+    facts: dict[str, dict[str, Any]] = {}
     for name, words in TABLE2_PLANNERS:
         t, cells, _ = _first_move(empty, name, 1 if run.quick else 3, 1)
         res = _drive(maze, (1, 1), (30, 31), name, 10)
@@ -860,7 +871,7 @@ def robot(run: Run) -> Section:
 
 
 # -- Fig. 20-27 on the physical robot -----------------------------------------------
-def _optimal_4(row) -> int:
+def _optimal_4(row: Row) -> int:
     """Moves of a shortest 4-connected path between the row's ends on its scenario's map."""
     from ..simulation.scenarios import get_scenario
 
@@ -1042,8 +1053,8 @@ def beyond(run: Run, docs: Path | None = None) -> Section:
         sec.facts = {"available": False}
         return sec
     commit = _bench_commit(docs, "unknown")
-    rows: list[list] = []
-    facts: dict = {"available": True, "commit": commit, "planners": {}}
+    rows: list[list[object]] = []
+    facts: dict[str, Any] = {"available": True, "commit": commit, "planners": {}}
     for label, runs in _unknown_rows(path).items():
         ok = [r for r in runs if r["status"] == "reached"]
         ratios = [float(r["length_ratio"]) for r in ok]
