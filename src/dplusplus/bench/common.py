@@ -10,8 +10,10 @@ from __future__ import annotations
 import os
 import platform
 from pathlib import Path
+from typing import TypedDict
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .. import __version__
 from ..errors import InputError
@@ -86,7 +88,7 @@ def random_grid(size: int, density: float = 0.2, seed: int = 0) -> Grid:
     return Grid(state, name=f"random{size}-{int(density * 100)}")
 
 
-def dpp_cycles(grid: Grid, r: int, cycles: int) -> np.ndarray:
+def dpp_cycles(grid: Grid, r: int, cycles: int) -> NDArray[np.float64]:
     """Per-cycle compute times of D++ driving from the lower-left corner towards
     the upper-right one for at most ``cycles`` moves.
 
@@ -110,7 +112,7 @@ def dpp_cycles(grid: Grid, r: int, cycles: int) -> np.ndarray:
     return np.asarray(res.cycles.compute_s)[searched]
 
 
-def corner_cuts(state: np.ndarray, path_xy: np.ndarray) -> int:
+def corner_cuts(state: NDArray[np.uint8], path_xy: NDArray[np.int_]) -> int:
     """How many diagonal steps of ``path_xy`` (``(x, y)`` rows) pass a blocked corner.
 
     A diagonal step cuts a corner when either orthogonal neighbour it passes
@@ -131,7 +133,17 @@ def available(module: str) -> bool:
         return False
 
 
-def machine() -> dict:
+class Machine(TypedDict):
+    """What :func:`machine` tells of the package and the machine."""
+
+    version: str
+    python: str
+    machine: str
+    cpus: int | None
+    platform: str
+
+
+def machine() -> Machine:
     """The package version and the machine the figures come from."""
     return {
         "version": __version__,

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from ..world.io import load_map
 from ..world.movingai import read_scen, spread_evenly
 from . import known
 from .common import available, dpp_cycles, machine, movingai_dir, movingai_missing, random_grid
-from .report import Target
+from .report import Row, Target
 
 __all__ = ["KNOWN_MAPS", "known_map_suite", "movingai_dir", "random_grid", "run_bench"]
 
@@ -46,7 +47,9 @@ KNOWN_MAPS = (
 )
 
 
-def known_map_suite(root: Path, n_problems: int, maps=KNOWN_MAPS) -> list[dict]:
+def known_map_suite(
+    root: Path, n_problems: int, maps: Sequence[tuple[str, str, str]] = KNOWN_MAPS
+) -> list[Row]:
     """Our A*, our Dijkstra and pyastar2d on the same Moving AI problems, timed
     as the ``known`` suite times them (A* and pyastar2d side by side)."""
     has_pyastar = available("pyastar2d")
@@ -109,7 +112,7 @@ def run_bench(quick: bool = False, json_path: str | None = None, out: TextIO | N
         f"Python {info['python']}, {info['cpus']} cores",
         file=out,
     )
-    report: dict = {"version": __version__, "quick": quick, "dpp": [], "known": []}
+    report: dict[str, Any] = {"version": __version__, "quick": quick, "dpp": [], "known": []}
 
     print(f"\nD++ cycle time, 20% random obstacles, {cycles} cycles per run", file=out)
     print(

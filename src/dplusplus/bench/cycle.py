@@ -23,12 +23,16 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Literal, TypedDict, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 from tqdm import tqdm
 
 from .common import dpp_cycles, random_grid
-from .report import BenchContext, SuiteResult, Target, markdown_table
+from .report import BenchContext, Row, SuiteResult, Target, markdown_table
 
 CYCLE_BUDGET_S = 20e-3
 R_FULL = (1, 2, 3, 5, 8, 10, 15, 20, 30, 50, 75, 100, 150, 200, 250, 300)
@@ -66,10 +70,26 @@ def peak_rss_mb(size: int, cycles: int) -> float:
     return float(json.loads(p.stdout.strip().splitlines()[-1])["peak_rss_mb"])
 
 
-def _rounds(keys, rounds: int, desc: str, ctx: BenchContext, measure) -> dict:
+_K = TypeVar("_K")
+Times = NDArray[np.float64]  # one run's cycle times (s)
+
+
+class Figures(TypedDict):
+    """A row's figures, from the round with the lowest median (see :func:`_row`)."""
+
+    cycles: int
+    median_s: float
+    p99_s: float
+    rounds: int
+    round_medians_s: list[float]
+
+
+def _rounds(
+    keys: Sequence[_K], rounds: int, desc: str, ctx: BenchContext, measure: Callable[[_K], Times]
+) -> dict[_K, list[Times]]:
     """``measure(key)`` (an array of cycle times) for every key, in ``rounds``
     interleaved rounds; returns ``{key: [times of each round]}``."""
-    out: dict = {k: [] for k in keys}
+    out: dict[_K, list[Times]] = {k: [] for k in keys}
     with tqdm(total=rounds * len(keys), desc=desc, file=sys.stderr, disable=ctx.tqdm_disable) as bar:
         for _ in range(rounds):
             for k in keys:
@@ -78,7 +98,7 @@ def _rounds(keys, rounds: int, desc: str, ctx: BenchContext, measure) -> dict:
     return out
 
 
-def size_rounds(sizes, rounds: int, cycles: int, ctx: BenchContext) -> dict:
+def size_rounds(sizes: Sequence[int], rounds: int, cycles: int, ctx: BenchContext) -> dict[int, list[Times]]:
     """D++'s cycle times at R = 15 on a random map of each size, in ``rounds``
     interleaved rounds (see :func:`_rounds`).
 
@@ -88,7 +108,7 @@ def size_rounds(sizes, rounds: int, cycles: int, ctx: BenchContext) -> dict:
     return _rounds(sizes, rounds, "cycle vs size", ctx, lambda s: dpp_cycles(grids[s], 15, cycles))
 
 
-def _row(runs: list) -> dict:
+def _row(runs: list[Times]) -> Figures:
     """A row's figures: median and p99 of the round with the lowest median."""
     medians = [float(np.median(c)) for c in runs]
     best = runs[int(np.argmin(medians))]
@@ -104,7 +124,7 @@ def _row(runs: list) -> dict:
 def run(ctx: BenchContext) -> SuiteResult:
     ranges = R_QUICK if ctx.quick else R_FULL
     sizes = SIZES_QUICK if ctx.quick else SIZES_FULL
-    rows: list[dict] = []
+    rows: list[Row] = []
 
     rounds = ROUNDS_QUICK if ctx.quick else ROUNDS
 
@@ -129,17 +149,17 @@ def run(ctx: BenchContext) -> SuiteResult:
     # 3. Peak memory against map size, one fresh process per size (after one
     # throw-away run, so no child pays for compiling the kernels).
     peak_rss_mb(sizes[0], 2)
-    rss = {}
+    rss: dict[int, float] = {}
     for s in tqdm(sizes, desc="memory vs size", file=sys.stderr, disable=ctx.tqdm_disable):
         rss[s] = peak_rss_mb(s, 20)
         rows.append(
             {"sweep": "memory", "range": 15, "size": s, "density": 0.2, "seed": 0, "peak_rss_mb": rss[s]}
         )
 
-    def us(row, field):
+    def us(row: Figures, field: Literal["median_s", "p99_s"]) -> str:
         return f"{row[field] * 1e6:.1f} us"
 
-    def medians(row):
+    def medians(row: Figures) -> str:
         return ", ".join(f"{m * 1e6:.1f}" for m in row["round_medians_s"])
 
     table = "\n\n".join(
@@ -197,7 +217,9 @@ def run(ctx: BenchContext) -> SuiteResult:
     )
 
 
-def _plots(ctx: BenchContext, by_r: dict, by_size: dict, rss: dict) -> list:
+def _plots(
+    ctx: BenchContext, by_r: dict[int, Figures], by_size: dict[int, Figures], rss: dict[int, float]
+) -> list[Path]:
     import matplotlib as mpl
 
     mpl.use("Agg")

@@ -52,9 +52,12 @@ from __future__ import annotations
 import gc
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TypedDict
 
 import numpy as np
+from numpy.typing import NDArray
 from tqdm import tqdm
 
 from ..planners.dpp import DPlusPlus
@@ -66,7 +69,10 @@ from ..simulation.navigate import navigate, prepare, prepare_run
 from ..world.grid import Grid
 from ..world.objects import DynamicWorld
 from .common import random_grid
-from .report import BenchContext, SuiteResult, Target, fmt_ms, markdown_table
+from .report import BenchContext, Row, SuiteResult, Target, fmt_ms, markdown_table
+
+#: (density, size, planner): the runs :func:`medians` groups
+Key = tuple[float, int, str]
 
 SUITE = "growth"
 SIZES = (100, 256, 512, 1024, 2048, 4096)
@@ -96,8 +102,16 @@ DPPM_FIRST_MOVE_S = 1e-4
 #: display names in the targets
 DISPLAY = {"dpp": "D++", "dppm": "D++M"}
 
+
+class PlannerOptions(TypedDict, total=False):
+    """The keyword arguments of ``make_planner`` a growth run sets."""
+
+    detective_range: int
+    lookahead: int
+
+
 #: (planner name, make_planner keyword arguments)
-PLANNERS: tuple[tuple[str, dict[str, int]], ...] = (
+PLANNERS: tuple[tuple[str, PlannerOptions], ...] = (
     ("dijkstra", {}),
     ("astar", {}),
     ("dstar-lite", {}),
@@ -126,7 +140,7 @@ def corners(grid: Grid) -> tuple[tuple[int, int], tuple[int, int]]:
     return start, goal
 
 
-def one_run(grid: Grid, name: str, kwargs: dict, max_steps: int) -> dict:
+def one_run(grid: Grid, name: str, kwargs: PlannerOptions, max_steps: int) -> Row:
     start, goal = corners(grid)
     planner = make_planner(name, **kwargs)
     known = needs_known_map(name)
@@ -167,7 +181,9 @@ def one_run(grid: Grid, name: str, kwargs: dict, max_steps: int) -> dict:
     return out
 
 
-def first_move_by_hand(grid: Grid, scratch: np.ndarray | None, rewarm: bool = False) -> tuple[float, float]:
+def first_move_by_hand(
+    grid: Grid, scratch: NDArray[np.uint8] | None, rewarm: bool = False
+) -> tuple[float, float]:
     """D++'s first move made as navigate makes it, with ``scratch`` (if given)
     written between the knowledge and the planner's reset, then (if
     ``rewarm``) the warm-up and the rehearsal run again as navigate runs them.
@@ -200,7 +216,7 @@ def first_move_by_hand(grid: Grid, scratch: np.ndarray | None, rewarm: bool = Fa
 CONTROL_WAYS = (("as navigate", False, True), ("no warm-up", False, False), ("cold", True, False))
 
 
-def cache_control(sizes, bar) -> list[dict]:
+def cache_control(sizes: Sequence[int], bar: tqdm) -> list[Row]:
     """Table 3's medians: D++'s first move and first decision on the smallest
     and largest maps, in each of the ``CONTROL_WAYS``."""
     small, big = sizes[0], sizes[-1]
@@ -246,8 +262,8 @@ def _warm_planners() -> None:
 def run(ctx: BenchContext) -> SuiteResult:
     sizes = SIZES_QUICK if ctx.quick else SIZES
     _warm_planners()
-    rows: list[dict] = []
-    skipped: list[dict] = []
+    rows: list[Row] = []
+    skipped: list[Row] = []
     jobs = [(d, s, name, kw) for d in DENSITIES for s in sizes for name, kw in PLANNERS]
     disable = ctx.tqdm_disable
     bar = tqdm(
@@ -258,8 +274,8 @@ def run(ctx: BenchContext) -> SuiteResult:
         disable=disable,
         leave=False,
     )
-    over_budget: set = set()
-    grids: dict = {}
+    over_budget: set[tuple[float, str]] = set()
+    grids: dict[tuple[float, int], Grid] = {}
     for density, size, name, kw in jobs:
         key = (density, size)
         if key not in grids:
@@ -347,15 +363,15 @@ def run(ctx: BenchContext) -> SuiteResult:
     return SuiteResult(SUITE, rows, table, targets, plots, extra)
 
 
-def _median_of(rs: list[dict], field: str) -> float | None:
+def _median_of(rs: list[Row], field: str) -> float | None:
     """Median of ``field`` over the runs ``rs`` that have it; None if none has."""
     v = [r[field] for r in rs if r[field] is not None]
     return float(np.median(v)) if v else None
 
 
-def medians(rows: list[dict]) -> dict:
+def medians(rows: list[Row]) -> dict[Key, Row]:
     """{(density, size, planner): medians over the repeats, plus the first run's status}."""
-    groups: dict = {}
+    groups: dict[Key, list[Row]] = {}
     for r in rows:
         groups.setdefault((r["density"], r["size"], r["planner"]), []).append(r)
     out = {}
@@ -374,11 +390,11 @@ def medians(rows: list[dict]) -> dict:
     return out
 
 
-def make_targets(med: dict, sizes) -> list[Target]:
+def make_targets(med: dict[Key, Row], sizes: Sequence[int]) -> list[Target]:
     small, big = sizes[0], sizes[-1]
     targets = []
 
-    def ratio(d, planner, field):
+    def ratio(d: float, planner: str, field: str) -> tuple[float | None, Row | None, Row | None]:
         a, b = med.get((d, small, planner)), med.get((d, big, planner))
         if not a or not b or not a[field] or b[field] is None:
             return None, a, b
@@ -392,7 +408,7 @@ def make_targets(med: dict, sizes) -> list[Target]:
                 ("first_move_s", "first_move_s (incl. reset + first sensor reading)"),
             ):
                 q, a, b = ratio(d, planner, field)
-                if q is not None:
+                if q is not None and a is not None and b is not None:
                     targets.append(
                         Target(
                             f"{DISPLAY[planner]} {what} {big}x{big} within {FLAT_RATIO:g}x of "
@@ -415,7 +431,7 @@ def make_targets(med: dict, sizes) -> list[Target]:
         grow = min(GROW_RATIO, (big / small) ** 2 / 2)
         for planner in ("astar", "dijkstra"):
             q, a, b = ratio(d, planner, "first_move_s")
-            if q is not None:
+            if q is not None and a is not None and b is not None:
                 targets.append(
                     Target(
                         f"{planner} first move {big}x{big} > {grow:.3g}x its {small}x{small}, {label}",
@@ -427,11 +443,11 @@ def make_targets(med: dict, sizes) -> list[Target]:
     return targets
 
 
-def _control(control: list[dict], d: float, size: int, way: str) -> dict | None:
+def _control(control: list[Row], d: float, size: int, way: str) -> Row | None:
     return next((c for c in control if c["density"] == d and c["size"] == size and c["way"] == way), None)
 
 
-def control_targets(control: list[dict], sizes) -> list[Target]:
+def control_targets(control: list[Row], sizes: Sequence[int]) -> list[Target]:
     small, big = sizes[0], sizes[-1]
     targets = []
     for d in DENSITIES:
@@ -453,7 +469,7 @@ def control_targets(control: list[dict], sizes) -> list[Target]:
     return targets
 
 
-def control_table(control: list[dict], sizes) -> str:
+def control_table(control: list[Row], sizes: Sequence[int]) -> str:
     small, big = sizes[0], sizes[-1]
     sweep = max((c["sweep_bytes"] for c in control), default=0)
     head = ["map"] + [f"{size}, {way}" for size in (small, big) for way, _, _ in CONTROL_WAYS]
@@ -479,7 +495,7 @@ def control_table(control: list[dict], sizes) -> str:
     return markdown_table(head, body) + "\n\n* " + note
 
 
-def make_table(med: dict, sizes, skipped: list, quick: bool) -> str:
+def make_table(med: dict[Key, Row], sizes: Sequence[int], skipped: list[Row], quick: bool) -> str:
     head = ["planner", "map"] + [f"{s}" for s in sizes]
     t1, t2 = [], []
     for name, _ in PLANNERS:
@@ -535,7 +551,7 @@ def make_table(med: dict, sizes, skipped: list, quick: bool) -> str:
     )
 
 
-def _plots(ctx: BenchContext, med: dict, sizes) -> list[Path]:
+def _plots(ctx: BenchContext, med: dict[Key, Row], sizes: Sequence[int]) -> list[Path]:
     import matplotlib as mpl
 
     mpl.use("Agg")

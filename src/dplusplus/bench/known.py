@@ -43,11 +43,13 @@ import gc
 import math
 import sys
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NotRequired, TypedDict, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 from tqdm import tqdm
 
 from ..extras import install_hint
@@ -55,9 +57,30 @@ from ..planners.optimal import GridSearch
 from ..planners.warmup import warm_up
 from ..world.grid import Grid, MapError
 from ..world.moves import SQRT2, path_length
-from ..world.movingai import read_movingai_map, spread_evenly
+from ..world.movingai import ScenProblem, read_movingai_map, spread_evenly
 from .common import GET_DATA, available, corner_cuts, movingai_dir, movingai_missing
-from .report import BenchContext, SuiteResult, Target, fmt_ms, markdown_table
+from .report import BenchContext, Row, SuiteResult, Target, fmt_ms, markdown_table
+
+_T = TypeVar("_T")
+
+
+class Query(TypedDict):
+    """One peer's answer to one problem."""
+
+    query_s: float
+    expanded: int | None  # None: the library gives no count
+    length: float | None  # None: no path
+    corner_cuts: int | None  # None: no path to check (scipy gives distances only)
+    repeats: int
+    own_cost: NotRequired[float | None]  # pyastar2d's own path cost
+
+
+#: (per-map build time in s, (problem index, its query) per problem run)
+Runs = tuple[float, list[tuple[int, Query]]]
+#: {map: {"size", "cells", "n", "peers": {peer: figures}}} (see :func:`summarise`), JSON
+Summary = dict[str, dict[str, Any]]
+#: {map: {ratio name: value}} (see :func:`compare`)
+Ratios = dict[str, dict[str, float | None]]
 
 SUITE = "known"
 N_PROBLEMS = 20
@@ -162,7 +185,7 @@ def quick_maps(cases: list[MapCase]) -> list[MapCase]:
     return sorted(chosen[:2], key=lambda c: (c.cells, c.name))
 
 
-def sample_problems(problems: list, n: int) -> list:
+def sample_problems(problems: list[ScenProblem], n: int) -> list[ScenProblem]:
     """``n`` problems spread evenly over the buckets (sorted by bucket, then
     length), the longest problem of the file always included."""
     if not problems:
@@ -194,7 +217,7 @@ def spread_order(n: int) -> list[int]:
 
 
 # -- graph construction for scipy / networkx ---------------------------------------
-def grid_csr(state: np.ndarray):
+def grid_csr(state: NDArray[np.uint8]) -> Any:
     """The 8-connected, no-corner-cutting graph of the free cells as a CSR matrix
     (node ``y * width + x``; orthogonal edges 1, diagonal sqrt 2), built with
     vectorised numpy (no Python loop over cells)."""
@@ -222,17 +245,19 @@ def grid_csr(state: np.ndarray):
 
 
 # -- the peers ------------------------------------------------------------------------
-def _check_path(state: np.ndarray, xy: np.ndarray | None) -> tuple[float | None, int | None]:
+def _check_path(state: NDArray[np.uint8], xy: NDArray[np.int64] | None) -> tuple[float | None, int | None]:
     if xy is None or len(xy) == 0:
         return None, None
     length = path_length(np.ascontiguousarray(xy, dtype=np.int64))
     return length, corner_cuts(state, xy) if len(xy) > 1 else 0
 
 
-def _budgeted(probs: list, budget: float | None, solve) -> list[tuple[int, dict]]:
+def _budgeted(
+    probs: list[ScenProblem], budget: float | None, solve: Callable[[ScenProblem], Query]
+) -> list[tuple[int, Query]]:
     """Run ``solve(problem) -> record`` in spread order until ``budget`` seconds
     of query time are spent (at least one problem)."""
-    out: list[tuple[int, dict]] = []
+    out: list[tuple[int, Query]] = []
     spent = 0.0
     for i in spread_order(len(probs)) if budget is not None else range(len(probs)):
         if out and budget is not None and spent >= budget:
@@ -243,7 +268,7 @@ def _budgeted(probs: list, budget: float | None, solve) -> list[tuple[int, dict]
     return sorted(out, key=lambda t: t[0])
 
 
-def _min_time(fn, repeats: int = FAST_REPEATS):
+def _min_time(fn: Callable[[], _T], repeats: int = FAST_REPEATS) -> tuple[float, _T | None]:
     """(fastest of ``repeats`` calls, last result): for the cheap per-map builds."""
     best, res = math.inf, None
     for _ in range(repeats):
@@ -253,14 +278,12 @@ def _min_time(fn, repeats: int = FAST_REPEATS):
     return best, res
 
 
-def run_ours(
-    algo: str, grid, probs: list, repeats: int = FAST_REPEATS
-) -> tuple[float, list[tuple[int, dict]]]:
+def run_ours(algo: str, grid: Grid, probs: list[ScenProblem], repeats: int = FAST_REPEATS) -> Runs:
     planner = GridSearch(algo)
     load_s = _min_time(lambda: planner.load(grid.state))[0]  # what plan_many does once per map
     pairs = [(p.start, p.goal) for p in probs for _ in range(repeats)]
     res = list(planner.plan_many(grid, pairs))
-    out = []
+    out: list[tuple[int, Query]] = []
     for i, _p in enumerate(probs):
         rs = res[i * repeats : (i + 1) * repeats]
         r = rs[0]
@@ -280,11 +303,11 @@ def run_ours(
     return load_s, out
 
 
-def run_pyastar(grid, probs: list, repeats: int = FAST_REPEATS) -> tuple[float, list[tuple[int, dict]]]:
+def run_pyastar(grid: Grid, probs: list[ScenProblem], repeats: int = FAST_REPEATS) -> Runs:
     import pyastar2d
 
     build_s, weights = _min_time(lambda: np.where(grid.state == 0, 1.0, np.inf).astype(np.float32))
-    out = []
+    out: list[tuple[int, Query]] = []
     for i, p in enumerate(probs):
         ts = []
         for _ in range(repeats):
@@ -312,10 +335,10 @@ def run_pyastar(grid, probs: list, repeats: int = FAST_REPEATS) -> tuple[float, 
 
 
 def run_astar_side_by_side(
-    grid,
-    probs: list,
+    grid: Grid,
+    probs: list[ScenProblem],
     pathfinding_budget: float | None = None,
-) -> dict[str, tuple[float, list[tuple[int, dict]]]]:
+) -> dict[str, Runs]:
     """Our A* and pyastar2d in alternating rounds: each round runs every
     problem once with one side, then once with the other (ours first in even
     rounds); per problem the fastest of the ``FAST_REPEATS`` rounds is kept.
@@ -330,11 +353,11 @@ def run_astar_side_by_side(
     them (where a slow spell of the machine during our rounds alone would
     skew the ratio).
     """
-    runs: dict[str, list] = {"dpp-astar": [], "pyastar2d": []}
+    runs: dict[str, list[Runs]] = {"dpp-astar": [], "pyastar2d": []}
     if pathfinding_budget is not None:
         pf_build, pf_solve = _pathfinding_solver(grid)
         pf_order = iter(spread_order(len(probs)))
-        pf_recs: list[tuple[int, dict]] = []
+        pf_recs: list[tuple[int, Query]] = []
         spent = 0.0
     for k in range(FAST_REPEATS):
         # who goes first alternates too, so neither side always runs on the other's caches
@@ -353,9 +376,9 @@ def run_astar_side_by_side(
                 rec = pf_solve(probs[i])
                 spent += rec["query_s"]
                 pf_recs.append((i, rec))
-    out = {}
+    out: dict[str, Runs] = {}
     for peer, rounds in runs.items():
-        recs = []
+        recs: list[tuple[int, Query]] = []
         for i in range(len(probs)):
             best = min((r[1][i][1] for r in rounds), key=lambda rec: rec["query_s"])
             recs.append((i, {**best, "repeats": FAST_REPEATS}))
@@ -365,7 +388,7 @@ def run_astar_side_by_side(
     return out
 
 
-def _pathfinding_solver(grid):
+def _pathfinding_solver(grid: Grid) -> tuple[float, Callable[[ScenProblem], Query]]:
     """(build_s, solve): python-pathfinding's grid of ``grid`` and a function
     that times one query on it and returns its record."""
     from pathfinding.core.diagonal_movement import DiagonalMovement
@@ -381,7 +404,7 @@ def _pathfinding_solver(grid):
     gc.collect()
     finder = AStarFinder(diagonal_movement=DiagonalMovement.only_when_no_obstacle)
 
-    def solve(p):
+    def solve(p: ScenProblem) -> Query:
         t0 = time.perf_counter()
         path, runs = finder.find_path(pf.node(*p.start), pf.node(*p.goal), pf)
         dt = time.perf_counter() - t0
@@ -392,18 +415,18 @@ def _pathfinding_solver(grid):
     return build_s, solve
 
 
-def run_pathfinding(grid, probs: list, budget: float | None) -> tuple[float, list[tuple[int, dict]]]:
+def run_pathfinding(grid: Grid, probs: list[ScenProblem], budget: float | None) -> Runs:
     build_s, solve = _pathfinding_solver(grid)
     return build_s, _budgeted(probs, budget, solve)
 
 
-def run_scipy(grid, probs: list, budget: float | None) -> tuple[float, list[tuple[int, dict]]]:
+def run_scipy(grid: Grid, probs: list[ScenProblem], budget: float | None) -> Runs:
     from scipy.sparse.csgraph import dijkstra
 
     build_s, graph = _min_time(lambda: grid_csr(grid.state))
     w = grid.width
 
-    def solve(p):
+    def solve(p: ScenProblem) -> Query:
         t0 = time.perf_counter()
         dist = dijkstra(graph, directed=True, indices=p.start[1] * w + p.start[0])
         dt = time.perf_counter() - t0
@@ -427,16 +450,18 @@ def build_networkx(grid: Grid) -> tuple[Any, float]:
     return g, time.perf_counter() - t0
 
 
-def run_networkx(algo: str, graph, grid, probs: list, budget: float | None) -> list[tuple[int, dict]]:
+def run_networkx(
+    algo: str, graph: Any, grid: Grid, probs: list[ScenProblem], budget: float | None
+) -> list[tuple[int, Query]]:
     import networkx as nx
 
     w = grid.width
 
-    def octile(a, b):
+    def octile(a: int, b: int) -> float:
         dx, dy = abs(a % w - b % w), abs(a // w - b // w)
         return max(dx, dy) + (SQRT2 - 1) * min(dx, dy)
 
-    def solve(p):
+    def solve(p: ScenProblem) -> Query:
         s, t = p.start[1] * w + p.start[0], p.goal[1] * w + p.goal[0]
         t0 = time.perf_counter()
         try:
@@ -485,7 +510,7 @@ def run(ctx: BenchContext) -> SuiteResult:
 
     warm_up()
     _warm_peers(peers)
-    rows: list[dict] = []
+    rows: list[Row] = []
     disable = ctx.tqdm_disable
     bar = tqdm(cases, desc="known maps", unit="map", file=sys.stderr, disable=disable, leave=False)
     for case in bar:
@@ -595,16 +620,11 @@ def run(ctx: BenchContext) -> SuiteResult:
     return SuiteResult(SUITE, rows, table, targets, plots, extra)
 
 
-def _warm_peers(peers) -> None:
+def _warm_peers(peers: Sequence[str]) -> None:
     """Load each library's code once on a tiny map, so no import or first-call
     cost lands in a timed query."""
-
-    class P:  # a scen-like problem
-        def __init__(self):
-            self.start, self.goal, self.optimal, self.index = (0, 0), (4, 3), 0.0, 0
-
     g = Grid(np.zeros((4, 5), dtype=np.uint8))
-    probs = [P()]
+    probs = [ScenProblem(0, 0, "", 5, 4, (0, 0), (4, 3), 0.0)]
     if "pyastar2d" in peers:
         run_pyastar(g, probs)
     if "pathfinding-astar" in peers:
@@ -618,9 +638,9 @@ def _warm_peers(peers) -> None:
 
 
 # -- summaries, targets, table, plot ------------------------------------------------------
-def summarise(rows: list[dict]) -> dict:
+def summarise(rows: list[Row]) -> Summary:
     """{map: {"size", "cells", "n", peer: {...}}}."""
-    out: dict = {}
+    out: Summary = {}
     for r in rows:
         m = out.setdefault(
             r["map"],
@@ -654,7 +674,7 @@ def summarise(rows: list[dict]) -> dict:
     return out
 
 
-def _matched_ratio(a: dict, b: dict) -> tuple[float | None, int]:
+def _matched_ratio(a: dict[str, Any], b: dict[str, Any]) -> tuple[float | None, int]:
     """median(a) / median(b) over the problems both ran."""
     common = sorted(set(a["time_by_problem"]) & set(b["time_by_problem"]))
     if not common:
@@ -664,11 +684,11 @@ def _matched_ratio(a: dict, b: dict) -> tuple[float | None, int]:
     return float(ta / tb), len(common)
 
 
-def compare(summary: dict) -> dict:
-    out = {}
+def compare(summary: Summary) -> Ratios:
+    out: Ratios = {}
     for name, m in summary.items():
         p = m["peers"]
-        r: dict = {}
+        r: dict[str, float | None] = {}
         if "dpp-astar" in p and "pyastar2d" in p:
             r["astar_over_pyastar"], _ = _matched_ratio(p["dpp-astar"], p["pyastar2d"])
             longest = max(
@@ -691,11 +711,11 @@ def compare(summary: dict) -> dict:
     return out
 
 
-def make_targets(summary: dict, ratios: dict) -> list[Target]:
+def make_targets(summary: Summary, ratios: Ratios) -> list[Target]:
     targets = []
     for name, m in summary.items():
-        if m["size"] in ("512x512", "1024x1024") and "astar_over_pyastar" in ratios[name]:
-            q = ratios[name]["astar_over_pyastar"]
+        q = ratios[name].get("astar_over_pyastar")
+        if m["size"] in ("512x512", "1024x1024") and q is not None:
             targets.append(
                 Target(
                     f"our A* median <= pyastar2d's on {name} ({m['size']})",
@@ -708,11 +728,7 @@ def make_targets(summary: dict, ratios: dict) -> list[Target]:
     # python-pathfinding: judged on the same 512x512 and 1024x1024 problems as
     # pyastar2d; every map's figure is given beside it, since on tiny maps a
     # query is a few microseconds, mostly the Python call itself.
-    pf = {
-        k: v["pathfinding_over_astar"]
-        for k, v in ratios.items()
-        if v.get("pathfinding_over_astar") is not None
-    }
+    pf = {k: q for k, v in ratios.items() if (q := v.get("pathfinding_over_astar")) is not None}
     big = {k: q for k, q in pf.items() if summary[k]["size"] in ("512x512", "1024x1024")}
     if big:
         worst = min(big, key=big.__getitem__)
@@ -728,7 +744,7 @@ def make_targets(summary: dict, ratios: dict) -> list[Target]:
                 f"worst {pf[every]:.0f}x on {every}, best {max(pf.values()):.0f}x",
             )
         )
-    sc = {k: v["dijkstra_over_scipy"] for k, v in ratios.items() if v.get("dijkstra_over_scipy") is not None}
+    sc = {k: q for k, v in ratios.items() if (q := v.get("dijkstra_over_scipy")) is not None}
     if sc:
         worst = max(sc, key=sc.__getitem__)
         targets.append(
@@ -743,15 +759,16 @@ def make_targets(summary: dict, ratios: dict) -> list[Target]:
     return targets
 
 
-def make_table(summary: dict, ratios: dict, quick: bool, missing: list[str]) -> str:
-    def peer(m, name):
-        return m["peers"].get(name)
+def make_table(summary: Summary, ratios: Ratios, quick: bool, missing: list[str]) -> str:
+    def peer(m: dict[str, Any], name: str) -> dict[str, Any] | None:
+        p: dict[str, Any] | None = m["peers"].get(name)
+        return p
 
-    def ran(m, name):
+    def ran(m: dict[str, Any], name: str) -> str:
         p = peer(m, name)
         return "" if p is None or p["ran"] == m["n"] else f" [{p['ran']}/{m['n']}]"
 
-    def ratio(v, fmt):
+    def ratio(v: float | None, fmt: str) -> str:
         return "-" if v is None else format(v, fmt)
 
     head = [
@@ -770,10 +787,10 @@ def make_table(summary: dict, ratios: dict, quick: bool, missing: list[str]) -> 
         "networkx A*",
         "networkx Dijkstra",
     ]
-    body = []
+    body: list[list[object]] = []
     for name, m in summary.items():
         r = ratios[name]
-        cell = {}
+        cell: dict[str, str] = {}
         for k in PEERS:
             p = peer(m, k)
             cell[k] = "-" if p is None else fmt_ms(p["median_time_s"]) + ran(m, k)
@@ -798,13 +815,13 @@ def make_table(summary: dict, ratios: dict, quick: bool, missing: list[str]) -> 
         )
     t1 = markdown_table(head, body)
 
-    def rate(m, k):
+    def rate(m: dict[str, Any], k: str) -> str:
         p = peer(m, k)
         if p is None:
             return "-"
         return "n/a" if p["cells_per_s"] is None else f"{p['cells_per_s']:.3g}"
 
-    def opt(m, k):
+    def opt(m: dict[str, Any], k: str) -> str:
         p = peer(m, k)
         if p is None:
             return "-"
@@ -882,7 +899,7 @@ def make_table(summary: dict, ratios: dict, quick: bool, missing: list[str]) -> 
     return t1 + "\n\n" + t2 + "\n\n" + "\n".join(f"* {n}" for n in notes)
 
 
-def _plots(ctx: BenchContext, summary: dict) -> list[Path]:
+def _plots(ctx: BenchContext, summary: Summary) -> list[Path]:
     if not summary:
         return []
     import matplotlib as mpl

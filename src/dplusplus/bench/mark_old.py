@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import TextIO
+from collections.abc import Sequence
+from typing import Any, TextIO
 
 import numpy as np
 from tqdm import tqdm
@@ -36,7 +37,9 @@ MAPS = (
 )
 
 
-def study(n_problems: int, r: int, s: int, out: TextIO = sys.stdout, data: str | None = None) -> dict:
+def study(
+    n_problems: int, r: int, s: int, out: TextIO = sys.stdout, data: str | None = None
+) -> dict[str, Any]:
     """Run the comparison on ``n_problems`` per map (D++ range ``r``, window sensor ``s``),
     print the table to ``out`` and return its figures; ``data``: the Moving AI folder."""
     root = movingai_dir(data)
@@ -97,7 +100,7 @@ def study(n_problems: int, r: int, s: int, out: TextIO = sys.stdout, data: str |
     return summary
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m dplusplus.bench.mark_old", description=__doc__)
     ap.add_argument("--problems", type=int, default=20, help="problems per map (default 20)")
     ap.add_argument("--range", type=int, default=10)

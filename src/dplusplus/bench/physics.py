@@ -25,7 +25,7 @@ from ..link.messages import Heading, Op
 from ..world.grid import Grid
 from ..world.io import data_path, load_map
 from .common import random_grid
-from .report import BenchContext, SuiteResult, Target, markdown_table
+from .report import BenchContext, Row, SuiteResult, Target, markdown_table
 
 TARGET_RTF = 50.0
 _OPS = {"forward": Op.FORWARD, "left": Op.LEFT, "right": Op.RIGHT}
@@ -63,7 +63,7 @@ def cell_after(start: tuple[int, int], heading: str, actions: list[str]) -> tupl
     return here
 
 
-def replay(grid: Grid, start: tuple[int, int], heading: str, actions: list[str]) -> dict:
+def replay(grid: Grid, start: tuple[int, int], heading: str, actions: list[str]) -> Row:
     """Carry ``actions`` out on a fresh physics body; speed and outcome."""
     from ..physics import PhysicsBody
 

@@ -13,11 +13,15 @@ from __future__ import annotations
 import csv
 import json
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from .common import machine
+
+#: One measurement: its parameters and figures, JSON values (a CSV line, a JSON object).
+Row = dict[str, Any]
 
 
 @dataclass
@@ -53,11 +57,11 @@ class Target:
 @dataclass
 class SuiteResult:
     suite: str
-    rows: list[dict]
+    rows: list[Row]
     table: str  # Markdown
     targets: list[Target] = field(default_factory=list)
     plots: list[Path] = field(default_factory=list)
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)  # JSON
 
 
 def failed_targets(targets: list[Target]) -> list[Target]:
@@ -73,7 +77,7 @@ def fmt_ms(seconds: float | None) -> str:
     return f"{v:.3g}" if v < 1000 else f"{v:,.0f}"
 
 
-def markdown_table(headers: list[str], rows: list[list]) -> str:
+def markdown_table(headers: list[str], rows: Sequence[Sequence[object]]) -> str:
     """A GitHub Markdown table."""
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]

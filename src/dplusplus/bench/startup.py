@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .._numba_cache import NOTICE
-from .report import BenchContext, SuiteResult, Target, markdown_table
+from .report import BenchContext, Row, SuiteResult, Target, markdown_table
 
 FIRST_PLAN_S = 10.0
 WARM_PLAN_S = 0.5
@@ -85,7 +85,7 @@ def imported_modules(args: list[str], cache: Path) -> set[str]:
     return names
 
 
-def _row(case: str, command: str, cache: str, runs: list[Run]) -> dict:
+def _row(case: str, command: str, cache: str, runs: list[Run]) -> Row:
     walls = [r.wall_s for r in runs]
     return {
         "case": case,
@@ -102,7 +102,7 @@ def _row(case: str, command: str, cache: str, runs: list[Run]) -> dict:
 
 def run(ctx: BenchContext) -> SuiteResult:
     reps = REPS_QUICK if ctx.quick else REPS
-    rows: list[dict] = []
+    rows: list[Row] = []
     targets: list[Target] = []
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="dpp-startup-") as tmp:

@@ -49,14 +49,23 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, cast
 
 from .. import __version__
-from .report import tqdm_disable
+from .report import Row, tqdm_disable
 
 __all__ = ["count_errors", "merge_rows", "read_rows", "run_sweep", "write_rows"]
 
-TaskFn = Callable[..., dict]
+TaskFn = Callable[..., dict[str, Any]]
+#: A task's parameters: ``fn``'s keyword arguments, plain values.
+Task = dict[str, Any]
+
+
+class _Bar(Protocol):
+    """What the backends need of the tqdm bar."""
+
+    def update(self, n: int = 1) -> object: ...
+
 
 #: Chunks per worker: small enough that slow and fast tasks even out over
 #: the workers, large enough that the per-chunk pickling cost stays small.
@@ -74,7 +83,7 @@ def _error_text(exc: BaseException) -> str:
     return text
 
 
-def _run_task(fn: TaskFn, task: dict) -> dict:
+def _run_task(fn: TaskFn, task: Task) -> Row:
     """Run ``fn(**task)`` and build its row; never raises for the task's errors.
 
     This runs inside the worker, so ``host`` and ``version`` are the worker's.
@@ -93,11 +102,11 @@ def _run_task(fn: TaskFn, task: dict) -> dict:
     return {**task, **measured, "version": __version__, "host": socket.gethostname()}
 
 
-def _run_chunk(fn: TaskFn, tasks: list[dict]) -> list[dict]:
+def _run_chunk(fn: TaskFn, tasks: list[Task]) -> list[Row]:
     return [_run_task(fn, t) for t in tasks]
 
 
-def _crashed_row(task: dict, why: str) -> dict:
+def _crashed_row(task: Task, why: str) -> Row:
     """The row of a task whose worker died before it reported (run here, not there)."""
     return {**task, "error": why, "version": __version__, "host": None}
 
@@ -122,7 +131,7 @@ def _mp_context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
-def _in_process(fn: TaskFn, tasks: list[dict], bar) -> list[dict]:
+def _in_process(fn: TaskFn, tasks: list[Task], bar: _Bar) -> list[Row]:
     rows = []
     for t in tasks:
         rows.append(_run_task(fn, t))
@@ -130,11 +139,11 @@ def _in_process(fn: TaskFn, tasks: list[dict], bar) -> list[dict]:
     return rows
 
 
-def _local_pool(fn: TaskFn, tasks: list[dict], workers: int, bar) -> list[dict]:
+def _local_pool(fn: TaskFn, tasks: list[Task], workers: int, bar: _Bar) -> list[Row]:
     n = len(tasks)
     size = max(1, math.ceil(n / (workers * CHUNKS_PER_WORKER)))
     chunks = [(i, tasks[i : i + size]) for i in range(0, n, size)]
-    rows: list[dict | None] = [None] * n
+    rows: list[Row | None] = [None] * n
     pool = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=_mp_context())
     try:
         futures = {pool.submit(_run_chunk, fn, chunk): (i, chunk) for i, chunk in chunks}
@@ -157,19 +166,19 @@ def _local_pool(fn: TaskFn, tasks: list[dict], workers: int, bar) -> list[dict]:
     finally:
         # On Ctrl-C (or any error here) do not wait for the queued chunks.
         pool.shutdown(wait=True, cancel_futures=True)
-    return rows  # type: ignore[return-value]
+    return cast(list[Row], rows)  # every chunk filled its slots
 
 
-def _dask(fn: TaskFn, tasks: list[dict], scheduler: str, bar) -> list[dict]:
+def _dask(fn: TaskFn, tasks: list[Task], scheduler: str, bar: _Bar) -> list[Row]:
     from dask.distributed import Client
     from dask.distributed import as_completed as dask_completed
 
-    with Client(scheduler) as client:
+    with Client(scheduler) as client:  # type: ignore[no-untyped-call, unused-ignore]
         # pure=False: two equal tasks are two measurements, not one cached result.
         futures = client.map(_run_task, [fn] * len(tasks), tasks, pure=False)
-        for _ in dask_completed(futures):
+        for _ in dask_completed(futures):  # type: ignore[no-untyped-call, unused-ignore]
             bar.update(1)
-        rows: list[dict | None] = [None] * len(tasks)
+        rows: list[Row | None] = [None] * len(tasks)
         ok = []
         for i, fut in enumerate(futures):
             if fut.status == "finished":
@@ -179,18 +188,18 @@ def _dask(fn: TaskFn, tasks: list[dict], scheduler: str, bar) -> list[dict]:
                 rows[i] = _crashed_row(tasks[i], f"dask task failed ({_error_text(exc)})")
         for i, row in zip(ok, client.gather([futures[i] for i in ok])):
             rows[i] = row
-    return rows  # type: ignore[return-value]
+    return cast(list[Row], rows)  # every task filled its slot
 
 
 def run_sweep(
     fn: TaskFn,
-    tasks: list[dict],
+    tasks: list[Task],
     *,
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool | None = None,
     desc: str = "",
-) -> list[dict]:
+) -> list[Row]:
     """Apply ``fn(**task)`` to every task; one row per task, in task order.
 
     Parameters
@@ -250,7 +259,7 @@ def run_sweep(
     return rows
 
 
-def count_errors(rows: Iterable[dict]) -> int:
+def count_errors(rows: Iterable[Row]) -> int:
     """How many rows record a failed task."""
     return sum(1 for r in rows if r.get("error"))
 
@@ -298,7 +307,7 @@ def _csv_value(cell: str) -> Any:
         return cell
 
 
-def write_rows(rows: Sequence[dict], path: str | Path) -> Path:
+def write_rows(rows: Sequence[Row], path: str | Path) -> Path:
     """Write rows as JSON lines (``.jsonl``) or CSV (``.csv``), by extension.
 
     CSV columns are the union of the rows' keys in order of first appearance;
@@ -323,7 +332,7 @@ def write_rows(rows: Sequence[dict], path: str | Path) -> Path:
     return path
 
 
-def read_rows(path: str | Path) -> list[dict]:
+def read_rows(path: str | Path) -> list[Row]:
     """Read rows written by :func:`write_rows` (``.jsonl`` or ``.csv``)."""
     path = Path(path)
     kind = _kind(path)
@@ -342,7 +351,7 @@ def _kind(path: Path) -> str:
     return suffix[1:]
 
 
-def merge_rows(*lists: Iterable[dict], keys: Sequence[str]) -> list[dict]:
+def merge_rows(*lists: Iterable[Row], keys: Sequence[str]) -> list[Row]:
     """Combine row lists (e.g. two machines' files), one row per parameter set.
 
     Parameters
@@ -363,7 +372,7 @@ def merge_rows(*lists: Iterable[dict], keys: Sequence[str]) -> list[dict]:
     keys = list(keys)
     if not keys:
         raise ValueError("merge_rows needs the parameter keys that identify a task")
-    merged: dict[str, dict] = {}
+    merged: dict[str, Row] = {}
     for rows in lists:
         for row in rows:
             # Canonical JSON: values may be lists (unhashable); 1 and 1.0 stay distinct.

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import functools
 import zlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -55,8 +56,8 @@ from ..world.grid import Grid
 from ..world.io import load_map
 from ..world.movingai import ScenProblem, read_scen
 from .common import movingai_dir, movingai_missing
-from .report import BenchContext, SuiteResult, markdown_table
-from .sweep import count_errors, run_sweep, write_rows
+from .report import BenchContext, Row, SuiteResult, markdown_table
+from .sweep import Task, count_errors, run_sweep, write_rows
 
 SUITE = "unknown"
 
@@ -90,10 +91,10 @@ STEP_FACTOR = 20
 STEP_EXTRA = 1000
 
 
-def planner_configs(quick: bool = False) -> list[dict]:
+def planner_configs(quick: bool = False) -> list[Task]:
     """The planner settings of a sweep, as task parameters."""
 
-    def cfg(planner: str, r: int | None = None, k: int | None = None) -> dict:
+    def cfg(planner: str, r: int | None = None, k: int | None = None) -> Task:
         return {
             "planner": planner,
             "detective_range": r,
@@ -118,9 +119,9 @@ def planner_configs(quick: bool = False) -> list[dict]:
     )
 
 
-def label(row: dict) -> str:
+def label(row: Row) -> str:
     """Short name of a row's planner setting, e.g. ``dpp R=10`` or ``rtaa k=441``."""
-    name = row["planner"]
+    name: str = row["planner"]
     if row.get("detective_range") is not None:
         return f"{name} R={row['detective_range']}"
     if row.get("lookahead") is not None:
@@ -143,8 +144,12 @@ def sample_problems(problems: list[ScenProblem], n: int, name: str, seed: int = 
 
 
 def make_tasks(
-    root: Path, quick: bool = False, maps=None, problems_per_map: int | None = None, seed: int = SEED
-) -> list[dict]:
+    root: Path,
+    quick: bool = False,
+    maps: Sequence[tuple[str, str, str]] | None = None,
+    problems_per_map: int | None = None,
+    seed: int = SEED,
+) -> list[Task]:
     """One task per (sampled problem, planner setting); maps missing under ``root`` are left out.
 
     ``seed`` draws the problem sample (:func:`sample_problems`): the suite's own by
@@ -153,7 +158,7 @@ def make_tasks(
     maps = maps if maps is not None else (QUICK_MAPS if quick else MAPS)
     n = problems_per_map or (PROBLEMS_QUICK if quick else PROBLEMS_PER_MAP)
     configs = planner_configs(quick)
-    tasks = []
+    tasks: list[Task] = []
     for name, map_file, scen_file in maps:
         if not ((root / map_file).is_file() and (root / scen_file).is_file()):
             continue
@@ -191,7 +196,7 @@ def navigate_task(
     scen: str | None = None,
     index: int | None = None,
     bucket: int | None = None,
-) -> dict:
+) -> Row:
     """One navigation run in unknown terrain: the sweep's task function.
 
     Parameters
@@ -255,7 +260,7 @@ def navigate_task(
 
 
 # -- the report ---------------------------------------------------------------
-def _median(values: list) -> float | None:
+def _median(values: Sequence[float | None]) -> float | None:
     v = [x for x in values if x is not None]
     return float(np.median(v)) if v else None
 
@@ -264,9 +269,9 @@ def _fmt(x: float | None, scale: float = 1.0, digits: int = 2) -> str:
     return "-" if x is None else f"{x * scale:.{digits}f}"
 
 
-def summarise(rows: list[dict]) -> dict[str, dict]:
+def summarise(rows: list[Row]) -> dict[str, Row]:
     """Per planner setting (in first-appearance order): the table's figures."""
-    groups: dict[str, list[dict]] = {}
+    groups: dict[str, list[Row]] = {}
     for r in rows:
         groups.setdefault(label(r), []).append(r)
     out = {}
@@ -294,7 +299,7 @@ def summarise(rows: list[dict]) -> dict[str, dict]:
     return out
 
 
-def _table(summary: dict[str, dict]) -> str:
+def _table(summary: dict[str, Row]) -> str:
     headers = [
         "planner",
         "sensor S",
@@ -330,7 +335,7 @@ def _table(summary: dict[str, dict]) -> str:
     return markdown_table(headers, body)
 
 
-def _per_map_table(rows: list[dict], names: list[str]) -> str:
+def _per_map_table(rows: list[Row], names: list[str]) -> str:
     """Median length/optimal per map (columns: planner settings), reached runs."""
     maps = list(dict.fromkeys(r["map"] for r in rows))
     body = []
@@ -349,10 +354,10 @@ def _per_map_table(rows: list[dict], names: list[str]) -> str:
     return markdown_table(["map", *names], body)
 
 
-def _paired(rows: list[dict], a: str, b: str) -> dict | None:
+def _paired(rows: list[Row], a: str, b: str) -> dict[str, int] | None:
     """``a`` against ``b`` on the problems both reached: shorter / compute wins."""
 
-    def key(r: dict) -> tuple:
+    def key(r: Row) -> tuple[str, int]:
         return r["map"], r["index"]
 
     ra = {key(r): r for r in rows if label(r) == a and r.get("status") == "reached"}
@@ -366,7 +371,7 @@ def _paired(rows: list[dict], a: str, b: str) -> dict | None:
     return {"problems": len(both), "shorter": shorter, "longer": longer, "less_compute": cheaper}
 
 
-def _notes(summary: dict[str, dict], rows: list[dict]) -> list[str]:
+def _notes(summary: dict[str, Row], rows: list[Row]) -> list[str]:
     """Plain statements of where D++ (R = 10, the like-for-like setting) stands."""
     ref = "dpp R=10"
     if ref not in summary:
@@ -411,7 +416,7 @@ def _notes(summary: dict[str, dict], rows: list[dict]) -> list[str]:
     return notes
 
 
-def _plots(ctx: BenchContext, rows: list[dict], names: list[str]) -> list[Path]:
+def _plots(ctx: BenchContext, rows: list[Row], names: list[str]) -> list[Path]:
     import matplotlib as mpl
 
     mpl.use("Agg")
