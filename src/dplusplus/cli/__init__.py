@@ -117,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(attach_negative_cells(argv))
         _require_extras(args)
         with announcing():  # a run that compiles a kernel (a cache miss) says so, once
-            return args.func(args)
+            code: int = args.func(args)
+            return code
     except (InputError, MissingExtraError) as e:  # BadInput and MapError are InputErrors
         print(f"dpp: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

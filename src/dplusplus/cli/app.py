@@ -12,11 +12,22 @@ import contextlib
 import json
 import os
 import sys
-from collections.abc import Callable, Iterator
-from typing import Any
+from collections.abc import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from ..extras import require
 from .args import DEFAULTS, BadInput
+
+if TYPE_CHECKING:
+    import argparse
+    from types import FrameType
+
+    from ..physics import PhysicsBody
+    from ..planners.base import Planner
+    from ..ros.record import Recorder
+    from ..simulation.frames import Observer
+    from ..world.grid import Grid
+    from ..world.motion import Cell
 
 EXIT_OK = 0
 EXIT_MISMATCH = 1
@@ -42,7 +53,7 @@ MONITOR_SPEED = 50.0
 
 
 # -- optional extras -----------------------------------------------------------
-def require_extras(a) -> None:
+def require_extras(a: argparse.Namespace) -> None:
     """Every optional extra that the command and its options need, checked before any work
     starts (a map is read, a link opened, a run started): :class:`MissingExtraError`, one
     line naming the command, the option and the extra, exit 2.  ``dpp bench`` checks its
@@ -78,19 +89,21 @@ def require_extras(a) -> None:
 
 
 # -- inputs --------------------------------------------------------------------
-def load(path: str, threshold: int = DEFAULTS["threshold"]):
+def load(path: str, threshold: int = DEFAULTS["threshold"]) -> Grid:
     from ..world.io import load_map
 
     return load_map(path, threshold=threshold)
 
 
-def check_cells(grid, *, allow_unknown: bool = False, **cells: tuple[int, int]) -> None:
+def check_cells(grid: Grid, *, allow_unknown: bool = False, **cells: tuple[int, int]) -> None:
     """Start and goal on the map (before anything is built): an InputError, exit 2."""
     for what, cell in cells.items():
         grid.check_cell(cell, what, allow_unknown=allow_unknown)
 
 
-def knowledge_files(a, width: int, height: int, start, goal, *, keep: str | None = None):
+def knowledge_files(
+    a: argparse.Namespace, width: int, height: int, start: Cell, goal: Cell, *, keep: str | None = None
+) -> Grid | None:
     """``--knowledge-in FILE``: the starting knowledge (a map of the map's size that leaves
     the start and the goal free), or None; and ``--knowledge-out FILE``'s place checked
     before the run (it must not overwrite ``keep``, the map)."""
@@ -106,7 +119,7 @@ def knowledge_files(a, width: int, height: int, start, goal, *, keep: str | None
     return knowledge
 
 
-def is_terminal(stream) -> bool:
+def is_terminal(stream: TextIO) -> bool:
     try:
         return bool(stream.isatty())
     except (AttributeError, ValueError):  # no isatty, or a closed stream
@@ -114,8 +127,13 @@ def is_terminal(stream) -> bool:
 
 
 def planner_for(
-    a, reach: int, *, connectivity: int = 4, lookahead: int | None = None, mark_old: str | None = None
-):
+    a: argparse.Namespace,
+    reach: int,
+    *,
+    connectivity: int = 4,
+    lookahead: int | None = None,
+    mark_old: str | None = None,
+) -> Planner:
     """The planner ``--algo`` names, for a robot that sees ``reach`` cells."""
     from ..planners.registry import make_planner
 
@@ -130,7 +148,7 @@ def planner_for(
 
 # -- the run and its outputs -----------------------------------------------------
 @contextlib.contextmanager
-def recording(path: str | None, *, true_map: bool) -> Iterator[list]:
+def recording(path: str | None, *, true_map: bool) -> Iterator[list[Recorder]]:
     """``--record``: the observers of a run, the recorder among them, finished on any exit.
 
     The file is created here, before the run (a bad path: one line, exit 2);
@@ -145,7 +163,7 @@ def recording(path: str | None, *, true_map: bool) -> Iterator[list]:
 
     from ..ros.record import Recorder
 
-    def terminate(signum, frame):
+    def terminate(signum: int, frame: FrameType | None) -> NoReturn:
         raise KeyboardInterrupt
 
     with Recorder(path, true_map=true_map) as recorder:
@@ -156,7 +174,7 @@ def recording(path: str | None, *, true_map: bool) -> Iterator[list]:
             signal.signal(signal.SIGTERM, previous)
 
 
-def monitor_feeds(a, mode: str, speed: float = MONITOR_SPEED) -> list:
+def monitor_feeds(a: argparse.Namespace, mode: str, speed: float = MONITOR_SPEED) -> list[Observer]:
     """``--monitor [HOST:]PORT``: the observer that feeds a running ``dpp monitor``."""
     if not getattr(a, "monitor", None):
         return []
@@ -167,9 +185,9 @@ def monitor_feeds(a, mode: str, speed: float = MONITOR_SPEED) -> list:
 
 
 def run_with_outputs(
-    a,
-    grid,
-    go: Callable[[list], Any],
+    a: argparse.Namespace,
+    grid: Grid,
+    go: Callable[[list[Observer]], Any],
     summary: Callable[[Any], str],
     *,
     true_map: bool = True,
@@ -208,13 +226,13 @@ def run_with_outputs(
     return RUN_EXIT.get(str(r.status), EXIT_INTERNAL)
 
 
-def progress_for(a) -> bool | None:
+def progress_for(a: argparse.Namespace) -> bool | None:
     """Progress on a terminal's stderr, but not while JSON goes to a program."""
     return None if not a.json or is_terminal(sys.stdout) else False
 
 
 # -- the MuJoCo scene's pictures -------------------------------------------------
-def check_scene_pictures(a) -> None:
+def check_scene_pictures(a: argparse.Namespace) -> None:
     """``--animation``/``--scene-png``: the files' kinds, their places and EGL, before the run."""
     if not (a.animation or a.scene_png):
         return
@@ -227,7 +245,9 @@ def check_scene_pictures(a) -> None:
     check_rendering()
 
 
-def write_scene_pictures(a, body, trail=()) -> None:
+def write_scene_pictures(
+    a: argparse.Namespace, body: PhysicsBody, trail: Sequence[Sequence[float]] = ()
+) -> None:
     """Write the pictures ``--scene-png`` (the true path ``trail`` drawn on it) and
     ``--animation`` asked for, of the physics body ``body``."""
     if not (a.animation or a.scene_png):

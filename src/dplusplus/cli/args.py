@@ -10,7 +10,7 @@ import argparse
 import math
 import re
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NoReturn, TypeAlias
 
 from ..errors import InputError
 from ..world.motion import MAX_ACTION_S
@@ -67,7 +67,7 @@ def shown(text: str) -> str:
 
 
 def with_defaults(
-    a: argparse.Namespace, given: dict, names: tuple[str, ...] = SCENARIO_FILLED
+    a: argparse.Namespace, given: dict[str, Any], names: tuple[str, ...] = SCENARIO_FILLED
 ) -> argparse.Namespace:
     """A copy of ``a`` in which each of ``names`` left unset on the command line has
     ``given``'s value, else its default."""
@@ -80,10 +80,14 @@ class BadInput(InputError):
 
 
 class Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit 2, as for every bad input
+    def error(self, message: str) -> NoReturn:  # one line, exit 2, as for every bad input
         # main() prints the one "dpp: error: " prefix; a subcommand's parser adds its name.
         command = self.prog.partition(" ")[2]
         raise BadInput(f"{command}: {message}" if command else message)
+
+
+#: What each command's ``add_parser`` is given: ``dpp``'s subcommands (argparse's private class).
+Subparsers: TypeAlias = "argparse._SubParsersAction[Parser]"
 
 
 # -- argument types ----------------------------------------------------------

@@ -6,11 +6,17 @@ import gc
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..extras import MissingExtraError, require
 from .app import EXIT_OK, EXIT_TARGET_FAILED
-from .args import DEFAULTS, BadInput, int_at_least, shown
+from .args import DEFAULTS, BadInput, Subparsers, int_at_least, shown
 from .options import FORMATTER
+
+if TYPE_CHECKING:
+    import argparse
+
+    from ..bench.report import SuiteResult, Target
 
 BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown", "startup", "physics")
 #: What a suite needs beyond the base install: the extra and its packages.  A suite named
@@ -29,7 +35,7 @@ Moving AI data (suites known, unknown; core's known-map part): --data DIR or
 $DPP_MOVINGAI; to get it: scripts/get-movingai.sh, docs/benchmarks.md."""
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: Subparsers) -> None:
     sp = sub.add_parser(
         "bench",
         help="speed benchmarks, printed side by side",
@@ -78,7 +84,7 @@ def add_parser(sub) -> None:
     sp.set_defaults(func=run)
 
 
-def run(a) -> int:
+def run(a: argparse.Namespace) -> int:
     import importlib
 
     from ..bench.report import BenchContext, write
@@ -106,7 +112,7 @@ def run(a) -> int:
             except MissingExtraError as e:
                 print(f"dpp: bench all: left out: {e}", file=sys.stderr)
         suites = kept
-    targets: dict[str, list] = {}  # each suite's targets, passed or not
+    targets: dict[str, list[Target]] = {}  # each suite's targets, passed or not
     out = Path(a.out or DEFAULTS["bench_out"])
     if suites == ["core"] and a.out is None:
         from ..bench.core import run_bench
@@ -125,13 +131,13 @@ def run(a) -> int:
         module = importlib.import_module(f"..bench.{name}", __package__)
         # A suite's garbage is not the next one's to collect (docs/performance.md).
         gc.collect()
-        result = module.run(ctx)
+        result: SuiteResult = module.run(ctx)
         write(result, ctx)
         targets[name] = result.targets
     return _bench_exit(targets)
 
 
-def _bench_exit(targets: dict[str, list]) -> int:
+def _bench_exit(targets: dict[str, list[Target]]) -> int:
     """0 if every suite met its targets; else one line on stderr naming the misses, and
     EXIT_TARGET_FAILED."""
     from ..bench.report import failed_targets

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from .app import EXIT_OK, EXIT_UNREACHABLE
-from .args import DEFAULTS, shown
+from .args import DEFAULTS, Subparsers, shown
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: Subparsers) -> None:
     sp = sub.add_parser("demo", help="D++ on a U-shaped trap, a maze and an open field")
     sp.add_argument(
         "--out", default=DEFAULTS["demo_out"], help=shown("folder for the pictures (default ./{demo_out})")
@@ -16,7 +17,7 @@ def add_parser(sub) -> None:
     sp.set_defaults(func=run)
 
 
-def run(a) -> int:
+def run(a: argparse.Namespace) -> int:
     from ..demo import run_demo
 
     out = Path(a.out).resolve()

@@ -3,7 +3,9 @@ pty or a TCP socket for it)."""
 
 from __future__ import annotations
 
+import argparse
 from functools import partial
+from typing import TYPE_CHECKING
 
 from .app import (
     check_cells,
@@ -14,7 +16,7 @@ from .app import (
     run_with_outputs,
     write_scene_pictures,
 )
-from .args import DEFAULTS, BadInput, int_at_least, nonneg_float, pos_float, shown, size
+from .args import DEFAULTS, BadInput, Subparsers, int_at_least, nonneg_float, pos_float, shown, size
 from .options import (
     EXIT_CODES,
     FORMATTER,
@@ -30,6 +32,10 @@ from .options import (
     planner_options,
 )
 
+if TYPE_CHECKING:
+    from ..simulation.frames import Observer
+    from ..system.host import DriveResult
+
 FAULTS_HELP = (
     "faults on both directions, seeded: drop=P (a frame loses one byte), "
     "flip=P (per byte, one bit flipped), dup=P (a frame sent twice), "
@@ -43,13 +49,13 @@ the line, or on SIGTERM/SIGINT; it then prints one JSON line (the commands it
 executed, collisions, pose, state, watchdog stops, link counters)."""
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: Subparsers) -> None:
     """``robot-sim``, then ``drive``."""
     _add_robot_sim_parser(sub)
     _add_drive_parser(sub)
 
 
-def _add_robot_sim_parser(sub) -> None:
+def _add_robot_sim_parser(sub: Subparsers) -> None:
     sp = sub.add_parser(
         "robot-sim",
         help="a simulated robot on a pty or a TCP socket (for dpp drive)",
@@ -122,7 +128,7 @@ def _add_robot_sim_parser(sub) -> None:
     sp.set_defaults(func=run_robot_sim)
 
 
-def _add_drive_parser(sub) -> None:
+def _add_drive_parser(sub: Subparsers) -> None:
     sp = sub.add_parser(
         "drive",
         help="drive a robot (or dpp robot-sim) over a serial link",
@@ -162,7 +168,7 @@ def _add_drive_parser(sub) -> None:
     sp.set_defaults(func=run)
 
 
-def run(a) -> int:
+def run(a: argparse.Namespace) -> int:
     """``dpp drive``."""
     from ..planners.registry import needs_known_map
     from ..sensing.extent import clip_reach
@@ -177,7 +183,7 @@ def run(a) -> int:
     knowledge = knowledge_files(a, w, h, a.start, a.goal)
     planner = planner_for(a, clip_reach(a.range, w, h), mark_old=DEFAULTS["mark_old"])
 
-    def over_the_link(observers: list):
+    def over_the_link(observers: list[Observer]) -> DriveResult:
         return drive(
             a.port,
             (w, h),
@@ -197,7 +203,7 @@ def run(a) -> int:
     return run_with_outputs(a, grid, over_the_link, _summary, true_map=False, nav=lambda r: r.nav)
 
 
-def _summary(r) -> str:
+def _summary(r: DriveResult) -> str:
     n, link = r.nav, r.link
     where = ""
     if r.robot is not None:
@@ -210,7 +216,7 @@ def _summary(r) -> str:
     )
 
 
-def run_robot_sim(a) -> int:
+def run_robot_sim(a: argparse.Namespace) -> int:
     """``dpp robot-sim``."""
     from ..link.faults import FaultSpec
     from ..system.sim import RobotSim, parse_listen, run

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from .args import DEFAULTS, BadInput, int_in, shown
+import argparse
+
+from .args import DEFAULTS, BadInput, Subparsers, int_in, shown
 
 EPILOG = """\
 It prints the page's URL as its first line and serves until interrupted
@@ -11,7 +13,7 @@ every connection needs.  Needs the monitor extra (pip install -e '.[monitor]' in
 a recording needs the record extra too."""
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: Subparsers) -> None:
     sp = sub.add_parser(
         "monitor",
         help="the live monitor in the browser (fed by navigate/drive --monitor, a demo, or a recording)",
@@ -29,7 +31,7 @@ def add_parser(sub) -> None:
     sp.set_defaults(func=run)
 
 
-def run(a) -> int:
+def run(a: argparse.Namespace) -> int:
     from ..monitor import serve
 
     if a.demo and a.recording:

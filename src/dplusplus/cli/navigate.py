@@ -3,6 +3,9 @@
 
 from __future__ import annotations
 
+import argparse
+from typing import TYPE_CHECKING
+
 from .app import (
     MONITOR_SPEED,
     check_cells,
@@ -14,7 +17,7 @@ from .app import (
     run_with_outputs,
     write_scene_pictures,
 )
-from .args import BadInput, int_at_least, pos_float, shown, with_defaults
+from .args import BadInput, Subparsers, int_at_least, pos_float, shown, with_defaults
 from .options import (
     EXIT_CODES,
     FORMATTER,
@@ -31,10 +34,16 @@ from .options import (
     start_goal,
 )
 
+if TYPE_CHECKING:
+    from ..planners.base import Planner
+    from ..simulation.frames import Observer
+    from ..simulation.navigate import NavResult
+    from ..system.embodied import EmbodiedResult
+
 ROBOTS = ("point", "diffdrive", "physics")
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: Subparsers) -> None:
     sp = sub.add_parser(
         "navigate",
         help="drive a robot through an unknown (and dynamic) map",
@@ -79,7 +88,7 @@ def add_parser(sub) -> None:
     sp.set_defaults(func=run)
 
 
-def run(a) -> int:
+def run(a: argparse.Namespace) -> int:
     from ..planners.registry import needs_known_map
     from ..sensing.extent import clip_count, clip_reach
     from ..sensing.registry import make_sensor
@@ -118,7 +127,7 @@ def run(a) -> int:
 
         planner = _physics_planner(a, sensor_given, reach, lookahead)
 
-        def embodied(observers: list):
+        def embodied(observers: list[Observer]) -> EmbodiedResult:
             return run_embodied(
                 grid,
                 start,
@@ -156,7 +165,7 @@ def run(a) -> int:
     sensor = make_sensor(a.sensor, sensor_reach, a.seed)
     progress = progress_for(a)
 
-    def simulated(observers: list):
+    def simulated(observers: list[Observer]) -> NavResult:
         return navigate(
             grid,
             start,
@@ -186,7 +195,9 @@ def run(a) -> int:
     )
 
 
-def _physics_planner(a, sensor_given: str | None, reach: int, lookahead: int | None):
+def _physics_planner(
+    a: argparse.Namespace, sensor_given: str | None, reach: int, lookahead: int | None
+) -> Planner:
     """``--robot physics``: its options checked, its body and pictures ready; its planner."""
     from ..planners.registry import needs_known_map
     from ..system.embodied import require_body
@@ -205,7 +216,7 @@ def _physics_planner(a, sensor_given: str | None, reach: int, lookahead: int | N
     return planner_for(a, reach, connectivity=4, lookahead=lookahead)
 
 
-def _summary(r, objects: bool, clearance: float) -> str:
+def _summary(r: NavResult, objects: bool, clearance: float) -> str:
     c = r.cycle_stats
     fm = f"{r.first_move_s * 1e3:.3f} ms" if r.first_move_s is not None else "-"
     med = f"{c['median'] * 1e6:.1f} us" if c["median"] is not None else "-"
@@ -224,7 +235,7 @@ def _summary(r, objects: bool, clearance: float) -> str:
     )
 
 
-def _physics_summary(r) -> str:
+def _physics_summary(r: EmbodiedResult) -> str:
     n = r.nav
     turns = sum(x in ("left", "right") for x in n.actions or [])
     pm, pd = r.pose_error_final

@@ -62,7 +62,7 @@ def scenario_names() -> list[str]:
 
 
 # -- the map -----------------------------------------------------------------
-def map_options(sp, *, connectivity: bool = True) -> None:
+def map_options(sp: argparse.ArgumentParser, *, connectivity: bool = True) -> None:
     """``--threshold`` (images) and, for a planner on the map's cells, ``--connectivity``."""
     sp.add_argument(
         "--threshold",
@@ -80,27 +80,27 @@ def map_options(sp, *, connectivity: bool = True) -> None:
         )
 
 
-def known_algo(sp) -> None:
+def known_algo(sp: argparse.ArgumentParser) -> None:
     """``--algo`` of the searches on a known map (``plan``, ``scen``)."""
     sp.add_argument("--algo", choices=("astar", "dijkstra"), default=DEFAULTS["known_algo"])
 
 
 # -- where the robot is ------------------------------------------------------
-def cell_option(sp, flag: str, *, required: bool) -> None:
+def cell_option(sp: argparse.ArgumentParser, flag: str, *, required: bool) -> None:
     sp.add_argument(flag, type=cell, required=required, metavar="X,Y")
 
 
-def start_goal(sp, *, required: bool) -> None:
+def start_goal(sp: argparse.ArgumentParser, *, required: bool) -> None:
     cell_option(sp, "--start", required=required)
     cell_option(sp, "--goal", required=required)
 
 
-def heading(sp) -> None:
+def heading(sp: argparse.ArgumentParser) -> None:
     sp.add_argument("--heading", choices=("N", "E", "S", "W"), required=True)
 
 
 # -- the planner and the run -------------------------------------------------
-def planner_options(sp, *, sensing: bool) -> None:
+def planner_options(sp: argparse.ArgumentParser, *, sensing: bool) -> None:
     """``--algo``, ``--range`` and ``--clearance``; with ``sensing`` (``navigate``) the sensor's
     options and the planners' own between them, every default filled by the command."""
     sp.add_argument("--algo", choices=planner_names(), default=DEFAULTS["algo"])
@@ -145,7 +145,7 @@ def planner_options(sp, *, sensing: bool) -> None:
     )
 
 
-def patience(sp) -> None:
+def patience(sp: argparse.ArgumentParser) -> None:
     sp.add_argument(
         "--patience",
         type=int_at_least(0),
@@ -154,7 +154,7 @@ def patience(sp) -> None:
     )
 
 
-def cycle(sp) -> None:
+def cycle(sp: argparse.ArgumentParser) -> None:
     sp.add_argument(
         "--cycle-ms",
         type=cycle_ms,
@@ -162,14 +162,14 @@ def cycle(sp) -> None:
     )
 
 
-def max_steps(sp) -> None:
+def max_steps(sp: argparse.ArgumentParser) -> None:
     sp.add_argument(
         "--max-steps", type=int_at_least(0), help="stop after N decisions (default 4 x width x height)"
     )
 
 
 # -- the outputs of a run ----------------------------------------------------
-def outputs(sp, *, scene: bool = False) -> None:
+def outputs(sp: argparse.ArgumentParser, *, scene: bool = False) -> None:
     """``--png``, ``--json``, ``--record``, ``--monitor``; with ``scene`` (``navigate --robot
     physics``) the MuJoCo scene's pictures; then the knowledge files, in and out."""
     sp.add_argument("--png", help="write a picture of the run")
@@ -204,7 +204,7 @@ def outputs(sp, *, scene: bool = False) -> None:
 
 
 # -- the link ----------------------------------------------------------------
-def link_port(sp) -> None:
+def link_port(sp: argparse.ArgumentParser) -> None:
     sp.add_argument(
         "--port",
         required=True,
@@ -213,7 +213,7 @@ def link_port(sp) -> None:
     )
 
 
-def baud(sp) -> None:
+def baud(sp: argparse.ArgumentParser) -> None:
     sp.add_argument(
         "--baud", type=int_at_least(1), default=DEFAULTS["baud"], help=shown("line speed (default {baud})")
     )

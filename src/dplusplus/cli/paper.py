@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
 from ..extras import MissingExtraError, require
 from .app import EXIT_OK, is_terminal
-from .args import DEFAULTS, shown
+from .args import DEFAULTS, Subparsers, shown
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: Subparsers) -> None:
     sp = sub.add_parser("paper", help="re-run the D++ paper's figures and tables into a report")
     sp.add_argument("--quick", action="store_true", help="fewer seeds, ranges and sizes (under a minute)")
     sp.add_argument(
@@ -25,7 +26,7 @@ def add_parser(sub) -> None:
     sp.set_defaults(func=run)
 
 
-def run(a) -> int:
+def run(a: argparse.Namespace) -> int:
     from ..report.paper import figure_key, run_paper
 
     # The physical robot's runs are one section's second half: without the physics extra

@@ -3,17 +3,18 @@ file's problems against their optimal lengths)."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import time
 from pathlib import Path
 
 from .app import EXIT_MISMATCH, EXIT_OK, EXIT_UNREACHABLE, load
-from .args import DEFAULTS, BadInput, int_at_least, nonneg_float, shown
+from .args import DEFAULTS, BadInput, Subparsers, int_at_least, nonneg_float, shown
 from .options import EXIT_CODES, FORMATTER, MAP_FORMATS, epilog, known_algo, map_options, start_goal
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: Subparsers) -> None:
     sp = sub.add_parser(
         "plan",
         help="shortest path on a known map",
@@ -52,7 +53,7 @@ def add_parser(sub) -> None:
     sp.set_defaults(func=run_scen)
 
 
-def run(a) -> int:
+def run(a: argparse.Namespace) -> int:
     """``dpp plan``."""
     from ..planners.base import Problem
 
@@ -76,7 +77,7 @@ def run(a) -> int:
     return EXIT_OK if r.found else EXIT_UNREACHABLE
 
 
-def run_scen(a) -> int:
+def run_scen(a: argparse.Namespace) -> int:
     """``dpp scen``."""
     import numpy as np
     from tqdm import tqdm
@@ -96,7 +97,7 @@ def run_scen(a) -> int:
     warm_up(planners=(a.algo,))
     n_bad = n_unreach = 0
     max_diff = 0.0
-    times = []
+    times: list[float] = []
     t_all = time.perf_counter()
     bar = tqdm(
         total=len(chosen), desc=Path(a.scen).name, unit="problem", file=sys.stderr, disable=None, leave=False
