@@ -93,6 +93,22 @@ def run_dpp(*argv: str, timeout: float = DPP_TIMEOUT_S) -> subprocess.CompletedP
     )
 
 
+def drive_argv(
+    port: str,
+    *extra: str,
+    size: str = "7x6",
+    start: str = "0,0",
+    heading: str = "E",
+    goal: str = "6,5",
+    run: bool = True,
+) -> list[str]:
+    """``dpp drive``'s arguments over ``port``, by default for the Fig. 20 run (the 7x6 maze,
+    (0, 0) facing E to (6, 5)); with ``run``, D++ R = 3 and ``--json`` (the refusals, which
+    stop before any run, leave them out); then ``extra``."""
+    argv = ["drive", "--port", port, "--size", size, "--start", start, "--heading", heading, "--goal", goal]
+    return [*argv, *(("--range", "3", "--json") if run else ()), *extra]
+
+
 def wait_until(predicate: Callable[[], object], timeout: float, what: str, interval: float = 0.01) -> None:
     """Poll ``predicate`` until it is true; after ``timeout`` s fail, naming ``what`` was awaited
     (at the caller's line)."""

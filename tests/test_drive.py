@@ -26,7 +26,7 @@ from dplusplus.robot.firmware import Firmware
 from dplusplus.robot.grid_body import GridBody
 from dplusplus.system.host import LINK_LOST, Host
 from dplusplus.world.io import data_path, load_map
-from helpers import FirmwareLine, subprocess_env
+from helpers import FirmwareLine, drive_argv, subprocess_env
 from helpers import run_dpp as dpp
 
 REPO = Path(__file__).resolve().parents[1]
@@ -125,23 +125,7 @@ def summary_of(p: subprocess.Popen) -> dict:
 
 
 def drive(port: str, *argv: str) -> subprocess.CompletedProcess:
-    return dpp(
-        "drive",
-        "--port",
-        port,
-        "--size",
-        "7x6",
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--goal",
-        "6,5",
-        "--range",
-        "3",
-        "--json",
-        *argv,
-    )
+    return dpp(*drive_argv(port, *argv))
 
 
 @pytest.mark.slow
@@ -296,7 +280,7 @@ def test_missing_and_busy_ports(procs):
 
 def test_a_robot_elsewhere_is_refused(procs):
     p, path = robot(procs, "--pty")
-    d = dpp("drive", "--port", path, "--size", "7x6", "--start", "0,0", "--heading", "S", "--goal", "6,5")
+    d = dpp(*drive_argv(path, heading="S", run=False))
     one_line_exit_2(d, "the robot reports it is at (0, 0) facing E")
     p.send_signal(signal.SIGTERM)
     assert summary_of(p)["log"] == []  # nothing was sent to it but HELLO
@@ -311,17 +295,6 @@ def test_a_robot_elsewhere_is_refused(procs):
     ],
 )
 def test_size_must_contain_start_and_goal(argv, needle):
-    base = dict(zip(["--size", "--start"], ["7x6", "0,0"]))
-    for k, v in zip(argv[::2], argv[1::2]):
-        base[k] = v
-    d = dpp(
-        "drive",
-        "--port",
-        "/dev/null",
-        "--heading",
-        "E",
-        "--goal",
-        "6,5",
-        *[x for kv in base.items() for x in kv],
-    )
+    given = {k.removeprefix("--"): v for k, v in zip(argv[::2], argv[1::2])}
+    d = dpp(*drive_argv("/dev/null", run=False, **given))
     one_line_exit_2(d, needle)

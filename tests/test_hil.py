@@ -21,7 +21,7 @@ from dplusplus.link import Cmd, HostLink, Op
 from dplusplus.link.transport import Driver, FdStream
 from dplusplus.system.hil import tools_missing
 from dplusplus.world.io import data_path
-from helpers import run_dpp, subprocess_env
+from helpers import drive_argv, run_dpp, subprocess_env
 
 REPO = Path(__file__).resolve().parents[1]
 FW = REPO / "firmware"
@@ -88,24 +88,7 @@ def test_the_image_fits_with_room_to_spare(built):
 @needs_tools
 def test_drive_reaches_the_fig20_goal_through_faults(built, procs):
     p, port = robot(procs, "--faults", "drop=0.1,flip=0.01,outage=3@4", "--seed", "3")
-    d = run_dpp(
-        "drive",
-        "--port",
-        port,
-        "--size",
-        "7x6",
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--goal",
-        "6,5",
-        "--range",
-        "3",
-        "--json",
-        *RESOLUTION,
-        timeout=TIMEOUT_S,
-    )
+    d = run_dpp(*drive_argv(port, *RESOLUTION), timeout=TIMEOUT_S)
     assert d.returncode == 0, d.stderr
     got = json.loads(d.stdout)
     s = summary_of(p)

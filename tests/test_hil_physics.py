@@ -19,7 +19,7 @@ import pytest
 from dplusplus.link import Cmd, HostLink, Op
 from dplusplus.link.messages import RobotState
 from dplusplus.link.transport import Driver, FdStream
-from helpers import run_dpp
+from helpers import drive_argv, run_dpp
 from test_hil import FW, MAZE, RESOLUTION, TIMEOUT_S, needs_tools, summary_of
 from test_hil import robot as hil_robot
 
@@ -84,24 +84,7 @@ def robot(procs, world: str = MAZE, start: str = "0,0") -> tuple[subprocess.Pope
 @needs_tools
 def test_drive_reaches_the_fig20_goal_on_the_mujoco_body(built, procs):
     p, port = robot(procs)
-    d = run_dpp(
-        "drive",
-        "--port",
-        port,
-        "--size",
-        "7x6",
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--goal",
-        "6,5",
-        "--range",
-        "3",
-        "--json",
-        *RESOLUTION,
-        timeout=TIMEOUT_S,
-    )
+    d = run_dpp(*drive_argv(port, *RESOLUTION), timeout=TIMEOUT_S)
     assert d.returncode == 0, d.stderr
     got = json.loads(d.stdout)
     s = summary_of(p)

@@ -23,6 +23,7 @@ from dplusplus.system.host import Host
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
 from dplusplus.world.io import data_path, load_map
 from dplusplus.world.motion import DiffDrive
+from helpers import drive_argv
 
 MAZE = str(data_path("fig20_maze.txt"))
 TRAP = str(data_path("u_trap.txt"))
@@ -224,39 +225,9 @@ def test_bad_knowledge_files_are_one_line_exit_2(capsys, tmp_path):
         assert out == ""
     assert not (tmp_path / "k.txt").exists()
     # drive checks it before it opens the port (which does not exist here)
-    code, _, err = run(
-        capsys,
-        "drive",
-        "--port",
-        "/dev/no-such-tty",
-        "--size",
-        "7x6",
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--goal",
-        "6,5",
-        "--knowledge-in",
-        str(small),
-    )
+    code, _, err = run(capsys, *drive_argv("/dev/no-such-tty", "--knowledge-in", str(small), run=False))
     assert code == 2 and "the knowledge is 5x5 cells, the map 7x6" in errors_of(err)[0]
-    code, _, err = run(
-        capsys,
-        "drive",
-        "--port",
-        "/dev/no-such-tty",
-        "--size",
-        "7x6",
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--goal",
-        "6,5",
-        "--knowledge-out",
-        "k.png",
-    )
+    code, _, err = run(capsys, *drive_argv("/dev/no-such-tty", "--knowledge-out", "k.png", run=False))
     assert code == 2 and "name it *.yaml" in errors_of(err)[0]
 
 
@@ -306,26 +277,8 @@ def test_drive_saves_and_loads_knowledge_over_the_link(procs, tmp_path):
     k = tmp_path / "k.yaml"
     runs = []
     for extra in (["--knowledge-out", str(k)], ["--knowledge-in", str(k)]):
-        d = run_dpp(
-            "drive",
-            "--port",
-            robot(),
-            "--size",
-            "48x40",
-            "--start",
-            "24,24",
-            "--heading",
-            "E",
-            "--goal",
-            "24,3",
-            "--range",
-            "3",
-            "--baud",
-            "115200",
-            "--json",
-            *extra,
-            timeout=300,
-        )
+        argv = drive_argv(robot(), "--baud", "115200", *extra, size="48x40", start="24,24", goal="24,3")
+        d = run_dpp(*argv, timeout=300)
         assert d.returncode == 0, d.stderr
         runs.append(json.loads(d.stdout))
         if len(runs) == 1:

@@ -18,7 +18,7 @@ from dplusplus.errors import InputError
 from dplusplus.simulation.control import SetGoal, SetObstacle
 from dplusplus.simulation.navigate import Simulator, navigate
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
-from helpers import REPO, needs_extra, run_dpp, subprocess_env, wait_until
+from helpers import REPO, drive_argv, needs_extra, run_dpp, subprocess_env, wait_until
 
 pytest.importorskip("starlette", reason="needs the monitor extra (starlette is not installed)")
 pytest.importorskip("uvicorn", reason="needs the monitor extra (uvicorn is not installed)")
@@ -751,25 +751,7 @@ def test_drive_monitor_shows_the_robot_and_its_link(procs):
     )
     page.start()
     assert ready.wait(timeout=60)
-    d = run_dpp(
-        "drive",
-        "--port",
-        line,
-        "--size",
-        "7x6",
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--goal",
-        "6,5",
-        "--range",
-        "3",
-        "--json",
-        "--monitor",
-        str(port),
-        timeout=300,
-    )
+    d = run_dpp(*drive_argv(line, "--monitor", str(port)), timeout=300)
     page.join(timeout=300)
     assert d.returncode == 0, d.stderr
     got = json.loads(d.stdout)

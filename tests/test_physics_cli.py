@@ -12,7 +12,7 @@ import time
 import pytest
 
 from dplusplus.world.io import data_path
-from helpers import run_dpp, subprocess_env
+from helpers import drive_argv, run_dpp, subprocess_env
 
 MAZE = str(data_path("fig20_maze.txt"))
 TIMEOUT_S = 60
@@ -97,23 +97,7 @@ def test_robot_sim_with_the_physics_body_serves_dpp_drive(procs, tmp_path):
     url = robot.stdout.readline().strip()
     assert url.startswith("socket://"), robot.stderr.read()
     t0 = time.monotonic()
-    drive = run_dpp(
-        "drive",
-        "--port",
-        url,
-        "--size",
-        "6x3",
-        "--start",
-        "0,1",
-        "--goal",
-        "3,1",
-        "--heading",
-        "E",
-        "--range",
-        "3",
-        "--json",
-        timeout=TIMEOUT_S,
-    )
+    drive = run_dpp(*drive_argv(url, size="6x3", start="0,1", goal="3,1"), timeout=TIMEOUT_S)
     wall = time.monotonic() - t0
     assert drive.returncode == 0, drive.stderr
     host = json.loads(drive.stdout)

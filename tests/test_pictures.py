@@ -21,7 +21,7 @@ from dplusplus.errors import InputError
 from dplusplus.planners.registry import make_planner
 from dplusplus.system.embodied import run_embodied
 from dplusplus.world.grid import Grid
-from helpers import needs_extra, run_dpp, subprocess_env
+from helpers import drive_argv, needs_extra, run_dpp, subprocess_env
 
 TIMEOUT_S = 300
 DYNAMIC = ("navigate", "--scenario", "paper-robot-dynamic", "--robot", "physics")
@@ -206,23 +206,7 @@ def test_robot_sim_writes_the_pictures_when_it_ends(procs, tmp_path):
     assert ready, "robot-sim printed nothing"
     url = robot.stdout.readline().strip()
     assert url.startswith("socket://"), robot.stderr.read()
-    drive = run_dpp(
-        "drive",
-        "--port",
-        url,
-        "--size",
-        "6x3",
-        "--start",
-        "0,1",
-        "--goal",
-        "3,1",
-        "--heading",
-        "E",
-        "--range",
-        "3",
-        "--json",
-        timeout=TIMEOUT_S,
-    )
+    drive = run_dpp(*drive_argv(url, size="6x3", start="0,1", goal="3,1"), timeout=TIMEOUT_S)
     assert drive.returncode == 0, drive.stderr
     # The host sent STOP and closed: robot-sim ends, writing the pictures.
     out, err = robot.communicate(timeout=TIMEOUT_S)

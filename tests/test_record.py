@@ -23,7 +23,7 @@ from dplusplus.link.messages import Report, decode
 from dplusplus.ros import Recorder, cell_of_pose, cells_of_path, grid_from_occupancy, read_frames
 from dplusplus.world.grid import UNKNOWN
 from dplusplus.world.io import data_path, load_map
-from helpers import needs_extra, run_dpp, subprocess_env, wait_until
+from helpers import drive_argv, needs_extra, run_dpp, subprocess_env, wait_until
 
 # Every test here writes or reads a recording (tests/test_extras.py: what happens without).
 needs_extra("record")
@@ -277,22 +277,7 @@ def test_bad_record_paths_are_one_line_exit_2_before_the_run(tmp_path):
     assert not (tmp_path / "no").exists()
     # a run that fails before its start leaves no file
     unused = tmp_path / "unused.mcap"
-    d = run_dpp(
-        "drive",
-        "--port",
-        "/dev/no-such-tty",
-        "--size",
-        "7x6",
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--goal",
-        "6,5",
-        "--record",
-        str(unused),
-        timeout=TIMEOUT_S,
-    )
+    d = run_dpp(*drive_argv("/dev/no-such-tty", "--record", str(unused), run=False), timeout=TIMEOUT_S)
     assert d.returncode == 2 and len(errors_of(d.stderr)) == 1, d.stderr
     assert not unused.exists()
 
@@ -341,33 +326,11 @@ def relay(url: str) -> tuple[str, list[Report]]:
     return f"socket://127.0.0.1:{server.getsockname()[1]}", reports
 
 
-def drive_argv(port: str, rec: Path, *extra: str) -> list[str]:
-    return [
-        "drive",
-        "--port",
-        port,
-        "--size",
-        "7x6",
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--goal",
-        "6,5",
-        "--range",
-        "3",
-        "--json",
-        "--record",
-        str(rec),
-        *extra,
-    ]
-
-
 @pytest.mark.slow
 def test_drive_records_the_robots_run(procs, tmp_path):
     port = robot(procs, "--pty", "--turn-s", "0.05", "--forward-s", "0.05")
     rec = tmp_path / "drive.mcap"
-    d = run_dpp(*drive_argv(port, rec), timeout=TIMEOUT_S)
+    d = run_dpp(*drive_argv(port, "--record", str(rec)), timeout=TIMEOUT_S)
     assert d.returncode == 0, d.stderr
     run = json.loads(d.stdout)
     assert run["status"] == "reached"
@@ -391,7 +354,7 @@ def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_pa
     # the line goes silent 2 s into the session: a move or two on this robot's default speeds
     port = robot(procs, "--listen=127.0.0.1:0", "--faults", "outage=30@2", "--watchdog", "0.5")
     lost = tmp_path / "lost.mcap"
-    d = run_dpp(*drive_argv(port, lost, "--link-timeout", "1"), timeout=TIMEOUT_S)
+    d = run_dpp(*drive_argv(port, "--record", str(lost), "--link-timeout", "1"), timeout=TIMEOUT_S)
     assert d.returncode == 6, d.stderr
     run = json.loads(d.stdout)
     frames = list(read_frames(lost))
@@ -404,7 +367,7 @@ def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_pa
     port, reports = relay(robot(procs, "--listen=127.0.0.1:0", "--turn-s", "0.5", "--forward-s", "0.6"))
     cut = tmp_path / "cut.mcap"
     host = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", *drive_argv(port, cut)],
+        [sys.executable, "-m", "dplusplus.cli", *drive_argv(port, "--record", str(cut))],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
