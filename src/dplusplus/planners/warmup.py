@@ -73,12 +73,11 @@ def _grid_search(algo: str) -> Callable[[], None]:
     return run
 
 
-def _planner(module: str, cls: str, *args: object, **kwargs: object) -> Callable[[], None]:
+def _planner(name: str, *, detective_range: int = 10, lookahead: int | None = None) -> Callable[[], None]:
     def make() -> Planner:
-        import importlib
+        from .registry import make_planner
 
-        factory = getattr(importlib.import_module(f".{module}", __package__), cls)
-        return factory(*args, **kwargs)
+        return make_planner(name, detective_range=detective_range, lookahead=lookahead)
 
     return _decide(make)
 
@@ -129,19 +128,19 @@ def _ir() -> _Observes:
 
 #: planner name (as :data:`~dplusplus.planners.registry.PLANNERS`) -> its tiny problem
 PLANNER_WARMERS: dict[str, Callable[[], None]] = {
-    "dpp": _planner("dpp", "DPlusPlus", 1),
-    "dppm": _planner("dppm", "DPlusPlusM", 1),
+    "dpp": _planner("dpp", detective_range=1),
+    "dppm": _planner("dppm", detective_range=1),
     "astar": _grid_search("astar"),
     "dijkstra": _grid_search("dijkstra"),
-    "astar-replan": _planner("optimal", "AStarReplan"),
-    "dstar": _planner("dstar", "DStar"),
-    "dstar-focused": _planner("dstar", "DStar", focused=True),
-    "dstar-lite": _planner("dstar_lite", "DStarLite"),
-    "apf": _planner("local", "PotentialField"),
-    "greedy": _planner("local", "GreedyBestFirst"),
-    "lrta": _both(_planner("realtime", "LRTAStar"), _planner("realtime", "LRTAStar", 2)),
-    "lss-lrta": _planner("realtime", "LSSLRTAStar", 4),
-    "rtaa": _planner("realtime", "RTAAStar", 4),
+    "astar-replan": _planner("astar-replan"),
+    "dstar": _planner("dstar"),
+    "dstar-focused": _planner("dstar-focused"),
+    "dstar-lite": _planner("dstar-lite"),
+    "apf": _planner("apf"),
+    "greedy": _planner("greedy"),
+    "lrta": _both(_planner("lrta"), _planner("lrta", lookahead=2)),
+    "lss-lrta": _planner("lss-lrta", lookahead=4),
+    "rtaa": _planner("rtaa", lookahead=4),
 }
 
 #: sensor or layer name -> its tiny problem
