@@ -111,3 +111,28 @@ def test_navigate_refuses_an_object_that_is_not_a_planner():
         with pytest.raises(TypeError, match=r"expected a dplusplus\.Planner") as e:
             navigate(Grid.empty(4, 4), (0, 0), (3, 3), bad)
         assert words in str(e.value)
+
+
+@pytest.mark.parametrize("name", list(PLANNERS))
+def test_the_optional_capabilities_are_protocols(name):
+    from dplusplus.planners.base import LooksAhead, Named, ShowsSearch, TagsStates
+
+    p = make_planner(name, detective_range=3)
+    assert isinstance(p, Named) and isinstance(p, ShowsSearch)
+    assert isinstance(p, LooksAhead) == (name in ("lrta", "lss-lrta", "rtaa"))
+    p.reset(6, 5, (0, 0), (5, 4))
+    d = p.decide(np.zeros((5, 6), dtype=np.uint8), (0, 0))
+    view = p.last_search((0, 0), d)
+    assert view is None or view.path is None or tuple(view.path[0]) == (0, 0)
+    assert isinstance(p, TagsStates) == (name in ("dstar", "dstar-focused"))
+    if isinstance(p, TagsStates):
+        assert p.t.shape == (30,) and p.t[4 * 6 + 5] != 0  # the goal (5, 4): OPEN or CLOSED
+
+
+def test_an_object_without_the_capability_is_not_taken_for_one():
+    from dplusplus.planners.base import LooksAhead, Named, ShowsSearch, TagsStates
+
+    class Bare:
+        pass
+
+    assert not any(isinstance(Bare(), c) for c in (Named, ShowsSearch, LooksAhead, TagsStates))

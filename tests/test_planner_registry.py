@@ -6,7 +6,7 @@ import pytest
 
 from dplusplus.errors import InputError
 from dplusplus.planners import registry
-from dplusplus.planners.base import PlannerBase
+from dplusplus.planners.base import LooksAhead, PlannerBase
 from dplusplus.planners.registry import PLANNERS, PlannerSpec, make_planner, needs_known_map
 
 #: name -> (class name, the options it declares, known map), as the CLI documents them
@@ -43,10 +43,13 @@ def test_a_spec_builds_its_planner_with_the_options_it_declares(name):
     assert type(p).__name__ == cls and p.name == name and p.connectivity == 4
     assert p.detective_range == (3 if "detective_range" in options else 0)
     if "lookahead" in options:
-        assert p.lookahead == 5  # type: ignore[attr-defined]
-        assert make_planner(name).lookahead == type(p)().lookahead  # type: ignore[attr-defined]
+        default = make_planner(name)
+        assert isinstance(p, LooksAhead) and isinstance(default, LooksAhead)
+        assert p.lookahead == 5 and default.lookahead == type(p)().lookahead
+    else:
+        assert not isinstance(p, LooksAhead)
     if "mark_old" in options:
-        assert p.mark_old == "observed"  # type: ignore[attr-defined]
+        assert p.mark_old == "observed"
 
 
 def test_an_option_a_planner_does_not_declare_is_not_passed():

@@ -1,11 +1,16 @@
 # The public names of the subpackage, for type checkers; at run time they are
 # loaded on first use (``lazy_loader.attach_stub`` reads this file).
 from .base import Decision as Decision
+from .base import LooksAhead as LooksAhead
+from .base import Named as Named
 from .base import Planner as Planner
 from .base import PlannerBase as PlannerBase
 from .base import PlanResult as PlanResult
 from .base import Problem as Problem
+from .base import SearchView as SearchView
+from .base import ShowsSearch as ShowsSearch
 from .base import Status as Status
+from .base import TagsStates as TagsStates
 from .dpp import DPlusPlus as DPlusPlus
 from .dppm import DPlusPlusM as DPlusPlusM
 from .dstar import DStar as DStar

@@ -15,11 +15,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
 from ..world.grid import Grid, as_grid
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
 
 Cell = tuple[int, int]
 
@@ -224,6 +227,51 @@ class SearchView:
     path: np.ndarray | None = None
     window: tuple[int, int, int, int] | None = None
     closed: np.ndarray | None = None
+
+
+# Optional capabilities: small protocols that observers test with ``isinstance``
+# instead of probing attributes, so that a planner of another package can offer them.
+
+
+@runtime_checkable
+class Named(Protocol):
+    """Has a ``name``: a planner or a sensor, which the warm-up looks up by it."""
+
+    name: str
+
+
+@runtime_checkable
+class ShowsSearch(Protocol):
+    """Shows what its last decision looked at (every :class:`PlannerBase` does)."""
+
+    def last_search(self, robot: Cell, decision: Decision) -> SearchView | None:
+        """What the last decision, made at ``robot`` and answered ``decision``, looked at."""
+
+
+@runtime_checkable
+class LooksAhead(Protocol):
+    """Searches a bounded lookahead before each move (the real-time planners).
+
+    Attributes
+    ----------
+    lookahead : int
+        States expanded (or depth searched) per decision.
+    """
+
+    lookahead: int
+
+
+@runtime_checkable
+class TagsStates(Protocol):
+    """Keeps D*'s per-state tags, NEW (0), OPEN or CLOSED, flat (node ``y * width + x``).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        The tags, ``uint8``; set from the first :meth:`~Planner.reset` on.
+    """
+
+    t: NDArray[np.uint8]
 
 
 class PlannerBase:

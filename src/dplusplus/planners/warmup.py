@@ -207,8 +207,10 @@ def warm_up_for(
     """Warm what one navigation run uses: its planner's and sensor's kernels, found by their
     ``name`` (a planner or sensor of another package has none here), and the clearance
     layer's when ``clearance``.  ``again`` as for :func:`warm_up`."""
-    name = getattr(planner, "name", None)
-    sensor_name = getattr(sensor, "name", None)
+    from .base import Named
+
+    name = planner.name if isinstance(planner, Named) else None
+    sensor_name = sensor.name if isinstance(sensor, Named) else None
     warm_up(
         again,
         planners=[name] if name in PLANNER_WARMERS else [],

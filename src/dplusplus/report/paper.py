@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..planners.base import TagsStates
 from ..planners.optimal import plan
 from ..planners.registry import make_planner, needs_known_map
 from ..sensing.sensors import WindowSensor
@@ -583,10 +584,9 @@ def fig12(run: Run) -> Section:
 
 
 def _dstar_mask(planner, shape: tuple[int, int]) -> np.ndarray | None:
-    t = getattr(planner, "t", None)  # D*'s tags: NEW (0), OPEN, CLOSED per cell
-    if t is None:
+    if not isinstance(planner, TagsStates):  # D*'s tags: NEW (0), OPEN, CLOSED per cell
         return None
-    return np.asarray(t).reshape(shape) != 0
+    return np.asarray(planner.t).reshape(shape) != 0
 
 
 def _located(planner, res: NavResult) -> int:
