@@ -104,7 +104,7 @@ def run_scen(a) -> int:
     results = planner.plan_many(grid, ((p.start, p.goal) for p in chosen))
     for p, r in zip(chosen, results):
         times.append(r.plan_time_s)
-        if r.found:
+        if r.found and r.length is not None:  # found: it has a length
             diff = abs(r.length - p.optimal)
             max_diff = max(max_diff, diff)
             bad = diff > a.tolerance

@@ -120,7 +120,7 @@ class PlanResult:
     def found(self) -> bool:
         return self.status == Status.FOUND
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, object]:
         return {
             "status": self.status,
             "algo": self.algo,

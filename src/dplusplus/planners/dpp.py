@@ -43,6 +43,7 @@ monotone in R' and this finds exactly the R' of the simple R' = R+1 loop
 from __future__ import annotations
 
 import mmap
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
@@ -53,6 +54,11 @@ from .base import Cell, Decision, PlannerBase, SearchView, check_decide_call
 from .codes import MOVE, NEED_CAPACITY, UNREACHABLE, to_status
 from .follow import PathFollower
 from .kernel import MODE_DIJKSTRA, SearchArrays, Workspace, build_codes, grid_search, next_gen, trace_path
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
+    from .kernel.queues import Int
 
 NEW = 0
 OLD = 1
@@ -67,7 +73,7 @@ TILE_MASK = TILE - 1
 
 
 @njit(cache=True)
-def tile_index(x, y):
+def tile_index(x: int, y: int) -> tuple[np.uint64, np.uint64, int, int]:
     """The index of cell (x, y) in the tiled status array; the cell must be on
     the map (>= 0: a negative one would index far outside, unchecked).
 
@@ -116,15 +122,31 @@ MARK_OLD = ("closed", "observed")
 
 
 @njit(cache=True)
-def detective_window(rx, ry, r, w, h):
+def detective_window(rx: int, ry: int, r: int, w: int, h: int) -> tuple[int, int, int, int]:
     """The DETECTIVE RANGE of half-width ``r`` around the robot, clipped to the map."""
     return max(0, rx - r), max(0, ry - r), min(w - 1, rx + r), min(h - 1, ry + r)
 
 
 @njit(cache=True)
 def search_detective_range(
-    knowledge, status, rx, ry, gx, gy, r, diagonal, codes, g, parent, stamp, hk, hn, closed, bins, genbox
-):
+    knowledge: NDArray[np.uint8],
+    status: NDArray[np.uint8],
+    rx: int,
+    ry: int,
+    gx: int,
+    gy: int,
+    r: int,
+    diagonal: bool,
+    codes: NDArray[np.uint8],
+    g: NDArray[np.float64],
+    parent: NDArray[np.int32],
+    stamp: NDArray[np.int32],
+    hk: NDArray[np.float64],
+    hn: NDArray[np.int32],
+    closed: NDArray[np.int32],
+    bins: NDArray[np.int32],
+    genbox: NDArray[np.int64],
+) -> tuple[Int, int, bool, int]:
     """Steps 2-7 and 9: one Dijkstra search from the robot inside range ``r``.
 
     Returns ``(waypoint, n_closed, hit_border, needed)``: ``waypoint`` is the
@@ -155,7 +177,19 @@ def search_detective_range(
 
 
 @njit(cache=True)
-def select_waypoint(status, stamp, gen, g, x0, y0, x1, y1, ww, gx, gy):
+def select_waypoint(
+    status: NDArray[np.uint8],
+    stamp: NDArray[np.int32],
+    gen: int,
+    g: NDArray[np.float64],
+    x0: int,
+    y0: int,
+    x1: int,
+    y1: int,
+    ww: int,
+    gx: int,
+    gy: int,
+) -> np.int64:
     """Steps 6 and 9: the closed NEW cell (the SELECT list) nearest the GOAL
     by Eq. (2); -1 when there is none.
 
@@ -179,7 +213,18 @@ def select_waypoint(status, stamp, gen, g, x0, y0, x1, y1, ww, gx, gy):
 
 
 @njit(cache=True)
-def mark_old(knowledge, status, stamp, gen, x0, y0, x1, y1, ww, observed_only):
+def mark_old(
+    knowledge: NDArray[np.uint8],
+    status: NDArray[np.uint8],
+    stamp: NDArray[np.int32],
+    gen: Int,
+    x0: int,
+    y0: int,
+    x1: int,
+    y1: int,
+    ww: int,
+    observed_only: bool,
+) -> None:
     """Step 11: every cell closed by search ``gen`` becomes OLD (with
     ``observed_only``, only those the robot has observed)."""
     for y in range(y0, y1 + 1):
@@ -193,27 +238,27 @@ def mark_old(knowledge, status, stamp, gen, x0, y0, x1, y1, ww, observed_only):
 
 @njit(cache=True)
 def dpp_cycle(
-    knowledge,
-    status,
-    rx,
-    ry,
-    gx,
-    gy,
-    r_set,
-    diagonal,
-    linear,
-    observed_only,
-    codes,
-    g,
-    parent,
-    stamp,
-    hk,
-    hn,
-    closed,
-    bins,
-    genbox,
-    out,
-):
+    knowledge: NDArray[np.uint8],
+    status: NDArray[np.uint8],
+    rx: int,
+    ry: int,
+    gx: int,
+    gy: int,
+    r_set: int,
+    diagonal: bool,
+    linear: bool,
+    observed_only: bool,
+    codes: NDArray[np.uint8],
+    g: NDArray[np.float64],
+    parent: NDArray[np.int32],
+    stamp: NDArray[np.int32],
+    hk: NDArray[np.float64],
+    hn: NDArray[np.int32],
+    closed: NDArray[np.int32],
+    bins: NDArray[np.int32],
+    genbox: NDArray[np.int64],
+    out: NDArray[np.int64],
+) -> int:
     """One D++ cycle (Fig. 4, steps 2-11) for a robot at (rx, ry).
 
     Writes ``out = [move_x, move_y, waypoint_x, waypoint_y, range_used,
@@ -411,7 +456,7 @@ class DPlusPlus(PlannerBase):
         self._kernel_arrays = self._arrays_for(self._ws)
         self._goal_path = PathFollower(horizon="cells", allow_unknown=True)  # see _follow_goal_path
 
-    def _arrays_for(self, ws: Workspace) -> tuple:
+    def _arrays_for(self, ws: Workspace) -> tuple[NDArray[Any], ...]:
         """dpp_cycle's array arguments.  One by one, not ``ws.arrays``: numba types a
         named tuple passed from Python far slower than arrays, and a cycle is short."""
         a = ws.arrays

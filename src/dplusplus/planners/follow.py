@@ -16,6 +16,8 @@ path beyond it must still be clear is each planner's *horizon*.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numba import njit
 
@@ -23,12 +25,22 @@ from ..errors import InputError
 from ..world.moves import can_step, passable
 from .base import Cell
 
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
 #: How much of the path ahead must stay clear for the robot to keep to it.
 HORIZONS = ("path", "cells", "step")
 
 
 @njit(cache=True)
-def path_is_clear(knowledge, path, pos, n_steps, cells_after, allow_unknown):
+def path_is_clear(
+    knowledge: NDArray[np.uint8],
+    path: NDArray[np.int64],
+    pos: int,
+    n_steps: int,
+    cells_after: bool,
+    allow_unknown: bool,
+) -> bool:
     """True if the path ahead of ``path[pos]`` is clear on the knowledge.
 
     ``path`` is an ``(n, 2)`` array of cells ``(x, y)``.  The steps

@@ -8,6 +8,7 @@ batch of queries on the same map allocates nothing after the first.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 
@@ -120,7 +121,7 @@ class GridSearch:
         path, expanded = self.search(problem.grid.state, problem.start, problem.goal)
         return self._result(problem, path, expanded, time.perf_counter() - t0)
 
-    def plan_many(self, grid: Grid, pairs):
+    def plan_many(self, grid: Grid, pairs: Iterable[tuple[Cell, Cell]]) -> Iterator[PlanResult]:
         """Solve many (start, goal) pairs on one map, copying the map once.
 
         Yields one :class:`PlanResult` per pair; ``plan_time_s`` counts the

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -21,6 +22,11 @@ from .queues import (
 from .window import C_BLOCKED, C_OUTSIDE, DIAG_CORNERS, move_offsets
 from .workspace import bins_size
 
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
+    from .workspace import SearchArrays
+
 # A*'s costs are fixed-point integers: a path of n orthogonal and m diagonal
 # steps costs n * FP_ONE + m * FP_SQRT2 whatever the order of its steps (float
 # sums differ in their last bits with the order, and equal keys would then not
@@ -37,7 +43,7 @@ FP_SCALE = 1.0 / FP_ONE
 
 
 @njit(cache=True)
-def fixed_h(x, y, tx, ty, diagonal):
+def fixed_h(x: int, y: int, tx: int, ty: int, diagonal: bool) -> np.int64:
     """The octile (or Manhattan) distance to (tx, ty) in A*'s fixed point."""
     dx = np.int64(abs(x - tx))  # int64 also without the JIT, where x may be int32
     dy = np.int64(abs(y - ty))
@@ -48,7 +54,19 @@ def fixed_h(x, y, tx, ty, diagonal):
 
 
 @njit(cache=True)
-def _compact_heap(hk, hn, n_open, stamp, gen, gfix, astar, ww, tx, ty, diagonal):
+def _compact_heap(
+    hk: NDArray[np.float64],
+    hn: NDArray[np.int32],
+    n_open: int,
+    stamp: NDArray[np.int32],
+    gen: int,
+    gfix: NDArray[np.int64],
+    astar: bool,
+    ww: int,
+    tx: int,
+    ty: int,
+    diagonal: bool,
+) -> int:
     """Rebuild the heap from its distinct OPEN nodes (<= n of them) with their
     current keys (A*'s ``gfix + fixed_h``, or greedy's h); returns the new size."""
     m = heap_open_nodes(hn, n_open, stamp, gen)
@@ -72,7 +90,7 @@ BUCKET_SHIFT = FP_BITS - (BUCKETS_PER_UNIT.bit_length() - 1)
 
 
 @njit(cache=True)
-def node_xy(v, ww, inv_ww):
+def node_xy(v: int, ww: int, inv_ww: float) -> tuple[int, int]:
     """Padded-window coordinates (x, y) of node ``v``, for ``inv_ww = 1 / ww``.
 
     The row is found by a multiplication, not a division (a division is a
@@ -85,7 +103,9 @@ def node_xy(v, ww, inv_ww):
 
 
 @njit(cache=True)
-def astar_buckets(a, ww, s, t, tx, ty, diagonal, stop_at_goal, gen):
+def astar_buckets(
+    a: SearchArrays, ww: int, s: int, t: int, tx: int, ty: int, diagonal: bool, stop_at_goal: bool, gen: int
+) -> tuple[int, bool, bool]:
     """A* whose OPEN list is a bucket queue with a heap for the lowest bucket.
 
     A child goes to the bucket of its key f = g + h (octile h), a doubly
@@ -343,7 +363,9 @@ def astar_buckets(a, ww, s, t, tx, ty, diagonal, stop_at_goal, gen):
 
 
 @njit(cache=True)
-def greedy_best_first(a, ww, s, t, tx, ty, diagonal, stop_at_goal, gen):
+def greedy_best_first(
+    a: SearchArrays, ww: int, s: int, t: int, tx: int, ty: int, diagonal: bool, stop_at_goal: bool, gen: int
+) -> tuple[int, bool, bool]:
     """Greedy best-first search (key h alone) with a binary heap as the OPEN list.
 
     Its keys can fall as well as rise, so A*'s bucket window does not apply.

@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numba import njit
 
 from ...world.moves import SQRT2
 from .window import C_BLOCKED, C_OUTSIDE, DIAG_CORNERS, move_offsets
 
+if TYPE_CHECKING:
+    from .workspace import SearchArrays
+
 
 @njit(cache=True)
-def dijkstra_buckets(a, ww, s, t, diagonal, stop_at_goal, gen):
+def dijkstra_buckets(
+    a: SearchArrays, ww: int, s: int, t: int, diagonal: bool, stop_at_goal: bool, gen: int
+) -> tuple[int, bool, bool]:
     """Dijkstra with an OPEN list of cost buckets [k, k+1).
 
     Every step costs at least 1, so no node of bucket k can improve another

@@ -56,12 +56,22 @@ below it, so the order is that of exact arithmetic.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numba import njit
 
 # LLVM's cttz, one instruction: numba's own intrinsic (in numba since before 0.59, our
 # lowest version), though not in its documented API
 from numba.cpython.unsafe.numbers import trailing_zeros
+
+if TYPE_CHECKING:
+    from typing import Any, TypeAlias
+
+    from numpy.typing import NDArray
+
+    #: an integer scalar as the kernels get them: Python's, or read from an array
+    Int: TypeAlias = int | np.integer[Any]
 
 
 # --------------------------------------------------------------------------
@@ -70,7 +80,9 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 # The helper takes the keys read by the caller, so that without a tie array
 # it is one comparison of two floats, as in a hand-written one-key heap.
 @njit(cache=True)
-def _stops_below(key, tie, parent, ht, p, equal_rises):
+def _stops_below(
+    key: float, tie: float, parent: float, ht: NDArray[np.float64] | None, p: int, equal_rises: bool
+) -> bool:
     """Whether an entry ``(key, tie)`` sifting up stays below parent ``p``
     (key ``parent``).
 
@@ -85,15 +97,23 @@ def _stops_below(key, tie, parent, ht, p, equal_rises):
 
 
 @njit(cache=True)
-def _tie(ht, i):
+def _tie(ht: NDArray[np.float64] | None, i: int) -> float:
     """Entry ``i``'s tie (0 without a tie array)."""
     if ht is None:
         return 0.0
-    return ht[i]
+    return float(ht[i])
 
 
 @njit(cache=True)
-def heap_push(hk, hn, n, key, node, ht=None, tie=0.0):
+def heap_push(
+    hk: NDArray[np.float64],
+    hn: NDArray[np.int32],
+    n: int,
+    key: float,
+    node: Int,
+    ht: NDArray[np.float64] | None = None,
+    tie: float = 0.0,
+) -> int:
     """Add ``(key, node)`` (with ``tie`` in ``ht``) to the heap of size ``n``;
     returns the new size."""
     i = n
@@ -114,7 +134,9 @@ def heap_push(hk, hn, n, key, node, ht=None, tie=0.0):
 
 
 @njit(cache=True)
-def heap_pop(hk, hn, n, ht=None):
+def heap_pop(
+    hk: NDArray[np.float64], hn: NDArray[np.int32], n: int, ht: NDArray[np.float64] | None = None
+) -> int:
     """Remove the top entry (read it first from ``hn[0]``, ``hk[0]``); returns the new size.
 
     Floyd's variant: the hole at the root walks down to a leaf along the
@@ -165,7 +187,7 @@ def heap_pop(hk, hn, n, ht=None):
 
 
 @njit(cache=True)
-def heap_open_nodes(hn, n, stamp, gen):
+def heap_open_nodes(hn: NDArray[np.int32], n: int, stamp: NDArray[np.int32], gen: int) -> int:
     """Move the distinct OPEN nodes (``stamp == gen``) of the heap's ``n``
     entries to ``hn[:m]`` and return ``m``; stale entries and duplicates go.
 
@@ -204,7 +226,7 @@ assert N_BUCKET_WORDS <= 64, "the summary word has a bit per bitmap word"
 
 
 @njit(cache=True)
-def next_bucket(bitmap, summary, slot):
+def next_bucket(bitmap: NDArray[np.uint64], summary: np.uint64, slot: Int) -> int:
     """The first non-empty bucket at or after ``slot``, circularly; -1 if none.
 
     ``bitmap`` has a bit per bucket, ``summary`` a bit per non-zero word of it.
@@ -212,14 +234,14 @@ def next_bucket(bitmap, summary, slot):
     wi = slot >> 6
     word = bitmap[np.uint64(wi)] & (np.uint64(0xFFFFFFFFFFFFFFFF) << np.uint64(slot & 63))
     if word != 0:
-        return (wi << 6) + np.int64(trailing_zeros(word))  # type: ignore[call-arg]  # numba intrinsic
+        return int((wi << 6) + np.int64(trailing_zeros(word)))  # type: ignore[call-arg]  # numba intrinsic
     later = summary & ~((np.uint64(2) << np.uint64(wi)) - np.uint64(1))  # the words after wi
     if later == 0:
         later = summary  # round the circle (to the buckets below slot)
         if later == 0:
             return -1
-    wi = np.int64(trailing_zeros(later))  # type: ignore[call-arg]  # numba intrinsic
-    return (wi << 6) + np.int64(trailing_zeros(bitmap[np.uint64(wi)]))
+    wl = np.int64(trailing_zeros(later))  # type: ignore[call-arg]  # numba intrinsic
+    return int((wl << 6) + np.int64(trailing_zeros(bitmap[np.uint64(wl)])))
 
 
 # --------------------------------------------------------------------------
@@ -229,7 +251,7 @@ KEY_TOL = 1e-7
 
 
 @njit(cache=True)
-def key_less(a1, a2, b1, b2):
+def key_less(a1: float, a2: float, b1: float, b2: float) -> bool:
     """``[a1; a2] < [b1; b2]`` in lexicographic order, components within ``KEY_TOL`` equal."""
     if a1 < b1 - KEY_TOL:
         return True
@@ -239,7 +261,15 @@ def key_less(a1, a2, b1, b2):
 
 
 @njit(cache=True)
-def _sift_up(keys, nodes, pos, i, k1, k2, node):
+def _sift_up(
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    i: int,
+    k1: float,
+    k2: float,
+    node: int,
+) -> None:
     """Place ``node`` with key ``[k1; k2]`` at slot ``i`` or above."""
     while i > 0:
         p = (i - 1) >> 1
@@ -257,7 +287,16 @@ def _sift_up(keys, nodes, pos, i, k1, k2, node):
 
 
 @njit(cache=True)
-def _sift_down(keys, nodes, pos, n, i, k1, k2, node):
+def _sift_down(
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    n: int,
+    i: int,
+    k1: float,
+    k2: float,
+    node: int,
+) -> None:
     """Place ``node`` with key ``[k1; k2]`` at slot ``i`` or below (heap of size ``n``)."""
     while True:
         c = 2 * i + 1
@@ -279,7 +318,15 @@ def _sift_down(keys, nodes, pos, n, i, k1, k2, node):
 
 
 @njit(cache=True)
-def heap_insert(keys, nodes, pos, size, node, k1, k2):
+def heap_insert(
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    node: int,
+    k1: float,
+    k2: float,
+) -> None:
     """Queue ``node`` (not queued yet) with key ``[k1; k2]``."""
     n = size[0]
     size[0] = n + 1
@@ -287,7 +334,15 @@ def heap_insert(keys, nodes, pos, size, node, k1, k2):
 
 
 @njit(cache=True)
-def heap_update(keys, nodes, pos, size, node, k1, k2):
+def heap_update(
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    node: int,
+    k1: float,
+    k2: float,
+) -> None:
     """Change the key of the queued ``node`` to ``[k1; k2]`` (up or down)."""
     i = pos[node]
     if key_less(k1, k2, keys[i, 0], keys[i, 1]):
@@ -297,7 +352,13 @@ def heap_update(keys, nodes, pos, size, node, k1, k2):
 
 
 @njit(cache=True)
-def heap_remove(keys, nodes, pos, size, node):
+def heap_remove(
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    node: int,
+) -> None:
     """Take the queued ``node`` out of the heap, wherever it is."""
     i = pos[node]
     pos[node] = -1
@@ -316,7 +377,7 @@ def heap_remove(keys, nodes, pos, size, node):
 
 
 @njit(cache=True)
-def heap_clear(nodes, pos, size):
+def heap_clear(nodes: NDArray[np.int32], pos: NDArray[np.int32], size: NDArray[np.int64]) -> None:
     """Empty the heap in O(size), leaving every node unqueued."""
     for i in range(size[0]):
         pos[nodes[i]] = -1
@@ -344,7 +405,7 @@ class IndexedHeap:
         self.size = np.zeros(1, dtype=np.int64)
 
     @property
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def arrays(self) -> tuple[NDArray[np.float64], NDArray[np.int32], NDArray[np.int32], NDArray[np.int64]]:
         """``(keys, nodes, pos, size)``, the order the kernels take them."""
         return self.keys, self.nodes, self.pos, self.size
 

@@ -2,15 +2,31 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from numba import njit
 
 from .astar import astar_buckets, greedy_best_first
 from .dijkstra import dijkstra_buckets
 from .window import MODE_ASTAR, MODE_DIJKSTRA
 
+if TYPE_CHECKING:
+    from .workspace import SearchArrays
+
 
 @njit(cache=True)
-def grid_search(arrays, ww, s, t, tx, ty, diagonal, mode, stop_at_goal, gen):
+def grid_search(
+    arrays: SearchArrays,
+    ww: int,
+    s: int,
+    t: int,
+    tx: int,
+    ty: int,
+    diagonal: bool,
+    mode: int,
+    stop_at_goal: bool,
+    gen: int,
+) -> tuple[int, bool, bool]:
     """Dijkstra, A* or greedy best-first search on a padded window.
 
     Parameters

@@ -10,10 +10,15 @@ reaching it means a wider window would see more).  Window cell (x, y) is node
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numba import njit
 
 from ...world.moves import DX, DY, passable
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
 
 MODE_DIJKSTRA = 0
 MODE_ASTAR = 1
@@ -30,7 +35,15 @@ DIAG_CORNERS = np.array([0b0011, 0b0110, 0b1100, 0b1001], dtype=np.int64)
 
 
 @njit(cache=True)
-def build_codes(state, allow_unknown, x0, y0, x1, y1, codes):
+def build_codes(
+    state: NDArray[np.uint8],
+    allow_unknown: bool,
+    x0: int,
+    y0: int,
+    x1: int,
+    y1: int,
+    codes: NDArray[np.uint8],
+) -> int:
     """Copy window ``[x0, x1] x [y0, y1]`` of ``state`` into ``codes`` with a ring.
 
     Returns the padded row length ``ww``; window cell (x, y) is node
@@ -55,7 +68,7 @@ def build_codes(state, allow_unknown, x0, y0, x1, y1, codes):
 
 
 @njit(cache=True)
-def move_offsets(ww):
+def move_offsets(ww: int) -> NDArray[np.int64]:
     """Node offsets ``DY[k] * ww + DX[k]`` of the eight moves in a padded window."""
     off = np.empty(8, dtype=np.int64)
     for k in range(8):

@@ -8,33 +8,36 @@ so nothing is ever cleared between searches.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
 
 from .queues import N_BUCKET_WORDS, N_BUCKETS
 
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
 
 class SearchArrays(NamedTuple):
     """The arrays a search works in, passed to the kernels as one argument
     (numba compiles a named tuple of arrays as a struct of them)."""
 
-    codes: np.ndarray
+    codes: NDArray[np.uint8]
     """uint8 cell codes of the padded window (:func:`~.window.build_codes`)."""
-    g: np.ndarray
+    g: NDArray[np.float64]
     """float64 path cost of each node."""
-    parent: np.ndarray
+    parent: NDArray[np.int32]
     """int32 parent node, -1 at the start."""
-    stamp: np.ndarray
+    stamp: NDArray[np.int32]
     """int32 generation stamp: ``gen`` open, ``-gen`` closed, else unseen."""
-    hk: np.ndarray
+    hk: NDArray[np.float64]
     """float64 keys of the lazy-deletion heap (``2 n + 8`` entries)."""
-    hn: np.ndarray
+    hn: NDArray[np.int32]
     """int32 nodes of the lazy-deletion heap."""
-    closed: np.ndarray
+    closed: NDArray[np.int32]
     """int32 CLOSE list, in closing order."""
-    bins: np.ndarray
+    bins: NDArray[np.int32]
     """int32 scratch of the search mode: see :func:`bins_size`."""
 
 
@@ -48,7 +51,7 @@ def bins_size(n: int) -> int:
 
 
 @njit(cache=True)
-def trace_path(parent, node, x0, y0, ww):
+def trace_path(parent: NDArray[np.int32], node: int, x0: int, y0: int, ww: int) -> NDArray[np.int64]:
     """Cells from the search's start to ``node`` as an (n, 2) array of (x, y).
 
     ``(x0, y0)`` is the map cell of the window's first inner node, i.e. node
@@ -69,13 +72,13 @@ def trace_path(parent, node, x0, y0, ww):
 
 
 @njit(cache=True)
-def next_gen(stamp, genbox):
+def next_gen(stamp: NDArray[np.int32], genbox: NDArray[np.int64]) -> int:
     """A fresh generation stamp; stamps are cleared once every ~2**30 searches."""
     if genbox[0] >= 1073741000:
         stamp[:] = 0
         genbox[0] = 0
     genbox[0] += 1
-    return genbox[0]
+    return int(genbox[0])
 
 
 class Workspace:
