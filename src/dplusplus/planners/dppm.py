@@ -77,6 +77,7 @@ from __future__ import annotations
 
 import math
 import mmap
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -89,6 +90,9 @@ from .dpp import TILE, TILE_BITS, TILE_MASK, detective_window
 from .follow import PathFollower
 from .follow import warm as warm_follow
 from .kernel import heap_pop, heap_push
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
 
 INF = math.inf
 
@@ -131,7 +135,11 @@ def lazy_zeros(n: int, dtype: type) -> np.ndarray:
 
 
 @njit(cache=True)
-def node_of(x, y, tw):
+def node_of(
+    x: int,
+    y: int,
+    tw: int,
+) -> int:
     """The node of cell (x, y): its index in 64 x 64 tiles of ``tw`` tiles a row.
 
     Tiled as D++'s NEW/OLD map (:mod:`.dpp`): a search near the robot touches a
@@ -146,7 +154,10 @@ def node_of(x, y, tw):
 
 
 @njit(cache=True)
-def cell_of(v, tw):
+def cell_of(
+    v: int,
+    tw: int,
+) -> tuple[int, int]:
     """The cell (x, y) of node ``v`` (inverse of :func:`node_of`)."""
     tile = v >> (2 * TILE_BITS)
     ty = tile // tw
@@ -155,7 +166,13 @@ def cell_of(v, tw):
 
 
 @njit(cache=True)
-def trace_nodes(parent, node, tw, ox, oy):
+def trace_nodes(
+    parent: NDArray[np.int32],
+    node: int,
+    tw: int,
+    ox: int,
+    oy: int,
+) -> NDArray[np.int64]:
     """Cells from the search's start to ``node`` as an (n, 2) array of (x, y);
     the nodes are those of the part of the map from (ox, oy) (as :func:`window_search`)."""
     n = 0
@@ -174,18 +191,40 @@ def trace_nodes(parent, node, tw, ox, oy):
 
 
 @njit(cache=True)
-def _hv(hl, v, tw, gx, gy, diagonal):
+def _hv(
+    hl: NDArray[np.float64],
+    v: int,
+    tw: int,
+    gx: int,
+    gy: int,
+    diagonal: bool,
+) -> float:
     """The learned h of node ``v``; 0 stores "not learned yet": every learned
     value off the goal is >= the octile distance > 0."""
     hv = hl[v]
     if hv > 0.0:
-        return hv
+        return float(hv)
     x, y = cell_of(v, tw)
     return octile(x, y, gx, gy, diagonal)
 
 
 @njit(cache=True)
-def _left_open(bins, size, slot_cap, stamp, gen, front, n_out, tn, ox, oy, x0, y0, x1, y1):
+def _left_open(
+    bins: NDArray[np.int32],
+    size: NDArray[np.int64],
+    slot_cap: int,
+    stamp: NDArray[np.int32],
+    gen: int,
+    front: NDArray[np.int32],
+    n_out: int,
+    tn: int,
+    ox: int,
+    oy: int,
+    x0: int,
+    y0: int,
+    x1: int,
+    y1: int,
+) -> int:
     """Add the open nodes in the range still in the buckets to ``front`` (once
     each; those outside are on it already); returns its new size."""
     m = n_out
@@ -206,27 +245,27 @@ def _left_open(bins, size, slot_cap, stamp, gen, front, n_out, tn, ox, oy, x0, y
 
 @njit(cache=True)
 def window_search(
-    knowledge,
-    rx,
-    ry,
-    gx,
-    gy,
-    r,
-    diagonal,
-    cap,
-    g,
-    parent,
-    stamp,
-    bins,
-    closed,
-    front,
-    gen,
-    ox,
-    oy,
-    tn,
-    ex,
-    ey,
-):
+    knowledge: NDArray[np.uint8],
+    rx: int,
+    ry: int,
+    gx: int,
+    gy: int,
+    r: int,
+    diagonal: bool,
+    cap: int,
+    g: NDArray[np.float64],
+    parent: NDArray[np.int32],
+    stamp: NDArray[np.int32],
+    bins: NDArray[np.int32],
+    closed: NDArray[np.int32],
+    front: NDArray[np.int32],
+    gen: int,
+    ox: int,
+    oy: int,
+    tn: int,
+    ex: int,
+    ey: int,
+) -> tuple[int, int, bool]:
     """Dijkstra from the robot that expands only cells in the DETECTIVE RANGE.
 
     Nodes are tiled cell indices (:func:`node_of`); ``stamp == gen`` open, ``-gen``
@@ -320,24 +359,24 @@ def window_search(
 
 @njit(cache=True)
 def astar_extend(
-    knowledge,
-    hl,
-    gx,
-    gy,
-    diagonal,
-    cap,
-    n_closed,
-    front,
-    n_front,
-    n_heap,
-    g,
-    parent,
-    stamp,
-    ak,
-    an,
-    closed,
-    gen,
-):
+    knowledge: NDArray[np.uint8],
+    hl: NDArray[np.float64],
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    cap: int,
+    n_closed: int,
+    front: NDArray[np.int32],
+    n_front: int,
+    n_heap: int,
+    g: NDArray[np.float64],
+    parent: NDArray[np.int32],
+    stamp: NDArray[np.int32],
+    ak: NDArray[np.float64],
+    an: NDArray[np.int32],
+    closed: NDArray[np.int32],
+    gen: int,
+) -> tuple[int, int, bool]:
     """Spend what is left of the budget on an A* beyond the DETECTIVE RANGE.
 
     The window search's frontier (``front[:n_front]``) becomes the OPEN list,
@@ -397,7 +436,13 @@ def astar_extend(
 
 
 @njit(cache=True)
-def collect_front(an, n, stamp, gen, front):
+def collect_front(
+    an: NDArray[np.int32],
+    n: int,
+    stamp: NDArray[np.int32],
+    gen: int,
+    front: NDArray[np.int32],
+) -> int:
     """List the distinct OPEN nodes among the heap's ``n`` entries in ``front``
     (the heap is left as it is); returns how many."""
     m = 0
@@ -414,7 +459,22 @@ def collect_front(an, n, stamp, gen, front):
 
 
 @njit(cache=True)
-def learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, stamp, gen, hsave, hf, bins):
+def learn(
+    knowledge: NDArray[np.uint8],
+    hl: NDArray[np.float64],
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    closed: NDArray[np.int32],
+    n_closed: int,
+    front: NDArray[np.int32],
+    n_front: int,
+    stamp: NDArray[np.int32],
+    gen: int,
+    hsave: NDArray[np.float64],
+    hf: NDArray[np.float64],
+    bins: NDArray[np.int32],
+) -> None:
     """LSS-LRTA*'s Dijkstra update of h over the search's closed cells.
 
     Every closed cell's h becomes the least cost of a path through closed
@@ -498,7 +558,17 @@ def learn(knowledge, hl, gx, gy, diagonal, closed, n_closed, front, n_front, sta
 
 
 @njit(cache=True)
-def rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, f_best):
+def rtaa_update(
+    hl: NDArray[np.float64],
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    tw: int,
+    closed: NDArray[np.int32],
+    n_closed: int,
+    g: NDArray[np.float64],
+    f_best: float,
+) -> None:
     """RTAA*'s update (Koenig and Likhachev 2006): ``h(s) := f* - g(s)`` for
     every closed cell s, where f* is the least g + h on the frontier; never
     lowered (``max``).
@@ -518,7 +588,18 @@ def rtaa_update(hl, gx, gy, diagonal, tw, closed, n_closed, g, f_best):
 
 
 @njit(cache=True)
-def goal_search(knowledge, hl, dist, bstamp, bins, bs, gx, gy, diagonal, quota):
+def goal_search(
+    knowledge: NDArray[np.uint8],
+    hl: NDArray[np.float64],
+    dist: NDArray[np.float64],
+    bstamp: NDArray[np.int32],
+    bins: NDArray[np.int32],
+    bs: NDArray[np.int64],
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    quota: int,
+) -> int:
     """Expand up to ``quota`` cells of a Dijkstra from the GOAL carried over
     between cycles, and raise the learned h of each cell it closes to its
     distance from the goal (``max``: h never decreases).
@@ -603,7 +684,14 @@ def goal_search(knowledge, hl, dist, bstamp, bins, bs, gx, gy, diagonal, quota):
 
 
 @njit(cache=True)
-def flood_start(fmark, fq, fs, rx, ry, w):
+def flood_start(
+    fmark: NDArray[np.int32],
+    fq: NDArray[np.int32],
+    fs: NDArray[np.int64],
+    rx: int,
+    ry: int,
+    w: int,
+) -> None:
     """Start a new flood fill of the robot's component from (rx, ry)."""
     fs[3] += 1
     s = ry * w + rx
@@ -615,7 +703,16 @@ def flood_start(fmark, fq, fs, rx, ry, w):
 
 
 @njit(cache=True)
-def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
+def flood_step(
+    knowledge: NDArray[np.uint8],
+    fmark: NDArray[np.int32],
+    fq: NDArray[np.int32],
+    fs: NDArray[np.int64],
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    quota: int,
+) -> tuple[int, int]:
     """Expand up to ``quota`` cells of the carried-over flood fill.
 
     Returns ``(expanded, result)``: result 0 going on (or idle), 1 it reached
@@ -658,7 +755,9 @@ def flood_step(knowledge, fmark, fq, fs, gx, gy, diagonal, quota):
 
 
 @njit(cache=True)
-def preferred(f, o, gv, best_f, best_old, best_g):
+def preferred(
+    f: float, o: np.int64, gv: float, best_f: float, best_old: np.int64, best_g: float
+) -> bool | np.bool_:
     """The WAYPOINT rule: a frontier cell of f = g + h, OLD mark o (0 NEW, 1 OLD) and
     g = gv beats the best so far if its f is less; equal f: NEW before OLD, then the
     larger g."""
@@ -666,7 +765,10 @@ def preferred(f, o, gv, best_f, best_old, best_g):
 
 
 @njit(cache=True)
-def first_step(parent, node):
+def first_step(
+    parent: NDArray[np.int32],
+    node: int,
+) -> int:
     """The node after the search's root on the traced path to ``node`` (``node``
     itself when it is next to the root)."""
     while parent[node] >= 0 and parent[parent[node]] >= 0:
@@ -676,8 +778,23 @@ def first_step(parent, node):
 
 @njit(cache=True)
 def first_cycle(
-    knowledge, old, rx, ry, gx, gy, r, diagonal, cap, sg, sparent, sstamp, wbins, closed, front, out
-):
+    knowledge: NDArray[np.uint8],
+    old: NDArray[np.uint8],
+    rx: int,
+    ry: int,
+    gx: int,
+    gy: int,
+    r: int,
+    diagonal: bool,
+    cap: int,
+    sg: NDArray[np.float64],
+    sparent: NDArray[np.int32],
+    sstamp: NDArray[np.int32],
+    wbins: NDArray[np.int32],
+    closed: NDArray[np.int32],
+    front: NDArray[np.int32],
+    out: NDArray[np.int64],
+) -> int:
     """The first cycle: D++'s window search alone, on window-sized scratch arrays.
 
     Nothing is learned yet, so h is the octile distance and the map-sized
@@ -746,34 +863,34 @@ def first_cycle(
 
 @njit(cache=True)
 def dppm_cycle(
-    knowledge,
-    hl,
-    old,
-    rx,
-    ry,
-    gx,
-    gy,
-    r,
-    diagonal,
-    cap,
-    deep_cap,
-    extend,
-    memory,
-    rise,
-    g,
-    parent,
-    stamp,
-    wbins,
-    closed,
-    front,
-    genbox,
-    hsave,
-    hf,
-    ak,
-    an,
-    lbins,
-    out,
-):
+    knowledge: NDArray[np.uint8],
+    hl: NDArray[np.float64],
+    old: NDArray[np.uint8],
+    rx: int,
+    ry: int,
+    gx: int,
+    gy: int,
+    r: int,
+    diagonal: bool,
+    cap: int,
+    deep_cap: int,
+    extend: bool,
+    memory: int,
+    rise: float,
+    g: NDArray[np.float64],
+    parent: NDArray[np.int32],
+    stamp: NDArray[np.int32],
+    wbins: NDArray[np.int32],
+    closed: NDArray[np.int32],
+    front: NDArray[np.int32],
+    genbox: NDArray[np.int64],
+    hsave: NDArray[np.float64],
+    hf: NDArray[np.float64],
+    ak: NDArray[np.float64],
+    an: NDArray[np.int32],
+    lbins: NDArray[np.int32],
+    out: NDArray[np.int64],
+) -> int:
     """One D++M search cycle for a robot at (rx, ry).
 
     A new search (``out[5] == 0``) closes at most ``cap`` cells.  If its best
@@ -1118,13 +1235,13 @@ class DPlusPlusM(PlannerBase):
         diag = self.connectivity == 8
         # the flood fill carried over between cycles (see the module docstring)
         if self._fs[0] == 0 and self._cycles >= self._trigger:
-            if self._fmark is None:
+            if self._fmark is None or self._fq is None:  # made together, on the first flood
                 h = knowledge.shape[0]
                 self._fmark = lazy_zeros(w * h, np.int32)
                 self._fq = lazy_zeros(w * h, np.int32)
             flood_start(self._fmark, self._fq, self._fs, robot[0], robot[1], w)
         flooded = result = 0
-        if self._fs[0]:
+        if self._fs[0] and self._fmark is not None and self._fq is not None:  # a flood is on
             flooded, result = flood_step(
                 knowledge, self._fmark, self._fq, self._fs, self.goal[0], self.goal[1], diag, self.reserve
             )

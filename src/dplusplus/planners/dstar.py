@@ -50,6 +50,7 @@ All map-sized arrays are allocated in :meth:`DStar.reset`.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -60,6 +61,9 @@ from ._incremental import IncrementalPlanner
 from .base import Cell, Decision
 from .dstar_lite import cell_cost_changes, cost_changes_pending, edge_cost
 from .kernel.queues import heap_insert, heap_remove, heap_update, key_less
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
 
 INF = math.inf
 
@@ -73,7 +77,7 @@ EPSILON = 1e-6
 
 
 @njit(cache=True)
-def gval(x, r, w, focus, diagonal):
+def gval(x: int, r: int, w: int, focus: bool, diagonal: bool) -> float:
     """The focussing heuristic g(X, R): 0 for basic D*, else the octile distance."""
     if not focus:
         return 0.0
@@ -81,7 +85,23 @@ def gval(x, r, w, focus, diagonal):
 
 
 @njit(cache=True)
-def insert(x, h_new, t, h, k, r, keys, nodes, pos, size, w, r_curr, d_curr, focus, diagonal):
+def insert(
+    x: int,
+    h_new: float,
+    t: NDArray[np.uint8],
+    h: NDArray[np.float64],
+    k: NDArray[np.float64],
+    r: NDArray[np.float64],
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    w: int,
+    r_curr: int,
+    d_curr: float,
+    focus: bool,
+    diagonal: bool,
+) -> None:
     """INSERT(X, h_new): put X on OPEN (or re-key it) with path cost ``h_new``."""
     if t[x] == NEW:
         k[x] = h_new
@@ -100,7 +120,19 @@ def insert(x, h_new, t, h, k, r, keys, nodes, pos, size, w, r_curr, d_curr, focu
 
 
 @njit(cache=True)
-def min_state(k, r, keys, nodes, pos, size, w, r_curr, d_curr, focus, diagonal):
+def min_state(
+    k: NDArray[np.float64],
+    r: NDArray[np.float64],
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    w: int,
+    r_curr: int,
+    d_curr: float,
+    focus: bool,
+    diagonal: bool,
+) -> int:
     """MIN-STATE(): the OPEN state of least ``[f; k]`` for the robot at ``r_curr``, or -1.
 
     A state queued for an older robot state has a biased value that is only a
@@ -109,14 +141,30 @@ def min_state(k, r, keys, nodes, pos, size, w, r_curr, d_curr, focus, diagonal):
     while size[0] > 0:
         x = nodes[0]
         if r[x] == d_curr:
-            return x
+            return int(x)
         r[x] = d_curr
         heap_update(keys, nodes, pos, size, x, k[x] + gval(x, r_curr, w, focus, diagonal) + d_curr, k[x])
     return -1
 
 
 @njit(cache=True)
-def process_state(x, belief, t, h, k, b, r, keys, nodes, pos, size, r_curr, d_curr, focus, diagonal):
+def process_state(
+    x: int,
+    belief: NDArray[np.uint8],
+    t: NDArray[np.uint8],
+    h: NDArray[np.float64],
+    k: NDArray[np.float64],
+    b: NDArray[np.int32],
+    r: NDArray[np.float64],
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    r_curr: int,
+    d_curr: float,
+    focus: bool,
+    diagonal: bool,
+) -> None:
     """PROCESS-STATE() for ``x = MIN-STATE()`` (the caller has just found it)."""
     hgt, w = belief.shape
     n_dirs = 8 if diagonal else 4
@@ -175,28 +223,28 @@ def process_state(x, belief, t, h, k, b, r, keys, nodes, pos, size, r_curr, d_cu
 
 @njit(cache=True)
 def dstar_cycle(
-    knowledge,
-    changed,
-    scan_all,
-    replan,
-    belief,
-    t,
-    h,
-    k,
-    b,
-    r,
-    keys,
-    nodes,
-    pos,
-    size,
-    enodes,
-    ecost,
-    robot,
-    r_curr,
-    d_curr,
-    focus,
-    diagonal,
-):
+    knowledge: NDArray[np.uint8],
+    changed: NDArray[np.int64],
+    scan_all: bool,
+    replan: bool,
+    belief: NDArray[np.uint8],
+    t: NDArray[np.uint8],
+    h: NDArray[np.float64],
+    k: NDArray[np.float64],
+    b: NDArray[np.int32],
+    r: NDArray[np.float64],
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    enodes: NDArray[np.int64],
+    ecost: NDArray[np.float64],
+    robot: int,
+    r_curr: int,
+    d_curr: float,
+    focus: bool,
+    diagonal: bool,
+) -> tuple[int, float, int, int, float]:
     """One pass of MOVE-ROBOT's loop for the robot at state ``robot``.
 
     Applies the cost changes (MODIFY-COST), then calls PROCESS-STATE until the

@@ -48,6 +48,7 @@ are allocated in :meth:`DStarLite.reset`; a cycle allocates none.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -58,6 +59,9 @@ from ._incremental import IncrementalPlanner
 from .base import Cell, Decision
 from .kernel.queues import IndexedHeap, heap_insert, heap_remove, heap_update, key_less
 
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
 INF = math.inf
 
 
@@ -65,7 +69,7 @@ INF = math.inf
 # The grid graph (shared with D*, dstar.py)
 # --------------------------------------------------------------------------
 @njit(cache=True)
-def edge_cost(belief, ux, uy, dx, dy):
+def edge_cost(belief: NDArray[np.uint8], ux: int, uy: int, dx: int, dy: int) -> float:
     """``c(u, v)`` for the move ``u = (ux, uy) -> v = (ux + dx, uy + dy)``.
 
     1 or sqrt(2) when :func:`~dplusplus.world.moves.can_step` allows it on
@@ -81,7 +85,7 @@ def edge_cost(belief, ux, uy, dx, dy):
 
 
 @njit(cache=True)
-def affected_edge(cx, cy, e):
+def affected_edge(cx: int, cy: int, e: int) -> tuple[int, int, int, int]:
     """Edge number ``e`` of those whose cost depends on cell ``(cx, cy)``.
 
     Edges 0-7 are the moves into the cell from its neighbours (0-3 the
@@ -100,7 +104,15 @@ def affected_edge(cx, cy, e):
 
 
 @njit(cache=True)
-def cell_cost_changes(belief, new_state, cx, cy, diagonal, enodes, ecost):
+def cell_cost_changes(
+    belief: NDArray[np.uint8],
+    new_state: int,
+    cx: int,
+    cy: int,
+    diagonal: bool,
+    enodes: NDArray[np.int64],
+    ecost: NDArray[np.float64],
+) -> int:
     """Set ``belief[cy, cx] = new_state`` and list the edge costs that changed.
 
     Row ``i < m`` of ``enodes`` gets the edge ``(u, v)`` (node ids) and row ``i``
@@ -133,7 +145,9 @@ def cell_cost_changes(belief, new_state, cx, cy, diagonal, enodes, ecost):
 
 
 @njit(cache=True)
-def cost_changes_pending(knowledge, changed, scan_all, belief):
+def cost_changes_pending(
+    knowledge: NDArray[np.uint8], changed: NDArray[np.int64], scan_all: bool, belief: NDArray[np.uint8]
+) -> bool:
     """Whether some cell's passability differs between ``knowledge`` and ``belief``.
 
     Only the ``changed`` cells are compared, or every cell when ``scan_all``.
@@ -156,7 +170,15 @@ def cost_changes_pending(knowledge, changed, scan_all, belief):
 # D* Lite, Fig. 4
 # --------------------------------------------------------------------------
 @njit(cache=True)
-def calculate_key(g, rhs, s, w, start, k_m, diagonal):
+def calculate_key(
+    g: NDArray[np.float64],
+    rhs: NDArray[np.float64],
+    s: int,
+    w: int,
+    start: int,
+    k_m: float,
+    diagonal: bool,
+) -> tuple[float, float]:
     """CalculateKey(s) = [min(g(s), rhs(s)) + h(s_start, s) + k_m; min(g(s), rhs(s))]."""
     m = min(g[s], rhs[s])
     if m == INF:
@@ -165,7 +187,19 @@ def calculate_key(g, rhs, s, w, start, k_m, diagonal):
 
 
 @njit(cache=True)
-def update_vertex(u, g, rhs, keys, nodes, pos, size, w, start, k_m, diagonal):
+def update_vertex(
+    u: int,
+    g: NDArray[np.float64],
+    rhs: NDArray[np.float64],
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    w: int,
+    start: int,
+    k_m: float,
+    diagonal: bool,
+) -> None:
     """UpdateVertex(u): queue u iff it is locally inconsistent, under its current key."""
     if g[u] != rhs[u]:
         k1, k2 = calculate_key(g, rhs, u, w, start, k_m, diagonal)
@@ -178,7 +212,9 @@ def update_vertex(u, g, rhs, keys, nodes, pos, size, w, start, k_m, diagonal):
 
 
 @njit(cache=True)
-def min_successor(belief, g, u, diagonal):
+def min_successor(
+    belief: NDArray[np.uint8], g: NDArray[np.float64], u: int, diagonal: bool
+) -> tuple[float, int]:
     """``min over s' in Succ(u) of c(u, s') + g(s')`` and the minimising ``s'`` (-1: none)."""
     w = belief.shape[1]
     ux = u % w
@@ -198,7 +234,19 @@ def min_successor(belief, g, u, diagonal):
 
 
 @njit(cache=True)
-def compute_shortest_path(belief, g, rhs, keys, nodes, pos, size, start, goal, k_m, diagonal):
+def compute_shortest_path(
+    belief: NDArray[np.uint8],
+    g: NDArray[np.float64],
+    rhs: NDArray[np.float64],
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    start: int,
+    goal: int,
+    k_m: float,
+    diagonal: bool,
+) -> int:
     """ComputeShortestPath(); returns the number of vertices expanded."""
     w = belief.shape[1]
     n_dirs = 8 if diagonal else 4
@@ -253,23 +301,23 @@ def compute_shortest_path(belief, g, rhs, keys, nodes, pos, size, start, goal, k
 
 @njit(cache=True)
 def update_edge_costs(
-    knowledge,
-    changed,
-    scan_all,
-    belief,
-    g,
-    rhs,
-    keys,
-    nodes,
-    pos,
-    size,
-    enodes,
-    ecost,
-    start,
-    goal,
-    k_m,
-    diagonal,
-):
+    knowledge: NDArray[np.uint8],
+    changed: NDArray[np.int64],
+    scan_all: bool,
+    belief: NDArray[np.uint8],
+    g: NDArray[np.float64],
+    rhs: NDArray[np.float64],
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    enodes: NDArray[np.int64],
+    ecost: NDArray[np.float64],
+    start: int,
+    goal: int,
+    k_m: float,
+    diagonal: bool,
+) -> int:
     """Fig. 4's main loop body for every edge whose cost changed; returns how many did."""
     h, w = belief.shape
     m = h * w if scan_all else changed.shape[0]
@@ -299,25 +347,25 @@ def update_edge_costs(
 
 @njit(cache=True)
 def dstar_lite_cycle(
-    knowledge,
-    changed,
-    scan_all,
-    replan,
-    belief,
-    g,
-    rhs,
-    keys,
-    nodes,
-    pos,
-    size,
-    enodes,
-    ecost,
-    start,
-    goal,
-    s_last,
-    k_m,
-    diagonal,
-):
+    knowledge: NDArray[np.uint8],
+    changed: NDArray[np.int64],
+    scan_all: bool,
+    replan: bool,
+    belief: NDArray[np.uint8],
+    g: NDArray[np.float64],
+    rhs: NDArray[np.float64],
+    keys: NDArray[np.float64],
+    nodes: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    size: NDArray[np.int64],
+    enodes: NDArray[np.int64],
+    ecost: NDArray[np.float64],
+    start: int,
+    goal: int,
+    s_last: int,
+    k_m: float,
+    diagonal: bool,
+) -> tuple[int, float, int, int, float]:
     """One cycle of Fig. 4's Main() for the robot at ``start``.
 
     ``replan`` forces the update of ``k_m`` and a ComputeShortestPath even

@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -28,6 +29,9 @@ from .codes import MOVE, STUCK, UNREACHABLE, to_status
 from .follow import PathFollower
 from .kernel import Workspace
 from .optimal import GridSearch, _check_connectivity
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
 
 ATTRACTIVE = ("quadratic", "conic")
 
@@ -100,7 +104,17 @@ class GreedyBestFirst(PlannerBase):
 # Artificial potential field
 # --------------------------------------------------------------------------
 @njit(cache=True)
-def potential(knowledge, x, y, gx, gy, k_att, k_rep, d0, conic):
+def potential(
+    knowledge: NDArray[np.uint8],
+    x: int,
+    y: int,
+    gx: int,
+    gy: int,
+    k_att: float,
+    k_rep: float,
+    d0: float,
+    conic: bool,
+) -> float:
     """Potential U of cell (x, y): attractive + repulsive (Khatib 1986).
 
     Attractive: ``0.5 * k_att * d^2`` (quadratic, Khatib's form) or
@@ -129,7 +143,19 @@ def potential(knowledge, x, y, gx, gy, k_att, k_rep, d0, conic):
 
 
 @njit(cache=True)
-def apf_decide(knowledge, rx, ry, gx, gy, diagonal, k_att, k_rep, d0, conic, out):
+def apf_decide(
+    knowledge: NDArray[np.uint8],
+    rx: int,
+    ry: int,
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    k_att: float,
+    k_rep: float,
+    d0: float,
+    conic: bool,
+    out: NDArray[np.int64],
+) -> int:
     """Steepest descent of the potential by one cell from (rx, ry).
 
     The robot moves to the legal neighbour of least potential (ties: the

@@ -47,6 +47,7 @@ leaves LSS-LRTA* and RTAA* more moves (docs/performance.md).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -57,6 +58,9 @@ from .base import Cell, Decision, PlannerBase, Status
 from .codes import MOVE, UNREACHABLE
 from .follow import PathFollower
 from .kernel import Workspace, heap_open_nodes, heap_pop, heap_push, next_gen, trace_path
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
 
 INF = math.inf
 
@@ -72,7 +76,7 @@ def _check(lookahead: int, connectivity: int) -> None:
 # Shared pieces
 # --------------------------------------------------------------------------
 @njit(cache=True)
-def init_heuristic(h, gx, gy, diagonal):
+def init_heuristic(h: NDArray[np.float64], gx: int, gy: int, diagonal: bool) -> None:
     """Fill ``h[y, x]`` with the octile (8-conn) or Manhattan (4-conn) distance to the goal."""
     hh, w = h.shape
     for y in range(hh):
@@ -81,7 +85,7 @@ def init_heuristic(h, gx, gy, diagonal):
 
 
 @njit(cache=True)
-def _opposite(k):
+def _opposite(k: int) -> int:
     """The direction index that undoes move ``k`` of the kernel's DX/DY order."""
     if k < 4:
         return (k + 2) % 4
@@ -92,7 +96,25 @@ def _opposite(k):
 # LRTA*: minimin lookahead and the value-update step
 # --------------------------------------------------------------------------
 @njit(cache=True)
-def _minimin(knowledge, h, x, y, g0, came, depth, gx, gy, diagonal, alpha, sx, sy, sg, sf, sc, sk):
+def _minimin(
+    knowledge: NDArray[np.uint8],
+    h: NDArray[np.float64],
+    x: int,
+    y: int,
+    g0: float,
+    came: int,
+    depth: int,
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    alpha: float,
+    sx: NDArray[np.int64],
+    sy: NDArray[np.int64],
+    sg: NDArray[np.float64],
+    sf: NDArray[np.float64],
+    sc: NDArray[np.int64],
+    sk: NDArray[np.int64],
+) -> tuple[float, int]:
     """Korf's minimin lookahead below successor (x, y), with alpha pruning.
 
     (x, y) lies at depth 1 (``g0`` = cost from the robot, reached by move
@@ -156,7 +178,23 @@ def _minimin(knowledge, h, x, y, g0, came, depth, gx, gy, diagonal, alpha, sx, s
 
 
 @njit(cache=True)
-def lrta_decide(knowledge, h, rx, ry, gx, gy, diagonal, depth, sx, sy, sg, sf, sc, sk, out):
+def lrta_decide(
+    knowledge: NDArray[np.uint8],
+    h: NDArray[np.float64],
+    rx: int,
+    ry: int,
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    depth: int,
+    sx: NDArray[np.int64],
+    sy: NDArray[np.int64],
+    sg: NDArray[np.float64],
+    sf: NDArray[np.float64],
+    sc: NDArray[np.int64],
+    sk: NDArray[np.int64],
+    out: NDArray[np.int64],
+) -> int:
     """One LRTA* trial step from the robot at (rx, ry).
 
     Looks at every legal successor s' on the knowledge, values it
@@ -210,8 +248,23 @@ def lrta_decide(knowledge, h, rx, ry, gx, gy, diagonal, depth, sx, sy, sg, sf, s
 # --------------------------------------------------------------------------
 @njit(cache=True)
 def lookahead_astar(
-    knowledge, h, sx, sy, gx, gy, diagonal, lookahead, g, parent, stamp, hk, ht, hn, closed, gen
-):
+    knowledge: NDArray[np.uint8],
+    h: NDArray[np.float64],
+    sx: int,
+    sy: int,
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    lookahead: int,
+    g: NDArray[np.float64],
+    parent: NDArray[np.int32],
+    stamp: NDArray[np.int32],
+    hk: NDArray[np.float64],
+    ht: NDArray[np.float64],
+    hn: NDArray[np.int32],
+    closed: NDArray[np.int32],
+    gen: int,
+) -> tuple[int, int, int]:
     """A* from the robot on the knowledge, ordered by g + (learned) h.
 
     As in both papers, the search stops when the state it would expand next
@@ -279,8 +332,21 @@ def lookahead_astar(
 
 @njit(cache=True)
 def lss_dijkstra_update(
-    knowledge, h, diagonal, closed, n_closed, n_open, hsave, g, stamp, hk, hn, gen, dk, dn
-):
+    knowledge: NDArray[np.uint8],
+    h: NDArray[np.float64],
+    diagonal: bool,
+    closed: NDArray[np.int32],
+    n_closed: int,
+    n_open: int,
+    hsave: NDArray[np.float64],
+    g: NDArray[np.float64],
+    stamp: NDArray[np.int32],
+    hk: NDArray[np.float64],
+    hn: NDArray[np.int32],
+    gen: int,
+    dk: NDArray[np.float64],
+    dn: NDArray[np.int32],
+) -> None:
     """LSS-LRTA*'s Dijkstra() over the local search space (Koenig & Sun 2009).
 
     Every closed state gets h := inf; then, from the OPEN states of the A*
@@ -339,7 +405,9 @@ def lss_dijkstra_update(
 
 
 @njit(cache=True)
-def rtaa_update(h, g, closed, n_closed, best):
+def rtaa_update(
+    h: NDArray[np.float64], g: NDArray[np.float64], closed: NDArray[np.int32], n_closed: int, best: int
+) -> None:
     """RTAA*'s update: h(s) := g(s_bar) + h(s_bar) - g(s) for every closed s."""
     hf = h.reshape(-1)
     f_bar = g[best] + hf[best]
