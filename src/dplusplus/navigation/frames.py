@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..planners.base import Cell, Decision
+from ..planners.base import Cell, Decision, ShowsSearch
+from ..sensing.ir import IRSensor
 
 if TYPE_CHECKING:
     from .control import SimView
@@ -131,9 +132,8 @@ class FrameMaker:
             self._length += float(path_length(np.asarray(traj[self._seen - 1 :])))
             self._seen = len(traj)
         view = None
-        last_search = getattr(sim.planner, "last_search", None)
-        if decision is not None and last_search is not None:
-            view = last_search(sim.decided_at, decision)
+        if decision is not None and isinstance(sim.planner, ShowsSearch):
+            view = sim.planner.last_search(sim.decided_at, decision)
         select = None
         if view is not None and view.closed is not None:
             old = sim.planner.old_mask
@@ -168,9 +168,10 @@ class FrameMaker:
 def _beams(sim: Navigation) -> tuple[tuple[float, float, bool], ...]:
     """The range sensors' last readings, as (direction, length in cells, hit)."""
     sensor = sim.sensor
-    beams = getattr(sensor, "beams", None)
-    ranges = getattr(sensor, "last_ranges_cm", None)  # what the last reading wrote from
-    cell_cm = getattr(sensor, "cell_cm", None)
+    if not isinstance(sensor, IRSensor):
+        return ()
+    beams, cell_cm = sensor.beams, sensor.cell_cm
+    ranges = sensor.last_ranges_cm  # what the last reading wrote from
     if not beams or ranges is None or not cell_cm:
         return ()
     heading = float(sim.motion.heading_deg)

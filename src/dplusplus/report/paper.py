@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..planners.base import Planner
+from ..planners.base import Planner, TagsStates
 from ..planners.optimal import plan
 from ..planners.registry import make_planner, needs_known_map
 from ..sensing.sensors import WindowSensor
@@ -593,10 +593,9 @@ def fig12(run: Run) -> Section:
 
 
 def _dstar_mask(planner: Planner, shape: tuple[int, int]) -> NDArray[np.bool_] | None:
-    t = getattr(planner, "t", None)  # D*'s tags: NEW (0), OPEN, CLOSED per cell
-    if t is None:
+    if not isinstance(planner, TagsStates):  # D*'s tags: NEW (0), OPEN, CLOSED per cell
         return None
-    mask: NDArray[np.bool_] = np.asarray(t).reshape(shape) != 0
+    mask: NDArray[np.bool_] = np.asarray(planner.t).reshape(shape) != 0
     return mask
 
 

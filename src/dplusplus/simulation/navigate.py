@@ -36,7 +36,7 @@ from ..navigation.loop import (
 )
 from ..navigation.navigator import Navigator
 from ..navigation.result import NavResult
-from ..planners.base import Cell, Planner, Problem
+from ..planners.base import Cell, Named, Planner, Problem
 from ..planners.warmup import warm_up_for
 from ..sensing.clearance import Clearance
 from ..sensing.extent import clip_reach
@@ -204,7 +204,7 @@ def rehearse(planner: Planner, sensor: Sensor, known_map: bool = False) -> None:
     """
     from ..planners.registry import PLANNERS, make_planner
 
-    name = getattr(planner, "name", None)
+    name = planner.name if isinstance(planner, Named) else None
     if name not in PLANNERS or type(sensor) is not WindowSensor:
         return
     # One twin per kind and thread, made once: its decisions are thrown away, so

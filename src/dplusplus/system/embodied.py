@@ -20,7 +20,7 @@ estimate.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from ..errors import InputError
 from ..extras import require
@@ -154,6 +154,48 @@ def make_body(
     raise InputError(f"unknown robot body {kind!r}; known: {', '.join(BODIES)}")
 
 
+@runtime_checkable
+class OnCells(Protocol):
+    """A whole-cell body (the grid body): its cell and heading are its true pose."""
+
+    cell_mm: int
+    x: int
+    y: int
+    heading: Heading
+
+
+@runtime_checkable
+class OnWheels(Protocol):
+    """A body on wheels (the physics body): its true pose and its estimate's error."""
+
+    def true_pose(self) -> tuple[float, float, float]:
+        """``(x_m, y_m, yaw_deg)`` in the scene's coordinates."""
+        ...
+
+    def pose_error(self) -> tuple[float, float]:
+        """How far the robot's own estimate is from the truth ``(m, deg)``."""
+        ...
+
+
+@runtime_checkable
+class Collides(Protocol):
+    """A body that counts the collisions it caused (the grid and physics bodies)."""
+
+    collisions: int
+
+
+@runtime_checkable
+class Touches(Protocol):
+    """A body that counts its contacts by what was touched (``robot``, ``object``)."""
+
+    contacts: dict[str, int]
+
+
+def contacts_of(body: Chassis) -> dict[str, int]:
+    """A copy of the body's contact counts (empty for one that does not count them)."""
+    return dict(body.contacts) if isinstance(body, Touches) else {}
+
+
 def true_pose(body: Chassis) -> tuple[float, float, float]:
     """The body's true pose ``(x_m, y_m, yaw_deg)``: the body's own, else its cell's centre.
 
@@ -163,22 +205,21 @@ def true_pose(body: Chassis) -> tuple[float, float, float]:
     -(y + 0.5) c)`` for cells of side c); yaw counter-clockwise from east,
     degrees, as the gyro.
     """
-    own = getattr(body, "true_pose", None)
-    if own is not None:
-        x_m, y_m, yaw = own()
+    if isinstance(body, OnWheels):
+        x_m, y_m, yaw = body.true_pose()
         return float(x_m), float(y_m), float(yaw)
+    if not isinstance(body, OnCells):
+        raise TypeError(f"a {type(body).__name__} tells neither its true pose nor its cell")
     cell_m = body.cell_mm / 1000.0
-    x, y = getattr(body, "x"), getattr(body, "y")  # noqa: B009  (not in the Chassis protocol)
-    yaw = (90.0, 0.0, -90.0, 180.0)[Heading(getattr(body, "heading"))]  # noqa: B009
-    return (x + 0.5) * cell_m, -(y + 0.5) * cell_m, yaw
+    yaw = (90.0, 0.0, -90.0, 180.0)[Heading(body.heading)]
+    return (body.x + 0.5) * cell_m, -(body.y + 0.5) * cell_m, yaw
 
 
 def pose_error(body: Chassis) -> tuple[float, float]:
     """How far the robot's estimate is from the truth ``(m, deg)`` (0 for a grid body)."""
-    own = getattr(body, "pose_error", None)
-    if own is None:
+    if not isinstance(body, OnWheels):
         return 0.0, 0.0
-    m, deg = own()
+    m, deg = body.pose_error()
     return float(m), float(deg)
 
 
@@ -269,8 +310,8 @@ def run_embodied(
 
     def body_collisions() -> tuple[int | None, int | None]:
         # The simulator knows what the robot hit (the host only what it was told: bumps).
-        objects = (getattr(robot, "contacts", {}) or {}).get("object")
-        return getattr(robot, "collisions", None), objects if isinstance(objects, int) else None
+        objects = contacts_of(robot).get("object")
+        return robot.collisions if isinstance(robot, Collides) else None, objects
 
     def body_report() -> BodyReport:
         return BodyReport(
@@ -278,7 +319,7 @@ def run_embodied(
             true_trajectory=samples,
             pose_error_max=(worst[0], worst[1]),
             pose_error_final=pose_error(robot),
-            contacts=dict(getattr(robot, "contacts", {}) or {}),
+            contacts=contacts_of(robot),
             instance=robot,
         )
 
