@@ -54,6 +54,13 @@ def _reason(exc: BaseException) -> str:
     return text or type(exc).__name__
 
 
+def check_baud(baud: object) -> int:
+    """``baud`` if it is a line speed (a whole number > 0), else :class:`InputError`."""
+    if not isinstance(baud, int) or isinstance(baud, bool) or baud <= 0:
+        raise InputError(f"baud must be a positive whole number, not {baud!r}")
+    return baud
+
+
 def open_port(url: str, baud: int = DEFAULT_BAUD, *, timeout: float = 0.0) -> serial.Serial:
     """Open a serial port (or anything ``serial_for_url`` opens), exclusively.
 
@@ -76,8 +83,7 @@ def open_port(url: str, baud: int = DEFAULT_BAUD, *, timeout: float = 0.0) -> se
     InputError
         One line: the port does not exist, is busy, refuses, or ``baud`` is bad.
     """
-    if not isinstance(baud, int) or isinstance(baud, bool) or baud <= 0:
-        raise InputError(f"--baud must be a positive whole number, not {baud!r}")
+    check_baud(baud)
     try:
         return serial.serial_for_url(url, baudrate=baud, timeout=timeout, write_timeout=5.0, exclusive=True)
     except (serial.SerialException, OSError, ValueError) as exc:

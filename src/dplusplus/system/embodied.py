@@ -34,6 +34,7 @@ from ..planners.base import Cell, Planner
 from ..robot.firmware import Chassis, Firmware
 from ..robot.grid_body import GridBody
 from ..world.grid import Grid
+from ..world.motion import check_heading
 from ..world.objects import MovingObject
 from .host import Host
 
@@ -280,8 +281,7 @@ def run_embodied(
     InputError
         For bad input, as ``dpp navigate`` and ``dpp drive``.
     """
-    if heading not in Heading.__members__:
-        raise InputError(f"heading must be one of N, E, S, W, got {heading!r}")
+    check_heading(heading)
     grid.check_cell(start, "start")
     grid.check_cell(goal, "goal")
     # record only when asked: a caller's own ``make`` need not know of it

@@ -52,11 +52,12 @@ from ..link.messages import (
     RobotState,
     decode,
 )
+from ..link.transport import check_baud
 from ..robot.firmware import encode_ranges
 from ..robot.harness_line import body_line
 from ..sensing.ir import PAPER_BEAMS, IRSensor
 from ..world.grid import BLOCKED, Grid
-from ..world.motion import HEADING_DEG
+from ..world.motion import HEADING_DEG, check_heading
 from .sim import RobotSim
 
 #: The harness binary beside a firmware image built by ``make -C firmware``.
@@ -208,7 +209,7 @@ class Harness:
         seed: int = 0,
     ) -> None:
         if body not in ("grid", "physics"):
-            raise InputError(f"--body must be grid or physics, got {body!r}")
+            raise InputError(f"body must be grid or physics, got {body!r}")
         make_body = _body_factory(body, seed)  # imports MuJoCo before a child is started
         harness = find_harness(elf)
         self.proc = subprocess.Popen(
@@ -426,10 +427,8 @@ class HilSim(RobotSim):
         clock: Callable[[], float] = time.monotonic,
         body: str = "grid",
     ) -> None:
-        if heading not in Heading.__members__:
-            raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
-        if baud <= 0:
-            raise InputError(f"--baud must be a positive whole number, not {baud!r}")
+        check_heading(heading)
+        check_baud(baud)
         grid.check_cell(start, "start")
         self.harness = Harness(firmware, grid, start, Heading[heading], body=body, seed=seed)
         self.firmware = FirmwareBridge(self.harness)  # type: ignore[assignment]

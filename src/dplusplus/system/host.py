@@ -42,7 +42,7 @@ import serial
 
 from ..errors import InputError
 from ..link.arq import CommandDone, Event, HelloReceived, HostLink, ReportReceived
-from ..link.messages import AckStatus, Cmd, Heading, Op, Report, RobotHello, RobotState
+from ..link.messages import AckStatus, Cmd, Op, Report, RobotHello, RobotState
 from ..link.transport import Driver, SerialStream, Stream, open_port
 from ..navigation.body import Account, BodyReport, Outcome, Sensed, check_move
 from ..navigation.frames import Observer
@@ -56,7 +56,7 @@ from ..sensing.ir import IRBeam, IRSensor
 from ..sensing.knowledge import Knowledge
 from ..simulation.navigate import prepare_run, starting_knowledge
 from ..world.grid import BLOCKED, Grid
-from ..world.motion import DiffDrive
+from ..world.motion import DiffDrive, check_heading
 
 #: The status of a run whose link was lost (exit 6): ``Status.LINK_LOST``.
 LINK_LOST = Status.LINK_LOST
@@ -197,8 +197,7 @@ class Host:
         body_collisions: Callable[[], tuple[int | None, int | None]] | None = None,
         body_report: Callable[[], BodyReport] | None = None,
     ) -> None:
-        if heading not in Heading.__members__:
-            raise InputError(f"heading must be one of N, E, S, W, got {heading!r}")
+        check_heading(heading)
         if not (link_timeout > 0 and math.isfinite(link_timeout)):
             raise InputError(f"link timeout must be a finite number of seconds > 0, got {link_timeout!r}")
         self.grid = Grid.empty(*size)

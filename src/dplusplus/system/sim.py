@@ -30,11 +30,12 @@ from typing import TYPE_CHECKING, Any, Protocol, TextIO
 from ..errors import InputError
 from ..link.faults import FaultLayer, FaultSpec
 from ..link.messages import Heading
-from ..link.transport import ByteThrottle, Driver, FdStream, Pty, SocketStream
+from ..link.transport import ByteThrottle, Driver, FdStream, Pty, SocketStream, check_baud
 from ..planners.warmup import warm_up
 from ..robot.firmware import Firmware
 from ..robot.grid_body import GridBody
 from ..world.grid import Grid
+from ..world.motion import check_heading
 
 if TYPE_CHECKING:
     from ..physics import PhysicsBody
@@ -143,12 +144,10 @@ class RobotSim:
         clock: Callable[[], float] = time.monotonic,
         body: str = "grid",
     ) -> None:
-        if heading not in Heading.__members__:
-            raise InputError(f"--heading must be one of N, E, S, W, got {heading!r}")
+        check_heading(heading)
         if not (watchdog > 0):
-            raise InputError(f"--watchdog must be > 0 s, got {watchdog!r}")
-        if baud <= 0:
-            raise InputError(f"--baud must be a positive whole number, not {baud!r}")
+            raise InputError(f"watchdog must be > 0 s, got {watchdog!r}")
+        check_baud(baud)
         self.body: GridBody | PhysicsBody
         if body == "physics":
             from ..physics import PhysicsBody
@@ -168,7 +167,7 @@ class RobotSim:
                 grid, start[0], start[1], Heading[heading], turn_s=turn_s, forward_s=forward_s
             )
         else:
-            raise InputError(f"--body must be grid or physics, got {body!r}")
+            raise InputError(f"body must be grid or physics, got {body!r}")
         self.firmware = Firmware(self.body, start[0], start[1], Heading[heading], watchdog=watchdog)
         self.baud, self.clock = baud, clock
         faults = faults or FaultSpec()

@@ -43,6 +43,13 @@ def check_duration(label: str, value: float, *, zero_ok: bool = False) -> float:
     return v
 
 
+def check_heading(heading: object) -> str:
+    """``heading`` if it is one of ``N``, ``E``, ``S``, ``W``, else :class:`InputError`."""
+    if not isinstance(heading, str) or heading not in HEADINGS:
+        raise InputError(f"heading must be one of N, E, S, W, got {heading!r}")
+    return heading
+
+
 class MotionModel:
     """The interface the simulator drives a robot through.
 
@@ -142,8 +149,7 @@ class DiffDrive(MotionModel):
     actions = ("forward", "left", "right", "wait")
 
     def __post_init__(self) -> None:
-        if self.heading not in HEADINGS:
-            raise InputError(f"heading must be one of N, E, S, W, got {self.heading!r}")
+        check_heading(self.heading)
         self.forward_s = check_duration("forward duration", self.forward_s)
         self.turn_s = check_duration("turn duration", self.turn_s)
         self.wait_s = check_duration("wait duration", self.wait_s)
