@@ -13,7 +13,9 @@ link's real time, so there it is noise.
 Fields that vary from one run to the next of the same tree (found by running
 this script with the same tree as ``--old`` and ``--new``, several times) are
 listed per run as noise: they are shown when they differ but do not count as a
-difference.  So far: ``sim_time_s`` in both drive runs, and with ``--faults``
+difference.  So far: ``sim_time_s`` in both drive runs and in the ``--sensor ir``
+runs (a point robot's cycle lasts max(20 ms, the planner's compute), and the IR
+runs' first cycles can pass 20 ms), and with ``--faults``
 both ends' link counters (frames sent and received, retransmissions, CRC errors,
 duplicates, healed acks, garbage bytes), which hang on the retransmission timer.
 
@@ -85,8 +87,9 @@ def runs(data: Path) -> list[Run]:
         for algo in PLANNERS:
             out.append(_navigate(data, file, algo=algo))
     for file in ("u_trap.txt", "maze-32-32-2.map"):
-        for sensor in ("los", "ir"):
-            out.append(_navigate(data, file, "--sensor", sensor))
+        out.append(_navigate(data, file, "--sensor", "los"))
+        ir = _navigate(data, file, "--sensor", "ir")
+        out.append(Run(ir.name, ir.kind, ir.args, noise=("sim_time_s",)))
         for mark in ("closed", "observed"):
             out.append(_navigate(data, file, "--mark-old", mark))
     for scenario in ("paper-dynamic", "paper-robot-dynamic", "paper-robot-maze"):
