@@ -19,7 +19,10 @@ class NavResult:
     ``status`` is a :class:`~dplusplus.planners.base.Status`: ``REACHED``,
     ``UNREACHABLE``, ``STUCK`` or ``STEP_LIMIT``, and for a run over a link
     also ``LINK_LOST`` (each equal to its string, e.g. ``"reached"``).
-    ``trajectory`` is an ``(n, 2)`` array of the cells occupied, start first.
+    ``trajectory`` is an ``(n, 2)`` array of the cells occupied, start first;
+    ``cycles`` the per-decision records (``compute_s``, ``closed``,
+    ``range_used``, ``waypoint``); ``knowledge`` and ``old_mask`` the robot's
+    final knowledge and the planner's OLD cells.
 
     A run over the link (``dpp drive``, a body in process) adds ``link`` (the
     link's counters), ``robot`` (the robot's last REPORT) and ``commands``
