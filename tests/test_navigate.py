@@ -445,3 +445,23 @@ def test_the_loop_keeps_the_run_from_what_its_body_answers():
     assert [f.status for f in frames] == ["running", "running", "link_lost"]  # the end is shown
     with pytest.raises(AttributeError):
         loop.view.here = (0, 0)  # observers read only
+
+
+def test_navigate_refuses_arguments_of_the_wrong_kind_saying_what_it_expected():
+    from dplusplus.errors import InputError
+    from dplusplus.world.objects import MovingObject
+
+    g = Grid.empty(5, 5)
+    for kwargs, match in (
+        ({"sensor": "window"}, "sensor: expected a dplusplus sensor"),
+        ({"robot": "diffdrive"}, "robot: expected a PointRobot or DiffDrive"),
+        ({"objects": [1, 2]}, "objects: expected a list of MovingObject"),
+        ({"knowledge": np.zeros((5, 5), dtype=np.uint8)}, "knowledge: expected a Grid"),
+    ):
+        with pytest.raises(TypeError, match=match):
+            navigate(g, (0, 0), (4, 4), DPlusPlus(2), **kwargs)
+    for steps in (2.5, True, "10", -1):
+        with pytest.raises(InputError, match="max_steps must be an integer >= 0"):
+            navigate(g, (0, 0), (4, 4), DPlusPlus(2), max_steps=steps)
+    assert navigate(g, (0, 0), (4, 4), DPlusPlus(2), objects=[MovingObject((2, 0))]).status == "reached"
+    assert navigate(g, (0, 0), (4, 4), DPlusPlus(2), max_steps=np.int64(50)).status == "reached"

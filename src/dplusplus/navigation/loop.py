@@ -53,12 +53,14 @@ def check_run_options(*, patience: int, clearance: float, max_steps: int | None)
     ------
     InputError
         For a patience that is not an integer >= 0, a clearance that is not a
-        finite number >= 0 or a negative ``max_steps``.
+        finite number >= 0 or a ``max_steps`` that is not an integer >= 0.
     """
     if int(patience) != patience or patience < 0:
         raise InputError(f"patience must be an integer >= 0, got {patience!r}")
-    if max_steps is not None and max_steps < 0:
-        raise InputError(f"max_steps must be >= 0, got {max_steps!r}")
+    if max_steps is not None and (
+        isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 0
+    ):
+        raise InputError(f"max_steps must be an integer >= 0, got {max_steps!r}")
     if not (clearance >= 0 and math.isfinite(clearance)):
         raise InputError(f"clearance must be a finite number >= 0, got {clearance!r}")
 

@@ -9,7 +9,7 @@ sensors that look all around ignore it.  ``t`` is the simulated time.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from ..world.grid import Grid
 from .knowledge import Knowledge
 
 
+@runtime_checkable
 class Sensor(Protocol):
     """The interface of every sensor."""
 

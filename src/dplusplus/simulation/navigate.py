@@ -87,6 +87,24 @@ def check_planner(planner: object) -> None:
     )
 
 
+def _check_types(*, sensor: object, robot: object, objects: object, knowledge: object) -> None:
+    """Refuse, with a :class:`TypeError` saying what was expected, arguments of the wrong kind."""
+    if sensor is not None and not isinstance(sensor, Sensor):
+        raise TypeError(
+            f"sensor: expected a dplusplus sensor (e.g. WindowSensor), got {type(sensor).__name__}"
+        )
+    if robot is not None and not isinstance(robot, MotionModel):
+        raise TypeError(f"robot: expected a PointRobot or DiffDrive, got {type(robot).__name__}")
+    if objects is not None and not (
+        isinstance(objects, (list, tuple)) and all(isinstance(o, MovingObject) for o in objects)
+    ):
+        raise TypeError(f"objects: expected a list of MovingObject, got {objects!r:.60}")
+    if knowledge is not None and not isinstance(knowledge, Grid):
+        raise TypeError(
+            f"knowledge: expected a Grid (the robot's starting map), got {type(knowledge).__name__}"
+        )
+
+
 class Simulator(Navigation):
     """One navigation run in the simulated grid world, one control cycle per :meth:`step`.
 
@@ -131,6 +149,7 @@ class Simulator(Navigation):
         problem = Problem(grid, start, goal)
         start, goal = problem.start, problem.goal
         check_planner(planner)
+        _check_types(sensor=sensor, robot=robot, objects=objects, knowledge=knowledge)
         if not (cycle_s >= 0 and math.isfinite(cycle_s) and cycle_s <= MAX_ACTION_S):
             raise InputError(
                 f"cycle time must be a finite number >= 0 and at most {MAX_ACTION_S:g} s, got {cycle_s!r}"
