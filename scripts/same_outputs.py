@@ -13,9 +13,9 @@ link's real time, so there it is noise.
 Fields that vary from one run to the next of the same tree (found by running
 this script with the same tree as ``--old`` and ``--new``, several times) are
 listed per run as noise: they are shown when they differ but do not count as a
-difference.  So far: ``sim_time_s`` in both drive runs and in the ``--sensor ir``
-runs (a point robot's cycle lasts max(20 ms, the planner's compute), and the IR
-runs' first cycles can pass 20 ms), and with ``--faults``
+difference.  So far: ``sim_time_s`` in both drive runs and in every point-robot
+run (a point robot's cycle lasts max(20 ms, the planner's compute), so a cycle
+slowed past 20 ms on a busy machine shows there), and with ``--faults``
 both ends' link counters (frames sent and received, retransmissions, CRC errors,
 duplicates, healed acks, garbage bytes), which hang on the retransmission timer.
 
@@ -77,7 +77,9 @@ def _navigate(data: Path, file: str, *extra: str, algo: str = "dpp") -> Run:
     name = " ".join(["navigate", file, *(extra or ("--algo", algo))])
     start, goal, rng = MAPS[file]
     args = (str(data / file), "--start", start, "--goal", goal, "--range", rng, "--algo", algo, *extra)
-    return Run(name, "navigate", args)
+    # a point robot's simulated time holds the compute times that pass the cycle time
+    noise = () if "--robot" in extra else ("sim_time_s",)
+    return Run(name, "navigate", args, noise=noise)
 
 
 def runs(data: Path) -> list[Run]:
@@ -87,15 +89,15 @@ def runs(data: Path) -> list[Run]:
         for algo in PLANNERS:
             out.append(_navigate(data, file, algo=algo))
     for file in ("u_trap.txt", "maze-32-32-2.map"):
-        out.append(_navigate(data, file, "--sensor", "los"))
-        ir = _navigate(data, file, "--sensor", "ir")
-        out.append(Run(ir.name, ir.kind, ir.args, noise=("sim_time_s",)))
+        for sensor in ("los", "ir"):
+            out.append(_navigate(data, file, "--sensor", sensor))
         for mark in ("closed", "observed"):
             out.append(_navigate(data, file, "--mark-old", mark))
     for scenario in ("paper-dynamic", "paper-robot-dynamic", "paper-robot-maze"):
         for seed in ("0", "1"):
             args = ("--scenario", scenario, "--seed", seed)
-            out.append(Run(f"navigate {' '.join(args)}", "navigate", args))
+            point = ("sim_time_s",) if scenario == "paper-dynamic" else ()  # (a point robot)
+            out.append(Run(f"navigate {' '.join(args)}", "navigate", args, noise=point))
     for file in ("u_trap.txt", "open_field.txt"):
         out.append(_navigate(data, file, "--dynamic", "2", "--seed", "0"))
     for file in ("fig20_maze.txt", "u_trap.txt", "maze-32-32-2.map"):
