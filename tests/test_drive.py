@@ -16,15 +16,16 @@ from pathlib import Path
 
 import pytest
 
-from dplusplus.link import FakeClock, Heading, RobotHello
+from dplusplus.link import FakeClock, Heading, Op, RobotHello
 from dplusplus.link.framing import wrap
 from dplusplus.link.messages import encode
 from dplusplus.link.transport import open_port
 from dplusplus.planners.base import Status
 from dplusplus.planners.registry import make_planner
-from dplusplus.robot.firmware import Firmware
+from dplusplus.robot.firmware import STEP, Firmware
 from dplusplus.robot.grid_body import GridBody
 from dplusplus.system.host import LINK_LOST, Host
+from dplusplus.world.grid import Grid
 from dplusplus.world.io import data_path, load_map
 from helpers import FirmwareLine, drive_argv, subprocess_env
 from helpers import run_dpp as dpp
@@ -66,12 +67,71 @@ def test_fake_clock_faulty_link_reaches_with_logs_equal():
         assert [list(c) for c in r.commands] == [
             [s, c.op.name, c.count, st.name.lower()] for s, c, st in fw.log
         ], seed
-        assert r.robot["cell"] == [body.x, body.y] == list(r.trajectory[-1]), seed
+        assert r.robot["cell"] == [body.x, body.y] == list(r.trajectory[-1]) == list(GOAL), seed
         assert r.robot["heading"] == body.heading.name and body.collisions == 0
         assert r.trajectory.tolist() == clean.trajectory.tolist()
         outages += r.link["outages"]
         retrans += r.link["retransmissions"]
     assert outages >= 12 and retrans > 0
+
+
+def fake_host(fw, size, goal, clock, **kw) -> Host:
+    return Host(
+        FirmwareLine(fw, clock),
+        size,
+        START,
+        goal,
+        "E",
+        make_planner("dpp", detective_range=3, connectivity=4),
+        clock=clock,
+        **kw,
+    )
+
+
+def test_fake_clock_swapped_size_is_not_reached():
+    """The host thinks the map is 5x10, the robot's is 10x5: every FORWARD over the robot's
+    edge comes back bumped, the robot's pose stays on its map, and the goal (4, 9), which
+    that map does not have, is never reached."""
+    grid = Grid.empty(10, 5)
+    clock = FakeClock()
+    body = GridBody(grid, *START, Heading.E, turn_s=0.05, forward_s=0.05)
+    fw = Firmware(body, *START, Heading.E)
+    r = fake_host(fw, (5, 10), (4, 9), clock, max_steps=60).run()
+    assert r.status != Status.REACHED and body.collisions > 0
+    assert (fw.x, fw.y) == (body.x, body.y) and grid.in_bounds(fw.x, fw.y)
+    assert r.robot["cell"] == [body.x, body.y] == list(r.trajectory[-1])
+    assert "bumped" in [c[3] for c in r.commands]
+    assert all(grid.in_bounds(int(x), int(y)) for x, y in r.trajectory)
+
+
+class JumpingFirmware(Firmware):
+    """A robot whose account cannot be believed: its FORWARDs count ``step`` cells."""
+
+    def __init__(self, *a, step: int, **kw) -> None:
+        super().__init__(*a, **kw)
+        self.step = step
+
+    def _complete(self, op):
+        made = super()._complete(op)
+        if op == Op.FORWARD:
+            dx, dy = STEP[self.heading]
+            self.x, self.y = self.x + (self.step - 1) * dx, self.y + (self.step - 1) * dy
+        return made
+
+
+@pytest.mark.parametrize(("step", "needle"), [(2, ", not ("), (-1, ", off the 7x6 map")])
+def test_fake_clock_a_pose_the_commands_cannot_explain_is_a_pose_conflict(step, needle):
+    grid = load_map(MAZE)
+    clock = FakeClock()
+    body = GridBody(grid, *START, Heading.E, turn_s=0.05, forward_s=0.05)
+    fw = JumpingFirmware(body, *START, Heading.E, step=step)
+    host = fake_host(fw, (grid.width, grid.height), GOAL, clock)
+    r = host.run()
+    assert r.status is Status.POSE_CONFLICT and r.to_json()["status"] == "pose_conflict"
+    assert host.conflict is not None and needle in host.conflict, host.conflict
+    assert "after forward from (0, 0) facing " in host.conflict
+    assert r.trajectory.tolist() == [[0, 0]]  # nothing the robot said after that is taken
+    assert fw.stop_received  # the robot is stopped
 
 
 def test_fake_clock_long_outage_is_link_lost_and_the_robot_stops():
@@ -88,14 +148,14 @@ def _env() -> dict:
     return subprocess_env()
 
 
-def robot(procs, *argv: str) -> tuple[subprocess.Popen, str]:
+def robot(procs, *argv: str, world: str = MAZE) -> tuple[subprocess.Popen, str]:
     p = subprocess.Popen(
         [
             sys.executable,
             "-m",
             "dplusplus.cli",
             "robot-sim",
-            MAZE,
+            world,
             "--start",
             "0,0",
             "--heading",
@@ -198,6 +258,71 @@ def test_long_outage_exits_6_and_the_robot_is_stopped(procs):
     assert s["estimate"]["cell"] == s["pose"]["cell"]
 
 
+@pytest.mark.slow
+def test_swapped_size_is_not_reached(procs, tmp_path):
+    """``--size 5x10`` against a robot on a 10x5 map: the goal (4, 9) is not on the robot's
+    map.  Its FORWARDs over the edge come back bumped and its pose stays on its map, so
+    the run cannot end ``reached``."""
+    wide = tmp_path / "wide.txt"
+    wide.write_text(("." * 10 + "\n") * 5)
+    p, port = robot(procs, "--listen=127.0.0.1:0", world=str(wide))
+    d = dpp(*drive_argv(port, "--max-steps", "40", size="5x10", goal="4,9"))
+    got = json.loads(d.stdout)
+    s = summary_of(p)
+    assert got["status"] != "reached" and d.returncode not in (0, 2, 70), (d.returncode, d.stderr)
+    assert s["collisions"] >= 1 and "bumped" in [c[3] for c in got["commands"]]
+    assert s["pose"] == s["estimate"] == {"cell": got["robot"]["cell"], "heading": got["robot"]["heading"]}
+    x, y = got["robot"]["cell"]
+    assert 0 <= x < 10 and 0 <= y < 5
+    assert s["log"] == got["commands"]
+
+
+def test_a_robot_off_the_map_is_a_pose_conflict_exit_7():
+    """A robot that acknowledges every command and then reports a cell off the map."""
+    from dplusplus.link import Ack, Cmd, HostHello, Report, SensorSpec
+    from dplusplus.link.framing import FrameDecoder
+    from dplusplus.link.messages import decode
+
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+    sensors = tuple(SensorSpec(a, 200, 1500) for a in (0, 45, -45))
+
+    def robot_off_the_map():
+        conn, _ = server.accept()
+        dec, tx = FrameDecoder(), 0
+
+        def send(msg, last):
+            nonlocal tx
+            tx += 1
+            conn.sendall(wrap(encode(msg, tx, last)))
+
+        with conn:
+            conn.settimeout(TIMEOUT_S)
+            with contextlib.suppress(OSError):
+                while data := conn.recv(256):
+                    for frame in dec.feed(data):
+                        msg, seq, _ = decode(frame)
+                        if isinstance(msg, HostHello):
+                            send(RobotHello(300, sensors), 0)
+                            send(Report(x=0, y=0, heading=Heading.E), 0)
+                        elif isinstance(msg, Cmd):
+                            send(Ack(seq), seq)
+                            send(Report(x=-1, y=0, heading=Heading.E, last_cmd_seq=seq), seq)
+
+    t = threading.Thread(target=robot_off_the_map, daemon=True)
+    t.start()
+    try:
+        d = drive(f"socket://127.0.0.1:{port}")
+    finally:
+        server.close()
+    t.join(TIMEOUT_S)
+    assert d.returncode == 7, (d.stdout, d.stderr)
+    assert json.loads(d.stdout)["status"] == "pose_conflict"
+    lines = errors_of(d.stderr)
+    assert len(lines) == 1 and lines[0].startswith("dpp: drive: pose conflict: the robot reports (-1, 0)")
+    assert "off the 7x6 map" in lines[0] and "Traceback" not in d.stderr
+
+
 # -- bad input -----------------------------------------------------------------------
 
 
@@ -213,7 +338,7 @@ def one_line_exit_2(d: subprocess.CompletedProcess, needle: str) -> None:
     assert "Traceback" not in d.stderr
 
 
-def test_unknown_protocol_version_is_refused():
+def test_a_robot_of_protocol_version_1_is_refused():
     server = socket.create_server(("127.0.0.1", 0))
     port = server.getsockname()[1]
 
@@ -222,7 +347,7 @@ def test_unknown_protocol_version_is_refused():
         with conn:
             conn.settimeout(TIMEOUT_S)
             conn.recv(64)
-            conn.sendall(wrap(encode(RobotHello(300, (), version=2), 1, 0)))
+            conn.sendall(wrap(encode(RobotHello(300, (), version=1), 1, 0)))
             with contextlib.suppress(OSError):
                 conn.recv(64)
 
@@ -233,7 +358,7 @@ def test_unknown_protocol_version_is_refused():
     finally:
         server.close()
     t.join(TIMEOUT_S)
-    one_line_exit_2(d, "protocol version 2")
+    one_line_exit_2(d, "the robot speaks link protocol version 1; this host speaks version 2")
 
 
 def test_a_robot_that_hangs_up_is_a_lost_link():

@@ -17,6 +17,7 @@ from cobs import cobs  # type: ignore[import-untyped]
 
 from dplusplus.link.framing import FrameDecoder, crc16, wrap
 from dplusplus.link.messages import (
+    PROTOCOL_VERSION,
     Ack,
     AckStatus,
     Cmd,
@@ -25,14 +26,16 @@ from dplusplus.link.messages import (
     Op,
     Ping,
     Pong,
+    RangerModel,
     Report,
     RobotHello,
     RobotState,
     SensorSpec,
+    VersionError,
     decode,
     encode,
 )
-from dplusplus.robot.firmware import RANGE_INVALID, RANGE_NONE
+from dplusplus.robot.firmware import RANGE_INVALID, RANGE_NONE, sensor_specs
 from dplusplus.sensing.ir import PAPER_BEAMS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -116,12 +119,15 @@ def test_worked_example_both_ways(native):
 
 
 def test_hello_ping_and_report_decode_in_python_to_what_python_encodes(native):
+    long, short = RangerModel.SHARP_GP2Y0A02YK0F, RangerModel.SHARP_GP2D120
     hello = RobotHello(
         300,
         tuple(
-            SensorSpec(round(b.angle_deg), round(b.min_cm * 10), round(b.max_cm * 10)) for b in PAPER_BEAMS
+            SensorSpec(round(b.angle_deg), round(b.min_cm * 10), round(b.max_cm * 10), model)
+            for b, model in zip(PAPER_BEAMS, (long, long, long, short, short, short))
         ),
     )
+    assert hello.sensors == sensor_specs(PAPER_BEAMS)  # the Python firmware's own HELLO
     report = Report(
         RobotState.MOVING,
         2,
@@ -213,10 +219,14 @@ def test_bad_frames_are_counted_and_never_acted_on(native):
 
 
 def test_hello_of_another_version_still_gets_our_hello(native):
-    body = bytes([0x01, 0, 0, 2])
+    body = bytes([0x01, 0, 0, 1])  # a version-1 host
     lines = run(native, rx(body + crc16(body).to_bytes(2, "little")))
     (frame,) = tx_frames(lines)
-    assert frame[0] == 0x81 and frame[3] == 1
+    assert frame[0] == 0x81 and frame[3] == PROTOCOL_VERSION == 2
+    # its own version-2 HELLO, which a version-1 host refuses, naming the version
+    assert decode(frame)[0] == RobotHello(300, sensor_specs(PAPER_BEAMS))
+    with pytest.raises(VersionError, match="version 1"):
+        decode(encode(RobotHello(300, (), version=1), 1, 0))  # and a version-2 host a version-1 robot
 
 
 def adc_code(mv: int) -> int:
@@ -244,3 +254,31 @@ def test_ir_tables_round_trip_and_window(native, kind, window):
     none, peak = run(native, f"irmv {kind} 0", f"irmv {kind} 65535")
     edge = run(native, f"ir {kind} {int(none.split()[1])}", f"ir {kind} {int(peak.split()[1])}")
     assert edge == [f"ir {RANGE_NONE}", f"ir {RANGE_INVALID}"]
+
+
+def drive_into(native: Path, wall: int, ms: int = 4000) -> tuple[list, tuple[int, int, int]]:
+    """One FORWARD (seq 1) on fw_native's plant with a wall ``wall`` ticks ahead: the
+    messages the firmware sent, then its cell and mean encoder count."""
+    lines = run(native, f"drive 1 {wall} {ms}", rx(encode(Cmd(Op.FORWARD, 1), 1, 0)))
+    robot = [line for line in lines if line.startswith("robot ")]
+    x, y, mean = map(int, robot[0].split()[1:])
+    return [decode(f)[0] for f in tx_frames(lines)], (x, y, mean)
+
+
+def test_a_forward_on_open_floor_reaches_the_next_cell(native):
+    (ack, report, dup), (x, y, mean) = drive_into(native, 100_000)
+    assert ack == Ack(1, AckStatus.OK) and (x, y) == (1, 0) and abs(mean - 999) <= 3
+    assert (report.x, report.y, report.state) == (1, 0, RobotState.IDLE)
+    assert report.last_status == AckStatus.OK and dup == Ack(1, AckStatus.OK)
+
+
+@pytest.mark.parametrize("wall", [0, 500, 900])
+def test_a_forward_that_stalls_is_bumped_and_backs_off_to_its_cell(native, wall):
+    """The wheels stop turning short of the next cell (a wall at ``wall`` ticks, 999 a
+    cell): the firmware says bumped, keeps its cell, and backs off to its centre."""
+    (ack, report, dup), (x, y, mean) = drive_into(native, wall)
+    assert ack == Ack(1, AckStatus.OK)  # accepted: the front ranger saw nothing
+    assert (x, y) == (0, 0) and abs(mean) <= 3
+    assert (report.x, report.y, report.state, report.last_cmd_seq) == (0, 0, RobotState.IDLE, 1)
+    assert report.last_status == AckStatus.BUMPED
+    assert dup == Ack(1, AckStatus.BUMPED)  # a late copy is re-acked with what happened

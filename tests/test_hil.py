@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from dplusplus.link import Cmd, HostLink, Op
+from dplusplus.link import AckStatus, Cmd, HostLink, Op, RobotState
 from dplusplus.link.transport import Driver, FdStream
 from dplusplus.system.hil import tools_missing
 from dplusplus.world.io import data_path
@@ -135,6 +135,45 @@ def test_a_long_outage_stops_the_wheels(built, procs, tmp_path):
     assert 0.9 <= fw["max_silent_drive_s"] <= 1.1, fw
     assert fw["longest_silence_s"] >= 1.5, fw
     assert 1 <= s["pose"]["cell"][0] < 8 and s["pose"]["cell"] == s["estimate"]["cell"], s
+
+
+@pytest.mark.slow
+@pytest.mark.firmware
+@needs_tools
+def test_a_forward_over_the_map_s_edge_is_bumped_and_the_pose_stays(built, procs, tmp_path):
+    """The rangers see nothing past the map's edge, so the firmware accepts the FORWARD;
+    the body's wheels stall at the edge, and the firmware backs off to its cell and
+    reports bumped: its REPORT's cell is where the body is."""
+    corridor = tmp_path / "corridor.txt"
+    corridor.write_text("....\n")
+    p, port = robot(procs, world=str(corridor), start="3,0")
+    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
+    tty.setraw(fd)
+    host = HostLink(9600, keepalive=0.2)
+    drv = Driver(host, FdStream(fd))
+    try:
+        host.hello(time.monotonic())
+        drv.run_until(lambda ev: host.ready, 60)
+        host.send_command(Cmd(Op.FORWARD, 1), time.monotonic())
+        drv.run_until(lambda ev: host.pending is None, 60)
+
+        def shown_done(ev) -> bool:
+            rep = host.latest_report
+            return rep is not None and rep.last_cmd_seq == 1 and rep.state == RobotState.IDLE
+
+        drv.run_until(shown_done, 60)
+        report = host.latest_report
+        host.send_command(Cmd(Op.STOP, 0), time.monotonic())
+        drv.run_until(lambda ev: host.pending is None, 60)
+    finally:
+        os.close(fd)
+    p.send_signal(signal.SIGTERM)
+    s = summary_of(p)
+    assert host.log[0] == (1, Cmd(Op.FORWARD, 1), AckStatus.BUMPED)  # accepted, then amended
+    assert report is not None and report.last_status == AckStatus.BUMPED
+    assert (report.x, report.y) == (3, 0)
+    assert s["collisions"] >= 1 and s["log"][0] == [1, "FORWARD", 1, "bumped"]
+    assert s["pose"]["cell"] == s["estimate"]["cell"] == [3, 0], s
 
 
 def test_firmware_option_errors_are_one_line(tmp_path):

@@ -223,7 +223,7 @@ def test_retransmission_timeout_backs_off_and_is_capped():
     fresh = HostLink(9600)
     fresh.hello(10.0)  # the HELLOs are longer frames
     assert fresh.next_deadline() == pytest.approx(10.0 + hello_timeout(9600))
-    assert hello_timeout(9600) == pytest.approx((9 + 48 + 41) * 10 / 9600 + 0.05)
+    assert hello_timeout(9600) == pytest.approx((9 + 54 + 41) * 10 / 9600 + 0.05)
 
 
 def test_busy_leaves_seq_unconsumed():

@@ -76,7 +76,7 @@ def test_tables_match_struct_layouts(kind):
     assert offset == cls.LAYOUT.size
     if kind == MsgType.ROBOT_HELLO:  # the per-ranger block
         assert [r[2] for r in repeated] == _fields(SensorSpec.LAYOUT.format)
-        assert [r[0] for r in repeated] == ["4 + 6k", "6 + 6k", "8 + 6k"]
+        assert [r[0] for r in repeated] == ["4 + 7k", "6 + 7k", "8 + 7k", "10 + 7k"]
     else:
         assert repeated == []
 
@@ -114,6 +114,17 @@ def test_doc_numbers():
     from dplusplus.link.arq import ack_timeout, hello_timeout
 
     assert round(ack_timeout(9600), 4) == 0.1135
-    assert "98 × 10 / 9600 + 0.05 = 0.1521 s" in DOC and round(hello_timeout(9600), 4) == 0.1521  # noqa: RUF001
+    assert "104 × 10 / 9600 + 0.05 = 0.1583 s" in DOC and round(hello_timeout(9600), 4) == 0.1583  # noqa: RUF001
     assert len(wrap(encode(Report(), 0, 0))) == 41 and len(wrap(encode(Cmd(Op.STOP), 0, 0))) == 10
-    assert len(wrap(encode(RobotHello(300, [SensorSpec(0, 1, 2)] * 6), 0, 0))) == 48
+    assert len(wrap(encode(RobotHello(300, [SensorSpec(0, 1, 2)] * 6), 0, 0))) == 54
+
+
+def test_the_paper_robot_s_hello_is_the_documented_bytes():
+    from dplusplus.robot.firmware import sensor_specs
+    from dplusplus.sensing.ir import PAPER_BEAMS
+
+    m = re.search(r"For the paper's six rangers.*?```\n(.*?)```", DOC, re.DOTALL)
+    assert m
+    hello = RobotHello(300, sensor_specs(PAPER_BEAMS))
+    assert hello.pack() == bytes.fromhex(m.group(1))
+    assert [int(s.model) for s in hello.sensors] == [1, 1, 1, 2, 2, 2]

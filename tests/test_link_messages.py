@@ -75,7 +75,8 @@ def test_round_trip(msg, seq, ack):
 def test_layout_sizes():
     assert Report.LAYOUT.size == 33 and len(encode(Report(), 0, 0)) == 38
     assert len(encode(Cmd(Op.LEFT), 0, 0)) == 7
-    assert len(encode(RobotHello(300, [SensorSpec(0, 200, 1500)] * 6), 0, 0)) == 45
+    assert SensorSpec.LAYOUT.size == 7  # version 2: the model byte
+    assert len(encode(RobotHello(300, [SensorSpec(0, 200, 1500)] * 6), 0, 0)) == 51
     assert all((t & 0x80) == (cls in (RobotHello, Ack, Report, Pong)) * 0x80 for t, cls in MESSAGES.items())
 
 
@@ -108,9 +109,15 @@ def test_unknown_type_and_bad_fields_are_rejected():
     bad_flags[1] = 0x02
     with pytest.raises(FrameError, match="field"):
         decode(_frame(MsgType.REPORT, bytes(bad_flags)))
-    seven = RobotHello.LAYOUT.pack(PROTOCOL_VERSION, 300, 7) + SensorSpec.LAYOUT.pack(0, 1, 2) * 7
+    seven = RobotHello.LAYOUT.pack(PROTOCOL_VERSION, 300, 7) + SensorSpec.LAYOUT.pack(0, 1, 2, 0) * 7
     with pytest.raises(FrameError, match="field"):
         decode(_frame(MsgType.ROBOT_HELLO, seven))
+    bad_model = RobotHello.LAYOUT.pack(PROTOCOL_VERSION, 300, 1) + SensorSpec.LAYOUT.pack(0, 1, 2, 3)
+    with pytest.raises(FrameError, match="model=3"):
+        decode(_frame(MsgType.ROBOT_HELLO, bad_model))
+    short = RobotHello.LAYOUT.pack(PROTOCOL_VERSION, 300, 1) + SensorSpec.LAYOUT.pack(0, 1, 2, 0)[:6]
+    with pytest.raises(FrameError, match="length"):
+        decode(_frame(MsgType.ROBOT_HELLO, short))  # a version-1 ranger: no model byte
     good = encode(Ping(1), 0, 0)
     with pytest.raises(FrameError, match="crc"):
         decode(good[:-1] + bytes([good[-1] ^ 1]))

@@ -79,7 +79,7 @@ def _check(host, done, robot, hello_s):
     assert [d.cmd for d in done] == COMMANDS and all(d.status == AckStatus.OK for d in done)
     assert [(s, c) for s, c, _ in host.log] == robot.log
     assert host.robot_hello == HELLO
-    # The robot's HELLO is 48 bytes on the wire: at 10 bit times a byte it cannot
+    # The robot's HELLO is 54 bytes on the wire: at 10 bit times a byte it cannot
     # arrive in under 50 ms (a property of the line, measured loosely).
     assert hello_s >= 0.045
 

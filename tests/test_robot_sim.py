@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 
 from dplusplus.link import AckStatus, Cmd, Heading, HostLink, Op, RobotState
+from dplusplus.link.framing import FrameDecoder, wrap
+from dplusplus.link.messages import Ack, decode, encode
 from dplusplus.link.transport import open_port
 from dplusplus.robot.firmware import (
     RANGE_INVALID,
@@ -72,6 +74,39 @@ def test_forward_into_a_seen_wall_is_refused_and_nothing_moves():
     assert b.command(Op.FORWARD) == AckStatus.REFUSED
     assert (b.body.x, b.body.y) == (0, 0) and b.body.collisions == 0
     assert b.fw.log == b.host.log and b.fw.state == RobotState.IDLE
+
+
+def test_forward_into_the_map_s_edge_is_bumped_and_the_pose_stays():
+    """The rangers see nothing past the edge, so the FORWARD is accepted; the body stays
+    (its encoders did not move) and so does the firmware's pose: its REPORTs say bumped."""
+    b = Bench(["...."], 3, 0, Heading.E)
+    assert b.command(Op.FORWARD) == AckStatus.OK
+    b.idle()
+    assert b.body.collisions == 1 and (b.body.x, b.body.y) == (b.fw.x, b.fw.y) == (3, 0)
+    b.pump(lambda: b.host.latest_report is not None and b.host.latest_report.state == RobotState.IDLE)
+    rep = b.host.latest_report
+    assert (rep.x, rep.y, rep.last_cmd_seq, rep.last_status) == (3, 0, 1, AckStatus.BUMPED)
+    assert b.fw.link.last_status == AckStatus.BUMPED
+    # a late duplicate of that command is re-acked with what really happened, not run
+    b.fw.data_to_send()
+    b.fw.receive(wrap(encode(Cmd(Op.FORWARD, 1), 1, 0)), b.clock())
+    frames = FrameDecoder().feed(b.fw.data_to_send())
+    acks = [m for m in (decode(f)[0] for f in frames) if isinstance(m, Ack)]
+    assert acks == [Ack(1, AckStatus.BUMPED)] and len(b.fw.log) == 1
+    assert b.command(Op.LEFT) == AckStatus.OK  # the robot carries on from where it is
+    b.idle()
+    assert (b.fw.x, b.fw.y, b.fw.heading) == (3, 0, Heading.N)
+
+
+def test_forward_into_an_unseen_wall_is_bumped():
+    """A blocked cell the rangers miss (a dropout): the body bumps, the pose stays."""
+    b = Bench(["..#."], 1, 0, Heading.E)
+    b.body.ranges_mm = lambda: (RANGE_NONE,) * 6  # type: ignore[method-assign]  # every ranger blind
+    assert b.command(Op.FORWARD) == AckStatus.OK
+    b.idle()
+    b.pump(lambda: b.host.latest_report is not None and b.host.latest_report.state == RobotState.IDLE)
+    rep = b.host.latest_report
+    assert (rep.x, rep.last_status) == (1, AckStatus.BUMPED) and b.body.collisions == 1
 
 
 def test_busy_while_moving_then_the_same_seq_runs_once():

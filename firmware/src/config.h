@@ -10,7 +10,7 @@
 
 /* ---- the link (docs/protocol.md) ------------------------------------------ */
 #define LINK_BAUD            9600UL   /* the paper's 434 MHz radio modules, 8N1, on UART0 */
-#define PROTOCOL_VERSION     1
+#define PROTOCOL_VERSION     2        /* 2: ROBOT_HELLO names each ranger's model */
 #define WATCHDOG_MS          1000UL   /* stop the wheels after this long without a valid frame */
 #define REPORT_EVERY_MS      250UL    /* periodic REPORT (and one on every change of state) */
 #define CELL_MM              300      /* one grid cell (the paper: 30 cm) */
@@ -75,6 +75,9 @@
 #define TURN_DECEL_PER_CDEG  3L       /* wheel speed setpoint per 10 cdeg of remaining turn */
 #define TURN_DONE_CDEG       60L      /* done within 0.6 degrees */
 #define MOTION_TIMEOUT_MS    4000UL   /* a motion not done by then (a stalled wheel) is aborted */
+/* A FORWARD whose encoders have not ticked for this long is against something (a wall, an
+ * object the rangers missed): it backs off to its cell's centre and is reported bumped. */
+#define STALL_MS             300UL
 /* PD wheel-speed loop: pwm = FF * v_ref + KP * e + KD * de/dt, per mille units */
 #define MOTOR_SPEED_AT_FULL  3000L    /* ticks/s of an unloaded wheel at PWM 255 (feed-forward) */
 #define SPEED_KP_PERMILLE    60L      /* PWM per 1000 ticks/s of speed error */

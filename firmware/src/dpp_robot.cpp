@@ -191,6 +191,10 @@ void loop()
             g_robot.watchdog_stops++;
         }
         robot_control(&g_robot, now);
+        if (g_robot.amend != ACK_OK) {       /* the robot's account of its command: the truth */
+            link_amend(&g_link, g_robot.amend);
+            g_robot.amend = ACK_OK;
+        }
         drive(PIN_PWM_LEFT, PIN_DIR_LEFT, g_robot.left.pwm);
         drive(PIN_PWM_RIGHT, PIN_DIR_RIGHT, g_robot.right.pwm);
     }

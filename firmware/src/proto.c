@@ -160,6 +160,12 @@ uint16_t link_reply(link_t *l, const link_event_t *ev, const hello_t *hello, uin
     }
 }
 
+void link_amend(link_t *l, uint8_t status)
+{
+    if (l->last_seq != 0)
+        l->last_status = status;
+}
+
 uint8_t hello_pack(const hello_t *h, uint8_t *p)
 {
     uint8_t n = h->n <= RANGE_SLOTS ? h->n : RANGE_SLOTS;
@@ -171,6 +177,7 @@ uint8_t hello_pack(const hello_t *h, uint8_t *p)
         put16(q, (uint16_t)h->rangers[k].angle_deg);
         put16(q + 2, h->rangers[k].min_mm);
         put16(q + 4, h->rangers[k].max_mm);
+        q[6] = h->rangers[k].model;
     }
     return (uint8_t)(4 + HELLO_RANGER_BYTES * n);
 }

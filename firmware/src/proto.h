@@ -24,7 +24,9 @@ enum { PARSE_OK = 0, PARSE_LENGTH, PARSE_CRC, PARSE_TYPE, PARSE_FIELD, PARSE_VER
  * side); the robot's own rangers (NUM_RANGERS of config.h) fill the first of them. */
 #define RANGE_SLOTS      6
 #define REPORT_PAYLOAD   (21 + 2 * RANGE_SLOTS)
-#define HELLO_RANGER_BYTES 6    /* angle_deg, min_mm, max_mm */
+#define HELLO_RANGER_BYTES 7    /* angle_deg, min_mm, max_mm, model */
+/* A ranger's model in ROBOT_HELLO (RangerModel on the Python side). */
+enum { RANGER_EXACT = 0, RANGER_GP2Y0A02YK0F = 1, RANGER_GP2D120 = 2 };
 #define HELLO_PAYLOAD_MAX (4 + HELLO_RANGER_BYTES * RANGE_SLOTS)
 #define WIRE_MAX         (COBS_MAX_ENCODED + 2)
 
@@ -55,6 +57,7 @@ typedef struct {
 typedef struct {
     int16_t angle_deg;          /* 0 = straight ahead, positive = to the left */
     uint16_t min_mm, max_mm;    /* the usable window */
+    uint8_t model;              /* RANGER_* */
 } ranger_spec_t;
 
 /* The robot's parameters ROBOT_HELLO carries (the protocol version is the link's own). */
@@ -111,6 +114,9 @@ link_event_t link_handle_frame(link_t *l, const uint8_t *frame, uint16_t len, ui
  * command is consumed here unless it is ACK_BUSY, so every CMD event must be answered.
  * DUPLICATE: the ACK with the stored status. */
 uint16_t link_reply(link_t *l, const link_event_t *ev, const hello_t *hello, uint8_t *wire);
+/* The last command consumed, accepted ok, turned out otherwise (a FORWARD that stalled:
+ * ACK_BUMPED): REPORTs and the re-ACK of a duplicate carry status from now on. */
+void link_amend(link_t *l, uint8_t status);
 /* One robot-to-host message (seq = next frame counter, ack = last_seq) into wire
  * (WIRE_MAX bytes, both delimiters included); returns its length. */
 uint16_t link_send(link_t *l, uint8_t type, const uint8_t *payload, uint8_t n, uint8_t *wire);

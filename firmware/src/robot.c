@@ -32,6 +32,9 @@ void robot_init(robot_t *r, int16_t x, int16_t y, uint8_t heading)
     r->s_turn = 0;
     r->settling = MOTION_NONE;
     r->motion_ms = 0;
+    r->s_progress = 0;
+    r->progress_ms = 0;
+    r->amend = ACK_OK;
     wheel_reset(&r->left, 0);
     wheel_reset(&r->right, 0);
     r->changed = 1;
@@ -42,11 +45,13 @@ void robot_describe(hello_t *h)
 {
     static const uint8_t kinds[NUM_RANGERS] = RANGER_KINDS;
     static const int16_t angles[NUM_RANGERS] = RANGER_ANGLES_DEG;
+    /* the wire's name of each IR_* kind, so the host can model its noise */
+    static const uint8_t models[2] = {RANGER_GP2Y0A02YK0F, RANGER_GP2D120};
     h->cell_mm = CELL_MM;
     h->n = NUM_RANGERS;
     for (uint8_t k = 0; k < NUM_RANGERS; k++) {
         const ir_model_t *m = &IR_MODELS[kinds[k]];
-        h->rangers[k] = (ranger_spec_t){angles[k], m->min_mm, m->max_mm};
+        h->rangers[k] = (ranger_spec_t){angles[k], m->min_mm, m->max_mm, models[kinds[k]]};
     }
 }
 
@@ -73,6 +78,7 @@ static void begin(robot_t *r, uint8_t op, uint32_t now_ms)
     if (op == OP_FORWARD && check(r, op) != ACK_OK) {
         r->repeats = 0;           /* a later cell of a multi-cell FORWARD is taken */
         r->state = STATE_IDLE;
+        r->amend = ACK_REFUSED;
         return;
     }
     r->motion = op;
@@ -80,6 +86,8 @@ static void begin(robot_t *r, uint8_t op, uint32_t now_ms)
     r->motion_ms = now_ms;
     if (op == OP_FORWARD) {
         r->s_target = r->s_center + TICKS_PER_CELL;
+        r->s_progress = mean_s(r);
+        r->progress_ms = now_ms;
         r->state = STATE_MOVING;
     } else {
         r->yaw_target += op == OP_LEFT ? TURN_CDEG : -TURN_CDEG;
@@ -111,7 +119,9 @@ static void settle(robot_t *r)
 {
     uint8_t op = r->settling;
     r->settling = MOTION_NONE;
-    if (op == OP_FORWARD) {
+    if (op == MOTION_BACK) {
+        /* stopped while backing off a bump: it never left its cell */
+    } else if (op == OP_FORWARD) {
         if (mean_s(r) - r->s_center >= TICKS_PER_CELL / 2) {
             r->s_target = r->s_center + TICKS_PER_CELL;
             step_cell(r);         /* past the middle: it is in the next cell */
@@ -205,16 +215,40 @@ void robot_control(robot_t *r, uint32_t now_ms)
         return;
     }
     if (r->motion == OP_FORWARD) {
-        int32_t rem = r->s_target - mean_s(r);
+        int32_t s = mean_s(r);
+        int32_t rem = r->s_target - s;
+        if (s != r->s_progress) {
+            r->s_progress = s;
+            r->progress_ms = now_ms;
+        }
         if (rem <= FWD_DONE_TICKS) {
             step_cell(r);
             r->motion = MOTION_NONE;
+        } else if (now_ms - r->progress_ms > STALL_MS) {
+            /* driven but not turning: against something the rangers did not see.  The
+             * cell was not reached: back off to this cell's centre and report bumped. */
+            r->motion = MOTION_BACK;
+            r->motion_ms = now_ms;
+            r->repeats = 0;
+            r->amend = ACK_BUMPED;
+            r->left.vref = r->right.vref = 0;
+            r->changed = 1;
         } else {
             int32_t v = clamp32(rem * FWD_DECEL_PER_TICK, FWD_SPEED_MIN, FWD_SPEED_MAX);
             /* heading hold: positive error (to the left of the target) speeds the left wheel */
             int32_t dv = (r->yaw_target - r->yaw_cdeg) * HEADING_KP / 100;
             r->left.vref = v - dv;
             r->right.vref = v + dv;
+        }
+    } else if (r->motion == MOTION_BACK) {
+        int32_t rem = mean_s(r) - r->s_center;
+        if (rem <= FWD_DONE_TICKS) {
+            r->motion = MOTION_NONE;
+        } else {
+            int32_t v = clamp32(rem * FWD_DECEL_PER_TICK, FWD_SPEED_MIN, FWD_SPEED_MAX);
+            int32_t dv = (r->yaw_target - r->yaw_cdeg) * HEADING_KP / 100;
+            r->left.vref = -v - dv;
+            r->right.vref = -v + dv;
         }
     } else if (r->motion == OP_LEFT || r->motion == OP_RIGHT) {
         int32_t rem = r->yaw_target - r->yaw_cdeg;

@@ -14,6 +14,8 @@ extern "C" {
 #endif
 
 #define MOTION_NONE 0xFF
+/* Backing off to the cell's centre after a FORWARD that stalled (it did not happen). */
+#define MOTION_BACK 0xFE
 
 typedef struct {
     int32_t vref, v, err_prev;   /* ticks/s */
@@ -39,6 +41,10 @@ typedef struct {
     int32_t s_target;            /* FORWARD: where the next cell's centre is */
     int32_t yaw_target;          /* the yaw of the heading the robot holds or turns to */
     uint32_t motion_ms;          /* when the motion under way began */
+    int32_t s_progress;          /* FORWARD: the mean encoder count at its last tick ... */
+    uint32_t progress_ms;        /* ... and when that was */
+    uint8_t amend;               /* ACK_* the current command turned out to have (ACK_OK:
+                                    none); the application hands it to link_amend */
     wheel_t left, right;
     uint8_t changed;             /* the state changed: a REPORT is due */
     uint16_t watchdog_stops;

@@ -14,6 +14,9 @@
  *                         "exec OP COUNT"
  *   report STATE FLAGS X Y HEADING EL ER YAW R0..R5  -> send a REPORT ("tx HEX"),
  *                         one R a range slot (RANGE_SLOTS)
+ *   drive SEQ WALL MS  -> command SEQ (FORWARD 1) through the link and robot.c, with a wall
+ *                         WALL encoder ticks ahead, for MS; its ACK and a REPORT ("tx HEX"),
+ *                         then "robot X Y MEAN_TICKS"
  *   stats              -> "stats sent received crc bad duplicates stale garbage last_seq"
  */
 #include <stdio.h>
@@ -131,6 +134,40 @@ int main(void)
             for (int k = 0; k < RANGE_SLOTS; k++)
                 r.ranges[k] = (uint16_t)v[8 + k];
             tx(out, link_send_report(&g_link, &r, out));
+        } else if (!strcmp(cmd, "drive")) {
+            /* drive SEQ WALL MS: command SEQ, one FORWARD, through the link and robot.c as the
+             * sketch answers it, on a plant whose wheels turn at their PWM's unloaded speed
+             * until the robot's mean encoder count reaches WALL (a wall: the wheels stall),
+             * for MS of control periods; then a REPORT ("tx HEX") and "robot X Y MEAN" */
+            long v[3];
+            if (longs(arg, v, 3) != 3)
+                return 2;
+            robot_t r;
+            robot_init(&r, 0, 0, 1);
+            uint8_t p[2] = {OP_FORWARD, 1};
+            uint16_t m = link_frame(MSG_CMD, (uint8_t)v[0], 0, p, 2, buf);
+            link_event_t ev = link_handle_frame(&g_link, buf, m, now);
+            if (ev.kind == LINK_EV_CMD)
+                ev.status = robot_decide(&r, ev.op, ev.count, now);
+            tx(out, link_reply(&g_link, &ev, &g_hello, out));
+            int32_t milli[2] = {0, 0};  /* thousandths of a tick */
+            for (long t = 0; t < v[2]; t += CONTROL_PERIOD_MS) {
+                now += CONTROL_PERIOD_MS;
+                robot_control(&r, now);
+                if (r.amend != ACK_OK) {
+                    link_amend(&g_link, r.amend);
+                    r.amend = ACK_OK;
+                }
+                milli[0] += (int32_t)r.left.pwm * MOTOR_SPEED_AT_FULL * (int32_t)CONTROL_PERIOD_MS / 255;
+                milli[1] += (int32_t)r.right.pwm * MOTOR_SPEED_AT_FULL * (int32_t)CONTROL_PERIOD_MS / 255;
+                if ((milli[0] + milli[1]) / 2 >= v[1] * 1000)
+                    milli[0] = milli[1] = (int32_t)v[1] * 1000;
+                r.enc_left = milli[0] / 1000;
+                r.enc_right = milli[1] / 1000;
+            }
+            report_t rep = {r.state, 0, r.x, r.y, r.heading, r.enc_left, r.enc_right, 0, {0}};
+            tx(out, link_send_report(&g_link, &rep, out));
+            printf("robot %d %d %ld\n", r.x, r.y, (long)(r.enc_left + r.enc_right) / 2);
         } else if (!strcmp(cmd, "stats")) {
             link_stats_t *s = &g_link.stats;
             printf("stats %u %u %u %u %u %u %u %u\n", s->frames_sent, s->frames_received,

@@ -9,7 +9,8 @@ command or option needs an optional extra that is not installed; checked
 before any work starts, see :func:`~dplusplus.cli.app.require_extras`); 3 goal unreachable;
 4 step limit; 5 stuck (a local method such as APF gave up in a local minimum or an
 oscillation); 6 link lost (``dpp drive``: no valid frame from the robot for
-``--link-timeout`` seconds); 70 internal error (anything else, e.g. a planner bug such as
+``--link-timeout`` seconds); 7 pose conflict (``dpp drive``: the robot reported a
+pose off the host's map, or one its commands and the protocol cannot explain); 70 internal error (anything else, e.g. a planner bug such as
 an illegal move; one line, set DPP_DEBUG=1 for the traceback).
 
 Size-like options (``--range``, ``--sensor-range``, ``--clearance``,
@@ -40,6 +41,7 @@ from .app import (
     EXIT_LINK_LOST,
     EXIT_MISMATCH,
     EXIT_OK,
+    EXIT_POSE_CONFLICT,
     EXIT_STEP_LIMIT,
     EXIT_STUCK,
     EXIT_TARGET_FAILED,
@@ -71,6 +73,7 @@ __all__ = [
     "EXIT_LINK_LOST",
     "EXIT_MISMATCH",
     "EXIT_OK",
+    "EXIT_POSE_CONFLICT",
     "EXIT_STEP_LIMIT",
     "EXIT_STUCK",
     "EXIT_TARGET_FAILED",

@@ -36,6 +36,7 @@ EXIT_UNREACHABLE = 3
 EXIT_STEP_LIMIT = 4
 EXIT_STUCK = 5
 EXIT_LINK_LOST = 6
+EXIT_POSE_CONFLICT = 7
 EXIT_INTERNAL = 70
 #: ``dpp bench``: every suite ran, and at least one of their targets was missed.
 EXIT_TARGET_FAILED = 1
@@ -46,8 +47,9 @@ NAV_EXIT = {
     "step_limit": EXIT_STEP_LIMIT,
     "stuck": EXIT_STUCK,
 }
-#: A run's status to its exit code (``drive`` adds the lost link); anything else is a bug.
-RUN_EXIT = {**NAV_EXIT, "link_lost": EXIT_LINK_LOST}
+#: A run's status to its exit code (``drive`` adds the lost link and the robot's pose in
+#: conflict); anything else is a bug.
+RUN_EXIT = {**NAV_EXIT, "link_lost": EXIT_LINK_LOST, "pose_conflict": EXIT_POSE_CONFLICT}
 #: ``--monitor``: the pace of a run shown live, in steps a second, where no cycle sets it.
 MONITOR_SPEED = 50.0
 

@@ -4,6 +4,7 @@ pty or a TCP socket for it)."""
 from __future__ import annotations
 
 import argparse
+import sys
 from functools import partial
 from typing import TYPE_CHECKING
 
@@ -198,9 +199,15 @@ def run(a: argparse.Namespace) -> int:
             knowledge=knowledge,
             range_tolerance_cm=a.range_tolerance,
             observers=observers,
+            on_conflict=_say_conflict,
         )
 
     return run_with_outputs(a, grid, over_the_link, _summary, true_map=False)
+
+
+def _say_conflict(reason: str) -> None:
+    """The one line on stderr of a run that ended ``pose_conflict`` (exit 7)."""
+    print(f"dpp: drive: pose conflict: {reason}", file=sys.stderr)
 
 
 def _summary(r: NavResult) -> str:

@@ -23,6 +23,8 @@ EXIT_CODES = """exit codes:
   0 found / reached    3 unreachable    5 stuck
   1 scen mismatch      4 step limit     6 link lost (drive)
   2 bad input, or an extra not installed (one line on stderr)
+  7 pose conflict (drive): the robot reported a pose off the map, or one its
+    commands cannot explain (one line on stderr)
   70 internal error, a bug (one line; DPP_DEBUG=1 shows the traceback)"""
 SIZES = """size-like values (--range, --sensor-range, --clearance, --lookahead) beyond
 what the map can need are clipped to it: distances to the map's diagonal,

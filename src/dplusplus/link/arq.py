@@ -455,6 +455,9 @@ class HostLink(_Endpoint):
             events: list[Event] = [ReportReceived(msg, seq)]
             if self._pending is not None and self._pending[0] != 0 and msg.last_cmd_seq == self._pending[0]:
                 events += self._settle(msg.last_status, healed=True)
+            elif self.log and self.log[-1][0] == msg.last_cmd_seq and self.log[-1][2] != msg.last_status:
+                # the robot amended the command it accepted (a FORWARD its body could not do)
+                self.log[-1] = (msg.last_cmd_seq, self.log[-1][1], msg.last_status)
             return events
         if isinstance(msg, Pong):
             return [PongReceived(msg.token)]
@@ -496,6 +499,15 @@ class RobotLink(_Endpoint):
     def send_report(self, report: Report) -> None:
         """Queue a REPORT; its last-command fields are set from the link's state."""
         self._send_robot(replace(report, last_cmd_seq=self.last_seq, last_status=self.last_status))
+
+    def amend(self, seq: int, status: AckStatus) -> None:
+        """Command ``seq``, consumed as ok, did not go as accepted (a FORWARD the body
+        could not complete): later REPORTs, and the re-ACK of a duplicate, say ``status``.
+
+        Only the last command consumed can be amended; any other ``seq`` is ignored.
+        """
+        if seq == self.last_seq and seq != 0:
+            self.last_status = AckStatus(status)
 
     def _on_version(self, exc: VersionError) -> list[Event]:
         self._send_robot(self.hello)  # let the host see our version and refuse

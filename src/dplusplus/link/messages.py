@@ -22,7 +22,8 @@ from ..errors import InputError
 from .framing import MAX_FRAME, crc16
 
 #: Protocol version carried in both HELLOs; a peer with another version is refused.
-PROTOCOL_VERSION = 1
+#: Version 2 names each ranger's model in ROBOT_HELLO.
+PROTOCOL_VERSION = 2
 #: Range slots in every REPORT (the paper's robot has six IR rangers).
 NUM_RANGES = 6
 
@@ -95,6 +96,31 @@ class AckStatus(IntEnum):
     REFUSED = 2
     BUMPED = 3
     ESTOP = 4
+
+
+class RangerModel(IntEnum):
+    """The kind of ranger a ROBOT_HELLO names, so that the host may model its noise.
+
+    ``EXACT`` is an exact ranger, or one the robot does not name.
+    """
+
+    EXACT = 0
+    #: Sharp GP2Y0A02YK0F, 20-150 cm.
+    SHARP_GP2Y0A02YK0F = 1
+    #: Sharp GP2D120, 4-30 cm.
+    SHARP_GP2D120 = 2
+
+    @classmethod
+    def of_window(cls, min_mm: int, max_mm: int) -> RangerModel:
+        """The Sharp model whose datasheet window is ``min_mm``-``max_mm``, else ``EXACT``."""
+        return _SHARP_WINDOWS.get((int(min_mm), int(max_mm)), cls.EXACT)
+
+
+#: The Sharp rangers' usable windows (mm), as their datasheets give them.
+_SHARP_WINDOWS = {
+    (200, 1500): RangerModel.SHARP_GP2Y0A02YK0F,
+    (40, 300): RangerModel.SHARP_GP2D120,
+}
 
 
 class RobotState(IntEnum):
@@ -197,13 +223,14 @@ class Ping:
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """One ranger's mounting: angle in degrees (0 = ahead, positive = to the left)
-    and its usable range in millimetres."""
+    """One ranger's mounting: angle in degrees (0 = ahead, positive = to the left),
+    its usable range in millimetres and its model (:class:`RangerModel`)."""
 
     angle_deg: int
     min_mm: int
     max_mm: int
-    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<hHH")
+    model: RangerModel = RangerModel.EXACT
+    LAYOUT: ClassVar[struct.Struct] = struct.Struct("<hHHB")
 
 
 @dataclass(frozen=True)
@@ -211,7 +238,8 @@ class RobotHello:
     """Robot to host: its protocol version, cell size and rangers.
 
     Payload ``version u8 | cell_mm u16 | n u8`` then ``n`` times
-    ``angle_deg i16 | min_mm u16 | max_mm u16`` (0 <= n <= 6).  The frame's
+    ``angle_deg i16 | min_mm u16 | max_mm u16 | model u8`` (0 <= n <= 6; ``model``
+    a :class:`RangerModel`).  The frame's
     ``ack`` is the seq of the last command the robot executed (0 = none), from
     which the host numbers its next command.
     """
@@ -230,7 +258,8 @@ class RobotHello:
     def pack(self) -> bytes:
         head = _pack(self.LAYOUT, "RobotHello", self.version, self.cell_mm, len(self.sensors))
         return head + b"".join(
-            _pack(SensorSpec.LAYOUT, "SensorSpec", s.angle_deg, s.min_mm, s.max_mm) for s in self.sensors
+            _pack(SensorSpec.LAYOUT, "SensorSpec", s.angle_deg, s.min_mm, s.max_mm, int(s.model))
+            for s in self.sensors
         )
 
     @classmethod
@@ -245,10 +274,13 @@ class RobotHello:
         want = cls.LAYOUT.size + n * SensorSpec.LAYOUT.size
         if len(payload) != want:
             raise FrameError("length", f"RobotHello payload has {len(payload)} bytes, not {want}")
-        sensors = tuple(
-            SensorSpec(*SensorSpec.LAYOUT.unpack_from(payload, cls.LAYOUT.size + 6 * i)) for i in range(n)
-        )
-        return cls(cell_mm, sensors, version)
+        sensors = []
+        for i in range(n):
+            angle, lo, hi, model = SensorSpec.LAYOUT.unpack_from(
+                payload, cls.LAYOUT.size + SensorSpec.LAYOUT.size * i
+            )
+            sensors.append(SensorSpec(angle, lo, hi, _enum(RangerModel, model, "model")))
+        return cls(cell_mm, tuple(sensors), version)
 
 
 @dataclass(frozen=True)

@@ -82,7 +82,8 @@ class Outcome:
         Object-caused collisions (an object walked into the robot standing still).
     end : Status or None
         An end the body met (a latched emergency stop: ``STUCK``; the link
-        lost: ``LINK_LOST``), else ``None``.
+        lost: ``LINK_LOST``; a robot whose reported pose is off the map or
+        contradicts its commands: ``POSE_CONFLICT``), else ``None``.
     """
 
     cell: Cell

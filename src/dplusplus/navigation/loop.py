@@ -381,6 +381,7 @@ class Navigation:
         if self.status is not None and self.status not in (
             Status.STEP_LIMIT,
             Status.LINK_LOST,
+            Status.POSE_CONFLICT,
             Status.STUCK,
         ):
             self.status = None

@@ -18,7 +18,8 @@ class NavResult:
 
     ``status`` is a :class:`~dplusplus.planners.base.Status`: ``REACHED``,
     ``UNREACHABLE``, ``STUCK`` or ``STEP_LIMIT``, and for a run over a link
-    also ``LINK_LOST`` (each equal to its string, e.g. ``"reached"``).
+    also ``LINK_LOST`` or ``POSE_CONFLICT`` (each equal to its string, e.g.
+    ``"reached"``).
     ``trajectory`` is an ``(n, 2)`` array of the cells occupied, start first.
 
     A run over the link (``dpp drive``, a body in process) adds ``link`` (the

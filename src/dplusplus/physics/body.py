@@ -95,7 +95,7 @@ from ..robot.control import (
     TurnPlan,
     wrap,
 )
-from ..robot.firmware import STEP, encode_ranges, short_front
+from ..robot.firmware import STEP, encode_ranges, sensor_specs, short_front
 from ..sensing.ir import PAPER_BEAMS, IRSensor
 from ..world.grid import Grid
 from ..world.motion import HEADING_DEG, check_duration
@@ -291,9 +291,7 @@ class PhysicsBody:
             dropout=dropout,
             seed=np.random.default_rng([self.seed, 0]),
         )
-        self.sensors = tuple(
-            SensorSpec(round(b.angle_deg), round(b.min_cm * 10), round(b.max_cm * 10)) for b in PAPER_BEAMS
-        )
+        self.sensors: tuple[SensorSpec, ...] = sensor_specs(PAPER_BEAMS)
         front = short_front(self.sensors)
         if front is None:
             raise InputError("the physics body needs a short-range ranger looking ahead")
@@ -409,6 +407,11 @@ class PhysicsBody:
 
     def ranges_mm(self) -> tuple[int, ...]:
         return encode_ranges(self.ir.read(self._true_ranges_cm(range(len(self._sites)))))
+
+    @property
+    def ticks_per_cell(self) -> int:
+        """Encoder ticks per wheel for one cell driven forward (the firmware's yardstick)."""
+        return round(self.cell_m / rb.WHEEL_R_M * self.ticks_per_turn / (2 * math.pi))
 
     def encoders(self) -> tuple[int, int]:
         ticks = self.estimate.ticks

@@ -40,7 +40,9 @@ class Status(StrEnum):
       ``STUCK`` (a local method gave up);
     * a navigation run (``NavResult``): ``REACHED``, ``UNREACHABLE``, ``STUCK``
       or ``STEP_LIMIT``; a run driving a robot over a link (``dpp drive``) may
-      also end ``LINK_LOST`` (no valid frame for the link timeout);
+      also end ``LINK_LOST`` (no valid frame for the link timeout) or
+      ``POSE_CONFLICT`` (the robot reported a pose off the host's map, or one
+      its commands and the protocol cannot explain);
     * a run stopped from outside (Ctrl-C, SIGTERM): ``INTERRUPTED`` (what a
       recording's last cycle says).
     """
@@ -53,6 +55,7 @@ class Status(StrEnum):
     STUCK = "stuck"
     STEP_LIMIT = "step_limit"
     LINK_LOST = "link_lost"
+    POSE_CONFLICT = "pose_conflict"
     INTERRUPTED = "interrupted"
 
 

@@ -9,6 +9,11 @@ keeps itself safe:
 * FORWARD is refused (``refused``) when its short-range front sensor sees the
   next cell blocked, and answered ``bumped`` when something is nearer than
   that sensor's minimum range (the proximity flag);
+* a FORWARD accepted (``ok``) whose encoders show less than half a cell of
+  progress when the body is done (it met a wall, the map's edge or an object
+  its sensors did not see) did not happen: its cell stays, and its REPORTs
+  say ``bumped`` as the command's status from then on (the protocol's
+  ``last_status``), so the host learns what the body really did;
 * when no valid frame has arrived for ``watchdog`` seconds it stops (a motion
   under way is aborted) and reports state ``stopped``; the next command from
   the host starts it again.
@@ -23,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from ..link.arq import Event, RobotLink
 from ..link.messages import (
@@ -32,11 +37,15 @@ from ..link.messages import (
     Cmd,
     Heading,
     Op,
+    RangerModel,
     Report,
     RobotHello,
     RobotState,
     SensorSpec,
 )
+
+if TYPE_CHECKING:
+    from ..sensing.ir import IRBeam
 
 #: A range slot that saw nothing within the ranger's maximum range.
 RANGE_NONE = 0
@@ -56,6 +65,11 @@ class Chassis(Protocol):
 
     #: The side of a grid cell, mm.
     cell_mm: int
+
+    @property
+    def ticks_per_cell(self) -> int:
+        """Encoder counts per wheel for one cell driven forward."""
+
     #: The rangers, in range-slot order.
     sensors: tuple[SensorSpec, ...]
 
@@ -100,6 +114,16 @@ def decode_ranges(ranges_mm: Sequence[int], n: int) -> list[float]:
 
 #: Half the wire's unit (1 mm): how far a decoded reading may be from the measured one, cm.
 RANGE_RESOLUTION_CM = 0.05
+
+
+def sensor_specs(beams: Sequence[IRBeam]) -> tuple[SensorSpec, ...]:
+    """The rangers of ``beams`` as a ROBOT_HELLO describes them: mounting angle, window
+    (mm) and the Sharp model with that window (:meth:`RangerModel.of_window`)."""
+    out = []
+    for b in beams:
+        lo, hi = round(b.min_cm * 10), round(b.max_cm * 10)
+        out.append(SensorSpec(round(b.angle_deg), lo, hi, RangerModel.of_window(lo, hi)))
+    return tuple(out)
 
 
 def short_front(sensors: Sequence[SensorSpec]) -> int | None:
@@ -161,6 +185,7 @@ class Firmware:
         self._front = short_front(body.sensors)
         self._motion: Op | None = None
         self._left = 0  # motions of the current command still to do
+        self._enc0 = 0.0  # the encoders' mean when the motion under way began
         self._now = 0.0
         self._next_report: float | None = None
         self._changed = False
@@ -184,11 +209,18 @@ class Firmware:
             self.watchdog_stops += 1
             self._changed = True
         if self._motion is not None and self.body.done(now):
-            self._complete(self._motion)
+            seq, cmd, _ = self.log[-1]
+            made = self._complete(self._motion)
             self._left -= 1
             self._motion = None
-            if self._left > 0:
-                self._begin(Op(self.log[-1][1].op), now)
+            if not made:
+                # the body did not get there: the host is told, and the rest of the command is dropped
+                self._left = 0
+                self._amend(seq, cmd, AckStatus.BUMPED)
+                self.state = RobotState.IDLE
+            elif self._left > 0:
+                if not self._begin(Op(cmd.op), now):
+                    self._amend(seq, cmd, AckStatus.REFUSED)
             else:
                 self.state = RobotState.IDLE
             self._changed = True
@@ -255,6 +287,11 @@ class Firmware:
         self._changed = True
         return status
 
+    def _amend(self, seq: int, cmd: Cmd, status: AckStatus) -> None:
+        """Command ``seq`` turned out ``status``: the link's REPORTs and the log say so."""
+        self.link.amend(seq, status)
+        self.log[-1] = (seq, cmd, status)
+
     def _check(self, op: Op) -> AckStatus:
         """May ``op`` start?  FORWARD only with the next cell clear to the short-range sensor."""
         if op != Op.FORWARD or self._front is None:
@@ -266,24 +303,38 @@ class Firmware:
             return AckStatus.REFUSED  # within its range: the next cell is taken
         return AckStatus.OK
 
-    def _begin(self, op: Op, now: float) -> None:
+    def _begin(self, op: Op, now: float) -> bool:
+        """Start ``op``; False when a FORWARD's next cell is taken (the command ends there)."""
         if op == Op.FORWARD and self._check(op) != AckStatus.OK:
             self._left = 0  # a later cell of a multi-cell FORWARD is taken
             self.state = RobotState.IDLE
-            return
+            return False
+        self._enc0 = self._mean_encoder()
         self.body.start(op, now)
         self._motion = op
         self.state = RobotState.MOVING if op == Op.FORWARD else RobotState.TURNING
+        return True
 
-    def _complete(self, op: Op) -> None:
-        """Dead reckoning: the cell and heading after a finished motion."""
+    def _mean_encoder(self) -> float:
+        left, right = self.body.encoders()
+        return (left + right) / 2.0
+
+    def _complete(self, op: Op) -> bool:
+        """Dead reckoning: the cell and heading after a finished motion.
+
+        Returns False for a FORWARD that the encoders say stopped short of half a
+        cell: the robot is still in its cell, which the estimate keeps.
+        """
         if op == Op.FORWARD:
+            if self._mean_encoder() - self._enc0 < self.body.ticks_per_cell / 2.0:
+                return False
             dx, dy = STEP[self.heading]
             self.x, self.y = self.x + dx, self.y + dy
         elif op == Op.LEFT:
             self.heading = Heading((self.heading - 1) % 4)
         elif op == Op.RIGHT:
             self.heading = Heading((self.heading + 1) % 4)
+        return True
 
 
 def encode_pad(ranges: Sequence[int]) -> tuple[int, ...]:
@@ -301,5 +352,6 @@ __all__ = [
     "Firmware",
     "decode_ranges",
     "encode_ranges",
+    "sensor_specs",
     "short_front",
 ]

@@ -6,7 +6,7 @@ the true map with :meth:`dplusplus.sensing.ir.IRSensor.measure`, and keeps
 encoder counts and a gyro yaw consistent with the motions it made.  A motion
 halted before its time does not happen (the body stays in its cell, facing
 its way).  Driving into a blocked cell is a collision: counted, and the body
-stays where it was.
+stays where it was, its encoders unchanged (which is how the firmware tells).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from ..link.messages import Heading, Op, SensorSpec
 from ..sensing.ir import PAPER_BEAMS, IRSensor
 from ..world.grid import BLOCKED, Grid
 from ..world.motion import HEADING_DEG, check_duration
-from .firmware import STEP, encode_ranges
+from .firmware import STEP, encode_ranges, sensor_specs
 
 #: Encoder counts per cell driven (per wheel) and per quarter turn in place.
 COUNTS_PER_CELL = 1000
@@ -56,10 +56,9 @@ class GridBody:
         self.turn_s = check_duration("--turn-s", turn_s)
         self.forward_s = check_duration("--forward-s", forward_s)
         self.cell_mm = int(cell_mm)
+        self.ticks_per_cell = COUNTS_PER_CELL
         self.ir = IRSensor(PAPER_BEAMS, cell_cm=cell_mm / 10.0)
-        self.sensors = tuple(
-            SensorSpec(round(b.angle_deg), round(b.min_cm * 10), round(b.max_cm * 10)) for b in PAPER_BEAMS
-        )
+        self.sensors: tuple[SensorSpec, ...] = sensor_specs(PAPER_BEAMS)
         self.collisions = 0
         self.enc = [0, 0]
         self.yaw = 0

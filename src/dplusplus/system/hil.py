@@ -383,6 +383,9 @@ class FirmwareBridge:
                 if cmd.op == Op.STOP:
                     self.stop_received = True
         elif isinstance(msg, Report):
+            if self.log and self.log[-1][0] == msg.last_cmd_seq and self.log[-1][2] != msg.last_status:
+                # the firmware amended the command it accepted (a FORWARD that stalled)
+                self.log[-1] = (msg.last_cmd_seq, self.log[-1][1], msg.last_status)
             was = self.report.state if self.report is not None else None
             # stopped while the UART has been silent for the watchdog's time: the watchdog did it
             if (

@@ -19,6 +19,14 @@ FORWARD into a blocked cell, tell it after the turn); and its pose is the
 robot's, taken from every REPORT, so a motion the robot aborted (its
 watchdog) is simply not in the trajectory.
 
+The robot's account is the truth, and it is checked: a FORWARD its body
+could not complete comes back ``bumped`` (the REPORT's ``last_status``), and
+a REPORT whose pose is off the host's map, or is neither where the command
+takes the robot nor (for a motion the robot aborted, state ``stopped``) where
+it was, ends the run with status ``pose_conflict`` (exit 7) instead of a
+success that the robot's map does not have.  The run ends ``reached`` only
+when the robot's own pose is the goal.
+
 The link is lost when no valid frame has arrived for ``link_timeout``
 seconds: the run ends with status ``link_lost`` (exit 6) and the robot's last
 known pose.  A shorter outage is ridden out: the pending command is resent
@@ -36,13 +44,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import serial
 
 from ..errors import InputError
 from ..link.arq import CommandDone, Event, HelloReceived, HostLink, ReportReceived
-from ..link.messages import AckStatus, Cmd, Op, Report, RobotHello, RobotState
+from ..link.messages import AckStatus, Cmd, Op, RangerModel, Report, RobotHello, RobotState
 from ..link.transport import Driver, SerialStream, Stream, open_port
 from ..navigation.body import Account, BodyReport, Outcome, Sensed, check_move
 from ..navigation.frames import Observer
@@ -76,12 +85,23 @@ class LinkLost(Exception):
 DriveResult = NavResult
 
 
-def beams_of(hello: RobotHello) -> list[IRBeam]:
-    """The robot's rangers, as the IR sensor model's beams (cm)."""
+@dataclass(frozen=True)
+class RangerBeam(IRBeam):
+    """A beam of the IR sensor model that knows which ranger the robot's HELLO named.
+
+    ``model`` (:class:`~dplusplus.link.messages.RangerModel`) is kept for a mapper
+    that models each ranger's noise; the sensor model itself reads only the window.
+    """
+
+    model: RangerModel = RangerModel.EXACT
+
+
+def beams_of(hello: RobotHello) -> list[RangerBeam]:
+    """The robot's rangers, as the IR sensor model's beams (cm), each with its model."""
     if not hello.sensors:
         raise InputError("the robot reports no rangers: nothing to navigate by")
     return [
-        IRBeam(float(s.angle_deg), s.min_mm / 10.0, s.max_mm / 10.0, f"ranger{k}")
+        RangerBeam(float(s.angle_deg), s.min_mm / 10.0, s.max_mm / 10.0, f"ranger{k}", s.model)
         for k, s in enumerate(hello.sensors)
     ]
 
@@ -228,6 +248,8 @@ class Host:
         self.hello: RobotHello | None = None
         self.report: Report | None = None
         self.settled: CommandDone | None = None
+        #: Why the robot's account and the host's disagree (the run ended ``pose_conflict``).
+        self.conflict: str | None = None
         self._t0 = clock()
 
     # -- the link ------------------------------------------------------------------
@@ -289,6 +311,10 @@ class Host:
                     and self.report.state in (RobotState.IDLE, RobotState.STOPPED)
                 )
             )
+            assert self.report is not None
+            if self.report.last_status != AckStatus.OK:
+                # accepted, then the body could not do it (a bump): the REPORT has the last word
+                status = self.report.last_status
         assert self.report is not None
         return status, self.report
 
@@ -350,6 +376,21 @@ class Host:
         """The run ended by itself: STOP the robot."""
         self.stop()
 
+    def _pose_conflict(self, report: Report, allowed: Sequence[tuple[Cell, str]], after: str) -> str | None:
+        """Why ``report``'s pose cannot be believed (``None``: it can).
+
+        A pose off the host's map, or not one of ``allowed`` (cell, heading)
+        poses the command ``after`` and the protocol explain.
+        """
+        cell, heading = (int(report.x), int(report.y)), report.heading.name
+        w, h = self.size
+        if not (0 <= cell[0] < w and 0 <= cell[1] < h):
+            return f"the robot reports {cell} facing {heading} {after}, off the {w}x{h} map"
+        if (cell, heading) in allowed:
+            return None
+        want = " or ".join(f"{c} facing {hd}" for c, hd in allowed)
+        return f"the robot reports {cell} facing {heading} {after}, not {want}"
+
     def _resync(self, report: Report) -> None:
         """The robot's pose is the truth: take it from its newest REPORT."""
         self.here = (int(report.x), int(report.y))
@@ -372,9 +413,19 @@ class Host:
         return changed
 
     def sense(self, knowledge: Knowledge, t: float) -> Sensed:
-        """The newest REPORT: the robot's pose, and its ranges written into ``knowledge``."""
+        """The newest REPORT: the robot's pose, and its ranges written into ``knowledge``.
+
+        A pose off the map is not taken (nor its ranges): the next move or wait
+        ends the run ``pose_conflict``.
+        """
         report = self.report
         assert report is not None
+        w, h = self.size
+        if self.conflict is None and not (0 <= report.x < w and 0 <= report.y < h):
+            where = f"({report.x}, {report.y}) facing {report.heading.name}"
+            self.conflict = f"the robot reports {where}, off the {w}x{h} map"
+        if self.conflict is not None:
+            return Sensed(self.here, np.empty((0, 2), dtype=np.int64))
         self._resync(report)
         return Sensed(self.here, self._record(knowledge, report, t))
 
@@ -382,10 +433,14 @@ class Host:
         """Send the move's diffdrive actions one command at a time.
 
         The robot may refuse a FORWARD (its own sensor finds the cell taken) or
-        bump: the cell is learnt BLOCKED and the loop plans again.  A motion it
-        aborted (its watchdog) leaves the pose it reports, and the loop plans
-        again from there.
+        bump (before it starts, or its body could not complete it): the cell is
+        learnt BLOCKED and the loop plans again.  A motion it aborted (its
+        watchdog) leaves the pose it reports, and the loop plans again from
+        there.  Any other pose (off the map, moved on a refusal, a jump) ends
+        the run ``pose_conflict``.
         """
+        if self.conflict is not None:
+            return Outcome(cell=self.here, end=Status.POSE_CONFLICT)
         check_move(self.grid.state, self.here, move, self.motion.connectivity)  # geometry only
         motion = self.motion
         actions: list[str] = []
@@ -406,13 +461,19 @@ class Host:
             if motion.guarded(action) and knowledge.state[move[1], move[0]] == BLOCKED:
                 break
             t0 = self.clock()
+            before = (self.here, motion.heading)
             try:
                 status, report = self.command(_OPS[action])
             except LinkLost:
                 return outcome(Status.LINK_LOST)
             if self.observe is not None:
                 self.observe()
+            after = f"after {action} from {before[0]} facing {before[1]} ({status.name.lower()})"
             if status in (AckStatus.REFUSED, AckStatus.BUMPED):
+                # not done: the robot must be where it was
+                self.conflict = self._pose_conflict(report, [before], after)
+                if self.conflict is not None:
+                    return outcome(Status.POSE_CONFLICT)
                 # the robot's own sensor says the cell is taken: plan again knowing it
                 bumps += int(status == AckStatus.BUMPED)
                 cell = np.array([move[0]]), np.array([move[1]])
@@ -422,6 +483,12 @@ class Host:
                 return outcome(Status.STUCK)
             expected = (motion.apply(action, self.here, move), motion.heading)
             elapsed += self.clock() - t0
+            # done, or aborted (stopped) where it was or (past half the motion) where it went
+            allowed = [expected] + ([before] if report.state == RobotState.STOPPED else [])
+            self.conflict = self._pose_conflict(report, allowed, after)
+            if self.conflict is not None:
+                motion.heading = before[1]
+                return outcome(Status.POSE_CONFLICT)
             self._resync(report)
             if (self.here, motion.heading) != expected:
                 break  # aborted (its watchdog): plan again
@@ -432,6 +499,8 @@ class Host:
 
     def wait(self, t: float) -> Outcome:
         """Stand still for one wait while the line stays alive."""
+        if self.conflict is not None:
+            return Outcome(cell=self.here, end=Status.POSE_CONFLICT)
         seconds = self.motion.duration("wait")
         try:
             self._pause(seconds)
@@ -516,10 +585,13 @@ def drive(
     knowledge: Grid | None = None,
     range_tolerance_cm: float = RANGE_RESOLUTION_CM,
     observers: Sequence[Observer] = (),
+    on_conflict: Callable[[str], None] | None = None,
 ) -> NavResult:
     """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards.
 
-    ``knowledge``, ``range_tolerance_cm`` and ``observers`` are as for :class:`Host`.
+    ``knowledge``, ``range_tolerance_cm`` and ``observers`` are as for :class:`Host`;
+    ``on_conflict`` is called with the one-line reason of a run that ended
+    ``pose_conflict`` (:attr:`Host.conflict`).
     """
     grid = Grid.empty(*size)  # a bad size is refused before the port is opened
     grid.check_cell(start, "start")
@@ -528,7 +600,7 @@ def drive(
         starting_knowledge(knowledge, *size)  # a wrong size too
     serial_port = open_port(port, baud)
     try:
-        return Host(
+        host = Host(
             SerialStream(serial_port),
             size,
             start,
@@ -542,9 +614,13 @@ def drive(
             knowledge=knowledge,
             range_tolerance_cm=range_tolerance_cm,
             observers=observers,
-        ).run()
+        )
+        result = host.run()
     finally:
         serial_port.close()
+    if result.status == Status.POSE_CONFLICT and host.conflict is not None and on_conflict is not None:
+        on_conflict(host.conflict)
+    return result
 
 
-__all__ = ["LINK_LOST", "DriveResult", "Host", "LinkLost", "beams_of", "drive", "off_the_map"]
+__all__ = ["LINK_LOST", "DriveResult", "Host", "LinkLost", "RangerBeam", "beams_of", "drive", "off_the_map"]
