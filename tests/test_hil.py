@@ -176,6 +176,28 @@ def test_a_forward_over_the_map_s_edge_is_bumped_and_the_pose_stays(built, procs
     assert s["pose"]["cell"] == s["estimate"]["cell"] == [3, 0], s
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@needs_tools
+def test_swapped_size_against_the_firmware_is_not_reached(built, procs, tmp_path):
+    """``dpp drive --size 5x10`` against the firmware on a 10x5 map: the wheels stall at the
+    robot's edge, the firmware reports bumped and keeps its cell, so the goal (4, 9) that
+    its map does not have is never reached."""
+    wide = tmp_path / "wide.txt"
+    wide.write_text(("." * 10 + "\n") * 5)
+    p, port = robot(procs, world=str(wide))
+    d = run_dpp(
+        *drive_argv(port, *RESOLUTION, "--max-steps", "12", size="5x10", goal="4,9"), timeout=TIMEOUT_S
+    )
+    got = json.loads(d.stdout)
+    s = summary_of(p)
+    assert got["status"] != "reached" and d.returncode not in (0, 2, 70), (d.returncode, d.stderr)
+    assert "bumped" in [c[3] for c in got["commands"]] and s["log"] == got["commands"]
+    assert s["pose"]["cell"] == s["estimate"]["cell"] == got["robot"]["cell"], s
+    x, y = got["robot"]["cell"]
+    assert 0 <= x < 10 and 0 <= y < 5
+
+
 def test_firmware_option_errors_are_one_line(tmp_path):
     d = run_dpp(
         "robot-sim",
