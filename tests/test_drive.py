@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from dplusplus.link import FakeClock, Heading, Op, RobotHello
+from dplusplus.link import FakeClock, Heading, Op, RangerModel, RobotHello
 from dplusplus.link.framing import wrap
 from dplusplus.link.messages import encode
 from dplusplus.link.transport import open_port
@@ -24,7 +24,7 @@ from dplusplus.planners.base import Status
 from dplusplus.planners.registry import make_planner
 from dplusplus.robot.firmware import STEP, Firmware
 from dplusplus.robot.grid_body import GridBody
-from dplusplus.system.host import LINK_LOST, Host
+from dplusplus.system.host import LINK_LOST, Host, RangerBeam
 from dplusplus.world.grid import Grid
 from dplusplus.world.io import data_path, load_map
 from helpers import FirmwareLine, drive_argv, subprocess_env
@@ -119,7 +119,11 @@ class JumpingFirmware(Firmware):
         return made
 
 
-@pytest.mark.parametrize(("step", "needle"), [(2, ", not ("), (-1, ", off the 7x6 map")])
+@pytest.mark.parametrize(
+    ("step", "needle"),
+    [(2, ", not ("), (0, " (ok), not ("), (-1, ", off the 7x6 map")],
+    ids=["a jump", "ok but not moved", "off the map"],
+)
 def test_fake_clock_a_pose_the_commands_cannot_explain_is_a_pose_conflict(step, needle):
     grid = load_map(MAZE)
     clock = FakeClock()
@@ -132,6 +136,20 @@ def test_fake_clock_a_pose_the_commands_cannot_explain_is_a_pose_conflict(step, 
     assert "after forward from (0, 0) facing " in host.conflict
     assert r.trajectory.tolist() == [[0, 0]]  # nothing the robot said after that is taken
     assert fw.stop_received  # the robot is stopped
+
+
+def test_the_host_keeps_each_ranger_s_model_on_its_beams():
+    grid = load_map(MAZE)
+    clock = FakeClock()
+    body = GridBody(grid, *START, Heading.E)
+    host = fake_host(Firmware(body, *START, Heading.E), (grid.width, grid.height), GOAL, clock)
+    assert host.begin() is None
+    long, short = RangerModel.SHARP_GP2Y0A02YK0F, RangerModel.SHARP_GP2D120
+    beams = host.sensor.beams
+    assert all(isinstance(b, RangerBeam) for b in beams)
+    assert [b.model for b in beams] == [long, long, long, short, short, short]
+    assert [(b.min_cm, b.max_cm) for b in beams[:4]] == [(20.0, 150.0)] * 3 + [(4.0, 30.0)]
+    host.stop()
 
 
 def test_fake_clock_long_outage_is_link_lost_and_the_robot_stops():

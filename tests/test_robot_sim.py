@@ -101,7 +101,7 @@ def test_forward_into_the_map_s_edge_is_bumped_and_the_pose_stays():
 def test_forward_into_an_unseen_wall_is_bumped():
     """A blocked cell the rangers miss (a dropout): the body bumps, the pose stays."""
     b = Bench(["..#."], 1, 0, Heading.E)
-    b.body.ranges_mm = lambda: (RANGE_NONE,) * 6  # type: ignore[method-assign]  # every ranger blind
+    b.body.ranges_mm = lambda: (RANGE_NONE,) * 6  # every ranger blind
     assert b.command(Op.FORWARD) == AckStatus.OK
     b.idle()
     b.pump(lambda: b.host.latest_report is not None and b.host.latest_report.state == RobotState.IDLE)
