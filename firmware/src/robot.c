@@ -225,7 +225,7 @@ void robot_control(robot_t *r, uint32_t now_ms)
             step_cell(r);
             r->motion = MOTION_NONE;
         } else if (now_ms - r->progress_ms > STALL_MS) {
-            /* driven but not turning: against something the rangers did not see.  The
+            /* driven, yet the wheels do not turn: against something the rangers missed. The
              * cell was not reached: back off to this cell's centre and report bumped. */
             r->motion = MOTION_BACK;
             r->motion_ms = now_ms;
