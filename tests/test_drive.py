@@ -104,6 +104,25 @@ def test_fake_clock_swapped_size_is_not_reached():
     assert all(grid.in_bounds(int(x), int(y)) for x, y in r.trajectory)
 
 
+def test_fake_clock_an_interrupted_run_stops_the_robot_and_returns_its_result():
+    """Ctrl-C (a KeyboardInterrupt, here from an observer after the third cycle) ends the
+    run ``interrupted``: the robot is sent STOP and the result is the robot's last account."""
+    grid = load_map(MAZE)
+    clock = FakeClock()
+    body = GridBody(grid, *START, Heading.E, turn_s=0.05, forward_s=0.05)
+    fw = Firmware(body, *START, Heading.E)
+
+    def ctrl_c(view, frame):
+        if frame.index == 3:
+            raise KeyboardInterrupt
+
+    r = fake_host(fw, (grid.width, grid.height), GOAL, clock, observers=[ctrl_c]).run()
+    assert r.status is Status.INTERRUPTED and r.to_json()["status"] == "interrupted"
+    assert fw.stop_received and r.commands[-1][1] == "STOP"
+    assert r.robot["cell"] == [body.x, body.y] == list(r.trajectory[-1])
+    assert 1 <= r.steps < 10
+
+
 class JumpingFirmware(Firmware):
     """A robot whose account cannot be believed: its FORWARDs count ``step`` cells."""
 

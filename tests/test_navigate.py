@@ -465,3 +465,17 @@ def test_navigate_refuses_arguments_of_the_wrong_kind_saying_what_it_expected():
             navigate(g, (0, 0), (4, 4), DPlusPlus(2), max_steps=steps)
     assert navigate(g, (0, 0), (4, 4), DPlusPlus(2), objects=[MovingObject((2, 0))]).status == "reached"
     assert navigate(g, (0, 0), (4, 4), DPlusPlus(2), max_steps=np.int64(50)).status == "reached"
+
+
+def test_an_interrupted_run_returns_its_result_so_far():
+    """Ctrl-C during ``navigate`` (here raised by an observer after the second cycle)
+    ends the run ``interrupted`` with what the robot did and learnt until then."""
+    from dplusplus.planners.base import Status
+
+    def ctrl_c(view, frame):
+        if frame.index == 2:
+            raise KeyboardInterrupt
+
+    r = navigate(Grid.empty(20, 20), (0, 0), (19, 19), DPlusPlus(3), observers=[ctrl_c])
+    assert r.status is Status.INTERRUPTED and r.steps == 2
+    assert (r.knowledge != UNKNOWN).any() and len(r.cycles.compute_s) == 2

@@ -380,8 +380,10 @@ def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_pa
     # into the run (its moves take several seconds on this robot): once it has left its start
     wait_until(lambda: any((r.x, r.y) != (0, 0) for r in reports), TIMEOUT_S, "the robot's first move")
     host.send_signal(signal.SIGTERM)
-    _, err = host.communicate(timeout=TIMEOUT_S)
+    out, err = host.communicate(timeout=TIMEOUT_S)
     assert host.returncode == 130 and "Traceback" not in err, err
+    run = json.loads(out)  # the run's JSON still comes out, the robot stopped
+    assert run["status"] == "interrupted" and run["commands"][-1][1] == "STOP"
     frames = list(read_frames(cut))
     assert frames[0]["index"] == 0 and frames[0]["robot"] == [0, 0]
     assert frames[-1]["status"] == "interrupted" and frames[-1]["end"]

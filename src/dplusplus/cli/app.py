@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any, NoReturn, TextIO
@@ -37,6 +38,8 @@ EXIT_STEP_LIMIT = 4
 EXIT_STUCK = 5
 EXIT_LINK_LOST = 6
 EXIT_POSE_CONFLICT = 7
+#: A run stopped from outside (Ctrl-C, SIGTERM): 128 + SIGINT, as shells report it.
+EXIT_INTERRUPTED = 130
 EXIT_INTERNAL = 70
 #: ``dpp bench``: every suite ran, and at least one of their targets was missed.
 EXIT_TARGET_FAILED = 1
@@ -48,8 +51,13 @@ NAV_EXIT = {
     "stuck": EXIT_STUCK,
 }
 #: A run's status to its exit code (``drive`` adds the lost link and the robot's pose in
-#: conflict); anything else is a bug.
-RUN_EXIT = {**NAV_EXIT, "link_lost": EXIT_LINK_LOST, "pose_conflict": EXIT_POSE_CONFLICT}
+#: conflict; any run may be interrupted); anything else is a bug.
+RUN_EXIT = {
+    **NAV_EXIT,
+    "link_lost": EXIT_LINK_LOST,
+    "pose_conflict": EXIT_POSE_CONFLICT,
+    "interrupted": EXIT_INTERRUPTED,
+}
 #: ``--monitor``: the pace of a run shown live, in steps a second, where no cycle sets it.
 MONITOR_SPEED = 50.0
 
@@ -153,27 +161,36 @@ def planner_for(
 def recording(path: str | None, *, true_map: bool) -> Iterator[list[Recorder]]:
     """``--record``: the observers of a run, the recorder among them, finished on any exit.
 
-    The file is created here, before the run (a bad path: one line, exit 2);
-    SIGTERM ends the run as Ctrl-C does, so the file is finished then too.
+    The file is created here, before the run (a bad path: one line, exit 2).
     """
     if not path:
         yield []
         return
     if not path.lower().endswith(".mcap") and not os.path.isdir(path):  # a folder: the writer says so
         raise BadInput(f"--record {path}: a recording is an MCAP file, name it *.mcap")
-    import signal
-
     from ..ros.record import Recorder
+
+    with Recorder(path, true_map=true_map) as recorder:
+        yield [recorder]
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM ends a run as Ctrl-C does (:class:`KeyboardInterrupt`): the loop stops the
+    robot and the run's outputs are still written."""
 
     def terminate(signum: int, frame: FrameType | None) -> NoReturn:
         raise KeyboardInterrupt
 
-    with Recorder(path, true_map=true_map) as recorder:
+    try:
         previous = signal.signal(signal.SIGTERM, terminate)
-        try:
-            yield [recorder]
-        finally:
-            signal.signal(signal.SIGTERM, previous)
+    except ValueError:  # not the main thread (a run started from a library's thread)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def monitor_feeds(a: argparse.Namespace, mode: str, speed: float = MONITOR_SPEED) -> list[Observer]:
@@ -201,11 +218,14 @@ def run_with_outputs(
     the options ask for: the knowledge at the end, the picture of the run, ``pictures(r)``
     (a command's own), then the JSON or the ``summary(r)`` line, ``picture: FILE`` and each
     ``(label, file)`` of ``written``; the run's status gives the exit code.  ``r`` is the
-    run's :class:`~dplusplus.navigation.result.NavResult`."""
-    with recording(a.record, true_map=true_map) as observers:
+    run's :class:`~dplusplus.navigation.result.NavResult`.  A run stopped from outside
+    (Ctrl-C, SIGTERM) still writes them all, its status ``interrupted`` (exit 130)."""
+    with terminate_as_interrupt(), recording(a.record, true_map=true_map) as observers:
         r = go(observers + monitor_feeds(a, a.command, speed))
         for observer in observers:
             observer.finish(r.status)
+    if r.status == "interrupted":
+        print("dpp: interrupted", file=sys.stderr)
     if a.knowledge_out:
         from ..simulation.knowledge_file import save_knowledge
 

@@ -385,6 +385,7 @@ class Navigation:
             Status.LINK_LOST,
             Status.POSE_CONFLICT,
             Status.STUCK,
+            Status.INTERRUPTED,
         ):
             self.status = None
         self.conclude()
@@ -401,6 +402,10 @@ class Navigation:
     def run(self, progress: bool | None = None) -> NavResult:
         """Step to the end; returns :meth:`result`.
 
+        A run stopped from outside (Ctrl-C: :class:`KeyboardInterrupt`) ends
+        with status ``INTERRUPTED``: the body is stopped as at any end (a
+        robot over the link is sent STOP) and the result is returned.
+
         Parameters
         ----------
         progress : bool, optional
@@ -411,13 +416,16 @@ class Navigation:
         # The bar is set up after the first cycle: its terminal check is a system
         # call, and nothing but the planner's reset and first reading comes before
         # the first move.
-        if self.step():
-            with progress_bar(progress) as bar:
-                if bar is not None:
-                    bar.update()
-                while self.step():
+        try:
+            if self.step():
+                with progress_bar(progress) as bar:
                     if bar is not None:
                         bar.update()
+                    while self.step():
+                        if bar is not None:
+                            bar.update()
+        except KeyboardInterrupt:
+            self.status = Status.INTERRUPTED
         if isinstance(self.body, Prepares) and self.status != Status.LINK_LOST:
             self.body.finish()
         return self.result()

@@ -324,23 +324,33 @@ class Host:
         self._wait(lambda: self.clock() >= end)
 
     def stop(self) -> None:
-        """Best effort: STOP, and wait a little for its ACK."""
-        if self.hello is None or self.link.pending is not None:
+        """Best effort: STOP, and wait a little for its ACK.
+
+        A command still awaiting its ACK (a run interrupted just after sending it)
+        is let settle first, for at most :data:`STOP_WAIT_S`: the robot takes
+        commands in order, so a STOP sent past it would be dropped as out of turn.
+        """
+        if self.hello is None:
             return
-        self.settled = None
-        seq = self.link.send_command(Cmd(Op.STOP, 0), self.clock())
         try:
+            end = self.clock() + STOP_WAIT_S
+            while self.link.pending is not None and self.clock() < end:
+                self._settle_only()
+            if self.link.pending is not None:
+                return
+            self.settled = None
+            seq = self.link.send_command(Cmd(Op.STOP, 0), self.clock())
             self.driver.flush()
+            end = self.clock() + STOP_WAIT_S
+            while self.clock() < end and not self._settled(seq):
+                self._settle_only()
         except (OSError, serial.SerialException):
             return
-        end = self.clock() + STOP_WAIT_S
-        while self.clock() < end and not self._settled(seq):
-            try:
-                events = self.driver.step(0.01)
-            except (OSError, serial.SerialException):
-                return
-            # only the STOP's verdict: the result's ``robot`` is the REPORT the run ended on
-            self._take([e for e in events if isinstance(e, CommandDone)])
+
+    def _settle_only(self) -> None:
+        """Step the link, taking only commands' verdicts: the result's ``robot`` stays the
+        REPORT the run ended on."""
+        self._take([e for e in self.driver.step(0.01) if isinstance(e, CommandDone)])
 
     # -- the body of the navigation loop ----------------------------------------------
     @property
