@@ -41,6 +41,7 @@ DEFAULTS: dict[str, Any] = {
     "turn_s": 0.5,
     "forward_s": 0.6,
     "watchdog": 1.0,
+    "ranger_noise": "none",
     "host": "127.0.0.1",
     "monitor_port": 8765,
     "demo_out": "dpp-demo",
@@ -148,6 +149,20 @@ def cycle_ms(text: str) -> float:
             f"must be at most {MAX_ACTION_S * 1000:.0f} ms ({MAX_ACTION_S:g} s), got {text!r}"
         )
     return v
+
+
+def ranger_noise(text: str) -> str:
+    """A ``--ranger-noise`` PROFILE (``none``, ``sharp``, ``sharp:scale=2``, ...), checked; the
+    command builds it (:func:`dplusplus.sensing.noise.parse_profile`)."""
+    if text == "none":
+        return text  # the default: nothing to check, numpy not loaded for it
+    from ..sensing.noise import parse_profile
+
+    try:
+        parse_profile(text, label="profile")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
 
 
 def size(text: str) -> tuple[int, int]:

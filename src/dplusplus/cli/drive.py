@@ -30,6 +30,7 @@ from .options import (
     max_steps,
     outputs,
     planner_options,
+    ranger_noise,
 )
 
 if TYPE_CHECKING:
@@ -78,8 +79,9 @@ def _add_robot_sim_parser(sub: Subparsers) -> None:
         "--seed",
         type=int_at_least(0),
         default=DEFAULTS["seed"],
-        help=shown("seeds the faults (default {seed})"),
+        help=shown("seeds the faults and the rangers' noise (default {seed})"),
     )
+    ranger_noise(sp, "the simulated robot (with --firmware: without the ADC step, the firmware's own)")
     sp.add_argument(
         "--turn-s",
         type=pos_float,
@@ -220,10 +222,12 @@ def _summary(r: NavResult) -> str:
 def run_robot_sim(a: argparse.Namespace) -> int:
     """``dpp robot-sim``."""
     from ..link.faults import FaultSpec
+    from ..sensing.noise import parse_profile
     from ..system.sim import RobotSim, parse_listen, run
 
     faults = FaultSpec.parse(a.faults or "")
     listen = parse_listen(a.listen) if a.listen else None
+    noise = parse_profile(a.ranger_noise)
     grid = load(a.map, a.threshold)
     check_cells(grid, start=a.start)
     sim: RobotSim
@@ -245,6 +249,7 @@ def run_robot_sim(a: argparse.Namespace) -> int:
             faults=faults,
             seed=a.seed,
             body=a.body,
+            ranger_noise=noise,
         )
     else:
         if pictures:
@@ -263,6 +268,7 @@ def run_robot_sim(a: argparse.Namespace) -> int:
             forward_s=a.forward_s,
             watchdog=a.watchdog,
             body=a.body,
+            ranger_noise=noise,
         )
     finish = None  # what robot-sim does when it ends: write the pictures
     if pictures:

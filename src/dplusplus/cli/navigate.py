@@ -30,6 +30,7 @@ from .options import (
     outputs,
     patience,
     planner_options,
+    ranger_noise,
     scenario_names,
     start_goal,
 )
@@ -70,6 +71,7 @@ def add_parser(sub: Subparsers) -> None:
     sp.add_argument(
         "--seed", type=int_at_least(0), help=shown("seed for objects and sensor noise (default {seed})")
     )
+    ranger_noise(sp, "--sensor ir and --robot physics")
     patience(sp)
     sp.add_argument(
         "--robot",
@@ -90,6 +92,7 @@ def add_parser(sub: Subparsers) -> None:
 def run(a: argparse.Namespace) -> int:
     from ..planners.registry import needs_known_map
     from ..sensing.extent import clip_count, clip_reach
+    from ..sensing.noise import parse_profile
     from ..sensing.registry import make_sensor
     from ..simulation.navigate import navigate, prepare_run
     from ..simulation.scenarios import get_scenario, random_objects
@@ -121,6 +124,7 @@ def run(a: argparse.Namespace) -> int:
         objects += random_objects(grid, a.dynamic, a.dyn_speed, a.seed, avoid=(start, goal))
     cycle_s = a.cycle_ms / 1000.0
     knowledge = knowledge_files(a, w, h, start, goal, keep=a.map)
+    noise = parse_profile(a.ranger_noise)
     if a.robot == "physics":
         from ..system.embodied import run_embodied
 
@@ -142,6 +146,7 @@ def run(a: argparse.Namespace) -> int:
                 knowledge=knowledge,
                 observers=observers,
                 record=bool(a.animation),
+                ranger_noise=noise,
             )
 
         return run_with_outputs(
@@ -160,7 +165,14 @@ def run(a: argparse.Namespace) -> int:
     diffdrive = a.robot == "diffdrive"
     motion = DiffDrive(wait_s=cycle_s) if diffdrive else PointRobot(cycle_s)
     planner = planner_for(a, reach, connectivity=4 if diffdrive else a.connectivity, lookahead=lookahead)
-    sensor = make_sensor(a.sensor, sensor_reach, a.seed)
+    if a.sensor != "ir" and not noise.is_none:
+        raise BadInput(
+            f"navigate: --ranger-noise is for the IR rangers; --sensor {a.sensor} has none "
+            "(give --sensor ir, or --robot physics)"
+        )
+    sensor = make_sensor(
+        a.sensor, sensor_reach, a.seed, **({"ranger_noise": noise} if a.sensor == "ir" else {})
+    )
     progress = progress_for(a)
 
     def simulated(observers: list[Observer]) -> NavResult:

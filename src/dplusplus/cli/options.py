@@ -11,6 +11,7 @@ import argparse
 
 from ..world.motion import MAX_ACTION_S
 from .args import DEFAULTS, cell, cycle_ms, int_at_least, int_in, nonneg_float, shown
+from .args import ranger_noise as ranger_noise_type
 
 FORMATTER = argparse.RawDescriptionHelpFormatter
 
@@ -216,4 +217,23 @@ def link_port(sp: argparse.ArgumentParser) -> None:
 def baud(sp: argparse.ArgumentParser) -> None:
     sp.add_argument(
         "--baud", type=int_at_least(1), default=DEFAULTS["baud"], help=shown("line speed (default {baud})")
+    )
+
+
+# -- the rangers -------------------------------------------------------------
+RANGER_NOISE_HELP = (
+    "{ranger_noise} (default: the readings as they are), sharp (the Sharp rangers' voltage noise, "
+    "10-bit ADC, dropouts, spurious short and long readings; docs/worlds.md) or sharp:scale=K "
+    "(K times the noise and the rates; also sigma_v=V, dropout=P, short=P, long=P, adc_bits=N)"
+)
+
+
+def ranger_noise(sp: argparse.ArgumentParser, applies: str) -> None:
+    """``--ranger-noise PROFILE``; ``applies`` says to which of the command's robots."""
+    sp.add_argument(
+        "--ranger-noise",
+        type=ranger_noise_type,
+        default=DEFAULTS["ranger_noise"],
+        metavar="PROFILE",
+        help=f"{applies}: " + shown(RANGER_NOISE_HELP),
     )

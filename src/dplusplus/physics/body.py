@@ -97,6 +97,7 @@ from ..robot.control import (
 )
 from ..robot.firmware import STEP, encode_ranges, short_front
 from ..sensing.ir import PAPER_BEAMS, IRSensor
+from ..sensing.noise import NONE, RangerNoise
 from ..world.grid import Grid
 from ..world.motion import HEADING_DEG, check_duration
 from ..world.objects import DynamicWorld, MovingObject
@@ -162,6 +163,9 @@ class BodyConfig:
         Encoder ticks per wheel revolution.
     noise_cm, dropout : float
         The IR model's Gaussian noise and dropout (see :class:`~dplusplus.sensing.ir.IRSensor`).
+    ranger_noise : RangerNoise
+        The rangers' noise profile (:mod:`dplusplus.sensing.noise`; default none), for the
+        six the host reads and the motion layer's own reads alike.
     timestep : float
         Physics step, s (at most and by default 5 ms; the control period, 10 ms, must be a
         whole number of them).
@@ -179,6 +183,7 @@ class BodyConfig:
     ticks_per_turn: int = 2000
     noise_cm: float = 0.0
     dropout: float = 0.0
+    ranger_noise: RangerNoise = NONE
     timestep: float = 0.005
     lockstep: bool = False
 
@@ -247,7 +252,7 @@ class PhysicsBody:
         self.timestep, self._nsub = float(cfg.timestep), cfg.substeps
         self.lockstep, self.record = bool(cfg.lockstep), bool(cfg.record)
 
-        self._make_rangers(cfg.noise_cm, cfg.dropout)
+        self._make_rangers(cfg.noise_cm, cfg.dropout, cfg.ranger_noise)
         self.world = DynamicWorld(grid, copy.deepcopy(list(objects or [])), seed=self.seed)
         px, py = cell_centre(x, y, self.cell_m)
         self._yaw0 = _YAW[Heading(heading)]
@@ -282,7 +287,7 @@ class PhysicsBody:
         if self.record:
             self._snapshot()
 
-    def _make_rangers(self, noise_cm: float, dropout: float) -> None:
+    def _make_rangers(self, noise_cm: float, dropout: float, ranger_noise: RangerNoise) -> None:
         """The six rangers the host reads, and the short ones the motion layer reads itself."""
         self.ir = IRSensor(
             PAPER_BEAMS,
@@ -290,6 +295,7 @@ class PhysicsBody:
             noise_cm=noise_cm,
             dropout=dropout,
             seed=np.random.default_rng([self.seed, 0]),
+            ranger_noise=ranger_noise,
         )
         self.sensors = tuple(
             SensorSpec(round(b.angle_deg), round(b.min_cm * 10), round(b.max_cm * 10)) for b in PAPER_BEAMS
@@ -309,6 +315,7 @@ class PhysicsBody:
             noise_cm=noise_cm,
             dropout=dropout,
             seed=np.random.default_rng([self.seed, 1]),
+            ranger_noise=ranger_noise,
         )
 
     def _make_scene(self, px: float, py: float) -> None:

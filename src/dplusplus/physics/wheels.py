@@ -33,6 +33,7 @@ from ..link.messages import Heading
 from ..robot.control import wrap
 from ..robot.harness_line import body_line
 from ..sensing.ir import PAPER_BEAMS
+from ..sensing.noise import NONE, SAMPLE_PERIOD_S, RangerNoise
 from ..world.grid import Grid
 from . import robot as rb
 from .body import PhysicsBody, mujoco
@@ -76,6 +77,9 @@ class PhysicsWheels(PhysicsBody):
         Sliding friction of floor and wheels.
     seed, noise_cm, dropout
         The Sharp model's seed, noise and dropout (see :class:`~dplusplus.sensing.ir.IRSensor`).
+    ranger_noise : RangerNoise, optional
+        The rangers' noise profile (:mod:`dplusplus.sensing.noise`), as
+        :class:`~dplusplus.system.hil.WheelBody` takes it: without its ADC step.
     """
 
     def __init__(
@@ -96,6 +100,7 @@ class PhysicsWheels(PhysicsBody):
         seed: int = 0,
         noise_cm: float = 0.0,
         dropout: float = 0.0,
+        ranger_noise: RangerNoise | None = None,
     ) -> None:
         for label, v in (
             ("ticks_per_cell", ticks_per_cell),
@@ -125,6 +130,7 @@ class PhysicsWheels(PhysicsBody):
             ticks_per_turn=max(1, round(2 * math.pi * self.ticks_per_rad)),
             noise_cm=noise_cm,
             dropout=dropout,
+            ranger_noise=(ranger_noise or NONE).without_adc(),
             timestep=TIMESTEP,
         )
         # The same scene and robot, with the wheels where the firmware's header puts them
@@ -162,6 +168,7 @@ class PhysicsWheels(PhysicsBody):
         self._moved = False
         self.rest_offset_max = (0.0, 0.0)  # worst (m, deg) off a cell's centre at rest
         self.rests = 0
+        self._held: tuple[int, tuple[int, ...]] | None = None  # (sample period, ranges)
 
     @property
     def cell(self) -> tuple[int, int]:
@@ -213,6 +220,16 @@ class PhysicsWheels(PhysicsBody):
         """The encoders' counts: each wheel joint's angle in the firmware's ticks."""
         s = self.data.sensordata
         return math.floor(s[3] * self.ticks_per_rad), math.floor(s[4] * self.ticks_per_rad)
+
+    def ranges_mm(self) -> tuple[int, ...]:
+        # A Sharp ranger puts out a new reading once per measuring period and holds it:
+        # with a noise profile, one draw per period rather than one per harness step.
+        if self.config.ranger_noise.is_none:
+            return super().ranges_mm()
+        k = int(self.sim_time // SAMPLE_PERIOD_S)
+        if self._held is None or self._held[0] != k:
+            self._held = (k, super().ranges_mm())
+        return self._held[1]
 
     def line(self) -> str:
         """The harness's input line: encoders, gyro rate (cdeg/s), ranges (mm)."""

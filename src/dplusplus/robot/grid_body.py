@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from ..link.messages import Heading, Op, SensorSpec
 from ..sensing.ir import PAPER_BEAMS, IRSensor
+from ..sensing.noise import RangerNoise
 from ..world.grid import BLOCKED, Grid
 from ..world.motion import HEADING_DEG, check_duration
 from .firmware import STEP, encode_ranges
@@ -37,6 +38,10 @@ class GridBody:
         Durations of a quarter turn and of one cell forward, s.
     cell_mm : int
         The side of a cell (the paper: 300 mm).
+    ranger_noise : RangerNoise, optional
+        The rangers' noise profile (:mod:`dplusplus.sensing.noise`; default none).
+    seed : int
+        Seeds the rangers' noise.
     """
 
     def __init__(
@@ -49,6 +54,8 @@ class GridBody:
         turn_s: float = 0.5,
         forward_s: float = 0.6,
         cell_mm: int = 300,
+        ranger_noise: RangerNoise | None = None,
+        seed: int = 0,
     ) -> None:
         grid.check_cell((x, y), "start")
         self.grid = grid
@@ -56,7 +63,7 @@ class GridBody:
         self.turn_s = check_duration("--turn-s", turn_s)
         self.forward_s = check_duration("--forward-s", forward_s)
         self.cell_mm = int(cell_mm)
-        self.ir = IRSensor(PAPER_BEAMS, cell_cm=cell_mm / 10.0)
+        self.ir = IRSensor(PAPER_BEAMS, cell_cm=cell_mm / 10.0, seed=seed, ranger_noise=ranger_noise)
         self.sensors = tuple(
             SensorSpec(round(b.angle_deg), round(b.min_cm * 10), round(b.max_cm * 10)) for b in PAPER_BEAMS
         )

@@ -6,6 +6,11 @@ from .ir import IRBeam as IRBeam
 from .ir import IRSensor as IRSensor
 from .knowledge import Knowledge as Knowledge
 from .los import LineOfSightSensor as LineOfSightSensor
+from .noise import PROFILES as PROFILES
+from .noise import SHARP_MODELS as SHARP_MODELS
+from .noise import RangerNoise as RangerNoise
+from .noise import SharpModel as SharpModel
+from .noise import parse_profile as parse_profile
 from .registry import SENSORS as SENSORS
 from .registry import make_sensor as make_sensor
 from .sensors import Sensor as Sensor

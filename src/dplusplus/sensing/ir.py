@@ -27,6 +27,11 @@ The model, beam by beam
   then clipped to ``[min_cm, max_cm]`` (the driver saturates): noise never
   decides *whether* a beam reports, only dropout does.  A dropped beam
   (probability ``dropout``) reports nothing and writes nothing.
+* A ranger noise profile (``ranger_noise``, :mod:`dplusplus.sensing.noise`;
+  ``none`` by default) then acts on each reading through the beam's Sharp
+  model (:attr:`IRBeam.model`): voltage noise, the ADC's quantisation,
+  dropouts and spurious short and long readings.  Unlike ``noise_cm`` it may
+  make a reading longer than the true range, as a real ranger does.
 
 What the readings write into the knowledge
 ------------------------------------------
@@ -48,7 +53,7 @@ this simulator writes (``dpp drive`` calls the same method).
   reading).  With noise a short reading marks the cell it ends in as a
   (phantom) obstacle; a reading is never longer than the true range (the
   beam physically stopped at the wall), so noise never reveals anything
-  behind the first wall.
+  behind the first wall; a ranger noise profile's readings may (see above).
 * No reading because nothing is within ``max_cm``: the cells entered at a
   distance in ``[min_cm, max_cm]`` are FREE (blocked cells are whole cells,
   so a beam that crossed part of a cell and found nothing proves it free).
@@ -72,6 +77,7 @@ from numba import njit
 from ..errors import InputError
 from ..world.grid import BLOCKED, FREE, Grid
 from .knowledge import Knowledge
+from .noise import NONE, SHARP_MODELS, RangerNoise, sharp_model_for
 from .raycast import CORNER_EPS, cast_ray, check_position, ray_capacity
 
 if TYPE_CHECKING:
@@ -90,12 +96,17 @@ class IRBeam:
         The sensor's detection window; ``0 <= min_cm < max_cm``.
     name : str
         Label used in :attr:`IRSensor.last_readings`.
+    model : str
+        Which Sharp ranger it is (a key of
+        :data:`~dplusplus.sensing.noise.SHARP_MODELS`), whose curve a ranger noise
+        profile uses; by default the one whose range is nearest the window.
     """
 
     angle_deg: float
     min_cm: float
     max_cm: float
     name: str
+    model: str = ""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.angle_deg) and math.isfinite(self.min_cm) and math.isfinite(self.max_cm)):
@@ -103,6 +114,13 @@ class IRBeam:
         if not 0.0 <= self.min_cm < self.max_cm:
             raise InputError(
                 f"IR beam {self.name!r}: need 0 <= min_cm < max_cm, got {self.min_cm} and {self.max_cm}"
+            )
+        if not self.model:
+            # frozen: the default is filled in once, here
+            object.__setattr__(self, "model", sharp_model_for(self.min_cm, self.max_cm).name)
+        elif self.model not in SHARP_MODELS:
+            raise InputError(
+                f"IR beam {self.name!r}: unknown Sharp model {self.model!r}; known: {', '.join(SHARP_MODELS)}"
             )
 
 
@@ -113,12 +131,12 @@ GP2D120_RANGE_CM: tuple[float, float] = (4.0, 30.0)
 
 #: The paper's six sensors.  The angles are assumed (see the module docstring).
 PAPER_BEAMS: tuple[IRBeam, ...] = (
-    IRBeam(0.0, *GP2Y0A02_RANGE_CM, name="long_front"),
-    IRBeam(45.0, *GP2Y0A02_RANGE_CM, name="long_left"),
-    IRBeam(-45.0, *GP2Y0A02_RANGE_CM, name="long_right"),
-    IRBeam(0.0, *GP2D120_RANGE_CM, name="short_front"),
-    IRBeam(90.0, *GP2D120_RANGE_CM, name="short_left"),
-    IRBeam(-90.0, *GP2D120_RANGE_CM, name="short_right"),
+    IRBeam(0.0, *GP2Y0A02_RANGE_CM, name="long_front", model="GP2Y0A02YK0F"),
+    IRBeam(45.0, *GP2Y0A02_RANGE_CM, name="long_left", model="GP2Y0A02YK0F"),
+    IRBeam(-45.0, *GP2Y0A02_RANGE_CM, name="long_right", model="GP2Y0A02YK0F"),
+    IRBeam(0.0, *GP2D120_RANGE_CM, name="short_front", model="GP2D120"),
+    IRBeam(90.0, *GP2D120_RANGE_CM, name="short_left", model="GP2D120"),
+    IRBeam(-90.0, *GP2D120_RANGE_CM, name="short_right", model="GP2D120"),
 )
 
 
@@ -334,6 +352,11 @@ class IRSensor:
     seed : int, numpy.random.Generator or None
         Seeds the noise and dropout; the same seed and the same calls give the
         same readings.
+    ranger_noise : RangerNoise, optional
+        A ranger noise profile (:mod:`dplusplus.sensing.noise`) applied to each
+        reading after ``noise_cm`` and ``dropout``, with each beam's Sharp model;
+        the default ``none`` changes nothing.  Its spurious long readings and its
+        voltage noise may make a reading longer than the true range.
 
     Attributes
     ----------
@@ -359,6 +382,7 @@ class IRSensor:
         noise_cm: float = 0.0,
         dropout: float = 0.0,
         seed: int | np.random.Generator | None = None,
+        ranger_noise: RangerNoise | None = None,
     ):
         beams = tuple(PAPER_BEAMS if beams is None else beams)
         if not beams:
@@ -379,6 +403,11 @@ class IRSensor:
         self.noise_cm = float(noise_cm)
         self.dropout = float(dropout)
         self.rng = np.random.default_rng(seed)
+        self.ranger_noise = NONE if ranger_noise is None else ranger_noise
+        if not isinstance(self.ranger_noise, RangerNoise):
+            raise InputError(f"ranger_noise must be a RangerNoise, got {type(ranger_noise).__name__}")
+        self._models = [SHARP_MODELS[b.model] for b in beams]
+        self._windows = [(b.min_cm, b.max_cm) for b in beams]
         self.last_readings: list[tuple[str, float | None]] = [(b.name, None) for b in beams]
         self.last_ranges_cm: list[float] = [math.nan] * len(beams)
 
@@ -452,6 +481,7 @@ class IRSensor:
             self._ray_t,
             self._readings,
         )
+        self._lie()
         return self._readings_cm()
 
     def read(self, true_cm: Sequence[float]) -> list[float]:
@@ -479,6 +509,7 @@ class IRSensor:
             raise ValueError(f"true ranges must be >= 0 or inf, got {list(true_cm)}")
         noise, dropped = self._draw()
         _sharp_kernel(d, self._min_c, self._max_c, noise, dropped, self._readings)
+        self._lie()
         return self._readings_cm()
 
     def _draw(self) -> tuple[np.ndarray, np.ndarray]:
@@ -488,6 +519,13 @@ class IRSensor:
         noise = self.rng.normal(0.0, self.noise_cm / self.cell_cm, k) if self.noise_cm > 0 else self._no_noise
         dropped = self.rng.random(k) < self.dropout if self.dropout > 0 else self._no_drop
         return noise, dropped
+
+    def _lie(self) -> None:
+        """The ranger noise profile on this observation's readings (cells), in place."""
+        if self.ranger_noise.is_none:
+            return  # no draws: the readings and the random stream stay as they were
+        cm = self.ranger_noise.measure(self._readings * self.cell_cm, self._models, self.rng, self._windows)
+        self._readings[:] = cm / self.cell_cm
 
     def _readings_cm(self) -> list[float]:
         """The kernel's readings (cells) in cm; sets :attr:`last_readings`."""

@@ -40,6 +40,7 @@ from .host import Host
 
 if TYPE_CHECKING:
     from ..physics import PhysicsBody
+    from ..sensing.noise import RangerNoise
 
 #: The bodies :func:`make_body` builds.
 BODIES = ("grid", "physics")
@@ -124,10 +125,13 @@ def make_body(
     seed: int = 0,
     objects: list[MovingObject] | None = None,
     record: bool = False,
+    ranger_noise: RangerNoise | None = None,
 ) -> Chassis:
     """The robot body ``kind`` (one of :data:`BODIES`) at cell (x, y) on the true map ``grid``.
 
-    ``record`` keeps the physics body's poses for an animation of the run.
+    ``record`` keeps the physics body's poses for an animation of the run;
+    ``ranger_noise`` is its rangers' noise profile (:mod:`dplusplus.sensing.noise`), seeded
+    by ``seed``.
 
     Raises
     ------
@@ -145,12 +149,23 @@ def make_body(
             )
         if record:
             raise InputError("the grid body has no scene to record: pictures need --robot physics")
-        return GridBody(grid, x, y, heading, cell_mm=cell_mm)
+        return GridBody(grid, x, y, heading, cell_mm=cell_mm, ranger_noise=ranger_noise, seed=seed)
     if kind == "physics":
+        from ..sensing.noise import NONE
+
         # Lockstep: the body's clock is the host's, so objects move on while the robot
         # stands and plans, and the host's waits take simulated time.
         return _physics_body()(
-            grid, x, y, heading, cell_mm=cell_mm, seed=seed, objects=objects, lockstep=True, record=record
+            grid,
+            x,
+            y,
+            heading,
+            cell_mm=cell_mm,
+            seed=seed,
+            objects=objects,
+            lockstep=True,
+            record=record,
+            ranger_noise=ranger_noise or NONE,
         )
     raise InputError(f"unknown robot body {kind!r}; known: {', '.join(BODIES)}")
 
@@ -248,6 +263,7 @@ def run_embodied(
     observers: Sequence[Observer] = (),
     record: bool = False,
     progress: bool | None = None,
+    ranger_noise: RangerNoise | None = None,
 ) -> NavResult:
     """Drive ``planner`` from ``start`` to ``goal`` with a simulated robot body on ``grid``.
 
@@ -273,6 +289,8 @@ def run_embodied(
         Show the number of steps on stderr as ``dpp navigate`` does
         (:func:`~dplusplus.simulation.navigate.progress_bar`); default: only
         when stderr is a terminal.
+    ranger_noise : RangerNoise, optional
+        The body's rangers' noise profile (:mod:`dplusplus.sensing.noise`; default none).
 
     The other parameters are ``dpp navigate``'s.
 
@@ -284,7 +302,7 @@ def run_embodied(
     check_heading(heading)
     grid.check_cell(start, "start")
     grid.check_cell(goal, "goal")
-    # record only when asked: a caller's own ``make`` need not know of it
+    # record and ranger_noise only when asked: a caller's own ``make`` need not know of them
     robot = make(
         body,
         grid,
@@ -295,6 +313,7 @@ def run_embodied(
         seed=seed,
         objects=objects,
         **({"record": True} if record else {}),
+        **({"ranger_noise": ranger_noise} if ranger_noise is not None and not ranger_noise.is_none else {}),
     )
     clock = FakeClock()
     # The watchdog is the robot's: a host in process is never silent that long.

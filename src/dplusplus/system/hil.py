@@ -56,6 +56,7 @@ from ..link.transport import check_baud
 from ..robot.firmware import encode_ranges
 from ..robot.harness_line import body_line
 from ..sensing.ir import PAPER_BEAMS, IRSensor
+from ..sensing.noise import SAMPLE_PERIOD_S, RangerNoise
 from ..world.grid import BLOCKED, Grid
 from ..world.motion import HEADING_DEG, check_heading
 from .sim import RobotSim
@@ -103,6 +104,12 @@ class WheelBody:
     ticks_per_cell, cell_mm, wheel_base_mm, full_speed : int
         The robot's geometry as the firmware's header gives it (the harness sends it):
         encoder ticks per cell, the cell's side, the wheel base, ticks/s at PWM 255.
+    ranger_noise : RangerNoise, optional
+        The rangers' noise profile (:mod:`dplusplus.sensing.noise`) without its ADC step:
+        the harness turns the ranges into voltages and simavr's ADC quantises them.
+        Each reading is held for the Sharp's measuring period.
+    seed : int
+        Seeds the rangers' noise.
     """
 
     def __init__(
@@ -116,6 +123,8 @@ class WheelBody:
         cell_mm: int,
         wheel_base_mm: int,
         full_speed: int,
+        ranger_noise: RangerNoise | None = None,
+        seed: int = 0,
     ) -> None:
         grid.check_cell((x, y), "start")
         self.grid = grid
@@ -131,8 +140,11 @@ class WheelBody:
         self.omega = 0.0  # rad/s, CCW positive
         self.collisions = 0
         self._blocked = False
-        self.ir = IRSensor(PAPER_BEAMS, cell_cm=cell_mm / 10.0)
-        self._ranges: tuple[tuple[int, int, int], tuple[int, ...]] | None = None
+        noise = ranger_noise.without_adc() if ranger_noise is not None else None
+        self.ir = IRSensor(PAPER_BEAMS, cell_cm=cell_mm / 10.0, seed=seed, ranger_noise=noise)
+        self._noisy = noise is not None and not noise.is_none
+        self._t = 0.0  # body time, s
+        self._ranges: tuple[tuple[int, int, int, int], tuple[int, ...]] | None = None
 
     @property
     def cell(self) -> tuple[int, int]:
@@ -146,6 +158,7 @@ class WheelBody:
 
     def step(self, dt: float, pwm_left: int, pwm_right: int) -> None:
         """Advance ``dt`` seconds with these wheel commands (-255 .. 255)."""
+        self._t += dt
         a = 1.0 - math.exp(-dt / MOTOR_TAU_S)
         for i, pwm in enumerate((pwm_left, pwm_right)):
             self.v[i] += (pwm / 255.0 * self.full_speed - self.v[i]) * a
@@ -171,7 +184,8 @@ class WheelBody:
     def ranges_mm(self) -> tuple[int, ...]:
         x, y = self.cell
         h = self.heading
-        key = (x, y, int(h))
+        # A noisy ranger gives a new reading once per measuring period (held in between).
+        key = (x, y, int(h), int(self._t // SAMPLE_PERIOD_S) if self._noisy else 0)
         if self._ranges is None or self._ranges[0] != key:
             got = encode_ranges(self.ir.measure(self.grid, x, y, HEADING_DEG[h.name]))
             self._ranges = (key, got)
@@ -182,13 +196,13 @@ class WheelBody:
         return body_line(self.enc[0], self.enc[1], self.omega, self.ranges_mm())
 
 
-def _body_factory(body: str, seed: int) -> Callable[..., Any]:
+def _body_factory(body: str, seed: int, ranger_noise: RangerNoise | None = None) -> Callable[..., Any]:
     """The wheel-level body class for ``--body`` (``physics``: the MuJoCo robot)."""
     if body == "physics":
         from ..physics.wheels import PhysicsWheels
 
-        return lambda *a, **k: PhysicsWheels(*a, seed=seed, **k)
-    return WheelBody
+        return lambda *a, **k: PhysicsWheels(*a, seed=seed, ranger_noise=ranger_noise, **k)
+    return lambda *a, **k: WheelBody(*a, seed=seed, ranger_noise=ranger_noise, **k)
 
 
 class Harness:
@@ -207,10 +221,11 @@ class Harness:
         heading: Heading,
         body: str = "grid",
         seed: int = 0,
+        ranger_noise: RangerNoise | None = None,
     ) -> None:
         if body not in ("grid", "physics"):
             raise InputError(f"body must be grid or physics, got {body!r}")
-        make_body = _body_factory(body, seed)  # imports MuJoCo before a child is started
+        make_body = _body_factory(body, seed, ranger_noise)  # imports MuJoCo before a child is started
         harness = find_harness(elf)
         self.proc = subprocess.Popen(
             [str(harness), str(elf), "--start", f"{start[0]},{start[1]},{int(heading)}"],
@@ -412,6 +427,7 @@ class HilSim(RobotSim):
     the ``.elf``; the motion durations and the watchdog are the firmware's own.  ``body``
     is ``grid`` (:class:`WheelBody`) or ``physics`` (the MuJoCo robot at wheel level; the
     summary then adds ``physics``, its report).
+    ``ranger_noise`` acts without its ADC step: the firmware's own ADC quantises.
     """
 
     def __init__(
@@ -426,11 +442,14 @@ class HilSim(RobotSim):
         seed: int = 0,
         clock: Callable[[], float] = time.monotonic,
         body: str = "grid",
+        ranger_noise: RangerNoise | None = None,
     ) -> None:
         check_heading(heading)
         check_baud(baud)
         grid.check_cell(start, "start")
-        self.harness = Harness(firmware, grid, start, Heading[heading], body=body, seed=seed)
+        self.harness = Harness(
+            firmware, grid, start, Heading[heading], body=body, seed=seed, ranger_noise=ranger_noise
+        )
         self.firmware = FirmwareBridge(self.harness)  # type: ignore[assignment]
         self.elf = str(firmware)
         self.baud, self.clock = baud, clock

@@ -39,6 +39,7 @@ from ..world.motion import check_heading
 
 if TYPE_CHECKING:
     from ..physics import PhysicsBody
+    from ..sensing.noise import RangerNoise
 
 
 class _Line(Protocol):
@@ -127,6 +128,9 @@ class RobotSim:
         The robot's body: :class:`~dplusplus.robot.grid_body.GridBody`, or the
         MuJoCo :class:`~dplusplus.physics.PhysicsBody` (the ``physics`` extra)
         following the wall clock.
+    ranger_noise : RangerNoise, optional
+        The rangers' noise profile (:mod:`dplusplus.sensing.noise`; default none), seeded
+        by ``seed``.
     """
 
     def __init__(
@@ -143,6 +147,7 @@ class RobotSim:
         watchdog: float = 1.0,
         clock: Callable[[], float] = time.monotonic,
         body: str = "grid",
+        ranger_noise: RangerNoise | None = None,
     ) -> None:
         check_heading(heading)
         if not (watchdog > 0):
@@ -151,6 +156,7 @@ class RobotSim:
         self.body: GridBody | PhysicsBody
         if body == "physics":
             from ..physics import PhysicsBody
+            from ..sensing.noise import NONE
 
             self.body = PhysicsBody(
                 grid,
@@ -161,10 +167,18 @@ class RobotSim:
                 turn_s=turn_s,
                 forward_s=forward_s,
                 lockstep=True,
+                ranger_noise=ranger_noise or NONE,
             )
         elif body == "grid":
             self.body = GridBody(
-                grid, start[0], start[1], Heading[heading], turn_s=turn_s, forward_s=forward_s
+                grid,
+                start[0],
+                start[1],
+                Heading[heading],
+                turn_s=turn_s,
+                forward_s=forward_s,
+                ranger_noise=ranger_noise,
+                seed=seed,
             )
         else:
             raise InputError(f"body must be grid or physics, got {body!r}")
