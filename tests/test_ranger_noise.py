@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import math
+from itertools import pairwise
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,6 +32,7 @@ from helpers import run_dpp as dpp
 #: How far (V) the fitted curves may be from the datasheet points they were fitted to.
 CURVE_TOLERANCE_V = 0.075
 MAZE = str(data_path("fig20_maze.txt"))
+REPO = Path(__file__).resolve().parents[1]
 
 
 def walls(rows: list[str]) -> Grid:
@@ -318,3 +321,73 @@ def test_physics_body_takes_the_profile():
     a = noisy()
     assert a == noisy()
     assert len({r[0] for r in a}) > 1  # the long front ranger's reading varies
+
+
+# -- the simavr harness's bodies -----------------------------------------------
+def test_wheel_body_holds_each_reading_for_the_measuring_period():
+    from dplusplus.sensing.noise import SAMPLE_PERIOD_S
+    from dplusplus.system.hil import WheelBody
+
+    geometry = {"ticks_per_cell": 1000, "cell_mm": 300, "wheel_base_mm": 200, "full_speed": 2000}
+    plain = WheelBody(ROOM, 1, 1, Heading.E, **geometry)
+    none = WheelBody(ROOM, 1, 1, Heading.E, ranger_noise=NONE, **geometry)
+    assert plain.ranges_mm() == none.ranges_mm()
+
+    def run() -> list[tuple[int, ...]]:
+        b = WheelBody(ROOM, 1, 1, Heading.E, ranger_noise=parse_profile("sharp:scale=5"), seed=2, **geometry)
+        assert b.ir.ranger_noise.adc_bits == 0  # simavr's ADC quantises
+        out = []
+        for _ in range(400):  # standing still, 1 ms steps
+            b.step(0.001, 0, 0)
+            out.append(b.ranges_mm())
+        return out
+
+    got = run()
+    assert got == run()
+    period = round(SAMPLE_PERIOD_S / 0.001)
+    changes = sum(a != b for a, b in pairwise(got))
+    assert 1 <= changes <= 400 // period + 1  # a new reading at most once a period
+
+
+def robot_sim_drive(procs, *extra: str) -> tuple[dict, dict]:
+    """``dpp robot-sim`` on the maze with ``--ranger-noise sharp`` and ``extra``, driven by
+    ``dpp drive``: the drive's result and robot-sim's summary."""
+    import select
+    import subprocess
+    import sys
+
+    from helpers import drive_argv, subprocess_env
+
+    argv = ["robot-sim", MAZE, "--start", "0,0", "--heading", "E", "--pty", *extra]
+    p = subprocess.Popen(
+        [sys.executable, "-m", "dplusplus.cli", *argv, "--ranger-noise", "sharp", "--seed", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=subprocess_env(),
+    )
+    procs.append(p)
+    ready, _, _ = select.select([p.stdout], [], [], 240)
+    assert ready, "robot-sim printed nothing"
+    port = p.stdout.readline().strip()
+    d = dpp(*drive_argv(port, "--range-tolerance", "2.5"), timeout=240)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 0 and "Traceback" not in err, err
+    assert d.returncode in (0, 3, 5), d.stderr  # the rangers lie: reaching the goal is not promised
+    return json.loads(d.stdout), json.loads(out.strip().splitlines()[-1])
+
+
+def test_robot_sim_takes_the_profile(procs):
+    got, summary = robot_sim_drive(procs)
+    assert summary["stop_received"] and got["steps"] >= 1
+
+
+@pytest.mark.slow
+@pytest.mark.firmware
+def test_firmware_robot_sim_takes_the_profile(built, procs):
+    from dplusplus.system.hil import tools_missing
+
+    if tools_missing():
+        pytest.skip(f"HIL needs avr-gcc and simavr: missing {tools_missing()}")
+    _, summary = robot_sim_drive(procs, "--firmware", str(REPO / "firmware" / "build" / "dpp_robot.elf"))
+    assert summary["stop_received"]
