@@ -391,3 +391,32 @@ def test_firmware_robot_sim_takes_the_profile(built, procs):
         pytest.skip(f"HIL needs avr-gcc and simavr: missing {tools_missing()}")
     _, summary = robot_sim_drive(procs, "--firmware", str(REPO / "firmware" / "build" / "dpp_robot.elf"))
     assert summary["stop_received"]
+
+
+@pytest.mark.physics
+def test_navigate_physics_takes_the_profile():
+    pytest.importorskip("mujoco", reason="needs the physics extra (mujoco is not installed)")
+    argv = ["navigate", "--scenario", "paper-robot-maze", "--robot", "physics", "--json", "--seed", "2"]
+    runs = [dpp(*argv, "--ranger-noise", "sharp", timeout=600) for _ in range(2)]
+    for r in runs:
+        assert r.returncode in (0, 3, 4, 5), r.stderr
+    a, b = (json.loads(r.stdout) for r in runs)
+    assert a["true_trajectory"] == b["true_trajectory"]  # seeded: the same run
+
+
+def test_observe_records_noisy_readings_with_a_tolerance():
+    from dplusplus.sensing.knowledge import Knowledge
+    from dplusplus.sensing.noise import READING_TOLERANCE_CM
+    from dplusplus.world.grid import BLOCKED, FREE
+
+    assert NONE.tolerance_cm == 0.0 and SHARP.tolerance_cm == READING_TOLERANCE_CM
+    s = IRSensor(seed=1, ranger_noise=SHARP)
+    phantom = blocked = 0
+    for x, y, h in POSES:
+        k = Knowledge(ROOM.width, ROOM.height)
+        s.observe(ROOM, k, x, y, h)
+        b = k.state == BLOCKED
+        blocked += int(b.sum())
+        phantom += int((b & (ROOM.state == FREE)).sum())
+    # walls lie on cell faces: a reading a little short of one still names the wall's cell
+    assert blocked > 50 and phantom <= 0.05 * blocked

@@ -448,7 +448,9 @@ class IRSensor:
         """
         check_position(world.state, knowledge.state, int(x), int(y))
         readings = self.measure(world, x, y, heading_deg)
-        return self.record(knowledge, x, y, heading_deg, readings, t)
+        # A noisy profile's readings fall short of a wall by a little as often as long: the
+        # tolerance a host would record them with keeps them naming the wall's cell.
+        return self.record(knowledge, x, y, heading_deg, readings, t, self.ranger_noise.tolerance_cm)
 
     def measure(self, world: Grid, x: int, y: int, heading_deg: float = 0.0) -> list[float]:
         """What each beam reads from (x, y) on the true map, in cm.

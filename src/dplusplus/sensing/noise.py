@@ -127,6 +127,9 @@ GP2D120 = SharpModel(
 )
 #: Both datasheets' measuring period (38.3 ms typical): how long a ranger holds a reading, s.
 SAMPLE_PERIOD_S = 0.0383
+#: The range tolerance (cm) a noisy profile's readings are recorded with by the simulator: that
+#: of a host reading the firmware's ADC (``dpp drive --range-tolerance``, docs/firmware.md).
+READING_TOLERANCE_CM = 2.5
 #: The Sharp models by part number.
 SHARP_MODELS: dict[str, SharpModel] = {m.name: m for m in (GP2Y0A02YK0F, GP2D120)}
 
@@ -182,6 +185,12 @@ class RangerNoise:
             raise InputError(f"ranger noise {self.name!r}: adc_bits must be 0-24, got {self.adc_bits!r}")
         if self.adc_bits and self.vref <= 0:
             raise InputError(f"ranger noise {self.name!r}: vref must be > 0 with an ADC")
+
+    @property
+    def tolerance_cm(self) -> float:
+        """How far short of a wall its readings may be and still name the wall's cell when
+        recorded: :data:`READING_TOLERANCE_CM`, 0 for a profile that changes nothing."""
+        return 0.0 if self.is_none else READING_TOLERANCE_CM
 
     @property
     def is_none(self) -> bool:
