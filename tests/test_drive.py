@@ -22,9 +22,10 @@ from dplusplus.link.messages import encode
 from dplusplus.link.transport import open_port
 from dplusplus.planners.base import Status
 from dplusplus.planners.registry import make_planner
-from dplusplus.robot.firmware import STEP, Firmware
+from dplusplus.robot.firmware import RANGE_INVALID, STEP, Firmware
 from dplusplus.robot.grid_body import GridBody
-from dplusplus.system.host import LINK_LOST, Host, RangerBeam
+from dplusplus.sensing.ir import PAPER_BEAMS
+from dplusplus.system.host import LINK_LOST, Host
 from dplusplus.world.grid import Grid
 from dplusplus.world.io import data_path, load_map
 from helpers import FirmwareLine, drive_argv, subprocess_env
@@ -123,6 +124,37 @@ def test_fake_clock_an_interrupted_run_stops_the_robot_and_returns_its_result():
     assert 1 <= r.steps < 10
 
 
+class FlickeringBody(GridBody):
+    """A body whose short front ranger reads "too near" at every third look (a noisy part)."""
+
+    looks = 0
+
+    def ranges_mm(self):
+        ranges = list(super().ranges_mm())
+        self.looks += 1
+        if self.looks % 3 == 0:
+            ranges[3] = RANGE_INVALID  # slot 3: the short front ranger of the paper's robot
+        return tuple(ranges)
+
+
+def test_fake_clock_a_noisy_front_ranger_never_makes_an_ok_that_did_nothing():
+    """The robot looks at the next cell once per FORWARD: whatever a later look reads, an
+    accepted FORWARD moves the robot, and one that does not move it is not acknowledged ok."""
+    grid = Grid.empty(9, 1)
+    clock = FakeClock()
+    body = FlickeringBody(grid, *START, Heading.E, turn_s=0.05, forward_s=0.05)
+    host = fake_host(Firmware(body, *START, Heading.E), (9, 1), (8, 0), clock)
+    assert host.begin() is None
+    seen = set()
+    for _ in range(7):
+        x = body.x
+        status, report = host.command(Op.FORWARD)
+        seen.add(status.name)
+        assert report.x == body.x == (x + 1 if status.name == "OK" else x), status
+    assert "OK" in seen and body.looks > 14  # the front ranger was looked at again meanwhile
+    host.stop()
+
+
 class JumpingFirmware(Firmware):
     """A robot whose account cannot be believed: its FORWARDs count ``step`` cells."""
 
@@ -163,10 +195,11 @@ def test_the_host_keeps_each_ranger_s_model_on_its_beams():
     body = GridBody(grid, *START, Heading.E)
     host = fake_host(Firmware(body, *START, Heading.E), (grid.width, grid.height), GOAL, clock)
     assert host.begin() is None
-    long, short = RangerModel.SHARP_GP2Y0A02YK0F, RangerModel.SHARP_GP2D120
+    long, short = RangerModel.SHARP_GP2Y0A02YK0F.part, RangerModel.SHARP_GP2D120.part
     beams = host.sensor.beams
-    assert all(isinstance(b, RangerBeam) for b in beams)
-    assert [b.model for b in beams] == [long, long, long, short, short, short]
+    assert (
+        [b.model for b in beams] == [long, long, long, short, short, short] == [b.model for b in PAPER_BEAMS]
+    )
     assert [(b.min_cm, b.max_cm) for b in beams[:4]] == [(20.0, 150.0)] * 3 + [(4.0, 30.0)]
     host.stop()
 

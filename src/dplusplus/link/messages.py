@@ -115,6 +115,17 @@ class RangerModel(IntEnum):
         """The Sharp model whose datasheet window is ``min_mm``-``max_mm``, else ``EXACT``."""
         return _SHARP_WINDOWS.get((int(min_mm), int(max_mm)), cls.EXACT)
 
+    @classmethod
+    def of_part(cls, part: str) -> RangerModel:
+        """The code of the Sharp part named ``part`` (``"GP2D120"``), else ``EXACT``."""
+        return next((m for m in cls if m.part == part), cls.EXACT)
+
+    @property
+    def part(self) -> str:
+        """The Sharp part's name (as :attr:`dplusplus.sensing.ir.IRBeam.model` names it),
+        ``""`` for ``EXACT``."""
+        return self.name.removeprefix("SHARP_") if self is not RangerModel.EXACT else ""
+
 
 #: The Sharp rangers' usable windows (mm), as their datasheets give them.
 _SHARP_WINDOWS = {

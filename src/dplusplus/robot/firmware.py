@@ -118,11 +118,11 @@ RANGE_RESOLUTION_CM = 0.05
 
 def sensor_specs(beams: Sequence[IRBeam]) -> tuple[SensorSpec, ...]:
     """The rangers of ``beams`` as a ROBOT_HELLO describes them: mounting angle, window
-    (mm) and the Sharp model with that window (:meth:`RangerModel.of_window`)."""
+    (mm) and the Sharp part each beam names (:attr:`~dplusplus.sensing.ir.IRBeam.model`)."""
     out = []
     for b in beams:
         lo, hi = round(b.min_cm * 10), round(b.max_cm * 10)
-        out.append(SensorSpec(round(b.angle_deg), lo, hi, RangerModel.of_window(lo, hi)))
+        out.append(SensorSpec(round(b.angle_deg), lo, hi, RangerModel.of_part(b.model)))
     return tuple(out)
 
 
@@ -282,7 +282,8 @@ class Firmware:
             status = self._check(cmd.op)
             if status == AckStatus.OK:
                 self._left = cmd.count
-                self._begin(cmd.op, now)
+                # the cell was just found clear: a second, noisy look must not undo the ACK
+                self._begin(cmd.op, now, checked=True)
         self.log.append((seq, cmd, status))
         self._changed = True
         return status
@@ -303,9 +304,12 @@ class Firmware:
             return AckStatus.REFUSED  # within its range: the next cell is taken
         return AckStatus.OK
 
-    def _begin(self, op: Op, now: float) -> bool:
-        """Start ``op``; False when a FORWARD's next cell is taken (the command ends there)."""
-        if op == Op.FORWARD and self._check(op) != AckStatus.OK:
+    def _begin(self, op: Op, now: float, *, checked: bool = False) -> bool:
+        """Start ``op``; False when a FORWARD's next cell is taken (the command ends there).
+
+        ``checked``: the sensor was read for this cell already (the command's first cell).
+        """
+        if op == Op.FORWARD and not checked and self._check(op) != AckStatus.OK:
             self._left = 0  # a later cell of a multi-cell FORWARD is taken
             self.state = RobotState.IDLE
             return False

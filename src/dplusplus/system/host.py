@@ -44,14 +44,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import serial
 
 from ..errors import InputError
 from ..link.arq import CommandDone, Event, HelloReceived, HostLink, ReportReceived
-from ..link.messages import AckStatus, Cmd, Op, RangerModel, Report, RobotHello, RobotState
+from ..link.messages import AckStatus, Cmd, Op, Report, RobotHello, RobotState
 from ..link.transport import Driver, SerialStream, Stream, open_port
 from ..navigation.body import Account, BodyReport, Outcome, Sensed, check_move
 from ..navigation.frames import Observer
@@ -85,23 +84,13 @@ class LinkLost(Exception):
 DriveResult = NavResult
 
 
-@dataclass(frozen=True)
-class RangerBeam(IRBeam):
-    """A beam of the IR sensor model that knows which ranger the robot's HELLO named.
-
-    ``model`` (:class:`~dplusplus.link.messages.RangerModel`) is kept for a mapper
-    that models each ranger's noise; the sensor model itself reads only the window.
-    """
-
-    model: RangerModel = RangerModel.EXACT
-
-
-def beams_of(hello: RobotHello) -> list[RangerBeam]:
-    """The robot's rangers, as the IR sensor model's beams (cm), each with its model."""
+def beams_of(hello: RobotHello) -> list[IRBeam]:
+    """The robot's rangers, as the IR sensor model's beams (cm), each with the Sharp part its
+    HELLO names (a ranger it does not name: the part whose window is nearest)."""
     if not hello.sensors:
         raise InputError("the robot reports no rangers: nothing to navigate by")
     return [
-        RangerBeam(float(s.angle_deg), s.min_mm / 10.0, s.max_mm / 10.0, f"ranger{k}", s.model)
+        IRBeam(float(s.angle_deg), s.min_mm / 10.0, s.max_mm / 10.0, f"ranger{k}", model=s.model.part)
         for k, s in enumerate(hello.sensors)
     ]
 
@@ -633,4 +622,4 @@ def drive(
     return result
 
 
-__all__ = ["LINK_LOST", "DriveResult", "Host", "LinkLost", "RangerBeam", "beams_of", "drive", "off_the_map"]
+__all__ = ["LINK_LOST", "DriveResult", "Host", "LinkLost", "beams_of", "drive", "off_the_map"]
