@@ -6,6 +6,7 @@ from .ir import IRBeam as IRBeam
 from .ir import IRSensor as IRSensor
 from .knowledge import Knowledge as Knowledge
 from .los import LineOfSightSensor as LineOfSightSensor
+from .occupancy import OccupancyGrid as OccupancyGrid
 from .registry import SENSORS as SENSORS
 from .registry import make_sensor as make_sensor
 from .sensors import Sensor as Sensor

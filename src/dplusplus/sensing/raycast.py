@@ -39,9 +39,10 @@ though ``cos(pi/4) != sin(pi/4)`` in floating point.
 Caching
 -------
 ``cast_ray`` is compiled into its callers (``los._los_kernel``,
-``ir._measure_kernel``, ``ir._readings_kernel``) and numba's on-disk cache only checks the caller's own
-source file: after editing this module, delete the callers' ``*.nbi``/``*.nbc``
-files in ``sensing/__pycache__`` or they keep the old traversal.
+``ir._measure_kernel``, ``ir._readings_kernel``, ``occupancy._evidence_kernel``)
+and numba's on-disk cache only checks the caller's own source file: after
+editing this module, delete the callers' ``*.nbi``/``*.nbc`` files in
+``sensing/__pycache__`` or they keep the old traversal.
 
 A ray from a cell centre never runs *along* a cell edge (edges lie on
 half-integer lines; an axis-parallel ray from an integer point stays on an
