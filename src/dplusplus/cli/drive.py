@@ -158,10 +158,10 @@ def _add_drive_parser(sub: Subparsers) -> None:
         default=DEFAULTS["range_tolerance"],
         metavar="CM",
         help=shown(
-            "how far a reading may be off the range from the cell's centre and still "
-            "name its cell (default {range_tolerance:g}, the wire's rounding; the "
-            "firmware's ADC: 2.5, docs/firmware.md; a robot on wheels off its cell's "
-            "centre: 5, docs/physical-robot.md)"
+            "expert override, no longer needed: widens the occupancy grid's hit region "
+            "(how far a reading may be from the cell entry it names) beyond its own 5 cm, "
+            "which covers the firmware's ADC and a robot on wheels off its cell's centre "
+            "(default {range_tolerance:g}: no widening; docs/physical-robot.md)"
         ),
     )
     outputs(sp)

@@ -6,9 +6,10 @@ loop (:class:`~dplusplus.navigation.loop.Navigation`), which decides as for
 ``dpp navigate`` (the same navigator, clearance layer and ends) on a map of
 the given size that it never looks into: the host has no true map.  The
 host opens the session (HELLO: a robot speaking another protocol version is
-refused); each cycle it takes the newest REPORT and turns its ranges into
-knowledge with :meth:`~dplusplus.sensing.ir.IRSensor.record` (the path the
-simulator's ``ir`` sensor takes), and it sends a decided move's diffdrive
+refused); each cycle it takes the newest REPORT and adds its ranges as
+evidence to an occupancy grid (:class:`~dplusplus.sensing.occupancy.OccupancyGrid`),
+whose thresholded cells are its knowledge (with noise-free readings the cells
+the simulator's ``ir`` sensor writes), and it sends a decided move's diffdrive
 actions one command at a time, each acknowledged and followed by the REPORT
 that shows it done.
 
@@ -54,6 +55,7 @@ from ..robot.firmware import RANGE_RESOLUTION_CM, decode_ranges
 from ..sensing.clearance import Clearance
 from ..sensing.ir import IRBeam, IRSensor
 from ..sensing.knowledge import Knowledge
+from ..sensing.occupancy import HIT_CM, OccupancyGrid
 from ..simulation.navigate import prepare_run, starting_knowledge
 from ..world.grid import BLOCKED, Grid
 from ..world.motion import DiffDrive, check_heading
@@ -151,9 +153,11 @@ class Host:
     wait_s : float
         How long one wait lasts, s.
     range_tolerance_cm : float
-        How far a reading may be from the range the robot's cell and heading
-        give (the wire's rounding; for a robot on wheels, also how far it may
-        stand from its cell's centre), so that it still names the cell it hit.
+        An expert's override: how far a reading may be from the cell entry it
+        names, cm, when that is more than the occupancy grid's own hit region
+        (:data:`~dplusplus.sensing.occupancy.HIT_CM`, 5 cm, which covers the
+        firmware's ADC and a robot on wheels off its cell's centre); a smaller
+        value changes nothing.
     observe : callable, optional
         Called once the session is open and after each command the robot
         settled (a simulator samples the body's true pose there).
@@ -216,6 +220,8 @@ class Host:
                 f"range tolerance must be a finite number of cm >= 0, got {range_tolerance_cm!r}"
             )
         self.range_tolerance_cm = max(float(range_tolerance_cm), RANGE_RESOLUTION_CM)
+        #: The evidence the readings gave, cell by cell; the knowledge holds its thresholds.
+        self.occupancy = OccupancyGrid(*size, hit_cm=max(self.range_tolerance_cm, HIT_CM))
         self.link = HostLink(baud, keepalive=KEEPALIVE_S)
         self.driver = Driver(self.link, stream, clock=clock)
         #: The body's state for the loop: its motion model (the heading the robot
@@ -356,7 +362,8 @@ class Host:
         self.motion.heading = report.heading.name
 
     def _record(self, knowledge: Knowledge, report: Report, t: float) -> np.ndarray:
-        """The REPORT's range readings, written into ``knowledge`` at the robot's pose."""
+        """The REPORT's range readings, added to the occupancy grid at the robot's pose; the
+        cells whose thresholded state changed are written into ``knowledge``."""
         heading = self.motion.heading_deg
         readings = off_the_map(
             self.sensor,
@@ -364,12 +371,15 @@ class Host:
             heading,
             decode_ranges(report.ranges, len(self.sensor.beams)),
             self.size,
-            self.range_tolerance_cm,
+            self.occupancy.hit_cm,
         )
-        changed: np.ndarray = self.sensor.record(
-            knowledge, self.here[0], self.here[1], heading, readings, t, resolution_cm=self.range_tolerance_cm
-        )
-        return changed
+        return self.occupancy.record(knowledge, self.sensor, self.here[0], self.here[1], heading, readings, t)
+
+    def _felt(self, knowledge: Knowledge, cell: Cell, t: float) -> np.ndarray:
+        """The robot refused or bumped into ``cell``: strong evidence that it is taken."""
+        self.occupancy.take(knowledge)
+        xs, ys = np.array([cell[0]]), np.array([cell[1]])
+        return knowledge.record(xs, ys, self.occupancy.bump(xs, ys), t)
 
     def sense(self, knowledge: Knowledge, t: float) -> Sensed:
         """The newest REPORT: the robot's pose, and its ranges written into ``knowledge``."""
@@ -415,8 +425,7 @@ class Host:
             if status in (AckStatus.REFUSED, AckStatus.BUMPED):
                 # the robot's own sensor says the cell is taken: plan again knowing it
                 bumps += int(status == AckStatus.BUMPED)
-                cell = np.array([move[0]]), np.array([move[1]])
-                learnt.append(knowledge.record(*cell, np.array([BLOCKED]), t + elapsed))
+                learnt.append(self._felt(knowledge, move, t + elapsed))
                 break
             if status != AckStatus.OK:  # the emergency stop is latched
                 return outcome(Status.STUCK)
@@ -469,6 +478,14 @@ class Host:
         )
 
     # -- the run ------------------------------------------------------------------
+    def _prepare(self, sim: Navigation) -> None:
+        """Warm the run's code, the occupancy grid's kernel too, before the session opens:
+        compiling it at the first REPORT would stall the link."""
+        prepare_run(sim)
+        sensor = IRSensor(cell_cm=30.0)
+        warm = [15.0, math.inf, math.nan] + [math.inf] * (len(sensor.beams) - 3)
+        OccupancyGrid(3, 3).update(sensor, 1, 1, 0.0, warm)
+
     def run(self) -> NavResult:
         """Drive to the goal (or to an end); the link is closed by the caller."""
         w, h = self.size
@@ -496,7 +513,7 @@ class Host:
             expect_objects=self.expect_objects,
             observers=self.observers,
             link_stats=lambda: self.link.stats_at(self.clock()).as_dict(),
-            before_clock=prepare_run,  # warm code for the first move, the host's start-up
+            before_clock=self._prepare,  # warm code for the first move, the host's start-up
         )
         return loop.run(progress=False)
 
