@@ -20,7 +20,8 @@ import pytest
 from dplusplus.link import Cmd, HostLink, Op
 from dplusplus.link.transport import Driver, FdStream
 from dplusplus.system.hil import tools_missing
-from dplusplus.world.io import data_path
+from dplusplus.world.grid import UNKNOWN
+from dplusplus.world.io import data_path, load_map
 from helpers import drive_argv, run_dpp, subprocess_env
 
 REPO = Path(__file__).resolve().parents[1]
@@ -36,7 +37,9 @@ needs_tools = pytest.mark.skipif(
 )
 
 
-def robot(procs, *argv: str, world: str = MAZE, start: str = "0,0") -> tuple[subprocess.Popen, str]:
+def robot(
+    procs, *argv: str, world: str = MAZE, start: str = "0,0", heading: str = "E"
+) -> tuple[subprocess.Popen, str]:
     p = subprocess.Popen(
         [
             sys.executable,
@@ -47,7 +50,7 @@ def robot(procs, *argv: str, world: str = MAZE, start: str = "0,0") -> tuple[sub
             "--start",
             start,
             "--heading",
-            "E",
+            heading,
             "--pty",
             "--firmware",
             str(ELF),
@@ -101,6 +104,45 @@ def test_drive_reaches_the_fig20_goal_through_faults(built, procs):
     assert got["link"]["outages"] >= 1 and got["link"]["retransmissions"] > 0
     assert got["link"]["crc_errors"] + got["link"]["garbage_bytes"] > 0
     assert s["firmware"]["sim_time_s"] > 5 and s["firmware"]["pwm"] == [0, 0]
+
+
+#: A 9x7 serpentine: every turn of it puts a wall corner on a 45-degree beam, where the
+#: ADC's long readings used to be blamed on the diagonal cell.
+SERPENTINE = """type octile
+height 7
+width 9
+map
+@@@@@@@@@
+@.@...@.@
+@.@.@.@.@
+@.@.@.@.@
+@.@.@.@.@
+@...@...@
+@@@@@@@@@
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.firmware
+@needs_tools
+def test_drive_reaches_through_the_adc_s_rounding_without_a_range_tolerance(built, procs, tmp_path):
+    """The occupancy grid's hit region takes the firmware's ADC-long readings as they
+    are: no ``--range-tolerance``, and every cell the host learnt is true."""
+    maze = tmp_path / "maze.map"
+    maze.write_text(SERPENTINE)
+    p, port = robot(procs, world=str(maze), start="1,1", heading="S")
+    out = tmp_path / "learnt.yaml"
+    argv = drive_argv(port, "--knowledge-out", str(out), size="9x7", start="1,1", heading="S", goal="7,1")
+    d = run_dpp(*argv, timeout=TIMEOUT_S)
+    assert d.returncode == 0, d.stderr
+    got = json.loads(d.stdout)
+    s = summary_of(p)
+    assert got["status"] == "reached" and got["trajectory"][-1] == [7, 1]
+    assert s["collisions"] == 0 and got["collisions"] == 0
+    truth = load_map(str(maze)).state
+    learnt = load_map(str(out)).state
+    seen = learnt != UNKNOWN
+    assert seen.sum() > 20 and (learnt[seen] == truth[seen]).all()
 
 
 @pytest.mark.slow
