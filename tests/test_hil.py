@@ -29,7 +29,8 @@ FW = REPO / "firmware"
 ELF = FW / "build" / "dpp_robot.elf"
 MAZE = str(data_path("fig20_maze.txt"))
 TIMEOUT_S = 240
-#: The firmware's ADC steps make a long-range reading up to about 2 cm long.
+#: The firmware's ADC steps make a long-range reading up to about 2 cm long; the host's
+#: occupancy grid allows for it by itself, so this exercises the expert's override.
 RESOLUTION = ["--range-tolerance", "2.5"]
 
 needs_tools = pytest.mark.skipif(

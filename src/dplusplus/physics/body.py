@@ -128,8 +128,8 @@ _YAW = {h: math.radians(HEADING_DEG[h.name]) for h in Heading}
 _TOUCH = 5
 
 #: How far (cm) this body's readings of a wall on a cell edge may be from that edge through
-#: its pose error: the range tolerance a host should record them with (``dpp drive
-#: --range-tolerance``; docs/physical-robot.md measures 1 cm too little on a long drive).
+#: its pose error: the hit region a host needs (the occupancy grid's ``HIT_CM`` is as wide;
+#: docs/physical-robot.md measures 1 cm too little on a long drive).
 READING_TOLERANCE_CM = 5.0
 
 
