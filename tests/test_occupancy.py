@@ -155,6 +155,19 @@ def test_a_bump_is_strong_evidence_that_two_clear_readings_undo():
     assert k.state[0, 1] == FREE
 
 
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.sampled_from(["hit", "miss", "bump"]), min_size=1, max_size=30))
+def test_an_observed_cell_never_returns_to_unknown(events):
+    g = OccupancyGrid(2, 1)
+    for e in events:
+        if e == "bump":
+            g.bump(np.array([1]), np.array([0]))
+        else:
+            g.update(AHEAD, 0, 0, 0.0, [15.0 if e == "hit" else INF])
+        assert g.state[0, 1] != UNKNOWN
+        assert L_MIN <= g.log_odds[0, 1] <= L_BUMP
+
+
 def test_the_grid_takes_what_the_knowledge_holds():
     k = Knowledge(8, 1)
     k.state[0, 4] = BLOCKED  # a starting map

@@ -54,7 +54,7 @@ Parameters and thresholds
 name                 value    meaning
 ===================  =======  ====================================================
 :data:`L_HIT`        +1.0     a hit (p = 0.73)
-:data:`L_MISS`       -2.5     a beam crossed the cell (p = 0.08)
+:data:`L_MISS`       -3.5     a beam crossed the cell (p = 0.03)
 :data:`L_MIN`        -1.5     lower clamp (p = 0.18)
 :data:`L_MAX`        +2.0     upper clamp for the rangers' evidence (p = 0.88)
 :data:`L_BUMP`       +4.0     the robot bumped or refused: it felt the cell taken
@@ -69,17 +69,22 @@ Why these:
   static world that never contradict each other (no noise) every update
   therefore gives the state :meth:`IRSensor.record` writes, reading by
   reading: the trajectories of a noise-free robot are unchanged.
-* A cell known FREE (-1.5) stays FREE after one spike (-0.5) and is BLOCKED
-  after the second hit (0.5): one spurious short reading does not block a
-  corridor, a wall (or an object) read twice is there.
-* A miss outweighs the upper clamp (2.0 - 2.5 = -0.5): the next clear reading
-  through a cell clears it, a spike's and a moving object's alike.  The
+* A miss outweighs the whole clamped range (2.0 - 3.5 < -1.5): a cell a
+  clear reading crossed is at the lower clamp, whatever it was before, so the
+  next clear reading through a cell clears it, a spike's and a moving
+  object's alike.
+* A cell so seen FREE (-1.5) stays FREE after one spike (-0.5) and is BLOCKED
+  after the second hit in a row (0.5): one spurious short reading does not
+  block a corridor, a wall (or an object) read twice is there.  The
   asymmetry is the navigation's: a phantom wall can make the goal
   unreachable, a wall wrongly cleared costs one FORWARD the robot refuses
   (its own ranger sees the cell taken), and that refusal is learnt as
-  :data:`L_BUMP`, which takes two clear readings to clear.
-* Once observed, no cell returns to UNKNOWN with these values: every sum a
-  reading can reach from a clamped state lies outside ``(T_FREE, T_BLOCKED)``.
+  :data:`L_BUMP`, which takes two clear readings to clear (4.0 - 3.5 = 0.5,
+  still BLOCKED, then -1.5).
+* Once observed, no cell returns to UNKNOWN: the values a cell can take are
+  0 (never observed), -1.5, -0.5, 0.5, 1.0, 1.5, 2.0 and 4.0, none of them
+  between the thresholds.  (With a weaker miss, three hits, a miss and a hit
+  would sum to 0 and leave the cell UNKNOWN.)
 * The values are exact in ``float32``.
 
 ``hit_cm`` (default :data:`HIT_CM`, 5 cm) is how far a reading may be from
@@ -111,7 +116,7 @@ if TYPE_CHECKING:
 #: Log-odds a hit adds to its cell.
 L_HIT: float = 1.0
 #: Log-odds a beam that crossed a cell adds to it.
-L_MISS: float = -2.5
+L_MISS: float = -3.5
 #: The lower clamp.
 L_MIN: float = -1.5
 #: The upper clamp of the rangers' evidence.
