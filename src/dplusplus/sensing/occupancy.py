@@ -68,7 +68,12 @@ Why these:
   (1.0) and FREE after one miss (-1.5 after the clamp).  With readings of a
   static world that never contradict each other (no noise) every update
   therefore gives the state :meth:`IRSensor.record` writes, reading by
-  reading: the trajectories of a noise-free robot are unchanged.
+  reading: the trajectories of a noise-free robot are unchanged.  The one
+  exception: off the quarter turns (never the host's headings) a beam can
+  enter two cells within the wire's rounding of each other, beside a corner
+  but farther apart than ``CORNER_EPS``; ``IRSensor.record`` with that
+  rounding names the later cell, this grid the one nearest the reading (the
+  true one), so the two maps may differ there.
 * A miss outweighs the whole clamped range (2.0 - 3.5 < -1.5): a cell a
   clear reading crossed is at the lower clamp, whatever it was before, so the
   next clear reading through a cell clears it, a spike's and a moving
