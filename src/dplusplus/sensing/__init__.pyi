@@ -11,6 +11,7 @@ from .noise import SHARP_MODELS as SHARP_MODELS
 from .noise import RangerNoise as RangerNoise
 from .noise import SharpModel as SharpModel
 from .noise import parse_profile as parse_profile
+from .occupancy import OccupancyGrid as OccupancyGrid
 from .registry import SENSORS as SENSORS
 from .registry import make_sensor as make_sensor
 from .sensors import Sensor as Sensor
