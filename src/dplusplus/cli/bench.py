@@ -18,9 +18,10 @@ if TYPE_CHECKING:
 
     from ..bench.report import SuiteResult, Target
 
-BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown", "startup", "physics")
+BENCH_SUITES = ("core", "known", "cycle", "growth", "unknown", "startup", "physics", "robust")
 #: What a suite needs beyond the base install: the extra and its packages.  A suite named
 #: on the command line without them is refused (exit 2); ``all`` leaves it out, saying so.
+#: ``robust`` needs none: its MuJoCo and simavr rows are left out, with a note, without them.
 BENCH_NEEDS = {
     "known": ("bench", ("pyastar2d", "pathfinding", "scipy", "networkx")),
     "physics": ("physics", ("mujoco",)),
@@ -31,7 +32,7 @@ BENCH_EXIT_CODES = """exit codes:
   2 bad input (one line on stderr)
   70 internal error, a bug (one line; DPP_DEBUG=1 shows the traceback)
 
-Moving AI data (suites known, unknown; core's known-map part): --data DIR or
+Moving AI data (suites known, unknown, robust's crops; core's known-map part): --data DIR or
 $DPP_MOVINGAI; to get it: scripts/get-movingai.sh, docs/benchmarks.md."""
 
 
@@ -47,7 +48,7 @@ def add_parser(sub: Subparsers) -> None:
         nargs="*",
         metavar="SUITE",
         help="core (default: the core figures), known, cycle, growth, unknown, startup, "
-        "physics (the MuJoCo body's real-time factor), or all",
+        "physics (the MuJoCo body's real-time factor), robust (the robot under ranger noise), or all",
     )
     sp.add_argument("--quick", action="store_true", help="small sizes, a few seconds")
     sp.add_argument("--json", metavar="FILE", help="core: also write the figures as JSON")
