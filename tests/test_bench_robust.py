@@ -35,6 +35,7 @@ def quick_grid(tmp_path_factory) -> tuple[SuiteResult, BenchContext]:
     return res, ctx
 
 
+@pytest.mark.slow
 def test_the_quick_suite_on_the_grid_body(quick_grid):
     res, _ctx = quick_grid
     assert res.suite == "robust"
@@ -60,6 +61,7 @@ def test_the_quick_suite_on_the_grid_body(quick_grid):
     assert by_name["grid, sharp: 100 % reached"].passed and by_name["grid, sharp: 0 robot collisions"].passed
 
 
+@pytest.mark.slow
 def test_the_suite_writes_its_files(quick_grid):
     res, ctx = quick_grid
     data = json.loads((ctx.out_dir / "robust.json").read_text())
