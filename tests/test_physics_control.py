@@ -153,9 +153,21 @@ def test_a_bump_turns_the_plan_into_braking():
     est = DeadReckoning(0.0, 0.0, 0.0, rad_per_tick=RAD_PER_TICK, wheel_r_m=R)
     est.v = 0.4
     ctl.start(ForwardPlan.to(0.0, 0.0, 0.3, 0.0, 0.0, 0.6))
+    step = ctl.step(0.19, est, [5.0])
+    assert not step.bumped  # one short reading may be a spike: it goes on
     step = ctl.step(0.2, est, [5.0])
-    assert step.bumped and step.ended is None
+    assert step.bumped and step.ended is None  # the second in a row is an obstacle
     assert ctl.plan == BrakePlan(yaw=0.0, t=0.2, v=0.4)
+
+
+def test_a_single_spurious_short_reading_does_not_stop_a_forward():
+    ctl = MotionController(GEOMETRY, torque=0.15)
+    est = DeadReckoning(0.0, 0.0, 0.0, rad_per_tick=RAD_PER_TICK, wheel_r_m=R)
+    est.v = 0.4
+    ctl.start(ForwardPlan.to(0.0, 0.0, 0.3, 0.0, 0.0, 0.6))
+    for k, reading in enumerate([5.0, float("inf"), 5.0, float("inf"), 5.0]):
+        assert not ctl.step(0.1 + 0.01 * k, est, [reading]).bumped
+    assert isinstance(ctl.plan, ForwardPlan)
 
 
 def test_a_stalled_wheel_times_out():

@@ -59,6 +59,9 @@ ACCEL = 2.0
 ANG_ACCEL = 30.0
 #: Clearance the bump check keeps in front of the chassis, m.
 BUMP_MARGIN_M = 0.02
+#: Readings in a row that a bump needs: one spurious short reading (a Sharp part's spike)
+#: must not stop a FORWARD half-way; the stop distance grows by the periods waited.
+BUMP_CONFIRM = 2
 #: Wall corrections of the estimate during FORWARD: the largest disagreement believed (m) and
 #: the share of it corrected each control period.
 WALL_GATE_M, WALL_GAIN = 0.04, 0.1
@@ -325,6 +328,7 @@ class MotionController:
         self.sides, self.half_cell, self.dt = tuple(sides), half_cell, dt
         self.plan: Plan | None = None  #: the motion under way (None: holding still)
         self._err_prev = [0.0, 0.0]
+        self._near_in_a_row = 0  # short front readings in a row nearer than the stop distance
 
     @property
     def reads_rangers(self) -> bool:
@@ -334,17 +338,22 @@ class MotionController:
     def start(self, plan: Plan) -> None:
         """Begin ``plan`` (its times count from the ``t`` given to :meth:`step`'s caller)."""
         self.plan = plan
+        self._near_in_a_row = 0
 
     def stop(self) -> None:
         """Hold still: wheel speeds zero from now on."""
         self.plan = None
 
     def bump(self, reading: float, v: float, to_go: float) -> bool:
-        """Whether the short front ranger's ``reading`` (cm) is too near to go on."""
-        if not math.isfinite(reading):
-            return False  # nothing in range, or no usable reading
-        stop = self.geometry.front_m + BUMP_MARGIN_M + max(v, 0.0) ** 2 / (2 * BRAKE)
-        return reading / 100.0 < stop and to_go > SETTLE_M
+        """Whether the short front ranger's readings (cm), ``reading`` the newest, say it is
+        too near to go on: :data:`BUMP_CONFIRM` of them in a row."""
+        v = max(v, 0.0)
+        # the distance covered while the bump is confirmed comes on top of the braking distance
+        wait_m = v * self.dt * (BUMP_CONFIRM - 1)
+        stop = self.geometry.front_m + BUMP_MARGIN_M + v**2 / (2 * BRAKE) + wait_m
+        near = math.isfinite(reading) and reading / 100.0 < stop and to_go > SETTLE_M
+        self._near_in_a_row = self._near_in_a_row + 1 if near else 0
+        return self._near_in_a_row >= BUMP_CONFIRM
 
     def step(self, t: float, est: DeadReckoning, near: Sequence[float] = ()) -> Step:
         """One control period, ``t`` seconds into the motion, on the estimate ``est``.
