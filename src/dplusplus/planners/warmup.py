@@ -126,6 +126,18 @@ def _ir() -> _Observes:
     return IRSensor(noise_cm=1.0, dropout=0.1, seed=0)
 
 
+def _occupancy() -> None:
+    """The host's occupancy grid, fed one reading of each kind (a hit, nothing, no reading)."""
+    import math
+
+    from ..sensing.ir import IRSensor
+    from ..sensing.occupancy import OccupancyGrid
+
+    sensor = IRSensor(cell_cm=30.0)
+    warm = [15.0, math.inf, math.nan] + [math.inf] * (len(sensor.beams) - 3)
+    OccupancyGrid(3, 3).update(sensor, 1, 1, 0.0, warm)
+
+
 #: planner name (as :data:`~dplusplus.planners.registry.PLANNERS`) -> its tiny problem
 PLANNER_WARMERS: dict[str, Callable[[], None]] = {
     "dpp": _planner("dpp", detective_range=1),
@@ -149,6 +161,7 @@ SENSOR_WARMERS: dict[str, Callable[[], None]] = {
     "window": _sensor(_window),
     "los": _sensor(_los),
     "ir": _sensor(_ir),
+    "occupancy": _occupancy,
 }
 
 

@@ -59,6 +59,7 @@ from ..navigation.loop import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, Navigation, che
 from ..navigation.navigator import Navigator
 from ..navigation.result import NavResult
 from ..planners.base import Cell, Planner, Status
+from ..planners.warmup import warm_up
 from ..robot.firmware import RANGE_RESOLUTION_CM, decode_ranges
 from ..sensing.clearance import Clearance
 from ..sensing.ir import IRBeam, IRSensor
@@ -550,9 +551,7 @@ class Host:
         """Warm the run's code, the occupancy grid's kernel too, before the session opens:
         compiling it at the first REPORT would stall the link."""
         prepare_run(sim)
-        sensor = IRSensor(cell_cm=30.0)
-        warm = [15.0, math.inf, math.nan] + [math.inf] * (len(sensor.beams) - 3)
-        OccupancyGrid(3, 3).update(sensor, 1, 1, 0.0, warm)
+        warm_up(again=True, sensors=["occupancy"])
 
     def run(self) -> NavResult:
         """Drive to the goal (or to an end); the link is closed by the caller."""
