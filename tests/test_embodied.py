@@ -353,3 +353,24 @@ def test_the_result_gives_the_body_s_own_collision_counts():
     r = run_embodied(grid, START, GOAL, dpp3(), body="grid", make=make)
     j = r.to_json()
     assert r.status == "reached" and (j["collisions"], j["object_collisions"]) == (4, 2)
+
+
+def test_a_body_in_process_whose_account_jumps_ends_pose_conflict_with_its_reason(monkeypatch):
+    """``run_embodied`` hands the reason of a ``pose_conflict`` to its caller, as ``drive`` does."""
+    import dplusplus.system.embodied as embodied
+    from dplusplus.link import Op
+    from dplusplus.robot.firmware import STEP
+
+    class Jumping(Firmware):
+        def _complete(self, op):
+            made = super()._complete(op)
+            if op == Op.FORWARD:
+                dx, dy = STEP[self.heading]
+                self.x, self.y = self.x + dx, self.y + dy  # two cells for one
+            return made
+
+    monkeypatch.setattr(embodied, "Firmware", Jumping)
+    reasons: list[str] = []
+    r = run_embodied(load_map(MAZE), START, GOAL, dpp3(), on_conflict=reasons.append)
+    assert r.status is Status.POSE_CONFLICT
+    assert len(reasons) == 1 and "after forward from (0, 0) facing " in reasons[0], reasons

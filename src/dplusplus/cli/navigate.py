@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import TYPE_CHECKING
 
 from .app import (
@@ -147,6 +148,7 @@ def run(a: argparse.Namespace) -> int:
                 observers=observers,
                 record=bool(a.animation),
                 ranger_noise=noise,
+                on_conflict=_say_conflict,
             )
 
         return run_with_outputs(
@@ -203,6 +205,11 @@ def run(a: argparse.Namespace) -> int:
         lambda r: _summary(r, bool(objects), a.clearance),
         speed=1.0 / cycle_s if cycle_s > 0 else MONITOR_SPEED,
     )
+
+
+def _say_conflict(reason: str) -> None:
+    """The one line on stderr of a run that ended ``pose_conflict`` (exit 7)."""
+    print(f"dpp: navigate: pose conflict: {reason}", file=sys.stderr)
 
 
 def _physics_planner(

@@ -30,7 +30,7 @@ from ..navigation.body import BodyReport
 from ..navigation.frames import Observer
 from ..navigation.loop import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, progress_bar
 from ..navigation.result import NavResult
-from ..planners.base import Cell, Planner
+from ..planners.base import Cell, Planner, Status
 from ..robot.firmware import Chassis, Firmware
 from ..robot.grid_body import GridBody
 from ..world.grid import Grid
@@ -264,6 +264,7 @@ def run_embodied(
     record: bool = False,
     progress: bool | None = None,
     ranger_noise: RangerNoise | None = None,
+    on_conflict: Callable[[str], None] | None = None,
 ) -> NavResult:
     """Drive ``planner`` from ``start`` to ``goal`` with a simulated robot body on ``grid``.
 
@@ -291,6 +292,9 @@ def run_embodied(
         when stderr is a terminal.
     ranger_noise : RangerNoise, optional
         The body's rangers' noise profile (:mod:`dplusplus.sensing.noise`; default none).
+    on_conflict : callable, optional
+        Called with the one-line reason of a run that ended ``pose_conflict``
+        (:attr:`~dplusplus.system.host.Host.conflict`), as for :func:`~dplusplus.system.host.drive`.
 
     The other parameters are ``dpp navigate``'s.
 
@@ -369,7 +373,10 @@ def run_embodied(
             body_collisions=body_collisions,
             body_report=body_report,
         )
-        return host.run()
+        result = host.run()
+    if result.status == Status.POSE_CONFLICT and host.conflict is not None and on_conflict is not None:
+        on_conflict(host.conflict)
+    return result
 
 
 __all__ = [
