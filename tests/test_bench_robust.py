@@ -116,3 +116,12 @@ def test_dpp_bench_robust_exits_1_naming_the_miss(monkeypatch, tmp_path, capsys)
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("dpp: bench: targets missed: robust 2 of 3"), err
     assert "| no false reached | FAIL |" in (tmp_path / "robust.md").read_text()
+
+
+@pytest.mark.parametrize(("noise", "seed"), [("sharp", 2), ("sharp:scale=2", 3), ("sharp:scale=4", 1)])
+def test_a_phantom_wall_that_closes_the_paper_maze_is_looked_at_again(noise, seed):
+    """On these seeds a spike walls off the one cell that leads on (or the goal) once every
+    other cell is known: the host doubts that weak wall before it would end ``unreachable``,
+    looks again, and the robot reaches the goal."""
+    row = robust.run_in_process(robust.paper_maze(), "grid", noise, seed)
+    assert row["status"] == "reached" and row["reached"] and not row["false_reached"], row

@@ -140,7 +140,7 @@ class FlickeringBody(GridBody):
 def test_fake_clock_a_noisy_front_ranger_never_makes_an_ok_that_did_nothing():
     """The robot looks at the next cell once per FORWARD: whatever a later look reads, an
     accepted FORWARD moves the robot, and one that does not move it is not acknowledged ok."""
-    grid = Grid.empty(9, 1)
+    grid = Grid.empty(8, 1)
     clock = FakeClock()
     body = FlickeringBody(grid, *START, Heading.E, turn_s=0.05, forward_s=0.05)
     host = fake_host(Firmware(body, *START, Heading.E), (9, 1), (8, 0), clock)
@@ -493,3 +493,15 @@ def test_size_must_contain_start_and_goal(argv, needle):
     given = {k.removeprefix("--"): v for k, v in zip(argv[::2], argv[1::2])}
     d = dpp(*drive_argv("/dev/null", run=False, **given))
     one_line_exit_2(d, needle)
+
+
+def test_fake_clock_a_wall_on_the_goal_read_again_and_again_ends_unreachable():
+    """A goal that is truly walled is no weak wall: the run ends ``unreachable``."""
+    grid = Grid.empty(6, 1)
+    grid.state[0, 4] = 1  # BLOCKED
+    clock = FakeClock()
+    body = GridBody(grid, *START, Heading.E, turn_s=0.05, forward_s=0.05)
+    host = fake_host(Firmware(body, *START, Heading.E), (6, 1), (4, 0), clock)
+    r = host.run()
+    assert r.status is Status.UNREACHABLE
+    assert r.knowledge[0, 4] == 1 and not host.occupancy.doubted.any()

@@ -155,6 +155,27 @@ def test_a_bump_is_strong_evidence_that_two_clear_readings_undo():
     assert k.state[0, 1] == FREE
 
 
+def test_doubt_forgets_weak_walls_once_and_keeps_strong_ones():
+    g, k = OccupancyGrid(8, 1), Knowledge(8, 1)
+    g.record(k, AHEAD, 0, 0, 0.0, [45.0])  # one hit on cell 2, never seen before: 1.0
+    k.record(np.array([6]), np.array([0]), g.bump(np.array([6]), np.array([0])))  # felt
+    g.log_odds[0, 5] = L_MAX  # read as a wall again and again
+    g.state[0, 5] = k.state[0, 5] = BLOCKED
+    changed = g.doubt(k, t=4.0)
+    assert changed.tolist() == [[2, 0]]
+    assert k.state[0, 2] == UNKNOWN and g.log_odds[0, 2] == 0.0 and k.last_seen[0, 2] == 4.0
+    assert k.state[0, 5] == BLOCKED and k.state[0, 6] == BLOCKED  # the wall read often, the bump
+    g.record(k, AHEAD, 0, 0, 0.0, [45.0])  # read as a wall once more: there, for good
+    assert k.state[0, 2] == BLOCKED
+    assert g.doubt(k).size == 0 and k.state[0, 2] == BLOCKED
+
+
+def test_doubt_keeps_what_the_knowledge_was_given():
+    g, k = OccupancyGrid(4, 1), Knowledge(4, 1)
+    k.record(np.array([1]), np.array([0]), np.array([BLOCKED]))  # from a knowledge file
+    assert g.doubt(k).size == 0 and k.state[0, 1] == BLOCKED
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.sampled_from(["hit", "miss", "bump"]), min_size=1, max_size=30))
 def test_an_observed_cell_never_returns_to_unknown(events):

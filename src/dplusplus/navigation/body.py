@@ -215,6 +215,22 @@ class Prepares(Protocol):
         ...
 
 
+@runtime_checkable
+class Doubts(Protocol):
+    """A body whose map is built from evidence that can be wrong (a ranger's spike).
+
+    Before a run ends ``unreachable`` the loop asks it to doubt the walls it saw only
+    weakly: a phantom wall across the one way on, or on the goal, would otherwise end
+    the run without the robot looking again.
+    """
+
+    def doubt(self, knowledge: Knowledge, t: float) -> np.ndarray:
+        """Write the weakly seen walls of ``knowledge`` back to UNKNOWN, each cell at most
+        once a run, and return the ``(k, 2)`` cells (x, y) that changed (none: the run
+        ends)."""
+        ...
+
+
 #: The link's statistics now, for monitors (``dpp drive``).
 LinkStats = Callable[[], dict[str, Any]]
 
@@ -222,6 +238,7 @@ __all__ = [
     "Account",
     "Body",
     "BodyReport",
+    "Doubts",
     "EditableWorld",
     "IllegalMoveError",
     "LinkStats",

@@ -34,7 +34,7 @@ from ..world.grid import BLOCKED, FREE, Grid
 from ..world.motion import MotionModel
 from ..world.moves import path_length
 from ..world.objects import DynamicWorld
-from .body import Body, EditableWorld, LinkStats, Outcome, Prepares
+from .body import Body, Doubts, EditableWorld, LinkStats, Outcome, Prepares
 from .control import Command, ControlQueue, Pacer, SetGoal, SetObstacle, SimView
 from .frames import FrameMaker, Observer
 from .log import CycleLog
@@ -260,6 +260,13 @@ class Navigation:
             self.waited += 1
             self._take(self.body.wait(self.t))
             return
+        if decision.status == Status.UNREACHABLE and isinstance(self.body, Doubts):
+            doubted = self.body.doubt(self.navigator.knowledge, self.t)
+            if len(doubted):  # the next cycle plans again, so the robot looks again
+                if self._frames is not None:
+                    self._frames.note(doubted)
+                self.navigator.learn(doubted)
+                return
         self.status = Status.UNREACHABLE if decision.status == Status.WAIT else Status(decision.status)
 
     def _take(self, outcome: Outcome) -> None:

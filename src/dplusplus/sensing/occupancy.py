@@ -86,7 +86,9 @@ Why these:
   (its own ranger sees the cell taken), and that refusal is learnt as
   :data:`L_BUMP`, which takes two clear readings to clear (4.0 - 3.5 = 0.5,
   still BLOCKED, then -1.5).
-* Once observed, no cell returns to UNKNOWN: the values a cell can take are
+* Once observed, no cell returns to UNKNOWN by a reading (only
+  :meth:`OccupancyGrid.doubt` forgets a weak wall, once, before a run would
+  end ``unreachable``): the values a cell can take are
   0 (never observed), -1.5, -0.5, 0.5, 1.0, 1.5, 2.0 and 4.0, none of them
   between the thresholds.  (With a weaker miss, three hits, a miss and a hit
   would sum to 0 and leave the cell UNKNOWN.)
@@ -285,6 +287,8 @@ class OccupancyGrid:
         ``(height, width)`` ``float32``, clamped to ``[L_MIN, L_BUMP]``.
     state : numpy.ndarray
         ``(height, width)`` ``uint8``: :func:`thresholded` ``(log_odds)``.
+    doubted : numpy.ndarray
+        ``(height, width)`` ``bool``: the cells :meth:`doubt` has forgotten once.
     """
 
     def __init__(self, width: int, height: int, hit_cm: float = HIT_CM, wire_cm: float = WIRE_CM) -> None:
@@ -295,6 +299,7 @@ class OccupancyGrid:
         self.wire_cm = float(wire_cm)
         self.log_odds = np.zeros((height, width), dtype=np.float32)
         self.state = np.full((height, width), UNKNOWN, dtype=np.uint8)
+        self.doubted = np.zeros((height, width), dtype=np.bool_)
         self._empty = np.zeros((0, 0), dtype=np.uint8)
 
     def take(self, knowledge: Knowledge) -> None:
@@ -411,6 +416,29 @@ class OccupancyGrid:
         self.log_odds[ys, xs] = np.float32(L_BUMP)
         self.state[ys, xs] = BLOCKED
         return np.full(xs.shape, BLOCKED, dtype=np.uint8)
+
+    def doubt(self, knowledge: Knowledge, t: float = 0.0) -> np.ndarray:
+        """Forget the walls the rangers saw only weakly, each cell once: back to UNKNOWN.
+
+        A weak wall is BLOCKED by the rangers' evidence below the clamp
+        (:data:`T_BLOCKED` < l < :data:`L_MAX`): one hit on a cell never seen, or a hit
+        more than misses after it was seen free.  A bump (:data:`L_BUMP`), a wall read
+        twice (:data:`L_MAX`) and a cell the knowledge was given stay.  A doubted cell
+        read again as a hit is BLOCKED again and is not doubted a second time, so a
+        robot asks this a bounded number of times.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(k, 2)`` cells (x, y) whose knowledge changed (written UNKNOWN at ``t``).
+        """
+        self.take(knowledge)
+        weak = (self.log_odds > T_BLOCKED) & (self.log_odds < L_MAX) & ~self.doubted
+        ys, xs = np.nonzero(weak)
+        self.doubted[ys, xs] = True
+        self.log_odds[ys, xs] = 0.0
+        self.state[ys, xs] = UNKNOWN
+        return knowledge.record(xs, ys, np.full(xs.shape, UNKNOWN, dtype=np.uint8), t)
 
     def record(
         self,

@@ -517,6 +517,11 @@ class Host:
             return Outcome(cell=self.here, actions=("wait",), elapsed_s=seconds, end=Status.LINK_LOST)
         return Outcome(cell=self.here, actions=("wait",), elapsed_s=seconds)
 
+    def doubt(self, knowledge: Knowledge, t: float) -> np.ndarray:
+        """The occupancy grid's weakly seen walls, forgotten once before the run would end
+        ``unreachable`` (:meth:`~dplusplus.sensing.occupancy.OccupancyGrid.doubt`)."""
+        return self.occupancy.doubt(knowledge, t)
+
     def account(self) -> Account:
         """The link's counters, the robot's last REPORT, every command settled."""
         now = self.clock()
