@@ -95,10 +95,10 @@ def test_an_mp4_animation_reads_back(tmp_path):
 @pytest.mark.parametrize(
     ("option", "name", "says"),
     [
-        ("--animation", "run.png", "must end in .gif or .mp4"),
-        ("--scene-png", "scene.gif", "must end in .png"),
-        ("--scene-png", "no-such-dir/scene.png", "cannot write"),
-        ("--animation", "no-such-dir/run.gif", "cannot write"),
+        ("--animation", "run.png", "name it *.gif or *.mp4"),
+        ("--scene-png", "scene.gif", "name it *.png"),
+        ("--scene-png", "no-such-dir/scene.png", "no such folder"),
+        ("--animation", "no-such-dir/run.gif", "no such folder"),
     ],
 )
 def test_a_bad_picture_file_is_one_line_before_the_run(tmp_path, option, name, says):

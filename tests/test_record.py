@@ -258,7 +258,7 @@ def test_an_error_midway_leaves_a_finished_file(tmp_path):
 
 
 def test_bad_record_paths_are_one_line_exit_2_before_the_run(tmp_path):
-    for bad, needle in ((tmp_path / "no" / "run.mcap", "No such file"), (tmp_path, "Is a directory")):
+    for bad, needle in ((tmp_path / "no" / "run.mcap", "no such folder"), (tmp_path, "that is a folder")):
         d = run_dpp(
             "navigate",
             MAZE,
@@ -273,7 +273,7 @@ def test_bad_record_paths_are_one_line_exit_2_before_the_run(tmp_path):
         )
         lines = errors_of(d.stderr)
         assert d.returncode == 2 and d.stdout == "", d.stderr
-        assert len(lines) == 1 and "cannot write the recording" in lines[0] and needle in lines[0]
+        assert len(lines) == 1 and f"--record {bad}:" in lines[0] and needle in lines[0]
     assert not (tmp_path / "no").exists()
     # a run that fails before its start leaves no file
     unused = tmp_path / "unused.mcap"

@@ -94,6 +94,9 @@ __all__ = [
 #: The name of :func:`~dplusplus.cli.args.int_at_least` before the command line was a package.
 _int_at_least = int_at_least
 
+#: Commands that serve until stopped: they may run with the standard output closed.
+SERVERS = ("monitor", "robot-sim")
+
 #: The commands' modules, in the order ``dpp --help`` lists their commands.
 COMMANDS = (plan, navigate, drive, monitor, demo, paper, bench)
 
@@ -112,13 +115,34 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``dpp`` with ``argv`` (default: the process's); returns the exit code.
+
+    The result printed on the standard output is flushed here: a result that could not be
+    written (a full disk, a closed pipe) is one line on stderr and exit 2, not a run that
+    seems to have succeeded.
+    """
+    from ..outputs import OutputError, finish_stdout
+
+    code = _main(argv)
+    try:
+        finish_stdout()
+    except OutputError as e:
+        print(f"dpp: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return code
+
+
+def _main(argv: list[str] | None) -> int:
     from .._numba_cache import announcing
+    from ..outputs import check_stdout
 
     args = None
     try:
         argv = sys.argv[1:] if argv is None else list(argv)
         args = build_parser().parse_args(attach_negative_cells(argv))
         _require_extras(args)
+        if args.command not in SERVERS:  # a command whose result would be lost: refused now
+            check_stdout()
         with announcing():  # a run that compiles a kernel (a cache miss) says so, once
             code: int = args.func(args)
             return code

@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
 import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from ..extras import require
-from .args import DEFAULTS, BadInput
+from .args import DEFAULTS
 
 if TYPE_CHECKING:
     import argparse
@@ -157,18 +156,56 @@ def planner_for(
 
 
 # -- the run and its outputs -----------------------------------------------------
+#: Each file a run may write: its option, the extensions its format takes, what it is,
+#: and the extensions of the files written beside it.
+OUTPUT_FILES: tuple[tuple[str, tuple[str, ...], str, tuple[str, ...]], ...] = (
+    ("png", (".png",), "a picture is a PNG file", ()),
+    ("record", (".mcap",), "a recording is an MCAP file", ()),
+    (
+        "knowledge_out",
+        (".yaml", ".yml"),
+        "a knowledge file is a ROS map (an image goes beside it)",
+        (".pgm",),
+    ),
+    ("scene_png", (".png",), "a picture is a PNG file", ()),
+    ("animation", (".gif", ".mp4"), "an animation is a GIF or MP4 file", ()),
+)
+
+
+def check_outputs(a: argparse.Namespace, inputs: Sequence[tuple[str, str | None]] = ()) -> None:
+    """Every file the run will write, checked before any work by the rule of
+    :func:`dplusplus.outputs.check_destination` (its folder exists and can be written, its
+    extension is its format's, it is none of ``inputs`` nor another output), and the
+    standard output open: one line, exit 2."""
+    from ..outputs import check_destination, check_stdout
+
+    check_stdout()
+    taken = list(inputs)
+    for name, suffixes, kind, beside in OUTPUT_FILES:
+        path = getattr(a, name, None)
+        if path:
+            option = "--" + name.replace("_", "-")
+            # The knowledge read at the start may be updated in place at the end.
+            others = [t for t in taken if name != "knowledge_out" or t[0] != "--knowledge-in"]
+            check_destination(path, option, suffixes, inputs=others, beside=beside, kind=kind)
+            taken.append((option, path))
+
+
 @contextlib.contextmanager
 def recording(path: str | None, *, true_map: bool) -> Iterator[list[Recorder]]:
     """``--record``: the observers of a run, the recorder among them, finished on any exit.
 
-    The file is created here, before the run (a bad path: one line, exit 2).
+    The file is checked and its temporary file created here, before the run (a bad path:
+    one line, exit 2); it replaces an old file of that name only when the run has started
+    and the recording is finished (docs/recordings.md).
     """
     if not path:
         yield []
         return
-    if not path.lower().endswith(".mcap") and not os.path.isdir(path):  # a folder: the writer says so
-        raise BadInput(f"--record {path}: a recording is an MCAP file, name it *.mcap")
+    from ..outputs import check_destination
     from ..ros.record import Recorder
+
+    check_destination(path, "--record", (".mcap",), kind="a recording is an MCAP file")
 
     with Recorder(path, true_map=true_map) as recorder:
         yield [recorder]
@@ -219,30 +256,45 @@ def run_with_outputs(
     (a command's own), then the JSON or the ``summary(r)`` line, ``picture: FILE`` and each
     ``(label, file)`` of ``written``; the run's status gives the exit code.  ``r`` is the
     run's :class:`~dplusplus.navigation.result.NavResult`.  A run stopped from outside
-    (Ctrl-C, SIGTERM) still writes them all, its status ``interrupted`` (exit 130)."""
+    (Ctrl-C, SIGTERM) still writes them all, its status ``interrupted`` (exit 130).
+
+    Every file goes through :mod:`dplusplus.outputs`; one that cannot be written keeps its
+    old file, costs one line on stderr and exit 2, and the others, the JSON or the summary,
+    are still written."""
+    from ..outputs import emit, guarded
+
+    check_outputs(a)
+    failures: list[str] = []
     with terminate_as_interrupt(), recording(a.record, true_map=true_map) as observers:
         r = go(observers + monitor_feeds(a, a.command, speed))
         for observer in observers:
-            observer.finish(r.status)
+            guarded(lambda: observer.finish(r.status), failures)  # noqa: B023 - called at once
     if r.status == "interrupted":
         print("dpp: interrupted", file=sys.stderr)
     if a.knowledge_out:
         from ..simulation.knowledge_file import save_knowledge
 
-        save_knowledge(r.knowledge, a.knowledge_out, cell_m=0.3, visited=r.trajectory)
+        guarded(
+            lambda: save_knowledge(r.knowledge, a.knowledge_out, cell_m=0.3, visited=r.trajectory), failures
+        )
     if a.png:
         from ..visualisation.plot import render_run
 
-        render_run(grid, r, a.png)
+        guarded(lambda: render_run(grid, r, a.png, what="--png"), failures)
     if pictures is not None:
-        pictures(r)
+        guarded(lambda: pictures(r), failures)
     if a.json:
-        print(json.dumps(r.to_json()))
+        emit(json.dumps(r.to_json()))
     else:
-        print(summary(r))
+        emit(summary(r))
+        failed = " ".join(failures)
         for label, path in (("picture", a.png), *written):
-            if path:
-                print(f"{label}: {path}")
+            if path and f" {path}: " not in failed:
+                emit(f"{label}: {path}")
+    for failure in failures:
+        print(f"dpp: error: {failure}", file=sys.stderr)
+    if failures:
+        return EXIT_BAD_INPUT
     return RUN_EXIT.get(str(r.status), EXIT_INTERNAL)
 
 
@@ -258,10 +310,11 @@ def check_scene_pictures(a: argparse.Namespace) -> None:
         return
     from ..physics.render import ANIMATION_SUFFIXES, PNG_SUFFIXES, check_picture_path, check_rendering
 
+    inputs = (("the map", getattr(a, "map", None)), ("--knowledge-in", getattr(a, "knowledge_in", None)))
     if a.animation:
-        check_picture_path(a.animation, ANIMATION_SUFFIXES, "--animation")
+        check_picture_path(a.animation, ANIMATION_SUFFIXES, "--animation", inputs)
     if a.scene_png:
-        check_picture_path(a.scene_png, PNG_SUFFIXES, "--scene-png")
+        check_picture_path(a.scene_png, PNG_SUFFIXES, "--scene-png", inputs)
     check_rendering()
 
 

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from .app import (
     check_cells,
+    check_outputs,
     check_scene_pictures,
     knowledge_files,
     load,
@@ -178,6 +179,7 @@ def run(a: argparse.Namespace) -> int:
     from ..system.host import drive
     from ..world.grid import Grid
 
+    check_outputs(a, (("--knowledge-in", a.knowledge_in),))
     w, h = a.size
     grid = Grid.empty(w, h)
     check_cells(grid, start=a.start, goal=a.goal)

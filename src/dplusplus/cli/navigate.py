@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 from .app import (
     MONITOR_SPEED,
     check_cells,
+    check_outputs,
     check_scene_pictures,
     knowledge_files,
     load,
@@ -99,6 +100,7 @@ def run(a: argparse.Namespace) -> int:
     from ..world.motion import DiffDrive, PointRobot
 
     # Scenario values fill what the command line left unset; then the defaults.
+    check_outputs(a, (("the map", a.map), ("--knowledge-in", a.knowledge_in)))
     scenario = get_scenario(a.scenario) if a.scenario else None
     sensor_given = a.sensor  # before the defaults: a physics body has its own sensors
     a = with_defaults(a, scenario.settings if scenario else {})

@@ -55,6 +55,7 @@ def add_parser(sub: Subparsers) -> None:
 
 def run(a: argparse.Namespace) -> int:
     """``dpp plan``."""
+    from ..outputs import emit
     from ..planners.base import Problem
 
     grid = load(a.map, a.threshold)
@@ -66,14 +67,14 @@ def run(a: argparse.Namespace) -> int:
     warm_up(planners=(a.algo,))
     r = planner.plan(problem)
     if a.json:
-        print(json.dumps(r.to_json()))
+        emit(json.dumps(r.to_json()))
     elif r.found:
-        print(
+        emit(
             f"{r.algo}: found, length {r.length:.5f}, {len(r.path)} cells, "
             f"{r.expanded} expanded, {r.plan_time_s * 1e3:.3f} ms"
         )
     else:
-        print(f"{r.algo}: unreachable ({r.expanded} expanded, {r.plan_time_s * 1e3:.3f} ms)")
+        emit(f"{r.algo}: unreachable ({r.expanded} expanded, {r.plan_time_s * 1e3:.3f} ms)")
     return EXIT_OK if r.found else EXIT_UNREACHABLE
 
 
@@ -82,6 +83,7 @@ def run_scen(a: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
+    from ..outputs import emit
     from ..planners.optimal import GridSearch
     from ..planners.warmup import warm_up
     from ..world.movingai import check_scen_against_map, read_scen, scen_map_path, spread_evenly
@@ -117,9 +119,9 @@ def run_scen(a: argparse.Namespace) -> int:
             row = r.to_json()
             row["index"] = p.index
             row["optimal"] = p.optimal
-            print(json.dumps(row))
+            emit(json.dumps(row))
         elif bad:
-            print(
+            emit(
                 f"mismatch: problem {p.index} (line {p.line}) {p.start}->{p.goal}: "
                 f"{r.length if r.found else 'unreachable'} vs optimal {p.optimal}"
             )
@@ -133,5 +135,8 @@ def run_scen(a: argparse.Namespace) -> int:
         f"{max_diff:.2e}, median {np.median(times) * 1e3:.3f} ms/problem, "
         f"total {wall:.2f} s"
     )
-    print(summary, file=sys.stderr if a.json else sys.stdout)
+    if a.json:
+        print(summary, file=sys.stderr)
+    else:
+        emit(summary)
     return EXIT_MISMATCH if n_bad else EXIT_OK

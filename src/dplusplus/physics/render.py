@@ -105,10 +105,20 @@ def save_png(
     body: PhysicsBody, path: str | Path, view: str = "angle", width: int = 640, height: int = 480
 ) -> Path:
     """Write the scene as a PNG; returns the path."""
+    return _write_picture(render(body, view, width, height), path, "save_png")
+
+
+def _write_picture(pixels: np.ndarray, path: str | Path, what: str, **kwargs: Any) -> Path:
+    """Encode in memory, then write through :mod:`dplusplus.outputs` (a temporary file,
+    renamed over the old one when whole; a failed write reported)."""
+    from ..outputs import write_bytes
+
     iio = _imageio()
-    p = Path(path)
-    iio.imwrite(p, render(body, view, width, height))
-    return p
+    suffix = Path(path).suffix.lower() or ".png"
+    data = iio.imwrite(
+        "<bytes>", pixels, extension=suffix if suffix in (".gif", ".png") else ".png", **kwargs
+    )
+    return write_bytes(path, data, what)
 
 
 def render_states(
@@ -151,11 +161,14 @@ def save_animation(frames: Sequence[np.ndarray], path: str | Path, fps: int = 20
         raise InputError("no frames to write")
     p = Path(path)
     if p.suffix.lower() == ".gif":
-        iio.imwrite(p, np.stack(frames), duration=1000.0 / fps, loop=0)
+        _write_picture(np.stack(frames), p, "--animation", duration=1000.0 / fps, loop=0)
     elif p.suffix.lower() == ".mp4":
+        from ..outputs import replacing_path
+
         require("physics", "an MP4 animation", "imageio_ffmpeg")
         try:
-            iio.imwrite(p, np.stack(frames), fps=fps, plugin="FFMPEG")
+            with replacing_path(p, "--animation") as temp:  # ffmpeg writes a file of its own
+                iio.imwrite(temp, np.stack(frames), fps=fps, plugin="FFMPEG")
         except (ValueError, RuntimeError) as exc:
             raise InputError(f"writing {p.name!r} failed: {exc}") from None
     else:
@@ -172,7 +185,12 @@ PNG_SUFFIXES = (".png",)
 ANIMATION_FPS, ANIMATION_SPEEDUP = 4, 2
 
 
-def check_picture_path(path: str | Path, suffixes: Sequence[str], option: str) -> Path:
+def check_picture_path(
+    path: str | Path,
+    suffixes: Sequence[str],
+    option: str,
+    inputs: Sequence[tuple[str, str | Path | None]] = (),
+) -> Path:
     """Refuse, before a run, a picture file of the wrong kind or in a place that cannot be written.
 
     Raises
@@ -188,17 +206,9 @@ def check_picture_path(path: str | Path, suffixes: Sequence[str], option: str) -
     require("physics", f"{option}: a picture of the scene", "imageio")
     if p.suffix.lower() == ".mp4":
         require("physics", f"{option}: an MP4 animation", "imageio_ffmpeg")
-    if p.is_dir():
-        raise InputError(f"{option}: {str(p)!r} is a directory")
-    existed = p.exists()
-    try:
-        with open(p, "ab"):
-            pass
-    except OSError as exc:
-        raise InputError(f"{option}: cannot write {str(p)!r} ({exc.strerror or exc})") from None
-    if not existed:
-        p.unlink()  # only probed: a failed run leaves no empty picture behind
-    return p
+    from ..outputs import check_destination
+
+    return check_destination(p, option, suffixes, inputs=inputs, kind="the picture")
 
 
 def check_rendering() -> None:
@@ -269,10 +279,7 @@ def save_scene_png(
     height: int = 360,
 ) -> Path:
     """Write :func:`scene_picture` as a PNG (``2 * width + 4`` pixels wide); returns the path."""
-    iio = _imageio()
-    p = Path(path)
-    iio.imwrite(p, scene_picture(body, trail, width, height))
-    return p
+    return _write_picture(scene_picture(body, trail, width, height), path, "--scene-png")
 
 
 def save_run_animation(

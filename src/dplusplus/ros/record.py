@@ -8,27 +8,35 @@ one group of messages per frame.  The file is a single ROS 2 MCAP file
 docs/recordings.md lists the topics.  :func:`read_frames` reads it back, one
 dict per frame, for replay.
 
-The file is finished (summary and footer written) by :meth:`Recorder.finish`,
-which the context manager calls on any exit, an exception or Ctrl-C
-included; messages go out in chunks as they come, so a run that fails midway
-loses nothing it had recorded.  A run that fails before its first frame (a
-bad start cell, a port that does not open) leaves no file.
+The file is written as ``RUN.partial.mcap`` beside ``RUN.mcap`` and renamed to
+that name by :meth:`Recorder.finish` (summary and footer written), which the
+context manager calls on any exit, an exception or Ctrl-C included: an old
+``RUN.mcap`` is replaced only by a finished recording.  A run that fails before
+its first frame (a bad start cell, a port that does not open) leaves no file and
+the old one as it was.  Messages go out in chunks as they come, each written
+whole to the operating system: a run killed midway (``kill -9``) or a disk that
+fills leaves ``RUN.partial.mcap`` readable up to its last whole chunk, which
+:func:`read_frames` reads, warning that it was cut off
+(:class:`~dplusplus.outputs.CutOffWarning`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
-from typing import IO, TYPE_CHECKING, Any, Self
+from typing import IO, TYPE_CHECKING, Any, Self, cast
 
 import numpy as np
 
 from ..errors import InputError
 from ..extras import MissingExtraError
+from ..outputs import CutOffWarning
 from ..planners.base import Status
 from ..world.grid import BLOCKED, FREE, Grid
 from . import convert
@@ -65,6 +73,8 @@ _CHUNK_BYTES = 256 * 1024  # small chunks: what a killed run had recorded is mos
 MAP_CELLS_PER_FRAME = 256 * 256
 #: The same for ``/trajectory`` and ``/plan``, in poses: long paths are not sent whole every cycle.
 PATH_POSES_PER_FRAME = 250
+#: The bytes an MCAP file starts and ends with.
+MCAP0_MAGIC = b"\x89MCAP0\r\n"
 _LATCHED = ("/map_true", "/map", "/tf_static", "/dpp/old")
 
 
@@ -94,7 +104,8 @@ class Recorder:
     Parameters
     ----------
     path : str or pathlib.Path
-        The ``.mcap`` file; it is created (or replaced) at once.
+        The ``.mcap`` file; ``RUN.partial.mcap`` is created beside it at once, and
+        renamed to ``path`` when the recording is finished.
     true_map : bool
         Write the simulator's true map once on ``/map_true`` (``False`` for
         ``dpp drive``, whose host has none).
@@ -113,6 +124,9 @@ class Recorder:
         If the ``record`` extra is missing; before anything runs.
     InputError
         If the file cannot be created (missing folder, not writable); before anything runs.
+        A write that fails later (a full disk) stops the recording, not the run:
+        :attr:`failure` says why, and :meth:`finish` raises it as an
+        :class:`~dplusplus.outputs.OutputError`.
     """
 
     def __init__(
@@ -120,13 +134,17 @@ class Recorder:
     ) -> None:
         writer_mod = require("mcap.writer")
         typestore()
+        from ..outputs import AtomicFile, partial_path
+
         self.path = Path(path)
-        try:
-            self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed by finish()
-        except OSError as exc:
-            raise InputError(f"cannot write the recording {self.path}: {exc.strerror or exc}") from None
+        self.partial = partial_path(self.path)
+        self._out = AtomicFile(self.path, "--record", temp=self.partial)
+        #: Why the recording stopped before the run's end (a failed write), or None.
+        self.failure: str | None = None
         self._writer = writer_mod.Writer(
-            self._file, chunk_size=_CHUNK_BYTES, compression=writer_mod.CompressionType.ZSTD
+            cast("IO[bytes]", self._out.file),
+            chunk_size=_CHUNK_BYTES,
+            compression=writer_mod.CompressionType.ZSTD,
         )
         from .. import __version__
 
@@ -186,8 +204,18 @@ class Recorder:
 
     # -- one frame ----------------------------------------------------------------------
     def __call__(self, sim: SimView, frame: Frame) -> None:
-        if self.finished:
+        if self.finished or self.failure is not None:
             return
+        try:
+            self._record(sim, frame)
+        except OSError as exc:  # a full disk: the run goes on, the recording stops here
+            self._fail(exc)
+
+    def _fail(self, exc: OSError) -> None:
+        self.failure = str(self._out.error(exc, f"; what was recorded is in {self.partial.name}, cut off"))
+        self._out.abort(keep=True)
+
+    def _record(self, sim: SimView, frame: Frame) -> None:
         ns = self._stamp(frame.t)
         if self._geo is None:
             self._geo = convert.with_geometry(sim.grid, self.resolution or _sensor_resolution(sim))
@@ -433,6 +461,8 @@ class Recorder:
         if self.finished:
             return
         self.finished = True
+        if self.failure is not None:
+            self._raise_failure()
         try:
             last = self._last
             ns = self._last_ns or self._t0
@@ -454,8 +484,18 @@ class Recorder:
                     "/dpp/cycle", make("std_msgs/msg/String", data=json.dumps(end, allow_nan=False)), ns
                 )
             self._writer.finish()
-        finally:
-            self._file.close()
+        except OSError as exc:
+            self._fail(exc)
+            self._raise_failure()
+        except BaseException:
+            self._out.abort(keep=True)
+            raise
+        self._out.commit()
+
+    def _raise_failure(self) -> None:
+        from ..outputs import OutputError
+
+        raise OutputError(self.failure)
 
     def __enter__(self) -> Self:
         return self
@@ -466,9 +506,14 @@ class Recorder:
         if kind is None:
             self.finish()
             return
-        self.finish(Status.INTERRUPTED if issubclass(kind, KeyboardInterrupt) else "error")
         if not self.frames:  # it failed before its start (a bad map, a missing port): no file
-            self.path.unlink(missing_ok=True)
+            self.finished = True
+            self._out.abort()
+            return
+        from ..outputs import OutputError
+
+        with contextlib.suppress(OutputError):  # the exception under way is the one to tell
+            self.finish(Status.INTERRUPTED if issubclass(kind, KeyboardInterrupt) else "error")
 
 
 def _sensor_resolution(sim: SimView) -> float | None:
@@ -586,6 +631,13 @@ def read_frames(path: str | Path) -> Iterator[dict[str, Any]]:
         ``algo`` (str)
             The planner's name.
 
+    Warns
+    -----
+    dplusplus.outputs.CutOffWarning
+        If the file was cut off (no footer: its run was killed, or its disk filled,
+        e.g. a ``RUN.partial.mcap``): its frames up to its last whole chunk are
+        given, then this warning says how many.
+
     Raises
     ------
     InputError
@@ -600,6 +652,9 @@ def read_frames(path: str | Path) -> Iterator[dict[str, Any]]:
     except OSError as exc:
         raise InputError(f"cannot read the recording {path}: {exc.strerror or exc}") from None
     with stream:
+        if not _finished(stream):
+            yield from _cut_off(reader_mod.NonSeekingReader(stream), path)
+            return
         try:
             reader = reader_mod.make_reader(stream)
             messages = reader.iter_messages(log_time_order=False)
@@ -608,6 +663,47 @@ def read_frames(path: str | Path) -> Iterator[dict[str, Any]]:
             raise
         except Exception as exc:  # noqa: BLE001 - the mcap reader and the decoders raise many types
             raise InputError(f"{path}: not a readable recording ({type(exc).__name__}: {exc})") from None
+
+
+def _finished(stream: IO[bytes]) -> bool:
+    """Whether a file ends as a finished MCAP does (its footer, then the magic)."""
+    try:
+        stream.seek(0, 2)
+        size = stream.tell()
+        if size < 2 * len(MCAP0_MAGIC):
+            return size == 0  # an empty file: the reader says what is wrong
+        stream.seek(size - len(MCAP0_MAGIC))
+        end = stream.read(len(MCAP0_MAGIC))
+        stream.seek(0)
+    except OSError:  # not seekable (a pipe): read it as it comes
+        return False
+    return bool(end == MCAP0_MAGIC)
+
+
+def _cut_off(reader: Any, path: Path) -> Iterator[dict[str, Any]]:
+    """The frames of a recording that has no end, as far as its last whole chunk."""
+    frames = 0
+    try:
+        for frame in _frames(reader.iter_messages(log_time_order=False)):
+            frames += 1
+            yield frame
+    except (InputError, MissingExtraError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - a record cut in two: the reader's EndOfFile and kin
+        if frames == 0 and not isinstance(exc, _cut_errors()):
+            raise InputError(f"{path}: not a readable recording ({type(exc).__name__}: {exc})") from None
+    warnings.warn(
+        f"{path} was cut off (its run was killed or its disk filled): "
+        f"read up to its last whole chunk, {frames} frames",
+        CutOffWarning,
+        stacklevel=2,
+    )
+
+
+def _cut_errors() -> tuple[type[BaseException], ...]:
+    from mcap.exceptions import EndOfFile
+
+    return (EndOfFile, EOFError)
 
 
 def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict[str, Any]]:

@@ -23,32 +23,33 @@ KNOWLEDGE_EXTENSIONS = (".yaml", ".yml")
 DEFAULT_CELL_M = 0.3
 
 
-def check_knowledge_out(path: str | Path, keep: str | Path | None = None) -> Path:
+def check_knowledge_out(
+    path: str | Path,
+    keep: str | Path | None = None,
+    *,
+    inputs: tuple[tuple[str, str | Path | None], ...] = (),
+) -> Path:
     """Refuse, before a run, a knowledge file name that could not be written, or that would
-    overwrite ``keep`` (the run's map, or the image beside it).
+    overwrite ``keep`` (the run's map) or one of ``inputs`` (``--knowledge-in``), by the
+    rule of :func:`dplusplus.outputs.check_destination`.
 
     Raises
     ------
     InputError
-        For an extension other than ``.yaml`` / ``.yml``, a folder that does not exist, or a
-        name that is the map's own.
+        For an extension other than ``.yaml`` / ``.yml``, a folder that does not exist or
+        cannot be written, or a name (or its image's) that is an input's.
     """
+    from ..outputs import OutputError, check_destination
+
     path = Path(path)
-    if keep is not None:
-        keep_path = Path(keep).resolve()
-        for written in (path, path.with_suffix(".pgm")):
-            if written.resolve() == keep_path:
-                raise InputError(
-                    f"--knowledge-out {path}: that would overwrite the map {str(keep)!r}; name another file"
-                )
     if path.suffix.lower() not in KNOWLEDGE_EXTENSIONS:
-        raise InputError(
+        raise OutputError(
             f"--knowledge-out {path}: a knowledge file is a ROS map, name it "
             f"*.yaml (it keeps the unknown cells; an image goes beside it)"
         )
-    if not path.parent.is_dir():
-        raise InputError(f"--knowledge-out {path}: no such folder {str(path.parent)!r}")
-    return path
+    return check_destination(
+        path, "--knowledge-out", KNOWLEDGE_EXTENSIONS, inputs=(("the map", keep), *inputs), beside=(".pgm",)
+    )
 
 
 def load_knowledge(
@@ -96,7 +97,7 @@ def save_knowledge(
     from ..world.rosmap import write_ros_map
 
     path = check_knowledge_out(path)
-    return write_ros_map(learnt_map(state, visited), path, resolution=cell_m)
+    return write_ros_map(learnt_map(state, visited), path, resolution=cell_m, what="--knowledge-out")
 
 
 def learnt_map(state: np.ndarray, visited: np.ndarray | None = None) -> Grid:

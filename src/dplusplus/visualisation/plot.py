@@ -44,6 +44,7 @@ def render_run(
     optimal_path: np.ndarray | None = None,
     dpi: int = 110,
     draw: Callable[[Any], None] | None = None,
+    what: str = "render_run",
 ) -> Path:
     """Write a PNG of ``result``: map, OLD cells, trajectory, waypoints, start, goal.
 
@@ -60,6 +61,13 @@ def render_run(
     draw : callable, optional
         Called with the matplotlib axes after the map and the waypoints and before
         the trajectory, to add layers of its own (moving objects, for example).
+    what : str
+        The option or function that names the file, in the one line of a failed write.
+
+    Raises
+    ------
+    dplusplus.outputs.OutputError
+        If the file cannot be written (the old file is kept: see :mod:`dplusplus.outputs`).
     """
     import matplotlib as mpl
 
@@ -109,7 +117,11 @@ def render_run(
     )
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=3, fontsize=8, frameon=False)
     fig.tight_layout()
+    from ..outputs import save_figure
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    try:
+        save_figure(fig, path, what, dpi=dpi)
+    finally:
+        plt.close(fig)
     return path

@@ -73,4 +73,6 @@ def write_ascii_map(grid: Grid, path: str | Path) -> None:
     InputError
         If the grid has ``UNKNOWN`` cells.
     """
-    Path(path).write_bytes(format_char_rows(grid, {FREE: ".", BLOCKED: "#"}, "ASCII"))
+    from ..outputs import write_bytes
+
+    write_bytes(path, format_char_rows(grid, {FREE: ".", BLOCKED: "#"}, "ASCII"), "save_map")

@@ -7,6 +7,7 @@ image comes with a YAML file of thresholds, are read by
 
 from __future__ import annotations
 
+import io
 import numbers
 from pathlib import Path
 
@@ -19,6 +20,8 @@ from .grid import BLOCKED, Grid
 
 __all__ = ["check_threshold", "read_image_map", "to_gray8", "write_image_map"]
 
+#: Pillow's format name for each extension a map image is written with.
+_IMAGE_FORMATS = {".png": "PNG", ".bmp": "BMP", ".pgm": "PPM"}
 _SIXTEEN_BIT_MODES = ("I;16", "I;16L", "I;16B", "I;16N", "I")
 
 
@@ -98,4 +101,9 @@ def write_image_map(grid: Grid, path: str | Path) -> None:
     if (grid.state > BLOCKED).any():
         raise InputError("plain image maps cannot store UNKNOWN cells; use a ROS map (.yaml) instead")
     pixels = np.where(grid.state == BLOCKED, 0, 255).astype(np.uint8)
-    Image.fromarray(pixels).save(Path(path))
+    from ..outputs import write_bytes
+
+    # Into memory first: Pillow's file writers do not report every failed write (a full disk).
+    buffer = io.BytesIO()
+    Image.fromarray(pixels).save(buffer, format=_IMAGE_FORMATS.get(Path(path).suffix.lower(), "PNG"))
+    write_bytes(path, buffer.getvalue(), "save_map")

@@ -160,7 +160,9 @@ def write_movingai_map(grid: Grid, path: str | Path) -> None:
     """
     body = format_char_rows(grid, {FREE: ".", BLOCKED: "@"}, "Moving AI")
     header = f"type octile\nheight {grid.height}\nwidth {grid.width}\nmap\n".encode("ascii")
-    Path(path).write_bytes(header + body)
+    from ..outputs import write_bytes
+
+    write_bytes(path, header + body, "save_map")
 
 
 # -- .scen ----------------------------------------------------------------------

@@ -60,6 +60,7 @@ cells.  Pass ``free_thresh=0.25`` for byte-identical nav2 YAML.
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 from typing import Any
@@ -416,8 +417,12 @@ def write_ros_map(
     origin: tuple[float, float, float] | None = None,
     occupied_thresh: float = 0.65,
     free_thresh: float = 0.196,
+    what: str = "save_map",
 ) -> Path:
     """Write ``grid`` as a trinary ROS map, as nav2's map_saver does.
+
+    Both files go through :mod:`dplusplus.outputs`: the new pair replaces the old one
+    only when both are complete (``what`` names the option or function in its errors).
 
     Parameters
     ----------
@@ -470,7 +475,14 @@ def write_ros_map(
     gray = np.zeros(256, dtype=np.uint8)
     for state, value in _SAVE_GRAY.items():
         gray[state] = value
-    Image.fromarray(gray[grid.state]).save(image_path)
+    from ..outputs import write_files
+
+    # The image into memory first (Pillow's PGM writer does not report a full disk), then
+    # the pair through the one writer: both files replace the old ones, or neither does.
+    buffer = io.BytesIO()
+    Image.fromarray(gray[grid.state]).save(
+        buffer, format={"pgm": "PPM"}.get(image_format, image_format.upper())
+    )
 
     doc = {
         "image": image_path.name,
@@ -481,5 +493,6 @@ def write_ros_map(
         "occupied_thresh": float(occupied_thresh),
         "free_thresh": float(free_thresh),
     }
-    yaml_path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None), encoding="utf-8")
+    text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+    write_files({image_path: buffer.getvalue(), yaml_path: text.encode("utf-8")}, what)
     return yaml_path
