@@ -137,6 +137,28 @@ def check_destination(
     return path
 
 
+def prepare_folder(path: str | os.PathLike[str], what: str) -> Path:
+    """The folder a command writes its files in (``dpp paper --out``, ``dpp bench --out``),
+    made if missing and checked writable before any work.
+
+    Raises
+    ------
+    OutputError
+        If it is a file, cannot be made, or cannot be written.
+    """
+    path = Path(path)
+    head = f"{what} {path}"
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{head}: that is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{head}: cannot make the folder ({_reason(exc)})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise OutputError(f"{head}: the folder is not writable")
+    return path
+
+
 class CheckedFile:
     """A binary file whose every write is written whole or raises (no short write is lost).
 
@@ -429,6 +451,7 @@ __all__ = [
     "finish_stdout",
     "guarded",
     "partial_path",
+    "prepare_folder",
     "replacing",
     "replacing_path",
     "save_figure",

@@ -22,6 +22,7 @@ import numpy as np
 
 from .. import __version__
 from ..extras import install_hint
+from ..outputs import write_text
 from ..planners.warmup import warm_up
 from ..world.io import load_map
 from ..world.movingai import read_scen, spread_evenly
@@ -222,6 +223,6 @@ def run_bench(quick: bool = False, json_path: str | None = None, out: TextIO | N
     targets = [Target(n, bool(ok), v) for n, ok, v in checks]
     if json_path:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)  # as the other suites do
-        Path(json_path).write_text(json.dumps(report, indent=2))
+        write_text(json_path, json.dumps(report, indent=2), "dpp bench --json")
         print(f"\nfigures written to {json_path}", file=out)
     return targets

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from ..outputs import save_figure
 from .common import dpp_cycles, random_grid
 from .report import BenchContext, Row, SuiteResult, Target, markdown_table
 
@@ -241,7 +242,7 @@ def _plots(
     ax.legend()
     fig.tight_layout()
     paths.append(out / "cycle-vs-range.png")
-    fig.savefig(paths[-1], dpi=110)
+    save_figure(fig, paths[-1], "dpp bench", dpi=110)
     plt.close(fig)
 
     fig, ax1 = plt.subplots(figsize=(6, 4))
@@ -258,6 +259,6 @@ def _plots(
     fig.legend(loc="upper left", bbox_to_anchor=(0.12, 0.88))
     fig.tight_layout()
     paths.append(out / "cycle-vs-size.png")
-    fig.savefig(paths[-1], dpi=110)
+    save_figure(fig, paths[-1], "dpp bench", dpi=110)
     plt.close(fig)
     return paths

@@ -60,6 +60,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from ..outputs import save_figure
 from ..planners.dpp import DPlusPlus
 from ..planners.registry import make_planner, needs_known_map
 from ..planners.warmup import warm_up
@@ -593,6 +594,6 @@ def _plots(ctx: BenchContext, med: dict[Key, Row], sizes: Sequence[int]) -> list
         )
         fig.tight_layout()
         paths.append(out / fname)
-        fig.savefig(paths[-1], dpi=110)
+        save_figure(fig, paths[-1], "dpp bench", dpi=110)
         plt.close(fig)
     return paths

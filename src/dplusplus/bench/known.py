@@ -53,6 +53,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from ..extras import install_hint
+from ..outputs import save_figure
 from ..planners.optimal import GridSearch
 from ..planners.warmup import warm_up
 from ..world.grid import Grid, MapError
@@ -929,6 +930,6 @@ def _plots(ctx: BenchContext, summary: Summary) -> list[Path]:
     ax.legend(fontsize=8)
     fig.tight_layout()
     path = out / "known-median-time.png"
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, "dpp bench", dpi=110)
     plt.close(fig)
     return [path]

@@ -11,6 +11,7 @@ output folder: ``<suite>.json`` (everything), ``<suite>.csv`` (the rows),
 from __future__ import annotations
 
 import csv
+import io
 import json
 import sys
 from collections.abc import Sequence
@@ -18,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from ..outputs import write_text
 from .common import machine
 
 #: One measurement: its parameters and figures, JSON values (a CSV line, a JSON object).
@@ -92,7 +94,8 @@ def write(result: SuiteResult, ctx: BenchContext) -> list[Path]:
     rows = [{**r, "version": meta["version"]} for r in result.rows]
     paths = []
     p = out / f"{result.suite}.json"
-    p.write_text(
+    write_text(
+        p,
         json.dumps(
             {
                 "suite": result.suite,
@@ -104,16 +107,18 @@ def write(result: SuiteResult, ctx: BenchContext) -> list[Path]:
             },
             indent=1,
             default=str,
-        )
+        ),
+        "dpp bench",
     )
     paths.append(p)
     if rows:
         keys = list(dict.fromkeys(k for r in rows for k in r))
         p = out / f"{result.suite}.csv"
-        with p.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=keys)
-            w.writeheader()
-            w.writerows(rows)
+        buf = io.StringIO(newline="")
+        w = csv.DictWriter(buf, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+        write_text(p, buf.getvalue(), "dpp bench")
         paths.append(p)
     md = [f"## {result.suite}", "", result.table, ""]
     if result.targets:
@@ -125,7 +130,7 @@ def write(result: SuiteResult, ctx: BenchContext) -> list[Path]:
         ]
     md += [""] + [f"![{p.stem}]({p.name})" for p in result.plots]
     p = out / f"{result.suite}.md"
-    p.write_text("\n".join(md) + "\n")
+    write_text(p, "\n".join(md) + "\n", "dpp bench")
     paths.append(p)
     print(f"\n== {result.suite} ==\n{result.table}", file=ctx.out)
     for t in result.targets:

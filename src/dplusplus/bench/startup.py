@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .._numba_cache import NOTICE
+from ..outputs import write_text
 from .report import BenchContext, Row, SuiteResult, Target, markdown_table
 
 FIRST_PLAN_S = 10.0
@@ -108,7 +109,7 @@ def run(ctx: BenchContext) -> SuiteResult:
     with tempfile.TemporaryDirectory(prefix="dpp-startup-") as tmp:
         tmp_path = Path(tmp)
         map_path = tmp_path / "5x5.txt"
-        map_path.write_text(MAP)
+        write_text(map_path, MAP, "dpp bench")
         plan = ["plan", str(map_path), "--start", "0,0", "--goal", "4,4"]
         warm_cache = tmp_path / "cache-warm"
 

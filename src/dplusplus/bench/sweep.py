@@ -52,6 +52,7 @@ from pathlib import Path
 from typing import Any, Protocol, cast
 
 from .. import __version__
+from ..outputs import write_text
 from .report import Row, tqdm_disable
 
 __all__ = ["count_errors", "merge_rows", "read_rows", "run_sweep", "write_rows"]
@@ -328,7 +329,7 @@ def write_rows(rows: Sequence[Row], path: str | Path) -> Path:
         w.writerow(keys)
         w.writerows([_csv_cell(r[k]) if k in r else "" for k in keys] for r in rows)
         text = buf.getvalue()
-    path.write_text(text, encoding="utf-8")
+    write_text(path, text, "dpp bench")
     return path
 
 

@@ -49,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from ..outputs import save_figure
 from ..planners.registry import make_planner
 from ..sensing.sensors import WindowSensor
 from ..simulation.navigate import navigate, prepare_run
@@ -453,7 +454,7 @@ def _plots(ctx: BenchContext, rows: list[Row], names: list[str]) -> list[Path]:
         ax.grid(axis="y", which="both", alpha=0.3)
         fig.tight_layout()
         paths.append(out / fname)
-        fig.savefig(paths[-1], dpi=110)
+        save_figure(fig, paths[-1], "dpp bench", dpi=110)
         plt.close(fig)
     return paths
 

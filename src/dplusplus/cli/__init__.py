@@ -31,6 +31,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
+from typing import TextIO
 
 from ..errors import InputError
 from ..extras import MissingExtraError
@@ -132,6 +134,26 @@ def main(argv: list[str] | None = None) -> int:
     return code
 
 
+def _one_line_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
+    """The package's own warnings (a recording that was cut off) as one line on stderr."""
+    from ..outputs import CutOffWarning
+
+    if issubclass(category, CutOffWarning):
+        print(f"dpp: warning: {message}", file=sys.stderr)
+        return
+    _show_warning(message, category, filename, lineno, file, line)
+
+
+_show_warning = warnings.showwarning
+
+
 def _main(argv: list[str] | None) -> int:
     from .._numba_cache import announcing
     from ..outputs import check_stdout
@@ -143,7 +165,8 @@ def _main(argv: list[str] | None) -> int:
         _require_extras(args)
         if args.command not in SERVERS:  # a command whose result would be lost: refused now
             check_stdout()
-        with announcing():  # a run that compiles a kernel (a cache miss) says so, once
+        with announcing(), warnings.catch_warnings():  # a kernel's compilation says so, once
+            warnings.showwarning = _one_line_warning
             code: int = args.func(args)
             return code
     except (InputError, MissingExtraError) as e:  # BadInput and MapError are InputErrors

@@ -113,13 +113,18 @@ def run(a: argparse.Namespace) -> int:
             except MissingExtraError as e:
                 print(f"dpp: bench all: left out: {e}", file=sys.stderr)
         suites = kept
+    from ..outputs import check_destination, prepare_folder
+
     targets: dict[str, list[Target]] = {}  # each suite's targets, passed or not
     out = Path(a.out or DEFAULTS["bench_out"])
+    if a.json:
+        check_destination(a.json, "bench --json", (".json",), kind="the figures are a JSON file")
     if suites == ["core"] and a.out is None:
         from ..bench.core import run_bench
 
         targets["core"] = run_bench(quick=a.quick, json_path=a.json)
         return _bench_exit(targets)
+    prepare_folder(out, "bench --out")
     ctx = BenchContext(
         quick=a.quick, out_dir=out, workers=a.workers, scheduler=a.scheduler, sample_seed=a.sample_seed
     )

@@ -37,7 +37,9 @@ def run(a: argparse.Namespace) -> int:
             require("physics", "the physical robot (Fig. 20-27, --robot physics)", "mujoco")
         except MissingExtraError as e:
             print(f"dpp: paper: the grid rows only: {e}", file=sys.stderr)
-    out = Path(a.out).resolve()
+    from ..outputs import prepare_folder
+
+    out = prepare_folder(Path(a.out).resolve(), "dpp paper --out")
     sections = run_paper(out, quick=a.quick, only=a.only, progress=is_terminal(sys.stderr))
     for s in sections:
         print(s.title)

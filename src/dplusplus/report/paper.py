@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..outputs import save_figure, write_text
 from ..planners.base import Planner, TagsStates
 from ..planners.optimal import plan
 from ..planners.registry import make_planner, needs_known_map
@@ -225,7 +226,7 @@ def _strip(grid: Grid, frames: list[_Frame], goal: Cell, path: Path) -> None:
         ax.tick_params(which="both", length=0, labelbottom=False, labelleft=False)
         ax.set_title("start" if k == 0 else f"loop {k}", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    save_figure(fig, path, "dpp paper", dpi=80)
     plt.close(fig)
 
 
@@ -720,7 +721,7 @@ def _line_plot(xs: Sequence[int], series: dict[str, list[float]], path: Path) ->
     ax.set_ylabel("start to goal (s)")
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    save_figure(fig, path, "dpp paper", dpi=80)
     plt.close(fig)
 
 
@@ -1201,10 +1202,10 @@ def run_paper(
         "the only wall-clock numbers.\n\n"
     )
     md = head + "\n".join(s.markdown() for s in sections)
-    (out / "report.md").write_text(md, encoding="utf-8")
-    (out / "report.html").write_text(to_html(md, "D++ paper report", out), encoding="utf-8")
+    write_text(out / "report.md", md, "dpp paper")
+    write_text(out / "report.html", to_html(md, "D++ paper report", out), "dpp paper")
     facts = {"quick": quick, "wall_s": wall, **{s.key: s.facts for s in sections}}
-    (out / "facts.json").write_text(json.dumps(facts, indent=1, default=str), encoding="utf-8")
+    write_text(out / "facts.json", json.dumps(facts, indent=1, default=str), "dpp paper")
     return sections
 
 
