@@ -20,6 +20,7 @@ import pytest
 import dplusplus as dpp
 from dplusplus.link.framing import FrameDecoder
 from dplusplus.link.messages import Report, decode
+from dplusplus.outputs import partial_path
 from dplusplus.ros import Recorder, cell_of_pose, cells_of_path, grid_from_occupancy, read_frames
 from dplusplus.world.grid import UNKNOWN
 from dplusplus.world.io import data_path, load_map
@@ -376,7 +377,8 @@ def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_pa
         env=subprocess_env(),
     )
     procs.append(host)
-    wait_until(cut.exists, TIMEOUT_S, f"dpp drive to start {cut.name}")
+    # written as cut.partial.mcap until the run ends
+    wait_until(partial_path(cut).exists, TIMEOUT_S, f"dpp drive to start {cut.name}")
     # into the run (its moves take several seconds on this robot): once it has left its start
     wait_until(lambda: any((r.x, r.y) != (0, 0) for r in reports), TIMEOUT_S, "the robot's first move")
     host.send_signal(signal.SIGTERM)
