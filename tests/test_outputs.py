@@ -357,3 +357,17 @@ def test_a_finished_recording_replaces_the_old_one_and_warns_of_nothing(tmp_path
         frames = list(read_frames(keep))
     assert frames[-1]["status"] == "reached"
     assert leftovers(tmp_path, {"keep.mcap"}) == []
+
+
+def test_report_folders_and_files_are_checked_before_the_run(tmp_path):
+    a_file = tmp_path / "a-file"
+    a_file.write_text("kept")
+    for argv, needle in (
+        (("demo", "--out", str(a_file)), "dpp demo --out"),
+        (("paper", "--quick", "--only", "6", "--out", str(a_file)), "dpp paper --out"),
+        (("bench", "cycle", "--quick", "--out", str(a_file)), "bench --out"),
+        (("bench", "--quick", "--json", str(tmp_path / "figures.txt")), "name it *.json"),
+    ):
+        d = run_dpp(*argv, timeout=TIMEOUT_S)
+        refused_before_the_run(d, needle)
+    assert a_file.read_text() == "kept" and leftovers(tmp_path, {"a-file"}) == []

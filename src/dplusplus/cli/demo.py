@@ -19,8 +19,9 @@ def add_parser(sub: Subparsers) -> None:
 
 def run(a: argparse.Namespace) -> int:
     from ..demo import run_demo
+    from ..outputs import prepare_folder
 
-    out = Path(a.out).resolve()
+    out = prepare_folder(Path(a.out).resolve(), "dpp demo --out")
     rows = run_demo(out)
     head = (
         f"{'map':<11} {'size':>7} {'R':>3} {'status':<11} {'moves':>5} {'length':>7} "
