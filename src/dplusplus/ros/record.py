@@ -141,14 +141,18 @@ class Recorder:
         self._out = AtomicFile(self.path, "--record", temp=self.partial)
         #: Why the recording stopped before the run's end (a failed write), or None.
         self.failure: str | None = None
-        self._writer = writer_mod.Writer(
-            cast("IO[bytes]", self._out.file),
-            chunk_size=_CHUNK_BYTES,
-            compression=writer_mod.CompressionType.ZSTD,
-        )
         from .. import __version__
 
-        self._writer.start(profile="ros2", library=f"dplusplus-{__version__}")
+        try:
+            self._writer = writer_mod.Writer(
+                cast("IO[bytes]", self._out.file),
+                chunk_size=_CHUNK_BYTES,
+                compression=writer_mod.CompressionType.ZSTD,
+            )
+            self._writer.start(profile="ros2", library=f"dplusplus-{__version__}")
+        except OSError as exc:  # a disk already full: refused before the run, no file left
+            self._out.abort()
+            raise self._out.error(exc) from None
         self.true_map, self.resolution, self.plan = true_map, resolution, plan
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
