@@ -23,6 +23,7 @@ do the same for a command's result on the standard output (closed, or full).
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import os
 import stat
@@ -185,7 +186,7 @@ class CheckedFile:
         while done < len(view):
             n = os.write(self.fd, view[done:])
             if n <= 0:  # a device that takes nothing and says nothing
-                raise OSError(28, os.strerror(28))
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
             done += n
         self.size += done
         return done
@@ -198,7 +199,7 @@ class CheckedFile:
         try:
             os.fsync(self.fd)
         except OSError as exc:
-            if not (self.special and exc.errno in (22, 95)):  # EINVAL, EOPNOTSUPP
+            if not (self.special and exc.errno in (errno.EINVAL, errno.EOPNOTSUPP)):
                 raise
 
     def close(self) -> None:
@@ -272,7 +273,9 @@ class AtomicFile:
             self.file.close()
             if self.temp is not None:
                 if self.temp.stat().st_size != size:
-                    raise OSError(5, f"{self.temp.stat().st_size} bytes on disk of {size} written")
+                    raise OSError(errno.EIO, f"{self.temp.stat().st_size} bytes on disk of {size} written")
+                with contextlib.suppress(OSError):  # the new file keeps the old one's permissions
+                    os.chmod(self.temp, stat.S_IMODE(self.target.stat().st_mode))
                 os.replace(self.temp, self.target)
                 _sync_folder(self.target.parent)
         except OSError as exc:
