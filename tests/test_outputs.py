@@ -371,3 +371,39 @@ def test_report_folders_and_files_are_checked_before_the_run(tmp_path):
         d = run_dpp(*argv, timeout=TIMEOUT_S)
         refused_before_the_run(d, needle)
     assert a_file.read_text() == "kept" and leftovers(tmp_path, {"a-file"}) == []
+
+
+def test_a_recording_cut_in_two_reads_to_its_cut_and_the_monitor_says_so(tmp_path, big_map, procs):
+    needs_extra("record", "rosbags", "mcap")
+    needs_extra("monitor")
+    import select
+    import socket
+
+    whole = tmp_path / "whole.mcap"
+    d = run_dpp("navigate", str(big_map), *BIG_RUN, "--record", str(whole), "--json", timeout=TIMEOUT_S)
+    assert d.returncode == 0, d.stderr
+    data = whole.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 3 // 5])
+    frames = read_cut_off(cut)
+    from dplusplus.ros import read_frames
+
+    assert frames == list(read_frames(whole))[: len(frames)] and len(frames) > 10
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    p = subprocess.Popen(
+        [sys.executable, "-m", "dplusplus.cli", "monitor", str(cut), "--port", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=subprocess_env(),
+    )
+    procs.append(p)
+    line = ""
+    while not line.startswith("dpp: warning"):
+        ready, _, _ = select.select([p.stderr], [], [], TIMEOUT_S)
+        assert ready, "dpp monitor said nothing"
+        line = p.stderr.readline()
+        assert line, "dpp monitor ended without a warning"
+    assert f"{cut} was cut off" in line and f"{len(frames)} frames" in line
