@@ -52,6 +52,8 @@ from pathlib import Path
 from typing import Any, Protocol, cast
 
 from .. import __version__
+from ..errors import InputError, parse_int, quote, shorten
+from ..extras import require
 from .report import Row, tqdm_disable
 
 __all__ = ["count_errors", "merge_rows", "read_rows", "run_sweep", "write_rows"]
@@ -125,6 +127,65 @@ def _name(fn: TaskFn) -> str:
     return f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', repr(fn))}"
 
 
+# -- the dask scheduler -----------------------------------------------------
+#: Seconds to reach a dask scheduler before giving up (dask's own default is 30 s).
+SCHEDULER_CONNECT_S: float = 3.0
+#: The transports a scheduler address may name (dask.distributed's TCP ones).
+SCHEDULER_SCHEMES = ("tcp", "tls")
+
+
+def parse_scheduler(address: object) -> tuple[str, str, int]:
+    """``tcp://HOST:PORT`` (or ``tls://``) -> (scheme, host, port), else an error.
+
+    Raises
+    ------
+    TypeError
+        If ``address`` is not a string.
+    InputError
+        If it is not SCHEME://HOST:PORT with a scheme of :data:`SCHEDULER_SCHEMES` and a
+        port from 1 to 65535 in plain digits.
+    """
+    if not isinstance(address, str):
+        raise TypeError(f"scheduler must be an address string (tcp://HOST:PORT), got {quote(address)}")
+    scheme, sep, rest = address.partition("://")
+    host, colon, port = rest.rpartition(":")
+    if host.startswith("[") and host.endswith("]"):  # an IPv6 address
+        host = host[1:-1]
+    number = parse_int(port)
+    if not sep or scheme not in SCHEDULER_SCHEMES or not colon or not host or "/" in rest:
+        raise InputError(f"--scheduler: expected tcp://HOST:PORT, got {quote(address)}")
+    if number is None or not 1 <= number <= 65535 or port.startswith(("+", "-")):
+        raise InputError(f"--scheduler: the port must be a number from 1 to 65535, got {quote(port)}")
+    return scheme, host, number
+
+
+def check_scheduler(address: object) -> str:
+    """``address`` if it names a dask scheduler that can be reached, else a one-line error.
+
+    Checked before any work: the bench extra's dask packages, the address
+    (:func:`parse_scheduler`), then a TCP connection within :data:`SCHEDULER_CONNECT_S` seconds.
+
+    Raises
+    ------
+    InputError
+        A malformed address, or a host that refuses or does not answer in time.
+    MissingExtraError
+        Without dask.distributed (the bench extra).
+    """
+    require("bench", "bench --scheduler", "dask", "distributed")
+    _, host, port = parse_scheduler(address)
+    try:
+        with socket.create_connection((host, port), timeout=SCHEDULER_CONNECT_S):
+            pass
+    except OSError as exc:
+        why = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise InputError(
+            f"--scheduler: cannot reach {address} within {SCHEDULER_CONNECT_S:g} s: {shorten(why)}"
+        ) from None
+    assert isinstance(address, str)  # parse_scheduler refused anything else
+    return address
+
+
 # -- the backends -----------------------------------------------------------
 def _mp_context() -> multiprocessing.context.BaseContext:
     methods = multiprocessing.get_all_start_methods()
@@ -173,7 +234,11 @@ def _dask(fn: TaskFn, tasks: list[Task], scheduler: str, bar: _Bar) -> list[Row]
     from dask.distributed import Client
     from dask.distributed import as_completed as dask_completed
 
-    with Client(scheduler) as client:  # type: ignore[no-untyped-call, unused-ignore]
+    try:
+        client: Any = Client(scheduler, timeout=SCHEDULER_CONNECT_S)  # type: ignore[no-untyped-call, unused-ignore]
+    except (OSError, TimeoutError) as err:  # it was up when checked, gone by now
+        raise InputError(f"--scheduler: cannot reach {scheduler}: {shorten(str(err))}") from None
+    with client:
         # pure=False: two equal tasks are two measurements, not one cached result.
         futures = client.map(_run_task, [fn] * len(tasks), tasks, pure=False)
         for _ in dask_completed(futures):  # type: ignore[no-untyped-call, unused-ignore]
@@ -215,7 +280,9 @@ def run_sweep(
         Local worker processes; default one per core.  1 runs every task in
         this process.  Ignored when ``scheduler`` is given.
     scheduler : str, optional
-        Address of a dask.distributed scheduler, e.g. ``tcp://10.0.0.5:8786``.
+        Address of a dask.distributed scheduler, e.g. ``tcp://10.0.0.5:8786``; checked
+        first by :func:`check_scheduler` (an :class:`~dplusplus.errors.InputError` if it
+        is malformed or cannot be reached).
     progress : bool, optional
         tqdm bar on stderr; ``None`` shows it only when stderr is a terminal.
     desc : str
@@ -235,6 +302,8 @@ def run_sweep(
     if not tasks:
         return []
     workers = int(workers or os.cpu_count() or 1)
+    if scheduler is not None:
+        check_scheduler(scheduler)
     if scheduler or (workers > 1 and len(tasks) > 1):
         _check_importable(fn)
     label = desc or _name(fn)

@@ -12,7 +12,7 @@ import re
 from collections.abc import Callable
 from typing import Any, NoReturn, TypeAlias
 
-from ..errors import InputError
+from ..errors import InputError, parse_float, parse_int
 from ..world.motion import MAX_ACTION_S
 
 #: Every option's default, by name: the parsers take their defaults from here and the help
@@ -93,21 +93,27 @@ Subparsers: TypeAlias = "argparse._SubParsersAction[Parser]"
 
 # -- argument types ----------------------------------------------------------
 def cell(text: str) -> tuple[int, int]:
+    """``X,Y``: two integers in plain decimal digits (:func:`~dplusplus.errors.parse_int`)."""
     parts = text.replace(" ", "").split(",")
-    if len(parts) != 2:
+    xy = [parse_int(p) for p in parts] if len(parts) == 2 else [None]
+    if None in xy:
         raise argparse.ArgumentTypeError(f"expected X,Y (two integers), got {text!r}")
-    try:
-        return int(parts[0]), int(parts[1])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y (two integers), got {text!r}") from None
+    x, y = xy
+    assert x is not None and y is not None
+    return x, y
+
+
+def integer(text: str) -> int:
+    """An integer in plain decimal digits (:func:`~dplusplus.errors.parse_int`)."""
+    v = parse_int(text.strip())
+    if v is None:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+    return v
 
 
 def int_at_least(lo: int) -> Callable[[str], int]:
     def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        v = integer(text)
         if v < lo:
             raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
         return v
@@ -126,10 +132,9 @@ def int_in(lo: int, hi: int) -> Callable[[str], int]:
 
 
 def nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    v = parse_float(text.strip())
+    if v is None:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}")
     if not math.isfinite(v) or v < 0:
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
     return v
@@ -166,10 +171,18 @@ def ranger_noise(text: str) -> str:
 
 
 def size(text: str) -> tuple[int, int]:
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    """``WxH``: a map size, within the cell cap every grid keeps
+    (:func:`~dplusplus.world.grid.check_size`)."""
+    m = re.fullmatch(r"\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*", text)
     if not m or int(m.group(1)) < 1 or int(m.group(2)) < 1:
         raise argparse.ArgumentTypeError(f"expected WxH (two positive integers), got {text!r}")
-    return int(m.group(1)), int(m.group(2))
+    from ..world.grid import size_problem  # numpy: loaded only once a size is given
+
+    w, h = int(m.group(1)), int(m.group(2))
+    problem = size_problem(w, h)
+    if problem is not None:
+        raise argparse.ArgumentTypeError(problem)
+    return w, h
 
 
 #: Options whose value is a cell X,Y (their value may start with a minus sign).

@@ -94,6 +94,10 @@ def run(a: argparse.Namespace) -> int:
     if bad:
         raise BadInput(f"bench: unknown suite {bad[0]!r} (choose from {', '.join(BENCH_SUITES)}, all)")
     suites = list(dict.fromkeys(a.suites)) or ["core"]
+    if a.scheduler is not None:  # before any suite runs: it would fail only once at its sweep
+        from ..bench.sweep import check_scheduler
+
+        check_scheduler(a.scheduler)
     for name in suites:
         if name in BENCH_NEEDS:
             extra, modules = BENCH_NEEDS[name]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 
 from ..world.motion import MAX_ACTION_S
-from .args import DEFAULTS, cell, cycle_ms, int_at_least, int_in, nonneg_float, shown
+from .args import DEFAULTS, cell, cycle_ms, int_at_least, int_in, integer, nonneg_float, shown
 from .args import ranger_noise as ranger_noise_type
 
 FORMATTER = argparse.RawDescriptionHelpFormatter
@@ -76,7 +76,7 @@ def map_options(sp: argparse.ArgumentParser, *, connectivity: bool = True) -> No
     if connectivity:
         sp.add_argument(
             "--connectivity",
-            type=int,
+            type=integer,
             choices=(8, 4),
             default=DEFAULTS["connectivity"],
             help="8 (diagonals, no corner cutting; default) or 4",
@@ -216,10 +216,19 @@ def link_port(sp: argparse.ArgumentParser) -> None:
     )
 
 
+def _baud(text: str) -> int:
+    """A ``--baud`` value: an integer, checked by the link's one rule for line speeds."""
+    from ..errors import InputError
+    from ..link.transport import check_baud  # pyserial: loaded only once a baud is given
+
+    try:
+        return check_baud(integer(text))
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def baud(sp: argparse.ArgumentParser) -> None:
-    sp.add_argument(
-        "--baud", type=int_at_least(1), default=DEFAULTS["baud"], help=shown("line speed (default {baud})")
-    )
+    sp.add_argument("--baud", type=_baud, default=DEFAULTS["baud"], help=shown("line speed (default {baud})"))
 
 
 # -- the rangers -------------------------------------------------------------

@@ -19,7 +19,7 @@ import random
 from collections import deque
 from dataclasses import dataclass, field
 
-from ..errors import InputError
+from ..errors import InputError, parse_float
 
 _KEYS = ("drop", "flip", "dup", "delay", "outage")
 
@@ -101,10 +101,9 @@ class FaultSpec:
 
 
 def _number(text: str, what: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise InputError(f"--faults: {what} {text.strip()!r} is not a number") from None
+    x = parse_float(text.strip())
+    if x is None:
+        raise InputError(f"--faults: {what} {text.strip()!r} is not a number")
     if not math.isfinite(x) or x < 0:
         raise InputError(f"--faults: {what} {text.strip()!r} must be a finite number >= 0")
     return x

@@ -23,13 +23,16 @@ from typing import TYPE_CHECKING, Protocol, Self
 
 import serial
 
-from ..errors import InputError
+from ..errors import InputError, parse_int, quote
 
 if TYPE_CHECKING:
     from .arq import Event
     from .faults import FaultLayer
 
 DEFAULT_BAUD = 9600
+#: The fastest line speed accepted, in baud (the fastest USB serial adapters run at
+#: 12 Mbaud).  Beyond a C int, the operating system's call to set it would overflow.
+MAX_BAUD = 12_000_000
 
 _REASONS = {
     errno.ENOENT: "no such device",
@@ -55,10 +58,41 @@ def _reason(exc: BaseException) -> str:
 
 
 def check_baud(baud: object) -> int:
-    """``baud`` if it is a line speed (a whole number > 0), else :class:`InputError`."""
-    if not isinstance(baud, int) or isinstance(baud, bool) or baud <= 0:
-        raise InputError(f"baud must be a positive whole number, not {baud!r}")
+    """``baud`` if it is a line speed (a whole number from 1 to :data:`MAX_BAUD`), else
+    :class:`InputError`."""
+    if not isinstance(baud, int) or isinstance(baud, bool) or not 1 <= baud <= MAX_BAUD:
+        raise InputError(f"baud must be a whole number from 1 to {MAX_BAUD:,}, not {quote(baud)}")
     return baud
+
+
+#: The URL schemes that name a network endpoint as HOST:PORT (pyserial's URL handlers).
+NETWORK_SCHEMES = ("socket", "rfc2217")
+
+
+def check_port_url(url: object) -> str:
+    """``url`` if it can name a port, else :class:`InputError` (one line).
+
+    A network URL (``socket://HOST:PORT``, ``rfc2217://HOST:PORT``) must name a host and
+    a port from 1 to 65535 in plain digits: pyserial's own parsing of a bad one ends in
+    messages that do not say what is wrong (its option syntax, a comparison with None).
+    """
+    if not isinstance(url, str):
+        raise TypeError(f"port must be a string (a device path or a URL), got {quote(url)}")
+    if not url:
+        raise InputError("port must not be empty (a device path such as /dev/ttyUSB0, or a URL)")
+    scheme, sep, rest = url.partition("://")
+    if not sep or scheme.lower() not in NETWORK_SCHEMES:
+        return url
+    netloc = rest.partition("?")[0].partition("/")[0]
+    host, colon, port = netloc.rpartition(":")
+    if host.startswith("[") and host.endswith("]"):  # an IPv6 address
+        host = host[1:-1]
+    number = parse_int(port) if colon else None
+    if not colon or not host:
+        raise InputError(f"port {quote(url)}: expected {scheme}://HOST:PORT")
+    if number is None or not 1 <= number <= 65535 or port.startswith(("+", "-")):
+        raise InputError(f"port {quote(url)}: the port must be a number from 1 to 65535, got {quote(port)}")
+    return url
 
 
 def open_port(url: str, baud: int = DEFAULT_BAUD, *, timeout: float = 0.0) -> serial.Serial:
@@ -81,8 +115,10 @@ def open_port(url: str, baud: int = DEFAULT_BAUD, *, timeout: float = 0.0) -> se
     Raises
     ------
     InputError
-        One line: the port does not exist, is busy, refuses, or ``baud`` is bad.
+        One line: the port does not exist, is busy, refuses, its URL is malformed
+        (:func:`check_port_url`), or ``baud`` is bad.
     """
+    check_port_url(url)
     check_baud(baud)
     try:
         return serial.serial_for_url(url, baudrate=baud, timeout=timeout, write_timeout=5.0, exclusive=True)

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..errors import check_bool
 from ..world.grid import Grid, as_grid
 
 if TYPE_CHECKING:
@@ -96,6 +97,7 @@ class Problem:
 
     def __post_init__(self) -> None:
         grid = as_grid(self.grid)
+        object.__setattr__(self, "allow_unknown", check_bool(self.allow_unknown, "allow_unknown"))
         for what in ("start", "goal"):
             cell = grid.check_cell(getattr(self, what), what, allow_unknown=self.allow_unknown)
             object.__setattr__(self, what, cell)

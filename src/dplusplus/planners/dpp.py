@@ -48,7 +48,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
+from ..errors import InputError, check_int
 from ..world.grid import UNKNOWN
 from .base import Cell, Decision, PlannerBase, SearchView, check_decide_call
 from .codes import MOVE, NEED_CAPACITY, UNREACHABLE, to_status
@@ -423,8 +423,7 @@ class DPlusPlus(PlannerBase):
         mark_old: str = "closed",
         widening: str = "gallop",
     ):
-        if int(detective_range) != detective_range or detective_range < 1:
-            raise InputError(f"detective range must be an integer >= 1, got {detective_range!r}")
+        detective_range = check_int(detective_range, "detective_range", 1)
         if connectivity not in (4, 8):
             raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
         if mark_old not in MARK_OLD:

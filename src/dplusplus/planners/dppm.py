@@ -82,7 +82,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
+from ..errors import InputError, check_bool, check_int
 from ..world.moves import DX, DY, SQRT2, can_step, octile
 from .base import Cell, Decision, PlannerBase, Status, check_decide_call
 from .codes import MOVE, UNREACHABLE
@@ -103,6 +103,10 @@ CARRY = 17
 
 DEFAULT_BUDGET = 4096
 DEFAULT_CARRY = 4
+#: The most cells one carried-over search may close, ``budget`` x ``carry``: the work
+#: arrays are sized for it when the planner is made (about 400 bytes a cell, so 1.7 GB
+#: here; the defaults use 16,384 cells).
+MAX_CARRIED = 2**22
 
 #: :func:`dppm_cycle`'s ``memory``: how h is learned after a search
 UPDATE_NONE, UPDATE_RTAA, UPDATE_LSS = 0, 1, 2
@@ -1082,7 +1086,8 @@ class DPlusPlusM(PlannerBase):
     range : int
         R, the half-width of the DETECTIVE RANGE (as D++'s ``detective_range``).
     budget : int
-        Most cells expanded in one cycle, all searches included (>= 8).
+        Most cells expanded in one cycle, all searches included (>= 8; ``budget`` x
+        ``carry`` at most :data:`MAX_CARRIED`).
     connectivity : {8, 4}
         Moves searched (4 for a robot that only drives along the axes).
     extend : bool
@@ -1136,14 +1141,18 @@ class DPlusPlusM(PlannerBase):
     ):
         if detective_range is not None:
             range = detective_range  # noqa: A001
-        if int(range) != range or range < 1:
-            raise InputError(f"range must be an integer >= 1, got {range!r}")
-        if int(budget) != budget or budget < 8:
-            raise InputError(f"budget must be an integer >= 8, got {budget!r}")
+        range = check_int(range, "range", 1)  # noqa: A001
+        budget = check_int(budget, "budget", 8, MAX_CARRIED)
         if connectivity not in (4, 8):
             raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
-        if int(carry) != carry or carry < 1:
-            raise InputError(f"carry must be an integer >= 1, got {carry!r}")
+        carry = check_int(carry, "carry", 1)
+        if budget * carry > MAX_CARRIED:
+            raise InputError(
+                f"budget x carry must be at most {MAX_CARRIED:,} cells (the work arrays hold "
+                f"that many), got {budget:,} x {carry:,}"
+            )
+        extend, follow = check_bool(extend, "extend"), check_bool(follow, "follow")
+        memory, goal_search = check_bool(memory, "memory"), check_bool(goal_search, "goal_search")
         if rise is not None and not rise >= 0:
             raise InputError(f"rise must be >= 0, got {rise!r}")
         if update not in UPDATES:

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
+from ..errors import InputError, check_bool
 from ..world.moves import can_step, passable
 from .base import Cell
 
@@ -98,7 +98,7 @@ class PathFollower:
         if horizon not in HORIZONS:
             raise InputError(f"horizon must be one of {HORIZONS}, got {horizon!r}")
         self.horizon = horizon
-        self.allow_unknown = bool(allow_unknown)
+        self.allow_unknown = check_bool(allow_unknown, "allow_unknown")
         # path_is_clear's arguments: steps checked with can_step, later cells passable
         self._n_steps = 1 << 62 if horizon == "path" else 1
         self._cells_after = horizon == "cells"

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
+from ..errors import InputError, check_int
 from ..world.grid import BLOCKED
 from ..world.moves import DX, DY, can_step, path_length
 from .base import Cell, Decision, PlannerBase, Status
@@ -243,8 +243,7 @@ class PotentialField(PlannerBase):
             raise InputError(f"need k_att > 0 and k_rep >= 0, got {k_att!r}, {k_rep!r}")
         if not influence > 1:
             raise InputError(f"influence distance must be > 1 cell, got {influence!r}")
-        if int(max_revisits) != max_revisits or max_revisits < 1:
-            raise InputError(f"max_revisits must be an integer >= 1, got {max_revisits!r}")
+        check_int(max_revisits, "max_revisits", 1)
         if attractive not in ATTRACTIVE:
             raise InputError(f"attractive must be one of {ATTRACTIVE}, got {attractive!r}")
         self.k_att = float(k_att)

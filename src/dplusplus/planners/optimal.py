@@ -12,7 +12,7 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, check_bool
 from ..world.grid import Grid
 from ..world.moves import path_length
 from .base import Cell, Decision, PlannerBase, PlanResult, Problem, Status
@@ -60,7 +60,7 @@ class GridSearch:
             raise InputError(f"algo must be one of {', '.join(ALGOS)}, got {algo!r}")
         self.name = algo
         self.connectivity = _check_connectivity(connectivity)
-        self.allow_unknown = bool(allow_unknown)
+        self.allow_unknown = check_bool(allow_unknown, "allow_unknown")
         self._mode = _MODES[algo]
         self._ws: Workspace | None = None
 

@@ -52,7 +52,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
+from ..errors import InputError, check_int
 from ..world.moves import DX, DY, SQRT2, can_step, octile
 from .base import Cell, Decision, PlannerBase, Status
 from .codes import MOVE, UNREACHABLE
@@ -66,8 +66,7 @@ INF = math.inf
 
 
 def _check(lookahead: int, connectivity: int) -> None:
-    if int(lookahead) != lookahead or lookahead < 1:
-        raise InputError(f"lookahead must be an integer >= 1, got {lookahead!r}")
+    check_int(lookahead, "lookahead", 1)
     if connectivity not in (4, 8):
         raise InputError(f"connectivity must be 4 or 8, got {connectivity!r}")
 

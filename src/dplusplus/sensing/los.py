@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
+from ..errors import check_int
 from ..world.grid import Grid
 from .extent import clip_reach
 from .knowledge import Knowledge
@@ -111,15 +111,7 @@ class LineOfSightSensor:
     name = "los"
 
     def __init__(self, radius: int):
-        if isinstance(radius, bool):
-            raise InputError(f"sensor radius must be an integer >= 1, got {radius!r}")
-        try:
-            ok = int(radius) == radius and radius >= 1
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise InputError(f"sensor radius must be an integer >= 1, got {radius!r}")
-        self.radius = int(radius)
+        self.radius = check_int(radius, "sensor radius", 1)
         # A radius beyond the map's diagonal sees nothing more, so a huge one
         # is built at the first observation, only as far as that map needs;
         # offsets off the map are skipped, so the cells seen and their order

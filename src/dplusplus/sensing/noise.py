@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import InputError, quote
+from ..errors import InputError, parse_float, quote
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike, NDArray
@@ -329,10 +329,9 @@ def parse_profile(text: str, label: str = "--ranger-noise") -> RangerNoise:
             raise InputError(
                 f"{label}: expected KEY=VALUE with KEY one of scale, {', '.join(_KEYS)}; got {quote(item)}"
             )
-        try:
-            number = float(value)
-        except ValueError:
-            raise InputError(f"{label}: {key} must be a number, got {quote(value.strip())}") from None
+        number = parse_float(value.strip())
+        if number is None:
+            raise InputError(f"{label}: {key} must be a number, got {quote(value.strip())}")
         if not math.isfinite(number) or number < 0:
             raise InputError(f"{label}: {key} must be a finite number >= 0, got {quote(value.strip())}")
         if key == "scale":

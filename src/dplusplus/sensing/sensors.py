@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import check_int
 from ..world.grid import Grid
 from .knowledge import Knowledge
 
@@ -50,9 +50,7 @@ class WindowSensor:
     name = "window"
 
     def __init__(self, half_width: int):
-        if int(half_width) != half_width or half_width < 1:
-            raise InputError(f"sensor range must be an integer >= 1, got {half_width!r}")
-        self.half_width = int(half_width)
+        self.half_width = check_int(half_width, "sensor range (half_width)", 1)
         from .window import read_window  # numba: not on the registry's import path
 
         self._read = read_window

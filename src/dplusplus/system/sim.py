@@ -27,7 +27,7 @@ from collections.abc import Callable
 from types import FrameType
 from typing import TYPE_CHECKING, Any, Protocol, TextIO
 
-from ..errors import InputError
+from ..errors import InputError, parse_int, quote
 from ..link.faults import FaultLayer, FaultSpec
 from ..link.messages import Heading
 from ..link.transport import ByteThrottle, Driver, FdStream, Pty, SocketStream, check_baud
@@ -94,10 +94,9 @@ def parse_listen(text: str) -> tuple[str, int]:
     host, sep, port = text.rpartition(":")
     if not sep:
         host, port = "127.0.0.1", text
-    try:
-        number = int(port)
-    except ValueError:
-        raise InputError(f"--listen: expected HOST:PORT, got {text!r}") from None
+    number = parse_int(port)
+    if number is None:
+        raise InputError(f"--listen: expected HOST:PORT, got {quote(text)}")
     if not 0 <= number <= 65535:
         raise InputError(f"--listen: port {number} is not in 0-65535")
     return host or "127.0.0.1", number

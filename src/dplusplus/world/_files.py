@@ -7,7 +7,8 @@ One rule for every reader (``.map``, ``.scen``, ``.yaml``, images, ``.txt``):
   opened, so nothing blocks or streams without end;
 * a file larger than :data:`MAX_FILE_BYTES` is refused from its size, without
   reading it;
-* a map larger than :data:`MAX_CELLS` cells, or :data:`MAX_SIDE` cells a side,
+* a map larger than :data:`~dplusplus.world.grid.MAX_CELLS` cells, or
+  :data:`~dplusplus.world.grid.MAX_SIDE` cells a side (the rule of every grid),
   is refused from its header (for images, before any pixel is decoded);
 * a leading UTF-8 byte-order mark is dropped from every text file;
 * an error message quotes at most a short prefix of what it found
@@ -29,16 +30,8 @@ import numpy as np
 from PIL import Image
 
 from ..errors import InputError, shorten
-from .grid import Grid, MapError
-
-#: The largest map supported, in cells (8192 x 8192).  Loading and planning on
-#: a map this size fits in a few GB of memory (see the README).
-MAX_CELLS: int = 8192 * 8192
-
-#: The longest side of a supported map, in cells.  Readers keep a Python
-#: object per row, so a very tall, thin map would be slow long before it
-#: reached :data:`MAX_CELLS`.
-MAX_SIDE: int = 65536
+from .grid import MAX_CELLS, Grid, MapError, as_grid, size_problem
+from .grid import MAX_SIDE as MAX_SIDE  # re-exported: the readers' side limit
 
 #: The most bytes any reader takes from a file.  A Moving AI or ASCII map of
 #: :data:`MAX_CELLS` cells with CRLF line ends, and an uncompressed 32-bit
@@ -62,14 +55,11 @@ def describe_size(width: int, height: int) -> str:
 
 
 def check_map_size(path: str | Path, width: int, height: int, line: int | None = None) -> None:
-    """Raise :class:`MapError` if a ``width`` x ``height`` map is larger than supported."""
-    if width * height > MAX_CELLS or width > MAX_SIDE or height > MAX_SIDE:
-        raise MapError(
-            path,
-            f"map is {describe_size(width, height)}; the largest supported is "
-            f"{MAX_CELLS:,} cells and {MAX_SIDE:,} cells a side",
-            line,
-        )
+    """Raise :class:`MapError` if a ``width`` x ``height`` map is larger than supported
+    (:func:`~dplusplus.world.grid.size_problem`, the rule every grid keeps)."""
+    problem = size_problem(width, height)
+    if problem is not None:
+        raise MapError(path, problem, line)
 
 
 # -- file access ----------------------------------------------------------------
@@ -268,7 +258,10 @@ def format_char_rows(grid: Grid, symbols: Mapping[int, str], format_name: str) -
     ------
     InputError
         If the grid holds a state that ``symbols`` has no character for.
+    TypeError
+        If ``grid`` is not a :class:`~dplusplus.world.grid.Grid`.
     """
+    grid = as_grid(grid)
     missing = sorted(set(np.unique(grid.state).tolist()) - set(symbols))
     if missing:
         names = {0: "FREE", 1: "BLOCKED", 2: "UNKNOWN"}

@@ -17,13 +17,14 @@ Planners treat ``BLOCKED`` as impassable and, by default, ``UNKNOWN`` as free
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, quote
+from ..errors import InputError, InputTypeError, quote
 
 FREE: int = 0
 BLOCKED: int = 1
@@ -58,6 +59,84 @@ class MapError(InputError):
 
 
 _STATES = "FREE (0), BLOCKED (1) or UNKNOWN (2)"
+
+#: The largest map supported, in cells (8192 x 8192): every grid, whether read from a
+#: file, built from an array or sized on the command line.  Loading and planning on a
+#: map this size fits in a few GB of memory (see the README).
+MAX_CELLS: int = 8192 * 8192
+
+#: The longest side of a supported map, in cells.  Readers keep a Python object per
+#: row, so a very tall, thin map would be slow long before it reached :data:`MAX_CELLS`.
+MAX_SIDE: int = 65536
+
+
+def size_problem(width: int, height: int) -> str | None:
+    """Why a ``width`` x ``height`` map is not supported (too large), or None if it is."""
+    if width * height > MAX_CELLS or width > MAX_SIDE or height > MAX_SIDE:
+        return (
+            f"map is {width}x{height} ({width * height:,} cells); the largest supported is "
+            f"{MAX_CELLS:,} cells and {MAX_SIDE:,} cells a side"
+        )
+    return None
+
+
+def check_size(width: object, height: object, what: str = "grid") -> tuple[int, int]:
+    """``(width, height)`` as ints if they are a supported map size, else an error.
+
+    Raises
+    ------
+    InputTypeError
+        If either is not an integer (a bool is not one): a TypeError.
+    InputError
+        If either is below 1, or the map is larger than :data:`MAX_CELLS` cells or
+        :data:`MAX_SIDE` cells a side.
+    """
+    w, h = _coordinate(width), _coordinate(height)
+    if w is None or h is None:
+        raise InputTypeError(
+            f"{what}: width and height must be integers, got {quote(width)}, {quote(height)}"
+        )
+    if w < 1 or h < 1:
+        raise InputError(f"{what}: width and height must be at least 1, got {w}x{h}")
+    problem = size_problem(w, h)
+    if problem is not None:
+        raise InputError(f"{what}: {problem}")
+    return w, h
+
+
+def _real(value: object) -> float | None:
+    """``value`` as a float if it is a real number (not a bool), else None."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        return None
+    return float(value)
+
+
+def _check_resolution(value: object) -> float | None:
+    if value is None:
+        return None
+    v = _real(value)
+    if v is None:
+        raise InputTypeError(
+            f"Grid resolution must be a number (metres per cell) or None, got {quote(value)}"
+        )
+    if not math.isfinite(v) or v <= 0:
+        raise InputError(f"Grid resolution must be a finite number > 0 (metres per cell), got {quote(value)}")
+    return v
+
+
+def _check_origin(value: object) -> tuple[float, float, float] | None:
+    if value is None:
+        return None
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or not hasattr(value, "__iter__"):
+        raise InputTypeError(f"Grid origin must be (x, y, yaw), three numbers, or None, got {quote(value)}")
+    items = list(value)
+    xs = [_real(v) for v in items]
+    if len(xs) != 3 or None in xs:
+        raise InputTypeError(f"Grid origin must be (x, y, yaw), three numbers, or None, got {quote(value)}")
+    x, y, yaw = (float(v) for v in xs if v is not None)
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise InputError(f"Grid origin must be three finite numbers (x, y, yaw), got {quote(value)}")
+    return x, y, yaw
 
 
 def _check_state(state: object) -> np.ndarray:
@@ -109,7 +188,7 @@ def as_grid(obj: object, what: str = "grid") -> Grid:
         hint = "; wrap it with dpp.Grid(states) or dpp.Grid.from_passable(mask)"
     else:
         hint = ""
-    raise TypeError(f"{what}: expected a dplusplus.Grid, got {kind}{hint}")
+    raise InputTypeError(f"{what}: expected a dplusplus.Grid, got {kind}{hint}")
 
 
 def _coordinate(value: object) -> int | None:
@@ -139,6 +218,16 @@ class Grid:
         ``(x, y, yaw)`` of the lower-left pixel in the world frame (ROS maps).
     name : str
         A label, usually the file name.
+
+    Raises
+    ------
+    InputError
+        A ``ValueError``: cells other than the three states, an empty array, more than
+        :data:`MAX_CELLS` cells or :data:`MAX_SIDE` a side, a resolution that is not a
+        finite number > 0, an origin with NaN or infinity.
+    InputTypeError
+        A ``TypeError`` (and an :class:`InputError`): a resolution that is not a number,
+        an origin that is not three numbers.
     """
 
     state: np.ndarray
@@ -149,6 +238,9 @@ class Grid:
 
     def __post_init__(self) -> None:
         self.state = _check_state(self.state)
+        check_size(self.state.shape[1], self.state.shape[0])
+        self.resolution = _check_resolution(self.resolution)
+        self.origin = _check_origin(self.origin)
 
     # -- constructors -------------------------------------------------------
     @classmethod
@@ -159,7 +251,8 @@ class Grid:
 
     @classmethod
     def empty(cls, width: int, height: int, **kwargs: Any) -> Grid:
-        """An all-free ``width`` x ``height`` grid."""
+        """An all-free ``width`` x ``height`` grid (checked by :func:`check_size` first)."""
+        width, height = check_size(width, height)
         return cls(np.zeros((height, width), dtype=np.uint8), **kwargs)
 
     # -- queries ------------------------------------------------------------

@@ -15,7 +15,7 @@ from PIL import Image
 
 from ..errors import InputError
 from ._files import open_image
-from .grid import BLOCKED, Grid
+from .grid import BLOCKED, Grid, as_grid
 
 __all__ = ["check_threshold", "read_image_map", "to_gray8", "write_image_map"]
 
@@ -94,7 +94,10 @@ def write_image_map(grid: Grid, path: str | Path) -> None:
     ------
     InputError
         If the grid has ``UNKNOWN`` cells, which a two-level image cannot hold.
+    TypeError
+        If ``grid`` is not a :class:`~dplusplus.world.grid.Grid`.
     """
+    grid = as_grid(grid)
     if (grid.state > BLOCKED).any():
         raise InputError("plain image maps cannot store UNKNOWN cells; use a ROS map (.yaml) instead")
     pixels = np.where(grid.state == BLOCKED, 0, 255).astype(np.uint8)

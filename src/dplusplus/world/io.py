@@ -23,12 +23,13 @@ one type.  The rules every reader follows (regular files only, the size caps
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ..errors import InputError
 from ._files import check_file
 from .ascii import read_ascii_map, write_ascii_map
-from .grid import Grid, MapError
+from .grid import Grid, MapError, as_grid
 from .image import check_threshold, read_image_map, write_image_map
 from .movingai import read_movingai_map, write_movingai_map
 from .rosmap import read_ros_map, write_ros_map
@@ -112,7 +113,13 @@ def save_map(grid: Grid, path: str | Path) -> Path:
     InputError
         For an unsupported extension, or a grid the format cannot hold (for
         example ``UNKNOWN`` cells in a Moving AI, ASCII or image map).
+    TypeError
+        If ``grid`` is not a :class:`~dplusplus.world.grid.Grid` (an array: wrap it with
+        ``Grid(states)``), or ``path`` is not a path.
     """
+    grid = as_grid(grid)
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path: expected a str or pathlib.Path, got {type(path).__name__}")
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".map":

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, check_int
 from .grid import BLOCKED, FREE, UNKNOWN, Grid
 
 _STEPS4 = ((1, 0), (0, 1), (-1, 0), (0, -1))
@@ -73,8 +73,7 @@ class MovingObject:
             raise InputError(f"object mode must be one of {MODES}, got {self.mode!r}")
         if not (self.speed > 0 and np.isfinite(self.speed)):
             raise InputError(f"object speed must be a positive number of cells/s, got {self.speed!r}")
-        if int(self.size) != self.size or self.size < 1:
-            raise InputError(f"object size must be an integer >= 1, got {self.size!r}")
+        self.size = check_int(self.size, "object size", 1)
         self.position = (int(self.position[0]), int(self.position[1]))
         if self.mode != "random":
             if not self.path or len(self.path) < 2:

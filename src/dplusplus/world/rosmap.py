@@ -70,7 +70,7 @@ from PIL import Image
 
 from ..errors import InputError, quote, shorten
 from ._files import MAX_YAML_BYTES, open_image, read_text
-from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError
+from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError, as_grid
 
 __all__ = [
     "DEFAULT_RESOLUTION",
@@ -101,15 +101,38 @@ _SAVE_GRAY = {FREE: 254, BLOCKED: 0, UNKNOWN: 205}  # map_saver, trinary mode
 _MISSING = object()
 
 
+#: The deepest nesting of lists and mappings a map YAML may have.  A map YAML nests two
+#: deep (``origin: [x, y, theta]``); PyYAML composes nodes recursively, so a deeper
+#: document would end in a RecursionError instead of a one-line error.
+MAX_YAML_DEPTH: int = 32
+
+
 class _StrictLoader(yaml.SafeLoader):  # type: ignore[misc]  # PyYAML ships no types: Any
-    """PyYAML's safe loader, refusing aliases and duplicate keys.
+    """PyYAML's safe loader, refusing aliases, duplicate keys and deep nesting.
 
     An alias (``*name``) can make a small file expand into billions of
     nodes (a "billion laughs" document); no map YAML needs one.  A repeated
-    key would silently keep only its last value.
+    key would silently keep only its last value.  Nesting beyond
+    :data:`MAX_YAML_DEPTH` is refused before the composer's recursion runs out.
     """
 
+    _depth = 0
+
     def compose_node(self, parent: Any, index: Any) -> Any:
+        if self._depth >= MAX_YAML_DEPTH:
+            raise yaml.composer.ComposerError(
+                None,
+                None,
+                f"nested more than {MAX_YAML_DEPTH} deep (a map YAML nests two deep)",
+                self.peek_event().start_mark,
+            )
+        self._depth += 1
+        try:
+            return self._compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def _compose_node(self, parent: Any, index: Any) -> Any:
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
             raise yaml.composer.ComposerError(
@@ -448,6 +471,7 @@ def write_ros_map(
         ``occupied_thresh <= 1``, ``free_thresh >= 0``, ``free < occupied``) or
         a non-positive resolution.
     """
+    grid = as_grid(grid)
     image_format = image_format.lower().lstrip(".")
     if image_format not in ("pgm", "png", "bmp"):
         raise InputError(f"image_format must be 'pgm', 'png' or 'bmp', got {image_format!r}")
