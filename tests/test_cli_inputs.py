@@ -200,3 +200,143 @@ def test_cli_progress_not_with_json_to_a_program(monkeypatch, capsys, no_delay, 
         assert main(args + extra) == 0
         assert ("navigate:" in stream.getvalue()) == shown
     capsys.readouterr()
+
+
+# -- bad input of every kind: one line, exit 2, nothing on stdout ------------------------
+def refused(p: subprocess.CompletedProcess, *needles: str) -> None:
+    """Exit 2, one line on stderr naming ``needles``, nothing on stdout, no traceback."""
+    assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
+    assert p.stdout == "", p.stdout[:500]
+    assert p.stderr.count("\n") == 1 and p.stderr.startswith("dpp: error: "), p.stderr[-2000:]
+    assert "Traceback" not in p.stderr
+    for needle in needles:
+        assert needle in p.stderr, (needle, p.stderr)
+
+
+DEEP = 5000
+
+
+@pytest.fixture
+def deep_yaml(tmp_path) -> str:
+    """A map YAML whose image key holds a list nested 5,000 deep (about 10 KB)."""
+    p = tmp_path / "deep.yaml"
+    p.write_text("image: " + "[" * DEEP + "]" * DEEP + "\n", encoding="utf-8")
+    return str(p)
+
+
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])  # nothing listens there once closed
+
+
+DRIVE = ["drive", "--size", "7x6", "--start", "0,0", "--heading", "E", "--goal", "6,5"]
+SIM = ["robot-sim", "{m}", "--start", "0,0", "--heading", "E"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "needles"),
+    [
+        (["plan", "{deep}", "--start", "0,0", "--goal", "1,1"], ["nested more than"]),
+        (
+            ["navigate", "{m}", "--start", "0,0", "--goal", "1,1", "--knowledge-in", "{deep}"],
+            ["nested more than"],
+        ),
+        ([*DRIVE, "--port", "socket://127.0.0.1:9", "--baud", str(10**30)], ["--baud", "12,000,000"]),
+        ([*SIM, "--pty", "--baud", str(10**30)], ["--baud", "12,000,000"]),
+        ([*DRIVE, "--port", "socket://127.0.0.1:9", "--baud", "1_0"], ["--baud", "integer"]),
+        (
+            [
+                "drive",
+                "--port",
+                "socket://127.0.0.1:9",
+                "--size",
+                "100000x100000",
+                "--start",
+                "0,0",
+                "--heading",
+                "E",
+                "--goal",
+                "6,5",
+            ],
+            ["--size", "67,108,864 cells"],
+        ),
+        (["bench", "cycle", "--quick", "--scheduler", "garbage", "--out", "{out}"], ["--scheduler"]),
+        (["bench", "cycle", "--quick", "--scheduler", "tcp://127.0.0.1", "--out", "{out}"], ["--scheduler"]),
+        (["bench", "cycle", "--scheduler", "tcp://127.0.0.1:99999", "--out", "{out}"], ["65535"]),
+        ([*DRIVE, "--port", "socket://127.0.0.1:99999"], ["1 to 65535", "99999"]),
+        ([*DRIVE, "--port", "socket://127.0.0.1"], ["socket://HOST:PORT"]),
+        ([*DRIVE, "--port", "socket://:5000"], ["socket://HOST:PORT"]),
+        ([*DRIVE, "--port", "rfc2217://127.0.0.1:1_0"], ["1 to 65535"]),
+        (["plan", "{m}", "--start", "1_0,2", "--goal", "1,1"], ["--start", "'1_0,2'"]),
+        (["navigate", "{m}", "--start", "0,0", "--goal", "1,\u0662"], ["--goal"]),
+        ([*SIM, "--listen", "127.0.0.1:1_0"], ["--listen"]),
+        (
+            [
+                "drive",
+                "--port",
+                "socket://127.0.0.1:9",
+                "--size",
+                "7x6",
+                "--start",
+                "0,0",
+                "--heading",
+                "E",
+                "--goal",
+                "6,5",
+                "--max-steps",
+                "1_000",
+            ],
+            ["--max-steps"],
+        ),
+        (["navigate", "{m}", "--start", "0,0", "--goal", "1,1", "--cycle-ms", "2_0"], ["--cycle-ms"]),
+        (["navigate", "{m}", "--start", "0,0", "--goal", "1,1", "--connectivity", "0_8"], ["--connectivity"]),
+        ([*SIM, "--pty", "--faults", "drop=0_1"], ["--faults"]),
+        ([*SIM, "--pty", "--ranger-noise", "sharp:scale=1_0"], ["scale"]),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, open_map, deep_yaml, argv, needles):
+    fill = {"{m}": open_map, "{deep}": deep_yaml, "{out}": str(tmp_path / "out")}
+    refused(dpp(*[fill.get(a, a) for a in argv]), *needles)
+    assert not (tmp_path / "out").exists()  # refused before any suite ran
+
+
+def test_an_unreachable_scheduler_is_refused_within_seconds(tmp_path):
+    import time
+
+    from dplusplus.bench.sweep import SCHEDULER_CONNECT_S
+
+    address = f"tcp://127.0.0.1:{_closed_port()}"
+    t0 = time.monotonic()
+    p = dpp("bench", "cycle", "--quick", "--scheduler", address, "--out", str(tmp_path / "out"))
+    elapsed = time.monotonic() - t0
+    refused(p, "--scheduler", "cannot reach", address)
+    assert elapsed < SCHEDULER_CONNECT_S + 10  # the interpreter's start, and the one try
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_scheduler_without_the_bench_extra_names_it(tmp_path):
+    import os
+
+    from helpers import subprocess_env
+
+    site = tmp_path / "_blocked"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(
+        "import sys\nsys.modules['distributed'] = None\n", encoding="utf-8"
+    )
+    env = subprocess_env()
+    env["PYTHONPATH"] = os.pathsep.join([str(site), env["PYTHONPATH"]])
+    argv = ["bench", "cycle", "--quick", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "out")]
+    p = subprocess.run(
+        [sys.executable, "-m", "dplusplus.cli", *argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        check=False,
+    )
+    refused(p, "bench --scheduler", "the bench extra", "distributed")
+    assert not (tmp_path / "out").exists()

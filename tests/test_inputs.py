@@ -8,6 +8,7 @@ their size or header, without being read whole.
 from __future__ import annotations
 
 import ast
+import math
 import os
 import struct
 import subprocess
@@ -535,3 +536,95 @@ def test_scen_problem_on_an_unknown_cell_follows_the_same_rule(tmp_path):
         "unknown cell",
     )
     check_scen_against_map(path, problems, _unknown_grid(), allow_unknown=True)
+
+
+# -- the public API: the documented exception, naming the parameter -------------------
+def _api_cases():
+    import dplusplus as dpp
+
+    grid = Grid.empty(5, 5)
+    return [
+        ("Grid resolution NaN", lambda: Grid.empty(5, 5, resolution=float("nan")), ValueError, "resolution"),
+        ("Grid resolution < 0", lambda: Grid.empty(5, 5, resolution=-0.05), ValueError, "resolution"),
+        ("Grid resolution str", lambda: Grid.empty(5, 5, resolution="0.05"), TypeError, "resolution"),
+        ("Grid origin of two", lambda: Grid.empty(5, 5, origin=(0.0, 0.0)), TypeError, "origin"),
+        ("Grid origin str", lambda: Grid.empty(5, 5, origin="0,0,0"), TypeError, "origin"),
+        ("Grid origin inf", lambda: Grid.empty(5, 5, origin=(0.0, math.inf, 0.0)), ValueError, "origin"),
+        ("Grid.empty too many cells", lambda: Grid.empty(100_000, 100_000), ValueError, f"{MAX_CELLS:,}"),
+        ("Grid too long a side", lambda: Grid(np.zeros((1, MAX_SIDE + 1), np.uint8)), ValueError, "a side"),
+        ("Grid.empty bool size", lambda: Grid.empty(True, 3), TypeError, "width and height"),
+        (
+            "plan allow_unknown str",
+            lambda: plan(grid, (0, 0), (4, 4), allow_unknown="no"),
+            TypeError,
+            "allow_unknown",
+        ),
+        (
+            "Problem allow_unknown int",
+            lambda: Problem(grid, (0, 0), (4, 4), allow_unknown=1),
+            TypeError,
+            "allow_unknown",
+        ),
+        ("DPlusPlus(True)", lambda: dpp.DPlusPlus(True), TypeError, "detective_range"),
+        ("DPlusPlus(2.5)", lambda: dpp.DPlusPlus(2.5), TypeError, "detective_range"),
+        ("DPlusPlus(0)", lambda: dpp.DPlusPlus(0), ValueError, "detective_range"),
+        ("DPlusPlusM budget 1e15", lambda: dpp.DPlusPlusM(budget=10**15), ValueError, "budget"),
+        ("DPlusPlusM budget x carry", lambda: dpp.DPlusPlusM(budget=2**20, carry=8), ValueError, "carry"),
+        ("DPlusPlusM range True", lambda: dpp.DPlusPlusM(True), TypeError, "range"),
+        ("DPlusPlusM memory str", lambda: dpp.DPlusPlusM(3, memory="off"), TypeError, "memory"),
+        ("LSSLRTAStar lookahead", lambda: dpp.LSSLRTAStar(lookahead=False), TypeError, "lookahead"),
+        ("WindowSensor(True)", lambda: dpp.WindowSensor(True), TypeError, "sensor range"),
+        ("LineOfSightSensor(1.5)", lambda: dpp.LineOfSightSensor(1.5), TypeError, "sensor radius"),
+        ("save_map(array)", lambda: dpp.save_map(np.zeros((3, 3)), "out.map"), TypeError, "Grid"),
+        ("save_map(path 3)", lambda: dpp.save_map(grid, 3), TypeError, "path"),
+        (
+            "write_ros_map(array)",
+            lambda: world_pkg.write_ros_map(np.zeros((3, 3)), "o.yaml"),
+            TypeError,
+            "Grid",
+        ),
+    ]
+
+
+API_CASES = _api_cases()
+
+
+@pytest.mark.parametrize(("call", "kind", "word"), [c[1:] for c in API_CASES], ids=[c[0] for c in API_CASES])
+def test_the_api_refuses_bad_values_with_the_documented_type(tmp_path, monkeypatch, call, kind, word):
+    monkeypatch.chdir(tmp_path)  # nothing may be written, wherever it would go
+    _raises(kind, call, word)
+    # every such error is also bad input for the command line: one line, exit 2
+    with pytest.raises(InputError):
+        call()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_readers_and_grids_share_one_size_rule(tmp_path):
+    from dplusplus.world import grid as grid_module
+
+    side = MAX_SIDE + 1
+    path = tmp_path / "long.txt"
+    path.write_text("." * side + "\n", encoding="utf-8")
+    from_file = _raises(MapError, lambda: read_ascii_map(path), "a side")
+    from_array = _raises(InputError, lambda: Grid(np.zeros((1, side), np.uint8)), "a side")
+    assert grid_module.size_problem(side, 1) in from_file and grid_module.size_problem(side, 1) in from_array
+    assert MAX_CELLS == grid_module.MAX_CELLS == 67_108_864
+    assert Grid(np.zeros((1, MAX_SIDE), np.uint8)).width == MAX_SIDE  # the limit itself is a map
+
+
+@pytest.mark.parametrize("body", ["[" * 5000 + "]" * 5000, "{a: " * 3000 + "1" + "}" * 3000])
+def test_a_deeply_nested_map_yaml_is_one_line(tmp_path, body):
+    path = tmp_path / "deep.yaml"
+    path.write_text(f"image: {body}\n", encoding="utf-8")
+    _raises(MapError, lambda: _within(lambda: read_ros_map(path)), "nested more than")
+
+
+def test_a_map_yaml_nested_as_deep_as_allowed_is_read(tmp_path):
+    from dplusplus.world.rosmap import MAX_YAML_DEPTH
+
+    # the document's mapping is one level, the key's lists the others
+    deepest = MAX_YAML_DEPTH - 1
+    path = _ros_yaml(tmp_path, extra="[" * deepest + "]" * deepest)
+    assert read_ros_map(path).width == 2
+    path = _ros_yaml(tmp_path, extra="[" * (deepest + 1) + "]" * (deepest + 1))
+    _raises(MapError, lambda: read_ros_map(path), "nested more than")

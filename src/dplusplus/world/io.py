@@ -26,7 +26,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, InputTypeError
 from ._files import check_file
 from .ascii import read_ascii_map, write_ascii_map
 from .grid import Grid, MapError, as_grid
@@ -119,7 +119,7 @@ def save_map(grid: Grid, path: str | Path) -> Path:
     """
     grid = as_grid(grid)
     if not isinstance(path, (str, os.PathLike)):
-        raise TypeError(f"path: expected a str or pathlib.Path, got {type(path).__name__}")
+        raise InputTypeError(f"path: expected a str or pathlib.Path, got {type(path).__name__}")
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".map":
