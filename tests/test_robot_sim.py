@@ -331,3 +331,55 @@ def test_a_signal_while_the_run_s_files_are_written_loses_nothing(tmp_path):
     assert lines[0].startswith("socket://127.0.0.1:") and json.loads(lines[1])["log"] == []
     assert picture.read_bytes() == b"complete"
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+class _ReckoningBody:
+    """A body that keeps its own pose estimate: each FORWARD advances the encoders by
+    ``progress`` ticks and leaves the estimate in ``cell``."""
+
+    cell_mm = 300
+    ticks_per_cell = 1000
+    sensors = ()
+
+    def __init__(self, progress: int, cell: tuple[int, int]) -> None:
+        self.progress, self.cell, self.ticks = progress, cell, 0
+
+    def start(self, op, now):
+        self.ticks += self.progress
+
+    def done(self, now):
+        return True
+
+    def halt(self, now):
+        pass
+
+    def ranges_mm(self):
+        return ()
+
+    def encoders(self):
+        return self.ticks, self.ticks
+
+    def yaw_cdeg(self):
+        return 0
+
+    def estimated_cell(self):
+        return self.cell
+
+
+@pytest.mark.parametrize(
+    ("progress", "cell", "made"),
+    [
+        (520, (2, 7), False),  # half a cell of progress, from behind its cell's centre: still in it
+        (400, (3, 7), True),  # less than half a cell, from past its centre: in the next cell
+        (1000, (3, 7), True),
+    ],
+)
+def test_a_forward_counts_where_the_body_s_own_estimate_is(progress, cell, made):
+    """The physics body drives a FORWARD to the next cell of its estimate; the firmware
+    counts the cell the same way, not by half a cell of progress from where it began."""
+    body = _ReckoningBody(progress, cell)
+    fw = Firmware(body, 2, 7, Heading.E)
+    assert fw._on_command(Cmd(Op.FORWARD, 1), 1) == AckStatus.OK
+    fw.poll(0.01)
+    assert ((fw.x, fw.y) == (3, 7)) == made
+    assert (fw.log[-1][2] == AckStatus.OK) == made  # not made: amended to bumped

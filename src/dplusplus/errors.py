@@ -59,7 +59,9 @@ def quote(value: Any) -> str:
 
 
 _INT = re.compile(r"[+-]?[0-9]+")
-_FLOAT = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_FLOAT = re.compile(
+    r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)", re.IGNORECASE
+)
 
 
 def parse_int(text: str) -> int | None:
@@ -70,7 +72,9 @@ def parse_int(text: str) -> int | None:
 def parse_float(text: str) -> float | None:
     """``text`` as a float if it is a plain decimal number (``2``, ``-0.5``, ``1e9``), else None.
 
-    ``nan``, ``inf``, digit group underscores and non-ASCII digits are not numbers here.
+    Digit group underscores and non-ASCII digits are not numbers here.  ``nan`` and
+    ``inf`` are (as for ``float``), so that a caller's own check of the range says what
+    is wrong with them.
     """
     return float(text) if _FLOAT.fullmatch(text) else None
 

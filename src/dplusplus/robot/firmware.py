@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from ..link.arq import Event, RobotLink
 from ..link.messages import (
@@ -90,6 +90,21 @@ class Chassis(Protocol):
 
     def yaw_cdeg(self) -> int:
         """Gyro yaw since power-up, hundredths of a degree, counter-clockwise positive."""
+
+
+@runtime_checkable
+class Reckons(Protocol):
+    """A body whose motion layer keeps its own estimate of its pose (the physics body).
+
+    Its FORWARD drives to the centre of the next cell *of that estimate*, so whether a
+    FORWARD cut short got into the next cell is the estimate's to say: counting half a
+    cell of progress from where the motion began is wrong when it began off its cell's
+    centre (after an earlier FORWARD stopped early).
+    """
+
+    def estimated_cell(self) -> tuple[int, int]:
+        """The cell ``(x, y)`` the body's own pose estimate is in."""
+        ...
 
 
 def encode_ranges(readings_cm: Sequence[float]) -> tuple[int, ...]:
@@ -326,13 +341,18 @@ class Firmware:
     def _complete(self, op: Op) -> bool:
         """Dead reckoning: the cell and heading after a finished motion.
 
-        Returns False for a FORWARD that the encoders say stopped short of half a
-        cell: the robot is still in its cell, which the estimate keeps.
+        Returns False for a FORWARD that did not get into the next cell: the robot
+        is still in its cell, which the estimate keeps.  A body that keeps its own pose
+        estimate (:class:`Reckons`) says where it is; for any other the encoders must show
+        half a cell of progress.
         """
         if op == Op.FORWARD:
-            if self._mean_encoder() - self._enc0 < self.body.ticks_per_cell / 2.0:
-                return False
             dx, dy = STEP[self.heading]
+            if isinstance(self.body, Reckons):
+                if self.body.estimated_cell() != (self.x + dx, self.y + dy):
+                    return False
+            elif self._mean_encoder() - self._enc0 < self.body.ticks_per_cell / 2.0:
+                return False
             self.x, self.y = self.x + dx, self.y + dy
         elif op == Op.LEFT:
             self.heading = Heading((self.heading - 1) % 4)
@@ -354,6 +374,7 @@ __all__ = [
     "Body",
     "Chassis",
     "Firmware",
+    "Reckons",
     "decode_ranges",
     "encode_ranges",
     "sensor_specs",
