@@ -294,6 +294,11 @@ SIM = ["robot-sim", "{m}", "--start", "0,0", "--heading", "E"]
         (["navigate", "{m}", "--start", "0,0", "--goal", "1,1", "--cycle-ms", "2_0"], ["--cycle-ms"]),
         (["navigate", "{m}", "--start", "0,0", "--goal", "1,1", "--connectivity", "0_8"], ["--connectivity"]),
         ([*SIM, "--pty", "--faults", "drop=0_1"], ["--faults"]),
+        (
+            ["navigate", "{m}", "--start", "0,0", "--goal", "1,1", "--monitor", "http://127.0.0.1:99999/"],
+            ["--monitor"],
+        ),
+        (["navigate", "{m}", "--start", "0,0", "--goal", "1,1", "--monitor", "127.0.0.1:1_0"], ["--monitor"]),
         ([*SIM, "--pty", "--ranger-noise", "sharp:scale=1_0"], ["scale"]),
     ],
 )

@@ -22,7 +22,7 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any, TextIO
 from urllib.parse import parse_qs, urlsplit
 
-from ..errors import InputError
+from ..errors import InputError, parse_int, quote
 from ..extras import require
 
 try:
@@ -55,17 +55,22 @@ def parse_address(text: str) -> tuple[str, int, str | None]:
     token = None
     if "://" in text:
         parts = urlsplit(text)
-        host, port_text = parts.hostname or DEFAULT_HOST, str(parts.port or "")
+        try:
+            port_text = str(parts.port or "")
+        except ValueError:  # urllib's own check: a port that is not a number in 0-65535
+            port_text = ""
+        host = parts.hostname or DEFAULT_HOST
         tokens = parse_qs(parts.query).get("token")
         token = tokens[0] if tokens else None
     else:
-        m = re.fullmatch(r"(?:\[?([^\[\]]*?)\]?:)?(\d+)", text.strip())
+        m = re.fullmatch(r"(?:\[?([^\[\]]*?)\]?:)?([0-9]+)", text.strip())
         if not m:
             raise InputError(f"--monitor: expected [HOST:]PORT or the monitor's URL, got {text!r}")
         host, port_text = m.group(1) or DEFAULT_HOST, m.group(2)
-    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
-        raise InputError(f"--monitor: expected a port in 1..65535, got {text!r}")
-    return host, int(port_text), token
+    port = parse_int(port_text)
+    if port is None or not 1 <= port <= 65535:
+        raise InputError(f"--monitor: expected a port in 1..65535, got {quote(text)}")
+    return host, port, token
 
 
 class MonitorFeed(Playback):
