@@ -27,7 +27,7 @@ case "$TIER" in
   *) echo "DPP_TIER is full, plain or latest, not '$TIER'" >&2; exit 2 ;;
 esac
 PYTHON="${PYTHON:-python3}"
-EXTRAS="test,bench,physics,record,monitor"
+EXTRAS="test,bench,physics,record,monitor,ros2"
 
 # The venv's Python, or the one that will make it, decides the lock.
 if [ -x "$VENV/bin/python" ]; then venv_python="$VENV/bin/python"; else venv_python="$PYTHON"; fi

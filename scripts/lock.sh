@@ -24,7 +24,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 UV_VERSION=0.13.8
 LOCK_PYTHONS=(3.11 3.12 3.13)
-EXTRAS=(test bench physics record monitor)
+EXTRAS=(test bench physics record monitor ros2)
 PLATFORM=x86_64-unknown-linux-gnu
 UV_VENV="${DPP_UV_VENV:-$ROOT/.venv-uv}"
 PYTHON="${PYTHON:-python3}"

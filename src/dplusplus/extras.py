@@ -11,6 +11,7 @@ physics     mujoco, imageio, imageio_ffmpeg                      the MuJoCo robo
                                                                  pictures and animations
 record      rosbags, mcap, mcap_ros2                             recordings (``--record``)
 monitor     starlette, uvicorn, websockets                       ``dpp monitor``, ``--monitor``
+ros2        cyclonedds, rosbags                                  ``dpp ros2``, ``robot-sim --ros2``
 bench       pyastar2d, pathfinding, scipy, networkx, dask, ...   the benchmarks' peers, sweeps
                                                                  on a dask scheduler
 ==========  ===================================================  ==============================
@@ -34,6 +35,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "physics": ("mujoco", "imageio", "imageio_ffmpeg"),
     "record": ("rosbags", "mcap", "mcap_ros2"),
     "monitor": ("starlette", "uvicorn", "websockets"),
+    "ros2": ("cyclonedds", "rosbags"),
     "bench": ("pyastar2d", "pathfinding", "scipy", "networkx", "dask", "distributed", "psutil"),
 }
 

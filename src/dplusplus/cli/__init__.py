@@ -34,7 +34,7 @@ import sys
 
 from ..errors import InputError
 from ..extras import MissingExtraError
-from . import bench, demo, drive, monitor, navigate, paper, plan
+from . import bench, demo, drive, monitor, navigate, paper, plan, ros2
 from .app import (
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
@@ -95,7 +95,7 @@ __all__ = [
 _int_at_least = int_at_least
 
 #: The commands' modules, in the order ``dpp --help`` lists their commands.
-COMMANDS = (plan, navigate, drive, monitor, demo, paper, bench)
+COMMANDS = (plan, navigate, drive, ros2, monitor, demo, paper, bench)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -94,6 +94,10 @@ def require_extras(a: argparse.Namespace) -> None:
         require("monitor", "monitor")
         if a.recording:
             require("record", "monitor RUN.mcap", "rosbags", "mcap")
+    if cmd == "ros2":
+        require("ros2", "ros2")
+    if cmd == "robot-sim" and getattr(a, "ros2", False):
+        require("ros2", "robot-sim --ros2")
     if cmd == "bench" and a.scheduler:
         require("bench", "bench --scheduler", "dask", "distributed")
 

@@ -33,6 +33,7 @@ from .options import (
     planner_options,
     ranger_noise,
 )
+from .ros2 import ros_names, ros_options, stop_on_signals
 
 if TYPE_CHECKING:
     from ..navigation.frames import Observer
@@ -73,6 +74,11 @@ def _add_robot_sim_parser(sub: Subparsers) -> None:
         "--listen",
         metavar="HOST:PORT",
         help="serve on TCP (HOST defaults to 127.0.0.1; port 0 picks a free one)",
+    )
+    where.add_argument(
+        "--ros2",
+        action="store_true",
+        help="be a ROS 2 robot instead (extra [ros2]): cmd_vel in; odom, /tf, scan (and map) out",
     )
     baud(sp)
     sp.add_argument("--faults", metavar="SPEC", help=FAULTS_HELP)
@@ -127,6 +133,18 @@ def _add_robot_sim_parser(sub: Subparsers) -> None:
         metavar="FILE.png",
         help="--body physics: the scene when robot-sim ends, from above and at an angle",
     )
+    sp.add_argument(
+        "--ros2-map",
+        choices=("none", "true", "built"),
+        default="none",
+        help="--ros2: publish map: none (default), the true map, or the one its scans build",
+    )
+    sp.add_argument("--beams", type=int_at_least(3), default=180, help="--ros2: lidar beams (default 180)")
+    sp.add_argument(
+        "--scan-range", type=pos_float, metavar="M", help="--ros2: lidar range (default 20 cells)"
+    )
+    sp.add_argument("--stamped", action="store_true", help="--ros2: cmd_vel is TwistStamped")
+    ros_options(sp)
     map_options(sp, connectivity=False)
     sp.set_defaults(func=run_robot_sim)
 
@@ -207,6 +225,34 @@ def run(a: argparse.Namespace) -> int:
     return run_with_outputs(a, grid, over_the_link, _summary, true_map=False)
 
 
+def run_ros2_robot(a: argparse.Namespace) -> int:
+    """``dpp robot-sim MAP --ros2``: the grid robot as a ROS 2 robot."""
+    if a.body != "grid" or a.firmware or a.faults:
+        raise BadInput(
+            "robot-sim --ros2 simulates the grid body: without --body physics, --firmware, --faults"
+        )
+    from ..ros.participant import Participant
+    from ..ros.robot import RobotOptions, RosRobot
+
+    grid = load(a.map, a.threshold)
+    check_cells(grid, start=a.start)
+    names = ros_names(a, "dpp_robot_sim")
+    options = RobotOptions(beams=a.beams, scan_range=a.scan_range, stamped=a.stamped, map_mode=a.ros2_map)
+    options.check()
+    heading_deg = {"E": 0.0, "N": 90.0, "W": 180.0, "S": 270.0}[a.heading]
+    with Participant(
+        names["name"], names["namespace"], loopback=a.loopback, distro=a.distro, remaps=names["remaps"]
+    ) as participant:
+        robot = RosRobot(participant, grid, a.start, heading_deg, options)
+        print(
+            f"dpp robot-sim: ROS 2 robot {participant.namespace.rstrip('/')}/{participant.name} on "
+            f"domain {participant.domain_id} at cell {a.start[0]},{a.start[1]}",
+            flush=True,
+        )
+        robot.run(stop_on_signals(), a.duration)
+    return 0
+
+
 def _say_conflict(reason: str) -> None:
     """The one line on stderr of a run that ended ``pose_conflict`` (exit 7)."""
     print(f"dpp: drive: pose conflict: {reason}", file=sys.stderr)
@@ -232,6 +278,8 @@ def run_robot_sim(a: argparse.Namespace) -> int:
     from ..sensing.noise import parse_profile
     from ..system.sim import RobotSim, parse_listen, run
 
+    if a.ros2:
+        return run_ros2_robot(a)
     faults = FaultSpec.parse(a.faults or "")
     listen = parse_listen(a.listen) if a.listen else None
     noise = parse_profile(a.ranger_noise)
