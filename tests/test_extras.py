@@ -119,6 +119,15 @@ CASES = [
         [*SIM, "--body", "physics", "--scene-png", "end.png"],
         ["end.png"],
     ),
+    ("ros2", "ros2", ("cyclonedds",), ["ros2", "--loopback", "--duration", "1"], []),
+    ("ros2", "ros2", ("rosbags",), ["ros2", "--loopback", "--duration", "1"], []),
+    (
+        "robot-sim --ros2",
+        "ros2",
+        ("cyclonedds",),
+        ["robot-sim", MAZE, "--start", "0,0", "--heading", "E", "--ros2", "--loopback", "--duration", "1"],
+        [],
+    ),
     ("bench known", "bench", ("pyastar2d",), ["bench", "known", "--quick", "--out", "out"], ["out"]),
     ("bench physics", "physics", ("mujoco",), ["bench", "physics", "--out", "out"], ["out"]),
     (
