@@ -1,8 +1,10 @@
-# Sourced by scripts/test.sh: the Debian packages that the firmware, rendering and
-# browser tests need (avr-gcc and simavr, Mesa's EGL, Chromium), installed when
-# missing and this user may (root, or sudo without a password).
+# Sourced by scripts/test.sh: the Debian packages that the firmware, rendering, browser and
+# ROS 2 tests need (avr-gcc and simavr, Mesa's EGL, Chromium, Fast DDS with fastddsgen, cmake
+# and g++ for the ROS 2 test peer), installed when missing and this user may (root, or sudo
+# without a password).
 SYSTEM_PACKAGES=(gcc-avr avr-libc simavr libsimavr-dev libsimavrparts1 arduino-core-avr
-                 chromium libegl1 libegl-mesa0 libgl1-mesa-dri)
+                 chromium libegl1 libegl-mesa0 libgl1-mesa-dri
+                 libfastrtps-dev fastddsgen cmake g++)
 missing=()
 if command -v dpkg-query >/dev/null 2>&1; then
   for p in "${SYSTEM_PACKAGES[@]}"; do

@@ -7,7 +7,7 @@
 #   bash scripts/test.sh --latest [PYTEST ARGS]   # the same in .venv-latest: the newest releases
 #                                                 # that pyproject.toml allows, not locked; first
 #                                                 # a list of what differs from the lock
-#   bash scripts/test.sh -m "not slow and not browser and not firmware and not physics"
+#   bash scripts/test.sh -m "not slow and not browser and not firmware and not physics and not ros2"
 #                                                 # the fast tier: pyproject.toml's marks
 # The exit code is that of the first check that fails, else pytest's.
 args=()
