@@ -41,6 +41,9 @@ class Navigator:
     decides : bool
         Whether the run will decide at all (not at the goal already): only then is the
         first decision's list of known cells made, and the clearance layer built over them.
+    known_cells : numpy.ndarray, optional
+        ``(k, 2)`` cells (x, y) the knowledge holds (not UNKNOWN), when the caller has them
+        already (a node that plans many goals on one map lists them once).
     """
 
     def __init__(
@@ -53,6 +56,7 @@ class Navigator:
         layer: Clearance | None = None,
         known_map: bool = False,
         decides: bool = True,
+        known_cells: np.ndarray | None = None,
     ) -> None:
         self.planner, self.knowledge, self.layer, self.goal = planner, knowledge, layer, goal
         self.height, self.width = knowledge.state.shape
@@ -67,8 +71,10 @@ class Navigator:
         # A robot that starts knowing cells tells its planner of every one at the first
         # decision, the clearance layer built over them: both belong to loading the map.
         self._known_cells: np.ndarray | None = None
-        if decides and bool(knowledge.observed.any()):
-            cells = np.argwhere(knowledge.state != UNKNOWN)[:, ::-1]
+        if decides and (known_cells is not None or bool(knowledge.observed.any())):
+            cells = (
+                known_cells if known_cells is not None else np.argwhere(knowledge.state != UNKNOWN)[:, ::-1]
+            )
             if layer is not None:
                 cells = layer.update(knowledge.state, cells, start, goal, self.connectivity)
             self._known_cells = cells

@@ -348,6 +348,8 @@ class QosSpec:
             else policy.Reliability.BestEffort,
             policy.Durability.TransientLocal if self.transient_local else policy.Durability.Volatile,
             policy.History.KeepLast(self.depth),
+            # XCDR1 only, as ROS 2's middlewares speak it (Fast DDS readers ask for it)
+            policy.DataRepresentation(use_cdrv0_representation=True),
         )
 
 

@@ -37,7 +37,7 @@ from ..planners.optimal import GridSearch
 from ..planners.registry import make_planner
 from ..planners.warmup import warm_up_for
 from ..sensing.knowledge import Knowledge
-from ..world.grid import BLOCKED, Grid
+from ..world.grid import BLOCKED, UNKNOWN, Grid
 from . import convert, dds
 from .participant import Participant
 
@@ -218,6 +218,7 @@ class PlanNode:
         self.warnings: list[str] = []
         self._next = 0.0
         self._search: GridSearch | None = None
+        self._known: np.ndarray | None = None  # the known cells of the map, (k, 2)
         self._markers_next = 0.0
 
     # -- time and warnings ---------------------------------------------------------------
@@ -241,7 +242,7 @@ class PlanNode:
 
     # -- input ---------------------------------------------------------------------------
     def take(self) -> bool:
-        """Take every message that arrived; whether a new goal came (plan at once)."""
+        """Take every message that arrived; whether a new goal or map came (plan at once)."""
         if self.r_clock is not None:
             for c in self.r_clock.take():
                 self._sim_ns = int(c.clock.sec) * 1_000_000_000 + int(c.clock.nanosec)
@@ -261,7 +262,7 @@ class PlanNode:
         goals = self.r_goal.take()
         if goals:
             self._on_goal(goals[-1])
-        return bool(goals)
+        return bool(goals) or bool(maps)
 
     def _lookup(self, target: str, source: str) -> Pose2 | None:
         """Frame ``source``'s pose in frame ``target`` from the transforms received."""
@@ -334,14 +335,28 @@ class PlanNode:
             changed = self.knowledge.record(xs, ys, grid.state[ys, xs])
             if self.navigator is not None and len(changed):
                 self.navigator.learn(changed)
+            if len(changed):
+                self._known = None
             return
         # a new map, or one of another size or place: the planning starts over on it
         self.knowledge = Knowledge(grid.width, grid.height)
         self.knowledge.state[:] = grid.state
+        self._known = None
         self.navigator = None
         self._old = None
         if self.goal_xy is not None:
             self._set_goal(*self.goal_xy)
+
+    def _list_known(self) -> np.ndarray:
+        """The known cells, (k, 2) (x, y), that every new goal's first decision is told of:
+        listed at the first goal on a map, not at every goal (nor as the map comes in)."""
+        assert self.knowledge is not None
+        width = self.knowledge.state.shape[1]
+        flat = np.flatnonzero(self.knowledge.state != UNKNOWN)  # far faster than argwhere
+        cells = np.empty((len(flat), 2), dtype=np.int64)
+        np.remainder(flat, width, out=cells[:, 0])
+        np.floor_divide(flat, width, out=cells[:, 1])
+        return cells
 
     def _on_goal(self, msg: Any) -> None:
         if not self._in_map_frame(msg.header.frame_id, "/goal_pose"):
@@ -407,7 +422,9 @@ class PlanNode:
         nav = self.navigator
         if nav is None:
             planner = self.o.make_planner()
-            nav = self.navigator = Navigator(planner, knowledge, goal, here)
+            if self._known is None:
+                self._known = self._list_known()
+            nav = self.navigator = Navigator(planner, knowledge, goal, here, known_cells=self._known)
             nav.start(here)
             self._old = None
         if here == goal:
@@ -589,9 +606,9 @@ class PlanNode:
     # -- running -------------------------------------------------------------------------
     def spin_once(self) -> bool:
         """Take what arrived; plan if a cycle is due or a goal came.  Whether it planned."""
-        new_goal = self.take()
+        news = self.take()
         now = time.monotonic()
-        if new_goal or now >= self._next:
+        if news or now >= self._next:
             self._next = now + 1.0 / self.o.rate
             self.cycle()
             return True

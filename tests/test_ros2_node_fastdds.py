@@ -1,0 +1,112 @@
+"""``dpp ros2``'s node against the Fast DDS test peer (tests/ros2_peer): the rest of a ROS 2
+system on ROS 2's default middleware's library gives the map, the pose and the goal, and
+checks what the node publishes (frames, the plan's first and last pose, the markers, cmd_vel).
+
+The node runs on Cyclone DDS confined to loopback, the peer on its own loopback-only
+configuration; each test on a domain of its own."""
+
+from __future__ import annotations
+
+import random
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+pytest.importorskip("cyclonedds", reason="needs the ros2 extra (cyclonedds is not installed)")
+
+from dplusplus.ros.node import NodeOptions, PlanNode
+from dplusplus.ros.participant import Participant
+from test_ros2_fastdds import WAIT_S, Running, _build
+
+pytestmark = [pytest.mark.ros2, pytest.mark.slow]
+
+RES = 0.1
+START = (2, 25)  # cells (x, y), row 0 at the top, of the 40x30 map below
+GOAL = (35, 5)
+
+
+@pytest.fixture(scope="module")
+def peer() -> Path:
+    return _build("jazzy")
+
+
+@pytest.fixture
+def domain() -> int:
+    return random.SystemRandom().randrange(1, 200)
+
+
+def centre(cell: tuple[int, int], height: int = 30) -> tuple[float, float]:
+    """A cell's centre in metres (origin 0, 0 at the lower-left corner, as ROS maps have it)."""
+    return (cell[0] + 0.5) * RES, (height - 1 - cell[1] + 0.5) * RES
+
+
+@pytest.fixture
+def pgm(tmp_path: Path) -> Path:
+    """A 40x30 map_server PGM: free, with a wall across row 15 from x 5 to 39."""
+    pixels = np.full((30, 40), 254, dtype=np.uint8)
+    pixels[15, 5:] = 0
+    path = tmp_path / "map.pgm"
+    Image.fromarray(pixels, mode="L").save(path)
+    return path
+
+
+@pytest.fixture
+def node(domain: int) -> Iterator[PlanNode]:
+    """The planning node (A*, driving) spinning in a thread on the test's domain."""
+    p = Participant("dpp_planner", domain=domain, loopback=True)
+    n = PlanNode(p, NodeOptions(planner="astar", drive=True, rate=10.0), warn=lambda line: None)
+    stop = threading.Event()
+    thread = threading.Thread(target=n.run, args=(stop,), daemon=True)
+    thread.start()
+    yield n
+    stop.set()
+    thread.join(timeout=WAIT_S)
+    p.close()
+
+
+def run_peer(peer: Path, domain: int, pgm: Path, *argv: str) -> Running:
+    gx, gy = centre(GOAL)
+    base = [str(peer), "--domain", str(domain), "--map", str(pgm), "--resolution", str(RES)]
+    base += ["--origin", "0,0", "--goal", f"{gx},{gy},0", "--repeat-ms", "2000", "--timeout", "60"]
+    return Running([*base, *argv])
+
+
+def check_plan(line: dict) -> None:
+    assert line["frame_id"] == "map" and line["pose_frame_id"] == "map", line
+    assert line["first"][:2] == pytest.approx(centre(START), abs=1e-6), line
+    assert line["last"][:2] == pytest.approx(centre(GOAL), abs=1e-6), line
+    assert line["poses"] >= 33  # around the wall's free end, at least the cells between
+
+
+def test_the_peers_map_initialpose_and_goal_give_a_plan_and_markers(peer, domain, pgm, node) -> None:
+    sx, sy = centre(START)
+    p = run_peer(peer, domain, pgm, "--initialpose", f"{sx},{sy},0", "--expect", "/plan,/dpp/markers")
+    try:
+        summary = p.finish(timeout=90)
+    finally:
+        p.stop()
+    assert summary["ok"] is True, (summary, p.errors)
+    check_plan(p.messages("/plan")[0])
+    markers = p.messages("/dpp/markers")[0]
+    assert markers["frame_id"] == "map" and markers["markers"] == 4, markers
+    assert set(markers["ns"]) == {"old", "select", "waypoint", "detective_range"}
+    assert node.maps >= 1 and node.grid is not None and (node.grid.width, node.grid.height) == (40, 30)
+
+
+def test_the_peers_tf_places_the_robot_and_the_node_drives(peer, domain, pgm, node) -> None:
+    sx, sy = centre(START)
+    p = run_peer(peer, domain, pgm, "--tf", f"{sx},{sy},0", "--rate", "10", "--expect", "/plan,/cmd_vel")
+    try:
+        summary = p.finish(timeout=90)
+    finally:
+        p.stop()
+    assert summary["ok"] is True, (summary, p.errors)
+    check_plan(p.messages("/plan")[0])
+    twist = p.messages("/cmd_vel")[0]
+    assert len(twist["linear"]) == 3 and len(twist["angular"]) == 3
+    # the first way out is up and to the right of the start: the robot turns or drives, never backs
+    assert twist["linear"][0] >= 0.0 and (twist["linear"][0] > 0 or twist["angular"][2] != 0), twist
