@@ -20,6 +20,7 @@ pytest.importorskip("cyclonedds", reason="needs the ros2 extra (cyclonedds is no
 
 from dplusplus.ros.node import NodeOptions, PlanNode
 from dplusplus.ros.participant import Participant
+from helpers import wait_until
 from test_ros2_fastdds import WAIT_S, Running, _build
 
 pytestmark = [pytest.mark.ros2, pytest.mark.slow]
@@ -99,14 +100,92 @@ def test_the_peers_map_initialpose_and_goal_give_a_plan_and_markers(peer, domain
 
 def test_the_peers_tf_places_the_robot_and_the_node_drives(peer, domain, pgm, node) -> None:
     sx, sy = centre(START)
-    p = run_peer(peer, domain, pgm, "--tf", f"{sx},{sy},0", "--rate", "10", "--expect", "/plan,/cmd_vel")
+    p = run_peer(
+        peer,
+        domain,
+        pgm,
+        "--tf",
+        f"{sx},{sy},0",
+        "--rate",
+        "10",
+        "--expect",
+        "/plan,/cmd_vel",
+        "--count",
+        "5",
+    )
     try:
         summary = p.finish(timeout=90)
     finally:
         p.stop()
     assert summary["ok"] is True, (summary, p.errors)
     check_plan(p.messages("/plan")[0])
-    twist = p.messages("/cmd_vel")[0]
-    assert len(twist["linear"]) == 3 and len(twist["angular"]) == 3
-    # the first way out is up and to the right of the start: the robot turns or drives, never backs
-    assert twist["linear"][0] >= 0.0 and (twist["linear"][0] > 0 or twist["angular"][2] != 0), twist
+    twists = p.messages("/cmd_vel")
+    assert all(len(t["linear"]) == 3 and len(t["angular"]) == 3 for t in twists)
+    # (a zero comes before the first plan); then the robot turns or drives forward, never backs
+    moving = [t for t in twists if t["linear"][0] != 0 or t["angular"][2] != 0]
+    assert moving, twists
+    assert all(t["linear"][0] >= 0.0 for t in twists), twists
+
+
+def test_robot_sim_ros2_and_dpp_ros2_take_the_peers_goal_on_the_maze(peer, domain, procs) -> None:
+    """``robot-sim --ros2`` (building its map from its scans) driven by ``dpp ros2 --drive``
+    reaches the goal of the paper's maze that the Fast DDS peer gives; the peer sees the
+    robot's odometry and scans on the way."""
+    import subprocess
+    import sys
+
+    from dplusplus.ros import convert
+    from dplusplus.world.io import data_path, load_map
+    from helpers import subprocess_env
+
+    maze = str(data_path("fig20_maze.txt"))
+    grid = convert.with_geometry(load_map(maze))
+    env = dict(subprocess_env(), ROS_DOMAIN_ID=str(domain))
+    for argv in (
+        [
+            "robot-sim",
+            maze,
+            "--start",
+            "0,0",
+            "--heading",
+            "E",
+            "--ros2",
+            "--ros2-map",
+            "built",
+            "--loopback",
+        ],
+        ["ros2", "--drive", "--loopback", "--range", "3", "--rate", "10"],
+    ):
+        procs.append(
+            subprocess.Popen(
+                [sys.executable, "-m", "dplusplus.cli", *argv],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
+                env=env,
+            )
+        )
+    gx, gy = convert.with_geometry(grid).cell_to_world(6, 5)
+    argv = [str(peer), "--domain", str(domain), "--goal", f"{gx},{gy},0", "--repeat-ms", "5000"]
+    p = Running([*argv, "--expect", "/odom,/scan", "--count", "1000000", "--timeout", "120"])
+    try:
+
+        def at_goal() -> bool:
+            odom = p.messages("/odom")
+            if not odom:
+                return False
+            x, y = odom[-1]["pose"][:2]
+            point = type("P", (), {"x": x, "y": y})
+            return convert.cell_of_pose(grid, point) == (6, 5)
+
+        wait_until(at_goal, 100.0, "the robot at the goal (6, 5)")
+        scans = p.messages("/scan")
+        assert scans and scans[-1]["ranges"] == 180 and scans[-1]["frame_id"] == "base_link"
+        assert p.messages("/odom")[-1]["frame_id"] == "odom"
+    finally:
+        p.stop()
+    for pr in procs:
+        pr.terminate()
+    for pr in procs:
+        _, err = pr.communicate(timeout=WAIT_S)
+        assert pr.returncode == 0 and "Traceback" not in err, err
