@@ -505,6 +505,7 @@ def test_robot_sim_ros2_driven_by_dpp_ros2_reaches_the_goal_on_the_maze(peers, d
         assert "Traceback" not in err, err
 
 
+@pytest.mark.slow
 def test_dpp_ros2_refuses_bad_input_on_one_line(tmp_path: Path):
     for argv, words in [
         (["ros2", "-r", "map"], "FROM:=TO"),

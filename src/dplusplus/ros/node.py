@@ -112,7 +112,8 @@ class NodeOptions:
     max_speed, max_turn : float
         The follower's limits: m/s forward, rad/s turning.
     lookahead_m : float or None
-        How far along the plan the follower steers (default one cell: the next cell's centre).
+        Within this distance of the next cell's centre the follower steers at the cell after
+        it (default 0.3 cells).
     goal_tolerance : float or None
         The robot is at the goal within this many metres (default half a cell).
     map_frame, odom_frame, base_frame : str
@@ -485,13 +486,19 @@ class PlanNode:
 
     # -- driving -------------------------------------------------------------------------
     def _drive(self, grid: Grid, pose: Pose2, cells: list[Cell], stamp: int) -> None:
-        """Steer along the plan: towards its point a lookahead away, turning first when off."""
+        """Steer along the plan: towards the centre of the next cell, turning first when off.
+
+        The plan starts at the robot's cell, so the segment from the robot to the next
+        cell's centre stays in those two cells (and, for a diagonal step, in the two
+        corner cells, which the planners keep free): it never cuts a wall.  Once near that
+        centre, the one after it is the target.
+        """
         xs, ys = convert.centres(grid, np.asarray(cells, dtype=np.int64))
         res = float(grid.resolution or 1.0)
-        ahead = self.o.lookahead_m if self.o.lookahead_m is not None else res
-        dist = np.hypot(xs - pose[0], ys - pose[1])
-        beyond = np.flatnonzero(dist >= ahead)
-        i = int(beyond[0]) if len(beyond) else len(cells) - 1
+        near = self.o.lookahead_m if self.o.lookahead_m is not None else 0.3 * res
+        i = min(1, len(cells) - 1)
+        if i + 1 < len(cells) and math.hypot(xs[i] - pose[0], ys[i] - pose[1]) < near:
+            i += 1
         tx, ty = float(xs[i]), float(ys[i])
         err = wrap(math.atan2(ty - pose[1], tx - pose[0]) - pose[2])
         gx, gy = convert.with_geometry(grid).cell_to_world(*cells[-1])
