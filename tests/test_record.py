@@ -20,6 +20,7 @@ import pytest
 import dplusplus as dpp
 from dplusplus.link.framing import FrameDecoder
 from dplusplus.link.messages import Report, decode
+from dplusplus.outputs import partial_path
 from dplusplus.ros import Recorder, cell_of_pose, cells_of_path, grid_from_occupancy, read_frames
 from dplusplus.world.grid import UNKNOWN
 from dplusplus.world.io import data_path, load_map
@@ -258,7 +259,7 @@ def test_an_error_midway_leaves_a_finished_file(tmp_path):
 
 
 def test_bad_record_paths_are_one_line_exit_2_before_the_run(tmp_path):
-    for bad, needle in ((tmp_path / "no" / "run.mcap", "No such file"), (tmp_path, "Is a directory")):
+    for bad, needle in ((tmp_path / "no" / "run.mcap", "no such folder"), (tmp_path, "that is a folder")):
         d = run_dpp(
             "navigate",
             MAZE,
@@ -273,7 +274,7 @@ def test_bad_record_paths_are_one_line_exit_2_before_the_run(tmp_path):
         )
         lines = errors_of(d.stderr)
         assert d.returncode == 2 and d.stdout == "", d.stderr
-        assert len(lines) == 1 and "cannot write the recording" in lines[0] and needle in lines[0]
+        assert len(lines) == 1 and f"--record {bad}:" in lines[0] and needle in lines[0]
     assert not (tmp_path / "no").exists()
     # a run that fails before its start leaves no file
     unused = tmp_path / "unused.mcap"
@@ -376,7 +377,8 @@ def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_pa
         env=subprocess_env(),
     )
     procs.append(host)
-    wait_until(cut.exists, TIMEOUT_S, f"dpp drive to start {cut.name}")
+    # written as cut.partial.mcap until the run ends
+    wait_until(partial_path(cut).exists, TIMEOUT_S, f"dpp drive to start {cut.name}")
     # into the run (its moves take several seconds on this robot): once it has left its start
     wait_until(lambda: any((r.x, r.y) != (0, 0) for r in reports), TIMEOUT_S, "the robot's first move")
     host.send_signal(signal.SIGTERM)

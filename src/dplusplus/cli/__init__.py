@@ -31,6 +31,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
+from typing import TextIO
 
 from ..errors import InputError
 from ..extras import MissingExtraError
@@ -94,6 +96,9 @@ __all__ = [
 #: The name of :func:`~dplusplus.cli.args.int_at_least` before the command line was a package.
 _int_at_least = int_at_least
 
+#: Commands that serve until stopped: they may run with the standard output closed.
+SERVERS = ("monitor", "robot-sim")
+
 #: The commands' modules, in the order ``dpp --help`` lists their commands.
 COMMANDS = (plan, navigate, drive, ros2, monitor, demo, paper, bench)
 
@@ -112,14 +117,56 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``dpp`` with ``argv`` (default: the process's); returns the exit code.
+
+    The result printed on the standard output is flushed here: a result that could not be
+    written (a full disk, a closed pipe) is one line on stderr and exit 2, not a run that
+    seems to have succeeded.
+    """
+    from ..outputs import OutputError, finish_stdout
+
+    code = _main(argv)
+    try:
+        finish_stdout()
+    except OutputError as e:
+        print(f"dpp: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return code
+
+
+def _one_line_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
+    """The package's own warnings (a recording that was cut off) as one line on stderr."""
+    from ..outputs import CutOffWarning
+
+    if issubclass(category, CutOffWarning):
+        print(f"dpp: warning: {message}", file=sys.stderr)
+        return
+    _show_warning(message, category, filename, lineno, file, line)
+
+
+_show_warning = warnings.showwarning
+
+
+def _main(argv: list[str] | None) -> int:
     from .._numba_cache import announcing
+    from ..outputs import check_stdout
 
     args = None
     try:
         argv = sys.argv[1:] if argv is None else list(argv)
         args = build_parser().parse_args(attach_negative_cells(argv))
         _require_extras(args)
-        with announcing():  # a run that compiles a kernel (a cache miss) says so, once
+        if args.command not in SERVERS:  # a command whose result would be lost: refused now
+            check_stdout()
+        with announcing(), warnings.catch_warnings():  # a kernel's compilation says so, once
+            warnings.showwarning = _one_line_warning
             code: int = args.func(args)
             return code
     except (InputError, MissingExtraError) as e:  # BadInput and MapError are InputErrors
