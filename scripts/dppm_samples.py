@@ -28,6 +28,15 @@ from dplusplus.sensing.sensors import WindowSensor
 from dplusplus.simulation.navigate import navigate, prepare_run
 
 SEEDS = "2024,1,2,3,4,5,6,7,8,9"
+#: The second suite: the unknown suite's maps and 512x512 mazes with corridors 8 and 32
+#: cells wide (the data has no 16) and the 512x512 game map of rings and corridors.
+WIDE = (
+    *MAPS,
+    ("maze/maze512-8-0", "maze/maze512-8-0.map", "maze/maze512-8-0.map.scen"),
+    ("maze/maze512-32-0", "maze/maze512-32-0.map", "maze/maze512-32-0.map.scen"),
+    ("bg512/AR0602SR", "bg512/AR0602SR.map", "bg512/AR0602SR.map.scen"),
+)
+SUITES = {"unknown": MAPS, "wide": WIDE}
 
 
 def run(
@@ -40,8 +49,9 @@ def run(
     options: dict,
     seed: int,
     index: int,
+    variant: str = "",
 ) -> dict:
-    """One run; the sweep's task function (``seed`` and ``index`` only label the row)."""
+    """One run; the sweep's task function (``seed``, ``index``, ``variant`` only label the row)."""
     algo = DPlusPlusM(10, **options) if planner == "dppm" else make_planner(planner)
     res = navigate(
         _grid(str(movingai_dir()), map),
@@ -57,6 +67,10 @@ def run(
         "status": res.status,
         "ratio": res.length / optimal if reached else None,
         "cells": res.expanded_total,
+        "first_move_s": res.first_move_s,
+        "compute_s": float(sum(res.cycles.compute_s)),
+        "worst_cycle_s": max(res.cycles.compute_s, default=0.0),
+        "worst_cycle_cells": max(res.cycles.closed, default=0),
     }
 
 
@@ -81,10 +95,21 @@ def _seeds(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"not a comma-separated list of integers: {text!r}") from None
 
 
+def _p90_se(x: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
+    """The 90th percentile and its bootstrap standard error (1,000 resamples)."""
+    boot = np.percentile(rng.choice(x, size=(1000, x.size)), 90, axis=1)
+    return float(np.percentile(x, 90)), float(boot.std(ddof=1))
+
+
 def _line(name: str, a: np.ndarray, b: np.ndarray) -> str:
     d = a - b
     se = d.std(ddof=1) / np.sqrt(d.size) if d.size > 1 else float("nan")
-    return f"{name:28s} {d.size:5d} {a.mean():8.4f} {b.mean():8.4f} {d.mean():+9.4f} {se:7.4f}"
+    rng = np.random.default_rng(0)
+    (pa, sa), (pb, sb) = _p90_se(a, rng), _p90_se(b, rng)
+    return (
+        f"{name:28s} {d.size:5d} {a.mean():8.4f} {b.mean():8.4f} {d.mean():+9.4f} {se:7.4f}"
+        f" {pa:6.3f}+-{sa:5.3f} {pb:6.3f}+-{sb:5.3f} {(a / b).max():7.3f}"
+    )
 
 
 def main() -> None:
@@ -105,6 +130,25 @@ def main() -> None:
         help="only these of the suite's maps, comma-separated (e.g. maze-32-32-2,den312d)",
     )
     ap.add_argument(
+        "--baseline",
+        type=_options,
+        default=None,
+        metavar="JSON",
+        help="also run D++M with these options on the same problems (e.g. an older default)",
+    )
+    ap.add_argument(
+        "--problems",
+        type=int_at_least(1),
+        default=None,
+        help="problems per map and sample (default: the suite's 12)",
+    )
+    ap.add_argument(
+        "--suite",
+        choices=sorted(SUITES),
+        default="unknown",
+        help="the maps: the unknown suite's, or those plus wide-corridor mazes and ring maps (wide)",
+    )
+    ap.add_argument(
         "--workers", type=int_at_least(1), default=None, help="worker processes (default: all cores)"
     )
     ap.add_argument("--rows", metavar="FILE", help="also write every run's row (JSON lines or .csv)")
@@ -112,37 +156,65 @@ def main() -> None:
     root = movingai_dir()
     if root is None:
         ap.error(f"Moving AI data not found: {movingai_missing()}")
-    maps: tuple[tuple[str, str, str], ...] = MAPS
+    maps: tuple[tuple[str, str, str], ...] = SUITES[args.suite]
     if args.maps:
         wanted = args.maps.split(",")
-        maps = tuple(m for m in MAPS if m[0].split("/")[-1] in wanted)
+        maps = tuple(m for m in maps if m[0].split("/")[-1] in wanted)
         unknown = set(wanted) - {m[0].split("/")[-1] for m in maps}
         if unknown:
             ap.error(f"--maps: not maps of the suite: {', '.join(sorted(unknown))}")
+    variants = [("dppm", "dppm", args.dppm)]
+    if args.baseline is not None:
+        variants.append(("baseline", "dppm", args.baseline))
+    variants.append(("dstar-lite", "dstar-lite", {}))
     tasks = []
     for seed in args.seeds:
-        for t in make_tasks(root, maps=maps, seed=seed):
-            if t["planner"] != "dstar-lite":  # one task per problem and planner below
+        for t in make_tasks(root, maps=maps, seed=seed, problems_per_map=args.problems):
+            if t["planner"] != "dstar-lite":  # one task per problem and variant below
                 continue
             problem = {k: t[k] for k in ("map", "start", "goal", "max_steps", "optimal", "index")}
             tasks += [
-                {**problem, "planner": p, "options": args.dppm if p == "dppm" else {}, "seed": seed}
-                for p in ("dppm", "dstar-lite")
+                {**problem, "planner": p, "options": o, "seed": seed, "variant": v} for v, p, o in variants
             ]
     if not tasks:
         ap.error(f"none of the suite's maps and scenarios found under {root} ({GET_DATA})")
     rows = run_sweep(run, tasks, workers=args.workers, desc="dppm samples")
     if args.rows:
         write_rows(rows, args.rows)
+    k = len(variants)
+    groups = [rows[i : i + k] for i in range(0, len(rows), k)]
+    failed = sum(any(r.get("ratio") is None for r in g) for g in groups)
+    groups = [g for g in groups if all(r.get("ratio") is not None for r in g)]
+    print(f"samples {','.join(map(str, args.seeds))}; D++M {json.dumps(args.dppm)}", end="")
+    print(f", baseline D++M {json.dumps(args.baseline)}" if args.baseline is not None else "")
+    for i in range(k - 1):
+        for j in range(i + 1, k):
+            _report(groups, i, j, variants[i][0], variants[j][0])
+    if failed:
+        print(f"{failed} problems left out: a run of some variant did not reach the goal")
+    for v, _, _ in variants:
+        mine = [r for r in rows if r.get("variant") == v and r.get("first_move_s") is not None]
+        if mine:
+            first = np.array([r["first_move_s"] for r in mine]) * 1e3
+            print(
+                f"{v}: first move median {np.median(first):.3f} ms, compute mean "
+                f"{np.mean([r['compute_s'] for r in mine]) * 1e3:.1f} ms, cells mean "
+                f"{np.mean([r['cells'] for r in mine]):.0f}, worst cycle "
+                f"{max(r['worst_cycle_s'] for r in mine) * 1e3:.2f} ms, "
+                f"most cells in a cycle {max(r['worst_cycle_cells'] for r in mine)}"
+            )
+
+
+def _report(groups: list[list[dict]], i: int, j: int, a: str, b: str) -> None:
+    """The table of variant ``i`` against ``j`` per map and over all, and the worst problems."""
+    print(f"{a} against {b}")
+    print(
+        f"{'map':28s} {'runs':>5s} {a[:8]:>8s} {b[:8]:>8s} {'paired':>9s} {'SE':>7s}"
+        f" {'p90 ' + a[:8]:>12s} {'p90 ' + b[:8]:>12s} {'max a/b':>7s}"
+    )
     pairs: dict[str, list[tuple[float, float]]] = {}
-    failed = 0
-    for a, b in zip(rows[0::2], rows[1::2]):
-        if a.get("ratio") is None or b.get("ratio") is None:
-            failed += 1
-            continue
-        pairs.setdefault(a["map"].split("/")[-1], []).append((a["ratio"], b["ratio"]))
-    print(f"D++M {json.dumps(args.dppm)} against D* Lite, samples {','.join(map(str, args.seeds))}")
-    print(f"{'map':28s} {'runs':>5s} {'D++M':>8s} {'D* Lite':>8s} {'paired':>9s} {'SE':>7s}")
+    for g in groups:
+        pairs.setdefault(g[i]["map"].split("/")[-1], []).append((g[i]["ratio"], g[j]["ratio"]))
     every = []
     for name, p in pairs.items():
         ratios = np.array(p)
@@ -151,8 +223,19 @@ def main() -> None:
     if every:
         ratios = np.concatenate(every)
         print(_line("all", ratios[:, 0], ratios[:, 1]))
-    if failed:
-        print(f"{failed} problems left out: a run of either planner did not reach the goal")
+    worst = sorted(
+        (
+            g[i]["ratio"] / g[j]["ratio"],
+            g[i]["map"],
+            g[i]["seed"],
+            g[i]["index"],
+            g[i]["ratio"],
+            g[j]["ratio"],
+        )
+        for g in groups
+    )[-3:]
+    for q, m, seed, index, ra, rb in reversed(worst):
+        print(f"  worst: {m} seed {seed} #{index}: {a} {ra:.3f}, {b} {rb:.3f} ({q:.2f}x)")
 
 
 if __name__ == "__main__":

@@ -394,3 +394,31 @@ def test_unknown_suite_and_warm_up_know_dppm():
         assert rows and all(c["sensor"] == unknown.BASELINE_SENSOR for c in rows)
     assert "dppm" in PLANNER_WARMERS
     PLANNER_WARMERS["dppm"]()
+
+
+def test_goal_search_spends_what_the_cycle_leaves_within_the_budget():
+    # An open map with a wall: the robot follows paths for many cycles, and the goal
+    # search's pass (about 3,600 cells) outlasts a cycle's budget of 64.
+    state = np.zeros((60, 60), dtype=np.uint8)
+    state[5:55, 30] = 1
+    grid = Grid(state)
+    runs = {}
+    for share, spare in ((1.0, True), (0.25, False)):
+        rec = Recorder(DPlusPlusM(3, budget=64, goal_share=share, spare_reserve=spare))
+        res = navigate(grid, (5, 30), (55, 30), rec, WindowSensor(3))
+        assert res.status == "reached"
+        assert all(d.closed <= 64 for d in rec.decisions)
+        runs[share] = rec
+    # with the flood idle, a path-following cycle gives the goal search all of the
+    # budget: the search's share and the flood's unused reserve
+    assert max(d.closed for d in runs[1.0].decisions) == 64
+    # the share of the older rule leaves most of a path-following cycle idle
+    cap = 64 - runs[0.25].inner.reserve
+    assert max(d.closed for d in runs[0.25].decisions) <= cap
+    # so a goal-search pass ends sooner: more passes in the same run
+    assert runs[1.0].inner._bs[0] > runs[0.25].inner._bs[0]
+
+
+def test_goal_share_is_checked():
+    with pytest.raises(InputError, match="goal_share"):
+        DPlusPlusM(3, goal_share=1.5)

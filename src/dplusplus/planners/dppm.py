@@ -1132,6 +1132,8 @@ class DPlusPlusM(PlannerBase):
         rise: float | None = None,
         update: str = "rtaa",
         goal_search: bool = True,
+        goal_share: float = 1.0,
+        spare_reserve: bool = True,
         detective_range: int | None = None,
     ):
         if detective_range is not None:
@@ -1146,6 +1148,8 @@ class DPlusPlusM(PlannerBase):
             raise InputError(f"carry must be an integer >= 1, got {carry!r}")
         if rise is not None and not rise >= 0:
             raise InputError(f"rise must be >= 0, got {rise!r}")
+        if not 0 <= goal_share <= 1:
+            raise InputError(f"goal_share must be between 0 and 1, got {goal_share!r}")
         if update not in UPDATES:
             raise InputError(f"update must be one of {sorted(UPDATES)}, got {update!r}")
         self.detective_range = int(range)
@@ -1157,6 +1161,8 @@ class DPlusPlusM(PlannerBase):
         self.update = update
         self.carry = int(carry)
         self.goal_search = bool(goal_search)
+        self.goal_share = float(goal_share)
+        self.spare_reserve = bool(spare_reserve)
         self.rise = float(self.detective_range / 2 if rise is None else rise)
         self._update = UPDATES[update] if self.memory else UPDATE_NONE
         self.goal: Cell = (0, 0)
@@ -1168,6 +1174,7 @@ class DPlusPlusM(PlannerBase):
         # map: made once here, so that reset (and the first move) does not pay for them.
         cap = self.budget - self.reserve
         self._cap = cap
+        self._follow_quota = int(cap * self.goal_share)
         side = 2 * self.detective_range + 1
         deep = cap * self.carry  # a carried-over search's cells
         self._deep_cap = deep
@@ -1251,12 +1258,12 @@ class DPlusPlusM(PlannerBase):
             self._trigger = 2 * self._cycles
         move = self._goal_path.next_move(knowledge, robot)
         if move is not None:
-            work = int(flooded) + self._goal_step(knowledge, self._cap // 4)
+            work = int(flooded) + self._goal_step(knowledge, self._follow_quota + self._spare(flooded))
             return Decision(move=move, closed=work, waypoint=self.goal)
         self._goal_path.clear()
         move = self._path.next_move(knowledge, robot)
         if move is not None:
-            work = int(flooded) + self._goal_step(knowledge, self._cap // 4)
+            work = int(flooded) + self._goal_step(knowledge, self._follow_quota + self._spare(flooded))
             return Decision(move=move, closed=work, waypoint=self._target)
         self._path.clear()
         out = self._out
@@ -1308,7 +1315,7 @@ class DPlusPlusM(PlannerBase):
         work = n_closed + int(flooded)
         if code == UNREACHABLE:
             return Decision(move=None, status=Status.UNREACHABLE, closed=work)
-        work += self._goal_step(knowledge, self._cap - n_closed)
+        work += self._goal_step(knowledge, self._cap - n_closed + self._spare(flooded))
         if code == GOAL:
             # Keep to the path to the goal while it stays clear, as D++ does.
             self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw, 0, 0))
@@ -1316,6 +1323,11 @@ class DPlusPlusM(PlannerBase):
             self._target = (wp_x, wp_y)
             self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw, 0, 0))
         return Decision(move=(move_x, move_y), closed=work, range_used=self._r, waypoint=(wp_x, wp_y))
+
+    def _spare(self, flooded: int) -> int:
+        """The flood's reserve this cycle's flood left unused (all of it while no
+        flood runs): the goal search may spend it, within the budget."""
+        return self.reserve - int(flooded) if self.spare_reserve else 0
 
     def _goal_step(self, knowledge: np.ndarray, quota: int) -> int:
         """Run the goal search (:func:`goal_search`) for up to ``quota`` cells;
