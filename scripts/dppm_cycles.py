@@ -5,13 +5,14 @@ planner's defaults unless ``--budget`` is given) and prints the worst cycles wit
 cells closed and page faults, so that a slow cycle can be told from a preempted one.
 ``--no-gc`` turns Python's garbage collector off for the run.
 
-    PYTHONPATH=src .venv/bin/python scripts/dppm_cycles.py [--budget N] [--no-gc]
+    PYTHONPATH=src .venv/bin/python scripts/dppm_cycles.py [--budget N] [--no-gc] [--problems N] [--dppm JSON]
 """
 
 from __future__ import annotations
 
 import argparse
 import gc
+import json
 import resource
 import time
 
@@ -28,11 +29,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget", type=int, default=DEFAULT_BUDGET)
     ap.add_argument("--no-gc", action="store_true")
+    ap.add_argument("--problems", type=int, default=None, help="problems per map (default: the suite's 12)")
+    ap.add_argument("--dppm", default="{}", metavar="JSON", help="more DPlusPlusM options as a JSON object")
     args = ap.parse_args()
+    try:
+        options = json.loads(args.dppm)
+        DPlusPlusM(10, **options)
+    except (json.JSONDecodeError, TypeError, ValueError) as exc:
+        ap.error(f"--dppm: {exc}")
     root = movingai_dir()
     if root is None:
         raise SystemExit(f"Moving AI data not found: {movingai_missing()}")
-    tasks = [t for t in make_tasks(root) if t["planner"] == "dstar-lite"]  # one row per problem
+    tasks = [
+        t for t in make_tasks(root, problems_per_map=args.problems) if t["planner"] == "dstar-lite"
+    ]  # one row per problem
     rows: list[tuple[int, int, int, int, int]] = []  # wall ns, cpu ns, cells, faults, task
 
     class Timed(DPlusPlusM):
@@ -52,7 +62,7 @@ def main() -> None:
             _grid(str(root), t["map"]),
             tuple(t["start"]),
             tuple(t["goal"]),
-            Timed(10, budget=args.budget),
+            Timed(10, budget=args.budget, **options),
             WindowSensor(10),
             max_steps=t["max_steps"],
             before_clock=prepare_run,
