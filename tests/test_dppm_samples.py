@@ -53,13 +53,45 @@ def test_each_problem_is_run_by_both_planners_and_the_paired_mean_is_theirs(tmp_
     )
     assert ref["length_ratio"] == pytest.approx(first["ratio"])
     line = next(x for x in out.stdout.splitlines() if x.startswith("all "))
-    runs, mean_a, mean_b, paired, _se = line.split()[1:]
+    runs, mean_a, mean_b, paired, _se, p90_a, _p90_b, largest = line.split()[1:]
     a = np.array([r["ratio"] for r in dppm])
     b = np.array([r["ratio"] for r in dsl])
     assert int(runs) == 24
     assert float(mean_a) == pytest.approx(a.mean(), abs=1e-4)
     assert float(mean_b) == pytest.approx(b.mean(), abs=1e-4)
     assert float(paired) == pytest.approx((a - b).mean(), abs=1e-4)
+    assert float(p90_a.split("+-")[0]) == pytest.approx(np.percentile(a, 90), abs=1e-3)
+    assert float(largest) == pytest.approx((a / b).max(), abs=1e-3)
+
+
+def test_a_baseline_runs_on_the_same_problems_in_the_same_run(tmp_path):
+    rows_file = tmp_path / "rows.jsonl"
+    out = _run(
+        "--maps",
+        "maze-32-32-2",
+        "--seeds",
+        "2024",
+        "--problems",
+        "3",
+        "--workers",
+        "1",
+        "--dppm",
+        '{"budget": 64}',
+        "--baseline",
+        '{"budget": 64}',
+        "--rows",
+        str(rows_file),
+    )
+    assert out.returncode == 0, out.stderr
+    rows = read_rows(rows_file)
+    assert [r["variant"] for r in rows[:3]] == ["dppm", "baseline", "dstar-lite"]
+    assert len(rows) == 3 * 3  # three problems, three variants
+    for a, b in zip(rows[0::3], rows[1::3]):
+        assert (a["map"], a["index"]) == (b["map"], b["index"])
+        assert a["ratio"] == b["ratio"]  # the same planner and options: the same run
+    assert "dppm against baseline" in out.stdout
+    line = next(x for x in out.stdout.splitlines() if x.startswith("all "))  # the first table's
+    assert float(line.split()[4]) == 0.0
 
 
 @pytest.mark.parametrize(
@@ -71,6 +103,9 @@ def test_each_problem_is_run_by_both_planners_and_the_paired_mean_is_theirs(tmp_
         ["--seeds", "1,x"],
         ["--maps", "nowhere"],
         ["--workers", "0"],
+        ["--problems", "0"],
+        ["--suite", "nowhere"],
+        ["--baseline", "{"],
     ],
 )
 def test_bad_options_are_one_line_and_exit_2(argv):

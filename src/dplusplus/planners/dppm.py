@@ -1114,6 +1114,14 @@ class DPlusPlusM(PlannerBase):
         a Dijkstra from the goal carried over between cycles, which raises h
         to the freespace distance on the knowledge (:func:`goal_search`;
         with ``memory`` only).
+    goal_share : float
+        The part (0 to 1) of the search's share of the budget that a
+        path-following cycle, which searches nothing else, gives the goal
+        search; default all of it, so that a pass spans few cycles.
+    spare_reserve : bool
+        Give the goal search also the part of the flood's reserve that the
+        flood did not use this cycle (all of it while no flood runs); the
+        cycle still closes at most ``budget`` cells.
 
     """
 
