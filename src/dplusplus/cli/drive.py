@@ -42,7 +42,9 @@ FAULTS_HELP = (
     "faults on both directions, seeded: drop=P (a frame loses one byte), "
     "flip=P (per byte, one bit flipped), dup=P (a frame sent twice), "
     "delay=S (up to S s late, in order), outage=D@T (D s of silence from T s "
-    "after the host's first byte; repeatable); e.g. drop=0.1,flip=0.01,outage=3@20"
+    "after the host's first byte; repeatable); on the robot's input only: cut=T (it hears "
+    "nothing from T s on), flood=B (B garbage bytes a second), echo=T (from T s on the line "
+    "loops the host's bytes back); e.g. drop=0.1,flip=0.01,outage=3@20"
 )
 ROBOT_SIM_OUTPUT = """\
 It prints the device path (--pty) or socket://HOST:PORT (--listen) as its first

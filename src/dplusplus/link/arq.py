@@ -111,6 +111,8 @@ class LinkStats:
     stale: int = 0
     healed_acks: int = 0
     garbage_bytes: int = 0
+    wrong_direction: int = 0
+    conflicts: int = 0
     outages: int = 0
     outage_s: float = 0.0
 
@@ -170,6 +172,10 @@ Event = HelloReceived | CommandDone | CommandReceived | ReportReceived | PongRec
 
 class _Endpoint:
     """What both ends share: the decoder, the counters, the outbox, outage tracking."""
+
+    #: The messages this end receives; a valid frame of any other type (one of its
+    #: own, come back on an echoing line) is counted as bad and does not count as heard.
+    INBOUND: tuple[type, ...] = ()
 
     def __init__(self, outage_after: float) -> None:
         self.stats = LinkStats()
@@ -261,6 +267,11 @@ class _Endpoint:
                     self.stats.bad_frames += 1
                 self._rejected_bytes += len(frame) + 1  # its stuffed length
                 continue
+            if not isinstance(msg, self.INBOUND):
+                # a frame of our own direction (an echoing line): not the peer, not heard
+                self.stats.bad_frames += 1
+                self.stats.wrong_direction += 1
+                continue
             self._heard(now)
             self.stats.frames_received += 1
             events += self._handle(msg, seq, ack, now)
@@ -294,6 +305,8 @@ class HostLink(_Endpoint):
         Silence (s) that counts as an outage.
     """
 
+    INBOUND = (RobotHello, Ack, Report, Pong)
+
     def __init__(
         self,
         baud: float = 9600,
@@ -321,6 +334,10 @@ class HostLink(_Endpoint):
         self._last_tx: float | None = None
         self._report_seq: int | None = None
         self._ping_token = 0
+        # Liveness: when the oldest request not yet answered went out (None: every
+        # request answered), and when the robot last answered one.
+        self._asked_at: float | None = None
+        self.answered_at: float | None = None
 
     @property
     def ready(self) -> bool:
@@ -335,12 +352,32 @@ class HostLink(_Endpoint):
     def _ack_byte(self) -> int:
         return self.peer_seq or 0
 
+    def _asked(self, now: float) -> None:
+        if self._asked_at is None:
+            self._asked_at = now
+
+    def _answered(self, now: float) -> None:
+        self._asked_at = None
+        self.answered_at = now
+
+    def unanswered(self, now: float) -> float:
+        """Seconds the oldest request of ours (a HELLO, a CMD, a PING) has waited
+        unanswered at ``now`` (0 when every one was answered).
+
+        This is the link's liveness: frames that arrive (REPORTs on a line that
+        fails one way, our own frames on an echoing line) do not answer a request;
+        only the robot's HELLO, an ACK of the pending command (or a REPORT naming
+        it) and a PONG do.
+        """
+        return 0.0 if self._asked_at is None else max(0.0, now - self._asked_at)
+
     def _transmit(self, now: float) -> None:
         if self._pending is None:
             raise RuntimeError("nothing awaits transmission")
         seq, msg = self._pending
         self._send(msg, seq, self._ack_byte())
         self._last_tx = now
+        self._asked(now)
 
     def _arm(self, now: float, msg: Message, seq: int) -> None:
         self._pending = (seq, msg)
@@ -379,6 +416,7 @@ class HostLink(_Endpoint):
         self._ping_token = (self._ping_token + 1) & 0xFFFF
         self._send(Ping(self._ping_token), 0, self._ack_byte())
         self._last_tx = now
+        self._asked(now)
         return self._ping_token
 
     def next_deadline(self) -> float | None:
@@ -428,12 +466,14 @@ class HostLink(_Endpoint):
                 self.robot_hello = msg
                 self._next = next_seq(ack)  # ack = the robot's last executed seq
                 self._report_seq = seq
+                self._answered(now)
                 return [HelloReceived(msg)]
             self.stats.duplicates += 1
             return []
         if isinstance(msg, Ack):
             self.peer_seq = seq
             if self._pending is not None and self._pending[0] != 0 and msg.cmd_seq == self._pending[0]:
+                self._answered(now)
                 if msg.status == AckStatus.BUSY:
                     # Not consumed: the same seq goes again when the timer runs out.
                     self._deadline = now + self._rto
@@ -454,12 +494,15 @@ class HostLink(_Endpoint):
             self.latest_report_at = now
             events: list[Event] = [ReportReceived(msg, seq)]
             if self._pending is not None and self._pending[0] != 0 and msg.last_cmd_seq == self._pending[0]:
+                self._answered(now)
                 events += self._settle(msg.last_status, healed=True)
             elif self.log and self.log[-1][0] == msg.last_cmd_seq and self.log[-1][2] != msg.last_status:
                 # the robot amended the command it accepted (a FORWARD its body could not do)
                 self.log[-1] = (msg.last_cmd_seq, self.log[-1][1], msg.last_status)
             return events
         if isinstance(msg, Pong):
+            if (self._ping_token - msg.token) % 0x10000 < 0x8000:
+                self._answered(now)  # a PONG of a PING we sent lately
             return [PongReceived(msg.token)]
         self.stats.bad_frames += 1  # a host-to-robot message coming back
         return []
@@ -482,6 +525,8 @@ class RobotLink(_Endpoint):
         Silence (s) that counts as an outage.
     """
 
+    INBOUND = (HostHello, Cmd, Ping)
+
     def __init__(
         self, hello: RobotHello, on_command: CommandHandler, *, outage_after: float = OUTAGE_AFTER
     ) -> None:
@@ -490,6 +535,7 @@ class RobotLink(_Endpoint):
         self.on_command = on_command
         self.last_seq = 0
         self.last_status = AckStatus.OK
+        self.last_cmd: Cmd | None = None  # what command last_seq was: a duplicate is the same
         self._tx = 0
 
     def _send_robot(self, msg: Message) -> None:
@@ -519,6 +565,12 @@ class RobotLink(_Endpoint):
             return [HelloReceived(msg)]
         if isinstance(msg, Cmd):
             if seq == self.last_seq and seq != 0:
+                if msg != self.last_cmd:
+                    # the seq was consumed by another command (a forged or corrupted frame
+                    # with a good CRC): say so rather than acknowledge this one done
+                    self.stats.conflicts += 1
+                    self._send_robot(Ack(seq, AckStatus.CONFLICT))
+                    return []
                 self.stats.duplicates += 1
                 self._send_robot(Ack(seq, self.last_status))
                 return []
@@ -527,7 +579,7 @@ class RobotLink(_Endpoint):
                 return []
             status = AckStatus(self.on_command(msg, seq))
             if status != AckStatus.BUSY:
-                self.last_seq, self.last_status = seq, status
+                self.last_seq, self.last_status, self.last_cmd = seq, status, msg
             self._send_robot(Ack(seq, status))
             return [CommandReceived(seq, msg, status)]
         if isinstance(msg, Ping):

@@ -17,11 +17,15 @@ from __future__ import annotations
 import math
 import random
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ..errors import InputError
 
-_KEYS = ("drop", "flip", "dup", "delay", "outage")
+_KEYS = ("drop", "flip", "dup", "delay", "outage", "cut", "flood", "echo")
+#: Keys whose value is a count or a time, not a probability.
+_NOT_PROBABILITIES = ("delay", "cut", "flood", "echo")
+#: Seconds between two bursts of ``flood``.
+FLOOD_EVERY_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,18 @@ class FaultSpec:
         Extra latency per frame, uniform in [0, delay] seconds.
     outages : tuple of (start_s, duration_s)
         Spans, measured from the layer's start, in which every byte is lost.
+    cut : float, optional
+        From this many seconds after the layer's start on, every byte is lost
+        for good (a line that fails one way, when only one direction has it).
+    flood : float
+        Bytes of random garbage thrown into the line in a burst every
+        :data:`FLOOD_EVERY_S` (they take the line's time too) ...
+    flood_start : float
+        ... from this many seconds after the layer's start on.
+    echo : float, optional
+        From this many seconds on, the far end loops what it receives back to
+        the sender and neither hears nor speaks itself (handled by the endpoint
+        that owns the layers, ``dpp robot-sim``).
     """
 
     drop: float = 0.0
@@ -48,13 +64,20 @@ class FaultSpec:
     dup: float = 0.0
     delay: float = 0.0
     outages: tuple[tuple[float, float], ...] = field(default_factory=tuple)
+    cut: float | None = None
+    flood: float = 0.0
+    flood_start: float = 0.0
+    echo: float | None = None
 
     @classmethod
     def parse(cls, text: str) -> FaultSpec:
         """Parse ``drop=0.1,flip=0.01,dup=0.02,delay=0.05,outage=3@20``.
 
         ``outage=D@T`` is a D-second outage starting T seconds in; it may be
-        given more than once.  An empty string (or ``none``) means no faults.
+        given more than once.  ``cut=T`` loses every byte from T seconds on,
+        ``flood=B@T`` throws in B garbage bytes a second from T s on (``@T``
+        optional: from the start), ``echo=T`` loops the
+        line back from T seconds on.  An empty string (or ``none``) means no faults.
 
         Raises
         ------
@@ -81,23 +104,45 @@ class FaultSpec:
                 d, t = _number(dur, "outage duration"), _number(start, "outage start")
                 outages.append((t, d))
                 continue
+            if key == "flood" and "@" in value:
+                size, _, start = value.partition("@")
+                values["flood_start"] = _number(start, "flood start")
+                value = size
             if key in values:
                 raise InputError(f"--faults: {key}= is given twice")
             x = _number(value, key)
-            if key != "delay" and x > 1:
+            if key not in _NOT_PROBABILITIES and x > 1:
                 raise InputError(f"--faults: {key}={value} is a probability, it must be in [0, 1]")
             values[key] = x
         return cls(outages=tuple(outages), **values)
 
     def __str__(self) -> str:
-        parts = [f"{k}={getattr(self, k):g}" for k in ("drop", "flip", "dup", "delay") if getattr(self, k)]
+        keys = ("drop", "flip", "dup", "delay")
+        parts = [f"{k}={getattr(self, k):g}" for k in keys if getattr(self, k)]
+        parts += [f"flood={self.flood:g}@{self.flood_start:g}"] if self.flood else []
         parts += [f"outage={d:g}@{t:g}" for t, d in self.outages]
+        parts += [f"{k}={getattr(self, k):g}" for k in ("cut", "echo") if getattr(self, k) is not None]
         return ",".join(parts) or "none"
 
     @property
     def clean(self) -> bool:
         """True when nothing is injected."""
-        return not (self.drop or self.flip or self.dup or self.delay or self.outages)
+        return not (
+            self.drop
+            or self.flip
+            or self.dup
+            or self.delay
+            or self.outages
+            or self.flood
+            or self.cut is not None
+            or self.echo is not None
+        )
+
+    def one_way(self) -> FaultSpec:
+        """The faults without those that act on one direction only (``cut``, ``flood``,
+        ``echo``): what ``dpp robot-sim`` puts on the robot's output, the whole spec
+        going on its input."""
+        return replace(self, cut=None, flood=0.0, flood_start=0.0, echo=None)
 
 
 def _number(text: str, what: str) -> float:
@@ -121,6 +166,8 @@ class FaultCounts:
     bits_flipped: int = 0
     frames_duplicated: int = 0
     bytes_lost_in_outage: int = 0
+    bytes_cut: int = 0
+    bytes_flooded: int = 0
 
 
 class FaultLayer:
@@ -155,11 +202,33 @@ class FaultLayer:
         self._queue: deque[tuple[float, bytes]] = deque()
         self._free = start  # when the line (or the FIFO) is next free
         self._in_body = False  # the last byte pushed was inside a frame's body
+        self._floods = 0  # flood bursts thrown in so far
 
     def in_outage(self, now: float) -> bool:
         """True while an outage of the spec is on."""
         t = now - self.start
         return any(s <= t < s + d for s, d in self.spec.outages)
+
+    def is_cut(self, now: float) -> bool:
+        """True once the spec's ``cut`` has come."""
+        return self.spec.cut is not None and now - self.start >= self.spec.cut
+
+    def _next_flood(self) -> float | None:
+        if not self.spec.flood:
+            return None
+        return self.start + self.spec.flood_start + self._floods * FLOOD_EVERY_S
+
+    def _flood(self, now: float) -> None:
+        """Throw in the garbage bursts due by ``now``; they hold the line as bytes do."""
+        due = self._next_flood()
+        while due is not None and due <= now:
+            burst = self.rng.randbytes(int(self.spec.flood))
+            self._floods += 1
+            self.counts.bytes_flooded += len(burst)
+            self._free = max(due, self._free) + len(burst) * self.byte_s
+            self._queue.append((self._free, burst))
+            self._in_body = bool(burst) and burst[-1] != 0
+            due = self._next_flood()
 
     def _hits(self, p: float, n: int) -> list[int]:
         """Indices in ``range(n)`` hit by an event of probability ``p`` each.
@@ -198,7 +267,11 @@ class FaultLayer:
         if not data:
             return
         data = bytes(data)
+        self._flood(now)
         self.counts.bytes_in += len(data)
+        if self.is_cut(now):
+            self.counts.bytes_cut += len(data)
+            return
         if self.in_outage(now):
             self.counts.bytes_lost_in_outage += len(data)
             return
@@ -228,6 +301,7 @@ class FaultLayer:
 
     def pull(self, now: float) -> bytes:
         """The bytes that have come out of the line by ``now``."""
+        self._flood(now)
         out = bytearray()
         while self._queue and self._queue[0][0] <= now:
             out += self._queue.popleft()[1]
@@ -235,8 +309,9 @@ class FaultLayer:
         return bytes(out)
 
     def next_due(self) -> float | None:
-        """When the next bytes come out (None: nothing in flight)."""
-        return self._queue[0][0] if self._queue else None
+        """When the next bytes come out, or the next flood burst goes in (None: neither)."""
+        times = [t for t in (self._queue[0][0] if self._queue else None, self._next_flood()) if t is not None]
+        return min(times) if times else None
 
 
 class FaultyLink:

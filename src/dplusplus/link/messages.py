@@ -96,6 +96,9 @@ class AckStatus(IntEnum):
     REFUSED = 2
     BUMPED = 3
     ESTOP = 4
+    #: The seq was already consumed by a different command (same seq, other content):
+    #: this command was not executed, and the seq stays the other command's.
+    CONFLICT = 5
 
 
 class RangerModel(IntEnum):

@@ -28,9 +28,11 @@ it was, ends the run with status ``pose_conflict`` (exit 7) instead of a
 success that the robot's map does not have.  The run ends ``reached`` only
 when the robot's own pose is the goal.
 
-The link is lost when no valid frame has arrived for ``link_timeout``
-seconds: the run ends with status ``link_lost`` (exit 6) and the robot's last
-known pose.  A shorter outage is ridden out: the pending command is resent
+The link is lost when a request of the host's (its HELLO, a command, a
+keep-alive PING) has waited ``link_timeout`` seconds unanswered, or no valid
+frame has arrived for as long: the run ends with status ``link_lost`` (exit 6)
+and the robot's last known pose.  REPORTs that still arrive on a line that
+fails one way, and the host's own frames on an echoing line, answer nothing.  A shorter outage is ridden out: the pending command is resent
 until its ACK (or a REPORT naming it) arrives, and the host carries on from
 the newest REPORT, so no command is lost or executed twice.
 
@@ -148,7 +150,8 @@ class Host:
     baud : int
         Line speed (sets the retransmission timeout).
     link_timeout : float
-        Seconds without a valid frame after which the link is lost.
+        Seconds a request of the host's may wait unanswered (or the line stay
+        silent) before the link is lost.
     max_steps : int, optional
         As for ``dpp navigate``.
     clock : callable
@@ -246,7 +249,10 @@ class Host:
         self.settled: CommandDone | None = None
         #: Why the robot's account and the host's disagree (the run ended ``pose_conflict``).
         self.conflict: str | None = None
+        #: When the host gave the link up (None: it did not).
+        self.gave_up_at: float | None = None
         self._t0 = clock()
+        self._opened_at = self._t0  # when the session was opened (its first HELLO)
 
     # -- the link ------------------------------------------------------------------
     def _take(self, events: list[Event]) -> None:
@@ -261,13 +267,18 @@ class Host:
                 self.hello = event.hello
 
     def _wait(self, done: Callable[[], bool]) -> None:
-        """Step the link until ``done()``; :class:`LinkLost` after ``link_timeout`` of silence."""
+        """Step the link until ``done()``; :class:`LinkLost` once a request of ours (a HELLO,
+        a CMD, a keep-alive PING) has waited ``link_timeout`` unanswered, or no valid frame
+        came for as long."""
         while not done():
             try:
                 self._take(self.driver.step(0.01))
             except (OSError, serial.SerialException):
+                self.gave_up_at = self.clock()
                 raise LinkLost from None  # the port or socket went away
-            if self.link.silence(self.clock()) >= self.link_timeout:
+            now = self.clock()
+            if self.link.unanswered(now) >= self.link_timeout or self.link.silence(now) >= self.link_timeout:
+                self.gave_up_at = now
                 raise LinkLost
 
     def _settled(self, seq: int) -> bool:
@@ -278,12 +289,14 @@ class Host:
         try:
             self.driver.flush()
         except (OSError, serial.SerialException):
+            self.gave_up_at = self.clock()
             raise LinkLost from None
 
     def connect(self) -> RobotHello:
         """HELLO until the robot answers, then its first REPORT."""
         self.hello = None
-        self.link.hello(self.clock())
+        self._opened_at = self.clock()
+        self.link.hello(self._opened_at)
         self._flush()
         self._wait(lambda: self.hello is not None)
         hello = self.hello
@@ -488,6 +501,15 @@ class Host:
                 bumps += int(status == AckStatus.BUMPED)
                 learnt.append(self._felt(knowledge, move, t + elapsed))
                 break
+            if status == AckStatus.CONFLICT:
+                # the robot had consumed this seq for another command: it did something
+                # the host never sent, so its account cannot be followed
+                assert self.settled is not None
+                self.conflict = (
+                    f"the robot took command seq {self.settled.seq} as another command "
+                    f"({action} from {before[0]} facing {before[1]} not executed)"
+                )
+                return outcome(Status.POSE_CONFLICT)
             if status != AckStatus.OK:  # the emergency stop is latched
                 return outcome(Status.STUCK)
             expected = (motion.apply(action, self.here, move), motion.heading)
@@ -522,6 +544,16 @@ class Host:
         now = self.clock()
         link = self.link.stats_at(now).as_dict()
         link["wall_s"] = round(now - self._t0, 6)
+        answered = self.link.answered_at
+        # liveness: how long since the robot last answered a request of ours, and (a lost
+        # link) how long after that answer the host gave up
+        link["last_ack_age_s"] = None if answered is None else round(now - answered, 6)
+        link["unanswered_s"] = round(self.link.unanswered(now), 6)
+        link["gave_up_after_s"] = (
+            None
+            if self.gave_up_at is None
+            else round(self.gave_up_at - (answered if answered is not None else self._opened_at), 6)
+        )
         rep = self.report
         robot = (
             None

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import signal
 import socket
 import sys
@@ -187,7 +188,9 @@ class RobotSim:
         faults = faults or FaultSpec()
         # What the host sends arrives at the baud rate too (its own port may not pace it).
         self.fault_in = FaultLayer(faults, f"{seed}:in", start=clock(), baud=baud)
-        self.fault_out = FaultLayer(faults, f"{seed}:out", start=clock()) if not faults.clean else None
+        out = faults.one_way()  # cut, flood and echo act on the robot's input only
+        self.fault_out = FaultLayer(out, f"{seed}:out", start=clock()) if not out.clean else None
+        self.echo = faults.echo
         self._heard = False
 
     def serve(self, line: _Line, until: Callable[[], bool] = lambda: False) -> None:
@@ -207,7 +210,24 @@ class RobotSim:
                     self._start_faults()
                     self._feed(drv, data)
                 continue
+            if self._echoing():
+                # the line loops back at the robot's end: the host hears itself, the
+                # robot neither hears nor is heard (its watchdog runs on)
+                data = line.read(0.02)
+                if data:
+                    line.write(data)
+                self.idle()
+                continue
             drv.step(0.02)
+
+    def _echoing(self) -> bool:
+        return self.echo is not None and self.clock() - self.fault_in.start >= self.echo
+
+    def idle(self) -> None:
+        """Let the robot's time pass with no line: its motions finish, its watchdog
+        stops it; what it would send is lost."""
+        self.firmware.poll(self.clock())
+        self.firmware.data_to_send()
 
     def _start_faults(self) -> None:
         self._heard = True
@@ -285,6 +305,9 @@ def run(
                 line: _Line = _PtyLine(pair)
             else:
                 assert server is not None
+                # the robot lives on while no host is connected: its watchdog still stops it
+                while not select.select([server], [], [], 0.02)[0]:
+                    sim.idle()
                 conn, _ = server.accept()
                 conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
                 line = _SocketLine(conn)
