@@ -169,7 +169,9 @@ def test_seq_rule_duplicates_are_re_acked_not_re_executed(native):
         f(2),  # busy: not consumed ...
         "status 2",
         f(2),  # ... so the same seq runs again (refused)
-        f(2, Op.LEFT),  # a duplicate of 2 whatever it carries
+        f(2),  # a duplicate of 2: re-acked with its status
+        f(2, Op.LEFT),  # seq 2 with other content: a conflict, not a duplicate ...
+        f(2, Op.FORWARD, 2),  # ... nor is another count
         "stats",
     )
     execs = [line for line in lines if line.startswith("exec")]
@@ -181,9 +183,11 @@ def test_seq_rule_duplicates_are_re_acked_not_re_executed(native):
         Ack(2, AckStatus.BUSY),
         Ack(2, AckStatus.REFUSED),
         Ack(2, AckStatus.REFUSED),
+        Ack(2, AckStatus.CONFLICT),
+        Ack(2, AckStatus.CONFLICT),
     ]
-    sent, received, crc, bad, dups, stale, _garbage, last = map(int, lines[-1].split()[1:])
-    assert (sent, received, dups, stale, last) == (5, 6, 2, 1, 2) and crc == bad == 0
+    sent, received, crc, bad, dups, stale, _garbage, last, conflicts = map(int, lines[-1].split()[1:])
+    assert (sent, received, dups, stale, last, conflicts) == (7, 8, 2, 1, 2, 2) and crc == bad == 0
 
 
 def test_seq_wraps_from_255_to_1(native):
@@ -193,7 +197,7 @@ def test_seq_wraps_from_255_to_1(native):
     lines.append(rx(encode(Cmd(Op.LEFT, 1), 0, 0)))  # 0 is never a command
     out = run(native, *lines, "stats")
     assert sum(line.startswith("exec") for line in out) == 257
-    assert out[-1].split()[-1] == "2"
+    assert out[-1].split()[8] == "2"  # last_seq
 
 
 def test_bad_frames_are_counted_and_never_acted_on(native):
@@ -214,7 +218,7 @@ def test_bad_frames_are_counted_and_never_acted_on(native):
         "stats",
     )
     assert not [line for line in lines if line.startswith(("exec", "tx"))]
-    sent, received, crc, bad, _dups, _stale, garbage, last = map(int, lines[-1].split()[1:])
+    sent, received, crc, bad, _dups, _stale, garbage, last, _conflicts = map(int, lines[-1].split()[1:])
     assert (crc, bad, sent, received, last) == (1, 4, 0, 0, 0) and garbage == 3
 
 

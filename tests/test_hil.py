@@ -258,3 +258,31 @@ def test_firmware_option_errors_are_one_line(tmp_path):
     assert [line for line in d.stderr.splitlines() if not line.startswith("dpp: compiling")] == [
         line for line in d.stderr.splitlines() if "--firmware" in line
     ]
+
+
+@pytest.mark.firmware
+@needs_tools
+def test_a_forged_command_s_seq_is_not_taken_as_the_host_s_duplicate(built, procs):
+    """A CMD with a good CRC and the robot's next seq gets in first: the host's own command
+    with that seq is answered ``conflict`` (not a duplicate's ``ok``) and not executed."""
+    from dplusplus.link.framing import wrap
+    from dplusplus.link.messages import encode
+
+    p, port = robot(procs)
+    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
+    tty.setraw(fd)
+    host = HostLink(9600, keepalive=0.2)
+    drv = Driver(host, FdStream(fd))
+    try:
+        host.hello(time.monotonic())
+        drv.run_until(lambda ev: host.ready, 60)
+        os.write(fd, wrap(encode(Cmd(Op.LEFT, 1), 1, 0)))  # the forgery, seq 1
+        drv.run_until(lambda ev: host.latest_report is not None and host.latest_report.last_cmd_seq == 1, 60)
+        seq = host.send_command(Cmd(Op.RIGHT, 1), time.monotonic())
+        drv.run_until(lambda ev: host.pending is None, 60)
+    finally:
+        os.close(fd)
+    p.send_signal(signal.SIGTERM)
+    s = summary_of(p)
+    assert seq == 1 and host.log == [(1, Cmd(Op.RIGHT, 1), AckStatus.CONFLICT)]
+    assert [entry[:2] for entry in s["log"]] == [[1, "LEFT"]]  # the forgery ran, the RIGHT did not

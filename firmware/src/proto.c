@@ -62,10 +62,11 @@ void link_init(link_t *l)
     cobs_decoder_init(&l->dec);
     l->last_seq = 0;
     l->last_status = ACK_OK;
+    l->last_op = l->last_count = 0;
     l->tx_seq = 0;
     l->last_rx_ms = 0;
     l->heard = 0;
-    l->stats = (link_stats_t){0, 0, 0, 0, 0, 0};
+    l->stats = (link_stats_t){0, 0, 0, 0, 0, 0, 0};
 }
 
 uint16_t link_send(link_t *l, uint8_t type, const uint8_t *payload, uint8_t n, uint8_t *wire)
@@ -111,10 +112,16 @@ link_event_t link_handle_frame(link_t *l, const uint8_t *f, uint16_t len, uint32
         uint8_t seq = fr.seq;
         uint8_t next = (uint8_t)(l->last_seq == 255 ? 1 : l->last_seq + 1);
         if (seq == l->last_seq && seq != 0) {
-            l->stats.duplicates++;         /* re-acked with the stored status, not re-run */
-            ev.kind = LINK_EV_DUPLICATE;
             ev.seq = seq;
-            ev.status = l->last_status;
+            if (fr.payload[0] == l->last_op && fr.payload[1] == l->last_count) {
+                l->stats.duplicates++;     /* re-acked with the stored status, not re-run */
+                ev.kind = LINK_EV_DUPLICATE;
+                ev.status = l->last_status;
+            } else {
+                l->stats.conflicts++;      /* a forged or corrupted CMD took this seq first */
+                ev.kind = LINK_EV_CONFLICT;
+                ev.status = ACK_CONFLICT;
+            }
         } else if (seq != next) {
             l->stats.stale++;              /* an old copy overtaken by newer commands */
         } else {
@@ -149,9 +156,12 @@ uint16_t link_reply(link_t *l, const link_event_t *ev, const hello_t *hello, uin
         if (ev->status != ACK_BUSY) {      /* consumed: exactly once from here on */
             l->last_seq = ev->seq;
             l->last_status = ev->status;
+            l->last_op = ev->op;
+            l->last_count = ev->count;
         }
         /* fall through */
     case LINK_EV_DUPLICATE:
+    case LINK_EV_CONFLICT:
         p[0] = ev->seq;
         p[1] = ev->status;
         return link_send(l, MSG_ACK, p, 2, wire);

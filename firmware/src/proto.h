@@ -14,7 +14,8 @@ extern "C" {
 enum { MSG_HOST_HELLO = 0x01, MSG_CMD = 0x02, MSG_PING = 0x03,
        MSG_ROBOT_HELLO = 0x81, MSG_ACK = 0x82, MSG_REPORT = 0x83, MSG_PONG = 0x84 };
 enum { OP_STOP = 0, OP_FORWARD = 1, OP_LEFT = 2, OP_RIGHT = 3 };
-enum { ACK_OK = 0, ACK_BUSY = 1, ACK_REFUSED = 2, ACK_BUMPED = 3, ACK_ESTOP = 4 };
+enum { ACK_OK = 0, ACK_BUSY = 1, ACK_REFUSED = 2, ACK_BUMPED = 3, ACK_ESTOP = 4,
+       ACK_CONFLICT = 5 /* the seq was consumed by another command: this one not run */ };
 enum { STATE_IDLE = 0, STATE_MOVING = 1, STATE_TURNING = 2, STATE_STOPPED = 3 };
 /* What link_parse says of a frame. */
 enum { PARSE_OK = 0, PARSE_LENGTH, PARSE_CRC, PARSE_TYPE, PARSE_FIELD, PARSE_VERSION };
@@ -68,13 +69,14 @@ typedef struct {
 } hello_t;
 
 typedef struct {
-    uint32_t frames_sent, frames_received, crc_errors, bad_frames, duplicates, stale;
+    uint32_t frames_sent, frames_received, crc_errors, bad_frames, duplicates, stale, conflicts;
 } link_stats_t;
 
 typedef struct {
     cobs_decoder_t dec;
     uint8_t last_seq;           /* the last command consumed (0: none since power-up) */
     uint8_t last_status;
+    uint8_t last_op, last_count; /* what last_seq carried: a duplicate carries the same */
     uint8_t tx_seq;             /* the robot's frame counter */
     uint32_t last_rx_ms;        /* when the last valid frame arrived */
     uint8_t heard;              /* any valid frame since power-up */
@@ -92,7 +94,8 @@ enum {
     LINK_EV_HELLO,              /* a HOST_HELLO (of any version): answer ROBOT_HELLO */
     LINK_EV_PING,               /* answer PONG with the token */
     LINK_EV_CMD,                /* a new command (seq = last + 1): decide, answer its status */
-    LINK_EV_DUPLICATE           /* the last command again: re-acked with its status, not run */
+    LINK_EV_DUPLICATE,          /* the last command again: re-acked with its status, not run */
+    LINK_EV_CONFLICT            /* the last seq with other content: ACK_CONFLICT, not run */
 };
 
 typedef struct {
@@ -112,7 +115,7 @@ link_event_t link_handle_frame(link_t *l, const uint8_t *frame, uint16_t len, ui
  * length, 0 for LINK_EV_NONE.  HELLO: ROBOT_HELLO from hello (read only for HELLO).
  * CMD: the ACK with ev->status, the application's decision (ACK_* of robot_decide); the
  * command is consumed here unless it is ACK_BUSY, so every CMD event must be answered.
- * DUPLICATE: the ACK with the stored status. */
+ * DUPLICATE: the ACK with the stored status.  CONFLICT: the ACK with ACK_CONFLICT. */
 uint16_t link_reply(link_t *l, const link_event_t *ev, const hello_t *hello, uint8_t *wire);
 /* The last command consumed, accepted ok, turned out otherwise (a FORWARD that stalled:
  * ACK_BUMPED): REPORTs and the re-ACK of a duplicate carry status from now on. */

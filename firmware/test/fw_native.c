@@ -17,7 +17,8 @@
  *   drive SEQ WALL MS  -> command SEQ (FORWARD 1) through the link and robot.c, with a wall
  *                         WALL encoder ticks ahead, for MS; its ACK and a REPORT ("tx HEX"),
  *                         then "robot X Y MEAN_TICKS"
- *   stats              -> "stats sent received crc bad duplicates stale garbage last_seq"
+ *   stats              -> "stats sent received crc bad duplicates stale garbage last_seq
+ *                         conflicts"
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -170,9 +171,9 @@ int main(void)
             printf("robot %d %d %ld\n", r.x, r.y, (long)(r.enc_left + r.enc_right) / 2);
         } else if (!strcmp(cmd, "stats")) {
             link_stats_t *s = &g_link.stats;
-            printf("stats %u %u %u %u %u %u %u %u\n", s->frames_sent, s->frames_received,
+            printf("stats %u %u %u %u %u %u %u %u %u\n", s->frames_sent, s->frames_received,
                    s->crc_errors, s->bad_frames, s->duplicates, s->stale,
-                   g_link.dec.garbage_bytes, g_link.last_seq);
+                   g_link.dec.garbage_bytes, g_link.last_seq, s->conflicts);
         } else {
             fprintf(stderr, "fw_native: unknown command %s\n", cmd);
             return 2;

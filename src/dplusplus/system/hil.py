@@ -38,7 +38,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..link.arq import Event
-from ..link.faults import FaultLayer, FaultSpec
+from ..link.faults import FaultSpec
 from ..link.framing import FrameDecoder
 from ..link.messages import (
     Ack,
@@ -456,10 +456,7 @@ class HilSim(RobotSim):
         self.firmware = FirmwareBridge(self.harness)  # type: ignore[assignment]
         self.elf = str(firmware)
         self.baud, self.clock = baud, clock
-        faults = faults or FaultSpec()
-        self.fault_in = FaultLayer(faults, f"{seed}:in", start=clock(), baud=baud)
-        self.fault_out = FaultLayer(faults, f"{seed}:out", start=clock()) if not faults.clean else None
-        self._heard = False
+        self._lay_faults(faults or FaultSpec(), seed)
 
     def summary(self) -> dict[str, Any]:
         br, body = self.firmware, self.harness.body

@@ -185,11 +185,14 @@ class RobotSim:
             raise InputError(f"body must be grid or physics, got {body!r}")
         self.firmware = Firmware(self.body, start[0], start[1], Heading[heading], watchdog=watchdog)
         self.baud, self.clock = baud, clock
-        faults = faults or FaultSpec()
+        self._lay_faults(faults or FaultSpec(), seed)
+
+    def _lay_faults(self, faults: FaultSpec, seed: int) -> None:
+        """The fault layers on the robot's input and output (and the echo's start)."""
         # What the host sends arrives at the baud rate too (its own port may not pace it).
-        self.fault_in = FaultLayer(faults, f"{seed}:in", start=clock(), baud=baud)
+        self.fault_in = FaultLayer(faults, f"{seed}:in", start=self.clock(), baud=self.baud)
         out = faults.one_way()  # cut, flood and echo act on the robot's input only
-        self.fault_out = FaultLayer(out, f"{seed}:out", start=clock()) if not out.clean else None
+        self.fault_out = FaultLayer(out, f"{seed}:out", start=self.clock()) if not out.clean else None
         self.echo = faults.echo
         self._heard = False
 
