@@ -75,7 +75,9 @@ def main() -> None:
         runs = [one(kind, where, a.link_timeout) for _ in range(a.runs)]
         g = [r["gave_up_after_s"] for r in runs]
         p = [r["process_s"] for r in runs]
-        print(f"| {kind} | {where} | {statistics.median(g):.3f} ({max(g):.3f}) | {statistics.median(p):.1f} |")
+        print(
+            f"| {kind} | {where} | {statistics.median(g):.3f} ({max(g):.3f}) | {statistics.median(p):.1f} |"
+        )
 
 
 if __name__ == "__main__":

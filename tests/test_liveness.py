@@ -280,3 +280,29 @@ def test_over_tcp_the_robot_stops_by_its_watchdog_while_no_host_is_connected(pro
     s = summary_of(p)
     assert s["log"] == [[1, "LEFT", 1, "ok"]]
     assert s["state"] == "stopped" and s["watchdog_stops"] >= 1 and not s["stop_received"]
+
+
+@pytest.mark.slow
+def test_ctrl_c_on_drive_stops_the_robot_and_writes_json_and_knowledge(procs, tmp_path):
+    from test_record import relay  # a loopback relay that shows the robot's REPORTs
+
+    p, url = robot(procs, "--listen=127.0.0.1:0", "--turn-s", "0.5", "--forward-s", "0.6")
+    port, reports = relay(url)
+    out = tmp_path / "k.yaml"
+    host = subprocess.Popen(
+        [sys.executable, "-m", "dplusplus.cli", *drive_argv(port, "--knowledge-out", str(out))],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=subprocess_env(),
+    )
+    procs.append(host)
+    wait_until(lambda: any((r.x, r.y) != START for r in reports), TIMEOUT_S, "the robot's first move")
+    host.send_signal(signal.SIGINT)
+    stdout, err = host.communicate(timeout=TIMEOUT_S)
+    assert host.returncode == 130 and "Traceback" not in err, err
+    got = json.loads(stdout)
+    assert got["status"] == "interrupted" and got["commands"][-1][1] == "STOP"
+    assert out.exists() and out.with_suffix(".pgm").exists()
+    s = summary_of(p)
+    assert s["stop_received"] and s["log"] == got["commands"]
