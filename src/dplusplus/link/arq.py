@@ -31,6 +31,7 @@ from .messages import (
     decode,
     encode,
 )
+from .signing import SIGNATURE_BYTES, Signer
 
 #: A quiet spell longer than this (s) without a valid frame counts as an outage.
 OUTAGE_AFTER = 1.0
@@ -113,6 +114,9 @@ class LinkStats:
     garbage_bytes: int = 0
     wrong_direction: int = 0
     conflicts: int = 0
+    unsigned: int = 0
+    bad_macs: int = 0
+    replays: int = 0
     outages: int = 0
     outage_s: float = 0.0
 
@@ -170,6 +174,10 @@ class PongReceived:
 Event = HelloReceived | CommandDone | CommandReceived | ReportReceived | PongReceived
 
 
+#: Why a signed link refused a frame -> the counter of :class:`LinkStats` it goes to.
+_REFUSED = {"unsigned": "unsigned", "mac": "bad_macs", "replay": "replays"}
+
+
 class _Endpoint:
     """What both ends share: the decoder, the counters, the outbox, outage tracking."""
 
@@ -177,7 +185,8 @@ class _Endpoint:
     #: own, come back on an echoing line) is counted as bad and does not count as heard.
     INBOUND: tuple[type, ...] = ()
 
-    def __init__(self, outage_after: float) -> None:
+    def __init__(self, outage_after: float, signer: Signer | None = None) -> None:
+        self.signer = signer
         self.stats = LinkStats()
         self.outage_after = outage_after
         self._decoder = FrameDecoder()
@@ -195,7 +204,8 @@ class _Endpoint:
         return data
 
     def _send(self, msg: Message, seq: int, ack: int) -> None:
-        self._out += wrap(encode(msg, seq, ack))
+        frame = encode(msg, seq, ack)
+        self._out += wrap(self.signer.sign(frame) if self.signer is not None else frame)
         self.stats.frames_sent += 1
 
     # time
@@ -252,8 +262,9 @@ class _Endpoint:
         """
         self._touch(now)
         events: list[Event] = []
-        for frame in self._decoder.feed(data):
+        for raw in self._decoder.feed(data):
             try:
+                frame = self.signer.verify(raw) if self.signer is not None else raw
                 msg, seq, ack = decode(frame)
             except VersionError as exc:
                 self._heard(now)
@@ -263,9 +274,12 @@ class _Endpoint:
             except FrameError as exc:
                 if exc.reason == "crc":
                     self.stats.crc_errors += 1
+                elif exc.reason in _REFUSED:
+                    # a signed link: neither heard nor acted on
+                    setattr(self.stats, _REFUSED[exc.reason], getattr(self.stats, _REFUSED[exc.reason]) + 1)
                 else:
                     self.stats.bad_frames += 1
-                self._rejected_bytes += len(frame) + 1  # its stuffed length
+                self._rejected_bytes += len(raw) + 1  # its stuffed length
                 continue
             if not isinstance(msg, self.INBOUND):
                 # a frame of our own direction (an echoing line): not the peer, not heard
@@ -303,6 +317,9 @@ class HostLink(_Endpoint):
         watchdog while no command is pending).
     outage_after : float
         Silence (s) that counts as an outage.
+    signer : Signer, optional
+        Sign every frame sent and accept only signed frames
+        (:mod:`~dplusplus.link.signing`); the timeouts allow for the longer frames.
     """
 
     INBOUND = (RobotHello, Ack, Report, Pong)
@@ -316,10 +333,13 @@ class HostLink(_Endpoint):
         max_rto: float = MAX_RTO,
         keepalive: float | None = None,
         outage_after: float = OUTAGE_AFTER,
+        signer: Signer | None = None,
     ) -> None:
-        super().__init__(outage_after)
-        self.rto0 = ack_timeout(baud, margin)
-        self.hello_rto0 = hello_timeout(baud, margin)
+        super().__init__(outage_after, signer)
+        # a signature lengthens each of the three frames a timeout counts
+        signed = 3 * SIGNATURE_BYTES * byte_time(baud) if signer is not None else 0.0
+        self.rto0 = ack_timeout(baud, margin) + signed
+        self.hello_rto0 = hello_timeout(baud, margin) + signed
         self.backoff = backoff
         self.max_rto = max(max_rto, self.hello_rto0)
         self.keepalive = keepalive
@@ -523,14 +543,21 @@ class RobotLink(_Endpoint):
         Returning ``BUSY`` leaves the seq unconsumed (the host resends it).
     outage_after : float
         Silence (s) that counts as an outage.
+    signer : Signer, optional
+        As for :class:`HostLink`.
     """
 
     INBOUND = (HostHello, Cmd, Ping)
 
     def __init__(
-        self, hello: RobotHello, on_command: CommandHandler, *, outage_after: float = OUTAGE_AFTER
+        self,
+        hello: RobotHello,
+        on_command: CommandHandler,
+        *,
+        outage_after: float = OUTAGE_AFTER,
+        signer: Signer | None = None,
     ) -> None:
-        super().__init__(outage_after)
+        super().__init__(outage_after, signer)
         self.hello = hello
         self.on_command = on_command
         self.last_seq = 0

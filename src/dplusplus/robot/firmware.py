@@ -43,6 +43,7 @@ from ..link.messages import (
     RobotState,
     SensorSpec,
 )
+from ..link.signing import Signer
 
 if TYPE_CHECKING:
     from ..sensing.ir import IRBeam
@@ -172,13 +173,14 @@ class Firmware:
         *,
         watchdog: float = 1.0,
         report_every: float = 0.25,
+        signer: Signer | None = None,
     ) -> None:
         self.body = body
         self.x, self.y, self.heading = int(x), int(y), Heading(heading)
         self.watchdog = watchdog
         self.report_every = report_every
         self.state = RobotState.IDLE
-        self.link = RobotLink(RobotHello(body.cell_mm, tuple(body.sensors)), self._on_command)
+        self.link = RobotLink(RobotHello(body.cell_mm, tuple(body.sensors)), self._on_command, signer=signer)
         self.log: list[tuple[int, Cmd, AckStatus]] = []
         self.watchdog_stops = 0
         self.stop_received = False

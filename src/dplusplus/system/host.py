@@ -54,6 +54,7 @@ import serial
 from ..errors import InputError
 from ..link.arq import CommandDone, Event, HelloReceived, HostLink, ReportReceived
 from ..link.messages import AckStatus, Cmd, Op, Report, RobotHello, RobotState
+from ..link.signing import Signer
 from ..link.transport import Driver, SerialStream, Stream, open_port
 from ..navigation.body import Account, BodyReport, Outcome, Sensed, check_move
 from ..navigation.frames import Observer
@@ -187,6 +188,8 @@ class Host:
     body_report : callable, optional
         For a body simulated in process: what it knows of the run (its true poses,
         pose errors, contacts), the result's ``body``.
+    signer : Signer, optional
+        Sign the link's frames and refuse unsigned ones (:mod:`~dplusplus.link.signing`).
     """
 
     def __init__(
@@ -213,6 +216,7 @@ class Host:
         truth: Grid | None = None,
         body_collisions: Callable[[], tuple[int | None, int | None]] | None = None,
         body_report: Callable[[], BodyReport] | None = None,
+        signer: Signer | None = None,
     ) -> None:
         check_heading(heading)
         if not (link_timeout > 0 and math.isfinite(link_timeout)):
@@ -235,7 +239,7 @@ class Host:
         self.range_tolerance_cm = max(float(range_tolerance_cm), RANGE_RESOLUTION_CM)
         #: The evidence the readings gave, cell by cell; the knowledge holds its thresholds.
         self.occupancy = OccupancyGrid(*size, hit_cm=max(self.range_tolerance_cm, HIT_CM))
-        self.link = HostLink(baud, keepalive=KEEPALIVE_S)
+        self.link = HostLink(baud, keepalive=KEEPALIVE_S, signer=signer)
         self.driver = Driver(self.link, stream, clock=clock)
         #: The body's state for the loop: its motion model (the heading the robot
         #: reports), its sensor (the rangers its HELLO describes) and its cell.
