@@ -129,3 +129,54 @@ def test_keys_are_hex_and_long_enough():
     with pytest.raises(ValueError):
         Signer(b"short")
     assert MAC_BYTES == 6
+
+
+def test_the_protocol_document_s_signed_example_is_what_the_signer_sends():
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "protocol.md").read_text()
+    section = doc[doc.index("### 4.6 Signing") : doc.index("## 5. Worked example")]
+    frame_hex, wire_hex = re.findall(r"^(?:frame|wire): +([0-9a-f ]+)$", section, re.MULTILINE)
+    signer = Signer(KEY, wall_clock=lambda: 1767225600.0)  # 2026-01-01 00:00 UTC
+    signed = signer.sign(encode(Cmd(Op.FORWARD, 1), 1, 4))
+    assert signed == bytes.fromhex(frame_hex) and wrap(signed) == bytes.fromhex(wire_hex)
+    assert Signer(KEY).verify(signed) == encode(Cmd(Op.FORWARD, 1), 1, 4)
+
+
+def test_drive_and_robot_sim_sign_with_a_key_file_and_refuse_a_bad_one(procs, tmp_path):
+    import json
+    import select
+    import signal
+    import subprocess
+    import sys
+
+    from helpers import drive_argv, run_dpp, subprocess_env
+
+    key = tmp_path / "link.key"
+    key.write_text(KEY.hex() + "\n")
+    maze = str(data_path("fig20_maze.txt"))
+    argv = [sys.executable, "-m", "dplusplus.cli", "robot-sim", maze, "--start", "0,0", "--heading", "E"]
+    argv += ["--listen=127.0.0.1:0", "--turn-s", "0.05", "--forward-s", "0.05", "--key-file", str(key)]
+    p = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=subprocess_env()
+    )
+    procs.append(p)
+    assert select.select([p.stdout], [], [], 90)[0], "robot-sim printed nothing"
+    port = p.stdout.readline().strip()
+    unsigned = run_dpp(*drive_argv(port, "--link-timeout", "1"), timeout=90)
+    assert unsigned.returncode == 6, unsigned.stderr  # a signed robot does not hear it
+    d = run_dpp(*drive_argv(port, "--key-file", str(key)), timeout=90)
+    assert d.returncode == 0, d.stderr
+    got = json.loads(d.stdout)
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 0 and "Traceback" not in err, err
+    s = json.loads(out.strip().splitlines()[-1])
+    assert got["status"] == "reached" and s["log"] == got["commands"] and s["stop_received"]
+    assert s["link"]["unsigned"] > 0 and got["link"]["unsigned"] == 0
+    short = tmp_path / "short.key"
+    short.write_text("00" * 8)
+    bad = run_dpp(*drive_argv("loop://", "--key-file", str(short)), timeout=90)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "--key-file" in bad.stderr
+    if p.poll() is None:
+        p.send_signal(signal.SIGTERM)

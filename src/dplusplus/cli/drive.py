@@ -35,6 +35,7 @@ from .options import (
 )
 
 if TYPE_CHECKING:
+    from ..link.signing import Signer
     from ..navigation.frames import Observer
     from ..navigation.result import NavResult
 
@@ -78,6 +79,7 @@ def _add_robot_sim_parser(sub: Subparsers) -> None:
     )
     baud(sp)
     sp.add_argument("--faults", metavar="SPEC", help=FAULTS_HELP)
+    key_file(sp)
     sp.add_argument(
         "--seed",
         type=int_at_least(0),
@@ -133,6 +135,32 @@ def _add_robot_sim_parser(sub: Subparsers) -> None:
     sp.set_defaults(func=run_robot_sim)
 
 
+def key_file(sp: argparse.ArgumentParser) -> None:
+    """``--key-file FILE``: sign the link (docs/protocol.md 4.6)."""
+    sp.add_argument(
+        "--key-file",
+        metavar="FILE",
+        help="sign every frame with the shared key in FILE (hex, 16 bytes or more) and refuse "
+        "unsigned frames; both ends need the same key (docs/protocol.md 4.6)",
+    )
+
+
+def signer_of(a: argparse.Namespace, *, clock: bool) -> Signer | None:
+    """The link's :class:`~dplusplus.link.signing.Signer` for ``--key-file`` (None without)."""
+    if not a.key_file:
+        return None
+    import time
+
+    from ..link.signing import Signer, read_key
+
+    try:
+        with open(a.key_file, encoding="ascii") as f:
+            key = read_key(f.read())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise BadInput(f"--key-file {a.key_file}: {getattr(exc, 'strerror', None) or exc}") from None
+    return Signer(key, wall_clock=time.time if clock else None)
+
+
 def _add_drive_parser(sub: Subparsers) -> None:
     sp = sub.add_parser(
         "drive",
@@ -153,10 +181,12 @@ def _add_drive_parser(sub: Subparsers) -> None:
         default=DEFAULTS["link_timeout"],
         metavar="S",
         help=shown(
-            "seconds without a valid frame before the link is lost, exit 6 (default {link_timeout:g})"
+            "seconds a request (HELLO, command, keep-alive PING) may go unanswered, or the line "
+            "stay silent, before the link is lost, exit 6 (default {link_timeout:g})"
         ),
     )
     max_steps(sp)
+    key_file(sp)
     sp.add_argument(
         "--range-tolerance",
         type=nonneg_float,
@@ -187,6 +217,7 @@ def run(a: argparse.Namespace) -> int:
         raise BadInput(f"drive: {a.algo} needs the whole map in advance; the host knows only its size")
     knowledge = knowledge_files(a, w, h, a.start, a.goal)
     planner = planner_for(a, clip_reach(a.range, w, h), mark_old=DEFAULTS["mark_old"])
+    signer = signer_of(a, clock=True)
 
     def over_the_link(observers: list[Observer]) -> NavResult:
         return drive(
@@ -204,6 +235,7 @@ def run(a: argparse.Namespace) -> int:
             range_tolerance_cm=a.range_tolerance,
             observers=observers,
             on_conflict=_say_conflict,
+            signer=signer,
         )
 
     return run_with_outputs(a, grid, over_the_link, _summary, true_map=False)
@@ -246,6 +278,9 @@ def run_robot_sim(a: argparse.Namespace) -> int:
             "robot-sim: --animation and --scene-png picture the MuJoCo scene: "
             "they need --body physics (without --firmware)"
         )
+    signer = signer_of(a, clock=False)
+    if a.firmware and signer is not None:
+        raise BadInput("robot-sim: --key-file: the C firmware does not sign its frames")
     if a.firmware:
         from ..system.hil import HilSim
 
@@ -278,6 +313,7 @@ def run_robot_sim(a: argparse.Namespace) -> int:
             watchdog=a.watchdog,
             body=a.body,
             ranger_noise=noise,
+            signer=signer,
         )
     finish = None  # what robot-sim does when it ends: write the pictures
     if pictures:

@@ -637,11 +637,12 @@ def drive(
     range_tolerance_cm: float = RANGE_RESOLUTION_CM,
     observers: Sequence[Observer] = (),
     on_conflict: Callable[[str], None] | None = None,
+    signer: Signer | None = None,
 ) -> NavResult:
     """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards.
 
     ``knowledge``, ``range_tolerance_cm`` and ``observers`` are as for :class:`Host`;
-    ``on_conflict`` is called with the one-line reason of a run that ended
+    ``signer`` signs the link (:mod:`~dplusplus.link.signing`); ``on_conflict`` is called with the one-line reason of a run that ended
     ``pose_conflict`` (:attr:`Host.conflict`).
     """
     grid = Grid.empty(*size)  # a bad size is refused before the port is opened
@@ -665,6 +666,7 @@ def drive(
             knowledge=knowledge,
             range_tolerance_cm=range_tolerance_cm,
             observers=observers,
+            signer=signer,
         )
         result = host.run()
     finally:

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any, Protocol, TextIO
 from ..errors import InputError
 from ..link.faults import FaultLayer, FaultSpec
 from ..link.messages import Heading
+from ..link.signing import Signer
 from ..link.transport import ByteThrottle, Driver, FdStream, Pty, SocketStream, check_baud
 from ..planners.warmup import warm_up
 from ..robot.firmware import Firmware
@@ -132,6 +133,8 @@ class RobotSim:
     ranger_noise : RangerNoise, optional
         The rangers' noise profile (:mod:`dplusplus.sensing.noise`; default none), seeded
         by ``seed``.
+    signer : Signer, optional
+        Sign the link (:mod:`~dplusplus.link.signing`): unsigned frames are refused.
     """
 
     def __init__(
@@ -149,6 +152,7 @@ class RobotSim:
         clock: Callable[[], float] = time.monotonic,
         body: str = "grid",
         ranger_noise: RangerNoise | None = None,
+        signer: Signer | None = None,
     ) -> None:
         check_heading(heading)
         if not (watchdog > 0):
@@ -183,7 +187,9 @@ class RobotSim:
             )
         else:
             raise InputError(f"body must be grid or physics, got {body!r}")
-        self.firmware = Firmware(self.body, start[0], start[1], Heading[heading], watchdog=watchdog)
+        self.firmware = Firmware(
+            self.body, start[0], start[1], Heading[heading], watchdog=watchdog, signer=signer
+        )
         self.baud, self.clock = baud, clock
         self._lay_faults(faults or FaultSpec(), seed)
 
