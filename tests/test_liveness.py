@@ -306,3 +306,25 @@ def test_ctrl_c_on_drive_stops_the_robot_and_writes_json_and_knowledge(procs, tm
     assert out.exists() and out.with_suffix(".pgm").exists()
     s = summary_of(p)
     assert s["stop_received"] and s["log"] == got["commands"]
+
+
+def test_ctrl_c_on_navigate_writes_json_and_knowledge(capsys, monkeypatch, tmp_path):
+    """Ctrl-C a few moves into ``dpp navigate``: exit 130, its JSON and ``--knowledge-out``."""
+    from dplusplus.cli import main
+    from dplusplus.navigation.loop import Navigation
+
+    step, calls = Navigation.step, []
+
+    def interrupted(self):
+        calls.append(1)
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        return step(self)
+
+    monkeypatch.setattr(Navigation, "step", interrupted)
+    out = tmp_path / "k.yaml"
+    argv = ["navigate", MAZE, "--start", "0,0", "--goal", "6,5", "--json", "--knowledge-out", str(out)]
+    assert main(argv) == 130
+    got = json.loads(capsys.readouterr().out)
+    assert got["status"] == "interrupted" and 1 <= got["steps"] <= 3
+    assert out.exists() and out.with_suffix(".pgm").exists()
