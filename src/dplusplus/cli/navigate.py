@@ -4,11 +4,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import TYPE_CHECKING
 
 from .app import (
     MONITOR_SPEED,
     check_cells,
+    check_outputs,
     check_scene_pictures,
     knowledge_files,
     load,
@@ -99,6 +101,7 @@ def run(a: argparse.Namespace) -> int:
     from ..world.motion import DiffDrive, PointRobot
 
     # Scenario values fill what the command line left unset; then the defaults.
+    check_outputs(a, (("the map", a.map), ("--knowledge-in", a.knowledge_in)))
     scenario = get_scenario(a.scenario) if a.scenario else None
     sensor_given = a.sensor  # before the defaults: a physics body has its own sensors
     a = with_defaults(a, scenario.settings if scenario else {})
@@ -147,6 +150,7 @@ def run(a: argparse.Namespace) -> int:
                 observers=observers,
                 record=bool(a.animation),
                 ranger_noise=noise,
+                on_conflict=_say_conflict,
             )
 
         return run_with_outputs(
@@ -203,6 +207,11 @@ def run(a: argparse.Namespace) -> int:
         lambda r: _summary(r, bool(objects), a.clearance),
         speed=1.0 / cycle_s if cycle_s > 0 else MONITOR_SPEED,
     )
+
+
+def _say_conflict(reason: str) -> None:
+    """The one line on stderr of a run that ended ``pose_conflict`` (exit 7)."""
+    print(f"dpp: navigate: pose conflict: {reason}", file=sys.stderr)
 
 
 def _physics_planner(

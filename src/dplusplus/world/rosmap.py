@@ -60,6 +60,7 @@ cells.  Pass ``free_thresh=0.25`` for byte-identical nav2 YAML.
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 from typing import Any
@@ -70,7 +71,7 @@ from PIL import Image
 
 from ..errors import InputError, quote, shorten
 from ._files import MAX_YAML_BYTES, open_image, read_text
-from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError
+from .grid import BLOCKED, FREE, UNKNOWN, Grid, MapError, as_grid
 
 __all__ = [
     "DEFAULT_RESOLUTION",
@@ -101,15 +102,38 @@ _SAVE_GRAY = {FREE: 254, BLOCKED: 0, UNKNOWN: 205}  # map_saver, trinary mode
 _MISSING = object()
 
 
+#: The deepest nesting of lists and mappings a map YAML may have.  A map YAML nests two
+#: deep (``origin: [x, y, theta]``); PyYAML composes nodes recursively, so a deeper
+#: document would end in a RecursionError instead of a one-line error.
+MAX_YAML_DEPTH: int = 32
+
+
 class _StrictLoader(yaml.SafeLoader):  # type: ignore[misc]  # PyYAML ships no types: Any
-    """PyYAML's safe loader, refusing aliases and duplicate keys.
+    """PyYAML's safe loader, refusing aliases, duplicate keys and deep nesting.
 
     An alias (``*name``) can make a small file expand into billions of
     nodes (a "billion laughs" document); no map YAML needs one.  A repeated
-    key would silently keep only its last value.
+    key would silently keep only its last value.  Nesting beyond
+    :data:`MAX_YAML_DEPTH` is refused before the composer's recursion runs out.
     """
 
+    _depth = 0
+
     def compose_node(self, parent: Any, index: Any) -> Any:
+        if self._depth >= MAX_YAML_DEPTH:
+            raise yaml.composer.ComposerError(
+                None,
+                None,
+                f"nested more than {MAX_YAML_DEPTH} deep (a map YAML nests two deep)",
+                self.peek_event().start_mark,
+            )
+        self._depth += 1
+        try:
+            return self._compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def _compose_node(self, parent: Any, index: Any) -> Any:
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
             raise yaml.composer.ComposerError(
@@ -416,8 +440,12 @@ def write_ros_map(
     origin: tuple[float, float, float] | None = None,
     occupied_thresh: float = 0.65,
     free_thresh: float = 0.196,
+    what: str = "save_map",
 ) -> Path:
     """Write ``grid`` as a trinary ROS map, as nav2's map_saver does.
+
+    Both files go through :mod:`dplusplus.outputs`: the new pair replaces the old one
+    only when both are complete (``what`` names the option or function in its errors).
 
     Parameters
     ----------
@@ -448,6 +476,7 @@ def write_ros_map(
         ``occupied_thresh <= 1``, ``free_thresh >= 0``, ``free < occupied``) or
         a non-positive resolution.
     """
+    grid = as_grid(grid)
     image_format = image_format.lower().lstrip(".")
     if image_format not in ("pgm", "png", "bmp"):
         raise InputError(f"image_format must be 'pgm', 'png' or 'bmp', got {image_format!r}")
@@ -470,7 +499,14 @@ def write_ros_map(
     gray = np.zeros(256, dtype=np.uint8)
     for state, value in _SAVE_GRAY.items():
         gray[state] = value
-    Image.fromarray(gray[grid.state]).save(image_path)
+    from ..outputs import write_files
+
+    # The image into memory first (Pillow's PGM writer does not report a full disk), then
+    # the pair through the one writer: both files replace the old ones, or neither does.
+    buffer = io.BytesIO()
+    Image.fromarray(gray[grid.state]).save(
+        buffer, format={"pgm": "PPM"}.get(image_format, image_format.upper())
+    )
 
     doc = {
         "image": image_path.name,
@@ -481,5 +517,6 @@ def write_ros_map(
         "occupied_thresh": float(occupied_thresh),
         "free_thresh": float(free_thresh),
     }
-    yaml_path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None), encoding="utf-8")
+    text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+    write_files({image_path: buffer.getvalue(), yaml_path: text.encode("utf-8")}, what)
     return yaml_path
