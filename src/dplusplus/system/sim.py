@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import signal
 import socket
 import sys
@@ -30,6 +31,7 @@ from typing import TYPE_CHECKING, Any, Protocol, TextIO
 from ..errors import InputError, parse_int, quote
 from ..link.faults import FaultLayer, FaultSpec
 from ..link.messages import Heading
+from ..link.signing import Signer
 from ..link.transport import ByteThrottle, Driver, FdStream, Pty, SocketStream, check_baud
 from ..planners.warmup import warm_up
 from ..robot.firmware import Firmware
@@ -130,6 +132,8 @@ class RobotSim:
     ranger_noise : RangerNoise, optional
         The rangers' noise profile (:mod:`dplusplus.sensing.noise`; default none), seeded
         by ``seed``.
+    signer : Signer, optional
+        Sign the link (:mod:`~dplusplus.link.signing`): unsigned frames are refused.
     """
 
     def __init__(
@@ -147,6 +151,7 @@ class RobotSim:
         clock: Callable[[], float] = time.monotonic,
         body: str = "grid",
         ranger_noise: RangerNoise | None = None,
+        signer: Signer | None = None,
     ) -> None:
         check_heading(heading)
         if not (watchdog > 0):
@@ -181,12 +186,19 @@ class RobotSim:
             )
         else:
             raise InputError(f"body must be grid or physics, got {body!r}")
-        self.firmware = Firmware(self.body, start[0], start[1], Heading[heading], watchdog=watchdog)
+        self.firmware = Firmware(
+            self.body, start[0], start[1], Heading[heading], watchdog=watchdog, signer=signer
+        )
         self.baud, self.clock = baud, clock
-        faults = faults or FaultSpec()
+        self._lay_faults(faults or FaultSpec(), seed)
+
+    def _lay_faults(self, faults: FaultSpec, seed: int) -> None:
+        """The fault layers on the robot's input and output (and the echo's start)."""
         # What the host sends arrives at the baud rate too (its own port may not pace it).
-        self.fault_in = FaultLayer(faults, f"{seed}:in", start=clock(), baud=baud)
-        self.fault_out = FaultLayer(faults, f"{seed}:out", start=clock()) if not faults.clean else None
+        self.fault_in = FaultLayer(faults, f"{seed}:in", start=self.clock(), baud=self.baud)
+        out = faults.one_way()  # cut, flood and echo act on the robot's input only
+        self.fault_out = FaultLayer(out, f"{seed}:out", start=self.clock()) if not out.clean else None
+        self.echo = faults.echo
         self._heard = False
 
     def serve(self, line: _Line, until: Callable[[], bool] = lambda: False) -> None:
@@ -206,7 +218,24 @@ class RobotSim:
                     self._start_faults()
                     self._feed(drv, data)
                 continue
+            if self._echoing():
+                # the line loops back at the robot's end: the host hears itself, the
+                # robot neither hears nor is heard (its watchdog runs on)
+                data = line.read(0.02)
+                if data:
+                    line.write(data)
+                self.idle()
+                continue
             drv.step(0.02)
+
+    def _echoing(self) -> bool:
+        return self.echo is not None and self.clock() - self.fault_in.start >= self.echo
+
+    def idle(self) -> None:
+        """Let the robot's time pass with no line: its motions finish, its watchdog
+        stops it; what it would send is lost."""
+        self.firmware.poll(self.clock())
+        self.firmware.data_to_send()
 
     def _start_faults(self) -> None:
         self._heard = True
@@ -284,6 +313,9 @@ def run(
                 line: _Line = _PtyLine(pair)
             else:
                 assert server is not None
+                # the robot lives on while no host is connected: its watchdog still stops it
+                while not select.select([server], [], [], 0.02)[0]:
+                    sim.idle()
                 conn, _ = server.accept()
                 conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
                 line = _SocketLine(conn)
