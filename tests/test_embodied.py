@@ -254,7 +254,7 @@ def test_paper_section_sets_the_grid_beside_the_physical_robot(tmp_path):
 
 def test_an_embodied_run_records_and_shows_the_true_map_and_takes_no_edits(tmp_path):
     needs_extra("record", "rosbags", "mcap")
-    from dplusplus.monitor.encode import FrameEncoder
+    from dplusplus.monitor.encode import FrameEncoder, decode_tile
     from dplusplus.monitor.feed import PACE_CONTROLS, MonitorFeed
     from dplusplus.ros import Recorder, read_frames
 
@@ -285,17 +285,19 @@ def test_an_embodied_run_records_and_shows_the_true_map_and_takes_no_edits(tmp_p
             observers=[
                 rec,
                 feed,
-                lambda sim, frame: shown.append(FrameEncoder().run_message(sim, "navigate")),
+                lambda sim, frame: shown.append(FrameEncoder().run_messages(sim, "navigate")),
             ],
         )
         rec.finish(r.status)
     assert r.status == "reached"
     assert np.array_equal(np.array(list(read_frames(path))[-1]["true_map"]), grid.state)
-    rows = ["".join(map(str, row)) for row in grid.state.tolist()]
-    assert shown[0]["truth"] == rows and grid.state.any()
+    run, *tiles = shown[0]
+    assert run["truth"] == "tiles" and grid.state.any()
+    assert np.array_equal(np.vstack([decode_tile(t, (grid.width, grid.height)) for t in tiles]), grid.state)
     run = sent[0]
-    assert run["type"] == "run" and run["truth"] == rows and run["controls"] == list(PACE_CONTROLS)
-    assert all(m.get("truth") in (None, []) for m in sent[1:])  # the true map does not change
+    assert run["type"] == "run" and run["truth"] == "tiles" and run["controls"] == list(PACE_CONTROLS)
+    frames = [m for m in sent if m["type"] == "frame"]
+    assert all(m.get("truth") in (None, []) for m in frames)  # the true map does not change
     feed._ws = Socket()
     feed._command(None, json.dumps({"type": "command", "command": {"type": "obstacle", "cell": [1, 1]}}))
     assert sent[-1]["type"] == "error" and "does not apply" in sent[-1]["error"]

@@ -24,7 +24,7 @@ pytest.importorskip("starlette", reason="needs the monitor extra (starlette is n
 pytest.importorskip("uvicorn", reason="needs the monitor extra (uvicorn is not installed)")
 pytest.importorskip("websockets", reason="needs the monitor extra (websockets is not installed)")
 
-from dplusplus.monitor.encode import FrameEncoder, RunPicture
+from dplusplus.monitor.encode import FrameEncoder, RunPicture, decode_tile
 from dplusplus.monitor.feed import MonitorFeed, parse_address
 from dplusplus.monitor.server import MAX_MESSAGE, SIM_CONTROLS, parse_command
 
@@ -233,10 +233,12 @@ def test_the_messages_rebuild_the_run_and_a_late_page_gets_it_whole():
 
     def observe(sim, f):
         if f.index == 0:
-            picture.apply(enc.run_message(sim, "test"))
+            for msg in enc.run_messages(sim, "test"):
+                picture.apply(json.loads(json.dumps(msg)))
         if f.index == 5:  # an observer changes nothing itself: the loop carries out its command
             sim.controls.put(SetObstacle((20, 4)), lambda error: picture.apply(enc.world_message(sim)))
-        picture.apply(json.loads(json.dumps(enc.frame_message(sim, f))))
+        for msg in enc.frame_messages(sim, f):
+            picture.apply(json.loads(json.dumps(msg)))
         sims.append(sim)
 
     res = navigate(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3), observers=[observe])
@@ -328,7 +330,10 @@ def test_the_page_gets_the_run_and_bad_messages_get_errors(demo_client):
         hello = ws.receive_json()
         assert hello["type"] == "hello" and "dpp" in hello["planners"]
         run = _until(ws, "run")
-        assert (run["width"], run["height"]) == (48, 40) and len(run["truth"]) == 40
+        assert (run["width"], run["height"]) == (48, 40) and run["truth"] == "tiles"
+        tile = _until(ws, "tiles", layer="truth")  # the true map, compact, in one band of rows
+        truth = decode_tile(tile, (48, 40))
+        assert (tile["y"], tile["rows"]) == (0, 40) and truth[0].all() and not truth[24, 24]
         ws.send_text('{"type": "pause"}')
         _until(ws, "ok", command="pause")
         for bad in (
@@ -769,9 +774,8 @@ def test_a_recording_replays_with_a_slider(tmp_path):
     needs_extra("record", "mcap", "rosbags")
     from starlette.testclient import TestClient
 
-    from dplusplus.monitor.replay import messages_of
+    from dplusplus.monitor.replay import Replay
     from dplusplus.monitor.server import Hub, ReplaySource, create_app
-    from dplusplus.ros import read_frames
 
     run = tmp_path / "run.mcap"
     r = run_dpp(
@@ -792,11 +796,11 @@ def test_a_recording_replays_with_a_slider(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     result = json.loads(r.stdout)
-    messages = messages_of(read_frames(run))
-    assert messages[0]["type"] == "run" and messages[0]["range"] == 5 and messages[0]["truth"] is not None
+    replay = Replay.open(run)
+    assert replay.run["type"] == "run" and replay.run["range"] == 5 and replay.run["truth"] == "tiles"
     hub = Hub(None)
     with (
-        TestClient(create_app(hub, ReplaySource(hub, messages))) as client,
+        TestClient(create_app(hub, ReplaySource(hub, replay))) as client,
         client.websocket_connect("/ws") as ws,
     ):
         start = _until(ws, "frame")
@@ -813,3 +817,319 @@ def test_a_recording_replays_with_a_slider(tmp_path):
         assert _until(ws, "frame")["index"] == 4
     r = run_dpp("monitor", str(tmp_path / "missing.mcap"), "--port", "0", timeout=60)
     assert r.returncode == 2 and r.stderr.count("\n") == 1
+
+
+# -- pages that leave, messages that are too deep, feeds that lie ------------------------------
+def _frames_until(ws, n: int, timeout: float = 120.0) -> list[int]:
+    """The indexes of the next ``n`` frames a page gets (a demo runs again after each end)."""
+    got: list[int] = []
+    end = time.monotonic() + timeout
+    while len(got) < n:
+        msg = json.loads(ws.recv(timeout=max(0.1, end - time.monotonic())))
+        if msg["type"] == "frame":
+            got.append(msg["index"])
+    return got
+
+
+@pytest.mark.parametrize("how", ["close", "drop"])
+def test_pages_that_leave_mid_run_do_not_stop_the_demo_for_the_others(procs, how):
+    from websockets.sync.client import connect
+
+    p, _, port = _start_monitor(procs, "--demo")
+    pages = [connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) for _ in range(10)]
+    try:
+        for ws in pages:
+            _frames_until(ws, 1, timeout=300)  # a fresh checkout compiles the kernels first
+        for ws in pages[:8]:  # leave while frames flow: a close handshake, or the socket just cut
+            if how == "close":
+                ws.close()
+            else:
+                ws.socket.shutdown(socket.SHUT_RDWR)
+                ws.socket.close()
+        time.sleep(1.0)
+        for ws in pages[8:]:  # the demo goes on for the two left: many more frames
+            assert len(_frames_until(ws, 60)) == 60
+        late = connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24)  # and a new page is served
+        assert len(_frames_until(late, 5)) == 5
+        late.close()
+    finally:
+        for ws in pages[8:]:
+            ws.close()
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=20) == 0
+    err = p.stderr.read()
+    assert err.count("a page left") >= 8 and "Traceback" not in err, err
+
+
+def test_pages_that_leave_do_not_drop_a_live_feed(procs):
+    from websockets.sync.client import connect
+
+    _p, _, port = _start_monitor(procs)
+    pages = [connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) for _ in range(10)]
+    for ws in pages:
+        assert json.loads(ws.recv(timeout=30))["type"] == "hello"
+    nav = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dplusplus.cli",
+            "navigate",
+            str(U_TRAP),
+            "--start",
+            "24,24",
+            "--goal",
+            "24,3",
+            "--range",
+            "5",
+            "--json",
+            "--monitor",
+            str(port),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=subprocess_env(),
+    )
+    procs.append(nav)
+    for ws in pages:
+        _frames_until(ws, 3, timeout=300)
+    for ws in pages[:8]:
+        ws.socket.shutdown(socket.SHUT_RDWR)
+        ws.socket.close()
+    out, err = nav.communicate(timeout=300)
+    assert nav.returncode == 0 and "monitor" not in err, err  # the feed was never dropped
+    result = json.loads(out)
+    for ws in pages[8:]:  # the two pages left saw the run to its end
+        last = None
+        while True:
+            msg = json.loads(ws.recv(timeout=60))
+            if msg["type"] == "frame":
+                last = msg
+            if msg["type"] == "feed_closed":
+                break
+        assert last is not None and last["status"] == "reached"
+        assert last["robot"] == result["trajectory"][-1]
+        ws.close()
+
+
+def test_a_message_nested_too_deep_closes_that_connection_only(caplog):
+    from starlette.testclient import TestClient
+    from starlette.websockets import WebSocketDisconnect
+
+    from dplusplus.monitor.server import MAX_DEPTH, Hub, create_app
+
+    caplog.set_level("INFO", logger="dplusplus.monitor")
+    deep = "[" * 5000 + "]" * 5000
+    page_deep = '{"type": "play", "x": ' + "[" * 1500 + "]" * 1500 + "}"  # within the 4096 bytes
+    with TestClient(create_app(Hub(None))) as client, client.websocket_connect("/ws") as page:
+        assert page.receive_json()["type"] == "hello"
+        with client.websocket_connect("/feed") as feed:
+            assert feed.receive_json()["type"] == "pages"
+            feed.send_text(json.dumps(_RUN))
+            assert _until(page, "run")["width"] == 4
+            feed.send_text('{"type": "frame", "robot": [0, 0], "x": ' + deep + "}")
+            with pytest.raises(WebSocketDisconnect) as e:
+                feed.receive_json()
+            assert e.value.code == 1008 and "too deep" in e.value.reason
+        assert _until(page, "feed_closed")
+        page.send_text(deep)
+        assert "too large" in _until(page, "error")["error"]  # bounded by size first
+        page.send_text('{"type": "play", "x": ' + "[" * (MAX_DEPTH + 1) + "]" * (MAX_DEPTH + 1) + "}")
+        with pytest.raises(WebSocketDisconnect) as e:
+            _until(page, "error")
+        assert e.value.code == 1008
+        with client.websocket_connect("/ws") as other:  # the server goes on
+            assert other.receive_json()["type"] == "hello"
+            other.send_text(page_deep)
+            with pytest.raises(WebSocketDisconnect):
+                _until(other, "error")
+    assert "RecursionError" not in caplog.text and "Traceback" not in caplog.text
+    assert "nested too deep" in caplog.text
+
+
+@pytest.mark.parametrize(
+    ("frame", "what"),
+    [
+        ({"goal": [500, 500]}, "outside the 10x5 map"),
+        ({"path": "a path"}, "list of cells"),
+        ({"path": [[0, 0], [10, 0]]}, "outside the 10x5 map"),
+        ({"window": {"x0": 0}}, "four integers"),
+        ({"window": [0, 0, 3]}, "four integers"),
+        ({"select": [[1, 1, 1]]}, "not 2 integers"),
+        ({"waypoint": [3, 9]}, "outside"),
+        ({"beams": [[0, 1]]}, "direction, length, hit"),
+        ({"compute": {"last": [1]}}, "numbers"),
+        ({"link": "lost"}, "counters"),
+        ({"status": "x" * 600}, "short text"),
+        ({"t": float("inf")}, "a number"),
+        ({"index": -1}, ">= 0"),
+        ({"robot": None}, "[x, y]"),
+    ],
+)
+def test_a_feed_frame_that_does_not_fit_the_run_is_refused(frame, what):
+    from dplusplus.monitor.server import parse_feed_message
+
+    good = {"type": "frame", "index": 1, "robot": [1, 1], "goal": [9, 4], "path": [[1, 1], [9, 4]]}
+    assert parse_feed_message(json.dumps(good), (10, 5)) == good
+    with pytest.raises(InputError, match=what):
+        parse_feed_message(json.dumps({**good, **frame}), (10, 5))
+
+
+def test_a_refused_feed_frame_reaches_no_page():
+    from starlette.testclient import TestClient
+
+    from dplusplus.monitor.server import Hub, create_app
+
+    run = {**_RUN, "width": 10, "height": 5, "truth": "tiles", "goal": [9, 4]}
+    with TestClient(create_app(Hub(None))) as client, client.websocket_connect("/ws") as page:
+        page.receive_json()
+        with client.websocket_connect("/feed") as feed:
+            feed.receive_json()
+            feed.send_text(json.dumps(run))
+            for bad in ({"goal": [500, 500]}, {"path": "a path"}, {"window": {"x0": 1}}):
+                feed.send_text(json.dumps({"type": "frame", "index": 1, "robot": [0, 0], **bad}))
+                assert feed.receive_json()["type"] == "error"
+            feed.send_text(json.dumps({"type": "frame", "index": 2, "robot": [1, 0]}))
+        seen = []
+        while (msg := page.receive_json())["type"] != "feed_closed":
+            seen.append(msg)
+    frames = [m for m in seen if m["type"] == "frame"]
+    assert [m["index"] for m in frames] == [2]  # only the good one
+
+
+# -- maps as tiles -------------------------------------------------------------------------------
+def test_a_4096_map_goes_out_in_tiles_under_the_frame_limit():
+    from dplusplus.monitor.encode import tile_messages
+
+    rng = np.random.default_rng(0)
+    state = rng.integers(0, 3, size=(4096, 4096), dtype=np.uint8)  # as incompressible as maps get
+    tiles = tile_messages("truth", state)
+    sizes = [len(json.dumps(t)) for t in tiles]
+    assert max(sizes) < (1 << 20) // 2
+    back = np.vstack([decode_tile(json.loads(json.dumps(t)), (4096, 4096)) for t in tiles])
+    assert np.array_equal(back, state)
+    maze = np.zeros((4096, 4096), dtype=np.uint8)
+    maze[::8] = 1
+    assert sum(len(json.dumps(t)) for t in tile_messages("truth", maze)) < 200_000  # a map's runs
+
+
+@pytest.mark.parametrize(
+    ("change", "what"),
+    [
+        ({"layer": "secret"}, "layer"),
+        ({"y": 3}, "band of rows"),
+        ({"rows": 0}, "band of rows"),
+        ({"data": "!!!"}, "bad data"),
+        ({"data": 5}, "base64"),
+    ],
+)
+def test_bad_tiles_are_refused(change, what):
+    from dplusplus.monitor.encode import tile_messages
+
+    good = tile_messages("knowledge", np.full((4, 6), UNKNOWN, dtype=np.uint8))[0]
+    assert decode_tile(good, (6, 4)).shape == (4, 6)
+    with pytest.raises(InputError, match=what):
+        decode_tile({**good, **change}, (6, 4))
+
+
+def test_tiles_hold_exactly_their_rows_and_values():
+    import base64
+    import zlib
+
+    def tile(raw: bytes, layer: str = "knowledge") -> dict:
+        return {
+            "type": "tiles",
+            "layer": layer,
+            "y": 0,
+            "rows": 2,
+            "data": base64.b64encode(zlib.compress(raw)).decode(),
+        }
+
+    assert decode_tile(tile(bytes(8)), (4, 2)).sum() == 0
+    for raw, what in [
+        (bytes(7), "2 rows of 4"),
+        (bytes(10**7), "2 rows of 4"),  # a bomb: not inflated past the 8 bytes wanted
+        (bytes([3] * 8), "value above 2"),
+    ]:
+        with pytest.raises(InputError, match=what):
+            decode_tile(tile(raw), (4, 2))
+    with pytest.raises(InputError, match="value above 1"):
+        decode_tile(tile(bytes([2] * 8), "old"), (4, 2))
+
+
+def test_a_frame_with_a_huge_change_sends_tiles_instead():
+    from dplusplus.monitor.encode import MAX_LIST_CELLS
+
+    grid = Grid.empty(300, 200)
+    enc, picture = FrameEncoder(SIM_CONTROLS), RunPicture()
+    seen: list[list[dict]] = []
+
+    def observe(sim, f):
+        if f.index == 0:
+            for msg in enc.run_messages(sim, "test"):
+                picture.apply(msg)
+        msgs = enc.frame_messages(sim, f)
+        seen.append(msgs)
+        for msg in msgs:
+            picture.apply(json.loads(json.dumps(msg)))
+
+    res = navigate(grid, (1, 1), (298, 198), dpp.DPlusPlus(3), known_map=True, observers=[observe])
+    assert res.status == "reached" and grid.width * grid.height > MAX_LIST_CELLS
+    assert [m["layer"] for m in seen[0][:-1]] == ["knowledge"]  # the whole known map, as tiles
+    assert all(len(m["changed"]) <= MAX_LIST_CELLS for ms in seen for m in ms if m["type"] == "frame")
+    assert np.array_equal(picture.knowledge, res.knowledge)
+    assert np.array_equal(picture.old, res.old_mask)
+
+
+# -- replaying a recording -----------------------------------------------------------------------
+def test_a_fifo_or_a_directory_is_not_a_recording(tmp_path):
+    import os
+
+    fifo = tmp_path / "run.mcap"
+    os.mkfifo(fifo)
+    for path, what in [(fifo, "FIFO"), (tmp_path, "directory"), ("/dev/zero", "device")]:
+        r = run_dpp("monitor", str(path), "--port", "0", timeout=60)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and what in r.stderr, r.stderr
+
+
+def test_a_replay_seeks_from_its_checkpoints_as_it_plays(tmp_path, monkeypatch):
+    needs_extra("record", "mcap", "rosbags")
+    from dplusplus.monitor import replay as replay_mod
+    from dplusplus.ros import Recorder, read_frames
+
+    path = tmp_path / "run.mcap"
+    state = np.zeros((9, 30), dtype=np.uint8)
+    state[1, 1:28] = BLOCKED  # a wall to go round: the robot finds it, OLD cells grow
+    maze = Grid(state)
+    with Recorder(path) as rec:
+        res = navigate(maze, (1, 4), (28, 0), dpp.DPlusPlus(3), observers=[rec])
+        rec.finish(res.status)
+    frames = list(read_frames(path))
+    monkeypatch.setattr(replay_mod, "CHECKPOINT_EVERY", 2)
+    monkeypatch.setattr(replay_mod, "CHECKPOINT_BYTES", 1)  # thinned at every chance
+    replay = replay_mod.Replay.open(path)
+    assert replay.frames == len(frames) > 8 and replay.every > 2 and len(replay.checkpoints) == 2
+    assert replay.run["start"] == [1, 4] and replay.run["truth"] == "tiles"
+    played, _ = replay.seek(0)
+    for i in range(len(frames)):
+        if i:
+            for msg in replay.next():
+                played.apply(json.loads(json.dumps(msg)))
+        if i % 3 == 0 or i == len(frames) - 1:
+            pos = replay.pos
+            sought, messages = replay.seek(i)
+            late = RunPicture()
+            for msg in messages:
+                late.apply(json.loads(json.dumps(msg)))
+            for picture in (played, sought, late):
+                assert np.array_equal(picture.knowledge, np.array(frames[i]["knowledge"])), i
+                assert np.array_equal(picture.truth, np.array(frames[i]["true_map"]))
+                assert (
+                    picture.trail == frames[i]["trajectory"] and picture.last["robot"] == frames[i]["robot"]
+                )
+                assert sorted(map(list, np.argwhere(picture.old)[:, ::-1].tolist())) == sorted(
+                    frames[i]["old"]
+                )
+            assert pos == i == replay.pos
+    assert replay.next() is None and played.last["status"] == "reached"
+    replay.close()

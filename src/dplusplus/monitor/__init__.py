@@ -84,15 +84,16 @@ def serve(
     from .server import DemoSource, Hub, ReplaySource, create_app, new_token
 
     out = out if out is not None else sys.stdout
-    messages = _read_recording(recording) if recording else None
+    _log_to_stderr()
+    replay = _open_recording(recording) if recording else None
     sock = bind(host, port)
     token = new_token(host)
     hub = Hub(token)
     source: DemoSource | ReplaySource | None = None
     if demo:
         source = DemoSource(hub)
-    elif messages is not None:
-        source = ReplaySource(hub, messages)
+    elif replay is not None:
+        source = ReplaySource(hub, replay)
     app = create_app(hub, source)
     shown = f"[{host}]" if ":" in host else host
     print(
@@ -107,15 +108,24 @@ def serve(
     return 0
 
 
-def _read_recording(path: str) -> list[dict[str, Any]]:
-    """A recording's run as the monitor's messages."""
-    from ..ros import read_frames
-    from .replay import messages_of
+def _log_to_stderr() -> None:
+    """The monitor's log lines (pages and feeds that come and go, messages refused) on stderr."""
+    import logging
 
-    messages = messages_of(read_frames(path))
-    if not messages:
-        raise InputError(f"monitor: {path} holds no frames")
-    return messages
+    logger = logging.getLogger("dplusplus.monitor")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("dpp monitor: %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+        logger.propagate = False
+
+
+def _open_recording(path: str) -> Any:
+    """A recording's index (:class:`~dplusplus.monitor.replay.Replay`), read from a regular file only."""
+    from .replay import Replay
+
+    return Replay.open(path)
 
 
 def _quiet_server_class() -> type:

@@ -2,11 +2,17 @@
 
 Every source of the monitor (its own demo simulation, ``dpp navigate
 --monitor``, ``dpp drive --monitor``, a replayed recording) speaks the same
-three messages, which the page draws:
+four messages, which the page draws:
 
-* ``run``: a run begins: the map's size, the true map (a simulation) or
-  ``null`` (a robot: only its knowledge is known), start, goal, planner, R,
-  and which page commands the source obeys (``controls``).
+* ``run``: a run begins: the map's size, ``"truth": "tiles"`` (a simulation:
+  the true map follows in ``tiles``) or ``null`` (a robot: only its knowledge
+  is known), start, goal, planner, R, and which page commands the source
+  obeys (``controls``).
+* ``tiles``: a band of rows of one whole layer (``truth``, ``knowledge`` or
+  ``old``), one byte a cell, zlib-compressed and base64-encoded, so that no
+  message of a map up to 4096 cells a side exceeds the 1 MiB WebSocket limit
+  (:func:`tile_messages`).  They carry the true map after ``run``, the
+  knowledge at the start, and any change too large for a list of cells.
 * ``frame``: one cycle (see :class:`~dplusplus.navigation.frames.Frame`): the
   knowledge cells and OLD cells changed since the previous frame, the robot,
   its heading, the path, the window, SELECT, the waypoint, the IR beams, the
@@ -21,10 +27,14 @@ monitor's web packages.
 
 from __future__ import annotations
 
+import base64
+import binascii
+import zlib
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..errors import InputError
 from ..navigation.control import Command, SetGoal, SetObstacle
 from ..world.grid import UNKNOWN
 
@@ -34,10 +44,63 @@ if TYPE_CHECKING:
 
 Message = dict[str, Any]
 
+#: The layers a ``tiles`` message may carry, and the largest value of a cell in each.
+LAYERS = {"truth": 2, "knowledge": 2, "old": 1}
+#: Cells in one ``tiles`` message: even incompressible, its base64 stays under 400 KB.
+TILE_CELLS = 256 * 1024
+#: A frame's list of changed (or newly OLD) cells longer than this goes out as tiles of the
+#: whole layer instead: a list costs about 12 bytes a cell, a tile at most 1.4.
+MAX_LIST_CELLS = 20_000
 
-def _rows(state: np.ndarray) -> list[str]:
-    """A map as one string of cell digits (0 free, 1 blocked, 2 unknown) per row."""
-    return ["".join(map(str, row)) for row in state.tolist()]
+
+def tile_messages(layer: str, state: np.ndarray) -> list[Message]:
+    """The ``tiles`` messages of one whole layer (``state[y, x]``, values 0..2), row bands in order."""
+    h, w = state.shape
+    rows = max(1, TILE_CELLS // max(1, w))
+    out: list[Message] = []
+    for y in range(0, h, rows):
+        band = np.ascontiguousarray(state[y : y + rows], dtype=np.uint8)
+        data = base64.b64encode(zlib.compress(band.tobytes(), 6)).decode("ascii")
+        out.append({"type": "tiles", "layer": layer, "y": y, "rows": int(band.shape[0]), "data": data})
+    return out
+
+
+def decode_tile(msg: Message, size: tuple[int, int]) -> np.ndarray:
+    """The rows of a ``tiles`` message, ``rows x width`` uint8, checked against a map of ``size``.
+
+    Raises
+    ------
+    InputError
+        For a bad layer, a band off the map, data that is not base64 of a zlib
+        stream of exactly ``rows x width`` bytes (a longer stream is not
+        inflated past that), or a cell value out of range.
+    """
+    w, h = size
+    layer, y, rows, data = msg.get("layer"), msg.get("y", -1), msg.get("rows", 0), msg.get("data")
+    if layer not in LAYERS:
+        raise InputError(f'tiles: "layer" must be one of {", ".join(LAYERS)}')
+    if not (_int(y) and _int(rows) and rows >= 1 and int(y) >= 0 and int(y) + int(rows) <= h):
+        raise InputError(f'tiles: "y" and "rows" must be integers, a band of rows of the {w}x{h} map')
+    if not isinstance(data, str):
+        raise InputError('tiles: "data" must be base64 text')
+    rows = int(rows)
+    want = w * rows
+    try:
+        inflater = zlib.decompressobj()
+        raw = inflater.decompress(base64.b64decode(data, validate=True), want)
+        whole = inflater.eof and not inflater.unconsumed_tail
+    except (binascii.Error, ValueError, zlib.error) as e:
+        raise InputError(f"tiles: bad data ({e})") from None
+    if len(raw) != want or not whole:
+        raise InputError(f"tiles: the data is not {rows} rows of {w} cells")
+    cells = np.frombuffer(raw, dtype=np.uint8).reshape(rows, w)
+    if cells.size and int(cells.max()) > LAYERS[layer]:
+        raise InputError(f"tiles: a {layer} cell value above {LAYERS[layer]}")
+    return cells
+
+
+def _int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def _cells(a: np.ndarray | None) -> list[list[int]] | None:
@@ -63,20 +126,22 @@ class FrameEncoder:
         self._old: np.ndarray | None = None
         self._compute: list[float] = []
 
-    def run_message(self, sim: SimView, mode: str, speed: float | None = None) -> Message:
-        """The ``run`` message (call it before the first frame); ``speed``: cycles per second shown."""
+    def run_messages(self, sim: SimView, mode: str, speed: float | None = None) -> list[Message]:
+        """The ``run`` message and the true map's ``tiles`` (send them before the first frame);
+        ``speed``: cycles per second shown."""
         planner = sim.planner
         state = sim.true_state() if self.truth else None
         self._truth = state.copy() if state is not None else None
         self._old = None
         self._compute = []
-        return {
+        grid = sim.grid
+        run: Message = {
             "type": "run",
             "mode": mode,
-            "width": sim.grid.width,
-            "height": sim.grid.height,
-            "name": sim.grid.name,
-            "truth": _rows(self._truth) if self._truth is not None else None,
+            "width": grid.width,
+            "height": grid.height,
+            "name": grid.name,
+            "truth": "tiles" if self._truth is not None else None,
             "start": list(sim.start),
             "goal": list(sim.goal),
             "planner": planner.name,
@@ -84,7 +149,10 @@ class FrameEncoder:
             "connectivity": int(sim.connectivity),
             "controls": list(self.controls),
             "speed": speed,
+            "resolution": grid.resolution,
+            "origin": list(grid.origin) if grid.origin is not None else None,
         }
+        return [run, *(tile_messages("truth", self._truth) if self._truth is not None else [])]
 
     def _truth_changes(self, sim: SimView) -> list[list[int]]:
         if self._truth is None:
@@ -106,8 +174,11 @@ class FrameEncoder:
             "status": "running" if sim.status is None else str(sim.status),
         }
 
-    def frame_message(self, sim: SimView, frame: Frame) -> Message:
-        """The ``frame`` message of one :class:`~dplusplus.navigation.frames.Frame`."""
+    def frame_messages(self, sim: SimView, frame: Frame) -> list[Message]:
+        """The ``frame`` message of one :class:`~dplusplus.navigation.frames.Frame`, after the
+        ``tiles`` of any layer whose change is too large for a list (the whole knowledge at
+        the start)."""
+        tiles: list[Message] = []
         old = sim.planner.old_mask if frame.index > 0 else None
         old_reset, old_cells = False, None
         if old is not None:
@@ -118,17 +189,34 @@ class FrameEncoder:
             else:
                 old_reset = True
                 ys, xs = np.nonzero(old)
-            old_cells = np.column_stack([xs, ys]).tolist()
+            if xs.size > MAX_LIST_CELLS:
+                tiles += tile_messages("old", old.astype(np.uint8))
+                old_reset, old_cells = False, []
+            else:
+                old_cells = np.column_stack([xs, ys]).tolist()
             self._old = old.copy()
         if frame.compute_s is not None:
             self._compute.append(frame.compute_s)
         c = np.asarray(self._compute)
-        d = frame.decision
         link = sim.link_stats() if sim.link_stats is not None else None
         changed = frame.changed
-        if frame.index == 0:  # frame 0 carries no changes: the knowledge so far, whole
-            ys, xs = np.nonzero(sim.knowledge.state != UNKNOWN)
-            changed = np.column_stack([xs, ys, sim.knowledge.state[ys, xs]])
+        if frame.index == 0 or len(changed) > MAX_LIST_CELLS:
+            # frame 0 carries no changes: the knowledge so far, whole
+            tiles += tile_messages("knowledge", sim.knowledge.state)
+            changed = np.zeros((0, 3), dtype=np.int64)
+        return [*tiles, self._frame(sim, frame, changed, old_cells, old_reset, c, link)]
+
+    def _frame(
+        self,
+        sim: SimView,
+        frame: Frame,
+        changed: np.ndarray,
+        old_cells: list[list[int]] | None,
+        old_reset: bool,
+        c: np.ndarray,
+        link: dict[str, Any] | None,
+    ) -> Message:
+        d = frame.decision
         return {
             "type": "frame",
             "index": frame.index,
@@ -200,15 +288,22 @@ class RunPicture:
             w, h = int(msg["width"]), int(msg["height"])
             self.run = dict(msg)
             self.knowledge = np.full((h, w), UNKNOWN, dtype=np.uint8)
-            self.truth = (
-                np.array([[int(ch) for ch in row] for row in msg["truth"]], dtype=np.uint8)
-                if msg.get("truth") is not None
-                else None
-            )
+            truth = msg.get("truth")
+            if isinstance(truth, list):  # rows of digits, as feeds before tiles sent it
+                self.truth = np.frombuffer("".join(truth).encode("ascii"), dtype=np.uint8).reshape(h, w) - 48
+                self.run["truth"] = "tiles"
+            else:
+                self.truth = np.zeros((h, w), dtype=np.uint8) if truth is not None else None
             self.old = np.zeros((h, w), dtype=bool)
             self.trail, self.last, self.frames = [list(msg["start"])], None, 0
             return
         if self.run is None or self.knowledge is None or self.old is None:
+            return
+        if kind == "tiles":
+            layer = {"truth": self.truth, "knowledge": self.knowledge, "old": self.old}[msg["layer"]]
+            if layer is not None:
+                rows = decode_tile(msg, (int(self.run["width"]), int(self.run["height"])))
+                layer[msg["y"] : msg["y"] + msg["rows"]] = rows
             return
         if kind == "world" or kind == "frame":
             for x, y, v in msg.get("truth") or []:
@@ -225,32 +320,28 @@ class RunPicture:
                 self.old[:] = False
             for x, y in msg["old"]:
                 self.old[y, x] = True
-        if msg.get("robot") and self.trail[-1] != list(msg["robot"]):
+        if msg.get("trail") is not None:  # a snapshot's: the whole trail so far
+            self.trail = [list(c) for c in msg["trail"]]
+        elif msg.get("robot") and self.trail[-1] != list(msg["robot"]):
             self.trail.append(list(msg["robot"]))
         self.last = msg
         self.frames += 1
 
     def snapshot(self) -> list[Message]:
-        """Messages that draw the picture so far on a fresh page."""
+        """Messages that draw the picture so far on a fresh page: the run, its layers as
+        ``tiles``, and the last frame with the trail."""
         if self.run is None or self.knowledge is None or self.old is None:
             return []
-        run = dict(self.run)
+        out: list[Message] = [dict(self.run)]
         if self.truth is not None:
-            run["truth"] = _rows(self.truth)
-        out: list[Message] = [run]
+            out += tile_messages("truth", self.truth)
         if self.last is not None:
-            ys, xs = np.nonzero(self.knowledge != UNKNOWN)
-            oy, ox = np.nonzero(self.old)
+            out += tile_messages("knowledge", self.knowledge)
+            out += tile_messages("old", self.old.astype(np.uint8))
             frame = dict(self.last)
-            frame.update(
-                changed=np.column_stack([xs, ys, self.knowledge[ys, xs]]).tolist(),
-                truth=[],
-                old=np.column_stack([ox, oy]).tolist(),
-                old_reset=True,
-                trail=self.trail,
-            )
+            frame.update(changed=[], truth=[], old=[], old_reset=False, trail=self.trail)
             out.append(frame)
         return out
 
 
-__all__ = ["FrameEncoder", "Message", "RunPicture", "edit_of"]
+__all__ = ["LAYERS", "FrameEncoder", "Message", "RunPicture", "decode_tile", "edit_of", "tile_messages"]

@@ -156,9 +156,12 @@ class MonitorFeed(Playback):
             self.edits = self.mode == "navigate" and sim.truth is sim.grid
             if self.mode == "navigate" and not self.edits:
                 self.encoder.controls = PACE_CONTROLS
-            self._send(self.encoder.run_message(sim, self.mode, self.speed or None))
-        if self._ws is not None:
-            self._send(self.encoder.frame_message(sim, frame))
+            for msg in self.encoder.run_messages(sim, self.mode, self.speed or None):
+                self._send(msg)
+        for msg in self.encoder.frame_messages(sim, frame):
+            if self._ws is None:
+                break
+            self._send(msg)
         if not sim.running:
             self.close()
 

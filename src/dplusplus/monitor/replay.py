@@ -1,117 +1,474 @@
 """A recording (``--record RUN.mcap``) as the monitor's messages, for ``dpp monitor RUN.mcap``.
 
-:func:`dplusplus.ros.read_frames` gives one dict per recorded cycle;
-:func:`messages_of` turns them into a ``run`` message and ``frame`` messages
-(:mod:`.encode`), which :class:`~dplusplus.monitor.server.ReplaySource` plays
-with a time slider.
+:class:`Replay` reads the file in one streaming pass to index it: the log
+time of each frame's ``/dpp/cycle`` message, its compute time and range,
+and every :data:`CHECKPOINT_EVERY` frames a checkpoint of the picture (the
+knowledge, OLD cells and true map, zlib-compressed, the trail).  A frame is
+then shown by restoring the checkpoint before it and reading on from the
+MCAP's chunk index up to it (:meth:`Replay.seek`); playing reads on from
+there (:meth:`Replay.next`).  Memory is bounded by the map and the
+checkpoints, never cells x frames: past :data:`CHECKPOINT_BYTES` of
+checkpoints, every other one is dropped and the spacing doubles.
+
+The messages are those of :mod:`.encode`: ``run``, ``tiles`` (the true map,
+the knowledge at the start, a large change) and one ``frame`` per cycle.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import bisect
+import json
+import os
+import stat
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
 from ..planners.dpp import detective_window
-from .encode import Message
+from ..world.grid import BLOCKED, Grid
+from .encode import MAX_LIST_CELLS, Message, RunPicture, tile_messages
 
 REPLAY_CONTROLS = ("play", "pause", "step", "speed", "seek")
+#: Frames between two checkpoints at first (a seek reads at most this many frames' messages).
+CHECKPOINT_EVERY = 32
+#: The most bytes of checkpoints kept; beyond it they are thinned.
+CHECKPOINT_BYTES = 64 * 2**20
 
 
-def _rows(state: list[list[int]]) -> list[str]:
-    return ["".join(str(int(v)) for v in row) for row in state]
+def _regular_file(path: Path) -> None:
+    """Refuse, from its ``stat`` (which never blocks), anything but a regular file."""
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise InputError(f"cannot read the recording {path}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = (
+            "a directory"
+            if stat.S_ISDIR(st.st_mode)
+            else "a FIFO (named pipe)"
+            if stat.S_ISFIFO(st.st_mode)
+            else "a device"
+            if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+            else "not a regular file"
+        )
+        raise InputError(f"monitor: {path} is {kind}, not a recording")
 
 
-def messages_of(frames: Iterable[dict[str, Any]]) -> list[Message]:
-    """The ``run`` message, then one ``frame`` message per recorded frame.
+@dataclass
+class _State:
+    """What the messages read so far add up to."""
 
-    The run's R is not recorded: the smallest range a cycle used stands for
-    it (the range D++ goes back to after each widening).
+    geo: Grid | None = None
+    known: np.ndarray | None = None
+    old: np.ndarray | None = None
+    truth: np.ndarray | None = None
+    robot: list[int] | None = None
+    trajectory: list[list[int]] = field(default_factory=list)
+    plan: list[list[int]] | None = None
+    # the last /trajectory and /plan, decoded only when needed (a path's decoding grows with it)
+    trajectory_raw: tuple[str, bytes] | None = None
+    tail: list[list[int]] = field(default_factory=list)  # cells visited since that /trajectory
+    plan_raw: tuple[str, bytes] | None = None
+    previous: list[int] | None = None  # the robot's cell at the previous frame
+    # what changed since the last frame
+    changed: list[list[int]] = field(default_factory=list)
+    fresh_old: list[list[int]] = field(default_factory=list)
+    truth_changed: list[list[int]] = field(default_factory=list)
+    tiles: set[str] = field(default_factory=set)
+
+
+@dataclass
+class _Checkpoint:
+    index: int
+    time: int  # log time of the frame's /dpp/cycle message
+    known: bytes | None
+    old: bytes | None
+    truth: bytes | None
+    robot: list[int] | None
+    previous: list[int] | None
+    trajectory: np.ndarray
+    plan: np.ndarray | None
+
+    @property
+    def nbytes(self) -> int:
+        return sum(len(b) for b in (self.known, self.old, self.truth) if b) + self.trajectory.nbytes
+
+
+def _z(a: np.ndarray | None) -> bytes | None:
+    return None if a is None else zlib.compress(np.ascontiguousarray(a, dtype=np.uint8).tobytes(), 1)
+
+
+def _unz(b: bytes | None, shape: tuple[int, int], dtype: Any = np.uint8) -> np.ndarray | None:
+    return (
+        None if b is None else np.frombuffer(zlib.decompress(b), dtype=np.uint8).reshape(shape).astype(dtype)
+    )
+
+
+class Replay:
+    """A recording, indexed for replay in bounded memory.
+
+    Use :meth:`open`; then :attr:`run` (the ``run`` message), :attr:`frames`
+    (how many), :meth:`seek` and :meth:`next`.
     """
-    frames = list(frames)
-    if not frames:
-        return []
-    first = frames[0]
-    ranges = [int(f.get("range_used") or 0) for f in frames]
-    r_set = min((r for r in ranges if r > 0), default=0)
-    truth = first.get("true_map")
-    trajectory = first.get("trajectory") or [first["robot"]]
-    out: list[Message] = [
-        {
+
+    def __init__(self, path: Path, stream: Any, reader: Any) -> None:
+        self.path, self._stream, self._reader = path, stream, reader
+        self.times: list[int] = []
+        self.compute: list[float | None] = []
+        self.ranges: list[int] = []
+        self.checkpoints: list[_Checkpoint] = []
+        self.every = CHECKPOINT_EVERY
+        self.first: dict[str, Any] | None = None
+        self.run: Message = {}
+        self.state = _State()
+        self._geo: Grid | None = None
+        self.pos = -1
+        self._iter: Any = None
+
+    # -- opening: one pass ----------------------------------------------------------------
+    @classmethod
+    def open(cls, path: str | Path) -> Replay:
+        """Index the recording at ``path``.
+
+        Raises
+        ------
+        InputError
+            If it is not a regular file, cannot be read, is not a recording or
+            holds no frames.
+        """
+        from ..ros.messages import require
+
+        reader_mod = require("mcap.reader")
+        path = Path(path)
+        _regular_file(path)
+        try:
+            # O_NONBLOCK: should the file have turned into a FIFO since the stat, no wait
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        except OSError as exc:
+            raise InputError(f"cannot read the recording {path}: {exc.strerror or exc}") from None
+        stream = os.fdopen(fd, "rb")
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise InputError(f"monitor: {path} is not a regular file, not a recording")
+            replay = cls(path, stream, reader_mod.make_reader(stream))
+            replay._index()
+        except InputError:
+            stream.close()
+            raise
+        except Exception as exc:  # noqa: BLE001 - the mcap reader and the decoders raise many types
+            stream.close()
+            raise InputError(f"{path}: not a readable recording ({type(exc).__name__}: {exc})") from None
+        if not replay.times:
+            stream.close()
+            raise InputError(f"monitor: {path} holds no frames")
+        return replay
+
+    def _index(self) -> None:
+        state = _State()
+        for schema, channel, message in self._reader.iter_messages(log_time_order=True):
+            info = self._take(state, schema, channel, message)
+            if info is None:
+                continue
+            if self.first is None:
+                self.first = info
+            index = len(self.times)
+            self.times.append(int(message.log_time))
+            self.compute.append(None if info.get("compute_s") is None else float(info["compute_s"]))
+            self.ranges.append(int(info.get("range_used") or 0))
+            if index % self.every == 0:
+                self._checkpoint(state, index)
+            self._settle(state, info)
+        self._geo = state.geo
+        if self.first is not None:
+            self.run = self._run_message(self.first)
+
+    def _checkpoint(self, state: _State, index: int) -> None:
+        self._decode_paths(state)
+        self.checkpoints.append(
+            _Checkpoint(
+                index,
+                self.times[index],
+                _z(state.known),
+                _z(state.old),
+                _z(state.truth),
+                state.robot,
+                state.previous,  # the frame's own cycle is read again from here: the cell before it
+                np.asarray(state.trajectory, dtype=np.int32).reshape(-1, 2),
+                None if state.plan is None else np.asarray(state.plan, dtype=np.int32),
+            )
+        )
+        if sum(c.nbytes for c in self.checkpoints) > CHECKPOINT_BYTES and len(self.checkpoints) > 2:
+            self.every *= 2
+            self.checkpoints = [c for c in self.checkpoints if c.index % self.every == 0]
+
+    def _run_message(self, first: dict[str, Any]) -> Message:
+        r_set = min((r for r in self.ranges if r > 0), default=0)
+        return {
             "type": "run",
             "mode": "replay",
             "width": int(first["width"]),
             "height": int(first["height"]),
             "name": "recording",
-            "truth": _rows(truth) if truth is not None else None,
-            "start": list(trajectory[0]),
+            "truth": "tiles" if self.checkpoints[0].truth is not None else None,
+            "start": self.checkpoints[0].trajectory[0].tolist()
+            if len(self.checkpoints[0].trajectory)
+            else list(first["robot"]),
             "goal": list(first["goal"]),
             "planner": first.get("algo", "?"),
             "range": r_set,
             "connectivity": 8,
             "controls": list(REPLAY_CONTROLS),
             "speed": 20.0,
+            "frames": len(self.times),
+            "resolution": first.get("resolution"),
+            "origin": first.get("origin"),
         }
-    ]
-    compute: list[float] = []
-    previous = first
-    w, h = int(first["width"]), int(first["height"])
-    for f in frames:
-        if f.get("compute_s") is not None:
-            compute.append(float(f["compute_s"]))
-        c = np.asarray(compute)
-        r = int(f.get("range_used") or 0)
-        at = previous["robot"]  # the cell the decision was made at
-        window = list(detective_window(int(at[0]), int(at[1]), r, w, h)) if r > 0 and f["index"] > 0 else None
-        changed = f.get("changed") or []
-        if f is first and f.get("knowledge") is not None:  # the knowledge at the start, whole
-            known = np.asarray(f["knowledge"])
-            ys, xs = np.nonzero(known != 2)
-            changed = np.column_stack([xs, ys, known[ys, xs]]).tolist()
-        beams = []
-        for reading in f.get("ranges") or []:
-            if reading.get("cm") is not None:
-                beams.append(
-                    [
-                        (float(f["heading_deg"]) + float(reading["angle_deg"])) % 360.0,
-                        float(reading["cm"]) / (float(f.get("resolution") or 0.3) * 100.0),
-                        True,
-                    ]
-                )
+
+    # -- reading messages into the state ----------------------------------------------------
+    @staticmethod
+    def _take(state: _State, schema: Any, channel: Any, message: Any) -> dict[str, Any] | None:
+        """Apply one MCAP message to ``state``; a cycle's JSON once its frame is complete."""
+        from ..ros import convert
+        from ..ros.messages import deserialize
+
+        topic = channel.topic
+        if topic in ("/map", "/map_true", "/dpp/old"):
+            grid = convert.grid_from_occupancy(deserialize(message.data, schema.name))
+            state.geo = grid
+            if topic == "/map":
+                if state.known is None or state.known.shape != grid.state.shape:
+                    state.tiles.add("knowledge")
+                else:
+                    ys, xs = np.nonzero(grid.state != state.known)
+                    state.changed += np.column_stack([xs, ys, grid.state[ys, xs]]).tolist()
+                state.known = grid.state.copy()
+            elif topic == "/map_true":
+                if state.truth is None or state.truth.shape != grid.state.shape:
+                    state.tiles.add("truth")
+                else:
+                    ys, xs = np.nonzero(grid.state != state.truth)
+                    state.truth_changed += np.column_stack([xs, ys, grid.state[ys, xs]]).tolist()
+                state.truth = grid.state.copy()
+            else:
+                old = grid.state == BLOCKED
+                if state.old is None or old.shape != state.old.shape or bool((state.old & ~old).any()):
+                    state.tiles.add("old")  # reset (or first): the whole layer
+                else:
+                    ys, xs = np.nonzero(old & ~state.old)
+                    state.fresh_old += np.column_stack([xs, ys]).tolist()
+                state.old = old
+            return None
+        if state.geo is None:
+            return None
+        if topic == "/robot_pose":
+            state.robot = list(convert.cell_of_pose(state.geo, deserialize(message.data, schema.name).pose))
+        elif topic == "/trajectory":
+            state.trajectory_raw, state.tail = (schema.name, message.data), []
+        elif topic == "/plan":
+            state.plan_raw = (schema.name, message.data)
+        elif topic == "/dpp/cycle":
+            info: dict[str, Any] = json.loads(deserialize(message.data, schema.name).data)
+            if state.known is not None and info["changed"]:
+                c = np.asarray(info["changed"], dtype=np.int64)
+                state.known[c[:, 1], c[:, 0]] = c[:, 2]
+                state.changed += info["changed"]
+            if state.old is not None and info["select"]:
+                c = np.asarray(info["select"], dtype=np.int64)
+                state.old[c[:, 1], c[:, 0]] = True
+                state.fresh_old += info["select"]
+            here = state.robot if state.robot is not None else info["robot"]
+            if not state.trajectory or state.trajectory[-1] != here:
+                state.trajectory.append(list(here))
+            state.tail.append(list(here))
+            info["robot"] = here
+            return info
+        return None
+
+    @staticmethod
+    def _decode_paths(state: _State) -> None:
+        """Decode the last /trajectory (then the cells visited since) and /plan, if not yet."""
+        from ..ros import convert
+        from ..ros.messages import deserialize
+
+        assert state.geo is not None
+        if state.trajectory_raw is not None:
+            since, state.tail = state.tail, []
+            cells = convert.cells_of_path(
+                state.geo, deserialize(state.trajectory_raw[1], state.trajectory_raw[0])
+            )
+            state.trajectory = [list(c) for c in cells]
+            for c in since:
+                if not state.trajectory or state.trajectory[-1] != c:
+                    state.trajectory.append(c)
+            state.trajectory_raw = None
+        if state.plan_raw is not None:
+            cells = convert.cells_of_path(state.geo, deserialize(state.plan_raw[1], state.plan_raw[0]))
+            state.plan = [list(c) for c in cells] or None
+            state.plan_raw = None
+
+    @staticmethod
+    def _settle(state: _State, info: dict[str, Any]) -> None:
+        """The frame is out: what changed since it starts again."""
+        state.changed, state.fresh_old, state.truth_changed = [], [], []
+        state.tiles = set()
+        state.previous = list(info["robot"])
+
+    def _messages(self, state: _State, info: dict[str, Any], index: int) -> list[Message]:
+        """The ``tiles`` and ``frame`` messages of frame ``index`` (``info``: its cycle)."""
+        self._decode_paths(state)
+        w, h = int(info["width"]), int(info["height"])
+        out: list[Message] = []
+        tiles = set(state.tiles)
+        if len(state.changed) > MAX_LIST_CELLS:
+            tiles.add("knowledge")
+        if len(state.fresh_old) > MAX_LIST_CELLS:
+            tiles.add("old")
+        layers = {"truth": state.truth, "knowledge": state.known, "old": state.old}
+        for name in ("truth", "knowledge", "old"):
+            layer = layers[name]
+            if name in tiles and layer is not None:
+                out += tile_messages(name, layer.astype(np.uint8))
+        done = [c for c in self.compute[: index + 1] if c is not None]
+        c = np.asarray(done)
+        r = self.ranges[index]
+        at = state.previous if state.previous is not None else info["robot"]  # where it decided
+        window = list(detective_window(int(at[0]), int(at[1]), r, w, h)) if r > 0 and index > 0 else None
+        beams = [
+            [
+                (float(info["heading_deg"]) + float(reading["angle_deg"])) % 360.0,
+                float(reading["cm"]) / (float(info.get("resolution") or 0.3) * 100.0),
+                True,
+            ]
+            for reading in info.get("ranges") or []
+            if reading.get("cm") is not None
+        ]
         out.append(
             {
                 "type": "frame",
-                "index": int(f["index"]),
-                "t": float(f["t"]),
-                "status": f["status"],
-                "robot": list(f["robot"]),
-                "heading": float(f["heading_deg"]),
-                "goal": list(f["goal"]),
-                "changed": changed,
-                "truth": [],
-                "old": f.get("old") or [],
-                "old_reset": True,
-                "path": f.get("path"),
+                "index": index,
+                "t": float(info["t"]),
+                "status": info["status"],
+                "robot": list(info["robot"]),
+                "heading": float(info["heading_deg"]),
+                "goal": list(info["goal"]),
+                "changed": [] if "knowledge" in tiles else state.changed,
+                "truth": [] if "truth" in tiles else state.truth_changed,
+                "old": [] if "old" in tiles else state.fresh_old,
+                "old_reset": False,
+                "path": state.plan,
                 "window": window,
-                "select": f.get("select"),
-                "waypoint": f.get("waypoint"),
+                "select": info.get("select"),
+                "waypoint": info.get("waypoint"),
                 "beams": beams,
-                "objects": f.get("objects") or [],
-                "steps": int(f["steps"]),
-                "length": float(f["length"]),
+                "objects": info.get("objects") or [],
+                "steps": int(info["steps"]),
+                "length": float(info["length"]),
                 "compute": {
-                    "last": f.get("compute_s"),
+                    "last": info.get("compute_s"),
                     "median": float(np.median(c)) if c.size else None,
                     "p99": float(np.percentile(c, 99)) if c.size else None,
                 },
-                "closed": f.get("closed"),
-                "range_used": r if f["index"] > 0 else None,
+                "closed": info.get("closed"),
+                "range_used": r if index > 0 else None,
                 "link": None,
             }
         )
-        previous = f
-    return out
+        return out
+
+    # -- showing frames -----------------------------------------------------------------------
+    @property
+    def frames(self) -> int:
+        return len(self.times)
+
+    def _restore(self, cp: _Checkpoint) -> _State:
+        w, h = int(self.run["width"]), int(self.run["height"])
+        return _State(
+            geo=None,
+            known=_unz(cp.known, (h, w)),
+            old=_unz(cp.old, (h, w), bool),
+            truth=_unz(cp.truth, (h, w)),
+            robot=cp.robot,
+            trajectory=cp.trajectory.tolist(),
+            plan=None if cp.plan is None else cp.plan.tolist(),
+            previous=cp.previous,
+        )
+
+    def _read_on(self, after: int, until: int | None) -> Any:
+        """The MCAP's messages logged after ``after`` (ns) and, if given, up to ``until``."""
+        return iter(
+            self._reader.iter_messages(
+                starting_at=after + 1, ending_before=None if until is None else until + 1
+            )
+        )
+
+    def seek(self, index: int) -> tuple[RunPicture, list[Message]]:
+        """Frame ``index`` (clamped to the recording): its picture, and the messages that
+        draw it whole on a page (the ``run``, the layers as ``tiles``, the frame with its trail)."""
+        index = max(0, min(index, self.frames - 1))
+        cp = self.checkpoints[bisect.bisect_right([c.index for c in self.checkpoints], index) - 1]
+        # the checkpoint is taken before its frame's own changes: read that frame again
+        state = self._restore(cp)
+        state.geo = self._geometry()
+        start = self.times[cp.index - 1] if cp.index > 0 else -1
+        messages = self._read_on(start, self.times[index])
+        frame: Message | None = None
+        i = cp.index
+        for schema, channel, message in messages:
+            info = self._take(state, schema, channel, message)
+            if info is None:
+                continue
+            if i == index:
+                frame = self._messages(state, info, i)[-1]
+            self._settle(state, info)
+            i += 1
+            if i > index:
+                break
+        assert frame is not None
+        self.state, self.pos, self._iter = state, index, None
+        picture = self._picture(state, frame)
+        return picture, picture.snapshot()
+
+    def next(self) -> list[Message] | None:
+        """The messages of the frame after the one shown, or ``None`` at the end."""
+        if self.pos + 1 >= self.frames:
+            return None
+        if self._iter is None:
+            self._iter = self._read_on(self.times[self.pos], None)
+        for schema, channel, message in self._iter:
+            info = self._take(self.state, schema, channel, message)
+            if info is not None:
+                # played on from a whole trajectory, its cells kept it whole: no need to decode it
+                self.state.trajectory_raw, self.state.tail = None, []
+                self.pos += 1
+                out = self._messages(self.state, info, self.pos)
+                self._settle(self.state, info)
+                return out
+        return None
+
+    def _geometry(self) -> Grid:
+        assert self._geo is not None
+        return self._geo
+
+    def _picture(self, state: _State, frame: Message) -> RunPicture:
+        picture = RunPicture()
+        picture.apply(dict(self.run))
+        assert picture.knowledge is not None
+        if state.known is not None:
+            picture.knowledge[:] = state.known
+        if state.old is not None:
+            picture.old = state.old.copy()
+        if state.truth is not None:
+            picture.truth = state.truth.copy()
+        picture.trail = [list(c) for c in state.trajectory] or [list(frame["robot"])]
+        picture.last, picture.frames = frame, frame["index"] + 1
+        return picture
+
+    def close(self) -> None:
+        self._stream.close()
 
 
-__all__ = ["REPLAY_CONTROLS", "messages_of"]
+__all__ = ["CHECKPOINT_BYTES", "CHECKPOINT_EVERY", "REPLAY_CONTROLS", "Replay"]

@@ -20,6 +20,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import logging
 import math
 import secrets
 from collections.abc import AsyncIterator, MutableMapping, Sequence
@@ -40,10 +41,16 @@ except ImportError:  # without the monitor extra: MissingExtraError, naming it
     require("monitor", "the monitor", "starlette")
     raise
 
-from .encode import FrameEncoder, Message, RunPicture, edit_of
+from .encode import FrameEncoder, Message, RunPicture, decode_tile, edit_of
 from .playback import Playback
+from .replay import Replay
 
 STATIC = Path(__file__).with_name("static")
+log = logging.getLogger("dplusplus.monitor")
+#: The deepest nesting of lists and objects a message may have (a frame needs 3).
+MAX_DEPTH = 8
+#: Characters queued for one page beyond which it is too slow: it is closed, and reconnects.
+MAX_BACKLOG = 64 * 2**20
 #: The longest page message accepted, bytes; a longer one gets an error reply.
 MAX_MESSAGE = 4096
 #: Every command a page may send.
@@ -57,12 +64,40 @@ def _int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
+class TooDeep(InputError):
+    """A message nested deeper than :data:`MAX_DEPTH`: its connection is closed."""
+
+
+def _depth(obj: object, limit: int) -> int:
+    """How deep ``obj`` nests lists and objects, counted up to ``limit + 1`` (no recursion)."""
+    level, deepest = [(obj, 1)], 0
+    while level:
+        item, d = level.pop()
+        if isinstance(item, (list, dict)):
+            deepest = max(deepest, d)
+            if deepest > limit:
+                break
+            level.extend((v, d + 1) for v in (item.values() if isinstance(item, dict) else item))
+    return deepest
+
+
 def _json_object(text: str | bytes) -> tuple[dict[str, Any], object]:
-    """A WebSocket message's JSON object and its ``"type"``; :class:`InputError` if it is none."""
+    """A WebSocket message's JSON object and its ``"type"``; :class:`InputError` if it is none.
+
+    Raises
+    ------
+    TooDeep
+        For a message nested deeper than :data:`MAX_DEPTH` (Python's decoder
+        would raise ``RecursionError`` for one nested about 1,000 deep).
+    """
     try:
         msg = json.loads(text)
+    except RecursionError:
+        raise TooDeep(f"message nested too deep (at most {MAX_DEPTH} levels)") from None
     except (ValueError, UnicodeDecodeError) as e:
         raise InputError(f"malformed JSON: {e}") from None
+    if _depth(msg, MAX_DEPTH) > MAX_DEPTH:
+        raise TooDeep(f"message nested too deep (at most {MAX_DEPTH} levels)")
     if not isinstance(msg, dict):
         raise InputError('a message must be a JSON object with a "type"')
     return msg, msg.get("type")
@@ -131,6 +166,8 @@ def parse_command(text: str | bytes, size: tuple[int, int] | None, controls: Seq
 
 #: The largest map side a feed may announce (cells).
 MAX_SIDE = 4096
+#: The longest text field a feed may send (a name, a status, an error).
+MAX_TEXT = 500
 
 
 def _cell_list(msg: Message, key: str, size: tuple[int, int], values: bool) -> None:
@@ -162,8 +199,61 @@ def _xy(msg: Message, key: str, size: tuple[int, int] | None, required: bool = F
         raise InputError(f"{msg['type']}: {key!r} ({v[0]}, {v[1]}) is outside the {size[0]}x{size[1]} map")
 
 
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _fields(msg: Message, checks: dict[str, tuple[str, Any]]) -> None:
+    """Each present, non-null ``msg[key]`` passes its check (``(what it must be, test)``)."""
+    for key, (what, ok) in checks.items():
+        v = msg.get(key)
+        if v is not None and not ok(v):
+            raise InputError(f"{msg['type']}: {key!r} must be {what}, not {str(v)[:40]}")
+
+
+def _scalars(v: Any) -> bool:
+    """An object of numbers, text, booleans or nulls (the link's counters, compute times)."""
+    return isinstance(v, dict) and all(
+        isinstance(x, (int, float, str, bool, type(None))) and not (isinstance(x, str) and len(x) > MAX_TEXT)
+        for x in v.values()
+    )
+
+
+_FRAME_CHECKS: dict[str, tuple[str, Any]] = {
+    "index": ("an integer >= 0", lambda v: _int(v) and v >= 0),
+    "t": ("a number", _number),
+    "status": ("a short text", lambda v: isinstance(v, str) and len(v) <= MAX_TEXT),
+    "heading": ("a number", _number),
+    "old_reset": ("true or false", lambda v: isinstance(v, bool)),
+    "window": (
+        "[x0, y0, x1, y1], four integers",
+        lambda v: isinstance(v, list) and len(v) == 4 and all(map(_int, v)),
+    ),
+    "beams": (
+        "a list of [direction, length, hit]",
+        lambda v: (
+            isinstance(v, list)
+            and all(
+                isinstance(b, list)
+                and len(b) == 3
+                and _number(b[0])
+                and _number(b[1])
+                and isinstance(b[2], bool)
+                for b in v
+            )
+        ),
+    ),
+    "steps": ("an integer >= 0", lambda v: _int(v) and v >= 0),
+    "length": ("a number", _number),
+    "compute": ("an object of numbers", _scalars),
+    "closed": ("an integer", _int),
+    "range_used": ("an integer", _int),
+    "link": ("an object of counters", _scalars),
+}
+
+
 def parse_feed_message(text: str | bytes, size: tuple[int, int] | None) -> Message:
-    """A feed's message (``run``, ``frame``, ``world`` or ``error``), validated.
+    """A feed's message (``run``, ``tiles``, ``frame``, ``world`` or ``error``), validated.
 
     Parameters
     ----------
@@ -177,11 +267,15 @@ def parse_feed_message(text: str | bytes, size: tuple[int, int] | None) -> Messa
     ------
     InputError
         Saying what is wrong: not JSON, not an object, an unknown type, a bad
-        size, true map, cell or controls list.
+        size, true map, tile, cell, path, window or any other field.
+    TooDeep
+        For a message nested deeper than :data:`MAX_DEPTH`.
     """
     msg, kind = _json_object(text)
-    if kind not in ("run", "frame", "world", "error"):
-        raise InputError(f"unknown feed message type {str(kind)[:40]!r}; known: run, frame, world, error")
+    if kind not in ("run", "tiles", "frame", "world", "error"):
+        raise InputError(
+            f"unknown feed message type {str(kind)[:40]!r}; known: run, tiles, frame, world, error"
+        )
     if kind == "error":
         return msg
     if kind == "run":
@@ -191,27 +285,54 @@ def parse_feed_message(text: str | bytes, size: tuple[int, int] | None) -> Messa
             raise InputError(f'run: "width" and "height" must be integers in [1, {MAX_SIDE}]')
         size = (w, h)
         truth = msg.get("truth")
-        if truth is not None and not (
-            isinstance(truth, list)
-            and len(truth) == h
-            and all(isinstance(row, str) and len(row) == w and set(row) <= set("012") for row in truth)
+        if (
+            truth is not None
+            and truth != "tiles"
+            and not (
+                isinstance(truth, list)
+                and len(truth) == h
+                and all(isinstance(row, str) and len(row) == w and set(row) <= set("012") for row in truth)
+            )
         ):
-            raise InputError(f'run: "truth" must be null or {h} rows of {w} digits 0-2')
+            raise InputError(f'run: "truth" must be null, "tiles" or {h} rows of {w} digits 0-2')
         controls = msg.get("controls", [])
         if not (isinstance(controls, list) and all(isinstance(c, str) for c in controls)):
             raise InputError('run: "controls" must be a list of command names')
+        _fields(
+            msg,
+            {
+                "mode": ("a short text", lambda v: isinstance(v, str) and len(v) <= MAX_TEXT),
+                "name": ("a short text", lambda v: isinstance(v, str) and len(v) <= MAX_TEXT),
+                "planner": ("a short text", lambda v: isinstance(v, str) and len(v) <= MAX_TEXT),
+                "range": ("an integer", _int),
+                "connectivity": ("4 or 8", lambda v: v in (4, 8) and _int(v)),
+                "speed": ("a number > 0", lambda v: _number(v) and v > 0),
+                "resolution": ("a number > 0", lambda v: _number(v) and v > 0),
+                "origin": (
+                    "[x, y, yaw]",
+                    lambda v: isinstance(v, list) and len(v) == 3 and all(map(_number, v)),
+                ),
+            },
+        )
         _xy(msg, "start", size, required=True)
         _xy(msg, "goal", size, required=True)
         return msg
     if size is None:
         raise InputError(f'{kind}: no run yet (a feed sends its "run" message first)')
+    if kind == "tiles":
+        decode_tile(msg, size)
+        return msg
     _cell_list(msg, "truth", size, values=True)
-    _xy(msg, "goal", None)
-    if kind == "frame":
-        _cell_list(msg, "changed", size, values=True)
-        _cell_list(msg, "old", size, values=False)
-        _cell_list(msg, "trail", size, values=False)
-        _xy(msg, "robot", size)
+    _xy(msg, "goal", size)
+    if kind == "world":
+        _fields(msg, {"status": ("a short text", lambda v: isinstance(v, str) and len(v) <= MAX_TEXT)})
+        return msg
+    _cell_list(msg, "changed", size, values=True)
+    for key in ("old", "trail", "path", "select", "objects"):
+        _cell_list(msg, key, size, values=False)
+    _fields(msg, _FRAME_CHECKS)
+    _xy(msg, "waypoint", size)
+    _xy(msg, "robot", size, required=True)
     return msg
 
 
@@ -250,15 +371,47 @@ def _message_text(event: MutableMapping[str, Any]) -> str | bytes | None:
     return text if text is not None else (event.get("bytes") or b"")
 
 
+class _Page:
+    """One page's socket and the messages waiting for it, which its own task sends: a page
+    that is slow or gone never holds up the source or the other pages."""
+
+    def __init__(self, ws: WebSocket) -> None:
+        self.ws = ws
+        self.queue: asyncio.Queue[str] = asyncio.Queue()
+        self.queued = 0  # characters waiting
+
+    def put(self, text: str) -> None:
+        self.queued += len(text)
+        self.queue.put_nowait(text)
+
+    async def pump(self) -> None:
+        """Send what is queued, in order, until the socket fails (the page has gone)."""
+        while True:
+            text = await self.queue.get()
+            self.queued -= len(text)
+            await self.ws.send_text(text)
+
+
+def _reason(e: BaseException) -> str:
+    if isinstance(e, WebSocketDisconnect):
+        return f"closed, code {e.code}"
+    return f"{type(e).__name__}: {e}"[:200] if str(e) else type(e).__name__
+
+
 class Hub:
     """The pages, the current source of messages, and the picture so far."""
 
     def __init__(self, token: str | None = None) -> None:
         self.token = token
-        self.pages: set[WebSocket] = set()
+        self._pages: dict[WebSocket, _Page] = {}
         self.picture = RunPicture()
         self.source: Source | None = None
         self.feed: WebSocket | None = None
+
+    @property
+    def pages(self) -> set[WebSocket]:
+        """The pages' sockets connected now."""
+        return set(self._pages)
 
     def authorised(self, ws: WebSocket) -> bool:
         """The token (off the loopback address) is right."""
@@ -271,18 +424,43 @@ class Hub:
     def controls(self) -> tuple[str, ...]:
         return self.source.controls if self.source is not None else ()
 
+    @property
+    def playing(self) -> bool | None:
+        """Whether the source plays (``None``: no source, or one that cannot be paused)."""
+        playing = getattr(self.source, "playing", None)
+        return bool(playing) if playing is not None and "pause" in self.controls else None
+
     async def publish(self, msg: Message) -> None:
         """Take ``msg`` into the picture and send it to every page."""
         self.picture.apply(msg)
         await self.send_all(msg)
 
     async def send_all(self, msg: Message) -> None:
+        """Queue ``msg`` for every page; never waits for a page, never fails.
+
+        A page whose socket failed has already left (its task logged it); one
+        whose backlog passed :data:`MAX_BACKLOG` is closed (code 1013, it
+        reconnects and gets the whole picture) and forgotten, with a log line.
+        """
         text = json.dumps(msg)
-        for ws in list(self.pages):
-            try:
-                await ws.send_text(text)
-            except (RuntimeError, OSError):  # a page that went away: forget it
-                self.pages.discard(ws)
+        for ws, page in list(self._pages.items()):
+            if page.queued + len(text) > MAX_BACKLOG:
+                self._leave(ws, f"too slow: {page.queued + len(text):,} characters waiting")
+                asyncio.get_running_loop().create_task(self._close(ws, 1013, "too slow; reconnect"))
+            else:
+                page.put(text)
+
+    @staticmethod
+    async def _close(ws: WebSocket, code: int, reason: str) -> None:
+        with contextlib.suppress(Exception):  # it may have gone already, in any of several ways
+            await ws.close(code=code, reason=reason)
+
+    def _leave(self, ws: WebSocket, why: str) -> bool:
+        """Forget a page (once), with a log line; whether it was still there."""
+        if self._pages.pop(ws, None) is None:
+            return False
+        log.info("a page left (%s); %d remain", why, len(self._pages))
+        return True
 
     def page_origin_ok(self, ws: WebSocket) -> bool:
         """No ``Origin`` (not a browser), or the monitor's own page: another site may not drive a run."""
@@ -295,8 +473,8 @@ class Hub:
     async def pages_changed(self) -> None:
         """Tell the feed how many pages watch (none: a paused run plays on)."""
         if self.feed is not None:
-            with contextlib.suppress(RuntimeError, OSError):
-                await self.feed.send_json({"type": "pages", "count": len(self.pages)})
+            with contextlib.suppress(Exception):  # a feed that has gone: its own handler ends it
+                await self.feed.send_json({"type": "pages", "count": len(self._pages)})
 
     async def page(self, ws: WebSocket) -> None:
         """One page's WebSocket: the picture so far, then every message; its commands."""
@@ -306,28 +484,53 @@ class Hub:
         await ws.accept()
         from ..planners.registry import PLANNERS
 
-        await ws.send_json(
-            {"type": "hello", "planners": list(PLANNERS), "source": self.source.kind if self.source else None}
-        )
-        for msg in self.picture.snapshot():
-            await ws.send_json(msg)
-        self.pages.add(ws)
+        page = _Page(ws)
+        hello = {
+            "type": "hello",
+            "planners": list(PLANNERS),
+            "source": self.source.kind if self.source else None,
+            "playing": self.playing,
+        }
+        for msg in (hello, *self.picture.snapshot()):  # queued with no await between: in order
+            page.put(json.dumps(msg))
+        self._pages[ws] = page
+        log.info("a page connected; %d connected", len(self._pages))
+        pump = asyncio.create_task(page.pump())
         await self.pages_changed()
+        why = "closed"
         try:
             while (text := _message_text(await ws.receive())) is not None:
                 try:
                     cmd = parse_command(text, self.picture.size, self.controls)
                     assert self.source is not None  # parse_command takes no command without one
                     await self.source.command(cmd)
+                except TooDeep as e:
+                    why = str(e)
+                    await self._close(ws, 1008, str(e))
+                    break
                 except InputError as e:
-                    await ws.send_json({"type": "error", "error": str(e)})
+                    page.put(json.dumps({"type": "error", "error": str(e)}))
                 else:
-                    await ws.send_json({"type": "ok", "command": cmd["type"]})
-        except WebSocketDisconnect:
-            pass
+                    page.put(json.dumps({"type": "ok", "command": cmd["type"]}))
+                    if cmd["type"] in ("play", "pause", "step"):
+                        if isinstance(self.source, FeedSource):  # the feed paces itself: the same rule
+                            self.source.playing = cmd["type"] == "play"
+                        await self.send_all({"type": "playback", "playing": self.playing})
+                if pump.done():
+                    break
+        except Exception as e:  # noqa: BLE001 - however the socket failed, that page has left
+            why = _reason(e)
         finally:
-            self.pages.discard(ws)
-            await self.pages_changed()
+            failed = pump.exception() if pump.done() and not pump.cancelled() else None
+            if failed is not None:  # the send failed first: that says why
+                why = _reason(failed)
+            pump.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await pump
+            if self._leave(ws, why):
+                if not self._pages and isinstance(self.source, FeedSource):
+                    self.source.playing = True  # the feed plays on once no page watches
+                await self.pages_changed()
 
     async def feed_socket(self, ws: WebSocket) -> None:
         """A feed's WebSocket (``dpp navigate/drive --monitor``): its messages go to the pages."""
@@ -344,24 +547,32 @@ class Hub:
         await ws.accept()
         self.feed = ws
         self.source = FeedSource(self, ws)
+        log.info("a feed connected")
         await self.pages_changed()
+        why = "closed"
         try:
             while (text := _message_text(await ws.receive())) is not None:
                 try:
                     msg = parse_feed_message(text, self.picture.size)
+                except TooDeep as e:
+                    why = str(e)
+                    await self._close(ws, 1008, str(e))
+                    break
                 except InputError as e:
-                    with contextlib.suppress(RuntimeError, OSError):
+                    log.info("a feed message refused: %s", e)
+                    with contextlib.suppress(Exception):
                         await ws.send_json({"type": "error", "error": str(e)})
                     continue
                 if msg["type"] == "run":
                     self.source.controls = tuple(c for c in msg.get("controls", ()) if c in COMMANDS)
-                if msg["type"] in ("run", "frame", "world"):
+                if msg["type"] != "error":
                     await self.publish(msg)
                 else:
-                    await self.send_all({"type": "error", "error": str(msg.get("error"))[:500]})
-        except WebSocketDisconnect:
-            pass
+                    await self.send_all({"type": "error", "error": str(msg.get("error"))[:MAX_TEXT]})
+        except Exception as e:  # noqa: BLE001 - however the socket failed, the feed has gone
+            why = _reason(e)
         finally:
+            log.info("the feed left (%s)", why)
             self.feed = None
             if isinstance(self.source, FeedSource):
                 self.source.controls = ()
@@ -385,11 +596,12 @@ class FeedSource(Source):
 
     def __init__(self, hub: Hub, ws: WebSocket) -> None:
         self.hub, self.ws = hub, ws
+        self.playing = True
 
     async def command(self, cmd: Message) -> None:
         try:
             await self.ws.send_json({"type": "command", "command": cmd})
-        except (RuntimeError, OSError):
+        except Exception:  # noqa: BLE001 - however the socket failed, the feed has gone
             raise InputError("the run feeding this monitor has gone") from None
 
 
@@ -433,8 +645,8 @@ class DemoSource(Source, Playback):
 
     def _observe(self, sim: Any, frame: Any) -> None:  # in the worker thread
         if frame.index == 0:
-            self._outbox.append(self.encoder.run_message(sim, "demo", self.speed))
-        self._outbox.append(self.encoder.frame_message(sim, frame))
+            self._outbox += self.encoder.run_messages(sim, "demo", self.speed)
+        self._outbox += self.encoder.frame_messages(sim, frame)
 
     async def _flush(self) -> None:
         out, self._outbox = self._outbox, []
@@ -520,38 +732,40 @@ class DemoSource(Source, Playback):
 
 
 class ReplaySource(Source, Playback):
-    """A recorded run, frame by frame, with a time slider (``seek``)."""
+    """A recorded run, frame by frame, with a time slider (``seek``), read from the
+    recording's index as it plays (:class:`~dplusplus.monitor.replay.Replay`)."""
 
     kind = "replay"
     controls = ("play", "pause", "step", "speed", "seek")
 
-    def __init__(self, hub: Hub, messages: list[Message], speed: float = 20.0) -> None:
-        if not messages or messages[0].get("type") != "run":
-            raise InputError("the recording holds no run")
-        self.hub, self.run_msg = hub, dict(messages[0])
-        self.frames = [m for m in messages[1:] if m.get("type") == "frame"]
-        self.run_msg["frames"] = len(self.frames)
-        self.speed, self.playing, self.steps, self.pos = speed, False, 0, 0
+    def __init__(self, hub: Hub, replay: Replay, speed: float = 20.0) -> None:
+        self.hub, self.replay = hub, replay
+        self.speed, self.playing, self.steps = speed, False, 0
         self._wake = asyncio.Event()
+        self._lock = asyncio.Lock()  # one reader of the file at a time: a seek or the next frame
+
+    @property
+    def pos(self) -> int:
+        """The frame shown."""
+        return self.replay.pos
 
     async def _show(self, index: int) -> None:
-        """Rebuild the picture at frame ``index`` and send it whole."""
-        picture = RunPicture()
-        picture.apply(self.run_msg)
-        for msg in self.frames[: index + 1]:
-            picture.apply(msg)
+        """Frame ``index``, rebuilt from the checkpoint before it, sent whole."""
+        async with self._lock:
+            picture, messages = await asyncio.to_thread(self.replay.seek, index)
         self.hub.picture = picture
-        for msg in picture.snapshot():
+        for msg in messages:
             await self.hub.send_all(msg)
-        self.pos = index
 
     async def run(self) -> None:
         await self._show(0)
         while True:
-            if (self.playing or self.steps) and self.pos + 1 < len(self.frames):
+            if (self.playing or self.steps) and self.pos + 1 < self.replay.frames:
                 self.steps = max(0, self.steps - 1)
-                self.pos += 1
-                await self.hub.publish(self.frames[self.pos])
+                async with self._lock:
+                    messages = await asyncio.to_thread(self.replay.next)
+                for msg in messages or []:
+                    await self.hub.publish(msg)
                 delay = 1.0 / self.speed
             else:
                 self.steps = 0
@@ -564,7 +778,7 @@ class ReplaySource(Source, Playback):
         kind = cmd["type"]
         if kind == "seek":
             self.playing = False
-            await self._show(min(int(cmd["index"]), max(0, len(self.frames) - 1)))
+            await self._show(int(cmd["index"]))
         else:
             self.play_control(cmd)
         self._wake.set()

@@ -11,9 +11,12 @@
     hit: "#b3261e",
   };
   const SPEEDS = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 2000];
+  const DPP = ["dpp", "dppm"];  // the planners with a detective range, OLD cells and SELECT cells
   const S = {
     run: null, truth: null, know: null, old: null, trail: [], frame: null, cs: 10,
     view: "truth", errors: [], messages: 0, controls: [], ws: null, closedByServer: false,
+    zoom: 1, ox: 0, oy: 0, img: null, dirty: null, playing: null, tiles: 0,
+    queue: Promise.resolve(),
   };
   const $ = (id) => document.getElementById(id);
   const canvas = $("map"), ctx = canvas.getContext("2d");
@@ -30,7 +33,14 @@
     const ws = new WebSocket(`${proto}//${location.host}/ws` + (token ? `?token=${encodeURIComponent(token)}` : ""));
     S.ws = ws;
     ws.onopen = () => { $("conn").textContent = "connected"; };
-    ws.onmessage = (ev) => { S.messages++; handle(JSON.parse(ev.data)); };
+    // one message at a time, in order: a tile is inflated asynchronously before the next
+    ws.onmessage = (ev) => {
+      S.messages++;
+      const m = JSON.parse(ev.data);
+      S.queue = S.queue.then(() => (m.type === "tiles" ? applyTiles(m) : handle(m))).catch((e) => {
+        S.errors.push(String(e)); $("errors").textContent = String(e);
+      });
+    };
     ws.onclose = (ev) => {
       if (ev.code === 1008) { $("conn").textContent = "refused: the URL's token is needed"; return; }
       $("conn").textContent = "disconnected, retrying";
@@ -44,6 +54,35 @@
     return a;
   }
 
+  // A band of rows of one layer: base64 of a zlib stream, one byte a cell (encode.py tile_messages).
+  async function applyTiles(m) {
+    if (!S.run) return;
+    const bin = atob(m.data), bytes = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+    const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate"));
+    const cells = new Uint8Array(await new Response(stream).arrayBuffer());
+    const w = S.run.width, layer = { truth: S.truth, knowledge: S.know, old: S.old }[m.layer];
+    if (!layer || cells.length !== w * m.rows) return;
+    layer.set(cells, m.y * w);
+    S.tiles++;
+    touch(0, m.y, w - 1, m.y + m.rows - 1);
+    scheduleDraw();
+  }
+
+  function touch(x0, y0, x1, y1) {  // cells to repaint in the base picture
+    const d = S.dirty;
+    S.dirty = d ? [Math.min(d[0], x0), Math.min(d[1], y0), Math.max(d[2], x1), Math.max(d[3], y1)] : [x0, y0, x1, y1];
+  }
+  const touchAll = () => { if (S.run) touch(0, 0, S.run.width - 1, S.run.height - 1); };
+  function touchCells(cells) { for (const c of cells) touch(c[0], c[1], c[0], c[1]); }
+
+  let drawPending = false;
+  function scheduleDraw() {  // at most one redraw a screen frame, however many messages came
+    if (drawPending) return;
+    drawPending = true;
+    requestAnimationFrame(() => { drawPending = false; draw(); });
+  }
+
   function setControls(controls) {
     S.controls = controls || [];
     const has = (c) => S.controls.includes(c);
@@ -55,6 +94,7 @@
   function handle(m) {
     switch (m.type) {
       case "hello": {
+        if (m.playing !== undefined) S.playing = m.playing;
         const sel = $("planner");
         sel.innerHTML = "";
         for (const p of m.planners) { const o = document.createElement("option"); o.textContent = p; sel.appendChild(o); }
@@ -63,13 +103,13 @@
       case "run": {
         S.run = m;
         const n = m.width * m.height;
-        S.truth = m.truth ? fromRows(m.truth) : null;
+        S.truth = Array.isArray(m.truth) ? fromRows(m.truth) : m.truth ? new Uint8Array(n) : null;
         S.know = new Uint8Array(n).fill(UNKNOWN);
         S.old = new Uint8Array(n);
         S.trail = [m.start.slice()];
         S.frame = null;
         $("run-name").textContent = `${m.mode}: ${m.name || "map"} ${m.width}x${m.height}, ${m.planner}` +
-          (m.range ? ` R=${m.range}` : "");
+          (m.range && DPP.includes(m.planner) ? ` R=${m.range}` : "");
         $("planner").value = m.planner;
         if (m.range) $("range-input").value = m.range;
         $("view").value = S.truth ? S.view : "knowledge";
@@ -81,6 +121,7 @@
           SPEEDS.forEach((v, i) => { if (Math.abs(Math.log(v / m.speed)) < Math.abs(Math.log(SPEEDS[best] / m.speed))) best = i; });
           $("speed").value = best; $("speed-label").textContent = `${SPEEDS[best]}/s`;
         }
+        S.zoom = 1; S.ox = 0; S.oy = 0;
         layout();
         break;
       }
@@ -90,7 +131,11 @@
         if (S.run && m.goal) S.run.goal = m.goal;
         if (S.frame && m.goal) S.frame.goal = m.goal;
         if (S.frame && m.status) { S.frame.status = m.status; }
-        panel(); draw();
+        panel(); scheduleDraw();
+        break;
+      case "playback":
+        S.playing = m.playing;
+        panel();
         break;
       case "error":
         S.errors.push(m.error);
@@ -108,16 +153,19 @@
     if (!S.truth || !cells) return;
     const w = S.run.width;
     for (const [x, y, v] of cells) S.truth[y * w + x] = v;
+    touchCells(cells);
   }
 
   function applyFrame(m) {
     if (!S.run) return;
     const w = S.run.width;
     for (const [x, y, v] of m.changed || []) S.know[y * w + x] = v;
+    touchCells(m.changed || []);
     applyTruth(m.truth);
     if (m.old) {
-      if (m.old_reset) S.old.fill(0);
+      if (m.old_reset) { S.old.fill(0); touchAll(); }
       for (const [x, y] of m.old) S.old[y * w + x] = 1;
+      touchCells(m.old);
     }
     if (m.trail) S.trail = m.trail.map((c) => c.slice());
     else {
@@ -130,7 +178,7 @@
       $("seek").value = Math.max(0, m.index);
       $("seek-label").textContent = `${m.index} / ${$("seek").max}`;
     }
-    panel(); draw();
+    panel(); scheduleDraw();
   }
 
   function us(s) {
@@ -143,6 +191,8 @@
     if (!f) return;
     const st = $("status");
     st.textContent = f.status; st.className = f.status;
+    const paused = S.playing === false && f.status === "running";
+    $("paused").hidden = !paused;
     $("step").textContent = `${f.index} (${f.steps} moves, t = ${f.t.toFixed(2)} s)`;
     $("length").textContent = f.length.toFixed(2);
     $("compute-last").textContent = us(f.compute.last);
@@ -150,7 +200,8 @@
     $("compute-p99").textContent = us(f.compute.p99);
     $("closed").textContent = f.closed === null ? "-" : f.closed;
     const r = $("range"), set = S.run.range;
-    if (f.range_used === null || f.range_used === undefined) { r.textContent = "-"; r.className = ""; }
+    if (!DPP.includes(S.run.planner)) { r.textContent = `- (${S.run.planner} has no detective range)`; r.className = ""; }
+    else if (f.range_used === null || f.range_used === undefined) { r.textContent = "-"; r.className = ""; }
     else {
       const widened = set > 0 && f.range_used > set;
       r.textContent = f.range_used === 0 ? "0 (kept to the path to the goal)" :
@@ -165,36 +216,48 @@
   function layout() {
     if (!S.run) return;
     const w = S.run.width, h = S.run.height;
-    const availW = Math.max(200, window.innerWidth - 360), availH = Math.max(200, window.innerHeight - 90);
-    S.cs = Math.max(2, Math.min(48, Math.floor(Math.min(availW / w, availH / h))));
-    canvas.width = w * S.cs; canvas.height = h * S.cs;
+    const availW = Math.max(200, window.innerWidth - 360), availH = Math.max(200, window.innerHeight - 110);
+    const fit = Math.min(48, availW / w, availH / h);
+    S.cs = fit >= 2 ? Math.floor(fit) : fit;  // whole pixels a cell where cells are that big
+    canvas.width = Math.max(1, Math.round(w * S.cs)); canvas.height = Math.max(1, Math.round(h * S.cs));
     canvas.dataset.cell = S.cs;
     base.width = w; base.height = h;
+    S.img = bctx.createImageData(w, h);
+    touchAll();
     draw();
   }
 
-  function drawBase() {
-    const w = S.run.width, h = S.run.height, img = bctx.createImageData(w, h), d = img.data;
-    const truthView = S.view === "truth" && S.truth;
-    for (let i = 0; i < w * h; i++) {
-      const k = S.know[i];
-      let c;
-      if (truthView) {
-        const t = S.truth[i];
-        c = k === UNKNOWN ? (t !== FREE ? COLOURS.unknownBlocked : S.old[i] ? COLOURS.unknownOld : COLOURS.unknownFree)
-          : (t === FREE ? (S.old[i] ? COLOURS.old : COLOURS.free) : COLOURS.blocked);
-      } else {
-        c = k === UNKNOWN ? (S.old[i] ? COLOURS.unknownOld : COLOURS.unknownFree) : k === BLOCKED ? COLOURS.blocked
-          : (S.old[i] ? COLOURS.old : COLOURS.free);
-      }
-      d[4 * i] = c[0]; d[4 * i + 1] = c[1]; d[4 * i + 2] = c[2]; d[4 * i + 3] = 255;
+  function colour(i, truthView) {
+    const k = S.know[i];
+    if (truthView) {
+      const t = S.truth[i];
+      return k === UNKNOWN ? (t !== FREE ? COLOURS.unknownBlocked : S.old[i] ? COLOURS.unknownOld : COLOURS.unknownFree)
+        : (t === FREE ? (S.old[i] ? COLOURS.old : COLOURS.free) : COLOURS.blocked);
     }
-    bctx.putImageData(img, 0, 0);
-    ctx.imageSmoothingEnabled = false;
-    ctx.drawImage(base, 0, 0, w * S.cs, h * S.cs);
+    return k === UNKNOWN ? (S.old[i] ? COLOURS.unknownOld : COLOURS.unknownFree) : k === BLOCKED ? COLOURS.blocked
+      : (S.old[i] ? COLOURS.old : COLOURS.free);
   }
 
-  const centre = (c) => [(c[0] + 0.5) * S.cs, (c[1] + 0.5) * S.cs];
+  function drawBase(k) {
+    const w = S.run.width, h = S.run.height, d = S.img.data;
+    if (S.dirty) {  // repaint only the cells that changed since the last draw
+      const truthView = S.view === "truth" && S.truth;
+      const [x0, y0, x1, y1] = S.dirty.map((v, j) => Math.max(0, Math.min(v, j % 2 ? h - 1 : w - 1)));
+      for (let y = y0; y <= y1; y++) {
+        for (let x = x0, i = y * w + x0; x <= x1; x++, i++) {
+          const c = colour(i, truthView);
+          d[4 * i] = c[0]; d[4 * i + 1] = c[1]; d[4 * i + 2] = c[2]; d[4 * i + 3] = 255;
+        }
+      }
+      bctx.putImageData(S.img, 0, 0, x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+      S.dirty = null;
+    }
+    ctx.imageSmoothingEnabled = false;
+    ctx.drawImage(base, 0, 0, w * k, h * k);
+  }
+
+  let K = 10;  // pixels a cell as drawn: the fitted size times the zoom
+  const centre = (c) => [(c[0] + 0.5) * K, (c[1] + 0.5) * K];
 
   function line(cells, colour, width) {
     if (!cells || cells.length < 2) return;
@@ -209,13 +272,20 @@
   }
 
   function draw() {
-    if (!S.run) return;
-    const cs = S.cs, f = S.frame;
-    drawBase();
-    if (cs >= 6) {  // a faint grid where cells are big enough to see it
+    if (!S.run || !S.img) return;
+    const f = S.frame;
+    K = S.cs * S.zoom;
+    const cs = K;
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.fillStyle = "#e8e8e4"; ctx.fillRect(0, 0, canvas.width, canvas.height);
+    ctx.setTransform(1, 0, 0, 1, S.ox, S.oy);  // pan; the zoom is in K
+    drawBase(cs);
+    if (cs >= 6) {  // a faint grid where cells are big enough to see it, over the visible cells only
+      const [vx0, vy0] = cellOfPixel(0, 0), [vx1, vy1] = cellOfPixel(canvas.width, canvas.height);
+      const W = S.run.width * cs, H = S.run.height * cs;
       ctx.strokeStyle = "rgba(0,0,0,0.07)"; ctx.lineWidth = 1; ctx.beginPath();
-      for (let x = 1; x < S.run.width; x++) { ctx.moveTo(x * cs + 0.5, 0); ctx.lineTo(x * cs + 0.5, canvas.height); }
-      for (let y = 1; y < S.run.height; y++) { ctx.moveTo(0, y * cs + 0.5); ctx.lineTo(canvas.width, y * cs + 0.5); }
+      for (let x = Math.max(1, vx0); x < Math.min(S.run.width, vx1 + 1); x++) { ctx.moveTo(x * cs + 0.5, 0); ctx.lineTo(x * cs + 0.5, H); }
+      for (let y = Math.max(1, vy0); y < Math.min(S.run.height, vy1 + 1); y++) { ctx.moveTo(0, y * cs + 0.5); ctx.lineTo(W, y * cs + 0.5); }
       ctx.stroke();
     }
     if (f && f.window) {
@@ -257,12 +327,56 @@
     }
   }
 
-  function cellAt(ev) {
-    const rect = canvas.getBoundingClientRect();
-    return [Math.floor((ev.clientX - rect.left) / S.cs), Math.floor((ev.clientY - rect.top) / S.cs)];
+  function cellOfPixel(px, py) {  // canvas pixel -> cell, through the pan and the zoom
+    const k = S.cs * S.zoom;
+    return [Math.floor((px - S.ox) / k), Math.floor((py - S.oy) / k)];
   }
 
+  function cellAt(ev) {
+    const rect = canvas.getBoundingClientRect();
+    return cellOfPixel(ev.clientX - rect.left - canvas.clientLeft, ev.clientY - rect.top - canvas.clientTop);
+  }
+
+  // the cell under the cursor, and its centre in metres where the map has a resolution (ROS: y up)
+  canvas.addEventListener("mousemove", (ev) => {
+    if (!S.run) return;
+    const [x, y] = cellAt(ev), w = S.run.width, h = S.run.height;
+    if (x < 0 || y < 0 || x >= w || y >= h) { $("cursor").textContent = "-"; return; }
+    let text = `cell (${x}, ${y})`;
+    const res = S.run.resolution, o = S.run.origin || [0, 0, 0];
+    if (res) text += `, (${(o[0] + (x + 0.5) * res).toFixed(2)}, ${(o[1] + (h - 1 - y + 0.5) * res).toFixed(2)}) m`;
+    const i = y * w + x, k = S.know[i];
+    text += `; known: ${k === FREE ? "free" : k === BLOCKED ? "blocked" : "unknown"}`;
+    if (S.truth) text += `, true: ${S.truth[i] === FREE ? "free" : "blocked"}`;
+    $("cursor").textContent = text;
+  });
+
+  // zoom about the cursor with the wheel; drag to pan; "fit" shows the whole map again
+  canvas.addEventListener("wheel", (ev) => {
+    if (!S.run) return;
+    ev.preventDefault();
+    const rect = canvas.getBoundingClientRect(), px = ev.clientX - rect.left, py = ev.clientY - rect.top;
+    const maxZoom = Math.max(1, 64 / S.cs);
+    const zoom = Math.min(maxZoom, Math.max(1, S.zoom * (ev.deltaY < 0 ? 1.25 : 0.8)));
+    S.ox = px - (px - S.ox) * (zoom / S.zoom); S.oy = py - (py - S.oy) * (zoom / S.zoom);
+    S.zoom = zoom;
+    if (zoom === 1) { S.ox = 0; S.oy = 0; }
+    $("zoom").textContent = `${zoom.toFixed(zoom < 10 ? 2 : 0)}x`;
+    scheduleDraw();
+  }, { passive: false });
+  let drag = null;
+  canvas.addEventListener("mousedown", (ev) => { drag = { x: ev.clientX, y: ev.clientY, ox: S.ox, oy: S.oy, moved: false }; });
+  window.addEventListener("mousemove", (ev) => {
+    if (!drag) return;
+    const dx = ev.clientX - drag.x, dy = ev.clientY - drag.y;
+    if (Math.abs(dx) + Math.abs(dy) > 4) drag.moved = true;
+    if (drag.moved && S.zoom > 1) { S.ox = drag.ox + dx; S.oy = drag.oy + dy; scheduleDraw(); }
+  });
+  window.addEventListener("mouseup", () => { setTimeout(() => { drag = null; }, 0); });
+  $("fit").onclick = () => { S.zoom = 1; S.ox = 0; S.oy = 0; $("zoom").textContent = "1x"; scheduleDraw(); };
+
   canvas.addEventListener("click", (ev) => {
+    if (drag && drag.moved) return;  // the end of a pan, not a click on a cell
     const type = ev.shiftKey ? "goal" : "obstacle";
     if (!S.run || !S.controls.includes(type)) return;  // a run that takes no edits (a robot's world)
     send({ type, cell: cellAt(ev) });
@@ -276,7 +390,7 @@
     send({ type: "speed", value: v });
   };
   $("restart").onclick = () => send({ type: "restart", planner: $("planner").value, range: +$("range-input").value });
-  $("view").onchange = () => { S.view = $("view").value; draw(); };
+  $("view").onchange = () => { S.view = $("view").value; touchAll(); draw(); };
   $("seek").oninput = () => send({ type: "seek", index: +$("seek").value });
   window.addEventListener("resize", layout);
 
@@ -284,8 +398,8 @@
   window.dppMonitor = {
     state: S, send,
     cellCentre(x, y) {
-      const rect = canvas.getBoundingClientRect();
-      return { x: rect.left + (x + 0.5) * S.cs, y: rect.top + (y + 0.5) * S.cs };
+      const rect = canvas.getBoundingClientRect(), k = S.cs * S.zoom;
+      return { x: rect.left + canvas.clientLeft + S.ox + (x + 0.5) * k, y: rect.top + canvas.clientTop + S.oy + (y + 0.5) * k };
     },
   };
   connect();
