@@ -333,7 +333,7 @@ def test_the_page_gets_the_run_and_bad_messages_get_errors(demo_client):
         assert (run["width"], run["height"]) == (48, 40) and run["truth"] == "tiles"
         tile = _until(ws, "tiles", layer="truth")  # the true map, compact, in one band of rows
         truth = decode_tile(tile, (48, 40))
-        assert (tile["y"], tile["rows"]) == (0, 40) and truth[0].all() and not truth[24, 24]
+        assert (tile["y"], tile["rows"]) == (0, 40) and np.array_equal(truth, dpp.load_map(U_TRAP).state)
         ws.send_text('{"type": "pause"}')
         _until(ws, "ok", command="pause")
         for bad in (

@@ -353,3 +353,131 @@ def test_a_run_that_takes_no_edits_sends_no_clicks(procs, page):
         assert msg["command"] == {"type": "pause"}  # the first command the run gets
         wait(page, f"S.messages >= {seen + 1}")  # the reply to pause (after any to the clicks)
         assert state(page, "S.errors") == []
+
+
+@pytest.mark.slow
+def test_pages_closing_while_frames_flow_leave_the_demo_running_for_the_rest(procs, browser):
+    url, _ = start_monitor(procs, "--demo")
+    pages = [browser.new_page() for _ in range(10)]
+    for pg in pages:
+        pg.goto(url)
+    for pg in pages:
+        pg.wait_for_function("window.dppMonitor && dppMonitor.state.frame", timeout=FIRST_FRAME_MS)
+    for pg in pages[:8]:  # closed mid-run, one after another
+        pg.close()
+    try:
+        for pg in pages[8:]:  # the rest see this run to its end, and the demo's next run begin
+            seen = state(pg, "S.messages")
+            wait(pg, f"S.messages > {seen + 50}")
+            pg.wait_for_function(
+                "document.getElementById('status').textContent === 'reached'", timeout=120_000
+            )
+            wait(pg, "S.frame.status === 'running'", 120_000)
+    finally:
+        for pg in pages[8:]:
+            pg.close()
+    p = procs[-1]
+    p.terminate()
+    assert p.wait(timeout=20) == 0
+    err = p.stderr.read()
+    assert err.count("a page left") >= 8 and "Traceback" not in err, err
+
+
+def _big_map(path: Path, side: int) -> int:
+    """A ``side`` x ``side`` Moving AI map, 20 % of its cells blocked at random, a free
+    corner; returns how many cells are blocked."""
+    rng = np.random.default_rng(1)
+    blocked = rng.random((side, side)) < 0.2
+    blocked[:64, :64] = False
+    rows = np.where(blocked, ord("@"), ord(".")).astype(np.uint8)
+    with path.open("wb") as f:
+        f.write(f"type octile\nheight {side}\nwidth {side}\nmap\n".encode())
+        for row in rows:
+            f.write(row.tobytes() + b"\n")
+    return int(blocked.sum())
+
+
+@pytest.mark.slow
+def test_a_4096_map_is_shown_live(procs, page, tmp_path):
+    big = tmp_path / "big.map"
+    blocked = _big_map(big, 4096)
+    url, port = start_monitor(procs)
+    page.goto(url)
+    page.wait_for_function("document.getElementById('conn').textContent === 'connected'", timeout=30_000)
+    nav = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dplusplus.cli",
+            "navigate",
+            str(big),
+            "--start",
+            "2,2",
+            "--goal",
+            "60,50",
+            "--range",
+            "5",
+            "--json",
+            "--monitor",
+            str(port),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env=subprocess_env(),
+        check=False,
+    )
+    assert nav.returncode == 0 and "monitor" not in nav.stderr, nav.stderr  # the feed was never dropped
+    result = json.loads(nav.stdout)
+    page.wait_for_function("document.getElementById('status').textContent === 'reached'", timeout=300_000)
+    assert state(page, "[S.run.width, S.run.height]") == [4096, 4096]
+    assert state(page, "S.truth.reduce((n, v) => n + v, 0)") == blocked  # the whole true map arrived
+    assert state(page, "S.trail") == result["trajectory"]
+    free_on_trail = state(page, "S.trail.every(([x, y]) => S.know[y * S.run.width + x] === 0)")
+    assert free_on_trail and state(page, "S.know.some((v) => v === 1)")  # what the robot saw
+
+
+def test_pause_is_shown_and_the_panel_fits_the_planner(demo):
+    page = demo
+    fresh_paused_run(page)
+    assert page.is_visible("#paused")
+    page.click("#play")
+    page.wait_for_function("document.getElementById('paused').hidden", timeout=30_000)
+    assert "has no detective range" not in page.inner_text("#range")
+    page.select_option("#planner", "dstar-lite")
+    page.evaluate("window.__before = dppMonitor.state.run")
+    page.click("#restart")
+    wait(
+        page,
+        "S.run !== window.__before && S.run.planner === 'dstar-lite' && S.frame !== null",
+        FIRST_FRAME_MS,
+    )
+    wait(page, "S.frame.index >= 1")
+    assert "dstar-lite has no detective range" in page.inner_text("#range")
+    assert "kept to the path" not in page.inner_text("#range")
+    assert "R=" not in page.inner_text("#run-name")
+
+
+def test_zoom_pan_and_the_cell_under_the_cursor(demo):
+    page = demo
+    fresh_paused_run(page)
+    centre = page.evaluate("dppMonitor.cellCentre(10, 30)")
+    page.mouse.move(centre["x"], centre["y"])
+    assert page.inner_text("#cursor").startswith("cell (10, 30)")
+    for _ in range(4):
+        page.mouse.wheel(0, -100)  # zoom in about the cursor: the cell stays under it
+    wait(page, "S.zoom > 2")
+    page.mouse.move(centre["x"] + 1, centre["y"] + 1)
+    assert page.inner_text("#cursor").startswith("cell (10, 30)")
+    page.mouse.move(centre["x"], centre["y"])
+    page.mouse.down()
+    page.mouse.move(centre["x"] + 80, centre["y"], steps=5)  # a drag pans, and clicks no cell
+    page.mouse.up()
+    after = page.evaluate("dppMonitor.cellCentre(10, 30)")
+    assert after["x"] == pytest.approx(centre["x"] + 80, abs=1)
+    w = state(page, "S.run.width")
+    before = state(page, f"S.truth[{30 * w + 10}]")
+    page.mouse.click(after["x"], after["y"])  # a click on the zoomed map edits the cell under it
+    wait(page, f"S.truth[{30 * w + 10}] === {1 - before}")
+    page.click("#fit")
+    assert state(page, "S.zoom") == 1
