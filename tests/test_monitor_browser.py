@@ -372,7 +372,7 @@ def test_pages_closing_while_frames_flow_leave_the_demo_running_for_the_rest(pro
             pg.wait_for_function(
                 "document.getElementById('status').textContent === 'reached'", timeout=120_000
             )
-            wait(pg, "S.frame.status === 'running'", 120_000)
+            wait(pg, "S.frame !== null && S.frame.status === 'running'", 120_000)
     finally:
         for pg in pages[8:]:
             pg.close()

@@ -69,10 +69,8 @@ class _State:
     robot: list[int] | None = None
     trajectory: list[list[int]] = field(default_factory=list)
     plan: list[list[int]] | None = None
-    # the last /trajectory and /plan, decoded only when needed (a path's decoding grows with it)
-    trajectory_raw: tuple[str, bytes] | None = None
-    tail: list[list[int]] = field(default_factory=list)  # cells visited since that /trajectory
-    plan_raw: tuple[str, bytes] | None = None
+    plan_raw: tuple[str, bytes] | None = None  # the last /plan, decoded only when needed
+    indexing: bool = False  # the first pass: no lists of what changed are needed
     previous: list[int] | None = None  # the robot's cell at the previous frame
     # what changed since the last frame
     changed: list[list[int]] = field(default_factory=list)
@@ -168,7 +166,7 @@ class Replay:
         return replay
 
     def _index(self) -> None:
-        state = _State()
+        state = _State(indexing=True)
         for schema, channel, message in self._reader.iter_messages(log_time_order=True):
             info = self._take(state, schema, channel, message)
             if info is None:
@@ -242,7 +240,7 @@ class Replay:
             if topic == "/map":
                 if state.known is None or state.known.shape != grid.state.shape:
                     state.tiles.add("knowledge")
-                else:
+                elif not state.indexing:
                     ys, xs = np.nonzero(grid.state != state.known)
                     state.changed += np.column_stack([xs, ys, grid.state[ys, xs]]).tolist()
                 state.known = grid.state.copy()
@@ -266,8 +264,6 @@ class Replay:
             return None
         if topic == "/robot_pose":
             state.robot = list(convert.cell_of_pose(state.geo, deserialize(message.data, schema.name).pose))
-        elif topic == "/trajectory":
-            state.trajectory_raw, state.tail = (schema.name, message.data), []
         elif topic == "/plan":
             state.plan_raw = (schema.name, message.data)
         elif topic == "/dpp/cycle":
@@ -281,31 +277,20 @@ class Replay:
                 state.old[c[:, 1], c[:, 0]] = True
                 state.fresh_old += info["select"]
             here = state.robot if state.robot is not None else info["robot"]
+            # the trail from the cycles' cells: decoding /trajectory would cost its length every frame
             if not state.trajectory or state.trajectory[-1] != here:
                 state.trajectory.append(list(here))
-            state.tail.append(list(here))
             info["robot"] = here
             return info
         return None
 
     @staticmethod
     def _decode_paths(state: _State) -> None:
-        """Decode the last /trajectory (then the cells visited since) and /plan, if not yet."""
+        """Decode the last /plan, if not yet."""
         from ..ros import convert
         from ..ros.messages import deserialize
 
-        assert state.geo is not None
-        if state.trajectory_raw is not None:
-            since, state.tail = state.tail, []
-            cells = convert.cells_of_path(
-                state.geo, deserialize(state.trajectory_raw[1], state.trajectory_raw[0])
-            )
-            state.trajectory = [list(c) for c in cells]
-            for c in since:
-                if not state.trajectory or state.trajectory[-1] != c:
-                    state.trajectory.append(c)
-            state.trajectory_raw = None
-        if state.plan_raw is not None:
+        if state.plan_raw is not None and state.geo is not None:
             cells = convert.cells_of_path(state.geo, deserialize(state.plan_raw[1], state.plan_raw[0]))
             state.plan = [list(c) for c in cells] or None
             state.plan_raw = None
@@ -441,8 +426,6 @@ class Replay:
         for schema, channel, message in self._iter:
             info = self._take(self.state, schema, channel, message)
             if info is not None:
-                # played on from a whole trajectory, its cells kept it whole: no need to decode it
-                self.state.trajectory_raw, self.state.tail = None, []
                 self.pos += 1
                 out = self._messages(self.state, info, self.pos)
                 self._settle(self.state, info)
