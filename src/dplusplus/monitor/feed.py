@@ -133,6 +133,8 @@ class MonitorFeed(Playback):
             self._stack.close()
 
     def _send(self, msg: dict[str, Any]) -> None:
+        if self._ws is None:  # lost (and said so) during this frame's messages
+            return
         try:
             self._ws.send(json.dumps(msg))
         except (OSError, WebSocketException) as e:

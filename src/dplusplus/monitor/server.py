@@ -784,6 +784,13 @@ class ReplaySource(Source, Playback):
         self._wake.set()
 
 
+def _report_end(task: asyncio.Task[None]) -> None:
+    """A source that stopped by an error says so (its pages would otherwise just see it freeze)."""
+    if not task.cancelled() and task.exception() is not None:
+        e = task.exception()
+        log.error("the run's source stopped: %s: %s", type(e).__name__, e)
+
+
 def create_app(hub: Hub, source: DemoSource | ReplaySource | None = None) -> Starlette:
     """The Starlette app of ``hub``; ``source`` (a demo, a replay) runs while the app does."""
 
@@ -793,6 +800,7 @@ def create_app(hub: Hub, source: DemoSource | ReplaySource | None = None) -> Sta
         if source is not None:
             hub.source = source
             task = asyncio.create_task(source.run())
+            task.add_done_callback(_report_end)
         try:
             yield
         finally:
