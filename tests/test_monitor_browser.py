@@ -440,7 +440,8 @@ def test_a_4096_map_is_shown_live(procs, page, tmp_path):
 def test_pause_is_shown_and_the_panel_fits_the_planner(demo):
     page = demo
     fresh_paused_run(page)
-    assert page.is_visible("#paused")
+    page.wait_for_function("!document.getElementById('paused').hidden", timeout=30_000)  # the pause's echo
+    assert state(page, "S.playing") is False
     page.click("#play")
     page.wait_for_function("document.getElementById('paused').hidden", timeout=30_000)
     assert "has no detective range" not in page.inner_text("#range")
