@@ -1,6 +1,6 @@
 """Time ``dpp ros2`` over loopback DDS: goal-to-plan latency, a big map in and out, many goals.
 
-    python scripts/ros2_timing.py [--size 1024] [--big 4096] [--goals 1000]
+    python scripts/ros2_timing.py [--size 1024] [--big 4096] [--goals 1000] [--repeats 5]
 
 Starts ``dpp ros2 --loopback`` (D++, the defaults) as a child process on a random
 ROS_DOMAIN_ID, plays the rest of a ROS 2 system from this process (Cyclone DDS, loopback)
@@ -46,6 +46,7 @@ def main() -> int:
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--big", type=int, default=4096)
     ap.add_argument("--goals", type=int, default=1000)
+    ap.add_argument("--repeats", type=int, default=5, help="updates of the big map (medians reported)")
     a = ap.parse_args()
     domain = random.randint(1, 200)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
@@ -116,10 +117,12 @@ def main() -> int:
         spinner.start()
         assert wait_for(lambda: listener.r_map.matched() >= 1 and listener.maps >= 1, 30)
         big = field(a.big, 3)
-        for update in range(3):
+        runs: dict[str, list[float]] = {k: [] for k in ("ser", "de", "write", "in")}
+        for update in range(1 + a.repeats):
             if update:
                 state = big.state.copy()
-                state[100 * update : 100 * update + 64, 200:264] ^= BLOCKED
+                row = (100 * update) % (a.big - 64)
+                state[row : row + 64, 200:264] ^= BLOCKED
                 big = convert.with_geometry(Grid(state), resolution=0.05)
             msg = convert.occupancy_grid(big)
             t0 = time.perf_counter()
@@ -137,10 +140,20 @@ def main() -> int:
             got = wait_for(lambda maps=maps: listener.maps > maps, 30)
             t_in = time.perf_counter() - t0
             same = bool(got) and listener.grid is not None and np.array_equal(listener.grid.state, big.state)
+            if update:
+                for key, value in zip(runs, (t_ser, t_de, t_write, t_in), strict=True):
+                    runs[key].append(value * 1e3)
             print(
                 f"| {a.big}x{a.big} map {'first' if not update else f'update {update}'} ({len(ser) / 1e6:.1f} MB): serialise {t_ser * 1e3:.0f} ms, "
                 f"deserialise {t_de * 1e3:.0f} ms; write() {t_write * 1e3:.0f} ms; write() to the "
                 f"node's grid {'lost' if not got else f'{t_in * 1e3:.0f} ms'}, cells equal: {same} |"
+            )
+        if a.repeats:
+            med = {k: float(np.median(v)) for k, v in runs.items()}
+            print(
+                f"| {a.big}x{a.big} map, median of {a.repeats} updates | serialise {med['ser']:.0f} ms, "
+                f"deserialise {med['de']:.0f} ms, write() {med['write']:.0f} ms, write() to the node's "
+                f"grid {med['in']:.0f} ms (load average {os.getloadavg()[0]:.1f}) |"
             )
         stop.set()
         spinner.join(timeout=30)

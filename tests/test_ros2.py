@@ -24,7 +24,7 @@ pytest.importorskip("rosbags", reason="needs the ros2 extra (rosbags is not inst
 from dplusplus.ros import convert, dds
 from dplusplus.ros.node import NodeOptions, PlanNode
 from dplusplus.ros.participant import Participant, wait_for
-from dplusplus.world.grid import BLOCKED, Grid
+from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
 from dplusplus.world.io import data_path, load_map
 from helpers import subprocess_env
 
@@ -559,3 +559,29 @@ def test_the_node_answers_every_goal(peers, nodes, domain):
         )
         assert got is not None, f"no plan to {goal}"
     assert node.goals == 30
+
+
+@pytest.mark.parametrize("width", [16, 13, 4096])
+def test_changed_cells_are_the_cells_that_differ(width):
+    from dplusplus.ros.node import changed_cells
+
+    rng = np.random.default_rng(width)
+    old = rng.integers(0, 3, (37, width)).astype(np.uint8)
+    new = old.copy()
+    flat = rng.integers(0, old.size, 50)
+    new.reshape(-1)[flat] = (new.reshape(-1)[flat] + 1) % 3
+    xs, ys = changed_cells(old, new)
+    want_y, want_x = np.nonzero(old != new)
+    assert np.array_equal(xs, want_x) and np.array_equal(ys, want_y)
+    assert len(changed_cells(old, old.copy())[0]) == 0
+
+
+def test_every_int8_occupancy_value_maps_as_nav2_reads_it():
+    from dplusplus.world.rosmap import occupancy_to_state, state_to_occupancy
+
+    values = np.arange(-128, 128, dtype=np.int8).reshape(16, 16)
+    want = np.where(values == -1, UNKNOWN, np.where(values >= 100, BLOCKED, FREE))
+    assert np.array_equal(occupancy_to_state(values), want)
+    assert np.array_equal(occupancy_to_state(values.astype(np.int16)), want)
+    states = np.array([[FREE, BLOCKED, UNKNOWN]], dtype=np.uint8)
+    assert state_to_occupancy(states).tolist() == [[0, 100, -1]]

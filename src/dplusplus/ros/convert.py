@@ -112,7 +112,8 @@ def occupancy_grid(
         height=grid.height,
         origin=origin,
     )
-    data = np.ascontiguousarray(message_rows(state_to_occupancy(cells))).reshape(-1)
+    # the lookup of the flipped rows writes the message's cells in one pass, contiguous
+    data = state_to_occupancy(message_rows(cells)).reshape(-1)
     return make("nav_msgs/msg/OccupancyGrid", header=header(stamp_ns, frame_id), info=info, data=data)
 
 
@@ -120,7 +121,8 @@ def grid_from_occupancy(msg: Any, name: str = "") -> Grid:
     """Our :class:`Grid` of an ``OccupancyGrid`` message, with its resolution and origin.
 
     ``meta["occupancy"]`` keeps the message's values in our orientation (row
-    0 = top), as :func:`~dplusplus.world.rosmap.read_ros_map` does.
+    0 = top), as :func:`~dplusplus.world.rosmap.read_ros_map` does (a view of
+    the message's data, not a copy).
 
     Raises
     ------
@@ -131,7 +133,7 @@ def grid_from_occupancy(msg: Any, name: str = "") -> Grid:
     data = np.asarray(msg.data, dtype=np.int8)
     if w < 1 or h < 1 or data.size != w * h:
         raise InputError(f"an OccupancyGrid of {w}x{h} cells holds {data.size} values")
-    occupancy = np.ascontiguousarray(message_rows(data.reshape(h, w)))
+    occupancy = message_rows(data.reshape(h, w))  # a view: the lookup below makes the one copy
     p = msg.info.origin.position
     yaw = math.radians(heading_of(msg.info.origin.orientation))
     yaw = yaw - 2 * math.pi if yaw > math.pi else yaw

@@ -194,7 +194,60 @@ def _as_blocks(cls: type[Any], names: list[str]) -> None:
     for machine in (cls.__idl__.v1_machine, cls.__idl__.v2_machine):
         if isinstance(machine, machinery.StructMachine):
             for name in names:
-                machine.members_machines[name] = machinery.BytesMachine()
+                machine.members_machines[name] = _block_machine()
+    sized = _sized_buffer()
+
+    def serialize(self: Any, buffer: Any = None, endianness: Any = None, use_version_2: Any = None) -> bytes:
+        # a buffer of the sample's size from the start: no doubling, no copy of the block
+        # at each growth (Cyclone's own starts at 512 bytes)
+        if buffer is None:
+            buffer = sized(4096 + sum(len(getattr(self, name)) for name in names))
+        return cls.__idl__.serialize(  # type: ignore[no-any-return]
+            self, buffer=buffer, endianness=endianness, use_version_2=use_version_2
+        )
+
+    cls.serialize = serialize
+
+
+@cache
+def _sized_buffer() -> type[Any]:
+    """Cyclone's serialisation ``Buffer``, made at its final size and read out in one copy."""
+    support = _cyclone("cyclonedds.idl._support")
+
+    base: Any = support.Buffer
+
+    class SizedBuffer(base):  # type: ignore[misc]
+        def __init__(self, size: int) -> None:
+            super().__init__(None)
+            self._size = size  # zero_out(), which serialize() calls first, allocates it
+
+        def asbytes(self) -> bytes:
+            return bytes(memoryview(self._bytes)[: self._pos])
+
+    return SizedBuffer
+
+
+@cache
+def _block_machine() -> Any:
+    """Cyclone's ``BytesMachine`` without its copies of the block.
+
+    It writes any buffer (a numpy array's memory, not a ``bytes`` copy of it),
+    and reads the block as a view of the received sample's buffer: a 16 MB map
+    is copied once less each way.
+    """
+    machinery = _cyclone("cyclonedds.idl._machinery")
+
+    base: Any = machinery.BytesMachine
+
+    class BlockMachine(base):  # type: ignore[misc]
+        def deserialize(self, buffer: Any, *args: Any, **kwargs: Any) -> memoryview:
+            buffer.align(4)
+            n = buffer.read("I", 4)
+            start = buffer.tell()
+            buffer.seek(start + n)
+            return memoryview(buffer._bytes)[start : start + n]
+
+    return BlockMachine()
 
 
 def _same(v: Any) -> Any:
@@ -225,10 +278,19 @@ def _field(desc: tuple[Any, Any], distro: str, t: Any) -> tuple[Any, Any, Any, A
             def to_bytes(v: Any) -> bytes:
                 return np.ascontiguousarray(v, dtype=dtype).tobytes()
 
-            def from_bytes(v: Any) -> np.ndarray:
-                return np.frombuffer(bytes(v), dtype=dtype)
+            def to_block(v: Any) -> memoryview:
+                # the array's own memory (one copy fewer): written out at once by write()
+                flat: Any = np.ascontiguousarray(v, dtype=dtype).reshape(-1)
+                return memoryview(flat).cast("B")
 
-            return hint, to_bytes, from_bytes, lambda: bytes(size)
+            def from_bytes(v: Any) -> np.ndarray:
+                # a view of the received bytes, no copy
+                return np.frombuffer(
+                    v if isinstance(v, bytes | bytearray | memoryview) else bytes(v), dtype=dtype
+                )
+
+            to_wire = to_block if kind == Nodetype.SEQUENCE else to_bytes
+            return hint, to_wire, from_bytes, lambda: bytes(size)
         hint = (
             t.array[elem, count]
             if kind == Nodetype.ARRAY

@@ -331,17 +331,16 @@ class PlanNode:
         )
         self.grid = grid
         if same and self.knowledge is not None:
-            diff = self.knowledge.state != grid.state
-            ys, xs = np.nonzero(diff)
-            changed = self.knowledge.record(xs, ys, grid.state[ys, xs])
-            if self.navigator is not None and len(changed):
-                self.navigator.learn(changed)
-            if len(changed):
+            xs, ys = changed_cells(self.knowledge.state, grid.state)
+            if len(xs):
+                changed = self.knowledge.record(xs, ys, grid.state[ys, xs])
+                if self.navigator is not None:
+                    self.navigator.learn(changed)
                 self._known = None
             return
         # a new map, or one of another size or place: the planning starts over on it
-        self.knowledge = Knowledge(grid.width, grid.height)
-        self.knowledge.state[:] = grid.state
+        # (the knowledge is a copy: the grid stays the map as received)
+        self.knowledge = Knowledge.given(grid.state.copy())
         self._known = None
         self.navigator = None
         self._old = None
@@ -652,4 +651,23 @@ class PlanNode:
         return wait
 
 
-__all__ = ["TOPICS", "NodeOptions", "PlanNode", "compose", "inverse"]
+def changed_cells(old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cells (xs, ys) where two maps of one shape differ.
+
+    A SLAM node sends its whole map for a few changed cells: the rows are compared
+    eight cells at a time, and only the words that differ are looked into.
+    """
+    w = old.shape[1]
+    if w % 8 or not (old.flags.c_contiguous and new.flags.c_contiguous):
+        ys, xs = np.nonzero(old != new)
+        return xs, ys
+    words = np.flatnonzero(old.view(np.uint64) != new.view(np.uint64))
+    if not len(words):
+        empty = np.empty(0, dtype=np.int64)
+        return empty, empty
+    flat = (words[:, None] * 8 + np.arange(8)).reshape(-1)
+    flat = flat[old.reshape(-1)[flat] != new.reshape(-1)[flat]]
+    return flat % w, flat // w
+
+
+__all__ = ["TOPICS", "NodeOptions", "PlanNode", "changed_cells", "compose", "inverse"]

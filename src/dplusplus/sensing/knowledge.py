@@ -33,6 +33,18 @@ class Knowledge:
         k.last_seen[:] = 0.0
         return k
 
+    @classmethod
+    def given(cls, state: np.ndarray) -> Knowledge:
+        """Knowledge that is ``state`` itself (kept, not copied): a map received whole.
+
+        Its cells count as seen at time 0, as :meth:`full`'s do; the stamps start as
+        zeros the system hands out untouched, so a large map costs no pass over them.
+        """
+        k = cls.__new__(cls)
+        k.state = np.ascontiguousarray(state, dtype=np.uint8)
+        k.last_seen = np.zeros(k.state.shape, dtype=np.float32)
+        return k
+
     def record(self, xs: np.ndarray, ys: np.ndarray, states: np.ndarray, t: float = 0.0) -> np.ndarray:
         """Write observations of cells (xs[i], ys[i]) with ``states[i]`` at time ``t``.
 

@@ -319,9 +319,12 @@ def occupancy_to_state(occupancy: np.ndarray) -> np.ndarray:
     ``>= 100`` (``lethal_cost_threshold``) -> ``BLOCKED``, -1 -> ``UNKNOWN``,
     anything else -> ``FREE`` (``trinary_costmap: true``).
     """
-    state = np.full(occupancy.shape, FREE, dtype=np.uint8)
-    state[occupancy == OCC_UNKNOWN] = UNKNOWN
-    state[occupancy >= OCC_OCCUPIED] = BLOCKED
+    occupancy = np.asarray(occupancy)
+    state = np.empty(occupancy.shape, dtype=np.uint8)
+    # two vectorised passes, no masked assignment (which branches per cell on a mixed
+    # map): True (1) is BLOCKED and False (0) FREE, then UNKNOWN added where -1
+    np.greater_equal(occupancy, OCC_OCCUPIED, out=state.view(np.bool_))
+    state += np.equal(occupancy, OCC_UNKNOWN).view(np.uint8) * np.uint8(UNKNOWN)
     return state
 
 
@@ -331,8 +334,12 @@ def state_to_occupancy(state: np.ndarray) -> np.ndarray:
     ``FREE`` -> 0, ``BLOCKED`` -> 100, ``UNKNOWN`` -> -1; the inverse of
     :func:`occupancy_to_state` on those three values.  Same orientation as ``state``.
     """
-    table = np.array([OCC_FREE, OCC_OCCUPIED, OCC_UNKNOWN], dtype=np.int8)  # index = state
-    occupancy: np.ndarray = table[np.asarray(state)]
+    state = np.asarray(state)
+    # vectorised compares, faster than a table lookup per cell: 100 where BLOCKED,
+    # then -1 where UNKNOWN, 0 (FREE) elsewhere; the result is C-contiguous
+    occupancy: np.ndarray = np.equal(state, BLOCKED).view(np.int8)
+    occupancy *= np.int8(OCC_OCCUPIED)
+    occupancy -= np.equal(state, UNKNOWN).view(np.int8)
     return occupancy
 
 
