@@ -20,6 +20,7 @@ pytest.importorskip("cyclonedds", reason="needs the ros2 extra (cyclonedds is no
 
 from dplusplus.ros.node import NodeOptions, PlanNode
 from dplusplus.ros.participant import Participant
+from dplusplus.world.grid import BLOCKED
 from helpers import wait_until
 from test_ros2_fastdds import WAIT_S, Running, _build
 
@@ -127,28 +128,35 @@ def test_the_peers_tf_places_the_robot_and_the_node_drives(peer, domain, pgm, no
     assert all(t["linear"][0] >= 0.0 for t in twists), twists
 
 
-def test_robot_sim_ros2_and_dpp_ros2_take_the_peers_goal_on_the_maze(peer, domain, procs) -> None:
-    """``robot-sim --ros2`` (building its map from its scans) driven by ``dpp ros2 --drive``
-    reaches the goal of the paper's maze that the Fast DDS peer gives; the peer sees the
-    robot's odometry and scans on the way."""
+def drive_to_the_peers_goal(
+    peer: Path,
+    domain: int,
+    procs: list,
+    map_path: Path,
+    start: tuple[int, int],
+    heading: str,
+    goal: tuple[int, int],
+) -> None:
+    """``robot-sim MAP --ros2`` (building its map from its scans) driven by ``dpp ros2 --drive``
+    reaches ``goal``, which the Fast DDS peer gives; the peer sees the robot's odometry and
+    scans on the way, and both processes end cleanly."""
     import subprocess
     import sys
 
     from dplusplus.ros import convert
-    from dplusplus.world.io import data_path, load_map
+    from dplusplus.world.io import load_map
     from helpers import subprocess_env
 
-    maze = str(data_path("fig20_maze.txt"))
-    grid = convert.with_geometry(load_map(maze))
+    grid = convert.with_geometry(load_map(map_path))
     env = dict(subprocess_env(), ROS_DOMAIN_ID=str(domain))
     for argv in (
         [
             "robot-sim",
-            maze,
+            str(map_path),
             "--start",
-            "0,0",
+            f"{start[0]},{start[1]}",
             "--heading",
-            "E",
+            heading,
             "--ros2",
             "--ros2-map",
             "built",
@@ -165,7 +173,7 @@ def test_robot_sim_ros2_and_dpp_ros2_take_the_peers_goal_on_the_maze(peer, domai
                 env=env,
             )
         )
-    gx, gy = convert.with_geometry(grid).cell_to_world(6, 5)
+    gx, gy = grid.cell_to_world(*goal)
     argv = [str(peer), "--domain", str(domain), "--goal", f"{gx},{gy},0", "--repeat-ms", "5000"]
     p = Running([*argv, "--expect", "/odom,/scan", "--count", "1000000", "--timeout", "120"])
     try:
@@ -176,9 +184,9 @@ def test_robot_sim_ros2_and_dpp_ros2_take_the_peers_goal_on_the_maze(peer, domai
                 return False
             x, y = odom[-1]["pose"][:2]
             point = type("P", (), {"x": x, "y": y})
-            return convert.cell_of_pose(grid, point) == (6, 5)
+            return convert.cell_of_pose(grid, point) == goal
 
-        wait_until(at_goal, 100.0, "the robot at the goal (6, 5)")
+        wait_until(at_goal, 100.0, f"the robot at the goal {goal}")
         scans = p.messages("/scan")
         assert scans and scans[-1]["ranges"] == 180 and scans[-1]["frame_id"] == "base_link"
         assert p.messages("/odom")[-1]["frame_id"] == "odom"
@@ -189,3 +197,28 @@ def test_robot_sim_ros2_and_dpp_ros2_take_the_peers_goal_on_the_maze(peer, domai
     for pr in procs:
         _, err = pr.communicate(timeout=WAIT_S)
         assert pr.returncode == 0 and "Traceback" not in err, err
+
+
+def test_robot_sim_ros2_and_dpp_ros2_take_the_peers_goal_on_the_maze(peer, domain, procs) -> None:
+    """The paper's maze, from its corner to the cell (6, 5)."""
+    from dplusplus.world.io import data_path
+
+    drive_to_the_peers_goal(peer, domain, procs, Path(data_path("fig20_maze.txt")), (0, 0), "E", (6, 5))
+
+
+def test_robot_sim_ros2_and_dpp_ros2_take_the_peers_goal_on_a_moving_ai_crop(
+    peer, domain, procs, tmp_path
+) -> None:
+    """A window of a bundled Moving AI map (room-64-64-16, as the robustness benchmark crops
+    it): the goal is behind a wall, through its one door."""
+    from dplusplus.bench.robust import CROPS, crop_problem
+    from dplusplus.world.io import save_map
+    from helpers import BUNDLED_MOVINGAI
+
+    rel, origin = next(c for c in CROPS if c[0] == "mapf/room-64-64-16.map")
+    problem = crop_problem(BUNDLED_MOVINGAI, rel, origin)
+    # a wall down column 6 between the start and the goal, with a one-cell door
+    assert problem.start[0] < 6 < problem.goal[0]
+    assert (problem.grid.state[:, 6] == BLOCKED).sum() == problem.grid.height - 1
+    path = save_map(problem.grid, tmp_path / "crop.map")
+    drive_to_the_peers_goal(peer, domain, procs, path, problem.start, problem.heading, problem.goal)
