@@ -406,7 +406,7 @@ def _interfaces() -> list[str]:
 
 def test_a_loopback_participant_sends_nothing_off_loopback(peers, domain):
     """Every frame on the other interfaces is captured (a raw socket) while two participants
-    discover each other and exchange a map: none is UDP to or from this domain's ports."""
+    discover each other and exchange a map: none is RTPS (UDP) to or from this domain's ports."""
     try:
         sockets = []
         for name in _interfaces():
@@ -435,7 +435,10 @@ def test_a_loopback_participant_sends_nothing_off_loopback(peers, domain):
                     continue
                 ihl = (frame[14] & 0x0F) * 4
                 sport, dport = struct.unpack("!HH", frame[14 + ihl : 18 + ihl])
-                ours += low <= sport <= high or low <= dport <= high
+                # RTPS by its magic, not by port alone: another program's ephemeral port
+                # (a DNS lookup's) may fall in the domain's range
+                rtps = frame[22 + ihl : 26 + ihl] == b"RTPS"
+                ours += rtps and (low <= sport <= high or low <= dport <= high)
 
     a = peer(peers, domain, "a")
     b = peer(peers, domain, "b")
