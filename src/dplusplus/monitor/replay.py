@@ -139,6 +139,7 @@ class Replay:
             holds no frames.
         """
         from ..ros.messages import require
+        from ..ros.record import CutOffReader, is_cut_off, warn_cut_off
 
         reader_mod = require("mcap.reader")
         path = Path(path)
@@ -152,8 +153,12 @@ class Replay:
         try:
             if not stat.S_ISREG(os.fstat(fd).st_mode):
                 raise InputError(f"monitor: {path} is not a regular file, not a recording")
-            replay = cls(path, stream, reader_mod.make_reader(stream))
+            cut = is_cut_off(stream)
+            reader = CutOffReader(stream) if cut else reader_mod.make_reader(stream)
+            replay = cls(path, stream, reader)
             replay._index()
+            if cut and replay.times:  # each seek reads from the file's start: it has no index
+                warn_cut_off(path, len(replay.times))
         except InputError:
             stream.close()
             raise

@@ -696,12 +696,53 @@ def _cut_off(reader: Any, path: Path) -> Iterator[dict[str, Any]]:
     except Exception as exc:  # noqa: BLE001 - a record cut in two: the reader's EndOfFile and kin
         if frames == 0 and not isinstance(exc, _cut_errors()):
             raise InputError(f"{path}: not a readable recording ({type(exc).__name__}: {exc})") from None
+    warn_cut_off(path, frames, stacklevel=3)
+
+
+def warn_cut_off(path: str | Path, frames: int, stacklevel: int = 2) -> None:
+    """Say (a :class:`~dplusplus.outputs.CutOffWarning`) that the recording at ``path`` was
+    cut off and how many of its frames were read."""
     warnings.warn(
         f"{path} was cut off (its run was killed or its disk filled): "
         f"read up to its last whole chunk, {frames} frames",
         CutOffWarning,
-        stacklevel=2,
+        stacklevel=stacklevel,
     )
+
+
+def is_cut_off(stream: IO[bytes]) -> bool:
+    """Whether the recording open in ``stream`` has no end (no footer): its run was killed,
+    or its disk filled.  The stream is left at its start."""
+    return not _finished(stream)
+
+
+class CutOffReader:
+    """Reads a recording that has no end as far as its last whole chunk, as mcap's readers
+    are read: :meth:`iter_messages` (in the file's order, which is the run's)."""
+
+    def __init__(self, stream: IO[bytes]) -> None:
+        self._stream = stream
+
+    def iter_messages(
+        self,
+        log_time_order: bool = True,  # the file's order is the log time's
+        starting_at: int | None = None,
+        ending_before: int | None = None,
+    ) -> Iterator[tuple[Any, Any, Any]]:
+        """The messages logged at ``starting_at`` (ns) or later and before ``ending_before``."""
+        reader_mod = require("mcap.reader")
+        self._stream.seek(0)
+        reader = reader_mod.NonSeekingReader(self._stream)
+        try:
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
+                t = int(message.log_time)
+                if starting_at is not None and t < starting_at:
+                    continue
+                if ending_before is not None and t >= ending_before:
+                    return
+                yield schema, channel, message
+        except _cut_errors():
+            return
 
 
 def _cut_errors() -> tuple[type[BaseException], ...]:
@@ -772,4 +813,4 @@ def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict[str, Any]
             yield info
 
 
-__all__ = ["RANGE_TOPIC", "TOPICS", "Recorder", "read_frames"]
+__all__ = ["RANGE_TOPIC", "TOPICS", "CutOffReader", "Recorder", "is_cut_off", "read_frames", "warn_cut_off"]
