@@ -15,7 +15,7 @@ AVR_CFLAGS := $(AVR_FLAGS) -std=gnu11
 AVR_CXXFLAGS := $(AVR_FLAGS) -std=gnu++11 -fno-exceptions -fno-threadsafe-statics -fpermissive
 CORE_C := wiring.c wiring_digital.c wiring_analog.c WInterrupts.c hooks.c
 CORE_CXX := main.cpp HardwareSerial.cpp HardwareSerial0.cpp Print.cpp abi.cpp new.cpp
-FW_C := src/cobs.c src/proto.c src/ir.c src/robot.c
+FW_C := src/cobs.c src/proto.c src/ir.c src/robot.c src/sha256.c src/hmac.c
 CORE_OBJ := $(CORE_C:%.c=$(B)/core/%.o) $(CORE_CXX:%.cpp=$(B)/core/%.o)
 FW_OBJ := $(FW_C:src/%.c=$(B)/avr/%.o) $(B)/avr/dpp_robot.o
 

@@ -286,3 +286,68 @@ def test_a_forward_that_stalls_is_bumped_and_backs_off_to_its_cell(native, wall)
     assert (report.x, report.y, report.state, report.last_cmd_seq) == (0, 0, RobotState.IDLE, 1)
     assert report.last_status == AckStatus.BUMPED
     assert dup == Ack(1, AckStatus.BUMPED)  # a late copy is re-acked with what happened
+
+
+#: The key of docs/protocol.md 4.6's worked example.
+KEY = bytes(range(32))
+
+
+def test_hmac_sha256_matches_python_s_for_every_key_length(native):
+    """The vendored SHA-256 and the RFC 2104 HMAC on it give hashlib's digest, keys short
+    and longer than a block (hashed first) alike, messages across the padding's edges."""
+    import hashlib
+    import hmac
+
+    rng = random.Random(11)
+    for key in (KEY, rng.randbytes(16), rng.randbytes(64), rng.randbytes(65), rng.randbytes(100)):
+        msgs = [b"", b"abc", *(rng.randbytes(n) for n in (55, 56, 63, 64, 65, 119, 200))]
+        got = run(native, f"key {key.hex()}", *(f"hmac {m.hex()}" for m in msgs))
+        assert got == [f"hmac {hmac.new(key, m, hashlib.sha256).hexdigest()}" for m in msgs]
+
+
+def test_signed_worked_example_is_executed_and_answered_signed(native):
+    """docs/protocol.md 4.6: the host's signed CMD is executed; the robot's ACK is signed
+    with the next timestamp and the host's Signer accepts it."""
+    from dplusplus.link.signing import Signer
+
+    host = Signer(KEY, wall_clock=lambda: 1767225600.0)  # 2026-01-01 00:00 UTC
+    cmd = host.sign(encode(Cmd(Op.FORWARD, 1), 1, 4))
+    assert cmd.hex() == "420104010100e03cd6921f44fd6c8e7d6a8b52"
+    lines = run(native, f"key {KEY.hex()}", rx(cmd), "sigstats")
+    assert lines[0] == "exec 1 1"
+    (ack,) = tx_frames(lines)
+    assert ack[0] == 0x82 | 0x40 and int.from_bytes(ack[-14:-8], "little") == 0x1F92D63CE000 + 1
+    assert decode(host.verify(ack)) == (Ack(1, AckStatus.OK), 1, 1)
+    assert lines[-1] == "sigstats 0 0 0 34715520000000 34715520000001"
+
+
+def test_a_keyed_firmware_refuses_unsigned_forged_and_replayed_frames(native):
+    """Counted as the Python RobotLink counts them (unsigned, bad_macs, replays), never
+    executed, never answered; the CRC is checked first."""
+    from dplusplus.link.signing import Signer
+
+    host = Signer(KEY, wall_clock=lambda: 1767225600.0)
+    first = host.sign(encode(Cmd(Op.FORWARD, 1), 1, 0))
+    forged = Signer(bytes(32), wall_clock=lambda: 1767225700.0).sign(encode(Cmd(Op.LEFT, 1), 2, 0))
+    tampered = bytearray(host.sign(encode(Cmd(Op.RIGHT, 1), 2, 0)))
+    tampered[3] = Op.LEFT  # the op changed after signing, the CRC made good again
+    tampered[-2:] = crc16(bytes(tampered[:-2])).to_bytes(2, "little")
+    damaged = bytearray(host.sign(encode(Cmd(Op.RIGHT, 1), 2, 0)))
+    damaged[4] ^= 0x10
+    lines = run(
+        native,
+        f"key {KEY.hex()}",
+        rx(encode(Cmd(Op.FORWARD, 1), 1, 0)),  # unsigned
+        rx(first),
+        rx(first),  # a replay: the same timestamp
+        rx(forged),
+        rx(bytes(tampered)),
+        rx(bytes(damaged)),
+        "sigstats",
+        "stats",
+    )
+    assert [line for line in lines if line.startswith("exec")] == ["exec 1 1"]
+    assert len(tx_frames(lines)) == 1  # the one ACK
+    assert lines[-2].split()[1:4] == ["1", "2", "1"]  # unsigned, bad_macs, replays
+    sent, received, crc, bad, *_ = map(int, lines[-1].split()[1:])
+    assert (sent, received, crc, bad) == (1, 1, 1, 0)

@@ -286,3 +286,68 @@ def test_a_forged_command_s_seq_is_not_taken_as_the_host_s_duplicate(built, proc
     s = summary_of(p)
     assert seq == 1 and host.log == [(1, Cmd(Op.RIGHT, 1), AckStatus.CONFLICT)]
     assert [entry[:2] for entry in s["log"]] == [[1, "LEFT"]]  # the forgery ran, the RIGHT did not
+
+
+#: A signing key for the signed-link runs (docs/protocol.md 4.6's example key).
+KEY = bytes(range(32))
+
+
+@pytest.mark.slow
+@pytest.mark.firmware
+@needs_tools
+def test_a_signed_drive_against_the_firmware_reaches_the_goal(built, procs, tmp_path):
+    """The key provisioned into the firmware's EEPROM and ``dpp drive``'s key file sign the
+    link both ways: the Fig. 20 run reaches through drops (each retransmission signed
+    afresh) with nothing refused on either side, and an unsigned host is not heard."""
+    key = tmp_path / "link.key"
+    key.write_text(KEY.hex() + "\n")
+    p, port = robot(procs, "--key-file", str(key), "--faults", "drop=0.05", "--seed", "5")
+    unsigned = run_dpp(*drive_argv(port, "--link-timeout", "2"), timeout=TIMEOUT_S)
+    assert unsigned.returncode == 6, unsigned.stderr  # the keyed firmware does not answer it
+    d = run_dpp(*drive_argv(port, *RESOLUTION, "--key-file", str(key)), timeout=TIMEOUT_S)
+    assert d.returncode == 0, d.stderr
+    got = json.loads(d.stdout)
+    s = summary_of(p)
+    assert got["status"] == "reached" and got["trajectory"][-1] == [6, 5]
+    assert s["log"] == got["commands"] and s["stop_received"]
+    assert got["link"]["retransmissions"] > 0
+    assert got["link"]["unsigned"] == got["link"]["bad_macs"] == got["link"]["replays"] == 0
+    refused = s["firmware"]["refused"]
+    assert refused["unsigned"] > 0 and refused["bad_macs"] == refused["replays"] == 0
+
+
+@pytest.mark.firmware
+@needs_tools
+def test_the_keyed_firmware_refuses_unsigned_forged_and_replayed_frames(built, procs, tmp_path):
+    """Each is counted by the firmware (unsigned, bad_macs, replays) and none is executed:
+    the host's own signed command afterwards is the first the firmware runs."""
+    from dplusplus.link.framing import wrap
+    from dplusplus.link.messages import Ping, encode
+    from dplusplus.link.signing import Signer
+
+    key = tmp_path / "link.key"
+    key.write_text(KEY.hex())
+    p, port = robot(procs, "--key-file", str(key))
+    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
+    tty.setraw(fd)
+    host = HostLink(9600, keepalive=0.2, signer=Signer(KEY, wall_clock=time.time))
+    drv = Driver(host, FdStream(fd))
+    try:
+        host.hello(time.monotonic())
+        drv.run_until(lambda ev: host.ready, 60)
+        os.write(fd, wrap(encode(Cmd(Op.LEFT, 1), 1, 0)))  # unsigned
+        os.write(fd, wrap(Signer(bytes(32), wall_clock=time.time).sign(encode(Cmd(Op.LEFT, 1), 1, 0))))
+        ping = Signer(KEY, wall_clock=time.time).sign(encode(Ping(7), 0, 0))
+        os.write(fd, wrap(ping))  # good: accepted (a PONG)
+        os.write(fd, wrap(ping))  # the same bytes again: a replay
+        seq = host.send_command(Cmd(Op.RIGHT, 1), time.monotonic())
+        drv.run_until(lambda ev: host.pending is None, 60)
+        time.sleep(0.2)  # a few harness steps, so its counters are read after the last frame
+    finally:
+        os.close(fd)
+    p.send_signal(signal.SIGTERM)
+    s = summary_of(p)
+    assert seq == 1 and host.log == [(1, Cmd(Op.RIGHT, 1), AckStatus.OK)]
+    assert [entry[:2] for entry in s["log"]] == [[1, "RIGHT"]]
+    assert s["firmware"]["refused"] == {"unsigned": 1, "bad_macs": 1, "replays": 1}
+    assert host.stats.bad_macs == host.stats.replays == host.stats.unsigned == 0

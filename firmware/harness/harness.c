@@ -2,7 +2,7 @@
  * dpp_harness: the dpp_robot firmware image on simavr's atmega1280 core, wired to a
  * simulated body.
  *
- *   dpp_harness FIRMWARE.elf [--start X,Y,H] [--still] [--step-us N] [--free-run]
+ *   dpp_harness FIRMWARE.elf [--start X,Y,H] [--key HEX] [--still] [--step-us N] [--free-run]
  *
  * UART0 goes to a pseudo-terminal (simavr's uart_pty part) for the host.  The body is
  * another process on this program's stdin/stdout, in lockstep, one line each way per
@@ -10,9 +10,10 @@
  *
  *   out, once:  "pty /dev/pts/N"  then  "geom TICKS_PER_CELL CELL_MM WHEEL_BASE_MM
  *               MOTOR_SPEED_AT_FULL STEP_US WATCHDOG_MS"
- *   out, each step:  "S t_us pwm_left pwm_right last_rx_us"   (the wheel commands read
- *               back from the L298P's PWM and DIR pins at time t; last_rx_us: the last
- *               byte the UART received, -1 before the first)
+ *   out, each step:  "S t_us pwm_left pwm_right last_rx_us unsigned bad_macs replays"
+ *               (the wheel commands read back from the L298P's PWM and DIR pins at time
+ *               t; last_rx_us: the last byte the UART received, -1 before the first; the
+ *               signed link's refusal counters, mod 256, from GPIOR0..2)
  *   in, each step:   "B enc_left enc_right yaw_rate_cdeg_s r0 ... r5"
  *               (the body at t + step: encoder counts, gyro rate, the NUM_RANGERS rangers
  *               in mm with 0 = nothing in range and 65535 = nearer than the minimum)
@@ -21,7 +22,8 @@
  * voltages (the firmware's own Sharp tables) and the gyro's, and toggles the encoder
  * pins (quadrature A/B) evenly across the step to reach the new counts.  Simulated time
  * never runs ahead of the wall clock (unless --free-run), so the host's timers and the
- * firmware's agree.  --still runs without a body: the robot stands in open space.
+ * firmware's agree.  --key provisions the link's signing key (hex, 16 to 64 bytes) into the
+ * EEPROM, where an owner writes it on a real robot.  --still runs without a body: the robot stands in open space.
  * EOF on stdin ends the run.
  */
 #include <errno.h>
@@ -42,6 +44,7 @@
 
 #include "../src/config.h"
 #include "../src/ir.h"
+#include "../src/proto.h"
 
 /* Data-space addresses of the ATmega1280 registers the L298P pins are read from. */
 #define REG_PORTB  0x25
@@ -52,6 +55,9 @@
 #define REG_OCR3CL 0x9C
 #define COM1A1_BIT 7
 #define COM3C1_BIT 3
+#define REG_GPIOR0 0x3E
+#define REG_GPIOR1 0x4A
+#define REG_GPIOR2 0x4B
 
 typedef struct {
     avr_irq_t *a, *b;
@@ -119,7 +125,7 @@ static void run_until(avr_cycle_count_t end)
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: dpp_harness FIRMWARE.elf [--start X,Y,H] [--still] [--step-us N] "
+    fprintf(stderr, "usage: dpp_harness FIRMWARE.elf [--start X,Y,H] [--key HEX] [--still] [--step-us N] "
                     "[--free-run]\n");
     exit(2);
 }
@@ -129,10 +135,21 @@ int main(int argc, char **argv)
     const char *elf = NULL;
     int start_x = 0, start_y = 0, start_h = 1, still = 0, free_run = 0;
     long step_us = 2000;
+    uint8_t key[KEY_MAX];
+    int key_n = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--start") && i + 1 < argc) {
             if (sscanf(argv[++i], "%d,%d,%d", &start_x, &start_y, &start_h) != 3 || start_h < 0
                 || start_h > 3)
+                usage();
+        } else if (!strcmp(argv[i], "--key") && i + 1 < argc) {
+            const char *s = argv[++i];
+            unsigned v;
+            while (s[0] && key_n < KEY_MAX && sscanf(s, "%2x", &v) == 1 && s[1]) {
+                key[key_n++] = (uint8_t)v;
+                s += 2;
+            }
+            if (s[0] || key_n < KEY_MIN)
                 usage();
         } else if (!strcmp(argv[i], "--still")) {
             still = 1;
@@ -171,8 +188,15 @@ int main(int argc, char **argv)
     avr->frequency = F_CPU_HZ;
     avr->vcc = avr->avcc = avr->aref = ADC_REF_MV;
 
-    uint8_t ee[6] = {0xD5, (uint8_t)start_x, (uint8_t)(start_x >> 8), (uint8_t)start_y,
-                     (uint8_t)(start_y >> 8), (uint8_t)start_h};
+    uint8_t ee[EEPROM_KEY + 2 + KEY_MAX] = {0xD5, (uint8_t)start_x, (uint8_t)(start_x >> 8),
+                                            (uint8_t)start_y, (uint8_t)(start_y >> 8),
+                                            (uint8_t)start_h};
+    memset(ee + 6, 0xFF, sizeof ee - 6);   /* erased EEPROM: no key */
+    if (key_n) {
+        ee[EEPROM_KEY] = 0x4B;
+        ee[EEPROM_KEY + 1] = (uint8_t)key_n;
+        memcpy(ee + EEPROM_KEY + 2, key, (size_t)key_n);
+    }
     avr_eeprom_desc_t desc = {.ee = ee, .offset = 0, .size = sizeof ee};
     avr_ioctl(avr, AVR_IOCTL_EEPROM_SET, &desc);
 
@@ -216,7 +240,8 @@ int main(int argc, char **argv)
             int pl = pwm_of(REG_TCCR3A, COM3C1_BIT, REG_OCR3CL, REG_PORTE, 5, REG_PORTB, 6);
             int pr = pwm_of(REG_TCCR1A, COM1A1_BIT, REG_OCR1AL, REG_PORTB, 5, REG_PORTB, 7);
             long rx = last_rx_cycle < 0 ? -1 : (long)(last_rx_cycle / (F_CPU_HZ / 1000000L));
-            fprintf(body_out, "S %ld %d %d %ld\n", t_us, pl, pr, rx);
+            fprintf(body_out, "S %ld %d %d %ld %u %u %u\n", t_us, pl, pr, rx, avr->data[REG_GPIOR0],
+                    avr->data[REG_GPIOR1], avr->data[REG_GPIOR2]);
             fflush(body_out);
             if (!fgets(line, sizeof line, stdin))
                 break;

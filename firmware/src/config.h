@@ -13,6 +13,7 @@
 #define PROTOCOL_VERSION     2        /* 2: ROBOT_HELLO names each ranger's model */
 #define WATCHDOG_MS          1000UL   /* stop the wheels after this long without a valid frame */
 #define REPORT_EVERY_MS      250UL    /* periodic REPORT (and one on every change of state) */
+#define EEPROM_KEY           8        /* the signing key: 4B, length u8, the key (docs/firmware.md) */
 #define CELL_MM              300      /* one grid cell (the paper: 30 cm) */
 
 /* ---- pins (Arduino numbers; AVR port in the comment) ---------------------- */

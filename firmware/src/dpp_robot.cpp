@@ -8,10 +8,12 @@
  * wheel-speed loop into the L298P; REPORT on every change and every REPORT_EVERY_MS;
  * stop the wheels when the link has been silent for WATCHDOG_MS.
  *
- * The start pose comes from the EEPROM (docs/firmware.md): D5, x i16, y i16, heading u8.
+ * The start pose comes from the EEPROM (docs/firmware.md): D5, x i16, y i16, heading u8;
+ * the link's signing key, if one is provisioned, from EEPROM_KEY on: 4B, n u8, n bytes.
  */
 #include <Arduino.h>
 #include <avr/eeprom.h>
+#include <string.h>
 
 extern "C" {
 #include "config.h"
@@ -131,6 +133,29 @@ static void load_start_pose()
     robot_init(&g_robot, x, y, heading);
 }
 
+/* A key provisioned by the robot's owner signs the link (docs/protocol.md 4.6). */
+static void load_key()
+{
+    uint8_t key[KEY_MAX];
+    if (eeprom_read_byte((const uint8_t *)EEPROM_KEY) != 0x4B)
+        return;
+    uint8_t n = eeprom_read_byte((const uint8_t *)(EEPROM_KEY + 1));
+    if (n < KEY_MIN || n > KEY_MAX)
+        return;
+    eeprom_read_block(key, (const void *)(EEPROM_KEY + 2), n);
+    link_set_key(&g_link, key, n);
+    memset(key, 0, sizeof key);
+}
+
+/* The refusal counters' low bytes in the general-purpose I/O registers, where a debugger
+ * (the simavr harness) reads them without a byte on the link. */
+static void mirror_refusals()
+{
+    GPIOR0 = (uint8_t)g_link.stats.unsigned_frames;
+    GPIOR1 = (uint8_t)g_link.stats.bad_macs;
+    GPIOR2 = (uint8_t)g_link.stats.replays;
+}
+
 void setup()
 {
     pinMode(PIN_DIR_LEFT, OUTPUT);
@@ -150,6 +175,7 @@ void setup()
     Serial.begin(LINK_BAUD);
     link_init(&g_link);
     load_start_pose();
+    load_key();
     /* the gyro's null, measured standing still */
     int32_t sum = 0;
     for (uint16_t i = 0; i < GYRO_CAL_SAMPLES; i++)
@@ -167,6 +193,7 @@ void loop()
         if (ev.kind != LINK_EV_NONE)
             answer(ev);
     }
+    mirror_refusals();
     tx_drain();
 
     uint32_t us = micros();

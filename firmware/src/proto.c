@@ -66,7 +66,75 @@ void link_init(link_t *l)
     l->tx_seq = 0;
     l->last_rx_ms = 0;
     l->heard = 0;
-    l->stats = (link_stats_t){0, 0, 0, 0, 0, 0, 0};
+    l->stats = (link_stats_t){0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    l->keyed = 0;
+    l->sent_stamp = l->peer_stamp = 0;
+}
+
+void link_set_key(link_t *l, const uint8_t *key, uint16_t n)
+{
+    hmac_sha256_key(&l->key, key, n);
+    l->keyed = 1;
+}
+
+/* The robot has no clock: each timestamp is newer than its last and than the host's. */
+static uint64_t next_stamp(link_t *l)
+{
+    uint64_t s = l->sent_stamp > l->peer_stamp ? l->sent_stamp : l->peer_stamp;
+    l->sent_stamp = s + 1;
+    return l->sent_stamp;
+}
+
+/* An unsigned frame of m bytes (its CRC included) signed in place; returns its length. */
+static uint16_t sign_frame(link_t *l, uint8_t *f, uint16_t m)
+{
+    uint8_t mac[HMAC_DIGEST];
+    uint16_t body = (uint16_t)(m - 2);
+    uint64_t s = next_stamp(l);
+    f[0] |= SIGNED_BIT;
+    for (uint8_t i = 0; i < STAMP_BYTES; i++)
+        f[body + i] = (uint8_t)(s >> (8 * i));
+    body += STAMP_BYTES;
+    hmac_sha256(&l->key, f, body, mac);
+    for (uint8_t i = 0; i < MAC_BYTES; i++)
+        f[body + i] = mac[i];
+    body += MAC_BYTES;
+    put16(f + body, crc16_ccitt_false(f, body));
+    return (uint16_t)(body + 2);
+}
+
+enum { VERIFY_OK = 0, VERIFY_CRC, VERIFY_UNSIGNED, VERIFY_MAC, VERIFY_REPLAY };
+
+/* A received signed frame checked and, if good, rewritten in place as the unsigned frame
+ * it signs (*len shortened), in the order of the host's Signer.verify. */
+static uint8_t verify_frame(link_t *l, uint8_t *f, uint16_t *len)
+{
+    uint16_t n = *len;
+    if (n < 2)
+        return VERIFY_CRC;
+    uint16_t body = (uint16_t)(n - 2);
+    if (crc16_ccitt_false(f, body) != (uint16_t)(f[body] | ((uint16_t)f[body + 1] << 8)))
+        return VERIFY_CRC;
+    if (n < 3 + SIGNATURE_BYTES + 2 || !(f[0] & SIGNED_BIT))
+        return VERIFY_UNSIGNED;
+    uint8_t mac[HMAC_DIGEST], diff = 0;
+    uint16_t signed_n = (uint16_t)(body - MAC_BYTES);
+    hmac_sha256(&l->key, f, signed_n, mac);
+    for (uint8_t i = 0; i < MAC_BYTES; i++)    /* every byte, so the time tells nothing */
+        diff |= (uint8_t)(mac[i] ^ f[signed_n + i]);
+    if (diff)
+        return VERIFY_MAC;
+    uint16_t at = (uint16_t)(signed_n - STAMP_BYTES);
+    uint64_t s = 0;
+    for (uint8_t i = STAMP_BYTES; i-- > 0;)
+        s = (s << 8) | f[at + i];
+    if (s <= l->peer_stamp)
+        return VERIFY_REPLAY;
+    l->peer_stamp = s;
+    f[0] &= (uint8_t)~SIGNED_BIT;
+    put16(f + at, crc16_ccitt_false(f, at));
+    *len = (uint16_t)(at + 2);
+    return VERIFY_OK;
 }
 
 uint16_t link_send(link_t *l, uint8_t type, const uint8_t *payload, uint8_t n, uint8_t *wire)
@@ -74,6 +142,8 @@ uint16_t link_send(link_t *l, uint8_t type, const uint8_t *payload, uint8_t n, u
     uint8_t frame[COBS_MAX_FRAME];
     l->tx_seq++;
     uint16_t m = link_frame(type, l->tx_seq, l->last_seq, payload, n, frame);
+    if (l->keyed)
+        m = sign_frame(l, frame, m);
     wire[0] = 0;
     uint16_t k = cobs_encode(frame, m, wire + 1);
     wire[k + 1] = 0;
@@ -81,10 +151,25 @@ uint16_t link_send(link_t *l, uint8_t type, const uint8_t *payload, uint8_t n, u
     return (uint16_t)(k + 2);
 }
 
-link_event_t link_handle_frame(link_t *l, const uint8_t *f, uint16_t len, uint32_t now_ms)
+link_event_t link_handle_frame(link_t *l, const uint8_t *in, uint16_t len, uint32_t now_ms)
 {
     link_event_t ev = {LINK_EV_NONE, 0, 0, 0, 0, 0};
     frame_t fr;
+    const uint8_t *f = in;
+    uint8_t plain[COBS_MAX_FRAME];
+    if (l->keyed) {                        /* refused: counted, not heard, never acted on */
+        if (len > sizeof plain)
+            len = sizeof plain;
+        for (uint16_t i = 0; i < len; i++)
+            plain[i] = in[i];
+        switch (verify_frame(l, plain, &len)) {
+        case VERIFY_CRC: l->stats.crc_errors++; return ev;
+        case VERIFY_UNSIGNED: l->stats.unsigned_frames++; return ev;
+        case VERIFY_MAC: l->stats.bad_macs++; return ev;
+        case VERIFY_REPLAY: l->stats.replays++; return ev;
+        default: f = plain;
+        }
+    }
     uint8_t why = link_parse(f, len, &fr);
     if (why == PARSE_CRC) {
         l->stats.crc_errors++;

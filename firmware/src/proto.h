@@ -7,6 +7,7 @@
 #define DPP_PROTO_H
 #include <stdint.h>
 #include "cobs.h"
+#include "hmac.h"
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -29,6 +30,13 @@ enum { PARSE_OK = 0, PARSE_LENGTH, PARSE_CRC, PARSE_TYPE, PARSE_FIELD, PARSE_VER
 /* A ranger's model in ROBOT_HELLO (RangerModel on the Python side). */
 enum { RANGER_EXACT = 0, RANGER_GP2Y0A02YK0F = 1, RANGER_GP2D120 = 2 };
 #define HELLO_PAYLOAD_MAX (4 + HELLO_RANGER_BYTES * RANGE_SLOTS)
+/* Signing (docs/protocol.md 4.6): bit 6 of the type, a u48 timestamp and a 6-byte MAC. */
+#define SIGNED_BIT       0x40
+#define STAMP_BYTES      6
+#define MAC_BYTES        6
+#define SIGNATURE_BYTES  (STAMP_BYTES + MAC_BYTES)
+#define KEY_MIN          16
+#define KEY_MAX          64     /* what the EEPROM holds (docs/firmware.md) */
 #define WIRE_MAX         (COBS_MAX_ENCODED + 2)
 
 /* CRC-16/CCITT-FALSE: avr-libc's _crc_xmodem_update (poly 0x1021) seeded with 0xFFFF. */
@@ -70,6 +78,7 @@ typedef struct {
 
 typedef struct {
     uint32_t frames_sent, frames_received, crc_errors, bad_frames, duplicates, stale, conflicts;
+    uint32_t unsigned_frames, bad_macs, replays;   /* refused on a signed link */
 } link_stats_t;
 
 typedef struct {
@@ -81,6 +90,10 @@ typedef struct {
     uint32_t last_rx_ms;        /* when the last valid frame arrived */
     uint8_t heard;              /* any valid frame since power-up */
     link_stats_t stats;
+    uint8_t keyed;              /* a signed link: every frame signed, unsigned ones refused */
+    hmac_key_t key;
+    uint64_t sent_stamp;        /* the last timestamp sent */
+    uint64_t peer_stamp;        /* the newest timestamp accepted from the host */
 } link_t;
 
 /*
@@ -107,6 +120,9 @@ typedef struct {
 } link_event_t;
 
 void link_init(link_t *l);
+/* Sign the link with key (KEY_MIN bytes or more): from now on every frame sent is signed
+ * and a received frame unsigned, with a wrong MAC or not newer than the last is refused. */
+void link_set_key(link_t *l, const uint8_t *key, uint16_t n);
 /* One byte from the line at now_ms: the event of the frame it completes, if any. */
 link_event_t link_rx_byte(link_t *l, uint8_t byte, uint32_t now_ms);
 /* One unstuffed frame: its event (the seq rule and the counters are applied here). */

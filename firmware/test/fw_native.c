@@ -17,6 +17,9 @@
  *   drive SEQ WALL MS  -> command SEQ (FORWARD 1) through the link and robot.c, with a wall
  *                         WALL encoder ticks ahead, for MS; its ACK and a REPORT ("tx HEX"),
  *                         then "robot X Y MEAN_TICKS"
+ *   key HEX            -> sign the link with the key (docs/protocol.md 4.6)
+ *   hmac HEX           -> HMAC-SHA256 of the bytes under the key: "hmac HEX" (32 bytes)
+ *   sigstats           -> "sigstats unsigned bad_macs replays peer_stamp sent_stamp"
  *   stats              -> "stats sent received crc bad duplicates stale garbage last_seq
  *                         conflicts"
  */
@@ -169,6 +172,16 @@ int main(void)
             report_t rep = {r.state, 0, r.x, r.y, r.heading, r.enc_left, r.enc_right, 0, {0}};
             tx(out, link_send_report(&g_link, &rep, out));
             printf("robot %d %d %ld\n", r.x, r.y, (long)(r.enc_left + r.enc_right) / 2);
+        } else if (!strcmp(cmd, "key")) {
+            link_set_key(&g_link, buf, (uint16_t)unhex(arg, buf));
+        } else if (!strcmp(cmd, "hmac")) {
+            uint8_t mac[HMAC_DIGEST];
+            hmac_sha256(&g_link.key, buf, (uint16_t)unhex(arg, buf), mac);
+            hex("hmac", mac, HMAC_DIGEST);
+        } else if (!strcmp(cmd, "sigstats")) {
+            link_stats_t *s = &g_link.stats;
+            printf("sigstats %u %u %u %llu %llu\n", s->unsigned_frames, s->bad_macs, s->replays,
+                   (unsigned long long)g_link.peer_stamp, (unsigned long long)g_link.sent_stamp);
         } else if (!strcmp(cmd, "stats")) {
             link_stats_t *s = &g_link.stats;
             printf("stats %u %u %u %u %u %u %u %u %u\n", s->frames_sent, s->frames_received,

@@ -164,19 +164,28 @@ def key_file(sp: argparse.ArgumentParser) -> None:
     )
 
 
-def signer_of(a: argparse.Namespace, *, clock: bool) -> Signer | None:
-    """The link's :class:`~dplusplus.link.signing.Signer` for ``--key-file`` (None without)."""
+def key_of(a: argparse.Namespace) -> bytes | None:
+    """The shared key in ``--key-file`` (None without)."""
     if not a.key_file:
         return None
-    import time
-
-    from ..link.signing import Signer, read_key
+    from ..link.signing import read_key
 
     try:
         with open(a.key_file, encoding="ascii") as f:
-            key = read_key(f.read())
+            return read_key(f.read())
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise BadInput(f"--key-file {a.key_file}: {getattr(exc, 'strerror', None) or exc}") from None
+
+
+def signer_of(a: argparse.Namespace, *, clock: bool) -> Signer | None:
+    """The link's :class:`~dplusplus.link.signing.Signer` for ``--key-file`` (None without)."""
+    key = key_of(a)
+    if key is None:
+        return None
+    import time
+
+    from ..link.signing import Signer
+
     return Signer(key, wall_clock=time.time if clock else None)
 
 
@@ -329,10 +338,14 @@ def run_robot_sim(a: argparse.Namespace) -> int:
             "they need --body physics (without --firmware)"
         )
     signer = signer_of(a, clock=False)
-    if a.firmware and signer is not None:
-        raise BadInput("robot-sim: --key-file: the C firmware does not sign its frames")
     if a.firmware:
-        from ..system.hil import HilSim
+        from ..system.hil import KEY_MAX_BYTES, HilSim
+
+        key = key_of(a)
+        if key is not None and len(key) > KEY_MAX_BYTES:
+            raise BadInput(
+                f"robot-sim: --key-file: the firmware's EEPROM holds a key of {KEY_MAX_BYTES} bytes at most"
+            )
 
         sim = HilSim(
             grid,
@@ -344,6 +357,7 @@ def run_robot_sim(a: argparse.Namespace) -> int:
             seed=a.seed,
             body=a.body,
             ranger_noise=noise,
+            key=key,
         )
     else:
         if pictures:

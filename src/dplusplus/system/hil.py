@@ -52,6 +52,7 @@ from ..link.messages import (
     RobotState,
     decode,
 )
+from ..link.signing import Signer
 from ..link.transport import check_baud
 from ..robot.firmware import encode_ranges
 from ..robot.harness_line import body_line
@@ -60,6 +61,11 @@ from ..sensing.noise import SAMPLE_PERIOD_S, RangerNoise
 from ..world.grid import BLOCKED, Grid
 from ..world.motion import HEADING_DEG, check_heading
 from .sim import RobotSim
+
+#: The longest signing key the firmware's EEPROM holds (KEY_MAX of firmware/src/proto.h).
+KEY_MAX_BYTES = 64
+#: The firmware's refusal counters on a signed link, as the harness reads them (mod 256).
+REFUSALS = ("unsigned", "bad_macs", "replays")
 
 #: The harness binary beside a firmware image built by ``make -C firmware``.
 HARNESS_NAME = "dpp_harness"
@@ -222,13 +228,21 @@ class Harness:
         body: str = "grid",
         seed: int = 0,
         ranger_noise: RangerNoise | None = None,
+        key: bytes | None = None,
     ) -> None:
         if body not in ("grid", "physics"):
             raise InputError(f"body must be grid or physics, got {body!r}")
         make_body = _body_factory(body, seed, ranger_noise)  # imports MuJoCo before a child is started
         harness = find_harness(elf)
         self.proc = subprocess.Popen(
-            [str(harness), str(elf), "--start", f"{start[0]},{start[1]},{int(heading)}"],
+            [
+                str(harness),
+                str(elf),
+                "--start",
+                f"{start[0]},{start[1]},{int(heading)}",
+                # provisioned into the EEPROM, as an owner writes a real robot's key
+                *(["--key", key.hex()] if key is not None else []),
+            ],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -266,6 +280,7 @@ class Harness:
         self.max_silent_drive_s = 0.0  # longest the wheels ran with the UART silent
         self.longest_silence_s = 0.0
         self.silence_s = 0.0  # how long the UART has heard nothing, now
+        self.refusals = dict.fromkeys(REFUSALS, 0)  # the firmware's own counters
         self.body.ranges_mm()  # compile the ray kernels before the AVR runs
         self.started = time.monotonic()
         self._lock = threading.Lock()
@@ -278,12 +293,13 @@ class Harness:
         try:
             for text in out:
                 parts = text.split()
-                if len(parts) != 5 or parts[0] != "S":
+                if len(parts) != 5 + len(REFUSALS) or parts[0] != "S":
                     continue
                 t = int(parts[1]) / 1e6
                 pl, pr, rx = int(parts[2]), int(parts[3]), int(parts[4])
                 with self._lock:
                     self.sim_time, self.pwm = t, (pl, pr)
+                    self.refusals = dict(zip(REFUSALS, map(int, parts[5:]), strict=True))
                     silence = t - rx / 1e6 if rx >= 0 else t
                     self.silence_s = silence
                     self.longest_silence_s = max(self.longest_silence_s, silence)
@@ -305,6 +321,7 @@ class Harness:
                 "pwm": list(self.pwm),
                 "max_silent_drive_s": round(self.max_silent_drive_s, 3),
                 "longest_silence_s": round(self.longest_silence_s, 3),
+                "refused": dict(self.refusals),
             }
 
     def close(self) -> None:
@@ -336,8 +353,11 @@ class FirmwareBridge:
         How often the firmware reported itself stopped without a STOP.
     """
 
-    def __init__(self, harness: Harness) -> None:
+    def __init__(self, harness: Harness, key: bytes | None = None) -> None:
         self.harness = harness
+        # each direction checked as its receiver checks it, so a refused frame is not logged
+        self._to_check = Signer(key) if key is not None else None
+        self._from_check = Signer(key) if key is not None else None
         self.fd = os.open(harness.pty_path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
         tty.setraw(self.fd)
         self._out = bytearray()
@@ -355,7 +375,7 @@ class FirmwareBridge:
         for frame in self._to_fw.feed(data):
             self.frames_to_firmware += 1
             try:
-                msg, seq, _ = decode(frame)
+                msg, seq, _ = decode(self._to_check.verify(frame) if self._to_check else frame)
             except (FrameError, LinkError):
                 continue
             if isinstance(msg, Cmd):
@@ -388,7 +408,7 @@ class FirmwareBridge:
     def _sniff(self, frame: bytes) -> None:
         self.frames_from_firmware += 1
         try:
-            msg, _, _ = decode(frame)
+            msg, _, _ = decode(self._from_check.verify(frame) if self._from_check else frame)
         except (FrameError, LinkError):
             return
         if isinstance(msg, Ack) and msg.status != AckStatus.BUSY:
@@ -431,6 +451,9 @@ class HilSim(RobotSim):
     is ``grid`` (:class:`WheelBody`) or ``physics`` (the MuJoCo robot at wheel level; the
     summary then adds ``physics``, its report).
     ``ranger_noise`` acts without its ADC step: the firmware's own ADC quantises.
+    ``key`` (16 to :data:`KEY_MAX_BYTES` bytes) is provisioned into the firmware's EEPROM
+    and signs the link (docs/protocol.md 4.6); the summary's ``firmware.refused`` gives
+    the firmware's refusal counters (mod 256).
     """
 
     def __init__(
@@ -446,14 +469,22 @@ class HilSim(RobotSim):
         clock: Callable[[], float] = time.monotonic,
         body: str = "grid",
         ranger_noise: RangerNoise | None = None,
+        key: bytes | None = None,
     ) -> None:
         check_heading(heading)
         check_baud(baud)
         grid.check_cell(start, "start")
         self.harness = Harness(
-            firmware, grid, start, Heading[heading], body=body, seed=seed, ranger_noise=ranger_noise
+            firmware,
+            grid,
+            start,
+            Heading[heading],
+            body=body,
+            seed=seed,
+            ranger_noise=ranger_noise,
+            key=key,
         )
-        self.firmware = FirmwareBridge(self.harness)  # type: ignore[assignment]
+        self.firmware = FirmwareBridge(self.harness, key)  # type: ignore[assignment]
         self.elf = str(firmware)
         self.baud, self.clock = baud, clock
         self._lay_faults(faults or FaultSpec(), seed)
@@ -482,4 +513,13 @@ class HilSim(RobotSim):
         }
 
 
-__all__ = ["FirmwareBridge", "Harness", "HilSim", "WheelBody", "find_harness", "tools_missing"]
+__all__ = [
+    "KEY_MAX_BYTES",
+    "REFUSALS",
+    "FirmwareBridge",
+    "Harness",
+    "HilSim",
+    "WheelBody",
+    "find_harness",
+    "tools_missing",
+]
