@@ -30,6 +30,8 @@ $(B)/core/%.o: $(CORE)/%.cpp | $(B)/core
 	avr-g++ $(AVR_CXXFLAGS) -c $< -o $@
 $(B)/avr/%.o: src/%.c src/*.h | $(B)/avr
 	avr-gcc $(AVR_CFLAGS) -c $< -o $@
+# SHA-256 at -O2, for speed: a MAC is on the loop's path (its cycles: docs/firmware.md).
+$(B)/avr/sha256.o: AVR_CFLAGS += -O2
 $(B)/avr/dpp_robot.o: src/dpp_robot.cpp src/*.h | $(B)/avr
 	avr-g++ $(AVR_CXXFLAGS) -c $< -o $@
 $(B)/libcore.a: $(CORE_OBJ)

@@ -14,7 +14,8 @@
 /* Vendored from Brad Conte's crypto-algorithms (github.com/B-Con/crypto-algorithms,
  * commit cfbde48414baacf51fc7c74f275190881f037d32), public domain.  Changed for the
  * 8-bit AVR: the round constants live in flash (PROGMEM), the message bytes are
- * widened to WORD before they are shifted (int is 16 bits there), string.h for memory.h. */
+ * widened to WORD before they are shifted (int is 16 bits there), the rotations are
+ * built of byte moves (ROTRIGHT, SHR), string.h for memory.h. */
 
 /*************************** HEADER FILES ***************************/
 #include <stdlib.h>
@@ -29,15 +30,39 @@
 #include "sha256.h"
 
 /****************************** MACROS ******************************/
-#define ROTLEFT(a,b) (((a) << (b)) | ((a) >> (32-(b))))
+#ifdef __AVR__
+/* avr-gcc shifts a 32-bit word by a constant bit by bit in a loop: a rotation is made
+ * of whole-byte moves and at most four one-bit steps instead. */
+static inline __attribute__((always_inline)) WORD rotr1(WORD x) { return (x >> 1) | ((x & 1) ? 0x80000000UL : 0); }
+static inline __attribute__((always_inline)) WORD rotl1(WORD x) { return (x << 1) | ((x & 0x80000000UL) ? 1 : 0); }
+static inline __attribute__((always_inline)) WORD rotr8(WORD x) { return (x >> 8) | (x << 24); }
+static inline __attribute__((always_inline)) WORD rotr(WORD x, uint8_t n)
+{
+	while (n >= 8) { x = rotr8(x); n -= 8; }
+	if (n > 4) { x = rotr8(x); while (n++ < 8) x = rotl1(x); }
+	else while (n--) x = rotr1(x);
+	return x;
+}
+static inline __attribute__((always_inline)) WORD shr(WORD x, uint8_t n)
+{
+	while (n >= 8) { x >>= 8; n -= 8; }
+	while (n--) x >>= 1;
+	return x;
+}
+#define ROTRIGHT(a,b) rotr((a), (b))
+#define SHR(a,b) shr((a), (b))
+#else
 #define ROTRIGHT(a,b) (((a) >> (b)) | ((a) << (32-(b))))
+#define SHR(a,b) ((a) >> (b))
+#endif
+#define ROTLEFT(a,b) (((a) << (b)) | ((a) >> (32-(b))))
 
 #define CH(x,y,z) (((x) & (y)) ^ (~(x) & (z)))
 #define MAJ(x,y,z) (((x) & (y)) ^ ((x) & (z)) ^ ((y) & (z)))
 #define EP0(x) (ROTRIGHT(x,2) ^ ROTRIGHT(x,13) ^ ROTRIGHT(x,22))
 #define EP1(x) (ROTRIGHT(x,6) ^ ROTRIGHT(x,11) ^ ROTRIGHT(x,25))
-#define SIG0(x) (ROTRIGHT(x,7) ^ ROTRIGHT(x,18) ^ ((x) >> 3))
-#define SIG1(x) (ROTRIGHT(x,17) ^ ROTRIGHT(x,19) ^ ((x) >> 10))
+#define SIG0(x) (ROTRIGHT(x,7) ^ ROTRIGHT(x,18) ^ SHR(x,3))
+#define SIG1(x) (ROTRIGHT(x,17) ^ ROTRIGHT(x,19) ^ SHR(x,10))
 
 /**************************** VARIABLES *****************************/
 static const WORD k[64] PROGMEM = {
