@@ -189,9 +189,12 @@ void setup()
 void loop()
 {
     while (Serial.available() > 0) {
-        link_event_t ev = link_rx_byte(&g_link, (uint8_t)Serial.read(), millis());
+        uint8_t b = (uint8_t)Serial.read();
+        link_event_t ev = link_rx_byte(&g_link, b, millis());
         if (ev.kind != LINK_EV_NONE)
             answer(ev);
+        if (b == 0)
+            break;                           /* one frame a pass: on a signed link each costs MACs */
     }
     mirror_refusals();
     tx_drain();
