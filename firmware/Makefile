@@ -50,6 +50,14 @@ $(B)/dpp_harness: harness/harness.c src/ir.c src/*.h | $(B)
 	gcc $(HOST_CFLAGS) -D_GNU_SOURCE -I$(SIMAVR_INC) -Itest/host harness/harness.c src/ir.c \
 		-DF_CPU_HZ=16000000L -lsimavr -lsimavrparts -lpthread -lutil -o $@
 
+# What a MAC costs in cycles, in simavr's atmega1280 (docs/firmware.md).
+$(B)/hmac_cycles.elf: test/hmac_cycles.c src/hmac.c src/sha256.c src/proto.c src/cobs.c src/*.h | $(B)
+	avr-gcc $(AVR_CFLAGS) -O2 -c src/sha256.c -o $(B)/hmac_cycles_sha256.o
+	avr-gcc $(AVR_CFLAGS) test/hmac_cycles.c src/hmac.c src/proto.c src/cobs.c \
+		$(B)/hmac_cycles_sha256.o -o $@
+hmac-cycles: $(B)/hmac_cycles.elf
+	simavr -m $(MCU) -f 16000000 $<
+
 size: $(B)/dpp_robot.elf
 	avr-size -C --mcu=$(MCU) $<
 
@@ -59,4 +67,4 @@ $(B) $(B)/core $(B)/avr:
 clean:
 	rm -rf $(B)
 
-.PHONY: all size clean
+.PHONY: all size clean hmac-cycles
