@@ -301,7 +301,7 @@ def test_a_signed_drive_against_the_firmware_reaches_the_goal(built, procs, tmp_
     afresh) with nothing refused on either side, and an unsigned host is not heard."""
     key = tmp_path / "link.key"
     key.write_text(KEY.hex() + "\n")
-    p, port = robot(procs, "--key-file", str(key), "--faults", "drop=0.05", "--seed", "5")
+    p, port = robot(procs, "--key-file", str(key), "--faults", "drop=0.15", "--seed", "5")
     unsigned = run_dpp(*drive_argv(port, "--link-timeout", "2"), timeout=TIMEOUT_S)
     assert unsigned.returncode == 6, unsigned.stderr  # the keyed firmware does not answer it
     d = run_dpp(*drive_argv(port, *RESOLUTION, "--key-file", str(key)), timeout=TIMEOUT_S)
@@ -351,3 +351,23 @@ def test_the_keyed_firmware_refuses_unsigned_forged_and_replayed_frames(built, p
     assert [entry[:2] for entry in s["log"]] == [[1, "RIGHT"]]
     assert s["firmware"]["refused"] == {"unsigned": 1, "bad_macs": 1, "replays": 1}
     assert host.stats.bad_macs == host.stats.replays == host.stats.unsigned == 0
+
+
+def test_a_key_longer_than_the_firmware_s_eeprom_holds_is_one_line(tmp_path):
+    key = tmp_path / "long.key"
+    key.write_text("ab" * 65)
+    d = run_dpp(
+        "robot-sim",
+        MAZE,
+        "--start",
+        "0,0",
+        "--heading",
+        "E",
+        "--pty",
+        "--firmware",
+        str(ELF),
+        "--key-file",
+        str(key),
+        timeout=60,
+    )
+    assert d.returncode == 2 and d.stderr.count("\n") == 1 and "--key-file" in d.stderr and "64" in d.stderr
