@@ -15,7 +15,7 @@ AVR_CFLAGS := $(AVR_FLAGS) -std=gnu11
 AVR_CXXFLAGS := $(AVR_FLAGS) -std=gnu++11 -fno-exceptions -fno-threadsafe-statics -fpermissive
 CORE_C := wiring.c wiring_digital.c wiring_analog.c WInterrupts.c hooks.c
 CORE_CXX := main.cpp HardwareSerial.cpp HardwareSerial0.cpp Print.cpp abi.cpp new.cpp
-FW_C := src/cobs.c src/proto.c src/ir.c src/robot.c
+FW_C := src/cobs.c src/proto.c src/ir.c src/robot.c src/sha256.c src/hmac.c
 CORE_OBJ := $(CORE_C:%.c=$(B)/core/%.o) $(CORE_CXX:%.cpp=$(B)/core/%.o)
 FW_OBJ := $(FW_C:src/%.c=$(B)/avr/%.o) $(B)/avr/dpp_robot.o
 
@@ -30,6 +30,8 @@ $(B)/core/%.o: $(CORE)/%.cpp | $(B)/core
 	avr-g++ $(AVR_CXXFLAGS) -c $< -o $@
 $(B)/avr/%.o: src/%.c src/*.h | $(B)/avr
 	avr-gcc $(AVR_CFLAGS) -c $< -o $@
+# SHA-256 at -O2, for speed: a MAC is on the loop's path (its cycles: docs/firmware.md).
+$(B)/avr/sha256.o: AVR_CFLAGS += -O2
 $(B)/avr/dpp_robot.o: src/dpp_robot.cpp src/*.h | $(B)/avr
 	avr-g++ $(AVR_CXXFLAGS) -c $< -o $@
 $(B)/libcore.a: $(CORE_OBJ)
@@ -48,6 +50,14 @@ $(B)/dpp_harness: harness/harness.c src/ir.c src/*.h | $(B)
 	gcc $(HOST_CFLAGS) -D_GNU_SOURCE -I$(SIMAVR_INC) -Itest/host harness/harness.c src/ir.c \
 		-DF_CPU_HZ=16000000L -lsimavr -lsimavrparts -lpthread -lutil -o $@
 
+# What a MAC costs in cycles, in simavr's atmega1280 (docs/firmware.md).
+$(B)/hmac_cycles.elf: test/hmac_cycles.c src/hmac.c src/sha256.c src/proto.c src/cobs.c src/*.h | $(B)
+	avr-gcc $(AVR_CFLAGS) -O2 -c src/sha256.c -o $(B)/hmac_cycles_sha256.o
+	avr-gcc $(AVR_CFLAGS) test/hmac_cycles.c src/hmac.c src/proto.c src/cobs.c \
+		$(B)/hmac_cycles_sha256.o -o $@
+hmac-cycles: $(B)/hmac_cycles.elf
+	simavr -m $(MCU) -f 16000000 $<
+
 size: $(B)/dpp_robot.elf
 	avr-size -C --mcu=$(MCU) $<
 
@@ -57,4 +67,4 @@ $(B) $(B)/core $(B)/avr:
 clean:
 	rm -rf $(B)
 
-.PHONY: all size clean
+.PHONY: all size clean hmac-cycles
