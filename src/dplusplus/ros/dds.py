@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..extras import load
+from .messages import NUMPY_TYPES
 
 DISTROS: tuple[str, ...] = ("humble", "jazzy", "kilted")
 DEFAULT_DISTRO = "jazzy"
@@ -52,18 +53,8 @@ LOOPBACK_CONFIG = (
     "</Domain></CycloneDDS>"
 )
 
-_ONE_BYTE = {"int8": np.int8, "uint8": np.uint8, "byte": np.uint8, "char": np.uint8, "bool": np.bool_}
-_NUMPY = {
-    **_ONE_BYTE,
-    "int16": np.int16,
-    "uint16": np.uint16,
-    "int32": np.int32,
-    "uint32": np.uint32,
-    "int64": np.int64,
-    "uint64": np.uint64,
-    "float32": np.float32,
-    "float64": np.float64,
-}
+_NUMPY = NUMPY_TYPES
+_ONE_BYTE = {name: t for name, t in NUMPY_TYPES.items() if np.dtype(t).itemsize == 1}
 
 
 def _cyclone(module: str = "cyclonedds") -> Any:

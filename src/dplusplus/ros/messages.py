@@ -16,7 +16,8 @@ import numpy as np
 
 from ..extras import load
 
-_NUMPY_TYPES = {
+#: The numpy type of each ROS 2 primitive that rosbags keeps in a numpy array.
+NUMPY_TYPES = {
     "bool": np.bool_,
     "int8": np.int8,
     "uint8": np.uint8,
@@ -77,8 +78,8 @@ def _zero(desc: tuple[Any, Any]) -> Any:
     if kind == Nodetype.NAME:
         return make(rest)
     sub, count = rest
-    if sub[0] == Nodetype.BASE and sub[1][0] in _NUMPY_TYPES:
-        return np.zeros(count if kind == Nodetype.ARRAY else 0, dtype=_NUMPY_TYPES[sub[1][0]])
+    if sub[0] == Nodetype.BASE and sub[1][0] in NUMPY_TYPES:
+        return np.zeros(count if kind == Nodetype.ARRAY else 0, dtype=NUMPY_TYPES[sub[1][0]])
     if kind == Nodetype.ARRAY:
         return [_zero(sub) for _ in range(count)]
     return []
@@ -94,4 +95,4 @@ def deserialize(data: bytes | memoryview, typename: str) -> Any:
     return typestore().deserialize_cdr(bytes(data), typename)
 
 
-__all__ = ["deserialize", "make", "msgdef", "require", "serialize", "typestore"]
+__all__ = ["NUMPY_TYPES", "deserialize", "make", "msgdef", "require", "serialize", "typestore"]
