@@ -66,8 +66,14 @@ std::mutex out_mutex;
 std::atomic<bool> stop_requested{false};
 Clock::time_point start_time;
 
-void emit(const std::string& line) {
+// Set once the summary is out: the readers' threads still take messages until the
+// participant goes, but the summary stays the last line.
+bool summarised = false;
+
+void emit(const std::string& line, bool summary = false) {
     std::lock_guard<std::mutex> lock(out_mutex);
+    if (summarised) return;
+    summarised = summary;
     std::fputs(line.c_str(), stdout);
     std::fputc('\n', stdout);
     std::fflush(stdout);
@@ -982,7 +988,8 @@ int run(const Options& o) {
              .raw("matched", matched.text())
              .num("elapsed", elapsed())
              .raw("timed_out", !ok && !stop_requested ? "true" : "false")
-             .text());
+             .text(),
+         true);
     return ok ? 0 : 1;
 }
 
