@@ -13,13 +13,16 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 
 from dplusplus.link import FakeClock, Heading, Op, RangerModel, RobotHello
 from dplusplus.link.framing import wrap
 from dplusplus.link.messages import encode
 from dplusplus.link.transport import open_port
+from dplusplus.navigation.frames import EVIDENCE_HIGH, EVIDENCE_LOW, evidence_levels
 from dplusplus.planners.base import Status
 from dplusplus.planners.registry import make_planner
 from dplusplus.robot.firmware import RANGE_INVALID, STEP, Firmware
@@ -122,6 +125,41 @@ def test_fake_clock_an_interrupted_run_stops_the_robot_and_returns_its_result():
     assert fw.stop_received and r.commands[-1][1] == "STOP"
     assert r.robot["cell"] == [body.x, body.y] == list(r.trajectory[-1])
     assert 1 <= r.steps < 10
+
+
+def test_fake_clock_the_host_s_evidence_reaches_the_frames():
+    """Frame 0 reads the host's occupancy evidence whole from the view; each later frame
+    carries the cells whose level changed, so that the levels the frames add up to are the
+    host's own after every cycle, and the view cannot be written."""
+    grid = load_map(MAZE)
+    clock = FakeClock()
+    body = GridBody(grid, *START, Heading.E, turn_s=0.05, forward_s=0.05)
+    fw = Firmware(body, *START, Heading.E)
+    seen: dict[str, Any] = {"levels": None, "changes": 0, "frames": 0}
+
+    def watch(view, frame):
+        ev = view.evidence()
+        assert ev is not None and ev.dtype == np.float32
+        with pytest.raises(ValueError, match="read-only"):
+            ev[0, 0] = 1.0
+        if frame.index == 0:
+            assert frame.evidence is not None and len(frame.evidence) == 0
+            seen["levels"] = evidence_levels(ev).copy()
+        else:
+            for x, y, level in frame.evidence:
+                assert seen["levels"][y, x] != level  # only cells that changed
+                seen["levels"][y, x] = level
+            seen["changes"] += len(frame.evidence)
+        assert np.array_equal(seen["levels"], evidence_levels(host.occupancy.log_odds))
+        seen["frames"] += 1
+
+    host = fake_host(fw, (grid.width, grid.height), GOAL, clock, observers=[watch])
+    r = host.run()
+    assert r.status == "reached" and seen["frames"] == r.steps + 1
+    assert seen["changes"] > 0
+    levels = seen["levels"]
+    assert levels.min() < 0 < levels.max()  # cells seen free and cells seen taken
+    assert levels.min() >= EVIDENCE_LOW and levels.max() <= EVIDENCE_HIGH
 
 
 class FlickeringBody(GridBody):

@@ -767,6 +767,10 @@ def test_drive_monitor_shows_the_robot_and_its_link(procs):
     assert frames[-1]["link"]["frames_sent"] > 0
     assert len(frames[-1]["beams"]) == 6
     assert any(hit for m in frames for _, _, hit in m["beams"])  # the ranges the robot sent
+    # the host's evidence: whole in tiles at the start, then the cells that changed
+    assert any(m["type"] == "tiles" and m["layer"] == "evidence" for m in seen)
+    assert all(isinstance(m["evidence"], list) for m in frames)
+    assert any(level >= 4 for m in frames for _, _, level in m["evidence"])
 
 
 @pytest.mark.slow
@@ -964,6 +968,12 @@ def test_a_message_nested_too_deep_closes_that_connection_only(caplog):
         ({"t": float("inf")}, "a number"),
         ({"index": -1}, ">= 0"),
         ({"robot": None}, "[x, y]"),
+        ({"evidence": "grey"}, "list of \\[x, y, level\\]"),
+        ({"evidence": [[1, 1]]}, "not 3 integers"),
+        ({"evidence": [[1, 1, 0.5]]}, "not 3 integers"),
+        ({"evidence": [[10, 0, 4]]}, "outside the 10x5 map"),
+        ({"evidence": [[1, 1, 41]]}, "not in -15..40"),
+        ({"evidence": [[1, 1, -16]]}, "not in -15..40"),
     ],
 )
 def test_a_feed_frame_that_does_not_fit_the_run_is_refused(frame, what):
@@ -971,6 +981,9 @@ def test_a_feed_frame_that_does_not_fit_the_run_is_refused(frame, what):
 
     good = {"type": "frame", "index": 1, "robot": [1, 1], "goal": [9, 4], "path": [[1, 1], [9, 4]]}
     assert parse_feed_message(json.dumps(good), (10, 5)) == good
+    for evidence in (None, [], [[0, 0, -15], [9, 4, 40], [3, 2, 0]]):
+        ok = {**good, "evidence": evidence}
+        assert parse_feed_message(json.dumps(ok), (10, 5)) == ok
     with pytest.raises(InputError, match=what):
         parse_feed_message(json.dumps({**good, **frame}), (10, 5))
 
@@ -995,6 +1008,79 @@ def test_a_refused_feed_frame_reaches_no_page():
             seen.append(msg)
     frames = [m for m in seen if m["type"] == "frame"]
     assert [m["index"] for m in frames] == [2]  # only the good one
+
+
+# -- the host's occupancy evidence ---------------------------------------------------------------
+def _evidence_host(observer):
+    """A ``dpp drive`` host over the in-process firmware line, on the paper's maze."""
+    from dplusplus.link import FakeClock, Heading
+    from dplusplus.planners.registry import make_planner
+    from dplusplus.robot.firmware import Firmware
+    from dplusplus.robot.grid_body import GridBody
+    from dplusplus.system.host import Host
+    from dplusplus.world.io import data_path, load_map
+    from helpers import FirmwareLine
+
+    grid = load_map(data_path("fig20_maze.txt"))
+    clock = FakeClock()
+    body = GridBody(grid, 0, 0, Heading.E, turn_s=0.05, forward_s=0.05)
+    fw = Firmware(body, 0, 0, Heading.E)
+    planner = make_planner("dpp", detective_range=3, connectivity=4)
+    size = (grid.width, grid.height)
+    return Host(
+        FirmwareLine(fw, clock), size, (0, 0), (6, 5), "E", planner, clock=clock, observers=[observer]
+    )
+
+
+def test_the_host_s_evidence_goes_out_as_levels_and_adds_up_on_the_page_side():
+    """A ``dpp drive`` run's frames, encoded, validated as a feed's and applied: the picture's
+    evidence levels are the host's after every frame, and a late page's snapshot has them."""
+    from dplusplus.monitor.server import parse_feed_message
+    from dplusplus.navigation.frames import evidence_levels
+
+    encoder, picture = FrameEncoder(truth=False), RunPicture()
+    counts = {"tiles": 0, "listed": 0}
+
+    def feed(view, frame):
+        msgs = encoder.run_messages(view, "drive") if frame.index == 0 else []
+        for sent in [*msgs, *encoder.frame_messages(view, frame)]:
+            msg = parse_feed_message(json.dumps(sent), picture.size)
+            counts["tiles"] += msg["type"] == "tiles" and msg["layer"] == "evidence"
+            counts["listed"] += len(msg.get("evidence") or [])
+            picture.apply(msg)
+        assert np.array_equal(picture.evidence, evidence_levels(host.occupancy.log_odds))
+
+    host = _evidence_host(feed)
+    r = host.run()
+    assert r.status == "reached" and counts["tiles"] == 1 and counts["listed"] > 0
+    levels = picture.evidence
+    # the page's three states are the evidence's thresholds: a wall's grey is the darker
+    assert (levels[picture.knowledge == BLOCKED] >= 4).all() and (
+        levels[picture.knowledge == FREE] <= -4
+    ).all()
+    assert (picture.knowledge == BLOCKED).any() and (picture.knowledge == FREE).any()
+    late = RunPicture()
+    for msg in picture.snapshot():
+        late.apply(parse_feed_message(json.dumps(msg), late.size))
+    assert np.array_equal(late.evidence, levels)
+
+
+def test_a_simulation_without_a_host_has_no_evidence():
+    encoder, picture = FrameEncoder(), RunPicture()
+    sent: list[dict] = []
+
+    def feed(view, frame):
+        assert view.evidence() is None and frame.evidence is None
+        msgs = encoder.run_messages(view, "navigate") if frame.index == 0 else []
+        for msg in [*msgs, *encoder.frame_messages(view, frame)]:
+            sent.append(msg)
+            picture.apply(msg)
+
+    r = navigate(Grid.empty(12, 6), (1, 2), (10, 2), dpp.DPlusPlus(3), observers=[feed])
+    assert r.status == "reached" and sent
+    assert all(m.get("evidence") is None for m in sent if m["type"] == "frame")
+    assert not any(m["type"] == "tiles" and m["layer"] == "evidence" for m in sent)
+    assert picture.evidence is None
 
 
 # -- maps as tiles -------------------------------------------------------------------------------
@@ -1055,6 +1141,9 @@ def test_tiles_hold_exactly_their_rows_and_values():
             decode_tile(tile(raw), (4, 2))
     with pytest.raises(InputError, match="value above 1"):
         decode_tile(tile(bytes([2] * 8), "old"), (4, 2))
+    assert decode_tile(tile(bytes([55] * 8), "evidence"), (4, 2)).max() == 55
+    with pytest.raises(InputError, match="evidence cell value above 55"):
+        decode_tile(tile(bytes([56] * 8), "evidence"), (4, 2))
 
 
 def test_a_frame_with_a_huge_change_sends_tiles_instead():

@@ -8,15 +8,17 @@ four messages, which the page draws:
   the true map follows in ``tiles``) or ``null`` (a robot: only its knowledge
   is known), start, goal, planner, R, and which page commands the source
   obeys (``controls``).
-* ``tiles``: a band of rows of one whole layer (``truth``, ``knowledge`` or
-  ``old``), one byte a cell, zlib-compressed and base64-encoded, so that no
+* ``tiles``: a band of rows of one whole layer (``truth``, ``knowledge``,
+  ``old`` or ``evidence``), one byte a cell, zlib-compressed and base64-encoded, so that no
   message of a map up to 4096 cells a side exceeds the 1 MiB WebSocket limit
   (:func:`tile_messages`).  They carry the true map after ``run``, the
-  knowledge at the start, and any change too large for a list of cells.
+  knowledge at the start (and the host's occupancy evidence, when the body
+  keeps it), and any change too large for a list of cells.
 * ``frame``: one cycle (see :class:`~dplusplus.navigation.frames.Frame`): the
   knowledge cells and OLD cells changed since the previous frame, the robot,
   its heading, the path, the window, SELECT, the waypoint, the IR beams, the
-  moving objects and the side panel's figures.
+  moving objects, the cells whose evidence level changed (or ``null``: the
+  body keeps none) and the side panel's figures.
 * ``world``: the true map or the goal changed between cycles (a click).
 
 :class:`FrameEncoder` turns a simulator's frames into these messages;
@@ -36,6 +38,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..navigation.control import Command, SetGoal, SetObstacle
+from ..navigation.frames import EVIDENCE_HIGH, EVIDENCE_LOW, evidence_levels
 from ..world.grid import UNKNOWN
 
 if TYPE_CHECKING:
@@ -44,8 +47,10 @@ if TYPE_CHECKING:
 
 Message = dict[str, Any]
 
+#: An ``evidence`` tile's byte is the cell's evidence level minus this (so 0 .. 55).
+EVIDENCE_OFFSET = EVIDENCE_LOW
 #: The layers a ``tiles`` message may carry, and the largest value of a cell in each.
-LAYERS = {"truth": 2, "knowledge": 2, "old": 1}
+LAYERS = {"truth": 2, "knowledge": 2, "old": 1, "evidence": EVIDENCE_HIGH - EVIDENCE_LOW}
 #: Cells in one ``tiles`` message: even incompressible, its base64 stays under 400 KB.
 TILE_CELLS = 256 * 1024
 #: A frame's list of changed (or newly OLD) cells longer than this goes out as tiles of the
@@ -97,6 +102,12 @@ def decode_tile(msg: Message, size: tuple[int, int]) -> np.ndarray:
     if cells.size and int(cells.max()) > LAYERS[layer]:
         raise InputError(f"tiles: a {layer} cell value above {LAYERS[layer]}")
     return cells
+
+
+def evidence_tiles(log_odds: np.ndarray) -> list[Message]:
+    """The ``evidence`` layer's ``tiles``: each cell's level (:func:`evidence_levels`) minus
+    :data:`EVIDENCE_OFFSET`, a byte."""
+    return tile_messages("evidence", (evidence_levels(log_odds).astype(np.int16) - EVIDENCE_OFFSET))
 
 
 def _int(v: Any) -> bool:
@@ -204,7 +215,13 @@ class FrameEncoder:
             # frame 0 carries no changes: the knowledge so far, whole
             tiles += tile_messages("knowledge", sim.knowledge.state)
             changed = np.zeros((0, 3), dtype=np.int64)
-        return [*tiles, self._frame(sim, frame, changed, old_cells, old_reset, c, link)]
+        evidence = frame.evidence
+        if evidence is not None and (frame.index == 0 or len(evidence) > MAX_LIST_CELLS):
+            whole = sim.evidence()
+            if whole is not None:  # the first picture of the evidence, or too large a change
+                tiles += evidence_tiles(whole)
+                evidence = np.zeros((0, 3), dtype=np.int64)
+        return [*tiles, self._frame(sim, frame, changed, old_cells, old_reset, c, link, evidence)]
 
     def _frame(
         self,
@@ -215,6 +232,7 @@ class FrameEncoder:
         old_reset: bool,
         c: np.ndarray,
         link: dict[str, Any] | None,
+        evidence: np.ndarray | None,
     ) -> Message:
         d = frame.decision
         return {
@@ -235,6 +253,7 @@ class FrameEncoder:
             "waypoint": list(d.waypoint) if d is not None and d.waypoint is not None else None,
             "beams": [list(b) for b in frame.beams],
             "objects": [list(o) for o in frame.objects],
+            "evidence": evidence.tolist() if evidence is not None else None,
             "steps": frame.steps,
             "length": frame.length,
             "compute": {
@@ -272,6 +291,8 @@ class RunPicture:
         self.knowledge: np.ndarray | None = None
         self.truth: np.ndarray | None = None
         self.old: np.ndarray | None = None
+        #: The evidence levels (tenths of log-odds), once the feed sent any.
+        self.evidence: np.ndarray | None = None
         self.trail: list[list[int]] = []
         self.last: Message | None = None
         self.frames = 0
@@ -295,9 +316,17 @@ class RunPicture:
             else:
                 self.truth = np.zeros((h, w), dtype=np.uint8) if truth is not None else None
             self.old = np.zeros((h, w), dtype=bool)
+            self.evidence = None
             self.trail, self.last, self.frames = [list(msg["start"])], None, 0
             return
         if self.run is None or self.knowledge is None or self.old is None:
+            return
+        if kind == "tiles" and msg.get("layer") == "evidence":
+            w, h = int(self.run["width"]), int(self.run["height"])
+            rows = decode_tile(msg, (w, h))
+            if self.evidence is None:
+                self.evidence = np.zeros((h, w), dtype=np.int8)
+            self.evidence[msg["y"] : msg["y"] + msg["rows"]] = rows.astype(np.int16) + EVIDENCE_OFFSET
             return
         if kind == "tiles":
             layer = {"truth": self.truth, "knowledge": self.knowledge, "old": self.old}[msg["layer"]]
@@ -315,6 +344,11 @@ class RunPicture:
             return
         for x, y, v in msg.get("changed") or []:
             self.knowledge[y, x] = v
+        if msg.get("evidence") is not None:
+            if self.evidence is None:
+                self.evidence = np.zeros(self.knowledge.shape, dtype=np.int8)
+            for x, y, v in msg["evidence"]:
+                self.evidence[y, x] = v
         if msg.get("old") is not None:
             if msg.get("old_reset"):
                 self.old[:] = False
@@ -338,10 +372,24 @@ class RunPicture:
         if self.last is not None:
             out += tile_messages("knowledge", self.knowledge)
             out += tile_messages("old", self.old.astype(np.uint8))
+            if self.evidence is not None:
+                out += tile_messages("evidence", self.evidence.astype(np.int16) - EVIDENCE_OFFSET)
             frame = dict(self.last)
             frame.update(changed=[], truth=[], old=[], old_reset=False, trail=self.trail)
+            if self.evidence is not None:
+                frame["evidence"] = []
             out.append(frame)
         return out
 
 
-__all__ = ["LAYERS", "FrameEncoder", "Message", "RunPicture", "decode_tile", "edit_of", "tile_messages"]
+__all__ = [
+    "EVIDENCE_OFFSET",
+    "LAYERS",
+    "FrameEncoder",
+    "Message",
+    "RunPicture",
+    "decode_tile",
+    "edit_of",
+    "evidence_tiles",
+    "tile_messages",
+]

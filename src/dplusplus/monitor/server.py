@@ -30,6 +30,7 @@ from urllib.parse import urlsplit
 
 from ..errors import InputError
 from ..extras import require
+from ..navigation.frames import EVIDENCE_HIGH, EVIDENCE_LOW
 
 try:
     from starlette.applications import Starlette
@@ -189,6 +190,27 @@ def _cell_list(msg: Message, key: str, size: tuple[int, int], values: bool) -> N
             raise InputError(f"{msg['type']}: {key!r} cell value {c[2]} is not 0, 1 or 2")
 
 
+def _evidence(msg: Message, size: tuple[int, int]) -> None:
+    """``msg["evidence"]``: absent, null, or a list of on-map [x, y, level], each level an
+    integer in :data:`~dplusplus.navigation.frames.EVIDENCE_LOW` .. ``EVIDENCE_HIGH``."""
+    cells = msg.get("evidence")
+    if cells is None:
+        return
+    if not isinstance(cells, list):
+        raise InputError(f"{msg['type']}: 'evidence' must be a list of [x, y, level]")
+    for c in cells:
+        if not (isinstance(c, list) and len(c) == 3 and all(_int(v) for v in c)):
+            raise InputError(f"{msg['type']}: 'evidence' holds {str(c)[:40]}, not 3 integers")
+        if not (0 <= c[0] < size[0] and 0 <= c[1] < size[1]):
+            raise InputError(
+                f"{msg['type']}: 'evidence' cell ({c[0]}, {c[1]}) is outside the {size[0]}x{size[1]} map"
+            )
+        if not EVIDENCE_LOW <= c[2] <= EVIDENCE_HIGH:
+            raise InputError(
+                f"{msg['type']}: 'evidence' level {c[2]} is not in {EVIDENCE_LOW}..{EVIDENCE_HIGH}"
+            )
+
+
 def _xy(msg: Message, key: str, size: tuple[int, int] | None, required: bool = False) -> None:
     v = msg.get(key)
     if v is None and not required:
@@ -330,6 +352,7 @@ def parse_feed_message(text: str | bytes, size: tuple[int, int] | None) -> Messa
     _cell_list(msg, "changed", size, values=True)
     for key in ("old", "trail", "path", "select", "objects"):
         _cell_list(msg, key, size, values=False)
+    _evidence(msg, size)
     _fields(msg, _FRAME_CHECKS)
     _xy(msg, "waypoint", size)
     _xy(msg, "robot", size, required=True)

@@ -231,6 +231,16 @@ class Doubts(Protocol):
         ...
 
 
+@runtime_checkable
+class HasEvidence(Protocol):
+    """A body that keeps the evidence its map is built from (the host's occupancy grid)."""
+
+    def evidence(self) -> np.ndarray | None:
+        """The log-odds of occupancy, ``(height, width)`` ``float32``, read-only (a view
+        the body goes on writing), or ``None`` while it has none."""
+        ...
+
+
 #: The link's statistics now, for monitors (``dpp drive``).
 LinkStats = Callable[[], dict[str, Any]]
 
@@ -240,6 +250,7 @@ __all__ = [
     "BodyReport",
     "Doubts",
     "EditableWorld",
+    "HasEvidence",
     "IllegalMoveError",
     "LinkStats",
     "Outcome",

@@ -163,6 +163,21 @@ class SimView:
         """The robot's knowledge (read it; the loop writes it)."""
         return self._sim.knowledge
 
+    def evidence(self) -> np.ndarray | None:
+        """The body's occupancy evidence (log-odds, ``float32``, read-only), or ``None``
+        for a body that keeps none (:class:`~dplusplus.navigation.body.HasEvidence`)."""
+        from .body import HasEvidence
+
+        body = self._sim.body
+        if not isinstance(body, HasEvidence):
+            return None
+        ev = body.evidence()
+        if ev is None:
+            return None
+        view = ev.view()
+        view.flags.writeable = False
+        return view
+
     @property
     def layer(self) -> Clearance | None:
         return self._sim.layer

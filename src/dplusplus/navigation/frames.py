@@ -23,6 +23,7 @@ import numpy as np
 
 from ..planners.base import Cell, Decision, ShowsSearch
 from ..sensing.ir import IRSensor
+from ..sensing.occupancy import L_BUMP, L_MIN
 
 if TYPE_CHECKING:
     from .control import SimView
@@ -74,6 +75,12 @@ class Frame:
         counter-clockwise from east), its reading in cells (its maximum range
         when nothing was within it, its minimum range when it gave no reading)
         and whether it reported an obstacle.
+    evidence : numpy.ndarray or None
+        ``(k, 3)`` int64 rows ``x, y, level``: the cells whose occupancy evidence
+        changed since the previous frame, each with its new :func:`evidence_levels`
+        level (tenths of log-odds, :data:`EVIDENCE_LOW` .. :data:`EVIDENCE_HIGH`);
+        none in frame 0 (read ``sim.evidence()`` whole there).  ``None`` for a body
+        that keeps no evidence (a simulation without a host).
     """
 
     index: int
@@ -92,6 +99,20 @@ class Frame:
     window: tuple[int, int, int, int] | None = None
     select: np.ndarray | None = None
     beams: tuple[tuple[float, float, bool], ...] = ()
+    evidence: np.ndarray | None = None
+
+
+#: The range of an evidence level: the occupancy grid's clamps, in tenths of log-odds.
+EVIDENCE_LOW = round(10 * L_MIN)
+EVIDENCE_HIGH = round(10 * L_BUMP)
+
+
+def evidence_levels(log_odds: np.ndarray) -> np.ndarray:
+    """Log-odds of occupancy as small levels, tenths of log-odds rounded, ``int8`` in
+    :data:`EVIDENCE_LOW` .. :data:`EVIDENCE_HIGH`: fine enough for a grey level, a byte a cell."""
+    tenths = np.rint(np.asarray(log_odds, dtype=np.float32) * np.float32(10))
+    levels: np.ndarray = np.clip(tenths, EVIDENCE_LOW, EVIDENCE_HIGH).astype(np.int8)
+    return levels
 
 
 #: An observer is called with the run's read-only view and its newest frame.
@@ -109,6 +130,7 @@ class FrameMaker:
         self._length = 0.0
         self._seen = 1  # trajectory cells already counted in the length
         self._old: np.ndarray | None = None  # the OLD cells at the previous frame
+        self._evidence: np.ndarray | None = None  # the evidence levels at the previous frame
 
     def forget_old(self) -> None:
         """The planner was reset: every cell is NEW again."""
@@ -160,9 +182,23 @@ class FrameMaker:
             window=view.window if view is not None else None,
             select=select,
             beams=_beams(sim),
+            evidence=self._evidence_changes(sim),
         )
         self.index += 1
         return frame
+
+    def _evidence_changes(self, sim: Navigation) -> np.ndarray | None:
+        """The cells whose evidence level changed since the previous frame, with their level."""
+        ev = sim.view.evidence()
+        if ev is None:
+            self._evidence = None
+            return None
+        levels = evidence_levels(ev)
+        before, self._evidence = self._evidence, levels
+        if before is None or before.shape != levels.shape:  # the first: read whole from the view
+            return np.zeros((0, 3), dtype=np.int64)
+        ys, xs = np.nonzero(levels != before)
+        return np.column_stack([xs, ys, levels[ys, xs]]).astype(np.int64)
 
 
 def _beams(sim: Navigation) -> tuple[tuple[float, float, bool], ...]:
@@ -185,4 +221,4 @@ def _beams(sim: Navigation) -> tuple[tuple[float, float, bool], ...]:
     return tuple(out)
 
 
-__all__ = ["Frame", "FrameMaker", "Observer"]
+__all__ = ["EVIDENCE_HIGH", "EVIDENCE_LOW", "Frame", "FrameMaker", "Observer", "evidence_levels"]

@@ -543,6 +543,13 @@ class Host:
             return Outcome(cell=self.here, actions=("wait",), elapsed_s=seconds, end=Status.LINK_LOST)
         return Outcome(cell=self.here, actions=("wait",), elapsed_s=seconds)
 
+    def evidence(self) -> np.ndarray:
+        """The occupancy grid's log-odds (:class:`~dplusplus.navigation.body.HasEvidence`),
+        as a read-only view: observers read it, only the readings write it."""
+        view = self.occupancy.log_odds.view()
+        view.flags.writeable = False
+        return view
+
     def doubt(self, knowledge: Knowledge, t: float) -> np.ndarray:
         """The occupancy grid's weakly seen walls, forgotten once before the run would end
         ``unreachable`` (:meth:`~dplusplus.sensing.occupancy.OccupancyGrid.doubt`)."""

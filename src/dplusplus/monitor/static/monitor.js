@@ -10,10 +10,12 @@
     goal: "#17becf", robot: "#d62728", heading: "#ffffff", object: "#8e44ad", beam: "#e377c2",
     hit: "#b3261e",
   };
+  // Evidence levels (encode.py): tenths of log-odds; a tile's byte is the level minus EV_LOW.
+  const EV_LOW = -15, EV_FREE = -4, EV_BLOCKED = 4, EV_HIGH = 40;
   const SPEEDS = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 2000];
   const DPP = ["dpp", "dppm"];  // the planners with a detective range, OLD cells and SELECT cells
   const S = {
-    run: null, truth: null, know: null, old: null, trail: [], frame: null, cs: 10,
+    run: null, truth: null, know: null, old: null, ev: null, trail: [], frame: null, cs: 10,
     view: "truth", errors: [], messages: 0, controls: [], ws: null, closedByServer: false,
     zoom: 1, ox: 0, oy: 0, img: null, dirty: null, playing: null, tiles: 0,
     queue: Promise.resolve(),
@@ -61,12 +63,22 @@
     for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
     const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate"));
     const cells = new Uint8Array(await new Response(stream).arrayBuffer());
-    const w = S.run.width, layer = { truth: S.truth, knowledge: S.know, old: S.old }[m.layer];
+    const w = S.run.width;
+    if (m.layer === "evidence") evidenceLayer();
+    const layer = { truth: S.truth, knowledge: S.know, old: S.old, evidence: S.ev }[m.layer];
     if (!layer || cells.length !== w * m.rows) return;
     layer.set(cells, m.y * w);
     S.tiles++;
     touch(0, m.y, w - 1, m.y + m.rows - 1);
     scheduleDraw();
+  }
+
+  // The host's evidence, one byte a cell (level - EV_LOW), from its first tile or list on.
+  function evidenceLayer() {
+    if (S.ev || !S.run) return;
+    S.ev = new Uint8Array(S.run.width * S.run.height).fill(-EV_LOW);
+    $("legend-evidence").hidden = false;
+    touchAll();
   }
 
   function touch(x0, y0, x1, y1) {  // cells to repaint in the base picture
@@ -106,6 +118,8 @@
         S.truth = Array.isArray(m.truth) ? fromRows(m.truth) : m.truth ? new Uint8Array(n) : null;
         S.know = new Uint8Array(n).fill(UNKNOWN);
         S.old = new Uint8Array(n);
+        S.ev = null;
+        $("legend-evidence").hidden = true;
         S.trail = [m.start.slice()];
         S.frame = null;
         $("run-name").textContent = `${m.mode}: ${m.name || "map"} ${m.width}x${m.height}, ${m.planner}` +
@@ -161,6 +175,11 @@
     const w = S.run.width;
     for (const [x, y, v] of m.changed || []) S.know[y * w + x] = v;
     touchCells(m.changed || []);
+    if (m.evidence) {
+      evidenceLayer();
+      for (const [x, y, v] of m.evidence) S.ev[y * w + x] = v - EV_LOW;
+      touchCells(m.evidence);
+    }
     applyTruth(m.truth);
     if (m.old) {
       if (m.old_reset) { S.old.fill(0); touchAll(); }
@@ -227,8 +246,25 @@
     draw();
   }
 
+  // A grey for a known state shaded by the evidence: each state keeps its own band (the
+  // thresholds split them), and within it a cell more likely occupied is darker.
+  const BANDS = [  // per state: the levels it spans, its lightest and darkest grey
+    [EV_LOW, EV_FREE, 255, 222], [EV_BLOCKED, EV_HIGH, 110, 20], [EV_FREE, EV_BLOCKED, 214, 150],
+  ];
+  function shaded(k, i, rgb) {
+    const [lo, hi, light, dark] = BANDS[k], level = S.ev[i] + EV_LOW;
+    const f = Math.min(1, Math.max(0, (level - lo) / (hi - lo)));
+    const g = light + (dark - light) * f;
+    if (!rgb) return [g, g, g];
+    const top = BANDS[k][2];  // an OLD cell keeps its tint, darkened by as much
+    return rgb.map((c) => Math.round(c * g / top));
+  }
+
   function colour(i, truthView) {
     const k = S.know[i];
+    if (S.ev && !truthView) {
+      return k === BLOCKED ? shaded(k, i, null) : shaded(k, i, S.old[i] ? (k === UNKNOWN ? COLOURS.unknownOld : COLOURS.old) : null);
+    }
     if (truthView) {
       const t = S.truth[i];
       return k === UNKNOWN ? (t !== FREE ? COLOURS.unknownBlocked : S.old[i] ? COLOURS.unknownOld : COLOURS.unknownFree)
