@@ -482,3 +482,134 @@ def test_zoom_pan_and_the_cell_under_the_cursor(demo):
     wait(page, f"S.truth[{30 * w + 10}] === {1 - before}")
     page.click("#fit")
     assert state(page, "S.zoom") == 1
+
+
+def _drive_frame(changed: list[list[int]], goal: list[int], **more) -> dict:
+    """Frame 0 of a robot's run at (0, 0), every field as a feed sends it."""
+    return {
+        "type": "frame",
+        "index": 0,
+        "t": 0.0,
+        "status": "running",
+        "robot": [0, 0],
+        "heading": 0.0,
+        "goal": goal,
+        "changed": changed,
+        "truth": [],
+        "old": None,
+        "old_reset": False,
+        "path": None,
+        "window": None,
+        "select": None,
+        "waypoint": None,
+        "evidence": None,
+        "beams": [],
+        "objects": [],
+        "steps": 0,
+        "length": 0.0,
+        "compute": {"last": None, "median": None, "p99": None},
+        "closed": None,
+        "range_used": None,
+        "link": None,
+        **more,
+    }
+
+
+def _canvas_rgb(page, x: int, y: int) -> tuple[int, int, int]:
+    """The canvas's colour at the centre of cell (x, y), read from its pixels."""
+    return tuple(
+        page.evaluate(
+            f"""(() => {{
+                const S = dppMonitor.state, k = S.cs * S.zoom, c = document.getElementById("map");
+                const d = c.getContext("2d").getImageData(
+                    Math.floor(S.ox + ({x} + 0.5) * k), Math.floor(S.oy + ({y} + 0.5) * k), 1, 1).data;
+                return [d[0], d[1], d[2]];
+            }})()"""
+        )
+    )
+
+
+def test_the_host_s_evidence_is_drawn_in_greys_darker_where_more_likely_taken(procs, page):
+    """A robot's run with the host's evidence: within each of the three states a cell with
+    stronger evidence of an obstacle is drawn darker, the states stay apart, the legend
+    says so; a frame's changed levels repaint their cells."""
+    from websockets.sync.client import connect
+
+    from dplusplus.monitor.encode import evidence_tiles
+
+    w, h = 8, 4
+    log_odds = np.zeros((h, w), dtype=np.float32)
+    cells = {  # (x, y): (state, log-odds)
+        (1, 1): (1, 4.0),  # a wall the robot bumped
+        (2, 1): (1, 0.5),  # a wall read once
+        (1, 2): (0, -1.5),  # free, seen many times
+        (2, 2): (0, -0.5),  # free, seen once
+        (4, 1): (2, 0.3),  # unknown, leaning taken
+        (4, 2): (2, -0.3),  # unknown, leaning free
+        (6, 2): (0, -1.5),  # its level changes in the next frame
+    }
+    for (x, y), (_, lo) in cells.items():
+        log_odds[y, x] = lo
+    run = {
+        "type": "run",
+        "mode": "drive",
+        "width": w,
+        "height": h,
+        "name": "greys",
+        "truth": None,
+        "start": [0, 0],
+        "goal": [7, 0],
+        "planner": "dstar_lite",
+        "range": 0,
+        "connectivity": 4,
+        "speed": None,
+        "controls": [],
+    }
+    frame = _drive_frame([[x, y, v] for (x, y), (v, _) in cells.items()], [7, 0], evidence=[])
+    _, port = start_monitor(procs)
+    with connect(f"ws://127.0.0.1:{port}/feed") as feed:
+        assert json.loads(feed.recv(timeout=30))["type"] == "pages"
+        feed.send(json.dumps(run))
+        for tile in evidence_tiles(log_odds):
+            feed.send(json.dumps(tile))
+        feed.send(json.dumps(frame))
+        page.goto(f"http://127.0.0.1:{port}/")
+        wait(page, "S.frame !== null && S.ev !== null", 30_000)
+        wait(page, "S.dirty === null")  # drawn
+
+        def grey(x: int, y: int) -> int:
+            rgb = _canvas_rgb(page, x, y)
+            assert max(rgb) - min(rgb) <= 2, rgb  # a grey, not a hue
+            return rgb[0]
+
+        strong_wall, weak_wall = grey(1, 1), grey(2, 1)
+        sure_free, weak_free = grey(1, 2), grey(2, 2)
+        unknown_taken, unknown_free = grey(4, 1), grey(4, 2)
+        assert strong_wall < weak_wall < unknown_taken < unknown_free < weak_free < sure_free
+        assert page.is_visible("#legend-evidence")
+        assert "darker = more likely occupied" in page.inner_text("#legend-evidence")
+        before = grey(6, 2)
+        feed.send(json.dumps({**frame, "index": 1, "changed": [], "evidence": [[6, 2, -4]]}))
+        wait(page, "S.frame.index === 1 && S.dirty === null")
+        assert grey(6, 2) < before == sure_free
+        assert state(page, "S.errors") == []
+
+
+def test_a_run_without_evidence_is_drawn_in_the_three_states(procs, page):
+    """No evidence (a simulation without a host): today's three colours and no grey legend."""
+    from websockets.sync.client import connect
+
+    _, port = start_monitor(procs)
+    with connect(f"ws://127.0.0.1:{port}/feed") as feed:
+        assert json.loads(feed.recv(timeout=30))["type"] == "pages"
+        run = {"type": "run", "mode": "drive", "width": 6, "height": 3, "truth": None}
+        feed.send(json.dumps({**run, "start": [0, 0], "goal": [5, 0], "planner": "dpp", "controls": []}))
+        changed = [[1, 1, 1], [2, 1, 0], [3, 1, 2]]
+        feed.send(json.dumps(_drive_frame(changed, [5, 0])))
+        page.goto(f"http://127.0.0.1:{port}/")
+        wait(page, "S.frame !== null && S.dirty === null", 30_000)
+        assert state(page, "S.ev") is None and not page.is_visible("#legend-evidence")
+        assert _canvas_rgb(page, 1, 1) == (43, 43, 43)  # COLOURS.blocked
+        assert _canvas_rgb(page, 2, 1) == (255, 255, 255)  # COLOURS.free
+        assert _canvas_rgb(page, 3, 1) == (201, 201, 201)  # COLOURS.unknownFree
+        assert state(page, "S.errors") == []
