@@ -131,6 +131,7 @@ class FrameMaker:
         self._seen = 1  # trajectory cells already counted in the length
         self._old: np.ndarray | None = None  # the OLD cells at the previous frame
         self._evidence: np.ndarray | None = None  # the evidence levels at the previous frame
+        self._log_odds: np.ndarray | None = None  # and the log-odds they were made from
 
     def forget_old(self) -> None:
         """The planner was reset: every cell is NEW again."""
@@ -191,14 +192,21 @@ class FrameMaker:
         """The cells whose evidence level changed since the previous frame, with their level."""
         ev = sim.view.evidence()
         if ev is None:
-            self._evidence = None
+            self._evidence = self._log_odds = None
             return None
-        levels = evidence_levels(ev)
-        before, self._evidence = self._evidence, levels
-        if before is None or before.shape != levels.shape:  # the first: read whole from the view
+        if self._evidence is None or self._log_odds is None or self._evidence.shape != ev.shape:
+            # the first: observers read it whole from the view
+            self._log_odds, self._evidence = ev.copy(), evidence_levels(ev)
             return np.zeros((0, 3), dtype=np.int64)
-        ys, xs = np.nonzero(levels != before)
-        return np.column_stack([xs, ys, levels[ys, xs]]).astype(np.int64)
+        # compare the floats, quantise only the cells that moved: one pass over a large map
+        ys, xs = np.divmod(np.flatnonzero(ev != self._log_odds), ev.shape[1])
+        now = ev[ys, xs]
+        self._log_odds[ys, xs] = now
+        levels = evidence_levels(now)
+        moved = levels != self._evidence[ys, xs]
+        ys, xs, levels = ys[moved], xs[moved], levels[moved]
+        self._evidence[ys, xs] = levels
+        return np.column_stack([xs, ys, levels]).astype(np.int64)
 
 
 def _beams(sim: Navigation) -> tuple[tuple[float, float, bool], ...]:
