@@ -23,6 +23,7 @@ from dplusplus.sensing.occupancy import (
     thresholded,
 )
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
+from dplusplus.world.io import data_path, load_map
 
 #: One long-range ranger looking ahead, on 30 cm cells.
 AHEAD = IRSensor([IRBeam(0.0, 4.0, 150.0, "ahead")], cell_cm=30.0)
@@ -307,3 +308,26 @@ def test_readings_a_few_cm_off_learn_no_cell_wrong(case, errors_cm):
         grid.record(known, sensor, x, y, quarter, readings, float(t))
         seen = known.state != UNKNOWN
         assert (known.state[seen] == world.state[seen]).all()
+
+
+def test_the_physical_robot_s_short_diagonal_reading_on_the_u_trap_leaves_a_free_cell_free():
+    """Two readings the MuJoCo body sent from (9, 24) on the U trap, a few cm off its cell's
+    centre.  Both diagonals look at the corner of the wall 106.1 cm away: facing N, the right
+    one reads 101.3 cm (within the 5 cm hit region), crossing (11, 22); facing E, the left
+    one reads 100.6 cm (beyond it), which ends in (11, 22), free on the true map.  The grid keeps the cell the first reading
+    crossed free; the tolerance match, which writes each reading as it stands, blocks it."""
+    truth = load_map(str(data_path("u_trap.txt"))).state
+    sensor = IRSensor(PAPER_BEAMS, cell_cm=30.0)
+    north = [INF, INF, 101.3, INF, INF, INF]
+    east = [71.9, 100.6, 102.7, INF, INF, INF]
+    g, k = OccupancyGrid(48, 40), Knowledge(48, 40)
+    g.record(k, sensor, 9, 24, 90.0, north)
+    assert k.state[22, 11] == FREE
+    g.record(k, sensor, 9, 24, 0.0, east)
+    assert k.state[22, 11] == FREE == truth[22, 11]
+    assert k.state[24, 12] == BLOCKED == truth[24, 12]  # the wall ahead, 3.1 cm short
+    assert g.log_odds[22, 11] == L_MIN + L_HIT
+    matched = Knowledge(48, 40)
+    for heading, readings in ((90.0, north), (0.0, east)):
+        sensor.record(matched, 9, 24, heading, readings, resolution_cm=5.0)
+    assert matched.state[22, 11] == BLOCKED != truth[22, 11]
