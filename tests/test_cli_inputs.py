@@ -15,6 +15,7 @@ import pytest
 
 from dplusplus.cli import main
 from dplusplus.sensing.extent import map_diagonal
+from helpers import needs_extra
 from helpers import run_dpp as dpp
 
 TIMING_FIELDS = ("first_move_s", "cycle_s", "sim_time_s")
@@ -263,9 +264,6 @@ SIM = ["robot-sim", "{m}", "--start", "0,0", "--heading", "E"]
             ],
             ["--size", "67,108,864 cells"],
         ),
-        (["bench", "cycle", "--quick", "--scheduler", "garbage", "--out", "{out}"], ["--scheduler"]),
-        (["bench", "cycle", "--quick", "--scheduler", "tcp://127.0.0.1", "--out", "{out}"], ["--scheduler"]),
-        (["bench", "cycle", "--scheduler", "tcp://127.0.0.1:99999", "--out", "{out}"], ["65535"]),
         ([*DRIVE, "--port", "socket://127.0.0.1:99999"], ["1 to 65535", "99999"]),
         ([*DRIVE, "--port", "socket://127.0.0.1"], ["socket://HOST:PORT"]),
         ([*DRIVE, "--port", "socket://:5000"], ["socket://HOST:PORT"]),
@@ -308,8 +306,24 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, open_map, deep_yaml, argv, n
     assert not (tmp_path / "out").exists()  # refused before any suite ran
 
 
+@pytest.mark.parametrize(
+    ("address", "needle"),
+    [
+        ("garbage", "tcp://HOST:PORT"),
+        ("tcp://127.0.0.1", "tcp://HOST:PORT"),
+        ("tcp://127.0.0.1:99999", "65535"),
+    ],
+)
+def test_a_bad_scheduler_address_is_one_line_and_exit_2(tmp_path, address, needle):
+    needs_extra("bench", "distributed")  # without it, the missing extra is named first
+    refused(dpp("bench", "cycle", "--quick", "--scheduler", address, "--out", str(tmp_path / "out")), needle)
+    assert not (tmp_path / "out").exists()  # refused before any suite ran
+
+
 def test_an_unreachable_scheduler_is_refused_within_seconds(tmp_path):
     import time
+
+    needs_extra("bench", "distributed")
 
     from dplusplus.bench.sweep import SCHEDULER_CONNECT_S
 
