@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import REPO, needs_extra, subprocess_env
+from helpers import REPO, needs_extra, run_dpp, subprocess_env
 
 CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = [
@@ -196,30 +196,21 @@ def test_navigate_feeds_a_running_monitor(procs, page):
     url, port = start_monitor(procs)
     page.goto(url)
     page.wait_for_function("document.getElementById('conn').textContent === 'connected'", timeout=30_000)
-    nav = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            "navigate",
-            str(U_TRAP),
-            "--start",
-            "24,24",
-            "--goal",
-            "24,3",
-            "--range",
-            "5",
-            "--sensor",
-            "ir",
-            "--json",
-            "--monitor",
-            str(port),
-        ],
-        capture_output=True,
-        text=True,
+    nav = run_dpp(
+        "navigate",
+        str(U_TRAP),
+        "--start",
+        "24,24",
+        "--goal",
+        "24,3",
+        "--range",
+        "5",
+        "--sensor",
+        "ir",
+        "--json",
+        "--monitor",
+        str(port),
         timeout=600,
-        env=subprocess_env(),
-        check=False,
     )
     assert nav.returncode == 0, nav.stderr
     result = json.loads(nav.stdout)
@@ -234,28 +225,19 @@ def test_navigate_feeds_a_running_monitor(procs, page):
 def test_a_recording_replays_to_the_runs_last_pose(procs, page, tmp_path):
     needs_extra("record", "mcap", "rosbags")
     run = tmp_path / "run.mcap"
-    nav = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            "navigate",
-            str(U_TRAP),
-            "--start",
-            "24,24",
-            "--goal",
-            "24,3",
-            "--range",
-            "5",
-            "--json",
-            "--record",
-            str(run),
-        ],
-        capture_output=True,
-        text=True,
+    nav = run_dpp(
+        "navigate",
+        str(U_TRAP),
+        "--start",
+        "24,24",
+        "--goal",
+        "24,3",
+        "--range",
+        "5",
+        "--json",
+        "--record",
+        str(run),
         timeout=600,
-        env=subprocess_env(),
-        check=False,
     )
     assert nav.returncode == 0, nav.stderr
     result = json.loads(nav.stdout)
@@ -404,28 +386,19 @@ def test_a_4096_map_is_shown_live(procs, page, tmp_path):
     url, port = start_monitor(procs)
     page.goto(url)
     page.wait_for_function("document.getElementById('conn').textContent === 'connected'", timeout=30_000)
-    nav = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            "navigate",
-            str(big),
-            "--start",
-            "2,2",
-            "--goal",
-            "60,50",
-            "--range",
-            "5",
-            "--json",
-            "--monitor",
-            str(port),
-        ],
-        capture_output=True,
-        text=True,
+    nav = run_dpp(
+        "navigate",
+        str(big),
+        "--start",
+        "2,2",
+        "--goal",
+        "60,50",
+        "--range",
+        "5",
+        "--json",
+        "--monitor",
+        str(port),
         timeout=900,
-        env=subprocess_env(),
-        check=False,
     )
     assert nav.returncode == 0 and "monitor" not in nav.stderr, nav.stderr  # the feed was never dropped
     result = json.loads(nav.stdout)
