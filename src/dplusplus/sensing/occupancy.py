@@ -96,8 +96,8 @@ Why these:
 
 ``hit_cm`` (default :data:`HIT_CM`, 5 cm) is how far a reading may be from
 the entry it names: the firmware's ADC makes a long-range reading up to
-2.5 cm long (docs/firmware.md), a robot on wheels stands up to about 5 cm
-off its cell's centre on a long drive (docs/physical-robot.md).  It is a
+2.5 cm long (docs/firmware.md), a robot on wheels stands a few centimetres
+off its cell's centre after a long drive (docs/physical-robot.md).  It is a
 sixth of the paper's 30 cm cell, well below half the spacing of the entries
 along the paper's beams (30 cm straight, 42 cm diagonal), so it cannot name
 the wrong one of two entries on them.
