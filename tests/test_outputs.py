@@ -407,3 +407,22 @@ def test_a_recording_cut_in_two_reads_to_its_cut_and_the_monitor_says_so(tmp_pat
         line = p.stderr.readline()
         assert line, "dpp monitor ended without a warning"
     assert f"{cut} was cut off" in line and f"{len(frames)} frames" in line
+
+
+def test_a_killed_writers_temporary_file_is_removed_by_the_next_write(tmp_path):
+    # A child that is gone: its PID names a process that no longer runs.
+    child = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], check=True, capture_output=True, text=True
+    )
+    dead = int(child.stdout)
+    target = tmp_path / "out.json"
+    litter = tmp_path / f".out.json.{dead}.tmp"
+    litter.write_text("half a file")
+    alive = tmp_path / f".out.json.{os.getppid()}.tmp"  # a running writer's: kept
+    alive.write_text("being written")
+    other = tmp_path / f".other.json.{dead}.tmp"  # another file's: not this write's business
+    other.write_text("x")
+    write_bytes(target, b"{}", "--json-out")
+    assert target.read_bytes() == b"{}"
+    assert not litter.exists()
+    assert alive.exists() and other.exists()

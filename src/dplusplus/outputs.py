@@ -223,6 +223,28 @@ def _sync_folder(folder: Path) -> None:
             os.close(fd)
 
 
+def _remove_stale_temps(target: Path, suffix: str = "") -> None:
+    """Remove the temporary files an earlier writer of ``target`` left when it was killed
+    (``.NAME.PID.tmp``, PID no longer running): a crash must not leave litter that grows."""
+    stem = target.name if not suffix else target.stem
+    for old in target.parent.glob(f".{stem}.*.tmp{suffix}"):
+        pid = old.name[len(stem) + 2 : len(old.name) - len(".tmp" + suffix)]
+        if not pid.isdigit() or int(pid) == os.getpid() or _running(int(pid)):
+            continue
+        with contextlib.suppress(OSError):
+            old.unlink()
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process: alive
+        return True
+    return True
+
+
 class AtomicFile:
     """One output file being written: a temporary file beside it, renamed over it by
     :meth:`commit` when complete, removed by :meth:`abort` (or kept, for a recording).
@@ -251,6 +273,8 @@ class AtomicFile:
                 fd = os.open(self.path, os.O_WRONLY | os.O_NOCTTY)
             else:
                 default = self.target.with_name(f".{self.target.name}.{os.getpid()}.tmp")
+                if temp is None:
+                    _remove_stale_temps(self.target)
                 self.temp = Path(temp) if temp is not None else default
                 flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0)
                 fd = os.open(self.temp, flags, 0o666)
@@ -366,6 +390,7 @@ def replacing_path(path: str | os.PathLike[str], what: str) -> Iterator[Path]:
     path = Path(path)
     target = Path(os.path.realpath(path))
     temp = target.with_name(f".{target.stem}.{os.getpid()}.tmp{target.suffix}")
+    _remove_stale_temps(target, target.suffix)
     try:
         yield temp
         fd = os.open(temp, os.O_RDONLY)
