@@ -75,3 +75,56 @@ def test_frames_follow_a_diffdrive_robot(maze):
     assert frames[-1].t == pytest.approx(res.world_time_s)
     assert {f.heading_deg for f in frames} <= {0.0, 90.0, 180.0, 270.0}
     assert len({f.heading_deg for f in frames}) > 1
+
+
+def test_a_body_on_wheels_gives_its_true_pose_and_its_estimate(maze):
+    """The MuJoCo body knows both: every frame carries them, in cells, and the last frame's
+    difference is the pose error the result reports."""
+    import math
+
+    from helpers import needs_extra
+
+    needs_extra("physics", "mujoco")
+    from dplusplus.system.embodied import run_embodied
+
+    frames = []
+    res = run_embodied(
+        maze,
+        (0, 0),
+        (9, 4),
+        dpp.DPlusPlus(detective_range=3, connectivity=4),
+        body="physics",
+        observers=[lambda sim, f: frames.append(f)],
+    )
+    assert res.status == "reached" and res.body is not None
+    assert all(f.true_pose is not None and f.estimate is not None for f in frames)
+    for f in frames:  # the robot settles in the cell it reports, heading as reported
+        x, y, yaw = f.true_pose
+        assert (math.floor(x), math.floor(y)) == f.robot
+        assert abs((yaw - f.heading_deg + 180.0) % 360.0 - 180.0) < 5.0
+    last = frames[-1]
+    cell_m = 0.3  # run_embodied's default cell side
+    (tx, ty, tyaw), (ex, ey, eyaw) = last.true_pose, last.estimate
+    m, deg = res.body.pose_error_final
+    assert math.hypot(tx - ex, ty - ey) * cell_m == pytest.approx(m, abs=1e-9)
+    assert abs((tyaw - eyaw + 180.0) % 360.0 - 180.0) == pytest.approx(deg, abs=1e-9)
+    assert frames[0].true_pose == frames[0].estimate == (0.5, 0.5, 0.0)  # the start, where it was put
+
+
+def test_a_body_that_knows_one_pose_gives_neither(maze):
+    """The grid world and the whole-cell body over the link: no pose beside the cell."""
+    from dplusplus.system.embodied import run_embodied
+
+    frames = []
+    navigate(
+        maze, (0, 0), (9, 4), dpp.DPlusPlus(detective_range=3), observers=[lambda s, f: frames.append(f)]
+    )
+    run_embodied(
+        maze,
+        (0, 0),
+        (9, 4),
+        dpp.DPlusPlus(detective_range=3, connectivity=4),
+        body="grid",
+        observers=[lambda s, f: frames.append(f)],
+    )
+    assert frames and all(f.true_pose is None and f.estimate is None for f in frames)

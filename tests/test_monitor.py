@@ -974,6 +974,12 @@ def test_a_message_nested_too_deep_closes_that_connection_only(caplog):
         ({"evidence": [[10, 0, 4]]}, "outside the 10x5 map"),
         ({"evidence": [[1, 1, 41]]}, "not in -15..40"),
         ({"evidence": [[1, 1, -16]]}, "not in -15..40"),
+        ({"estimate": [1.5, 1.5]}, "three numbers"),
+        ({"estimate": [1.5, "1.5", 0.0]}, "three numbers"),
+        ({"true_pose": [1.5, 1.5, float("nan")]}, "three numbers"),
+        ({"true_pose": [1.5, 1.5, True]}, "three numbers"),
+        ({"estimate": [21.0, 1.5, 0.0]}, "far off the 10x5 map"),
+        ({"estimate": [1.5, -5.5, 0.0]}, "far off the 10x5 map"),
     ],
 )
 def test_a_feed_frame_that_does_not_fit_the_run_is_refused(frame, what):
@@ -983,6 +989,9 @@ def test_a_feed_frame_that_does_not_fit_the_run_is_refused(frame, what):
     assert parse_feed_message(json.dumps(good), (10, 5)) == good
     for evidence in (None, [], [[0, 0, -15], [9, 4, 40], [3, 2, 0]]):
         ok = {**good, "evidence": evidence}
+        assert parse_feed_message(json.dumps(ok), (10, 5)) == ok
+    for pose in (None, [1.25, 1.75, -90.0], [-0.4, 5.2, 179.5], [20.0, -5.0, 0]):  # a drifted estimate too
+        ok = {**good, "true_pose": [1.5, 1.5, 0.0], "estimate": pose}
         assert parse_feed_message(json.dumps(ok), (10, 5)) == ok
     with pytest.raises(InputError, match=what):
         parse_feed_message(json.dumps({**good, **frame}), (10, 5))
@@ -1011,8 +1020,9 @@ def test_a_refused_feed_frame_reaches_no_page():
 
 
 # -- the host's occupancy evidence ---------------------------------------------------------------
-def _evidence_host(observer):
-    """A ``dpp drive`` host over the in-process firmware line, on the paper's maze."""
+def _evidence_host(observer, poses=None):
+    """A ``dpp drive`` host over the in-process firmware line, on the paper's maze (``poses``:
+    what a body simulated in process tells of the robot's true pose and estimate)."""
     from dplusplus.link import FakeClock, Heading
     from dplusplus.planners.registry import make_planner
     from dplusplus.robot.firmware import Firmware
@@ -1028,7 +1038,15 @@ def _evidence_host(observer):
     planner = make_planner("dpp", detective_range=3, connectivity=4)
     size = (grid.width, grid.height)
     return Host(
-        FirmwareLine(fw, clock), size, (0, 0), (6, 5), "E", planner, clock=clock, observers=[observer]
+        FirmwareLine(fw, clock),
+        size,
+        (0, 0),
+        (6, 5),
+        "E",
+        planner,
+        clock=clock,
+        observers=[observer],
+        poses=None if poses is None else lambda: poses(body),
     )
 
 
@@ -1081,6 +1099,45 @@ def test_a_simulation_without_a_host_has_no_evidence():
     assert all(m.get("evidence") is None for m in sent if m["type"] == "frame")
     assert not any(m["type"] == "tiles" and m["layer"] == "evidence" for m in sent)
     assert picture.evidence is None
+
+
+def test_the_true_pose_and_the_estimate_go_out_when_the_body_knows_both():
+    """A body that tells both poses: each frame's message carries them as the body gave them,
+    they pass the feed's check, and a late page's snapshot has the last ones."""
+    from dplusplus.monitor.server import parse_feed_message
+
+    encoder, picture = FrameEncoder(truth=False), RunPicture()
+    told: list[tuple] = []
+    sent: list[dict] = []
+
+    def poses(body):  # an estimate a little off the truth, more so as the robot goes on
+        yaw = {"E": 0.0, "N": 90.0, "W": 180.0, "S": -90.0}[body.heading.name]
+        true = (body.x + 0.5, body.y + 0.5, yaw)
+        told.append((true, (true[0] + 0.01 * len(told), true[1] - 0.02, yaw + 1.5)))
+        return told[-1]
+
+    def feed(view, frame):
+        msgs = encoder.run_messages(view, "drive") if frame.index == 0 else []
+        for out in [*msgs, *encoder.frame_messages(view, frame)]:
+            msg = parse_feed_message(json.dumps(out), picture.size)
+            picture.apply(msg)
+            if msg["type"] == "frame":
+                sent.append(msg)
+
+    host = _evidence_host(feed, poses)
+    assert host.run().status == "reached"
+    assert len(sent) == len(told) > 2
+    for msg, (true, est) in zip(sent, told):
+        assert msg["true_pose"] == pytest.approx(list(true), abs=1e-4)
+        assert msg["estimate"] == pytest.approx(list(est), abs=1e-4)
+        assert msg["true_pose"][:2] == [msg["robot"][0] + 0.5, msg["robot"][1] + 0.5]
+    late = picture.snapshot()[-1]
+    assert late["estimate"] == sent[-1]["estimate"] and late["true_pose"] == sent[-1]["true_pose"]
+    # a robot over a line tells only its own pose: none of the two
+    plain: list[dict] = []
+    _evidence_host(lambda v, f: plain.extend(FrameEncoder(truth=False).frame_messages(v, f))).run()
+    frames = [m for m in plain if m["type"] == "frame"]
+    assert frames and all(m["true_pose"] is None and m["estimate"] is None for m in frames)
 
 
 # -- maps as tiles -------------------------------------------------------------------------------

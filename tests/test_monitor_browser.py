@@ -586,3 +586,55 @@ def test_a_run_without_evidence_is_drawn_in_the_three_states(procs, page):
         assert _canvas_rgb(page, 2, 1) == (255, 255, 255)  # COLOURS.free
         assert _canvas_rgb(page, 3, 1) == (201, 201, 201)  # COLOURS.unknownFree
         assert state(page, "S.errors") == []
+
+
+def _canvas_rgb_at(page, x: float, y: float, dx: str = "0") -> tuple[int, int, int]:
+    """The canvas's colour at point (x, y) in cells, ``dx`` (a JavaScript expression of ``r``
+    and ``lw``, the robot's radius and outline width in pixels) pixels to the right."""
+    return tuple(
+        page.evaluate(
+            f"""(() => {{
+                const S = dppMonitor.state, k = S.cs * S.zoom, c = document.getElementById("map");
+                const r = Math.max(3, k * 0.42), lw = Math.max(1.5, r * 0.22);
+                const d = c.getContext("2d").getImageData(
+                    Math.floor(S.ox + {x} * k + ({dx})), Math.floor(S.oy + {y} * k), 1, 1).data;
+                return [d[0], d[1], d[2]];
+            }})()"""
+        )
+    )
+
+
+def test_the_estimated_pose_is_an_outline_beside_the_filled_true_robot(procs, page):
+    """A body that knows both poses: the robot filled at its true pose, its estimate a ring
+    where the estimate is (hollow), a legend line; a frame without them: the robot at its
+    cell, no ring, no legend line."""
+    from websockets.sync.client import connect
+
+    def red(rgb) -> bool:
+        return all(abs(a - b) <= 12 for a, b in zip(rgb, ROBOT_RGB))
+
+    true, est = [2.5, 2.5, 0.0], [5.3, 1.6, 90.0]
+    run = {"type": "run", "mode": "navigate", "width": 8, "height": 4, "truth": None, "controls": []}
+    _, port = start_monitor(procs)
+    with connect(f"ws://127.0.0.1:{port}/feed") as feed:
+        assert json.loads(feed.recv(timeout=30))["type"] == "pages"
+        feed.send(json.dumps({**run, "start": [2, 2], "goal": [7, 0], "planner": "dpp"}))
+        frame = _drive_frame([], [7, 0], robot=[2, 2], true_pose=true, estimate=est)
+        feed.send(json.dumps(frame))
+        page.goto(f"http://127.0.0.1:{port}/")
+        wait(page, "S.frame !== null && S.frame.estimate !== null && S.dirty === null", 30_000)
+        page.evaluate("new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(done)))")
+        assert red(_canvas_rgb_at(page, 2.5, 2.5))  # the true robot, filled
+        assert red(_canvas_rgb_at(page, 5.3, 1.6, "-(r - lw / 2)"))  # the ring, left of the estimate
+        assert red(_canvas_rgb_at(page, 5.3, 1.6, "r - lw / 2"))  # and right of it
+        assert not red(_canvas_rgb_at(page, 5.3, 1.6))  # hollow: an outline, not a robot
+        assert not red(_canvas_rgb_at(page, 4.0, 2.0))  # nothing between the two
+        assert page.is_visible("#legend-estimate")
+        assert "estimate of its pose" in page.inner_text("#legend-estimate")
+        feed.send(json.dumps({**_drive_frame([], [7, 0], robot=[2, 2]), "index": 1}))
+        wait(page, "S.frame.index === 1 && S.dirty === null")
+        page.evaluate("new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(done)))")
+        assert red(_canvas_rgb_at(page, 2.5, 2.5))
+        assert not red(_canvas_rgb_at(page, 5.3, 1.6, "-(r - lw / 2)"))  # no ring any more
+        assert not page.is_visible("#legend-estimate")
+        assert state(page, "S.errors") == []

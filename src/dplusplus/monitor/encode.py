@@ -18,7 +18,8 @@ four messages, which the page draws:
   knowledge cells and OLD cells changed since the previous frame, the robot,
   its heading, the path, the window, SELECT, the waypoint, the IR beams, the
   moving objects, the cells whose evidence level changed (or ``null``: the
-  body keeps none) and the side panel's figures.
+  body keeps none), the robot's true pose and its own estimate in cells (or
+  ``null``: the body does not know both) and the side panel's figures.
 * ``world``: the true map or the goal changed between cycles (a click).
 
 :class:`FrameEncoder` turns a simulator's frames into these messages;
@@ -112,6 +113,11 @@ def evidence_tiles(log_odds: np.ndarray) -> list[Message]:
 
 def _int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _pose(p: tuple[float, float, float] | None) -> list[float] | None:
+    """A pose in cells for a message: a tenth of a millimetre on 30 cm cells is plenty."""
+    return None if p is None else [round(float(v), 4) for v in p]
 
 
 def _cells(a: np.ndarray | None) -> list[list[int]] | None:
@@ -254,6 +260,8 @@ class FrameEncoder:
             "beams": [list(b) for b in frame.beams],
             "objects": [list(o) for o in frame.objects],
             "evidence": evidence.tolist() if evidence is not None else None,
+            "true_pose": _pose(frame.true_pose),
+            "estimate": _pose(frame.estimate),
             "steps": frame.steps,
             "length": frame.length,
             "compute": {

@@ -211,6 +211,19 @@ def _evidence(msg: Message, size: tuple[int, int]) -> None:
             )
 
 
+def _pose(msg: Message, key: str, size: tuple[int, int]) -> None:
+    """``msg[key]``: absent, null, or ``[x, y, heading]`` in cells, three finite numbers, x and y
+    within one map side of the map (an estimate may drift off it; no further)."""
+    v = msg.get(key)
+    if v is None:
+        return
+    if not (isinstance(v, list) and len(v) == 3 and all(map(_number, v))):
+        raise InputError(f"{msg['type']}: {key!r} must be [x, y, heading], three numbers")
+    w, h = size
+    if not (-w <= v[0] <= 2 * w and -h <= v[1] <= 2 * h):
+        raise InputError(f"{msg['type']}: {key!r} ({v[0]}, {v[1]}) is far off the {w}x{h} map")
+
+
 def _xy(msg: Message, key: str, size: tuple[int, int] | None, required: bool = False) -> None:
     v = msg.get(key)
     if v is None and not required:
@@ -353,6 +366,8 @@ def parse_feed_message(text: str | bytes, size: tuple[int, int] | None) -> Messa
     for key in ("old", "trail", "path", "select", "objects"):
         _cell_list(msg, key, size, values=False)
     _evidence(msg, size)
+    _pose(msg, "true_pose", size)
+    _pose(msg, "estimate", size)
     _fields(msg, _FRAME_CHECKS)
     _xy(msg, "waypoint", size)
     _xy(msg, "robot", size, required=True)

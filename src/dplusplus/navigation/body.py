@@ -241,6 +241,23 @@ class HasEvidence(Protocol):
         ...
 
 
+#: A pose in cells: ``x``, ``y`` (cell (x, y) spans ``[x, x + 1) x [y, y + 1)``, its centre at
+#: ``(x + 0.5, y + 0.5)``; y grows downwards, as the rows) and the heading, degrees
+#: counter-clockwise from east.
+Pose = tuple[float, float, float]
+
+
+@runtime_checkable
+class KnowsPose(Protocol):
+    """A body that knows both the robot's true pose and the robot's own estimate of it, which
+    may differ (a simulated body on wheels: the simulator's state beside the dead reckoning)."""
+
+    def poses(self) -> tuple[Pose, Pose] | None:
+        """The true pose and the estimate now, in cells (:data:`Pose`), or ``None`` while the
+        body does not know both."""
+        ...
+
+
 #: The link's statistics now, for monitors (``dpp drive``).
 LinkStats = Callable[[], dict[str, Any]]
 
@@ -252,8 +269,10 @@ __all__ = [
     "EditableWorld",
     "HasEvidence",
     "IllegalMoveError",
+    "KnowsPose",
     "LinkStats",
     "Outcome",
+    "Pose",
     "Prepares",
     "Sensed",
     "check_move",

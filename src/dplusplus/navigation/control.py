@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     from ..world.grid import Grid
     from ..world.motion import MotionModel
     from ..world.objects import DynamicWorld
+    from .body import Pose
     from .loop import Navigation
 
 
@@ -177,6 +178,14 @@ class SimView:
         view = ev.view()
         view.flags.writeable = False
         return view
+
+    def poses(self) -> tuple[Pose, Pose] | None:
+        """The robot's true pose and its own estimate, in cells, when the body knows both
+        (:class:`~dplusplus.navigation.body.KnowsPose`), else ``None``."""
+        from .body import KnowsPose
+
+        body = self._sim.body
+        return body.poses() if isinstance(body, KnowsPose) else None
 
     @property
     def layer(self) -> Clearance | None:

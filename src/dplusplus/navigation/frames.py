@@ -26,6 +26,7 @@ from ..sensing.ir import IRSensor
 from ..sensing.occupancy import L_BUMP, L_MIN
 
 if TYPE_CHECKING:
+    from .body import Pose
     from .control import SimView
     from .loop import Navigation
 
@@ -81,6 +82,12 @@ class Frame:
         level (tenths of log-odds, :data:`EVIDENCE_LOW` .. :data:`EVIDENCE_HIGH`);
         none in frame 0 (read ``sim.evidence()`` whole there).  ``None`` for a body
         that keeps no evidence (a simulation without a host).
+    true_pose, estimate : (x, y, heading_deg) or None
+        The robot's true pose and its own estimate of it, in cells (continuous: cell
+        (x, y)'s centre is at ``(x + 0.5, y + 0.5)``) and degrees counter-clockwise from
+        east (:data:`~dplusplus.navigation.body.Pose`), both or neither: only a body that
+        knows both gives them (:class:`~dplusplus.navigation.body.KnowsPose`, a simulated
+        body on wheels), else ``None``.
     """
 
     index: int
@@ -100,6 +107,8 @@ class Frame:
     select: np.ndarray | None = None
     beams: tuple[tuple[float, float, bool], ...] = ()
     evidence: np.ndarray | None = None
+    true_pose: Pose | None = None
+    estimate: Pose | None = None
 
 
 #: The range of an evidence level: the occupancy grid's clamps, in tenths of log-odds.
@@ -184,6 +193,7 @@ class FrameMaker:
             select=select,
             beams=_beams(sim),
             evidence=self._evidence_changes(sim),
+            **_poses(sim),
         )
         self.index += 1
         return frame
@@ -207,6 +217,15 @@ class FrameMaker:
         ys, xs, levels = ys[moved], xs[moved], levels[moved]
         self._evidence[ys, xs] = levels
         return np.column_stack([xs, ys, levels]).astype(np.int64)
+
+
+def _poses(sim: Navigation) -> dict[str, Pose]:
+    """The frame's ``true_pose`` and ``estimate``, as plain floats, when the body knows both."""
+    both = sim.view.poses()
+    if both is None:
+        return {}
+    true, est = (tuple(float(v) for v in p) for p in both)
+    return {"true_pose": (true[0], true[1], true[2]), "estimate": (est[0], est[1], est[2])}
 
 
 def _beams(sim: Navigation) -> tuple[tuple[float, float, bool], ...]:

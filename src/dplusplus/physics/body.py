@@ -78,7 +78,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -105,6 +105,9 @@ from . import robot as rb
 from ._mujoco import load_mujoco
 from .recording import RECORD_FPS, Recording
 from .scene import GROUP_WORLD, cell_centre, scene_xml, world_to_cell
+
+if TYPE_CHECKING:
+    from ..navigation.body import Pose
 
 mujoco = load_mujoco()
 
@@ -440,6 +443,13 @@ class PhysicsBody:
     def estimated_cell(self) -> tuple[int, int]:
         """The cell of the dead-reckoned pose."""
         return world_to_cell(self.estimate.x, self.estimate.y, self.cell_m)
+
+    def poses(self) -> tuple[Pose, Pose]:
+        """The true pose and the estimate in cells (:class:`~dplusplus.navigation.body.KnowsPose`):
+        x and y over the cell side (the world's y is up, the rows' down), yaw as degrees."""
+        c = self.cell_m
+        (tx, ty, tyaw), (ex, ey, eyaw) = self.true_pose(), self.estimated_pose()
+        return (tx / c, -ty / c, tyaw), (ex / c, -ey / c, eyaw)
 
     def pose_error(self) -> tuple[float, float]:
         """How far the estimate is from the truth: (metres, degrees)."""

@@ -26,7 +26,7 @@ from ..errors import InputError
 from ..extras import require
 from ..link.arq import FakeClock
 from ..link.messages import Heading
-from ..navigation.body import BodyReport
+from ..navigation.body import BodyReport, KnowsPose
 from ..navigation.frames import Observer
 from ..navigation.loop import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, progress_bar
 from ..navigation.result import NavResult
@@ -372,6 +372,7 @@ def run_embodied(
             range_tolerance_cm=_tolerance_cm(body),
             body_collisions=body_collisions,
             body_report=body_report,
+            poses=robot.poses if isinstance(robot, KnowsPose) else None,
         )
         result = host.run()
     if result.status == Status.POSE_CONFLICT and host.conflict is not None and on_conflict is not None:

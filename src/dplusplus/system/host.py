@@ -56,7 +56,7 @@ from ..link.arq import CommandDone, Event, HelloReceived, HostLink, ReportReceiv
 from ..link.messages import AckStatus, Cmd, Op, Report, RobotHello, RobotState
 from ..link.signing import Signer
 from ..link.transport import Driver, SerialStream, Stream, open_port
-from ..navigation.body import Account, BodyReport, Outcome, Sensed, check_move
+from ..navigation.body import Account, BodyReport, Outcome, Pose, Sensed, check_move
 from ..navigation.frames import Observer
 from ..navigation.loop import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, Navigation, check_run_options
 from ..navigation.navigator import Navigator
@@ -188,6 +188,9 @@ class Host:
     body_report : callable, optional
         For a body simulated in process: what it knows of the run (its true poses,
         pose errors, contacts), the result's ``body``.
+    poses : callable, optional
+        For a body simulated in process that knows the robot's true pose beside the
+        robot's own estimate: returns both in cells (:meth:`poses`, which observers show).
     signer : Signer, optional
         Sign the link's frames and refuse unsigned ones (:mod:`~dplusplus.link.signing`).
     """
@@ -217,6 +220,7 @@ class Host:
         body_collisions: Callable[[], tuple[int | None, int | None]] | None = None,
         body_report: Callable[[], BodyReport] | None = None,
         signer: Signer | None = None,
+        poses: Callable[[], tuple[Pose, Pose] | None] | None = None,
     ) -> None:
         check_heading(heading)
         if not (link_timeout > 0 and math.isfinite(link_timeout)):
@@ -232,6 +236,7 @@ class Host:
         self.wait_s, self.observe = wait_s, observe
         self._truth = truth  # the robot's true map when known (a simulated body), for observers
         self.body_collisions, self.body_report = body_collisions, body_report
+        self._poses = poses
         if not (range_tolerance_cm >= 0 and math.isfinite(range_tolerance_cm)):
             raise InputError(
                 f"range tolerance must be a finite number of cm >= 0, got {range_tolerance_cm!r}"
@@ -549,6 +554,12 @@ class Host:
         view = self.occupancy.log_odds.view()
         view.flags.writeable = False
         return view
+
+    def poses(self) -> tuple[Pose, Pose] | None:
+        """The robot's true pose and its estimate, in cells
+        (:class:`~dplusplus.navigation.body.KnowsPose`), when the body simulated in process
+        tells them; ``None`` for a robot over a line (only its own estimate is known)."""
+        return None if self._poses is None else self._poses()
 
     def doubt(self, knowledge: Knowledge, t: float) -> np.ndarray:
         """The occupancy grid's weakly seen walls, forgotten once before the run would end

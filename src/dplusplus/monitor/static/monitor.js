@@ -7,7 +7,7 @@
     free: [255, 255, 255], blocked: [43, 43, 43], unknownFree: [201, 201, 201],
     unknownBlocked: [110, 110, 110], old: [242, 220, 162], unknownOld: [212, 196, 158],
     select: "#2ca02c", window: "#1f77b4", path: "#1f77b4", trail: "#ff7f0e", waypoint: "#c2185b",
-    goal: "#17becf", robot: "#d62728", heading: "#ffffff", object: "#8e44ad", beam: "#e377c2",
+    goal: "#17becf", robot: "#d62728", estimate: "#d62728", heading: "#ffffff", object: "#8e44ad", beam: "#e377c2",
     hit: "#b3261e",
   };
   // Evidence levels (encode.py): tenths of log-odds; a tile's byte is the level minus EV_LOW.
@@ -120,6 +120,7 @@
         S.old = new Uint8Array(n);
         S.ev = null;
         $("legend-evidence").hidden = true;
+        $("legend-estimate").hidden = true;
         S.trail = [m.start.slice()];
         S.frame = null;
         $("run-name").textContent = `${m.mode}: ${m.name || "map"} ${m.width}x${m.height}, ${m.planner}` +
@@ -192,6 +193,7 @@
       if (!last || last[0] !== m.robot[0] || last[1] !== m.robot[1]) S.trail.push(m.robot.slice());
     }
     if (m.goal) S.run.goal = m.goal;
+    $("legend-estimate").hidden = !(m.true_pose && m.estimate);
     S.frame = m;
     if (S.controls.includes("seek")) {
       $("seek").value = Math.max(0, m.index);
@@ -355,12 +357,27 @@
         if (hit) { ctx.fillStyle = COLOURS.hit; ctx.beginPath(); ctx.arc(ex, ey, Math.max(2, cs * 0.15), 0, 2 * Math.PI); ctx.fill(); }
       }
       const r = Math.max(3, cs * 0.42);
-      disc(f.robot, r, COLOURS.robot);
-      const a = (f.heading || 0) * Math.PI / 180;  // counter-clockwise from east; y grows downwards
-      ctx.fillStyle = COLOURS.heading; ctx.beginPath();
-      ctx.arc(rx + Math.cos(a) * r * 0.62, ry - Math.sin(a) * r * 0.62, Math.max(1.5, r * 0.28), 0, 2 * Math.PI);
-      ctx.fill();
+      if (f.true_pose && f.estimate) {  // a body that knows both: the truth filled, the estimate outlined
+        robotMark(f.true_pose[0] * cs, f.true_pose[1] * cs, f.true_pose[2], r, true);
+        robotMark(f.estimate[0] * cs, f.estimate[1] * cs, f.estimate[2], r, false);
+      } else robotMark(rx, ry, f.heading || 0, r, true);
     }
+  }
+
+  // The robot at pixel (x, y) with its heading (degrees counter-clockwise from east; y grows
+  // downwards): a filled disc with a white dot ahead, or (an estimate) a ring with a tick ahead.
+  function robotMark(x, y, heading, r, filled) {
+    const a = heading * Math.PI / 180, c = Math.cos(a), s = -Math.sin(a);
+    if (filled) {
+      ctx.fillStyle = COLOURS.robot; ctx.beginPath(); ctx.arc(x, y, r, 0, 2 * Math.PI); ctx.fill();
+      ctx.fillStyle = COLOURS.heading; ctx.beginPath();
+      ctx.arc(x + c * r * 0.62, y + s * r * 0.62, Math.max(1.5, r * 0.28), 0, 2 * Math.PI); ctx.fill();
+      return;
+    }
+    const lw = Math.max(1.5, r * 0.22);
+    ctx.strokeStyle = COLOURS.estimate; ctx.lineWidth = lw; ctx.beginPath();
+    ctx.arc(x, y, r - lw / 2, 0, 2 * Math.PI); ctx.stroke();
+    ctx.beginPath(); ctx.moveTo(x + c * r * 0.2, y + s * r * 0.2); ctx.lineTo(x + c * r, y + s * r); ctx.stroke();
   }
 
   function cellOfPixel(px, py) {  // canvas pixel -> cell, through the pan and the zoom
