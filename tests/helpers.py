@@ -148,6 +148,41 @@ class FirmwareLine:
             self.clock.advance(0.002)
 
 
+def maze_host(*observers, poses=None):
+    """A ``dpp drive`` host (with its occupancy evidence) over the in-process firmware line to
+    a whole-cell body on the paper's maze, (0, 0) to (6, 5); ``poses(body)``: what a body
+    simulated in process tells of the robot's true pose and estimate (none by default)."""
+    from dplusplus.link import FakeClock, Heading
+    from dplusplus.planners.registry import make_planner
+    from dplusplus.robot.firmware import Firmware
+    from dplusplus.robot.grid_body import GridBody
+    from dplusplus.system.host import Host
+    from dplusplus.world.io import data_path, load_map
+
+    grid = load_map(data_path("fig20_maze.txt"))
+    clock = FakeClock()
+    body = GridBody(grid, 0, 0, Heading.E, turn_s=0.05, forward_s=0.05)
+    fw = Firmware(body, 0, 0, Heading.E)
+    planner = make_planner("dpp", detective_range=3, connectivity=4)
+    return Host(
+        FirmwareLine(fw, clock),
+        (grid.width, grid.height),
+        (0, 0),
+        (6, 5),
+        "E",
+        planner,
+        clock=clock,
+        observers=list(observers),
+        poses=None if poses is None else lambda: poses(body),
+    )
+
+
+def drifting_poses(body):
+    """A whole-cell body's pose as the truth, and an estimate a little off it."""
+    yaw = {"E": 0.0, "N": 90.0, "W": 180.0, "S": -90.0}[body.heading.name]
+    return (body.x + 0.5, body.y + 0.5, yaw), (body.x + 0.62, body.y + 0.41, yaw + 1.5)
+
+
 class LinkBench:
     """A host link and a robot's firmware on ``body`` joined by a perfect in-memory line,
     on a fake clock."""

@@ -18,7 +18,7 @@ from dplusplus.errors import InputError
 from dplusplus.navigation.control import SetGoal, SetObstacle
 from dplusplus.simulation.navigate import Simulator, navigate
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
-from helpers import REPO, drive_argv, needs_extra, run_dpp, subprocess_env, wait_until
+from helpers import REPO, drive_argv, maze_host, needs_extra, run_dpp, subprocess_env, wait_until
 
 pytest.importorskip("starlette", reason="needs the monitor extra (starlette is not installed)")
 pytest.importorskip("uvicorn", reason="needs the monitor extra (uvicorn is not installed)")
@@ -1020,36 +1020,6 @@ def test_a_refused_feed_frame_reaches_no_page():
 
 
 # -- the host's occupancy evidence ---------------------------------------------------------------
-def _evidence_host(observer, poses=None):
-    """A ``dpp drive`` host over the in-process firmware line, on the paper's maze (``poses``:
-    what a body simulated in process tells of the robot's true pose and estimate)."""
-    from dplusplus.link import FakeClock, Heading
-    from dplusplus.planners.registry import make_planner
-    from dplusplus.robot.firmware import Firmware
-    from dplusplus.robot.grid_body import GridBody
-    from dplusplus.system.host import Host
-    from dplusplus.world.io import data_path, load_map
-    from helpers import FirmwareLine
-
-    grid = load_map(data_path("fig20_maze.txt"))
-    clock = FakeClock()
-    body = GridBody(grid, 0, 0, Heading.E, turn_s=0.05, forward_s=0.05)
-    fw = Firmware(body, 0, 0, Heading.E)
-    planner = make_planner("dpp", detective_range=3, connectivity=4)
-    size = (grid.width, grid.height)
-    return Host(
-        FirmwareLine(fw, clock),
-        size,
-        (0, 0),
-        (6, 5),
-        "E",
-        planner,
-        clock=clock,
-        observers=[observer],
-        poses=None if poses is None else lambda: poses(body),
-    )
-
-
 def test_the_host_s_evidence_goes_out_as_levels_and_adds_up_on_the_page_side():
     """A ``dpp drive`` run's frames, encoded, validated as a feed's and applied: the picture's
     evidence levels are the host's after every frame, and a late page's snapshot has them."""
@@ -1068,7 +1038,7 @@ def test_the_host_s_evidence_goes_out_as_levels_and_adds_up_on_the_page_side():
             picture.apply(msg)
         assert np.array_equal(picture.evidence, evidence_levels(host.occupancy.log_odds))
 
-    host = _evidence_host(feed)
+    host = maze_host(feed)
     r = host.run()
     assert r.status == "reached" and counts["tiles"] == 1 and counts["listed"] > 0
     levels = picture.evidence
@@ -1124,7 +1094,7 @@ def test_the_true_pose_and_the_estimate_go_out_when_the_body_knows_both():
             if msg["type"] == "frame":
                 sent.append(msg)
 
-    host = _evidence_host(feed, poses)
+    host = maze_host(feed, poses=poses)
     assert host.run().status == "reached"
     assert len(sent) == len(told) > 2
     for msg, (true, est) in zip(sent, told):
@@ -1135,7 +1105,7 @@ def test_the_true_pose_and_the_estimate_go_out_when_the_body_knows_both():
     assert late["estimate"] == sent[-1]["estimate"] and late["true_pose"] == sent[-1]["true_pose"]
     # a robot over a line tells only its own pose: none of the two
     plain: list[dict] = []
-    _evidence_host(lambda v, f: plain.extend(FrameEncoder(truth=False).frame_messages(v, f))).run()
+    maze_host(lambda v, f: plain.extend(FrameEncoder(truth=False).frame_messages(v, f))).run()
     frames = [m for m in plain if m["type"] == "frame"]
     assert frames and all(m["true_pose"] is None and m["estimate"] is None for m in frames)
 
@@ -1277,5 +1247,49 @@ def test_a_replay_seeks_from_its_checkpoints_as_it_plays(tmp_path, monkeypatch):
                     frames[i]["old"]
                 )
             assert pos == i == replay.pos
+    assert replay.next() is None and played.last["status"] == "reached"
+    replay.close()
+
+
+def test_a_replay_shows_the_recorded_evidence_and_poses(tmp_path, monkeypatch):
+    """A recorded ``dpp drive`` run replayed: played on and sought (from thinned checkpoints)
+    the picture's evidence levels are the host's at that frame, and each frame carries the
+    body's two poses; a late page's messages draw the same."""
+    needs_extra("record", "mcap", "rosbags")
+    from dplusplus.monitor import replay as replay_mod
+    from dplusplus.navigation.frames import evidence_levels
+    from dplusplus.ros import Recorder
+    from helpers import drifting_poses
+
+    path = tmp_path / "drive.mcap"
+    seen: list[tuple] = []
+    with Recorder(path, true_map=False) as rec:
+        host = maze_host(
+            rec,
+            lambda view, f: seen.append((evidence_levels(view.evidence()), f.estimate)),
+            poses=drifting_poses,
+        )
+        res = host.run()
+        rec.finish(res.status)
+    monkeypatch.setattr(replay_mod, "CHECKPOINT_EVERY", 2)
+    replay = replay_mod.Replay.open(path)
+    assert replay.frames == len(seen) > 4 and len(replay.checkpoints) > 1
+    played, first = replay.seek(0)
+    assert any(m["type"] == "tiles" and m["layer"] == "evidence" for m in first)
+    for i, (levels, est) in enumerate(seen):
+        if i:
+            msgs = replay.next()
+            assert msgs is not None and msgs[-1]["estimate"] == pytest.approx(list(est))
+            for msg in msgs:
+                played.apply(json.loads(json.dumps(msg)))
+        assert np.array_equal(played.evidence, levels), i
+        if i % 3 == 1 or i == len(seen) - 1:
+            sought, messages = replay.seek(i)
+            late = RunPicture()
+            for msg in messages:
+                late.apply(json.loads(json.dumps(msg)))
+            for picture in (sought, late):
+                assert np.array_equal(picture.evidence, levels), i
+                assert picture.last["estimate"] == pytest.approx(list(est))
     assert replay.next() is None and played.last["status"] == "reached"
     replay.close()

@@ -421,3 +421,69 @@ def test_big_maps_and_long_runs_send_maps_and_paths_less_often_and_replay_exactl
     assert [
         list(c) for c in cells_of_path(grid_from_occupancy(topics["/map"][-1]), topics["/trajectory"][-1])
     ] == res.trajectory.tolist()
+
+
+def _levels_from(cycles: list[dict], size: tuple[int, int]) -> list[np.ndarray]:
+    """The evidence levels after each recorded cycle, rebuilt with zlib and base64 alone from
+    the cycle JSON's ``evidence_tiles`` (bytes: level + 15) and ``evidence`` changes."""
+    import base64
+    import zlib
+
+    w, h = size
+    levels = np.zeros((h, w), dtype=np.int64)
+    out = []
+    for c in cycles:
+        for tile in c.get("evidence_tiles") or []:
+            raw = np.frombuffer(zlib.decompress(base64.b64decode(tile["data"])), dtype=np.uint8)
+            levels[tile["y"] : tile["y"] + tile["rows"]] = raw.reshape(tile["rows"], w).astype(np.int64) - 15
+        for x, y, level in c["evidence"]:
+            levels[y, x] = level
+        out.append(levels.copy())
+    return out
+
+
+def test_a_host_s_evidence_and_a_body_s_poses_are_in_the_recording(tmp_path):
+    """A ``dpp drive`` host's run: each ``/dpp/cycle`` carries the evidence (the first picture
+    as tiles, then the cells that changed) and the body's two poses; read with the mcap
+    reader they rebuild the host's own levels after every frame, and read_frames gives them."""
+    from dplusplus.navigation.frames import evidence_levels
+    from helpers import drifting_poses, maze_host
+
+    path = tmp_path / "drive.mcap"
+    seen: list[tuple] = []
+    with Recorder(path, true_map=False) as rec:
+
+        def keep(view, frame):
+            seen.append((evidence_levels(view.evidence()), frame.true_pose, frame.estimate))
+
+        host = maze_host(rec, keep, poses=drifting_poses)
+        res = host.run()
+        rec.finish(res.status)
+    assert res.status == "reached"
+    cycles = [json.loads(m.data) for m in with_mcap(path)["/dpp/cycle"]]
+    assert len(cycles) == len(seen) > 3
+    assert "evidence_tiles" in cycles[0] and cycles[0]["evidence"] == []
+    assert not any("evidence_tiles" in c for c in cycles[1:])  # after the first: the changes only
+    assert sum(len(c["evidence"]) for c in cycles) > 0
+    size = (cycles[0]["width"], cycles[0]["height"])
+    for c, levels, (want, true, est) in zip(cycles, _levels_from(cycles, size), seen):
+        assert np.array_equal(levels, want), c["index"]
+        assert c["true_pose"] == pytest.approx(list(true)) and c["estimate"] == pytest.approx(list(est))
+    assert (seen[-1][0] >= 4).any()  # walls seen: the levels are not all zero
+    frames = list(read_frames(path))
+    assert len(frames) == len(seen)
+    for f, (want, true, est) in zip(frames, seen):
+        assert np.array_equal(np.array(f["evidence_levels"]), want), f["index"]
+        assert f["true_pose"] == pytest.approx(list(true)) and f["estimate"] == pytest.approx(list(est))
+        assert "evidence_tiles" not in f
+
+
+def test_a_simulation_records_no_evidence_and_no_poses(tmp_path):
+    path = tmp_path / "nav.mcap"
+    with Recorder(path) as rec:
+        res = dpp.navigate(load_map(MAZE), (0, 0), (6, 5), dpp.DPlusPlus(3), observers=[rec])
+        rec.finish(res.status)
+    cycles = [json.loads(m.data) for m in with_mcap(path)["/dpp/cycle"]]
+    assert cycles and all(c["evidence"] is None and "evidence_tiles" not in c for c in cycles)
+    assert all(c["true_pose"] is None and c["estimate"] is None for c in cycles)
+    assert all(f["evidence_levels"] is None for f in read_frames(path))

@@ -11,7 +11,7 @@ four messages, which the page draws:
 * ``tiles``: a band of rows of one whole layer (``truth``, ``knowledge``,
   ``old`` or ``evidence``), one byte a cell, zlib-compressed and base64-encoded, so that no
   message of a map up to 4096 cells a side exceeds the 1 MiB WebSocket limit
-  (:func:`tile_messages`).  They carry the true map after ``run``, the
+  (:func:`~dplusplus.navigation.tiles.tile_messages`).  They carry the true map after ``run``, the
   knowledge at the start (and the host's occupancy evidence, when the body
   keeps it), and any change too large for a list of cells.
 * ``frame``: one cycle (see :class:`~dplusplus.navigation.frames.Frame`): the
@@ -30,89 +30,26 @@ monitor's web packages.
 
 from __future__ import annotations
 
-import base64
-import binascii
-import zlib
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import InputError
 from ..navigation.control import Command, SetGoal, SetObstacle
-from ..navigation.frames import EVIDENCE_HIGH, EVIDENCE_LOW, evidence_levels
+from ..navigation.tiles import (
+    EVIDENCE_OFFSET,
+    LAYERS,
+    MAX_LIST_CELLS,
+    TILE_CELLS,
+    Message,
+    decode_tile,
+    evidence_tiles,
+    tile_messages,
+)
 from ..world.grid import UNKNOWN
 
 if TYPE_CHECKING:
     from ..navigation.control import SimView
     from ..navigation.frames import Frame
-
-Message = dict[str, Any]
-
-#: An ``evidence`` tile's byte is the cell's evidence level minus this (so 0 .. 55).
-EVIDENCE_OFFSET = EVIDENCE_LOW
-#: The layers a ``tiles`` message may carry, and the largest value of a cell in each.
-LAYERS = {"truth": 2, "knowledge": 2, "old": 1, "evidence": EVIDENCE_HIGH - EVIDENCE_LOW}
-#: Cells in one ``tiles`` message: even incompressible, its base64 stays under 400 KB.
-TILE_CELLS = 256 * 1024
-#: A frame's list of changed (or newly OLD) cells longer than this goes out as tiles of the
-#: whole layer instead: a list costs about 12 bytes a cell, a tile at most 1.4.
-MAX_LIST_CELLS = 20_000
-
-
-def tile_messages(layer: str, state: np.ndarray) -> list[Message]:
-    """The ``tiles`` messages of one whole layer (``state[y, x]``, values 0..2), row bands in order."""
-    h, w = state.shape
-    rows = max(1, TILE_CELLS // max(1, w))
-    out: list[Message] = []
-    for y in range(0, h, rows):
-        band = np.ascontiguousarray(state[y : y + rows], dtype=np.uint8)
-        data = base64.b64encode(zlib.compress(band.tobytes(), 6)).decode("ascii")
-        out.append({"type": "tiles", "layer": layer, "y": y, "rows": int(band.shape[0]), "data": data})
-    return out
-
-
-def decode_tile(msg: Message, size: tuple[int, int]) -> np.ndarray:
-    """The rows of a ``tiles`` message, ``rows x width`` uint8, checked against a map of ``size``.
-
-    Raises
-    ------
-    InputError
-        For a bad layer, a band off the map, data that is not base64 of a zlib
-        stream of exactly ``rows x width`` bytes (a longer stream is not
-        inflated past that), or a cell value out of range.
-    """
-    w, h = size
-    layer, y, rows, data = msg.get("layer"), msg.get("y", -1), msg.get("rows", 0), msg.get("data")
-    if layer not in LAYERS:
-        raise InputError(f'tiles: "layer" must be one of {", ".join(LAYERS)}')
-    if not (_int(y) and _int(rows) and rows >= 1 and int(y) >= 0 and int(y) + int(rows) <= h):
-        raise InputError(f'tiles: "y" and "rows" must be integers, a band of rows of the {w}x{h} map')
-    if not isinstance(data, str):
-        raise InputError('tiles: "data" must be base64 text')
-    rows = int(rows)
-    want = w * rows
-    try:
-        inflater = zlib.decompressobj()
-        raw = inflater.decompress(base64.b64decode(data, validate=True), want)
-        whole = inflater.eof and not inflater.unconsumed_tail
-    except (binascii.Error, ValueError, zlib.error) as e:
-        raise InputError(f"tiles: bad data ({e})") from None
-    if len(raw) != want or not whole:
-        raise InputError(f"tiles: the data is not {rows} rows of {w} cells")
-    cells = np.frombuffer(raw, dtype=np.uint8).reshape(rows, w)
-    if cells.size and int(cells.max()) > LAYERS[layer]:
-        raise InputError(f"tiles: a {layer} cell value above {LAYERS[layer]}")
-    return cells
-
-
-def evidence_tiles(log_odds: np.ndarray) -> list[Message]:
-    """The ``evidence`` layer's ``tiles``: each cell's level (:func:`evidence_levels`) minus
-    :data:`EVIDENCE_OFFSET`, a byte."""
-    return tile_messages("evidence", (evidence_levels(log_odds).astype(np.int16) - EVIDENCE_OFFSET))
-
-
-def _int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def _pose(p: tuple[float, float, float] | None) -> list[float] | None:
@@ -393,6 +330,8 @@ class RunPicture:
 __all__ = [
     "EVIDENCE_OFFSET",
     "LAYERS",
+    "MAX_LIST_CELLS",
+    "TILE_CELLS",
     "FrameEncoder",
     "Message",
     "RunPicture",

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..navigation.tiles import EVIDENCE_OFFSET, apply_evidence
 from ..planners.dpp import detective_window
 from ..world.grid import BLOCKED, Grid
 from .encode import MAX_LIST_CELLS, Message, RunPicture, tile_messages
@@ -66,6 +67,7 @@ class _State:
     known: np.ndarray | None = None
     old: np.ndarray | None = None
     truth: np.ndarray | None = None
+    evidence: np.ndarray | None = None  # the host's evidence levels, int8, once recorded
     robot: list[int] | None = None
     trajectory: list[list[int]] = field(default_factory=list)
     plan: list[list[int]] | None = None
@@ -76,6 +78,7 @@ class _State:
     changed: list[list[int]] = field(default_factory=list)
     fresh_old: list[list[int]] = field(default_factory=list)
     truth_changed: list[list[int]] = field(default_factory=list)
+    evidence_changed: list[list[int]] = field(default_factory=list)
     tiles: set[str] = field(default_factory=set)
 
 
@@ -86,6 +89,7 @@ class _Checkpoint:
     known: bytes | None
     old: bytes | None
     truth: bytes | None
+    evidence: bytes | None  # the levels minus EVIDENCE_OFFSET, a byte a cell
     robot: list[int] | None
     previous: list[int] | None
     trajectory: np.ndarray
@@ -93,7 +97,8 @@ class _Checkpoint:
 
     @property
     def nbytes(self) -> int:
-        return sum(len(b) for b in (self.known, self.old, self.truth) if b) + self.trajectory.nbytes
+        layers = (self.known, self.old, self.truth, self.evidence)
+        return sum(len(b) for b in layers if b) + self.trajectory.nbytes
 
 
 def _z(a: np.ndarray | None) -> bytes | None:
@@ -104,6 +109,11 @@ def _unz(b: bytes | None, shape: tuple[int, int], dtype: Any = np.uint8) -> np.n
     return (
         None if b is None else np.frombuffer(zlib.decompress(b), dtype=np.uint8).reshape(shape).astype(dtype)
     )
+
+
+def _levels(stored: np.ndarray | None) -> np.ndarray | None:
+    """Evidence levels from a checkpoint's bytes (each the level minus ``EVIDENCE_OFFSET``)."""
+    return None if stored is None else (stored + EVIDENCE_OFFSET).astype(np.int8)
 
 
 class Replay:
@@ -198,6 +208,7 @@ class Replay:
                 _z(state.known),
                 _z(state.old),
                 _z(state.truth),
+                None if state.evidence is None else _z(state.evidence.astype(np.int16) - EVIDENCE_OFFSET),
                 state.robot,
                 state.previous,  # the frame's own cycle is read again from here: the cell before it
                 np.asarray(state.trajectory, dtype=np.int32).reshape(-1, 2),
@@ -286,6 +297,11 @@ class Replay:
             if not state.trajectory or state.trajectory[-1] != here:
                 state.trajectory.append(list(here))
             info["robot"] = here
+            if info.get("evidence_tiles"):  # the whole picture (taken out of info below)
+                state.tiles.add("evidence")
+            elif not state.indexing and info.get("evidence"):
+                state.evidence_changed += info["evidence"]
+            state.evidence, _ = apply_evidence(state.evidence, info)
             return info
         return None
 
@@ -304,6 +320,7 @@ class Replay:
     def _settle(state: _State, info: dict[str, Any]) -> None:
         """The frame is out: what changed since it starts again."""
         state.changed, state.fresh_old, state.truth_changed = [], [], []
+        state.evidence_changed = []
         state.tiles = set()
         state.previous = list(info["robot"])
 
@@ -317,11 +334,19 @@ class Replay:
             tiles.add("knowledge")
         if len(state.fresh_old) > MAX_LIST_CELLS:
             tiles.add("old")
+        if len(state.evidence_changed) > MAX_LIST_CELLS:
+            tiles.add("evidence")
         layers = {"truth": state.truth, "knowledge": state.known, "old": state.old}
         for name in ("truth", "knowledge", "old"):
             layer = layers[name]
             if name in tiles and layer is not None:
                 out += tile_messages(name, layer.astype(np.uint8))
+        evidence: list[list[int]] | None = None
+        if state.evidence is not None:
+            evidence = state.evidence_changed
+            if "evidence" in tiles:
+                out += tile_messages("evidence", state.evidence.astype(np.int16) - EVIDENCE_OFFSET)
+                evidence = []
         done = [c for c in self.compute[: index + 1] if c is not None]
         c = np.asarray(done)
         r = self.ranges[index]
@@ -355,6 +380,9 @@ class Replay:
                 "waypoint": info.get("waypoint"),
                 "beams": beams,
                 "objects": info.get("objects") or [],
+                "evidence": evidence,
+                "true_pose": info.get("true_pose"),
+                "estimate": info.get("estimate"),
                 "steps": int(info["steps"]),
                 "length": float(info["length"]),
                 "compute": {
@@ -381,6 +409,7 @@ class Replay:
             known=_unz(cp.known, (h, w)),
             old=_unz(cp.old, (h, w), bool),
             truth=_unz(cp.truth, (h, w)),
+            evidence=_levels(_unz(cp.evidence, (h, w), np.int16)),
             robot=cp.robot,
             trajectory=cp.trajectory.tolist(),
             plan=None if cp.plan is None else cp.plan.tolist(),
@@ -451,6 +480,8 @@ class Replay:
             picture.old = state.old.copy()
         if state.truth is not None:
             picture.truth = state.truth.copy()
+        if state.evidence is not None:
+            picture.evidence = state.evidence.copy()
         picture.trail = [list(c) for c in state.trajectory] or [list(frame["robot"])]
         picture.last, picture.frames = frame, frame["index"] + 1
         return picture

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..extras import MissingExtraError
+from ..navigation.tiles import MAX_LIST_CELLS, apply_evidence, evidence_tiles
 from ..outputs import CutOffWarning
 from ..planners.base import Status
 from ..world.grid import BLOCKED, FREE, Grid
@@ -169,6 +170,7 @@ class Recorder:
         self._sent_at: dict[str, int] = {}  # topic -> the frame it was last sent in
         self._trajectory_len = 0
         self._plan_dirty = True  # the knowledge changed since the plan was made
+        self._evidence_sent = False  # the whole evidence went out in a cycle's evidence_tiles
         self.frames = 0
         self.finished = False
 
@@ -291,11 +293,29 @@ class Recorder:
             "resolution": geo.resolution,
             "origin": list(geo.origin or (0.0, 0.0, 0.0)),
             "algo": sim.planner.name,
+            **self._evidence(sim, frame),
+            "true_pose": _pose(frame.true_pose),
+            "estimate": _pose(frame.estimate),
         }
         self._write("/dpp/markers", self._markers(sim, frame, info, ns), ns)
         self._write("/dpp/cycle", make("std_msgs/msg/String", data=json.dumps(info, allow_nan=False)), ns)
         self._last = info
         self.frames += 1
+
+    def _evidence(self, sim: SimView, frame: Frame) -> dict[str, Any]:
+        """The cycle's ``evidence`` (the cells whose level changed; ``None``: the body keeps
+        none) and, the first time and for a change too large for a list, ``evidence_tiles``:
+        the whole picture as the monitor's ``tiles``."""
+        changed = frame.evidence
+        if changed is None:
+            self._evidence_sent = False
+            return {"evidence": None}
+        if not self._evidence_sent or len(changed) > MAX_LIST_CELLS:
+            whole = sim.evidence()
+            if whole is not None:
+                self._evidence_sent = True
+                return {"evidence": [], "evidence_tiles": evidence_tiles(whole)}
+        return {"evidence": changed.tolist()}
 
     def _ranges(self, sim: SimView, geo: Grid, ns: int) -> list[dict[str, Any]] | None:
         sensor = sim.sensor
@@ -520,6 +540,11 @@ class Recorder:
             self.finish(Status.INTERRUPTED if issubclass(kind, KeyboardInterrupt) else "error")
 
 
+def _pose(p: tuple[float, float, float] | None) -> list[float] | None:
+    """A pose in cells for the cycle's JSON (a tenth of a millimetre on 30 cm cells)."""
+    return None if p is None else [round(float(v), 4) for v in p]
+
+
 def _sensor_resolution(sim: SimView) -> float | None:
     cell_cm = getattr(sim.sensor, "cell_cm", None)
     return float(cell_cm) / 100.0 if cell_cm else None
@@ -634,6 +659,16 @@ def read_frames(path: str | Path) -> Iterator[dict[str, Any]]:
             The map's size and its placement in metres.
         ``algo`` (str)
             The planner's name.
+        ``evidence`` (list of [x, y, level] or None)
+            The cells whose occupancy evidence level (tenths of log-odds, -15..40) changed
+            since the previous frame; ``None`` when the body keeps no evidence (a simulation
+            without a host), and in recordings made before it was recorded.
+        ``evidence_levels`` (list of lists of int or None)
+            The whole evidence so far, ``evidence_levels[y][x]`` (the same list again while
+            it does not change, as ``knowledge``), or ``None``.
+        ``true_pose``, ``estimate`` ([x, y, heading_deg] or None)
+            The robot's true pose and its own estimate, in cells (continuous), when the
+            body knew both (``navigate --robot physics``), else ``None``.
 
     Warns
     -----
@@ -763,6 +798,8 @@ def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict[str, Any]
     plan: list[list[int]] | None = None
     old: np.ndarray | None = None
     old_list: list[Any] | None = None
+    levels: np.ndarray | None = None
+    levels_list: list[Any] | None = None
     for schema, channel, message in messages:
         topic = channel.topic
         if topic in ("/map", "/map_true"):
@@ -794,15 +831,24 @@ def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict[str, Any]
                 select = np.asarray(info["select"], dtype=np.int64)
                 old[select[:, 1], select[:, 0]] = True
                 old_list = None
+            levels, fresh = apply_evidence(levels, info)
+            if fresh:
+                levels_list = None
             if known is not None and known_list is None:
                 known_list = known.tolist()
+            if levels is not None and levels_list is None:
+                levels_list = levels.tolist()
             if old_list is None:
                 old_list = [] if old is None else np.argwhere(old)[:, ::-1].tolist()
             here = robot if robot is not None else info["robot"]
             if not trajectory or trajectory[-1] != here:
                 trajectory.append(list(here))
             info.setdefault("end", False)
+            info.setdefault("evidence", None)
+            info.setdefault("true_pose", None)
+            info.setdefault("estimate", None)
             info.update(
+                evidence_levels=levels_list,
                 robot=here,
                 path=plan,
                 trajectory=list(trajectory),
@@ -813,4 +859,12 @@ def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict[str, Any]
             yield info
 
 
-__all__ = ["RANGE_TOPIC", "TOPICS", "CutOffReader", "Recorder", "is_cut_off", "read_frames", "warn_cut_off"]
+__all__ = [
+    "RANGE_TOPIC",
+    "TOPICS",
+    "CutOffReader",
+    "Recorder",
+    "is_cut_off",
+    "read_frames",
+    "warn_cut_off",
+]
