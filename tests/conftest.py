@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+import helpers
 from helpers import BUNDLED_MOVINGAI, REPO, full_movingai
 
 
@@ -74,3 +75,10 @@ def procs():
         if p.poll() is None:
             p.kill()
         p.wait(timeout=10)
+
+
+@pytest.fixture
+def start_monitor(procs):
+    """``start_monitor(*args)``: ``dpp monitor --port 0 ARGS`` started as a child process,
+    killed after the test; returns its (process, URL, port) once it printed the URL."""
+    return lambda *args: helpers.start_monitor(procs, *args)

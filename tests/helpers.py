@@ -9,6 +9,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 
@@ -146,6 +147,33 @@ class FirmwareLine:
             if out or now >= end:
                 return out
             self.clock.advance(0.002)
+
+
+class RunningMonitor(NamedTuple):
+    """A ``dpp monitor`` child process, once it printed its URL."""
+
+    proc: subprocess.Popen
+    url: str
+    port: int
+
+
+def start_monitor(procs: list, *args: str) -> RunningMonitor:
+    """Start ``dpp monitor --port 0 ARGS`` (added to ``procs``, the fixture that kills it after
+    the test) and wait for the URL it prints first; its port is the one the system gave."""
+    p = subprocess.Popen(
+        [sys.executable, "-m", "dplusplus.cli", "monitor", "--port", "0", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=subprocess_env(),
+    )
+    procs.append(p)
+    url = p.stdout.readline().strip() if p.stdout is not None else ""
+    assert url.startswith("http://127.0.0.1:") and url.endswith("/"), (
+        url,
+        p.stderr.read() if p.poll() is not None and p.stderr is not None else "",
+    )
+    return RunningMonitor(p, url, int(url.rsplit(":", 1)[1].strip("/")))
 
 
 def maze_host(*observers, poses=None):

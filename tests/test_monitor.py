@@ -520,10 +520,10 @@ def test_a_busy_monitor_tells_the_feed_why():
     assert e.value.code == 1013 and "demo" in e.value.reason
 
 
-def test_a_feed_refused_by_a_busy_monitor_says_why(procs):
+def test_a_feed_refused_by_a_busy_monitor_says_why(start_monitor):
     import io
 
-    _, _, port = _start_monitor(procs, "--demo")
+    _, _, port = start_monitor("--demo")
     out = io.StringIO()
     res = navigate(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3), observers=[MonitorFeed(str(port), err=out)])
     assert res.status == "reached"
@@ -531,12 +531,12 @@ def test_a_feed_refused_by_a_busy_monitor_says_why(procs):
     assert len(lines) == 1 and "refused: this monitor shows another run (demo)" in lines[0], lines
 
 
-def test_a_paused_run_plays_on_once_every_page_has_gone(procs):
+def test_a_paused_run_plays_on_once_every_page_has_gone(start_monitor):
     import threading
 
     from websockets.sync.client import connect
 
-    _, _, port = _start_monitor(procs)
+    _, _, port = start_monitor()
     done: list = []
     with connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) as page:
         assert json.loads(page.recv(timeout=30))["type"] == "hello"
@@ -568,28 +568,11 @@ def test_an_unreachable_monitor_is_noted_once_and_the_run_goes_on(capsys):
 
 
 # -- the command line -------------------------------------------------------------------------
-def _start_monitor(procs, *args):
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", "monitor", "--port", "0", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
-    procs.append(p)
-    url = p.stdout.readline().strip()
-    assert url.startswith("http://127.0.0.1:") and url.endswith("/"), (
-        url,
-        p.stderr.read() if p.poll() else "",
-    )
-    return p, url, int(url.rsplit(":", 1)[1].strip("/"))
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_monitor_prints_its_url_first_and_stops_cleanly(procs, sig):
+def test_monitor_prints_its_url_first_and_stops_cleanly(start_monitor, sig):
     import urllib.request
 
-    p, url, _ = _start_monitor(procs)
+    p, url, _ = start_monitor()
     with urllib.request.urlopen(url, timeout=10) as r:
         assert b"dpp monitor" in r.read()
     p.send_signal(sig)
@@ -612,8 +595,8 @@ def test_monitor_bad_input_is_one_line_exit_2(procs):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--monitor" in r.stderr
 
 
-def test_a_monitor_that_goes_away_does_not_stop_navigate(procs):
-    p, _, port = _start_monitor(procs)
+def test_a_monitor_that_goes_away_does_not_stop_navigate(procs, start_monitor):
+    p, _, port = start_monitor()
     nav = subprocess.Popen(
         [
             sys.executable,
@@ -689,10 +672,10 @@ def _page_messages(port: int, until, timeout: float = 300.0, connected=None) -> 
 
 
 @pytest.mark.slow
-def test_navigate_monitor_changes_nothing_in_the_run(procs):
+def test_navigate_monitor_changes_nothing_in_the_run(start_monitor):
     import threading
 
-    _, _, port = _start_monitor(procs)
+    _, _, port = start_monitor()
     seen: list[dict] = []
     ready = threading.Event()
     page = threading.Thread(
@@ -716,7 +699,7 @@ def test_navigate_monitor_changes_nothing_in_the_run(procs):
 
 
 @pytest.mark.slow
-def test_drive_monitor_shows_the_robot_and_its_link(procs):
+def test_drive_monitor_shows_the_robot_and_its_link(procs, start_monitor):
     import select
     import threading
 
@@ -746,7 +729,7 @@ def test_drive_monitor_shows_the_robot_and_its_link(procs):
     procs.append(robot)
     assert select.select([robot.stdout], [], [], 120)[0], "robot-sim printed nothing"
     line = robot.stdout.readline().strip()
-    _, _, port = _start_monitor(procs)
+    _, _, port = start_monitor()
     seen: list[dict] = []
     ready = threading.Event()
     page = threading.Thread(
@@ -836,10 +819,10 @@ def _frames_until(ws, n: int, timeout: float = 120.0) -> list[int]:
 
 
 @pytest.mark.parametrize("how", ["close", "drop"])
-def test_pages_that_leave_mid_run_do_not_stop_the_demo_for_the_others(procs, how):
+def test_pages_that_leave_mid_run_do_not_stop_the_demo_for_the_others(start_monitor, how):
     from websockets.sync.client import connect
 
-    p, _, port = _start_monitor(procs, "--demo")
+    p, _, port = start_monitor("--demo")
     pages = [connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) for _ in range(10)]
     try:
         for ws in pages:
@@ -865,10 +848,10 @@ def test_pages_that_leave_mid_run_do_not_stop_the_demo_for_the_others(procs, how
     assert err.count("a page left") >= 8 and "Traceback" not in err, err
 
 
-def test_pages_that_leave_do_not_drop_a_live_feed(procs):
+def test_pages_that_leave_do_not_drop_a_live_feed(procs, start_monitor):
     from websockets.sync.client import connect
 
-    _p, _, port = _start_monitor(procs)
+    _p, _, port = start_monitor()
     pages = [connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) for _ in range(10)]
     for ws in pages:
         assert json.loads(ws.recv(timeout=30))["type"] == "hello"

@@ -8,14 +8,12 @@ from __future__ import annotations
 
 import io
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from helpers import REPO, needs_extra, run_dpp, subprocess_env
+from helpers import REPO, needs_extra, run_dpp
 
 CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = [
@@ -64,23 +62,9 @@ def page(browser):
     assert not errors, errors  # no JavaScript errors on the page
 
 
-def start_monitor(procs, *args: str) -> tuple[str, int]:
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", "monitor", "--port", "0", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
-    procs.append(p)
-    url = p.stdout.readline().strip()
-    assert url.startswith("http://127.0.0.1:"), p.stderr.read() if p.poll() is not None else url
-    return url, int(url.rsplit(":", 1)[1].strip("/"))
-
-
 @pytest.fixture
-def demo(procs, page):
-    url, _ = start_monitor(procs, "--demo")
+def demo(start_monitor, page):
+    _, url, _ = start_monitor("--demo")
     page.goto(url)
     page.wait_for_function("window.dppMonitor && dppMonitor.state.frame", timeout=FIRST_FRAME_MS)
     return page
@@ -192,8 +176,8 @@ def test_bad_websocket_messages_get_errors_and_the_page_still_works(demo):
 
 
 @pytest.mark.slow
-def test_navigate_feeds_a_running_monitor(procs, page):
-    url, port = start_monitor(procs)
+def test_navigate_feeds_a_running_monitor(start_monitor, page):
+    _, url, port = start_monitor()
     page.goto(url)
     page.wait_for_function("document.getElementById('conn').textContent === 'connected'", timeout=30_000)
     nav = run_dpp(
@@ -222,7 +206,7 @@ def test_navigate_feeds_a_running_monitor(procs, page):
 
 
 @pytest.mark.slow
-def test_a_recording_replays_to_the_runs_last_pose(procs, page, tmp_path):
+def test_a_recording_replays_to_the_runs_last_pose(start_monitor, page, tmp_path):
     needs_extra("record", "mcap", "rosbags")
     run = tmp_path / "run.mcap"
     nav = run_dpp(
@@ -241,7 +225,7 @@ def test_a_recording_replays_to_the_runs_last_pose(procs, page, tmp_path):
     )
     assert nav.returncode == 0, nav.stderr
     result = json.loads(nav.stdout)
-    url, _ = start_monitor(procs, str(run))
+    _, url, _ = start_monitor(str(run))
     page.goto(url)
     page.wait_for_function("window.dppMonitor && dppMonitor.state.frame", timeout=FIRST_FRAME_MS)
     assert page.is_visible("#seek") and state(page, "S.frame.index") == 0
@@ -267,10 +251,10 @@ def test_a_shift_click_moves_the_goal_and_the_robot_goes_there(demo):
     assert state(page, "S.frame.robot") == goal
 
 
-def test_a_run_that_takes_no_edits_sends_no_clicks(procs, page):
+def test_a_run_that_takes_no_edits_sends_no_clicks(start_monitor, page):
     from websockets.sync.client import connect
 
-    _, port = start_monitor(procs)
+    _, _, port = start_monitor()
     with connect(f"ws://127.0.0.1:{port}/feed") as feed:
         assert json.loads(feed.recv(timeout=30))["type"] == "pages"
         feed.send(
@@ -338,8 +322,8 @@ def test_a_run_that_takes_no_edits_sends_no_clicks(procs, page):
 
 
 @pytest.mark.slow
-def test_pages_closing_while_frames_flow_leave_the_demo_running_for_the_rest(procs, browser):
-    url, _ = start_monitor(procs, "--demo")
+def test_pages_closing_while_frames_flow_leave_the_demo_running_for_the_rest(start_monitor, browser):
+    p, url, _ = start_monitor("--demo")
     pages = [browser.new_page() for _ in range(10)]
     for pg in pages:
         pg.goto(url)
@@ -358,7 +342,6 @@ def test_pages_closing_while_frames_flow_leave_the_demo_running_for_the_rest(pro
     finally:
         for pg in pages[8:]:
             pg.close()
-    p = procs[-1]
     p.terminate()
     assert p.wait(timeout=20) == 0
     err = p.stderr.read()
@@ -380,10 +363,10 @@ def _big_map(path: Path, side: int) -> int:
 
 
 @pytest.mark.slow
-def test_a_4096_map_is_shown_live(procs, page, tmp_path):
+def test_a_4096_map_is_shown_live(start_monitor, page, tmp_path):
     big = tmp_path / "big.map"
     blocked = _big_map(big, 4096)
-    url, port = start_monitor(procs)
+    _, url, port = start_monitor()
     page.goto(url)
     page.wait_for_function("document.getElementById('conn').textContent === 'connected'", timeout=30_000)
     nav = run_dpp(
@@ -502,7 +485,7 @@ def _canvas_rgb(page, x: int, y: int) -> tuple[int, int, int]:
     )
 
 
-def test_the_host_s_evidence_is_drawn_in_greys_darker_where_more_likely_taken(procs, page):
+def test_the_host_s_evidence_is_drawn_in_greys_darker_where_more_likely_taken(start_monitor, page):
     """A robot's run with the host's evidence: within each of the three states a cell with
     stronger evidence of an obstacle is drawn darker, the states stay apart, the legend
     says so; a frame's changed levels repaint their cells."""
@@ -539,7 +522,7 @@ def test_the_host_s_evidence_is_drawn_in_greys_darker_where_more_likely_taken(pr
         "controls": [],
     }
     frame = _drive_frame([[x, y, v] for (x, y), (v, _) in cells.items()], [7, 0], evidence=[])
-    _, port = start_monitor(procs)
+    _, _, port = start_monitor()
     with connect(f"ws://127.0.0.1:{port}/feed") as feed:
         assert json.loads(feed.recv(timeout=30))["type"] == "pages"
         feed.send(json.dumps(run))
@@ -568,11 +551,11 @@ def test_the_host_s_evidence_is_drawn_in_greys_darker_where_more_likely_taken(pr
         assert state(page, "S.errors") == []
 
 
-def test_a_run_without_evidence_is_drawn_in_the_three_states(procs, page):
+def test_a_run_without_evidence_is_drawn_in_the_three_states(start_monitor, page):
     """No evidence (a simulation without a host): today's three colours and no grey legend."""
     from websockets.sync.client import connect
 
-    _, port = start_monitor(procs)
+    _, _, port = start_monitor()
     with connect(f"ws://127.0.0.1:{port}/feed") as feed:
         assert json.loads(feed.recv(timeout=30))["type"] == "pages"
         run = {"type": "run", "mode": "drive", "width": 6, "height": 3, "truth": None}
@@ -604,7 +587,7 @@ def _canvas_rgb_at(page, x: float, y: float, dx: str = "0") -> tuple[int, int, i
     )
 
 
-def test_the_estimated_pose_is_an_outline_beside_the_filled_true_robot(procs, page):
+def test_the_estimated_pose_is_an_outline_beside_the_filled_true_robot(start_monitor, page):
     """A body that knows both poses: the robot filled at its true pose, its estimate a ring
     where the estimate is (hollow), a legend line; a frame without them: the robot at its
     cell, no ring, no legend line."""
@@ -615,7 +598,7 @@ def test_the_estimated_pose_is_an_outline_beside_the_filled_true_robot(procs, pa
 
     true, est = [2.5, 2.5, 0.0], [5.3, 1.6, 90.0]
     run = {"type": "run", "mode": "navigate", "width": 8, "height": 4, "truth": None, "controls": []}
-    _, port = start_monitor(procs)
+    _, _, port = start_monitor()
     with connect(f"ws://127.0.0.1:{port}/feed") as feed:
         assert json.loads(feed.recv(timeout=30))["type"] == "pages"
         feed.send(json.dumps({**run, "start": [2, 2], "goal": [7, 0], "planner": "dpp"}))
