@@ -621,3 +621,31 @@ def test_the_estimated_pose_is_an_outline_beside_the_filled_true_robot(start_mon
         assert not red(_canvas_rgb_at(page, 5.3, 1.6, "-(r - lw / 2)"))  # no ring any more
         assert not page.is_visible("#legend-estimate")
         assert state(page, "S.errors") == []
+
+
+@pytest.mark.physics
+def test_a_physics_run_s_recording_replays_its_evidence_and_its_estimate(start_monitor, page, tmp_path):
+    """``navigate --robot physics --record``, then ``dpp monitor RUN.mcap``: the page draws the
+    host's evidence in greys and the estimate beside the true robot, legend lines and all."""
+    needs_extra("record", "mcap", "rosbags")
+    needs_extra("physics", "mujoco")
+    run = tmp_path / "physics.mcap"
+    nav = run_dpp(
+        "navigate", "--scenario", "paper-robot-maze", "--robot", "physics", "--record", str(run), timeout=600
+    )
+    assert nav.returncode == 0, nav.stderr
+    _, url, _ = start_monitor(str(run))
+    page.goto(url)
+    page.wait_for_function("window.dppMonitor && dppMonitor.state.frame", timeout=FIRST_FRAME_MS)
+    page.evaluate("""() => { const s = document.getElementById('seek');
+                             s.value = s.max; s.dispatchEvent(new Event('input')); }""")
+    page.wait_for_function("document.getElementById('status').textContent === 'reached'", timeout=60_000)
+    wait(page, "S.dirty === null")
+    assert state(
+        page, "S.ev !== null && S.ev.some((v) => v - 15 >= 4)"
+    )  # walls the host saw (byte: level + 15)
+    assert page.is_visible("#legend-evidence") and page.is_visible("#legend-estimate")
+    true, est = state(page, "S.frame.true_pose"), state(page, "S.frame.estimate")
+    assert est != true and abs(est[0] - true[0]) < 0.5 and abs(est[1] - true[1]) < 0.5
+    assert [int(v // 1) for v in true[:2]] == state(page, "S.frame.robot")
+    assert state(page, "S.errors") == []
