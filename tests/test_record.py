@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import select
 import signal
 import socket
@@ -460,7 +461,8 @@ def test_a_host_s_evidence_and_a_body_s_poses_are_in_the_recording(tmp_path):
         res = host.run()
         rec.finish(res.status)
     assert res.status == "reached"
-    cycles = [json.loads(m.data) for m in with_mcap(path)["/dpp/cycle"]]
+    topics = with_mcap(path)
+    cycles = [json.loads(m.data) for m in topics["/dpp/cycle"]]
     assert len(cycles) == len(seen) > 3
     assert "evidence_tiles" in cycles[0] and cycles[0]["evidence"] == []
     assert not any("evidence_tiles" in c for c in cycles[1:])  # after the first: the changes only
@@ -470,6 +472,16 @@ def test_a_host_s_evidence_and_a_body_s_poses_are_in_the_recording(tmp_path):
         assert np.array_equal(levels, want), c["index"]
         assert c["true_pose"] == pytest.approx(list(true)) and c["estimate"] == pytest.approx(list(est))
     assert (seen[-1][0] >= 4).any()  # walls seen: the levels are not all zero
+    # the two poses as ROS poses too, in metres (y up) and yaw: as a viewer shows them
+    res, h = cycles[0]["resolution"], cycles[0]["height"]
+    for topic, which in (("/dpp/true_pose", 1), ("/dpp/estimate", 2)):
+        assert len(topics[topic]) == len(seen)
+        for msg, want in zip(topics[topic], seen):
+            x, y, yaw = want[which]
+            p, q = msg.pose.position, msg.pose.orientation
+            assert (p.x, p.y) == pytest.approx((x * res, (h - y) * res))
+            turn = (math.degrees(2 * math.atan2(q.z, q.w)) - yaw + 180.0) % 360.0 - 180.0
+            assert turn == pytest.approx(0.0, abs=1e-6)
     frames = list(read_frames(path))
     assert len(frames) == len(seen)
     for f, (want, true, est) in zip(frames, seen):
@@ -483,7 +495,9 @@ def test_a_simulation_records_no_evidence_and_no_poses(tmp_path):
     with Recorder(path) as rec:
         res = dpp.navigate(load_map(MAZE), (0, 0), (6, 5), dpp.DPlusPlus(3), observers=[rec])
         rec.finish(res.status)
-    cycles = [json.loads(m.data) for m in with_mcap(path)["/dpp/cycle"]]
+    topics = with_mcap(path)
+    assert "/dpp/true_pose" not in topics and "/dpp/estimate" not in topics
+    cycles = [json.loads(m.data) for m in topics["/dpp/cycle"]]
     assert cycles and all(c["evidence"] is None and "evidence_tiles" not in c for c in cycles)
     assert all(c["true_pose"] is None and c["estimate"] is None for c in cycles)
     assert all(f["evidence_levels"] is None for f in read_frames(path))

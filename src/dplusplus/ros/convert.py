@@ -168,6 +168,17 @@ def pose(grid: Grid, cell: Cell, heading_deg: float = 0.0) -> Any:
     return t["geometry_msgs/msg/Pose"](t["geometry_msgs/msg/Point"](x, y, 0.0), quaternion(heading_deg))
 
 
+def pose_at(grid: Grid, x: float, y: float, heading_deg: float = 0.0) -> Any:
+    """``geometry_msgs/Pose`` at a point in cells (continuous: cell (x, y)'s centre is at
+    ``(x + 0.5, y + 0.5)``, rows counted down), facing ``heading_deg``: :func:`pose` off the centre."""
+    geo = with_geometry(grid)
+    ox, oy = (geo.origin or (0.0, 0.0, 0.0))[:2]
+    res = float(geo.resolution or DEFAULT_RESOLUTION)
+    t = _types()
+    point = t["geometry_msgs/msg/Point"](ox + x * res, oy + (grid.height - y) * res, 0.0)
+    return t["geometry_msgs/msg/Pose"](point, quaternion(heading_deg))
+
+
 def pose_stamped(
     grid: Grid, cell: Cell, heading_deg: float = 0.0, stamp_ns: int = 0, frame_id: str = FRAME
 ) -> Any:
@@ -232,6 +243,7 @@ __all__ = [
     "path",
     "points",
     "pose",
+    "pose_at",
     "pose_stamped",
     "quaternion",
     "time_msg",

@@ -60,6 +60,12 @@ TOPICS: dict[str, str] = {
     "/dpp/markers": "visualization_msgs/msg/MarkerArray",
     "/dpp/cycle": "std_msgs/msg/String",
 }
+#: A body that knows the robot's true pose beside its estimate (``navigate --robot physics``):
+#: both, each frame, off the cell's centre as they are (``/robot_pose`` is the robot's cell).
+POSE_TOPICS: dict[str, str] = {
+    "/dpp/true_pose": "geometry_msgs/msg/PoseStamped",
+    "/dpp/estimate": "geometry_msgs/msg/PoseStamped",
+}
 #: Each IR beam's readings go to ``/ir/<beam name>`` as ``sensor_msgs/msg/Range``.
 RANGE_TOPIC = "/ir/{}"
 RANGE_TYPE = "sensor_msgs/msg/Range"
@@ -269,6 +275,12 @@ class Recorder:
         ):
             self._write("/plan", convert.path(geo, self._plan(sim, frame) or [], ns), ns)
             self._sent_at["/plan"] = frame.index
+        if frame.true_pose is not None and frame.estimate is not None:
+            for topic, (x, y, heading) in zip(POSE_TOPICS, (frame.true_pose, frame.estimate), strict=True):
+                pose = convert.pose_at(geo, x, y, heading)
+                self._write(
+                    topic, make("geometry_msgs/msg/PoseStamped", header=convert.header(ns), pose=pose), ns
+                )
         select = self._select(sim, frame, ns)
         decision = frame.decision
         info = {
@@ -860,6 +872,7 @@ def _frames(messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[dict[str, Any]
 
 
 __all__ = [
+    "POSE_TOPICS",
     "RANGE_TOPIC",
     "TOPICS",
     "CutOffReader",
