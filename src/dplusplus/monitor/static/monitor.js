@@ -56,7 +56,7 @@
     return a;
   }
 
-  // A band of rows of one layer: base64 of a zlib stream, one byte a cell (encode.py tile_messages).
+  // A band of rows of one layer: base64 of a zlib stream, one byte a cell (navigation/tiles.py).
   async function applyTiles(m) {
     if (!S.run) return;
     const bin = atob(m.data), bytes = new Uint8Array(bin.length);
