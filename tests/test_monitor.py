@@ -18,7 +18,7 @@ from dplusplus.errors import InputError
 from dplusplus.navigation.control import SetGoal, SetObstacle
 from dplusplus.simulation.navigate import Simulator, navigate
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
-from helpers import REPO, drive_argv, needs_extra, run_dpp, subprocess_env, wait_until
+from helpers import REPO, drive_argv, maze_host, needs_extra, run_dpp, subprocess_env, wait_until
 
 pytest.importorskip("starlette", reason="needs the monitor extra (starlette is not installed)")
 pytest.importorskip("uvicorn", reason="needs the monitor extra (uvicorn is not installed)")
@@ -520,10 +520,10 @@ def test_a_busy_monitor_tells_the_feed_why():
     assert e.value.code == 1013 and "demo" in e.value.reason
 
 
-def test_a_feed_refused_by_a_busy_monitor_says_why(procs):
+def test_a_feed_refused_by_a_busy_monitor_says_why(start_monitor):
     import io
 
-    _, _, port = _start_monitor(procs, "--demo")
+    _, _, port = start_monitor("--demo")
     out = io.StringIO()
     res = navigate(CORRIDOR, (1, 4), (28, 4), dpp.DPlusPlus(3), observers=[MonitorFeed(str(port), err=out)])
     assert res.status == "reached"
@@ -531,12 +531,12 @@ def test_a_feed_refused_by_a_busy_monitor_says_why(procs):
     assert len(lines) == 1 and "refused: this monitor shows another run (demo)" in lines[0], lines
 
 
-def test_a_paused_run_plays_on_once_every_page_has_gone(procs):
+def test_a_paused_run_plays_on_once_every_page_has_gone(start_monitor):
     import threading
 
     from websockets.sync.client import connect
 
-    _, _, port = _start_monitor(procs)
+    _, _, port = start_monitor()
     done: list = []
     with connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) as page:
         assert json.loads(page.recv(timeout=30))["type"] == "hello"
@@ -568,28 +568,11 @@ def test_an_unreachable_monitor_is_noted_once_and_the_run_goes_on(capsys):
 
 
 # -- the command line -------------------------------------------------------------------------
-def _start_monitor(procs, *args):
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", "monitor", "--port", "0", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
-    procs.append(p)
-    url = p.stdout.readline().strip()
-    assert url.startswith("http://127.0.0.1:") and url.endswith("/"), (
-        url,
-        p.stderr.read() if p.poll() else "",
-    )
-    return p, url, int(url.rsplit(":", 1)[1].strip("/"))
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_monitor_prints_its_url_first_and_stops_cleanly(procs, sig):
+def test_monitor_prints_its_url_first_and_stops_cleanly(start_monitor, sig):
     import urllib.request
 
-    p, url, _ = _start_monitor(procs)
+    p, url, _ = start_monitor()
     with urllib.request.urlopen(url, timeout=10) as r:
         assert b"dpp monitor" in r.read()
     p.send_signal(sig)
@@ -612,8 +595,8 @@ def test_monitor_bad_input_is_one_line_exit_2(procs):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--monitor" in r.stderr
 
 
-def test_a_monitor_that_goes_away_does_not_stop_navigate(procs):
-    p, _, port = _start_monitor(procs)
+def test_a_monitor_that_goes_away_does_not_stop_navigate(procs, start_monitor):
+    p, _, port = start_monitor()
     nav = subprocess.Popen(
         [
             sys.executable,
@@ -689,10 +672,10 @@ def _page_messages(port: int, until, timeout: float = 300.0, connected=None) -> 
 
 
 @pytest.mark.slow
-def test_navigate_monitor_changes_nothing_in_the_run(procs):
+def test_navigate_monitor_changes_nothing_in_the_run(start_monitor):
     import threading
 
-    _, _, port = _start_monitor(procs)
+    _, _, port = start_monitor()
     seen: list[dict] = []
     ready = threading.Event()
     page = threading.Thread(
@@ -716,7 +699,7 @@ def test_navigate_monitor_changes_nothing_in_the_run(procs):
 
 
 @pytest.mark.slow
-def test_drive_monitor_shows_the_robot_and_its_link(procs):
+def test_drive_monitor_shows_the_robot_and_its_link(procs, start_monitor):
     import select
     import threading
 
@@ -746,7 +729,7 @@ def test_drive_monitor_shows_the_robot_and_its_link(procs):
     procs.append(robot)
     assert select.select([robot.stdout], [], [], 120)[0], "robot-sim printed nothing"
     line = robot.stdout.readline().strip()
-    _, _, port = _start_monitor(procs)
+    _, _, port = start_monitor()
     seen: list[dict] = []
     ready = threading.Event()
     page = threading.Thread(
@@ -836,10 +819,10 @@ def _frames_until(ws, n: int, timeout: float = 120.0) -> list[int]:
 
 
 @pytest.mark.parametrize("how", ["close", "drop"])
-def test_pages_that_leave_mid_run_do_not_stop_the_demo_for_the_others(procs, how):
+def test_pages_that_leave_mid_run_do_not_stop_the_demo_for_the_others(start_monitor, how):
     from websockets.sync.client import connect
 
-    p, _, port = _start_monitor(procs, "--demo")
+    p, _, port = start_monitor("--demo")
     pages = [connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) for _ in range(10)]
     try:
         for ws in pages:
@@ -865,10 +848,10 @@ def test_pages_that_leave_mid_run_do_not_stop_the_demo_for_the_others(procs, how
     assert err.count("a page left") >= 8 and "Traceback" not in err, err
 
 
-def test_pages_that_leave_do_not_drop_a_live_feed(procs):
+def test_pages_that_leave_do_not_drop_a_live_feed(procs, start_monitor):
     from websockets.sync.client import connect
 
-    _p, _, port = _start_monitor(procs)
+    _p, _, port = start_monitor()
     pages = [connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) for _ in range(10)]
     for ws in pages:
         assert json.loads(ws.recv(timeout=30))["type"] == "hello"
@@ -974,6 +957,12 @@ def test_a_message_nested_too_deep_closes_that_connection_only(caplog):
         ({"evidence": [[10, 0, 4]]}, "outside the 10x5 map"),
         ({"evidence": [[1, 1, 41]]}, "not in -15..40"),
         ({"evidence": [[1, 1, -16]]}, "not in -15..40"),
+        ({"estimate": [1.5, 1.5]}, "three numbers"),
+        ({"estimate": [1.5, "1.5", 0.0]}, "three numbers"),
+        ({"true_pose": [1.5, 1.5, float("nan")]}, "three numbers"),
+        ({"true_pose": [1.5, 1.5, True]}, "three numbers"),
+        ({"estimate": [21.0, 1.5, 0.0]}, "far off the 10x5 map"),
+        ({"estimate": [1.5, -5.5, 0.0]}, "far off the 10x5 map"),
     ],
 )
 def test_a_feed_frame_that_does_not_fit_the_run_is_refused(frame, what):
@@ -983,6 +972,9 @@ def test_a_feed_frame_that_does_not_fit_the_run_is_refused(frame, what):
     assert parse_feed_message(json.dumps(good), (10, 5)) == good
     for evidence in (None, [], [[0, 0, -15], [9, 4, 40], [3, 2, 0]]):
         ok = {**good, "evidence": evidence}
+        assert parse_feed_message(json.dumps(ok), (10, 5)) == ok
+    for pose in (None, [1.25, 1.75, -90.0], [-0.4, 5.2, 179.5], [20.0, -5.0, 0]):  # a drifted estimate too
+        ok = {**good, "true_pose": [1.5, 1.5, 0.0], "estimate": pose}
         assert parse_feed_message(json.dumps(ok), (10, 5)) == ok
     with pytest.raises(InputError, match=what):
         parse_feed_message(json.dumps({**good, **frame}), (10, 5))
@@ -1011,27 +1003,6 @@ def test_a_refused_feed_frame_reaches_no_page():
 
 
 # -- the host's occupancy evidence ---------------------------------------------------------------
-def _evidence_host(observer):
-    """A ``dpp drive`` host over the in-process firmware line, on the paper's maze."""
-    from dplusplus.link import FakeClock, Heading
-    from dplusplus.planners.registry import make_planner
-    from dplusplus.robot.firmware import Firmware
-    from dplusplus.robot.grid_body import GridBody
-    from dplusplus.system.host import Host
-    from dplusplus.world.io import data_path, load_map
-    from helpers import FirmwareLine
-
-    grid = load_map(data_path("fig20_maze.txt"))
-    clock = FakeClock()
-    body = GridBody(grid, 0, 0, Heading.E, turn_s=0.05, forward_s=0.05)
-    fw = Firmware(body, 0, 0, Heading.E)
-    planner = make_planner("dpp", detective_range=3, connectivity=4)
-    size = (grid.width, grid.height)
-    return Host(
-        FirmwareLine(fw, clock), size, (0, 0), (6, 5), "E", planner, clock=clock, observers=[observer]
-    )
-
-
 def test_the_host_s_evidence_goes_out_as_levels_and_adds_up_on_the_page_side():
     """A ``dpp drive`` run's frames, encoded, validated as a feed's and applied: the picture's
     evidence levels are the host's after every frame, and a late page's snapshot has them."""
@@ -1050,7 +1021,7 @@ def test_the_host_s_evidence_goes_out_as_levels_and_adds_up_on_the_page_side():
             picture.apply(msg)
         assert np.array_equal(picture.evidence, evidence_levels(host.occupancy.log_odds))
 
-    host = _evidence_host(feed)
+    host = maze_host(feed)
     r = host.run()
     assert r.status == "reached" and counts["tiles"] == 1 and counts["listed"] > 0
     levels = picture.evidence
@@ -1081,6 +1052,45 @@ def test_a_simulation_without_a_host_has_no_evidence():
     assert all(m.get("evidence") is None for m in sent if m["type"] == "frame")
     assert not any(m["type"] == "tiles" and m["layer"] == "evidence" for m in sent)
     assert picture.evidence is None
+
+
+def test_the_true_pose_and_the_estimate_go_out_when_the_body_knows_both():
+    """A body that tells both poses: each frame's message carries them as the body gave them,
+    they pass the feed's check, and a late page's snapshot has the last ones."""
+    from dplusplus.monitor.server import parse_feed_message
+
+    encoder, picture = FrameEncoder(truth=False), RunPicture()
+    told: list[tuple] = []
+    sent: list[dict] = []
+
+    def poses(body):  # an estimate a little off the truth, more so as the robot goes on
+        yaw = {"E": 0.0, "N": 90.0, "W": 180.0, "S": -90.0}[body.heading.name]
+        true = (body.x + 0.5, body.y + 0.5, yaw)
+        told.append((true, (true[0] + 0.01 * len(told), true[1] - 0.02, yaw + 1.5)))
+        return told[-1]
+
+    def feed(view, frame):
+        msgs = encoder.run_messages(view, "drive") if frame.index == 0 else []
+        for out in [*msgs, *encoder.frame_messages(view, frame)]:
+            msg = parse_feed_message(json.dumps(out), picture.size)
+            picture.apply(msg)
+            if msg["type"] == "frame":
+                sent.append(msg)
+
+    host = maze_host(feed, poses=poses)
+    assert host.run().status == "reached"
+    assert len(sent) == len(told) > 2
+    for msg, (true, est) in zip(sent, told):
+        assert msg["true_pose"] == pytest.approx(list(true), abs=1e-4)
+        assert msg["estimate"] == pytest.approx(list(est), abs=1e-4)
+        assert msg["true_pose"][:2] == [msg["robot"][0] + 0.5, msg["robot"][1] + 0.5]
+    late = picture.snapshot()[-1]
+    assert late["estimate"] == sent[-1]["estimate"] and late["true_pose"] == sent[-1]["true_pose"]
+    # a robot over a line tells only its own pose: none of the two
+    plain: list[dict] = []
+    maze_host(lambda v, f: plain.extend(FrameEncoder(truth=False).frame_messages(v, f))).run()
+    frames = [m for m in plain if m["type"] == "frame"]
+    assert frames and all(m["true_pose"] is None and m["estimate"] is None for m in frames)
 
 
 # -- maps as tiles -------------------------------------------------------------------------------
@@ -1220,5 +1230,49 @@ def test_a_replay_seeks_from_its_checkpoints_as_it_plays(tmp_path, monkeypatch):
                     frames[i]["old"]
                 )
             assert pos == i == replay.pos
+    assert replay.next() is None and played.last["status"] == "reached"
+    replay.close()
+
+
+def test_a_replay_shows_the_recorded_evidence_and_poses(tmp_path, monkeypatch):
+    """A recorded ``dpp drive`` run replayed: played on and sought (from thinned checkpoints)
+    the picture's evidence levels are the host's at that frame, and each frame carries the
+    body's two poses; a late page's messages draw the same."""
+    needs_extra("record", "mcap", "rosbags")
+    from dplusplus.monitor import replay as replay_mod
+    from dplusplus.navigation.frames import evidence_levels
+    from dplusplus.ros import Recorder
+    from helpers import drifting_poses
+
+    path = tmp_path / "drive.mcap"
+    seen: list[tuple] = []
+    with Recorder(path, true_map=False) as rec:
+        host = maze_host(
+            rec,
+            lambda view, f: seen.append((evidence_levels(view.evidence()), f.estimate)),
+            poses=drifting_poses,
+        )
+        res = host.run()
+        rec.finish(res.status)
+    monkeypatch.setattr(replay_mod, "CHECKPOINT_EVERY", 2)
+    replay = replay_mod.Replay.open(path)
+    assert replay.frames == len(seen) > 4 and len(replay.checkpoints) > 1
+    played, first = replay.seek(0)
+    assert any(m["type"] == "tiles" and m["layer"] == "evidence" for m in first)
+    for i, (levels, est) in enumerate(seen):
+        if i:
+            msgs = replay.next()
+            assert msgs is not None and msgs[-1]["estimate"] == pytest.approx(list(est))
+            for msg in msgs:
+                played.apply(json.loads(json.dumps(msg)))
+        assert np.array_equal(played.evidence, levels), i
+        if i % 3 == 1 or i == len(seen) - 1:
+            sought, messages = replay.seek(i)
+            late = RunPicture()
+            for msg in messages:
+                late.apply(json.loads(json.dumps(msg)))
+            for picture in (sought, late):
+                assert np.array_equal(picture.evidence, levels), i
+                assert picture.last["estimate"] == pytest.approx(list(est))
     assert replay.next() is None and played.last["status"] == "reached"
     replay.close()
