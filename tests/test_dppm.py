@@ -149,7 +149,9 @@ def test_learned_h_never_decreases_and_stays_admissible(update):
 def test_goal_search_raises_h_to_the_distance_to_the_goal_within_its_quota():
     state = u_trap()
     goal = (55, 30)
-    p = DPlusPlusM(3, budget=64)
+    # goal_skip off: no cycle runs here to report an obstacle learned, so that a
+    # second pass starts (on the same knowledge) when the first ends
+    p = DPlusPlusM(3, budget=64, goal_skip=False)
     p.reset(60, 60, (30, 30), goal)
     knowledge = state.copy()  # the whole map known: a pass is the exact distance
     done = []
@@ -351,6 +353,8 @@ maps = st.integers(3, 12).flatmap(
             st.sampled_from([1, 3]),
             st.sampled_from([0.0, None]),
             st.booleans(),
+            st.booleans(),
+            st.sampled_from([0.0, 1.0, 16.0]),
         )
     )
 )
@@ -359,7 +363,25 @@ maps = st.integers(3, 12).flatmap(
 @settings(max_examples=400, deadline=None)
 @given(maps)
 def test_property_reaches_iff_astar_finds_a_path(case):
-    (w, h), noise, density, si, gi, r, s, conn, budget, extend, follow, update, carry, rise, gs = case
+    (
+        (w, h),
+        noise,
+        density,
+        si,
+        gi,
+        r,
+        s,
+        conn,
+        budget,
+        extend,
+        follow,
+        update,
+        carry,
+        rise,
+        gs,
+        skip,
+        rest,
+    ) = case
     state = (np.array(noise).reshape(h, w) < density).astype(np.uint8)
     start, goal = (si % w, si // w), (gi % w, gi // w)
     state[start[1], start[0]] = state[goal[1], goal[0]] = 0
@@ -376,6 +398,8 @@ def test_property_reaches_iff_astar_finds_a_path(case):
             carry=carry,
             rise=rise,
             goal_search=gs,
+            goal_skip=skip,
+            goal_rest=rest,
         )
     )
     # navigate() checks every move against the true map and raises on an illegal one.
@@ -422,3 +446,50 @@ def test_goal_search_spends_what_the_cycle_leaves_within_the_budget():
 def test_goal_share_is_checked():
     with pytest.raises(InputError, match="goal_share"):
         DPlusPlusM(3, goal_share=1.5)
+    with pytest.raises(InputError, match="goal_rest"):
+        DPlusPlusM(3, goal_rest=-0.1)
+
+
+def test_goal_search_starts_no_pass_while_no_obstacle_was_learned_since_the_last_began():
+    state = u_trap()
+    grid = Grid(state)
+    runs = {}
+    for skip in (True, False):
+        # the sensor sees the whole map in the first cycle: no obstacle is learned later
+        rec = Recorder(DPlusPlusM(3, budget=512, goal_skip=skip, goal_rest=0))
+        res = navigate(grid, (30, 30), (55, 30), rec, WindowSensor(60))
+        assert res.status == "reached"
+        runs[skip] = (rec.inner, res)
+    skipping, repeating = runs[True][0], runs[False][0]
+    assert repeating._bs[0] > 1  # without the rule, pass after pass on the same knowledge
+    assert skipping._bs[0] == 1  # with it, the one pass: the others would repeat it
+    # the passes skipped would have written the same values: the same h, the same run
+    assert np.array_equal(skipping.h, repeating.h)
+    assert np.array_equal(runs[True][1].trajectory, runs[False][1].trajectory)
+    assert runs[True][1].expanded_total < runs[False][1].expanded_total
+    # obstacles learned on the way start new passes
+    rec = Recorder(DPlusPlusM(3, budget=512, goal_rest=0))
+    assert navigate(grid, (30, 30), (55, 30), rec, WindowSensor(3)).status == "reached"
+    assert rec.inner._bs[0] > 1
+
+
+def test_goal_search_rests_on_a_path_to_the_goal_where_a_pass_is_short():
+    grid = Grid(np.zeros((40, 40), dtype=np.uint8))
+    runs = {}
+    for rest in (1.0, 0.0):
+        # goal_skip off: on this empty map it would end the goal search after one pass
+        rec = Recorder(DPlusPlusM(3, goal_rest=rest, goal_skip=False))
+        res = navigate(grid, (2, 2), (30, 30), rec, WindowSensor(3))
+        assert res.status == "reached"
+        runs[rest] = (rec, res)
+    rec, res = runs[1.0]
+    found = next(i for i, d in enumerate(rec.decisions) if d.waypoint == (30, 30))
+    # the first pass (1,600 cells, within one cycle's budget) ends in the cycle that
+    # found the path to the goal; then the goal search rests (the flood's trigger is later)
+    assert 0 < rec.inner._last_pass <= rec.inner.budget
+    assert all(d.closed == 0 for d in rec.decisions[found + 1 :])
+    assert len(rec.decisions) > found + 10
+    # with goal_rest 0 it runs on; h decides nothing on this path: the same run
+    rec0, res0 = runs[0.0]
+    assert sum(d.closed for d in rec0.decisions[found + 1 :]) > 0
+    assert np.array_equal(res.trajectory, res0.trajectory)

@@ -83,6 +83,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError, check_bool, check_int
+from ..world.grid import BLOCKED
 from ..world.moves import DX, DY, SQRT2, can_step, octile
 from .base import Cell, Decision, PlannerBase, Status, check_decide_call
 from .codes import MOVE, UNREACHABLE
@@ -111,6 +112,8 @@ MAX_CARRIED = 2**22
 #: :func:`dppm_cycle`'s ``memory``: how h is learned after a search
 UPDATE_NONE, UPDATE_RTAA, UPDATE_LSS = 0, 1, 2
 UPDATES = {"rtaa": UPDATE_RTAA, "lss": UPDATE_LSS}
+#: ``DPlusPlusM(ties=...)``: how equally good frontier cells and parents are chosen
+TIES = ("deep", "straight")
 
 #: Ties in f between frontier cells go to the larger g (deeper first, as
 #: LSS-LRTA*'s lookahead): the A* key is ``f - TIE_EPS * g``, one float, so
@@ -121,6 +124,9 @@ TIE_EPS = 1e-9
 #: A closed cell is reopened when a path shorter by more than this reaches it
 #: (a lesser gain is a rounding difference between equal paths).
 REOPEN_TOL = 1e-9
+#: With ``ties="straight"``, costs closer than this are equal (sums of 1 and sqrt 2 in
+#: different orders differ by rounding only; distinct path costs differ far more).
+TIE_TOL = 1e-6
 
 
 def lazy_zeros(n: int, dtype: type) -> np.ndarray:
@@ -213,6 +219,18 @@ def _hv(
 
 
 @njit(cache=True)
+def _diagonal_into(
+    parent: NDArray[np.int32],
+    v: int,
+    tn: int,
+) -> bool:
+    """Whether the step from ``v``'s parent into ``v`` is diagonal."""
+    px, py = cell_of(parent[v], tn)
+    vx, vy = cell_of(v, tn)
+    return px != vx and py != vy
+
+
+@njit(cache=True)
 def _left_open(
     bins: NDArray[np.int32],
     size: NDArray[np.int64],
@@ -258,6 +276,7 @@ def window_search(
     diagonal: bool,
     cap: int,
     g: NDArray[np.float64],
+    sec: NDArray[np.float64],
     parent: NDArray[np.int32],
     stamp: NDArray[np.int32],
     bins: NDArray[np.int32],
@@ -269,6 +288,7 @@ def window_search(
     tn: int,
     ex: int,
     ey: int,
+    straight: bool = False,
 ) -> tuple[int, int, bool]:
     """Dijkstra from the robot that expands only cells in the DETECTIVE RANGE.
 
@@ -285,10 +305,14 @@ def window_search(
     tiled ``tn`` tiles a row: the whole map (``0, 0, tw, w, h``), or, for the
     first cycle, a window-sized scratch (:func:`first_cycle`).
 
+    ``straight``: of two equally short paths into a cell (to :data:`TIE_TOL`), the
+    one whose last step is diagonal, so that traced paths run straight first.
+
     Returns ``(n_closed, n_front, goal_next)``: cells closed, frontier size,
     and whether the goal was reached (then ``front`` is not filled).
     """
     h, w = knowledge.shape
+    tol = TIE_TOL if straight else 0.0
     n_dirs = 8 if diagonal else 4
     x0, y0, x1, y1 = detective_window(rx, ry, r, w, h)
     slot_cap = bins.shape[0] // 3
@@ -299,6 +323,8 @@ def window_search(
     stamp[s] = gen
     g[s] = 0.0
     parent[s] = -1
+    if straight:
+        sec[s] = 0.0
     size = np.zeros(3, dtype=np.int64)
     bins[0] = s
     size[0] = 1
@@ -340,7 +366,7 @@ def window_search(
                 if sv == -gen:
                     continue
                 ng = gu + (1.0 if d < 4 else SQRT2)
-                if sv != gen or ng < g[v]:
+                if sv != gen or ng < g[v] - tol:
                     inside = x0 <= nx <= x1 and y0 <= ny <= y1
                     if not inside and sv != gen:
                         front[n_out] = v
@@ -350,11 +376,15 @@ def window_search(
                     stamp[v] = gen
                     g[v] = ng
                     parent[v] = u
+                    if straight:
+                        sec[v] = sec[u] + (2.0 if d < 4 else 1.0)
                     if (inside or v == t) and fresh:
                         bs = b % 3
                         bins[bs * slot_cap + size[bs]] = v
                         size[bs] += 1
                         live += 1
+                elif straight and d >= 4 and ng <= g[v] + tol and not _diagonal_into(parent, v, tn):
+                    parent[v] = u  # an equal path whose last step is diagonal
         live -= size[slot]
         size[slot] = 0
         k += 1
@@ -374,12 +404,14 @@ def astar_extend(
     n_front: int,
     n_heap: int,
     g: NDArray[np.float64],
+    sec: NDArray[np.float64],
     parent: NDArray[np.int32],
     stamp: NDArray[np.int32],
     ak: NDArray[np.float64],
     an: NDArray[np.int32],
     closed: NDArray[np.int32],
     gen: int,
+    straight: bool = False,
 ) -> tuple[int, int, bool]:
     """Spend what is left of the budget on an A* beyond the DETECTIVE RANGE.
 
@@ -389,9 +421,11 @@ def astar_extend(
     all or the goal is next (as LSS-LRTA*'s lookahead).  With ``n_heap > 0``
     the heap ``ak``/``an`` of a carried-over search is taken up as it was
     left instead.  :func:`collect_front` lists the OPEN cells afterwards.
+    ``straight``: parents among equal paths as :func:`window_search`'s.
 
     Returns ``(n_closed, n_heap, goal_next)``.
     """
+    tol = TIE_TOL if straight else 0.0
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
@@ -401,12 +435,16 @@ def astar_extend(
         for i in range(n_front):
             v = front[i]
             gv = g[v]
-            n = heap_push(ak, an, n, gv + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * gv, v)
+            n = heap_push(
+                ak, an, n, gv + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * (sec[v] if straight else gv), v
+            )
     while n > 0:
         u = an[0]
         key = ak[0]
         gu = g[u]
-        if stamp[u] != gen or key != gu + _hv(hl, u, tw, gx, gy, diagonal) - TIE_EPS * gu:
+        if stamp[u] != gen or key != gu + _hv(hl, u, tw, gx, gy, diagonal) - TIE_EPS * (
+            sec[u] if straight else gu
+        ):
             n = heap_pop(ak, an, n)  # stale
             continue
         if u == t:
@@ -425,17 +463,25 @@ def astar_extend(
             sv = stamp[v]
             ng = gu + (1.0 if d < 4 else SQRT2)
             if sv == -gen and g[v] <= ng + REOPEN_TOL:
+                if straight and d >= 4 and ng <= g[v] + tol and not _diagonal_into(parent, v, tw):
+                    parent[v] = u  # an equal path whose last step is diagonal
                 continue
             # A closed cell is reopened when a path reaches it cheaper: one around
             # the range that the window search could not take, or one past the edge
             # of a goal search pass (where h is not consistent): then every closed cell
             # s keeps g(v) <= g(s) + c(s, v) for its neighbours v, which the
             # RTAA* update (rtaa_update) needs.
-            if sv != gen or ng < g[v]:
+            if sv != gen or ng < g[v] - tol:
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
-                n = heap_push(ak, an, n, ng + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * ng, v)
+                tie = ng
+                if straight:
+                    sec[v] = sec[u] + (2.0 if d < 4 else 1.0)
+                    tie = sec[v]
+                n = heap_push(ak, an, n, ng + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * tie, v)
+            elif straight and d >= 4 and ng <= g[v] + tol and not _diagonal_into(parent, v, tw):
+                parent[v] = u
     return n_closed, n, False
 
 
@@ -769,6 +815,21 @@ def preferred(
 
 
 @njit(cache=True)
+def preferred_straight(
+    f: float, o: np.int64, sv: float, best_f: float, best_old: np.int64, best_s: float
+) -> bool | np.bool_:
+    """The WAYPOINT rule of ``ties="straight"``: f equal to :data:`TIE_TOL` is a tie;
+    ties NEW before OLD, then the larger ``sec`` (steps plus straight steps on the
+    traced path: deeper first, and of equally deep paths the one with more straight
+    steps, so that the robot goes straight first, as D* Lite's order of moves does)."""
+    if f < best_f - TIE_TOL:
+        return True
+    if f > best_f + TIE_TOL:
+        return False
+    return o < best_old or (o == best_old and sv > best_s)
+
+
+@njit(cache=True)
 def first_step(
     parent: NDArray[np.int32],
     node: int,
@@ -825,6 +886,7 @@ def first_cycle(
         diagonal,
         cap,
         sg,
+        sg,  # not written: straight is off in the first cycle
         sparent,
         sstamp,
         wbins,
@@ -882,6 +944,7 @@ def dppm_cycle(
     memory: int,
     rise: float,
     g: NDArray[np.float64],
+    sec: NDArray[np.float64],
     parent: NDArray[np.int32],
     stamp: NDArray[np.int32],
     wbins: NDArray[np.int32],
@@ -894,6 +957,7 @@ def dppm_cycle(
     an: NDArray[np.int32],
     lbins: NDArray[np.int32],
     out: NDArray[np.int64],
+    straight: bool = False,
 ) -> int:
     """One D++M search cycle for a robot at (rx, ry).
 
@@ -910,6 +974,7 @@ def dppm_cycle(
     expansions) and returns ``MOVE``, ``GOAL`` (the goal is the WAYPOINT: the
     path to it is in ``parent``), ``UNREACHABLE`` (the search closed the
     robot's whole component) or ``CARRY`` (the search goes on next cycle).
+    ``straight``: ties as ``DPlusPlusM(ties="straight")`` (:func:`preferred_straight`).
     """
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
@@ -930,6 +995,7 @@ def dppm_cycle(
             diagonal,
             cap,
             g,
+            sec,
             parent,
             stamp,
             wbins,
@@ -941,6 +1007,7 @@ def dppm_cycle(
             tw,
             w,
             knowledge.shape[0],
+            straight,
         )
         n_heap = 0
         if not goal_next and extend and n_front > 0 and n_closed < cap:
@@ -956,12 +1023,14 @@ def dppm_cycle(
                 n_front,
                 0,
                 g,
+                sec,
                 parent,
                 stamp,
                 ak,
                 an,
                 closed,
                 gen,
+                straight,
             )
             n_front = collect_front(an, n_heap, stamp, gen, front)
         out[4] = n_closed
@@ -980,12 +1049,14 @@ def dppm_cycle(
             0,
             out[7],
             g,
+            sec,
             parent,
             stamp,
             ak,
             an,
             closed,
             gen,
+            straight,
         )
         out[4] = n_closed - before
         if not goal_next and n_heap > 0 and n_closed < deep_cap:
@@ -1009,8 +1080,13 @@ def dppm_cycle(
             v = front[i]
             f = g[v] + _hv(hl, v, tw, gx, gy, diagonal)
             o = np.int64(old[v])
-            if preferred(f, o, g[v], best_f, best_old, best_g):
-                wp, best_f, best_old, best_g = v, f, o, g[v]
+            second = sec[v] if straight else g[v]
+            if (
+                preferred_straight(f, o, second, best_f, best_old, best_g)
+                if straight
+                else preferred(f, o, second, best_f, best_old, best_g)
+            ):
+                wp, best_f, best_old, best_g = v, f, o, second
         if n_heap > 0 and n_closed < deep_cap and best_f > _hv(hl, s, tw, gx, gy, diagonal) + rise:
             out[5] = 1
             out[6] = n_closed
@@ -1058,7 +1134,7 @@ def warm_kernels() -> None:
     if _warm:
         return
     _warm = True
-    from ..world.grid import BLOCKED, UNKNOWN
+    from ..world.grid import UNKNOWN
 
     knowledge = np.full((5, 6), UNKNOWN, dtype=np.uint8)
     knowledge[0:4, 2] = BLOCKED
@@ -1147,6 +1223,9 @@ class DPlusPlusM(PlannerBase):
         goal_search: bool = True,
         goal_share: float = 1.0,
         spare_reserve: bool = True,
+        goal_skip: bool = True,
+        goal_rest: float = 16.0,
+        ties: str = "straight",
         detective_range: int | None = None,
     ):
         if detective_range is not None:
@@ -1163,10 +1242,15 @@ class DPlusPlusM(PlannerBase):
             )
         extend, follow = check_bool(extend, "extend"), check_bool(follow, "follow")
         memory, goal_search = check_bool(memory, "memory"), check_bool(goal_search, "goal_search")
+        goal_skip = check_bool(goal_skip, "goal_skip")
+        if not goal_rest >= 0:
+            raise InputError(f"goal_rest must be >= 0, got {goal_rest!r}")
         if rise is not None and not rise >= 0:
             raise InputError(f"rise must be >= 0, got {rise!r}")
         if not 0 <= goal_share <= 1:
             raise InputError(f"goal_share must be between 0 and 1, got {goal_share!r}")
+        if ties not in TIES:
+            raise InputError(f"ties must be one of {sorted(TIES)}, got {ties!r}")
         if update not in UPDATES:
             raise InputError(f"update must be one of {sorted(UPDATES)}, got {update!r}")
         self.detective_range = int(range)
@@ -1180,6 +1264,10 @@ class DPlusPlusM(PlannerBase):
         self.goal_search = bool(goal_search)
         self.goal_share = float(goal_share)
         self.spare_reserve = bool(spare_reserve)
+        self.goal_skip = goal_skip
+        self.goal_rest = float(goal_rest)
+        self.ties = ties
+        self._straight = ties == "straight"
         self.rise = float(self.detective_range / 2 if rise is None else rise)
         self._update = UPDATES[update] if self.memory else UPDATE_NONE
         self.goal: Cell = (0, 0)
@@ -1224,12 +1312,13 @@ class DPlusPlusM(PlannerBase):
         n = self._th * self._tw * TILE * TILE  # nodes: whole tiles (node_of)
         # One lazily zeroed map for the per-node arrays: a 4096 x 4096 map costs
         # nothing until the searches touch it, and one mmap call, not five.
-        nodes = lazy_zeros(n * 25, np.uint8)  # 8 + 8 + 4 + 4 + 1 bytes a node
+        nodes = lazy_zeros(n * 33, np.uint8)  # 8 + 8 + 8 + 4 + 4 + 1 bytes a node
         self._hl = nodes[: 8 * n].view(np.float64)
         self._g = nodes[8 * n : 16 * n].view(np.float64)
-        self._parent = nodes[16 * n : 20 * n].view(np.int32)
-        self._stamp = nodes[20 * n : 24 * n].view(np.int32)
-        self._old = nodes[24 * n :]
+        self._sec = nodes[16 * n : 24 * n].view(np.float64)  # the tie key of ties="straight"
+        self._parent = nodes[24 * n : 28 * n].view(np.int32)
+        self._stamp = nodes[28 * n : 32 * n].view(np.int32)
+        self._old = nodes[32 * n :]
         self._r = min(self.detective_range, max(width, height))
         self._carry_from: Cell | None = None  # where the robot waits for a carried search
         self._no_carry_until = 0
@@ -1242,6 +1331,11 @@ class DPlusPlusM(PlannerBase):
         # the goal search's arrays (per node, as h), made when it starts
         self._bdist: np.ndarray | None = None
         self._bs = np.zeros(7, dtype=np.int64)
+        # whether an obstacle was learned since the goal search's pass began (a new
+        # pass on unchanged obstacles would write the values of the last one again)
+        self._obstacle_news = True
+        self._pass_cells = 0  # cells the goal search's pass has closed so far
+        self._last_pass = -1  # cells of the last pass that ended (-1: none yet)
         self._nodes = n
         diag = self.connectivity == 8
         # The flood starts once the run has taken this many cycles (doubled each
@@ -1257,6 +1351,10 @@ class DPlusPlusM(PlannerBase):
         check_decide_call(knowledge, robot, self._shape)
         self._cycles += 1
         diag = self.connectivity == 8
+        if not self._obstacle_news:
+            self._obstacle_news = changed is None or bool(
+                len(changed) and (knowledge[changed[:, 1], changed[:, 0]] == BLOCKED).any()
+            )
         # the flood fill carried over between cycles (see the module docstring)
         if self._fs[0] == 0 and self._cycles >= self._trigger:
             if self._fmark is None or self._fq is None:  # made together, on the first flood
@@ -1275,7 +1373,9 @@ class DPlusPlusM(PlannerBase):
             self._trigger = 2 * self._cycles
         move = self._goal_path.next_move(knowledge, robot)
         if move is not None:
-            work = int(flooded) + self._goal_step(knowledge, self._follow_quota + self._spare(flooded))
+            # A path to the goal is known: h decides nothing while it holds (goal_rest)
+            quota = 0 if self._may_rest() else self._follow_quota + self._spare(flooded)
+            work = int(flooded) + self._goal_step(knowledge, quota)
             return Decision(move=move, closed=work, waypoint=self.goal)
         self._goal_path.clear()
         move = self._path.next_move(knowledge, robot)
@@ -1310,6 +1410,7 @@ class DPlusPlusM(PlannerBase):
             self._update,
             self.rise if may_carry else INF,
             self._g,
+            self._sec,
             self._parent,
             self._stamp,
             self._wbins,
@@ -1322,6 +1423,7 @@ class DPlusPlusM(PlannerBase):
             self._an,
             self._lbins,
             out,
+            self._straight,
         )
         if code == CARRY:
             self._carry_from = robot
@@ -1332,7 +1434,8 @@ class DPlusPlusM(PlannerBase):
         work = n_closed + int(flooded)
         if code == UNREACHABLE:
             return Decision(move=None, status=Status.UNREACHABLE, closed=work)
-        work += self._goal_step(knowledge, self._cap - n_closed + self._spare(flooded))
+        if not (code == GOAL and self._may_rest()):
+            work += self._goal_step(knowledge, self._cap - n_closed + self._spare(flooded))
         if code == GOAL:
             # Keep to the path to the goal while it stays clear, as D++ does.
             self._goal_path.start(trace_nodes(self._parent, self._node(self.goal), self._tw, 0, 0))
@@ -1340,6 +1443,14 @@ class DPlusPlusM(PlannerBase):
             self._target = (wp_x, wp_y)
             self._path.start(trace_nodes(self._parent, self._node((wp_x, wp_y)), self._tw, 0, 0))
         return Decision(move=(move_x, move_y), closed=work, range_used=self._r, waypoint=(wp_x, wp_y))
+
+    def _may_rest(self) -> bool:
+        """Whether the goal search may rest while the robot follows a path to the goal.
+
+        On that path h decides nothing.  It rests only where a whole pass takes at most
+        ``goal_rest`` cycles of the budget, so that when the path breaks, h is a
+        Dijkstra distance on the knowledge again within about that many cycles."""
+        return 0 <= self._last_pass <= self.goal_rest * self.budget
 
     def _spare(self, flooded: int) -> int:
         """The flood's reserve this cycle's flood left unused (all of it while no
@@ -1352,12 +1463,16 @@ class DPlusPlusM(PlannerBase):
         OPEN list is keyed on the h it started with."""
         if not (self.goal_search and self._update != UPDATE_NONE) or quota <= 0 or self._out[5]:
             return 0
+        if self._bs[6] == 0:  # the last pass is over (or none began): a new one starts
+            if self.goal_skip and not self._obstacle_news and self._bs[0] > 0:
+                return 0  # it would repeat the last pass: no obstacle learned since it began
+            self._obstacle_news = False
         if self._bdist is None:
             n = self._nodes
             self._bdist = lazy_zeros(n, np.float64)
             self._bstamp = lazy_zeros(n, np.int32)
             self._bbins = lazy_zeros(3 * n, np.int32)  # a bucket holds a node at most once
-        return int(
+        done = int(
             goal_search(
                 knowledge,
                 self._hl,
@@ -1371,6 +1486,10 @@ class DPlusPlusM(PlannerBase):
                 quota,
             )
         )
+        self._pass_cells += done
+        if self._bs[6] == 0:  # the pass ended
+            self._last_pass, self._pass_cells = self._pass_cells, 0
+        return done
 
     def _first(self, knowledge: np.ndarray, robot: Cell, flooded: int) -> Decision:
         """The first cycle (:func:`first_cycle`): its WAYPOINT saw the window only, so
