@@ -355,6 +355,7 @@ maps = st.integers(3, 12).flatmap(
             st.booleans(),
             st.booleans(),
             st.sampled_from([0.0, 1.0, 16.0]),
+            st.sampled_from(["straight", "deep"]),
         )
     )
 )
@@ -381,6 +382,7 @@ def test_property_reaches_iff_astar_finds_a_path(case):
         gs,
         skip,
         rest,
+        ties,
     ) = case
     state = (np.array(noise).reshape(h, w) < density).astype(np.uint8)
     start, goal = (si % w, si // w), (gi % w, gi // w)
@@ -400,6 +402,7 @@ def test_property_reaches_iff_astar_finds_a_path(case):
             goal_search=gs,
             goal_skip=skip,
             goal_rest=rest,
+            ties=ties,
         )
     )
     # navigate() checks every move against the true map and raises on an illegal one.
@@ -493,3 +496,43 @@ def test_goal_search_rests_on_a_path_to_the_goal_where_a_pass_is_short():
     rec0, res0 = runs[0.0]
     assert sum(d.closed for d in rec0.decisions[found + 1 :]) > 0
     assert np.array_equal(res.trajectory, res0.trajectory)
+
+
+def test_straight_ties_drive_straight_first_and_diagonally_last():
+    # open ground: every path that runs monotonically towards the goal is shortest, and
+    # the two tie orders pick the two ends of that fan
+    grid = Grid(np.zeros((20, 50), dtype=np.uint8))
+    start, goal = (2, 2), (40, 12)
+    runs = {}
+    for ties in ("straight", "deep"):
+        res = navigate(grid, start, goal, DPlusPlusM(3, ties=ties), WindowSensor(3))
+        assert res.status == "reached"
+        steps = np.diff(res.trajectory, axis=0)
+        runs[ties] = (res, (steps != 0).all(axis=1))  # True: a diagonal step
+    optimal = 28 + 10 * SQRT2
+    for res, _ in runs.values():
+        assert res.length == pytest.approx(optimal)
+    # after D++'s first move (the window search, the same in both), straight steps
+    # first and then only diagonal ones
+    diagonal = runs["straight"][1][1:]
+    first = int(np.argmax(diagonal))
+    assert not diagonal[:first].any() and diagonal[first:].all() and first > 10
+    # the larger-g order dives diagonally first
+    assert runs["deep"][1][1:6].all()
+
+
+def test_straight_waypoint_rule_counts_near_equal_f_as_a_tie():
+    from dplusplus.planners.dppm import TIE_TOL, preferred_straight
+
+    new, old = np.int64(0), np.int64(1)
+    # f equal but for rounding: the larger step count wins, NEW before OLD first
+    assert preferred_straight(10.0 + TIE_TOL / 10, new, 8.0, 10.0, new, 7.0)
+    assert not preferred_straight(10.0 - TIE_TOL / 10, new, 6.0, 10.0, new, 7.0)
+    assert preferred_straight(10.0, new, 1.0, 10.0, old, 7.0)
+    # a lower f beyond the tolerance wins whatever its count
+    assert preferred_straight(10.0 - 10 * TIE_TOL, old, 0.0, 10.0, new, 7.0)
+
+
+def test_ties_is_checked():
+    with pytest.raises(InputError, match="ties"):
+        DPlusPlusM(3, ties="wide")

@@ -821,7 +821,7 @@ def preferred_straight(
     """The WAYPOINT rule of ``ties="straight"``: f equal to :data:`TIE_TOL` is a tie;
     ties NEW before OLD, then the larger ``sec`` (steps plus straight steps on the
     traced path: deeper first, and of equally deep paths the one with more straight
-    steps, so that the robot goes straight first, as D* Lite's order of moves does)."""
+    steps, so that the robot goes straight first)."""
     if f < best_f - TIE_TOL:
         return True
     if f > best_f + TIE_TOL:
@@ -1203,6 +1203,24 @@ class DPlusPlusM(PlannerBase):
         Give the goal search also the part of the flood's reserve that the
         flood did not use this cycle (all of it while no flood runs); the
         cycle still closes at most ``budget`` cells.
+    goal_skip : bool
+        Start no new goal-search pass while no obstacle has been learned since
+        the last one began: it would write the values of the last one again
+        (the ``changed`` cells of :meth:`decide` tell; without them every
+        pass is run).
+    goal_rest : float
+        While the robot follows a path to the goal, the goal search rests if
+        the last whole pass closed at most ``goal_rest`` x ``budget`` cells:
+        h decides nothing on that path, and when it breaks a pass brings h
+        up to date within about that many cycles.  0: never rests.
+    ties : {"straight", "deep"}
+        How the search chooses among equally good cells.  ``"straight"``
+        (default): the A*'s OPEN cells of equal g + h go first by the larger
+        count of steps plus straight steps, the WAYPOINT likewise, and of two
+        equal paths into a cell the one whose last step is diagonal, so that
+        paths run straight first and diagonally last (as D* Lite's did where
+        the old order parted from it most).  ``"deep"``: the larger g first (diagonal first).
+        The first cycle, D++'s window search, is the same in both.
 
     """
 
