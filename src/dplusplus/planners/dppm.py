@@ -1213,14 +1213,14 @@ class DPlusPlusM(PlannerBase):
         the last whole pass closed at most ``goal_rest`` x ``budget`` cells:
         h decides nothing on that path, and when it breaks a pass brings h
         up to date within about that many cycles.  0: never rests.
-    ties : {"straight", "deep"}
-        How the search chooses among equally good cells.  ``"straight"``
-        (default): the A*'s OPEN cells of equal g + h go first by the larger
-        count of steps plus straight steps, the WAYPOINT likewise, and of two
-        equal paths into a cell the one whose last step is diagonal, so that
-        paths run straight first and diagonally last (as D* Lite's did where
-        the old order parted from it most).  ``"deep"``: the larger g first (diagonal first).
-        The first cycle, D++'s window search, is the same in both.
+    ties : {"deep", "straight"}
+        How the search chooses among equally good cells.  ``"deep"``
+        (default): the larger g first, so paths run diagonally first.
+        ``"straight"``: the A*'s OPEN cells of equal g + h go first by the
+        larger count of steps plus straight steps, the WAYPOINT likewise, and
+        of two equal paths into a cell the one whose last step is diagonal, so
+        that paths run straight first and diagonally last.  The first cycle,
+        D++'s window search, is the same in both.
 
     """
 
@@ -1243,7 +1243,7 @@ class DPlusPlusM(PlannerBase):
         spare_reserve: bool = True,
         goal_skip: bool = True,
         goal_rest: float = 16.0,
-        ties: str = "straight",
+        ties: str = "deep",
         detective_range: int | None = None,
     ):
         if detective_range is not None:
