@@ -236,3 +236,28 @@ def test_the_fence_round_the_map_stops_the_robot_but_the_rangers_do_not_see_it()
         t += 0.05
     assert b.contacts["robot"] == 1 == b.collisions
     assert b.true_pose()[0] < 0.9 - 0.05  # it stayed on the map
+
+
+def test_a_shove_is_found_by_the_rangers_and_the_next_forward_recentres():
+    # A hall two cells wide; the robot drives east along its lower lane, learning the walls.
+    import mujoco
+
+    hall = grid_of(["##########", "#........#", "#........#", "##########"])
+    b = PhysicsBody(hall, 1, 2, Heading.E)
+    for _ in range(4):
+        assert move(b, Op.FORWARD) == OK
+    assert b.pose_error()[0] < 0.01
+    # An object shoves it 25 cm west and 4 cm north (its wheels skid: the encoders see nothing).
+    b.data.qpos[0] -= 0.25
+    b.data.qpos[1] += 0.04
+    mujoco.mj_forward(b.model, b.data)
+    assert b.pose_error()[0] > 0.2
+    # Before its next motion the robot checks its estimate against the walls it has seen: it is
+    # in the cell behind, (4, 2), and the FORWARD takes it back to the centre of (5, 2).
+    assert move(b, Op.FORWARD) == OK
+    assert b.memory.fixes >= 1
+    assert b.relocalised() == (5, 2)
+    assert b.pose_error()[0] < 0.01
+    x, y, _ = b.true_pose()
+    cx, cy = cell_centre(5, 2, 0.3)
+    assert math.hypot(x - cx, y - cy) < 0.025  # steered back towards the lane's centre line (4 cm off)

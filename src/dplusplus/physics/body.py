@@ -86,6 +86,7 @@ from ..errors import InputError
 from ..link.messages import Heading, Op, SensorSpec
 from ..robot.control import (
     CONTROL_DT,
+    RECENTRE_STEER,
     STILL_MS,
     DeadReckoning,
     ForwardPlan,
@@ -96,6 +97,7 @@ from ..robot.control import (
     wrap,
 )
 from ..robot.firmware import STEP, encode_ranges, sensor_specs, short_front
+from ..robot.localise import Beam, WallMemory
 from ..sensing.ir import PAPER_BEAMS, IRSensor
 from ..sensing.noise import NONE, RangerNoise
 from ..world.grid import Grid
@@ -120,6 +122,9 @@ FF_ANG = rb.YAW_INERTIA / (2 * rb.HALF_TRACK_M) * rb.WHEEL_R_M
 GEOMETRY = Geometry(rb.WHEEL_R_M, rb.HALF_TRACK_M, rb.FRONT_M, FF_LIN, FF_ANG)
 #: Contacts with the same wall or object closer together than this are one touch, s.
 CONTACT_GAP_S = 0.2
+#: How often a robot standing still checks its estimate against the walls it has seen, s
+#: (a shove comes while it waits as often as while it drives).
+IDLE_CHECK_S = 0.1
 
 #: Outcome of the last motion (:class:`~dplusplus.robot.control.Outcome`, equal to its string).
 OK, BUMPED, TIMEOUT, HALTED = Outcome.OK, Outcome.BUMPED, Outcome.TIMEOUT, Outcome.HALTED
@@ -266,6 +271,14 @@ class PhysicsBody:
         self.controller = MotionController(
             GEOMETRY, torque=self.torque, sides=self._sides, half_cell=self.cell_m / 2
         )
+        #: The walls the robot has seen, in its estimate's frame: what re-localises it after a shove.
+        self.memory = WallMemory(
+            [Beam(math.radians(b.angle_deg), b.min_cm / 100.0, b.max_cm / 100.0) for b in PAPER_BEAMS],
+            self.cell_m,
+        )
+        self._fixed_cell = False  # the estimate moved to another cell since the firmware last asked
+        self._recentre = False  # the estimate was moved: the next FORWARD steers back harder
+        self._next_check = 0.0
         self._true_travel = 0.0  # metres it drove
         self._slip_max = 0.0  # largest wheel slip of a control period, m/s
         self._true_prev = (px, py)
@@ -307,6 +320,15 @@ class PhysicsBody:
         near = [front] + [self._short_side(a) for a in (90, -90)]
         self._near = [k for k in near if k is not None]
         self._sides = [(1.0 if PAPER_BEAMS[k].angle_deg > 0 else -1.0) for k in self._near[1:]]
+        # The re-localisation's reads of all six, again with their own draws.
+        self._loc_ir = IRSensor(
+            PAPER_BEAMS,
+            cell_cm=self.cell_mm / 10.0,
+            noise_cm=noise_cm,
+            dropout=dropout,
+            seed=np.random.default_rng([self.seed, 2]),
+            ranger_noise=ranger_noise,
+        )
         self._near_ir = IRSensor(
             [PAPER_BEAMS[k] for k in self._near],
             cell_cm=self.cell_mm / 10.0,
@@ -374,13 +396,18 @@ class PhysicsBody:
             raise ValueError(f"a body carries out FORWARD, LEFT or RIGHT, not {op.name}")
         self._t0, self.outcome = self.sim_time, OK
         self.motions += 1
+        self._localise()
         est = self.estimate
         nominal = self._nearest_heading(est.yaw)
         if op == Op.FORWARD:
             cx, cy = world_to_cell(est.x, est.y, self.cell_m)
             dx, dy = STEP[nominal]
             tx, ty = cell_centre(cx + dx, cy + dy, self.cell_m)
-            self.controller.start(ForwardPlan.to(est.x, est.y, tx, ty, _YAW[nominal], self.forward_s))
+            steer = {"steer": RECENTRE_STEER} if self._recentre else {}
+            self._recentre = False
+            self.controller.start(
+                ForwardPlan.to(est.x, est.y, tx, ty, _YAW[nominal], self.forward_s, **steer)
+            )
         else:
             turn = 1 if op == Op.LEFT else -1  # counter-clockwise positive
             self.controller.start(TurnPlan.quarter(est.yaw, _YAW[nominal], turn, est.x, est.y, self.turn_s))
@@ -570,6 +597,9 @@ class PhysicsBody:
         est.update([math.floor(sensed[3 + i] / est.rad_per_tick) for i in range(2)], sensed[2])
         # -- control: the wheels' torques for the motion under way
         ctl = self.controller
+        if ctl.plan is None and self.sim_time >= self._next_check:
+            self._next_check = self.sim_time + IDLE_CHECK_S
+            self._localise()
         near = self._near_readings() if ctl.reads_rangers else []
         step = ctl.step(self.sim_time - self._t0, est, near)
         if step.bumped:
@@ -592,6 +622,31 @@ class PhysicsBody:
             return true_cm  # nothing within their reach: nothing to read
         return self._near_ir.read(true_cm)
 
+    def relocalised(self) -> tuple[int, int] | None:
+        """The cell of the estimate when re-localisation moved it to another cell since the last
+        call (None otherwise): the firmware's whole-cell estimate follows it."""
+        if not self._fixed_cell:
+            return None
+        self._fixed_cell = False
+        return self.estimated_cell()
+
+    def _localise(self) -> None:
+        """Check the estimate against the walls the robot has seen (:class:`WallMemory`); learn
+        from the six rangers when it holds, move it when the readings say it is elsewhere."""
+        est = self.estimate
+        readings = [r / 100.0 for r in self._loc_ir.read(self._true_ranges_cm(range(len(self._sites))))]
+        before = self.estimated_cell()
+        fix = self.memory.relocalise(est.x, est.y, est.yaw, readings)
+        if fix is not None:
+            est.x, est.y = fix
+            self._recentre = True
+            cx, cy = self.estimated_cell()
+            # a cell off the map is no cell to report (the host knows the map's size)
+            if (cx, cy) != before and 0 <= cx < self.grid.width and 0 <= cy < self.grid.height:
+                self._fixed_cell = True
+        if self.memory.trusted:
+            self.memory.learn(est.x, est.y, est.yaw, readings)
+
     def _end_motion(self, outcome: Outcome) -> None:
         self.controller.stop()
         if self.outcome != BUMPED:
@@ -599,6 +654,7 @@ class PhysicsBody:
         self._finish_motion()
 
     def _finish_motion(self) -> None:
+        self._localise()
         err = self.pose_error()
         self.max_error = (max(self.max_error[0], err[0]), max(self.max_error[1], err[1]))
 

@@ -62,6 +62,9 @@ BUMP_MARGIN_M = 0.02
 #: Wall corrections of the estimate during FORWARD: the largest disagreement believed (m) and
 #: the share of it corrected each control period.
 WALL_GATE_M, WALL_GAIN = 0.04, 0.1
+#: The steering bound of a FORWARD after re-localisation moved the estimate (rad): enough to
+#: come back onto the cell's centre line from a shove within one cell.
+RECENTRE_STEER = 0.35
 #: Braking deceleration after a bump, m/s^2.
 BRAKE = 3.0
 #: A motion settles when within these of its target (m, rad) and nearly still (m/s, rad/s).
@@ -131,7 +134,8 @@ class Profile:
 @dataclass(frozen=True)
 class ForwardPlan:
     """One cell forward: from (``x0``, ``y0``) to the target cell's centre (``tx``, ``ty``)
-    along the unit vector (``ux``, ``uy``) of the nominal heading ``yaw``."""
+    along the unit vector (``ux``, ``uy``) of the nominal heading ``yaw``, steering at most
+    ``steer`` (rad) off it to close on the centre line."""
 
     x0: float
     y0: float
@@ -141,13 +145,21 @@ class ForwardPlan:
     uy: float
     yaw: float
     profile: Profile
+    steer: float = 0.1
 
     @classmethod
-    def to(cls, x0: float, y0: float, tx: float, ty: float, yaw: float, duration: float) -> ForwardPlan:
-        """From the estimate (``x0``, ``y0``) to the centre (``tx``, ``ty``), heading ``yaw``."""
+    def to(
+        cls, x0: float, y0: float, tx: float, ty: float, yaw: float, duration: float, *, steer: float = 0.1
+    ) -> ForwardPlan:
+        """From the estimate (``x0``, ``y0``) to the centre (``tx``, ``ty``), heading ``yaw``.
+
+        ``steer`` (rad) bounds the pull back onto the centre line: the default
+        keeps a millimetre's drift from swinging the robot, :data:`RECENTRE_STEER`
+        brings it back across centimetres after a shove.
+        """
         ux, uy = math.cos(yaw), math.sin(yaw)
         dist = max(0.0, (tx - x0) * ux + (ty - y0) * uy)
-        return cls(x0, y0, tx, ty, ux, uy, yaw, Profile.over(dist, duration, ACCEL))
+        return cls(x0, y0, tx, ty, ux, uy, yaw, Profile.over(dist, duration, ACCEL), steer)
 
     def along(self, x: float, y: float) -> float:
         """How far (x, y) is along the way from the start, m."""
@@ -367,7 +379,9 @@ class MotionController:
             else:
                 s_ref, v_ref, ff_lin = p.profile.at(t)
                 cross = p.cross(est.x, est.y)
-                yaw_ref = p.yaw - max(-0.1, min(0.1, KP_CROSS * cross)) * (1.0 if v_ref > 0.05 else 0.0)
+                yaw_ref = p.yaw - max(-p.steer, min(p.steer, KP_CROSS * cross)) * (
+                    1.0 if v_ref > 0.05 else 0.0
+                )
                 v_cmd = v_ref + KP_POS * (s_ref - s)
                 w_cmd = KP_YAW * wrap(yaw_ref - est.yaw)
                 if t >= p.profile.total and abs(p.profile.dist - s) < SETTLE_M and abs(est.v) < STILL_MS:
@@ -422,6 +436,7 @@ class MotionController:
 
 __all__ = [
     "CONTROL_DT",
+    "RECENTRE_STEER",
     "BrakePlan",
     "DeadReckoning",
     "ForwardPlan",

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from ..link.arq import Event, RobotLink
 from ..link.messages import (
@@ -52,6 +52,11 @@ RANGE_NONE = 0
 #: A range slot without a usable reading (something nearer than the ranger's
 #: minimum range, where a Sharp sensor folds back, or a dropout).
 RANGE_INVALID = 0xFFFF
+
+#: How long after a command arrived or a motion ended the firmware waits before it takes a
+#: cell its body re-localised to, s: the host checks the pose that closes a command, and sends
+#: the actions of one move back to back.
+FIX_DELAY_S = 0.1
 
 #: Headings (dx, dy) on the map, y down, in :class:`Heading` order (clockwise from north).
 STEP = ((0, -1), (1, 0), (0, 1), (-1, 0))
@@ -132,6 +137,16 @@ def short_front(sensors: Sequence[SensorSpec]) -> int | None:
     return min(ahead)[1] if ahead else None
 
 
+@runtime_checkable
+class Localises(Protocol):
+    """A body that re-localises itself (the physics body): its estimate may move to another cell
+    without a motion, after a shove."""
+
+    def relocalised(self) -> tuple[int, int] | None:
+        """The estimate's new cell when it moved since the last call, else None."""
+        ...
+
+
 #: The former name of :class:`Chassis` (the navigation loop's body is
 #: :class:`dplusplus.navigation.body.Body`), kept for one release.
 Body = Chassis
@@ -186,6 +201,7 @@ class Firmware:
         self._motion: Op | None = None
         self._left = 0  # motions of the current command still to do
         self._enc0 = 0.0  # the encoders' mean when the motion under way began
+        self._settled = 0.0  # when a command last arrived or a motion last ended
         self._now = 0.0
         self._next_report: float | None = None
         self._changed = False
@@ -210,6 +226,7 @@ class Firmware:
             self._changed = True
         if self._motion is not None and self.body.done(now):
             seq, cmd, _ = self.log[-1]
+            self._settled = now
             made = self._complete(self._motion)
             self._left -= 1
             self._motion = None
@@ -224,6 +241,13 @@ class Firmware:
             else:
                 self.state = RobotState.IDLE
             self._changed = True
+        if self._motion is None and now - self._settled >= FIX_DELAY_S and isinstance(self.body, Localises):
+            # the body's rangers placed it in another cell (a shove): that is where it is; not
+            # in the REPORT that closes a command, whose pose the host checks against the command
+            cell = self.body.relocalised()
+            if cell is not None and cell != (self.x, self.y):
+                self.x, self.y = cell
+                self._changed = True
         self._flush_report(now)
         return []
 
@@ -267,6 +291,7 @@ class Firmware:
 
     def _on_command(self, cmd: Cmd, seq: int) -> AckStatus:
         now = self._now
+        self._settled = now
         if cmd.op == Op.STOP:
             if self._motion is not None:
                 self.body.halt(now)
@@ -354,6 +379,7 @@ __all__ = [
     "Body",
     "Chassis",
     "Firmware",
+    "Localises",
     "decode_ranges",
     "encode_ranges",
     "sensor_specs",
