@@ -32,6 +32,12 @@ The motion layer
   towards what they measure (walls are whole cells, so their faces lie on
   cell edges): in corridors the estimate stays with the truth, in the open
   it drifts.
+* Before and after every motion, and every :data:`IDLE_CHECK_S` standing
+  still, the six rangers are matched against the walls the robot has seen
+  (:class:`~dplusplus.robot.localise.WallMemory`, :attr:`PhysicsBody.memory`):
+  after a shove the estimate moves where the readings put it, the firmware
+  takes its cell (:meth:`PhysicsBody.relocalised`), and the next FORWARD
+  steers back onto the cell's centre line.
 * FORWARD drives to the centre of the next cell *of the estimate* along a
   trapezoidal profile that takes ``forward_s`` when the acceleration limit
   allows (longer otherwise), with heading hold on the gyro (and a small
