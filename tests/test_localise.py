@@ -1,10 +1,17 @@
-"""The robot's re-localisation against the walls it has seen (plain Python, no MuJoCo)."""
+"""The robot's re-localisation against the walls it has seen, and the firmware taking its cell
+(plain Python, no MuJoCo)."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from dplusplus.link.messages import Heading
+from dplusplus.robot.firmware import Firmware
+from dplusplus.robot.grid_body import GridBody
 from dplusplus.robot.localise import Beam, WallMemory
+from dplusplus.world.grid import Grid
 
 #: The paper's six rangers: long ahead and at +-45 degrees, short ahead and to each side.
 BEAMS = [
@@ -83,3 +90,29 @@ def test_an_object_in_view_does_not_move_the_estimate():
     r = readings(x, y)
     r[0], r[1], r[3] = 0.25, 0.3, 0.2
     assert mem.relocalise(x, y, 0.0, r) is None
+
+
+class ShovedBody(GridBody):
+    """A grid body whose estimate a shove moved to ``fix`` (what the physics body reports)."""
+
+    fix: tuple[int, int] | None = None
+
+    def relocalised(self) -> tuple[int, int] | None:
+        fix, self.fix = self.fix, None
+        return fix
+
+
+def test_the_firmware_reports_the_cell_its_body_relocalised_to():
+    grid = Grid(np.zeros((3, 4), dtype=np.uint8))
+    body = ShovedBody(grid, 1, 1, Heading.E)
+    fw = Firmware(body, 1, 1, Heading.E)
+    fw.poll(0.0)
+    body.fix = (2, 1)
+    fw.poll(0.05)  # too soon after the last command or motion: the host may be mid-move
+    assert (fw.x, fw.y) == (1, 1)
+    fw.poll(0.2)
+    assert (fw.x, fw.y) == (2, 1)
+    assert (fw.report().x, fw.report().y) == (2, 1)
+    body.fix = (3, 3)  # two cells off: not a shove's fix
+    fw.poll(0.4)
+    assert (fw.x, fw.y) == (2, 1)

@@ -634,7 +634,11 @@ class PhysicsBody:
         if not self._fixed_cell:
             return None
         self._fixed_cell = False
-        return self.estimated_cell()
+        cx, cy = self.estimated_cell()
+        # a cell off the map is no cell to report (the host knows the map's size)
+        if not (0 <= cx < self.grid.width and 0 <= cy < self.grid.height):
+            return None
+        return cx, cy
 
     def _localise(self) -> None:
         """Check the estimate against the walls the robot has seen (:class:`WallMemory`); learn
@@ -646,9 +650,7 @@ class PhysicsBody:
         if fix is not None:
             est.x, est.y = fix
             self._recentre = True
-            cx, cy = self.estimated_cell()
-            # a cell off the map is no cell to report (the host knows the map's size)
-            if (cx, cy) != before and 0 <= cx < self.grid.width and 0 <= cy < self.grid.height:
+            if self.estimated_cell() != before:
                 self._fixed_cell = True
         if self.memory.trusted:
             self.memory.learn(est.x, est.y, est.yaw, readings)

@@ -245,7 +245,12 @@ class Firmware:
             # the body's rangers placed it in another cell (a shove): that is where it is; not
             # in the REPORT that closes a command, whose pose the host checks against the command
             cell = self.body.relocalised()
-            if cell is not None and cell != (self.x, self.y):
+            # a fix moves the estimate a cell at most: a cell further off is not this shove's
+            if (
+                cell is not None
+                and cell != (self.x, self.y)
+                and max(abs(cell[0] - self.x), abs(cell[1] - self.y)) <= 1
+            ):
                 self.x, self.y = cell
                 self._changed = True
         self._flush_report(now)
