@@ -54,6 +54,11 @@ RANGE_NONE = 0
 #: minimum range, where a Sharp sensor folds back, or a dropout).
 RANGE_INVALID = 0xFFFF
 
+#: How long after a command arrived or a motion ended the firmware waits before it takes a
+#: cell its body re-localised to, s: the host checks the pose that closes a command, and sends
+#: the actions of one move back to back.
+FIX_DELAY_S = 0.1
+
 #: Headings (dx, dy) on the map, y down, in :class:`Heading` order (clockwise from north).
 STEP = ((0, -1), (1, 0), (0, 1), (-1, 0))
 
@@ -148,6 +153,16 @@ def short_front(sensors: Sequence[SensorSpec]) -> int | None:
     return min(ahead)[1] if ahead else None
 
 
+@runtime_checkable
+class Localises(Protocol):
+    """A body that re-localises itself (the physics body): its estimate may move to another cell
+    without a motion, after a shove."""
+
+    def relocalised(self) -> tuple[int, int] | None:
+        """The estimate's new cell when it moved since the last call, else None."""
+        ...
+
+
 #: The former name of :class:`Chassis` (the navigation loop's body is
 #: :class:`dplusplus.navigation.body.Body`), kept for one release.
 Body = Chassis
@@ -203,6 +218,7 @@ class Firmware:
         self._motion: Op | None = None
         self._left = 0  # motions of the current command still to do
         self._enc0 = 0.0  # the encoders' mean when the motion under way began
+        self._settled = 0.0  # when a command last arrived or a motion last ended
         self._now = 0.0
         self._next_report: float | None = None
         self._changed = False
@@ -227,6 +243,7 @@ class Firmware:
             self._changed = True
         if self._motion is not None and self.body.done(now):
             seq, cmd, _ = self.log[-1]
+            self._settled = now
             made = self._complete(self._motion)
             self._left -= 1
             self._motion = None
@@ -241,6 +258,18 @@ class Firmware:
             else:
                 self.state = RobotState.IDLE
             self._changed = True
+        if self._motion is None and now - self._settled >= FIX_DELAY_S and isinstance(self.body, Localises):
+            # the body's rangers placed it in another cell (a shove): that is where it is; not
+            # in the REPORT that closes a command, whose pose the host checks against the command
+            cell = self.body.relocalised()
+            # a fix moves the estimate a cell at most: a cell further off is not this shove's
+            if (
+                cell is not None
+                and cell != (self.x, self.y)
+                and max(abs(cell[0] - self.x), abs(cell[1] - self.y)) <= 1
+            ):
+                self.x, self.y = cell
+                self._changed = True
         self._flush_report(now)
         return []
 
@@ -284,6 +313,7 @@ class Firmware:
 
     def _on_command(self, cmd: Cmd, seq: int) -> AckStatus:
         now = self._now
+        self._settled = now
         if cmd.op == Op.STOP:
             if self._motion is not None:
                 self.body.halt(now)
@@ -377,6 +407,7 @@ __all__ = [
     "Chassis",
     "Firmware",
     "Reckons",
+    "Localises",
     "decode_ranges",
     "encode_ranges",
     "sensor_specs",
