@@ -181,6 +181,22 @@ def test_contacts_are_counted_once_per_touch_and_by_cause():
     assert w.contacts["robot"] == 1 == w.collisions and w.contacts["object"] == 0
 
 
+def test_a_wall_touch_while_an_object_pushes_is_the_objects_doing():
+    # An object walks west through the robot's cell and on into the wall beyond it: the robot,
+    # standing still, is shoved against the wall. Neither touch is the robot's.
+    corridor = grid_of(["#######", "#......", "#######"])
+    ob = MovingObject((4, 1), speed=2.0, mode="bounce", path=[(4, 1), (3, 1), (2, 1), (1, 1)])
+    b = PhysicsBody(corridor, 2, 1, Heading.E, objects=[ob], lockstep=True)
+    b.start(Op.LEFT, 0.0)
+    t = 0.0
+    while t < 2.0:
+        t += 0.05
+        b.done(t)
+    assert b.true_pose()[0] < 0.3 + 0.12  # pushed into the cell by the wall, touching it
+    assert b.contacts["robot"] == 0 == b.collisions
+    assert b.contacts["object"] >= 2  # the object, and the wall it pushed the robot into
+
+
 def test_lockstep_follows_the_callers_clock():
     b = PhysicsBody(OPEN, 1, 2, Heading.E, lockstep=True)
     b.start(Op.FORWARD, 10.0)

@@ -72,9 +72,11 @@ Contacts
 MuJoCo's contact sensors (the robot's subtree against the world body, which
 holds the walls, and against each object) are read every control period;
 contacts are counted once per touch: a contact that lasts, or that breaks and comes back within
-:data:`CONTACT_GAP_S` (a push makes the bodies bounce), is one.  A touch of a wall is robot-caused;
-a touch of an object is robot-caused when the robot closes on it faster than
-it closes on the robot, else object-caused (as ``navigate`` counts them).
+:data:`CONTACT_GAP_S` (a push makes the bodies bounce), is one.  A touch of an object is
+robot-caused when the robot closes on it at least as fast as it closes on the robot, else
+object-caused (as ``navigate`` counts them).  A touch of a wall is robot-caused unless it begins
+while an object pushes the robot (within :data:`CONTACT_GAP_S` of a touch in which the object
+closed on it faster): a robot shoved into a wall did not drive there.
 """
 
 from __future__ import annotations
@@ -294,6 +296,7 @@ class PhysicsBody:
         self.contacts: dict[str, int] = {"robot": 0, "object": 0}
         self.touch_s = 0.0  # simulated time in contact with a wall or an object
         self._touching: dict[int, float] = {}  # 0 walls, 1 + i object i -> last touched
+        self._pushed_at = -math.inf  # when an object last touched the robot closing on it
         self.bumps = 0
         self.outcome = OK
         self.motions = 0
@@ -707,17 +710,33 @@ class PhysicsBody:
             self._snapshot()
 
     def _contacts(self, sensed: list[float], dt: float) -> None:
-        """Count new touches from the contact sensors (walls, then each object)."""
+        """Count new touches from the contact sensors (walls, then each object).
+
+        Objects first: a wall touch that begins while an object pushes the robot (within
+        :data:`CONTACT_GAP_S` of a touch in which the object closed on the robot) is the
+        object's doing, not the robot's.
+        """
+        found = sensed[_TOUCH:]
+        for i, hit in enumerate(found[1:]):
+            if hit > 0:
+                robot, obj = self._closing(i)
+                if obj > max(robot, 0.0):
+                    self._pushed_at = self.sim_time
         touching = False
-        for k, found in enumerate(sensed[_TOUCH:]):
-            if found <= 0:
+        for k, hit in enumerate(found):
+            if hit <= 0:
                 continue
             touching = True
             last = self._touching.get(k)
             self._touching[k] = self.sim_time
             if last is not None and self.sim_time - last <= CONTACT_GAP_S:
                 continue  # the same touch, bouncing
-            if k == 0 or self._robot_closes(k - 1):
+            if k == 0:
+                caused = self.sim_time - self._pushed_at > CONTACT_GAP_S
+            else:
+                robot, obj = self._closing(k - 1)
+                caused = robot >= obj
+            if caused:
                 self.contacts["robot"] += 1
                 self.collisions += 1
             else:
@@ -725,8 +744,8 @@ class PhysicsBody:
         if touching:
             self.touch_s += dt
 
-    def _robot_closes(self, i: int) -> bool:
-        """Touching object ``i``: does the robot close on it faster than it closes on the robot?"""
+    def _closing(self, i: int) -> tuple[float, float]:
+        """Touching object ``i``: how fast the robot closes on it, and it on the robot (m/s)."""
         d = self.data
         ox, oy = float(d.mocap_pos[self._mocap[i], 0]), float(d.mocap_pos[self._mocap[i], 1])
         nx, ny = ox - float(d.qpos[0]), oy - float(d.qpos[1])
@@ -734,8 +753,7 @@ class PhysicsBody:
         nx, ny = nx / norm, ny / norm
         robot = float(d.qvel[0]) * nx + float(d.qvel[1]) * ny
         obj = -(self._obj_vel[i, 0] * nx + self._obj_vel[i, 1] * ny)
-        closes: bool = robot >= obj
-        return closes
+        return robot, float(obj)
 
     def _snapshot(self) -> None:
         self.recording.add(self.sim_time, self.data)
