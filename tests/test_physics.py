@@ -152,7 +152,7 @@ def test_high_torque_on_low_friction_slips_and_the_report_shows_it():
 def test_forward_stops_early_and_reports_bumped_when_something_comes_close():
     # An object two cells ahead comes head-on into the cell the robot drives to.
     ob = MovingObject((3, 2), speed=4.0, mode="bounce", path=[(3, 2), (2, 2)])
-    b = PhysicsBody(OPEN, 1, 2, Heading.E, objects=[ob])
+    b = PhysicsBody(OPEN, 1, 2, Heading.E, objects=[ob], objects_wait=False)  # it does not wait
     assert move(b, Op.FORWARD) == BUMPED
     assert b.bumps == 1
     x, _, _ = b.true_pose()
@@ -163,7 +163,7 @@ def test_forward_stops_early_and_reports_bumped_when_something_comes_close():
 def test_contacts_are_counted_once_per_touch_and_by_cause():
     # An object walks into the cell of the robot standing still: object-caused, one touch.
     ob = MovingObject((3, 2), speed=2.0, mode="bounce", path=[(3, 2), (2, 2), (1, 2)])
-    b = PhysicsBody(OPEN, 1, 2, Heading.E, objects=[ob], lockstep=True)
+    b = PhysicsBody(OPEN, 1, 2, Heading.E, objects=[ob], lockstep=True, objects_wait=False)
     b.start(Op.LEFT, 0.0)
     t = 0.0
     while t < 1.4:
@@ -186,7 +186,7 @@ def test_a_wall_touch_while_an_object_pushes_is_the_objects_doing():
     # standing still, is shoved against the wall. Neither touch is the robot's.
     corridor = grid_of(["#######", "#......", "#######"])
     ob = MovingObject((4, 1), speed=2.0, mode="bounce", path=[(4, 1), (3, 1), (2, 1), (1, 1)])
-    b = PhysicsBody(corridor, 2, 1, Heading.E, objects=[ob], lockstep=True)
+    b = PhysicsBody(corridor, 2, 1, Heading.E, objects=[ob], lockstep=True, objects_wait=False)
     b.start(Op.LEFT, 0.0)
     t = 0.0
     while t < 2.0:
@@ -195,6 +195,40 @@ def test_a_wall_touch_while_an_object_pushes_is_the_objects_doing():
     assert b.true_pose()[0] < 0.3 + 0.12  # pushed into the cell by the wall, touching it
     assert b.contacts["robot"] == 0 == b.collisions
     assert b.contacts["object"] >= 2  # the object, and the wall it pushed the robot into
+
+
+def test_objects_wait_for_the_robot_and_go_on_when_it_has_gone():
+    # The same corridor, objects waiting (the default): the object stops short of the robot,
+    # never touches it, and takes the robot's cell once the robot has driven on.
+    corridor = grid_of(["#######", "#......", "#######"])
+    ob = MovingObject((4, 1), speed=2.0, mode="bounce", path=[(4, 1), (3, 1), (2, 1), (1, 1)])
+    b = PhysicsBody(corridor, 2, 1, Heading.E, objects=[ob], lockstep=True)
+    t = 0.0
+    while t < 2.0:
+        t += 0.05
+        b.done(t)
+        assert b.world.objects[0].position != (2, 1)
+    assert b.contacts == {"robot": 0, "object": 0} and b.touch_s == 0.0
+    x, y, _ = b.true_pose()
+    cx, cy = cell_centre(2, 1, 0.3)
+    assert math.hypot(x - cx, y - cy) < 0.005  # not pushed
+    assert b.world.objects[0].position == (3, 1)  # waiting next to the robot
+    # The robot turns round and leaves west: the object walks on into the cell it left.
+    for op in (Op.LEFT, Op.LEFT):
+        b.start(op, t)
+        while not b.done(t):
+            t += 0.05
+    b.start(Op.FORWARD, t)
+    while not b.done(t):
+        t += 0.05
+    assert (b.x, b.y) == (1, 1)
+    while t < 6.0:
+        t += 0.05
+        b.done(t)
+        if b.world.objects[0].position == (2, 1):
+            break
+    assert b.world.objects[0].position == (2, 1)  # the way clear, it walks on
+    assert b.contacts["robot"] == 0 == b.collisions
 
 
 def test_lockstep_follows_the_callers_clock():

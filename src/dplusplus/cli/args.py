@@ -32,6 +32,7 @@ DEFAULTS: dict[str, Any] = {
     "cycle_ms": 20.0,
     "dynamic": 0,
     "dyn_speed": 10.0,
+    "dyn_push": "wait",
     "seed": 0,
     "patience": 100,
     "baud": 9600,

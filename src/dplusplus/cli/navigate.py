@@ -19,7 +19,7 @@ from .app import (
     run_with_outputs,
     write_scene_pictures,
 )
-from .args import BadInput, Subparsers, int_at_least, pos_float, shown, with_defaults
+from .args import DEFAULTS, BadInput, Subparsers, int_at_least, pos_float, shown, with_defaults
 from .options import (
     EXIT_CODES,
     FORMATTER,
@@ -68,6 +68,15 @@ def add_parser(sub: Subparsers) -> None:
         help=shown(
             "their speed (default {dyn_speed:g} cells/s, the paper's one cell per 100 ms); "
             "objects taking more than 100 steps per robot action are refused"
+        ),
+    )
+    sp.add_argument(
+        "--dyn-push",
+        choices=("wait", "shove"),
+        default=DEFAULTS["dyn_push"],
+        help=shown(
+            "--robot physics: objects wait for the robot as for each other (wait), or are "
+            "kinematic and shove it (shove) (default {dyn_push})"
         ),
     )
     sp.add_argument(
@@ -151,6 +160,7 @@ def run(a: argparse.Namespace) -> int:
                 record=bool(a.animation),
                 ranger_noise=noise,
                 on_conflict=_say_conflict,
+                objects_wait=a.dyn_push == "wait",
             )
 
         return run_with_outputs(

@@ -114,7 +114,7 @@ from ..world.objects import DynamicWorld, MovingObject
 from . import robot as rb
 from ._mujoco import load_mujoco
 from .recording import RECORD_FPS, Recording
-from .scene import GROUP_WORLD, cell_centre, scene_xml, world_to_cell
+from .scene import GROUP_WORLD, OBJECT_GAP_M, cell_centre, scene_xml, world_to_cell
 
 mujoco = load_mujoco()
 
@@ -130,6 +130,12 @@ FF_ANG = rb.YAW_INERTIA / (2 * rb.HALF_TRACK_M) * rb.WHEEL_R_M
 GEOMETRY = Geometry(rb.WHEEL_R_M, rb.HALF_TRACK_M, rb.FRONT_M, FF_LIN, FF_ANG)
 #: Contacts with the same wall or object closer together than this are one touch, s.
 CONTACT_GAP_S = 0.2
+#: How near the robot's chassis a waiting object comes, and the margin round the chassis of the
+#: cells objects do not step into, m.
+WAIT_MARGIN_M = 0.01
+#: How long a waiting object held up on its way waits before it goes back to the cell it came
+#: from, s (a robot that stopped in its way would wait for it for ever).
+HOLD_S = 0.5
 #: How often a robot standing still checks its estimate against the walls it has seen, s
 #: (a shove comes while it waits as often as while it drives).
 IDLE_CHECK_S = 0.1
@@ -184,6 +190,11 @@ class BodyConfig:
         whole number of them).
     lockstep : bool
         Follow the caller's clock (see "Time" in the module docstring).
+    objects_wait : bool
+        Moving objects wait for the robot as they wait for each other (default): no step into a
+        cell the robot's chassis is in, and a glide that would touch the robot stops short of
+        it and resumes when the way is clear.  False: the objects are kinematic and yield to
+        nothing; one in the robot's way shoves it (``--dyn-push shove``).
     """
 
     cell_mm: int = 300
@@ -199,6 +210,7 @@ class BodyConfig:
     ranger_noise: RangerNoise = NONE
     timestep: float = 0.005
     lockstep: bool = False
+    objects_wait: bool = True
 
     def __post_init__(self) -> None:
         cell_mm = self.cell_mm
@@ -264,6 +276,7 @@ class PhysicsBody:
         self.ticks_per_turn, self.seed = int(cfg.ticks_per_turn), int(cfg.seed)
         self.timestep, self._nsub = float(cfg.timestep), cfg.substeps
         self.lockstep, self.record = bool(cfg.lockstep), bool(cfg.record)
+        self.objects_wait = bool(cfg.objects_wait)
 
         self._make_rangers(cfg.noise_cm, cfg.dropout, cfg.ranger_noise)
         self.world = DynamicWorld(grid, copy.deepcopy(list(objects or [])), seed=self.seed)
@@ -378,6 +391,8 @@ class PhysicsBody:
         ]
         self._obj_speed = np.array([o.speed * self.cell_m for o in obs])
         self._obj_vel = np.zeros((len(obs), 2))
+        self._obj_held = [False] * len(obs)  # object i stopped short of its cell by the robot
+        self._obj_held_s = [0.0] * len(obs)  # for how long, s
 
     # -- the Chassis interface (what the firmware drives) -------------------------------------------------------
     @property
@@ -671,7 +686,17 @@ class PhysicsBody:
 
     def _move_objects(self, dt: float) -> None:
         d = self.data
-        self.world.advance(self.sim_time)
+        if self.objects_wait:
+            # The robot's cells are kept out of the objects' steps, and an object still on its
+            # way to its cell (held up by the robot) takes no new step until it is there.
+            rx, ry = float(d.qpos[0]), float(d.qpos[1])
+            self.world.advance(
+                self.sim_time,
+                keep_out=self._cells_near(rx, ry, rb.CHASSIS_R_M + WAIT_MARGIN_M),
+                hold=[i for i in range(len(self._mocap)) if self._obj_held[i]],
+            )
+        else:
+            self.world.advance(self.sim_time)
         for i, ob in enumerate(self.world.objects):
             k = self._mocap[i]
             tx, ty = cell_centre(
@@ -684,8 +709,40 @@ class PhysicsBody:
                 nx, ny = tx, ty
             else:
                 nx, ny = cx + (tx - cx) * step / gap, cy + (ty - cy) * step / gap
+            if self.objects_wait:
+                half = ob.size * self.cell_m / 2 - OBJECT_GAP_M
+                if (nx, ny) != (cx, cy) and self._box_gap(nx, ny, half) < WAIT_MARGIN_M:
+                    nx, ny = cx, cy  # the robot is in the way: stop short of it
+                    self._obj_held_s[i] += dt
+                    if self._obj_held_s[i] > HOLD_S:
+                        # held up too long (the robot stopped in its way): it goes back
+                        # the top-left cell of where it stands (world y points up)
+                        back = world_to_cell(
+                            cx - (ob.size - 1) * self.cell_m / 2,
+                            cy + (ob.size - 1) * self.cell_m / 2,
+                            self.cell_m,
+                        )
+                        self.world.move_back(i, back)
+                        self._obj_held_s[i] = 0.0
+                else:
+                    self._obj_held_s[i] = 0.0
+                self._obj_held[i] = (nx, ny) != (tx, ty)
             self._obj_vel[i] = ((nx - cx) / dt, (ny - cy) / dt)
             d.mocap_pos[k, 0], d.mocap_pos[k, 1] = nx, ny
+
+    def _cells_near(self, x: float, y: float, r: float) -> list[tuple[int, int]]:
+        """The cells a disc of radius ``r`` (m) about (x, y) overlaps."""
+        c = self.cell_m
+        i0, j0 = world_to_cell(x - r, y + r, c)  # world y points up, map rows down
+        i1, j1 = world_to_cell(x + r, y - r, c)
+        return [(i, j) for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)]
+
+    def _box_gap(self, bx: float, by: float, half: float) -> float:
+        """How far the robot's chassis is from a square of half-side ``half`` centred at (bx, by), m."""
+        d = self.data
+        dx = max(abs(float(d.qpos[0]) - bx) - half, 0.0)
+        dy = max(abs(float(d.qpos[1]) - by) - half, 0.0)
+        return math.hypot(dx, dy) - rb.CHASSIS_R_M
 
     def _after_step(self, dt: float) -> None:
         d = self.data

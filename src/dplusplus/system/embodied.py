@@ -126,12 +126,14 @@ def make_body(
     objects: list[MovingObject] | None = None,
     record: bool = False,
     ranger_noise: RangerNoise | None = None,
+    objects_wait: bool = True,
 ) -> Chassis:
     """The robot body ``kind`` (one of :data:`BODIES`) at cell (x, y) on the true map ``grid``.
 
     ``record`` keeps the physics body's poses for an animation of the run;
     ``ranger_noise`` is its rangers' noise profile (:mod:`dplusplus.sensing.noise`), seeded
-    by ``seed``.
+    by ``seed``; ``objects_wait`` False makes the physics body's moving objects kinematic
+    (they shove the robot) instead of waiting for it.
 
     Raises
     ------
@@ -166,6 +168,7 @@ def make_body(
             lockstep=True,
             record=record,
             ranger_noise=ranger_noise or NONE,
+            objects_wait=objects_wait,
         )
     raise InputError(f"unknown robot body {kind!r}; known: {', '.join(BODIES)}")
 
@@ -265,6 +268,7 @@ def run_embodied(
     progress: bool | None = None,
     ranger_noise: RangerNoise | None = None,
     on_conflict: Callable[[str], None] | None = None,
+    objects_wait: bool = True,
 ) -> NavResult:
     """Drive ``planner`` from ``start`` to ``goal`` with a simulated robot body on ``grid``.
 
@@ -295,6 +299,9 @@ def run_embodied(
     on_conflict : callable, optional
         Called with the one-line reason of a run that ended ``pose_conflict``
         (:attr:`~dplusplus.system.host.Host.conflict`), as for :func:`~dplusplus.system.host.drive`.
+    objects_wait : bool
+        Whether the physics body's moving objects wait for the robot (default) or shove it
+        (:class:`~dplusplus.physics.body.BodyConfig`'s ``objects_wait``).
 
     The other parameters are ``dpp navigate``'s.
 
@@ -318,6 +325,7 @@ def run_embodied(
         objects=objects,
         **({"record": True} if record else {}),
         **({"ranger_noise": ranger_noise} if ranger_noise is not None and not ranger_noise.is_none else {}),
+        **({} if objects_wait else {"objects_wait": False}),
     )
     clock = FakeClock()
     # The watchdog is the robot's: a host in process is never silent that long.

@@ -29,6 +29,7 @@ anything, and one cycle would take minutes.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -106,6 +107,7 @@ class DynamicWorld:
         self.rng = np.random.default_rng(seed)
         self.t = 0.0
         self._owner = -np.ones(static.shape, dtype=np.int32)  # object index per cell
+        self._keep_out: frozenset[tuple[int, int]] = frozenset()  # cells no object steps into now
         for i, ob in enumerate(self.objects):
             for x, y in ob.cells():
                 if not (0 <= x < grid.width and 0 <= y < grid.height):
@@ -151,6 +153,8 @@ class DynamicWorld:
         for x, y in self.objects[i].cells(pos):
             if not (0 <= x < w and 0 <= y < h) or self.static[y, x] != FREE:
                 return False
+            if (x, y) in self._keep_out:
+                return False
             o = self._owner[y, x]
             if o >= 0 and o != i:
                 return False
@@ -188,23 +192,46 @@ class DynamicWorld:
         ob._index = nxt
         return pos
 
-    def advance(self, t: float, robot: tuple[int, int] | None = None) -> int:
+    def move_back(self, i: int, pos: tuple[int, int]) -> bool:
+        """Put object ``i`` back at ``pos`` (top-left cell), the cell it came from, when it fits
+        there; whether it did.  A body that holds an object up on its way uses it."""
+        if pos == self.objects[i].position or not self._fits(i, pos):
+            return False
+        self._place(i, pos)
+        return True
+
+    def advance(
+        self,
+        t: float,
+        robot: tuple[int, int] | None = None,
+        *,
+        keep_out: Collection[tuple[int, int]] = (),
+        hold: Collection[int] = (),
+    ) -> int:
         """Play every object step due up to time ``t``.
+
+        ``keep_out`` are cells no object may step into (a body standing there: an object
+        blocked by it waits, or a random walker goes another way, as when blocked by another
+        object); the objects in ``hold`` take no step now and retry it one step period later
+        (one still on its way to its cell).  Both default to none: the objects of before.
 
         Returns how many steps moved an object onto ``robot`` (the robot's cell
         during this interval).
         """
         hits = 0
+        self._keep_out = frozenset(keep_out)
         while self.objects:
             i = min(range(len(self.objects)), key=lambda j: (self.objects[j]._next_t, j))
             ob = self.objects[i]
             if ob._next_t > t + 1e-12:
                 break
-            pos = self._next_position(i)
-            if pos != ob.position:
-                self._place(i, pos)
-                if robot is not None and robot in ob.cells():
-                    hits += 1
+            if i not in hold:
+                pos = self._next_position(i)
+                if pos != ob.position:
+                    self._place(i, pos)
+                    if robot is not None and robot in ob.cells():
+                        hits += 1
             ob._next_t += 1.0 / ob.speed
+        self._keep_out = frozenset()
         self.t = t
         return hits
