@@ -51,7 +51,7 @@ def learnt_memory() -> WallMemory:
     mem = WallMemory(BEAMS, C)
     for lane in (0, 1):
         for i in range(9):
-            for _ in range(2):  # a wall is a wall once read twice
+            for _ in range(3):  # read as often as a robot checks while it drives past: full evidence
                 x, y = (i + 0.5) * C, (lane + 0.5) * C
                 mem.learn(x + 0.004, y - 0.003, 0.0, readings(x, y))
     return mem
@@ -90,6 +90,26 @@ def test_an_object_in_view_does_not_move_the_estimate():
     r = readings(x, y)
     r[0], r[1], r[3] = 0.25, 0.3, 0.2
     assert mem.relocalise(x, y, 0.0, r) is None
+
+
+def test_a_wall_an_object_made_does_not_move_the_estimate_when_it_has_gone():
+    # An object waited two cells ahead long enough to be remembered as a wall (four looks at a
+    # cell seen open before); it has walked off, and the long ranger now reads the end wall through its cell. The walls
+    # seen at full evidence agree with the estimate: it stays, and learning clears the cell.
+    mem = learnt_memory()
+    x, y = 4.5 * C, 0.5 * C
+    seen = readings(x, y)
+    seen[0] = 6 * C - x  # the object's face
+    for _ in range(4):
+        mem.learn(x, y, 0.0, seen)
+    assert mem.evidence[(6, 0)] >= 1.0
+    r = readings(x, y)
+    assert mem.score(x, y, 0.0, r)[0] > 0.06  # by all its memory, the estimate is off
+    assert mem.relocalise(x, y, 0.0, r) is None
+    assert mem.trusted and mem.fixes == 0
+    for _ in range(4):
+        mem.learn(x, y, 0.0, r)
+    assert mem.evidence[(6, 0)] < 1.0
 
 
 class ShovedBody(GridBody):

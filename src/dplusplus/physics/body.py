@@ -131,8 +131,9 @@ GEOMETRY = Geometry(rb.WHEEL_R_M, rb.HALF_TRACK_M, rb.FRONT_M, FF_LIN, FF_ANG)
 #: Contacts with the same wall or object closer together than this are one touch, s.
 CONTACT_GAP_S = 0.2
 #: How near the robot's chassis a waiting object comes, and the margin round the chassis of the
-#: cells objects do not step into, m.
-WAIT_MARGIN_M = 0.01
+#: cells objects do not step into, m (its wheels and nose reach about 5 mm past the chassis,
+#: and a turn sweeps them round).
+WAIT_MARGIN_M = 0.04
 #: How long a waiting object held up on its way waits before it goes back to the cell it came
 #: from, s (a robot that stopped in its way would wait for it for ever).
 HOLD_S = 0.5

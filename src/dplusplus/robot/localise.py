@@ -184,9 +184,20 @@ class WallMemory:
             d += STEP_M
         return math.inf
 
-    def score(self, x: float, y: float, yaw: float, readings_m: Sequence[float]) -> tuple[float, int, int]:
+    def _wall_evidence(self, x: float, y: float, yaw: float, beam: Beam, p: float) -> float:
+        """The evidence of the wall cell ``beam`` is predicted to meet at ``p`` (m)."""
+        a = yaw + beam.angle
+        d = p + STEP_M / 2
+        return self.evidence.get(self._cell(x + d * math.cos(a), y + d * math.sin(a)), 0.0)
+
+    def score(
+        self, x: float, y: float, yaw: float, readings_m: Sequence[float], *, firm: bool = False
+    ) -> tuple[float, int, int]:
         """How badly the readings fit the memory at the pose: the summed cost (m), how many beams
         the memory predicted, and how many of them met a wall where it predicts one.
+
+        ``firm`` leaves out the beams whose predicted wall has less than full evidence
+        (:data:`CLAMP`): one an object standing for a while may have made.
 
         A reading beyond its prediction (or none where a wall is predicted) costs its error, at
         most :data:`ERR_CAP_M`; one short of it costs at most :data:`SHORT_M`, since a moving
@@ -198,6 +209,8 @@ class WallMemory:
                 continue
             p = self.predict(x, y, yaw, beam)
             if p is None:
+                continue
+            if firm and math.isfinite(p) and self._wall_evidence(x, y, yaw, beam, p) < CLAMP:
                 continue
             n += 1
             if math.isinf(r):
@@ -255,6 +268,11 @@ class WallMemory:
         """
         s0, n0, _ = self.score(x, y, yaw, readings_m)
         self.trusted = n0 < 2 or s0 <= CHECK_M
+        if not self.trusted:
+            # the walls seen at full evidence agree: the others may have been objects (a waiting
+            # object is seen as often as a wall for a while), and learning here clears them
+            sf, nf, _ = self.score(x, y, yaw, readings_m, firm=True)
+            self.trusted = nf >= 2 and sf <= CHECK_M
         if self.trusted:
             return None
         # best so far: (disagreement, distance from the estimate), the nearer winning a tie
