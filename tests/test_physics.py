@@ -288,26 +288,52 @@ def test_the_fence_round_the_map_stops_the_robot_but_the_rangers_do_not_see_it()
     assert b.true_pose()[0] < 0.9 - 0.05  # it stayed on the map
 
 
-def test_a_shove_is_found_by_the_rangers_and_the_next_forward_recentres():
-    # A hall two cells wide; the robot drives east along its lower lane, learning the walls.
+def test_a_pose_corrected_after_a_shove():
+    # A hall three cells high. The robot drives along the lower lane (learning its wall), then up
+    # into the middle lane, facing east. An object that does not wait comes down from the upper
+    # lane into the robot's cell and shoves it sideways, about a cell south, then goes back: the
+    # wheels skid and the encoders see nothing of it.
+    hall = grid_of(["#######", "#.....#", "#.....#", "#.....#", "#######"])
+    ob = MovingObject((1, 1), speed=0.5, mode="bounce", path=[(1, 1), (2, 1), (3, 1), (3, 2)])
+    b = PhysicsBody(hall, 1, 3, Heading.E, objects=[ob], lockstep=True, objects_wait=False)
+    t = 0.0
+    for op in (Op.FORWARD, Op.FORWARD, Op.LEFT, Op.FORWARD, Op.RIGHT):
+        b.start(op, t)
+        while not b.done(t):
+            t += 0.05
+        assert b.outcome == OK
+    assert (b.x, b.y) == (3, 2) and b.contacts == {"robot": 0, "object": 0}
+    while t < 11.0:
+        t += 0.05
+        b.done(t)
+    assert b.contacts == {"robot": 0, "object": 1}
+    _, y, _ = b.true_pose()
+    assert cell_centre(3, 2, 0.3)[1] - y > 0.2  # shoved into (3, 3)
+    # Once the push was over, the rangers placed it there (without them: 25 cm off).
+    assert b.memory.fixes >= 1
+    assert b.pose_error()[0] < 0.05
+    assert b.relocalised() == (3, 3)
+    # The next FORWARD re-centres: from the corrected estimate to the centre of (4, 3).
+    b.start(Op.FORWARD, t)
+    while not b.done(t):
+        t += 0.05
+    assert b.outcome == OK and (b.x, b.y) == (4, 3)
+    assert b.pose_error()[0] < 0.01
+    x, y, _ = b.true_pose()
+    cx, cy = cell_centre(4, 3, 0.3)
+    assert math.hypot(x - cx, y - cy) < 0.03
+
+
+def test_a_robot_nothing_touched_keeps_its_estimate():
+    # Moved without a touch (the simulator's hand, no contact): the robot trusts its wheels and
+    # gyro, whatever its rangers say; only a felt touch lets them move its estimate.
     import mujoco
 
     hall = grid_of(["##########", "#........#", "#........#", "##########"])
     b = PhysicsBody(hall, 1, 2, Heading.E)
     for _ in range(4):
         assert move(b, Op.FORWARD) == OK
-    assert b.pose_error()[0] < 0.01
-    # An object shoves it 25 cm west and 4 cm north (its wheels skid: the encoders see nothing).
     b.data.qpos[0] -= 0.25
-    b.data.qpos[1] += 0.04
     mujoco.mj_forward(b.model, b.data)
-    assert b.pose_error()[0] > 0.2
-    # Before its next motion the robot checks its estimate against the walls it has seen: it is
-    # in the cell behind, (4, 2), and the FORWARD takes it back to the centre of (5, 2).
     assert move(b, Op.FORWARD) == OK
-    assert b.memory.fixes >= 1
-    assert b.relocalised() == (5, 2)
-    assert b.pose_error()[0] < 0.01
-    x, y, _ = b.true_pose()
-    cx, cy = cell_centre(5, 2, 0.3)
-    assert math.hypot(x - cx, y - cy) < 0.025  # steered back towards the lane's centre line (4 cm off)
+    assert b.memory.fixes == 0 and b.relocalised() is None

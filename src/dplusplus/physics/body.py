@@ -34,8 +34,10 @@ The motion layer
   it drifts.
 * Before and after every motion, and every :data:`IDLE_CHECK_S` standing
   still, the six rangers are matched against the walls the robot has seen
-  (:class:`~dplusplus.robot.localise.WallMemory`, :attr:`PhysicsBody.memory`):
-  after a shove the estimate moves where the readings put it, the firmware
+  (:class:`~dplusplus.robot.localise.WallMemory`, :attr:`PhysicsBody.memory`)
+  once the robot has felt a touch (its contact sensors, read as one bumper);
+  untouched, it trusts its wheels and gyro and only learns.  After a shove
+  the estimate moves where the readings put it, the firmware
   takes its cell (:meth:`PhysicsBody.relocalised`), and the next FORWARD
   steers back onto the cell's centre line.
 * FORWARD drives to the centre of the next cell *of the estimate* along a
@@ -311,6 +313,10 @@ class PhysicsBody:
         self.touch_s = 0.0  # simulated time in contact with a wall or an object
         self._touching: dict[int, float] = {}  # 0 walls, 1 + i object i -> last touched
         self._pushed_at = -math.inf  # when an object last touched the robot closing on it
+        #: the bumper: the robot felt a touch (any contact sensor) and has not yet found itself
+        #: again; only then may its rangers move its estimate
+        self._pushed = False
+        self._touched_at = -math.inf
         self.bumps = 0
         self.outcome = OK
         self.motions = 0
@@ -664,6 +670,14 @@ class PhysicsBody:
         from the six rangers when it holds, move it when the readings say it is elsewhere."""
         est = self.estimate
         readings = [r / 100.0 for r in self._loc_ir.read(self._true_ranges_cm(range(len(self._sites))))]
+        if not self._pushed:
+            # nothing touched the robot: its wheels and gyro are good to millimetres, and readings
+            # that disagree with the memory are of things that moved, which learning clears
+            self.memory.trusted = True
+            self.memory.learn(est.x, est.y, est.yaw, readings)
+            return
+        if self.sim_time - self._touched_at <= CONTACT_GAP_S:
+            return  # still being pushed: what pushes it is in view, and it may move on
         before = self.estimated_cell()
         fix = self.memory.relocalise(est.x, est.y, est.yaw, readings)
         if fix is not None:
@@ -671,7 +685,12 @@ class PhysicsBody:
             self._recentre = True
             if self.estimated_cell() != before:
                 self._fixed_cell = True
-        if self.memory.trusted:
+        # free again once walls confirm the estimate (a fix, or two readings that agree): a
+        # memory that predicts too little here confirms nothing
+        if self.memory.trusted and (
+            fix is not None or self.memory.score(est.x, est.y, est.yaw, readings)[2] >= 2
+        ):
+            self._pushed = False
             self.memory.learn(est.x, est.y, est.yaw, readings)
 
     def _end_motion(self, outcome: Outcome) -> None:
@@ -801,6 +820,8 @@ class PhysicsBody:
                 self.contacts["object"] += 1
         if touching:
             self.touch_s += dt
+            self._touched_at = self.sim_time
+            self._pushed = True
 
     def _closing(self, i: int) -> tuple[float, float]:
         """Touching object ``i``: how fast the robot closes on it, and it on the robot (m/s)."""
