@@ -35,8 +35,8 @@ The motion layer
 * Before and after every motion, and every :data:`IDLE_CHECK_S` standing
   still, the six rangers are matched against the walls the robot has seen
   (:class:`~dplusplus.robot.localise.WallMemory`, :attr:`PhysicsBody.memory`)
-  once the robot has felt a touch (its contact sensors, read as one bumper);
-  untouched, it trusts its wheels and gyro and only learns.  After a shove
+  once an object has pushed the robot (its contact sensors felt a touch while
+  the object came on); unpushed, it trusts its wheels and gyro and only learns.  After a shove
   the estimate moves where the readings put it, the firmware
   takes its cell (:meth:`PhysicsBody.relocalised`), and the next FORWARD
   steers back onto the cell's centre line.
@@ -136,6 +136,8 @@ CONTACT_GAP_S = 0.2
 #: cells objects do not step into, m (its wheels and nose reach about 5 mm past the chassis,
 #: and a turn sweeps them round).
 WAIT_MARGIN_M = 0.04
+#: How far ahead (s, at the robot's present velocity) waiting objects keep out of its way.
+WAIT_AHEAD_S = 0.3
 #: How long a waiting object held up on its way waits before it goes back to the cell it came
 #: from, s (a robot that stopped in its way would wait for it for ever).
 HOLD_S = 0.5
@@ -313,10 +315,9 @@ class PhysicsBody:
         self.touch_s = 0.0  # simulated time in contact with a wall or an object
         self._touching: dict[int, float] = {}  # 0 walls, 1 + i object i -> last touched
         self._pushed_at = -math.inf  # when an object last touched the robot closing on it
-        #: the bumper: the robot felt a touch (any contact sensor) and has not yet found itself
-        #: again; only then may its rangers move its estimate
+        #: an object pushed the robot (its contact sensors felt a touch while the object came on)
+        #: and it has not yet found itself again: only then may its rangers move its estimate
         self._pushed = False
-        self._touched_at = -math.inf
         self.bumps = 0
         self.outcome = OK
         self.motions = 0
@@ -671,12 +672,13 @@ class PhysicsBody:
         est = self.estimate
         readings = [r / 100.0 for r in self._loc_ir.read(self._true_ranges_cm(range(len(self._sites))))]
         if not self._pushed:
-            # nothing touched the robot: its wheels and gyro are good to millimetres, and readings
-            # that disagree with the memory are of things that moved, which learning clears
+            # nothing pushed the robot: its wheels and gyro are good to millimetres (where it
+            # drove into something itself, its wall corrections see to it), and readings that
+            # disagree with the memory are of things that moved, which learning clears
             self.memory.trusted = True
             self.memory.learn(est.x, est.y, est.yaw, readings)
             return
-        if self.sim_time - self._touched_at <= CONTACT_GAP_S:
+        if self.sim_time - self._pushed_at <= CONTACT_GAP_S:
             return  # still being pushed: what pushes it is in view, and it may move on
         before = self.estimated_cell()
         fix = self.memory.relocalise(est.x, est.y, est.yaw, readings)
@@ -709,10 +711,19 @@ class PhysicsBody:
         if self.objects_wait:
             # The robot's cells are kept out of the objects' steps, and an object still on its
             # way to its cell (held up by the robot) takes no new step until it is there.
-            rx, ry = float(d.qpos[0]), float(d.qpos[1])
+            # Where the robot is and, at its present velocity, will be within WAIT_AHEAD_S: an
+            # object does not step in front of a robot that could not stop short of it.
+            rx, ry, vx, vy = float(d.qpos[0]), float(d.qpos[1]), float(d.qvel[0]), float(d.qvel[1])
+            ahead = [(rx + vx * t, ry + vy * t) for t in np.linspace(0.0, WAIT_AHEAD_S, 4).tolist()]
+            # and just ahead of it, where it goes next even from standing still
+            yaw = self._true_yaw()
+            ahead += [(rx + s * math.cos(yaw), ry + s * math.sin(yaw)) for s in (0.1, 0.2)]
+            keep: set[tuple[int, int]] = set()
+            for px, py in ahead:
+                keep.update(self._cells_near(px, py, rb.CHASSIS_R_M + WAIT_MARGIN_M))
             self.world.advance(
                 self.sim_time,
-                keep_out=self._cells_near(rx, ry, rb.CHASSIS_R_M + WAIT_MARGIN_M),
+                keep_out=keep,
                 hold=[i for i in range(len(self._mocap)) if self._obj_held[i]],
             )
         else:
@@ -731,7 +742,8 @@ class PhysicsBody:
                 nx, ny = cx + (tx - cx) * step / gap, cy + (ty - cy) * step / gap
             if self.objects_wait:
                 half = ob.size * self.cell_m / 2 - OBJECT_GAP_M
-                if (nx, ny) != (cx, cy) and self._box_gap(nx, ny, half) < WAIT_MARGIN_M:
+                near = min(self._box_gap(nx, ny, half, px, py) for px, py in ahead)
+                if (nx, ny) != (cx, cy) and near < WAIT_MARGIN_M:
                     nx, ny = cx, cy  # the robot is in the way: stop short of it
                     self._obj_held_s[i] += dt
                     if self._obj_held_s[i] > HOLD_S:
@@ -757,11 +769,11 @@ class PhysicsBody:
         i1, j1 = world_to_cell(x + r, y - r, c)
         return [(i, j) for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)]
 
-    def _box_gap(self, bx: float, by: float, half: float) -> float:
-        """How far the robot's chassis is from a square of half-side ``half`` centred at (bx, by), m."""
-        d = self.data
-        dx = max(abs(float(d.qpos[0]) - bx) - half, 0.0)
-        dy = max(abs(float(d.qpos[1]) - by) - half, 0.0)
+    @staticmethod
+    def _box_gap(bx: float, by: float, half: float, rx: float, ry: float) -> float:
+        """How far a chassis at (rx, ry) is from a square of half-side ``half`` centred at (bx, by), m."""
+        dx = max(abs(rx - bx) - half, 0.0)
+        dy = max(abs(ry - by) - half, 0.0)
         return math.hypot(dx, dy) - rb.CHASSIS_R_M
 
     def _after_step(self, dt: float) -> None:
@@ -799,6 +811,7 @@ class PhysicsBody:
                 robot, obj = self._closing(i)
                 if obj > max(robot, 0.0):
                     self._pushed_at = self.sim_time
+                    self._pushed = True
         touching = False
         for k, hit in enumerate(found):
             if hit <= 0:
@@ -820,8 +833,6 @@ class PhysicsBody:
                 self.contacts["object"] += 1
         if touching:
             self.touch_s += dt
-            self._touched_at = self.sim_time
-            self._pushed = True
 
     def _closing(self, i: int) -> tuple[float, float]:
         """Touching object ``i``: how fast the robot closes on it, and it on the robot (m/s)."""
