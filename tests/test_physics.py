@@ -212,7 +212,7 @@ def test_objects_wait_for_the_robot_and_go_on_when_it_has_gone():
     x, y, _ = b.true_pose()
     cx, cy = cell_centre(2, 1, 0.3)
     assert math.hypot(x - cx, y - cy) < 0.005  # not pushed
-    assert b.world.objects[0].position == (4, 1)  # waiting, off the cell just ahead of the robot
+    assert b.world.objects[0].position == (3, 1)  # waiting next to the robot at rest
     # The robot turns round and leaves west: the object walks on into the cell it left.
     for op in (Op.LEFT, Op.LEFT):
         b.start(op, t)

@@ -98,6 +98,7 @@ from ..robot.control import (
     CONTROL_DT,
     RECENTRE_STEER,
     STILL_MS,
+    STILL_RADS,
     DeadReckoning,
     ForwardPlan,
     Geometry,
@@ -136,14 +137,11 @@ CONTACT_GAP_S = 0.2
 #: cells objects do not step into, m (its wheels and nose reach about 5 mm past the chassis,
 #: and a turn sweeps them round).
 WAIT_MARGIN_M = 0.04
-#: How far ahead (s, at the robot's present velocity) waiting objects keep out of its way.
-WAIT_AHEAD_S = 0.3
-#: How long a waiting object held up on its way waits before it goes back to the cell it came
-#: from, s (a robot that stopped in its way would wait for it for ever).
-HOLD_S = 0.5
 #: How often a robot standing still checks its estimate against the walls it has seen, s
 #: (a shove comes while it waits as often as while it drives).
 IDLE_CHECK_S = 0.1
+#: How far ahead (s, at the robot's present velocity) waiting objects keep out of its way.
+WAIT_AHEAD_S = 0.3
 
 #: Outcome of the last motion (:class:`~dplusplus.robot.control.Outcome`, equal to its string).
 OK, BUMPED, TIMEOUT, HALTED = Outcome.OK, Outcome.BUMPED, Outcome.TIMEOUT, Outcome.HALTED
@@ -399,8 +397,9 @@ class PhysicsBody:
         ]
         self._obj_speed = np.array([o.speed * self.cell_m for o in obs])
         self._obj_vel = np.zeros((len(obs), 2))
-        self._obj_held = [False] * len(obs)  # object i stopped short of its cell by the robot
-        self._obj_held_s = [0.0] * len(obs)  # for how long, s
+        self._obj_held = [False] * len(obs)  # object i is not yet at its cell
+        self._obj_cell = [o.position for o in obs]  # its cell (top-left) as last seen here
+        self._obj_from = [o.position for o in obs]  # and the cell it came from
 
     # -- the Chassis interface (what the firmware drives) -------------------------------------------------------
     @property
@@ -715,9 +714,11 @@ class PhysicsBody:
             # object does not step in front of a robot that could not stop short of it.
             rx, ry, vx, vy = float(d.qpos[0]), float(d.qpos[1]), float(d.qvel[0]), float(d.qvel[1])
             ahead = [(rx + vx * t, ry + vy * t) for t in np.linspace(0.0, WAIT_AHEAD_S, 4).tolist()]
-            # and just ahead of it, where it goes next even from standing still
-            yaw = self._true_yaw()
-            ahead += [(rx + s * math.cos(yaw), ry + s * math.sin(yaw)) for s in (0.1, 0.2)]
+            # and, while it moves or turns, just ahead of it, where it may go next from a stop
+            # (a robot at rest, waiting, lets them pass in front of it)
+            if math.hypot(vx, vy) > STILL_MS or abs(float(d.qvel[5])) > STILL_RADS:
+                yaw = self._true_yaw()
+                ahead += [(rx + s * math.cos(yaw), ry + s * math.sin(yaw)) for s in (0.1, 0.2)]
             keep: set[tuple[int, int]] = set()
             for px, py in ahead:
                 keep.update(self._cells_near(px, py, rb.CHASSIS_R_M + WAIT_MARGIN_M))
@@ -741,23 +742,18 @@ class PhysicsBody:
             else:
                 nx, ny = cx + (tx - cx) * step / gap, cy + (ty - cy) * step / gap
             if self.objects_wait:
+                if ob.position != self._obj_cell[i]:
+                    self._obj_from[i], self._obj_cell[i] = self._obj_cell[i], ob.position
                 half = ob.size * self.cell_m / 2 - OBJECT_GAP_M
                 near = min(self._box_gap(nx, ny, half, px, py) for px, py in ahead)
                 if (nx, ny) != (cx, cy) and near < WAIT_MARGIN_M:
-                    nx, ny = cx, cy  # the robot is in the way: stop short of it
-                    self._obj_held_s[i] += dt
-                    if self._obj_held_s[i] > HOLD_S:
-                        # held up too long (the robot stopped in its way): it goes back
-                        # the top-left cell of where it stands (world y points up)
-                        back = world_to_cell(
-                            cx - (ob.size - 1) * self.cell_m / 2,
-                            cy + (ob.size - 1) * self.cell_m / 2,
-                            self.cell_m,
-                        )
-                        self.world.move_back(i, back)
-                        self._obj_held_s[i] = 0.0
-                else:
-                    self._obj_held_s[i] = 0.0
+                    now = min(self._box_gap(cx, cy, half, px, py) for px, py in ahead)
+                    if near < now:
+                        # the robot is, or is coming, in its way: it stops and goes back to the
+                        # cell it came from, to try again later (or stays, when that is taken)
+                        nx, ny = cx, cy
+                        if self.world.move_back(i, self._obj_from[i]):
+                            self._obj_cell[i] = self._obj_from[i]
                 self._obj_held[i] = (nx, ny) != (tx, ty)
             self._obj_vel[i] = ((nx - cx) / dt, (ny - cy) / dt)
             d.mocap_pos[k, 0], d.mocap_pos[k, 1] = nx, ny
