@@ -237,6 +237,27 @@ def test_random_objects_placement():
         random_objects(Grid.empty(3, 3), 50, 1.0, seed=0)
 
 
+def test_random_objects_keep_off_the_cells_other_objects_take():
+    # The paper's floor with its scripted object: a walker drawn onto that object is drawn again;
+    # the others are where they were without it (their seeds' runs are unchanged).
+    sc = get_scenario("paper-robot-dynamic")
+    grid = sc.make_grid()
+    taken = [c for ob in sc.make_objects() for c in ob.cells()]
+    moved = 0
+    for seed in range(40):
+        before = [o.position for o in random_objects(grid, 2, 10.0, seed, avoid=(sc.start, sc.goal))]
+        after = [
+            o.position for o in random_objects(grid, 2, 10.0, seed, avoid=(sc.start, sc.goal), taken=taken)
+        ]
+        assert not set(after) & set(taken) and len(set(after)) == 2
+        if set(before) & set(taken):
+            moved += 1
+        else:
+            assert after == before
+    assert moved >= 2  # seeds 11 and 14 met it
+    DynamicWorld(grid, sc.make_objects() + random_objects(grid, 2, 10.0, 11, (sc.start, sc.goal), taken))
+
+
 def test_true_clearance():
     s = np.zeros((5, 5), dtype=np.uint8)
     s[0, 0] = BLOCKED

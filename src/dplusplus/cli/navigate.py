@@ -133,7 +133,8 @@ def run(a: argparse.Namespace) -> int:
     clearance = clip_reach(a.clearance, w, h)
     objects = scenario.make_objects() if scenario and not a.map else []
     if a.dynamic:
-        objects += random_objects(grid, a.dynamic, a.dyn_speed, a.seed, avoid=(start, goal))
+        taken = [c for ob in objects for c in ob.cells()]  # the scenario's own objects
+        objects += random_objects(grid, a.dynamic, a.dyn_speed, a.seed, avoid=(start, goal), taken=taken)
     cycle_s = a.cycle_ms / 1000.0
     knowledge = knowledge_files(a, w, h, start, goal, keep=a.map)
     noise = parse_profile(a.ranger_noise)

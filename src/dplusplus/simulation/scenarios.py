@@ -7,7 +7,7 @@ the scenario's value.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -122,9 +122,18 @@ def get_scenario(name: str) -> Scenario:
 
 
 def random_objects(
-    grid: Grid, n: int, speed: float, seed: int, avoid: tuple[tuple[int, int], ...] = ()
+    grid: Grid,
+    n: int,
+    speed: float,
+    seed: int,
+    avoid: tuple[tuple[int, int], ...] = (),
+    taken: Collection[tuple[int, int]] = (),
 ) -> list[MovingObject]:
-    """``n`` one-cell random walkers on distinct free cells (seeded), away from ``avoid``."""
+    """``n`` one-cell random walkers on distinct free cells (seeded), away from ``avoid``.
+
+    ``taken`` are cells other objects stand on: a walker drawn onto one is drawn again from
+    the same generator, so that the walkers that do not meet one are where they were without it.
+    """
     import numpy as np
 
     from ..world.grid import FREE
@@ -140,5 +149,16 @@ def random_objects(
     if n > len(free):
         raise InputError(f"cannot place {n} objects: only {len(free)} free cells away from start and goal")
     rng = np.random.default_rng(seed)
-    picks = free[rng.choice(len(free), size=n, replace=False)] if n else free[:0]
+    idx = [int(k) for k in rng.choice(len(free), size=n, replace=False)] if n else []
+    taken_set = set(taken)
+    if any((int(free[k, 1]), int(free[k, 0])) in taken_set for k in idx):
+        left = [k for k in range(len(free)) if (int(free[k, 1]), int(free[k, 0])) not in taken_set]
+        if n > len(left):
+            raise InputError(f"cannot place {n} objects: only {len(left)} free cells besides the others")
+        for j in range(len(idx)):
+            while (int(free[idx[j], 1]), int(free[idx[j], 0])) in taken_set or idx[j] in idx[:j] + idx[
+                j + 1 :
+            ]:
+                idx[j] = left[int(rng.integers(len(left)))]
+    picks = free[idx] if n else free[:0]
     return [MovingObject((int(x), int(y)), speed=speed, mode="random") for y, x in picks]
