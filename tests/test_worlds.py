@@ -258,6 +258,25 @@ def test_random_objects_keep_off_the_cells_other_objects_take():
     DynamicWorld(grid, sc.make_objects() + random_objects(grid, 2, 10.0, 11, (sc.start, sc.goal), taken))
 
 
+def test_objects_wait_for_kept_out_cells_and_held_ones_retry():
+    grid = Grid.empty(5, 1)
+    ob = MovingObject((0, 0), speed=1.0, mode="bounce", path=[(0, 0), (1, 0), (2, 0)])
+    w = DynamicWorld(grid, [ob])
+    w.advance(1.0, keep_out=[(1, 0)])  # its next cell is kept out: it waits
+    assert ob.position == (0, 0)
+    w.advance(2.0, hold=[0])  # held: no step now, retried a period later
+    assert ob.position == (0, 0)
+    w.advance(3.0)
+    assert ob.position == (1, 0)
+    assert not w.move_back(0, (1, 0))  # already there
+    assert w.move_back(0, (0, 0)) and ob.position == (0, 0) and w.object_at((1, 0)) == -1
+    walker = MovingObject((2, 0), speed=1.0, mode="random")
+    w = DynamicWorld(grid, [walker], seed=3)
+    for t in range(1, 20):  # a random walker goes another way, never into a kept-out cell
+        w.advance(float(t), keep_out=[(3, 0)])
+        assert walker.position != (3, 0)
+
+
 def test_true_clearance():
     s = np.zeros((5, 5), dtype=np.uint8)
     s[0, 0] = BLOCKED
