@@ -152,7 +152,7 @@ def test_high_torque_on_low_friction_slips_and_the_report_shows_it():
 def test_forward_stops_early_and_reports_bumped_when_something_comes_close():
     # An object two cells ahead comes head-on into the cell the robot drives to.
     ob = MovingObject((3, 2), speed=4.0, mode="bounce", path=[(3, 2), (2, 2)])
-    b = PhysicsBody(OPEN, 1, 2, Heading.E, objects=[ob])
+    b = PhysicsBody(OPEN, 1, 2, Heading.E, objects=[ob], objects_wait=False)  # it does not wait
     assert move(b, Op.FORWARD) == BUMPED
     assert b.bumps == 1
     x, _, _ = b.true_pose()
@@ -163,7 +163,7 @@ def test_forward_stops_early_and_reports_bumped_when_something_comes_close():
 def test_contacts_are_counted_once_per_touch_and_by_cause():
     # An object walks into the cell of the robot standing still: object-caused, one touch.
     ob = MovingObject((3, 2), speed=2.0, mode="bounce", path=[(3, 2), (2, 2), (1, 2)])
-    b = PhysicsBody(OPEN, 1, 2, Heading.E, objects=[ob], lockstep=True)
+    b = PhysicsBody(OPEN, 1, 2, Heading.E, objects=[ob], lockstep=True, objects_wait=False)
     b.start(Op.LEFT, 0.0)
     t = 0.0
     while t < 1.4:
@@ -179,6 +179,56 @@ def test_contacts_are_counted_once_per_touch_and_by_cause():
     while not w.done(t):
         t += 0.05
     assert w.contacts["robot"] == 1 == w.collisions and w.contacts["object"] == 0
+
+
+def test_a_wall_touch_while_an_object_pushes_is_the_objects_doing():
+    # An object walks west through the robot's cell and on into the wall beyond it: the robot,
+    # standing still, is shoved against the wall. Neither touch is the robot's.
+    corridor = grid_of(["#######", "#......", "#######"])
+    ob = MovingObject((4, 1), speed=2.0, mode="bounce", path=[(4, 1), (3, 1), (2, 1), (1, 1)])
+    b = PhysicsBody(corridor, 2, 1, Heading.E, objects=[ob], lockstep=True, objects_wait=False)
+    b.start(Op.LEFT, 0.0)
+    t = 0.0
+    while t < 2.0:
+        t += 0.05
+        b.done(t)
+    assert b.true_pose()[0] < 0.3 + 0.12  # pushed into the cell by the wall, touching it
+    assert b.contacts["robot"] == 0 == b.collisions
+    assert b.contacts["object"] >= 2  # the object, and the wall it pushed the robot into
+
+
+def test_objects_wait_for_the_robot_and_go_on_when_it_has_gone():
+    # The same corridor, objects waiting (the default): the object stops short of the robot,
+    # never touches it, and takes the robot's cell once the robot has driven on.
+    corridor = grid_of(["#######", "#......", "#######"])
+    ob = MovingObject((4, 1), speed=2.0, mode="bounce", path=[(4, 1), (3, 1), (2, 1), (1, 1)])
+    b = PhysicsBody(corridor, 2, 1, Heading.E, objects=[ob], lockstep=True)
+    t = 0.0
+    while t < 2.0:
+        t += 0.05
+        b.done(t)
+        assert b.world.objects[0].position != (2, 1)
+    assert b.contacts == {"robot": 0, "object": 0} and b.touch_s == 0.0
+    x, y, _ = b.true_pose()
+    cx, cy = cell_centre(2, 1, 0.3)
+    assert math.hypot(x - cx, y - cy) < 0.005  # not pushed
+    assert b.world.objects[0].position == (3, 1)  # waiting next to the robot at rest
+    # The robot turns round and leaves west: the object walks on into the cell it left.
+    for op in (Op.LEFT, Op.LEFT):
+        b.start(op, t)
+        while not b.done(t):
+            t += 0.05
+    b.start(Op.FORWARD, t)
+    while not b.done(t):
+        t += 0.05
+    assert (b.x, b.y) == (1, 1)
+    while t < 6.0:
+        t += 0.05
+        b.done(t)
+        if b.world.objects[0].position == (2, 1):
+            break
+    assert b.world.objects[0].position == (2, 1)  # the way clear, it walks on
+    assert b.contacts["robot"] == 0 == b.collisions
 
 
 def test_lockstep_follows_the_callers_clock():
@@ -236,3 +286,54 @@ def test_the_fence_round_the_map_stops_the_robot_but_the_rangers_do_not_see_it()
         t += 0.05
     assert b.contacts["robot"] == 1 == b.collisions
     assert b.true_pose()[0] < 0.9 - 0.05  # it stayed on the map
+
+
+def test_a_pose_corrected_after_a_shove():
+    # A hall three cells high. The robot drives along the lower lane (learning its wall), then up
+    # into the middle lane, facing east. An object that does not wait comes down from the upper
+    # lane into the robot's cell and shoves it sideways, about a cell south, then goes back: the
+    # wheels skid and the encoders see nothing of it.
+    hall = grid_of(["#######", "#.....#", "#.....#", "#.....#", "#######"])
+    ob = MovingObject((1, 1), speed=0.5, mode="bounce", path=[(1, 1), (2, 1), (3, 1), (3, 2)])
+    b = PhysicsBody(hall, 1, 3, Heading.E, objects=[ob], lockstep=True, objects_wait=False)
+    t = 0.0
+    for op in (Op.FORWARD, Op.FORWARD, Op.LEFT, Op.FORWARD, Op.RIGHT):
+        b.start(op, t)
+        while not b.done(t):
+            t += 0.05
+        assert b.outcome == OK
+    assert (b.x, b.y) == (3, 2) and b.contacts == {"robot": 0, "object": 0}
+    while t < 11.0:
+        t += 0.05
+        b.done(t)
+    assert b.contacts == {"robot": 0, "object": 1}
+    _, y, _ = b.true_pose()
+    assert cell_centre(3, 2, 0.3)[1] - y > 0.2  # shoved into (3, 3)
+    # Once the push was over, the rangers placed it there (without them: 25 cm off).
+    assert b.memory.fixes >= 1
+    assert b.pose_error()[0] < 0.05
+    assert b.relocalised() == (3, 3)
+    # The next FORWARD re-centres: from the corrected estimate to the centre of (4, 3).
+    b.start(Op.FORWARD, t)
+    while not b.done(t):
+        t += 0.05
+    assert b.outcome == OK and (b.x, b.y) == (4, 3)
+    assert b.pose_error()[0] < 0.01
+    x, y, _ = b.true_pose()
+    cx, cy = cell_centre(4, 3, 0.3)
+    assert math.hypot(x - cx, y - cy) < 0.03
+
+
+def test_a_robot_nothing_touched_keeps_its_estimate():
+    # Moved without a touch (the simulator's hand, no contact): the robot trusts its wheels and
+    # gyro, whatever its rangers say; only a felt touch lets them move its estimate.
+    import mujoco
+
+    hall = grid_of(["##########", "#........#", "#........#", "##########"])
+    b = PhysicsBody(hall, 1, 2, Heading.E)
+    for _ in range(4):
+        assert move(b, Op.FORWARD) == OK
+    b.data.qpos[0] -= 0.25
+    mujoco.mj_forward(b.model, b.data)
+    assert move(b, Op.FORWARD) == OK
+    assert b.memory.fixes == 0 and b.relocalised() is None

@@ -32,6 +32,14 @@ The motion layer
   towards what they measure (walls are whole cells, so their faces lie on
   cell edges): in corridors the estimate stays with the truth, in the open
   it drifts.
+* Before and after every motion, and every :data:`IDLE_CHECK_S` standing
+  still, the six rangers are matched against the walls the robot has seen
+  (:class:`~dplusplus.robot.localise.WallMemory`, :attr:`PhysicsBody.memory`)
+  once an object has pushed the robot (its contact sensors felt a touch while
+  the object came on); unpushed, it trusts its wheels and gyro and only learns.  After a shove
+  the estimate moves where the readings put it, the firmware
+  takes its cell (:meth:`PhysicsBody.relocalised`), and the next FORWARD
+  steers back onto the cell's centre line.
 * FORWARD drives to the centre of the next cell *of the estimate* along a
   trapezoidal profile that takes ``forward_s`` when the acceleration limit
   allows (longer otherwise), with heading hold on the gyro (and a small
@@ -66,9 +74,11 @@ Contacts
 MuJoCo's contact sensors (the robot's subtree against the world body, which
 holds the walls, and against each object) are read every control period;
 contacts are counted once per touch: a contact that lasts, or that breaks and comes back within
-:data:`CONTACT_GAP_S` (a push makes the bodies bounce), is one.  A touch of a wall is robot-caused;
-a touch of an object is robot-caused when the robot closes on it faster than
-it closes on the robot, else object-caused (as ``navigate`` counts them).
+:data:`CONTACT_GAP_S` (a push makes the bodies bounce), is one.  A touch of an object is
+robot-caused when the robot closes on it at least as fast as it closes on the robot, else
+object-caused (as ``navigate`` counts them).  A touch of a wall is robot-caused unless it begins
+while an object pushes the robot (within :data:`CONTACT_GAP_S` of a touch in which the object
+closed on it faster): a robot shoved into a wall did not drive there.
 """
 
 from __future__ import annotations
@@ -86,7 +96,9 @@ from ..errors import InputError
 from ..link.messages import Heading, Op, SensorSpec
 from ..robot.control import (
     CONTROL_DT,
+    RECENTRE_STEER,
     STILL_MS,
+    STILL_RADS,
     DeadReckoning,
     ForwardPlan,
     Geometry,
@@ -96,6 +108,7 @@ from ..robot.control import (
     wrap,
 )
 from ..robot.firmware import STEP, encode_ranges, sensor_specs, short_front
+from ..robot.localise import Beam, WallMemory
 from ..sensing.ir import PAPER_BEAMS, IRSensor
 from ..sensing.noise import NONE, RangerNoise
 from ..world.grid import Grid
@@ -104,7 +117,7 @@ from ..world.objects import DynamicWorld, MovingObject
 from . import robot as rb
 from ._mujoco import load_mujoco
 from .recording import RECORD_FPS, Recording
-from .scene import GROUP_WORLD, cell_centre, scene_xml, world_to_cell
+from .scene import GROUP_WORLD, OBJECT_GAP_M, cell_centre, scene_xml, world_to_cell
 
 if TYPE_CHECKING:
     from ..navigation.body import Pose
@@ -123,6 +136,15 @@ FF_ANG = rb.YAW_INERTIA / (2 * rb.HALF_TRACK_M) * rb.WHEEL_R_M
 GEOMETRY = Geometry(rb.WHEEL_R_M, rb.HALF_TRACK_M, rb.FRONT_M, FF_LIN, FF_ANG)
 #: Contacts with the same wall or object closer together than this are one touch, s.
 CONTACT_GAP_S = 0.2
+#: How near the robot's chassis a waiting object comes, and the margin round the chassis of the
+#: cells objects do not step into, m (its wheels and nose reach about 5 mm past the chassis,
+#: and a turn sweeps them round).
+WAIT_MARGIN_M = 0.04
+#: How often a robot standing still checks its estimate against the walls it has seen, s
+#: (a shove comes while it waits as often as while it drives).
+IDLE_CHECK_S = 0.1
+#: How far ahead (s, at the robot's present velocity) waiting objects keep out of its way.
+WAIT_AHEAD_S = 0.3
 
 #: Outcome of the last motion (:class:`~dplusplus.robot.control.Outcome`, equal to its string).
 OK, BUMPED, TIMEOUT, HALTED = Outcome.OK, Outcome.BUMPED, Outcome.TIMEOUT, Outcome.HALTED
@@ -174,6 +196,11 @@ class BodyConfig:
         whole number of them).
     lockstep : bool
         Follow the caller's clock (see "Time" in the module docstring).
+    objects_wait : bool
+        Moving objects wait for the robot as they wait for each other (default): no step into a
+        cell the robot's chassis is in, and a glide that would touch the robot stops short of
+        it and resumes when the way is clear.  False: the objects are kinematic and yield to
+        nothing; one in the robot's way shoves it (``--dyn-push shove``).
     """
 
     cell_mm: int = 300
@@ -189,6 +216,7 @@ class BodyConfig:
     ranger_noise: RangerNoise = NONE
     timestep: float = 0.005
     lockstep: bool = False
+    objects_wait: bool = True
 
     def __post_init__(self) -> None:
         cell_mm = self.cell_mm
@@ -254,6 +282,7 @@ class PhysicsBody:
         self.ticks_per_turn, self.seed = int(cfg.ticks_per_turn), int(cfg.seed)
         self.timestep, self._nsub = float(cfg.timestep), cfg.substeps
         self.lockstep, self.record = bool(cfg.lockstep), bool(cfg.record)
+        self.objects_wait = bool(cfg.objects_wait)
 
         self._make_rangers(cfg.noise_cm, cfg.dropout, cfg.ranger_noise)
         self.world = DynamicWorld(grid, copy.deepcopy(list(objects or [])), seed=self.seed)
@@ -269,6 +298,14 @@ class PhysicsBody:
         self.controller = MotionController(
             GEOMETRY, torque=self.torque, sides=self._sides, half_cell=self.cell_m / 2
         )
+        #: The walls the robot has seen, in its estimate's frame: what re-localises it after a shove.
+        self.memory = WallMemory(
+            [Beam(math.radians(b.angle_deg), b.min_cm / 100.0, b.max_cm / 100.0) for b in PAPER_BEAMS],
+            self.cell_m,
+        )
+        self._fixed_cell = False  # the estimate moved to another cell since the firmware last asked
+        self._recentre = False  # the estimate was moved: the next FORWARD steers back harder
+        self._next_check = 0.0
         self._true_travel = 0.0  # metres it drove
         self._slip_max = 0.0  # largest wheel slip of a control period, m/s
         self._true_prev = (px, py)
@@ -278,6 +315,10 @@ class PhysicsBody:
         self.contacts: dict[str, int] = {"robot": 0, "object": 0}
         self.touch_s = 0.0  # simulated time in contact with a wall or an object
         self._touching: dict[int, float] = {}  # 0 walls, 1 + i object i -> last touched
+        self._pushed_at = -math.inf  # when an object last touched the robot closing on it
+        #: an object pushed the robot (its contact sensors felt a touch while the object came on)
+        #: and it has not yet found itself again: only then may its rangers move its estimate
+        self._pushed = False
         self.bumps = 0
         self.outcome = OK
         self.motions = 0
@@ -310,6 +351,15 @@ class PhysicsBody:
         near = [front] + [self._short_side(a) for a in (90, -90)]
         self._near = [k for k in near if k is not None]
         self._sides = [(1.0 if PAPER_BEAMS[k].angle_deg > 0 else -1.0) for k in self._near[1:]]
+        # The re-localisation's reads of all six, again with their own draws.
+        self._loc_ir = IRSensor(
+            PAPER_BEAMS,
+            cell_cm=self.cell_mm / 10.0,
+            noise_cm=noise_cm,
+            dropout=dropout,
+            seed=np.random.default_rng([self.seed, 2]),
+            ranger_noise=ranger_noise,
+        )
         self._near_ir = IRSensor(
             [PAPER_BEAMS[k] for k in self._near],
             cell_cm=self.cell_mm / 10.0,
@@ -350,6 +400,9 @@ class PhysicsBody:
         ]
         self._obj_speed = np.array([o.speed * self.cell_m for o in obs])
         self._obj_vel = np.zeros((len(obs), 2))
+        self._obj_held = [False] * len(obs)  # object i is not yet at its cell
+        self._obj_cell = [o.position for o in obs]  # its cell (top-left) as last seen here
+        self._obj_from = [o.position for o in obs]  # and the cell it came from
 
     # -- the Chassis interface (what the firmware drives) -------------------------------------------------------
     @property
@@ -377,13 +430,18 @@ class PhysicsBody:
             raise ValueError(f"a body carries out FORWARD, LEFT or RIGHT, not {op.name}")
         self._t0, self.outcome = self.sim_time, OK
         self.motions += 1
+        self._localise()
         est = self.estimate
         nominal = self._nearest_heading(est.yaw)
         if op == Op.FORWARD:
             cx, cy = world_to_cell(est.x, est.y, self.cell_m)
             dx, dy = STEP[nominal]
             tx, ty = cell_centre(cx + dx, cy + dy, self.cell_m)
-            self.controller.start(ForwardPlan.to(est.x, est.y, tx, ty, _YAW[nominal], self.forward_s))
+            steer = {"steer": RECENTRE_STEER} if self._recentre else {}
+            self._recentre = False
+            self.controller.start(
+                ForwardPlan.to(est.x, est.y, tx, ty, _YAW[nominal], self.forward_s, **steer)
+            )
         else:
             turn = 1 if op == Op.LEFT else -1  # counter-clockwise positive
             self.controller.start(TurnPlan.quarter(est.yaw, _YAW[nominal], turn, est.x, est.y, self.turn_s))
@@ -580,6 +638,9 @@ class PhysicsBody:
         est.update([math.floor(sensed[3 + i] / est.rad_per_tick) for i in range(2)], sensed[2])
         # -- control: the wheels' torques for the motion under way
         ctl = self.controller
+        if ctl.plan is None and self.sim_time >= self._next_check:
+            self._next_check = self.sim_time + IDLE_CHECK_S
+            self._localise()
         near = self._near_readings() if ctl.reads_rangers else []
         step = ctl.step(self.sim_time - self._t0, est, near)
         if step.bumped:
@@ -602,6 +663,47 @@ class PhysicsBody:
             return true_cm  # nothing within their reach: nothing to read
         return self._near_ir.read(true_cm)
 
+    def relocalised(self) -> tuple[int, int] | None:
+        """The cell of the estimate when re-localisation moved it to another cell since the last
+        call (None otherwise): the firmware's whole-cell estimate follows it."""
+        if not self._fixed_cell:
+            return None
+        self._fixed_cell = False
+        cx, cy = self.estimated_cell()
+        # a cell off the map is no cell to report (the host knows the map's size)
+        if not (0 <= cx < self.grid.width and 0 <= cy < self.grid.height):
+            return None
+        return cx, cy
+
+    def _localise(self) -> None:
+        """Check the estimate against the walls the robot has seen (:class:`WallMemory`); learn
+        from the six rangers when it holds, move it when the readings say it is elsewhere."""
+        est = self.estimate
+        readings = [r / 100.0 for r in self._loc_ir.read(self._true_ranges_cm(range(len(self._sites))))]
+        if not self._pushed:
+            # nothing pushed the robot: its wheels and gyro are good to millimetres (where it
+            # drove into something itself, its wall corrections see to it), and readings that
+            # disagree with the memory are of things that moved, which learning clears
+            self.memory.trusted = True
+            self.memory.learn(est.x, est.y, est.yaw, readings)
+            return
+        if self.sim_time - self._pushed_at <= CONTACT_GAP_S:
+            return  # still being pushed: what pushes it is in view, and it may move on
+        before = self.estimated_cell()
+        fix = self.memory.relocalise(est.x, est.y, est.yaw, readings)
+        if fix is not None:
+            est.x, est.y = fix
+            self._recentre = True
+            if self.estimated_cell() != before:
+                self._fixed_cell = True
+        # free again once walls confirm the estimate (a fix, or two readings that agree): a
+        # memory that predicts too little here confirms nothing
+        if self.memory.trusted and (
+            fix is not None or self.memory.score(est.x, est.y, est.yaw, readings)[2] >= 2
+        ):
+            self._pushed = False
+            self.memory.learn(est.x, est.y, est.yaw, readings)
+
     def _end_motion(self, outcome: Outcome) -> None:
         self.controller.stop()
         if self.outcome != BUMPED:
@@ -609,12 +711,34 @@ class PhysicsBody:
         self._finish_motion()
 
     def _finish_motion(self) -> None:
+        self._localise()
         err = self.pose_error()
         self.max_error = (max(self.max_error[0], err[0]), max(self.max_error[1], err[1]))
 
     def _move_objects(self, dt: float) -> None:
         d = self.data
-        self.world.advance(self.sim_time)
+        if self.objects_wait:
+            # The robot's cells are kept out of the objects' steps, and an object still on its
+            # way to its cell (held up by the robot) takes no new step until it is there.
+            # Where the robot is and, at its present velocity, will be within WAIT_AHEAD_S: an
+            # object does not step in front of a robot that could not stop short of it.
+            rx, ry, vx, vy = float(d.qpos[0]), float(d.qpos[1]), float(d.qvel[0]), float(d.qvel[1])
+            ahead = [(rx + vx * t, ry + vy * t) for t in np.linspace(0.0, WAIT_AHEAD_S, 4).tolist()]
+            # and, while it moves or turns, just ahead of it, where it may go next from a stop
+            # (a robot at rest, waiting, lets them pass in front of it)
+            if math.hypot(vx, vy) > STILL_MS or abs(float(d.qvel[5])) > STILL_RADS:
+                yaw = self._true_yaw()
+                ahead += [(rx + s * math.cos(yaw), ry + s * math.sin(yaw)) for s in (0.1, 0.2)]
+            keep: set[tuple[int, int]] = set()
+            for px, py in ahead:
+                keep.update(self._cells_near(px, py, rb.CHASSIS_R_M + WAIT_MARGIN_M))
+            self.world.advance(
+                self.sim_time,
+                keep_out=keep,
+                hold=[i for i in range(len(self._mocap)) if self._obj_held[i]],
+            )
+        else:
+            self.world.advance(self.sim_time)
         for i, ob in enumerate(self.world.objects):
             k = self._mocap[i]
             tx, ty = cell_centre(
@@ -627,8 +751,36 @@ class PhysicsBody:
                 nx, ny = tx, ty
             else:
                 nx, ny = cx + (tx - cx) * step / gap, cy + (ty - cy) * step / gap
+            if self.objects_wait:
+                if ob.position != self._obj_cell[i]:
+                    self._obj_from[i], self._obj_cell[i] = self._obj_cell[i], ob.position
+                half = ob.size * self.cell_m / 2 - OBJECT_GAP_M
+                near = min(self._box_gap(nx, ny, half, px, py) for px, py in ahead)
+                if (nx, ny) != (cx, cy) and near < WAIT_MARGIN_M:
+                    now = min(self._box_gap(cx, cy, half, px, py) for px, py in ahead)
+                    if near < now:
+                        # the robot is, or is coming, in its way: it stops and goes back to the
+                        # cell it came from, to try again later (or stays, when that is taken)
+                        nx, ny = cx, cy
+                        if self.world.move_back(i, self._obj_from[i]):
+                            self._obj_cell[i] = self._obj_from[i]
+                self._obj_held[i] = (nx, ny) != (tx, ty)
             self._obj_vel[i] = ((nx - cx) / dt, (ny - cy) / dt)
             d.mocap_pos[k, 0], d.mocap_pos[k, 1] = nx, ny
+
+    def _cells_near(self, x: float, y: float, r: float) -> list[tuple[int, int]]:
+        """The cells a disc of radius ``r`` (m) about (x, y) overlaps."""
+        c = self.cell_m
+        i0, j0 = world_to_cell(x - r, y + r, c)  # world y points up, map rows down
+        i1, j1 = world_to_cell(x + r, y - r, c)
+        return [(i, j) for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)]
+
+    @staticmethod
+    def _box_gap(bx: float, by: float, half: float, rx: float, ry: float) -> float:
+        """How far a chassis at (rx, ry) is from a square of half-side ``half`` centred at (bx, by), m."""
+        dx = max(abs(rx - bx) - half, 0.0)
+        dy = max(abs(ry - by) - half, 0.0)
+        return math.hypot(dx, dy) - rb.CHASSIS_R_M
 
     def _after_step(self, dt: float) -> None:
         d = self.data
@@ -653,17 +805,34 @@ class PhysicsBody:
             self._snapshot()
 
     def _contacts(self, sensed: list[float], dt: float) -> None:
-        """Count new touches from the contact sensors (walls, then each object)."""
+        """Count new touches from the contact sensors (walls, then each object).
+
+        Objects first: a wall touch that begins while an object pushes the robot (within
+        :data:`CONTACT_GAP_S` of a touch in which the object closed on the robot) is the
+        object's doing, not the robot's.
+        """
+        found = sensed[_TOUCH:]
+        for i, hit in enumerate(found[1:]):
+            if hit > 0:
+                robot, obj = self._closing(i)
+                if obj > max(robot, 0.0):
+                    self._pushed_at = self.sim_time
+                    self._pushed = True
         touching = False
-        for k, found in enumerate(sensed[_TOUCH:]):
-            if found <= 0:
+        for k, hit in enumerate(found):
+            if hit <= 0:
                 continue
             touching = True
             last = self._touching.get(k)
             self._touching[k] = self.sim_time
             if last is not None and self.sim_time - last <= CONTACT_GAP_S:
                 continue  # the same touch, bouncing
-            if k == 0 or self._robot_closes(k - 1):
+            if k == 0:
+                caused = self.sim_time - self._pushed_at > CONTACT_GAP_S
+            else:
+                robot, obj = self._closing(k - 1)
+                caused = robot >= obj
+            if caused:
                 self.contacts["robot"] += 1
                 self.collisions += 1
             else:
@@ -671,8 +840,8 @@ class PhysicsBody:
         if touching:
             self.touch_s += dt
 
-    def _robot_closes(self, i: int) -> bool:
-        """Touching object ``i``: does the robot close on it faster than it closes on the robot?"""
+    def _closing(self, i: int) -> tuple[float, float]:
+        """Touching object ``i``: how fast the robot closes on it, and it on the robot (m/s)."""
         d = self.data
         ox, oy = float(d.mocap_pos[self._mocap[i], 0]), float(d.mocap_pos[self._mocap[i], 1])
         nx, ny = ox - float(d.qpos[0]), oy - float(d.qpos[1])
@@ -680,8 +849,7 @@ class PhysicsBody:
         nx, ny = nx / norm, ny / norm
         robot = float(d.qvel[0]) * nx + float(d.qvel[1]) * ny
         obj = -(self._obj_vel[i, 0] * nx + self._obj_vel[i, 1] * ny)
-        closes: bool = robot >= obj
-        return closes
+        return robot, float(obj)
 
     def _snapshot(self) -> None:
         self.recording.add(self.sim_time, self.data)
