@@ -271,3 +271,40 @@ def test_dynamic_objects_option(capsys, tmp_path):
     assert json.loads(out2)["trajectory"] == j["trajectory"]
     code, _, err = run(capsys, "navigate", m, "--start", "0,29", "--goal", "29,0", "--dyn-speed", "0")
     assert code == 2 and "> 0" in err
+
+
+def test_an_interrupt_a_library_turns_into_its_own_error_still_ends_interrupted(monkeypatch, capsys):
+    # numba's kernel loading, interrupted, raises RuntimeError: the command still ends 130
+    import argparse
+    import signal
+
+    from dplusplus import cli
+    from dplusplus.cli import app
+
+    def a_run(interrupt: bool):
+        def run(a):
+            with app.terminate_as_interrupt():
+                try:
+                    if interrupt:
+                        signal.raise_signal(signal.SIGTERM)
+                except KeyboardInterrupt:
+                    pass
+                raise RuntimeError("no compiled object yet")
+
+        return run
+
+    parser = cli.build_parser
+    for interrupt, code, err in ((True, 130, "dpp: interrupted\n"), (False, 70, "internal error")):
+        monkeypatch.setattr(app, "INTERRUPTS", [])
+
+        run = a_run(interrupt)
+
+        def build(run=run):
+            p = parser()
+            commands = next(x for x in p._actions if isinstance(x, argparse._SubParsersAction))
+            commands.choices["navigate"].set_defaults(func=run)
+            return p
+
+        monkeypatch.setattr(cli, "build_parser", build)
+        assert cli._main(["navigate", "--scenario", "paper-robot-maze"]) == code
+        assert err in capsys.readouterr().err

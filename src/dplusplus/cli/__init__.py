@@ -180,6 +180,11 @@ def _main(argv: list[str] | None) -> int:
         return 130
     except Exception as e:
         from ..extras import explain
+        from .app import INTERRUPTS
+
+        if INTERRUPTS:  # the interrupt came through a library as its own error
+            print("dpp: interrupted", file=sys.stderr)
+            return 130
 
         # An extra's (or a dependency's) package imported where no check came first.
         missing = explain(e, str(getattr(args, "command", "dpp"))) if isinstance(e, ImportError) else None

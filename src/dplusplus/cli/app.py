@@ -221,17 +221,25 @@ def terminate_as_interrupt() -> Iterator[None]:
     robot and the run's outputs are still written."""
 
     def terminate(signum: int, frame: FrameType | None) -> NoReturn:
+        INTERRUPTS.append(signum)
         raise KeyboardInterrupt
 
     try:
-        previous = signal.signal(signal.SIGTERM, terminate)
+        previous = {sig: signal.signal(sig, terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
     except ValueError:  # not the main thread (a run started from a library's thread)
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+#: The signals that stopped the run (:func:`terminate_as_interrupt`): a library that turns
+#: the interrupt into an error of its own (numba's kernel loading: RuntimeError) still ends
+#: the command "interrupted".
+INTERRUPTS: list[int] = []
 
 
 def monitor_feeds(a: argparse.Namespace, mode: str, speed: float = MONITOR_SPEED) -> list[Observer]:

@@ -105,6 +105,27 @@ def _qos(latched: bool) -> str:
     return dumped.strip()
 
 
+#: Every message type a recording writes, nested ones included.
+_WRITTEN_TYPES = (
+    "geometry_msgs/msg/Point",
+    "geometry_msgs/msg/Pose",
+    "geometry_msgs/msg/PoseStamped",
+    "geometry_msgs/msg/Quaternion",
+    "geometry_msgs/msg/Transform",
+    "geometry_msgs/msg/TransformStamped",
+    "nav_msgs/msg/MapMetaData",
+    "nav_msgs/msg/OccupancyGrid",
+    "nav_msgs/msg/Path",
+    "sensor_msgs/msg/Range",
+    "std_msgs/msg/ColorRGBA",
+    "std_msgs/msg/Header",
+    "std_msgs/msg/String",
+    "tf2_msgs/msg/TFMessage",
+    "visualization_msgs/msg/Marker",
+    "visualization_msgs/msg/MarkerArray",
+)
+
+
 class Recorder:
     """An observer that writes a run to ``path`` as a ROS 2 MCAP file.
 
@@ -140,7 +161,12 @@ class Recorder:
         self, path: str | Path, *, true_map: bool = True, resolution: float | None = None, plan: bool = True
     ) -> None:
         writer_mod = require("mcap.writer")
-        typestore()
+        store = typestore()
+        # rosbags compiles a type's (de)serialiser on its first use, by exec of a string; a
+        # Ctrl-C or SIGTERM inside that exec makes CPython end the process by SIGINT even once
+        # the run has caught it and ended "interrupted" (exit 130): compile them all here.
+        for typename in _WRITTEN_TYPES:
+            store.get_msgdef(typename)
         from ..outputs import AtomicFile, partial_path
 
         self.path = Path(path)
