@@ -109,7 +109,7 @@ from ..robot.control import (
 )
 from ..robot.firmware import STEP, encode_ranges, sensor_specs, short_front
 from ..robot.localise import Beam, WallMemory
-from ..sensing.ir import PAPER_BEAMS, IRSensor
+from ..sensing.ir import PAPER_BEAMS, IRBeam, IRSensor
 from ..sensing.noise import NONE, RangerNoise
 from ..world.grid import Grid
 from ..world.motion import HEADING_DEG, check_duration
@@ -333,41 +333,32 @@ class PhysicsBody:
 
     def _make_rangers(self, noise_cm: float, dropout: float, ranger_noise: RangerNoise) -> None:
         """The six rangers the host reads, and the short ones the motion layer reads itself."""
-        self.ir = IRSensor(
-            PAPER_BEAMS,
-            cell_cm=self.cell_mm / 10.0,
-            noise_cm=noise_cm,
-            dropout=dropout,
-            seed=np.random.default_rng([self.seed, 0]),
-            ranger_noise=ranger_noise,
-        )
+
+        def rangers(beams: Sequence[IRBeam], stream: int) -> IRSensor:
+            # Each reader has its own random draws (``stream``), so one reader's reads never
+            # shift another's readings.
+            return IRSensor(
+                beams,
+                cell_cm=self.cell_mm / 10.0,
+                noise_cm=noise_cm,
+                dropout=dropout,
+                seed=np.random.default_rng([self.seed, stream]),
+                ranger_noise=ranger_noise,
+            )
+
+        self.ir = rangers(PAPER_BEAMS, 0)
         self.sensors: tuple[SensorSpec, ...] = sensor_specs(PAPER_BEAMS)
         front = short_front(self.sensors)
         if front is None:
             raise InputError("the physics body needs a short-range ranger looking ahead")
         self._front = front
-        # The motion layer's own reads of the short-range rangers (ahead, left, right) have their
-        # own draws, so that they do not shift the six rangers' readings the host gets.
+        # The motion layer's own reads of the short-range rangers (ahead, left, right), and the
+        # re-localisation's reads of all six.
         near = [front] + [self._short_side(a) for a in (90, -90)]
         self._near = [k for k in near if k is not None]
         self._sides = [(1.0 if PAPER_BEAMS[k].angle_deg > 0 else -1.0) for k in self._near[1:]]
-        # The re-localisation's reads of all six, again with their own draws.
-        self._loc_ir = IRSensor(
-            PAPER_BEAMS,
-            cell_cm=self.cell_mm / 10.0,
-            noise_cm=noise_cm,
-            dropout=dropout,
-            seed=np.random.default_rng([self.seed, 2]),
-            ranger_noise=ranger_noise,
-        )
-        self._near_ir = IRSensor(
-            [PAPER_BEAMS[k] for k in self._near],
-            cell_cm=self.cell_mm / 10.0,
-            noise_cm=noise_cm,
-            dropout=dropout,
-            seed=np.random.default_rng([self.seed, 1]),
-            ranger_noise=ranger_noise,
-        )
+        self._loc_ir = rangers(PAPER_BEAMS, 2)
+        self._near_ir = rangers([PAPER_BEAMS[k] for k in self._near], 1)
 
     def _make_scene(self, px: float, py: float) -> None:
         """The plant: the MuJoCo model and data of the map, the robot at (px, py) and the objects."""
