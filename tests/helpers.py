@@ -14,6 +14,10 @@ from typing import NamedTuple
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+#: The U trap shipped in the package, and ``dpp navigate``'s arguments for its run from
+#: (24, 24) to (24, 3), which many tests make.
+U_TRAP = REPO / "src" / "dplusplus" / "world" / "data" / "u_trap.txt"
+U_TRAP_RUN = ("navigate", str(U_TRAP), "--start", "24,24", "--goal", "24,3")
 #: The few Moving AI files in the repository (tests/data/movingai/PROVENANCE.md): every
 #: test but those of the full set reads these, so the default suite needs nothing else.
 BUNDLED_MOVINGAI = REPO / "tests" / "data" / "movingai"

@@ -18,7 +18,17 @@ from dplusplus.errors import InputError
 from dplusplus.navigation.control import SetGoal, SetObstacle
 from dplusplus.simulation.navigate import Simulator, navigate
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
-from helpers import REPO, drive_argv, maze_host, needs_extra, run_dpp, subprocess_env, wait_until
+from helpers import (
+    REPO,
+    U_TRAP,
+    U_TRAP_RUN,
+    drive_argv,
+    maze_host,
+    needs_extra,
+    run_dpp,
+    subprocess_env,
+    wait_until,
+)
 
 pytest.importorskip("starlette", reason="needs the monitor extra (starlette is not installed)")
 pytest.importorskip("uvicorn", reason="needs the monitor extra (uvicorn is not installed)")
@@ -32,7 +42,6 @@ from dplusplus.monitor.server import MAX_MESSAGE, SIM_CONTROLS, parse_command
 pytestmark = pytest.mark.filterwarnings("ignore:Using `httpx`")
 
 CORRIDOR = Grid.empty(30, 9)
-U_TRAP = REPO / "src" / "dplusplus" / "world" / "data" / "u_trap.txt"
 
 
 def free_port() -> int:
@@ -602,12 +611,7 @@ def test_a_monitor_that_goes_away_does_not_stop_navigate(procs, start_monitor):
             sys.executable,
             "-m",
             "dplusplus.cli",
-            "navigate",
-            str(U_TRAP),
-            "--start",
-            "24,24",
-            "--goal",
-            "24,3",
+            *U_TRAP_RUN,
             "--robot",
             "diffdrive",
             "--json",
@@ -685,7 +689,7 @@ def test_navigate_monitor_changes_nothing_in_the_run(start_monitor):
     )
     page.start()
     assert ready.wait(timeout=60)
-    args = ("navigate", str(U_TRAP), "--start", "24,24", "--goal", "24,3", "--range", "5", "--json")
+    args = (*U_TRAP_RUN, "--range", "5", "--json")
     fed = run_dpp(*args, "--monitor", str(port), timeout=300)
     page.join(timeout=300)
     plain = run_dpp(*args, timeout=300)
@@ -766,12 +770,7 @@ def test_a_recording_replays_with_a_slider(tmp_path):
 
     run = tmp_path / "run.mcap"
     r = run_dpp(
-        "navigate",
-        str(U_TRAP),
-        "--start",
-        "24,24",
-        "--goal",
-        "24,3",
+        *U_TRAP_RUN,
         "--range",
         "5",
         "--sensor",
@@ -860,12 +859,7 @@ def test_pages_that_leave_do_not_drop_a_live_feed(procs, start_monitor):
             sys.executable,
             "-m",
             "dplusplus.cli",
-            "navigate",
-            str(U_TRAP),
-            "--start",
-            "24,24",
-            "--goal",
-            "24,3",
+            *U_TRAP_RUN,
             "--range",
             "5",
             "--json",

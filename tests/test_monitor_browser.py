@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import REPO, needs_extra, run_dpp
+from helpers import U_TRAP_RUN, needs_extra, run_dpp
 
 CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = [
@@ -25,7 +25,6 @@ FLAGS = [
     "--no-first-run",
 ]
 ROBOT_RGB = (214, 39, 40)  # monitor.js COLOURS.robot, #d62728
-U_TRAP = REPO / "src" / "dplusplus" / "world" / "data" / "u_trap.txt"
 FIRST_FRAME_MS = 240_000  # a fresh checkout compiles the kernels first
 
 pytestmark = [
@@ -181,12 +180,7 @@ def test_navigate_feeds_a_running_monitor(start_monitor, page):
     page.goto(url)
     page.wait_for_function("document.getElementById('conn').textContent === 'connected'", timeout=30_000)
     nav = run_dpp(
-        "navigate",
-        str(U_TRAP),
-        "--start",
-        "24,24",
-        "--goal",
-        "24,3",
+        *U_TRAP_RUN,
         "--range",
         "5",
         "--sensor",
@@ -210,12 +204,7 @@ def test_a_recording_replays_to_the_runs_last_pose(start_monitor, page, tmp_path
     needs_extra("record", "mcap", "rosbags")
     run = tmp_path / "run.mcap"
     nav = run_dpp(
-        "navigate",
-        str(U_TRAP),
-        "--start",
-        "24,24",
-        "--goal",
-        "24,3",
+        *U_TRAP_RUN,
         "--range",
         "5",
         "--json",
