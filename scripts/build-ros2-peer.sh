@@ -48,6 +48,7 @@ exec 9>"$OUT/.lock"
 flock 9
 "$PY" "$ROOT/scripts/ros2_idl.py" --distro "$DISTRO" "$OUT/ros2_msgs.idl"
 log="$OUT/build.log"
+: >"$log"
 if [ ! -f "$OUT/CMakeCache.txt" ]; then
   cmake -S "$ROOT/tests/ros2_peer" -B "$OUT" -DDPP_IDL="$OUT/ros2_msgs.idl" >"$log" 2>&1 \
     || { tail -n 30 "$log" >&2; echo "build-ros2-peer: cmake failed (log: $log)" >&2; exit 1; }

@@ -8,6 +8,7 @@ CYCLONE_LOOPBACK) and each test runs on a domain id of its own."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -252,6 +253,40 @@ def test_build_is_idempotent_and_names_a_missing_tool(peer: Path, tmp_path: Path
     assert "fastddsgen" in out.stderr
 
 
+def _sockets(pid: int) -> list[tuple[str, str, int]]:
+    """The process's internet sockets: (protocol, local address in /proc's hex, local port)."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        with contextlib.suppress(OSError):  # a descriptor closed meanwhile
+            target = os.readlink(fd)
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    found = []
+    for proto in ("udp", "udp6", "tcp", "tcp6"):
+        for line in Path(f"/proc/net/{proto}").read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[9] in inodes:
+                address, port = fields[1].split(":")
+                found.append((proto, address, int(port, 16)))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/net/udp").exists(), reason="reads Linux's /proc/net")
+def test_peer_sockets_are_loopback_only(peer: Path, running, domain: int) -> None:
+    """Every socket the peer opens is UDP bound to 127.0.0.1 (so it can neither receive from
+    nor send to another interface), one of them at the well-known discovery port."""
+    proc = running(
+        [str(peer), "--domain", str(domain), "--goal", "1,2", "--expect", "/plan", "--timeout", "60"]
+    )
+    discovery = {7400 + 250 * domain + 10 + 2 * k for k in range(32)}
+    wait_until(
+        lambda: any(p in discovery for _, _, p in _sockets(proc.proc.pid)), WAIT_S, "the discovery socket"
+    )
+    sockets = _sockets(proc.proc.pid)
+    assert sockets
+    assert {(proto, address) for proto, address, _ in sockets} == {("udp", "0100007F")}, sockets
+
+
 @pytest.mark.parametrize("late", [True, False], ids=["map-late", "map-early"])
 def test_two_peers_hand_over_the_map(peer: Path, running, domain: int, tmp_path: Path, late: bool) -> None:
     """One peer publishes /map (transient local), another subscribes; the map arrives whole
@@ -277,7 +312,11 @@ def test_two_peers_hand_over_the_map(peer: Path, running, domain: int, tmp_path:
         pub = running([*pub_argv, "--map-late-ms", "1500"])
     else:
         pub = running(pub_argv)
-        wait_until(lambda: "dpp_ros2_peer: published /map" in pub.errors, WAIT_S, "the map published")
+        wait_until(
+            lambda: any(e.startswith("dpp_ros2_peer: published /map") for e in pub.errors),
+            WAIT_S,
+            "the map published",
+        )
         sub = running(sub_argv)
     summary = sub.finish()
     assert summary["ok"] is True, (summary, sub.errors)
@@ -293,6 +332,39 @@ def test_two_peers_hand_over_the_map(peer: Path, running, domain: int, tmp_path:
         int((data == -1).sum()),
     )
     pub.stop()
+
+
+def test_peer_publishes_what_a_ros2_system_sends(peer: Path, running, domain: int) -> None:
+    """Goal, pose estimate, /tf (map -> odom -> base_link), /cmd_vel and /plan from one peer
+    reach another with their frames, stamps and values."""
+    values = ["--goal", "4.5,-2,1.25", "--initialpose", "1,2,-0.5", "--tf", "0.75,0.5,3"]
+    values += ["--twist", "0.3,-0.4", "--path", "0,0;1,0.5;2,1,0.7", "--frame", "world"]
+    running([str(peer), "--domain", str(domain), *values, "--stamp", _stamp_arg(), "--timeout", "60"])
+    topics = "/goal_pose,/initialpose,/tf,/cmd_vel,/plan"
+    sub = running(
+        [str(peer), "--domain", str(domain), "--expect", topics, "--count", "1", "--timeout", str(WAIT_S)]
+    )
+    summary = sub.finish()
+    assert summary["ok"] is True, (summary, sub.errors)
+    (goal, *_) = sub.messages("/goal_pose")
+    assert (goal["frame_id"], goal["stamp_sec"], goal["stamp_nanosec"]) == ("world", *STAMP)
+    assert goal["pose"] == pytest.approx([4.5, -2.0, 1.25])
+    assert sub.messages("/initialpose")[0]["pose"] == pytest.approx([1.0, 2.0, -0.5])
+    tf = sub.messages("/tf")[0]["transforms"]
+    assert [(x["parent"], x["child"]) for x in tf] == [("world", "odom"), ("odom", "base_link")]
+    assert tf[0]["xyyaw"] == [0.0, 0.0, 0.0]
+    assert tf[1]["xyyaw"] == pytest.approx([0.75, 0.5, 3.0])
+    cmd = sub.messages("/cmd_vel")[0]
+    assert (cmd["linear"], cmd["angular"]) == ([0.3, 0.0, 0.0], [0.0, 0.0, -0.4])
+    plan = sub.messages("/plan")[0]
+    assert (plan["poses"], plan["frame_id"], plan["pose_frame_id"]) == (3, "world", "world")
+    assert plan["first"] == [0.0, 0.0, 0.0]
+    assert plan["last"] == pytest.approx([2.0, 1.0, 0.7])
+    # Published once per matched subscriber (no --repeat-ms): exactly one each; /tf and
+    # /cmd_vel are streams at --rate.
+    received = summary["received"]
+    assert (received["/goal_pose"], received["/initialpose"], received["/plan"]) == (1, 1, 1)
+    assert min(received["/tf"], received["/cmd_vel"]) >= 1
 
 
 # -- Cyclone DDS -------------------------------------------------------------------------
@@ -393,7 +465,11 @@ def test_cyclone_takes_the_peers_map(peer: Path, cyclone, running, domain: int, 
         "1,2,0.5",
     ]
     pub = running([*argv, "--stamp", _stamp_arg(), "--timeout", "60", "--verbose"])
-    wait_until(lambda: "dpp_ros2_peer: published /map" in pub.errors, WAIT_S, "the map published")
+    wait_until(
+        lambda: any(e.startswith("dpp_ros2_peer: published /map") for e in pub.errors),
+        WAIT_S,
+        "the map published",
+    )
     reader = DataReader(
         participant, Topic(participant, "rt/map", types["OccupancyGrid"], qos=_qos(True)), qos=_qos(True)
     )

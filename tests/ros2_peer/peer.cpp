@@ -75,14 +75,14 @@ void emit(const std::string& line) {
 
 bool verbose = false;
 
+double elapsed() { return std::chrono::duration<double>(Clock::now() - start_time).count(); }
+
 void log(const std::string& line) {
     if (verbose) {
         std::lock_guard<std::mutex> lock(out_mutex);
-        std::fprintf(stderr, "dpp_ros2_peer: %s\n", line.c_str());
+        std::fprintf(stderr, "dpp_ros2_peer: %s (%.3f s)\n", line.c_str(), elapsed());
     }
 }
-
-double elapsed() { return std::chrono::duration<double>(Clock::now() - start_time).count(); }
 
 // ---- JSON ----------------------------------------------------------------------------------
 
@@ -218,7 +218,8 @@ const char* USAGE =
     "       [--map-late-ms N] [--goal X,Y[,YAW]] [--initialpose X,Y,YAW] [--tf X,Y,YAW]\n"
     "       [--twist VX,WZ|VX,VY,VZ,WX,WY,WZ [--twist-stamped]] [--path X,Y[,YAW];X,Y[,YAW]...]\n"
     "       [--expect TOPIC[:pkg/msg/Type],...] [--count N] [--timeout S] [--rate HZ]\n"
-    "       [--settle-ms N] [--repeat-ms N] [--stamp SEC[.FRACTION]] [--dump WHAT] [--verbose]\n"
+    "       [--settle-ms N] [--repeat-ms N] [--stamp SEC[.FRACTION]]\n"
+    "       [--dump WHAT] [--verbose]\n"
     "WHAT: map goal initialpose tf twist path (prints the message's CDR bytes, hex, and exits)\n";
 
 std::pair<int32_t, uint32_t> parse_stamp(const std::string& text) {
@@ -616,6 +617,10 @@ fdds::DomainParticipant* make_participant(int domain) {
     udp->interfaceWhiteList.emplace_back("127.0.0.1");
     // Initial peers on ports of participant ids 0..31 (Cyclone's MaxAutoParticipantIndex).
     udp->maxInitialPeersRange = 32;
+    // Larger socket buffers keep a 16 MB map's fragments from overflowing the receiver (the
+    // kernel caps them at net.core.[rw]mem_max).
+    udp->sendBufferSize = 4 * 1024 * 1024;
+    udp->receiveBufferSize = 4 * 1024 * 1024;
     q.transport().user_transports.push_back(udp);
     frtps::Locator_t lo;
     lo.kind = LOCATOR_KIND_UDPv4;
@@ -673,11 +678,13 @@ std::function<void(fdds::DataReader*)> taker(Reader* self) {
         fdds::SampleInfo info;
         while (r->take_next_sample(&msg, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
             if (!info.valid_data) continue;  // a writer that left, not a message
-            long long n = ++self->ep.count;
+            // Counted after the line is out, so that the summary always comes last.
+            long long n = self->ep.count + 1;
             Obj j;
             j.str("topic", self->ep.topic).str("type", self->ep.type).integer("n", n).num("t", elapsed());
             describe(j, msg);
             emit(j.text());
+            self->ep.count = n;
         }
     };
 }
@@ -748,6 +755,9 @@ class Peer {
         fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
         apply(q, qos);
         q.publish_mode().kind = fdds::ASYNCHRONOUS_PUBLISH_MODE;  // rmw_fastrtps's default
+        // A lost fragment of a big map is resent after the reader's NACK, which follows a
+        // heartbeat: every 100 ms rather than the default 3 s.
+        q.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100000000);
         w->writer = publisher_->create_datawriter(topic(ros_topic, ros_type), q, w.get(), fdds::StatusMask::all());
         if (w->writer == nullptr) throw std::runtime_error("cannot create a writer for " + ros_topic);
         writers_.push_back(std::move(w));
