@@ -172,7 +172,8 @@ def _dump(peer: Path, what: str, *argv: str) -> bytes:
 @pytest.mark.parametrize("distro", ["jazzy", "humble"])
 def test_peer_cdr_equals_rosbags(peers: dict[str, Path], distro: str, tmp_path: Path) -> None:
     """The bytes the peer's writers put on the wire (encapsulation header included) are
-    rosbags' serialize_cdr of the same OccupancyGrid, PoseStamped, Path and Twist."""
+    rosbags' serialize_cdr of the same OccupancyGrid, PoseStamped, Path, Twist,
+    PoseWithCovarianceStamped, TFMessage and TwistStamped."""
     needs_extra("record", "rosbags")
     from rosbags.typesys import Stores, get_typestore
 
@@ -209,6 +210,26 @@ def test_peer_cdr_equals_rosbags(peers: dict[str, Path], distro: str, tmp_path: 
     assert _dump(peer, "twist", "--twist", f"{vx!r},{wz!r}") == store.serialize_cdr(
         twist, "geometry_msgs/msg/Twist"
     )
+    px, py, pyaw = rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3)
+    covariance = np.zeros(36)
+    covariance[[0, 7, 35]] = 0.25, 0.25, (math.pi / 12) ** 2  # RViz's "2D Pose Estimate"
+    with_cov = t["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(t, px, py, pyaw), covariance=covariance)
+    estimate = t["geometry_msgs/msg/PoseWithCovarianceStamped"](header=_header(t, "map"), pose=with_cov)
+    cdr = _dump(peer, "initialpose", "--initialpose", f"{px!r},{py!r},{pyaw!r}")
+    assert cdr == store.serialize_cdr(estimate, "geometry_msgs/msg/PoseWithCovarianceStamped")
+
+    def transform(parent: str, child: str, x: float, y: float, yaw: float) -> Any:
+        moved = t["geometry_msgs/msg/Transform"](translation=vec(x=x, y=y, z=0.0), rotation=_quat(t, yaw))
+        return t["geometry_msgs/msg/TransformStamped"](
+            header=_header(t, parent), child_frame_id=child, transform=moved
+        )
+
+    tf = t["tf2_msgs/msg/TFMessage"](
+        transforms=[transform("map", "odom", 0.0, 0.0, 0.0), transform("odom", "base_link", px, py, pyaw)]
+    )
+    cdr = _dump(peer, "tf", "--tf", f"{px!r},{py!r},{pyaw!r}")
+    assert cdr == store.serialize_cdr(tf, "tf2_msgs/msg/TFMessage")
+
     stamped = t["geometry_msgs/msg/TwistStamped"](header=_header(t, "base_link"), twist=twist)
     assert _dump(peer, "twist", "--twist", f"{vx!r},{wz!r}", "--twist-stamped") == store.serialize_cdr(
         stamped, "geometry_msgs/msg/TwistStamped"
@@ -524,3 +545,37 @@ def test_peer_takes_a_cyclone_plan(peer: Path, cyclone, running, domain: int) ->
     assert (got["frame_id"], got["stamp_sec"], got["stamp_nanosec"], got["poses"]) == ("map", *STAMP, 7)
     assert got["first"] == pytest.approx(list(points[0]))
     assert got["last"] == pytest.approx(list(points[-1]))
+
+
+def test_peer_takes_a_cyclone_map_late(peer: Path, cyclone, running, domain: int) -> None:
+    """A map that Cyclone published before the peer joined (transient local, as a map server
+    or a SLAM node publishes it) reaches the peer whole: the same CRC, size and metadata."""
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.topic import Topic
+
+    participant, t = cyclone
+    writer = DataWriter(
+        participant, Topic(participant, "rt/map", t["OccupancyGrid"], qos=_qos(True)), qos=_qos(True)
+    )
+    rng = np.random.default_rng(domain)
+    data = rng.choice(np.array([-1, 0, 100, 37], dtype=np.int8), size=90 * 70)
+    stamp = t["Time"](sec=STAMP[0], nanosec=STAMP[1])
+    q = t["Quaternion"](x=0.0, y=0.0, z=math.sin(0.2), w=math.cos(0.2))
+    origin = t["Pose"](position=t["Point"](x=-4.5, y=1.5, z=0.0), orientation=q)
+    info = t["MapMetaData"](map_load_time=stamp, resolution=0.2, width=90, height=70, origin=origin)
+    header = t["Header"](stamp=stamp, frame_id="map")
+    writer.write(t["OccupancyGrid"](header=header, info=info, data=data.tolist()))
+    sub = running([str(peer), "--domain", str(domain), "--expect", "/map", "--timeout", str(WAIT_S)])
+    summary = sub.finish()
+    assert summary["ok"] is True, (summary, sub.errors)
+    (got,) = sub.messages("/map")
+    assert (got["width"], got["height"], got["cells"], got["frame_id"]) == (90, 70, data.size, "map")
+    assert (got["stamp_sec"], got["stamp_nanosec"]) == STAMP
+    assert got["origin"] == pytest.approx([-4.5, 1.5, 0.4])
+    assert got["resolution"] == pytest.approx(0.2, rel=1e-7)
+    assert got["crc32"] == zlib.crc32(data.tobytes())
+    assert (got["free"], got["occupied"], got["unknown"]) == (
+        int((data == 0).sum()),
+        int((data > 0).sum()),
+        int((data < 0).sum()),
+    )

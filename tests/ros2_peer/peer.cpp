@@ -428,7 +428,7 @@ gm::PoseWithCovarianceStamped_ initialpose_msg(const Options& o) {
     // RViz's "2D Pose Estimate" covariance: 0.25 m^2 in x and y, (pi/12)^2 in yaw.
     m.pose().covariance()[0] = 0.25;
     m.pose().covariance()[7] = 0.25;
-    m.pose().covariance()[35] = 0.06853891909122467;
+    m.pose().covariance()[35] = std::pow(M_PI / 12.0, 2);
     return m;
 }
 
