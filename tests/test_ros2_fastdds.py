@@ -242,6 +242,8 @@ def test_peer_rejects_bad_input_in_one_line(peer: Path) -> None:
         ["--domain", "7", "--goal", "1"],
         ["--domain", "300"],
         ["--domain", "1", "--map", "/nonexistent.pgm"],
+        ["--domain", "1", "-r", "/map"],
+        ["--domain", "1", "--expect", "/no_default_type"],
     ):
         out = subprocess.run([str(peer), *argv], capture_output=True, text=True, timeout=60, check=False)
         assert out.returncode == 2, (argv, out)
@@ -386,6 +388,18 @@ def test_peer_publishes_what_a_ros2_system_sends(peer: Path, running, domain: in
     received = summary["received"]
     assert (received["/goal_pose"], received["/initialpose"], received["/plan"]) == (1, 1, 1)
     assert min(received["/tf"], received["/cmd_vel"]) >= 1
+
+
+def test_peer_remaps_what_it_publishes(peer: Path, running, domain: int) -> None:
+    """``-r /goal_pose:=/robot1/goal_pose`` sends the goal on DDS topic rt/robot1/goal_pose."""
+    argv = [str(peer), "--domain", str(domain), "--goal", "3,4", "-r", "/goal_pose:=/robot1/goal_pose"]
+    running([*argv, "--timeout", "60"])
+    sub = running(
+        [str(peer), "--domain", str(domain), "--expect", "/robot1/goal_pose", "--timeout", str(WAIT_S)]
+    )
+    summary = sub.finish()
+    assert summary["ok"] is True, (summary, sub.errors)
+    assert sub.messages("/robot1/goal_pose")[0]["pose"] == [3.0, 4.0, 0.0]
 
 
 # -- Cyclone DDS -------------------------------------------------------------------------

@@ -211,6 +211,7 @@ struct Options {
     long long repeat_ms = 0;
     std::optional<std::pair<int32_t, uint32_t>> stamp;
     std::optional<std::string> dump;
+    std::map<std::string, std::string> remap;  // published topic -> the name it is sent on
 };
 
 const char* USAGE =
@@ -219,7 +220,7 @@ const char* USAGE =
     "       [--twist VX,WZ|VX,VY,VZ,WX,WY,WZ [--twist-stamped]] [--path X,Y[,YAW];X,Y[,YAW]...]\n"
     "       [--expect TOPIC[:pkg/msg/Type],...] [--count N] [--timeout S] [--rate HZ]\n"
     "       [--settle-ms N] [--repeat-ms N] [--stamp SEC[.FRACTION]]\n"
-    "       [--dump WHAT] [--verbose]\n"
+    "       [--remap FROM:=TO ...] [--dump WHAT] [--verbose]\n"
     "WHAT: map goal initialpose tf twist path (prints the message's CDR bytes, hex, and exits)\n";
 
 std::pair<int32_t, uint32_t> parse_stamp(const std::string& text) {
@@ -310,6 +311,12 @@ Options parse(int argc, char** argv) {
             o.stamp = parse_stamp(value());
         } else if (a == "--dump") {
             o.dump = value();
+        } else if (a == "--remap" || a == "-r") {
+            std::string rule = value();
+            auto sep = rule.find(":=");
+            if (sep == std::string::npos || sep == 0 || sep + 2 == rule.size())
+                throw InputError(a + ": '" + rule + "' is not FROM:=TO");
+            o.remap[rule.substr(0, sep)] = rule.substr(sep + 2);
         } else if (a == "--verbose") {
             verbose = true;
         } else if (a == "--help" || a == "-h") {
@@ -748,7 +755,9 @@ class Peer {
         fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
     }
 
-    Writer* writer(const std::string& ros_topic, const std::string& ros_type, Qos qos) {
+    Writer* writer(const std::string& published, const std::string& ros_type, Qos qos) {
+        auto renamed = o_.remap.find(published);
+        const std::string ros_topic = renamed == o_.remap.end() ? published : renamed->second;
         auto w = std::make_unique<Writer>();
         w->ep.topic = ros_topic;
         w->ep.type = ros_type;
