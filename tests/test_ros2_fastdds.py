@@ -9,6 +9,7 @@ CYCLONE_LOOPBACK) and each test runs on a domain id of its own."""
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import json
 import math
 import os
@@ -234,6 +235,39 @@ def test_peer_cdr_equals_rosbags(peers: dict[str, Path], distro: str, tmp_path: 
     assert _dump(peer, "twist", "--twist", f"{vx!r},{wz!r}", "--twist-stamped") == store.serialize_cdr(
         stamped, "geometry_msgs/msg/TwistStamped"
     )
+
+
+def test_ros2_idl_names_types_as_ros2_does(tmp_path: Path) -> None:
+    """scripts/ros2_idl.py: rosidl's module and type names, dependencies before use, rosidl's
+    base types, an IDL keyword escaped; an unknown distro or message: one line, exit 2."""
+    needs_extra("record", "rosbags")
+    script = REPO / "scripts" / "ros2_idl.py"
+    out = tmp_path / "m.idl"
+    run = [sys.executable, str(script), "--distro", "humble", str(out)]
+    subprocess.run([*run, "nav_msgs/msg/OccupancyGrid"], check=True, timeout=120)
+    text = out.read_text()
+    assert "module nav_msgs { module msg { module dds_ {\nstruct OccupancyGrid_ {" in text
+    assert "  sequence<octet> data;" in text  # int8[] as rosidl_generator_dds_idl maps it
+    assert "  std_msgs::msg::dds_::Header_ header;" in text
+    order = [text.index(f"struct {name}_ {{") for name in ("Time", "Header", "MapMetaData", "OccupancyGrid")]
+    assert order == sorted(order)
+    # No field of these stores is an IDL keyword; one would be written with IDL's escape.
+    spec = importlib.util.spec_from_file_location("ros2_idl", script)
+    assert spec is not None
+    assert spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    from rosbags.typesys.store import Nodetype
+
+    assert module._member("map", (Nodetype.BASE, ("int32", 0))) == "long _map;"
+    assert module._member("maps", (Nodetype.BASE, ("int32", 0))) == "long maps;"
+    for argv in (
+        [sys.executable, str(script), "--distro", "nodistro", str(out)],
+        [*run, "no_msgs/msg/Nothing"],
+    ):
+        bad = subprocess.run(argv, capture_output=True, text=True, timeout=120, check=False)
+        assert bad.returncode == 2
+        assert bad.stderr.count("\n") == 1, bad.stderr
 
 
 def test_peer_rejects_bad_input_in_one_line(peer: Path) -> None:
