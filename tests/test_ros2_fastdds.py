@@ -627,3 +627,159 @@ def test_peer_takes_a_cyclone_map_late(peer: Path, cyclone, running, domain: int
         int((data > 0).sum()),
         int((data < 0).sum()),
     )
+
+
+def cyclone_types_from(distro: str) -> tuple[dict[str, Any], Any]:
+    """Cyclone IDL types for every message of rosbags' type store, made from its definitions
+    (``pkg/msg/Name`` -> a class named ``pkg::msg::dds_::Name_``), and a function making a
+    message with every field zero or empty."""
+    import types as pytypes
+
+    from cyclonedds.idl import IdlStruct
+    from cyclonedds.idl import types as idl
+    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys.store import Nodetype
+
+    fielddefs = get_typestore(Stores(f"ros2_{distro}")).fielddefs
+    base = {
+        "bool": bool,
+        "byte": idl.uint8,
+        "char": idl.uint8,
+        "int8": idl.int8,
+        "uint8": idl.uint8,
+        "int16": idl.int16,
+        "uint16": idl.uint16,
+        "int32": idl.int32,
+        "uint32": idl.uint32,
+        "int64": idl.int64,
+        "uint64": idl.uint64,
+        "float32": idl.float32,
+        "float64": idl.float64,
+    }
+    made: dict[str, Any] = {}
+
+    def element(desc: Any) -> Any:
+        kind, arg = desc
+        if kind == Nodetype.NAME:
+            return struct(arg)
+        name, bound = arg
+        if name == "string":
+            return idl.bounded_str[bound] if bound else str
+        return base[name]
+
+    def field(desc: Any) -> Any:
+        kind, arg = desc
+        if kind == Nodetype.ARRAY:
+            return idl.array[element(arg[0]), arg[1]]
+        if kind == Nodetype.SEQUENCE:
+            return idl.sequence[element(arg[0]), arg[1]] if arg[1] else idl.sequence[element(arg[0])]
+        return element(desc)
+
+    def struct(name: str) -> Any:
+        if name not in made:
+            fields = {fname: field(desc) for fname, desc in fielddefs[name][1]}
+            *modules, short = name.split("/")
+
+            def body(ns: dict[str, Any]) -> None:
+                ns["__annotations__"] = fields
+
+            kwds = {"typename": "::".join([*modules, "dds_", short + "_"])}
+            made[name] = dataclass(pytypes.new_class(short, (IdlStruct,), kwds, body))
+        return made[name]
+
+    def zero(name: str, **values: Any) -> Any:
+        out: dict[str, Any] = {}
+        for fname, (kind, arg) in fielddefs[name][1]:
+            if kind == Nodetype.NAME:
+                out[fname] = zero(arg)
+            elif kind == Nodetype.SEQUENCE:
+                out[fname] = []
+            elif kind == Nodetype.ARRAY:
+                inner = arg[0]
+                out[fname] = [zero(inner[1]) if inner[0] == Nodetype.NAME else 0 for _ in range(arg[1])]
+            else:
+                out[fname] = "" if arg[0] == "string" else (False if arg[0] == "bool" else 0)
+        out.update(values)
+        return struct(name)(**out)
+
+    return {name: struct(name) for name in fielddefs}, zero
+
+
+def test_peer_reads_markers_odometry_scans_and_clock(peer: Path, cyclone, running, domain: int) -> None:
+    """What a node and a robot publish (MarkerArray, Odometry, LaserScan, Clock), in Cyclone
+    types made from rosbags' jazzy definitions, reaches the peer with its values."""
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.topic import Topic
+
+    participant, _ = cyclone
+    types, zero = cyclone_types_from("jazzy")
+    stamp = zero("builtin_interfaces/msg/Time", sec=STAMP[0], nanosec=STAMP[1])
+    header = zero("std_msgs/msg/Header", stamp=stamp, frame_id="map")
+    points = [zero("geometry_msgs/msg/Point", x=float(i)) for i in range(5)]
+    markers = zero(
+        "visualization_msgs/msg/MarkerArray",
+        markers=[
+            zero("visualization_msgs/msg/Marker", header=header, ns="range", id=0, points=points[:2]),
+            zero("visualization_msgs/msg/Marker", header=header, ns="old", id=1),
+            zero("visualization_msgs/msg/Marker", header=header, ns="range", id=2, points=points),
+        ],
+    )
+    yaw = 0.8
+    q = zero("geometry_msgs/msg/Quaternion", z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+    pose = zero(
+        "geometry_msgs/msg/Pose", position=zero("geometry_msgs/msg/Point", x=1.5, y=-2.0), orientation=q
+    )
+    odom_header = zero("std_msgs/msg/Header", stamp=stamp, frame_id="odom")
+    twist = zero("geometry_msgs/msg/Twist", linear=zero("geometry_msgs/msg/Vector3", x=0.25))
+    odom = zero(
+        "nav_msgs/msg/Odometry",
+        header=odom_header,
+        child_frame_id="base_link",
+        pose=zero("geometry_msgs/msg/PoseWithCovariance", pose=pose),
+        twist=zero("geometry_msgs/msg/TwistWithCovariance", twist=twist),
+    )
+    scan = zero(
+        "sensor_msgs/msg/LaserScan",
+        header=zero("std_msgs/msg/Header", stamp=stamp, frame_id="base_scan"),
+        angle_min=-1.5,
+        angle_max=1.5,
+        angle_increment=0.5,
+        range_min=0.1,
+        range_max=8.0,
+        ranges=[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0],
+    )
+    clock = zero("rosgraph_msgs/msg/Clock", clock=stamp)
+    sent = {
+        "/dpp/markers": (markers, "visualization_msgs/msg/MarkerArray"),
+        "/odom": (odom, "nav_msgs/msg/Odometry"),
+        "/scan": (scan, "sensor_msgs/msg/LaserScan"),
+        "/clock": (clock, "rosgraph_msgs/msg/Clock"),
+    }
+    sub = running([str(peer), "--domain", str(domain), "--expect", ",".join(sent), "--timeout", str(WAIT_S)])
+    writers = {
+        topic: DataWriter(
+            participant, Topic(participant, "rt" + topic, types[name], qos=_qos(False)), qos=_qos(False)
+        )
+        for topic, (_, name) in sent.items()
+    }
+
+    def sent_and_seen() -> bool:
+        # A sample written at the instant of discovery can be missed: write until each arrives.
+        for topic, (message, _) in sent.items():
+            if not sub.messages(topic):
+                writers[topic].write(message)
+        return all(sub.messages(topic) for topic in sent)
+
+    wait_until(sent_and_seen, WAIT_S, "the Cyclone messages at the peer", interval=0.2)
+    assert sub.finish()["ok"] is True
+    got = sub.messages("/dpp/markers")[0]
+    assert (got["markers"], got["ns"], got["points"], got["frame_id"]) == (3, ["old", "range"], 7, "map")
+    assert (got["stamp_sec"], got["stamp_nanosec"]) == STAMP
+    got = sub.messages("/odom")[0]
+    assert (got["frame_id"], got["child_frame_id"]) == ("odom", "base_link")
+    assert got["pose"] == pytest.approx([1.5, -2.0, yaw])
+    assert got["linear"] == [0.25, 0.0, 0.0]
+    got = sub.messages("/scan")[0]
+    assert (got["frame_id"], got["ranges"], got["range_max"], got["angle_min"]) == ("base_scan", 7, 8.0, -1.5)
+    got = sub.messages("/clock")[0]
+    assert (got["stamp_sec"], got["stamp_nanosec"]) == STAMP
