@@ -8,6 +8,8 @@ CYCLONE_LOOPBACK) and each test runs on a domain id of its own."""
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
 import json
 import math
 import os
@@ -171,7 +173,8 @@ def _dump(peer: Path, what: str, *argv: str) -> bytes:
 @pytest.mark.parametrize("distro", ["jazzy", "humble"])
 def test_peer_cdr_equals_rosbags(peers: dict[str, Path], distro: str, tmp_path: Path) -> None:
     """The bytes the peer's writers put on the wire (encapsulation header included) are
-    rosbags' serialize_cdr of the same OccupancyGrid, PoseStamped, Path and Twist."""
+    rosbags' serialize_cdr of the same OccupancyGrid, PoseStamped, Path, Twist,
+    PoseWithCovarianceStamped, TFMessage and TwistStamped."""
     needs_extra("record", "rosbags")
     from rosbags.typesys import Stores, get_typestore
 
@@ -208,10 +211,63 @@ def test_peer_cdr_equals_rosbags(peers: dict[str, Path], distro: str, tmp_path: 
     assert _dump(peer, "twist", "--twist", f"{vx!r},{wz!r}") == store.serialize_cdr(
         twist, "geometry_msgs/msg/Twist"
     )
+    px, py, pyaw = rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-3, 3)
+    covariance = np.zeros(36)
+    covariance[[0, 7, 35]] = 0.25, 0.25, (math.pi / 12) ** 2  # RViz's "2D Pose Estimate"
+    with_cov = t["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(t, px, py, pyaw), covariance=covariance)
+    estimate = t["geometry_msgs/msg/PoseWithCovarianceStamped"](header=_header(t, "map"), pose=with_cov)
+    cdr = _dump(peer, "initialpose", "--initialpose", f"{px!r},{py!r},{pyaw!r}")
+    assert cdr == store.serialize_cdr(estimate, "geometry_msgs/msg/PoseWithCovarianceStamped")
+
+    def transform(parent: str, child: str, x: float, y: float, yaw: float) -> Any:
+        moved = t["geometry_msgs/msg/Transform"](translation=vec(x=x, y=y, z=0.0), rotation=_quat(t, yaw))
+        return t["geometry_msgs/msg/TransformStamped"](
+            header=_header(t, parent), child_frame_id=child, transform=moved
+        )
+
+    tf = t["tf2_msgs/msg/TFMessage"](
+        transforms=[transform("map", "odom", 0.0, 0.0, 0.0), transform("odom", "base_link", px, py, pyaw)]
+    )
+    cdr = _dump(peer, "tf", "--tf", f"{px!r},{py!r},{pyaw!r}")
+    assert cdr == store.serialize_cdr(tf, "tf2_msgs/msg/TFMessage")
+
     stamped = t["geometry_msgs/msg/TwistStamped"](header=_header(t, "base_link"), twist=twist)
     assert _dump(peer, "twist", "--twist", f"{vx!r},{wz!r}", "--twist-stamped") == store.serialize_cdr(
         stamped, "geometry_msgs/msg/TwistStamped"
     )
+
+
+def test_ros2_idl_names_types_as_ros2_does(tmp_path: Path) -> None:
+    """scripts/ros2_idl.py: rosidl's module and type names, dependencies before use, rosidl's
+    base types, an IDL keyword escaped; an unknown distro or message: one line, exit 2."""
+    needs_extra("record", "rosbags")
+    script = REPO / "scripts" / "ros2_idl.py"
+    out = tmp_path / "m.idl"
+    run = [sys.executable, str(script), "--distro", "humble", str(out)]
+    subprocess.run([*run, "nav_msgs/msg/OccupancyGrid"], check=True, timeout=120)
+    text = out.read_text()
+    assert "module nav_msgs { module msg { module dds_ {\nstruct OccupancyGrid_ {" in text
+    assert "  sequence<octet> data;" in text  # int8[] as rosidl_generator_dds_idl maps it
+    assert "  std_msgs::msg::dds_::Header_ header;" in text
+    order = [text.index(f"struct {name}_ {{") for name in ("Time", "Header", "MapMetaData", "OccupancyGrid")]
+    assert order == sorted(order)
+    # No field of these stores is an IDL keyword; one would be written with IDL's escape.
+    spec = importlib.util.spec_from_file_location("ros2_idl", script)
+    assert spec is not None
+    assert spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    from rosbags.typesys.store import Nodetype
+
+    assert module._member("map", (Nodetype.BASE, ("int32", 0))) == "long _map;"
+    assert module._member("maps", (Nodetype.BASE, ("int32", 0))) == "long maps;"
+    for argv in (
+        [sys.executable, str(script), "--distro", "nodistro", str(out)],
+        [*run, "no_msgs/msg/Nothing"],
+    ):
+        bad = subprocess.run(argv, capture_output=True, text=True, timeout=120, check=False)
+        assert bad.returncode == 2
+        assert bad.stderr.count("\n") == 1, bad.stderr
 
 
 def test_peer_rejects_bad_input_in_one_line(peer: Path) -> None:
@@ -220,6 +276,8 @@ def test_peer_rejects_bad_input_in_one_line(peer: Path) -> None:
         ["--domain", "7", "--goal", "1"],
         ["--domain", "300"],
         ["--domain", "1", "--map", "/nonexistent.pgm"],
+        ["--domain", "1", "-r", "/map"],
+        ["--domain", "1", "--expect", "/no_default_type"],
     ):
         out = subprocess.run([str(peer), *argv], capture_output=True, text=True, timeout=60, check=False)
         assert out.returncode == 2, (argv, out)
@@ -252,6 +310,40 @@ def test_build_is_idempotent_and_names_a_missing_tool(peer: Path, tmp_path: Path
     assert "fastddsgen" in out.stderr
 
 
+def _sockets(pid: int) -> list[tuple[str, str, int]]:
+    """The process's internet sockets: (protocol, local address in /proc's hex, local port)."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        with contextlib.suppress(OSError):  # a descriptor closed meanwhile
+            target = os.readlink(fd)
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    found = []
+    for proto in ("udp", "udp6", "tcp", "tcp6"):
+        for line in Path(f"/proc/net/{proto}").read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[9] in inodes:
+                address, port = fields[1].split(":")
+                found.append((proto, address, int(port, 16)))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/net/udp").exists(), reason="reads Linux's /proc/net")
+def test_peer_sockets_are_loopback_only(peer: Path, running, domain: int) -> None:
+    """Every socket the peer opens is UDP bound to 127.0.0.1 (so it can neither receive from
+    nor send to another interface), one of them at the well-known discovery port."""
+    proc = running(
+        [str(peer), "--domain", str(domain), "--goal", "1,2", "--expect", "/plan", "--timeout", "60"]
+    )
+    discovery = {7400 + 250 * domain + 10 + 2 * k for k in range(32)}
+    wait_until(
+        lambda: any(p in discovery for _, _, p in _sockets(proc.proc.pid)), WAIT_S, "the discovery socket"
+    )
+    sockets = _sockets(proc.proc.pid)
+    assert sockets
+    assert {(proto, address) for proto, address, _ in sockets} == {("udp", "0100007F")}, sockets
+
+
 @pytest.mark.parametrize("late", [True, False], ids=["map-late", "map-early"])
 def test_two_peers_hand_over_the_map(peer: Path, running, domain: int, tmp_path: Path, late: bool) -> None:
     """One peer publishes /map (transient local), another subscribes; the map arrives whole
@@ -277,7 +369,11 @@ def test_two_peers_hand_over_the_map(peer: Path, running, domain: int, tmp_path:
         pub = running([*pub_argv, "--map-late-ms", "1500"])
     else:
         pub = running(pub_argv)
-        wait_until(lambda: "dpp_ros2_peer: published /map" in pub.errors, WAIT_S, "the map published")
+        wait_until(
+            lambda: any(e.startswith("dpp_ros2_peer: published /map") for e in pub.errors),
+            WAIT_S,
+            "the map published",
+        )
         sub = running(sub_argv)
     summary = sub.finish()
     assert summary["ok"] is True, (summary, sub.errors)
@@ -293,6 +389,51 @@ def test_two_peers_hand_over_the_map(peer: Path, running, domain: int, tmp_path:
         int((data == -1).sum()),
     )
     pub.stop()
+
+
+def test_peer_publishes_what_a_ros2_system_sends(peer: Path, running, domain: int) -> None:
+    """Goal, pose estimate, /tf (map -> odom -> base_link), /cmd_vel and /plan from one peer
+    reach another with their frames, stamps and values."""
+    values = ["--goal", "4.5,-2,1.25", "--initialpose", "1,2,-0.5", "--tf", "0.75,0.5,3"]
+    values += ["--twist", "0.3,-0.4", "--path", "0,0;1,0.5;2,1,0.7", "--frame", "world"]
+    running([str(peer), "--domain", str(domain), *values, "--stamp", _stamp_arg(), "--timeout", "60"])
+    topics = "/goal_pose,/initialpose,/tf,/cmd_vel,/plan"
+    sub = running(
+        [str(peer), "--domain", str(domain), "--expect", topics, "--count", "1", "--timeout", str(WAIT_S)]
+    )
+    summary = sub.finish()
+    assert summary["ok"] is True, (summary, sub.errors)
+    (goal, *_) = sub.messages("/goal_pose")
+    assert (goal["frame_id"], goal["stamp_sec"], goal["stamp_nanosec"]) == ("world", *STAMP)
+    assert goal["pose"] == pytest.approx([4.5, -2.0, 1.25])
+    assert sub.messages("/initialpose")[0]["pose"] == pytest.approx([1.0, 2.0, -0.5])
+    tf = sub.messages("/tf")[0]["transforms"]
+    assert [(x["parent"], x["child"]) for x in tf] == [("world", "odom"), ("odom", "base_link")]
+    assert tf[0]["xyyaw"] == [0.0, 0.0, 0.0]
+    assert tf[1]["xyyaw"] == pytest.approx([0.75, 0.5, 3.0])
+    cmd = sub.messages("/cmd_vel")[0]
+    assert (cmd["linear"], cmd["angular"]) == ([0.3, 0.0, 0.0], [0.0, 0.0, -0.4])
+    plan = sub.messages("/plan")[0]
+    assert (plan["poses"], plan["frame_id"], plan["pose_frame_id"]) == (3, "world", "world")
+    assert plan["first"] == [0.0, 0.0, 0.0]
+    assert plan["last"] == pytest.approx([2.0, 1.0, 0.7])
+    # Published once per matched subscriber (no --repeat-ms): exactly one each; /tf and
+    # /cmd_vel are streams at --rate.
+    received = summary["received"]
+    assert (received["/goal_pose"], received["/initialpose"], received["/plan"]) == (1, 1, 1)
+    assert min(received["/tf"], received["/cmd_vel"]) >= 1
+
+
+def test_peer_remaps_what_it_publishes(peer: Path, running, domain: int) -> None:
+    """``-r /goal_pose:=/robot1/goal_pose`` sends the goal on DDS topic rt/robot1/goal_pose."""
+    argv = [str(peer), "--domain", str(domain), "--goal", "3,4", "-r", "/goal_pose:=/robot1/goal_pose"]
+    running([*argv, "--timeout", "60"])
+    sub = running(
+        [str(peer), "--domain", str(domain), "--expect", "/robot1/goal_pose", "--timeout", str(WAIT_S)]
+    )
+    summary = sub.finish()
+    assert summary["ok"] is True, (summary, sub.errors)
+    assert sub.messages("/robot1/goal_pose")[0]["pose"] == [3.0, 4.0, 0.0]
 
 
 # -- Cyclone DDS -------------------------------------------------------------------------
@@ -393,7 +534,11 @@ def test_cyclone_takes_the_peers_map(peer: Path, cyclone, running, domain: int, 
         "1,2,0.5",
     ]
     pub = running([*argv, "--stamp", _stamp_arg(), "--timeout", "60", "--verbose"])
-    wait_until(lambda: "dpp_ros2_peer: published /map" in pub.errors, WAIT_S, "the map published")
+    wait_until(
+        lambda: any(e.startswith("dpp_ros2_peer: published /map") for e in pub.errors),
+        WAIT_S,
+        "the map published",
+    )
     reader = DataReader(
         participant, Topic(participant, "rt/map", types["OccupancyGrid"], qos=_qos(True)), qos=_qos(True)
     )
@@ -448,3 +593,193 @@ def test_peer_takes_a_cyclone_plan(peer: Path, cyclone, running, domain: int) ->
     assert (got["frame_id"], got["stamp_sec"], got["stamp_nanosec"], got["poses"]) == ("map", *STAMP, 7)
     assert got["first"] == pytest.approx(list(points[0]))
     assert got["last"] == pytest.approx(list(points[-1]))
+
+
+def test_peer_takes_a_cyclone_map_late(peer: Path, cyclone, running, domain: int) -> None:
+    """A map that Cyclone published before the peer joined (transient local, as a map server
+    or a SLAM node publishes it) reaches the peer whole: the same CRC, size and metadata."""
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.topic import Topic
+
+    participant, t = cyclone
+    writer = DataWriter(
+        participant, Topic(participant, "rt/map", t["OccupancyGrid"], qos=_qos(True)), qos=_qos(True)
+    )
+    rng = np.random.default_rng(domain)
+    data = rng.choice(np.array([-1, 0, 100, 37], dtype=np.int8), size=90 * 70)
+    stamp = t["Time"](sec=STAMP[0], nanosec=STAMP[1])
+    q = t["Quaternion"](x=0.0, y=0.0, z=math.sin(0.2), w=math.cos(0.2))
+    origin = t["Pose"](position=t["Point"](x=-4.5, y=1.5, z=0.0), orientation=q)
+    info = t["MapMetaData"](map_load_time=stamp, resolution=0.2, width=90, height=70, origin=origin)
+    header = t["Header"](stamp=stamp, frame_id="map")
+    writer.write(t["OccupancyGrid"](header=header, info=info, data=data.tolist()))
+    sub = running([str(peer), "--domain", str(domain), "--expect", "/map", "--timeout", str(WAIT_S)])
+    summary = sub.finish()
+    assert summary["ok"] is True, (summary, sub.errors)
+    (got,) = sub.messages("/map")
+    assert (got["width"], got["height"], got["cells"], got["frame_id"]) == (90, 70, data.size, "map")
+    assert (got["stamp_sec"], got["stamp_nanosec"]) == STAMP
+    assert got["origin"] == pytest.approx([-4.5, 1.5, 0.4])
+    assert got["resolution"] == pytest.approx(0.2, rel=1e-7)
+    assert got["crc32"] == zlib.crc32(data.tobytes())
+    assert (got["free"], got["occupied"], got["unknown"]) == (
+        int((data == 0).sum()),
+        int((data > 0).sum()),
+        int((data < 0).sum()),
+    )
+
+
+def cyclone_types_from(distro: str) -> tuple[dict[str, Any], Any]:
+    """Cyclone IDL types for every message of rosbags' type store, made from its definitions
+    (``pkg/msg/Name`` -> a class named ``pkg::msg::dds_::Name_``), and a function making a
+    message with every field zero or empty."""
+    import types as pytypes
+
+    from cyclonedds.idl import IdlStruct
+    from cyclonedds.idl import types as idl
+    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys.store import Nodetype
+
+    fielddefs = get_typestore(Stores(f"ros2_{distro}")).fielddefs
+    base = {
+        "bool": bool,
+        "byte": idl.uint8,
+        "char": idl.uint8,
+        "int8": idl.int8,
+        "uint8": idl.uint8,
+        "int16": idl.int16,
+        "uint16": idl.uint16,
+        "int32": idl.int32,
+        "uint32": idl.uint32,
+        "int64": idl.int64,
+        "uint64": idl.uint64,
+        "float32": idl.float32,
+        "float64": idl.float64,
+    }
+    made: dict[str, Any] = {}
+
+    def element(desc: Any) -> Any:
+        kind, arg = desc
+        if kind == Nodetype.NAME:
+            return struct(arg)
+        name, bound = arg
+        if name == "string":
+            return idl.bounded_str[bound] if bound else str
+        return base[name]
+
+    def field(desc: Any) -> Any:
+        kind, arg = desc
+        if kind == Nodetype.ARRAY:
+            return idl.array[element(arg[0]), arg[1]]
+        if kind == Nodetype.SEQUENCE:
+            return idl.sequence[element(arg[0]), arg[1]] if arg[1] else idl.sequence[element(arg[0])]
+        return element(desc)
+
+    def struct(name: str) -> Any:
+        if name not in made:
+            fields = {fname: field(desc) for fname, desc in fielddefs[name][1]}
+            *modules, short = name.split("/")
+
+            def body(ns: dict[str, Any]) -> None:
+                ns["__annotations__"] = fields
+
+            kwds = {"typename": "::".join([*modules, "dds_", short + "_"])}
+            made[name] = dataclass(pytypes.new_class(short, (IdlStruct,), kwds, body))
+        return made[name]
+
+    def zero(name: str, **values: Any) -> Any:
+        out: dict[str, Any] = {}
+        for fname, (kind, arg) in fielddefs[name][1]:
+            if kind == Nodetype.NAME:
+                out[fname] = zero(arg)
+            elif kind == Nodetype.SEQUENCE:
+                out[fname] = []
+            elif kind == Nodetype.ARRAY:
+                inner = arg[0]
+                out[fname] = [zero(inner[1]) if inner[0] == Nodetype.NAME else 0 for _ in range(arg[1])]
+            else:
+                out[fname] = "" if arg[0] == "string" else (False if arg[0] == "bool" else 0)
+        out.update(values)
+        return struct(name)(**out)
+
+    return {name: struct(name) for name in fielddefs}, zero
+
+
+def test_peer_reads_markers_odometry_scans_and_clock(peer: Path, cyclone, running, domain: int) -> None:
+    """What a node and a robot publish (MarkerArray, Odometry, LaserScan, Clock), in Cyclone
+    types made from rosbags' jazzy definitions, reaches the peer with its values."""
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.topic import Topic
+
+    participant, _ = cyclone
+    types, zero = cyclone_types_from("jazzy")
+    stamp = zero("builtin_interfaces/msg/Time", sec=STAMP[0], nanosec=STAMP[1])
+    header = zero("std_msgs/msg/Header", stamp=stamp, frame_id="map")
+    points = [zero("geometry_msgs/msg/Point", x=float(i)) for i in range(5)]
+    markers = zero(
+        "visualization_msgs/msg/MarkerArray",
+        markers=[
+            zero("visualization_msgs/msg/Marker", header=header, ns="range", id=0, points=points[:2]),
+            zero("visualization_msgs/msg/Marker", header=header, ns="old", id=1),
+            zero("visualization_msgs/msg/Marker", header=header, ns="range", id=2, points=points),
+        ],
+    )
+    yaw = 0.8
+    q = zero("geometry_msgs/msg/Quaternion", z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+    pose = zero(
+        "geometry_msgs/msg/Pose", position=zero("geometry_msgs/msg/Point", x=1.5, y=-2.0), orientation=q
+    )
+    odom_header = zero("std_msgs/msg/Header", stamp=stamp, frame_id="odom")
+    twist = zero("geometry_msgs/msg/Twist", linear=zero("geometry_msgs/msg/Vector3", x=0.25))
+    odom = zero(
+        "nav_msgs/msg/Odometry",
+        header=odom_header,
+        child_frame_id="base_link",
+        pose=zero("geometry_msgs/msg/PoseWithCovariance", pose=pose),
+        twist=zero("geometry_msgs/msg/TwistWithCovariance", twist=twist),
+    )
+    scan = zero(
+        "sensor_msgs/msg/LaserScan",
+        header=zero("std_msgs/msg/Header", stamp=stamp, frame_id="base_scan"),
+        angle_min=-1.5,
+        angle_max=1.5,
+        angle_increment=0.5,
+        range_min=0.1,
+        range_max=8.0,
+        ranges=[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0],
+    )
+    clock = zero("rosgraph_msgs/msg/Clock", clock=stamp)
+    sent = {
+        "/dpp/markers": (markers, "visualization_msgs/msg/MarkerArray"),
+        "/odom": (odom, "nav_msgs/msg/Odometry"),
+        "/scan": (scan, "sensor_msgs/msg/LaserScan"),
+        "/clock": (clock, "rosgraph_msgs/msg/Clock"),
+    }
+    sub = running([str(peer), "--domain", str(domain), "--expect", ",".join(sent), "--timeout", str(WAIT_S)])
+    writers = {
+        topic: DataWriter(
+            participant, Topic(participant, "rt" + topic, types[name], qos=_qos(False)), qos=_qos(False)
+        )
+        for topic, (_, name) in sent.items()
+    }
+
+    def sent_and_seen() -> bool:
+        # A sample written at the instant of discovery can be missed: write until each arrives.
+        for topic, (message, _) in sent.items():
+            if not sub.messages(topic):
+                writers[topic].write(message)
+        return all(sub.messages(topic) for topic in sent)
+
+    wait_until(sent_and_seen, WAIT_S, "the Cyclone messages at the peer", interval=0.2)
+    assert sub.finish()["ok"] is True
+    got = sub.messages("/dpp/markers")[0]
+    assert (got["markers"], got["ns"], got["points"], got["frame_id"]) == (3, ["old", "range"], 7, "map")
+    assert (got["stamp_sec"], got["stamp_nanosec"]) == STAMP
+    got = sub.messages("/odom")[0]
+    assert (got["frame_id"], got["child_frame_id"]) == ("odom", "base_link")
+    assert got["pose"] == pytest.approx([1.5, -2.0, yaw])
+    assert got["linear"] == [0.25, 0.0, 0.0]
+    got = sub.messages("/scan")[0]
+    assert (got["frame_id"], got["ranges"], got["range_max"], got["angle_min"]) == ("base_scan", 7, 8.0, -1.5)
+    got = sub.messages("/clock")[0]
+    assert (got["stamp_sec"], got["stamp_nanosec"]) == STAMP

@@ -81,14 +81,14 @@ void emit(const std::string& line, bool summary = false) {
 
 bool verbose = false;
 
+double elapsed() { return std::chrono::duration<double>(Clock::now() - start_time).count(); }
+
 void log(const std::string& line) {
     if (verbose) {
         std::lock_guard<std::mutex> lock(out_mutex);
-        std::fprintf(stderr, "dpp_ros2_peer: %s\n", line.c_str());
+        std::fprintf(stderr, "dpp_ros2_peer: %s (%.3f s)\n", line.c_str(), elapsed());
     }
 }
-
-double elapsed() { return std::chrono::duration<double>(Clock::now() - start_time).count(); }
 
 // ---- JSON ----------------------------------------------------------------------------------
 
@@ -217,6 +217,7 @@ struct Options {
     long long repeat_ms = 0;
     std::optional<std::pair<int32_t, uint32_t>> stamp;
     std::optional<std::string> dump;
+    std::map<std::string, std::string> remap;  // published topic -> the name it is sent on
 };
 
 const char* USAGE =
@@ -224,7 +225,8 @@ const char* USAGE =
     "       [--map-late-ms N] [--goal X,Y[,YAW]] [--initialpose X,Y,YAW] [--tf X,Y,YAW]\n"
     "       [--twist VX,WZ|VX,VY,VZ,WX,WY,WZ [--twist-stamped]] [--path X,Y[,YAW];X,Y[,YAW]...]\n"
     "       [--expect TOPIC[:pkg/msg/Type],...] [--count N] [--timeout S] [--rate HZ]\n"
-    "       [--settle-ms N] [--repeat-ms N] [--stamp SEC[.FRACTION]] [--dump WHAT] [--verbose]\n"
+    "       [--settle-ms N] [--repeat-ms N] [--stamp SEC[.FRACTION]]\n"
+    "       [--remap FROM:=TO ...] [--dump WHAT] [--verbose]\n"
     "WHAT: map goal initialpose tf twist path (prints the message's CDR bytes, hex, and exits)\n";
 
 std::pair<int32_t, uint32_t> parse_stamp(const std::string& text) {
@@ -315,6 +317,12 @@ Options parse(int argc, char** argv) {
             o.stamp = parse_stamp(value());
         } else if (a == "--dump") {
             o.dump = value();
+        } else if (a == "--remap" || a == "-r") {
+            std::string rule = value();
+            auto sep = rule.find(":=");
+            if (sep == std::string::npos || sep == 0 || sep + 2 == rule.size())
+                throw InputError(a + ": '" + rule + "' is not FROM:=TO");
+            o.remap[rule.substr(0, sep)] = rule.substr(sep + 2);
         } else if (a == "--verbose") {
             verbose = true;
         } else if (a == "--help" || a == "-h") {
@@ -433,7 +441,7 @@ gm::PoseWithCovarianceStamped_ initialpose_msg(const Options& o) {
     // RViz's "2D Pose Estimate" covariance: 0.25 m^2 in x and y, (pi/12)^2 in yaw.
     m.pose().covariance()[0] = 0.25;
     m.pose().covariance()[7] = 0.25;
-    m.pose().covariance()[35] = 0.06853891909122467;
+    m.pose().covariance()[35] = std::pow(M_PI / 12.0, 2);
     return m;
 }
 
@@ -622,6 +630,10 @@ fdds::DomainParticipant* make_participant(int domain) {
     udp->interfaceWhiteList.emplace_back("127.0.0.1");
     // Initial peers on ports of participant ids 0..31 (Cyclone's MaxAutoParticipantIndex).
     udp->maxInitialPeersRange = 32;
+    // Larger socket buffers keep a 16 MB map's fragments from overflowing the receiver (the
+    // kernel caps them at net.core.[rw]mem_max).
+    udp->sendBufferSize = 4 * 1024 * 1024;
+    udp->receiveBufferSize = 4 * 1024 * 1024;
     q.transport().user_transports.push_back(udp);
     frtps::Locator_t lo;
     lo.kind = LOCATOR_KIND_UDPv4;
@@ -679,11 +691,13 @@ std::function<void(fdds::DataReader*)> taker(Reader* self) {
         fdds::SampleInfo info;
         while (r->take_next_sample(&msg, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
             if (!info.valid_data) continue;  // a writer that left, not a message
-            long long n = ++self->ep.count;
+            // Counted after the line is out, so that the summary always comes last.
+            long long n = self->ep.count + 1;
             Obj j;
             j.str("topic", self->ep.topic).str("type", self->ep.type).integer("n", n).num("t", elapsed());
             describe(j, msg);
             emit(j.text());
+            self->ep.count = n;
         }
     };
 }
@@ -747,13 +761,18 @@ class Peer {
         fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
     }
 
-    Writer* writer(const std::string& ros_topic, const std::string& ros_type, Qos qos) {
+    Writer* writer(const std::string& published, const std::string& ros_type, Qos qos) {
+        auto renamed = o_.remap.find(published);
+        const std::string ros_topic = renamed == o_.remap.end() ? published : renamed->second;
         auto w = std::make_unique<Writer>();
         w->ep.topic = ros_topic;
         w->ep.type = ros_type;
         fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
         apply(q, qos);
         q.publish_mode().kind = fdds::ASYNCHRONOUS_PUBLISH_MODE;  // rmw_fastrtps's default
+        // A lost fragment of a big map is resent after the reader's NACK, which follows a
+        // heartbeat: every 100 ms rather than the default 3 s.
+        q.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100000000);
         w->writer = publisher_->create_datawriter(topic(ros_topic, ros_type), q, w.get(), fdds::StatusMask::all());
         if (w->writer == nullptr) throw std::runtime_error("cannot create a writer for " + ros_topic);
         writers_.push_back(std::move(w));
