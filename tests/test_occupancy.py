@@ -71,6 +71,34 @@ def test_cells_nearer_than_the_minimum_range_are_not_proved_free():
     assert row(g) == [UNKNOWN, UNKNOWN, FREE, FREE, BLOCKED, UNKNOWN, UNKNOWN, UNKNOWN]
 
 
+def test_no_return_does_not_clear_the_entry_a_reading_at_the_maximum_would_name():
+    """The 45-degree beam from (0, 5) enters (1, 4), (2, 3), (3, 2) and (4, 1) at their corners,
+    15 sqrt 2 (2 k + 1) cm out: 21.2, 63.6, 106.1 and 148.5 cm.  150 cm passes 1.5 cm into
+    (4, 1), well within the 5 cm hit region: a reading at the maximum would name that entry,
+    so "nothing within 150 cm" does not prove it free.  With no allowance it is crossed."""
+    g = OccupancyGrid(6, 6)
+    g.update(LEFT45, 0, 5, 0.0, [INF])
+    crossed = [(1, 4), (2, 3), (3, 2)]
+    assert sorted(zip(*np.nonzero(g.state == FREE)[::-1], strict=True)) == crossed
+    assert g.log_odds[1, 4] == 0.0 and (g.state[g.state != FREE] == UNKNOWN).all()
+    exact = OccupancyGrid(6, 6, hit_cm=0.0)
+    exact.update(LEFT45, 0, 5, 0.0, [INF])
+    assert sorted(zip(*np.nonzero(exact.state == FREE)[::-1], strict=True)) == [*crossed, (4, 1)]
+
+
+def test_the_physical_robot_s_clear_diagonal_on_the_u_trap_leaves_the_wall_s_corner_unknown():
+    """REPORT 44 of the MuJoCo body on the U trap, at (32, 14) facing E: the right diagonal
+    saw nothing within 150 cm from a few cm off the cell's centre, though the wall's corner
+    cell (36, 18) is entered 148.5 cm out from it.  The cells before it are free, it is not."""
+    truth = load_map(str(data_path("u_trap.txt"))).state
+    g, k = OccupancyGrid(48, 40), Knowledge(48, 40)
+    g.record(k, IRSensor(PAPER_BEAMS, cell_cm=30.0), 32, 14, 0.0, [106.1, 66.4, INF, INF, INF, INF])
+    assert truth[18, 36] == BLOCKED and k.state[18, 36] == UNKNOWN
+    assert [k.state[14 + i, 32 + i] for i in (1, 2, 3)] == [FREE] * 3
+    seen = k.state != UNKNOWN
+    assert (k.state[seen] == truth[seen]).all()
+
+
 @pytest.mark.parametrize("long_cm", [0.0, 2.5])
 def test_a_hit_at_a_corner_goes_to_the_one_cell_there_not_known_free(long_cm):
     """The 45-degree beam from (1, 2) reaches the corner of (1, 2), (2, 2), (1, 1), (2, 1) at
@@ -239,12 +267,12 @@ def worlds_and_walks(draw, quarter: bool = False):
 
 
 def walk_both(world: Grid, walk, resolution: float):
-    """Each reading of ``walk`` recorded by ``IRSensor.record`` and by an occupancy grid:
-    yields the two knowledges and the two changed arrays after each."""
+    """Each reading of ``walk`` recorded by ``IRSensor.record`` and by an occupancy grid that
+    makes no allowance for noise: yields the two knowledges and the two changed arrays after each."""
     sensor = IRSensor(PAPER_BEAMS)
     theirs = Knowledge(world.width, world.height)
     ours = Knowledge(world.width, world.height)
-    grid = OccupancyGrid(world.width, world.height, wire_cm=resolution)
+    grid = OccupancyGrid(world.width, world.height, hit_cm=0.0, wire_cm=resolution)
     for t, (x, y, hd) in enumerate(walk):
         readings = sensor.measure(world, x, y, hd)
         want = sensor.record(theirs, x, y, hd, readings, float(t), resolution_cm=resolution)
@@ -287,6 +315,25 @@ def test_at_any_heading_with_the_wire_s_rounding_the_grid_learns_no_cell_wrong(c
     for _, ours, _, _ in walk_both(*case, RANGE_RESOLUTION_CM):
         seen = ours.state != UNKNOWN
         assert (ours.state[seen] == world.state[seen]).all()
+
+
+@settings(max_examples=300, deadline=None)
+@given(worlds_and_walks(quarter=True))
+def test_noise_free_readings_with_the_hit_region_learn_a_subset_of_what_ir_record_learns(case):
+    """With the default 5 cm allowance a no-return beam leaves its last entry unknown when it
+    lies within 5 cm of the maximum: what the grid learns is true and ``IRSensor.record``
+    learns it too."""
+    world, walk = case
+    sensor = IRSensor(PAPER_BEAMS)
+    theirs, ours = Knowledge(world.width, world.height), Knowledge(world.width, world.height)
+    grid = OccupancyGrid(world.width, world.height)
+    for t, (x, y, hd) in enumerate(walk):
+        readings = sensor.measure(world, x, y, hd)
+        sensor.record(theirs, x, y, hd, readings, float(t))
+        grid.record(ours, sensor, x, y, hd, readings, float(t))
+        seen = ours.state != UNKNOWN
+        assert (ours.state[seen] == world.state[seen]).all()
+        assert (ours.state[seen] == theirs.state[seen]).all()
 
 
 @settings(max_examples=300, deadline=None)

@@ -35,7 +35,14 @@ the distance at which the beam enters them:
   it says nothing.  Splitting the hit between them would let repeated
   glances build a wall out of a cell that is free.
 * **No return** (``inf``, nothing within the maximum range): every cell
-  entered within ``[min_cm, max_cm]`` gets :data:`L_MISS` (ray-trace clearing).
+  entered within ``[min_cm, max_cm]`` gets :data:`L_MISS` (ray-trace clearing),
+  but the one a reading at ``max_cm`` would name (an entry within ``hit_cm`` of
+  it, by the rule above) gets nothing: the ranger's maximum is known no better
+  than a range, and the beam may have ended there.  This is the miss's side of
+  the corner rule: a 45-degree beam of 150 cm on 30 cm cells enters its last
+  cell at its corner, 148.5 cm out, and passes 1.5 cm into it; from a robot a
+  few centimetres off its cell's centre that beam may have stopped short of
+  the cell or grazed its corner, so the cell is not proved free.
 * **No reading** (NaN) says nothing.  The ranger reports it for an object
   nearer than its minimum range, where the Sharp output folds back, and for a
   dropout; the two cannot be told apart on the wire, and a fold-back reading
@@ -68,8 +75,10 @@ Why these:
   (1.0) and FREE after one miss (-1.5 after the clamp).  With readings of a
   static world that never contradict each other (no noise) every update
   therefore gives the state :meth:`IRSensor.record` writes, reading by
-  reading: the trajectories of a noise-free robot are unchanged.  The one
-  exception: off the quarter turns (never the host's headings) a beam can
+  reading, when the grid makes no allowance for noise (``hit_cm`` 0).  With
+  an allowance, a no-return beam leaves the entry within ``hit_cm`` of its
+  maximum unknown where ``IRSensor.record`` writes it free (above); every
+  other cell is the same.  The other exception: off the quarter turns (never the host's headings) a beam can
   enter two cells within the wire's rounding of each other, beside a corner
   but farther apart than ``CORNER_EPS``; ``IRSensor.record`` with that
   rounding names the later cell, this grid the one nearest the reading (the
@@ -141,6 +150,26 @@ WIRE_CM: float = 0.05
 
 
 @njit(cache=True)
+def _named_entry(ray_t: NDArray[np.float64], m: int, d: float, hit_c: float, eps_c: float) -> int:
+    """The index of the cell entry a range ``d`` names among ``ray_t[:m]`` (the module docstring).
+
+    The entry nearest ``d`` up to ``eps_c`` (the wire's rounding) past it, if within
+    ``hit_c`` of ``d``; else (a short reading) the first entry within ``hit_c`` after it;
+    else the cell ``d`` ends in.  Index 0, the robot's own cell, is named only when
+    no other entry lies at or before ``d``.
+    """
+    j = 0
+    for i in range(1, m):
+        if ray_t[i] <= d + eps_c and abs(ray_t[i] - d) <= abs(ray_t[j] - d):
+            j = i
+    if d - ray_t[j] > hit_c:
+        for i in range(j + 1, m):
+            if ray_t[i] - d <= hit_c:
+                return i
+    return j
+
+
+@njit(cache=True)
 def _evidence_kernel(
     empty: NDArray[np.uint8],
     pad: int,
@@ -180,21 +209,18 @@ def _evidence_kernel(
             continue
         a = heading_rad + angles[b]
         clear = math.isinf(d)
-        length = max_c[b] if clear else d + hit_c
+        # past the range by the hit region, and by the wire's rounding when there is none
+        length = (max_c[b] if clear else d) + max(hit_c, eps_c)
         m, _ = cast_ray(empty, x + pad, y + pad, math.cos(a), -math.sin(a), length, ray_x, ray_y, ray_t)
-        j = m  # a clear beam: every cell listed is crossed
-        if not clear:
-            # the entry nearest d up to the wire's rounding past it, else (a short
-            # reading) the first one after it
-            j = 0
-            for i in range(1, m):
-                if ray_t[i] <= d + eps_c and abs(ray_t[i] - d) <= abs(ray_t[j] - d):
-                    j = i
-            if d - ray_t[j] > hit_c:
-                for i in range(j + 1, m):
-                    if ray_t[i] - d <= hit_c:
-                        j = i
-                        break
+        if clear:
+            # "nothing before the maximum", known as well as a range is: the entry a reading
+            # at the maximum would name may have stopped the beam, so it is not crossed; an
+            # entry more than the hit region before it is the cell the maximum ends in
+            j = _named_entry(ray_t, m, max_c[b], hit_c, eps_c)
+            if max_c[b] - ray_t[j] >= hit_c:
+                j += 1
+        else:
+            j = _named_entry(ray_t, m, d, hit_c, eps_c)
         for i in range(1, min(j, m)):  # slot 0 is the robot's own cell: never written
             cx = ray_x[i] - pad
             cy = ray_y[i] - pad
