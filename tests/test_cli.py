@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -279,7 +280,7 @@ def test_an_interrupt_a_library_turns_into_its_own_error_still_ends_interrupted(
     import signal
 
     from dplusplus import cli
-    from dplusplus.cli import app
+    from dplusplus.cli import app, exits
 
     def a_run(interrupt: bool):
         def run(a):
@@ -295,7 +296,7 @@ def test_an_interrupt_a_library_turns_into_its_own_error_still_ends_interrupted(
 
     parser = cli.build_parser
     for interrupt, code, err in ((True, 130, "dpp: interrupted\n"), (False, 70, "internal error")):
-        monkeypatch.setattr(app, "INTERRUPTS", [])
+        monkeypatch.setattr(exits, "INTERRUPTS", [])
 
         run = a_run(interrupt)
 
@@ -308,3 +309,91 @@ def test_an_interrupt_a_library_turns_into_its_own_error_still_ends_interrupted(
         monkeypatch.setattr(cli, "build_parser", build)
         assert cli._main(["navigate", "--scenario", "paper-robot-maze"]) == code
         assert err in capsys.readouterr().err
+
+
+# -- SIGTERM while a command starts --------------------------------------------------------
+
+#: A child that sends itself SIGTERM when it first imports ``WHEN`` (a module of the start-up:
+#: numpy while ``dpp`` is imported, the simulator while navigate prepares its run, numba when
+#: the kernels are loaded), then runs ``dpp navigate`` on the U trap.
+_TERM_AT_IMPORT = """
+import importlib.abc, signal, sys
+
+class TermAt(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == sys.argv[1]:
+            sys.meta_path.remove(self)
+            signal.raise_signal(signal.SIGTERM)
+        return None
+
+sys.meta_path.insert(0, TermAt())
+from dplusplus.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def _ended_interrupted(p: subprocess.CompletedProcess) -> bool:
+    return (
+        p.returncode == 130
+        and p.stderr.splitlines()[-1:] == ["dpp: interrupted"]
+        and "Traceback" not in p.stderr
+    )
+
+
+@pytest.mark.parametrize("when", ["numpy", "dplusplus.simulation.navigate", "numba"])
+def test_sigterm_while_the_command_starts_ends_it_interrupted(when):
+    """SIGTERM in the start-up (imports, the run's preparation, the kernels' loading) is
+    Ctrl-C's exit 130 with one line, not a process killed by the signal."""
+    from helpers import U_TRAP_RUN, subprocess_env
+
+    p = subprocess.run(
+        [sys.executable, "-c", _TERM_AT_IMPORT, when, *U_TRAP_RUN, "--json"],
+        capture_output=True,
+        text=True,
+        env=subprocess_env(),
+        timeout=120,
+        check=False,
+    )
+    assert _ended_interrupted(p), (p.returncode, p.stderr)
+    assert p.stdout == ""  # interrupted before any run: no result
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Whether process ``pid`` has a handler of SIGTERM installed (Linux's /proc)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:  # it has ended
+        return True
+    caught = next(line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(caught, 16) >> (15 - 1) & 1)  # SIGTERM is signal 15: bit 14
+
+
+@pytest.mark.skipif(
+    not Path("/proc/self/status").exists(), reason="reads a process's signal handlers in /proc"
+)
+@pytest.mark.parametrize("delay_s", [0.0, 0.02, 0.05, 0.1, 0.2, 0.4])
+def test_sigterm_at_any_moment_once_dpp_runs_ends_it_interrupted_or_done(delay_s):
+    """``python -m dplusplus.cli navigate``, SIGTERM ``delay_s`` after the handler is in place
+    (the process's own signal mask says so; before that the interpreter is still starting):
+    interrupted (130, one line) or, had it finished, reached."""
+    from helpers import U_TRAP_RUN, subprocess_env, wait_until
+
+    p = subprocess.Popen(
+        [sys.executable, "-m", "dplusplus.cli", *U_TRAP_RUN, "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=subprocess_env(),
+    )
+    try:
+        wait_until(lambda: _catches_sigterm(p.pid), 60, "dpp to install its SIGTERM handler", interval=0.001)
+        time.sleep(delay_s)  # any moment of the start-up or the run will do: none may fail
+        p.terminate()
+        out, err = p.communicate(timeout=120)
+    finally:
+        p.kill()
+    done = subprocess.CompletedProcess(p.args, p.returncode, out, err)
+    assert _ended_interrupted(done) or (p.returncode == 0 and json.loads(out)["status"] == "reached"), (
+        p.returncode,
+        err,
+    )

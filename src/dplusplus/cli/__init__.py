@@ -28,43 +28,43 @@ imported when it runs.
 
 from __future__ import annotations
 
-import argparse
+import importlib
 import os
 import sys
 import warnings
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 from ..errors import InputError
 from ..extras import MissingExtraError
-from . import bench, demo, drive, monitor, navigate, paper, plan, ros2
-from .app import (
-    EXIT_BAD_INPUT,
-    EXIT_INTERNAL,
-    EXIT_LINK_LOST,
-    EXIT_MISMATCH,
-    EXIT_OK,
-    EXIT_POSE_CONFLICT,
-    EXIT_STEP_LIMIT,
-    EXIT_STUCK,
-    EXIT_TARGET_FAILED,
-    EXIT_UNREACHABLE,
-    NAV_EXIT,
-)
-from .app import require_extras as _require_extras
-from .args import (
-    DEFAULTS,
-    BadInput,
-    Parser,
-    attach_negative_cells,
-    cell,
-    cycle_ms,
-    int_at_least,
-    int_in,
-    nonneg_float,
-    pos_float,
-    size,
-)
-from .bench import BENCH_NEEDS, BENCH_SUITES
+from .exits import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, terminate_as_interrupt
+
+if TYPE_CHECKING:
+    import argparse
+    from types import ModuleType
+
+    from .args import (
+        DEFAULTS,
+        BadInput,
+        cell,
+        cycle_ms,
+        int_at_least,
+        int_in,
+        nonneg_float,
+        pos_float,
+        size,
+    )
+    from .bench import BENCH_NEEDS, BENCH_SUITES
+    from .exits import (
+        EXIT_LINK_LOST,
+        EXIT_MISMATCH,
+        EXIT_OK,
+        EXIT_POSE_CONFLICT,
+        EXIT_STEP_LIMIT,
+        EXIT_STUCK,
+        EXIT_TARGET_FAILED,
+        EXIT_UNREACHABLE,
+        NAV_EXIT,
+    )
 
 __all__ = [
     "BENCH_NEEDS",
@@ -93,17 +93,72 @@ __all__ = [
     "size",
 ]
 
-#: The name of :func:`~dplusplus.cli.args.int_at_least` before the command line was a package.
-_int_at_least = int_at_least
-
 #: Commands that serve until stopped: they may run with the standard output closed.
 SERVERS = ("monitor", "robot-sim")
 
 #: The commands' modules, in the order ``dpp --help`` lists their commands.
-COMMANDS = (plan, navigate, drive, ros2, monitor, demo, paper, bench)
+_COMMANDS = ("plan", "navigate", "drive", "ros2", "monitor", "demo", "paper", "bench")
+
+#: The names this package re-exports, by the module that holds them: imported on first use,
+#: so that importing the package (and :func:`main` installing its signal handler) comes
+#: before numpy and the map readers.
+_EXPORTS = {
+    **dict.fromkeys(
+        (
+            "EXIT_LINK_LOST",
+            "EXIT_MISMATCH",
+            "EXIT_OK",
+            "EXIT_POSE_CONFLICT",
+            "EXIT_STEP_LIMIT",
+            "EXIT_STUCK",
+            "EXIT_TARGET_FAILED",
+            "EXIT_UNREACHABLE",
+            "NAV_EXIT",
+        ),
+        "exits",
+    ),
+    **dict.fromkeys(
+        (
+            "DEFAULTS",
+            "BadInput",
+            "cell",
+            "cycle_ms",
+            "int_at_least",
+            "int_in",
+            "nonneg_float",
+            "pos_float",
+            "size",
+        ),
+        "args",
+    ),
+    "BENCH_NEEDS": "bench",
+    "BENCH_SUITES": "bench",
+    # the name of int_at_least before the command line was a package
+    "_int_at_least": "args",
+}
+
+
+def __getattr__(name: str) -> object:
+    """A re-exported name (:data:`_EXPORTS`), a command's module or ``COMMANDS``, on first use."""
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name.removeprefix("_"))
+    elif name == "COMMANDS":
+        value = _command_modules()
+    elif name in (*_COMMANDS, "app", "args", "options"):
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def _command_modules() -> tuple[ModuleType, ...]:
+    return tuple(importlib.import_module(f".{name}", __name__) for name in _COMMANDS)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .args import Parser
+
     p = Parser(
         prog="dpp",
         description="D++ mobile-robot navigation toolkit. "
@@ -111,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
-    for command in COMMANDS:
+    for command in _command_modules():
         command.add_parser(sub)
     return p
 
@@ -119,19 +174,26 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run ``dpp`` with ``argv`` (default: the process's); returns the exit code.
 
-    The result printed on the standard output is flushed here: a result that could not be
-    written (a full disk, a closed pipe) is one line on stderr and exit 2, not a run that
-    seems to have succeeded.
+    SIGTERM ends the command as Ctrl-C does (exit 130) from here on, before anything the
+    command needs is imported: a command stopped while it starts (its imports, its
+    kernels' compilation) is interrupted, not killed by the signal.  The result printed on
+    the standard output is flushed here: a result that could not be written (a full disk,
+    a closed pipe) is one line on stderr and exit 2, not a run that seems to have succeeded.
     """
-    from ..outputs import OutputError, finish_stdout
+    with terminate_as_interrupt():
+        try:
+            code = _main(argv)
+            from ..outputs import OutputError, finish_stdout
 
-    code = _main(argv)
-    try:
-        finish_stdout()
-    except OutputError as e:
-        print(f"dpp: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    return code
+            try:
+                finish_stdout()
+            except OutputError as e:
+                print(f"dpp: error: {e}", file=sys.stderr)
+                return EXIT_BAD_INPUT
+        except KeyboardInterrupt:  # after the command's own handling: its result being flushed
+            print("dpp: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        return code
 
 
 def _one_line_warning(
@@ -157,12 +219,14 @@ _show_warning = warnings.showwarning
 def _main(argv: list[str] | None) -> int:
     from .._numba_cache import announcing
     from ..outputs import check_stdout
+    from .app import require_extras
+    from .args import attach_negative_cells
 
     args = None
     try:
         argv = sys.argv[1:] if argv is None else list(argv)
         args = build_parser().parse_args(attach_negative_cells(argv))
-        _require_extras(args)
+        require_extras(args)
         if args.command not in SERVERS:  # a command whose result would be lost: refused now
             check_stdout()
         with announcing(), warnings.catch_warnings():  # a kernel's compilation says so, once
@@ -177,14 +241,14 @@ def _main(argv: list[str] | None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("dpp: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except Exception as e:
         from ..extras import explain
-        from .app import INTERRUPTS
+        from .exits import INTERRUPTS
 
         if INTERRUPTS:  # the interrupt came through a library as its own error
             print("dpp: interrupted", file=sys.stderr)
-            return 130
+            return EXIT_INTERRUPTED
 
         # An extra's (or a dependency's) package imported where no check came first.
         missing = explain(e, str(getattr(args, "command", "dpp"))) if isinstance(e, ImportError) else None

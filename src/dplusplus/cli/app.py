@@ -10,17 +10,32 @@ from __future__ import annotations
 
 import contextlib
 import json
-import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
-from typing import TYPE_CHECKING, Any, NoReturn, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from ..extras import require
 from .args import DEFAULTS
 
+# the exit codes and the interrupt handler, read from here too
+from .exits import EXIT_BAD_INPUT as EXIT_BAD_INPUT
+from .exits import EXIT_INTERNAL as EXIT_INTERNAL
+from .exits import EXIT_INTERRUPTED as EXIT_INTERRUPTED
+from .exits import EXIT_LINK_LOST as EXIT_LINK_LOST
+from .exits import EXIT_MISMATCH as EXIT_MISMATCH
+from .exits import EXIT_OK as EXIT_OK
+from .exits import EXIT_POSE_CONFLICT as EXIT_POSE_CONFLICT
+from .exits import EXIT_STEP_LIMIT as EXIT_STEP_LIMIT
+from .exits import EXIT_STUCK as EXIT_STUCK
+from .exits import EXIT_TARGET_FAILED as EXIT_TARGET_FAILED
+from .exits import EXIT_UNREACHABLE as EXIT_UNREACHABLE
+from .exits import INTERRUPTS as INTERRUPTS
+from .exits import NAV_EXIT as NAV_EXIT
+from .exits import RUN_EXIT as RUN_EXIT
+from .exits import terminate_as_interrupt as terminate_as_interrupt
+
 if TYPE_CHECKING:
     import argparse
-    from types import FrameType
 
     from ..navigation.frames import Observer
     from ..physics import PhysicsBody
@@ -29,34 +44,6 @@ if TYPE_CHECKING:
     from ..world.grid import Grid
     from ..world.motion import Cell
 
-EXIT_OK = 0
-EXIT_MISMATCH = 1
-EXIT_BAD_INPUT = 2
-EXIT_UNREACHABLE = 3
-EXIT_STEP_LIMIT = 4
-EXIT_STUCK = 5
-EXIT_LINK_LOST = 6
-EXIT_POSE_CONFLICT = 7
-#: A run stopped from outside (Ctrl-C, SIGTERM): 128 + SIGINT, as shells report it.
-EXIT_INTERRUPTED = 130
-EXIT_INTERNAL = 70
-#: ``dpp bench``: every suite ran, and at least one of their targets was missed.
-EXIT_TARGET_FAILED = 1
-
-NAV_EXIT = {
-    "reached": EXIT_OK,
-    "unreachable": EXIT_UNREACHABLE,
-    "step_limit": EXIT_STEP_LIMIT,
-    "stuck": EXIT_STUCK,
-}
-#: A run's status to its exit code (``drive`` adds the lost link and the robot's pose in
-#: conflict; any run may be interrupted); anything else is a bug.
-RUN_EXIT = {
-    **NAV_EXIT,
-    "link_lost": EXIT_LINK_LOST,
-    "pose_conflict": EXIT_POSE_CONFLICT,
-    "interrupted": EXIT_INTERRUPTED,
-}
 #: ``--monitor``: the pace of a run shown live, in steps a second, where no cycle sets it.
 MONITOR_SPEED = 50.0
 
@@ -213,33 +200,6 @@ def recording(path: str | None, *, true_map: bool) -> Iterator[list[Recorder]]:
 
     with Recorder(path, true_map=true_map) as recorder:
         yield [recorder]
-
-
-@contextlib.contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM ends a run as Ctrl-C does (:class:`KeyboardInterrupt`): the loop stops the
-    robot and the run's outputs are still written."""
-
-    def terminate(signum: int, frame: FrameType | None) -> NoReturn:
-        INTERRUPTS.append(signum)
-        raise KeyboardInterrupt
-
-    try:
-        previous = {sig: signal.signal(sig, terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
-    except ValueError:  # not the main thread (a run started from a library's thread)
-        yield
-        return
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-
-
-#: The signals that stopped the run (:func:`terminate_as_interrupt`): a library that turns
-#: the interrupt into an error of its own (numba's kernel loading: RuntimeError) still ends
-#: the command "interrupted".
-INTERRUPTS: list[int] = []
 
 
 def monitor_feeds(a: argparse.Namespace, mode: str, speed: float = MONITOR_SPEED) -> list[Observer]:
