@@ -36,7 +36,21 @@ from typing import TYPE_CHECKING, TextIO
 
 from ..errors import InputError
 from ..extras import MissingExtraError
-from .exits import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, terminate_as_interrupt
+from .exits import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_LINK_LOST,
+    EXIT_MISMATCH,
+    EXIT_OK,
+    EXIT_POSE_CONFLICT,
+    EXIT_STEP_LIMIT,
+    EXIT_STUCK,
+    EXIT_TARGET_FAILED,
+    EXIT_UNREACHABLE,
+    NAV_EXIT,
+    terminate_as_interrupt,
+)
 
 if TYPE_CHECKING:
     import argparse
@@ -54,17 +68,6 @@ if TYPE_CHECKING:
         size,
     )
     from .bench import BENCH_NEEDS, BENCH_SUITES
-    from .exits import (
-        EXIT_LINK_LOST,
-        EXIT_MISMATCH,
-        EXIT_OK,
-        EXIT_POSE_CONFLICT,
-        EXIT_STEP_LIMIT,
-        EXIT_STUCK,
-        EXIT_TARGET_FAILED,
-        EXIT_UNREACHABLE,
-        NAV_EXIT,
-    )
 
 __all__ = [
     "BENCH_NEEDS",
@@ -99,24 +102,10 @@ SERVERS = ("monitor", "robot-sim")
 #: The commands' modules, in the order ``dpp --help`` lists their commands.
 _COMMANDS = ("plan", "navigate", "drive", "ros2", "monitor", "demo", "paper", "bench")
 
-#: The names this package re-exports, by the module that holds them: imported on first use,
-#: so that importing the package (and :func:`main` installing its signal handler) comes
+#: The names this package re-exports from its heavier modules, by module: imported on first
+#: use, so that importing the package (and :func:`main` installing its signal handler) comes
 #: before numpy and the map readers.
 _EXPORTS = {
-    **dict.fromkeys(
-        (
-            "EXIT_LINK_LOST",
-            "EXIT_MISMATCH",
-            "EXIT_OK",
-            "EXIT_POSE_CONFLICT",
-            "EXIT_STEP_LIMIT",
-            "EXIT_STUCK",
-            "EXIT_TARGET_FAILED",
-            "EXIT_UNREACHABLE",
-            "NAV_EXIT",
-        ),
-        "exits",
-    ),
     **dict.fromkeys(
         (
             "DEFAULTS",

@@ -70,22 +70,3 @@ def terminate_as_interrupt() -> Iterator[None]:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-
-
-__all__ = [
-    "EXIT_BAD_INPUT",
-    "EXIT_INTERNAL",
-    "EXIT_INTERRUPTED",
-    "EXIT_LINK_LOST",
-    "EXIT_MISMATCH",
-    "EXIT_OK",
-    "EXIT_POSE_CONFLICT",
-    "EXIT_STEP_LIMIT",
-    "EXIT_STUCK",
-    "EXIT_TARGET_FAILED",
-    "EXIT_UNREACHABLE",
-    "INTERRUPTS",
-    "NAV_EXIT",
-    "RUN_EXIT",
-    "terminate_as_interrupt",
-]
