@@ -4,6 +4,7 @@ on a fake clock, optional extras.  Fixtures and hooks are in conftest.py."""
 from __future__ import annotations
 
 import os
+import select
 import subprocess
 import sys
 import time
@@ -18,6 +19,9 @@ REPO = Path(__file__).resolve().parents[1]
 #: (24, 24) to (24, 3), which many tests make.
 U_TRAP = REPO / "src" / "dplusplus" / "world" / "data" / "u_trap.txt"
 U_TRAP_RUN = ("navigate", str(U_TRAP), "--start", "24,24", "--goal", "24,3")
+#: The paper's Fig. 20 maze shipped in the package: the world of ``drive_argv``'s and
+#: ``robot_sim_argv``'s run by default.
+MAZE = REPO / "src" / "dplusplus" / "world" / "data" / "fig20_maze.txt"
 #: The few Moving AI files in the repository (tests/data/movingai/PROVENANCE.md): every
 #: test but those of the full set reads these, so the default suite needs nothing else.
 BUNDLED_MOVINGAI = REPO / "tests" / "data" / "movingai"
@@ -112,6 +116,32 @@ def drive_argv(
     stop before any run, leave them out); then ``extra``."""
     argv = ["drive", "--port", port, "--size", size, "--start", start, "--heading", heading, "--goal", goal]
     return [*argv, *(("--range", "3", "--json") if run else ()), *extra]
+
+
+def robot_sim_argv(
+    *extra: str, world: str | Path = MAZE, start: str = "0,0", heading: str = "E"
+) -> list[str]:
+    """``dpp robot-sim``'s arguments for a robot on ``world`` at ``start`` facing ``heading``, by
+    default the Fig. 20 run's (the 7x6 maze, (0, 0) facing E, as ``drive_argv``); then ``extra``
+    (the line: ``--pty``, ``--listen``; the body, faults and so on)."""
+    return ["robot-sim", str(world), "--start", start, "--heading", heading, *extra]
+
+
+def start_robot_sim(procs: list, *argv: str, timeout: float = DPP_TIMEOUT_S) -> tuple[subprocess.Popen, str]:
+    """Start ``dpp ARGV`` (``robot_sim_argv(...)``; added to ``procs``, the fixture that kills it
+    after the test) and wait for the first line it prints, its line's address: the process and
+    that address."""
+    p = subprocess.Popen(
+        [sys.executable, "-m", "dplusplus.cli", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=subprocess_env(),
+    )
+    procs.append(p)
+    ready, _, _ = select.select([p.stdout], [], [], timeout)
+    assert ready, "robot-sim printed nothing"
+    return p, p.stdout.readline().strip()
 
 
 def wait_until(predicate: Callable[[], object], timeout: float, what: str, interval: float = 0.01) -> None:

@@ -6,11 +6,9 @@ from __future__ import annotations
 
 import contextlib
 import json
-import select
 import signal
 import socket
 import subprocess
-import sys
 import threading
 from pathlib import Path
 from typing import Any
@@ -31,7 +29,7 @@ from dplusplus.sensing.ir import PAPER_BEAMS
 from dplusplus.system.host import LINK_LOST, Host
 from dplusplus.world.grid import Grid
 from dplusplus.world.io import data_path, load_map
-from helpers import FirmwareLine, drive_argv, subprocess_env
+from helpers import FirmwareLine, drive_argv, robot_sim_argv, start_robot_sim, subprocess_env
 from helpers import run_dpp as dpp
 
 REPO = Path(__file__).resolve().parents[1]
@@ -257,29 +255,7 @@ def _env() -> dict:
 
 
 def robot(procs, *argv: str, world: str = MAZE) -> tuple[subprocess.Popen, str]:
-    p = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            "robot-sim",
-            world,
-            "--start",
-            "0,0",
-            "--heading",
-            "E",
-            *FAST,
-            *argv,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=_env(),
-    )
-    procs.append(p)
-    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
-    assert ready, "robot-sim printed nothing"
-    return p, p.stdout.readline().strip()
+    return start_robot_sim(procs, *robot_sim_argv(*FAST, *argv, world=world), timeout=TIMEOUT_S)
 
 
 def summary_of(p: subprocess.Popen) -> dict:

@@ -7,10 +7,8 @@ from __future__ import annotations
 import json
 import os
 import re
-import select
 import signal
 import subprocess
-import sys
 import time
 import tty
 from pathlib import Path
@@ -22,7 +20,7 @@ from dplusplus.link.transport import Driver, FdStream
 from dplusplus.system.hil import tools_missing
 from dplusplus.world.grid import UNKNOWN
 from dplusplus.world.io import data_path, load_map
-from helpers import drive_argv, run_dpp, subprocess_env
+from helpers import drive_argv, robot_sim_argv, run_dpp, start_robot_sim
 
 REPO = Path(__file__).resolve().parents[1]
 FW = REPO / "firmware"
@@ -41,31 +39,28 @@ needs_tools = pytest.mark.skipif(
 def robot(
     procs, *argv: str, world: str = MAZE, start: str = "0,0", heading: str = "E"
 ) -> tuple[subprocess.Popen, str]:
-    p = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            "robot-sim",
-            world,
-            "--start",
-            start,
-            "--heading",
-            heading,
-            "--pty",
-            "--firmware",
-            str(ELF),
-            *argv,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
+    """``dpp robot-sim --pty --firmware`` on ``world``, started: the process and its device."""
+    return start_robot_sim(
+        procs,
+        *robot_sim_argv("--pty", "--firmware", str(ELF), *argv, world=world, start=start, heading=heading),
+        timeout=TIMEOUT_S,
     )
-    procs.append(p)
-    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
-    assert ready, "robot-sim printed nothing"
-    return p, p.stdout.readline().strip()
+
+
+def linked(port: str, **link: object) -> tuple[int, HostLink, Driver]:
+    """A host link at 9,600 baud (``link``: HostLink's options) over the robot's device, opened
+    raw, once HELLO has made it ready: the descriptor (the caller closes it), the link, its driver."""
+    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
+    try:
+        tty.setraw(fd)
+        host = HostLink(9600, **link)
+        drv = Driver(host, FdStream(fd))
+        host.hello(time.monotonic())
+        drv.run_until(lambda ev: host.ready, 60)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd, host, drv
 
 
 def summary_of(p: subprocess.Popen) -> dict:
@@ -156,13 +151,8 @@ def test_a_long_outage_stops_the_wheels(built, procs, tmp_path):
     corridor = tmp_path / "corridor.txt"
     corridor.write_text(("." * 12 + "\n") * 3)
     p, port = robot(procs, world=str(corridor), start="0,1")
-    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
-    tty.setraw(fd)
-    host = HostLink(9600)
-    drv = Driver(host, FdStream(fd))
+    fd, host, drv = linked(port)
     try:
-        host.hello(time.monotonic())
-        drv.run_until(lambda ev: host.ready, 60)
         host.send_command(Cmd(Op.FORWARD, 8), time.monotonic())
         drv.run_until(lambda ev: host.pending is None, 60)
         # the host falls silent (no PING, nothing): the silence is what is tested, its length below
@@ -190,13 +180,8 @@ def test_a_forward_over_the_map_s_edge_is_bumped_and_the_pose_stays(built, procs
     corridor = tmp_path / "corridor.txt"
     corridor.write_text("....\n")
     p, port = robot(procs, world=str(corridor), start="3,0")
-    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
-    tty.setraw(fd)
-    host = HostLink(9600, keepalive=0.2)
-    drv = Driver(host, FdStream(fd))
+    fd, host, drv = linked(port, keepalive=0.2)
     try:
-        host.hello(time.monotonic())
-        drv.run_until(lambda ev: host.ready, 60)
         host.send_command(Cmd(Op.FORWARD, 1), time.monotonic())
         drv.run_until(lambda ev: host.pending is None, 60)
 
@@ -242,18 +227,7 @@ def test_swapped_size_against_the_firmware_is_not_reached(built, procs, tmp_path
 
 
 def test_firmware_option_errors_are_one_line(tmp_path):
-    d = run_dpp(
-        "robot-sim",
-        MAZE,
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--pty",
-        "--firmware",
-        str(tmp_path / "nope.elf"),
-        timeout=60,
-    )
+    d = run_dpp(*robot_sim_argv("--pty", "--firmware", str(tmp_path / "nope.elf")), timeout=60)
     assert d.returncode == 2 and "Traceback" not in d.stderr
     assert [line for line in d.stderr.splitlines() if not line.startswith("dpp: compiling")] == [
         line for line in d.stderr.splitlines() if "--firmware" in line
@@ -269,13 +243,8 @@ def test_a_forged_command_s_seq_is_not_taken_as_the_host_s_duplicate(built, proc
     from dplusplus.link.messages import encode
 
     p, port = robot(procs)
-    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
-    tty.setraw(fd)
-    host = HostLink(9600, keepalive=0.2)
-    drv = Driver(host, FdStream(fd))
+    fd, host, drv = linked(port, keepalive=0.2)
     try:
-        host.hello(time.monotonic())
-        drv.run_until(lambda ev: host.ready, 60)
         os.write(fd, wrap(encode(Cmd(Op.LEFT, 1), 1, 0)))  # the forgery, seq 1
         drv.run_until(lambda ev: host.latest_report is not None and host.latest_report.last_cmd_seq == 1, 60)
         seq = host.send_command(Cmd(Op.RIGHT, 1), time.monotonic())
@@ -328,13 +297,8 @@ def test_the_keyed_firmware_refuses_unsigned_forged_and_replayed_frames(built, p
     key = tmp_path / "link.key"
     key.write_text(KEY.hex())
     p, port = robot(procs, "--key-file", str(key))
-    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
-    tty.setraw(fd)
-    host = HostLink(9600, keepalive=0.2, signer=Signer(KEY, wall_clock=time.time))
-    drv = Driver(host, FdStream(fd))
+    fd, host, drv = linked(port, keepalive=0.2, signer=Signer(KEY, wall_clock=time.time))
     try:
-        host.hello(time.monotonic())
-        drv.run_until(lambda ev: host.ready, 60)
         os.write(fd, wrap(encode(Cmd(Op.LEFT, 1), 1, 0)))  # unsigned
         os.write(fd, wrap(Signer(bytes(32), wall_clock=time.time).sign(encode(Cmd(Op.LEFT, 1), 1, 0))))
         ping = Signer(KEY, wall_clock=time.time).sign(encode(Ping(7), 0, 0))
@@ -356,18 +320,5 @@ def test_the_keyed_firmware_refuses_unsigned_forged_and_replayed_frames(built, p
 def test_a_key_longer_than_the_firmware_s_eeprom_holds_is_one_line(tmp_path):
     key = tmp_path / "long.key"
     key.write_text("ab" * 65)
-    d = run_dpp(
-        "robot-sim",
-        MAZE,
-        "--start",
-        "0,0",
-        "--heading",
-        "E",
-        "--pty",
-        "--firmware",
-        str(ELF),
-        "--key-file",
-        str(key),
-        timeout=60,
-    )
+    d = run_dpp(*robot_sim_argv("--pty", "--firmware", str(ELF), "--key-file", str(key)), timeout=60)
     assert d.returncode == 2 and d.stderr.count("\n") == 1 and "--key-file" in d.stderr and "64" in d.stderr

@@ -12,7 +12,6 @@ content is not acknowledged as a duplicate.
 from __future__ import annotations
 
 import json
-import select
 import signal
 import socket
 import subprocess
@@ -32,7 +31,7 @@ from dplusplus.robot.firmware import Firmware
 from dplusplus.robot.grid_body import GridBody
 from dplusplus.system.host import KEEPALIVE_S, Host
 from dplusplus.world.io import data_path, load_map
-from helpers import FirmwareLine, drive_argv, subprocess_env, wait_until
+from helpers import FirmwareLine, drive_argv, robot_sim_argv, start_robot_sim, subprocess_env, wait_until
 from helpers import run_dpp as dpp
 
 MAZE = str(data_path("fig20_maze.txt"))
@@ -184,17 +183,7 @@ def test_fault_spec_one_way_parts_parse_and_round_trip():
 
 
 def robot(procs, *argv: str) -> tuple[subprocess.Popen, str]:
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", "robot-sim", MAZE, "--start", "0,0", "--heading", "E", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
-    procs.append(p)
-    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
-    assert ready, "robot-sim printed nothing"
-    return p, p.stdout.readline().strip()
+    return start_robot_sim(procs, *robot_sim_argv(*argv), timeout=TIMEOUT_S)
 
 
 def summary_of(p: subprocess.Popen) -> dict:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import select
 import signal
 import socket
 import subprocess
@@ -25,7 +24,15 @@ from dplusplus.outputs import partial_path
 from dplusplus.ros import Recorder, cell_of_pose, cells_of_path, grid_from_occupancy, read_frames
 from dplusplus.world.grid import UNKNOWN
 from dplusplus.world.io import data_path, load_map
-from helpers import drive_argv, needs_extra, run_dpp, subprocess_env, wait_until
+from helpers import (
+    drive_argv,
+    needs_extra,
+    robot_sim_argv,
+    run_dpp,
+    start_robot_sim,
+    subprocess_env,
+    wait_until,
+)
 
 # Every test here writes or reads a recording (tests/test_extras.py: what happens without).
 needs_extra("record")
@@ -288,17 +295,7 @@ def test_bad_record_paths_are_one_line_exit_2_before_the_run(tmp_path):
 
 
 def robot(procs, *argv: str) -> str:
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", "robot-sim", MAZE, "--start", "0,0", "--heading", "E", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
-    procs.append(p)
-    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
-    assert ready, "robot-sim printed nothing"
-    return p.stdout.readline().strip()
+    return start_robot_sim(procs, *robot_sim_argv(*argv), timeout=TIMEOUT_S)[1]
 
 
 def relay(url: str) -> tuple[str, list[Report]]:

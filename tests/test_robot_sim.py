@@ -6,10 +6,8 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import select
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -33,7 +31,7 @@ from dplusplus.sensing.ir import PAPER_BEAMS, IRSensor
 from dplusplus.sensing.knowledge import Knowledge
 from dplusplus.world.grid import Grid
 from dplusplus.world.io import data_path, load_map
-from helpers import LinkBench, subprocess_env, wait_until
+from helpers import LinkBench, start_robot_sim, subprocess_env, wait_until
 from helpers import run_dpp as dpp
 
 REPO = Path(__file__).resolve().parents[1]
@@ -194,17 +192,7 @@ def _env() -> dict:
 
 
 def start_robot(procs, *argv: str) -> tuple[subprocess.Popen, str]:
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", "robot-sim", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=_env(),
-    )
-    procs.append(p)
-    ready, _, _ = select.select([p.stdout], [], [], TIMEOUT_S)
-    assert ready, "robot-sim printed nothing"
-    first = p.stdout.readline().strip()
+    p, first = start_robot_sim(procs, "robot-sim", *argv, timeout=TIMEOUT_S)
     assert first, p.stderr.read()
     return p, first
 

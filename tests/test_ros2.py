@@ -26,7 +26,7 @@ from dplusplus.ros.node import NodeOptions, PlanNode
 from dplusplus.ros.participant import Participant, wait_for
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
 from dplusplus.world.io import data_path, load_map
-from helpers import subprocess_env
+from helpers import robot_sim_argv, subprocess_env
 
 WAIT_S = 15.0
 MAZE = str(data_path("fig20_maze.txt"))
@@ -468,20 +468,7 @@ def _dpp(*argv: str) -> subprocess.Popen:
 @pytest.mark.parametrize("ros2_map", ["built", "true"])
 def test_robot_sim_ros2_driven_by_dpp_ros2_reaches_the_goal_on_the_maze(peers, domain, procs, ros2_map):
     grid = convert.with_geometry(load_map(MAZE))
-    procs.append(
-        _dpp(
-            "robot-sim",
-            MAZE,
-            "--start",
-            "0,0",
-            "--heading",
-            "E",
-            "--ros2",
-            "--ros2-map",
-            ros2_map,
-            "--loopback",
-        )
-    )
+    procs.append(_dpp(*robot_sim_argv("--ros2", "--ros2-map", ros2_map, "--loopback")))
     procs.append(_dpp("ros2", "--drive", "--loopback", "--range", "3", "--rate", "10"))
     p = peer(peers, domain, "goal_giver")
     goal = p.writer("goal_pose", "geometry_msgs/msg/PoseStamped")

@@ -77,8 +77,9 @@ Why these:
   therefore gives the state :meth:`IRSensor.record` writes, reading by
   reading, when the grid makes no allowance for noise (``hit_cm`` 0).  With
   an allowance, a no-return beam leaves the entry within ``hit_cm`` of its
-  maximum unknown where ``IRSensor.record`` writes it free (above); every
-  other cell is the same.  The other exception: off the quarter turns (never the host's headings) a beam can
+  maximum unknown where ``IRSensor.record`` writes it free (above), and what
+  the grid learns is a part of what ``IRSensor.record`` learns.  A second
+  difference: off the quarter turns (never the host's headings) a beam can
   enter two cells within the wire's rounding of each other, beside a corner
   but farther apart than ``CORNER_EPS``; ``IRSensor.record`` with that
   rounding names the later cell, this grid the one nearest the reading (the
