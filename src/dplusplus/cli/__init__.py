@@ -205,17 +205,23 @@ def _one_line_warning(
 _show_warning = warnings.showwarning
 
 
+def _require_extras(a: argparse.Namespace) -> None:
+    """:func:`~dplusplus.cli.app.require_extras`, imported when a command runs."""
+    from .app import require_extras
+
+    require_extras(a)
+
+
 def _main(argv: list[str] | None) -> int:
     from .._numba_cache import announcing
     from ..outputs import check_stdout
-    from .app import require_extras
     from .args import attach_negative_cells
 
     args = None
     try:
         argv = sys.argv[1:] if argv is None else list(argv)
         args = build_parser().parse_args(attach_negative_cells(argv))
-        require_extras(args)
+        _require_extras(args)
         if args.command not in SERVERS:  # a command whose result would be lost: refused now
             check_stdout()
         with announcing(), warnings.catch_warnings():  # a kernel's compilation says so, once
