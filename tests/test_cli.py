@@ -397,3 +397,18 @@ def test_sigterm_at_any_moment_once_dpp_runs_ends_it_interrupted_or_done(delay_s
         p.returncode,
         err,
     )
+
+
+def test_the_package_s_names_resolve_on_first_use_and_are_listed():
+    """``dplusplus.cli`` loads its re-exported names when first read (so that it is light at
+    import): each resolves to the object of the module that holds it."""
+    from dplusplus import cli
+    from dplusplus.cli import app, args, bench
+
+    assert set(cli.__all__) <= set(dir(cli))
+    for name in cli.__all__:
+        holder = next((m for m in (app, args, bench) if hasattr(m, name)), cli)
+        assert getattr(cli, name) is getattr(holder, name), name
+    assert [m.__name__ for m in cli.COMMANDS][:2] == ["dplusplus.cli.plan", "dplusplus.cli.navigate"]
+    with pytest.raises(AttributeError):
+        cli.no_such_name  # noqa: B018

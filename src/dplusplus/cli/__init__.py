@@ -141,6 +141,10 @@ def __getattr__(name: str) -> object:
     return value
 
 
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS, "COMMANDS", *_COMMANDS, "app", "args", "options"})
+
+
 def _command_modules() -> tuple[ModuleType, ...]:
     return tuple(importlib.import_module(f".{name}", __name__) for name in _COMMANDS)
 
