@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import select
 import signal
 import subprocess
 import sys
@@ -12,7 +11,7 @@ import time
 import pytest
 
 from dplusplus.world.io import data_path
-from helpers import drive_argv, run_dpp, subprocess_env
+from helpers import drive_argv, robot_sim_argv, run_dpp, start_robot_sim, subprocess_env
 
 MAZE = str(data_path("fig20_maze.txt"))
 TIMEOUT_S = 60
@@ -70,31 +69,11 @@ def test_robot_sim_with_the_physics_body_serves_dpp_drive(procs, tmp_path):
     # (in a maze they can write phantom walls; docs/physics.md, "What a host should expect").
     floor = tmp_path / "floor.txt"
     floor.write_text("......\n" * 3)
-    robot = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            "robot-sim",
-            str(floor),
-            "--start",
-            "0,1",
-            "--heading",
-            "E",
-            "--listen",
-            "127.0.0.1:0",
-            "--body",
-            "physics",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
+    robot, url = start_robot_sim(
+        procs,
+        *robot_sim_argv("--listen", "127.0.0.1:0", "--body", "physics", world=floor, start="0,1"),
+        timeout=TIMEOUT_S,
     )
-    procs.append(robot)
-    ready, _, _ = select.select([robot.stdout], [], [], TIMEOUT_S)
-    assert ready, "robot-sim printed nothing"
-    url = robot.stdout.readline().strip()
     assert url.startswith("socket://"), robot.stderr.read()
     t0 = time.monotonic()
     drive = run_dpp(*drive_argv(url, size="6x3", start="0,1", goal="3,1"), timeout=TIMEOUT_S)

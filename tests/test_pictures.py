@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import select
 import subprocess
 import sys
 
@@ -21,7 +20,7 @@ from dplusplus.errors import InputError
 from dplusplus.planners.registry import make_planner
 from dplusplus.system.embodied import run_embodied
 from dplusplus.world.grid import Grid
-from helpers import drive_argv, needs_extra, run_dpp, subprocess_env
+from helpers import drive_argv, needs_extra, robot_sim_argv, run_dpp, start_robot_sim, subprocess_env
 
 TIMEOUT_S = 300
 DYNAMIC = ("navigate", "--scenario", "paper-robot-dynamic", "--robot", "physics")
@@ -176,17 +175,9 @@ def test_robot_sim_writes_the_pictures_when_it_ends(procs, tmp_path):
     floor = tmp_path / "floor.txt"
     floor.write_text("......\n" * 3)
     gif, png = tmp_path / "run.gif", tmp_path / "scene.png"
-    robot = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            "robot-sim",
-            str(floor),
-            "--start",
-            "0,1",
-            "--heading",
-            "E",
+    robot, url = start_robot_sim(
+        procs,
+        *robot_sim_argv(
             "--listen",
             "127.0.0.1:0",
             "--body",
@@ -195,16 +186,11 @@ def test_robot_sim_writes_the_pictures_when_it_ends(procs, tmp_path):
             str(gif),
             "--scene-png",
             str(png),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
+            world=floor,
+            start="0,1",
+        ),
+        timeout=TIMEOUT_S,
     )
-    procs.append(robot)
-    ready, _, _ = select.select([robot.stdout], [], [], TIMEOUT_S)
-    assert ready, "robot-sim printed nothing"
-    url = robot.stdout.readline().strip()
     assert url.startswith("socket://"), robot.stderr.read()
     drive = run_dpp(*drive_argv(url, size="6x3", start="0,1", goal="3,1"), timeout=TIMEOUT_S)
     assert drive.returncode == 0, drive.stderr
