@@ -19,6 +19,7 @@ from dplusplus.planners.dpp import DPlusPlus
 from dplusplus.planners.dppm import DPlusPlusM
 from dplusplus.planners.registry import make_planner
 from dplusplus.simulation.scenarios import get_scenario
+from dplusplus.world.grid import BLOCKED
 from dplusplus.world.motion import DiffDrive
 from dplusplus.world.moves import DX, DY, SQRT2, can_step
 
@@ -355,7 +356,7 @@ maps = st.integers(3, 12).flatmap(
             st.booleans(),
             st.booleans(),
             st.sampled_from([0.0, 1.0, 16.0]),
-            st.sampled_from(["straight", "deep"]),
+            st.sampled_from(["straight", "deep", "fan", "start"]),
         )
     )
 )
@@ -519,6 +520,67 @@ def test_straight_ties_drive_straight_first_and_diagonally_last():
     assert not diagonal[:first].any() and diagonal[first:].all() and first > 10
     # the larger-g order dives diagonally first
     assert runs["deep"][1][1:6].all()
+
+
+def test_fan_ties_drive_the_straight_order_on_open_ground():
+    # nothing known between the robot and the goal: h stays the octile distance, every
+    # cell of the fan is equally short, and "fan" drives the straight order's route
+    grid = Grid(np.zeros((20, 50), dtype=np.uint8))
+    start, goal = (2, 2), (40, 12)
+    trajectories = {}
+    for ties in ("fan", "straight", "deep"):
+        res = navigate(grid, start, goal, DPlusPlusM(3, ties=ties), WindowSensor(3))
+        assert res.status == "reached"
+        assert res.length == pytest.approx(28 + 10 * SQRT2)
+        trajectories[ties] = np.asarray(res.trajectory)
+    assert np.array_equal(trajectories["fan"], trajectories["straight"])
+    assert not np.array_equal(trajectories["fan"], trajectories["deep"])
+    # D++'s first move (the first cycle's window search) is the deep order's in all
+    assert {tuple(t[1]) for t in trajectories.values()} == {tuple(trajectories["deep"][1])}
+
+
+def test_start_ties_go_straight_until_an_obstacle_lengthens_the_way_then_deep():
+    # a wall across the straight line: both orders drive straight along it until its
+    # end; past it "start" has left the open start (the robot's h rose above the octile
+    # distance) and dives diagonally, as the deep order does, where "straight" goes on
+    # straight first
+    state = np.zeros((24, 60), dtype=np.uint8)
+    state[0:10, 8] = BLOCKED
+    start, goal = (4, 3), (50, 20)
+    runs = {}
+    for ties in ("start", "straight"):
+        planner = DPlusPlusM(3, ties=ties)
+        res = navigate(Grid(state), start, goal, planner, WindowSensor(3))
+        assert res.status == "reached"
+        t = np.asarray(res.trajectory)
+        past = int(np.argmax(t[:, 1] >= 10))  # where the robot clears the wall's end
+        diagonal = (np.diff(t[past:], axis=0) != 0).all(axis=1)
+        runs[ties] = (planner, t, past, diagonal)
+    planner, t, past, diagonal = runs["start"]
+    assert not planner._in_fan
+    assert np.array_equal(t[: past + 1], runs["straight"][1][: past + 1])
+    first_straight = int(np.argmin(diagonal))
+    assert first_straight > 5 and not diagonal[first_straight:].any()  # diagonal, then straight
+    _, _, _, diagonal = runs["straight"]
+    first_diagonal = int(np.argmax(diagonal))
+    assert first_diagonal > 5 and diagonal[first_diagonal:].all()  # straight, then diagonal
+
+
+def test_fan_ties_keep_the_deep_order_where_h_was_learned():
+    from dplusplus.planners.dppm import TIE_DEEP, TIE_FAN, TIE_STRAIGHT, TIE_TOL, TILE, _straight_at, node_of
+
+    tw, gx, gy = 1, 10, 0  # a map of one tile
+    hl = np.zeros(TILE * TILE, dtype=np.float64)
+    v = node_of(2, 3, tw)  # octile distance to (10, 0): 8 - 3 + 3 sqrt 2
+    octile_v = 5 + 3 * SQRT2
+    assert _straight_at(TIE_FAN, hl, v, tw, gx, gy, True)  # not learned yet
+    hl[v] = octile_v + TIE_TOL / 10  # a goal search pass found the straight-line distance
+    assert _straight_at(TIE_FAN, hl, v, tw, gx, gy, True)
+    hl[v] = octile_v + 2.0  # an obstacle known between the cell and the goal
+    assert not _straight_at(TIE_FAN, hl, v, tw, gx, gy, True)
+    assert _straight_at(TIE_STRAIGHT, hl, v, tw, gx, gy, True)
+    hl[v] = 0.0
+    assert not _straight_at(TIE_DEEP, hl, v, tw, gx, gy, True)
 
 
 def test_straight_waypoint_rule_counts_near_equal_f_as_a_tie():

@@ -113,7 +113,10 @@ MAX_CARRIED = 2**22
 UPDATE_NONE, UPDATE_RTAA, UPDATE_LSS = 0, 1, 2
 UPDATES = {"rtaa": UPDATE_RTAA, "lss": UPDATE_LSS}
 #: ``DPlusPlusM(ties=...)``: how equally good frontier cells and parents are chosen
-TIES = ("deep", "straight")
+TIES = ("deep", "straight", "fan", "start")
+#: The codes of the ``ties`` names (the kernels take the first three; "start" is the
+#: straight or the deep order, the planner choosing per cycle)
+TIE_DEEP, TIE_STRAIGHT, TIE_FAN, TIE_START = 0, 1, 2, 3
 
 #: Ties in f between frontier cells go to the larger g (deeper first, as
 #: LSS-LRTA*'s lookahead): the A* key is ``f - TIE_EPS * g``, one float, so
@@ -219,6 +222,31 @@ def _hv(
 
 
 @njit(cache=True)
+def _straight_at(
+    ties: int,
+    hl: NDArray[np.float64],
+    v: int,
+    tw: int,
+    gx: int,
+    gy: int,
+    diagonal: bool,
+) -> bool:
+    """Whether the straight-first order applies at node ``v``: everywhere with
+    ``ties="straight"``; with ``ties="fan"`` where h is still the octile distance (to
+    :data:`TIE_TOL`), so that every cell between the straight and the diagonal line
+    to the goal is equally short and only the order picks the route."""
+    if ties == TIE_STRAIGHT:
+        return True
+    if ties != TIE_FAN:
+        return False
+    hv = hl[v]
+    if hv <= 0.0:
+        return True  # not learned: the octile distance
+    x, y = cell_of(v, tw)
+    return bool(hv <= octile(x, y, gx, gy, diagonal) + TIE_TOL)
+
+
+@njit(cache=True)
 def _diagonal_into(
     parent: NDArray[np.int32],
     v: int,
@@ -288,7 +316,8 @@ def window_search(
     tn: int,
     ex: int,
     ey: int,
-    straight: bool = False,
+    hl: NDArray[np.float64],
+    ties: int = TIE_DEEP,
 ) -> tuple[int, int, bool]:
     """Dijkstra from the robot that expands only cells in the DETECTIVE RANGE.
 
@@ -305,14 +334,16 @@ def window_search(
     tiled ``tn`` tiles a row: the whole map (``0, 0, tw, w, h``), or, for the
     first cycle, a window-sized scratch (:func:`first_cycle`).
 
-    ``straight``: of two equally short paths into a cell (to :data:`TIE_TOL`), the
-    one whose last step is diagonal, so that traced paths run straight first.
+    ``ties``: where the straight order applies (:func:`_straight_at`, ``hl`` the
+    learned h; ``ox = oy = 0`` then), of two equally short paths into a cell (to
+    :data:`TIE_TOL`) the one whose last step is diagonal, so that traced paths run
+    straight first.
 
     Returns ``(n_closed, n_front, goal_next)``: cells closed, frontier size,
     and whether the goal was reached (then ``front`` is not filled).
     """
     h, w = knowledge.shape
-    tol = TIE_TOL if straight else 0.0
+    keep_sec = ties != TIE_DEEP
     n_dirs = 8 if diagonal else 4
     x0, y0, x1, y1 = detective_window(rx, ry, r, w, h)
     slot_cap = bins.shape[0] // 3
@@ -323,7 +354,7 @@ def window_search(
     stamp[s] = gen
     g[s] = 0.0
     parent[s] = -1
-    if straight:
+    if keep_sec:
         sec[s] = 0.0
     size = np.zeros(3, dtype=np.int64)
     bins[0] = s
@@ -366,7 +397,8 @@ def window_search(
                 if sv == -gen:
                     continue
                 ng = gu + (1.0 if d < 4 else SQRT2)
-                if sv != gen or ng < g[v] - tol:
+                st = sv == gen and keep_sec and _straight_at(ties, hl, v, tn, gx, gy, diagonal)
+                if sv != gen or ng < g[v] - (TIE_TOL if st else 0.0):
                     inside = x0 <= nx <= x1 and y0 <= ny <= y1
                     if not inside and sv != gen:
                         front[n_out] = v
@@ -376,14 +408,14 @@ def window_search(
                     stamp[v] = gen
                     g[v] = ng
                     parent[v] = u
-                    if straight:
+                    if keep_sec:
                         sec[v] = sec[u] + (2.0 if d < 4 else 1.0)
                     if (inside or v == t) and fresh:
                         bs = b % 3
                         bins[bs * slot_cap + size[bs]] = v
                         size[bs] += 1
                         live += 1
-                elif straight and d >= 4 and ng <= g[v] + tol and not _diagonal_into(parent, v, tn):
+                elif st and d >= 4 and ng <= g[v] + TIE_TOL and not _diagonal_into(parent, v, tn):
                     parent[v] = u  # an equal path whose last step is diagonal
         live -= size[slot]
         size[slot] = 0
@@ -411,7 +443,7 @@ def astar_extend(
     an: NDArray[np.int32],
     closed: NDArray[np.int32],
     gen: int,
-    straight: bool = False,
+    ties: int = TIE_DEEP,
 ) -> tuple[int, int, bool]:
     """Spend what is left of the budget on an A* beyond the DETECTIVE RANGE.
 
@@ -421,11 +453,13 @@ def astar_extend(
     all or the goal is next (as LSS-LRTA*'s lookahead).  With ``n_heap > 0``
     the heap ``ak``/``an`` of a carried-over search is taken up as it was
     left instead.  :func:`collect_front` lists the OPEN cells afterwards.
-    ``straight``: parents among equal paths as :func:`window_search`'s.
+    ``ties``: where the straight order applies (:func:`_straight_at`), equal f goes
+    to the larger ``sec`` instead of the larger g, and parents among equal paths are
+    chosen as :func:`window_search`'s.
 
     Returns ``(n_closed, n_heap, goal_next)``.
     """
-    tol = TIE_TOL if straight else 0.0
+    keep_sec = ties != TIE_DEEP
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
     n_dirs = 8 if diagonal else 4
@@ -435,15 +469,14 @@ def astar_extend(
         for i in range(n_front):
             v = front[i]
             gv = g[v]
-            n = heap_push(
-                ak, an, n, gv + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * (sec[v] if straight else gv), v
-            )
+            tie = sec[v] if keep_sec and _straight_at(ties, hl, v, tw, gx, gy, diagonal) else gv
+            n = heap_push(ak, an, n, gv + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * tie, v)
     while n > 0:
         u = an[0]
         key = ak[0]
         gu = g[u]
         if stamp[u] != gen or key != gu + _hv(hl, u, tw, gx, gy, diagonal) - TIE_EPS * (
-            sec[u] if straight else gu
+            sec[u] if keep_sec and _straight_at(ties, hl, u, tw, gx, gy, diagonal) else gu
         ):
             n = heap_pop(ak, an, n)  # stale
             continue
@@ -462,8 +495,9 @@ def astar_extend(
             v = node_of(ux + DX[d], uy + DY[d], tw)
             sv = stamp[v]
             ng = gu + (1.0 if d < 4 else SQRT2)
+            st = keep_sec and _straight_at(ties, hl, v, tw, gx, gy, diagonal)
             if sv == -gen and g[v] <= ng + REOPEN_TOL:
-                if straight and d >= 4 and ng <= g[v] + tol and not _diagonal_into(parent, v, tw):
+                if st and d >= 4 and ng <= g[v] + TIE_TOL and not _diagonal_into(parent, v, tw):
                     parent[v] = u  # an equal path whose last step is diagonal
                 continue
             # A closed cell is reopened when a path reaches it cheaper: one around
@@ -471,16 +505,17 @@ def astar_extend(
             # of a goal search pass (where h is not consistent): then every closed cell
             # s keeps g(v) <= g(s) + c(s, v) for its neighbours v, which the
             # RTAA* update (rtaa_update) needs.
-            if sv != gen or ng < g[v] - tol:
+            if sv != gen or ng < g[v] - (TIE_TOL if st else 0.0):
                 stamp[v] = gen
                 g[v] = ng
                 parent[v] = u
                 tie = ng
-                if straight:
+                if keep_sec:
                     sec[v] = sec[u] + (2.0 if d < 4 else 1.0)
-                    tie = sec[v]
+                    if st:
+                        tie = sec[v]
                 n = heap_push(ak, an, n, ng + _hv(hl, v, tw, gx, gy, diagonal) - TIE_EPS * tie, v)
-            elif straight and d >= 4 and ng <= g[v] + tol and not _diagonal_into(parent, v, tw):
+            elif st and d >= 4 and ng <= g[v] + TIE_TOL and not _diagonal_into(parent, v, tw):
                 parent[v] = u
     return n_closed, n, False
 
@@ -886,7 +921,7 @@ def first_cycle(
         diagonal,
         cap,
         sg,
-        sg,  # not written: straight is off in the first cycle
+        sg,  # not written: the first cycle keeps the deep order
         sparent,
         sstamp,
         wbins,
@@ -898,6 +933,7 @@ def first_cycle(
         tn,
         ex,
         ey,
+        sg,  # not read: the first cycle keeps the deep order
     )
     out[4] = n_closed
     out[5] = 0
@@ -957,7 +993,7 @@ def dppm_cycle(
     an: NDArray[np.int32],
     lbins: NDArray[np.int32],
     out: NDArray[np.int64],
-    straight: bool = False,
+    ties: int = TIE_DEEP,
 ) -> int:
     """One D++M search cycle for a robot at (rx, ry).
 
@@ -974,7 +1010,8 @@ def dppm_cycle(
     expansions) and returns ``MOVE``, ``GOAL`` (the goal is the WAYPOINT: the
     path to it is in ``parent``), ``UNREACHABLE`` (the search closed the
     robot's whole component) or ``CARRY`` (the search goes on next cycle).
-    ``straight``: ties as ``DPlusPlusM(ties="straight")`` (:func:`preferred_straight`).
+    ``ties``: :data:`TIE_DEEP`, :data:`TIE_STRAIGHT` or :data:`TIE_FAN`, as
+    ``DPlusPlusM(ties=...)`` (:func:`preferred_straight` where the straight order applies).
     """
     w = knowledge.shape[1]
     tw = (w + TILE_MASK) >> TILE_BITS
@@ -1007,7 +1044,8 @@ def dppm_cycle(
             tw,
             w,
             knowledge.shape[0],
-            straight,
+            hl,
+            ties,
         )
         n_heap = 0
         if not goal_next and extend and n_front > 0 and n_closed < cap:
@@ -1030,7 +1068,7 @@ def dppm_cycle(
                 an,
                 closed,
                 gen,
-                straight,
+                ties,
             )
             n_front = collect_front(an, n_heap, stamp, gen, front)
         out[4] = n_closed
@@ -1056,7 +1094,7 @@ def dppm_cycle(
             an,
             closed,
             gen,
-            straight,
+            ties,
         )
         out[4] = n_closed - before
         if not goal_next and n_heap > 0 and n_closed < deep_cap:
@@ -1080,10 +1118,11 @@ def dppm_cycle(
             v = front[i]
             f = g[v] + _hv(hl, v, tw, gx, gy, diagonal)
             o = np.int64(old[v])
-            second = sec[v] if straight else g[v]
+            st = ties != TIE_DEEP and _straight_at(ties, hl, v, tw, gx, gy, diagonal)
+            second = sec[v] if st else g[v]
             if (
                 preferred_straight(f, o, second, best_f, best_old, best_g)
-                if straight
+                if st
                 else preferred(f, o, second, best_f, best_old, best_g)
             ):
                 wp, best_f, best_old, best_g = v, f, o, second
@@ -1213,14 +1252,20 @@ class DPlusPlusM(PlannerBase):
         the last whole pass closed at most ``goal_rest`` x ``budget`` cells:
         h decides nothing on that path, and when it breaks a pass brings h
         up to date within about that many cycles.  0: never rests.
-    ties : {"deep", "straight"}
+    ties : {"deep", "straight", "fan"}
         How the search chooses among equally good cells.  ``"deep"``
         (default): the larger g first, so paths run diagonally first.
         ``"straight"``: the A*'s OPEN cells of equal g + h go first by the
         larger count of steps plus straight steps, the WAYPOINT likewise, and
         of two equal paths into a cell the one whose last step is diagonal, so
-        that paths run straight first and diagonally last.  The first cycle,
-        D++'s window search, is the same in both.
+        that paths run straight first and diagonally last.  ``"fan"``: the
+        straight order at cells whose h is still the octile distance (no
+        obstacle known between them and the goal, so the fan of cells between
+        the straight and the diagonal line is equally short), the deep order
+        at the others.  ``"start"``: the straight order until the robot first
+        stands on a cell whose h exceeds its octile distance (an obstacle has
+        lengthened its way to the goal), the deep order from then on.  The
+        first cycle, D++'s window search, is the same in all.
 
     """
 
@@ -1285,7 +1330,7 @@ class DPlusPlusM(PlannerBase):
         self.goal_skip = goal_skip
         self.goal_rest = float(goal_rest)
         self.ties = ties
-        self._straight = ties == "straight"
+        self._ties = TIES.index(ties)  # the kernels' code: TIE_DEEP, TIE_STRAIGHT, TIE_FAN
         self.rise = float(self.detective_range / 2 if rise is None else rise)
         self._update = UPDATES[update] if self.memory else UPDATE_NONE
         self.goal: Cell = (0, 0)
@@ -1333,7 +1378,7 @@ class DPlusPlusM(PlannerBase):
         nodes = lazy_zeros(n * 33, np.uint8)  # 8 + 8 + 8 + 4 + 4 + 1 bytes a node
         self._hl = nodes[: 8 * n].view(np.float64)
         self._g = nodes[8 * n : 16 * n].view(np.float64)
-        self._sec = nodes[16 * n : 24 * n].view(np.float64)  # the tie key of ties="straight"
+        self._sec = nodes[16 * n : 24 * n].view(np.float64)  # the tie key of ties="straight" and "fan"
         self._parent = nodes[24 * n : 28 * n].view(np.int32)
         self._stamp = nodes[28 * n : 32 * n].view(np.int32)
         self._old = nodes[32 * n :]
@@ -1360,6 +1405,7 @@ class DPlusPlusM(PlannerBase):
         # time a flood reaches the goal through cells not known yet).
         self._trigger = 2 * int(octile(start[0], start[1], goal[0], goal[1], diag)) + 4 * self._r + 16
         self._cycles = 0
+        self._in_fan = True  # ties="start": no obstacle has lengthened the robot's way yet
         self._goal_path = PathFollower(horizon="cells", allow_unknown=True)
         self._path = PathFollower(horizon="path", allow_unknown=True)
         self._target: Cell | None = None
@@ -1412,6 +1458,15 @@ class DPlusPlusM(PlannerBase):
         if self._cycles == 1:  # a first move that costs a window search, as D++'s
             return self._first(knowledge, robot, int(flooded))
         may_carry = self.extend and self._cycles >= self._no_carry_until
+        ties = self._ties
+        if ties == TIE_START:
+            # straight while the robot's h is still its octile distance (it has met no
+            # obstacle that lengthens its way); deep from then on.  Never while a search
+            # is carried over: its heap's keys are of one order.
+            if self._in_fan and not out[5]:
+                octile_r = octile(robot[0], robot[1], self.goal[0], self.goal[1], diag)
+                self._in_fan = bool(self._hl[self._node(robot)] <= octile_r + TIE_TOL)
+            ties = TIE_STRAIGHT if self._in_fan else TIE_DEEP
         code = dppm_cycle(
             knowledge,
             self._hl,
@@ -1441,7 +1496,7 @@ class DPlusPlusM(PlannerBase):
             self._an,
             self._lbins,
             out,
-            self._straight,
+            ties,
         )
         if code == CARRY:
             self._carry_from = robot
