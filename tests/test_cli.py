@@ -163,6 +163,17 @@ def test_entry_point_runs_as_a_program():
     assert p.returncode == 0 and "found, length 1.41421" in p.stdout
 
 
+def test_version_prints_the_installed_version_and_exits_0():
+    """``dpp --version`` prints the version ``dplusplus.__version__`` reads (one line on stdout,
+    nothing on stderr, exit 0) and ``dpp --help`` lists the option."""
+    import dplusplus
+    from helpers import run_dpp
+
+    p = run_dpp("--version")
+    assert (p.returncode, p.stdout, p.stderr) == (0, f"dpp {dplusplus.__version__}\n", "")
+    assert "--version" in run_dpp("--help").stdout
+
+
 def test_navigate_scenarios_and_world_options(capsys):
     code, out, _ = run(capsys, "navigate", "--scenario", "paper-dynamic", "--json", "--seed", "5")
     j = json.loads(out)

@@ -75,6 +75,7 @@ __all__ = [
     "DEFAULTS",
     "EXIT_BAD_INPUT",
     "EXIT_INTERNAL",
+    "EXIT_INTERRUPTED",
     "EXIT_LINK_LOST",
     "EXIT_MISMATCH",
     "EXIT_OK",
@@ -142,21 +143,32 @@ def __getattr__(name: str) -> object:
 
 
 def __dir__() -> list[str]:
+    """The module's names, those loaded on first use (:func:`__getattr__`) included."""
     return sorted({*globals(), *_EXPORTS, "COMMANDS", *_COMMANDS, "app", "args", "options"})
 
 
 def _command_modules() -> tuple[ModuleType, ...]:
+    """The commands' modules (:data:`_COMMANDS`), imported."""
     return tuple(importlib.import_module(f".{name}", __name__) for name in _COMMANDS)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .args import Parser
+    """``dpp``'s parser: ``--version`` and every command's subparser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        A :class:`~dplusplus.cli.args.Parser`: a usage error raises
+        :class:`~dplusplus.cli.args.BadInput` instead of exiting.
+    """
+    from .args import Parser, Version
 
     p = Parser(
         prog="dpp",
         description="D++ mobile-robot navigation toolkit. "
         "Cells are (x, y) = (column, row), 0-based, origin at the top-left.",
     )
+    p.add_argument("--version", action=Version, help="print dpp's version and exit")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     for command in _command_modules():

@@ -82,10 +82,42 @@ class BadInput(InputError):
 
 
 class Parser(argparse.ArgumentParser):
+    """``dpp``'s parser and its subcommands': a usage error is :class:`BadInput`.
+
+    argparse would print the usage and exit 2 itself; raised instead, the error reaches
+    :func:`dplusplus.cli.main`, which prints it on one line as every other bad input.
+    """
+
     def error(self, message: str) -> NoReturn:  # one line, exit 2, as for every bad input
+        """Raise ``message`` as :class:`BadInput`, prefixed by the subcommand's name if any."""
         # main() prints the one "dpp: error: " prefix; a subcommand's parser adds its name.
         command = self.prog.partition(" ")[2]
         raise BadInput(f"{command}: {message}" if command else message)
+
+
+class Version(argparse.Action):
+    """``dpp --version``: print ``dpp VERSION`` and exit 0.
+
+    argparse's own version action takes the text when the parser is built; the installed
+    distribution's metadata is read here only when the option is given, so that ``--help``
+    and the input checks do not pay for it.
+    """
+
+    def __init__(self, option_strings: list[str], dest: str, help: str | None = None) -> None:  # noqa: A002
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=help)
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option_string: str | None = None,
+    ) -> NoReturn:
+        """Print the version on the standard output and end the parse (exit 0)."""
+        from .. import __version__
+
+        print(f"dpp {__version__}")
+        parser.exit()
 
 
 #: What each command's ``add_parser`` is given: ``dpp``'s subcommands (argparse's private class).
@@ -113,6 +145,20 @@ def integer(text: str) -> int:
 
 
 def int_at_least(lo: int) -> Callable[[str], int]:
+    """The argument type of an integer ``>= lo``.
+
+    Parameters
+    ----------
+    lo : int
+        The least value taken.
+
+    Returns
+    -------
+    Callable[[str], int]
+        The parser of one option's text; below ``lo`` or not an integer it raises
+        :class:`argparse.ArgumentTypeError`.
+    """
+
     def parse(text: str) -> int:
         v = integer(text)
         if v < lo:
@@ -123,6 +169,20 @@ def int_at_least(lo: int) -> Callable[[str], int]:
 
 
 def int_in(lo: int, hi: int) -> Callable[[str], int]:
+    """The argument type of an integer in ``[lo, hi]``.
+
+    Parameters
+    ----------
+    lo, hi : int
+        The least and the largest value taken.
+
+    Returns
+    -------
+    Callable[[str], int]
+        The parser of one option's text; outside the range or not an integer it raises
+        :class:`argparse.ArgumentTypeError`.
+    """
+
     def parse(text: str) -> int:
         v = int_at_least(lo)(text)
         if v > hi:
@@ -133,6 +193,8 @@ def int_in(lo: int, hi: int) -> Callable[[str], int]:
 
 
 def nonneg_float(text: str) -> float:
+    """A finite number ``>= 0`` in plain decimal (:func:`~dplusplus.errors.parse_float`);
+    ``nan`` and ``inf`` are read and then refused by the range check."""
     v = parse_float(text.strip())
     if v is None:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}")
@@ -142,6 +204,7 @@ def nonneg_float(text: str) -> float:
 
 
 def pos_float(text: str) -> float:
+    """A finite number ``> 0``, as :func:`nonneg_float` checks it."""
     v = nonneg_float(text)
     if v <= 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
@@ -149,6 +212,7 @@ def pos_float(text: str) -> float:
 
 
 def cycle_ms(text: str) -> float:
+    """``--cycle-ms``: milliseconds ``>= 0``, at most the motion model's longest action."""
     v = nonneg_float(text)
     if v > MAX_ACTION_S * 1000:
         raise argparse.ArgumentTypeError(

@@ -1252,7 +1252,7 @@ class DPlusPlusM(PlannerBase):
         the last whole pass closed at most ``goal_rest`` x ``budget`` cells:
         h decides nothing on that path, and when it breaks a pass brings h
         up to date within about that many cycles.  0: never rests.
-    ties : {"deep", "straight", "fan"}
+    ties : {"deep", "straight", "fan", "start"}
         How the search chooses among equally good cells.  ``"deep"``
         (default): the larger g first, so paths run diagonally first.
         ``"straight"``: the A*'s OPEN cells of equal g + h go first by the
@@ -1330,7 +1330,7 @@ class DPlusPlusM(PlannerBase):
         self.goal_skip = goal_skip
         self.goal_rest = float(goal_rest)
         self.ties = ties
-        self._ties = TIES.index(ties)  # the kernels' code: TIE_DEEP, TIE_STRAIGHT, TIE_FAN
+        self._ties = TIES.index(ties)  # TIE_DEEP ... TIE_START; "start" is resolved per cycle
         self.rise = float(self.detective_range / 2 if rise is None else rise)
         self._update = UPDATES[update] if self.memory else UPDATE_NONE
         self.goal: Cell = (0, 0)
