@@ -102,6 +102,18 @@ def run_dpp(*argv: str, timeout: float = DPP_TIMEOUT_S) -> subprocess.CompletedP
     )
 
 
+def spawn_dpp(*argv: str, stdout: int = subprocess.PIPE) -> subprocess.Popen:
+    """Start ``dpp ARGV`` in a child process (this checkout's sources, :func:`subprocess_env`),
+    its standard error and, by default, its standard output piped as text."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "dplusplus.cli", *argv],
+        stdout=stdout,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=subprocess_env(),
+    )
+
+
 def drive_argv(
     port: str,
     *extra: str,
@@ -131,13 +143,7 @@ def start_robot_sim(procs: list, *argv: str, timeout: float = DPP_TIMEOUT_S) -> 
     """Start ``dpp ARGV`` (``robot_sim_argv(...)``; added to ``procs``, the fixture that kills it
     after the test) and wait for the first line it prints, its line's address: the process and
     that address."""
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
+    p = spawn_dpp(*argv)
     procs.append(p)
     ready, _, _ = select.select([p.stdout], [], [], timeout)
     assert ready, "robot-sim printed nothing"
@@ -194,13 +200,7 @@ class RunningMonitor(NamedTuple):
 def start_monitor(procs: list, *args: str) -> RunningMonitor:
     """Start ``dpp monitor --port 0 ARGS`` (added to ``procs``, the fixture that kills it after
     the test) and wait for the URL it prints first; its port is the one the system gave."""
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", "monitor", "--port", "0", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
+    p = spawn_dpp("monitor", "--port", "0", *args)
     procs.append(p)
     url = p.stdout.readline().strip() if p.stdout is not None else ""
     assert url.startswith("http://127.0.0.1:") and url.endswith("/"), (

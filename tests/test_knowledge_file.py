@@ -240,39 +240,11 @@ def test_navigate_api_refuses_knowledge_of_another_size():
 @pytest.mark.slow
 def test_drive_saves_and_loads_knowledge_over_the_link(procs, tmp_path):
     """``dpp drive --knowledge-out`` against ``dpp robot-sim``, then ``--knowledge-in``."""
-    import select
-    import subprocess
-    import sys
-
-    from helpers import run_dpp, subprocess_env
+    from helpers import robot_sim_argv, run_dpp, start_robot_sim
 
     def robot() -> str:
-        p = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "dplusplus.cli",
-                "robot-sim",
-                TRAP,
-                "--start",
-                "24,24",
-                "--heading",
-                "E",
-                "--turn-s",
-                "0.02",
-                "--forward-s",
-                "0.02",
-                "--pty",
-            ],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            env=subprocess_env(),
-        )
-        procs.append(p)
-        ready, _, _ = select.select([p.stdout], [], [], 90)
-        assert ready, "robot-sim printed nothing"
-        return p.stdout.readline().strip()
+        fast = ("--turn-s", "0.02", "--forward-s", "0.02", "--pty")
+        return start_robot_sim(procs, *robot_sim_argv(*fast, world=TRAP, start="24,24"), timeout=90)[1]
 
     k = tmp_path / "k.yaml"
     runs = []

@@ -15,7 +15,6 @@ import json
 import signal
 import socket
 import subprocess
-import sys
 import time
 
 import pytest
@@ -31,7 +30,14 @@ from dplusplus.robot.firmware import Firmware
 from dplusplus.robot.grid_body import GridBody
 from dplusplus.system.host import KEEPALIVE_S, Host
 from dplusplus.world.io import data_path, load_map
-from helpers import FirmwareLine, drive_argv, robot_sim_argv, start_robot_sim, subprocess_env, wait_until
+from helpers import (
+    FirmwareLine,
+    drive_argv,
+    robot_sim_argv,
+    spawn_dpp,
+    start_robot_sim,
+    wait_until,
+)
 from helpers import run_dpp as dpp
 
 MAZE = str(data_path("fig20_maze.txt"))
@@ -278,13 +284,7 @@ def test_ctrl_c_on_drive_stops_the_robot_and_writes_json_and_knowledge(procs, tm
     p, url = robot(procs, "--listen=127.0.0.1:0", "--turn-s", "0.5", "--forward-s", "0.6")
     port, reports = relay(url)
     out = tmp_path / "k.yaml"
-    host = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", *drive_argv(port, "--knowledge-out", str(out))],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
+    host = spawn_dpp(*drive_argv(port, "--knowledge-out", str(out)))
     procs.append(host)
     wait_until(lambda: any((r.x, r.y) != START for r in reports), TIMEOUT_S, "the robot's first move")
     host.send_signal(signal.SIGINT)

@@ -352,24 +352,10 @@ def test_wheel_body_holds_each_reading_for_the_measuring_period():
 def robot_sim_drive(procs, *extra: str) -> tuple[dict, dict]:
     """``dpp robot-sim`` on the maze with ``--ranger-noise sharp`` and ``extra``, driven by
     ``dpp drive``: the drive's result and robot-sim's summary."""
-    import select
-    import subprocess
-    import sys
+    from helpers import drive_argv, robot_sim_argv, start_robot_sim
 
-    from helpers import drive_argv, subprocess_env
-
-    argv = ["robot-sim", MAZE, "--start", "0,0", "--heading", "E", "--pty", *extra]
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", *argv, "--ranger-noise", "sharp", "--seed", "1"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
-    procs.append(p)
-    ready, _, _ = select.select([p.stdout], [], [], 240)
-    assert ready, "robot-sim printed nothing"
-    port = p.stdout.readline().strip()
+    argv = robot_sim_argv("--pty", *extra, "--ranger-noise", "sharp", "--seed", "1", world=MAZE)
+    p, port = start_robot_sim(procs, *argv, timeout=240)
     d = dpp(*drive_argv(port, "--range-tolerance", "2.5"), timeout=240)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 0 and "Traceback" not in err, err

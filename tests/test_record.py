@@ -8,8 +8,6 @@ import json
 import math
 import signal
 import socket
-import subprocess
-import sys
 import threading
 from contextlib import suppress
 from pathlib import Path
@@ -29,8 +27,8 @@ from helpers import (
     needs_extra,
     robot_sim_argv,
     run_dpp,
+    spawn_dpp,
     start_robot_sim,
-    subprocess_env,
     wait_until,
 )
 
@@ -367,13 +365,7 @@ def test_drive_link_lost_and_interrupted_runs_leave_readable_files(procs, tmp_pa
     # Ctrl-C (and SIGTERM) midway: a slow robot, the host stopped after its first moves
     port, reports = relay(robot(procs, "--listen=127.0.0.1:0", "--turn-s", "0.5", "--forward-s", "0.6"))
     cut = tmp_path / "cut.mcap"
-    host = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", *drive_argv(port, "--record", str(cut))],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
+    host = spawn_dpp(*drive_argv(port, "--record", str(cut)))
     procs.append(host)
     # written as cut.partial.mcap until the run ends
     wait_until(partial_path(cut).exists, TIMEOUT_S, f"dpp drive to start {cut.name}")

@@ -26,7 +26,7 @@ from dplusplus.ros.node import NodeOptions, PlanNode
 from dplusplus.ros.participant import Participant, wait_for
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
 from dplusplus.world.io import data_path, load_map
-from helpers import robot_sim_argv, subprocess_env
+from helpers import robot_sim_argv, spawn_dpp, subprocess_env
 
 WAIT_S = 15.0
 MAZE = str(data_path("fig20_maze.txt"))
@@ -454,22 +454,12 @@ def test_a_loopback_participant_sends_nothing_off_loopback(peers, domain):
 
 
 # -- end to end -------------------------------------------------------------------------
-def _dpp(*argv: str) -> subprocess.Popen:
-    return subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("ros2_map", ["built", "true"])
 def test_robot_sim_ros2_driven_by_dpp_ros2_reaches_the_goal_on_the_maze(peers, domain, procs, ros2_map):
     grid = convert.with_geometry(load_map(MAZE))
-    procs.append(_dpp(*robot_sim_argv("--ros2", "--ros2-map", ros2_map, "--loopback")))
-    procs.append(_dpp("ros2", "--drive", "--loopback", "--range", "3", "--rate", "10"))
+    procs.append(spawn_dpp(*robot_sim_argv("--ros2", "--ros2-map", ros2_map, "--loopback")))
+    procs.append(spawn_dpp("ros2", "--drive", "--loopback", "--range", "3", "--rate", "10"))
     p = peer(peers, domain, "goal_giver")
     goal = p.writer("goal_pose", "geometry_msgs/msg/PoseStamped")
     odom = p.reader("odom", "nav_msgs/msg/Odometry", dds.SENSOR)
