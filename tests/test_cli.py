@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -325,8 +326,9 @@ def test_an_interrupt_a_library_turns_into_its_own_error_still_ends_interrupted(
 # -- SIGTERM while a command starts --------------------------------------------------------
 
 #: A child that sends itself SIGTERM when it first imports ``WHEN`` (a module of the start-up:
-#: numpy while ``dpp`` is imported, the simulator while navigate prepares its run, numba when
-#: the kernels are loaded), then runs ``dpp navigate`` on the U trap.
+#: numpy while ``dpp`` is imported, datetime while numpy's C core imports it, which turns the
+#: interrupt into an ImportError of its own, the simulator while navigate prepares its run,
+#: numba when the kernels are loaded), then runs ``dpp navigate`` on the U trap.
 _TERM_AT_IMPORT = """
 import importlib.abc, signal, sys
 
@@ -351,7 +353,7 @@ def _ended_interrupted(p: subprocess.CompletedProcess) -> bool:
     )
 
 
-@pytest.mark.parametrize("when", ["numpy", "dplusplus.simulation.navigate", "numba"])
+@pytest.mark.parametrize("when", ["numpy", "datetime", "dplusplus.simulation.navigate", "numba"])
 def test_sigterm_while_the_command_starts_ends_it_interrupted(when):
     """SIGTERM in the start-up (imports, the run's preparation, the kernels' loading) is
     Ctrl-C's exit 130 with one line, not a process killed by the signal."""
@@ -367,6 +369,40 @@ def test_sigterm_while_the_command_starts_ends_it_interrupted(when):
     )
     assert _ended_interrupted(p), (p.returncode, p.stderr)
     assert p.stdout == ""  # interrupted before any run: no result
+
+
+#: ``python -m term_in_exec``: ``dpp plan`` whose parser is built by code run from a string (as
+#: namedtuple's and dataclasses' are, while numba is imported) that gets SIGTERM.
+_TERM_IN_EXEC = """
+import sys
+from dplusplus import cli
+
+def build_parser():
+    exec("import signal; signal.raise_signal(signal.SIGTERM)", {})
+
+cli.build_parser = build_parser
+sys.exit(cli.main(["plan"]))
+"""
+
+
+def test_sigterm_inside_code_run_from_a_string_ends_with_130_under_python_m(tmp_path):
+    """A SIGTERM that interrupts ``exec`` of a string is caught like any other, and the process
+    run by ``python -m`` ends with exit 130, not killed by SIGINT (-2) as CPython would end it
+    after an interrupt left such code."""
+    from helpers import subprocess_env
+
+    (tmp_path / "term_in_exec.py").write_text(_TERM_IN_EXEC)
+    env = subprocess_env()
+    env["PYTHONPATH"] += f"{os.pathsep}{tmp_path}"
+    p = subprocess.run(
+        [sys.executable, "-m", "term_in_exec"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+        check=False,
+    )
+    assert _ended_interrupted(p), (p.returncode, p.stderr)
 
 
 def _catches_sigterm(pid: int) -> bool:
@@ -387,15 +423,9 @@ def test_sigterm_at_any_moment_once_dpp_runs_ends_it_interrupted_or_done(delay_s
     """``python -m dplusplus.cli navigate``, SIGTERM ``delay_s`` after the handler is in place
     (the process's own signal mask says so; before that the interpreter is still starting):
     interrupted (130, one line) or, had it finished, reached."""
-    from helpers import U_TRAP_RUN, subprocess_env, wait_until
+    from helpers import U_TRAP_RUN, spawn_dpp, wait_until
 
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", *U_TRAP_RUN, "--json"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
+    p = spawn_dpp(*U_TRAP_RUN, "--json")
     try:
         wait_until(lambda: _catches_sigterm(p.pid), 60, "dpp to install its SIGTERM handler", interval=0.001)
         time.sleep(delay_s)  # any moment of the start-up or the run will do: none may fail

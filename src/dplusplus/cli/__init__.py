@@ -49,6 +49,7 @@ from .exits import (
     EXIT_TARGET_FAILED,
     EXIT_UNREACHABLE,
     NAV_EXIT,
+    forget_caught_interrupt,
     terminate_as_interrupt,
 )
 
@@ -194,11 +195,15 @@ def main(argv: list[str] | None = None) -> int:
                 finish_stdout()
             except OutputError as e:
                 print(f"dpp: error: {e}", file=sys.stderr)
-                return EXIT_BAD_INPUT
+                code = EXIT_BAD_INPUT
         except KeyboardInterrupt:  # after the command's own handling: its result being flushed
             print("dpp: interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        return code
+            code = EXIT_INTERRUPTED
+    from .exits import INTERRUPTS  # read here: a test may replace the list
+
+    if INTERRUPTS or code == EXIT_INTERRUPTED:
+        forget_caught_interrupt()
+    return code
 
 
 def _one_line_warning(
@@ -229,12 +234,14 @@ def _require_extras(a: argparse.Namespace) -> None:
 
 
 def _main(argv: list[str] | None) -> int:
-    from .._numba_cache import announcing
-    from ..outputs import check_stdout
-    from .args import attach_negative_cells
-
     args = None
     try:
+        # inside the try: an interrupt during these imports may reach here as an ImportError
+        # (numpy's C core turns one into its own), which INTERRUPTS then names "interrupted"
+        from .._numba_cache import announcing
+        from ..outputs import check_stdout
+        from .args import attach_negative_cells
+
         argv = sys.argv[1:] if argv is None else list(argv)
         args = build_parser().parse_args(attach_negative_cells(argv))
         _require_extras(args)

@@ -56,6 +56,17 @@ def _terminate(signum: int, frame: FrameType | None) -> NoReturn:
     raise KeyboardInterrupt
 
 
+def forget_caught_interrupt() -> None:
+    """Let a process run by ``python -m`` end with its exit code after a caught interrupt.
+
+    CPython records a :class:`KeyboardInterrupt` that leaves code run from a string (``exec``
+    or ``eval`` of source, as ``namedtuple``, ``dataclasses`` and numba do at import), even
+    when a caller catches it, and ``python -m`` then ends the process by SIGINT (-2) instead
+    of with its exit code; the record is cleared when the next string is run, so one is.
+    """
+    exec("")
+
+
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM ends a run as Ctrl-C does (:class:`KeyboardInterrupt`): the loop stops the
