@@ -4,7 +4,8 @@ a command from outside.
 Light at import (the standard library only): :func:`dplusplus.cli.main` installs the
 handler before it imports anything a command needs, so that a SIGTERM while the command
 starts (its imports, its kernels' compilation) ends it as Ctrl-C would, exit 130, and
-not killed by the signal.  :mod:`dplusplus.cli.app` re-exports every name.
+not killed by the signal.  :mod:`dplusplus.cli.app` re-exports the exit codes, the
+handler and :data:`INTERRUPTS`.
 """
 
 from __future__ import annotations
