@@ -9,11 +9,14 @@ import numpy as np
 import pytest
 
 from dplusplus import DPlusPlus, Grid, WindowSensor, navigate
+from dplusplus.navigation.loop import DEFAULT_PATIENCE
 from dplusplus.sensing.clearance import Clearance
+from dplusplus.sensing.registry import make_sensor
 from dplusplus.simulation.navigate import true_clearance
 from dplusplus.simulation.scenarios import SCENARIOS, get_scenario, random_objects
 from dplusplus.world.grid import BLOCKED, unique_cells
-from dplusplus.world.motion import DiffDrive
+from dplusplus.world.io import data_path, load_map
+from dplusplus.world.motion import DiffDrive, PointRobot
 from dplusplus.world.objects import DynamicWorld, MovingObject
 
 
@@ -156,6 +159,86 @@ def test_waiting_for_an_object_that_blocks_a_corridor():
     ob = MovingObject((4, 2), 1.0, "bounce", [(4, 2), (4, 3), (4, 4)])
     res = navigate(Grid(s), (0, 2), (8, 2), DPlusPlus(3), objects=[ob], patience=0)
     assert res.status == "unreachable"
+
+
+class _PoliteWorld(DynamicWorld):
+    """Objects that never step into the robot's cell: they wait for it, as the physics
+    body's do (``--dyn-push wait``), so an object the robot holds up can stay held."""
+
+    def advance(self, t, robot=None, *, keep_out=(), hold=()):
+        return super().advance(t, robot, keep_out={*keep_out, *([robot] if robot else [])}, hold=hold)
+
+
+def _loop_run(world, start, goal, planner, sensor, motion, **options):
+    """One run of the navigation loop over ``world`` (``options`` go to :class:`Navigation`)."""
+    from dplusplus.navigation.loop import Navigation
+    from dplusplus.navigation.navigator import Navigator
+    from dplusplus.sensing.knowledge import Knowledge
+    from dplusplus.simulation.world_body import WorldBody
+
+    w, h = world.static.shape[1], world.static.shape[0]
+    navigator = Navigator(planner, Knowledge(w, h), goal, start)
+    body = WorldBody(world, start, sensor, motion, planner.connectivity)
+    run = Navigation(
+        navigator, body, Grid(world.static), start, max_steps=4 * w * h, expect_objects=True, **options
+    )
+    return run.run(progress=False)
+
+
+def test_robot_gives_way_to_an_object_it_holds_in_a_dead_end():
+    # The fig. 20 maze: the goal (6, 5) is a dead end whose only way out is (6, 4).  An object
+    # walks into it as the robot arrives at (6, 4), where the robot's side ranger sees it;
+    # the object waits for the robot to leave, the robot for the goal to clear.
+    grid = load_map(data_path("fig20_maze.txt"))
+    start, goal = (0, 0), (6, 5)
+
+    def run(**options):
+        # the paper's IR rangers on the diffdrive robot, as the physics body has
+        world = _PoliteWorld(grid, random_objects(grid, 2, 10.0, 66, avoid=(start, goal)), 66)
+        planner = DPlusPlus(3, connectivity=4)
+        sensor = make_sensor("ir", 3, 66)
+        return _loop_run(world, start, goal, planner, sensor, DiffDrive(), **options), world
+
+    held, world = run(give_way=0)  # a robot that never gives way: neither moves again
+    assert held.status == "unreachable" and held.waits >= DEFAULT_PATIENCE
+    assert tuple(held.trajectory[-1]) == (6, 4) and world.occupied_by_object(goal)
+    given, _ = run()
+    assert given.status == "reached" and given.collisions == 0 and given.object_collisions == 0
+    # it stepped back to where it came from, the object came out, it stepped forward to look
+    assert [tuple(c) for c in given.trajectory[-4:]] == [(6, 4), (5, 4), (6, 4), (6, 5)]
+    assert given.waits < held.waits
+
+
+def test_giving_way_does_not_outlast_the_patience():
+    # A planner that sees no way after its first move: the robot gives way and comes back
+    # while it waits, and the run still ends unreachable after ``patience`` waits.
+    class OneStep:
+        name, connectivity, detective_range, old_mask = "one-step", 4, 0, None
+
+        def reset(self, *a):
+            self.moved = False
+
+        def decide(self, knowledge, robot, changed=None):
+            from dplusplus import Decision
+
+            if not self.moved:
+                self.moved = True
+                return Decision(move=(robot[0] + 1, robot[1]))
+            return Decision(move=None, status="wait")
+
+    def run(**options):
+        world = DynamicWorld(Grid.empty(6, 3), [MovingObject((4, 0), 1.0, "bounce", [(4, 0), (4, 1)])])
+        return _loop_run(
+            world, (0, 1), (5, 1), OneStep(), WindowSensor(1), PointRobot(), patience=40, **options
+        )
+
+    res = run()
+    assert res.status == "unreachable" and res.waits == 40
+    cells = [tuple(c) for c in res.trajectory]
+    # 40 waits, a give-way step after each 10 at one cell: back, forward, back
+    assert cells == [(0, 1), (1, 1), (0, 1), (1, 1), (0, 1)]
+    never = run(give_way=0)
+    assert [tuple(c) for c in never.trajectory] == [(0, 1), (1, 1)] and never.waits == 40
 
 
 @pytest.mark.parametrize("c", [1.0, 1.5, 2.0])

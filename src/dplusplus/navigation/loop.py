@@ -12,7 +12,14 @@ loop drains between cycles.
 
 While moving objects may be about, a planner that finds no way is not
 believed at once: the robot waits (up to ``patience`` cycles in a row) and
-plans again, since an object may be what blocks the way.
+plans again, since an object may be what blocks the way.  An object that waits for
+the robot (the physics body's, ``--dyn-push wait``) may itself be held by the robot: one in
+the dead end that holds the goal cannot come out while the robot stands at its mouth.  So a
+robot that has waited ``give_way`` cycles in a row steps back to the cell it came from (known
+free: it was there), as a person in a doorway steps aside; it goes on when its planner finds
+a way, and after as many waits there it steps forward again to look, since from the side it
+may not see the way clear.  These give-way steps are not progress: the waits on both sides
+count towards the same ``patience``.
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ from ..sensing.knowledge import Knowledge
 from ..sensing.sensors import Sensor
 from ..world.grid import BLOCKED, FREE, Grid
 from ..world.motion import MotionModel
-from ..world.moves import path_length
+from ..world.moves import can_step, path_length
 from ..world.objects import DynamicWorld
 from .body import Body, Doubts, EditableWorld, LinkStats, Outcome, Prepares
 from .control import Command, ControlQueue, Pacer, SetGoal, SetObstacle, SimView
@@ -43,6 +50,10 @@ from .result import NavResult
 
 DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
 DEFAULT_PATIENCE = 100  # cycles a robot waits for a moving object to clear the way
+#: Waits in a row at one cell after which the robot gives way (steps back), and as many
+#: after which it steps forward again to look (0: never): a tenth of the default patience,
+#: so that a run that waits its whole patience gives way and looks again five times.
+DEFAULT_GIVE_WAY = 10
 PROGRESS_DELAY_S = 2.0  # a run shows progress (on a terminal) once it has taken this long
 
 
@@ -91,6 +102,9 @@ class Navigation:
         :attr:`NavResult.sim_time_s`).
     patience : int
         Waits in a row while objects may be about, before "no way" is believed.
+    give_way : int
+        Waits in a row at one cell after which the robot steps back to the cell it came
+        from, and after which it steps forward again (0: it never gives way).
     expect_objects : bool
         Whether moving objects may be about.
     observers : sequence of callables
@@ -112,6 +126,7 @@ class Navigation:
         max_steps: int,
         cycle_s: float = DEFAULT_CYCLE_S,
         patience: int = DEFAULT_PATIENCE,
+        give_way: int = DEFAULT_GIVE_WAY,
         expect_objects: bool = False,
         observers: Sequence[Observer] = (),
         link_stats: LinkStats | None = None,
@@ -130,7 +145,10 @@ class Navigation:
         self.here: Cell = start
         self.t = 0.0  # the run's clock, s: the sum of the body's times
         self.collisions = self.object_collisions = self.waits = 0
-        self.waited = 0  # waits in a row
+        self.waited = 0  # waits in a row (give-way steps do not end them)
+        self.give_way = int(give_way)
+        self._held = 0  # waits in a row at this cell
+        self._left: Cell | None = None  # the cell the robot gave way from, to look from again
         self.status: Status | None = None  # set when the run ends
         self.observers = list(observers)
         self._frames = FrameMaker() if self.observers else None
@@ -239,25 +257,37 @@ class Navigation:
         plan_map, changed = nav.perceive(sensed.changed, self.here)
         decision = nav.decide(plan_map, self.here, changed)
         if decision.move is None:
-            self._no_move(decision)
+            self._no_move(decision, plan_map)
         else:
             self.waited = 0  # a move ends a run of waits
-            move = (int(decision.move[0]), int(decision.move[1]))
-            self._take(body.execute(move, nav.knowledge, self.t))
-            if self.trajectory[-1] != self.here:
-                self.trajectory.append(self.here)
+            self._left = None  # and the planner has taken over from giving way
+            self._move((int(decision.move[0]), int(decision.move[1])))
         self.conclude()
         self.emit(decision)
         return self.running
 
-    def _no_move(self, decision: Decision) -> None:
-        """No move decided: wait (for a moving object, with patience) or end the run."""
+    def _move(self, move: Cell) -> None:
+        """Carry out one move; the trajectory gets the cell the body reports after it."""
+        self._held = 0
+        self._take(self.body.execute(move, self.navigator.knowledge, self.t))
+        if self.trajectory[-1] != self.here:
+            self.trajectory.append(self.here)
+
+    def _no_move(self, decision: Decision, plan_map: np.ndarray) -> None:
+        """No move decided: wait (for a moving object, with patience), give way, or end the run."""
         may_wait = decision.status == Status.WAIT or (
             decision.status == Status.UNREACHABLE and self.expect_objects
         )
         if may_wait and self.waited < self.patience:
+            step = self._give_way_step(plan_map)
+            if step is not None:
+                self._move(step)
+                if self.here == self._left:  # back where it gave way from: it looks again
+                    self._left = None
+                return
             self.waits += 1
             self.waited += 1
+            self._held += 1
             self._take(self.body.wait(self.t))
             return
         if decision.status == Status.UNREACHABLE and isinstance(self.body, Doubts):
@@ -268,6 +298,32 @@ class Navigation:
                 self.navigator.learn(doubted)
                 return
         self.status = Status.UNREACHABLE if decision.status == Status.WAIT else Status(decision.status)
+
+    def _give_way_step(self, plan_map: np.ndarray) -> Cell | None:
+        """The give-way step due now, or ``None`` (wait on).
+
+        After :attr:`give_way` waits in a row at one cell: back to the cell the robot came
+        from, so that an object it holds up can come out; from there, as many waits later,
+        forward again to the cell it left, to look.  Only a step the planner's map allows
+        (a cell known free, no corner cut): the robot stood on both cells.
+        """
+        if self.give_way <= 0 or self._held < self.give_way:
+            return None
+        if self._left is not None:
+            return self._left if self._steppable(plan_map, self._left) else None
+        behind = next((c for c in reversed(self.trajectory) if c != self.here), None)
+        if behind is None or not self._steppable(plan_map, behind):
+            return None
+        self._left = self.here
+        return behind
+
+    def _steppable(self, plan_map: np.ndarray, cell: Cell) -> bool:
+        """Whether ``here -> cell`` is one legal step of the planner's connectivity on ``plan_map``."""
+        (x, y), (cx, cy) = self.here, cell
+        dx, dy = cx - x, cy - y
+        if max(abs(dx), abs(dy)) != 1 or (self.connectivity == 4 and dx != 0 and dy != 0):
+            return False
+        return bool(can_step(plan_map, x, y, dx, dy, False))
 
     def _take(self, outcome: Outcome) -> None:
         """What the body answered: the robot's cell, its actions, the time, what it learnt."""
@@ -506,6 +562,7 @@ def _is_terminal(stream: Any) -> bool:
 
 __all__ = [
     "DEFAULT_CYCLE_S",
+    "DEFAULT_GIVE_WAY",
     "DEFAULT_PATIENCE",
     "PROGRESS_DELAY_S",
     "Navigation",

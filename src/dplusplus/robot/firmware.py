@@ -83,7 +83,8 @@ class Chassis(Protocol):
         """Begin ``op`` (FORWARD, LEFT or RIGHT)."""
 
     def done(self, now: float) -> bool:
-        """Whether the motion begun last has finished by ``now``."""
+        """Whether the motion begun last has finished by ``now``; also called while the robot
+        stands, so that a body with a world of its own lets that time pass there."""
 
     def halt(self, now: float) -> None:
         """Stop the motion under way at once (it does not complete)."""
@@ -241,7 +242,11 @@ class Firmware:
             self.state = RobotState.STOPPED
             self.watchdog_stops += 1
             self._changed = True
-        if self._motion is not None and self.body.done(now):
+        if self._motion is None:
+            # a robot standing still lives on meanwhile: a simulated body's moving objects move
+            # (and its rangers see them go) while it waits, not only once its next motion begins
+            self.body.done(now)
+        elif self.body.done(now):
             seq, cmd, _ = self.log[-1]
             self._settled = now
             made = self._complete(self._motion)
