@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from dplusplus import DPlusPlus, Grid, WindowSensor, navigate
+from dplusplus.errors import InputError
 from dplusplus.navigation.loop import DEFAULT_PATIENCE
 from dplusplus.sensing.clearance import Clearance
 from dplusplus.sensing.registry import make_sensor
@@ -239,6 +240,9 @@ def test_giving_way_does_not_outlast_the_patience():
     assert cells == [(0, 1), (1, 1), (0, 1), (1, 1), (0, 1)]
     never = run(give_way=0)
     assert [tuple(c) for c in never.trajectory] == [(0, 1), (1, 1)] and never.waits == 40
+    for bad in (-1, 2.5, True):
+        with pytest.raises(InputError, match="give_way"):
+            run(give_way=bad)
 
 
 @pytest.mark.parametrize("c", [1.0, 1.5, 2.0])

@@ -114,6 +114,12 @@ class Navigation:
     before_clock : callable, optional
         Called as ``before_clock(self)`` after the set-up, before the clock
         starts, when the run will decide (a warm-up of the code the first move runs).
+
+    Raises
+    ------
+    InputError
+        For a ``give_way`` that is not an integer >= 0, or a planner whose connectivity
+        the body's motion cannot follow.
     """
 
     def __init__(
@@ -146,6 +152,8 @@ class Navigation:
         self.t = 0.0  # the run's clock, s: the sum of the body's times
         self.collisions = self.object_collisions = self.waits = 0
         self.waited = 0  # waits in a row (give-way steps do not end them)
+        if isinstance(give_way, bool) or int(give_way) != give_way or give_way < 0:
+            raise InputError(f"give_way must be an integer >= 0, got {give_way!r}")
         self.give_way = int(give_way)
         self._held = 0  # waits in a row at this cell
         self._left: Cell | None = None  # the cell the robot gave way from, to look from again
