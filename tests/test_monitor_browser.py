@@ -541,7 +541,7 @@ def test_the_host_s_evidence_is_drawn_in_greys_darker_where_more_likely_taken(st
 
 
 def test_a_run_without_evidence_is_drawn_in_the_three_states(start_monitor, page):
-    """No evidence (a simulation without a host): today's three colours and no grey legend."""
+    """No evidence (a simulation without a host): the three states' colours and no grey legend."""
     from websockets.sync.client import connect
 
     _, _, port = start_monitor()

@@ -74,17 +74,17 @@ def test_beams_carry_their_sharp_model():
         IRBeam(0.0, 4.0, 30.0, "x", model="GP2Y0A21")
 
 
-# -- none is today ------------------------------------------------------------
-def test_none_is_todays_readings_exactly():
+# -- none is the plain sensor ---------------------------------------------------
+def test_none_is_the_plain_sensor_s_readings_exactly():
     for kw in ({}, {"noise_cm": 2.0, "dropout": 0.2}):
-        today = IRSensor(seed=5, **kw)
+        plain = IRSensor(seed=5, **kw)
         with_none = IRSensor(seed=5, ranger_noise=NONE, **kw)
         for x, y, h in POSES:
-            a = today.measure(ROOM, x, y, h)
+            a = plain.measure(ROOM, x, y, h)
             b = with_none.measure(ROOM, x, y, h)
             assert np.array_equal(np.array(a), np.array(b), equal_nan=True)
         # and the random stream is where it was: no draws of its own
-        assert today.rng.random() == with_none.rng.random()
+        assert plain.rng.random() == with_none.rng.random()
     true = [45.0, math.inf, 20.0, 10.0, 3.0, 29.0]
     assert np.array_equal(
         np.array(IRSensor(seed=1).read(true)),
@@ -202,8 +202,8 @@ def test_seeded_runs_repeat():
     a, b, c = run(11), run(11), run(12)
     assert np.array_equal(np.array(a), np.array(b), equal_nan=True)
     assert not np.array_equal(np.array(a), np.array(c), equal_nan=True)
-    today = IRSensor(seed=11)
-    clean = [today.measure(ROOM, x, y, h) for x, y, h in POSES]
+    plain = IRSensor(seed=11)
+    clean = [plain.measure(ROOM, x, y, h) for x, y, h in POSES]
     assert not np.array_equal(np.array(a), np.array(clean), equal_nan=True)
 
 

@@ -28,7 +28,7 @@ reading; one with no usable reading (NaN: an object inside the minimum range)
 stays NaN.
 
 Profiles are named (:data:`PROFILES`): ``none`` changes nothing and draws no
-random numbers, so that today's readings are kept exactly; ``sharp`` is the
+random numbers, so that the sensor's readings without a profile are kept exactly; ``sharp`` is the
 model above with :data:`SHARP`'s values.  :func:`parse_profile` reads the
 ``--ranger-noise`` option: ``none``, ``sharp``, or ``NAME:KEY=VALUE,...``
 (``sharp:scale=2`` doubles the voltage noise and the three event rates).
