@@ -71,7 +71,17 @@ def forget_caught_interrupt() -> None:
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM ends a run as Ctrl-C does (:class:`KeyboardInterrupt`): the loop stops the
-    robot and the run's outputs are still written.  The handlers before are put back after."""
+    robot and the run's outputs are still written.
+
+    Both signals append their number to :data:`INTERRUPTS` and raise
+    :class:`KeyboardInterrupt`; off the main thread (where no handler can be installed)
+    nothing changes.
+
+    Yields
+    ------
+    None
+        While the block runs; the handlers before are put back after it.
+    """
     try:
         previous = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
     except ValueError:  # not the main thread (a run started from a library's thread)
