@@ -323,6 +323,21 @@ def test_an_interrupt_a_library_turns_into_its_own_error_still_ends_interrupted(
         assert err in capsys.readouterr().err
 
 
+def test_an_earlier_interrupt_in_the_process_does_not_make_a_later_error_an_interrupt(monkeypatch, capsys):
+    """``main`` run again in one process after an interrupted run: an internal error is exit 70."""
+    from dplusplus import cli
+    from dplusplus.cli import exits
+
+    monkeypatch.setattr(exits, "INTERRUPTS", [15])  # what an earlier, interrupted run left
+
+    def build():
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(cli, "build_parser", build)
+    assert cli.main(["plan"]) == 70
+    assert "internal error (RuntimeError): a bug" in capsys.readouterr().err
+
+
 # -- SIGTERM while a command starts --------------------------------------------------------
 
 #: A child that sends itself SIGTERM when it first imports ``WHEN`` (a module of the start-up:

@@ -186,6 +186,9 @@ def main(argv: list[str] | None = None) -> int:
     the standard output is flushed here: a result that could not be written (a full disk,
     a closed pipe) is one line on stderr and exit 2, not a run that seems to have succeeded.
     """
+    from .exits import INTERRUPTS  # read here: a test may replace the list
+
+    INTERRUPTS.clear()  # an earlier run in this process (a test, a caller) says nothing of this one
     with terminate_as_interrupt():
         try:
             code = _main(argv)
@@ -199,8 +202,6 @@ def main(argv: list[str] | None = None) -> int:
         except KeyboardInterrupt:  # after the command's own handling: its result being flushed
             print("dpp: interrupted", file=sys.stderr)
             code = EXIT_INTERRUPTED
-    from .exits import INTERRUPTS  # read here: a test may replace the list
-
     if INTERRUPTS or code == EXIT_INTERRUPTED:
         forget_caught_interrupt()
     return code
