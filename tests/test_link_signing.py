@@ -146,24 +146,16 @@ def test_the_protocol_document_s_signed_example_is_what_the_signer_sends():
 
 def test_drive_and_robot_sim_sign_with_a_key_file_and_refuse_a_bad_one(procs, tmp_path):
     import json
-    import select
     import signal
-    import subprocess
-    import sys
 
-    from helpers import drive_argv, run_dpp, subprocess_env
+    from helpers import drive_argv, robot_sim_argv, run_dpp, start_robot_sim
 
     key = tmp_path / "link.key"
     key.write_text(KEY.hex() + "\n")
-    maze = str(data_path("fig20_maze.txt"))
-    argv = [sys.executable, "-m", "dplusplus.cli", "robot-sim", maze, "--start", "0,0", "--heading", "E"]
-    argv += ["--listen=127.0.0.1:0", "--turn-s", "0.05", "--forward-s", "0.05", "--key-file", str(key)]
-    p = subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=subprocess_env()
+    fast = ("--turn-s", "0.05", "--forward-s", "0.05")
+    p, port = start_robot_sim(
+        procs, *robot_sim_argv("--listen=127.0.0.1:0", *fast, "--key-file", str(key)), timeout=90
     )
-    procs.append(p)
-    assert select.select([p.stdout], [], [], 90)[0], "robot-sim printed nothing"
-    port = p.stdout.readline().strip()
     unsigned = run_dpp(*drive_argv(port, "--link-timeout", "1"), timeout=90)
     assert unsigned.returncode == 6, unsigned.stderr  # a signed robot does not hear it
     d = run_dpp(*drive_argv(port, "--key-file", str(key)), timeout=90)

@@ -6,8 +6,6 @@ from __future__ import annotations
 import json
 import signal
 import socket
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -19,14 +17,15 @@ from dplusplus.navigation.control import SetGoal, SetObstacle
 from dplusplus.simulation.navigate import Simulator, navigate
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
 from helpers import (
-    REPO,
     U_TRAP,
     U_TRAP_RUN,
     drive_argv,
     maze_host,
     needs_extra,
+    robot_sim_argv,
     run_dpp,
-    subprocess_env,
+    spawn_dpp,
+    start_robot_sim,
     wait_until,
 )
 
@@ -606,24 +605,9 @@ def test_monitor_bad_input_is_one_line_exit_2(procs):
 
 def test_a_monitor_that_goes_away_does_not_stop_navigate(procs, start_monitor):
     p, _, port = start_monitor()
-    nav = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            *U_TRAP_RUN,
-            "--robot",
-            "diffdrive",
-            "--json",
-            "--monitor",
-            str(port),
-            "--cycle-ms",
-            "100",
-        ],  # 10 cycles/s: the run outlasts the monitor
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
+    # 10 cycles/s: the run outlasts the monitor
+    nav = spawn_dpp(
+        *U_TRAP_RUN, "--robot", "diffdrive", "--json", "--monitor", str(port), "--cycle-ms", "100"
     )
     procs.append(nav)
     # the monitor has the run (a page sees a frame of it) before it goes away
@@ -704,35 +688,10 @@ def test_navigate_monitor_changes_nothing_in_the_run(start_monitor):
 
 @pytest.mark.slow
 def test_drive_monitor_shows_the_robot_and_its_link(procs, start_monitor):
-    import select
     import threading
 
-    maze = str(REPO / "src" / "dplusplus" / "world" / "data" / "fig20_maze.txt")
-    robot = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            "robot-sim",
-            maze,
-            "--start",
-            "0,0",
-            "--heading",
-            "E",
-            "--turn-s",
-            "0.05",
-            "--forward-s",
-            "0.05",
-            "--listen=127.0.0.1:0",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
-    procs.append(robot)
-    assert select.select([robot.stdout], [], [], 120)[0], "robot-sim printed nothing"
-    line = robot.stdout.readline().strip()
+    fast = ("--turn-s", "0.05", "--forward-s", "0.05", "--listen=127.0.0.1:0")
+    _robot, line = start_robot_sim(procs, *robot_sim_argv(*fast), timeout=120)
     _, _, port = start_monitor()
     seen: list[dict] = []
     ready = threading.Event()
@@ -854,23 +813,7 @@ def test_pages_that_leave_do_not_drop_a_live_feed(procs, start_monitor):
     pages = [connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) for _ in range(10)]
     for ws in pages:
         assert json.loads(ws.recv(timeout=30))["type"] == "hello"
-    nav = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "dplusplus.cli",
-            *U_TRAP_RUN,
-            "--range",
-            "5",
-            "--json",
-            "--monitor",
-            str(port),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
+    nav = spawn_dpp(*U_TRAP_RUN, "--range", "5", "--json", "--monitor", str(port))
     procs.append(nav)
     for ws in pages:
         _frames_until(ws, 3, timeout=300)

@@ -26,7 +26,7 @@ from dplusplus.outputs import (
 )
 from dplusplus.world.grid import Grid
 from dplusplus.world.io import data_path, load_map, save_map
-from helpers import needs_extra, run_dpp, subprocess_env, wait_until
+from helpers import needs_extra, run_dpp, spawn_dpp, subprocess_env, wait_until
 
 MAZE = str(data_path("fig20_maze.txt"))
 RUN = ("--start", "0,0", "--goal", "6,5")
@@ -392,13 +392,7 @@ def test_a_recording_cut_in_two_reads_to_its_cut_and_the_monitor_says_so(tmp_pat
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", "monitor", str(cut), "--port", str(port)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
+    p = spawn_dpp("monitor", str(cut), "--port", str(port), stdout=subprocess.DEVNULL)
     procs.append(p)
     line = ""
     while not line.startswith("dpp: warning"):
