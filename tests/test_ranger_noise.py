@@ -74,17 +74,17 @@ def test_beams_carry_their_sharp_model():
         IRBeam(0.0, 4.0, 30.0, "x", model="GP2Y0A21")
 
 
-# -- none is today ------------------------------------------------------------
-def test_none_is_todays_readings_exactly():
+# -- none is the plain sensor ---------------------------------------------------
+def test_none_is_the_plain_sensor_s_readings_exactly():
     for kw in ({}, {"noise_cm": 2.0, "dropout": 0.2}):
-        today = IRSensor(seed=5, **kw)
+        plain = IRSensor(seed=5, **kw)
         with_none = IRSensor(seed=5, ranger_noise=NONE, **kw)
         for x, y, h in POSES:
-            a = today.measure(ROOM, x, y, h)
+            a = plain.measure(ROOM, x, y, h)
             b = with_none.measure(ROOM, x, y, h)
             assert np.array_equal(np.array(a), np.array(b), equal_nan=True)
         # and the random stream is where it was: no draws of its own
-        assert today.rng.random() == with_none.rng.random()
+        assert plain.rng.random() == with_none.rng.random()
     true = [45.0, math.inf, 20.0, 10.0, 3.0, 29.0]
     assert np.array_equal(
         np.array(IRSensor(seed=1).read(true)),
@@ -202,8 +202,8 @@ def test_seeded_runs_repeat():
     a, b, c = run(11), run(11), run(12)
     assert np.array_equal(np.array(a), np.array(b), equal_nan=True)
     assert not np.array_equal(np.array(a), np.array(c), equal_nan=True)
-    today = IRSensor(seed=11)
-    clean = [today.measure(ROOM, x, y, h) for x, y, h in POSES]
+    plain = IRSensor(seed=11)
+    clean = [plain.measure(ROOM, x, y, h) for x, y, h in POSES]
     assert not np.array_equal(np.array(a), np.array(clean), equal_nan=True)
 
 
@@ -352,24 +352,10 @@ def test_wheel_body_holds_each_reading_for_the_measuring_period():
 def robot_sim_drive(procs, *extra: str) -> tuple[dict, dict]:
     """``dpp robot-sim`` on the maze with ``--ranger-noise sharp`` and ``extra``, driven by
     ``dpp drive``: the drive's result and robot-sim's summary."""
-    import select
-    import subprocess
-    import sys
+    from helpers import drive_argv, robot_sim_argv, start_robot_sim
 
-    from helpers import drive_argv, subprocess_env
-
-    argv = ["robot-sim", MAZE, "--start", "0,0", "--heading", "E", "--pty", *extra]
-    p = subprocess.Popen(
-        [sys.executable, "-m", "dplusplus.cli", *argv, "--ranger-noise", "sharp", "--seed", "1"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=subprocess_env(),
-    )
-    procs.append(p)
-    ready, _, _ = select.select([p.stdout], [], [], 240)
-    assert ready, "robot-sim printed nothing"
-    port = p.stdout.readline().strip()
+    argv = robot_sim_argv("--pty", *extra, "--ranger-noise", "sharp", "--seed", "1", world=MAZE)
+    p, port = start_robot_sim(procs, *argv, timeout=240)
     d = dpp(*drive_argv(port, "--range-tolerance", "2.5"), timeout=240)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 0 and "Traceback" not in err, err

@@ -49,6 +49,7 @@ from .exits import (
     EXIT_TARGET_FAILED,
     EXIT_UNREACHABLE,
     NAV_EXIT,
+    forget_caught_interrupt,
     terminate_as_interrupt,
 )
 
@@ -75,6 +76,7 @@ __all__ = [
     "DEFAULTS",
     "EXIT_BAD_INPUT",
     "EXIT_INTERNAL",
+    "EXIT_INTERRUPTED",
     "EXIT_LINK_LOST",
     "EXIT_MISMATCH",
     "EXIT_OK",
@@ -142,21 +144,32 @@ def __getattr__(name: str) -> object:
 
 
 def __dir__() -> list[str]:
+    """The module's names, those loaded on first use (:func:`__getattr__`) included."""
     return sorted({*globals(), *_EXPORTS, "COMMANDS", *_COMMANDS, "app", "args", "options"})
 
 
 def _command_modules() -> tuple[ModuleType, ...]:
+    """The commands' modules (:data:`_COMMANDS`), imported."""
     return tuple(importlib.import_module(f".{name}", __name__) for name in _COMMANDS)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .args import Parser
+    """``dpp``'s parser: ``--version`` and every command's subparser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        A :class:`~dplusplus.cli.args.Parser`: a usage error raises
+        :class:`~dplusplus.cli.args.BadInput` instead of exiting.
+    """
+    from .args import Parser, Version
 
     p = Parser(
         prog="dpp",
         description="D++ mobile-robot navigation toolkit. "
         "Cells are (x, y) = (column, row), 0-based, origin at the top-left.",
     )
+    p.add_argument("--version", action=Version, help="print dpp's version and exit")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     for command in _command_modules():
@@ -173,6 +186,9 @@ def main(argv: list[str] | None = None) -> int:
     the standard output is flushed here: a result that could not be written (a full disk,
     a closed pipe) is one line on stderr and exit 2, not a run that seems to have succeeded.
     """
+    from .exits import INTERRUPTS  # read here: a test may replace the list
+
+    INTERRUPTS.clear()  # an earlier run in this process (a test, a caller) says nothing of this one
     with terminate_as_interrupt():
         try:
             code = _main(argv)
@@ -182,11 +198,13 @@ def main(argv: list[str] | None = None) -> int:
                 finish_stdout()
             except OutputError as e:
                 print(f"dpp: error: {e}", file=sys.stderr)
-                return EXIT_BAD_INPUT
+                code = EXIT_BAD_INPUT
         except KeyboardInterrupt:  # after the command's own handling: its result being flushed
             print("dpp: interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        return code
+            code = EXIT_INTERRUPTED
+    if INTERRUPTS or code == EXIT_INTERRUPTED:
+        forget_caught_interrupt()
+    return code
 
 
 def _one_line_warning(
@@ -217,12 +235,14 @@ def _require_extras(a: argparse.Namespace) -> None:
 
 
 def _main(argv: list[str] | None) -> int:
-    from .._numba_cache import announcing
-    from ..outputs import check_stdout
-    from .args import attach_negative_cells
-
     args = None
     try:
+        # inside the try: an interrupt during these imports may reach here as an ImportError
+        # (numpy's C core turns one into its own), which INTERRUPTS then names "interrupted"
+        from .._numba_cache import announcing
+        from ..outputs import check_stdout
+        from .args import attach_negative_cells
+
         argv = sys.argv[1:] if argv is None else list(argv)
         args = build_parser().parse_args(attach_negative_cells(argv))
         _require_extras(args)

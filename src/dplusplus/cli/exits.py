@@ -4,7 +4,8 @@ a command from outside.
 Light at import (the standard library only): :func:`dplusplus.cli.main` installs the
 handler before it imports anything a command needs, so that a SIGTERM while the command
 starts (its imports, its kernels' compilation) ends it as Ctrl-C would, exit 130, and
-not killed by the signal.  :mod:`dplusplus.cli.app` re-exports every name.
+not killed by the signal.  :mod:`dplusplus.cli.app` re-exports the exit codes, the
+handler and :data:`INTERRUPTS`.
 """
 
 from __future__ import annotations
@@ -56,10 +57,31 @@ def _terminate(signum: int, frame: FrameType | None) -> NoReturn:
     raise KeyboardInterrupt
 
 
+def forget_caught_interrupt() -> None:
+    """Let a process run by ``python -m`` end with its exit code after a caught interrupt.
+
+    CPython records a :class:`KeyboardInterrupt` that leaves code run from a string (``exec``
+    or ``eval`` of source, as ``namedtuple``, ``dataclasses`` and numba do at import), even
+    when a caller catches it, and ``python -m`` then ends the process by SIGINT (-2) instead
+    of with its exit code; the record is cleared when the next string is run, so one is.
+    """
+    exec("")
+
+
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM ends a run as Ctrl-C does (:class:`KeyboardInterrupt`): the loop stops the
-    robot and the run's outputs are still written.  The handlers before are put back after."""
+    robot and the run's outputs are still written.
+
+    Both signals append their number to :data:`INTERRUPTS` and raise
+    :class:`KeyboardInterrupt`; off the main thread (where no handler can be installed)
+    nothing changes.
+
+    Yields
+    ------
+    None
+        While the block runs; the handlers before are put back after it.
+    """
     try:
         previous = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
     except ValueError:  # not the main thread (a run started from a library's thread)
