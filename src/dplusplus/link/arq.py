@@ -121,6 +121,7 @@ class LinkStats:
     outage_s: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
+        """The counters as a JSON-ready dict, ``outage_s`` rounded to the microsecond."""
         out = asdict(self)
         out["outage_s"] = round(self.outage_s, 6)
         return out

@@ -328,5 +328,6 @@ class FaultyLink:
         self.b_to_a = FaultLayer(spec, f"{seed}:ba", start=start, baud=baud)
 
     def next_due(self) -> float | None:
+        """When either direction next lets bytes out or floods (None: neither has anything due)."""
         times = [t for t in (self.a_to_b.next_due(), self.b_to_a.next_due()) if t is not None]
         return min(times) if times else None

@@ -187,10 +187,41 @@ class HostHello:
     LAYOUT: ClassVar[struct.Struct] = struct.Struct("<B")
 
     def pack(self) -> bytes:
+        """Encode the message as its frame payload (the type byte and framing not included).
+
+        Returns
+        -------
+        bytes
+            The payload in the layout of :attr:`LAYOUT`.
+
+        Raises
+        ------
+        ValueError
+            A field does not fit its width in the layout.
+        """
         return _pack(self.LAYOUT, "HostHello", self.version)
 
     @classmethod
     def unpack(cls, payload: bytes) -> HostHello:
+        """Decode a HostHello payload (the frame's bytes after the type byte).
+
+        Parameters
+        ----------
+        payload : bytes
+            The payload, exactly as long as the layout.
+
+        Returns
+        -------
+        HostHello
+            The message.
+
+        Raises
+        ------
+        FrameError
+            ``"length"``: the payload is not the layout's size.
+        VersionError
+            The payload's first byte names a protocol version other than this side's.
+        """
         if payload[:1] and payload[0] != PROTOCOL_VERSION:
             raise VersionError(payload[0])
         (version,) = _exact(payload, cls.LAYOUT, "HostHello")
@@ -211,10 +242,39 @@ class Cmd:
     LAYOUT: ClassVar[struct.Struct] = struct.Struct("<BB")
 
     def pack(self) -> bytes:
+        """Encode the message as its frame payload (the type byte and framing not included).
+
+        Returns
+        -------
+        bytes
+            The payload in the layout of :attr:`LAYOUT`.
+
+        Raises
+        ------
+        ValueError
+            A field does not fit its width in the layout.
+        """
         return _pack(self.LAYOUT, "Cmd", int(self.op), self.count)
 
     @classmethod
     def unpack(cls, payload: bytes) -> Cmd:
+        """Decode a Cmd payload (the frame's bytes after the type byte).
+
+        Parameters
+        ----------
+        payload : bytes
+            The payload, exactly as long as the layout.
+
+        Returns
+        -------
+        Cmd
+            The message.
+
+        Raises
+        ------
+        FrameError
+            ``"length"``: the payload is not the layout's size; ``"field"``: the op is not an :class:`Op`.
+        """
         op, count = _exact(payload, cls.LAYOUT, "Cmd")
         return cls(_enum(Op, op, "op"), count)
 
@@ -228,10 +288,39 @@ class Ping:
     LAYOUT: ClassVar[struct.Struct] = struct.Struct("<H")
 
     def pack(self) -> bytes:
+        """Encode the message as its frame payload (the type byte and framing not included).
+
+        Returns
+        -------
+        bytes
+            The payload in the layout of :attr:`LAYOUT`.
+
+        Raises
+        ------
+        ValueError
+            A field does not fit its width in the layout.
+        """
         return _pack(self.LAYOUT, "Ping", self.token)
 
     @classmethod
     def unpack(cls, payload: bytes) -> Ping:
+        """Decode a Ping payload (the frame's bytes after the type byte).
+
+        Parameters
+        ----------
+        payload : bytes
+            The payload, exactly as long as the layout.
+
+        Returns
+        -------
+        Ping
+            The message.
+
+        Raises
+        ------
+        FrameError
+            ``"length"``: the payload is not the layout's size.
+        """
         return cls(*_exact(payload, cls.LAYOUT, "Ping"))
 
 
@@ -270,6 +359,18 @@ class RobotHello:
             raise ValueError(f"RobotHello: at most {NUM_RANGES} sensors, not {len(self.sensors)}")
 
     def pack(self) -> bytes:
+        """Encode the message as its frame payload (the type byte and framing not included).
+
+        Returns
+        -------
+        bytes
+            The payload in the layout of :attr:`LAYOUT`, followed by one :class:`SensorSpec` per sensor.
+
+        Raises
+        ------
+        ValueError
+            A field does not fit its width in the layout.
+        """
         head = _pack(self.LAYOUT, "RobotHello", self.version, self.cell_mm, len(self.sensors))
         return head + b"".join(
             _pack(SensorSpec.LAYOUT, "SensorSpec", s.angle_deg, s.min_mm, s.max_mm, int(s.model))
@@ -278,6 +379,27 @@ class RobotHello:
 
     @classmethod
     def unpack(cls, payload: bytes) -> RobotHello:
+        """Decode a RobotHello payload: the head, then one :class:`SensorSpec` per sensor.
+
+        Parameters
+        ----------
+        payload : bytes
+            The payload (the frame's bytes after the type byte).
+
+        Returns
+        -------
+        RobotHello
+            The message.
+
+        Raises
+        ------
+        VersionError
+            The payload's first byte names a protocol version other than this side's.
+        FrameError
+            ``"length"``: shorter than the head, or not as long as its sensor count says;
+            ``"field"``: more than ``NUM_RANGES`` sensors, or a sensor model that is not a
+            :class:`RangerModel`.
+        """
         if payload[:1] and payload[0] != PROTOCOL_VERSION:
             raise VersionError(payload[0])
         if len(payload) < cls.LAYOUT.size:
@@ -307,10 +429,39 @@ class Ack:
     LAYOUT: ClassVar[struct.Struct] = struct.Struct("<BB")
 
     def pack(self) -> bytes:
+        """Encode the message as its frame payload (the type byte and framing not included).
+
+        Returns
+        -------
+        bytes
+            The payload in the layout of :attr:`LAYOUT`.
+
+        Raises
+        ------
+        ValueError
+            A field does not fit its width in the layout.
+        """
         return _pack(self.LAYOUT, "Ack", self.cmd_seq, int(self.status))
 
     @classmethod
     def unpack(cls, payload: bytes) -> Ack:
+        """Decode a Ack payload (the frame's bytes after the type byte).
+
+        Parameters
+        ----------
+        payload : bytes
+            The payload, exactly as long as the layout.
+
+        Returns
+        -------
+        Ack
+            The message.
+
+        Raises
+        ------
+        FrameError
+            ``"length"``: the payload is not the layout's size; ``"field"``: the status is not an :class:`AckStatus`.
+        """
         seq, status = _exact(payload, cls.LAYOUT, "Ack")
         return cls(seq, _enum(AckStatus, status, "status"))
 
@@ -347,6 +498,18 @@ class Report:
             raise ValueError(f"Report: {NUM_RANGES} ranges, not {len(self.ranges)}")
 
     def pack(self) -> bytes:
+        """Encode the message as its frame payload (the type byte and framing not included).
+
+        Returns
+        -------
+        bytes
+            The payload in the layout of :attr:`LAYOUT` (``proximity`` as bit 0 of the flags byte).
+
+        Raises
+        ------
+        ValueError
+            A field does not fit its width in the layout.
+        """
         return _pack(
             self.LAYOUT,
             "Report",
@@ -365,6 +528,23 @@ class Report:
 
     @classmethod
     def unpack(cls, payload: bytes) -> Report:
+        """Decode a Report payload (the frame's bytes after the type byte).
+
+        Parameters
+        ----------
+        payload : bytes
+            The payload, exactly as long as the layout.
+
+        Returns
+        -------
+        Report
+            The message.
+
+        Raises
+        ------
+        FrameError
+            ``"length"``: the payload is not the layout's size; ``"field"``: reserved flag bits set, or a state, heading or status out of its enum.
+        """
         (state, flags, last, status, x, y, heading, el, er, yaw, *ranges) = _exact(
             payload, cls.LAYOUT, "Report"
         )
@@ -394,10 +574,39 @@ class Pong:
     LAYOUT: ClassVar[struct.Struct] = struct.Struct("<H")
 
     def pack(self) -> bytes:
+        """Encode the message as its frame payload (the type byte and framing not included).
+
+        Returns
+        -------
+        bytes
+            The payload in the layout of :attr:`LAYOUT`.
+
+        Raises
+        ------
+        ValueError
+            A field does not fit its width in the layout.
+        """
         return _pack(self.LAYOUT, "Pong", self.token)
 
     @classmethod
     def unpack(cls, payload: bytes) -> Pong:
+        """Decode a Pong payload (the frame's bytes after the type byte).
+
+        Parameters
+        ----------
+        payload : bytes
+            The payload, exactly as long as the layout.
+
+        Returns
+        -------
+        Pong
+            The message.
+
+        Raises
+        ------
+        FrameError
+            ``"length"``: the payload is not the layout's size.
+        """
         return cls(*_exact(payload, cls.LAYOUT, "Pong"))
 
 

@@ -129,19 +129,24 @@ def open_port(url: str, baud: int = DEFAULT_BAUD, *, timeout: float = 0.0) -> se
 class Stream(Protocol):
     """What :class:`Driver` needs of a byte stream."""
 
-    def read(self, timeout: float) -> bytes: ...
+    def read(self, timeout: float) -> bytes:
+        """The bytes that arrive within ``timeout`` seconds (empty when none did)."""
 
-    def write(self, data: bytes) -> None: ...
+    def write(self, data: bytes) -> None:
+        """Send ``data`` to the other end."""
 
 
 class Endpoint(Protocol):
     """What :class:`Driver` needs of a sans-I/O endpoint (``next_deadline()`` is optional)."""
 
-    def data_to_send(self) -> bytes: ...
+    def data_to_send(self) -> bytes:
+        """The bytes the endpoint has queued for the wire, taken out of its queue."""
 
-    def receive(self, data: bytes, now: float) -> list[Event]: ...
+    def receive(self, data: bytes, now: float) -> list[Event]:
+        """Feed bytes read from the wire at time ``now``; the events they complete."""
 
-    def poll(self, now: float) -> list[Event]: ...
+    def poll(self, now: float) -> list[Event]:
+        """Let time ``now`` pass (timeouts, retransmissions); the events that fall due."""
 
 
 class SerialStream:
@@ -151,6 +156,13 @@ class SerialStream:
         self.port = port
 
     def read(self, timeout: float) -> bytes:
+        """Wait up to ``timeout`` seconds for a first byte, then take whatever else is waiting.
+
+        Returns
+        -------
+        bytes
+            Empty when nothing came within ``timeout`` (rounded to the millisecond).
+        """
         timeout = round(max(0.0, timeout), 3)
         if self.port.timeout != timeout:  # pyserial reconfigures the port on each set
             self.port.timeout = timeout
@@ -161,6 +173,7 @@ class SerialStream:
         return first + (self.port.read(waiting) if waiting else b"")
 
     def write(self, data: bytes) -> None:
+        """Write ``data`` to the port and wait until it has gone out."""
         self.port.write(data)
         self.port.flush()
 
@@ -172,6 +185,13 @@ class FdStream:
         self.fd = fd
 
     def read(self, timeout: float) -> bytes:
+        """Up to 4096 bytes that arrive within ``timeout`` seconds.
+
+        Returns
+        -------
+        bytes
+            Empty when nothing came, or when the other side of the pty is closed (EIO).
+        """
         ready, _, _ = select.select([self.fd], [], [], max(0.0, timeout))
         if not ready:
             return b""
@@ -211,6 +231,14 @@ class SocketStream:
         self.sock = sock
 
     def read(self, timeout: float) -> bytes:
+        """Up to 4096 bytes that arrive within ``timeout`` seconds.
+
+        Returns
+        -------
+        bytes
+            Empty when nothing came; empty with :attr:`closed` set when the peer closed or
+            reset the connection.
+        """
         ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout))
         if not ready:
             return b""
@@ -223,6 +251,7 @@ class SocketStream:
         return data
 
     def write(self, data: bytes) -> None:
+        """Send all of ``data`` on the socket."""
         self.sock.sendall(data)
 
 
@@ -244,6 +273,7 @@ class Pty:
         return FdStream(self.master_fd)
 
     def close(self) -> None:
+        """Close both ends of the pty, ignoring an end already closed."""
         for fd in (self.master_fd, self.slave_fd):
             with contextlib.suppress(OSError):
                 os.close(fd)

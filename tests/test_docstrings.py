@@ -1,0 +1,316 @@
+"""Every public name of the package has a docstring.
+
+Read from the source with :mod:`ast`, so no module is imported.  A name is public when
+it does not start with ``_`` and stands in a public module (one whose name, and whose
+packages' names, do not start with ``_``; a package's ``__init__`` is the package
+itself).  The names checked are module-level functions and classes, and the methods of
+public classes (nested public classes too).  Overloads, property setters and deleters,
+and dunder methods are left out: the implementation, the getter and the class carry
+the documentation.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+PACKAGE = "dplusplus"
+
+# Public names still without a docstring, as "module:qualified.name".  The list only
+# shrinks: a name documented is removed from it, and no name is ever added.
+ALLOWED: frozenset[str] = frozenset(
+    {
+        "dplusplus.bench.cycle:run",
+        "dplusplus.bench.growth:make_map",
+        "dplusplus.bench.growth:one_run",
+        "dplusplus.bench.growth:run",
+        "dplusplus.bench.growth:make_targets",
+        "dplusplus.bench.growth:control_targets",
+        "dplusplus.bench.growth:control_table",
+        "dplusplus.bench.growth:make_table",
+        "dplusplus.bench.known:MapCase",
+        "dplusplus.bench.known:MapCase.cells",
+        "dplusplus.bench.known:MapCase.size",
+        "dplusplus.bench.known:quick_maps",
+        "dplusplus.bench.known:run_ours",
+        "dplusplus.bench.known:run_pyastar",
+        "dplusplus.bench.known:run_pathfinding",
+        "dplusplus.bench.known:run_scipy",
+        "dplusplus.bench.known:build_networkx",
+        "dplusplus.bench.known:run_networkx",
+        "dplusplus.bench.known:run",
+        "dplusplus.bench.known:compare",
+        "dplusplus.bench.known:make_targets",
+        "dplusplus.bench.known:make_table",
+        "dplusplus.bench.mark_old:main",
+        "dplusplus.bench.physics:run",
+        "dplusplus.bench.report:BenchContext.tqdm_disable",
+        "dplusplus.bench.report:Target",
+        "dplusplus.bench.report:SuiteResult",
+        "dplusplus.bench.robust:run",
+        "dplusplus.bench.startup:Run",
+        "dplusplus.bench.startup:run",
+        "dplusplus.cli.app:load",
+        "dplusplus.cli.app:is_terminal",
+        "dplusplus.cli.bench:add_parser",
+        "dplusplus.cli.bench:run",
+        "dplusplus.cli.demo:add_parser",
+        "dplusplus.cli.demo:run",
+        "dplusplus.cli.monitor:add_parser",
+        "dplusplus.cli.monitor:run",
+        "dplusplus.cli.navigate:add_parser",
+        "dplusplus.cli.navigate:run",
+        "dplusplus.cli.options:epilog",
+        "dplusplus.cli.options:planner_names",
+        "dplusplus.cli.options:sensor_names",
+        "dplusplus.cli.options:scenario_names",
+        "dplusplus.cli.options:cell_option",
+        "dplusplus.cli.options:start_goal",
+        "dplusplus.cli.options:heading",
+        "dplusplus.cli.options:patience",
+        "dplusplus.cli.options:cycle",
+        "dplusplus.cli.options:max_steps",
+        "dplusplus.cli.options:link_port",
+        "dplusplus.cli.options:baud",
+        "dplusplus.cli.paper:add_parser",
+        "dplusplus.cli.paper:run",
+        "dplusplus.cli.plan:add_parser",
+        "dplusplus.cli.ros2:add_parser",
+        "dplusplus.cli.ros2:run",
+        "dplusplus.demo:DemoCase",
+        "dplusplus.monitor.feed:MonitorFeed.url",
+        "dplusplus.monitor.replay:Replay.frames",
+        "dplusplus.monitor.replay:Replay.close",
+        "dplusplus.monitor.server:Hub.controls",
+        "dplusplus.monitor.server:Source.command",
+        "dplusplus.monitor.server:FeedSource.command",
+        "dplusplus.monitor.server:DemoSource.command",
+        "dplusplus.monitor.server:ReplaySource.run",
+        "dplusplus.monitor.server:ReplaySource.command",
+        "dplusplus.navigation.control:SimView.start",
+        "dplusplus.navigation.control:SimView.goal",
+        "dplusplus.navigation.control:SimView.running",
+        "dplusplus.navigation.control:SimView.planner",
+        "dplusplus.navigation.control:SimView.connectivity",
+        "dplusplus.navigation.control:SimView.layer",
+        "dplusplus.navigation.control:SimView.sensor",
+        "dplusplus.navigation.control:SimView.motion",
+        "dplusplus.navigation.frames:FrameMaker.make",
+        "dplusplus.navigation.log:CycleLog.add",
+        "dplusplus.navigation.loop:Navigation.planner",
+        "dplusplus.navigation.loop:Navigation.knowledge",
+        "dplusplus.navigation.loop:Navigation.layer",
+        "dplusplus.navigation.loop:Navigation.log",
+        "dplusplus.navigation.loop:Navigation.goal",
+        "dplusplus.navigation.loop:Navigation.connectivity",
+        "dplusplus.navigation.loop:Navigation.known_map",
+        "dplusplus.navigation.loop:Navigation.sensor",
+        "dplusplus.navigation.loop:Navigation.motion",
+        "dplusplus.navigation.result:NavResult.steps",
+        "dplusplus.navigation.result:NavResult.to_json",
+        "dplusplus.outputs:CheckedFile.writable",
+        "dplusplus.outputs:CheckedFile.write",
+        "dplusplus.outputs:CheckedFile.tell",
+        "dplusplus.outputs:CheckedFile.close",
+        "dplusplus.physics.body:PhysicsBody.y",
+        "dplusplus.physics.body:PhysicsBody.heading_deg",
+        "dplusplus.physics.body:PhysicsBody.start",
+        "dplusplus.physics.body:PhysicsBody.done",
+        "dplusplus.physics.body:PhysicsBody.halt",
+        "dplusplus.physics.body:PhysicsBody.ranges_mm",
+        "dplusplus.physics.body:PhysicsBody.encoders",
+        "dplusplus.physics.body:PhysicsBody.yaw_cdeg",
+        "dplusplus.physics.wheels:PhysicsWheels.ranges_mm",
+        "dplusplus.planners.base:PlanResult.found",
+        "dplusplus.planners.base:PlanResult.to_json",
+        "dplusplus.planners.dpp:DPlusPlus.reset",
+        "dplusplus.planners.dpp:DPlusPlus.decide",
+        "dplusplus.planners.dppm:DPlusPlusM.reset",
+        "dplusplus.planners.dppm:DPlusPlusM.decide",
+        "dplusplus.planners.kernel.queues:IndexedHeap.clear",
+        "dplusplus.planners.kernel.workspace:Workspace.nbytes",
+        "dplusplus.planners.local:GreedyBestFirst.reset",
+        "dplusplus.planners.local:GreedyBestFirst.decide",
+        "dplusplus.planners.local:PotentialField.reset",
+        "dplusplus.planners.local:PotentialField.decide",
+        "dplusplus.planners.optimal:AStarReplan.reset",
+        "dplusplus.planners.optimal:AStarReplan.decide",
+        "dplusplus.planners.optimal:KnownMapPlanner.reset",
+        "dplusplus.planners.optimal:KnownMapPlanner.decide",
+        "dplusplus.planners.realtime:LRTAStar.reset",
+        "dplusplus.planners.realtime:LRTAStar.decide",
+        "dplusplus.report.paper:Section.markdown",
+        "dplusplus.report.paper:Run.picture",
+        "dplusplus.report.paper:fig6",
+        "dplusplus.report.paper:fig7",
+        "dplusplus.report.paper:fig9",
+        "dplusplus.report.paper:fig11",
+        "dplusplus.report.paper:fig12",
+        "dplusplus.report.paper:fig14",
+        "dplusplus.report.paper:fig15",
+        "dplusplus.report.paper:table2",
+        "dplusplus.report.paper:robot",
+        "dplusplus.report.paper:physical",
+        "dplusplus.report.paper:beyond",
+        "dplusplus.robot.firmware:Firmware.data_to_send",
+        "dplusplus.robot.grid_body:GridBody.heading_deg",
+        "dplusplus.robot.grid_body:GridBody.start",
+        "dplusplus.robot.grid_body:GridBody.done",
+        "dplusplus.robot.grid_body:GridBody.halt",
+        "dplusplus.robot.grid_body:GridBody.ranges_mm",
+        "dplusplus.robot.grid_body:GridBody.encoders",
+        "dplusplus.robot.grid_body:GridBody.yaw_cdeg",
+        "dplusplus.ros.convert:header",
+        "dplusplus.ros.node:inverse",
+        "dplusplus.ros.node:yaw_of",
+        "dplusplus.ros.node:wrap",
+        "dplusplus.ros.participant:Writer.write",
+        "dplusplus.ros.robot:RobotOptions.check",
+        "dplusplus.sensing.clearance:Clearance.in_band",
+        "dplusplus.sensing.los:LineOfSightSensor.reach",
+        "dplusplus.sensing.sensors:WindowSensor.reach",
+        "dplusplus.sensing.sensors:WindowSensor.observe",
+        "dplusplus.simulation.scenarios:Scenario",
+        "dplusplus.simulation.scenarios:get_scenario",
+        "dplusplus.simulation.world_body:WorldBody.truth",
+        "dplusplus.simulation.world_body:WorldBody.true_state",
+        "dplusplus.simulation.world_body:WorldBody.objects",
+        "dplusplus.system.embodied:LocalLine.write",
+        "dplusplus.system.embodied:LocalLine.read",
+        "dplusplus.system.experiments:Row.as_dict",
+        "dplusplus.system.hil:WheelBody.cell",
+        "dplusplus.system.hil:WheelBody.ranges_mm",
+        "dplusplus.system.hil:Harness.stats",
+        "dplusplus.system.hil:Harness.close",
+        "dplusplus.system.hil:FirmwareBridge.receive",
+        "dplusplus.system.hil:FirmwareBridge.poll",
+        "dplusplus.system.hil:FirmwareBridge.data_to_send",
+        "dplusplus.system.hil:FirmwareBridge.next_deadline",
+        "dplusplus.system.hil:FirmwareBridge.close",
+        "dplusplus.system.hil:HilSim.summary",
+        "dplusplus.system.host:Host.truth",
+        "dplusplus.system.host:Host.true_state",
+        "dplusplus.system.host:Host.objects",
+        "dplusplus.system.sim:RobotSim.summary",
+        "dplusplus.world.grid:Grid.width",
+        "dplusplus.world.grid:Grid.height",
+        "dplusplus.world.grid:Grid.in_bounds",
+        "dplusplus.world.motion:PointRobot.actions_to",
+        "dplusplus.world.motion:DiffDrive.heading_deg",
+        "dplusplus.world.motion:DiffDrive.duration",
+        "dplusplus.world.motion:DiffDrive.turns",
+        "dplusplus.world.motion:DiffDrive.guarded",
+        "dplusplus.world.objects:DynamicWorld.dynamic",
+        "dplusplus.world.objects:DynamicWorld.occupied_by_object",
+    }
+)
+
+
+def _module_name(path: Path, src: Path) -> str | None:
+    """The dotted name of the module at ``path``, or None when the module is private."""
+    parts = list(path.relative_to(src).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    if any(part.startswith("_") for part in parts):
+        return None
+    return ".".join(parts)
+
+
+def _decorator_names(node: ast.FunctionDef | ast.AsyncFunctionDef) -> list[str]:
+    """The decorators' names as written, ``overload`` or ``x.setter``, calls unwrapped."""
+    names = []
+    for dec in node.decorator_list:
+        target = dec.func if isinstance(dec, ast.Call) else dec
+        names.append(ast.unparse(target))
+    return names
+
+
+def _skipped_function(node: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
+    """Whether a function is left out: an overload, a setter or deleter, or a dunder."""
+    if node.name.startswith("__") and node.name.endswith("__"):
+        return True
+    for name in _decorator_names(node):
+        if name in {"overload", "typing.overload", "typing_extensions.overload"}:
+            return True
+        if name.endswith((".setter", ".deleter")):
+            return True
+    return False
+
+
+def _undocumented(body: list[ast.stmt], prefix: str) -> list[str]:
+    """The qualified names under ``body`` (a module's or a public class's) that are
+    public and have no docstring."""
+    out = []
+    for node in body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            if node.name.startswith("_") or _skipped_function(node):
+                continue
+            if ast.get_docstring(node) is None:
+                out.append(prefix + node.name)
+        elif isinstance(node, ast.ClassDef):
+            if node.name.startswith("_"):
+                continue
+            if ast.get_docstring(node) is None:
+                out.append(prefix + node.name)
+            out.extend(_undocumented(node.body, f"{prefix}{node.name}."))
+        elif isinstance(node, ast.If):
+            # Definitions chosen by a condition (a version check, TYPE_CHECKING) are
+            # still the module's names.
+            out.extend(_undocumented(node.body + node.orelse, prefix))
+    return out
+
+
+def undocumented_names(src: Path, package: str) -> list[str]:
+    """Every public name of ``package`` under ``src`` without a docstring, as
+    ``"module:qualified.name"``, in file order."""
+    out = []
+    for path in sorted((src / package).rglob("*.py")):
+        module = _module_name(path, src)
+        if module is None:
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+        out.extend(f"{module}:{name}" for name in _undocumented(tree.body, ""))
+    return out
+
+
+def test_public_names_have_docstrings():
+    missing = [name for name in undocumented_names(SRC, PACKAGE) if name not in ALLOWED]
+    assert not missing, f"{len(missing)} public names without a docstring:\n" + "\n".join(missing)
+
+
+def test_allow_list_holds_only_undocumented_names():
+    # A name documented (or gone) leaves the list, so the list cannot hide a new one.
+    stale = ALLOWED - set(undocumented_names(SRC, PACKAGE))
+    assert not stale, "documented or removed, drop from ALLOWED:\n" + "\n".join(sorted(stale))
+
+
+def test_checker_finds_what_it_should(tmp_path):
+    # The checker on a small package of its own: what it reports and what it leaves out.
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("def top():\n    pass\n", encoding="utf-8")
+    (pkg / "_private.py").write_text("def hidden():\n    pass\n", encoding="utf-8")
+    (pkg / "sub" / "mod.py").write_text(
+        "from typing import overload\n"
+        "def documented():\n    '''Says what.'''\n"
+        "def bare():\n    pass\n"
+        "def _helper():\n    pass\n"
+        "@overload\ndef over(x: int) -> int: ...\n"
+        "def over(x):\n    '''Both forms.'''\n"
+        "class Thing:\n"
+        "    '''A thing.'''\n"
+        "    def __init__(self):\n        pass\n"
+        "    def method(self):\n        pass\n"
+        "    @property\n    def value(self):\n        '''The value.'''\n"
+        "    @value.setter\n    def value(self, v):\n        pass\n"
+        "    class Inner:\n        pass\n"
+        "class _Hidden:\n    def method(self):\n        pass\n",
+        encoding="utf-8",
+    )
+    assert undocumented_names(tmp_path, "pkg") == [
+        "pkg:top",
+        "pkg.sub.mod:bare",
+        "pkg.sub.mod:Thing.method",
+        "pkg.sub.mod:Thing.Inner",
+    ]
