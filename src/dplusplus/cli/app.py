@@ -90,6 +90,20 @@ def require_extras(a: argparse.Namespace) -> None:
 
 # -- inputs --------------------------------------------------------------------
 def load(path: str, threshold: int = DEFAULTS["threshold"]) -> Grid:
+    """Read the map file at ``path``, whatever its format (:func:`~dplusplus.world.io.load_map`).
+
+    Parameters
+    ----------
+    path : str
+        The map file.
+    threshold : int
+        Image maps: the grey level below which a pixel is blocked.
+
+    Raises
+    ------
+    InputError
+        The file is missing, unreadable or not a map.
+    """
     from ..world.io import load_map
 
     return load_map(path, threshold=threshold)
@@ -120,6 +134,7 @@ def knowledge_files(
 
 
 def is_terminal(stream: TextIO) -> bool:
+    """Whether ``stream`` is a terminal: False too for a stream without ``isatty`` or one closed."""
     try:
         return bool(stream.isatty())
     except (AttributeError, ValueError):  # no isatty, or a closed stream

@@ -37,6 +37,13 @@ $DPP_MOVINGAI; to get it: scripts/get-movingai.sh, docs/benchmarks.md."""
 
 
 def add_parser(sub: Subparsers) -> None:
+    """Add the ``bench`` command and its options to the ``dpp`` parser.
+
+    Parameters
+    ----------
+    sub : Subparsers
+        The ``dpp`` parser's subcommands; the new parser's ``func`` is :func:`run`.
+    """
     sp = sub.add_parser(
         "bench",
         help="speed benchmarks, printed side by side",
@@ -86,6 +93,28 @@ def add_parser(sub: Subparsers) -> None:
 
 
 def run(a: argparse.Namespace) -> int:
+    """Run the benchmark suites named on the command line, each into its files under ``--out``.
+
+    Only ``core`` without ``--out`` prints its figures and writes no folder.  ``all`` runs
+    every suite whose extra is installed and names on stderr those it leaves out.
+
+    Parameters
+    ----------
+    a : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        EXIT_OK when every suite met its targets, EXIT_TARGET_FAILED when one missed.
+
+    Raises
+    ------
+    InputError
+        An unknown suite, a bad ``--scheduler``, ``--data`` or output path.
+    MissingExtraError
+        A suite named explicitly needs an extra that is not installed.
+    """
     import importlib
 
     from ..bench.report import BenchContext, write

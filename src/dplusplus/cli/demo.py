@@ -10,6 +10,13 @@ from .args import DEFAULTS, Subparsers, shown
 
 
 def add_parser(sub: Subparsers) -> None:
+    """Add the ``demo`` command and its options to the ``dpp`` parser.
+
+    Parameters
+    ----------
+    sub : Subparsers
+        The ``dpp`` parser's subcommands; the new parser's ``func`` is :func:`run`.
+    """
     sp = sub.add_parser("demo", help="D++ on a U-shaped trap, a maze and an open field")
     sp.add_argument(
         "--out", default=DEFAULTS["demo_out"], help=shown("folder for the pictures (default ./{demo_out})")
@@ -18,6 +25,18 @@ def add_parser(sub: Subparsers) -> None:
 
 
 def run(a: argparse.Namespace) -> int:
+    """Run D++ on the demo maps, print a table of the runs and write their pictures.
+
+    Parameters
+    ----------
+    a : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        EXIT_OK when every run reached its goal, else EXIT_UNREACHABLE.
+    """
     from ..demo import run_demo
     from ..outputs import prepare_folder
 

@@ -14,6 +14,13 @@ a recording needs the record extra too."""
 
 
 def add_parser(sub: Subparsers) -> None:
+    """Add the ``monitor`` command and its options to the ``dpp`` parser.
+
+    Parameters
+    ----------
+    sub : Subparsers
+        The ``dpp`` parser's subcommands; the new parser's ``func`` is :func:`run`.
+    """
     sp = sub.add_parser(
         "monitor",
         help="the live monitor in the browser (fed by navigate/drive --monitor, a demo, or a recording)",
@@ -32,6 +39,23 @@ def add_parser(sub: Subparsers) -> None:
 
 
 def run(a: argparse.Namespace) -> int:
+    """Serve the live monitor until interrupted: fed by runs, a looping demo or a recording.
+
+    Parameters
+    ----------
+    a : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The server's exit code (0 once interrupted).
+
+    Raises
+    ------
+    InputError
+        Both a recording and ``--demo`` are given.
+    """
     from ..monitor import serve
 
     if a.demo and a.recording:

@@ -46,6 +46,13 @@ ROBOTS = ("point", "diffdrive", "physics")
 
 
 def add_parser(sub: Subparsers) -> None:
+    """Add the ``navigate`` command and its options to the ``dpp`` parser.
+
+    Parameters
+    ----------
+    sub : Subparsers
+        The ``dpp`` parser's subcommands; the new parser's ``func`` is :func:`run`.
+    """
     sp = sub.add_parser(
         "navigate",
         help="drive a robot through an unknown (and dynamic) map",
@@ -101,6 +108,28 @@ def add_parser(sub: Subparsers) -> None:
 
 
 def run(a: argparse.Namespace) -> int:
+    """Drive a robot through an unknown map (a file or a ``--scenario``) and write the outputs asked for.
+
+    Scenario settings fill the options the command line left unset, then the defaults;
+    size-like options are clipped to what the map can need.  ``--robot physics`` runs the
+    host against the MuJoCo body, otherwise the grid simulator.
+
+    Parameters
+    ----------
+    a : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The run's exit code: EXIT_OK when reached, or the code of how it ended.
+
+    Raises
+    ------
+    InputError
+        No map and no scenario, no start or goal, a cell off the map, or an option
+        value the run cannot take.
+    """
     from ..planners.registry import needs_known_map
     from ..sensing.extent import clip_count, clip_reach
     from ..sensing.noise import parse_profile

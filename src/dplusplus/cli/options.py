@@ -39,6 +39,7 @@ MONITOR_HELP = "show the run live on a running 'dpp monitor' ([HOST:]PORT, HOST 
 
 
 def epilog(*parts: str) -> str:
+    """Join help texts into one epilog, a blank line between each."""
     return "\n\n".join(parts)
 
 
@@ -47,18 +48,21 @@ def _default(name: str, filled: bool) -> object:
 
 
 def planner_names() -> list[str]:
+    """The registered planners' names, the choices of ``--algo``."""
     from ..planners.registry import PLANNERS
 
     return list(PLANNERS)
 
 
 def sensor_names() -> list[str]:
+    """The registered sensors' names, the choices of ``--sensor``."""
     from ..sensing.registry import SENSORS
 
     return list(SENSORS)
 
 
 def scenario_names() -> list[str]:
+    """The shipped scenarios' names, the choices of ``--scenario``."""
     from ..simulation.scenarios import SCENARIOS
 
     return list(SCENARIOS)
@@ -90,15 +94,28 @@ def known_algo(sp: argparse.ArgumentParser) -> None:
 
 # -- where the robot is ------------------------------------------------------
 def cell_option(sp: argparse.ArgumentParser, flag: str, *, required: bool) -> None:
+    """Add a cell option ``flag`` that takes ``X,Y`` (:func:`~dplusplus.cli.args.cell`).
+
+    Parameters
+    ----------
+    sp : argparse.ArgumentParser
+        The command's parser.
+    flag : str
+        The option, such as ``"--start"``.
+    required : bool
+        Whether the command refuses to run without it.
+    """
     sp.add_argument(flag, type=cell, required=required, metavar="X,Y")
 
 
 def start_goal(sp: argparse.ArgumentParser, *, required: bool) -> None:
+    """Add ``--start X,Y`` and ``--goal X,Y``, both ``required`` or both optional."""
     cell_option(sp, "--start", required=required)
     cell_option(sp, "--goal", required=required)
 
 
 def heading(sp: argparse.ArgumentParser) -> None:
+    """Add ``--heading`` (N, E, S or W), required."""
     sp.add_argument("--heading", choices=("N", "E", "S", "W"), required=True)
 
 
@@ -149,6 +166,7 @@ def planner_options(sp: argparse.ArgumentParser, *, sensing: bool) -> None:
 
 
 def patience(sp: argparse.ArgumentParser) -> None:
+    """Add ``--patience CYCLES``: how long a run with moving objects waits when no way is found."""
     sp.add_argument(
         "--patience",
         type=int_at_least(0),
@@ -158,6 +176,7 @@ def patience(sp: argparse.ArgumentParser) -> None:
 
 
 def cycle(sp: argparse.ArgumentParser) -> None:
+    """Add ``--cycle-ms``: the control cycle, at most the motion model's longest action."""
     sp.add_argument(
         "--cycle-ms",
         type=cycle_ms,
@@ -166,6 +185,7 @@ def cycle(sp: argparse.ArgumentParser) -> None:
 
 
 def max_steps(sp: argparse.ArgumentParser) -> None:
+    """Add ``--max-steps N``: the number of decisions after which a run stops."""
     sp.add_argument(
         "--max-steps", type=int_at_least(0), help="stop after N decisions (default 4 x width x height)"
     )
@@ -208,6 +228,7 @@ def outputs(sp: argparse.ArgumentParser, *, scene: bool = False) -> None:
 
 # -- the link ----------------------------------------------------------------
 def link_port(sp: argparse.ArgumentParser) -> None:
+    """Add ``--port URL`` (required): the robot link's serial port, anything pyserial opens."""
     sp.add_argument(
         "--port",
         required=True,
@@ -228,6 +249,7 @@ def _baud(text: str) -> int:
 
 
 def baud(sp: argparse.ArgumentParser) -> None:
+    """Add ``--baud``: the line speed, checked by the link's rule for baud rates."""
     sp.add_argument("--baud", type=_baud, default=DEFAULTS["baud"], help=shown("line speed (default {baud})"))
 
 

@@ -12,6 +12,13 @@ from .args import DEFAULTS, Subparsers, shown
 
 
 def add_parser(sub: Subparsers) -> None:
+    """Add the ``paper`` command and its options to the ``dpp`` parser.
+
+    Parameters
+    ----------
+    sub : Subparsers
+        The ``dpp`` parser's subcommands; the new parser's ``func`` is :func:`run`.
+    """
     sp = sub.add_parser("paper", help="re-run the D++ paper's figures and tables into a report")
     sp.add_argument("--quick", action="store_true", help="fewer seeds, ranges and sizes (under a minute)")
     sp.add_argument(
@@ -27,6 +34,21 @@ def add_parser(sub: Subparsers) -> None:
 
 
 def run(a: argparse.Namespace) -> int:
+    """Re-run the paper's figures and tables into ``report.md`` and ``report.html`` under ``--out``.
+
+    Without the physics extra, says on stderr that the physical robot's runs are left out
+    and writes the rest.
+
+    Parameters
+    ----------
+    a : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        EXIT_OK.
+    """
     from ..report.paper import figure_key, run_paper
 
     # The physical robot's runs are one section's second half: without the physics extra

@@ -15,6 +15,13 @@ from .options import EXIT_CODES, FORMATTER, MAP_FORMATS, epilog, known_algo, map
 
 
 def add_parser(sub: Subparsers) -> None:
+    """Add the ``plan`` command (a path on a known map) and ``scen`` (a Moving AI .scen checked).
+
+    Parameters
+    ----------
+    sub : Subparsers
+        The ``dpp`` parser's subcommands; ``plan`` runs :func:`run`, ``scen`` :func:`run_scen`.
+    """
     sp = sub.add_parser(
         "plan",
         help="shortest path on a known map",

@@ -53,6 +53,13 @@ def ros_options(sp: argparse.ArgumentParser) -> None:
 
 
 def add_parser(sub: Subparsers) -> None:
+    """Add the ``ros2`` command and its options to the ``dpp`` parser.
+
+    Parameters
+    ----------
+    sub : Subparsers
+        The ``dpp`` parser's subcommands; the new parser's ``func`` is :func:`run`.
+    """
     sp = sub.add_parser(
         "ros2",
         help="a ROS 2 node that plans for a ROS 2 robot: /map, /goal_pose in; /plan, /cmd_vel out",
@@ -126,6 +133,23 @@ def stop_on_signals() -> threading.Event:
 
 
 def run(a: argparse.Namespace) -> int:
+    """Run the ROS 2 planning node on DDS until a signal or ``--duration`` stops it.
+
+    Parameters
+    ----------
+    a : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 once stopped.
+
+    Raises
+    ------
+    InputError
+        Node options out of range, or a bad ``--param``.
+    """
     from ..ros.node import NodeOptions, PlanNode
     from ..ros.participant import Participant
 
