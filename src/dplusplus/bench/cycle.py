@@ -123,6 +123,20 @@ def _row(runs: list[Times]) -> Figures:
 
 
 def run(ctx: BenchContext) -> SuiteResult:
+    """Time D++'s cycles against R and against map size, and a run's peak memory against map size.
+
+    Each size's memory is measured in a fresh process, after one throw-away run that compiles the kernels.
+
+    Parameters
+    ----------
+    ctx : BenchContext
+        ``--quick``, the output folder, workers and progress bars.
+
+    Returns
+    -------
+    SuiteResult
+        The rows, the Markdown table, the targets and the plots.
+    """
     ranges = R_QUICK if ctx.quick else R_FULL
     sizes = SIZES_QUICK if ctx.quick else SIZES_FULL
     rows: list[Row] = []

@@ -128,6 +128,7 @@ def repeats_for(size: int, quick: bool) -> int:
 
 
 def make_map(size: int, density: float) -> Grid:
+    """The square test map of side ``size``: empty for density 0, else the suite's seeded random obstacles."""
     if density == 0:
         return Grid.empty(size, size, name=f"empty{size}")
     return random_grid(size, density, SEED)
@@ -142,6 +143,26 @@ def corners(grid: Grid) -> tuple[tuple[int, int], tuple[int, int]]:
 
 
 def one_run(grid: Grid, name: str, kwargs: PlannerOptions, max_steps: int) -> Row:
+    """Navigate corner to corner with one planner and record its first-move and planning figures.
+
+    Parameters
+    ----------
+    grid : Grid
+        The map; the start is the lower-left corner, the goal the upper-right one.
+    name : str
+        The planner's registered name (known-map planners get the whole map).
+    kwargs : PlannerOptions
+        The planner's options.
+    max_steps : int
+        The decisions after which the run stops.
+
+    Returns
+    -------
+    Row
+        Status, moves, decisions, ``first_move_s``, ``first_decision_s`` and the setup
+        between them, total and per-decision planning time, the longest cycle, expanded
+        cells and wall time.
+    """
     start, goal = corners(grid)
     planner = make_planner(name, **kwargs)
     known = needs_known_map(name)
@@ -261,6 +282,20 @@ def _warm_planners() -> None:
 
 
 def run(ctx: BenchContext) -> SuiteResult:
+    """Run every planner on every size and density, repeated, and time D++'s first move by hand under controlled caches.
+
+    A planner over the time budget at one size is skipped at the larger sizes of that density.
+
+    Parameters
+    ----------
+    ctx : BenchContext
+        ``--quick``, the output folder, workers and progress bars.
+
+    Returns
+    -------
+    SuiteResult
+        The rows, the Markdown table, the targets and the plots.
+    """
     sizes = SIZES_QUICK if ctx.quick else SIZES
     _warm_planners()
     rows: list[Row] = []
@@ -392,6 +427,15 @@ def medians(rows: list[Row]) -> dict[Key, Row]:
 
 
 def make_targets(med: dict[Key, Row], sizes: Sequence[int]) -> list[Target]:
+    """The growth targets: D++'s and D++M's first move on the largest map within ``FLAT_RATIO`` of the smallest.
+
+    Parameters
+    ----------
+    med : dict
+        The median row per (density, size, planner).
+    sizes : sequence of int
+        The sizes run, smallest first.
+    """
     small, big = sizes[0], sizes[-1]
     targets = []
 
@@ -449,6 +493,7 @@ def _control(control: list[Row], d: float, size: int, way: str) -> Row | None:
 
 
 def control_targets(control: list[Row], sizes: Sequence[int]) -> list[Target]:
+    """The same flat-growth targets for D++'s first move made by hand with equally cold caches on both sizes."""
     small, big = sizes[0], sizes[-1]
     targets = []
     for d in DENSITIES:
@@ -471,6 +516,7 @@ def control_targets(control: list[Row], sizes: Sequence[int]) -> list[Target]:
 
 
 def control_table(control: list[Row], sizes: Sequence[int]) -> str:
+    """Table 3 in Markdown: D++'s first move on the smallest and largest maps, each way of warming the caches."""
     small, big = sizes[0], sizes[-1]
     sweep = max((c["sweep_bytes"] for c in control), default=0)
     head = ["map"] + [f"{size}, {way}" for size in (small, big) for way, _, _ in CONTROL_WAYS]
@@ -497,6 +543,19 @@ def control_table(control: list[Row], sizes: Sequence[int]) -> str:
 
 
 def make_table(med: dict[Key, Row], sizes: Sequence[int], skipped: list[Row], quick: bool) -> str:
+    """Tables 1 and 2 in Markdown: first-move latency, and total planning time over moves, per planner, map and size.
+
+    Parameters
+    ----------
+    med : dict
+        The median row per (density, size, planner); a missing key is shown as skipped.
+    sizes : sequence of int
+        The sizes run.
+    skipped : list of Row
+        The runs left out over the budget, named in a note.
+    quick : bool
+        Whether the repeats are the ``--quick`` ones (the note gives their counts).
+    """
     head = ["planner", "map"] + [f"{s}" for s in sizes]
     t1, t2 = [], []
     for name, _ in PLANNERS:

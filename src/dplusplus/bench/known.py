@@ -122,6 +122,8 @@ _MOVES = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
 
 @dataclass(frozen=True)
 class MapCase:
+    """One Moving AI map of the suite, with its scenario file and its size."""
+
     family: str
     name: str  # e.g. "street/Berlin_0_1024"
     map_path: Path
@@ -131,10 +133,12 @@ class MapCase:
 
     @property
     def cells(self) -> int:
+        """The number of cells, width times height."""
         return self.width * self.height
 
     @property
     def size(self) -> str:
+        """The size as ``WIDTHxHEIGHT``, as the tables show it."""
         return f"{self.width}x{self.height}"
 
 
@@ -176,6 +180,7 @@ def discover_maps(root: Path) -> list[MapCase]:
 
 
 def quick_maps(cases: list[MapCase]) -> list[MapCase]:
+    """The two maps of a ``--quick`` run: those of ``QUICK_MAPS`` found, else the smallest others, smallest first."""
     by_rel = {f"{c.family}/{c.map_path.name}": c for c in cases}
     chosen = [by_rel[m] for m in QUICK_MAPS if m in by_rel]
     for c in cases:  # fall back to the smallest others
@@ -280,6 +285,25 @@ def _min_time(fn: Callable[[], _T], repeats: int = FAST_REPEATS) -> tuple[float,
 
 
 def run_ours(algo: str, grid: Grid, probs: list[ScenProblem], repeats: int = FAST_REPEATS) -> Runs:
+    """Solve the problems with our grid search, each ``repeats`` times, keeping each problem's fastest time.
+
+    Parameters
+    ----------
+    algo : str
+        ``"astar"`` or ``"dijkstra"``.
+    grid : Grid
+        The map.
+    probs : list of ScenProblem
+        The sampled problems.
+    repeats : int
+        Runs per problem; the minimum time is kept.
+
+    Returns
+    -------
+    Runs
+        The time to load the map into the search buffer, and each problem's record
+        (time, expanded cells, length, corner cuts of the path).
+    """
     planner = GridSearch(algo)
     load_s = _min_time(lambda: planner.load(grid.state))[0]  # what plan_many does once per map
     pairs = [(p.start, p.goal) for p in probs for _ in range(repeats)]
@@ -305,6 +329,14 @@ def run_ours(algo: str, grid: Grid, probs: list[ScenProblem], repeats: int = FAS
 
 
 def run_pyastar(grid: Grid, probs: list[ScenProblem], repeats: int = FAST_REPEATS) -> Runs:
+    """Solve the problems with pyastar2d (diagonals allowed), each ``repeats`` times, fastest kept.
+
+    Returns
+    -------
+    Runs
+        The time to build its weight array, and each problem's record; the length and
+        corner cuts are measured on the path it returns, its own cost kept beside.
+    """
     import pyastar2d
 
     build_s, weights = _min_time(lambda: np.where(grid.state == 0, 1.0, np.inf).astype(np.float32))
@@ -417,11 +449,47 @@ def _pathfinding_solver(grid: Grid) -> tuple[float, Callable[[ScenProblem], Quer
 
 
 def run_pathfinding(grid: Grid, probs: list[ScenProblem], budget: float | None) -> Runs:
+    """Solve the problems with python-pathfinding's A* within a time budget.
+
+    Parameters
+    ----------
+    grid : Grid
+        The map.
+    probs : list of ScenProblem
+        The sampled problems.
+    budget : float or None
+        Seconds of query time after which no new problem starts (at least one runs);
+        None: every problem.
+
+    Returns
+    -------
+    Runs
+        The time to build the library's graph of the map, and each problem run's index
+        and record.
+    """
     build_s, solve = _pathfinding_solver(grid)
     return build_s, _budgeted(probs, budget, solve)
 
 
 def run_scipy(grid: Grid, probs: list[ScenProblem], budget: float | None) -> Runs:
+    """Solve the problems with scipy's Dijkstra on the map's sparse graph (distances only, no path) within a time budget.
+
+    Parameters
+    ----------
+    grid : Grid
+        The map.
+    probs : list of ScenProblem
+        The sampled problems.
+    budget : float or None
+        Seconds of query time after which no new problem starts (at least one runs);
+        None: every problem.
+
+    Returns
+    -------
+    Runs
+        The time to build the library's graph of the map, and each problem run's index
+        and record.
+    """
     from scipy.sparse.csgraph import dijkstra
 
     build_s, graph = _min_time(lambda: grid_csr(grid.state))
@@ -444,6 +512,7 @@ def run_scipy(grid: Grid, probs: list[ScenProblem], budget: float | None) -> Run
 
 
 def build_networkx(grid: Grid) -> tuple[Any, float]:
+    """The map as a networkx DiGraph of its moves, and the seconds that took to build."""
     import networkx as nx
 
     t0 = time.perf_counter()
@@ -454,6 +523,26 @@ def build_networkx(grid: Grid) -> tuple[Any, float]:
 def run_networkx(
     algo: str, graph: Any, grid: Grid, probs: list[ScenProblem], budget: float | None
 ) -> list[tuple[int, Query]]:
+    """Solve the problems with networkx's A* (octile heuristic) or Dijkstra within a time budget.
+
+    Parameters
+    ----------
+    algo : str
+        ``"astar"``, else Dijkstra.
+    graph : networkx.DiGraph
+        The map's graph from :func:`build_networkx`.
+    grid : Grid
+        The map.
+    probs : list of ScenProblem
+        The sampled problems.
+    budget : float or None
+        Seconds of query time after which no new problem starts; None: every problem.
+
+    Returns
+    -------
+    list of (int, Query)
+        Each problem run's index and record.
+    """
     import networkx as nx
 
     w = grid.width
@@ -482,6 +571,20 @@ def run_networkx(
 
 # -- the suite --------------------------------------------------------------------------
 def run(ctx: BenchContext) -> SuiteResult:
+    """Run our A* and Dijkstra and the installed peer libraries on the Moving AI maps' sampled problems.
+
+    Without the data folder, or with no map and scenario in it, the suite is skipped and says why; peers whose library is missing are named and left out.
+
+    Parameters
+    ----------
+    ctx : BenchContext
+        ``--quick``, the output folder, workers and progress bars.
+
+    Returns
+    -------
+    SuiteResult
+        The rows, the Markdown table, the targets and the plots.
+    """
     out = ctx.out
     root = movingai_dir()
     if root is None:
@@ -686,6 +789,7 @@ def _matched_ratio(a: dict[str, Any], b: dict[str, Any]) -> tuple[float | None, 
 
 
 def compare(summary: Summary) -> Ratios:
+    """The ratios the targets judge, per map: our A* over pyastar2d, python-pathfinding over our A*, our Dijkstra with its load over scipy's."""
     out: Ratios = {}
     for name, m in summary.items():
         p = m["peers"]
@@ -713,6 +817,15 @@ def compare(summary: Summary) -> Ratios:
 
 
 def make_targets(summary: Summary, ratios: Ratios) -> list[Target]:
+    """The suite's targets: our A* against pyastar2d on the large maps, and its speed-up over python-pathfinding.
+
+    Parameters
+    ----------
+    summary : Summary
+        Each map's figures per peer.
+    ratios : Ratios
+        Each map's ratios from :func:`compare`.
+    """
     targets = []
     for name, m in summary.items():
         q = ratios[name].get("astar_over_pyastar")
@@ -761,6 +874,20 @@ def make_targets(summary: Summary, ratios: Ratios) -> list[Target]:
 
 
 def make_table(summary: Summary, ratios: Ratios, quick: bool, missing: list[str]) -> str:
+    """The suite's Markdown table: each peer's median query time per map, and the ratios.
+
+    Parameters
+    ----------
+    summary : Summary
+        Each map's figures per peer.
+    ratios : Ratios
+        Each map's ratios from :func:`compare`.
+    quick : bool
+        Whether the run was ``--quick`` (said in the notes).
+    missing : list of str
+        Peer libraries that are not installed, named in a note.
+    """
+
     def peer(m: dict[str, Any], name: str) -> dict[str, Any] | None:
         p: dict[str, Any] | None = m["peers"].get(name)
         return p

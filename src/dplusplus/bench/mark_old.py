@@ -101,6 +101,18 @@ def study(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the mark-old study from the command line and print its table.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0; bad input (such as a missing data folder) exits 2 with argparse's one line.
+    """
     ap = argparse.ArgumentParser(prog="python -m dplusplus.bench.mark_old", description=__doc__)
     ap.add_argument("--problems", type=int, default=20, help="problems per map (default 20)")
     ap.add_argument("--range", type=int, default=10)

@@ -115,6 +115,20 @@ def _commit() -> str:
 
 
 def run(ctx: BenchContext) -> SuiteResult:
+    """Measure the MuJoCo body's real-time factor replaying the grid robot's actions on the maze and a 64x64 map.
+
+    The best of the repeats is kept, with the machine's load average beside it.
+
+    Parameters
+    ----------
+    ctx : BenchContext
+        ``--quick``, the output folder, workers and progress bars.
+
+    Returns
+    -------
+    SuiteResult
+        The rows, the Markdown table, the targets and the plots.
+    """
     from ..physics._mujoco import load_mujoco
 
     load_mujoco()  # one line naming the extra when it is missing

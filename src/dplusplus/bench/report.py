@@ -40,6 +40,7 @@ class BenchContext:
 
     @property
     def tqdm_disable(self) -> bool | None:
+        """tqdm's ``disable`` for this run's :attr:`progress` (None: bars only on a terminal)."""
         return tqdm_disable(self.progress)
 
 
@@ -50,6 +51,20 @@ def tqdm_disable(progress: bool | None) -> bool | None:
 
 @dataclass
 class Target:
+    """A figure a suite promises, and whether this run met it.
+
+    Attributes
+    ----------
+    name : str
+        What is promised, in words.
+    passed : bool
+        Whether the run met it.
+    value : str
+        The measured value as shown.
+    note : str
+        What goes with the value (the figures it comes from).
+    """
+
     name: str
     passed: bool
     value: str
@@ -58,6 +73,24 @@ class Target:
 
 @dataclass
 class SuiteResult:
+    """What one suite returns: its rows and table, targets, plots and JSON extras.
+
+    Attributes
+    ----------
+    suite : str
+        The suite's name.
+    rows : list of Row
+        The measured rows (the CSV and JSON).
+    table : str
+        The Markdown table.
+    targets : list of Target
+        The targets, passed or not.
+    plots : list of Path
+        The pictures written.
+    extra : dict
+        More JSON-ready figures for the suite's JSON file.
+    """
+
     suite: str
     rows: list[Row]
     table: str  # Markdown

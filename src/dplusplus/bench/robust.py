@@ -498,4 +498,18 @@ def run_suite(ctx: BenchContext, bodies: Sequence[str] = BODIES) -> SuiteResult:
 
 
 def run(ctx: BenchContext) -> SuiteResult:
+    """Drive D++ through the firmware at every noise level on every body of ``BODIES``.
+
+    A body whose extra or tool is missing has its rows left out, with a note.
+
+    Parameters
+    ----------
+    ctx : BenchContext
+        ``--quick``, the output folder, workers and progress bars.
+
+    Returns
+    -------
+    SuiteResult
+        The rows, the Markdown table, the targets and the plots.
+    """
     return run_suite(ctx)

@@ -42,6 +42,18 @@ MAP = "\n".join(["....."] * 5) + "\n"
 
 @dataclass
 class Run:
+    """One timed ``dpp`` process.
+
+    Attributes
+    ----------
+    wall_s, cpu_s : float
+        Wall time, and the CPU time of the child process.
+    code : int
+        Its exit code.
+    stderr : str
+        What it wrote on stderr.
+    """
+
     wall_s: float
     cpu_s: float
     code: int
@@ -102,6 +114,20 @@ def _row(case: str, command: str, cache: str, runs: list[Run]) -> Row:
 
 
 def run(ctx: BenchContext) -> SuiteResult:
+    """Time fresh ``dpp`` processes: the first plan with an empty kernel cache, later plans, and inputs that need no kernel.
+
+    Also checks that the first run says on stderr that it compiles, once, and that the inputs needing no kernel import no numba.
+
+    Parameters
+    ----------
+    ctx : BenchContext
+        ``--quick``, the output folder, workers and progress bars.
+
+    Returns
+    -------
+    SuiteResult
+        The rows, the Markdown table, the targets and the plots.
+    """
     reps = REPS_QUICK if ctx.quick else REPS
     rows: list[Row] = []
     targets: list[Target] = []
