@@ -282,7 +282,8 @@ def _warm_planners() -> None:
 
 
 def run(ctx: BenchContext) -> SuiteResult:
-    """Run every planner on every size and density, repeated, and time D++'s first move by hand under controlled caches.
+    """Run every planner on every size and density, repeated, and time D++'s first move by hand under
+    controlled caches.
 
     A planner over the time budget at one size is skipped at the larger sizes of that density.
 
@@ -427,7 +428,8 @@ def medians(rows: list[Row]) -> dict[Key, Row]:
 
 
 def make_targets(med: dict[Key, Row], sizes: Sequence[int]) -> list[Target]:
-    """The growth targets: D++'s and D++M's first move on the largest map within ``FLAT_RATIO`` of the smallest.
+    """The growth targets: D++'s and D++M's first move on the largest map within ``FLAT_RATIO`` of the
+    smallest.
 
     Parameters
     ----------
@@ -543,7 +545,8 @@ def control_table(control: list[Row], sizes: Sequence[int]) -> str:
 
 
 def make_table(med: dict[Key, Row], sizes: Sequence[int], skipped: list[Row], quick: bool) -> str:
-    """Tables 1 and 2 in Markdown: first-move latency, and total planning time over moves, per planner, map and size.
+    """Tables 1 and 2 in Markdown: first-move latency, and total planning time over moves, per planner, map
+    and size.
 
     Parameters
     ----------

@@ -180,7 +180,8 @@ def discover_maps(root: Path) -> list[MapCase]:
 
 
 def quick_maps(cases: list[MapCase]) -> list[MapCase]:
-    """The two maps of a ``--quick`` run: those of ``QUICK_MAPS`` found, else the smallest others, smallest first."""
+    """The two maps of a ``--quick`` run: those of ``QUICK_MAPS`` found, else the smallest others, smallest
+    first."""
     by_rel = {f"{c.family}/{c.map_path.name}": c for c in cases}
     chosen = [by_rel[m] for m in QUICK_MAPS if m in by_rel]
     for c in cases:  # fall back to the smallest others
@@ -472,7 +473,8 @@ def run_pathfinding(grid: Grid, probs: list[ScenProblem], budget: float | None) 
 
 
 def run_scipy(grid: Grid, probs: list[ScenProblem], budget: float | None) -> Runs:
-    """Solve the problems with scipy's Dijkstra on the map's sparse graph (distances only, no path) within a time budget.
+    """Solve the problems with scipy's Dijkstra on the map's sparse graph (distances only, no path) within a
+    time budget.
 
     Parameters
     ----------
@@ -573,7 +575,8 @@ def run_networkx(
 def run(ctx: BenchContext) -> SuiteResult:
     """Run our A* and Dijkstra and the installed peer libraries on the Moving AI maps' sampled problems.
 
-    Without the data folder, or with no map and scenario in it, the suite is skipped and says why; peers whose library is missing are named and left out.
+    Without the data folder, or with no map and scenario in it, the suite is skipped and says why; peers whose
+    library is missing are named and left out.
 
     Parameters
     ----------
@@ -789,7 +792,8 @@ def _matched_ratio(a: dict[str, Any], b: dict[str, Any]) -> tuple[float | None, 
 
 
 def compare(summary: Summary) -> Ratios:
-    """The ratios the targets judge, per map: our A* over pyastar2d, python-pathfinding over our A*, our Dijkstra with its load over scipy's."""
+    """The ratios the targets judge, per map: our A* over pyastar2d, python-pathfinding over our A*, our
+    Dijkstra with its load over scipy's."""
     out: Ratios = {}
     for name, m in summary.items():
         p = m["peers"]
@@ -817,7 +821,8 @@ def compare(summary: Summary) -> Ratios:
 
 
 def make_targets(summary: Summary, ratios: Ratios) -> list[Target]:
-    """The suite's targets: our A* against pyastar2d on the large maps, and its speed-up over python-pathfinding.
+    """The suite's targets: our A* against pyastar2d on the large maps, and its speed-up over
+    python-pathfinding.
 
     Parameters
     ----------

@@ -115,7 +115,8 @@ def _commit() -> str:
 
 
 def run(ctx: BenchContext) -> SuiteResult:
-    """Measure the MuJoCo body's real-time factor replaying the grid robot's actions on the maze and a 64x64 map.
+    """Measure the MuJoCo body's real-time factor replaying the grid robot's actions on the maze and a 64x64
+    map.
 
     The best of the repeats is kept, with the machine's load average beside it.
 

@@ -114,9 +114,11 @@ def _row(case: str, command: str, cache: str, runs: list[Run]) -> Row:
 
 
 def run(ctx: BenchContext) -> SuiteResult:
-    """Time fresh ``dpp`` processes: the first plan with an empty kernel cache, later plans, and inputs that need no kernel.
+    """Time fresh ``dpp`` processes: the first plan with an empty kernel cache, later plans, and inputs that
+    need no kernel.
 
-    Also checks that the first run says on stderr that it compiles, once, and that the inputs needing no kernel import no numba.
+    Also checks that the first run says on stderr that it compiles, once, and that the inputs needing no
+    kernel import no numba.
 
     Parameters
     ----------

@@ -460,7 +460,8 @@ class Ack:
         Raises
         ------
         FrameError
-            ``"length"``: the payload is not the layout's size; ``"field"``: the status is not an :class:`AckStatus`.
+            ``"length"``: the payload is not the layout's size; ``"field"``: the status is not an
+            :class:`AckStatus`.
         """
         seq, status = _exact(payload, cls.LAYOUT, "Ack")
         return cls(seq, _enum(AckStatus, status, "status"))
@@ -543,7 +544,8 @@ class Report:
         Raises
         ------
         FrameError
-            ``"length"``: the payload is not the layout's size; ``"field"``: reserved flag bits set, or a state, heading or status out of its enum.
+            ``"length"``: the payload is not the layout's size; ``"field"``: reserved flag bits set, or a
+            state, heading or status out of its enum.
         """
         (state, flags, last, status, x, y, heading, el, er, yaw, *ranges) = _exact(
             payload, cls.LAYOUT, "Report"
