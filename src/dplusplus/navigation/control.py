@@ -116,10 +116,12 @@ class SimView:
 
     @property
     def start(self) -> Cell:
+        """The run's start cell."""
         return self._sim.start
 
     @property
     def goal(self) -> Cell:
+        """The run's goal cell (a page may have moved it)."""
         return self._sim.goal
 
     @property
@@ -144,14 +146,17 @@ class SimView:
 
     @property
     def running(self) -> bool:
+        """Whether the run goes on (False once it has ended or stopped)."""
         return self._sim.running
 
     @property
     def planner(self) -> Planner:
+        """The planner deciding the moves (read it; the loop drives it)."""
         return self._sim.planner
 
     @property
     def connectivity(self) -> int:
+        """The moves allowed: 8 (diagonals too) or 4."""
         return self._sim.connectivity
 
     @property
@@ -189,14 +194,17 @@ class SimView:
 
     @property
     def layer(self) -> Clearance | None:
+        """The clearance layer the planner plans on, or None when the run keeps no clearance."""
         return self._sim.layer
 
     @property
     def sensor(self) -> Sensor:
+        """The sensor the body reads the world with."""
         return self._sim.sensor
 
     @property
     def motion(self) -> MotionModel:
+        """The body's motion model (point robot or differential drive)."""
         return self._sim.motion
 
     @property

@@ -152,6 +152,23 @@ class FrameMaker:
             self._changed.append(np.asarray(changed, dtype=np.int64).reshape(-1, 2))
 
     def make(self, sim: Navigation, decision: Decision | None, compute_s: float | None) -> Frame:
+        """The frame of the cycle just run: the cells changed since the last frame, the pose, the path so far.
+
+        Parameters
+        ----------
+        sim : Navigation
+            The loop, read after the cycle.
+        decision : Decision or None
+            The cycle's decision (None: no decision this cycle); the planner's search view
+            is added when it shows one.
+        compute_s : float or None
+            The decision's compute time, s.
+
+        Returns
+        -------
+        Frame
+            The frame; the changed cells gathered since the last one are cleared.
+        """
         from ..world.moves import path_length
 
         cells = np.concatenate(self._changed) if self._changed else _NO_CELLS

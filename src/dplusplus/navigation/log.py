@@ -17,6 +17,7 @@ class CycleLog:
     waypoint: list[Cell | None] = field(default_factory=list)
 
     def add(self, dt: float, d: Decision) -> None:
+        """Record one decision: its compute time ``dt`` (s), cells closed, range used and waypoint."""
         self.compute_s.append(dt)
         self.closed.append(d.closed)
         self.range_used.append(d.range_used)

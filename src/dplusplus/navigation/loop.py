@@ -183,26 +183,32 @@ class Navigation:
 
     @property
     def planner(self) -> Planner:
+        """The navigator's planner."""
         return self.navigator.planner
 
     @property
     def knowledge(self) -> Knowledge:
+        """The robot's knowledge the navigator keeps (read it; the loop writes it)."""
         return self.navigator.knowledge
 
     @property
     def layer(self) -> Clearance | None:
+        """The navigator's clearance layer, or None when the run keeps no clearance."""
         return self.navigator.layer
 
     @property
     def log(self) -> CycleLog:
+        """The log of the decisions so far: compute times, cells closed, ranges, waypoints."""
         return self.navigator.log
 
     @property
     def goal(self) -> Cell:
+        """The goal the navigator steers to (a new goal from a page retargets it)."""
         return self.navigator.goal
 
     @property
     def connectivity(self) -> int:
+        """The moves allowed: 8 (diagonals too) or 4."""
         return self.navigator.connectivity
 
     @property
@@ -217,14 +223,17 @@ class Navigation:
 
     @property
     def known_map(self) -> bool:
+        """Whether the planner was given the whole map in advance (known-map planners)."""
         return self.navigator.known_map
 
     @property
     def sensor(self) -> Sensor:
+        """The body's sensor."""
         return self.body.sensor
 
     @property
     def motion(self) -> MotionModel:
+        """The body's motion model."""
         return self.body.motion
 
     @property

@@ -56,6 +56,7 @@ class NavResult:
 
     @property
     def steps(self) -> int:
+        """The moves made: the trajectory's cells less the start."""
         return int(len(self.trajectory) - 1)
 
     @property
@@ -76,6 +77,7 @@ class NavResult:
         return float(np.maximum(c, self.cycle_time_s).sum()) if c.size else 0.0
 
     def to_json(self) -> dict[str, Any]:
+        """The result as a JSON-ready dict, the fields of ``navigate --json``."""
         out: dict[str, Any] = {
             "status": self.status,
             "algo": self.algo,
