@@ -123,9 +123,11 @@ class PlanResult:
 
     @property
     def found(self) -> bool:
+        """Whether a path was found."""
         return self.status == Status.FOUND
 
     def to_json(self) -> dict[str, object]:
+        """The result as a JSON-ready dict, the fields of ``plan --json``."""
         return {
             "status": self.status,
             "algo": self.algo,

@@ -439,6 +439,7 @@ class DPlusPlus(PlannerBase):
         self.goal: Cell = (0, 0)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
+        """Start a run: every cell NEW (Step 1), and a search workspace sized for the detective window."""
         # Step 1: every cell is NEW (see new_status: a large map costs
         # nothing until the robot gets there).
         self.status = new_status(width, height)
@@ -481,6 +482,26 @@ class DPlusPlus(PlannerBase):
         return Decision(move=move, waypoint=self.goal)
 
     def decide(self, knowledge: np.ndarray, robot: Cell, changed: np.ndarray | None = None) -> Decision:
+        """One D++ cycle: Dijkstra in the DETECTIVE RANGE to the NEW cell nearest the goal, widening when none
+        is left.
+
+        Once a search has closed the goal, the path to it is kept and followed while it stays clear.
+
+        Parameters
+        ----------
+        knowledge : numpy.ndarray
+            The robot's ``(height, width)`` map of FREE, BLOCKED and UNKNOWN cells.
+        robot : Cell
+            The robot's cell, never the goal.
+        changed : numpy.ndarray or None
+            The ``(k, 2)`` cells the last reading changed (None: unknown which); not used.
+
+        Returns
+        -------
+        Decision
+            The first move towards the WAYPOINT, with the range used and the cells closed; UNREACHABLE when
+            even the widest range holds no way.
+        """
         h, w = knowledge.shape
         # The kernels index without bounds checks (and tile_index unsigned), so
         # a bad call must stop here, not write outside the status map.

@@ -80,12 +80,30 @@ class GreedyBestFirst(PlannerBase):
         self.goal: Cell = (0, 0)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
+        """Start a run: the map-sized search arrays made, no path kept."""
         self.goal = (int(goal[0]), int(goal[1]))
         # Allocate the map-sized search arrays once per run, as AStarReplan does.
         self._search._ws = Workspace(Workspace.nodes_for(width, height))
         self._follow.clear()
 
     def decide(self, knowledge: np.ndarray, robot: Cell, changed: np.ndarray | None = None) -> Decision:
+        """Greedy best-first search from the robot to the goal; the first move of its path.
+
+        Parameters
+        ----------
+        knowledge : numpy.ndarray
+            The robot's ``(height, width)`` map of FREE, BLOCKED and UNKNOWN cells.
+        robot : Cell
+            The robot's cell, never the goal.
+        changed : numpy.ndarray or None
+            The ``(k, 2)`` cells the last reading changed (None: unknown which); not used.
+
+        Returns
+        -------
+        Decision
+            The next move of the path (with ``replan="blocked"``, of the path kept while it stays clear);
+            UNREACHABLE when the knowledge has no path.
+        """
         if self.replan == "blocked":
             move = self._follow.next_move(knowledge, robot)
             if move is not None:
@@ -257,10 +275,29 @@ class PotentialField(PlannerBase):
         self._out = np.zeros(3, dtype=np.int64)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
+        """Start a run: the goal set and no cell visited."""
         self.goal = (int(goal[0]), int(goal[1]))
         self.visits = np.zeros((height, width), dtype=np.int32)
 
     def decide(self, knowledge: np.ndarray, robot: Cell, changed: np.ndarray | None = None) -> Decision:
+        """Step to the neighbour of least potential U; STUCK at a local minimum or at a cell visited too
+        often.
+
+        Parameters
+        ----------
+        knowledge : numpy.ndarray
+            The robot's ``(height, width)`` map of FREE, BLOCKED and UNKNOWN cells.
+        robot : Cell
+            The robot's cell, never the goal.
+        changed : numpy.ndarray or None
+            The ``(k, 2)`` cells the last reading changed (None: unknown which); not used.
+
+        Returns
+        -------
+        Decision
+            The move; or none, STUCK when no neighbour is lower or this cell has had more than
+            ``max_revisits`` visits, UNREACHABLE when no neighbour is legal.
+        """
         x, y = robot
         self.visits[y, x] += 1
         if self.visits[y, x] > self.max_revisits:

@@ -173,10 +173,28 @@ class AStarReplan(PlannerBase):
         self.goal: Cell = (0, 0)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
+        """Start a run: the goal set and the map-sized search arrays made."""
         self.goal = goal
         self._search._ws = Workspace(Workspace.nodes_for(width, height))
 
     def decide(self, knowledge: np.ndarray, robot: Cell, changed: np.ndarray | None = None) -> Decision:
+        """A* from the robot to the goal on the knowledge (unknown cells free), every cycle; the path's first
+        move.
+
+        Parameters
+        ----------
+        knowledge : numpy.ndarray
+            The robot's ``(height, width)`` map of FREE, BLOCKED and UNKNOWN cells.
+        robot : Cell
+            The robot's cell, never the goal.
+        changed : numpy.ndarray or None
+            The ``(k, 2)`` cells the last reading changed (None: unknown which); not used.
+
+        Returns
+        -------
+        Decision
+            The first move of the shortest path; UNREACHABLE when the knowledge has none.
+        """
         path, expanded = self._search.search(knowledge, robot, self.goal)
         if path is None or len(path) < 2:
             return Decision(move=None, status=Status.UNREACHABLE, closed=expanded)
@@ -209,11 +227,29 @@ class KnownMapPlanner(PlannerBase):
         self._follow = PathFollower(horizon="step", allow_unknown=True)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
+        """Start a run: the goal set, no path kept, the map-sized search arrays made."""
         self.goal = goal
         self._follow.clear()
         self._search._ws = Workspace(Workspace.nodes_for(width, height))
 
     def decide(self, knowledge: np.ndarray, robot: Cell, changed: np.ndarray | None = None) -> Decision:
+        """Follow the shortest path found on the known map; search again only when its next step is not clear.
+
+        Parameters
+        ----------
+        knowledge : numpy.ndarray
+            The robot's ``(height, width)`` map of FREE, BLOCKED and UNKNOWN cells.
+        robot : Cell
+            The robot's cell, never the goal.
+        changed : numpy.ndarray or None
+            The ``(k, 2)`` cells the last reading changed (None: unknown which); not used.
+
+        Returns
+        -------
+        Decision
+            The next move of the path; UNREACHABLE when no path is left (the path kept stays, for after a
+            wait).
+        """
         expanded = 0
         move = self._follow.next_move(knowledge, robot)
         if move is None:

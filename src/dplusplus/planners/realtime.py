@@ -466,11 +466,28 @@ class LRTAStar(PlannerBase):
         self._out = np.zeros(3, dtype=np.int64)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
+        """Start a run: the heuristic h set to the distance to the goal on an empty map."""
         self.goal = (int(goal[0]), int(goal[1]))
         self.h = np.empty((height, width), dtype=np.float64)
         init_heuristic(self.h, self.goal[0], self.goal[1], self.connectivity == 8)
 
     def decide(self, knowledge: np.ndarray, robot: Cell, changed: np.ndarray | None = None) -> Decision:
+        """One LRTA* step: raise h of the robot's cell to its best successor's value and move there.
+
+        Parameters
+        ----------
+        knowledge : numpy.ndarray
+            The robot's ``(height, width)`` map of FREE, BLOCKED and UNKNOWN cells.
+        robot : Cell
+            The robot's cell, never the goal.
+        changed : numpy.ndarray or None
+            The ``(k, 2)`` cells the last reading changed (None: unknown which); not used.
+
+        Returns
+        -------
+        Decision
+            The move to the successor of least c + h; UNREACHABLE when the robot has no legal successor.
+        """
         out = self._out
         code = lrta_decide(
             knowledge,

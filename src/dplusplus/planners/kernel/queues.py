@@ -410,6 +410,7 @@ class IndexedHeap:
         return self.keys, self.nodes, self.pos, self.size
 
     def clear(self) -> None:
+        """Empty the heap, forgetting every node's position in it."""
         heap_clear(self.nodes, self.pos, self.size)
 
     def __len__(self) -> int:

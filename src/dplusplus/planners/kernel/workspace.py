@@ -133,4 +133,5 @@ class Workspace:
 
     @property
     def nbytes(self) -> int:
+        """The bytes the workspace's arrays take."""
         return sum(a.nbytes for a in self.arrays)
