@@ -68,9 +68,20 @@ class LocalLine:
         self.firmware, self.clock = firmware, clock
 
     def write(self, data: bytes) -> None:
+        """Hand ``data`` to the firmware at once, at the simulated clock's time."""
         self.firmware.receive(data, self.clock())
 
     def read(self, timeout: float) -> bytes:
+        """Let simulated time pass until the firmware has bytes to send or ``timeout`` is over.
+
+        The firmware is polled at each of its deadlines (at least ``MIN_STEP_S`` apart), so a
+        moving body keeps moving while the host waits.
+
+        Returns
+        -------
+        bytes
+            What the firmware sent; empty when it sent nothing within ``timeout``.
+        """
         fw, clock = self.firmware, self.clock
         end = clock() + max(timeout, MIN_STEP_S)
         while True:

@@ -78,6 +78,7 @@ class Row:
     trajectory: list[list[int]]
 
     def as_dict(self) -> dict[str, Any]:
+        """The row as a JSON-ready dict of its fields."""
         return asdict(self)
 
 

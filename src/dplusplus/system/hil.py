@@ -154,6 +154,7 @@ class WheelBody:
 
     @property
     def cell(self) -> tuple[int, int]:
+        """The cell the body's centre is in."""
         return int(self.px // self.cell_mm), int(self.py // self.cell_mm)
 
     @property
@@ -188,6 +189,8 @@ class WheelBody:
         self.enc[1] += vr * dt
 
     def ranges_mm(self) -> tuple[int, ...]:
+        """The rangers' readings from the body's cell and heading, mm; a noisy ranger's held for its measuring
+        period."""
         x, y = self.cell
         h = self.heading
         # A noisy ranger gives a new reading once per measuring period (held in between).
@@ -313,6 +316,7 @@ class Harness:
             pass  # the harness has gone
 
     def stats(self) -> dict[str, Any]:
+        """The harness's figures: simulated and wall time, last PWM, the longest silences, refusals by kind."""
         with self._lock:
             wall = time.monotonic() - self.started
             return {
@@ -325,6 +329,7 @@ class Harness:
             }
 
     def close(self) -> None:
+        """Stop the harness process (terminated, killed after 5 s) and close its pipes."""
         if self.proc.poll() is None:
             self.proc.terminate()
             try:
@@ -372,6 +377,13 @@ class FirmwareBridge:
         self.frames_from_firmware = 0
 
     def receive(self, data: bytes, now: float) -> list[Event]:
+        """Pass the host's bytes to the firmware's UART, noting each command frame in them by sequence.
+
+        Returns
+        -------
+        list of Event
+            Always empty: the firmware answers through :meth:`data_to_send`.
+        """
         for frame in self._to_fw.feed(data):
             self.frames_to_firmware += 1
             try:
@@ -391,6 +403,13 @@ class FirmwareBridge:
         return []
 
     def poll(self, now: float) -> list[Event]:
+        """Read what the firmware has sent, queue it for the host, and follow its acks and reports.
+
+        Returns
+        -------
+        list of Event
+            Always empty: the bridge only relays.
+        """
         while True:
             try:
                 data = os.read(self.fd, 4096)
@@ -432,13 +451,16 @@ class FirmwareBridge:
             self.report = msg
 
     def data_to_send(self) -> bytes:
+        """The firmware's bytes read since the last call, taken out of the queue."""
         out, self._out = bytes(self._out), bytearray()
         return out
 
     def next_deadline(self) -> float | None:
+        """When to poll next: 5 ms from now, as the firmware runs on its own clock."""
         return time.monotonic() + 0.005
 
     def close(self) -> None:
+        """Close the bridge's end of the UART, ignoring one already closed."""
         with contextlib.suppress(OSError):
             os.close(self.fd)
 
@@ -490,6 +512,15 @@ class HilSim(RobotSim):
         self._lay_faults(faults or FaultSpec(), seed)
 
     def summary(self) -> dict[str, Any]:
+        """The run's summary line, as :meth:`RobotSim.summary` gives it, plus the firmware's figures; closes
+        the harness.
+
+        Returns
+        -------
+        dict
+            The commands' log, collisions, true pose and the firmware's estimate, state,
+            watchdog stops, the frames each way, and the harness's figures.
+        """
         br, body = self.firmware, self.harness.body
         assert isinstance(br, FirmwareBridge)
         rep = br.report

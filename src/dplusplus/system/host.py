@@ -373,12 +373,15 @@ class Host:
     # -- the body of the navigation loop ----------------------------------------------
     @property
     def truth(self) -> Grid | None:
+        """The robot's true map when the body is simulated, for observers; else None."""
         return self._truth
 
     def true_state(self) -> np.ndarray | None:
+        """The true map's cells when known, else None."""
         return None if self._truth is None else self._truth.state
 
     def objects(self) -> tuple[Cell, ...]:
+        """No moving objects: the host knows of none over the link."""
         return ()
 
     def begin(self) -> Status | None:

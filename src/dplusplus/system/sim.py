@@ -254,6 +254,15 @@ class RobotSim:
         drv.flush()
 
     def summary(self) -> dict[str, Any]:
+        """The run's summary, the JSON line ``dpp robot-sim`` prints at its end.
+
+        Returns
+        -------
+        dict
+            The commands' log with their statuses, collisions, the true pose and the firmware's
+            estimate, its state, watchdog stops, whether a STOP came, the link's counters, and
+            a physics body's report.
+        """
         fw, body = self.firmware, self.body
         return {
             "log": [[seq, cmd.op.name, cmd.count, status.name.lower()] for seq, cmd, status in fw.log],
