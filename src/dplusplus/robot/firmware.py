@@ -279,6 +279,7 @@ class Firmware:
         return []
 
     def data_to_send(self) -> bytes:
+        """The link's bytes queued for the host, taken out of its queue."""
         return self.link.data_to_send()
 
     def next_deadline(self) -> float | None:

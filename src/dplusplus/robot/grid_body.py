@@ -74,13 +74,20 @@ class GridBody:
 
     @property
     def heading_deg(self) -> float:
+        """The heading in degrees, as the rangers' angles are measured."""
         return HEADING_DEG[self.heading.name]
 
     def start(self, op: Op, now: float) -> None:
+        """Begin ``op`` at ``now``; it completes after the forward or the turn duration."""
         self._op = op
         self._until = now + (self.forward_s if op == Op.FORWARD else self.turn_s)
 
     def done(self, now: float) -> bool:
+        """Whether the motion begun last has finished by ``now``; a finished one is applied then.
+
+        A FORWARD into a wall or off the map leaves the robot where it is and counts a
+        collision; the encoders and the gyro move as the wheels would have.
+        """
         if self._op is None:
             return True
         if now < self._until:
@@ -104,13 +111,17 @@ class GridBody:
         return True
 
     def halt(self, now: float) -> None:
+        """Drop the motion under way: it never completes."""
         self._op = None
 
     def ranges_mm(self) -> tuple[int, ...]:
+        """The IR rangers' readings from the robot's cell and heading, mm (encoded for the link)."""
         return encode_ranges(self.ir.measure(self.grid, self.x, self.y, self.heading_deg))
 
     def encoders(self) -> tuple[int, int]:
+        """Left and right wheel encoder counts since power-up."""
         return self.enc[0], self.enc[1]
 
     def yaw_cdeg(self) -> int:
+        """Gyro yaw since power-up, hundredths of a degree, counter-clockwise positive."""
         return self.yaw
