@@ -403,6 +403,7 @@ class PhysicsBody:
 
     @property
     def y(self) -> int:
+        """The row of the cell the robot's centre is in (true)."""
         return world_to_cell(float(self.data.qpos[0]), float(self.data.qpos[1]), self.cell_m)[1]
 
     @property
@@ -412,9 +413,17 @@ class PhysicsBody:
 
     @property
     def heading_deg(self) -> float:
+        """The true heading's angle in degrees (the heading nearest the true yaw)."""
         return HEADING_DEG[self.heading.name]
 
     def start(self, op: Op, now: float) -> None:
+        """Begin ``op``: a forward plan to the next cell's centre, or a quarter turn, from the estimated pose.
+
+        Raises
+        ------
+        ValueError
+            ``op`` is not FORWARD, LEFT or RIGHT.
+        """
         self._catch_up(now)
         op = Op(op)
         if op not in (Op.FORWARD, Op.LEFT, Op.RIGHT):
@@ -443,6 +452,8 @@ class PhysicsBody:
         return self.controller.plan is not None
 
     def done(self, now: float) -> bool:
+        """Whether the motion has finished: in lockstep the simulation is caught up with ``now``, else the
+        motion is simulated to its end."""
         if self.lockstep:
             self._catch_up(now)
         else:
@@ -451,6 +462,7 @@ class PhysicsBody:
         return not self.moving
 
     def halt(self, now: float) -> None:
+        """Stop the motion under way (outcome HALTED), then brake until the wheels stand still."""
         if self.moving:
             self.controller.stop()
             self.outcome = HALTED
@@ -465,6 +477,7 @@ class PhysicsBody:
                     break
 
     def ranges_mm(self) -> tuple[int, ...]:
+        """The rangers' readings now, mm: the true distances through the ranger model (its noise included)."""
         return encode_ranges(self.ir.read(self._true_ranges_cm(range(len(self._sites)))))
 
     @property
@@ -473,10 +486,12 @@ class PhysicsBody:
         return round(self.cell_m / rb.WHEEL_R_M * self.ticks_per_turn / (2 * math.pi))
 
     def encoders(self) -> tuple[int, int]:
+        """Left and right wheel encoder ticks since the start."""
         ticks = self.estimate.ticks
         return ticks[0], ticks[1]
 
     def yaw_cdeg(self) -> int:
+        """Gyro yaw since the start, hundredths of a degree, counter-clockwise positive."""
         return round(math.degrees(self.estimate.yaw - self._yaw0) * 100)
 
     # -- what the simulator knows ---------------------------------------------------

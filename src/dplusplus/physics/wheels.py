@@ -222,6 +222,7 @@ class PhysicsWheels(PhysicsBody):
         return math.floor(s[3] * self.ticks_per_rad), math.floor(s[4] * self.ticks_per_rad)
 
     def ranges_mm(self) -> tuple[int, ...]:
+        """The rangers' readings, mm; with a noise profile, one reading per measuring period, held in between."""
         # A Sharp ranger puts out a new reading once per measuring period and holds it:
         # with a noise profile, one draw per period rather than one per harness step.
         if self.config.ranger_noise.is_none:
