@@ -76,6 +76,7 @@ class Section:
             self.lines.extend((t, ""))
 
     def markdown(self) -> str:
+        """The section as Markdown: its title as a heading, then its paragraphs."""
         return f"## {self.title}\n\n" + "\n".join(self.lines)
 
 
@@ -89,6 +90,21 @@ class Run:
     def picture(
         self, sec: Section, grid: Grid, result: NavResult, name: str, title: str, optimal: bool = False
     ) -> None:
+        """Draw a run into the report's folder and add the picture to ``sec``.
+
+        Parameters
+        ----------
+        sec : Section
+            The section the picture goes in.
+        grid : Grid
+            The true map.
+        result : NavResult
+            The run drawn.
+        name, title : str
+            The picture's file name in the folder, and its caption.
+        optimal : bool
+            Also draw the known-map shortest path from the run's start to its goal.
+        """
         best = plan(grid, result.start, result.goal).path if optimal else None
         render_run(grid, result, self.out / name, title=title, optimal_path=best, dpi=80)
         sec.images.append(name)
@@ -140,6 +156,18 @@ def _drive(grid: Grid, start: Cell, goal: Cell, name: str, r: int = 10, **kw: An
 
 # -- Fig. 6 ------------------------------------------------------------------
 def fig6(run: Run) -> Section:
+    """Fig. 6: D++ with R = 1 on a 7x7 map, drawn cycle by cycle with its OLD cells.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     sec = Section("6", "Fig. 6: D++ with a DETECTIVE RANGE of one cell, step by step")
     s = np.full((7, 7), FREE, dtype=np.uint8)
     s[3, 2:4] = BLOCKED
@@ -232,6 +260,18 @@ def _strip(grid: Grid, frames: list[_Frame], goal: Cell, path: Path) -> None:
 
 # -- Fig. 7 and 8 --------------------------------------------------------------
 def fig7(run: Run) -> Section:
+    """Fig. 7 and 8: D++ at R = 5 and R = 20 on the U-trap map, against the optimal path.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     sec = Section("7", "Fig. 7 and 8: the same static map at R = 5 and R = 20")
     grid = load_map(data_path("u_trap.txt"))
     start, goal = (24, 24), (24, 3)
@@ -289,6 +329,18 @@ def fig7(run: Run) -> Section:
 
 # -- Fig. 9 and 10 -------------------------------------------------------------
 def fig9(run: Run) -> Section:
+    """Fig. 9 and 10: D++ at R = 10 among nine randomly moving objects, over several seeds.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     sec = Section("9", "Fig. 9 and 10: nine randomly moving objects, R = 10")
     sc = get_scenario("paper-dynamic")
     seeds = DYNAMIC_SEEDS_QUICK if run.quick else DYNAMIC_SEEDS
@@ -433,6 +485,20 @@ def _first_move(grid: Grid, name: str, repeats: int, max_steps: int | None) -> t
 
 
 def fig11(run: Run) -> Section:
+    """Fig. 11: the time before the first move of Dijkstra, A* (map known) and D++ R = 10 on an empty map.
+
+    Larger empty maps are timed too, first move only.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     sec = Section("11", "Fig. 11: first move on an empty map, Dijkstra, A* and D++ R = 10")
     reps = FIRST_MOVE_REPEATS_QUICK if run.quick else FIRST_MOVE_REPEATS
     big = BIG_SIZES_QUICK if run.quick else BIG_SIZES
@@ -520,6 +586,18 @@ def _bowl(w: int = 50, h: int = 50) -> Grid:
 
 
 def fig12(run: Run) -> Section:
+    """Fig. 12 and 13: D*, focused D* and D++ R = 10 discovering a long wall: cells located and path lengths.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     sec = Section("12", "Fig. 12 and 13: D*, focused D* and D++ R = 10")
     grid = _bowl()
     start, goal = (25, 45), (25, 4)
@@ -616,6 +694,18 @@ def _with_mask(res: NavResult, mask: NDArray[np.bool_] | None) -> NavResult:
 
 # -- Fig. 14 -------------------------------------------------------------------
 def fig14(run: Run) -> Section:
+    """Fig. 14: D++ R = 20 against artificial potential fields on a 32x32 maze.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     sec = Section("14", "Fig. 14: a maze, D++ R = 20 against artificial potential fields")
     grid = load_map(data_path("maze-32-32-2.map"))
     start, goal = (1, 1), (30, 31)
@@ -645,6 +735,18 @@ def fig14(run: Run) -> Section:
 
 # -- Fig. 15 -------------------------------------------------------------------
 def fig15(run: Run) -> Section:
+    """Fig. 15: D++'s total time (moves plus cycles over budget) against R, on an empty and a random map.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     from ..bench.common import dpp_cycles, random_grid
 
     sec = Section("15", "Fig. 15: total time against the DETECTIVE RANGE")
@@ -738,6 +840,19 @@ TABLE2_PLANNERS = (
 
 
 def table2(run: Run) -> Section:
+    """Table 2 made quantitative: each planner's first-move time, whether it solves the maze, and its path
+    quality.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     sec = Section("table2", "Table 2: the qualitative comparison, made quantitative")
     sec.add(
         "**Scenario.** The paper's Table 2 rates Dijkstra, A*, D*, APF and D++ on solving "
@@ -803,6 +918,18 @@ def table2(run: Run) -> Section:
 
 # -- Fig. 20-27 ----------------------------------------------------------------
 def robot(run: Run) -> Section:
+    """Fig. 20-27 in the grid world: the paper's robot experiments with the differential-drive model.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     sec = Section("robot", "Fig. 20-24 and 25-27: the robot experiments (grid world)")
     sec.add(
         "This section shows the grid-world runs: the paper's differential-drive robot on 30 cm "
@@ -888,6 +1015,20 @@ def _physics_available() -> bool:
 
 
 def physical(run: Run) -> Section:
+    """Fig. 20-27 twice: the grid simulation beside the MuJoCo robot driven through its firmware.
+
+    Without the physics extra, the grid rows only, and a note of what is left out.
+
+    Parameters
+    ----------
+    run : Run
+        ``--quick`` and the report's folder, where the section's pictures go.
+
+    Returns
+    -------
+    Section
+        The section: scenario, the paper's claim, our figures, pictures and facts.
+    """
     from ..system.experiments import EXPERIMENTS, run_experiments, table
 
     sec = Section("physical", "Fig. 20-27 on the physical robot: simulation versus real robot")
@@ -1035,6 +1176,21 @@ def _unknown_rows(path: Path) -> dict[str, list[dict[str, str]]]:
 
 
 def beyond(run: Run, docs: Path | None = None) -> Section:
+    """Beyond the paper: the committed ``dpp bench unknown`` results on Moving AI maps, read, not re-run.
+
+    Parameters
+    ----------
+    run : Run
+        The report's options.
+    docs : Path, optional
+        The documentation folder holding ``results/bench/unknown.csv`` (default: the
+        repository's ``docs``); when the file is missing the section says so.
+
+    Returns
+    -------
+    Section
+        The section.
+    """
     sec = Section("beyond", "Beyond the paper: the Moving AI evaluation")
     docs = DOCS if docs is None else docs
     path = docs / "results" / "bench" / "unknown.csv"
