@@ -258,10 +258,12 @@ class Grid:
     # -- queries ------------------------------------------------------------
     @property
     def width(self) -> int:
+        """The number of columns (x)."""
         return int(self.state.shape[1])
 
     @property
     def height(self) -> int:
+        """The number of rows (y)."""
         return int(self.state.shape[0])
 
     @property
@@ -271,6 +273,7 @@ class Grid:
         return free
 
     def in_bounds(self, x: int, y: int) -> bool:
+        """Whether the cell ``(x, y)`` is on the map."""
         return 0 <= x < self.width and 0 <= y < self.height
 
     def cell_to_world(self, x: int, y: int) -> tuple[float, float]:

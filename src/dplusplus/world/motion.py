@@ -115,6 +115,7 @@ class PointRobot(MotionModel):
         self.cycle_s = check_duration("cycle time", self.cycle_s, zero_ok=True)
 
     def actions_to(self, here: Cell, there: Cell) -> list[str]:
+        """One ``move`` action: a point robot steps straight to any neighbour."""
         return ["move"]
 
     def apply(self, action: str, here: Cell, there: Cell) -> Cell:
@@ -156,6 +157,7 @@ class DiffDrive(MotionModel):
 
     @property
     def heading_deg(self) -> float:
+        """The heading's angle in degrees, as the sensors take it."""
         return HEADING_DEG[self.heading]
 
     def actions_to(self, here: Cell, there: Cell) -> list[str]:
@@ -180,13 +182,16 @@ class DiffDrive(MotionModel):
         return here
 
     def duration(self, action: str) -> float:
+        """How long ``action`` takes, s: a cell forward, a quarter turn, or a wait."""
         return {"forward": self.forward_s, "left": self.turn_s, "right": self.turn_s, "wait": self.wait_s}[
             action
         ]
 
     def turns(self, action: str) -> bool:
+        """Whether ``action`` is a turn (the sensors are read again after it)."""
         return action in ("left", "right")
 
     def guarded(self, action: str) -> bool:
+        """Whether the target cell is checked before ``action``: only before ``forward``."""
         # After a turn the robot may see an object in front: it does not drive into it.
         return action == "forward"

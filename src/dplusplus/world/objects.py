@@ -121,6 +121,7 @@ class DynamicWorld:
 
     @property
     def dynamic(self) -> bool:
+        """Whether the world has moving objects."""
         return bool(self.objects)
 
     def check_pace(self, action_s: float) -> None:
@@ -146,6 +147,7 @@ class DynamicWorld:
         return int(self._owner[cell[1], cell[0]])
 
     def occupied_by_object(self, cell: tuple[int, int]) -> bool:
+        """Whether a moving object is on ``cell`` now."""
         return self.object_at(cell) >= 0
 
     def _fits(self, i: int, pos: tuple[int, int]) -> bool:
