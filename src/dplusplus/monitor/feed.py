@@ -109,6 +109,7 @@ class MonitorFeed(Playback):
 
     @property
     def url(self) -> str:
+        """The monitor's feed address, ``ws://HOST:PORT/feed`` with the token when there is one."""
         host = f"[{self.host}]" if ":" in self.host else self.host
         return f"ws://{host}:{self.port}/feed" + (f"?token={self.token}" if self.token else "")
 

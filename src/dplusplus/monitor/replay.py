@@ -400,6 +400,7 @@ class Replay:
     # -- showing frames -----------------------------------------------------------------------
     @property
     def frames(self) -> int:
+        """The number of frames in the recording."""
         return len(self.times)
 
     def _restore(self, cp: _Checkpoint) -> _State:
@@ -487,6 +488,7 @@ class Replay:
         return picture
 
     def close(self) -> None:
+        """Close the recording's file."""
         self._stream.close()
 
 

@@ -460,6 +460,7 @@ class Hub:
 
     @property
     def controls(self) -> tuple[str, ...]:
+        """The commands the current source takes (none without a source), as the page shows them."""
         return self.source.controls if self.source is not None else ()
 
     @property
@@ -624,6 +625,13 @@ class Source:
     controls: tuple[str, ...] = ()
 
     async def command(self, cmd: Message) -> None:
+        """Carry out a page's command; a source that takes none refuses every one.
+
+        Raises
+        ------
+        InputError
+            The command does not apply to this source.
+        """
         raise InputError(f"{cmd['type']!r} does not apply to this run")
 
 
@@ -637,6 +645,13 @@ class FeedSource(Source):
         self.playing = True
 
     async def command(self, cmd: Message) -> None:
+        """Forward a page's command to the run feeding the monitor.
+
+        Raises
+        ------
+        InputError
+            The feed's socket has gone.
+        """
         try:
             await self.ws.send_json({"type": "command", "command": cmd})
         except Exception:  # noqa: BLE001 - however the socket failed, the feed has gone
@@ -747,6 +762,14 @@ class DemoSource(Source, Playback):
                 await self._sleep(0.5)
 
     async def command(self, cmd: Message) -> None:
+        """Carry out a page's command on the demo: restart with a planner and range, edit an obstacle or the
+        goal, or a play control.
+
+        Raises
+        ------
+        InputError
+            An edit before the simulation exists, or one the simulation refuses.
+        """
         kind = cmd["type"]
         if kind == "restart":
             self.planner_name, self.detective_range = cmd["planner"], int(cmd["range"])
@@ -796,6 +819,7 @@ class ReplaySource(Source, Playback):
             await self.hub.send_all(msg)
 
     async def run(self) -> None:
+        """Play the recording: publish its frames at the set speed while playing or stepping, else wait."""
         await self._show(0)
         while True:
             if (self.playing or self.steps) and self.pos + 1 < self.replay.frames:
@@ -813,6 +837,7 @@ class ReplaySource(Source, Playback):
             self._wake.clear()
 
     async def command(self, cmd: Message) -> None:
+        """Carry out a page's command: ``seek`` pauses and shows that frame; the rest are play controls."""
         kind = cmd["type"]
         if kind == "seek":
             self.playing = False
