@@ -70,6 +70,7 @@ def time_msg(ns: int) -> Any:
 
 
 def header(ns: int, frame_id: str = FRAME) -> Any:
+    """A ``std_msgs/Header`` stamped ``ns`` nanoseconds, in frame ``frame_id``."""
     return make("std_msgs/msg/Header", stamp=time_msg(ns), frame_id=frame_id)
 
 

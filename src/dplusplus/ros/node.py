@@ -78,11 +78,13 @@ def compose(a: Pose2, b: Pose2) -> Pose2:
 
 
 def inverse(a: Pose2) -> Pose2:
+    """The inverse of the 2D pose ``a``: ``compose(a, inverse(a))`` is the identity."""
     c, s = math.cos(a[2]), math.sin(a[2])
     return -c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2]
 
 
 def yaw_of(q: Any) -> float:
+    """The yaw (rotation about z, rad) of a quaternion with fields ``x, y, z, w``."""
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
@@ -92,6 +94,7 @@ def pose2(p: Any) -> Pose2:
 
 
 def wrap(angle: float) -> float:
+    """``angle`` in radians brought into ``[-pi, pi)``."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 

@@ -41,6 +41,7 @@ class Writer:
         self.owner, self.name, self.typename, self.entity = owner, name, typename, entity
 
     def write(self, message: Any) -> None:
+        """Publish a rosbags ``message`` on the topic, converted to its DDS type for the participant's distro."""
         self.entity.write(dds.to_dds(message, self.typename, self.owner.distro))
 
     def matched(self) -> int:

@@ -68,6 +68,14 @@ class RobotOptions:
     map_mode: str = "none"
 
     def check(self) -> None:
+        """Refuse options no simulated robot can take.
+
+        Raises
+        ------
+        InputError
+            An unknown ``--ros2-map`` mode, a rate, speed or timeout that is not a positive
+            number, or fewer than 3 lidar beams.
+        """
         if self.map_mode not in MAP_MODES:
             raise InputError(f"--ros2-map must be one of {', '.join(MAP_MODES)}, got {self.map_mode!r}")
         for name in ("rate", "scan_rate", "max_speed", "max_turn", "cmd_timeout"):
