@@ -15,6 +15,8 @@ from .world.io import data_path, load_map
 
 @dataclass(frozen=True)
 class DemoCase:
+    """One map of ``dpp demo``: a shipped map file, start, goal and D++'s detective range."""
+
     name: str
     file: str
     start: tuple[int, int]

@@ -175,12 +175,20 @@ class CheckedFile:
         self.size = 0
 
     def writable(self) -> bool:
+        """Always True: the file is open for writing."""
         return True
 
     def flush(self) -> None:
         """Nothing is buffered here: each write went to the operating system."""
 
     def write(self, data: Any) -> int:
+        """Write all of ``data`` (any bytes-like object) and return its length.
+
+        Raises
+        ------
+        OSError
+            The write failed, or the device took nothing (ENOSPC).
+        """
         view = memoryview(data).cast("B")
         done = 0
         while done < len(view):
@@ -192,6 +200,7 @@ class CheckedFile:
         return done
 
     def tell(self) -> int:
+        """The number of bytes written so far."""
         return self.size
 
     def sync(self) -> None:
@@ -203,6 +212,7 @@ class CheckedFile:
                 raise
 
     def close(self) -> None:
+        """Close the file descriptor; a second close does nothing."""
         if not self.closed:
             fd, self.fd, self.closed = self.fd, -1, True
             os.close(fd)

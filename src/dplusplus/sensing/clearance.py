@@ -93,6 +93,7 @@ class Clearance:
         self._opened: list[tuple[int, int]] = []
 
     def in_band(self, cell: tuple[int, int]) -> bool:
+        """Whether ``cell`` lies within the clearance radius of a known obstacle."""
         return bool(self.dist[cell[1], cell[0]] <= self.radius)
 
     def _funnel(self, start: tuple[int, int], conn: int) -> list[tuple[int, int]]:

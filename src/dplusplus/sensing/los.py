@@ -135,6 +135,7 @@ class LineOfSightSensor:
 
     @property
     def reach(self) -> int:
+        """The sensor's radius, cells."""
         return self.radius
 
     def observe(

@@ -57,11 +57,33 @@ class WindowSensor:
 
     @property
     def reach(self) -> int:
+        """The window's half-width, cells."""
         return self.half_width
 
     def observe(
         self, world: Grid, knowledge: Knowledge, x: int, y: int, heading_deg: float = 0.0, t: float = 0.0
     ) -> np.ndarray:
+        """Copy the world's square of half-width :attr:`reach` around ``(x, y)`` into the knowledge, through
+        walls.
+
+        Parameters
+        ----------
+        world : Grid
+            The world as it is now.
+        knowledge : Knowledge
+            The robot's knowledge, updated in place (its ``last_seen`` stamped ``t``).
+        x, y : int
+            The robot's cell.
+        heading_deg : float
+            Not used: the window sees all round.
+        t : float
+            The time of the reading, s.
+
+        Returns
+        -------
+        numpy.ndarray
+            The ``(k, 2)`` cells whose knowledge changed.
+        """
         s = self.half_width
         state, shape = knowledge.state, world.state.shape
         y0, y1 = max(0, y - s), min(shape[0], y + s + 1)

@@ -20,6 +20,22 @@ if TYPE_CHECKING:  # at run time imported where used: listing the scenarios (dpp
 
 @dataclass(frozen=True)
 class Scenario:
+    """A shipped scenario: a map, start and goal, moving objects, and the options it sets.
+
+    Attributes
+    ----------
+    name, description : str
+        The name ``--scenario`` takes, and one line about it.
+    make_grid : callable
+        Makes the map.
+    start, goal : (int, int)
+        The cells.
+    make_objects : callable
+        Makes the moving objects (a fresh list each run).
+    settings : dict
+        Defaults of navigate's options that the command line overrides.
+    """
+
     name: str
     description: str
     make_grid: Callable[[], Grid]
@@ -115,6 +131,13 @@ SCENARIOS: dict[str, Scenario] = {
 
 
 def get_scenario(name: str) -> Scenario:
+    """The shipped scenario named ``name``.
+
+    Raises
+    ------
+    InputError
+        No scenario has that name (the known ones are listed).
+    """
     try:
         return SCENARIOS[name]
     except KeyError:

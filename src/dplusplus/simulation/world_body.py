@@ -87,12 +87,15 @@ class WorldBody:
 
     @property
     def truth(self) -> Grid:
+        """The true map as the run was given it, for observers."""
         return self._truth
 
     def true_state(self) -> np.ndarray:
+        """The world's static cells (the map's unknown cells as obstacles, no moving objects)."""
         return self.world.static
 
     def objects(self) -> tuple[Cell, ...]:
+        """The cells of the moving objects now."""
         return tuple((int(o.position[0]), int(o.position[1])) for o in self.world.objects)
 
     def sense(self, knowledge: Knowledge, t: float) -> Sensed:
