@@ -85,8 +85,8 @@ class GridBody:
     def done(self, now: float) -> bool:
         """Whether the motion begun last has finished by ``now``; a finished one is applied then.
 
-        A FORWARD into a wall or off the map leaves the robot where it is and counts a
-        collision; the encoders and the gyro move as the wheels would have.
+        A FORWARD into a wall or off the map leaves the robot where it is, its encoders
+        unchanged, and counts a collision; a turn moves the encoders and the gyro.
         """
         if self._op is None:
             return True

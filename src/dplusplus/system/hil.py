@@ -316,7 +316,7 @@ class Harness:
             pass  # the harness has gone
 
     def stats(self) -> dict[str, Any]:
-        """The harness's figures: simulated and wall time, last PWM, the longest silences, refusals by kind."""
+        """The harness's figures: simulated and wall time, the wheels' PWM now, the longest silences, refusals by kind."""
         with self._lock:
             wall = time.monotonic() - self.started
             return {
