@@ -7,6 +7,7 @@ import json
 import signal
 import socket
 import time
+from contextlib import ExitStack
 
 import numpy as np
 import pytest
@@ -781,8 +782,10 @@ def test_pages_that_leave_mid_run_do_not_stop_the_demo_for_the_others(start_moni
     from websockets.sync.client import connect
 
     p, _, port = start_monitor("--demo")
-    pages = [connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) for _ in range(10)]
-    try:
+    with ExitStack() as stack:
+        # Each page closes when the block ends; closing one already closed or cut is a no-op.
+        url = f"ws://127.0.0.1:{port}/ws"
+        pages = [stack.enter_context(connect(url, max_size=1 << 24)) for _ in range(10)]
         for ws in pages:
             _frames_until(ws, 1, timeout=300)  # a fresh checkout compiles the kernels first
         for ws in pages[:8]:  # leave while frames flow: a close handshake, or the socket just cut
@@ -794,23 +797,22 @@ def test_pages_that_leave_mid_run_do_not_stop_the_demo_for_the_others(start_moni
         time.sleep(1.0)
         for ws in pages[8:]:  # the demo goes on for the two left: many more frames
             assert len(_frames_until(ws, 60)) == 60
-        late = connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24)  # and a new page is served
-        assert len(_frames_until(late, 5)) == 5
-        late.close()
-    finally:
-        for ws in pages[8:]:
-            ws.close()
+        with connect(url, max_size=1 << 24) as late:  # and a new page is served
+            assert len(_frames_until(late, 5)) == 5
     p.send_signal(signal.SIGTERM)
     assert p.wait(timeout=20) == 0
     err = p.stderr.read()
     assert err.count("a page left") >= 8 and "Traceback" not in err, err
 
 
-def test_pages_that_leave_do_not_drop_a_live_feed(procs, start_monitor):
+def test_pages_that_leave_do_not_drop_a_live_feed(procs, start_monitor, request):
     from websockets.sync.client import connect
 
     _p, _, port = start_monitor()
-    pages = [connect(f"ws://127.0.0.1:{port}/ws", max_size=1 << 24) for _ in range(10)]
+    stack = ExitStack()
+    request.addfinalizer(stack.close)  # the pages close at the end, the test passed or not
+    url = f"ws://127.0.0.1:{port}/ws"
+    pages = [stack.enter_context(connect(url, max_size=1 << 24)) for _ in range(10)]
     for ws in pages:
         assert json.loads(ws.recv(timeout=30))["type"] == "hello"
     nav = spawn_dpp(*U_TRAP_RUN, "--range", "5", "--json", "--monitor", str(port))
