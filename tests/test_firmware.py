@@ -351,3 +351,55 @@ def test_a_keyed_firmware_refuses_unsigned_forged_and_replayed_frames(native):
     assert lines[-2].split()[1:4] == ["1", "2", "1"]  # unsigned, bad_macs, replays
     sent, received, crc, bad, *_ = map(int, lines[-1].split()[1:])
     assert (sent, received, crc, bad) == (1, 1, 1, 0)
+
+
+def mac_steps(rounds: int) -> int:
+    """The link_steps of one MAC in slices of ``rounds``: two compressions of 64 rounds, each
+    begun by a step of its own, and the step that reads the digest out."""
+    return 1 + 2 * -(-64 // rounds)
+
+
+@pytest.mark.parametrize("rounds", [1, 7, 16, 64])
+def test_macs_in_slices_sign_and_verify_the_bytes_of_the_whole_ones(native, rounds):
+    """On a sliced link (the firmware's loop: ``MAC_ROUNDS_PER_PASS`` rounds a pass) the
+    signed CMD is held until its MAC is checked, then executed; its ACK and a REPORT are
+    sent once theirs is done: the same bytes as a MAC in one go, in as many steps as the
+    slices make."""
+    from dplusplus.link.signing import Signer
+
+    host = Signer(KEY, wall_clock=lambda: 1767225600.0)
+    cmd = rx(host.sign(encode(Cmd(Op.FORWARD, 1), 1, 4)))
+    report = "report 1 0 2 5 1 1234 1230 -9000 812 0 455 0 120 0"
+    whole = run(native, f"key {KEY.hex()}", cmd, report, "sigstats")
+    sliced = run(native, f"key {KEY.hex()}", f"slice {rounds}", cmd, "steps", report, "steps", "sigstats")
+    assert sliced == [
+        *whole[:2],
+        f"steps {2 * mac_steps(rounds)}",
+        whole[2],
+        f"steps {mac_steps(rounds)}",
+        whole[3],
+    ]
+    ack, rep = tx_frames(whole)
+    assert decode(host.verify(ack)) == (Ack(1, AckStatus.OK), 1, 1)
+    assert isinstance(decode(host.verify(rep))[0], Report)
+
+
+def test_a_sliced_link_refuses_unsigned_forged_and_replayed_frames_as_the_whole_one(native):
+    """The refusals do not depend on the slicing: the same counters, the one command run."""
+    from dplusplus.link.signing import Signer
+
+    host = Signer(KEY, wall_clock=lambda: 1767225600.0)
+    first = host.sign(encode(Cmd(Op.FORWARD, 1), 1, 0))
+    forged = Signer(bytes(32), wall_clock=lambda: 1767225700.0).sign(encode(Cmd(Op.LEFT, 1), 2, 0))
+    tampered = bytearray(host.sign(encode(Cmd(Op.RIGHT, 1), 2, 0)))
+    tampered[3] = Op.LEFT
+    tampered[-2:] = crc16(bytes(tampered[:-2])).to_bytes(2, "little")
+    frames = [encode(Cmd(Op.FORWARD, 1), 1, 0), first, first, forged, bytes(tampered)]
+    lines = [*(rx(f) for f in frames), "sigstats", "stats"]
+    whole = run(native, f"key {KEY.hex()}", *lines)
+    sliced = run(native, f"key {KEY.hex()}", "slice 16", *lines, "steps")
+    assert sliced[:-1] == whole
+    assert [line for line in whole if line.startswith("exec")] == ["exec 1 1"]
+    assert whole[-2].split()[1:4] == ["1", "2", "1"]  # unsigned, bad_macs, replays
+    # MACs checked: the first CMD, its replay, the forged and the tampered; one ACK signed
+    assert sliced[-1] == f"steps {5 * mac_steps(16)}"

@@ -283,6 +283,9 @@ def test_a_signed_drive_against_the_firmware_reaches_the_goal(built, procs, tmp_
     assert got["link"]["unsigned"] == got["link"]["bad_macs"] == got["link"]["replays"] == 0
     refused = s["firmware"]["refused"]
     assert refused["unsigned"] > 0 and refused["bad_macs"] == refused["replays"] == 0
+    # MACs run a slice a pass: a control step (10 ms, on millis()'s 1.024 ms ticks) is held
+    # back by at most a slice and the loop's other work, not by a whole MAC (about 9 ms)
+    assert 9.5 <= s["firmware"]["control_gap_max_ms"] <= 13.0, s["firmware"]
 
 
 @pytest.mark.firmware

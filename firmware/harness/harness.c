@@ -14,6 +14,8 @@
  *               (the wheel commands read back from the L298P's PWM and DIR pins at time
  *               t; last_rx_us: the last byte the UART received, -1 before the first; the
  *               signed link's refusal counters, mod 256, from GPIOR0..2)
+ *   out, when it grows:  "T gap_us t_us"  (the longest gap between two control steps so
+ *               far, from the firmware's probe pin, and when it ended)
  *   in, each step:   "B enc_left enc_right yaw_rate_cdeg_s r0 ... r5"
  *               (the body at t + step: encoder counts, gyro rate, the NUM_RANGERS rangers
  *               in mm with 0 = nothing in range and 65535 = nearer than the minimum)
@@ -69,6 +71,26 @@ static avr_t *avr;
 static uart_pty_t pty;
 static int64_t last_rx_cycle = -1;
 static FILE *body_out;
+
+/* The firmware's probe pin (PIN_PROBE, PH4) changes at each control step: the longest
+ * gap between two changes, in simulated time, is reported in a "T" line when it grows. */
+static int64_t probe_last = -1;
+static uint64_t probe_gap_max;   /* microseconds */
+static long probe_changes;
+
+static void on_probe(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq; (void)value; (void)param;
+    int64_t now = (int64_t)avr->cycle;
+    /* the first change is pinMode's, before the gyro's calibration: the loop's gaps follow */
+    uint64_t gap_us = (uint64_t)(now - probe_last) / (F_CPU_HZ / 1000000L);
+    if (++probe_changes > 2 && gap_us > probe_gap_max) {
+        probe_gap_max = gap_us;
+        fprintf(body_out, "T %lu %ld\n", (unsigned long)gap_us, (long)(now / (F_CPU_HZ / 1000000L)));
+        fflush(body_out);
+    }
+    probe_last = now;
+}
 
 static void on_uart_byte(struct avr_irq_t *irq, uint32_t value, void *param)
 {
@@ -204,6 +226,7 @@ int main(int argc, char **argv)
     uart_pty_connect(&pty, '0');
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT),
                             on_uart_byte, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('H'), 4), on_probe, NULL);
 
     encoder_t enc[2] = {
         {avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 2),

@@ -14,6 +14,9 @@
 #define WATCHDOG_MS          1000UL   /* stop the wheels after this long without a valid frame */
 #define REPORT_EVERY_MS      250UL    /* periodic REPORT (and one on every change of state) */
 #define EEPROM_KEY           8        /* the signing key: 4B, length u8, the key (docs/firmware.md) */
+/* SHA-256 rounds of a MAC run in one pass of the loop (64 make a compression, two a MAC),
+ * so that signing holds a control step back by a slice, not by a whole MAC. */
+#define MAC_ROUNDS_PER_PASS  16
 #define CELL_MM              300      /* one grid cell (the paper: 30 cm) */
 
 /* ---- pins (Arduino numbers; AVR port in the comment) ---------------------- */
@@ -24,6 +27,9 @@
 #define PIN_PWM_RIGHT        11       /* PB5, OC1A (Timer1) */
 #define PIN_DIR_RIGHT        13       /* PB7 */
 #define PIN_BRAKE_RIGHT      8        /* PH5, held low (coast) */
+/* D7 (PH4) toggles at each control step: a scope on it (the simavr harness in its stead)
+ * sees how late the loop serves the 10 ms step. */
+#define PIN_PROBE            7        /* PH4 */
 /* Quadrature wheel encoders: channel A on an external interrupt (both edges), B read in the ISR. */
 #define PIN_ENC_LEFT_A       19       /* PD2, INT2 */
 #define PIN_ENC_LEFT_B       22       /* PA0 */

@@ -2,7 +2,8 @@
  * dpp_robot: the firmware of the D++ robot (Arduino Mega 1280 + L298P, two wheel
  * encoders, an ADXRS620 rate gyro, six Sharp IR rangers, a 9600-baud radio on UART0).
  *
- * The loop of Fig. 19: read the link and execute each command once; sample the gyro
+ * The loop of Fig. 19: read the link and execute each command once (on a signed link,
+ * each MAC a slice of MAC_ROUNDS_PER_PASS SHA-256 rounds a pass); sample the gyro
  * (1 kHz) and integrate it; every control period read the rangers, advance the motion
  * (FORWARD on the encoders with heading hold, quarter turns on the gyro) and run the
  * wheel-speed loop into the L298P; REPORT on every change and every REPORT_EVERY_MS;
@@ -162,6 +163,7 @@ void setup()
     pinMode(PIN_DIR_RIGHT, OUTPUT);
     pinMode(PIN_BRAKE_LEFT, OUTPUT);
     pinMode(PIN_BRAKE_RIGHT, OUTPUT);
+    pinMode(PIN_PROBE, OUTPUT);
     digitalWrite(PIN_BRAKE_LEFT, LOW);
     digitalWrite(PIN_BRAKE_RIGHT, LOW);
     analogWrite(PIN_PWM_LEFT, 0);
@@ -176,6 +178,7 @@ void setup()
     link_init(&g_link);
     load_start_pose();
     load_key();
+    link_set_slice(&g_link, MAC_ROUNDS_PER_PASS);
     /* the gyro's null, measured standing still */
     int32_t sum = 0;
     for (uint16_t i = 0; i < GYRO_CAL_SAMPLES; i++)
@@ -188,13 +191,22 @@ void setup()
 
 void loop()
 {
-    while (Serial.available() > 0) {
-        uint8_t b = (uint8_t)Serial.read();
-        link_event_t ev = link_rx_byte(&g_link, b, millis());
+    if (link_busy(&g_link)) {
+        /* a slice of the MAC under way; the frame it is of waits, and so do the UART's bytes */
+        uint16_t n;
+        link_event_t ev = link_step(&g_link, g_wire, &n);
+        tx_queue(g_wire, n);
         if (ev.kind != LINK_EV_NONE)
             answer(ev);
-        if (b == 0)
-            break;                           /* one frame a pass: on a signed link each costs MACs */
+    } else {
+        while (Serial.available() > 0) {
+            uint8_t b = (uint8_t)Serial.read();
+            link_event_t ev = link_rx_byte(&g_link, b, millis());
+            if (ev.kind != LINK_EV_NONE)
+                answer(ev);
+            if (b == 0 || link_busy(&g_link))
+                break;                       /* one frame a pass, none while a MAC is under way */
+        }
     }
     mirror_refusals();
     tx_drain();
@@ -211,6 +223,7 @@ void loop()
 
     uint32_t now = millis();
     if (now - g_control_ms >= CONTROL_PERIOD_MS) {
+        PORTH ^= _BV(PH4);                  /* PIN_PROBE: one edge per control step */
         g_control_ms += CONTROL_PERIOD_MS;
         if (now - g_control_ms > 10 * CONTROL_PERIOD_MS)
             g_control_ms = now;              /* fell far behind: do not race to catch up */
@@ -229,7 +242,7 @@ void loop()
         drive(PIN_PWM_RIGHT, PIN_DIR_RIGHT, g_robot.right.pwm);
     }
     /* quiet until a host has spoken, so nothing piles up on an unread line */
-    if (g_link.heard && (g_robot.changed || now - g_report_ms >= REPORT_EVERY_MS)) {
+    if (g_link.heard && !link_busy(&g_link) && (g_robot.changed || now - g_report_ms >= REPORT_EVERY_MS)) {
         send_report();
         g_robot.changed = 0;
         g_report_ms = now;

@@ -57,6 +57,8 @@ uint16_t link_frame(uint8_t type, uint8_t seq, uint8_t ack, const uint8_t *paylo
     return (uint16_t)(5 + n);
 }
 
+enum { LINK_JOB_NONE = 0, LINK_JOB_SIGN, LINK_JOB_VERIFY };
+
 void link_init(link_t *l)
 {
     cobs_decoder_init(&l->dec);
@@ -69,6 +71,10 @@ void link_init(link_t *l)
     l->stats = (link_stats_t){0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
     l->keyed = 0;
     l->sent_stamp = l->peer_stamp = 0;
+    l->slice_rounds = 0;
+    l->job = LINK_JOB_NONE;
+    l->buf_n = 0;
+    l->buf_ms = 0;
 }
 
 void link_set_key(link_t *l, const uint8_t *key, uint16_t n)
@@ -85,31 +91,63 @@ static uint64_t next_stamp(link_t *l)
     return l->sent_stamp;
 }
 
-/* An unsigned frame of m bytes (its CRC included) signed in place; returns its length. */
-static uint16_t sign_frame(link_t *l, uint8_t *f, uint16_t m)
+void link_set_slice(link_t *l, uint8_t rounds)
 {
-    uint8_t mac[HMAC_DIGEST];
-    uint16_t body = (uint16_t)(m - 2);
-    uint64_t s = next_stamp(l);
-    f[0] |= SIGNED_BIT;
-    for (uint8_t i = 0; i < STAMP_BYTES; i++)
-        f[body + i] = (uint8_t)(s >> (8 * i));
-    body += STAMP_BYTES;
-    hmac_sha256(&l->key, f, body, mac);
-    for (uint8_t i = 0; i < MAC_BYTES; i++)
-        f[body + i] = mac[i];
-    body += MAC_BYTES;
-    put16(f + body, crc16_ccitt_false(f, body));
-    return (uint16_t)(body + 2);
+    l->slice_rounds = rounds > 64 ? 64 : rounds;
 }
 
-enum { VERIFY_OK = 0, VERIFY_CRC, VERIFY_UNSIGNED, VERIFY_MAC, VERIFY_REPLAY };
-
-/* A received signed frame checked and, if good, rewritten in place as the unsigned frame
- * it signs (*len shortened), in the order of the host's Signer.verify. */
-static uint8_t verify_frame(link_t *l, uint8_t *f, uint16_t *len)
+uint8_t link_busy(const link_t *l)
 {
-    uint16_t n = *len;
+    return l->job != LINK_JOB_NONE;
+}
+
+/* The MAC under way, run to its end: an unsliced link's MAC, in one go. */
+static void mac_finish(link_t *l)
+{
+    while (!hmac_step(&l->mac, 64))
+        ;
+}
+
+/* l->buf, an unsigned frame of buf_n bytes (its CRC included), stamped and its MAC begun. */
+static void sign_begin(link_t *l)
+{
+    uint16_t body = (uint16_t)(l->buf_n - 2);
+    uint64_t s = next_stamp(l);
+    l->buf[0] |= SIGNED_BIT;
+    for (uint8_t i = 0; i < STAMP_BYTES; i++)
+        l->buf[body + i] = (uint8_t)(s >> (8 * i));
+    body += STAMP_BYTES;
+    hmac_begin(&l->mac, &l->key, l->buf, body);
+    l->job = LINK_JOB_SIGN;
+}
+
+/* The frame in l->buf (signed if the link is) stuffed into wire; returns the wire's length. */
+static uint16_t wire_out(link_t *l, uint8_t *wire)
+{
+    uint16_t m = l->buf_n;
+    if (l->job == LINK_JOB_SIGN) {
+        uint16_t body = (uint16_t)(m - 2 + STAMP_BYTES);
+        for (uint8_t i = 0; i < MAC_BYTES; i++)
+            l->buf[body + i] = l->mac.out[i];
+        body += MAC_BYTES;
+        put16(l->buf + body, crc16_ccitt_false(l->buf, body));
+        m = (uint16_t)(body + 2);
+        l->job = LINK_JOB_NONE;
+    }
+    wire[0] = 0;
+    uint16_t k = cobs_encode(l->buf, m, wire + 1);
+    wire[k + 1] = 0;
+    return (uint16_t)(k + 2);
+}
+
+enum { VERIFY_OK = 0, VERIFY_CRC, VERIFY_UNSIGNED, VERIFY_MAC, VERIFY_REPLAY, VERIFY_PENDING };
+
+/* A received frame in l->buf: the checks that need no MAC (the CRC, signed at all), in the
+ * order of the host's Signer.verify; then the MAC of its signed bytes begun. */
+static uint8_t verify_begin(link_t *l)
+{
+    uint16_t n = l->buf_n;
+    const uint8_t *f = l->buf;
     if (n < 2)
         return VERIFY_CRC;
     uint16_t body = (uint16_t)(n - 2);
@@ -117,11 +155,20 @@ static uint8_t verify_frame(link_t *l, uint8_t *f, uint16_t *len)
         return VERIFY_CRC;
     if (n < 3 + SIGNATURE_BYTES + 2 || !(f[0] & SIGNED_BIT))
         return VERIFY_UNSIGNED;
-    uint8_t mac[HMAC_DIGEST], diff = 0;
-    uint16_t signed_n = (uint16_t)(body - MAC_BYTES);
-    hmac_sha256(&l->key, f, signed_n, mac);
+    hmac_begin(&l->mac, &l->key, l->buf, (uint16_t)(body - MAC_BYTES));
+    l->job = LINK_JOB_VERIFY;
+    return VERIFY_PENDING;
+}
+
+/* The MAC done: the frame's MAC and timestamp checked and, if good, l->buf rewritten in
+ * place as the unsigned frame it signs (buf_n shortened). */
+static uint8_t verify_end(link_t *l)
+{
+    uint8_t *f = l->buf, diff = 0;
+    uint16_t signed_n = (uint16_t)(l->buf_n - 2 - MAC_BYTES);
+    l->job = LINK_JOB_NONE;
     for (uint8_t i = 0; i < MAC_BYTES; i++)    /* every byte, so the time tells nothing */
-        diff |= (uint8_t)(mac[i] ^ f[signed_n + i]);
+        diff |= (uint8_t)(l->mac.out[i] ^ f[signed_n + i]);
     if (diff)
         return VERIFY_MAC;
     uint16_t at = (uint16_t)(signed_n - STAMP_BYTES);
@@ -133,43 +180,29 @@ static uint8_t verify_frame(link_t *l, uint8_t *f, uint16_t *len)
     l->peer_stamp = s;
     f[0] &= (uint8_t)~SIGNED_BIT;
     put16(f + at, crc16_ccitt_false(f, at));
-    *len = (uint16_t)(at + 2);
+    l->buf_n = (uint16_t)(at + 2);
     return VERIFY_OK;
 }
 
 uint16_t link_send(link_t *l, uint8_t type, const uint8_t *payload, uint8_t n, uint8_t *wire)
 {
-    uint8_t frame[COBS_MAX_FRAME];
     l->tx_seq++;
-    uint16_t m = link_frame(type, l->tx_seq, l->last_seq, payload, n, frame);
-    if (l->keyed)
-        m = sign_frame(l, frame, m);
-    wire[0] = 0;
-    uint16_t k = cobs_encode(frame, m, wire + 1);
-    wire[k + 1] = 0;
+    l->buf_n = link_frame(type, l->tx_seq, l->last_seq, payload, n, l->buf);
     l->stats.frames_sent++;
-    return (uint16_t)(k + 2);
+    if (l->keyed) {
+        sign_begin(l);
+        if (l->slice_rounds)
+            return 0;                      /* link_step writes it */
+        mac_finish(l);
+    }
+    return wire_out(l, wire);
 }
 
-link_event_t link_handle_frame(link_t *l, const uint8_t *in, uint16_t len, uint32_t now_ms)
+/* An unsigned frame (a verified one unsigned in place): its event, the seq rule applied. */
+static link_event_t frame_event(link_t *l, const uint8_t *f, uint16_t len, uint32_t now_ms)
 {
     link_event_t ev = {LINK_EV_NONE, 0, 0, 0, 0, 0};
     frame_t fr;
-    const uint8_t *f = in;
-    uint8_t plain[COBS_MAX_FRAME];
-    if (l->keyed) {                        /* refused: counted, not heard, never acted on */
-        if (len > sizeof plain)
-            len = sizeof plain;
-        for (uint16_t i = 0; i < len; i++)
-            plain[i] = in[i];
-        switch (verify_frame(l, plain, &len)) {
-        case VERIFY_CRC: l->stats.crc_errors++; return ev;
-        case VERIFY_UNSIGNED: l->stats.unsigned_frames++; return ev;
-        case VERIFY_MAC: l->stats.bad_macs++; return ev;
-        case VERIFY_REPLAY: l->stats.replays++; return ev;
-        default: f = plain;
-        }
-    }
     uint8_t why = link_parse(f, len, &fr);
     if (why == PARSE_CRC) {
         l->stats.crc_errors++;
@@ -217,6 +250,54 @@ link_event_t link_handle_frame(link_t *l, const uint8_t *in, uint16_t len, uint3
         }
     }
     return ev;
+}
+
+/* The frame in l->buf checked (VERIFY_* of verify_end) and, if good, its event. */
+static link_event_t verified_event(link_t *l, uint8_t why)
+{
+    link_event_t none = {LINK_EV_NONE, 0, 0, 0, 0, 0};
+    switch (why) {                         /* refused: counted, not heard, never acted on */
+    case VERIFY_CRC: l->stats.crc_errors++; return none;
+    case VERIFY_UNSIGNED: l->stats.unsigned_frames++; return none;
+    case VERIFY_MAC: l->stats.bad_macs++; return none;
+    case VERIFY_REPLAY: l->stats.replays++; return none;
+    default: return frame_event(l, l->buf, l->buf_n, l->buf_ms);
+    }
+}
+
+link_event_t link_handle_frame(link_t *l, const uint8_t *in, uint16_t len, uint32_t now_ms)
+{
+    if (!l->keyed)
+        return frame_event(l, in, len, now_ms);
+    link_event_t none = {LINK_EV_NONE, 0, 0, 0, 0, 0};
+    if (l->job != LINK_JOB_NONE)
+        return none;                       /* the caller feeds no byte while busy */
+    if (len > sizeof l->buf)
+        len = sizeof l->buf;
+    for (uint16_t i = 0; i < len; i++)
+        l->buf[i] = in[i];
+    l->buf_n = len;
+    l->buf_ms = now_ms;
+    uint8_t why = verify_begin(l);
+    if (why != VERIFY_PENDING)
+        return verified_event(l, why);
+    if (l->slice_rounds)
+        return none;                       /* link_step returns its event */
+    mac_finish(l);
+    return verified_event(l, verify_end(l));
+}
+
+link_event_t link_step(link_t *l, uint8_t *wire, uint16_t *wire_n)
+{
+    link_event_t none = {LINK_EV_NONE, 0, 0, 0, 0, 0};
+    *wire_n = 0;
+    if (l->job == LINK_JOB_NONE || !hmac_step(&l->mac, l->slice_rounds ? l->slice_rounds : 64))
+        return none;
+    if (l->job == LINK_JOB_SIGN) {
+        *wire_n = wire_out(l, wire);
+        return none;
+    }
+    return verified_event(l, verify_end(l));
 }
 
 link_event_t link_rx_byte(link_t *l, uint8_t byte, uint32_t now_ms)

@@ -94,6 +94,13 @@ typedef struct {
     hmac_key_t key;
     uint64_t sent_stamp;        /* the last timestamp sent */
     uint64_t peer_stamp;        /* the newest timestamp accepted from the host */
+    /* A MAC computed in slices (link_set_slice): the frame it is of, held until it is done. */
+    uint8_t slice_rounds;       /* SHA-256 rounds a link_step runs; 0: a MAC in one go */
+    uint8_t job;                /* LINK_JOB_*: the MAC under way, if any */
+    hmac_job_t mac;
+    uint8_t buf[COBS_MAX_FRAME];
+    uint16_t buf_n;             /* the frame's length (a frame to send: before its MAC) */
+    uint32_t buf_ms;            /* a received frame: when it arrived */
 } link_t;
 
 /*
@@ -123,6 +130,17 @@ void link_init(link_t *l);
 /* Sign the link with key (KEY_MIN bytes or more): from now on every frame sent is signed
  * and a received frame unsigned, with a wrong MAC or not newer than the last is refused. */
 void link_set_key(link_t *l, const uint8_t *key, uint16_t n);
+/* MACs in slices of `rounds` SHA-256 rounds (1 to 64; 0, the default: each in one go).
+ * Then a received signed frame is held, its event returned by a later link_step, and a
+ * frame to send is held and its wire bytes written by a later link_step; while link_busy,
+ * the application feeds no byte and sends nothing (link_reply, link_send). */
+void link_set_slice(link_t *l, uint8_t rounds);
+/* A MAC under way: the application calls link_step, not link_rx_byte or link_send. */
+uint8_t link_busy(const link_t *l);
+/* One slice of the MAC under way.  When it completes a received frame's check, returns
+ * the frame's event (as link_rx_byte would have); when it completes a frame to send, writes
+ * its wire bytes into wire (WIRE_MAX bytes) and their count into *wire_n (else 0). */
+link_event_t link_step(link_t *l, uint8_t *wire, uint16_t *wire_n);
 /* One byte from the line at now_ms: the event of the frame it completes, if any. */
 link_event_t link_rx_byte(link_t *l, uint8_t byte, uint32_t now_ms);
 /* One unstuffed frame: its event (the seq rule and the counters are applied here). */
@@ -137,7 +155,8 @@ uint16_t link_reply(link_t *l, const link_event_t *ev, const hello_t *hello, uin
  * ACK_BUMPED): REPORTs and the re-ACK of a duplicate carry status from now on. */
 void link_amend(link_t *l, uint8_t status);
 /* One robot-to-host message (seq = next frame counter, ack = last_seq) into wire
- * (WIRE_MAX bytes, both delimiters included); returns its length. */
+ * (WIRE_MAX bytes, both delimiters included); returns its length (0 on a sliced signed
+ * link: link_step writes it, once its MAC is done). */
 uint16_t link_send(link_t *l, uint8_t type, const uint8_t *payload, uint8_t n, uint8_t *wire);
 /* The ROBOT_HELLO payload (version, cell size, rangers; HELLO_PAYLOAD_MAX bytes at most);
  * returns its length. */

@@ -15,7 +15,10 @@
  * commit cfbde48414baacf51fc7c74f275190881f037d32), public domain.  Changed for the
  * 8-bit AVR: the round constants live in flash (PROGMEM), the message bytes are
  * widened to WORD before they are shifted (int is 16 bits there), the rotations are
- * built of byte moves (ROTRIGHT, SHR), string.h for memory.h. */
+ * built of byte moves (ROTRIGHT, SHR), string.h for memory.h.  Added: the sliced
+ * compression (sha256_slice_begin, sha256_slice_run, its message schedule a rolling
+ * window of 16 words), so that a caller's loop can run other work between a few rounds;
+ * sha256_transform runs it whole. */
 
 /*************************** HEADER FILES ***************************/
 #include <stdlib.h>
@@ -77,26 +80,41 @@ static const WORD k[64] PROGMEM = {
 };
 
 /*********************** FUNCTION DEFINITIONS ***********************/
-void sha256_transform(SHA256_CTX *ctx, const BYTE data[])
+void sha256_slice_begin(SHA256_SLICE *s, const SHA256_CTX *ctx, const BYTE data[])
 {
-	WORD a, b, c, d, e, f, g, h, i, j, t1, t2, m[64];
+	WORD i, j;
 
 	for (i = 0, j = 0; i < 16; ++i, j += 4)
-		m[i] = ((WORD)data[j] << 24) | ((WORD)data[j + 1] << 16) | ((WORD)data[j + 2] << 8) | (data[j + 3]);
-	for ( ; i < 64; ++i)
-		m[i] = SIG1(m[i - 2]) + m[i - 7] + SIG0(m[i - 15]) + m[i - 16];
+		s->w[i] = ((WORD)data[j] << 24) | ((WORD)data[j + 1] << 16) | ((WORD)data[j + 2] << 8) | (data[j + 3]);
+	for (i = 0; i < 8; ++i)
+		s->v[i] = ctx->state[i];
+	s->round = 0;
+}
 
-	a = ctx->state[0];
-	b = ctx->state[1];
-	c = ctx->state[2];
-	d = ctx->state[3];
-	e = ctx->state[4];
-	f = ctx->state[5];
-	g = ctx->state[6];
-	h = ctx->state[7];
+int sha256_slice_run(SHA256_SLICE *s, SHA256_CTX *ctx, uint8_t n)
+{
+	WORD a, b, c, d, e, f, g, h, t1, t2, m;
+	uint8_t i = s->round;
+	/* in 16 bits: round + n may pass 255 */
+	uint8_t end = (uint16_t)i + n < 64 ? (uint8_t)(i + n) : 64;
 
-	for (i = 0; i < 64; ++i) {
-		t1 = h + EP1(e) + CH(e,f,g) + K(i) + m[i];
+	a = s->v[0];
+	b = s->v[1];
+	c = s->v[2];
+	d = s->v[3];
+	e = s->v[4];
+	f = s->v[5];
+	g = s->v[6];
+	h = s->v[7];
+
+	for ( ; i < end; ++i) {
+		/* m[i] = SIG1(m[i-2]) + m[i-7] + SIG0(m[i-15]) + m[i-16], m[i-16] in w[i & 15] */
+		if (i < 16)
+			m = s->w[i];
+		else
+			s->w[i & 15] = m = SIG1(s->w[(i - 2) & 15]) + s->w[(i - 7) & 15]
+			                   + SIG0(s->w[(i - 15) & 15]) + s->w[i & 15];
+		t1 = h + EP1(e) + CH(e,f,g) + K(i) + m;
 		t2 = EP0(a) + MAJ(a,b,c);
 		h = g;
 		g = f;
@@ -107,7 +125,18 @@ void sha256_transform(SHA256_CTX *ctx, const BYTE data[])
 		b = a;
 		a = t1 + t2;
 	}
-
+	s->round = i;
+	if (i < 64) {
+		s->v[0] = a;
+		s->v[1] = b;
+		s->v[2] = c;
+		s->v[3] = d;
+		s->v[4] = e;
+		s->v[5] = f;
+		s->v[6] = g;
+		s->v[7] = h;
+		return 0;
+	}
 	ctx->state[0] += a;
 	ctx->state[1] += b;
 	ctx->state[2] += c;
@@ -116,6 +145,16 @@ void sha256_transform(SHA256_CTX *ctx, const BYTE data[])
 	ctx->state[5] += f;
 	ctx->state[6] += g;
 	ctx->state[7] += h;
+	return 1;
+}
+
+/* The whole compression, as the slices run it (one copy of the rounds in flash). */
+void sha256_transform(SHA256_CTX *ctx, const BYTE data[])
+{
+	SHA256_SLICE s;
+
+	sha256_slice_begin(&s, ctx, data);
+	sha256_slice_run(&s, ctx, 64);
 }
 
 void sha256_init(SHA256_CTX *ctx)

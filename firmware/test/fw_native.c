@@ -19,6 +19,10 @@
  *                         then "robot X Y MEAN_TICKS"
  *   key HEX            -> sign the link with the key (docs/protocol.md 4.6)
  *   hmac HEX           -> HMAC-SHA256 of the bytes under the key: "hmac HEX" (32 bytes)
+ *   slice N            -> MACs in slices of N SHA-256 rounds (link_set_slice), run by
+ *                         link_step as the sketch's loop runs them, a step after each byte
+ *                         while the link is busy (no byte is fed then)
+ *   steps              -> "steps N": the link_steps run since the last "steps"
  *   sigstats           -> "sigstats unsigned bad_macs replays peer_stamp sent_stamp"
  *   stats              -> "stats sent received crc bad duplicates stale garbage last_seq
  *                         conflicts"
@@ -36,6 +40,7 @@
 static link_t g_link;
 static hello_t g_hello;
 static uint8_t g_next_status = ACK_OK;
+static unsigned long g_steps;
 
 static int unhex(const char *s, uint8_t *out)
 {
@@ -81,6 +86,29 @@ static void tx(const uint8_t *wire, uint16_t n)
         hex("tx", wire, n);
 }
 
+/* An event answered as the sketch answers it, with the status the test set. */
+static void answer(link_event_t ev, uint8_t *out)
+{
+    if (ev.kind == LINK_EV_CMD) {
+        printf("exec %u %u\n", ev.op, ev.count);
+        ev.status = g_next_status;
+    }
+    tx(out, link_reply(&g_link, &ev, &g_hello, out));
+}
+
+/* The MACs under way run to their end a slice at a time, each event answered. */
+static void settle(uint8_t *out)
+{
+    while (link_busy(&g_link)) {
+        uint16_t n;
+        link_event_t ev = link_step(&g_link, out, &n);
+        g_steps++;
+        tx(out, n);
+        if (ev.kind != LINK_EV_NONE)
+            answer(ev, out);
+    }
+}
+
 int main(void)
 {
     char line[2048];
@@ -122,12 +150,8 @@ int main(void)
         } else if (!strcmp(cmd, "rx")) {
             int n = unhex(arg, buf);
             for (int i = 0; i < n; i++) {
-                link_event_t ev = link_rx_byte(&g_link, buf[i], now);
-                if (ev.kind == LINK_EV_CMD) {
-                    printf("exec %u %u\n", ev.op, ev.count);
-                    ev.status = g_next_status;
-                }
-                tx(out, link_reply(&g_link, &ev, &g_hello, out));
+                answer(link_rx_byte(&g_link, buf[i], now), out);
+                settle(out);
             }
         } else if (!strcmp(cmd, "report")) {
             long v[8 + RANGE_SLOTS];
@@ -138,6 +162,7 @@ int main(void)
             for (int k = 0; k < RANGE_SLOTS; k++)
                 r.ranges[k] = (uint16_t)v[8 + k];
             tx(out, link_send_report(&g_link, &r, out));
+            settle(out);
         } else if (!strcmp(cmd, "drive")) {
             /* drive SEQ WALL MS: command SEQ, one FORWARD, through the link and robot.c as the
              * sketch answers it, on a plant whose wheels turn at their PWM's unloaded speed
@@ -178,6 +203,11 @@ int main(void)
             uint8_t mac[HMAC_DIGEST];
             hmac_sha256(&g_link.key, buf, (uint16_t)unhex(arg, buf), mac);
             hex("hmac", mac, HMAC_DIGEST);
+        } else if (!strcmp(cmd, "slice")) {
+            link_set_slice(&g_link, (uint8_t)atoi(arg));
+        } else if (!strcmp(cmd, "steps")) {
+            printf("steps %lu\n", g_steps);
+            g_steps = 0;
         } else if (!strcmp(cmd, "sigstats")) {
             link_stats_t *s = &g_link.stats;
             printf("sigstats %u %u %u %llu %llu\n", s->unsigned_frames, s->bad_macs, s->replays,

@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include "hmac.h"
 #include "proto.h"
+#include "config.h"
 static volatile uint16_t ovf;
 ISR(TIMER1_OVF_vect) { ovf++; }
 static int put(char c, FILE *f) { (void)f; while (!(UCSR0A & (1 << UDRE0))); UDR0 = c; return 0; }
@@ -30,7 +31,22 @@ int main(void)
     uint32_t t3 = now(); uint16_t n = link_send(&l, MSG_REPORT, p, REPORT_PAYLOAD, wire); uint32_t t4 = now();
     l.keyed = 0;
     uint32_t t5 = now(); link_send(&l, MSG_REPORT, p, REPORT_PAYLOAD, wire); uint32_t t6 = now();
+    /* the signed REPORT again, its MAC in slices as the firmware's loop runs them */
+    l.keyed = 1;
+    link_set_slice(&l, MAC_ROUNDS_PER_PASS);
+    uint32_t t7 = now(); link_send(&l, MSG_REPORT, p, REPORT_PAYLOAD, wire); uint32_t t8 = now();
+    uint32_t slice_max = t8 - t7, total = t8 - t7;
+    uint16_t steps = 0, m = 0;
+    while (link_busy(&l)) {
+        uint32_t a = now(); link_step(&l, wire, &m); uint32_t b = now();
+        steps++;
+        total += b - a;
+        if (b - a > slice_max)
+            slice_max = b - a;
+    }
     printf("key %lu\nhmac55 %lu\nsigned_report %lu (%u wire bytes)\nunsigned_report %lu\nmac %02x%02x%02x\n",
            t1 - t0, t2 - t1, t4 - t3, n, t6 - t5, mac[0], mac[1], mac[2]);
+    printf("sliced_report %lu in %u steps of %d rounds (%u wire bytes), the longest step %lu\n",
+           total, steps, MAC_ROUNDS_PER_PASS, m, slice_max);
     cli(); sleep_cpu();
 }

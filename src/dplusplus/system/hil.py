@@ -281,6 +281,8 @@ class Harness:
         self.longest_silence_s = 0.0
         self.silence_s = 0.0  # how long the UART has heard nothing, now
         self.refusals = dict.fromkeys(REFUSALS, 0)  # the firmware's own counters
+        self.control_gap_max_s = 0.0  # the longest between two control steps (the probe pin)
+        self.control_gap_end_s = 0.0  # the simulated time that gap ended
         self.body.ranges_mm()  # compile the ray kernels before the AVR runs
         self.started = time.monotonic()
         self._lock = threading.Lock()
@@ -293,6 +295,11 @@ class Harness:
         try:
             for text in out:
                 parts = text.split()
+                if len(parts) == 3 and parts[0] == "T":
+                    with self._lock:
+                        self.control_gap_max_s = int(parts[1]) / 1e6
+                        self.control_gap_end_s = int(parts[2]) / 1e6
+                    continue
                 if len(parts) != 5 + len(REFUSALS) or parts[0] != "S":
                     continue
                 t = int(parts[1]) / 1e6
@@ -322,6 +329,8 @@ class Harness:
                 "max_silent_drive_s": round(self.max_silent_drive_s, 3),
                 "longest_silence_s": round(self.longest_silence_s, 3),
                 "refused": dict(self.refusals),
+                "control_gap_max_ms": round(self.control_gap_max_s * 1e3, 3),
+                "control_gap_end_s": round(self.control_gap_end_s, 3),
             }
 
     def close(self) -> None:
