@@ -403,3 +403,26 @@ def test_a_sliced_link_refuses_unsigned_forged_and_replayed_frames_as_the_whole_
     assert whole[-2].split()[1:4] == ["1", "2", "1"]  # unsigned, bad_macs, replays
     # MACs checked: the first CMD, its replay, the forged and the tampered; one ACK signed
     assert sliced[-1] == f"steps {5 * mac_steps(16)}"
+
+
+def test_a_sliced_link_checks_frames_of_several_blocks_as_the_whole_one(native):
+    """Signed frames whose MAC spans two to four SHA-256 blocks (longer than any the host
+    sends, of no type the robot knows): under the right key each is checked good and then
+    refused as a bad frame, under another counted as a bad MAC, alike in slices and whole."""
+    from dplusplus.link.signing import Signer
+
+    good = Signer(KEY, wall_clock=lambda: 1767225600.0)
+    other = Signer(bytes(32), wall_clock=lambda: 1767225600.0)
+    rng = random.Random(5)
+    frames = []
+    for n in (60, 120, 200):
+        frame = bytes([0x05, 0, 0]) + rng.randbytes(n)
+        frame += crc16(frame).to_bytes(2, "little")
+        frames += [good.sign(frame), other.sign(frame)]
+    lines = [*(rx(f) for f in frames), "sigstats", "stats"]
+    whole = run(native, f"key {KEY.hex()}", *lines)
+    sliced = run(native, f"key {KEY.hex()}", "slice 5", *lines)
+    assert sliced == whole
+    assert whole[-2].split()[1:4] == ["0", "3", "0"]  # unsigned, bad_macs, replays
+    sent, received, crc, bad, *_ = map(int, whole[-1].split()[1:])
+    assert (sent, received, crc, bad) == (0, 0, 0, 3)
