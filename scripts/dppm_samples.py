@@ -9,6 +9,11 @@ a difference can be told from the sample's noise.  ``--dppm`` passes options to
 
     PYTHONPATH=src .venv/bin/python scripts/dppm_samples.py [--seeds 2024,1,2] \\
         [--dppm '{"budget": 8192}'] [--maps maze-32-32-2,den312d] [--workers N] [--rows FILE.jsonl]
+
+``--tail 1.25`` also lists every problem on which D++M's length exceeds 1.25x D* Lite's,
+with the ``--baseline`` variant's ratio to D* Lite beside it: with a baseline of no budget
+(``'{"budget": 4000000, "carry": 1}'``) a problem the baseline brings within the ratio is
+the budget's, one it does not is the route's (the choice D++M makes with or without it).
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ import numpy as np
 from dplusplus.bench.common import GET_DATA, movingai_dir, movingai_missing
 from dplusplus.bench.sweep import run_sweep, write_rows
 from dplusplus.bench.unknown import BASELINE_SENSOR, MAPS, _grid, make_tasks
-from dplusplus.cli import int_at_least  # the CLI's parser of counts
+from dplusplus.cli import int_at_least, nonneg_float  # the CLI's parsers
 from dplusplus.planners.dppm import DPlusPlusM
 from dplusplus.planners.registry import make_planner
 from dplusplus.sensing.sensors import WindowSensor
@@ -88,6 +93,13 @@ def _options(text: str) -> dict:
     return value
 
 
+def _ratio(text: str) -> float:
+    v = nonneg_float(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {v}")
+    return v
+
+
 def _seeds(text: str) -> list[int]:
     try:
         return [int(s) for s in text.split(",")]
@@ -152,6 +164,14 @@ def main() -> None:
         "--workers", type=int_at_least(1), default=None, help="worker processes (default: all cores)"
     )
     ap.add_argument("--rows", metavar="FILE", help="also write every run's row (JSON lines or .csv)")
+    ap.add_argument(
+        "--tail",
+        type=_ratio,
+        default=None,
+        metavar="RATIO",
+        help="also list every problem where D++M's length exceeds RATIO x D* Lite's, with the "
+        "baseline's ratio beside it (e.g. 1.25)",
+    )
     args = ap.parse_args()
     root = movingai_dir()
     if root is None:
@@ -190,6 +210,8 @@ def main() -> None:
     for i in range(k - 1):
         for j in range(i + 1, k):
             _report(groups, i, j, variants[i][0], variants[j][0])
+    if args.tail is not None:
+        _tail(groups, args.tail, args.baseline is not None)
     if failed:
         print(f"{failed} problems left out: a run of some variant did not reach the goal")
     for v, _, _ in variants:
@@ -236,6 +258,25 @@ def _report(groups: list[list[dict]], i: int, j: int, a: str, b: str) -> None:
     )[-3:]
     for q, m, seed, index, ra, rb in reversed(worst):
         print(f"  worst: {m} seed {seed} #{index}: {a} {ra:.3f}, {b} {rb:.3f} ({q:.2f}x)")
+
+
+def _tail(groups: list[list[dict]], ratio: float, baseline: bool) -> None:
+    """Every problem where D++M's length exceeds ``ratio`` x D* Lite's, worst first, with the
+    baseline's ratio to D* Lite and whether it is within ``ratio`` (``within``) or not."""
+    rows = sorted(
+        (g for g in groups if g[0]["ratio"] / g[-1]["ratio"] > ratio),
+        key=lambda g: -g[0]["ratio"] / g[-1]["ratio"],
+    )
+    print(f"tail: {len(rows)} of {len(groups)} problems above {ratio:g}x D* Lite's length")
+    for g in rows:
+        line = (
+            f"  {g[0]['map']} seed {g[0]['seed']} #{g[0]['index']}: dppm {g[0]['ratio']:.3f}, "
+            f"dstar-lite {g[-1]['ratio']:.3f} ({g[0]['ratio'] / g[-1]['ratio']:.2f}x)"
+        )
+        if baseline:
+            q = g[1]["ratio"] / g[-1]["ratio"]
+            line += f"; baseline {g[1]['ratio']:.3f} ({q:.2f}x, {'within' if q <= ratio else 'not within'})"
+        print(line)
 
 
 if __name__ == "__main__":

@@ -19,12 +19,7 @@ PACKAGE = "dplusplus"
 
 # Public names still without a docstring, as "module:qualified.name".  The list only
 # shrinks: a name documented is removed from it, and no name is ever added.
-ALLOWED: frozenset[str] = frozenset(
-    {
-        "dplusplus.planners.dppm:DPlusPlusM.reset",
-        "dplusplus.planners.dppm:DPlusPlusM.decide",
-    }
-)
+ALLOWED: frozenset[str] = frozenset()
 
 
 def _module_name(path: Path, src: Path) -> str | None:

@@ -121,12 +121,12 @@ def test_u_trap_escape_is_shorter_than_dpp_and_budgeted():
     assert max(d.closed for d in ref.decisions) > 64
 
 
-@pytest.mark.parametrize("update", ["rtaa", "lss"])
-def test_learned_h_never_decreases_and_stays_admissible(update):
+@pytest.mark.parametrize(("update", "repair"), [("rtaa", False), ("lss", False), ("rtaa", True)])
+def test_learned_h_never_decreases_and_stays_admissible(update, repair):
     state = u_trap()
     grid = Grid(state)
     goal = (55, 30)
-    p = DPlusPlusM(3, budget=64, update=update)
+    p = DPlusPlusM(3, budget=64, update=update, goal_repair=repair)
     snapshots = []
 
     class Watch(Recorder):
@@ -243,17 +243,19 @@ from dplusplus.world.grid import BLOCKED
 state = np.zeros((18, 30), dtype=np.uint8)
 state[12, 12:] = BLOCKED  # a wall to go round: searches, then paths followed
 grid = dpp.Grid(state)
-r = dpp.navigate(grid, (0, 0), (29, 17), Watched(3), dpp.WindowSensor(3), max_steps=400)
+r = dpp.navigate(grid, (0, 0), (29, 17), Watched(3, goal_repair=sys.argv[1] == "repair"),
+                 dpp.WindowSensor(3), max_steps=400)
 print(r.status, sorted(set(loaded)))
 """
 
 
-def test_no_kernel_is_loaded_inside_a_cycle(tmp_path):
+@pytest.mark.parametrize("mode", ["default", "repair"])
+def test_no_kernel_is_loaded_inside_a_cycle(tmp_path, mode):
     # A fresh process: in this one, other tests have loaded every kernel already.
     from helpers import subprocess_env
 
     out = subprocess.run(
-        [sys.executable, "-c", NO_LOAD_IN_A_CYCLE],
+        [sys.executable, "-c", NO_LOAD_IN_A_CYCLE, mode],
         capture_output=True,
         text=True,
         timeout=300,
@@ -357,6 +359,7 @@ maps = st.integers(3, 12).flatmap(
             st.booleans(),
             st.sampled_from([0.0, 1.0, 16.0]),
             st.sampled_from(["straight", "deep", "fan", "start"]),
+            st.booleans(),
         )
     )
 )
@@ -384,6 +387,7 @@ def test_property_reaches_iff_astar_finds_a_path(case):
         skip,
         rest,
         ties,
+        repair,
     ) = case
     state = (np.array(noise).reshape(h, w) < density).astype(np.uint8)
     start, goal = (si % w, si // w), (gi % w, gi // w)
@@ -404,6 +408,7 @@ def test_property_reaches_iff_astar_finds_a_path(case):
             goal_skip=skip,
             goal_rest=rest,
             ties=ties,
+            goal_repair=repair,
         )
     )
     # navigate() checks every move against the true map and raises on an illegal one.
@@ -598,3 +603,58 @@ def test_straight_waypoint_rule_counts_near_equal_f_as_a_tie():
 def test_ties_is_checked():
     with pytest.raises(InputError, match="ties"):
         DPlusPlusM(3, ties="wide")
+
+
+def test_goal_repair_passes_start_below_the_learned_obstacles_and_keep_h_admissible():
+    # A 64 x 64 map of wall rows with gaps: the robot learns walls far from the goal, so
+    # a repair pass keeps the cells nearer the goal and closes fewer cells than a full one.
+    state = np.zeros((64, 64), dtype=np.uint8)
+    for y in range(8, 60, 8):
+        state[y, :] = 1
+        state[y, (y * 7) % 60 + 2] = 0
+    grid = Grid(state)
+    start, goal = (60, 62), (2, 1)
+
+    class Watch(Recorder):
+        """Records, at each pass's start, its kept level, the cells of the last pass and
+        whether it began while another was under way."""
+
+        levels: list[int]
+        passes: list[int]
+        restarts: list[bool]
+
+        def decide(self, knowledge, robot, changed=None):
+            p = self.inner
+            before, live = int(p._bs[0]), bool(p._bs[6] or p._rs[0])
+            d = super().decide(knowledge, robot, changed)
+            if int(p._bs[0]) != before:  # a pass began
+                self.levels.append(int(p._rs[4]))
+                self.passes.append(p._last_pass)
+                self.restarts.append(live)
+            return d
+
+    runs = {}
+    for repair in (False, True):
+        p = DPlusPlusM(3, budget=64, goal_repair=repair, goal_rest=0)
+        rec = Watch(p)
+        rec.levels, rec.passes, rec.restarts = [], [], []
+        res = navigate(grid, start, goal, rec, WindowSensor(3))
+        assert res.status == "reached"
+        assert all(d.closed <= 64 for d in rec.decisions)
+        final = p.h
+        learned = final > 0
+        true = goal_distances(state, goal)
+        assert (final[learned] <= true[learned] + 1e-9).all()
+        runs[repair] = (rec.levels, [c for c in rec.passes if c > 0], rec.restarts)
+    full_levels, full_passes, full_restarts = runs[False]
+    levels, passes, restarts = runs[True]
+    assert set(full_levels) == {0}  # without goal_repair every pass starts at the goal
+    assert not any(full_restarts)  # and only once the last one ended
+    assert max(levels) > 0  # repair passes kept the cells below a level
+    assert any(restarts)  # obstacles learned nearer the goal began a pass again
+    assert min(passes) < min(full_passes)
+
+
+def test_goal_repair_is_checked():
+    with pytest.raises(InputError, match="goal_repair"):
+        DPlusPlusM(3, goal_repair="yes")

@@ -94,6 +94,48 @@ def test_a_baseline_runs_on_the_same_problems_in_the_same_run(tmp_path):
     assert float(line.split()[4]) == 0.0
 
 
+def test_the_tail_lists_exactly_the_problems_above_the_ratio_with_the_baselines(tmp_path):
+    rows_file = tmp_path / "rows.jsonl"
+    out = _run(
+        "--maps",
+        "maze-32-32-2",
+        "--seeds",
+        "2024",
+        "--problems",
+        "6",
+        "--workers",
+        "1",
+        "--dppm",
+        '{"budget": 16}',
+        "--baseline",
+        '{"budget": 4000000, "carry": 1}',
+        "--tail",
+        "2.5",
+        "--rows",
+        str(rows_file),
+    )
+    assert out.returncode == 0, out.stderr
+    rows = read_rows(rows_file)
+    groups = [rows[i : i + 3] for i in range(0, len(rows), 3)]
+    above = {g[0]["index"]: g for g in groups if g[0]["ratio"] / g[2]["ratio"] > 2.5}
+    lines = [x for x in out.stdout.splitlines() if x.startswith("  mapf/")]
+    assert f"tail: {len(above)} of {len(groups)} problems above 2.5x" in out.stdout
+    listed = {}
+    for x in lines:
+        m = re.search(r"#(\d+): dppm ([\d.]+), dstar-lite ([\d.]+) .*baseline ([\d.]+) \(([\d.]+)x, (\w+)", x)
+        assert m, x
+        listed[int(m[1])] = m
+    assert set(listed) == set(above)
+    for index, m in listed.items():
+        a, b, c = (r["ratio"] for r in above[index])
+        assert float(m[2]) == pytest.approx(a, abs=1e-3)
+        assert float(m[3]) == pytest.approx(c, abs=1e-3)
+        assert float(m[4]) == pytest.approx(b, abs=1e-3)
+        assert (m[6] == "within") == (b / c <= 2.5)
+    worst = [float(m[2]) / float(m[3]) for m in (listed[int(re.search(r"#(\d+)", x)[1])] for x in lines)]
+    assert worst == sorted(worst, reverse=True)
+
+
 @pytest.mark.parametrize(
     "argv",
     [
@@ -106,6 +148,8 @@ def test_a_baseline_runs_on_the_same_problems_in_the_same_run(tmp_path):
         ["--problems", "0"],
         ["--suite", "nowhere"],
         ["--baseline", "{"],
+        ["--tail", "0"],
+        ["--tail", "x"],
     ],
 )
 def test_bad_options_are_one_line_and_exit_2(argv):

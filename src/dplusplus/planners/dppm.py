@@ -769,6 +769,190 @@ def goal_search(
 
 
 @njit(cache=True)
+def goal_repair_level(
+    xs: NDArray[np.int64],
+    ys: NDArray[np.int64],
+    dist: NDArray[np.float64],
+    bstamp: NDArray[np.int32],
+    bs: NDArray[np.int64],
+    rs: NDArray[np.int64],
+    tw: int,
+) -> float:
+    """The least goal distance among the newly blocked cells ``(xs, ys)`` that the goal
+    search's distances may depend on (``inf``: none).
+
+    Those are the cells the current pass closed and the cells it kept from the last one
+    (below its kept level ``rs[4]``); a cell the pass has not closed yet is tested when
+    the pass gets to it.
+    """
+    gen = bs[0]
+    best = INF
+    for j in range(xs.size):
+        v = node_of(xs[j], ys[j], tw)
+        sv = bstamp[v]
+        if (sv == -gen or (sv < 0 and -sv >= rs[5] and dist[v] < rs[4])) and dist[v] < best:
+            best = dist[v]
+    return best
+
+
+@njit(cache=True)
+def goal_repair_start(
+    dist: NDArray[np.float64],
+    bs: NDArray[np.int64],
+    order: NDArray[np.int32],
+    rs: NDArray[np.int64],
+    level: float,
+) -> None:
+    """Begin a repair pass of the goal search below the least distance ``level`` at
+    which an obstacle was learned since the last pass began.
+
+    Distances only grow when cells become blocked, and a cell below ``level - sqrt 2``
+    is reached by no path through one, so the cells of the last whole pass below the
+    bucket ``k0 = floor(level - sqrt 2) - 2`` keep their distances; those of the two
+    buckets ``[k0, k0 + 2)`` (wider than one step, so every path to the goal from a
+    farther cell crosses them) seed a Dijkstra at their old distances, which are at
+    most their true ones; every cell beyond is derived again on the knowledge.  The
+    last pass's closing order (``order``, bucket by bucket) finds the seeds by
+    bisection.  ``rs = [seeding, next seed, end of seeds, cells closed in the field,
+    kept level, generation of the last full pass]``.
+    """
+    k0 = max(0, int(level - SQRT2) - 2)
+    n = rs[3]
+    lo, hi = 0, n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if int(dist[order[mid]]) < k0:
+            lo = mid + 1
+        else:
+            hi = mid
+    cut = lo
+    hi = n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if int(dist[order[mid]]) < k0 + 2:
+            lo = mid + 1
+        else:
+            hi = mid
+    bs[0] += 1
+    bs[1] = k0
+    bs[2] = 0
+    bs[3] = 0
+    bs[4] = 0
+    bs[5] = 0
+    bs[6] = 0
+    rs[0] = 1
+    rs[1] = cut
+    rs[2] = lo
+    rs[3] = cut
+    rs[4] = k0 + 2
+
+
+@njit(cache=True)
+def goal_repair_search(
+    knowledge: NDArray[np.uint8],
+    hl: NDArray[np.float64],
+    dist: NDArray[np.float64],
+    bstamp: NDArray[np.int32],
+    bins: NDArray[np.int32],
+    bs: NDArray[np.int64],
+    order: NDArray[np.int32],
+    rs: NDArray[np.int64],
+    gx: int,
+    gy: int,
+    diagonal: bool,
+    quota: int,
+) -> int:
+    """:func:`goal_search` that keeps the closing order and runs the repair passes of
+    :func:`goal_repair_start`: up to ``quota`` cells (a seed read counts as one), the
+    kept cells of the last pass are not entered.  Returns the cells expanded."""
+    w = knowledge.shape[1]
+    tw = (w + TILE_MASK) >> TILE_BITS
+    n_dirs = 8 if diagonal else 4
+    slot_cap = bins.shape[0] // 3
+    gen = bs[0]
+    k = bs[1]
+    i = bs[2]
+    live = bs[6]
+    if live == 0 and rs[0] == 0:  # a full pass from the goal
+        gen += 1
+        k = 0
+        i = 0
+        t = node_of(gx, gy, tw)
+        bstamp[t] = gen
+        dist[t] = 0.0
+        bins[0] = t
+        bs[3] = 1
+        bs[4] = 0
+        bs[5] = 0
+        live = 1
+        rs[3] = 0
+        rs[4] = 0
+        rs[5] = gen
+    done = 0
+    while rs[0] == 1 and done < quota:
+        if rs[1] >= rs[2]:
+            rs[0] = 0
+            break
+        v = order[rs[1]]
+        rs[1] += 1
+        done += 1
+        bstamp[v] = gen
+        bsl = int(dist[v]) % 3
+        bins[bsl * slot_cap + bs[3 + bsl]] = v
+        bs[3 + bsl] += 1
+        live += 1
+    if rs[0] == 1 and rs[1] >= rs[2]:
+        rs[0] = 0
+    kept = rs[4]
+    full = rs[5]
+    while rs[0] == 0 and live > 0 and done < quota:
+        slot = k % 3
+        if i >= bs[3 + slot]:
+            live -= bs[3 + slot]
+            bs[3 + slot] = 0
+            k += 1
+            i = 0
+            continue
+        u = bins[slot * slot_cap + i]
+        i += 1
+        if bstamp[u] != gen:
+            continue  # stale: closed from a lower bucket already
+        ux, uy = cell_of(u, tw)
+        if knowledge[uy, ux] == BLOCKED:
+            continue  # learned blocked since it was reached (or a seed): no way through it
+        bstamp[u] = -gen
+        order[rs[3]] = u
+        rs[3] += 1
+        done += 1
+        du = dist[u]
+        if du > _hv(hl, u, tw, gx, gy, diagonal):
+            hl[u] = du
+        for d in range(n_dirs):
+            if not can_step(knowledge, ux, uy, DX[d], DY[d], True):
+                continue
+            v = node_of(ux + DX[d], uy + DY[d], tw)
+            sv = bstamp[v]
+            if sv == -gen or (sv < 0 and -sv >= full and dist[v] < kept):
+                continue  # closed in this pass, or kept from the last one
+            nd = du + (1.0 if d < 4 else SQRT2)
+            if sv != gen or nd < dist[v]:
+                b = int(nd)
+                fresh = sv != gen or int(dist[v]) != b  # one entry per node and bucket
+                bstamp[v] = gen
+                dist[v] = nd
+                if fresh:
+                    bsl = b % 3
+                    bins[bsl * slot_cap + bs[3 + bsl]] = v
+                    bs[3 + bsl] += 1
+                    live += 1
+    bs[0] = gen
+    bs[1] = k
+    bs[2] = i
+    bs[6] = live
+    return done
+
+
+@njit(cache=True)
 def flood_start(
     fmark: NDArray[np.int32],
     fq: NDArray[np.int32],
@@ -1190,6 +1374,18 @@ def warm_kernels() -> None:
     p._out[5] = 0
     p._goal_step(knowledge, 4)
     trace_nodes(p._parent, p._node((0, 0)), p._tw, 0, 0)
+    # goal_repair's kernels, on the arrays its planner makes
+    dist = lazy_zeros(p._nodes, np.float64)
+    bstamp = lazy_zeros(p._nodes, np.int32)
+    bins = lazy_zeros(3 * p._nodes, np.int32)
+    order = lazy_zeros(p._nodes, np.int32)
+    bs = np.zeros(7, dtype=np.int64)
+    rs = np.zeros(6, dtype=np.int64)
+    goal_repair_search(knowledge, p._hl, dist, bstamp, bins, bs, order, rs, 5, 0, True, 64)
+    cells = np.zeros(1, dtype=np.int64)
+    goal_repair_level(cells, cells, dist, bstamp, bs, rs, p._tw)
+    goal_repair_start(dist, bs, order, rs, 1.0)
+    goal_repair_search(knowledge, p._hl, dist, bstamp, bins, bs, order, rs, 5, 0, True, 64)
     warm_follow()
 
 
@@ -1252,6 +1448,12 @@ class DPlusPlusM(PlannerBase):
         the last whole pass closed at most ``goal_rest`` x ``budget`` cells:
         h decides nothing on that path, and when it breaks a pass brings h
         up to date within about that many cycles.  0: never rests.
+    goal_repair : bool
+        Begin a pass after obstacles were learned not at the goal but just below the
+        least goal distance at which one was learned (:func:`goal_repair_start`): the
+        cells nearer the goal keep their distances, so a pass reaches the robot's
+        region in fewer cycles.  A cell known blocked that becomes free again, or
+        changes not given to :meth:`decide`, bring a full pass.
     ties : {"deep", "straight", "fan", "start"}
         How the search chooses among equally good cells.  ``"deep"``
         (default): the larger g first, so paths run diagonally first.
@@ -1288,6 +1490,7 @@ class DPlusPlusM(PlannerBase):
         spare_reserve: bool = True,
         goal_skip: bool = True,
         goal_rest: float = 16.0,
+        goal_repair: bool = False,
         ties: str = "deep",
         detective_range: int | None = None,
     ):
@@ -1329,6 +1532,7 @@ class DPlusPlusM(PlannerBase):
         self.spare_reserve = bool(spare_reserve)
         self.goal_skip = goal_skip
         self.goal_rest = float(goal_rest)
+        self.goal_repair = check_bool(goal_repair, "goal_repair")
         self.ties = ties
         self._ties = TIES.index(ties)  # TIE_DEEP ... TIE_START; "start" is resolved per cycle
         self.rise = float(self.detective_range / 2 if rise is None else rise)
@@ -1367,6 +1571,15 @@ class DPlusPlusM(PlannerBase):
         return max(1, self.budget // 4)
 
     def reset(self, width: int, height: int, start: Cell, goal: Cell) -> None:
+        """Start a run: every cell NEW with h unlearned, the searches' node arrays lazily zeroed.
+
+        Parameters
+        ----------
+        width, height : int
+            The map's size in cells.
+        start, goal : Cell
+            The robot's first cell (it sets when the flood fill first starts) and the GOAL.
+        """
         warm_kernels()  # once a process; the warm-up (``prepare``) runs it before a clock
         self.goal = (int(goal[0]), int(goal[1]))
         self._shape = (height, width)
@@ -1394,6 +1607,14 @@ class DPlusPlusM(PlannerBase):
         # the goal search's arrays (per node, as h), made when it starts
         self._bdist: np.ndarray | None = None
         self._bs = np.zeros(7, dtype=np.int64)
+        # goal_repair: the closing order, the repair's state (goal_repair_start), the
+        # least distance at which an obstacle was learned since the pass began, whether
+        # a full pass is due, and the cells ever learned blocked
+        self._border: np.ndarray | None = None
+        self._rs = np.zeros(6, dtype=np.int64)
+        self._news_level = INF
+        self._news_full = False
+        self._ever_blocked: np.ndarray | None = None
         # whether an obstacle was learned since the goal search's pass began (a new
         # pass on unchanged obstacles would write the values of the last one again)
         self._obstacle_news = True
@@ -1411,6 +1632,25 @@ class DPlusPlusM(PlannerBase):
         self._target: Cell | None = None
 
     def decide(self, knowledge: np.ndarray, robot: Cell, changed: np.ndarray | None = None) -> Decision:
+        """One D++M cycle within the hard budget: follow a known path, or search, learn and pick a WAYPOINT.
+
+        Parameters
+        ----------
+        knowledge : numpy.ndarray
+            The robot's ``(height, width)`` map of FREE, BLOCKED and UNKNOWN cells.
+        robot : Cell
+            The robot's cell, never the goal.
+        changed : numpy.ndarray or None
+            The ``(k, 2)`` cells the last reading changed (None: unknown which); a new
+            obstacle among them lets the goal search start a new pass.
+
+        Returns
+        -------
+        Decision
+            The next move with the cells closed and the WAYPOINT; WAIT while a search is
+            carried over; UNREACHABLE when the flood fill closes the robot's component
+            without the goal.
+        """
         w = knowledge.shape[1]
         check_decide_call(knowledge, robot, self._shape)
         self._cycles += 1
@@ -1419,6 +1659,8 @@ class DPlusPlusM(PlannerBase):
             self._obstacle_news = changed is None or bool(
                 len(changed) and (knowledge[changed[:, 1], changed[:, 0]] == BLOCKED).any()
             )
+        if self.goal_repair:
+            self._repair_news(knowledge, changed)
         # the flood fill carried over between cycles (see the module docstring)
         if self._fs[0] == 0 and self._cycles >= self._trigger:
             if self._fmark is None or self._fq is None:  # made together, on the first flood
@@ -1536,33 +1778,99 @@ class DPlusPlusM(PlannerBase):
         OPEN list is keyed on the h it started with."""
         if not (self.goal_search and self._update != UPDATE_NONE) or quota <= 0 or self._out[5]:
             return 0
-        if self._bs[6] == 0:  # the last pass is over (or none began): a new one starts
+        if self._bs[6] == 0 and self._rs[0] == 0:  # the last pass is over (or none began)
             if self.goal_skip and not self._obstacle_news and self._bs[0] > 0:
                 return 0  # it would repeat the last pass: no obstacle learned since it began
             self._obstacle_news = False
+            if self.goal_repair and self._bdist is not None and self._border is not None:
+                if not self._news_full and self._rs[3] > 0 and self._news_level < INF:
+                    goal_repair_start(self._bdist, self._bs, self._border, self._rs, self._news_level)
+                elif not self._news_full and self._rs[3] > 0 and self.goal_skip:
+                    return 0  # the obstacles learned touch no distance of the last pass
+                self._news_level, self._news_full = INF, False
         if self._bdist is None:
             n = self._nodes
             self._bdist = lazy_zeros(n, np.float64)
             self._bstamp = lazy_zeros(n, np.int32)
             self._bbins = lazy_zeros(3 * n, np.int32)  # a bucket holds a node at most once
-        done = int(
-            goal_search(
-                knowledge,
-                self._hl,
-                self._bdist,
-                self._bstamp,
-                self._bbins,
-                self._bs,
-                self.goal[0],
-                self.goal[1],
-                self.connectivity == 8,
-                quota,
+            self._border = lazy_zeros(n, np.int32)
+        diag = self.connectivity == 8
+        if self.goal_repair and self._border is not None and self._may_restart():
+            goal_repair_start(self._bdist, self._bs, self._border, self._rs, self._news_level)
+            self._news_level = INF
+        if self.goal_repair and self._border is not None:
+            done = int(
+                goal_repair_search(
+                    knowledge,
+                    self._hl,
+                    self._bdist,
+                    self._bstamp,
+                    self._bbins,
+                    self._bs,
+                    self._border,
+                    self._rs,
+                    self.goal[0],
+                    self.goal[1],
+                    diag,
+                    quota,
+                )
             )
-        )
+        else:
+            done = int(
+                goal_search(
+                    knowledge,
+                    self._hl,
+                    self._bdist,
+                    self._bstamp,
+                    self._bbins,
+                    self._bs,
+                    self.goal[0],
+                    self.goal[1],
+                    diag,
+                    quota,
+                )
+            )
         self._pass_cells += done
-        if self._bs[6] == 0:  # the pass ended
+        if self._bs[6] == 0 and self._rs[0] == 0:  # the pass ended
             self._last_pass, self._pass_cells = self._pass_cells, 0
         return done
+
+    def _may_restart(self) -> bool:
+        """goal_repair: whether the pass under way may begin again below the obstacles
+        learned since it began (nearer the goal than the cells it re-derives).
+
+        Only where the distances it would keep and seed from are of this pass or kept by
+        it: below the bucket it has reached and, in a repair pass, below its kept level
+        (cells above that level it has not reached yet hold older distances)."""
+        if self._news_full or self._news_level == INF or self._rs[0] != 0:
+            return False
+        if self._bs[6] == 0:  # no pass under way
+            return False
+        new = max(0, int(self._news_level - SQRT2) - 2) + 2
+        limit = int(self._bs[1]) if self._rs[5] == self._bs[0] else min(int(self._bs[1]), int(self._rs[4]))
+        return new <= limit
+
+    def _repair_news(self, knowledge: np.ndarray, changed: np.ndarray | None) -> None:
+        """goal_repair: lower the level the next pass repairs from to the least goal
+        distance of the cells learned blocked this cycle, or make it a full pass."""
+        if changed is None:
+            self._news_full = True
+            return
+        if not len(changed) or self._bdist is None:
+            return
+        if self._ever_blocked is None:
+            self._ever_blocked = lazy_zeros(knowledge.size, np.uint8)
+        xs, ys = changed[:, 0].astype(np.int64), changed[:, 1].astype(np.int64)
+        now = knowledge[ys, xs] == BLOCKED
+        flat = ys * knowledge.shape[1] + xs
+        if (self._ever_blocked[flat[~now]] != 0).any():
+            self._news_full = True  # a cell is free again: distances may shrink
+        self._ever_blocked[flat[now]] = 1
+        if now.any():
+            level = goal_repair_level(
+                xs[now], ys[now], self._bdist, self._bstamp, self._bs, self._rs, self._tw
+            )
+            self._news_level = min(self._news_level, float(level))
 
     def _first(self, knowledge: np.ndarray, robot: Cell, flooded: int) -> Decision:
         """The first cycle (:func:`first_cycle`): its WAYPOINT saw the window only, so
