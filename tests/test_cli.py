@@ -458,13 +458,17 @@ def test_sigterm_at_any_moment_once_dpp_runs_ends_it_interrupted_or_done(delay_s
 def test_the_package_s_names_resolve_on_first_use_and_are_listed():
     """``dplusplus.cli`` loads its re-exported names when first read (so that it is light at
     import): each resolves to the object of the module that holds it."""
+    import importlib
+
     from dplusplus import cli
-    from dplusplus.cli import app, args, bench
 
     assert set(cli.__all__) <= set(dir(cli))
     for name in cli.__all__:
-        holder = next((m for m in (app, args, bench) if hasattr(m, name)), cli)
-        assert getattr(cli, name) is getattr(holder, name), name
+        if name in cli._EXPORTS:  # loaded on first use from the module that holds it
+            holder = importlib.import_module(f"dplusplus.cli.{cli._EXPORTS[name]}")
+            assert getattr(cli, name) is getattr(holder, name.removeprefix("_")), name
+        else:  # imported when the package is (the exit codes) or defined in it
+            assert name in vars(cli), name
     assert [m.__name__ for m in cli.COMMANDS][:2] == ["dplusplus.cli.plan", "dplusplus.cli.navigate"]
     with pytest.raises(AttributeError):
         cli.no_such_name  # noqa: B018

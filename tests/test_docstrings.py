@@ -17,10 +17,6 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "dplusplus"
 
-# Public names still without a docstring, as "module:qualified.name".  The list only
-# shrinks: a name documented is removed from it, and no name is ever added.
-ALLOWED: frozenset[str] = frozenset()
-
 
 def _module_name(path: Path, src: Path) -> str | None:
     """The dotted name of the module at ``path``, or None when the module is private."""
@@ -90,14 +86,8 @@ def undocumented_names(src: Path, package: str) -> list[str]:
 
 
 def test_public_names_have_docstrings():
-    missing = [name for name in undocumented_names(SRC, PACKAGE) if name not in ALLOWED]
+    missing = undocumented_names(SRC, PACKAGE)
     assert not missing, f"{len(missing)} public names without a docstring:\n" + "\n".join(missing)
-
-
-def test_allow_list_holds_only_undocumented_names():
-    # A name documented (or gone) leaves the list, so the list cannot hide a new one.
-    stale = ALLOWED - set(undocumented_names(SRC, PACKAGE))
-    assert not stale, "documented or removed, drop from ALLOWED:\n" + "\n".join(sorted(stale))
 
 
 def test_checker_finds_what_it_should(tmp_path):
