@@ -4,6 +4,7 @@ on a fake clock, optional extras.  Fixtures and hooks are in conftest.py."""
 from __future__ import annotations
 
 import os
+import random
 import select
 import subprocess
 import sys
@@ -299,3 +300,21 @@ def needs_extra(extra: str, *modules: str) -> None:
 
     for module in modules or EXTRAS[extra]:
         pytest.importorskip(module, reason=f"needs the {extra} extra ({module} is not installed)")
+
+
+# -- DDS domains -------------------------------------------------------------------
+_DOMAINS_GIVEN: set[int] = set()
+
+
+def fresh_domain() -> int:
+    """A ROS domain id (1..199, so every port stays below 65536) that no other test in this
+    process had: Cyclone allows one configured Domain per id in a process, and
+    ``dplusplus.ros.participant`` keeps the ones it made."""
+    from dplusplus.ros import participant
+
+    free = sorted(set(range(1, 200)) - _DOMAINS_GIVEN - set(participant._domains))
+    if not free:
+        pytest.fail("every DDS domain id of 1..199 is already used in this test process")
+    d = random.SystemRandom().choice(free)
+    _DOMAINS_GIVEN.add(d)
+    return d

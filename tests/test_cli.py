@@ -291,8 +291,8 @@ def test_an_interrupt_a_library_turns_into_its_own_error_still_ends_interrupted(
     import argparse
     import signal
 
-    from dplusplus import cli
-    from dplusplus.cli import app, exits
+    from dplusplus import cli, interrupts
+    from dplusplus.cli import app
 
     def a_run(interrupt: bool):
         def run(a):
@@ -308,7 +308,7 @@ def test_an_interrupt_a_library_turns_into_its_own_error_still_ends_interrupted(
 
     parser = cli.build_parser
     for interrupt, code, err in ((True, 130, "dpp: interrupted\n"), (False, 70, "internal error")):
-        monkeypatch.setattr(exits, "INTERRUPTS", [])
+        monkeypatch.setattr(interrupts, "INTERRUPTS", [])
 
         run = a_run(interrupt)
 
@@ -323,12 +323,58 @@ def test_an_interrupt_a_library_turns_into_its_own_error_still_ends_interrupted(
         assert err in capsys.readouterr().err
 
 
+def _sigterm_lost_in_a_callback() -> None:
+    import ctypes
+    import signal
+
+    ctypes.CFUNCTYPE(None)(lambda: signal.raise_signal(signal.SIGTERM))()
+
+
+def _sigterm_turned_into_an_error() -> None:
+    import signal
+
+    try:
+        signal.raise_signal(signal.SIGTERM)
+    except KeyboardInterrupt:
+        raise RuntimeError("no compiled object yet") from None
+
+
+@pytest.mark.parametrize("lose", [_sigterm_lost_in_a_callback, _sigterm_turned_into_an_error])
+def test_an_interrupt_a_library_loses_or_turns_into_an_error_still_stops_the_run(lose, monkeypatch, capsys):
+    """SIGTERM handled inside a ctypes callback (llvmlite's, while numba compiles), where
+    CPython hands the KeyboardInterrupt to ``sys.unraisablehook`` and goes on, or turned
+    into a library's own error (numba's kernel loading): the loop still ends the run
+    interrupted, its JSON written, no traceback printed, and the next run in the process
+    is not stopped."""
+    from dplusplus.navigation.loop import Navigation
+
+    step, calls = Navigation.step, []
+
+    def step_after_a_lost_signal(self):
+        calls.append(1)
+        if len(calls) == 2:
+            lose()
+        return step(self)
+
+    monkeypatch.setattr(Navigation, "step", step_after_a_lost_signal)
+    argv = ["navigate", "--scenario", "paper-robot-maze", "--json"]
+    assert main(argv) == 130
+    out, err = capsys.readouterr()
+    assert err.endswith("dpp: interrupted\n") and "Traceback" not in err and "ignored" not in err, err
+    run = json.loads(out)
+    # lost: the next cycle stops; an error: the cycle it broke
+    assert run["status"] == "interrupted" and len(run["trajectory"]) == 3 - (
+        lose is _sigterm_turned_into_an_error
+    )
+    monkeypatch.setattr(Navigation, "step", step)
+    assert main(argv) == 0 and json.loads(capsys.readouterr().out)["status"] == "reached"
+
+
 def test_an_earlier_interrupt_in_the_process_does_not_make_a_later_error_an_interrupt(monkeypatch, capsys):
     """``main`` run again in one process after an interrupted run: an internal error is exit 70."""
-    from dplusplus import cli
-    from dplusplus.cli import exits
+    from dplusplus import cli, interrupts
 
-    monkeypatch.setattr(exits, "INTERRUPTS", [15])  # what an earlier, interrupted run left
+    monkeypatch.setattr(interrupts, "INTERRUPTS", [15])  # what an earlier, interrupted run left
 
     def build():
         raise RuntimeError("a bug")

@@ -26,7 +26,7 @@ from dplusplus.ros.node import NodeOptions, PlanNode
 from dplusplus.ros.participant import Participant, wait_for
 from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN, Grid
 from dplusplus.world.io import data_path, load_map
-from helpers import robot_sim_argv, spawn_dpp, subprocess_env
+from helpers import fresh_domain, robot_sim_argv, spawn_dpp, subprocess_env
 
 WAIT_S = 15.0
 MAZE = str(data_path("fig20_maze.txt"))
@@ -101,7 +101,7 @@ def random_message(typename: str, distro: str, rng: random.Random) -> object:
 @pytest.fixture
 def domain(monkeypatch) -> int:
     """A random ROS domain for the test (also in ROS_DOMAIN_ID for its child processes)."""
-    d = random.randint(1, 200)
+    d = fresh_domain()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
     return d
 

@@ -28,7 +28,7 @@ import pytest
 from PIL import Image
 
 from dplusplus.world.rosmap import image_to_occupancy, message_rows
-from helpers import REPO, needs_extra, wait_until
+from helpers import REPO, fresh_domain, needs_extra, wait_until
 
 pytestmark = pytest.mark.ros2
 
@@ -68,7 +68,7 @@ def peers(peer: Path) -> dict[str, Path]:
 @pytest.fixture
 def domain() -> int:
     """A domain id of the test's own (0..200: every port stays below 65536)."""
-    return random.SystemRandom().randrange(1, 200)
+    return fresh_domain()
 
 
 class Running:

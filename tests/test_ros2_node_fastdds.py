@@ -7,7 +7,6 @@ configuration; each test on a domain of its own."""
 
 from __future__ import annotations
 
-import random
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -21,7 +20,7 @@ pytest.importorskip("cyclonedds", reason="needs the ros2 extra (cyclonedds is no
 from dplusplus.ros.node import NodeOptions, PlanNode
 from dplusplus.ros.participant import Participant
 from dplusplus.world.grid import BLOCKED
-from helpers import wait_until
+from helpers import fresh_domain, wait_until
 from test_ros2_fastdds import WAIT_S, Running, _build
 
 pytestmark = [pytest.mark.ros2, pytest.mark.slow]
@@ -38,7 +37,7 @@ def peer() -> Path:
 
 @pytest.fixture
 def domain() -> int:
-    return random.SystemRandom().randrange(1, 200)
+    return fresh_domain()
 
 
 def centre(cell: tuple[int, int], height: int = 30) -> tuple[float, float]:

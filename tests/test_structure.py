@@ -152,7 +152,7 @@ def test_the_package_has_no_import_cycles():
 #: or a lower one.  ``__init__`` is ``dplusplus/__init__.py`` itself (the version, the
 #: lazily loaded public names); the others are the top-level subpackages and modules.
 LAYERS: list[tuple[str, ...]] = [
-    ("errors", "extras", "_numba_cache", "outputs"),
+    ("errors", "extras", "interrupts", "_numba_cache", "outputs"),
     ("__init__",),
     ("world",),  # the map, its moves, moving objects, motion models
     ("link",),  # the robot link: framing, messages, arq, faults, transport

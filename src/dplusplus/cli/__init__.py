@@ -186,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     the standard output is flushed here: a result that could not be written (a full disk,
     a closed pipe) is one line on stderr and exit 2, not a run that seems to have succeeded.
     """
-    from .exits import INTERRUPTS  # read here: a test may replace the list
+    from ..interrupts import INTERRUPTS  # read here: a test may replace the list
 
     INTERRUPTS.clear()  # an earlier run in this process (a test, a caller) says nothing of this one
     with terminate_as_interrupt():
@@ -263,7 +263,7 @@ def _main(argv: list[str] | None) -> int:
         return EXIT_INTERRUPTED
     except Exception as e:
         from ..extras import explain
-        from .exits import INTERRUPTS
+        from ..interrupts import INTERRUPTS
 
         if INTERRUPTS:  # the interrupt came through a library as its own error
             print("dpp: interrupted", file=sys.stderr)

@@ -1,5 +1,5 @@
-"""The ``dpp`` exit codes, and SIGTERM as Ctrl-C: the one handler of the signals that stop
-a command from outside.
+"""The ``dpp`` exit codes, and the handler of the signals that stop a command from outside
+(:mod:`dplusplus.interrupts`, re-exported).
 
 Light at import (the standard library only): :func:`dplusplus.cli.main` installs the
 handler before it imports anything a command needs, so that a SIGTERM while the command
@@ -10,13 +10,9 @@ handler and :data:`INTERRUPTS`.
 
 from __future__ import annotations
 
-import contextlib
-import signal
-from collections.abc import Iterator
-from typing import TYPE_CHECKING, NoReturn
-
-if TYPE_CHECKING:
-    from types import FrameType
+from ..interrupts import INTERRUPTS as INTERRUPTS
+from ..interrupts import forget_caught_interrupt as forget_caught_interrupt
+from ..interrupts import terminate_as_interrupt as terminate_as_interrupt
 
 EXIT_OK = 0
 EXIT_MISMATCH = 1
@@ -46,49 +42,3 @@ RUN_EXIT = {
     "pose_conflict": EXIT_POSE_CONFLICT,
     "interrupted": EXIT_INTERRUPTED,
 }
-#: The signals that stopped the run (:func:`terminate_as_interrupt`): a library that turns
-#: the interrupt into an error of its own (numba's kernel loading: RuntimeError) still ends
-#: the command "interrupted".
-INTERRUPTS: list[int] = []
-
-
-def _terminate(signum: int, frame: FrameType | None) -> NoReturn:
-    INTERRUPTS.append(signum)
-    raise KeyboardInterrupt
-
-
-def forget_caught_interrupt() -> None:
-    """Let a process run by ``python -m`` end with its exit code after a caught interrupt.
-
-    CPython records a :class:`KeyboardInterrupt` that leaves code run from a string (``exec``
-    or ``eval`` of source, as ``namedtuple``, ``dataclasses`` and numba do at import), even
-    when a caller catches it, and ``python -m`` then ends the process by SIGINT (-2) instead
-    of with its exit code; the record is cleared when the next string is run, so one is.
-    """
-    exec("")
-
-
-@contextlib.contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM ends a run as Ctrl-C does (:class:`KeyboardInterrupt`): the loop stops the
-    robot and the run's outputs are still written.
-
-    Both signals append their number to :data:`INTERRUPTS` and raise
-    :class:`KeyboardInterrupt`; off the main thread (where no handler can be installed)
-    nothing changes.
-
-    Yields
-    ------
-    None
-        While the block runs; the handlers before are put back after it.
-    """
-    try:
-        previous = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
-    except ValueError:  # not the main thread (a run started from a library's thread)
-        yield
-        return
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..interrupts import answered, pending, raise_unanswered
 from ..planners.base import Cell, Decision, Planner, Status
 from ..sensing.clearance import Clearance
 from ..sensing.knowledge import Knowledge
@@ -482,9 +483,12 @@ class Navigation:
     def run(self, progress: bool | None = None) -> NavResult:
         """Step to the end; returns :meth:`result`.
 
-        A run stopped from outside (Ctrl-C: :class:`KeyboardInterrupt`) ends
-        with status ``INTERRUPTED``: the body is stopped as at any end (a
-        robot over the link is sent STOP) and the result is returned.
+        A run stopped from outside (Ctrl-C: :class:`KeyboardInterrupt`; SIGTERM
+        under :func:`~dplusplus.interrupts.terminate_as_interrupt`) ends with
+        status ``INTERRUPTED``: the body is stopped as at any end (a robot over
+        the link is sent STOP) and the result is returned.  So does a stop whose
+        interrupt a library lost (a ctypes callback), a cycle later, and one it
+        turned into an error of its own.
 
         Parameters
         ----------
@@ -501,10 +505,19 @@ class Navigation:
                 with progress_bar(progress) as bar:
                     if bar is not None:
                         bar.update()
-                    while self.step():
+                    while True:
+                        raise_unanswered()  # a stop whose interrupt a library lost
+                        if not self.step():
+                            break
                         if bar is not None:
                             bar.update()
         except KeyboardInterrupt:
+            answered()
+            self.status = Status.INTERRUPTED
+        except Exception:
+            if not pending():  # not a stop that a library turned into an error of its own
+                raise
+            answered()
             self.status = Status.INTERRUPTED
         if isinstance(self.body, Prepares) and self.status != Status.LINK_LOST:
             self.body.finish()

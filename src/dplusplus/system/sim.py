@@ -29,6 +29,7 @@ from types import FrameType
 from typing import TYPE_CHECKING, Any, Protocol, TextIO
 
 from ..errors import InputError, parse_int, quote
+from ..interrupts import raise_unanswered
 from ..link.faults import FaultLayer, FaultSpec
 from ..link.messages import Heading
 from ..link.signing import Signer
@@ -302,6 +303,7 @@ def run(
     # Ready means ready: the rangers' kernel is loaded before the first line, so a
     # host that connects at once is answered within its link timeout.
     warm_up(sensors=["ir"])
+    raise_unanswered()  # a stop while the kernel loaded, lost in its ctypes callback
     old = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     server: socket.socket | None = None
     pair: Pty | None = None
