@@ -47,6 +47,7 @@ NAV_FIELDS = {
     "collisions",
     "object_collisions",
     "waits",
+    "give_way_steps",
     "min_clearance",
     "actions",
 }

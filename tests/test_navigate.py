@@ -83,6 +83,7 @@ def test_result_fields_and_simulated_time():
     j = res.to_json()
     assert set(j) == NAV_FIELDS
     assert j["steps"] == 19 and len(j["trajectory"]) == 20
+    assert j["waits"] == 0 and j["give_way_steps"] == 0  # no objects: nothing to give way to
     assert set(j["cycle_s"]) == {"median", "p99", "max"}
     assert j["first_move_s"] > 0
     # A 10 s cycle dwarfs any compute time: 19 moves take 190 s of simulated time.

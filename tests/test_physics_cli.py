@@ -91,3 +91,29 @@ def test_robot_sim_with_the_physics_body_serves_dpp_drive(procs, tmp_path):
     # The body followed the wall clock: three cells took physical time, within the run's time.
     assert 1.0 < phys["sim_time_s"] < wall + 1.0
     assert phys["pose_error"]["m"] < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.physics
+def test_navigate_give_way_frees_the_dead_end_and_zero_reproduces_the_deadlock():
+    pytest.importorskip("mujoco", reason="needs the physics extra (mujoco is not installed)")
+    # Maze seed 5 (docs/physical-robot.md): an object walks into the dead end that holds the
+    # goal (6, 5) as the robot reaches its mouth (6, 4), and waits for the robot to leave.
+    argv = ("navigate", MAZE, "--start", "0,0", "--goal", "6,5", "--range", "3", "--robot", "physics")
+    argv += ("--dynamic", "2", "--seed", "5", "--json")
+    runs = {}
+    for give_way in ("10", "0"):
+        p = run_dpp(*argv, "--give-way", give_way, timeout=TIMEOUT_S)
+        assert "Traceback" not in p.stderr, p.stderr
+        runs[give_way] = (p.returncode, json.loads(p.stdout))
+    code, given = runs["10"]
+    assert code == 0 and given["status"] == "reached"
+    # back to (5, 4), forward to (6, 4) again, then in: two give-way steps
+    assert given["trajectory"][-4:] == [[6, 4], [5, 4], [6, 4], [6, 5]]
+    assert given["give_way_steps"] == 2
+    code, held = runs["0"]
+    assert code == 3 and held["status"] == "unreachable" and held["give_way_steps"] == 0
+    assert held["trajectory"][-1] == [6, 4] and held["waits"] >= given["waits"]
+    # the default is 10: no option gives the same run
+    p = run_dpp(*argv, timeout=TIMEOUT_S)
+    assert p.returncode == 0 and json.loads(p.stdout)["trajectory"] == given["trajectory"]

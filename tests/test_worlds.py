@@ -171,7 +171,11 @@ class _PoliteWorld(DynamicWorld):
 
 
 def _loop_run(world, start, goal, planner, sensor, motion, **options):
-    """One run of the navigation loop over ``world`` (``options`` go to :class:`Navigation`)."""
+    """One run of the navigation loop over ``world`` (``options`` go to :class:`Navigation`).
+
+    The result's ``frame_give_ways`` is the number of cycles whose decision was no move and
+    in which the robot moved all the same: the give-way steps, as the frames show them.
+    """
     from dplusplus.navigation.loop import Navigation
     from dplusplus.navigation.navigator import Navigator
     from dplusplus.sensing.knowledge import Knowledge
@@ -180,10 +184,23 @@ def _loop_run(world, start, goal, planner, sensor, motion, **options):
     w, h = world.static.shape[1], world.static.shape[0]
     navigator = Navigator(planner, Knowledge(w, h), goal, start)
     body = WorldBody(world, start, sensor, motion, planner.connectivity)
+    frames = []
     run = Navigation(
-        navigator, body, Grid(world.static), start, max_steps=4 * w * h, expect_objects=True, **options
+        navigator,
+        body,
+        Grid(world.static),
+        start,
+        max_steps=4 * w * h,
+        expect_objects=True,
+        observers=[lambda _view, frame: frames.append((frame.decision, frame.steps))],
+        **options,
     )
-    return run.run(progress=False)
+    res = run.run(progress=False)
+    res.frame_give_ways = sum(
+        d is not None and d.move is None and steps > before
+        for (_, before), (d, steps) in itertools.pairwise(frames)
+    )
+    return res
 
 
 def test_robot_gives_way_to_an_object_it_holds_in_a_dead_end():
@@ -203,11 +220,15 @@ def test_robot_gives_way_to_an_object_it_holds_in_a_dead_end():
     held, world = run(give_way=0)  # a robot that never gives way: neither moves again
     assert held.status == "unreachable" and held.waits >= DEFAULT_PATIENCE
     assert tuple(held.trajectory[-1]) == (6, 4) and world.occupied_by_object(goal)
+    assert held.give_way_steps == held.frame_give_ways == 0
     given, _ = run()
     assert given.status == "reached" and given.collisions == 0 and given.object_collisions == 0
     # it stepped back to where it came from, the object came out, it stepped forward to look
     assert [tuple(c) for c in given.trajectory[-4:]] == [(6, 4), (5, 4), (6, 4), (6, 5)]
     assert given.waits < held.waits
+    # those two moves, and no other, were give-way steps
+    assert given.give_way_steps == given.frame_give_ways == 2
+    assert given.to_json()["give_way_steps"] == 2
 
 
 def test_giving_way_does_not_outlast_the_patience():
@@ -238,8 +259,10 @@ def test_giving_way_does_not_outlast_the_patience():
     cells = [tuple(c) for c in res.trajectory]
     # 40 waits, a give-way step after each 10 at one cell: back, forward, back
     assert cells == [(0, 1), (1, 1), (0, 1), (1, 1), (0, 1)]
+    assert res.give_way_steps == res.frame_give_ways == 3  # every move after the first
     never = run(give_way=0)
     assert [tuple(c) for c in never.trajectory] == [(0, 1), (1, 1)] and never.waits == 40
+    assert never.give_way_steps == never.frame_give_ways == 0
     for bad in (-1, 2.5, True):
         with pytest.raises(InputError, match="give_way"):
             run(give_way=bad)

@@ -35,6 +35,7 @@ DEFAULTS: dict[str, Any] = {
     "dyn_push": "wait",
     "seed": 0,
     "patience": 100,
+    "give_way": 10,
     "baud": 9600,
     "link_timeout": 5.0,
     "range_tolerance": 0.05,

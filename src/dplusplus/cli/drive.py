@@ -26,6 +26,7 @@ from .options import (
     baud,
     cell_option,
     epilog,
+    give_way,
     heading,
     link_port,
     map_options,
@@ -214,6 +215,7 @@ def _add_drive_parser(sub: Subparsers) -> None:
         ),
     )
     max_steps(sp)
+    give_way(sp)
     key_file(sp)
     sp.add_argument(
         "--range-tolerance",
@@ -265,6 +267,7 @@ def run(a: argparse.Namespace) -> int:
             observers=observers,
             on_conflict=_say_conflict,
             signer=signer,
+            give_way=a.give_way,
         )
 
     return run_with_outputs(a, grid, over_the_link, _summary, true_map=False)

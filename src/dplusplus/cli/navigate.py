@@ -27,6 +27,7 @@ from .options import (
     SIZES,
     cycle,
     epilog,
+    give_way,
     map_options,
     max_steps,
     outputs,
@@ -91,6 +92,7 @@ def add_parser(sub: Subparsers) -> None:
     )
     ranger_noise(sp, "--sensor ir and --robot physics")
     patience(sp)
+    give_way(sp)
     sp.add_argument(
         "--robot",
         choices=ROBOTS,
@@ -184,6 +186,7 @@ def run(a: argparse.Namespace) -> int:
                 objects=objects,
                 seed=a.seed,
                 patience=a.patience,
+                give_way=a.give_way,
                 wait_s=cycle_s,
                 knowledge=knowledge,
                 observers=observers,
@@ -234,6 +237,7 @@ def run(a: argparse.Namespace) -> int:
             clearance=clearance,
             robot=motion,
             patience=a.patience,
+            give_way=a.give_way,
             progress=progress,
             knowledge=knowledge,
             observers=observers,

@@ -175,6 +175,21 @@ def patience(sp: argparse.ArgumentParser) -> None:
     )
 
 
+def give_way(sp: argparse.ArgumentParser) -> None:
+    """Add ``--give-way WAITS``: the waits in a row at one cell before a give-way step."""
+    sp.add_argument(
+        "--give-way",
+        type=int_at_least(0),
+        default=DEFAULTS["give_way"],
+        metavar="WAITS",
+        help=shown(
+            "waits in a row at one cell after which the robot steps back to the cell it came "
+            "from, so that an object it holds up can come out, and forward again after as "
+            "many there (default {give_way}; 0: never)"
+        ),
+    )
+
+
 def cycle(sp: argparse.ArgumentParser) -> None:
     """Add ``--cycle-ms``: the control cycle, at most the motion model's longest action."""
     sp.add_argument(

@@ -19,7 +19,7 @@ robot that has waited ``give_way`` cycles in a row steps back to the cell it cam
 free: it was there), as a person in a doorway steps aside; it goes on when its planner finds
 a way, and after as many waits there it steps forward again to look, since from the side it
 may not see the way clear.  These give-way steps are not progress: the waits on both sides
-count towards the same ``patience``.
+count towards the same ``patience``; the result counts them (``give_way_steps``).
 """
 
 from __future__ import annotations
@@ -75,6 +75,19 @@ def check_run_options(*, patience: int, clearance: float, max_steps: int | None)
         raise InputError(f"max_steps must be an integer >= 0, got {max_steps!r}")
     if not (clearance >= 0 and math.isfinite(clearance)):
         raise InputError(f"clearance must be a finite number >= 0, got {clearance!r}")
+
+
+def check_give_way(give_way: int) -> int:
+    """``give_way`` as an int, checked: waits in a row before a give-way step (0: never).
+
+    Raises
+    ------
+    InputError
+        For a value that is not an integer >= 0 (a bool included).
+    """
+    if isinstance(give_way, bool) or int(give_way) != give_way or give_way < 0:
+        raise InputError(f"give_way must be an integer >= 0, got {give_way!r}")
+    return int(give_way)
 
 
 class Navigation:
@@ -153,9 +166,8 @@ class Navigation:
         self.t = 0.0  # the run's clock, s: the sum of the body's times
         self.collisions = self.object_collisions = self.waits = 0
         self.waited = 0  # waits in a row (give-way steps do not end them)
-        if isinstance(give_way, bool) or int(give_way) != give_way or give_way < 0:
-            raise InputError(f"give_way must be an integer >= 0, got {give_way!r}")
-        self.give_way = int(give_way)
+        self.give_way = check_give_way(give_way)
+        self.give_way_steps = 0  # give-way moves made, back and forward again
         self._held = 0  # waits in a row at this cell
         self._left: Cell | None = None  # the cell the robot gave way from, to look from again
         self.status: Status | None = None  # set when the run ends
@@ -299,7 +311,10 @@ class Navigation:
         if may_wait and self.waited < self.patience:
             step = self._give_way_step(plan_map)
             if step is not None:
+                moves = len(self.trajectory)
                 self._move(step)
+                # counted as the trajectory shows it: a step the body did not make is none
+                self.give_way_steps += len(self.trajectory) - moves
                 if self.here == self._left:  # back where it gave way from: it looks again
                     self._left = None
                 return
@@ -555,6 +570,7 @@ class Navigation:
             robot=account.robot,
             commands=account.commands,
             body=account.body,
+            give_way_steps=self.give_way_steps,
         )
 
 
@@ -596,6 +612,7 @@ __all__ = [
     "DEFAULT_PATIENCE",
     "PROGRESS_DELAY_S",
     "Navigation",
+    "check_give_way",
     "check_run_options",
     "progress_bar",
 ]

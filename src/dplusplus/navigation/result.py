@@ -22,7 +22,9 @@ class NavResult:
     ``"reached"``).  ``trajectory`` is an ``(n, 2)`` array of the cells
     occupied, start first; ``cycles`` the per-decision records
     (``compute_s``, ``closed``, ``range_used``, ``waypoint``); ``knowledge``
-    and ``old_mask`` the robot's final knowledge and the planner's OLD cells.
+    and ``old_mask`` the robot's final knowledge and the planner's OLD cells;
+    ``give_way_steps`` the moves of ``trajectory`` that were give-way steps (see
+    :mod:`dplusplus.navigation.loop`).
 
     A run over the link (``dpp drive``, a body in process) adds ``link`` (the
     link's counters), ``robot`` (the robot's last REPORT) and ``commands``
@@ -53,6 +55,8 @@ class NavResult:
     robot: dict[str, Any] | None = None
     commands: list[tuple[int, str, int, str]] | None = None
     body: BodyReport | None = None
+    #: The moves that were give-way steps (back from a cell held, and forward again to look).
+    give_way_steps: int = 0
 
     @property
     def steps(self) -> int:
@@ -93,6 +97,7 @@ class NavResult:
             "collisions": self.collisions,
             "object_collisions": self.object_collisions,
             "waits": self.waits,
+            "give_way_steps": self.give_way_steps,
             "min_clearance": self.min_clearance,
             "actions": self.actions,
         }

@@ -28,6 +28,7 @@ from ..navigation.body import IllegalMoveError, check_move
 from ..navigation.frames import Observer
 from ..navigation.loop import (
     DEFAULT_CYCLE_S,
+    DEFAULT_GIVE_WAY,
     DEFAULT_PATIENCE,
     PROGRESS_DELAY_S,
     Navigation,
@@ -142,6 +143,7 @@ class Simulator(Navigation):
         clearance: float = 0.0,
         robot: MotionModel | None = None,
         patience: int = DEFAULT_PATIENCE,
+        give_way: int = DEFAULT_GIVE_WAY,
         knowledge: Grid | None = None,
         observers: Sequence[Observer] = (),
         before_clock: Callable[[Navigation], None] | None = None,
@@ -194,6 +196,7 @@ class Simulator(Navigation):
             max_steps=max_steps,
             cycle_s=cycle_s,
             patience=patience,
+            give_way=give_way,
             # with moving objects about, "no way" may be an object in the way: wait for it
             expect_objects=world.dynamic,
             observers=observers,
@@ -286,6 +289,7 @@ def navigate(
     clearance: float = 0.0,
     robot: MotionModel | None = None,
     patience: int = DEFAULT_PATIENCE,
+    give_way: int = DEFAULT_GIVE_WAY,
     progress: bool | None = None,
     knowledge: Grid | None = None,
     observers: Sequence[Observer] = (),
@@ -327,6 +331,10 @@ def navigate(
     patience : int
         With moving objects about, how many cycles in a row the robot waits
         when its planner finds no way, before the run ends "unreachable".
+    give_way : int
+        Waits in a row at one cell after which the robot steps back to the cell it came
+        from, and after as many there steps forward again to look (0: never); see
+        :class:`~dplusplus.navigation.loop.Navigation`.
     progress : bool, optional
         Show the number of steps on stderr once the run has taken
         :data:`PROGRESS_DELAY_S`; default: only when stderr is a terminal.
@@ -382,6 +390,7 @@ def navigate(
         clearance=clearance,
         robot=robot,
         patience=patience,
+        give_way=give_way,
         knowledge=knowledge,
         observers=observers,
         before_clock=before_clock,

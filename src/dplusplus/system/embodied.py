@@ -28,7 +28,7 @@ from ..link.arq import FakeClock
 from ..link.messages import Heading
 from ..navigation.body import BodyReport, KnowsPose
 from ..navigation.frames import Observer
-from ..navigation.loop import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, progress_bar
+from ..navigation.loop import DEFAULT_CYCLE_S, DEFAULT_GIVE_WAY, DEFAULT_PATIENCE, progress_bar
 from ..navigation.result import NavResult
 from ..planners.base import Cell, Planner, Status
 from ..robot.firmware import Chassis, Firmware
@@ -270,6 +270,7 @@ def run_embodied(
     objects: list[MovingObject] | None = None,
     seed: int = 0,
     patience: int = DEFAULT_PATIENCE,
+    give_way: int = DEFAULT_GIVE_WAY,
     wait_s: float = DEFAULT_CYCLE_S,
     knowledge: Grid | None = None,
     cell_mm: int = 300,
@@ -384,6 +385,7 @@ def run_embodied(
             knowledge=knowledge,
             expect_objects=bool(objects),
             patience=patience,
+            give_way=give_way,
             wait_s=wait_s,
             observe=observe,
             observers=[*observers, count] if bar is not None else observers,

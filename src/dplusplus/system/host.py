@@ -58,7 +58,14 @@ from ..link.signing import Signer
 from ..link.transport import Driver, SerialStream, Stream, open_port
 from ..navigation.body import Account, BodyReport, Outcome, Pose, Sensed, check_move
 from ..navigation.frames import Observer
-from ..navigation.loop import DEFAULT_CYCLE_S, DEFAULT_PATIENCE, Navigation, check_run_options
+from ..navigation.loop import (
+    DEFAULT_CYCLE_S,
+    DEFAULT_GIVE_WAY,
+    DEFAULT_PATIENCE,
+    Navigation,
+    check_give_way,
+    check_run_options,
+)
 from ..navigation.navigator import Navigator
 from ..navigation.result import NavResult
 from ..planners.base import Cell, Planner, Status
@@ -164,6 +171,9 @@ class Host:
         at once, the robot waits (``patience`` waits of ``wait_s`` in a row).
     patience : int
         As for ``dpp navigate``.
+    give_way : int
+        As for ``dpp navigate``: waits in a row at one cell after which the robot steps
+        back to the cell it came from, and forward again after as many (0: never).
     wait_s : float
         How long one wait lasts, s.
     range_tolerance_cm : float
@@ -212,6 +222,7 @@ class Host:
         knowledge: Grid | None = None,
         expect_objects: bool = False,
         patience: int = DEFAULT_PATIENCE,
+        give_way: int = DEFAULT_GIVE_WAY,
         wait_s: float = DEFAULT_CYCLE_S,
         range_tolerance_cm: float = RANGE_RESOLUTION_CM,
         observe: Callable[[], None] | None = None,
@@ -234,6 +245,7 @@ class Host:
         self.observers = list(observers)
         self.knowledge, self.expect_objects, self.patience = knowledge, expect_objects, patience
         self.wait_s, self.observe = wait_s, observe
+        self.give_way = give_way
         self._truth = truth  # the robot's true map when known (a simulated body), for observers
         self.body_collisions, self.body_report = body_collisions, body_report
         self._poses = poses
@@ -639,6 +651,7 @@ class Host:
             self.start,
             max_steps=max_steps,
             patience=self.patience,
+            give_way=self.give_way,
             expect_objects=self.expect_objects,
             observers=self.observers,
             link_stats=lambda: self.link.stats_at(self.clock()).as_dict(),
@@ -664,10 +677,11 @@ def drive(
     observers: Sequence[Observer] = (),
     on_conflict: Callable[[str], None] | None = None,
     signer: Signer | None = None,
+    give_way: int = DEFAULT_GIVE_WAY,
 ) -> NavResult:
     """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards.
 
-    ``knowledge``, ``range_tolerance_cm`` and ``observers`` are as for :class:`Host`;
+    ``knowledge``, ``range_tolerance_cm``, ``observers`` and ``give_way`` are as for :class:`Host`;
     ``signer`` signs the link (:mod:`~dplusplus.link.signing`); ``on_conflict`` is called with the one-line reason of a run that ended
     ``pose_conflict`` (:attr:`Host.conflict`).
     """
@@ -676,6 +690,7 @@ def drive(
     grid.check_cell(goal, "goal")
     if knowledge is not None:
         starting_knowledge(knowledge, *size)  # a wrong size too
+    check_give_way(give_way)
     serial_port = open_port(port, baud)
     try:
         host = Host(
@@ -693,6 +708,7 @@ def drive(
             range_tolerance_cm=range_tolerance_cm,
             observers=observers,
             signer=signer,
+            give_way=give_way,
         )
         result = host.run()
     finally:
