@@ -92,6 +92,14 @@ def test_scen_mismatch_exit_1(capsys, movingai, tmp_path):
     assert code == 1 and "mismatch: problem 4 (line 6)" in out and "1 mismatch" in out
 
 
+def test_the_command_line_s_wait_defaults_are_the_loop_s():
+    # the parser's table stays light at import, so it spells the loop's defaults out again
+    from dplusplus.cli.args import DEFAULTS
+    from dplusplus.navigation.loop import DEFAULT_GIVE_WAY, DEFAULT_PATIENCE
+
+    assert (DEFAULTS["give_way"], DEFAULTS["patience"]) == (DEFAULT_GIVE_WAY, DEFAULT_PATIENCE)
+
+
 def test_navigate_json_png_and_exit_codes(capsys, tmp_path):
     m = _txt(tmp_path, ["........", "..####..", "........", "........"])
     png = tmp_path / "run.png"
