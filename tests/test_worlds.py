@@ -231,27 +231,59 @@ def test_robot_gives_way_to_an_object_it_holds_in_a_dead_end():
     assert given.to_json()["give_way_steps"] == 2
 
 
+def test_robot_backs_off_a_long_corridor_until_the_object_it_holds_can_leave():
+    # A corridor one cell wide (row 1) to the goal at its far end, with one side opening, the
+    # pocket (2, 0).  An object in the corridor comes out towards the pocket as the robot goes
+    # in; each waits for the other.  One cell back is not room enough: the object follows
+    # the robot cell by cell, and gets out of its way only once the robot stands past (2, 1).
+    s = np.full((3, 10), BLOCKED, dtype=np.uint8)
+    s[1, :] = 0
+    s[0, 2] = 0
+    start, goal, pocket = (0, 1), (9, 1), (2, 0)
+
+    def run(**options):
+        ob = MovingObject((7, 1), 10.0, "bounce", [*((x, 1) for x in range(7, 1, -1)), pocket])
+        world = _PoliteWorld(Grid(s), [ob])
+        return _loop_run(world, start, goal, DPlusPlus(3), WindowSensor(3), PointRobot(), **options)
+
+    held = run(give_way=0)  # a robot that never gives way: neither moves again
+    assert held.status == "unreachable" and held.waits >= DEFAULT_PATIENCE
+    res = run()
+    assert res.status == "reached" and res.collisions == 0 and res.object_collisions == 0
+    cells = [tuple(c) for c in res.trajectory]
+    held_at = cells.index((4, 1)) + 1
+    # held at (4, 1), it backed off one cell at a time along its way in, to (1, 1), where the
+    # object could turn into the pocket; then its planner took it on to the goal
+    assert cells[held_at:] == [(3, 1), (2, 1), (1, 1), *((x, 1) for x in range(2, 10))]
+    assert pocket not in cells
+    assert res.give_way_steps == res.frame_give_ways == 3
+    assert res.waits < held.waits
+
+
 def test_giving_way_does_not_outlast_the_patience():
-    # A planner that sees no way after its first move: the robot gives way and comes back
+    # A planner that sees no way after its first moves: the robot gives way and comes back
     # while it waits, and the run still ends unreachable after ``patience`` waits.
-    class OneStep:
-        name, connectivity, detective_range, old_mask = "one-step", 4, 0, None
+    class Steps:
+        name, connectivity, detective_range, old_mask = "steps", 4, 0, None
+
+        def __init__(self, moves=1):
+            self.moves = moves
 
         def reset(self, *a):
-            self.moved = False
+            self.moved = 0
 
         def decide(self, knowledge, robot, changed=None):
             from dplusplus import Decision
 
-            if not self.moved:
-                self.moved = True
+            if self.moved < self.moves:
+                self.moved += 1
                 return Decision(move=(robot[0] + 1, robot[1]))
             return Decision(move=None, status="wait")
 
-    def run(**options):
-        world = DynamicWorld(Grid.empty(6, 3), [MovingObject((4, 0), 1.0, "bounce", [(4, 0), (4, 1)])])
+    def run(moves=1, patience=40, **options):
+        world = DynamicWorld(Grid.empty(8, 3), [MovingObject((4, 0), 1.0, "bounce", [(4, 0), (4, 1)])])
         return _loop_run(
-            world, (0, 1), (5, 1), OneStep(), WindowSensor(1), PointRobot(), patience=40, **options
+            world, (0, 1), (5, 1), Steps(moves), WindowSensor(1), PointRobot(), patience=patience, **options
         )
 
     res = run()
@@ -260,6 +292,15 @@ def test_giving_way_does_not_outlast_the_patience():
     # 40 waits, a give-way step after each 10 at one cell: back, forward, back
     assert cells == [(0, 1), (1, 1), (0, 1), (1, 1), (0, 1)]
     assert res.give_way_steps == res.frame_give_ways == 3  # every move after the first
+    # With a longer way back, each round at the cell it was held at backs off one cell further,
+    # and the walk forward again goes back to that cell; the patience still ends the run.
+    res = run(moves=3, patience=60)
+    assert res.status == "unreachable" and res.waits == 60
+    cells = [tuple(c) for c in res.trajectory]
+    assert cells[:4] == [(0, 1), (1, 1), (2, 1), (3, 1)]  # the planner's moves; held at (3, 1)
+    # back 1 and forward; back 2 and forward; back 3, where the patience ends: 6 times 10 waits
+    assert cells[4:] == [(2, 1), (3, 1), (2, 1), (1, 1), (2, 1), (3, 1), (2, 1), (1, 1), (0, 1)]
+    assert res.give_way_steps == res.frame_give_ways == len(cells) - 4
     never = run(give_way=0)
     assert [tuple(c) for c in never.trajectory] == [(0, 1), (1, 1)] and never.waits == 40
     assert never.give_way_steps == never.frame_give_ways == 0

@@ -169,7 +169,11 @@ class Navigation:
         self.give_way = check_give_way(give_way)
         self.give_way_steps = 0  # give-way moves made, back and forward again
         self._held = 0  # waits in a row at this cell
-        self._left: Cell | None = None  # the cell the robot gave way from, to look from again
+        #: The way back while the robot gives way: the cell it was held at, then the cells it
+        #: came by, nearest first (empty: not giving way).
+        self._way: list[Cell] = []
+        self._reach = 0  # how far back along _way the last give-way round went
+        self._aim = 0  # the index on _way the robot walks to
         self.status: Status | None = None  # set when the run ends
         self.observers = list(observers)
         self._frames = FrameMaker() if self.observers else None
@@ -290,7 +294,7 @@ class Navigation:
             self._no_move(decision, plan_map)
         else:
             self.waited = 0  # a move ends a run of waits
-            self._left = None  # and the planner has taken over from giving way
+            self._way = []  # and the planner has taken over from giving way
             self._move((int(decision.move[0]), int(decision.move[1])))
         self.conclude()
         self.emit(decision)
@@ -315,8 +319,6 @@ class Navigation:
                 self._move(step)
                 # counted as the trajectory shows it: a step the body did not make is none
                 self.give_way_steps += len(self.trajectory) - moves
-                if self.here == self._left:  # back where it gave way from: it looks again
-                    self._left = None
                 return
             self.waits += 1
             self.waited += 1
@@ -335,20 +337,62 @@ class Navigation:
     def _give_way_step(self, plan_map: np.ndarray) -> Cell | None:
         """The give-way step due now, or ``None`` (wait on).
 
-        After :attr:`give_way` waits in a row at one cell: back to the cell the robot came
-        from, so that an object it holds up can come out; from there, as many waits later,
-        forward again to the cell it left, to look.  Only a step the planner's map allows
-        (a cell known free, no corner cut): the robot stood on both cells.
+        After :attr:`give_way` waits in a row at the cell it is held at, the robot backs off
+        along the way it came, one cell further in each round (1, 2, 3, ... cells), so that
+        an object it holds up in a corridor one cell wide finds room at last to come out past
+        a side opening; after as many waits at the far end it walks forward again to look,
+        and when the step forward is blocked (the object comes on), it backs off one cell
+        further instead.  A walk goes one cell a cycle and stops where a step is blocked.
+        Every step is one the planner's map allows (a cell known free, no corner cut) onto a
+        cell the robot stood on.  The first round is a single cell back and forward again.
+        Its own way back is the one way known to lead to where the corridor opens, and one
+        cell more each round costs no more than the waits of the round it adds.
         """
-        if self.give_way <= 0 or self._held < self.give_way:
+        if self.give_way <= 0:
             return None
-        if self._left is not None:
-            return self._left if self._steppable(plan_map, self._left) else None
-        behind = next((c for c in reversed(self.trajectory) if c != self.here), None)
-        if behind is None or not self._steppable(plan_map, behind):
+        if not self._way:
+            if self._held < self.give_way:
+                return None
+            self._way, self._reach, self._aim = [self.here, *self._way_back()], 0, 0
+        if self.here not in self._way:  # the body ended a step elsewhere: give way from here
+            self._way = []
             return None
-        self._left = self.here
-        return behind
+        at = self._way.index(self.here)
+        if at == self._aim:
+            if self._held < self.give_way:
+                return None
+            if at == 0:  # held where it gave way from: one cell further back than last time
+                self._reach = self._aim = min(self._reach + 1, len(self._way) - 1)
+            elif self._steppable(plan_map, self._way[at - 1]):
+                self._aim = 0  # forward again, to look
+            else:  # the way forward is blocked: make more room
+                self._aim = min(at + 1, len(self._way) - 1)
+                self._reach = max(self._reach, self._aim)
+            if self._aim == at:  # nowhere further back to go
+                return None
+        back = self._aim > at
+        step = self._way[at + 1] if back else self._way[at - 1]
+        if self._steppable(plan_map, step):
+            return step
+        if at > 0:  # the walk stops here: after give_way waits here it goes on as from a far end
+            self._aim = at
+            if back:
+                self._reach = at
+        return None  # (held where it gave way from, it tries its step back each cycle)
+
+    def _way_back(self) -> list[Cell]:
+        """The cells the robot came by to this one, nearest first, each once: its trajectory
+        backwards with its loops cut out, so that consecutive cells are one move apart."""
+        back: list[Cell] = []
+        here = (int(self.here[0]), int(self.here[1]))
+        for cell in ((int(x), int(y)) for x, y in reversed(self.trajectory)):
+            if cell == here:
+                back.clear()  # a loop through this cell: the way back starts after it
+            elif cell in back:
+                del back[back.index(cell) + 1 :]  # a loop through that cell: cut it out
+            else:
+                back.append(cell)
+        return back
 
     def _steppable(self, plan_map: np.ndarray, cell: Cell) -> bool:
         """Whether ``here -> cell`` is one legal step of the planner's connectivity on ``plan_map``."""
