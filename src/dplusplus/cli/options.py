@@ -183,9 +183,9 @@ def give_way(sp: argparse.ArgumentParser) -> None:
         default=DEFAULTS["give_way"],
         metavar="WAITS",
         help=shown(
-            "waits in a row at one cell after which the robot steps back to the cell it came "
-            "from, so that an object it holds up can come out, and forward again after as "
-            "many there (default {give_way}; 0: never)"
+            "waits in a row at one cell after which the robot steps back the way it came, "
+            "one cell further each round, so that an object it holds up can come out, and "
+            "forward again after as many there (default {give_way}; 0: never)"
         ),
     )
 

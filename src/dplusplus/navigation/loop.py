@@ -18,8 +18,11 @@ the dead end that holds the goal cannot come out while the robot stands at its m
 robot that has waited ``give_way`` cycles in a row steps back to the cell it came from (known
 free: it was there), as a person in a doorway steps aside; it goes on when its planner finds
 a way, and after as many waits there it steps forward again to look, since from the side it
-may not see the way clear.  These give-way steps are not progress: the waits on both sides
-count towards the same ``patience``; the result counts them (``give_way_steps``).
+may not see the way clear.  Held again, it backs off one cell further along its way each
+round, and further while the way forward stays blocked, so that an object in a corridor one
+cell wide can come out past a side opening.  These give-way steps are not progress: the
+waits on every cell count towards the same ``patience``; the result counts them
+(``give_way_steps``).
 """
 
 from __future__ import annotations
@@ -53,7 +56,8 @@ DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
 DEFAULT_PATIENCE = 100  # cycles a robot waits for a moving object to clear the way
 #: Waits in a row at one cell after which the robot gives way (steps back), and as many
 #: after which it steps forward again to look (0: never): a tenth of the default patience,
-#: so that a run that waits its whole patience gives way and looks again five times.
+#: so that a run that waits its whole patience gives way and looks again five times
+#: (backing off 1 to 5 cells), or backs off up to 9 cells while what it waits for follows it.
 DEFAULT_GIVE_WAY = 10
 PROGRESS_DELAY_S = 2.0  # a run shows progress (on a terminal) once it has taken this long
 
@@ -117,8 +121,9 @@ class Navigation:
     patience : int
         Waits in a row while objects may be about, before "no way" is believed.
     give_way : int
-        Waits in a row at one cell after which the robot steps back to the cell it came
-        from, and after which it steps forward again (0: it never gives way).
+        Waits in a row at one cell after which the robot steps back the way it came (one
+        cell further in each round at the cell it was held at), and after which it steps
+        forward again (0: it never gives way).
     expect_objects : bool
         Whether moving objects may be about.
     observers : sequence of callables

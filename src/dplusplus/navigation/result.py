@@ -55,7 +55,8 @@ class NavResult:
     robot: dict[str, Any] | None = None
     commands: list[tuple[int, str, int, str]] | None = None
     body: BodyReport | None = None
-    #: The moves that were give-way steps (back from a cell held, and forward again to look).
+    #: The moves that were give-way steps (back along the way from a cell held, and forward
+    #: again to look).
     give_way_steps: int = 0
 
     @property

@@ -332,8 +332,8 @@ def navigate(
         With moving objects about, how many cycles in a row the robot waits
         when its planner finds no way, before the run ends "unreachable".
     give_way : int
-        Waits in a row at one cell after which the robot steps back to the cell it came
-        from, and after as many there steps forward again to look (0: never); see
+        Waits in a row at one cell after which the robot steps back the way it came (one
+        cell further each round), and after as many there forward again to look (0: never); see
         :class:`~dplusplus.navigation.loop.Navigation`.
     progress : bool, optional
         Show the number of steps on stderr once the run has taken

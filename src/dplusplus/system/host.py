@@ -173,7 +173,8 @@ class Host:
         As for ``dpp navigate``.
     give_way : int
         As for ``dpp navigate``: waits in a row at one cell after which the robot steps
-        back to the cell it came from, and forward again after as many (0: never).
+        back the way it came (one cell further each round), and forward again after as
+        many (0: never).
     wait_s : float
         How long one wait lasts, s.
     range_tolerance_cm : float
