@@ -266,8 +266,8 @@ def test_giving_way_does_not_outlast_the_patience():
     class Steps:
         name, connectivity, detective_range, old_mask = "steps", 4, 0, None
 
-        def __init__(self, moves=1):
-            self.moves = moves
+        def __init__(self, moves):
+            self.moves = moves  # (dx, dy) of each move, then only waits
 
         def reset(self, *a):
             self.moved = 0
@@ -275,15 +275,16 @@ def test_giving_way_does_not_outlast_the_patience():
         def decide(self, knowledge, robot, changed=None):
             from dplusplus import Decision
 
-            if self.moved < self.moves:
-                self.moved += 1
-                return Decision(move=(robot[0] + 1, robot[1]))
+            if self.moved < len(self.moves):
+                (dx, dy), self.moved = self.moves[self.moved], self.moved + 1
+                return Decision(move=(robot[0] + dx, robot[1] + dy))
             return Decision(move=None, status="wait")
 
     def run(moves=1, patience=40, **options):
         world = DynamicWorld(Grid.empty(8, 3), [MovingObject((4, 0), 1.0, "bounce", [(4, 0), (4, 1)])])
+        steps = Steps([(1, 0)] * moves if isinstance(moves, int) else moves)
         return _loop_run(
-            world, (0, 1), (5, 1), Steps(moves), WindowSensor(1), PointRobot(), patience=patience, **options
+            world, (0, 1), (5, 1), steps, WindowSensor(1), PointRobot(), patience=patience, **options
         )
 
     res = run()
@@ -301,6 +302,12 @@ def test_giving_way_does_not_outlast_the_patience():
     # back 1 and forward; back 2 and forward; back 3, where the patience ends: 6 times 10 waits
     assert cells[4:] == [(2, 1), (3, 1), (2, 1), (1, 1), (2, 1), (3, 1), (2, 1), (1, 1), (0, 1)]
     assert res.give_way_steps == res.frame_give_ways == len(cells) - 4
+    # The way back leaves out a loop the robot drove: from (1, 2) it is (1, 1), (0, 1), not
+    # round the loop (1, 1), (2, 1), (2, 0), (1, 0) it made before it came down to (1, 2).
+    res = run(moves=[(1, 0), (0, -1), (1, 0), (0, 1), (-1, 0), (0, 1)])
+    cells = [tuple(c) for c in res.trajectory]
+    assert cells[:7] == [(0, 1), (1, 1), (1, 0), (2, 0), (2, 1), (1, 1), (1, 2)]
+    assert res.status == "unreachable" and cells[7:] == [(1, 1), (1, 2), (1, 1), (0, 1)]
     never = run(give_way=0)
     assert [tuple(c) for c in never.trajectory] == [(0, 1), (1, 1)] and never.waits == 40
     assert never.give_way_steps == never.frame_give_ways == 0

@@ -350,8 +350,8 @@ class Navigation:
         further instead.  A walk goes one cell a cycle and stops where a step is blocked.
         Every step is one the planner's map allows (a cell known free, no corner cut) onto a
         cell the robot stood on.  The first round is a single cell back and forward again.
-        Its own way back is the one way known to lead to where the corridor opens, and one
-        cell more each round costs no more than the waits of the round it adds.
+        Why its own way: it is known free and leads back to where the corridor opened; and
+        one cell more a round needs no guess of the corridor's shape from a partial map.
         """
         if self.give_way <= 0:
             return None
