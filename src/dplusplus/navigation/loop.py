@@ -389,15 +389,22 @@ class Navigation:
         """The cells the robot came by to this one, nearest first, each once: its trajectory
         backwards with its loops cut out, so that consecutive cells are one move apart."""
         back: list[Cell] = []
+        where: dict[Cell, int] = {}  # each cell's index in back: one pass over a long run
         here = (int(self.here[0]), int(self.here[1]))
         for cell in ((int(x), int(y)) for x, y in reversed(self.trajectory)):
             if cell == here:
                 back.clear()  # a loop through this cell: the way back starts after it
-            elif cell in back:
-                del back[back.index(cell) + 1 :]  # a loop through that cell: cut it out
+                where.clear()
+            elif cell in where:
+                cut = where[cell] + 1  # a loop through that cell: cut it out
+                for dropped in back[cut:]:
+                    del where[dropped]
+                del back[cut:]
             else:
+                where[cell] = len(back)
                 back.append(cell)
-        return back
+        # no round can go further back than the patience leaves waits for
+        return back[: self.patience // self.give_way + 1]
 
     def _steppable(self, plan_map: np.ndarray, cell: Cell) -> bool:
         """Whether ``here -> cell`` is one legal step of the planner's connectivity on ``plan_map``."""
