@@ -130,6 +130,7 @@ def test_the_screenshot_shows_the_robot_at_its_cell(demo):
 
     page = demo
     fresh_paused_run(page)
+    wait(page, "S.drawn === S.frame")  # the canvas is painted at the next screen frame
     (rx, ry), cs = state(page, "S.frame.robot"), state(page, "S.cs")
     shot = Image.open(io.BytesIO(page.locator("#map").screenshot())).convert("RGB")
     assert shot.size == (48 * cs + 2, 40 * cs + 2)  # the canvas and its 1-pixel border

@@ -19,6 +19,7 @@
     view: "truth", errors: [], messages: 0, controls: [], ws: null, closedByServer: false,
     zoom: 1, ox: 0, oy: 0, img: null, dirty: null, playing: null, tiles: 0,
     queue: Promise.resolve(),
+    drawn: null,  // the frame the canvas shows: drawn at the next screen frame after it came
   };
   const $ = (id) => document.getElementById(id);
   const canvas = $("map"), ctx = canvas.getContext("2d");
@@ -362,6 +363,7 @@
         robotMark(f.estimate[0] * cs, f.estimate[1] * cs, f.estimate[2], r, false);
       } else robotMark(rx, ry, f.heading || 0, r, true);
     }
+    S.drawn = f;
   }
 
   // The robot at pixel (x, y) with its heading (degrees counter-clockwise from east; y grows
