@@ -565,3 +565,28 @@ def test_every_int8_occupancy_value_maps_as_nav2_reads_it():
     assert np.array_equal(occupancy_to_state(values.astype(np.int16)), want)
     states = np.array([[FREE, BLOCKED, UNKNOWN]], dtype=np.uint8)
     assert state_to_occupancy(states).tolist() == [[0, 100, -1]]
+
+
+def test_a_stop_whose_interrupt_a_library_lost_still_ends_the_node(peers, domain, monkeypatch):
+    """SIGTERM handled inside a ctypes callback (a kernel's loading in the first cycle) is
+    dropped by CPython; the node still stops at its next spin, not after its duration."""
+    import ctypes
+    import signal
+    import time
+
+    from dplusplus.interrupts import terminate_as_interrupt
+
+    node = PlanNode(peer(peers, domain, "dpp_planner"), NodeOptions(), warn=lambda line: None)
+    spin, spins = node.spin_once, []
+
+    def spin_after_a_lost_signal() -> bool:
+        spins.append(1)
+        if len(spins) == 1:
+            ctypes.CFUNCTYPE(None)(lambda: signal.raise_signal(signal.SIGTERM))()
+        return spin()
+
+    monkeypatch.setattr(node, "spin_once", spin_after_a_lost_signal)
+    t0 = time.monotonic()
+    with terminate_as_interrupt(), pytest.raises(KeyboardInterrupt):
+        node.run(duration=30.0)
+    assert len(spins) == 1 and time.monotonic() - t0 < 10.0

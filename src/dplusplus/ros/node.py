@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..interrupts import raise_unanswered
 from ..navigation.navigator import Navigator
 from ..planners.base import Cell, Decision, Planner, ShowsSearch, Status
 from ..planners.optimal import GridSearch
@@ -630,6 +631,7 @@ class PlanNode:
         waitset = self._waitset()
         try:
             while not stop.is_set() and (end is None or time.monotonic() < end):
+                raise_unanswered()  # a stop whose interrupt a library lost (a kernel's loading)
                 self.spin_once()
                 # wake at the next cycle, or as soon as a goal or a map arrives
                 left = max(0.0, min(self._next - time.monotonic(), 0.05))

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..interrupts import raise_unanswered
 from ..planners.base import Cell
 from ..world.grid import BLOCKED, FREE, UNKNOWN, Grid
 from . import convert, dds
@@ -300,6 +301,7 @@ class RosRobot:
         period = 1.0 / self.o.rate
         t0 = last = time.monotonic()
         while not stop.is_set() and (duration is None or last - t0 < duration):
+            raise_unanswered()  # a stop whose interrupt a library lost
             stop.wait(max(0.0, last + period - time.monotonic()))  # the simulation's clock
             now = time.monotonic()
             self.step(min(now - last, 5 * period))
