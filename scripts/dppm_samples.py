@@ -26,7 +26,7 @@ import numpy as np
 from dplusplus.bench.common import GET_DATA, movingai_dir, movingai_missing
 from dplusplus.bench.sweep import run_sweep, write_rows
 from dplusplus.bench.unknown import BASELINE_SENSOR, MAPS, _grid, make_tasks
-from dplusplus.cli import int_at_least, nonneg_float  # the CLI's parsers
+from dplusplus.cli import int_at_least, pos_float  # the CLI's parsers
 from dplusplus.planners.dppm import DPlusPlusM
 from dplusplus.planners.registry import make_planner
 from dplusplus.sensing.sensors import WindowSensor
@@ -91,13 +91,6 @@ def _options(text: str) -> dict:
     except (TypeError, ValueError) as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
     return value
-
-
-def _ratio(text: str) -> float:
-    v = nonneg_float(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {v}")
-    return v
 
 
 def _seeds(text: str) -> list[int]:
@@ -166,7 +159,7 @@ def main() -> None:
     ap.add_argument("--rows", metavar="FILE", help="also write every run's row (JSON lines or .csv)")
     ap.add_argument(
         "--tail",
-        type=_ratio,
+        type=pos_float,
         default=None,
         metavar="RATIO",
         help="also list every problem where D++M's length exceeds RATIO x D* Lite's, with the "

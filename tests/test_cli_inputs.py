@@ -300,8 +300,6 @@ SIM = ["robot-sim", "{m}", "--start", "0,0", "--heading", "E"]
         ([*SIM, "--pty", "--ranger-noise", "sharp:scale=1_0"], ["scale"]),
         (["navigate", "{m}", "--start", "0,0", "--goal", "1,1", "--give-way", "-1"], ["--give-way", ">= 0"]),
         (["navigate", "{m}", "--start", "0,0", "--goal", "1,1", "--give-way", "x"], ["--give-way", "'x'"]),
-        ([*DRIVE, "--port", "socket://127.0.0.1:9", "--give-way", "-1"], ["--give-way", ">= 0"]),
-        ([*DRIVE, "--port", "socket://127.0.0.1:9", "--give-way", "2.5"], ["--give-way"]),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, open_map, deep_yaml, argv, needles):

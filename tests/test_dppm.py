@@ -655,6 +655,25 @@ def test_goal_repair_passes_start_below_the_learned_obstacles_and_keep_h_admissi
     assert min(passes) < min(full_passes)
 
 
+def test_goal_repair_after_a_cell_learned_blocked_in_the_first_cycle_is_free_again():
+    # A cell learned blocked before the goal search's first pass and free once a pass has
+    # run: the next pass is a full one (a repair's seeds could exceed the true distances).
+    from dplusplus.world.grid import BLOCKED, FREE, UNKNOWN
+
+    p = DPlusPlusM(3, budget=64, goal_repair=True, goal_rest=0)
+    p.reset(20, 20, (0, 0), (19, 19))
+    knowledge = np.full((20, 20), UNKNOWN, dtype=np.uint8)
+    knowledge[0:4, 0:4] = FREE
+    knowledge[1, 2] = BLOCKED
+    seen = np.array([(x, y) for y in range(4) for x in range(4)], dtype=np.int64)
+    p.decide(knowledge, (0, 0), seen)  # the first cycle: no pass yet
+    p.decide(knowledge, (0, 0), seen[:0])
+    assert p._bdist is not None and not p._news_full  # a pass began; nothing freed
+    knowledge[1, 2] = FREE
+    p.decide(knowledge, (0, 0), np.array([(2, 1)], dtype=np.int64))
+    assert p._news_full
+
+
 def test_goal_repair_is_checked():
     with pytest.raises(InputError, match="goal_repair"):
         DPlusPlusM(3, goal_repair="yes")

@@ -28,7 +28,6 @@ from dplusplus.robot.firmware import RANGE_INVALID, STEP, Firmware
 from dplusplus.robot.grid_body import GridBody
 from dplusplus.sensing.ir import PAPER_BEAMS
 from dplusplus.system.host import LINK_LOST, Host
-from dplusplus.system.host import drive as drive_python
 from dplusplus.world.grid import Grid
 from dplusplus.world.io import data_path, load_map
 from helpers import NAV_FIELDS, FirmwareLine, drive_argv, robot_sim_argv, start_robot_sim, subprocess_env
@@ -79,14 +78,12 @@ def test_fake_clock_faulty_link_reaches_with_logs_equal():
     assert outages >= 12 and retrans > 0
 
 
-def test_the_host_counts_give_way_steps_and_checks_give_way_before_the_port():
+def test_the_host_counts_give_way_steps_and_checks_give_way():
     r, _, _ = fake_run("", 0)  # no objects, no waits: nothing to give way to
     j = r.to_json()
     assert j["status"] == "reached" and j["waits"] == 0 and j["give_way_steps"] == 0
     assert set(NAV_FIELDS) <= set(j)
     for bad in (-1, 2.5, True):
-        with pytest.raises(InputError, match="give_way"):  # not the missing port's error
-            drive_python("/dev/no-such-tty", (7, 6), START, GOAL, "E", make_planner("dpp"), give_way=bad)
         clock = FakeClock()
         body = GridBody(load_map(MAZE), *START, Heading.E)
         with pytest.raises(InputError, match="give_way"):

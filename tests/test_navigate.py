@@ -462,8 +462,14 @@ def test_navigate_refuses_arguments_of_the_wrong_kind_saying_what_it_expected():
         with pytest.raises(TypeError, match=match):
             navigate(g, (0, 0), (4, 4), DPlusPlus(2), **kwargs)
     for steps in (2.5, True, "10", -1):
-        with pytest.raises(InputError, match="max_steps must be an integer >= 0"):
+        with pytest.raises(InputError, match="max_steps must be an integer"):
             navigate(g, (0, 0), (4, 4), DPlusPlus(2), max_steps=steps)
+    for patience in (2.0, "a", None, float("nan"), float("inf"), -1):
+        with pytest.raises(InputError, match="patience must be an integer"):
+            navigate(g, (0, 0), (4, 4), DPlusPlus(2), patience=patience)
+    for clearance in ("a", None, True, float("nan"), -0.5):
+        with pytest.raises(InputError, match="clearance must be a"):
+            navigate(g, (0, 0), (4, 4), DPlusPlus(2), clearance=clearance)
     assert navigate(g, (0, 0), (4, 4), DPlusPlus(2), objects=[MovingObject((2, 0))]).status == "reached"
     assert navigate(g, (0, 0), (4, 4), DPlusPlus(2), max_steps=np.int64(50)).status == "reached"
 

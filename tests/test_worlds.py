@@ -203,6 +203,35 @@ def _loop_run(world, start, goal, planner, sensor, motion, **options):
     return res
 
 
+def test_a_planners_own_waits_in_a_world_without_objects_are_not_given_way_to():
+    # A planner that stands still 15 cycles (as D++M does while it carries a search over)
+    # holds up no object: the robot waits where it is and never steps back.
+    from dplusplus.planners.base import Decision, Status
+
+    class Thinks:
+        def __init__(self):
+            self.inner = DPlusPlus(2)
+            self.name, self.connectivity = "thinks", self.inner.connectivity
+            self.detective_range, self.cycles = 2, 0
+
+        @property
+        def old_mask(self):
+            return self.inner.old_mask
+
+        def reset(self, width, height, start, goal):
+            self.inner.reset(width, height, start, goal)
+
+        def decide(self, knowledge, robot, changed=None):
+            self.cycles += 1
+            if 3 <= self.cycles < 18:
+                return Decision(move=None, status=Status.WAIT)
+            return self.inner.decide(knowledge, robot, changed)
+
+    res = navigate(Grid.empty(8, 1), (0, 0), (7, 0), Thinks(), WindowSensor(2))
+    assert res.status == "reached" and res.waits == 15 and res.give_way_steps == 0
+    assert [tuple(c) for c in res.trajectory] == [(x, 0) for x in range(8)]
+
+
 def test_robot_gives_way_to_an_object_it_holds_in_a_dead_end():
     # The fig. 20 maze: the goal (6, 5) is a dead end whose only way out is (6, 4).  An object
     # walks into it as the robot arrives at (6, 4), where the robot's side ranger sees it;
@@ -311,8 +340,10 @@ def test_giving_way_does_not_outlast_the_patience():
     never = run(give_way=0)
     assert [tuple(c) for c in never.trajectory] == [(0, 1), (1, 1)] and never.waits == 40
     assert never.give_way_steps == never.frame_give_ways == 0
-    for bad in (-1, 2.5, True):
-        with pytest.raises(InputError, match="give_way"):
+    # every bad value is an InputError naming the parameter, never a ValueError or an
+    # OverflowError from int() (a string, nan, inf) and never a float taken as its int
+    for bad in (-1, 2.5, 2.0, True, None, "a", float("nan"), float("inf")):
+        with pytest.raises(InputError, match="give_way must be an integer"):
             run(give_way=bad)
 
 

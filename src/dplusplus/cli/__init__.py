@@ -11,7 +11,8 @@ before any work starts, see :func:`~dplusplus.cli.app.require_extras`); 3 goal u
 oscillation); 6 link lost (``dpp drive``: no valid frame from the robot for
 ``--link-timeout`` seconds); 7 pose conflict (``dpp drive``: the robot reported a
 pose off the host's map, or one its commands and the protocol cannot explain); 70 internal error (anything else, e.g. a planner bug such as
-an illegal move; one line, set DPP_DEBUG=1 for the traceback).
+an illegal move; one line, set DPP_DEBUG=1 for the traceback); 130 interrupted (Ctrl-C or
+SIGTERM: a run's result so far is still printed).
 
 Size-like options (``--range``, ``--sensor-range``, ``--clearance``,
 ``--lookahead``) larger than the map can need are clipped to it (see
@@ -186,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     the standard output is flushed here: a result that could not be written (a full disk,
     a closed pipe) is one line on stderr and exit 2, not a run that seems to have succeeded.
     """
-    from ..interrupts import INTERRUPTS  # read here: a test may replace the list
+    from ..interrupts import INTERRUPTS
 
     INTERRUPTS.clear()  # an earlier run in this process (a test, a caller) says nothing of this one
     with terminate_as_interrupt():

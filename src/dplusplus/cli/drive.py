@@ -26,7 +26,6 @@ from .options import (
     baud,
     cell_option,
     epilog,
-    give_way,
     heading,
     link_port,
     map_options,
@@ -215,7 +214,6 @@ def _add_drive_parser(sub: Subparsers) -> None:
         ),
     )
     max_steps(sp)
-    give_way(sp)
     key_file(sp)
     sp.add_argument(
         "--range-tolerance",
@@ -267,7 +265,6 @@ def run(a: argparse.Namespace) -> int:
             observers=observers,
             on_conflict=_say_conflict,
             signer=signer,
-            give_way=a.give_way,
         )
 
     return run_with_outputs(a, grid, over_the_link, _summary, true_map=False)

@@ -28,6 +28,7 @@ waits on every cell count towards the same ``patience``; the result counts them
 from __future__ import annotations
 
 import math
+import numbers
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -35,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, InputTypeError, check_int, quote
 from ..interrupts import answered, pending, raise_unanswered
 from ..planners.base import Cell, Decision, Planner, Status
 from ..sensing.clearance import Clearance
@@ -56,8 +57,8 @@ DEFAULT_CYCLE_S = 0.020  # the paper's 20 ms cycle
 DEFAULT_PATIENCE = 100  # cycles a robot waits for a moving object to clear the way
 #: Waits in a row at one cell after which the robot gives way (steps back), and as many
 #: after which it steps forward again to look (0: never): a tenth of the default patience,
-#: so that a run that waits its whole patience gives way and looks again five times
-#: (backing off 1 to 5 cells), or backs off up to 9 cells while what it waits for follows it.
+#: so that a run that waits its whole patience backs off five times (1 to 5 cells) and looks
+#: again after four of them, or backs off up to 9 cells while what it waits for follows it.
 DEFAULT_GIVE_WAY = 10
 PROGRESS_DELAY_S = 2.0  # a run shows progress (on a terminal) once it has taken this long
 
@@ -67,16 +68,20 @@ def check_run_options(*, patience: int, clearance: float, max_steps: int | None)
 
     Raises
     ------
+    InputTypeError
+        For a patience or ``max_steps`` that is not an integer (a float or bool
+        included) or a clearance that is not a number.
     InputError
-        For a patience that is not an integer >= 0, a clearance that is not a
-        finite number >= 0 or a ``max_steps`` that is not an integer >= 0.
+        For a patience or ``max_steps`` below 0, or a clearance that is not a
+        finite number >= 0.
     """
-    if int(patience) != patience or patience < 0:
-        raise InputError(f"patience must be an integer >= 0, got {patience!r}")
-    if max_steps is not None and (
-        isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 0
-    ):
-        raise InputError(f"max_steps must be an integer >= 0, got {max_steps!r}")
+    check_int(patience, "patience", 0)
+    if max_steps is not None:
+        check_int(max_steps, "max_steps", 0)
+    if isinstance(clearance, bool) or not isinstance(clearance, numbers.Real):
+        raise InputTypeError(
+            f"clearance must be a number, got {quote(clearance)} ({type(clearance).__name__})"
+        )
     if not (clearance >= 0 and math.isfinite(clearance)):
         raise InputError(f"clearance must be a finite number >= 0, got {clearance!r}")
 
@@ -86,12 +91,12 @@ def check_give_way(give_way: int) -> int:
 
     Raises
     ------
+    InputTypeError
+        For a value that is not an integer (a float or bool included).
     InputError
-        For a value that is not an integer >= 0 (a bool included).
+        For an integer below 0.
     """
-    if isinstance(give_way, bool) or int(give_way) != give_way or give_way < 0:
-        raise InputError(f"give_way must be an integer >= 0, got {give_way!r}")
-    return int(give_way)
+    return check_int(give_way, "give_way", 0)
 
 
 class Navigation:
@@ -123,7 +128,8 @@ class Navigation:
     give_way : int
         Waits in a row at one cell after which the robot steps back the way it came (one
         cell further in each round at the cell it was held at), and after which it steps
-        forward again (0: it never gives way).
+        forward again (0: it never gives way); only with ``expect_objects``, since only an
+        object can be held up.
     expect_objects : bool
         Whether moving objects may be about.
     observers : sequence of callables
@@ -318,7 +324,9 @@ class Navigation:
             decision.status == Status.UNREACHABLE and self.expect_objects
         )
         if may_wait and self.waited < self.patience:
-            step = self._give_way_step(plan_map)
+            # only an object can be held up: a planner's own wait (a search carried over)
+            # in a world without objects is never given way to
+            step = self._give_way_step(plan_map) if self.expect_objects else None
             if step is not None:
                 moves = len(self.trajectory)
                 self._move(step)

@@ -1856,16 +1856,19 @@ class DPlusPlusM(PlannerBase):
         if changed is None:
             self._news_full = True
             return
-        if not len(changed) or self._bdist is None:
+        if not len(changed):
             return
         if self._ever_blocked is None:
             self._ever_blocked = lazy_zeros(knowledge.size, np.uint8)
         xs, ys = changed[:, 0].astype(np.int64), changed[:, 1].astype(np.int64)
         now = knowledge[ys, xs] == BLOCKED
         flat = ys * knowledge.shape[1] + xs
-        if (self._ever_blocked[flat[~now]] != 0).any():
+        freed = bool((self._ever_blocked[flat[~now]] != 0).any())
+        self._ever_blocked[flat[now]] = 1  # before any pass too: a later pass's seeds hold them
+        if self._bdist is None:
+            return  # no pass has begun: the first is a full one
+        if freed:
             self._news_full = True  # a cell is free again: distances may shrink
-        self._ever_blocked[flat[now]] = 1
         if now.any():
             level = goal_repair_level(
                 xs[now], ys[now], self._bdist, self._bstamp, self._bs, self._rs, self._tw

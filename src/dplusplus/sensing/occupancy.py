@@ -218,7 +218,7 @@ def _evidence_kernel(
             # at the maximum would name may have stopped the beam, so it is not crossed; an
             # entry more than the hit region before it is the cell the maximum ends in
             j = _named_entry(ray_t, m, max_c[b], hit_c, eps_c)
-            if max_c[b] - ray_t[j] >= hit_c:
+            if max_c[b] - ray_t[j] > hit_c:
                 j += 1
         else:
             j = _named_entry(ray_t, m, d, hit_c, eps_c)

@@ -63,7 +63,6 @@ from ..navigation.loop import (
     DEFAULT_GIVE_WAY,
     DEFAULT_PATIENCE,
     Navigation,
-    check_give_way,
     check_run_options,
 )
 from ..navigation.navigator import Navigator
@@ -174,7 +173,7 @@ class Host:
     give_way : int
         As for ``dpp navigate``: waits in a row at one cell after which the robot steps
         back the way it came (one cell further each round), and forward again after as
-        many (0: never).
+        many (0: never); only with ``expect_objects``.
     wait_s : float
         How long one wait lasts, s.
     range_tolerance_cm : float
@@ -678,11 +677,10 @@ def drive(
     observers: Sequence[Observer] = (),
     on_conflict: Callable[[str], None] | None = None,
     signer: Signer | None = None,
-    give_way: int = DEFAULT_GIVE_WAY,
 ) -> NavResult:
     """Open ``port`` and run a :class:`Host` over it; the port is closed afterwards.
 
-    ``knowledge``, ``range_tolerance_cm``, ``observers`` and ``give_way`` are as for :class:`Host`;
+    ``knowledge``, ``range_tolerance_cm`` and ``observers`` are as for :class:`Host`;
     ``signer`` signs the link (:mod:`~dplusplus.link.signing`); ``on_conflict`` is called with the one-line reason of a run that ended
     ``pose_conflict`` (:attr:`Host.conflict`).
     """
@@ -691,7 +689,6 @@ def drive(
     grid.check_cell(goal, "goal")
     if knowledge is not None:
         starting_knowledge(knowledge, *size)  # a wrong size too
-    check_give_way(give_way)
     serial_port = open_port(port, baud)
     try:
         host = Host(
@@ -709,7 +706,6 @@ def drive(
             range_tolerance_cm=range_tolerance_cm,
             observers=observers,
             signer=signer,
-            give_way=give_way,
         )
         result = host.run()
     finally:
