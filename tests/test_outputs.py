@@ -377,7 +377,6 @@ def test_a_recording_cut_in_two_reads_to_its_cut_and_the_monitor_says_so(tmp_pat
     needs_extra("record", "rosbags", "mcap")
     needs_extra("monitor")
     import select
-    import socket
 
     whole = tmp_path / "whole.mcap"
     d = run_dpp("navigate", str(big_map), *BIG_RUN, "--record", str(whole), "--json", timeout=TIMEOUT_S)
@@ -389,17 +388,16 @@ def test_a_recording_cut_in_two_reads_to_its_cut_and_the_monitor_says_so(tmp_pat
     from dplusplus.ros import read_frames
 
     assert frames == list(read_frames(whole))[: len(frames)] and len(frames) > 10
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    p = spawn_dpp("monitor", str(cut), "--port", str(port), stdout=subprocess.DEVNULL)
+    # port 0: the system's free port (a port found free and closed may be taken again)
+    p = spawn_dpp("monitor", str(cut), "--port", "0", stdout=subprocess.DEVNULL)
     procs.append(p)
-    line = ""
+    line, said = "", []
     while not line.startswith("dpp: warning"):
         ready, _, _ = select.select([p.stderr], [], [], TIMEOUT_S)
-        assert ready, "dpp monitor said nothing"
+        assert ready, f"dpp monitor said nothing more after {said}"
         line = p.stderr.readline()
-        assert line, "dpp monitor ended without a warning"
+        said.append(line)
+        assert line, f"dpp monitor ended (exit {p.wait()}) without a warning, having said {said}"
     assert f"{cut} was cut off" in line and f"{len(frames)} frames" in line
 
 
