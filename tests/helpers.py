@@ -319,3 +319,26 @@ def fresh_domain() -> int:
     d = random.SystemRandom().choice(free)
     _DOMAINS_GIVEN.add(d)
     return d
+
+
+class Recorder:
+    """Wraps a planner and keeps every Decision it returns."""
+
+    def __init__(self, planner):
+        self.inner = planner
+        self.decisions = []
+        self.name = planner.name
+        self.connectivity = planner.connectivity
+        self.detective_range = planner.detective_range
+
+    @property
+    def old_mask(self):
+        return self.inner.old_mask
+
+    def reset(self, width, height, start, goal):
+        self.inner.reset(width, height, start, goal)
+
+    def decide(self, knowledge, robot, changed=None):
+        d = self.inner.decide(knowledge, robot, changed)
+        self.decisions.append(d)
+        return d

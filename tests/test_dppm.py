@@ -22,29 +22,7 @@ from dplusplus.simulation.scenarios import get_scenario
 from dplusplus.world.grid import BLOCKED
 from dplusplus.world.motion import DiffDrive
 from dplusplus.world.moves import DX, DY, SQRT2, can_step
-
-
-class Recorder:
-    """Wraps a planner and keeps every Decision it returns."""
-
-    def __init__(self, planner):
-        self.inner = planner
-        self.decisions = []
-        self.name = planner.name
-        self.connectivity = planner.connectivity
-        self.detective_range = planner.detective_range
-
-    @property
-    def old_mask(self):
-        return self.inner.old_mask
-
-    def reset(self, width, height, start, goal):
-        self.inner.reset(width, height, start, goal)
-
-    def decide(self, knowledge, robot, changed=None):
-        d = self.inner.decide(knowledge, robot, changed)
-        self.decisions.append(d)
-        return d
+from helpers import Recorder
 
 
 def u_trap() -> np.ndarray:

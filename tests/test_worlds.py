@@ -19,6 +19,7 @@ from dplusplus.world.grid import BLOCKED, unique_cells
 from dplusplus.world.io import data_path, load_map
 from dplusplus.world.motion import DiffDrive, PointRobot
 from dplusplus.world.objects import DynamicWorld, MovingObject
+from helpers import Recorder
 
 
 def run_scenario(name: str, seed: int, **kw):
@@ -208,26 +209,14 @@ def test_a_planners_own_waits_in_a_world_without_objects_are_not_given_way_to():
     # holds up no object: the robot waits where it is and never steps back.
     from dplusplus.planners.base import Decision, Status
 
-    class Thinks:
-        def __init__(self):
-            self.inner = DPlusPlus(2)
-            self.name, self.connectivity = "thinks", self.inner.connectivity
-            self.detective_range, self.cycles = 2, 0
-
-        @property
-        def old_mask(self):
-            return self.inner.old_mask
-
-        def reset(self, width, height, start, goal):
-            self.inner.reset(width, height, start, goal)
-
+    class Thinks(Recorder):
         def decide(self, knowledge, robot, changed=None):
-            self.cycles += 1
-            if 3 <= self.cycles < 18:
-                return Decision(move=None, status=Status.WAIT)
-            return self.inner.decide(knowledge, robot, changed)
+            if 2 <= len(self.decisions) < 17:
+                self.decisions.append(Decision(move=None, status=Status.WAIT))
+                return self.decisions[-1]
+            return super().decide(knowledge, robot, changed)
 
-    res = navigate(Grid.empty(8, 1), (0, 0), (7, 0), Thinks(), WindowSensor(2))
+    res = navigate(Grid.empty(8, 1), (0, 0), (7, 0), Thinks(DPlusPlus(2)), WindowSensor(2))
     assert res.status == "reached" and res.waits == 15 and res.give_way_steps == 0
     assert [tuple(c) for c in res.trajectory] == [(x, 0) for x in range(8)]
 
